@@ -137,3 +137,41 @@ class StudyResults(models.Model):
 
     def __str__(self) -> str:
         return f"results of {self.study}"
+
+
+def evidence_path(instance: ConflictEvidence, filename: str) -> str:
+    return f"studies/{instance.study_id}/evidence/{filename}"
+
+
+class ConflictEvidence(models.Model):
+    """One camera's annotated video of one conflict (±3 s around the minimum TTC, WebM).
+
+    Keyed by the conflict's stable ``conflict_id`` (a re-analysis replaces the Conflict rows);
+    ``fingerprint`` says what it was rendered from (clip, detections, trajectories, conflict),
+    so pages show it only while it still matches and the evidence stage re-renders it otherwise.
+    ``t_from``/``t_to`` are study-clock seconds: every camera's evidence of a conflict covers
+    the same window at the same frame times, so the page plays them in step.
+    """
+
+    study = models.ForeignKey(Study, on_delete=models.CASCADE, related_name="evidence")
+    conflict_key = models.CharField(max_length=100)
+    camera = models.CharField(max_length=100)
+    clip = models.ForeignKey("video_ingest.Clip", on_delete=models.CASCADE, related_name="evidence")
+    video = models.FileField(upload_to=evidence_path, max_length=500)
+    t_from = models.FloatField()
+    t_to = models.FloatField()
+    fps = models.FloatField()
+    frames = models.PositiveIntegerField()
+    frames_with_video = models.PositiveIntegerField()
+    frames_with_detections = models.PositiveIntegerField()
+    fingerprint = models.CharField(max_length=64)
+    created_at = models.DateTimeField(auto_now=True)
+
+    class Meta:
+        ordering = ["study", "conflict_key", "camera"]
+        constraints = [
+            models.UniqueConstraint(fields=["study", "conflict_key", "camera"], name="evidence_unique_per_camera")
+        ]
+
+    def __str__(self) -> str:
+        return f"evidence of {self.conflict_key} from {self.camera}"

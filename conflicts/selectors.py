@@ -22,13 +22,14 @@ from django.shortcuts import get_object_or_404
 from django.urls import reverse
 
 from calibration.models import Site
+from conflicts.evidence_stage import cameras_of, clip_covering, current_fingerprints
 from conflicts.measures import (
     CONFLICT_COLUMNS,
     CONFLICT_TYPES,
     DEFAULT_PERIODS,
     summarize,
 )
-from conflicts.models import Conflict, ReviewDecision, StudyResults, Track
+from conflicts.models import Conflict, ConflictEvidence, ReviewDecision, StudyResults, Track
 from conflicts.plots import PlanBackdrop
 from conflicts.results_files import (  # noqa: F401 - the views use them through this module
     COLUMNS,
@@ -42,8 +43,9 @@ from conflicts.results_files import (  # noqa: F401 - the views use them through
     trajectory_store,
     trajectory_store_warm,
 )
-from video_ingest.models import Study
+from video_ingest.models import Clip, Study
 from video_ingest.selectors import Viewer, studies_visible_to
+from worker.models import Job
 
 OFF_PEAK = "off-peak"
 PERIOD_NAMES = (*(p.name for p in DEFAULT_PERIODS), OFF_PEAK)
@@ -260,27 +262,40 @@ def type_choices(*, study: Study) -> list[str]:
 
 
 @dataclass(frozen=True)
-class EvidenceClip:
+class CameraEvidence:
+    """What the conflict page shows for one camera: its current evidence video, if rendered.
+
+    ``clip`` is the camera's clip that covers the moment (None: no video of it); ``evidence`` the
+    rendered video when it matches the current analysis (None: not rendered yet, or stale).
+    """
+
     camera: str
-    clip_id: int | None
-    clip_name: str
-    from_s: float
-    to_s: float
+    clip: Clip | None
+    evidence: ConflictEvidence | None
 
 
-def evidence_clips(*, conflict: Conflict, window_s: float = 3.0) -> list[EvidenceClip]:
-    """For each camera that saw the conflict (all the site's when unknown): the clip and clip-local times."""
-    names = [n.strip() for n in conflict.cameras.replace(";", ",").split(",") if n.strip()]
-    if not names:
-        names = list(conflict.study.site.cameras.values_list("name", flat=True))
-    lo, hi = conflict.t_min_ttc - window_s, conflict.t_min_ttc + window_s
-    found = []
-    for name in names:
-        clips = [c for c in conflict.study.clips.filter(camera__name=name).order_by("start_offset_s")
-                 if c.start_offset_s <= hi and (c.duration_s is None or c.start_offset_s + c.duration_s >= lo)]
-        found += [EvidenceClip(name, c.pk, c.original_name, max(0.0, lo - c.start_offset_s), hi - c.start_offset_s)
-                  for c in clips] or [EvidenceClip(name, None, "", lo, hi)]
-    return found
+def conflict_evidence(*, conflict: Conflict) -> list[CameraEvidence]:
+    """One entry per camera that saw the conflict (every camera of the site when unknown)."""
+    clips = list(conflict.study.clips.filter(status=Clip.Status.VALID).select_related("camera"))
+    stored = {e.camera: e for e in ConflictEvidence.objects.filter(study=conflict.study,
+                                                                   conflict_key=conflict.conflict_id)}
+    covering = {name: clip_covering(clips, name, conflict.t_min_ttc) for name in cameras_of(conflict)}
+    fingerprints = current_fingerprints(conflict, [c for c in covering.values() if c is not None])
+    out = []
+    for name, clip in covering.items():
+        evidence = stored.get(name)
+        if evidence is not None and (clip is None or evidence.fingerprint != fingerprints.get(clip.pk)):
+            evidence = None
+        out.append(CameraEvidence(name, clip, evidence))
+    return out
+
+
+def evidence_jobs(*, conflict: Conflict) -> list[Job]:
+    """Evidence jobs that concern this conflict: its own, and the study's evidence stage while it runs."""
+    jobs = Job.objects.filter(study=conflict.study, kind=Job.Kind.EVIDENCE_STUDY)
+    own = list(jobs.filter(conflict_key=conflict.conflict_id)[:3])
+    running = list(jobs.filter(conflict_key="", state__in=[Job.State.QUEUED, Job.State.RUNNING])[:1])
+    return running + own
 
 
 # --- Summary -----------------------------------------------------------------------------------

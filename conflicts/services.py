@@ -13,6 +13,8 @@ from django.forms.models import model_to_dict
 
 from conflicts.models import Conflict, ReviewDecision, Track
 from video_ingest.models import Study
+from worker.models import Job
+from worker.services import job_create, job_enqueue
 
 #: A decision made on a conflict of an earlier run is re-attached to a conflict of the new run
 #: between the same classes of road user whose minimum TTC is this close in time and place.
@@ -130,3 +132,19 @@ def conflict_review(
     )
     _apply(conflict, record)
     return record
+
+
+@transaction.atomic
+def evidence_request(*, conflict: Conflict, user: User) -> Job:
+    """Queue the rendering of a conflict's video evidence (or return the job already doing it)."""
+    active = Job.objects.filter(study=conflict.study, kind=Job.Kind.EVIDENCE_STUDY, conflict_key=conflict.conflict_id,
+                                state__in=[Job.State.QUEUED, Job.State.RUNNING]).first()
+    if active is not None:
+        return active
+    if not conflict.study.clips.exists():
+        raise ValidationError("This study has no clips, so there is no video to show.")
+    job = job_create(kind=Job.Kind.EVIDENCE_STUDY, site=conflict.study.site, study=conflict.study,
+                     subject=f"{conflict.study}: evidence of conflict {conflict.conflict_id}", created_by=user)
+    Job.objects.filter(pk=job.pk).update(conflict_key=conflict.conflict_id)
+    job.refresh_from_db()
+    return job_enqueue(job=job)

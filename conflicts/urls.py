@@ -2,7 +2,7 @@
 
 from django.urls import path
 
-from conflicts import views
+from conflicts import evidence_views, views
 
 urlpatterns = [
     path("vendor/plotly.min.js", views.plotly_js, name="vendor-plotly"),
@@ -19,4 +19,6 @@ urlpatterns = [
          name="export-traffic-intelligence"),
     path("conflicts/<int:conflict_pk>/", views.conflict_detail, name="conflict-detail"),
     path("conflicts/<int:conflict_pk>/review/", views.conflict_review_view, name="conflict-review"),
+    path("conflicts/<int:conflict_pk>/evidence/", evidence_views.conflict_evidence_request, name="conflict-evidence"),
+    path("evidence/<int:evidence_pk>/video.webm", evidence_views.evidence_file, name="evidence-file"),
 ]

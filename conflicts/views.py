@@ -273,8 +273,21 @@ def conflict_detail(request: HttpRequest, conflict_pk: int) -> HttpResponseBase:
         study, results, conflict=conflict, clock=sel.clock_label(study, conflict.t_min_ttc), extras=extras,
         figures=_conflict_figures(conflict, results), history=sel.conflict_history(conflict=conflict),
         neighbours=sel.conflict_neighbours(conflict=conflict), types=sel.type_choices(study=study),
-        evidence=sel.evidence_clips(conflict=conflict),
+        **_evidence_context(conflict),
     ))
+
+
+def _evidence_context(conflict: Conflict) -> dict[str, Any]:
+    evidence, jobs = sel.conflict_evidence(conflict=conflict), sel.evidence_jobs(conflict=conflict)
+    ready = [e.evidence for e in evidence if e.evidence is not None]
+    window = (ready[0].t_to - ready[0].t_from) / 2 if ready else 0.0
+    return {
+        "evidence": evidence, "evidence_jobs": jobs, "evidence_ready": bool(ready),
+        "evidence_missing": any(e.clip is not None and e.evidence is None for e in evidence),
+        "evidence_running": any(not j.is_finished for j in jobs),
+        "evidence_window": f"{window:.3f}", "evidence_span": f"{2 * window:.3f}",
+        "evidence_fps": f"{ready[0].fps:g}" if ready else "10",
+    }
 
 
 @require_POST

@@ -1,10 +1,11 @@
 """One action from clips to conflicts: the analysis job and the stages it runs.
 
 Detection runs for every clip in parallel (a Celery ``group``), then fusion and tracking, then
-the safety measures. The fan-in is kept in the Job rows rather than a Celery chord (which
-needs a result backend, and loses its count when a worker is killed): when a stage's job
-ends, ``analysis_advance`` looks at its siblings and queues the next stage. A failed stage
-stops the analysis with its message; retrying that one job carries the analysis on from there.
+the safety measures, then the video evidence of the most severe conflicts. The fan-in is kept
+in the Job rows rather than a Celery chord (which needs a result backend, and loses its count
+when a worker is killed): when a stage's job ends, ``analysis_advance`` looks at its siblings
+and queues the next stage. A failed stage stops the analysis with its message; retrying that
+one job carries the analysis on from there.
 Each stage re-uses its output when its inputs have not changed (fingerprints), so running the
 analysis again after a calibration change re-runs tracking and conflicts but not the models.
 """
@@ -23,7 +24,8 @@ from worker.models import Job
 from worker.services import TASK_FOR_KIND, job_create, job_enqueue, job_task_id_assign
 
 #: Shares of the analysis's progress bar.
-WEIGHTS = {Job.Kind.DETECT_CLIP: 0.75, Job.Kind.TRACK_STUDY: 0.15, Job.Kind.CONFLICTS_STUDY: 0.10}
+WEIGHTS = {Job.Kind.DETECT_CLIP: 0.72, Job.Kind.TRACK_STUDY: 0.14, Job.Kind.CONFLICTS_STUDY: 0.08,
+           Job.Kind.EVIDENCE_STUDY: 0.06}
 
 
 @transaction.atomic
@@ -96,12 +98,16 @@ def analysis_advance(*, parent_id: int) -> None:
         detect = by_kind.get(Job.Kind.DETECT_CLIP, [])
         track = by_kind.get(Job.Kind.TRACK_STUDY, [])
         conflicts = by_kind.get(Job.Kind.CONFLICTS_STUDY, [])
+        evidence = by_kind.get(Job.Kind.EVIDENCE_STUDY, [])
         if detect and all(c.state == Job.State.SUCCEEDED for c in detect) and not track:
             _next_stage(parent, Job.Kind.TRACK_STUDY, f"{parent.study}: fusion and tracking")
             fields["stage"] = "Fusion and tracking"
         elif track and track[-1].state == Job.State.SUCCEEDED and not conflicts:
             _next_stage(parent, Job.Kind.CONFLICTS_STUDY, f"{parent.study}: safety measures")
             fields["stage"] = "Safety measures"
-        elif conflicts and conflicts[-1].state == Job.State.SUCCEEDED:
+        elif conflicts and conflicts[-1].state == Job.State.SUCCEEDED and not evidence:
+            _next_stage(parent, Job.Kind.EVIDENCE_STUDY, f"{parent.study}: video evidence")
+            fields["stage"] = "Video evidence"
+        elif evidence and evidence[-1].state == Job.State.SUCCEEDED:
             fields.update(state=Job.State.SUCCEEDED, progress=100, stage="Done", finished_at=timezone.now())
         Job.objects.filter(pk=parent.pk).update(**fields)

@@ -19,6 +19,7 @@ class Job(models.Model):
         TRACK_STUDY = "track_study", "Fusion and tracking"
         CONFLICTS_STUDY = "conflicts_study", "Safety measures and conflicts"
         ANALYZE_STUDY = "analyze_study", "Analysis"
+        EVIDENCE_STUDY = "evidence_study", "Video evidence"
 
     class State(models.TextChoices):
         QUEUED = "queued", "Queued"
@@ -47,6 +48,9 @@ class Job(models.Model):
     )
     # An analysis job is the parent of its stages' jobs (detection per clip, tracking, conflicts).
     parent = models.ForeignKey("self", on_delete=models.CASCADE, null=True, blank=True, related_name="children")
+    # A video-evidence job for one conflict names it (its stable conflict_id, not the row, which
+    # a re-analysis replaces); empty for the analysis's evidence stage (the study's first conflicts).
+    conflict_key = models.CharField(max_length=100, blank=True)
     celery_task_id = models.CharField(max_length=64, blank=True)
     # The Celery queue the job's task goes to (and goes back to when it is recovered).
     queue = models.CharField(max_length=64, default="celery")

@@ -28,6 +28,7 @@ TASK_FOR_KIND = {
     Job.Kind.DETECT_CLIP: "worker.detect_clip",
     Job.Kind.TRACK_STUDY: "worker.track_study",
     Job.Kind.CONFLICTS_STUDY: "worker.conflicts_study",
+    Job.Kind.EVIDENCE_STUDY: "worker.evidence_study",
 }
 
 

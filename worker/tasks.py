@@ -33,3 +33,10 @@ def detect_clip(job_id: int) -> None:
     from worker.stages import clip_detect
 
     run_job(job_id=job_id, service=clip_detect)
+
+
+@shared_task(name="worker.evidence_study", acks_late=True, reject_on_worker_lost=True)
+def evidence_study(job_id: int) -> None:
+    from conflicts.evidence_stage import study_evidence
+
+    run_job(job_id=job_id, service=study_evidence)

@@ -30,7 +30,7 @@ async function refreshFragments() {
   const response = await fetch(window.location.href, { credentials: "same-origin" });
   if (!response.ok) return;
   const doc = new DOMParser().parseFromString(await response.text(), "text/html");
-  for (const selector of ["#job-table tbody", "#clip-table-wrap"]) {
+  for (const selector of ["#job-table tbody", "#clip-table-wrap", "#evidence-wrap"]) {
     const fresh = doc.querySelector(selector);
     const current = document.querySelector(selector);
     if (fresh && current) current.innerHTML = fresh.innerHTML;

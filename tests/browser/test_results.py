@@ -110,7 +110,7 @@ def test_the_conflict_page_draws_the_ttc_curve_the_speeds_and_the_replay(page, o
     assert _traces(page, "#speed-plot") == 2
     assert _traces(page, "#replay-plot") == 5
     assert page.evaluate("document.querySelector('#replay-plot')._transitionData._frames.length") == 61
-    assert page.locator("#evidence-clips tbody tr").count() == 2
+    assert page.locator("#evidence figure.evidence-camera").count() == 2  # cam1, cam2 (no clips in this study)
     page.keyboard.press("r")  # the reviewer's shortcut: reject, then on to the next unreviewed
     page.wait_for_url(f"**/conflicts/{_pk(analysed, 2)}/")
     assert Conflict.objects.get(pk=_pk(analysed, 1)).review_status == "rejected"

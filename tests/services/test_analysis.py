@@ -37,7 +37,7 @@ def _finish(job: Job, state: str = Job.State.SUCCEEDED, error: str = "") -> None
     analysis_advance(parent_id=job.parent_id)
 
 
-def test_analysis_detects_every_clip_then_tracks_then_computes_conflicts(
+def test_analysis_detects_every_clip_then_tracks_then_computes_conflicts_then_renders_evidence(
     study, owner, two_valid_clips, django_capture_on_commit_callbacks
 ) -> None:
     with django_capture_on_commit_callbacks() as sent:
@@ -48,13 +48,18 @@ def test_analysis_detects_every_clip_then_tracks_then_computes_conflicts(
     _finish(detect[0])
     assert not parent.children.filter(kind=Job.Kind.TRACK_STUDY).exists(), "tracking waits for every clip"
     parent.refresh_from_db()
-    assert parent.state == Job.State.RUNNING and parent.progress == 37  # half of detection's 75 %
+    assert parent.state == Job.State.RUNNING and parent.progress == 36  # half of detection's 72 %
     _finish(detect[1])
     track = parent.children.get(kind=Job.Kind.TRACK_STUDY)
     assert track.state == Job.State.QUEUED and track.celery_task_id
     _finish(track)
     conflicts = parent.children.get(kind=Job.Kind.CONFLICTS_STUDY)
     _finish(conflicts)
+    parent.refresh_from_db()
+    assert (parent.state, parent.stage) == (Job.State.RUNNING, "Video evidence")
+    evidence = parent.children.get(kind=Job.Kind.EVIDENCE_STUDY)
+    assert evidence.state == Job.State.QUEUED and evidence.conflict_key == ""
+    _finish(evidence)
     parent.refresh_from_db()
     assert (parent.state, parent.progress, parent.stage) == (Job.State.SUCCEEDED, 100, "Done")
 

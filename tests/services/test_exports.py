@@ -359,11 +359,10 @@ def test_a_broken_trajectories_file_is_a_message_not_a_crash(study, results) -> 
         sel.trajectory_store(results=results)
 
 
-def test_evidence_lists_each_camera_that_saw_the_conflict_with_clip_times(study, results) -> None:
-    clips = sel.evidence_clips(conflict=_conflict(study, 1))
-    assert [(e.camera, e.clip_id, e.from_s, e.to_s) for e in clips] == [("cam1", None, 4.0, 10.0),
-                                                                         ("cam2", None, 4.0, 10.0)]
-    everyone = sel.evidence_clips(conflict=_conflict(study, 3))  # no cameras recorded: all of the site's
+def test_evidence_lists_each_camera_that_saw_the_conflict_and_without_clips_has_none(study, results) -> None:
+    shown = sel.conflict_evidence(conflict=_conflict(study, 1))
+    assert [(e.camera, e.clip, e.evidence) for e in shown] == [("cam1", None, None), ("cam2", None, None)]
+    everyone = sel.conflict_evidence(conflict=_conflict(study, 3))  # no cameras recorded: all of the site's
     assert sorted(e.camera for e in everyone) == ["cam1", "cam2", "cam3"]
 
 

@@ -1,0 +1,52 @@
+"""In Chromium: ask a worker for a conflict's video evidence, watch it arrive, play the cameras in step."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from conflicts.models import Conflict
+from tests.browser.test_upload_flow import _log_in
+from tests.services.test_evidence_stage import evidence_inputs
+from tests.services.test_exports import CID
+
+pytestmark = [pytest.mark.browser, pytest.mark.worker, pytest.mark.django_db(transaction=True)]
+
+VIDEOS = "Array.from(document.querySelectorAll('video.evidence-video'))"
+
+
+def test_a_reviewer_renders_the_evidence_and_plays_both_cameras_in_step(
+    page, owner, study, demo_clip: Path, celery_worker_process
+) -> None:
+    evidence_inputs(study, demo_clip, user=owner)
+    conflict = Conflict.objects.get(study=study, conflict_id=CID[1])
+    errors: list[str] = []
+    page.on("pageerror", lambda error: errors.append(str(error)))
+    _log_in(page, owner.username)
+    page.goto(f"/conflicts/{conflict.pk}/")
+    assert page.locator("#evidence .evidence-missing").count() == 2, "cam1 and cam2 have clips, nothing rendered"
+    page.click("#evidence-render")
+    page.wait_for_selector("#evidence #job-table tr.job")
+    # The worker renders both cameras; the page swaps the job row for the players when it is done.
+    page.wait_for_function(f"{VIDEOS}.length === 2 && {VIDEOS}.every(v => v.readyState >= 2)", timeout=90_000)
+    assert page.evaluate(f"{VIDEOS}.map(v => [v.videoWidth, v.videoHeight])") == [[768, 576], [768, 576]]
+    assert page.evaluate(f"{VIDEOS}.map(v => Math.round(v.duration))") == [6, 6]
+    # Both open at the moment of the minimum TTC (3 s into the ±3 s window).
+    page.wait_for_function(f"{VIDEOS}.every(v => Math.abs(v.currentTime - 3) < 0.06)")
+    page.click("#evidence-play")
+    page.wait_for_function(f"{VIDEOS}[0].currentTime > 4.0", timeout=10_000)
+    times = page.evaluate(f"{VIDEOS}.map(v => v.currentTime)")
+    assert abs(times[0] - times[1]) < 0.25, f"the cameras drifted apart: {times}"
+    page.click("#evidence-play")  # pause
+    page.evaluate("(() => { const s = document.getElementById('evidence-seek'); s.value = '1.2'; "
+                  "s.dispatchEvent(new Event('input')); })()")
+    page.wait_for_function(f"{VIDEOS}.every(v => Math.abs(v.currentTime - 1.2) < 0.01)")
+    assert page.locator("#evidence-time").inner_text() == "−1.8 s from min TTC"
+    page.click("#evidence-forward")
+    page.wait_for_function(f"{VIDEOS}.every(v => Math.abs(v.currentTime - 1.3) < 0.01)")
+    # A reload shows the stored evidence straight away, with no button to render it again.
+    page.reload()
+    page.wait_for_function(f"{VIDEOS}.length === 2 && {VIDEOS}.every(v => v.readyState >= 2)")
+    assert page.locator("#evidence-render").count() == 0
+    assert errors == []
