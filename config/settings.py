@@ -159,6 +159,9 @@ JOB_HEARTBEAT_SECONDS = env_float("JOB_HEARTBEAT_SECONDS", 10.0, minimum=0.1)
 JOB_STALL_SECONDS = env_float("JOB_STALL_SECONDS", 60.0, minimum=1.0)
 JOB_MAX_ATTEMPTS = env_int("JOB_MAX_ATTEMPTS", 3, minimum=1)
 JOB_RECOVERY_INTERVAL_SECONDS = env_float("JOB_RECOVERY_INTERVAL_SECONDS", 30.0, minimum=0.5)
+# Detection of a clip longer than this many frames is split into chunks of it, each its own job, so
+# the chunks of one long clip run in parallel on every worker there is (5 min at 15 fps).
+DETECTION_CHUNK_FRAMES = env_int("DETECTION_CHUNK_FRAMES", 4500, minimum=10)
 # The analysis's last stage renders the video evidence of this many conflicts (serious first, then
 # by min TTC); reviewers ask for any other conflict's evidence from its page.
 EVIDENCE_AUTO_CONFLICTS = env_int("EVIDENCE_AUTO_CONFLICTS", 50, minimum=0)

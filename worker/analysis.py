@@ -1,7 +1,7 @@
 """One action from clips to conflicts: the analysis job and the stages it runs.
 
-Detection runs for every clip in parallel (a Celery ``group``), then fusion and tracking, then
-the safety measures, then the video evidence of the most severe conflicts. The fan-in is kept
+Detection runs for every clip (every chunk of a long clip) in parallel (a Celery ``group``), then
+fusion and tracking, then the safety measures, then the video evidence of the most severe conflicts. The fan-in is kept
 in the Job rows rather than a Celery chord (which needs a result backend, and loses its count
 when a worker is killed): when a stage's job ends, ``analysis_advance`` looks at its siblings
 and queues the next stage. A failed stage stops the analysis with its message; retrying that
@@ -13,6 +13,7 @@ analysis again after a calibration change re-runs tracking and conflicts but not
 from __future__ import annotations
 
 from celery import group
+from django.conf import settings
 from django.contrib.auth.models import User
 from django.core.exceptions import ValidationError
 from django.db import transaction
@@ -20,6 +21,7 @@ from django.utils import timezone
 
 from config.celery import app as celery_app
 from video_ingest.models import Clip, Study
+from worker.chunks import chunk_ranges
 from worker.models import Job
 from worker.services import TASK_FOR_KIND, job_create, job_enqueue, job_task_id_assign
 
@@ -42,11 +44,18 @@ def analysis_start(*, study: Study, user: User | None) -> Job:
         raise ValidationError("Upload the study's clips first.")
     parent = job_create(kind=Job.Kind.ANALYZE_STUDY, site=study.site, study=study, subject=str(study), created_by=user)
     Job.objects.filter(pk=parent.pk).update(state=Job.State.RUNNING, started_at=timezone.now(), stage="Detection")
-    children = [
-        job_create(kind=Job.Kind.DETECT_CLIP, site=study.site, study=study, clip=clip, created_by=user,
-                   subject=f"{clip.camera.name}: {clip.original_name}")
-        for clip in clips
-    ]
+    children = []
+    for clip in clips:
+        chunks = chunk_ranges(int(clip.frame_count or 0), study.detection_stride, settings.DETECTION_CHUNK_FRAMES)
+        subject = f"{clip.camera.name}: {clip.original_name}"
+        if len(chunks) <= 1:  # one job for the whole clip
+            children.append(job_create(kind=Job.Kind.DETECT_CLIP, site=study.site, study=study, clip=clip,
+                                       created_by=user, subject=subject))
+            continue
+        for start, end in chunks:
+            children.append(job_create(kind=Job.Kind.DETECT_CLIP, site=study.site, study=study, clip=clip,
+                                       created_by=user, subject=f"{subject}, frames {start}–{end - 1}"))
+            Job.objects.filter(pk=children[-1].pk).update(frame_start=start, frame_end=end)
     Job.objects.filter(pk__in=[c.pk for c in children]).update(parent=parent)
     signatures = []
     for child in children:

@@ -51,6 +51,9 @@ class Job(models.Model):
     # A video-evidence job for one conflict names it (its stable conflict_id, not the row, which
     # a re-analysis replaces); empty for the analysis's evidence stage (the study's first conflicts).
     conflict_key = models.CharField(max_length=100, blank=True)
+    # A detection job of one chunk of a long clip: frames [frame_start, frame_end); null = the whole clip.
+    frame_start = models.PositiveIntegerField(null=True, blank=True)
+    frame_end = models.PositiveIntegerField(null=True, blank=True)
     celery_task_id = models.CharField(max_length=64, blank=True)
     # The Celery queue the job's task goes to (and goes back to when it is recovered).
     queue = models.CharField(max_length=64, default="celery")
@@ -93,3 +96,30 @@ class DetectionsFile(models.Model):
 
     def __str__(self) -> str:
         return f"detections of clip {self.clip_id}: {self.frame_count} frames, {self.object_count} objects"
+
+
+class DetectionsChunk(models.Model):
+    """The detections of frames ``[frame_start, frame_end)`` of a long clip, from one chunk's job.
+
+    When every chunk of a clip with the same ``fingerprint`` is in, they are joined in frame
+    order into the clip's :class:`DetectionsFile` and deleted.
+    """
+
+    clip = models.ForeignKey("video_ingest.Clip", on_delete=models.CASCADE, related_name="detection_chunks")
+    frame_start = models.PositiveIntegerField()
+    frame_end = models.PositiveIntegerField()
+    file = models.FileField(max_length=500)
+    fingerprint = models.CharField(max_length=64)
+    frame_count = models.PositiveIntegerField()
+    object_count = models.PositiveIntegerField()
+    seconds = models.FloatField(help_text="wall-clock time the models took")
+    created_at = models.DateTimeField(auto_now=True)
+
+    class Meta:
+        ordering = ["clip", "frame_start"]
+        constraints = [
+            models.UniqueConstraint(fields=["clip", "frame_start", "frame_end"], name="detections_chunk_unique")
+        ]
+
+    def __str__(self) -> str:
+        return f"detections of clip {self.clip_id}, frames {self.frame_start}–{self.frame_end - 1}"

@@ -41,7 +41,7 @@ def tracking_fingerprint(
     detections: list[DetectionsFile], cameras: list[dict[str, Any]], config: PipelineConfig
 ) -> str:
     """SHA-256 of what the trajectories depend on: the detections, the calibration, the settings."""
-    keys = ("name", "model", "image_size", "K", "dist", "H", "roi", "rois")
+    keys = ("name", "model", "image_size", "K", "dist", "H", "roi", "rois", "regions", "ground_model")
     calibration = [{k: camera.get(k) for k in keys} for camera in cameras]
     payload = {
         "detections": sorted(d.fingerprint for d in detections), "cameras": calibration, "config": repr(config),

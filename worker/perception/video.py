@@ -16,6 +16,8 @@ from .timing import StageTimer
 #: Frames of the declared length that may be missing at the end before a clip counts as truncated
 #: (recorders often declare one or two frames more than they wrote; same slack as the probe).
 END_SLACK_FRAMES = 3
+#: A first wanted frame this far in is reached by seeking rather than by grabbing every frame before it.
+SEEK_AFTER_FRAMES = 250
 
 
 class FrameSource:
@@ -77,7 +79,7 @@ class FrameSource:
         timer = timer or StageTimer()
         wanted = iter(self.indices)
         target = next(wanted, None)
-        index = 0
+        index = self._seek(target) if target is not None and target >= SEEK_AFTER_FRAMES else 0
         while target is not None:
             with timer("decode"):
                 if index < target:
@@ -97,6 +99,18 @@ class FrameSource:
                 yield index, np.asarray(frame, dtype=np.uint8)
                 target = next(wanted, None)
             index += 1
+
+    def _seek(self, target: int) -> int:
+        """Jump to frame ``target`` (a chunk of a long clip starts far in); returns the frame now next.
+
+        FFmpeg seeks to the key frame before ``target`` and decodes forward, so the frame is exact;
+        should a backend land elsewhere, the reader starts over from frame 0 and grabs its way there.
+        """
+        landed = self.capture.set(cv2.CAP_PROP_POS_FRAMES, target) and self.capture.get(cv2.CAP_PROP_POS_FRAMES)
+        if landed is not False and int(landed) == target:
+            return target
+        self.capture.set(cv2.CAP_PROP_POS_FRAMES, 0)
+        return 0
 
     def _stopped(self, index: int) -> None:
         expected = self.declared
