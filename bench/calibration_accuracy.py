@@ -1,8 +1,10 @@
 """Calibration accuracy figures for docs/calibration.md (all synthetic except the chessboard).
 
-1. Plan-position error of homographies fitted from clicked pairs with pixel noise, for a
-   pinhole and a fisheye camera on an 8 m pole (per-cell RMS over noise draws), and the error
-   map PNGs docs/img/calibration-error-map-{pinhole,fisheye}.png.
+1. Plan-position error of the homography and of the camera pose (solvePnP + LM with the known
+   intrinsics) fitted from the same clicked pairs with pixel noise, for a pinhole and a fisheye
+   camera on an 8 m pole (per-cell RMS over noise draws), which of the two the automatic choice
+   took, and the error map PNGs docs/img/calibration-error-map-{pinhole,fisheye}.png (homography)
+   and docs/img/calibration-error-map-pose-{pinhole,fisheye}.png (pose).
 2. Plumb-line recovery: how close the distortion fitted from traced straight lines comes to
    the true one, over random sets of traces.
 3. The chessboard photos of Debian's opencv-doc against the published left_intrinsics.yml.
@@ -21,7 +23,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 from calibration.geometry import CameraModel, calibrate_from_images, distort_points, load_intrinsics, undistort_points
-from calibration.geometry.accuracy import monte_carlo_error_map, render_error_map_png, view_of_area
+from calibration.geometry.accuracy import ErrorMap, compare_ground_models, render_error_map_png, view_of_area
 from calibration.geometry.plumb_line import fit_plumb_line
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -54,10 +56,18 @@ def layouts(size: float) -> dict[str, np.ndarray]:
     return {"perimeter (12)": perimeter, "4x4 grid (16)": grid, "4x4 grid + 4 far (20)": np.vstack([grid, far])}
 
 
+def _stats(m: ErrorMap) -> str:
+    within = float(np.mean(m.valid <= 0.1)) * 100 if m.valid.size else float("nan")
+    return f"{m.max_m:.3f} | {m.p95_m:.3f} | {m.rms_m:.3f} | {within:.0f} %"
+
+
 def homography_table(trials: int, png: bool) -> None:
-    print("## Plan-position error (per-cell RMS over noise draws), metres\n")
-    print("| camera | area | pairs | noise σ (px/axis) | max | p95 | RMS |")
-    print("| --- | --- | --- | ---: | ---: | ---: | ---: |")
+    print("## Plan-position error, homography vs camera pose (per-cell RMS over noise draws), metres\n")
+    print("Same clicks for both models; *≤ 0.1 m*: share of the calibrated area within 0.1 m; *pose chosen*: "
+          "trials in which the automatic choice (F-test) took the pose.\n")
+    print("| camera | area | pairs | σ (px) | H max | H p95 | H RMS | H ≤ 0.1 m | pose max | pose p95 | pose RMS "
+          "| pose ≤ 0.1 m | chosen max | pose chosen |")
+    print("| --- | --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |")
     written = []
     for name, cam in cameras().items():
         for size in (20.0, 30.0):
@@ -65,18 +75,21 @@ def homography_table(trials: int, png: bool) -> None:
             view = view_of_area(cam, POLE_M, area)
             for label, pairs in layouts(size).items():
                 for noise in (1.0, 0.5):
-                    m = monte_carlo_error_map(view, pairs, noise, trials, seed=0, spacing_m=0.25)
-                    if not hasattr(m, "max_m"):
-                        print(f"| {name} | {size:.0f}×{size:.0f} m | {label} | {noise} | {m} | | |")
+                    r = compare_ground_models(view, pairs, noise, trials, seed=0, spacing_m=0.25)
+                    if not hasattr(r, "maps"):
+                        print(f"| {name} | {size:.0f}×{size:.0f} m | {label} | {noise} | {r} |")
                         continue
-                    print(f"| {name} | {size:.0f}×{size:.0f} m | {label} | {noise} | {m.max_m:.3f} | "
-                          f"{m.p95_m:.3f} | {m.rms_m:.3f} |")
+                    h, pose, chosen = r.maps["homography"], r.maps["pose"], r.maps["chosen"]
+                    print(f"| {name} | {size:.0f}×{size:.0f} m | {label} | {noise} | {_stats(h)} | {_stats(pose)} | "
+                          f"{chosen.max_m:.3f} | {r.pose_chosen}/{r.n_trials} |")
                     if png and size == 30.0 and label.startswith("4x4 grid +") and noise == 1.0:
-                        out = ROOT / "docs" / "img" / f"calibration-error-map-{name}.png"
-                        title = (f"{name} {W}x{H} on an 8 m pole at (-4, -4) m, 30 x 30 m area, 20 pairs (dots)\n"
-                                 f"1 px noise per axis: per-cell RMS of {trials} draws; white: 0.1 m contour")
-                        data = render_error_map_png(m, out, vmax_m=0.2, threshold_m=0.1, title=title)
-                        written.append(f"wrote {out.relative_to(ROOT)} ({len(data) // 1024} KB)")
+                        for model, m, suffix in (("homography", h, ""), ("camera pose", pose, "pose-")):
+                            out = ROOT / "docs" / "img" / f"calibration-error-map-{suffix}{name}.png"
+                            title = (f"{name} {W}x{H} on an 8 m pole at (-4, -4) m, 30 x 30 m area, 20 pairs (dots)\n"
+                                     f"{model}; 1 px noise per axis: per-cell RMS of {trials} draws; "
+                                     "white: 0.1 m contour")
+                            data = render_error_map_png(m, out, vmax_m=0.2, threshold_m=0.1, title=title)
+                            written.append(f"wrote {out.relative_to(ROOT)} ({len(data) // 1024} KB)")
     print("\n" + "\n".join(written) + "\n")
 
 

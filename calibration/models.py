@@ -43,6 +43,10 @@ class Camera(models.Model):
         PINHOLE = "pinhole", "Standard (pinhole with distortion)"
         FISHEYE = "fisheye", "Fisheye"
 
+    class GroundModel(models.TextChoices):
+        HOMOGRAPHY = "homography", "Homography"
+        POSE = "pose", "Camera pose"
+
     site = models.ForeignKey(Site, on_delete=models.CASCADE, related_name="cameras")
     name = models.CharField(max_length=100)
     description = models.CharField(max_length=300, blank=True)
@@ -61,6 +65,12 @@ class Camera(models.Model):
     point_pairs = models.JSONField(default=list, blank=True)
     H = models.JSONField(null=True, blank=True)
     homography_rms_m = models.FloatField(null=True, blank=True)
+    # Which model gave H: the 8-DOF homography, or the 6-DOF camera pose fitted from the same pairs
+    # with the known intrinsics (then H is the pose's ground homography); see docs/calibration.md.
+    ground_model = models.CharField(max_length=12, choices=GroundModel.choices, default=GroundModel.HOMOGRAPHY)
+    # Homography regions: [{"name", "polygon": [[u, v], ...] raw px, "H": 3×3 or null, "rms_m"}]. A
+    # pair belongs to every region containing its image point; each region's H is fitted on those.
+    regions = models.JSONField(default=list, blank=True)
     # Regions of interest: polygons in raw image pixels; perception keeps what falls inside.
     rois = models.JSONField(default=list, blank=True)
 

@@ -20,6 +20,7 @@ from calibration.plan_image import check_plan_image
 from calibration.site_file import (
     CameraSpec,
     PointPair,
+    RegionSpec,
     SiteFileProblems,
     SiteSpec,
     ZoneSpec,
@@ -173,6 +174,8 @@ def site_export(*, site: Site) -> dict[str, Any]:
             point_pairs=[PointPair(tuple(p["image"]), tuple(p["plan"])) for p in camera.point_pairs],
             H=camera.H,
             rois=[[tuple(point) for point in roi] for roi in camera.rois],
+            ground_model=camera.ground_model,
+            regions=[RegionSpec(r["name"], [tuple(p) for p in r["polygon"]], r.get("H")) for r in camera.regions],
         )
         for camera in site.cameras.all()
     ]
@@ -216,6 +219,10 @@ def site_import(
         camera.point_pairs = [{"image": list(p.image), "plan": list(p.plan)} for p in camera_spec.point_pairs]
         camera.H = camera_spec.H
         camera.rois = [[list(point) for point in roi] for roi in camera_spec.rois]
+        camera.ground_model = camera_spec.ground_model
+        camera.regions = [
+            {"name": r.name, "polygon": [list(p) for p in r.polygon], "H": r.H} for r in camera_spec.regions
+        ]
         camera.save()
     for zone in spec.zones:
         zone_save(site=site, name=zone.name, kind=zone.kind, polygon=[list(p) for p in zone.polygon])

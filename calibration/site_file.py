@@ -3,7 +3,13 @@
 Parsing checks everything a later stage relies on and collects every problem with its place in
 the file (``cameras[1].K``), so a user fixes the file in one go. ``H`` may be omitted when at
 least four ``point_pairs`` are given: it is then fitted (the fit's failure is reported as a
-problem of that camera).
+problem of that camera); with intrinsics, the camera pose is fitted too and used when it is as good
+(``"ground_model": "pose"``, see docs/calibration.md).
+
+Optional keys beyond design.md (a file without them is read, and written, exactly as before):
+``"ground_model": "pose"`` when ``H`` is the fitted camera pose's ground homography, and
+``"regions": [{"name", "polygon": [[u, v], ...], "H"}]``, homography regions in raw pixels whose
+``H`` may be omitted (fitted on the pairs inside the polygon, or left null with fewer than 4).
 """
 
 from __future__ import annotations
@@ -14,16 +20,26 @@ from typing import Any
 import numpy as np
 
 from calibration.geometry.camera import CameraModel, Failure
-from calibration.geometry.homography import fit_homography
+from calibration.geometry.homography import HomographyFit, fit_homography
+from calibration.geometry.pose import fit_ground_model
+from calibration.geometry.regions import check_region, region_members
 
 ZONE_KINDS = ("crosswalk", "sidewalk", "roadway", "approach")
 CAMERA_MODELS = ("pinhole", "fisheye")
+GROUND_MODELS = ("homography", "pose")
 
 
 @dataclass(frozen=True)
 class PointPair:
     image: tuple[float, float]  # raw image pixels
     plan: tuple[float, float]  # plan metres
+
+
+@dataclass(frozen=True)
+class RegionSpec:
+    name: str
+    polygon: list[tuple[float, float]]  # raw image pixels
+    H: list[list[float]] | None  # undistorted px → plan metres; None while under 4 pairs are inside
 
 
 @dataclass(frozen=True)
@@ -36,6 +52,8 @@ class CameraSpec:
     point_pairs: list[PointPair]
     H: list[list[float]] | None  # undistorted px → plan metres
     rois: list[list[tuple[float, float]]] = field(default_factory=list)
+    ground_model: str = "homography"  # which model gave H: "homography" or "pose"
+    regions: list[RegionSpec] = field(default_factory=list)
 
 
 @dataclass(frozen=True)
@@ -145,19 +163,74 @@ def _parse_camera(index: int, data: Any, problems: list[str]) -> CameraSpec | No
             problems.append(f"{where}.roi[{j}]: a region of interest is a polygon of at least 3 [u, v] points")
         else:
             rois.append(polygon)
+    ground_model = data.get("ground_model", "homography")
+    if ground_model not in GROUND_MODELS:
+        problems.append(f"{where}.ground_model: {ground_model!r} is not one of {', '.join(GROUND_MODELS)}")
+    elif ground_model == "pose" and K is None:
+        problems.append(f"{where}.ground_model: \"pose\" needs the intrinsics K")
     if len(problems) > start:
         return None
+    created = CameraModel.create(model, K, dist, image_size) if K is not None and image_size else None
+    camera = created if isinstance(created, CameraModel) else None
     if H is None and len(pairs) >= 4:
-        camera = CameraModel.create(model, K, dist, image_size) if K is not None and image_size else None
-        fit = fit_homography(
-            [p.image for p in pairs], [p.plan for p in pairs],
-            camera if isinstance(camera, CameraModel) else None,
-        )
-        if isinstance(fit, Failure):
-            problems.append(f"{where}.point_pairs: {fit.message}")
+        fit = fit_ground_model([p.image for p in pairs], [p.plan for p in pairs], camera)
+        if fit.H is None:
+            problems.append(f"{where}.point_pairs: {fit.reason}")
             return None
-        H = [[float(v) for v in row] for row in fit.H]
-    return CameraSpec(data["name"].strip(), model, image_size, K, dist, pairs, H, rois)
+        H, ground_model = _rows(fit.H), fit.model
+    regions = _parse_regions(where, data.get("regions"), image_size, pairs, camera, problems)
+    if regions is None:
+        return None
+    return CameraSpec(data["name"].strip(), model, image_size, K, dist, pairs, H, rois, ground_model, regions)
+
+
+def _rows(matrix: Any) -> list[list[float]]:
+    return [[float(v) for v in row] for row in np.asarray(matrix, dtype=np.float64)]
+
+
+def _parse_regions(
+    where: str, value: Any, image_size: tuple[int, int] | None, pairs: list[PointPair],
+    camera: CameraModel | None, problems: list[str],
+) -> list[RegionSpec] | None:
+    """The camera's homography regions; None (with problems added) when one is unusable."""
+    if value is None:
+        return []
+    if not isinstance(value, list):
+        problems.append(f"{where}.regions: a list of {{\"name\", \"polygon\", \"H\"}} objects")
+        return None
+    start, regions, names = len(problems), [], set()
+    for j, entry in enumerate(value):
+        name = entry.get("name") if isinstance(entry, dict) else None
+        polygon = _points(entry.get("polygon")) if isinstance(entry, dict) else None
+        label = f"{where}.regions[{j}]"
+        if not isinstance(name, str) or polygon is None:
+            problems.append(f"{label}: needs a \"name\" and a \"polygon\" of [u, v] points")
+            continue
+        name = name.strip()
+        failure = check_region(name, polygon, image_size)
+        if failure is not None:
+            problems.append(f"{label}: {failure.message}")
+            continue
+        if name in names:
+            problems.append(f"{label}: the region name {name!r} is used twice")
+            continue
+        names.add(name)
+        H = None
+        if entry.get("H") is not None:
+            H = _matrix(entry["H"], (3, 3))
+            if H is None or abs(np.linalg.det(np.asarray(H))) < 1e-12:
+                problems.append(f"{label}.H: must be an invertible 3×3 matrix of finite numbers")
+                continue
+        else:
+            members = region_members(polygon, [p.image for p in pairs]) if pairs else ()
+            if len(members) >= 4:
+                fit = fit_homography([pairs[i].image for i in members], [pairs[i].plan for i in members], camera)
+                if not isinstance(fit, HomographyFit):
+                    problems.append(f"{label} ({name}): {fit.message}")
+                    continue
+                H = _rows(fit.H)
+        regions.append(RegionSpec(name, polygon, H))
+    return None if len(problems) > start else regions
 
 
 def _roi_list(data: dict[str, Any]) -> list[Any]:
@@ -224,6 +297,12 @@ def site_file_dict(spec: SiteSpec) -> dict[str, Any]:
             entry["roi"] = [list(p) for p in camera.rois[0]]
         elif camera.rois:
             entry["rois"] = [[list(p) for p in roi] for roi in camera.rois]
+        if camera.ground_model != "homography":
+            entry["ground_model"] = camera.ground_model
+        if camera.regions:
+            entry["regions"] = [
+                {"name": r.name, "polygon": [list(p) for p in r.polygon], "H": r.H} for r in camera.regions
+            ]
         cameras.append(entry)
     return {
         "name": spec.name,

@@ -1,12 +1,12 @@
-"""Calibrating one camera: intrinsics, point pairs and their homography, regions of interest,
-and the images the workbench shows (a frame, the frame corrected, the frame warped onto the plan).
+"""Calibrating one camera: intrinsics, regions of interest, and the images the workbench shows (a
+frame, the frame corrected, the frame warped onto the plan). Point pairs, their fits and the
+homography regions are in :mod:`calibration.pairs_services` (re-exported here).
 """
 
 from __future__ import annotations
 
 import itertools
 import tempfile
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -16,7 +16,7 @@ from django.core.exceptions import ValidationError
 from django.core.files.uploadedfile import UploadedFile
 
 from calibration.geometry.camera import CameraModel, Failure
-from calibration.geometry.homography import HomographyFit, fit_homography, plan_to_image
+from calibration.geometry.homography import plan_to_image
 from calibration.geometry.intrinsics import (
     CalibrationReport,
     calibrate_from_images,
@@ -26,100 +26,16 @@ from calibration.geometry.intrinsics import (
 from calibration.geometry.plan import apply_plan_transform
 from calibration.geometry.plumb_line import PlumbLineFit, fit_plumb_line
 from calibration.models import Camera
+from calibration.pairs_services import PairsOutcome as PairsOutcome  # re-exported for views and tests
+from calibration.pairs_services import camera_pairs_state as camera_pairs_state
+from calibration.pairs_services import camera_pairs_update
+from calibration.pairs_services import camera_regions_set as camera_regions_set
 from calibration.services import camera_image_size, camera_model_of
 from video_ingest.models import Clip
 from video_ingest.storage import local_path
 
 #: Zone outlines are cut into pieces this long before projection, so lens distortion bends them.
 ZONE_EDGE_STEP_M = 0.5
-
-
-@dataclass(frozen=True)
-class PairsOutcome:
-    """The saved pairs and what the fit says about each (errors in plan metres)."""
-
-    pairs: list[dict[str, list[float]]]
-    errors_m: list[float | None]
-    inliers: list[bool]
-    rms_m: float | None
-    message: str  # why there is no homography, or "" when there is one
-    warnings: list[str] = field(default_factory=list)
-
-    def as_dict(self) -> dict[str, Any]:
-        return {
-            "pairs": self.pairs, "errors_m": self.errors_m, "inliers": self.inliers,
-            "rms_m": self.rms_m, "message": self.message, "warnings": self.warnings,
-            "fitted": self.rms_m is not None,
-        }
-
-
-def _clean_pairs(camera: Camera, pairs: Any) -> list[dict[str, list[float]]]:
-    size = camera_image_size(camera)
-    cleaned = []
-    for index, pair in enumerate(pairs if isinstance(pairs, list) else []):
-        try:
-            u, v = (float(x) for x in pair["image"])
-            x, y = (float(c) for c in pair["plan"])
-        except (KeyError, TypeError, ValueError) as exc:
-            raise ValidationError(f"Pair {index + 1} needs an image point and a plan point.") from exc
-        if not all(np.isfinite([u, v, x, y])):
-            raise ValidationError(f"Pair {index + 1} has a coordinate that is not a number.")
-        if size is not None and not (0 <= u <= size[0] and 0 <= v <= size[1]):
-            raise ValidationError(
-                f"Pair {index + 1}: the image point ({u:.0f}, {v:.0f}) is outside the camera's "
-                f"{size[0]}×{size[1]} frame; click inside the frame."
-            )
-        cleaned.append({"image": [u, v], "plan": [x, y]})
-    return cleaned
-
-
-def _fit(camera: Camera, pairs: list[dict[str, list[float]]]) -> HomographyFit | Failure:
-    if len(pairs) < 4:
-        return Failure(
-            "too_few_points",
-            f"{len(pairs)} pair(s) so far: add {4 - len(pairs)} more (4 at least, 8 or more spread over "
-            "the area you analyse is better).",
-        )
-    return fit_homography(
-        [p["image"] for p in pairs], [p["plan"] for p in pairs], camera_model_of(camera)
-    )
-
-
-def camera_pairs_update(*, camera: Camera, pairs: Any) -> PairsOutcome:
-    """Save the camera's point pairs and refit its homography (cleared while the fit fails).
-
-    Pairs that are not usable at all (outside the frame, not numbers) are refused and nothing
-    is saved.
-    """
-    cleaned = _clean_pairs(camera, pairs)
-    fit = _fit(camera, cleaned)
-    camera.point_pairs = cleaned
-    if isinstance(fit, Failure):
-        camera.H, camera.homography_rms_m = None, None
-        camera.save(update_fields=["point_pairs", "H", "homography_rms_m"])
-        return PairsOutcome(cleaned, [None] * len(cleaned), [True] * len(cleaned), None, fit.message)
-    camera.H, camera.homography_rms_m = fit.H.tolist(), fit.rms_m
-    camera.save(update_fields=["point_pairs", "H", "homography_rms_m"])
-    return PairsOutcome(
-        cleaned,
-        [float(e) if np.isfinite(e) else None for e in fit.residuals_m],
-        [bool(i) for i in fit.inlier_mask],
-        fit.rms_m,
-        "",
-        list(fit.warnings),
-    )
-
-
-def camera_pairs_state(*, camera: Camera) -> PairsOutcome:
-    """The fit of the saved pairs, without changing anything."""
-    fit = _fit(camera, camera.point_pairs)
-    if isinstance(fit, Failure):
-        return PairsOutcome(camera.point_pairs, [None] * len(camera.point_pairs), [True] * len(camera.point_pairs),
-                            None, fit.message)
-    return PairsOutcome(
-        camera.point_pairs, [float(e) if np.isfinite(e) else None for e in fit.residuals_m],
-        [bool(i) for i in fit.inlier_mask], fit.rms_m, "", list(fit.warnings),
-    )
 
 
 def camera_intrinsics_set(*, camera: Camera, model: CameraModel | Failure, source: str, rms_px: float | None) -> Camera:
@@ -138,7 +54,7 @@ def camera_intrinsics_set(*, camera: Camera, model: CameraModel | Failure, sourc
     camera.dist = [float(v) for v in model.dist]
     camera.intrinsics_source, camera.intrinsics_rms_px = source, rms_px
     camera.save()
-    if camera.point_pairs:
+    if camera.point_pairs or camera.regions:
         camera_pairs_update(camera=camera, pairs=camera.point_pairs)
     return camera
 
@@ -146,7 +62,7 @@ def camera_intrinsics_set(*, camera: Camera, model: CameraModel | Failure, sourc
 def camera_intrinsics_clear(*, camera: Camera) -> Camera:
     camera.K, camera.dist, camera.intrinsics_source, camera.intrinsics_rms_px = None, [], "", None
     camera.save()
-    if camera.point_pairs:
+    if camera.point_pairs or camera.regions:
         camera_pairs_update(camera=camera, pairs=camera.point_pairs)
     return camera
 

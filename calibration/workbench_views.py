@@ -103,11 +103,17 @@ def camera_overlay_image(request: HttpRequest, camera_id: int) -> HttpResponseBa
 
 @require_http_methods(["GET", "POST"])
 def camera_pairs_api(request: HttpRequest, camera_id: int) -> JsonResponse:
+    """GET: the fits. POST ``{"pairs": [...], "regions": [{name, polygon}]}`` (either may be left
+    out to keep the saved ones): save and refit; 400 with ``{"error"}`` and nothing saved when unusable."""
     camera = camera_get(user=request.user, camera_id=camera_id)
     if request.method == "GET":
         return JsonResponse(cams.camera_pairs_state(camera=camera).as_dict())
     try:
-        outcome = cams.camera_pairs_update(camera=camera, pairs=_json_body(request).get("pairs"))
+        body = _json_body(request)
+        if not isinstance(body, dict):
+            raise ValidationError("Send a JSON object {\"pairs\": [...], \"regions\": [...]}.")
+        pairs = body.get("pairs", camera.point_pairs)
+        outcome = cams.camera_pairs_update(camera=camera, pairs=pairs, regions=body.get("regions"))
     except ValidationError as exc:
         return _problem(exc)
     return JsonResponse(outcome.as_dict())

@@ -22,6 +22,7 @@ import numpy.typing as npt
 
 from .camera import BoolArray, CameraModel, Failure, FloatArray, as_points, denormalize_points, distort_points
 from .homography import HomographyFit, fit_homography, image_to_plan, points_in_polygon
+from .pose import fit_ground_model
 
 #: Ground points closer to the camera's image plane than this (metres, along z) are "behind".
 _MIN_DEPTH_M = 1e-6
@@ -270,6 +271,70 @@ def monte_carlo_error_map(
         return Failure("no_trials", "n_trials must be at least 1.")
     rms = np.sqrt(np.mean(np.stack(maps) ** 2, axis=0))
     return ErrorMap(x_m=first.x_m, y_m=first.y_m, error_m=rms, hull_m=first.hull_m, pairs_plan_m=first.pairs_plan_m)
+
+
+@dataclass(frozen=True, eq=False)
+class ModelComparison:
+    """Per-cell RMS error maps of the homography, the camera pose and the automatic choice.
+
+    Attributes:
+        maps: ``{"homography": ErrorMap, "pose": ErrorMap, "chosen": ErrorMap}``; ``error_m``
+            (ny, nx) is the per-cell RMS over the trials, metres (``chosen``: of whichever model
+            :func:`~.pose.choose_ground_model` picked in each trial).
+        pose_chosen: in how many trials the pose was chosen.
+        n_trials: number of noise draws.
+    """
+
+    maps: dict[str, ErrorMap]
+    pose_chosen: int
+    n_trials: int
+
+
+def compare_ground_models(
+    view: GroundView,
+    pairs_plan_m: npt.ArrayLike,
+    noise_px: float = 1.0,
+    n_trials: int = 20,
+    seed: int = 0,
+    spacing_m: float = 0.25,
+) -> ModelComparison | Failure:
+    """Homography vs camera pose from the same noisy clicks (:func:`~.pose.fit_ground_model`).
+
+    Each trial clicks ``pairs_plan_m`` (N, 2) with ``noise_px`` pixels of Gaussian noise per axis
+    (seed ``seed + trial``), fits both models with the known intrinsics, and maps the error of
+    each over the calibrated area; returns the per-cell RMS maps. A Failure when a pair is not
+    visible, a fit fails, or ``n_trials < 1``.
+    """
+    plan = as_points(pairs_plan_m, "pairs_plan_m")
+    px = project_ground(view, plan)
+    hidden = np.nonzero(~in_image(view.camera, px))[0]
+    if hidden.size:
+        return Failure("outside_image", f"Pairs {hidden.tolist()} are not visible in the image.")
+    if n_trials < 1:
+        return Failure("no_trials", "n_trials must be at least 1.")
+    stacks: dict[str, list[FloatArray]] = {"homography": [], "pose": [], "chosen": []}
+    first: ErrorMap | None = None
+    chosen = 0
+    for trial in range(n_trials):
+        noisy = px + np.random.default_rng(seed + trial).normal(0.0, noise_px, px.shape)
+        fit = fit_ground_model(noisy, plan, view.camera)
+        if isinstance(fit.homography, Failure):
+            return fit.homography
+        if isinstance(fit.pose, Failure) or fit.pose is None:
+            return fit.pose or Failure("no_pose", "No camera pose was fitted.")
+        chosen_h = fit.pose.H if fit.model == "pose" else fit.homography.H
+        for key, h in (("homography", fit.homography.H), ("pose", fit.pose.H), ("chosen", chosen_h)):
+            one = evaluate_error_map(view, view.camera, h, plan, spacing_m)
+            first = first or one
+            stacks[key].append(one.error_m)
+        chosen += fit.model == "pose"
+    assert first is not None
+    maps = {
+        key: ErrorMap(x_m=first.x_m, y_m=first.y_m, error_m=np.sqrt(np.mean(np.stack(m) ** 2, axis=0)),
+                      hull_m=first.hull_m, pairs_plan_m=first.pairs_plan_m)
+        for key, m in stacks.items()
+    }
+    return ModelComparison(maps=maps, pose_chosen=chosen, n_trials=n_trials)
 
 
 # --------------------------------------------------------------------------------------------

@@ -1,6 +1,8 @@
-// Calibration workbench: point pairs between the camera frame and the plan, regions of interest,
-// the plan's scale and zones, the camera-on-plan overlay and the zones drawn back on the frame.
-// Geometry is done by the server (calibration/camera_services.py); this only collects clicks.
+// Calibration workbench: point pairs between the camera frame and the plan, homography regions
+// (a pair belongs to each region its image point is in; each region gets its own fit), regions of
+// interest, the plan's scale and zones, the camera-on-plan overlay and the zones drawn back on the
+// frame. Geometry is done by the server (calibration/pairs_services.py, workbench_services.py);
+// this only collects clicks.
 "use strict";
 
 (function () {
@@ -14,6 +16,7 @@
     pending: null,          // {image: [u, v]} or {plan: [x, y]} waiting for its other half
     rois: data.camera.rois.map((r) => r.slice()),
     roiDraft: [],
+    regionDraft: [],        // vertices of the homography region being drawn
     lines: [],              // traced straight lines, each [[u, v], ...]
     lineDraft: [],
     zones: data.site.zones,
@@ -101,6 +104,12 @@
       for (const roi of state.rois) polyline(cameraSvg, roi, "roi", true);
       for (const line of [...state.lines, state.lineDraft]) if (line.length) polyline(cameraSvg, line, "trace", false);
       if (state.roiDraft.length) polyline(cameraSvg, state.roiDraft, "roi", false);
+      for (const region of state.fit.regions || []) {
+        polyline(cameraSvg, region.polygon, "hregion" + (region.fitted ? "" : " unfitted"), true);
+        const [x, y] = region.polygon[0];
+        el(cameraSvg, "text", { x: x + 4, y: y + 16, class: "region-label" }, region.name);
+      }
+      if (state.regionDraft.length) polyline(cameraSvg, state.regionDraft, "hregion", false);
       for (const zone of state.cameraZones) {
         let piece = [];
         for (const p of [...zone.points, null]) {
@@ -144,25 +153,80 @@
       tr.className = "pair";
       const errorText = error === null || error === undefined ? "—" : error.toFixed(3);
       const errorClass = error === null || error === undefined ? "" : error > 0.5 ? "err-bad" : "err-good";
+      const region = (state.fit.region_of || [])[i];
+      const regionError = (state.fit.region_errors_m || [])[i];
+      const regionText = regionError === null || regionError === undefined ? "—" : regionError.toFixed(3);
       tr.innerHTML = `<td>${i + 1}</td><td>${pair.image[0].toFixed(1)}, ${pair.image[1].toFixed(1)}</td>
         <td>${pair.plan[0].toFixed(2)}, ${pair.plan[1].toFixed(2)}</td>
         <td class="pair-error ${errorClass}">${errorText}</td>
+        <td class="pair-region"></td><td class="pair-region-error">${regionText}</td>
         <td><button type="button" class="link" data-delete="${i}">Delete</button></td>`;
+      tr.querySelector(".pair-region").textContent = region || "—";
       tbody.appendChild(tr);
     });
+    renderRegions();
     const summary = document.getElementById("fit-summary");
     if (state.fit.error) {
       summary.className = "error";
       summary.textContent = state.fit.error;
     } else if (state.fit.fitted) {
       summary.className = "";
-      summary.textContent = `Homography fitted from ${state.pairs.length} pairs: RMS error ${state.fit.rms_m.toFixed(3)} m.`
+      const pose = state.fit.pose;
+      const head = state.fit.model === "pose"
+        ? `Camera pose fitted from ${state.pairs.length} pairs: RMS error ${state.fit.rms_m.toFixed(3)} m `
+          + `(${pose.rms_px.toFixed(2)} px), camera ${pose.height_m.toFixed(1)} m above the ground; `
+          + `homography RMS ${state.fit.homography_rms_m.toFixed(3)} m.`
+        : `Homography fitted from ${state.pairs.length} pairs: RMS error ${state.fit.rms_m.toFixed(3)} m.`;
+      summary.textContent = head + (state.fit.model_reason ? ` ${state.fit.model_reason}.` : "")
         + (state.fit.warnings.length ? " " + state.fit.warnings.join(" ") : "");
     } else {
       summary.className = "muted";
       summary.textContent = state.fit.message;
     }
   }
+
+  function renderRegions() {
+    const tbody = document.querySelector("#region-table tbody");
+    if (!tbody) return;
+    tbody.replaceChildren();
+    (state.fit.regions || []).forEach((region, i) => {
+      const tr = document.createElement("tr");
+      tr.className = "region";
+      tr.innerHTML = `<td class="region-name"></td><td class="region-pairs">${region.members.length}</td>
+        <td class="region-rms"></td><td class="region-note muted"></td>
+        <td><button type="button" class="link" data-delete-region="${i}">Delete</button></td>`;
+      tr.querySelector(".region-name").textContent = region.name;
+      tr.querySelector(".region-rms").textContent = region.fitted ? region.rms_m.toFixed(3) : "—";
+      tr.querySelector(".region-note").textContent = region.fitted ? region.warnings.join(" ") : region.message;
+      tbody.appendChild(tr);
+    });
+  }
+
+  async function saveRegions(regions) {
+    const result = await apiJson("POST", `/api/cameras/${cameraId}/pairs`, { regions });
+    if (!result.ok) { showError(result.data.error); return false; }
+    state.fit = result.data;
+    state.regionDraft = [];
+    draw();
+    return true;
+  }
+  const savedRegions = () => (state.fit.regions || []).map((r) => ({ name: r.name, polygon: r.polygon }));
+
+  const regionTable = document.getElementById("region-table");
+  if (regionTable) regionTable.addEventListener("click", (event) => {
+    const index = event.target.dataset.deleteRegion;
+    if (index === undefined) return;
+    const regions = savedRegions();
+    regions.splice(Number(index), 1);
+    saveRegions(regions);
+  });
+  document.getElementById("region-finish").addEventListener("click", async () => {
+    const name = document.getElementById("region-name").value.trim();
+    if (state.regionDraft.length < 3) { showError("A homography region needs at least 3 points on the frame."); return; }
+    if (await saveRegions([...savedRegions(), { name, polygon: state.regionDraft }])) {
+      document.getElementById("region-name").value = "";
+    }
+  });
 
   document.getElementById("pair-table").addEventListener("click", (event) => {
     const index = event.target.dataset.delete;
@@ -208,6 +272,7 @@
       const p = toImage(cameraSvg, event);
       if (mode("camera-mode") === "roi") { state.roiDraft.push(p); draw(); return; }
       if (mode("camera-mode") === "lines") { state.lineDraft.push(p); draw(); return; }
+      if (mode("camera-mode") === "region") { state.regionDraft.push(p); draw(); return; }
       addHalf({ image: p });
     });
   }
@@ -229,6 +294,7 @@
       document.getElementById("roi-finish").hidden = !roi;
       document.getElementById("roi-clear").hidden = !roi;
       document.getElementById("line-tools").hidden = mode("camera-mode") !== "lines";
+      document.getElementById("region-tools").hidden = mode("camera-mode") !== "region";
     });
   }
   for (const radio of document.querySelectorAll("input[name=plan-mode]")) {

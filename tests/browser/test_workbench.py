@@ -128,3 +128,60 @@ def test_the_scale_is_set_by_two_clicks_and_a_distance(page, owner, calibration_
     page.locator("#scale-note:has-text('cm per pixel')").wait_for()
     site.refresh_from_db()
     assert site.plan_pixel_to_plan[0][0] == pytest.approx(0.05, rel=0.02)
+
+
+#: A homography region around the near half of the view: the first 5 PLAN_POINTS fall inside it,
+#: the far ones (y ≈ 70–115 px) outside.
+NEAR_REGION = [(40.0, 130.0), (730.0, 130.0), (730.0, 370.0), (40.0, 370.0)]
+
+
+def test_a_region_drawn_on_the_frame_gets_the_pairs_picked_inside_it_and_its_own_errors(
+    page, owner, calibration_site
+) -> None:
+    camera = calibration_site
+    _log_in(page, owner.username)
+    page.goto(f"/cameras/{camera.pk}/calibrate/")
+    page.wait_for_function("document.getElementById('camera-frame').naturalWidth > 0")
+    page.wait_for_function("document.getElementById('plan-image').naturalWidth > 0")
+
+    # Too few corners: a clear message, nothing saved.
+    page.check("input[name=camera-mode][value=region]")
+    page.fill("#region-name", "near")
+    _click(page, "#camera-frame", NEAR_REGION[0], WIDTH)
+    page.click("#region-finish")
+    page.locator("#fit-summary:has-text('needs at least 3 points')").wait_for()
+
+    for corner in NEAR_REGION[1:]:
+        _click(page, "#camera-frame", corner, WIDTH)
+    page.click("#region-finish")
+    page.wait_for_function("document.querySelectorAll('#region-table tr.region').length === 1")
+    assert page.locator("#region-table .region-name").inner_text() == "near"
+    assert "add 4 more" in page.locator("#region-table .region-note").inner_text()
+    assert page.locator("#camera-svg polygon.hregion").count() == 1
+
+    page.check("input[name=camera-mode][value=pairs]")
+    points = PLAN_POINTS[:6]  # 5 inside the region, the 6th outside it
+    image_pts, plan_pts = project(points), _plan_px(points)
+    for i, (image_pt, plan_pt) in enumerate(zip(image_pts, plan_pts, strict=True)):
+        _click(page, "#camera-frame", image_pt, WIDTH)
+        _click(page, "#plan-image", plan_pt, PLAN_SIZE[0])
+        page.wait_for_function(f"document.querySelectorAll('#pair-table tr.pair').length === {i + 1}")
+    page.wait_for_function("document.querySelector('#region-table .region-pairs').textContent === '5'")
+    rms = float(page.locator("#region-table .region-rms").inner_text())
+    assert rms < 0.3
+    regions = page.locator("#pair-table td.pair-region").all_inner_texts()
+    assert regions == ["near"] * 5 + ["—"]
+    region_errors = page.locator("#pair-table td.pair-region-error").all_inner_texts()
+    assert all(float(e) < 0.3 for e in region_errors[:5]) and region_errors[5] == "—"
+    camera.refresh_from_db()
+    assert camera.regions[0]["name"] == "near" and camera.regions[0]["H"] is not None
+
+    # The region survives a reload; deleting it leaves the pairs and the whole-image fit.
+    page.reload()
+    page.wait_for_function("document.querySelectorAll('#region-table tr.region').length === 1")
+    page.locator("#region-table button[data-delete-region='0']").click()
+    page.wait_for_function("document.querySelectorAll('#region-table tr.region').length === 0")
+    assert page.locator("#pair-table td.pair-region").all_inner_texts() == ["—"] * 6
+    assert "Homography fitted from 6 pairs" in page.locator("#fit-summary").inner_text()
+    camera.refresh_from_db()
+    assert camera.regions == [] and len(camera.point_pairs) == 6

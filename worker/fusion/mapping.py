@@ -3,8 +3,15 @@
 Projection, fusion and tracking never hard-wire a homography: they call a :class:`GroundMapping`,
 which turns raw image pixels into plan metres (x east, y north) and, when it knows it, tells where
 the camera is. :class:`HomographyMapping` (one ``H`` per camera) and :class:`RegionMapping` (one
-``H`` per image region) wrap :mod:`calibration.geometry`; tests can pass any object with the same
-two members, e.g. an affine map for a drone's plan-view detections.
+``H`` per image region, the camera's whole-image ``H`` outside them) wrap :mod:`calibration.geometry`;
+tests can pass any object with the same two members, e.g. an affine map for a drone's plan-view
+detections.
+
+A camera whose ``H`` came from a fitted camera pose (``"ground_model": "pose"``, or chosen by
+:func:`calibration.geometry.fit_ground_model` when ``H`` is fitted here) is a
+:class:`HomographyMapping` too: on the ground the pose *is* that homography, and its pose (from
+:func:`camera_pose`, exact for such an ``H``) maps points above the ground
+(:meth:`HomographyMapping.to_plan_at_height`).
 """
 
 from __future__ import annotations
@@ -22,11 +29,15 @@ from calibration.geometry import (
     HomographyFit,
     RegionHomography,
     apply_homography,
+    assign_regions,
     distort_points,
+    fit_ground_model,
     fit_homography,
     image_to_plan,
-    image_to_plan_by_region,
+    image_to_plan_with_regions,
     points_in_polygon,
+    pose_image_to_plan,
+    region_members,
     undistort_points,
 )
 
@@ -97,34 +108,12 @@ class HomographyMapping:
         return image_to_plan(self.camera, self.H, raw_px)
 
     def jacobian(self, raw_px: FloatArray, und_px: FloatArray | None = None) -> FloatArray:
-        """(N, 2, 2) d(plan metres)/d(raw pixels), without extra undistortions.
+        """(N, 2, 2) d(plan metres)/d(raw pixels), without extra undistortions (see :func:`homography_jacobian`).
 
-        ``J = J_H(u) J_dist(u)^-1``: the homography's Jacobian at the undistorted point ``u``
-        (closed form) times the inverse of the lens distortion's Jacobian there (forward
-        differences of :func:`calibration.geometry.distort_points`, which is cheap, unlike the
-        iterative undistortion). ``und_px`` (N, 2) is the undistorted points if known.
+        ``und_px`` (N, 2) is the undistorted points if known.
         """
         u = undistort_points(self.camera, raw_px) if und_px is None else und_px
-        h = self.H
-        w = u[:, 0] * h[2, 0] + u[:, 1] * h[2, 1] + h[2, 2]
-        px = (u[:, 0] * h[0, 0] + u[:, 1] * h[0, 1] + h[0, 2]) / w
-        py = (u[:, 0] * h[1, 0] + u[:, 1] * h[1, 1] + h[1, 2]) / w
-        j_h = np.empty((u.shape[0], 2, 2))
-        j_h[:, 0, 0] = (h[0, 0] - px * h[2, 0]) / w
-        j_h[:, 0, 1] = (h[0, 1] - px * h[2, 1]) / w
-        j_h[:, 1, 0] = (h[1, 0] - py * h[2, 0]) / w
-        j_h[:, 1, 1] = (h[1, 1] - py * h[2, 1]) / w
-        if self.camera is None:
-            return j_h
-        step = 0.5
-        d0 = distort_points(self.camera, u)
-        dx = distort_points(self.camera, u + np.array([step, 0.0]))
-        dy = distort_points(self.camera, u + np.array([0.0, step]))
-        j_d = np.stack([(dx - d0) / step, (dy - d0) / step], axis=2)  # d raw / d und
-        det = j_d[:, 0, 0] * j_d[:, 1, 1] - j_d[:, 0, 1] * j_d[:, 1, 0]
-        inv = np.stack([np.stack([j_d[:, 1, 1], -j_d[:, 0, 1]], -1), np.stack([-j_d[:, 1, 0], j_d[:, 0, 0]], -1)], -2)
-        out: FloatArray = j_h @ (inv / det[:, None, None])
-        return out
+        return homography_jacobian(self.camera, self.H, u)
 
     def to_plan_with_jacobian(self, raw_px: FloatArray) -> tuple[FloatArray, FloatArray]:
         """``(to_plan(raw_px), jacobian(raw_px))`` with a single undistortion."""
@@ -140,6 +129,48 @@ class HomographyMapping:
         if self.pose is None or self.camera is None:
             raise ValueError("projecting 3D points needs the camera pose and lens model")
         return project_points(self.camera, self.pose, points)
+
+    def to_plan_at_height(self, raw_px: FloatArray, height_m: FloatArray | float) -> FloatArray:
+        """(N, 2) raw pixels -> (N, 2) plan metres of the point on each ray ``height_m`` above the ground.
+
+        ``height_m`` is a scalar or (N,) metres (a pedestrian's head, a headlight). Exact
+        ray-plane intersection through the pose; NaN where the ray does not reach that height in
+        front of the camera. Needs ``pose`` and ``camera``; raises ``ValueError`` without them.
+        """
+        if self.pose is None or self.camera is None:
+            raise ValueError("points above the ground need the camera pose and lens model")
+        t = -self.pose.R @ self.pose.centre
+        return pose_image_to_plan(self.camera, self.pose.R, t, raw_px, height_m)
+
+
+def homography_jacobian(camera: CameraModel | None, H: FloatArray, und_px: FloatArray) -> FloatArray:
+    """(N, 2, 2) d(plan metres)/d(raw pixels) of ``H`` after undistortion, at undistorted pixels (N, 2).
+
+    ``J = J_H(u) J_dist(u)^-1``: the homography's Jacobian at the undistorted point ``u`` (closed
+    form) times the inverse of the lens distortion's Jacobian there (forward differences of
+    :func:`calibration.geometry.distort_points`, which is cheap, unlike the iterative
+    undistortion).
+    """
+    u, h = und_px, H
+    w = u[:, 0] * h[2, 0] + u[:, 1] * h[2, 1] + h[2, 2]
+    px = (u[:, 0] * h[0, 0] + u[:, 1] * h[0, 1] + h[0, 2]) / w
+    py = (u[:, 0] * h[1, 0] + u[:, 1] * h[1, 1] + h[1, 2]) / w
+    j_h = np.empty((u.shape[0], 2, 2))
+    j_h[:, 0, 0] = (h[0, 0] - px * h[2, 0]) / w
+    j_h[:, 0, 1] = (h[0, 1] - px * h[2, 1]) / w
+    j_h[:, 1, 0] = (h[1, 0] - py * h[2, 0]) / w
+    j_h[:, 1, 1] = (h[1, 1] - py * h[2, 1]) / w
+    if camera is None:
+        return j_h
+    step = 0.5
+    d0 = distort_points(camera, u)
+    dx = distort_points(camera, u + np.array([step, 0.0]))
+    dy = distort_points(camera, u + np.array([0.0, step]))
+    j_d = np.stack([(dx - d0) / step, (dy - d0) / step], axis=2)  # d raw / d und
+    det = j_d[:, 0, 0] * j_d[:, 1, 1] - j_d[:, 0, 1] * j_d[:, 1, 0]
+    inv = np.stack([np.stack([j_d[:, 1, 1], -j_d[:, 0, 1]], -1), np.stack([-j_d[:, 1, 0], j_d[:, 0, 0]], -1)], -2)
+    out: FloatArray = j_h @ (inv / det[:, None, None])
+    return out
 
 
 def project_points(camera: CameraModel, pose: CameraPose, points: FloatArray) -> FloatArray:
@@ -177,17 +208,54 @@ def project_points(camera: CameraModel, pose: CameraPose, points: FloatArray) ->
 
 @dataclass(frozen=True, eq=False)
 class RegionMapping:
-    """One homography per image region (see :func:`calibration.geometry.image_to_plan_by_region`)."""
+    """One homography per image region (see :func:`calibration.geometry.image_to_plan_with_regions`).
+
+    A raw point uses the first region whose polygon contains it; a point outside every region uses
+    ``fallback_H``, the camera's whole-image homography (NaN when it is None). ``pose`` (from the
+    whole-image homography) serves :meth:`project_world` and the height correction, approximately:
+    regions exist because the ground is not one plane.
+
+    Attributes:
+        camera: lens model, or None.
+        regions: the regions in lookup order, each with its (3, 3) homography.
+        image_size: ``(width, height)`` raw pixels.
+        camera_position: (3,) camera centre in plan metres, or None.
+        roi: (M, 2) raw-pixel polygon, or None.
+        fallback_H: (3, 3) whole-image homography, or None.
+        pose: full pose of the whole-image homography, or None.
+    """
 
     camera: CameraModel | None
     regions: tuple[RegionHomography, ...]
     image_size: tuple[int, int]
     camera_position: FloatArray | None = None
     roi: FloatArray | None = None
+    fallback_H: FloatArray | None = None
+    pose: CameraPose | None = None
 
     def to_plan(self, raw_px: FloatArray) -> FloatArray:
-        """(N, 2) raw pixels -> (N, 2) plan metres (NaN outside every region)."""
-        return image_to_plan_by_region(self.camera, self.regions, raw_px)
+        """(N, 2) raw pixels -> (N, 2) plan metres (the fallback, or NaN, outside every region)."""
+        return image_to_plan_with_regions(self.camera, self.regions, self.fallback_H, raw_px)
+
+    def to_plan_with_jacobian(self, raw_px: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """``(to_plan(raw_px) (N, 2), d plan / d raw (N, 2, 2))``, each point with its region's ``H``."""
+        u = undistort_points(self.camera, raw_px)
+        idx = assign_regions(self.regions, raw_px)
+        plan = np.full((raw_px.shape[0], 2), np.nan)
+        jac = np.full((raw_px.shape[0], 2, 2), np.nan)
+        homographies = [np.asarray(r.H, np.float64) for r in self.regions]
+        for k, h in [*enumerate(homographies), (-1, self.fallback_H)]:
+            sel = idx == k
+            if h is not None and np.any(sel):
+                plan[sel] = apply_front(h, u[sel])
+                jac[sel] = homography_jacobian(self.camera, h, u[sel])
+        return plan, jac
+
+    def project_world(self, points: FloatArray) -> FloatArray:
+        """(M, 3) plan points -> (M, 2) raw pixels through the whole-image pose; needs ``pose``."""
+        if self.pose is None or self.camera is None:
+            raise ValueError("projecting 3D points needs the camera pose and lens model")
+        return project_points(self.camera, self.pose, points)
 
 
 @dataclass(frozen=True)
@@ -236,18 +304,7 @@ def camera_pose(K: npt.ArrayLike, H: npt.ArrayLike) -> CameraPose | Failure:
     return CameraPose(R=rot, centre=centre)
 
 
-def mapping_from_site_camera(cam: Mapping[str, Any]) -> HomographyMapping:
-    """Build a :class:`HomographyMapping` from one ``cameras`` entry of a Site file.
-
-    Uses ``H`` when given, else fits it from ``point_pairs``. The camera position comes from
-    :func:`camera_pose` (None when the decomposition fails: projection then skips the height
-    correction).
-
-    Raises:
-        CalibrationError: naming the camera, when the lens model is invalid or neither ``H`` nor
-            at least 4 ``point_pairs`` are given, or the fit fails.
-    """
-    name = str(cam.get("name", "?"))
+def _lens(name: str, cam: Mapping[str, Any]) -> tuple[CameraModel, tuple[int, int]]:
     size = cam.get("image_size")
     if not (isinstance(size, Sequence) and len(size) == 2):
         raise CalibrationError(name, "no image_size; give [width, height] in pixels")
@@ -256,37 +313,98 @@ def mapping_from_site_camera(cam: Mapping[str, Any]) -> HomographyMapping:
     model = CameraModel.create(str(cam.get("model", "pinhole")), cam["K"], cam.get("dist", [0, 0, 0, 0]), size)
     if isinstance(model, Failure):
         raise CalibrationError(name, f"no usable lens calibration: {model.message}")
+    return model, (int(size[0]), int(size[1]))
+
+
+def _whole_image_h(name: str, cam: Mapping[str, Any], model: CameraModel) -> FloatArray:
     if cam.get("H") is not None:
         h = np.asarray(cam["H"], np.float64)
         if h.shape != (3, 3) or not np.all(np.isfinite(h)):
             raise CalibrationError(name, "H must be a finite 3x3 matrix")
-    else:
-        pairs = cam.get("point_pairs") or []
-        if len(pairs) < 4:
-            raise CalibrationError(name, "no calibration: give H or at least 4 point_pairs")
-        fit = fit_homography([p["image"] for p in pairs], [p["plan"] for p in pairs], model)
+        return h
+    pairs = cam.get("point_pairs") or []
+    if len(pairs) < 4:
+        raise CalibrationError(name, "no calibration: give H or at least 4 point_pairs")
+    image, plan = [p["image"] for p in pairs], [p["plan"] for p in pairs]
+    if cam.get("nominal_lens"):  # a guessed K: a pose from it would be wrong, the homography is not
+        fit = fit_homography(image, plan, model)
         if not isinstance(fit, HomographyFit):
             raise CalibrationError(name, f"the homography could not be fitted: {fit.message}")
-        h = fit.H
-    pose = camera_pose(model.K, h)
+        return fit.H
+    chosen = fit_ground_model(image, plan, model)
+    if chosen.H is None:
+        raise CalibrationError(name, f"the homography could not be fitted: {chosen.reason}")
+    return chosen.H
+
+
+def mapping_from_site_camera(cam: Mapping[str, Any]) -> HomographyMapping | RegionMapping:
+    """Build the mapping of one ``cameras`` entry of a Site file.
+
+    Uses ``H`` when given, else fits it from ``point_pairs`` (the camera pose's homography when it
+    is as good, see :func:`calibration.geometry.choose_ground_model`). The camera position comes
+    from :func:`camera_pose` (None when the decomposition fails: projection then skips the height
+    correction). A camera with ``regions`` gives a :class:`RegionMapping`: each region's ``H``
+    (fitted from the pairs inside it when omitted), the whole-image ``H`` outside them.
+
+    Raises:
+        CalibrationError: naming the camera, when the lens model is invalid or neither ``H`` nor
+            at least 4 ``point_pairs`` are given, a fit fails, or a region has no homography.
+    """
+    name = str(cam.get("name", "?"))
+    model, size = _lens(name, cam)
+    regions = cam.get("regions") or []
+    try:
+        h: FloatArray | None = _whole_image_h(name, cam, model)
+    except CalibrationError:
+        if not regions:
+            raise
+        h = None  # regions alone: NaN outside them
+    pose = camera_pose(model.K, h) if h is not None else None
     roi = cam.get("roi")
+    found = pose if isinstance(pose, CameraPose) else None
+    roi_px = np.asarray(roi, np.float64).reshape(-1, 2) if roi else None
+    if regions:
+        return RegionMapping(
+            camera=model, regions=tuple(_region(name, cam, model, r) for r in regions), image_size=size,
+            camera_position=found.centre if found else None, roi=roi_px, fallback_H=h, pose=found,
+        )
+    if h is None:
+        raise CalibrationError(name, "no whole-image homography")
     return HomographyMapping(
-        camera=model,
-        H=h,
-        image_size=(int(size[0]), int(size[1])),
-        camera_position=pose.centre if isinstance(pose, CameraPose) else None,
-        roi=np.asarray(roi, np.float64).reshape(-1, 2) if roi else None,
-        pose=pose if isinstance(pose, CameraPose) else None,
+        camera=model, H=h, image_size=size, camera_position=found.centre if found else None, roi=roi_px, pose=found,
     )
 
 
-def mappings_from_site(site: Mapping[str, Any]) -> dict[str, HomographyMapping]:
+def _region(name: str, cam: Mapping[str, Any], model: CameraModel, entry: Mapping[str, Any]) -> RegionHomography:
+    label = str(entry.get("name", "?"))
+    polygon = entry.get("polygon")
+    if polygon is None:
+        raise CalibrationError(name, f"region {label!r} has no polygon")
+    h = entry.get("H")
+    if h is None:
+        pairs = cam.get("point_pairs") or []
+        inside = region_members(polygon, [p["image"] for p in pairs]) if pairs else ()
+        if len(inside) < 4:
+            raise CalibrationError(
+                name, f"region {label!r} has no homography and {len(inside)} point pair(s) inside (4 needed)"
+            )
+        fit = fit_homography([pairs[i]["image"] for i in inside], [pairs[i]["plan"] for i in inside], model)
+        if not isinstance(fit, HomographyFit):
+            raise CalibrationError(name, f"region {label!r}: {fit.message}")
+        h = fit.H
+    region = RegionHomography.create(label, polygon, h)
+    if isinstance(region, Failure):
+        raise CalibrationError(name, region.message)
+    return region
+
+
+def mappings_from_site(site: Mapping[str, Any]) -> dict[str, HomographyMapping | RegionMapping]:
     """One mapping per camera of a Site-file dict, keyed by camera name.
 
     Raises:
         CalibrationError: for the first camera without a usable calibration.
     """
-    out: dict[str, HomographyMapping] = {}
+    out: dict[str, HomographyMapping | RegionMapping] = {}
     for cam in site.get("cameras", []):
         out[str(cam.get("name"))] = mapping_from_site_camera(cam)
     return out

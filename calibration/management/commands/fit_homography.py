@@ -1,4 +1,10 @@
-"""Fit (or re-check) one camera's plan homography from the point pairs in a site file."""
+"""Fit (or re-check) one camera's plan mapping from the point pairs in a site file.
+
+Prints JSON: the whole-image homography and each pair's error (``H``, ``rms_m``, ``pairs``), the
+camera pose fitted from the same pairs when the file has intrinsics (``pose``), which of the two
+is used and why (``ground_model``, ``ground_model_reason``), and one entry per homography region
+(``regions``: its pairs, homography and errors, or why it has none).
+"""
 
 from __future__ import annotations
 
@@ -10,12 +16,25 @@ import numpy as np
 from django.core.management.base import BaseCommand, CommandError, CommandParser
 
 from calibration.geometry.camera import CameraModel, Failure
-from calibration.geometry.homography import fit_homography
+from calibration.geometry.homography import HomographyFit
+from calibration.geometry.pose import PoseFit, fit_ground_model
+from calibration.geometry.regions import fit_regions
 from calibration.site_file import SiteFileProblems, parse_site_file
 
 
+def _unfitted(camera: Any) -> Any:
+    """A camera entry with its homographies removed, so that they are fitted again."""
+    if not isinstance(camera, dict):
+        return camera
+    regions = camera.get("regions")
+    if isinstance(regions, list):
+        regions = [{**r, "H": None} if isinstance(r, dict) else r for r in regions]
+    rest = {k: v for k, v in camera.items() if k != "ground_model"}
+    return {**rest, "H": None, **({"regions": regions} if regions is not None else {})}
+
+
 class Command(BaseCommand):
-    help = "Print the homography fitted from a camera's point pairs in a site file, with each pair's error."
+    help = "Print the homography (and camera pose, and region homographies) fitted from a camera's point pairs."
 
     def add_arguments(self, parser: CommandParser) -> None:
         parser.add_argument("--site", type=Path, required=True, help="Site file (JSON).")
@@ -27,7 +46,10 @@ class Command(BaseCommand):
             data = json.loads(options["site"].read_text())
         except (OSError, json.JSONDecodeError) as exc:
             raise CommandError(f"Cannot read {options['site']}: {exc}") from exc
-        data = {**data, "cameras": [{**c, "H": None} for c in data.get("cameras", []) if isinstance(c, dict)]}
+        if not isinstance(data, dict):
+            raise CommandError(f"{options['site']} must hold one JSON object with \"cameras\".")
+        cameras = data.get("cameras")
+        data = {**data, "cameras": [_unfitted(c) for c in cameras] if isinstance(cameras, list) else cameras}
         spec = parse_site_file(data)
         if isinstance(spec, SiteFileProblems):
             raise CommandError(spec.message)
@@ -35,17 +57,20 @@ class Command(BaseCommand):
         if camera is None:
             names = ", ".join(c.name for c in spec.cameras) or "none"
             raise CommandError(f"No camera {options['camera']!r} in {options['site']} (it has: {names}).")
-        model = (
+        created = (
             CameraModel.create(camera.model, camera.K, camera.dist, camera.image_size)  # type: ignore[arg-type]
             if camera.K is not None and camera.image_size else None
         )
-        fit = fit_homography(
-            [p.image for p in camera.point_pairs], [p.plan for p in camera.point_pairs],
-            model if isinstance(model, CameraModel) else None, ransac_threshold_m=options["threshold"],
-        )
+        model = created if isinstance(created, CameraModel) else None
+        image = [p.image for p in camera.point_pairs]
+        plan = [p.plan for p in camera.point_pairs]
+        if len(image) < 4:
+            raise CommandError(f"Camera {camera.name!r} has {len(image)} point pair(s); at least 4 are needed.")
+        whole = fit_ground_model(image, plan, model, ransac_threshold_m=options["threshold"])
+        fit = whole.homography
         if isinstance(fit, Failure):
             raise CommandError(fit.message)
-        report = {
+        report: dict[str, Any] = {
             "camera": camera.name,
             "H": np.asarray(fit.H).tolist(),
             "rms_m": fit.rms_m,
@@ -54,5 +79,33 @@ class Command(BaseCommand):
                 for p, e, i in zip(camera.point_pairs, fit.residuals_m, fit.inlier_mask, strict=True)
             ],
             "warnings": list(fit.warnings),
+            "pose": _pose_report(whole.pose),
+            "ground_model": whole.model,
+            "ground_model_reason": whole.reason,
+            "regions": [
+                {
+                    "name": part.name,
+                    "pairs": list(part.members),
+                    "H": part.fit.H.tolist() if isinstance(part.fit, HomographyFit) else None,
+                    "rms_m": part.fit.rms_m if isinstance(part.fit, HomographyFit) else None,
+                    "errors_m": [float(e) for e in part.fit.residuals_m] if isinstance(part.fit, HomographyFit)
+                    else None,
+                    "message": part.fit.message if isinstance(part.fit, Failure) else "",
+                }
+                for part in fit_regions(np.asarray(image), np.asarray(plan), model,
+                                        [(r.name, r.polygon) for r in camera.regions], options["threshold"])
+            ],
         }
         self.stdout.write(json.dumps(report, indent=2))
+
+
+def _pose_report(pose: PoseFit | Failure | None) -> dict[str, Any] | None:
+    if pose is None:
+        return None
+    if isinstance(pose, Failure):
+        return {"message": pose.message}
+    return {
+        "R": pose.R.tolist(), "t": pose.t.tolist(), "centre_m": pose.centre_m.tolist(), "H": pose.H.tolist(),
+        "rms_m": pose.rms_m, "rms_px": pose.rms_px, "errors_m": [float(e) for e in pose.residuals_m],
+        "reprojection_px": [float(e) for e in pose.reprojection_px],
+    }
