@@ -40,6 +40,12 @@ def heartbeat(job_id: int) -> Iterator[None]:
     A separate thread, so a long step with no progress to report (one big model call) still
     shows the job is alive; when the process is killed the beats stop and recovery takes over.
     """
+    if connection.in_atomic_block:
+        # Called inside a transaction (a test, or a command wrapped in atomic): the job row's
+        # updates are not visible to other connections until it commits, and a second
+        # connection's heartbeat would only wait on this one's lock. Nothing to beat for.
+        yield
+        return
     stop = threading.Event()
 
     def beat() -> None:
