@@ -162,6 +162,10 @@ JOB_RECOVERY_INTERVAL_SECONDS = env_float("JOB_RECOVERY_INTERVAL_SECONDS", 30.0,
 # Detection of a clip longer than this many frames is split into chunks of it, each its own job, so
 # the chunks of one long clip run in parallel on every worker there is (5 min at 15 fps).
 DETECTION_CHUNK_FRAMES = env_int("DETECTION_CHUNK_FRAMES", 4500, minimum=10)
+# Fusion and tracking of a long recording runs in chunks of this many seconds, each extended by the
+# overlap into the next and stitched there; with more than one chunk, each is its own job.
+TRACKING_CHUNK_SECONDS = env_float("TRACKING_CHUNK_SECONDS", 300.0, minimum=10.0)
+TRACKING_OVERLAP_SECONDS = env_float("TRACKING_OVERLAP_SECONDS", 10.0, minimum=2.0)
 # The analysis's last stage renders the video evidence of this many conflicts (serious first, then
 # by min TTC); reviewers ask for any other conflict's evidence from its page.
 EVIDENCE_AUTO_CONFLICTS = env_int("EVIDENCE_AUTO_CONFLICTS", 50, minimum=0)

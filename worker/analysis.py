@@ -26,8 +26,8 @@ from worker.models import Job
 from worker.services import TASK_FOR_KIND, job_create, job_enqueue, job_task_id_assign
 
 #: Shares of the analysis's progress bar.
-WEIGHTS = {Job.Kind.DETECT_CLIP: 0.72, Job.Kind.TRACK_STUDY: 0.14, Job.Kind.CONFLICTS_STUDY: 0.08,
-           Job.Kind.EVIDENCE_STUDY: 0.06}
+WEIGHTS = {Job.Kind.DETECT_CLIP: 0.72, Job.Kind.TRACK_STUDY: 0.07, Job.Kind.TRACK_CHUNK: 0.07,
+           Job.Kind.CONFLICTS_STUDY: 0.08, Job.Kind.EVIDENCE_STUDY: 0.06}
 
 
 @transaction.atomic
@@ -111,7 +111,9 @@ def analysis_advance(*, parent_id: int) -> None:
         if detect and all(c.state == Job.State.SUCCEEDED for c in detect) and not track:
             _next_stage(parent, Job.Kind.TRACK_STUDY, f"{parent.study}: fusion and tracking")
             fields["stage"] = "Fusion and tracking"
-        elif track and track[-1].state == Job.State.SUCCEEDED and not conflicts:
+        elif track and track[-1].state == Job.State.SUCCEEDED and not conflicts and all(
+            c.state == Job.State.SUCCEEDED for c in by_kind.get(Job.Kind.TRACK_CHUNK, [])
+        ):  # a long recording's tracking chunks (queued by the tracking job) must all be in
             _next_stage(parent, Job.Kind.CONFLICTS_STUDY, f"{parent.study}: safety measures")
             fields["stage"] = "Safety measures"
         elif conflicts and conflicts[-1].state == Job.State.SUCCEEDED and not evidence:

@@ -20,6 +20,7 @@ class Job(models.Model):
         CONFLICTS_STUDY = "conflicts_study", "Safety measures and conflicts"
         ANALYZE_STUDY = "analyze_study", "Analysis"
         EVIDENCE_STUDY = "evidence_study", "Video evidence"
+        TRACK_CHUNK = "track_chunk", "Fusion and tracking of a time chunk"
 
     class State(models.TextChoices):
         QUEUED = "queued", "Queued"
@@ -54,6 +55,8 @@ class Job(models.Model):
     # A detection job of one chunk of a long clip: frames [frame_start, frame_end); null = the whole clip.
     frame_start = models.PositiveIntegerField(null=True, blank=True)
     frame_end = models.PositiveIntegerField(null=True, blank=True)
+    # A tracking job of one time chunk of a long recording: its index in the run's chunks.
+    chunk_index = models.PositiveIntegerField(null=True, blank=True)
     celery_task_id = models.CharField(max_length=64, blank=True)
     # The Celery queue the job's task goes to (and goes back to when it is recovered).
     queue = models.CharField(max_length=64, default="celery")
@@ -123,3 +126,40 @@ class DetectionsChunk(models.Model):
 
     def __str__(self) -> str:
         return f"detections of clip {self.clip_id}, frames {self.frame_start}–{self.frame_end - 1}"
+
+
+class TrackingRun(models.Model):
+    """A study's tracking split into time chunks that workers track in parallel.
+
+    ``table`` holds every clip's detections as one columnar file (read once from the detections
+    files), ``fingerprint`` what the trajectories will depend on. Each chunk job adds a
+    :class:`TrackingChunk`; the last one in stitches them into the study's trajectories, and
+    the run (with its files) is deleted.
+    """
+
+    study = models.ForeignKey("video_ingest.Study", on_delete=models.CASCADE, related_name="tracking_runs")
+    fingerprint = models.CharField(max_length=64)
+    table = models.FileField(max_length=500)
+    chunk_count = models.PositiveIntegerField()
+    created_at = models.DateTimeField(auto_now_add=True)
+
+    class Meta:
+        constraints = [models.UniqueConstraint(fields=["study", "fingerprint"], name="tracking_run_unique")]
+
+    def __str__(self) -> str:
+        return f"tracking of study {self.study_id} in {self.chunk_count} chunks"
+
+
+class TrackingChunk(models.Model):
+    """One chunk's trajectories (chunk-local track ids) and the cameras of each track."""
+
+    run = models.ForeignKey(TrackingRun, on_delete=models.CASCADE, related_name="chunks")
+    index = models.PositiveIntegerField()
+    file = models.FileField(max_length=500)
+
+    class Meta:
+        ordering = ["run", "index"]
+        constraints = [models.UniqueConstraint(fields=["run", "index"], name="tracking_chunk_unique")]
+
+    def __str__(self) -> str:
+        return f"chunk {self.index} of {self.run}"

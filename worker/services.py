@@ -29,6 +29,7 @@ TASK_FOR_KIND = {
     Job.Kind.TRACK_STUDY: "worker.track_study",
     Job.Kind.CONFLICTS_STUDY: "worker.conflicts_study",
     Job.Kind.EVIDENCE_STUDY: "worker.evidence_study",
+    Job.Kind.TRACK_CHUNK: "worker.track_chunk",
 }
 
 

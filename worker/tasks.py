@@ -40,3 +40,10 @@ def evidence_study(job_id: int) -> None:
     from conflicts.evidence_stage import study_evidence
 
     run_job(job_id=job_id, service=study_evidence)
+
+
+@shared_task(name="worker.track_chunk", acks_late=True, reject_on_worker_lost=True)
+def track_chunk(job_id: int) -> None:
+    from worker.track_stage import chunk_track
+
+    run_job(job_id=job_id, service=chunk_track)

@@ -11,7 +11,7 @@ from video_ingest.models import Clip
 from video_ingest.uploads import clip_create_from_file
 from worker.analysis import analysis_advance, analysis_start
 from worker.models import Job
-from worker.services import job_retry
+from worker.services import job_create, job_retry
 
 pytestmark = pytest.mark.django_db
 
@@ -87,3 +87,20 @@ def test_an_analysis_needs_validated_clips_and_only_runs_once_at_a_time(study, o
     Clip.objects.filter(pk=two_valid_clips[0].pk).update(status=Clip.Status.PENDING)
     with pytest.raises(ValidationError, match="Wait until every clip is validated"):
         analysis_start(study=study, user=owner)
+
+
+def test_the_safety_measures_wait_for_every_tracking_chunk_of_a_long_recording(study, owner, two_valid_clips) -> None:
+    parent = analysis_start(study=study, user=owner)
+    for job in parent.children.all():
+        _finish(job)
+    track = parent.children.get(kind=Job.Kind.TRACK_STUDY)
+    chunks = []
+    for index in range(2):  # what the tracking job queues for a recording of two chunks
+        chunk = job_create(kind=Job.Kind.TRACK_CHUNK, site=study.site, study=study, subject=f"chunk {index}")
+        Job.objects.filter(pk=chunk.pk).update(parent=parent, chunk_index=index)
+        chunks.append(Job.objects.get(pk=chunk.pk))
+    _finish(track)
+    _finish(chunks[0])
+    assert not parent.children.filter(kind=Job.Kind.CONFLICTS_STUDY).exists(), "chunk 2 is still tracking"
+    _finish(chunks[1])
+    assert parent.children.filter(kind=Job.Kind.CONFLICTS_STUDY).exists()

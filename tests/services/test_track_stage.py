@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 import pytest
 from django.core.files.base import ContentFile
@@ -100,3 +101,39 @@ def test_tracking_waits_for_every_clips_detections(scene_study) -> None:
     DetectionsFile.objects.filter(clip__study=scene_study).first().delete()
     job = _run(scene_study, Job.Kind.TRACK_STUDY, study_track)
     assert job.state == Job.State.REJECTED and "Run detection first" in job.error
+
+
+def test_a_long_recording_is_tracked_in_parallel_chunks_that_stitch_to_what_one_process_gives(
+    scene_study, settings
+) -> None:
+    from worker.fusion.detections import concat_tables as concat
+    from worker.models import TrackingRun
+    from worker.track_stage import chunk_track, tracking_inputs
+    from worker.tracking.pipeline import run_chunked
+
+    settings.TRACKING_CHUNK_SECONDS, settings.TRACKING_OVERLAP_SECONDS = 8.0, 2.0  # 20 s: 3 chunks
+    plan = _run(scene_study, Job.Kind.TRACK_STUDY, study_track)
+    assert plan.state == Job.State.SUCCEEDED and "Split into 3 chunks" in plan.stage, plan.error
+    chunks = list(Job.objects.filter(kind=Job.Kind.TRACK_CHUNK, study=scene_study).order_by("chunk_index"))
+    assert [c.chunk_index for c in chunks] == [0, 1, 2] and all(c.state == Job.State.QUEUED for c in chunks)
+    assert not StudyResults.objects.filter(study=scene_study).exclude(trajectories="").exists()
+    for job in (chunks[2], chunks[0]):  # workers take them in any order
+        run_job(job_id=job.pk, service=chunk_track)
+        job.refresh_from_db()
+        assert job.state == Job.State.SUCCEEDED and "tracked" in job.stage, job.error
+        assert not StudyResults.objects.filter(study=scene_study).exclude(trajectories="").exists()
+    run_job(job_id=chunks[1].pk, service=chunk_track)
+    chunks[1].refresh_from_db()
+    assert chunks[1].state == Job.State.SUCCEEDED and "Stitched 3 chunks" in chunks[1].stage, chunks[1].error
+    assert not TrackingRun.objects.exists(), "the run and its files are gone once stitched"
+    stitched = pd.read_csv(StudyResults.objects.get(study=scene_study).trajectories.path)
+    # The same chunks in one process (run_chunked) give the same trajectories.
+    inputs = tracking_inputs(scene_study)
+    tables = [table_from_records(map(json.loads, Path(d.file.path).read_text().splitlines()), camera=d.clip.camera.name)
+              for d in DetectionsFile.objects.filter(clip__study=scene_study).select_related("clip__camera")]
+    serial, _summary, _ = run_chunked(concat(tables), inputs.mappings, inputs.config, chunk_s=8.0, overlap_s=2.0)
+    serial["heading_deg"] = serial["heading_deg"].fillna(0.0)
+    assert len(stitched) == len(serial) and stitched["track_id"].nunique() == serial["track_id"].nunique()
+    np.testing.assert_allclose(stitched[["t", "x", "y", "speed"]].to_numpy(),
+                               serial.sort_values(["track_id", "t"])[["t", "x", "y", "speed"]].to_numpy(), atol=1e-4)
+    assert Track.objects.filter(study=scene_study).count() == stitched["track_id"].nunique()
