@@ -3,16 +3,21 @@
     python -m worker.scenes --seed 7 --seconds 180                 # the congested scenario
     python -m worker.scenes --seed 7 --seconds 180 --pedestrian-rate 0.9 --group-mean 2.5
     python -m worker.scenes --seconds 60 --out var/scene           # also write site, detections, truth
+    python -m worker.scenes conflicts --seed 21 --seconds 180      # staged conflicts: found vs true
 
 The detections go through the Detections-file dicts (as a real file would), then
-:func:`worker.tracking.pipeline.run`; the report is :meth:`worker.scenes.evaluate.Report.markdown`.
+:func:`worker.tracking.pipeline.run`; the report is :meth:`worker.scenes.evaluate.Report.markdown`
+(with ``conflicts``: :meth:`worker.scenes.conflict_eval.ConflictReport.markdown`, on the scene of
+:func:`worker.scenes.generate.conflict_scenario`).
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
+import sys
 import time
+from pathlib import Path
 
 from calibration.geometry import points_in_polygon
 
@@ -20,12 +25,49 @@ from ..fusion.detections import concat_tables, table_from_records
 from ..fusion.mapping import mappings_from_site
 from ..tracking.pipeline import PipelineConfig, run, run_chunked
 from ..tracking.trajectories import write_trajectories
+from .conflict_eval import evaluate_conflicts
 from .evaluate import evaluate
-from .generate import congested, generate_scene, write_scene
+from .generate import conflict_scenario, congested, generate_scene, write_scene
+
+
+def conflicts_main(argv: list[str]) -> None:
+    """``python -m worker.scenes conflicts``: staged conflicts, found against true."""
+    ap = argparse.ArgumentParser(prog="python -m worker.scenes conflicts",
+                                 description="Conflicts found on tracked trajectories against the truth's.")
+    ap.add_argument("--seed", type=int, default=21)
+    ap.add_argument("--seconds", type=float, default=180.0)
+    ap.add_argument("--staged", type=int, default=None, help="staged pedestrian near-misses (default 1 per 12 s)")
+    ap.add_argument("--out", default=None, help="write truth.csv, trajectories.csv, staged.csv, matched.csv")
+    args = ap.parse_args(argv)
+    cfg = conflict_scenario(seed=args.seed, duration_s=args.seconds, staged_conflicts=args.staged)
+    t0 = time.process_time()
+    scene = generate_scene(cfg)
+    t_gen = time.process_time() - t0
+    table = concat_tables([table_from_records(list(scene.records(r.name)), source=f"{r.name}.jsonl", camera=r.name)
+                           for r in scene.rigs])
+    res = run(table, mappings_from_site(scene.site))
+    t_pipe = time.process_time() - t0 - t_gen
+    rep = evaluate_conflicts(scene.truth, res.trajectories, scene.site, scene.layout.study_area, staged=scene.staged)
+    print(f"scene: seed {args.seed}, {args.seconds:g} s, {len(scene.staged)} staged events "
+          f"({', '.join(f'{k} {n}' for k, n in scene.staged['kind'].value_counts().items())}); "
+          f"generation {t_gen:.1f} s, pipeline {t_pipe:.1f} s CPU")
+    print(rep.markdown())
+    if args.out:
+        out = Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        scene.truth.to_csv(out / "truth.csv", index=False, float_format="%.4f")
+        write_trajectories(res.trajectories, out / "trajectories.csv")
+        rep.staged.to_csv(out / "staged.csv", index=False, float_format="%.3f")
+        rep.matched.to_csv(out / "matched.csv", index=False, float_format="%.3f")
+        print(f"wrote truth.csv, trajectories.csv, staged.csv and matched.csv to {out}")
 
 
 def main(argv: list[str] | None = None) -> None:
     """Command-line entry (see the module docstring)."""
+    args_in = sys.argv[1:] if argv is None else argv
+    if args_in[:1] == ["conflicts"]:
+        conflicts_main(args_in[1:])
+        return
     ap = argparse.ArgumentParser(prog="python -m worker.scenes", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--seed", type=int, default=7)
@@ -36,7 +78,7 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--chunk-s", type=float, default=None, help="process in chunks of this length")
     ap.add_argument("--no-refit", action="store_true", help="skip the vehicle box refit")
     ap.add_argument("--out", default=None, help="write site.json, <camera>.jsonl, truth.csv, trajectories.csv")
-    args = ap.parse_args(argv)
+    args = ap.parse_args(args_in)
     overrides = {k: v for k, v in (("vehicle_rate_per_lane", args.vehicle_rate), ("pedestrian_rate",
                  args.pedestrian_rate), ("group_mean", args.group_mean)) if v is not None}
     cfg = congested(seed=args.seed, duration_s=args.seconds, **overrides)

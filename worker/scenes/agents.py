@@ -14,6 +14,7 @@ from __future__ import annotations
 import itertools
 from dataclasses import dataclass
 from functools import cache
+from typing import Protocol
 
 import numpy as np
 import numpy.typing as npt
@@ -79,10 +80,65 @@ def _vehicle_dims(rng: np.random.Generator, cls: int) -> FloatArray:
     return base * (1.0 + rng.normal(0.0, 0.06, 3).clip(-0.15, 0.15))
 
 
+class VehicleBehaviour(Protocol):
+    """Optional driver behaviour on top of the IDM (see :mod:`.behaviour`): yielding, gap
+    acceptance, staged late braking. Called by :func:`simulate_vehicles`."""
+
+    def add_vehicle(self, index: int, cls: int, dims: FloatArray, path: Path, approach: int, move: str) -> None:
+        """A vehicle entered (indices count up from 0 in order of entry)."""
+
+    def begin_step(self, k: int, t: float, active: list[int], s: list[float], v: list[float]) -> None:
+        """Step ``k`` (time ``t``) starts; ``s``, ``v`` are every vehicle's front arc length and speed."""
+
+    def accel(self, i: int, a_idm: float, v_des: float, gap: float, dv: float, leader: int) -> float:
+        """Vehicle ``i``'s acceleration (m/s²) given the plain IDM's ``a_idm``, its desired speed,
+        the IDM's ``gap, dv`` (leader or stop line) and its lane leader (-1: none)."""
+
+
+Walk = tuple[IntArray, FloatArray, FloatArray, FloatArray]
+StagedUser = tuple[int, FloatArray, IntArray, FloatArray, FloatArray, FloatArray]
+
+
+class Staging(Protocol):
+    """Driver behaviour and staged road users for :func:`simulate` (see :mod:`.staging`)."""
+
+    def behaviour(self, walks: list[Walk], fps: float, k_offset: int) -> VehicleBehaviour:
+        """The behaviour of the vehicles, given the pedestrians' walks (steps on the study clock;
+        the vehicle simulation's step ``k`` is study step ``k - k_offset``)."""
+
+    def staged_users(self, vehicles: list[tuple[int, FloatArray, Path]],
+                     history: list[tuple[IntArray, FloatArray, FloatArray]], walks: list[Walk], fps: float,
+                     k_offset: int, n_steps: int) -> list[StagedUser]:
+        """Road users added after the simulation: ``(class, dims (3,), study steps (k,), xy (k, 2),
+        heading (k,), speed (k,))`` each."""
+
+    def set_user_ids(self, ids: dict[tuple[str, int], int]) -> None:
+        """Population user ids of ``("vehicle" | "pedestrian" | "staged", index)``."""
+
+
+def idm_accel(v: float, v_des: float, gap: float, dv: float) -> float:
+    """Intelligent Driver Model acceleration (m/s², at least -8) at speed ``v`` towards ``v_des``
+    with a gap (m) to an obstacle closing at ``dv`` (m/s)."""
+    s_star = 2.0 + v * 1.2 + v * dv / (2 * np.sqrt(1.5 * 2.0))
+    a = 1.5 * (1 - (v / max(v_des, 0.1)) ** 4 - (max(s_star, 0.0) / max(gap, 0.1)) ** 2)
+    return float(max(a, -8.0))
+
+
 def simulate_vehicles(
-    rng: np.random.Generator, *, t_start: float, t_end: float, fps: float, rate_per_lane: float, cyclist_share: float
+    rng: np.random.Generator,
+    *,
+    t_start: float,
+    t_end: float,
+    fps: float,
+    rate_per_lane: float,
+    cyclist_share: float,
+    behaviour: VehicleBehaviour | None = None,
 ) -> tuple[list[tuple[int, FloatArray, Path]], list[tuple[IntArray, FloatArray, FloatArray]]]:
     """IDM simulation of all approaches.
+
+    ``behaviour`` (optional) adjusts each vehicle's acceleration every step (yielding to
+    pedestrians and to oncoming traffic, staged late braking); without it, vehicles only follow
+    their lane leader and stop at red, and drive through each other in the intersection.
 
     Returns ``(vehicles, history)``: per vehicle ``(class index, dims (3,), path)`` and per
     vehicle ``(steps (k,), arc length of the front bumper (k,), speed (k,))``.
@@ -128,6 +184,8 @@ def simulate_vehicles(
             dims = _vehicle_dims(rng, cls)
             idx = len(vehicles)
             vehicles.append((cls, dims, paths[(approach, ln, move)]))
+            if behaviour is not None:
+                behaviour.add_vehicle(idx, cls, dims, paths[(approach, ln, move)], approach, move)
             info.append((paths[(approach, ln, move)], float(dims[0]), v0, approach))
             leader.append(prev if prev is not None else -1)
             last_in_lane[lane] = idx
@@ -141,6 +199,8 @@ def simulate_vehicles(
         done = []
         accel = []
         stop_now = [bool(signal_stop(a, t)) for a in range(4)]
+        if behaviour is not None:
+            behaviour.begin_step(k, t, active, s_now, v_now)
         for i in active:
             path, length, v0, approach = info[i]
             s, v = s_now[i], v_now[i]
@@ -156,9 +216,10 @@ def simulate_vehicles(
                 dist = path.stop_s - s
                 if dist > v * v / (2 * 4.0) and dist < gap:  # can still stop comfortably
                     gap, dv = dist, v
-            s_star = 2.0 + v * 1.2 + v * dv / (2 * np.sqrt(1.5 * 2.0))
-            a = 1.5 * (1 - (v / max(v_des, 0.1)) ** 4 - (max(s_star, 0.0) / max(gap, 0.1)) ** 2)
-            accel.append(max(a, -8.0))
+            a = idm_accel(v, v_des, gap, dv)
+            if behaviour is not None:
+                a = behaviour.accel(i, a, v_des, gap, dv, lead if lead >= 0 and lead in active else -1)
+            accel.append(a)
         for i, a in zip(list(active), accel, strict=True):
             path, length, _, _ = info[i]
             v = max(0.0, v_now[i] + a * dt)
@@ -417,6 +478,7 @@ def simulate(
     cyclist_share: float = 0.08,
     pedestrian_rate: float = 0.25,
     group_mean: float = 1.6,
+    staging: Staging | None = None,
 ) -> Population:
     """Simulate ``duration_s`` seconds (after a warm-up, so the scene starts populated).
 
@@ -429,16 +491,33 @@ def simulate(
         cyclist_share: share of kerb-lane arrivals that are cyclists.
         pedestrian_rate: mean pedestrian arrivals per second over the whole site.
         group_mean: mean size of a group walking together (>= 1).
+        staging: driver behaviour and staged road users (:class:`Staging`); None keeps the plain
+            simulation (and its random draws) unchanged.
     """
     t0 = -warmup_s
-    vehicles, vhist = simulate_vehicles(
-        rng, t_start=t0, t_end=duration_s, fps=fps, rate_per_lane=vehicle_rate_per_lane, cyclist_share=cyclist_share
-    )
-    statures, phist = simulate_pedestrians(
-        rng, t_start=t0, t_end=duration_s, fps=fps, rate=pedestrian_rate, group_mean=max(group_mean, 1.0)
-    )
-    phist = separate_pedestrians(phist, fps)
     k_offset = round(-t0 * fps)
+    extra: list[tuple[int, FloatArray, IntArray, FloatArray, FloatArray, FloatArray]] = []
+    if staging is None:
+        vehicles, vhist = simulate_vehicles(
+            rng, t_start=t0, t_end=duration_s, fps=fps, rate_per_lane=vehicle_rate_per_lane,
+            cyclist_share=cyclist_share,
+        )
+        statures, phist = simulate_pedestrians(
+            rng, t_start=t0, t_end=duration_s, fps=fps, rate=pedestrian_rate, group_mean=max(group_mean, 1.0)
+        )
+        phist = separate_pedestrians(phist, fps)
+    else:
+        # Pedestrians first (they do not react to vehicles), so that drivers can yield to them.
+        rng_v, rng_p = rng.spawn(2)
+        statures, phist = simulate_pedestrians(
+            rng_p, t_start=t0, t_end=duration_s, fps=fps, rate=pedestrian_rate, group_mean=max(group_mean, 1.0)
+        )
+        phist = separate_pedestrians(phist, fps)
+        vehicles, vhist = simulate_vehicles(
+            rng_v, t_start=t0, t_end=duration_s, fps=fps, rate_per_lane=vehicle_rate_per_lane,
+            cyclist_share=cyclist_share, behaviour=staging.behaviour(phist, fps, k_offset),
+        )
+        extra = staging.staged_users(vehicles, vhist, phist, fps, k_offset, round(duration_s * fps))
     cls: list[int] = []
     dims: list[FloatArray] = []
     users: list[IntArray] = []
@@ -448,10 +527,14 @@ def simulate(
     speeds: list[FloatArray] = []
     n_steps = round(duration_s * fps)
 
-    def add(c: int, d: FloatArray, st: IntArray, xy: FloatArray, hd: FloatArray, sp: FloatArray) -> None:
+    ids: dict[tuple[str, int], int] = {}
+
+    def add(c: int, d: FloatArray, st: IntArray, xy: FloatArray, hd: FloatArray, sp: FloatArray,
+            key: tuple[str, int]) -> None:
         keep = (st >= 0) & (st < n_steps)
         if np.count_nonzero(keep) < 2:
             return
+        ids[key] = len(cls)
         users.append(np.full(int(np.count_nonzero(keep)), len(cls), np.int64))
         cls.append(c)
         dims.append(d)
@@ -460,14 +543,18 @@ def simulate(
         heads.append(hd[keep])
         speeds.append(sp[keep])
 
-    for (c, d, path), (st, s, v) in zip(vehicles, vhist, strict=True):
+    for n, ((c, d, path), (st, s, v)) in enumerate(zip(vehicles, vhist, strict=True)):
         if st.size == 0:
             continue
         xy, hd = path.at(s - d[0] / 2)
-        add(c, d, st - k_offset, xy, hd, v)
+        add(c, d, st - k_offset, xy, hd, v, ("vehicle", n))
     person = CLASS_INDEX["person"]
-    for stature, (st, xy, hd, sp) in zip(statures, phist, strict=True):
-        add(person, np.array([0.5, 0.5, stature]), st, xy, hd, sp)  # already on the study clock
+    for n, (stature, (st, xy, hd, sp)) in enumerate(zip(statures, phist, strict=True)):
+        add(person, np.array([0.5, 0.5, stature]), st, xy, hd, sp, ("pedestrian", n))  # already on the study clock
+    for n, (c, d, st, xy, hd, sp) in enumerate(extra):
+        add(c, d, st, xy, hd, sp, ("staged", n))
+    if staging is not None:
+        staging.set_user_ids(ids)
     if not cls:
         return Population(fps, np.zeros(0, np.int64), np.zeros((0, 3)), np.zeros(0, np.int64), np.zeros(0, np.int64),
                           np.zeros((0, 2)), np.zeros(0), np.zeros(0))

@@ -30,6 +30,7 @@ from .agents import Population, simulate
 from .cameras import CameraRig, default_rigs
 from .layout import Layout, default_layout
 from .render import DetectorModel, Rendered, render_camera
+from .staging import ConflictStaging
 
 TRAJECTORY_COLUMNS = ["track_id", "class", "t", "frame", "x", "y", "vx", "vy", "speed", "accel", "heading_deg",
                       "length", "width"]
@@ -49,6 +50,13 @@ class SceneConfig:
         cyclist_share: share of kerb-lane arrivals that are cyclists.
         detector: the simulated detector's quality.
         keep_keypoints: keep all 17 key points (needed for :meth:`Scene.records`).
+        staged_conflicts: number of staged pedestrian near-misses (:mod:`.staging`); above 0 the
+            vehicles are also courteous (yield to pedestrians and oncoming traffic) and a few make
+            the staged mistakes below. 0 keeps the plain simulation, draw for draw.
+        late_braker_share: with staging, the share of cars, trucks and buses that brake late
+            behind their leader (rear-end near-misses).
+        aggressive_turn_share: with staging, the share of left-turners that accept too short a
+            gap in oncoming traffic (crossing near-misses).
     """
 
     seed: int = 0
@@ -60,6 +68,9 @@ class SceneConfig:
     cyclist_share: float = 0.08
     detector: DetectorModel = field(default_factory=DetectorModel)
     keep_keypoints: bool = True
+    staged_conflicts: int = 0
+    late_braker_share: float = 0.06
+    aggressive_turn_share: float = 0.25
 
 
 def congested(seed: int = 7, duration_s: float = 180.0, **overrides: Any) -> SceneConfig:
@@ -70,9 +81,19 @@ def congested(seed: int = 7, duration_s: float = 180.0, **overrides: Any) -> Sce
     return SceneConfig(seed=seed, duration_s=duration_s, **params)
 
 
+def conflict_scenario(seed: int = 21, duration_s: float = 180.0, staged_conflicts: int | None = None,
+                      **overrides: Any) -> SceneConfig:
+    """The congested scenario with staged conflicts (docs/measures.md): courteous traffic and, by
+    default, one staged pedestrian near-miss per 12 s plus the staged rear-end and left-turn
+    mistakes of :mod:`.behaviour`."""
+    n = max(1, round(duration_s / 12.0)) if staged_conflicts is None else staged_conflicts
+    return congested(seed=seed, duration_s=duration_s, staged_conflicts=n, **overrides)
+
+
 @dataclass(frozen=True, eq=False)
 class Scene:
-    """A generated scene (see the module docstring)."""
+    """A generated scene (see the module docstring); ``staged`` is the staging's design log
+    (:meth:`.staging.ConflictStaging.events`, empty without staging)."""
 
     config: SceneConfig
     layout: Layout
@@ -82,6 +103,8 @@ class Scene:
     site: dict[str, Any]
     detections: DetectionTable
     truth: pd.DataFrame
+    staged: pd.DataFrame = field(default_factory=lambda: pd.DataFrame(
+        {"kind": [], "first_id": [], "second_id": [], "t": [], "design_s": []}))
 
     def records(self, camera: str) -> Iterator[dict[str, Any]]:
         """Detections-file dicts of ``camera``, one per frame, in order (needs key points)."""
@@ -161,9 +184,15 @@ def generate_scene(config: SceneConfig | None = None, rigs: tuple[CameraRig, ...
     layout = default_layout()
     cams = rigs or default_rigs()
     rng = np.random.default_rng(cfg.seed)
+    staging = None
+    if cfg.staged_conflicts > 0:
+        staging = ConflictStaging(cfg.seed, pedestrian_events=cfg.staged_conflicts,
+                                  late_braker_share=cfg.late_braker_share,
+                                  aggressive_turn_share=cfg.aggressive_turn_share)
     pop = simulate(
         rng, duration_s=cfg.duration_s, fps=cfg.fps, vehicle_rate_per_lane=cfg.vehicle_rate_per_lane,
         cyclist_share=cfg.cyclist_share, pedestrian_rate=cfg.pedestrian_rate, group_mean=cfg.group_mean,
+        staging=staging,
     )
     rendered = {}
     tables = []
@@ -176,7 +205,13 @@ def generate_scene(config: SceneConfig | None = None, rigs: tuple[CameraRig, ...
     return Scene(
         config=cfg, layout=layout, rigs=cams, population=pop, rendered=rendered, site=site_dict(layout, cams),
         detections=concat_tables(tables), truth=truth_frame(pop),
+        **({"staged": _in_study(staging.events(), cfg.duration_s)} if staging is not None else {}),
     )
+
+
+def _in_study(events: pd.DataFrame, duration_s: float) -> pd.DataFrame:
+    """Staged events of the study period (the warm-up's are dropped)."""
+    return events[(events["t"] >= 0.0) & (events["t"] < duration_s)].reset_index(drop=True)
 
 
 def write_scene(scene: Scene, out_dir: str | Path) -> dict[str, Path]:
