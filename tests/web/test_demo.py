@@ -1,38 +1,58 @@
-"""The demo loader that the README's first command runs."""
+"""The demo loader that the README's first command runs: a rendered scene with its real calibration."""
 
 from __future__ import annotations
 
+import json
 from io import StringIO
+from pathlib import Path
 
+import numpy as np
 import pytest
 from django.core.management import call_command
 from django.test import Client
 
-from calibration.models import Camera
+from calibration.models import Camera, Site
 from video_ingest.models import Clip
 from worker.models import Job
 
 pytestmark = pytest.mark.django_db
 
 
-def test_the_demo_creates_a_user_a_calibrated_site_and_a_study_with_three_real_clips(tmp_path, settings) -> None:
-    settings.VAR_DIR = tmp_path
+@pytest.fixture(scope="module")
+def var_dir(tmp_path_factory) -> Path:
+    """One VAR_DIR for the module, so the scene is rendered once (the loader keeps it there)."""
+    return tmp_path_factory.mktemp("demo-var")
+
+
+def test_the_demo_creates_a_user_a_calibrated_site_and_a_study_with_three_rendered_clips(var_dir, settings) -> None:
+    settings.VAR_DIR = var_dir
     out = StringIO()
     call_command("load_demo", "--with-admin", stdout=out)
     assert "Log in as demo / demo-intersection" in out.getvalue()
-    cameras = Camera.objects.filter(site__name="Demo intersection")
-    assert sorted(cameras.values_list("name", flat=True)) == ["East", "Overview", "West"]
-    assert all(c.H is not None and len(c.point_pairs) >= 8 for c in cameras), "the demo can be analysed"
+    cameras = {c.name: c for c in Camera.objects.filter(site__name="Demo intersection")}
+    assert sorted(cameras) == ["cam1", "cam2", "cam3"]
+    assert cameras["cam3"].lens == Camera.Lens.FISHEYE and cameras["cam1"].lens == Camera.Lens.PINHOLE
+    assert all(c.K is not None and c.H is not None and len(c.point_pairs) >= 8 for c in cameras.values())
+    # The calibration is the rendering cameras' own: the same K and distortion as the site file written
+    # beside the clips.
+    written = {c["name"]: c for c in json.loads((var_dir / "demo-scene" / "site.json").read_text())["cameras"]}
+    for name, camera in cameras.items():
+        assert np.allclose(camera.K, written[name]["K"]) and np.allclose(camera.dist, written[name]["dist"])
+        assert (camera.image_width, camera.image_height) == tuple(written[name]["image_size"])
+    site = Site.objects.get(name="Demo intersection")
+    assert site.plan_image and site.plan_pixel_to_plan is not None and site.zones.count() == 13
     clips = Clip.objects.filter(study__site__name="Demo intersection")
     assert clips.count() == 3 and Job.objects.filter(kind=Job.Kind.VALIDATE_CLIP, clip__in=clips).count() == 3
+    offsets = {c.camera.name: c.start_offset_s for c in clips}
+    assert offsets == {"cam1": 0.0, "cam2": pytest.approx(0.39), "cam3": pytest.approx(1.02)}
     client = Client()
     assert client.login(username="demo", password="demo-intersection")
     assert "Demo intersection" in client.get("/").content.decode()
     assert Client().login(username="demo-admin", password="demo-admin-pass")
 
 
-def test_loading_the_demo_twice_changes_nothing(tmp_path, settings) -> None:
-    settings.VAR_DIR = tmp_path
+def test_loading_the_demo_twice_changes_nothing(var_dir, settings) -> None:
+    settings.VAR_DIR = var_dir
     call_command("load_demo", stdout=StringIO())
     out = StringIO()
     call_command("load_demo", stdout=out)

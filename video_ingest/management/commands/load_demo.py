@@ -1,4 +1,5 @@
-"""Load the demo study (user ``demo``); its clips are validated by the running worker."""
+"""Load the demo study (user ``demo``); its clips, rendered from a ground-truth scene at the first run
+(docs/demo-scene.md), are validated by the running worker."""
 
 from __future__ import annotations
 
@@ -10,7 +11,8 @@ from video_ingest.demo import ADMIN_USERNAME, DEMO_PASSWORD, DEMO_USERNAME, demo
 
 
 class Command(BaseCommand):
-    help = "Create the demo team, user, site, cameras and study with three real clips (idempotent)."
+    help = ("Create the demo team, user, calibrated site and study with three clips rendered from a "
+            "ground-truth scene (idempotent; the first run renders them, about a minute).")
 
     def add_arguments(self, parser: CommandParser) -> None:
         parser.add_argument(
