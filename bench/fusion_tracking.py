@@ -2,6 +2,11 @@
 
     .venv/bin/python bench/fusion_tracking.py            # the figure in docs/accuracy.md ("Speed")
     .venv/bin/python bench/fusion_tracking.py --quick    # 2 generated minutes, tiled to 10 minutes
+    .venv/bin/python bench/fusion_tracking.py --baseline DIR   # also time DIR/worker (an older version)
+
+``--baseline DIR`` imports ``DIR/worker`` (e.g. ``git archive COMMIT worker | tar -x -C DIR``) under
+another name and runs its pipeline on the same chunks, interleaved chunk by chunk with the current
+one, so that both figures come from one run on one (shared, noisy) machine.
 
 The scene generator (worker/scenes) makes ``--minutes`` of the congested scenario (about 30 road
 users in the 40 m x 40 m study area at any time, more further up the approaches in view of the
@@ -20,9 +25,13 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
 import argparse  # noqa: E402
+import importlib  # noqa: E402
+import importlib.util  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
+from types import ModuleType  # noqa: E402
+from typing import Any  # noqa: E402
 
 import numpy as np  # noqa: E402
 
@@ -52,6 +61,46 @@ def tile(table: DetectionTable, copies: int, period_s: float) -> DetectionTable:
     return concat_tables(parts)
 
 
+def load_baseline(root: str) -> tuple[ModuleType, ModuleType, ModuleType]:
+    """``(pipeline, stitch, mapping)`` modules of the ``worker`` package under ``root``, imported
+    as ``baseline_worker`` (its imports inside ``worker`` are relative, so they stay in it)."""
+    pkg = Path(root) / "worker"
+    spec = importlib.util.spec_from_file_location("baseline_worker", pkg / "__init__.py",
+                                                  submodule_search_locations=[str(pkg)])
+    if spec is None or spec.loader is None:
+        raise SystemExit(f"no worker package in {root}")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules["baseline_worker"] = module
+    spec.loader.exec_module(module)
+    return tuple(importlib.import_module(f"baseline_worker.{m}")  # type: ignore[return-value]
+                 for m in ("tracking.pipeline", "tracking.stitch", "fusion.mapping"))
+
+
+def time_chunks(runs: dict[str, Any], table: DetectionTable, bounds: list[tuple[float, float]]) -> dict[str, Any]:
+    """Per pipeline (name -> (run, select_time, stitch_chunks, config, mappings)): CPU s per stage,
+    the CPU and wall totals and the stitched output; chunks interleaved across pipelines."""
+    out: dict[str, Any] = {k: {"stages": {}, "cpu": 0.0, "wall": 0.0, "parts": [], "cams": []} for k in runs}
+    for c_start, c_end in bounds:
+        for name, (run_fn, select, _, cfg, maps) in runs.items():
+            o = out[name]
+            w0, c0 = time.perf_counter(), time.process_time()
+            res = run_fn(select(table, c_start, c_end), maps, cfg)
+            o["cpu"] += time.process_time() - c0
+            o["wall"] += time.perf_counter() - w0
+            o["parts"].append(res.trajectories)
+            o["cams"].append(res.cameras)
+            for k, v in res.timings.items():
+                o["stages"][k] = o["stages"].get(k, 0.0) + v
+    for name, (_, _, stitch, cfg, _) in runs.items():
+        o = out[name]
+        w0, c0 = time.perf_counter(), time.process_time()
+        o["df"], _ = stitch(o["parts"], bounds, cfg.stitch, o["cams"])
+        o["stages"]["stitching"] = time.process_time() - c0
+        o["cpu"] += o["stages"]["stitching"]
+        o["wall"] += time.perf_counter() - w0
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--minutes", type=float, default=10.0, help="minutes generated (then tiled)")
@@ -60,6 +109,7 @@ def main() -> None:
     ap.add_argument("--overlap-s", type=float, default=10.0)
     ap.add_argument("--seed", type=int, default=7)
     ap.add_argument("--quick", action="store_true", help="2 minutes tiled to 10 (a smoke run)")
+    ap.add_argument("--baseline", default=None, help="folder holding an older worker package to time as well")
     args = ap.parse_args()
     if args.quick:
         args.minutes, args.hours = 2.0, 10.0 / 60.0
@@ -90,27 +140,20 @@ def main() -> None:
     parse_s = time.process_time() - c0
     print(f"parsing dicts: {n_obj / parse_s:,.0f} objects/s ({1e6 * parse_s / n_obj:.1f} us each; not in the figure)")
 
-    cfg = PipelineConfig()
     bounds = chunk_bounds(float(table.frame_t.min()), float(table.frame_t.max()) + 1e-6, args.chunk_s, args.overlap_s)
-    stages: dict[str, float] = {}
-    wall0, cpu0 = time.perf_counter(), time.process_time()
-    parts, cams = [], []
-    for c_start, c_end in bounds:
-        res = run(select_time(table, c_start, c_end), mappings, cfg)
-        parts.append(res.trajectories)
-        cams.append(res.cameras)
-        for k, v in res.timings.items():
-            stages[k] = stages.get(k, 0.0) + v
-    c1 = time.process_time()
-    df, _ = stitch_chunks(parts, bounds, cfg.stitch, cams)
-    stages["stitching"] = time.process_time() - c1
-    wall, cpu = time.perf_counter() - wall0, time.process_time() - cpu0
+    runs: dict[str, Any] = {"current": (run, select_time, stitch_chunks, PipelineConfig(), mappings)}
+    if args.baseline:
+        b_pipe, b_stitch, b_map = load_baseline(args.baseline)
+        runs = {"baseline": (b_pipe.run, b_pipe.select_time, b_stitch.stitch_chunks, b_pipe.PipelineConfig(),
+                             b_map.mappings_from_site(scene.site)), **runs}
+    results = time_chunks(runs, table, bounds)
     hours = args.hours
-    print(f"fusion + tracking of {hours:g} h in {len(bounds)} chunks: {cpu:.1f} s CPU, {wall:.1f} s wall "
-          f"({cpu / hours:.1f} CPU s per hour of recording; target < 60)")
-    print("  per stage (CPU s): " + ", ".join(f"{k} {v:.1f}" for k, v in stages.items()))
-    print(f"  output: {df['track_id'].nunique()} tracks, {len(df)} trajectory rows")
-
+    for name, o in results.items():
+        df = o["df"]
+        print(f"{name}: fusion + tracking of {hours:g} h in {len(bounds)} chunks: {o['cpu']:.1f} s CPU, "
+              f"{o['wall']:.1f} s wall ({o['cpu'] / hours:.1f} CPU s per hour of recording; target < 60)")
+        print("  per stage (CPU s): " + ", ".join(f"{k} {v:.1f}" for k, v in o["stages"].items()))
+        print(f"  output: {df['track_id'].nunique()} tracks, {len(df)} trajectory rows")
 
 if __name__ == "__main__":
     main()

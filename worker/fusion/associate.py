@@ -217,11 +217,16 @@ def associate(
             d = np.hypot(diff[:, 0], diff[:, 1])
             near = d <= np.maximum(gate_m[c_cls[pi]], gate_m[table.cls[rows[pj]]])
             pi, pj, diff = pi[near], pj[near], diff[near]
-            s_inv, _ = _inv2(all_cov[pi] + plan.cov[rows[pj]])
+            s_inv, s_det = _inv2(all_cov[pi] + plan.cov[rows[pj]])
             m2 = np.einsum("ni,nij,nj->n", diff, s_inv, diff)
             ok = m2 <= cfg.mahalanobis_gate
-            pi, pj, m2 = pi[ok], pj[ok], m2[ok]
-            keep = _resolve(pi, pj, m2, c_slot.size, rows.size, d_key[pj])
+            # Cost: the Gaussian negative log-likelihood ``m2 + ln det S``, not ``m2`` alone. With
+            # ``m2`` alone a vague detection (a box-bottom ground point of a half-hidden person, 0.3 m
+            # sigma) is cheaper than a precise one of the right person 0.2 m away, and two people
+            # standing together merge into one cluster while the right detection opens its own.
+            cost = m2[ok] + np.log(np.maximum(s_det[ok], 1e-12))
+            pi, pj = pi[ok], pj[ok]
+            keep = _resolve(pi, pj, cost, c_slot.size, rows.size, d_key[pj])
             pi, pj = pi[keep], pj[keep]
             info_sum[pi] += d_inv[pj]
             vec_sum[pi] += np.einsum("nij,nj->ni", d_inv[pj], plan.xy[rows[pj]])

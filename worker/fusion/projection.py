@@ -37,13 +37,19 @@ class ProjectionConfig:
     Attributes:
         pixel_sigma_px: noise floor of a key point or box edge, pixels (1-sigma).
         pixel_sigma_rel: extra noise as a share of the box height (1-sigma, dimensionless).
-        box_bottom_factor: a box bottom-centre is this many times noisier than an ankle midpoint.
+        box_bottom_factor: a box bottom-centre is this many times noisier than an ankle midpoint
+            (1.8: on the scene harness box-based points scatter 0.16-0.24 m along the line of sight
+            against 0.09-0.16 m for ankles, once their offset is removed).
         ankle_height_m: height of the ankle key points above the ground.
         vehicle_height_sigma_rel: relative 1-sigma spread of a vehicle's height around its class
             average (0.08 = 8 %).
         model_sigma_m: per-class 1-sigma floor in metres added to every point (model error).
         border_margin_px: a box within this many pixels of the image edge is truncated; its
             box-based ground point (or centre) is then not trusted.
+        box_foot_offset_m: a person's box bottom is the foot nearest the camera, not the point
+            between the feet: box-based ground points are moved this far away from the camera
+            along the line of sight (0.2 m: measured on the scene harness, where it removes a
+            -0.20 to -0.22 m radial bias in all three cameras; measure it for a real detector).
         min_score: objects with a lower detection score are dropped.
         debias_iterations: rounds of the vehicle bias correction (0 = off; needs a mapping
             with ``project_world``, see :func:`debias_vehicles`).
@@ -51,7 +57,7 @@ class ProjectionConfig:
 
     pixel_sigma_px: float = 1.0
     pixel_sigma_rel: float = 0.015
-    box_bottom_factor: float = 2.5
+    box_bottom_factor: float = 1.8
     ankle_height_m: float = 0.05
     vehicle_height_sigma_rel: float = 0.08
     model_sigma_m: dict[str, float] = field(
@@ -59,6 +65,7 @@ class ProjectionConfig:
                                  "truck": 0.35}
     )
     border_margin_px: float = 2.0
+    box_foot_offset_m: float = 0.2
     min_score: float = 0.0
     debias_iterations: int = 1
 
@@ -229,6 +236,12 @@ def project_camera(
     height = np.where(person, config.ankle_height_m, HEIGHTS[cls.astype(np.int64)] / 2.0)
     xy, factor = _slide_to_height(ground, mapping.camera_position, height)
     jac = jac * factor[:, None, None]
+    if boxed.size and mapping.camera_position is not None and config.box_foot_offset_m:
+        # Along the line of sight, away from the camera (a walking person's nearer foot is the
+        # lowest point of the box; biased tracks of side-by-side walkers end up swapping).
+        sight = xy[boxed] - mapping.camera_position[None, :2]
+        norm = np.hypot(sight[:, 0], sight[:, 1])
+        xy[boxed] += config.box_foot_offset_m * sight / np.where(norm > 1e-9, norm, 1.0)[:, None]
     cov = (jac * (sigma**2)[:, None, None]) @ np.swapaxes(jac, 1, 2)
 
     if mapping.camera_position is not None:

@@ -7,7 +7,7 @@ rows; :func:`run_chunked` does the same for a long recording in overlapping chun
 
 from .pipeline import PipelineConfig, PipelineResult, run, run_chunked, select_time
 from .stitch import LinkConfig, StitchConfig, chunk_bounds, link_tracklets, stitch_chunks
-from .tracker import AffineTransform, TrackAssignment, Tracker, TrackerConfig, track_observations
+from .tracker import AffineTransform, TrackAssignment, Tracker, TrackerConfig, track_detections, track_observations
 from .trajectories import (
     SUMMARY_COLUMNS,
     TRAJECTORY_COLUMNS,
@@ -37,6 +37,7 @@ __all__ = [
     "select_time",
     "stitch_chunks",
     "summarise",
+    "track_detections",
     "track_observations",
     "write_trajectories",
 ]

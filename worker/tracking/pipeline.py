@@ -2,7 +2,8 @@
 
 1. project every detection to the plan with a covariance (:mod:`..fusion.projection`);
 2. associate across cameras per slot and fuse (:mod:`..fusion.associate`);
-3. track the fused observations online (:mod:`.tracker`);
+3. track online, matching each camera's detections to the tracks' predictions; the clusters of
+   step 2 start new tracks (:mod:`.tracker`);
 4. smooth each track over its member detections, at their own capture times (:mod:`.smooth`),
    and bridge longer gaps (:func:`.stitch.link_tracklets`);
 5. vehicles: refit each camera's box with the track's heading and class dimensions
@@ -32,7 +33,7 @@ from .kalman import FloatArray
 from .kinematics import hold_fill, kinematics
 from .smooth import IntArray, Smoothed, resample, smooth_batch
 from .stitch import LinkConfig, StitchConfig, chunk_bounds, link_tracklets, stitch_chunks, track_ends_of
-from .tracker import PointTransform, TrackAssignment, TrackerConfig, track_observations
+from .tracker import PointTransform, TrackAssignment, TrackerConfig, track_detections
 from .trajectories import empty_trajectories, summarise, trajectories_frame
 
 
@@ -77,6 +78,9 @@ class PipelineResult:
 
 def _measurements(fused: FusedObservations, assign: TrackAssignment) -> tuple[IntArray, IntArray]:
     """Detection rows used by confirmed tracks, and their track."""
+    if assign.detection_track is not None:
+        rows = np.nonzero(assign.detection_track >= 0)[0]
+        return rows, assign.detection_track[rows]
     mc = fused.member_cluster
     rows = np.nonzero(mc >= 0)[0]
     tr = assign.cluster_track[mc[rows]]
@@ -85,10 +89,12 @@ def _measurements(fused: FusedObservations, assign: TrackAssignment) -> tuple[In
 
 
 def _smooth(rows: IntArray, track: IntArray, n_tracks: int, z: FloatArray, R: FloatArray, t: FloatArray,
-            track_class: IntArray, cfg: TrackerConfig, robust: bool = True) -> Smoothed:
+            track_class: IntArray, cfg: TrackerConfig, robust: bool = True,
+            x_init: FloatArray | None = None) -> Smoothed:
     q = per_class(cfg.process_noise, default=1.0)[track_class]
     v0 = per_class(cfg.speed_sigma, default=5.0)[track_class]
-    return smooth_batch(track, t[rows], z[rows], R[rows], q[:n_tracks], v0[:n_tracks], robust_passes=int(robust))
+    return smooth_batch(track, t[rows], z[rows], R[rows], q[:n_tracks], v0[:n_tracks], robust_passes=int(robust),
+                        x_init=x_init)
 
 
 def _refine(
@@ -152,7 +158,8 @@ def run(
     clock.lap("projection")
     fused = associate(table, plan, cfg.association)
     clock.lap("association")
-    assign = track_observations(fused, cfg.tracker, transform)
+    assign = track_detections(fused, table.t, plan.xy, plan.cov, table.camera, table.cls, table.score, cfg.tracker,
+                              transform)
     clock.lap("tracking")
     rows, track = _measurements(fused, assign)
     n_tracks = assign.n_tracks
@@ -185,7 +192,8 @@ def run(
         # ``sm`` still has the pieces before bridging: their states and headings are as good.
         _refine(table, mappings, rows, track, track_class, sm, z, R, cfg.projection.border_margin_px)
         clock.lap("vehicle refit")
-    sm = _smooth(rows, track, n_tracks, z, R, table.t, track_class, cfg.tracker)
+    # The outlier weights of this pass come from the first pass's residuals (one solve fewer).
+    sm = _smooth(rows, track, n_tracks, z, R, table.t, track_class, cfg.tracker, x_init=sm.x[sm.order, :2])
     clock.lap("smoothing")
     tr, slot, t, state = resample(sm, fused.rate_hz, fused.origin_s)
     kin = kinematics(tr, t, state[:, 2:])

@@ -177,6 +177,7 @@ def smooth_batch(
     *,
     outlier_nis: float = 25.0,
     robust_passes: int = 1,
+    x_init: FloatArray | None = None,
 ) -> Smoothed:
     """The same smoothed means as :func:`rts_smooth`, for all tracks in one banded solve.
 
@@ -189,7 +190,9 @@ def smooth_batch(
     products are slow. Measurements of one track less than 5 ms apart are merged first
     (information-weighted, at their mean time) so that ``Q`` stays invertible.
     ``robust_passes`` re-solves with ``R`` inflated by ``nis / outlier_nis`` for measurements
-    with a larger squared Mahalanobis residual.
+    with a larger squared Mahalanobis residual; with ``x_init`` ((M, 2) positions, one per input
+    row, e.g. a previous smoothing at these measurements) the first weights come from its
+    residuals and the unweighted solve is skipped.
 
     Returns a :class:`Smoothed` whose rows are the (merged) measurements; ``P`` and ``x_filt``
     are NaN (use :func:`track_ends` for covariances at the ends), ``order`` maps each input row
@@ -223,8 +226,10 @@ def smooth_batch(
     r_merged = kalman.inv2(info)
     zm = np.einsum("nij,nj->ni", r_merged, vec)
 
-    # Banded lower form: ab[i, j] = A[j + i, j], unknown 4k + c is component c of row k.
+    # Banded lower form: ab[i, j] = A[j + i, j], unknown 4k + c is component c of row k. ``abv`` is
+    # the same memory as (8, n, 4): strided views instead of index arrays (several times faster).
     ab0 = np.zeros((8, 4 * n))
+    abv = ab0.reshape(8, n, 4)
     same = mtr[1:] == mtr[:-1]
     dt = np.where(same, tm[1:] - tm[:-1], 1.0)
     qi = q[mtr[:-1]]
@@ -236,23 +241,31 @@ def smooth_batch(
     for axis in (0, 1):
         p, v = axis, axis + 2
         # Block k gets F^T Q^-1 F, block k+1 gets Q^-1 (diagonal blocks, lower triangle only).
-        ab0[0, 4 * np.arange(n - 1) + p] += ftmf[0]
-        ab0[0, 4 * np.arange(n - 1) + v] += ftmf[2]
-        ab0[v - p, 4 * np.arange(n - 1) + p] += ftmf[1]
-        ab0[0, 4 * np.arange(1, n) + p] += a
-        ab0[0, 4 * np.arange(1, n) + v] += c
-        ab0[v - p, 4 * np.arange(1, n) + p] += b
+        abv[0, :-1, p] += ftmf[0]
+        abv[0, :-1, v] += ftmf[2]
+        abv[v - p, :-1, p] += ftmf[1]
+        abv[0, 1:, p] += a
+        abv[0, 1:, v] += c
+        abv[v - p, 1:, p] += b
         # Off-diagonal block (k+1, k) = -Q^-1 F: row 4(k+1) + r, column 4k + col.
         for r_i, r_c in ((0, p), (1, v)):
             for c_i, c_c in ((0, p), (1, v)):
-                ab0[4 + r_c - c_c, 4 * np.arange(n - 1) + c_c] -= mf[r_i][c_i]
+                abv[4 + r_c - c_c, :-1, c_c] -= mf[r_i][c_i]
     first = np.r_[True, ~same]
     prior = 1.0 / speed_sigma[mtr[first]] ** 2
-    ab0[0, 4 * np.nonzero(first)[0] + 2] += prior
-    ab0[0, 4 * np.nonzero(first)[0] + 3] += prior
+    abv[0, first, 2] += prior
+    abv[0, first, 3] += prior
     weights = info
     x = np.zeros((n, 4))
-    for _ in range(robust_passes + 1):
+    passes = robust_passes + 1
+    if x_init is not None and robust_passes > 0:
+        # Outlier weights from a solution the caller already has: one banded solve fewer.
+        cnt = np.bincount(gid, minlength=n)
+        xi = x_init[order]
+        xm = np.column_stack([np.bincount(gid, xi[:, 0], n), np.bincount(gid, xi[:, 1], n)]) / cnt[:, None]
+        weights = _robust_weights(zm - xm, info, outlier_nis)
+        passes = robust_passes
+    for k in range(passes):
         ab = ab0.copy()
         ab[0, 0::4] += weights[:, 0, 0]
         ab[0, 1::4] += weights[:, 1, 1]
@@ -260,12 +273,19 @@ def smooth_batch(
         rhs = np.zeros((n, 4))
         rhs[:, :2] = np.einsum("nij,nj->ni", weights, zm)
         x = solveh_banded(ab, rhs.reshape(-1), lower=True, check_finite=False).reshape(n, 4)
-        resid = zm - x[:, :2]
-        nis = np.einsum("ni,nij,nj->n", resid, info, resid)
-        weights = info / np.maximum(nis / outlier_nis, 1.0)[:, None, None]
+        if k + 1 < passes:
+            weights = _robust_weights(zm - x[:, :2], info, outlier_nis)
     nan4 = np.full((n, 4), np.nan)
     return Smoothed(track=mtr, t=tm, x=x, P=np.full((n, 4, 4), np.nan), x_filt=nan4, starts=starts, order=inv_out,
                     R_meas=r_merged)
+
+
+def _robust_weights(resid: FloatArray, info: FloatArray, outlier_nis: float) -> FloatArray:
+    """Information matrices (n, 2, 2) deflated by ``nis / outlier_nis`` where the residual
+    (n, 2) has a larger squared Mahalanobis distance than ``outlier_nis``."""
+    nis = np.einsum("ni,nij,nj->n", resid, info, resid)
+    out: FloatArray = info / np.maximum(nis / outlier_nis, 1.0)[:, None, None]
+    return out
 
 
 def track_ends(

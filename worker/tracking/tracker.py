@@ -1,24 +1,37 @@
-"""Online multi-object tracking of fused observations in the plan view.
+"""Online multi-object tracking in the plan view, with association at the detection level.
 
-A thin stateful :class:`Tracker` over the pure functions of :mod:`.kalman`: per slot it
-predicts every live track to the observations' time, matches tracks to observations by a
-globally optimal assignment (Hungarian) on the Gaussian negative log-likelihood
-``d^2 + ln det S`` (``d^2`` the squared Mahalanobis distance), gated by class group, by a
-chi-square bound and by a distance in metres that grows while a track coasts, then updates the
-matched tracks. Unmatched observations start tentative tracks, confirmed after ``min_hits``
-hits; a tentative track that misses ``tentative_max_misses`` slots in a row is dropped, a
-confirmed one ends after ``max_coast_s`` without an update. While it coasts a track keeps
-predicting, so a road user who walks from one camera's view into another's, or behind a
-parked bus, gets its identity back when it is seen again (gap bridging; longer gaps are
-bridged afterwards by :func:`.stitch.link_tracklets`).
+A thin stateful :class:`Tracker` over the pure functions of :mod:`.kalman`. Per slot it predicts
+every live track to the slot's time and matches the tracks to the slot's *measurements*: in the
+pipeline these are the single-camera detections (:func:`track_detections`), so each camera's
+detection is given to the track whose prediction explains it best, and one track takes at most
+one detection per camera. The match is one globally optimal assignment (Hungarian) whose rows are
+(track, camera) pairs, on the Gaussian negative log-likelihood ``d^2 + ln det S`` (``d^2`` the
+squared Mahalanobis distance), gated by class group, by a chi-square bound and by a distance in
+metres that grows while a track coasts. A track's matched detections are fused (information
+weighted) into one update.
 
-When association across cameras split one road user into two observations in a slot (a
-vehicle whose per-camera positions disagree by more than the gate), the second observation is
-absorbed into the track that took the first, if it comes from other cameras and lies close.
+Why detections and not the across-camera clusters of :func:`~..fusion.associate.associate`:
+clustering one slot on its own cannot tell a half-hidden person's vague ground point (seen by one
+camera only) from a poor view of the neighbour 0.5 m away, and merges them; the track that lost
+its person then takes the merged observation and the two identities swap. The tracks' predictions
+know there are two people there. The clusters are still used where there is no track: detections
+left unmatched start one tentative track per (remaining part of a) cluster, confirmed after
+``min_hits`` hits; a tentative track that misses ``tentative_max_misses`` slots in a row is
+dropped, a confirmed one ends after ``max_coast_s`` without an update. While it coasts a track
+keeps predicting, so a road user who walks from one camera's view into another's, or behind a
+parked bus, gets its identity back when it is seen again (gap bridging; longer gaps are bridged
+afterwards by :func:`.stitch.link_tracklets`).
+
+:func:`track_observations` runs the same tracker on fused observations (one measurement per
+cluster, all from one "camera"), for callers that have no per-camera detections.
 
 The coordinate transform is injected: ``Tracker(config, transform=...)`` maps incoming
-observations (positions and covariances) into the tracking frame; the default is the identity
+measurements (positions and covariances) into the tracking frame; the default is the identity
 (track in plan metres).
+
+Speed: the per-slot loop is the pipeline's only Python loop over time, so everything that does
+not depend on the tracks' state (information matrices, classes, groups, slot bounds) is computed
+for all measurements before it, and inside it every step is one vectorised call over the slot.
 """
 
 from __future__ import annotations
@@ -30,12 +43,16 @@ from typing import Protocol
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
-from ..fusion.associate import FusedObservations, _inv2
-from ..fusion.classes import CLASSES, per_class
+from ..fusion.associate import FusedObservations
+from ..fusion.classes import CLASS_GROUP, CLASSES, per_class
 from . import kalman
 from .kalman import FloatArray
 
 IntArray = np.ndarray
+
+#: Row key of the assignment: ``track * _CAMERA_STRIDE + camera`` (cameras are < 64: bit masks).
+_CAMERA_STRIDE = 64
+_NO_MATCH = 1e6
 
 
 class PointTransform(Protocol):
@@ -68,18 +85,18 @@ class TrackerConfig:
     Attributes:
         process_noise: white-noise acceleration spectral density ``q`` per class, m^2/s^3.
         speed_sigma: prior standard deviation of a new track's velocity per class, m/s.
-        gate_m: largest distance from a track's prediction to an observation, per class, m.
+        gate_m: largest distance from a track's prediction to a measurement, per class, m.
         gate_growth_mps: the distance gate grows by this much per second of coasting, m/s.
         mahalanobis_gate: largest squared Mahalanobis distance (chi-square, 2 dof).
         min_hits: hits that confirm a tentative track.
         tentative_max_misses: consecutive missed slots that drop a tentative track.
         max_coast_s: seconds without an update after which a confirmed track ends, per class.
-        absorb_m: largest distance at which a second observation from other cameras is absorbed
-            into a track matched in the same slot, per class, m.
         tentative_penalty: added to the cost of tentative tracks, so confirmed ones win ties.
         manoeuvre_m: 1-sigma added (per axis) to the gating covariance only, per class: a person
             turning a corner or a car braking leaves the constant-velocity prediction by more
-            than its covariance says when measurements are precise; this keeps such tracks.
+            than its covariance says when measurements are precise; this keeps such tracks. It
+            is also in the cost, so it is kept small for pedestrians (0.15 m): a wide margin makes
+            the neighbour 0.75 m away in a crowd look almost as likely as the right person.
     """
 
     process_noise: dict[str, float] = field(
@@ -102,30 +119,30 @@ class TrackerConfig:
         default_factory=lambda: {"person": 3.0, "bicycle": 2.5, "motorcycle": 2.0, "car": 2.5, "bus": 3.0,
                                  "truck": 3.0}
     )
-    absorb_m: dict[str, float] = field(
-        default_factory=lambda: {"person": 0.6, "bicycle": 1.5, "motorcycle": 1.5, "car": 3.0, "bus": 5.0,
-                                 "truck": 4.5}
-    )
     tentative_penalty: float = 2.0
     manoeuvre_m: dict[str, float] = field(
-        default_factory=lambda: {"person": 0.25, "bicycle": 0.5, "motorcycle": 0.8, "car": 0.8, "bus": 0.8,
+        default_factory=lambda: {"person": 0.15, "bicycle": 0.5, "motorcycle": 0.8, "car": 0.8, "bus": 0.8,
                                  "truck": 0.8}
     )
 
 
 @dataclass(frozen=True, eq=False)
 class TrackAssignment:
-    """Result of :func:`track_observations`.
+    """Result of :func:`track_detections` / :func:`track_observations`.
 
     Attributes:
-        cluster_track: (C,) int64 confirmed track of each fused observation, or -1.
+        cluster_track: (C,) int64 confirmed track of each fused observation, or -1 (with
+            detection-level tracking: the track that took most of the cluster's detections).
         track_class: (T,) int64 class of each track by score-weighted vote.
         track_group: (T,) int64 class group of each track.
+        detection_track: (N,) int64 confirmed track of each detection-table row, or -1; None
+            when the tracker ran on fused observations.
     """
 
     cluster_track: IntArray
     track_class: IntArray
     track_group: IntArray
+    detection_track: IntArray | None = None
 
     @property
     def n_tracks(self) -> int:
@@ -133,8 +150,22 @@ class TrackAssignment:
         return int(self.track_class.shape[0])
 
 
+def _grow(a: np.ndarray, need: int) -> np.ndarray:
+    """``a`` with room for ``need`` rows (capacity doubles, so appends are amortised O(1))."""
+    if need <= a.shape[0]:
+        return a
+    out = np.zeros((max(need, 2 * a.shape[0]), *a.shape[1:]), a.dtype)
+    out[: a.shape[0]] = a
+    return out
+
+
 class Tracker:
-    """Stateful tracker; feed it one slot at a time with :meth:`step`, then call :meth:`result`."""
+    """Stateful tracker; feed it one slot at a time with :meth:`step`, then call :meth:`result`.
+
+    Live tracks are rows of ``x`` (L, 4), ``P`` (L, 4, 4) and the per-track arrays; every track
+    ever started also has a provisional id (its row in the ``_votes`` / ``_group`` / ``_confirmed``
+    registers), which :meth:`step` returns for each measurement.
+    """
 
     def __init__(self, config: TrackerConfig | None = None, transform: PointTransform | None = None) -> None:
         self.config = config or TrackerConfig()
@@ -144,7 +175,6 @@ class Tracker:
         self._v0 = per_class(cfg.speed_sigma, default=5.0)
         self._gate = per_class(cfg.gate_m, default=3.0)
         self._coast = per_class(cfg.max_coast_s, default=2.5)
-        self._absorb = per_class(cfg.absorb_m, default=1.0)
         self._manoeuvre = per_class(cfg.manoeuvre_m, default=0.5) ** 2
         self.x = np.zeros((0, 4))
         self.P = np.zeros((0, 4, 4))
@@ -152,19 +182,14 @@ class Tracker:
         self.last = np.zeros(0)
         self.ids = np.zeros(0, np.int64)
         self.group = np.zeros(0, np.int64)
+        self.cls = np.zeros(0, np.int64)
         self.hits = np.zeros(0, np.int64)
         self.misses = np.zeros(0, np.int64)
         self.confirmed = np.zeros(0, bool)
-        self.votes = np.zeros((0, len(CLASSES)))
-        self._all_votes: list[FloatArray] = []
-        self._all_group: list[int] = []
-        self._all_confirmed: list[bool] = []
-        self._cluster_ids: list[IntArray] = []
-        self._cluster_prov: list[IntArray] = []
-
-    def _cls(self) -> IntArray:
-        out: IntArray = self.votes.argmax(axis=1)
-        return out
+        self._n_ids = 0
+        self._votes = np.zeros((64, len(CLASSES)))
+        self._group = np.zeros(64, np.int64)
+        self._confirmed = np.zeros(64, bool)
 
     def step(
         self,
@@ -172,174 +197,257 @@ class Tracker:
         xy: FloatArray,
         cov: FloatArray,
         cls: IntArray,
-        group: IntArray,
-        cameras: IntArray,
+        camera: IntArray,
         score: FloatArray,
-        cluster_ids: IntArray,
-    ) -> None:
-        """Process the ``k`` observations of one slot (arrays of length k, times ``t`` (k,))."""
+        birth: IntArray,
+    ) -> IntArray:
+        """Process the ``k`` measurements of one slot; returns each one's provisional track id (k,).
+
+        Args:
+            t: (k,) capture times, s. xy: (k, 2) positions, m. cov: (k, 2, 2) covariances, m^2.
+            cls: (k,) class indices. camera: (k,) camera index (< 64): a track takes at most one
+                measurement per camera. score: (k,) detection scores (class vote weights).
+            birth: (k,) cluster key: unmatched measurements with one key start one track.
+        """
         cfg = self.config
         xy, cov = self.transform(xy, cov)
         k = xy.shape[0]
-        t_s = float(np.mean(t)) if k else 0.0
-        # Tracks past their coasting budget end before this slot is matched.
-        if self.x.shape[0]:
-            expired = self.confirmed & (np.maximum(t_s - self.last, 0.0) > self._coast[self._cls()])
-            if np.any(expired):
-                self._retire(np.nonzero(expired)[0])
-        n = self.x.shape[0]
         prov = np.full(k, -1, np.int64)
-        matched_t = np.zeros(0, np.int64)
-        track_cls = self._cls()
-        if n and k:
-            xp, pp = kalman.predict(self.x, self.P, np.maximum(t_s - self.t, 0.0), self._q[track_cls])
-            diff = xy[None, :, :] - xp[:, None, :2]
-            dist = np.hypot(diff[..., 0], diff[..., 1])
-            gate = self._gate[track_cls] + cfg.gate_growth_mps * np.maximum(t_s - self.last, 0.0)
+        if k == 0:
+            self._end_slot(None)
+            return prov
+        t_s = float(t.mean())
+        group = CLASS_GROUP[cls]
+        if self.x.shape[0]:
+            # Tracks past their coasting budget end before this slot is matched.
+            expired = self.confirmed & (t_s - self.last > self._coast[self.cls])
+            if expired.any():
+                self._retire(expired)
+        n = self.x.shape[0]
+        if n:
+            # Every live track moves to the slot's time; a track that is not updated keeps the
+            # prediction (composing constant-velocity predictions is exact), so no per-track clock.
+            self.x, self.P = kalman.predict(self.x, self.P, np.maximum(t_s - self.t, 0.0), self._q[self.cls])
+            self.t[:] = t_s
+            dx = xy[None, :, 0] - self.x[:, None, 0]
+            dy = xy[None, :, 1] - self.x[:, None, 1]
+            coast = t_s - self.last
+            gate = self._gate[self.cls] + cfg.gate_growth_mps * np.maximum(coast, 0.0)
             # Distance and class gates first (cheap, on all pairs); Mahalanobis on what is left.
-            ii, jj = np.nonzero((dist <= gate[:, None]) & (self.group[:, None] == group[None, :]))
-            s = pp[ii, :2, :2] + cov[jj] + self._manoeuvre[track_cls[ii]][:, None, None] * np.eye(2)
-            s_inv, det = _inv2(s)
-            d_ij = diff[ii, jj]
-            m2 = np.einsum("ni,nij,nj->n", d_ij, s_inv, d_ij)
-            keep = m2 <= cfg.mahalanobis_gate
-            ii, jj = ii[keep], jj[keep]
-            penalty = np.where(self.confirmed[ii], 0.0, cfg.tentative_penalty)
-            value = (m2 + np.log(np.maximum(det, 1e-12)))[keep] + penalty
-            rows = cols = np.zeros(0, np.int64)
+            near = (dx * dx + dy * dy <= (gate * gate)[:, None]) & (self.group[:, None] == group[None, :])
+            ii, jj = np.nonzero(near)
             if ii.size:
-                r_id, r_inv = np.unique(ii, return_inverse=True)
-                c_id, c_inv = np.unique(jj, return_inverse=True)
-                cost = np.full((r_id.size, c_id.size), 1e6)
-                cost[r_inv, c_inv] = value
-                r, c = linear_sum_assignment(cost)
-                good = cost[r, c] < 1e6
-                rows, cols = r_id[r[good]], c_id[c[good]]
-            if rows.size:
-                x_pred, p_pred = kalman.predict(self.x[rows], self.P[rows], np.maximum(t[cols] - self.t[rows], 0.0),
-                                                self._q[track_cls[rows]])
-                self.x[rows], self.P[rows], _ = kalman.update(x_pred, p_pred, xy[cols], cov[cols])
-                self.t[rows] = t[cols]
-                self.last[rows] = t[cols]
-                self.hits[rows] += 1
-                self.misses[rows] = 0
-                self.votes[rows, cls[cols]] += score[cols]
-                prov[cols] = self.ids[rows]
-            matched_t = rows
-            free = np.nonzero(prov < 0)[0]
-            if free.size and rows.size:
-                self._absorb_split(rows, cols, free, xy, cov, cls, group, cameras, score, prov)
-        unmatched = np.ones(n, bool)
-        unmatched[matched_t] = False
-        self.misses[unmatched] += 1
-        new = np.nonzero(prov < 0)[0]
-        if new.size:
-            ids = np.arange(len(self._all_group), len(self._all_group) + new.size)
-            x0, p0 = kalman.initial_state(xy[new], cov[new], self._v0[cls[new]])
-            votes = np.zeros((new.size, len(CLASSES)))
-            votes[np.arange(new.size), cls[new]] = score[new]
-            self.x = np.concatenate([self.x, x0])
-            self.P = np.concatenate([self.P, p0])
-            self.t = np.concatenate([self.t, t[new]])
-            self.last = np.concatenate([self.last, t[new]])
-            self.ids = np.concatenate([self.ids, ids])
-            self.group = np.concatenate([self.group, group[new]])
-            self.hits = np.concatenate([self.hits, np.ones(new.size, np.int64)])
-            self.misses = np.concatenate([self.misses, np.zeros(new.size, np.int64)])
-            self.confirmed = np.concatenate([self.confirmed, np.zeros(new.size, bool)])
-            self.votes = np.concatenate([self.votes, votes])
-            for j in range(new.size):
-                self._all_votes.append(votes[j])
-                self._all_group.append(int(group[new[j]]))
-                self._all_confirmed.append(False)
-            prov[new] = ids
-        promote = ~self.confirmed & (self.hits >= cfg.min_hits)
-        for i in np.nonzero(promote)[0]:
-            self._all_confirmed[int(self.ids[i])] = True
-        self.confirmed |= promote
-        too_old = np.maximum(t_s - self.last, 0.0) > self._coast[self._cls()] if self.x.shape[0] else np.zeros(0, bool)
-        drop = (~self.confirmed & (self.misses > cfg.tentative_max_misses)) | (self.confirmed & too_old)
-        if np.any(drop):
-            self._retire(np.nonzero(drop)[0])
-        self._cluster_ids.append(cluster_ids)
-        self._cluster_prov.append(prov)
+                man = self._manoeuvre[self.cls[ii]]
+                a = self.P[ii, 0, 0] + cov[jj, 0, 0] + man
+                b = self.P[ii, 0, 1] + cov[jj, 0, 1]
+                d = self.P[ii, 1, 1] + cov[jj, 1, 1] + man
+                det = a * d - b * b
+                ex, ey = dx[ii, jj], dy[ii, jj]
+                m2 = (d * ex * ex - 2.0 * b * ex * ey + a * ey * ey) / det
+                ok = m2 <= cfg.mahalanobis_gate
+                ii, jj = ii[ok], jj[ok]
+                value = m2[ok] + np.log(np.maximum(det[ok], 1e-12))
+                value += np.where(self.confirmed[ii], 0.0, cfg.tentative_penalty)
+            if ii.size:
+                ii, jj = self._assign(ii, jj, value, camera)
+            if ii.size:
+                self._update(ii, jj, xy, cov, cls, score, t_s)
+                prov[jj] = self.ids[ii]
+        free = prov < 0
+        if free.any():
+            prov[free] = self._births(np.nonzero(free)[0], t, xy, cov, cls, group, score, birth)
+        self._end_slot(t_s)
+        return prov
 
-    def _absorb_split(
-        self,
-        rows: IntArray,
-        cols: IntArray,
-        free: IntArray,
-        xy: FloatArray,
-        cov: FloatArray,
-        cls: IntArray,
-        group: IntArray,
-        cameras: IntArray,
-        score: FloatArray,
-        prov: IntArray,
+    @staticmethod
+    def _assign(ii: IntArray, jj: IntArray, value: FloatArray, camera: IntArray) -> tuple[IntArray, IntArray]:
+        """Optimal pairs from gated candidates ``(track ii, measurement jj)`` with costs ``value``."""
+        row_key = ii * _CAMERA_STRIDE + camera[jj]
+        # A candidate that is alone in its row and in its column needs no solver (most are).
+        r_id, r_inv, r_cnt = np.unique(row_key, return_inverse=True, return_counts=True)
+        c_cnt = np.bincount(jj)
+        if r_cnt.max() == 1 and c_cnt.max() == 1:
+            return ii, jj
+        c_id, c_inv = np.unique(jj, return_inverse=True)
+        cost = np.full((r_id.size, c_id.size), _NO_MATCH)
+        cost[r_inv, c_inv] = value
+        r, c = linear_sum_assignment(cost)
+        good = cost[r, c] < _NO_MATCH
+        return r_id[r[good]] // _CAMERA_STRIDE, c_id[c[good]]
+
+    def _update(
+        self, ii: IntArray, jj: IntArray, xy: FloatArray, cov: FloatArray, cls: IntArray, score: FloatArray,
+        t_s: float,
     ) -> None:
-        """Give unmatched observations to a track matched this slot, when they are its other half."""
-        cfg = self.config
-        diff = xy[free][None, :, :] - self.x[rows][:, None, :2]
-        dist = np.hypot(diff[..., 0], diff[..., 1])
-        s_inv, _ = _inv2(self.P[rows][:, None, :2, :2] + cov[free][None])
-        m2 = np.einsum("nki,nkij,nkj->nk", diff, s_inv, diff)
-        ok = (
-            (self.group[rows][:, None] == group[free][None, :])
-            & ((cameras[cols][:, None] & cameras[free][None, :]) == 0)
-            & (dist <= self._absorb[self._cls()[rows]][:, None])
-            & (m2 <= cfg.mahalanobis_gate)
-        )
-        for j in range(free.size):
-            cand = np.nonzero(ok[:, j])[0]
-            if cand.size == 0:
-                continue
-            i = cand[np.argmin(dist[cand, j])]
-            r = rows[i]
-            f = free[j]
-            x1, p1, _ = kalman.update(self.x[r : r + 1], self.P[r : r + 1], xy[f : f + 1], cov[f : f + 1])
-            self.x[r], self.P[r] = x1[0], p1[0]
-            self.votes[r, cls[f]] += score[f]
-            prov[f] = self.ids[r]
-            ok[i, :] &= (cameras[free] & cameras[f]) == 0  # a camera contributes once per track
+        """Kalman update of the tracks ``ii`` (sorted) with their measurements ``jj``, fused per track."""
+        # ``ii`` comes sorted from :meth:`_assign`: its distinct values without a sort.
+        head = np.r_[True, ii[1:] != ii[:-1]]
+        rows = ii[head]
+        if rows.size == ii.size:
+            z, r = xy[jj], cov[jj]
+        else:
+            # Several cameras' detections of one track: one information-weighted measurement.
+            inv = np.cumsum(head) - 1
+            w = kalman.inv2(cov[jj])
+            wz = np.einsum("nij,nj->ni", w, xy[jj])
+            info = np.zeros((rows.size, 2, 2))
+            vec = np.zeros((rows.size, 2))
+            np.add.at(info, inv, w)
+            np.add.at(vec, inv, wz)
+            r = kalman.inv2(info)
+            z = np.einsum("nij,nj->ni", r, vec)
+        self.x[rows], self.P[rows], _ = kalman.update(self.x[rows], self.P[rows], z, r)
+        self.last[rows] = t_s
+        self.hits[rows] += 1
+        self.misses[rows] = -1  # reset to 0 by _end_slot's increment
+        np.add.at(self._votes, (self.ids[ii], cls[jj]), score[jj])
 
-    def _retire(self, idx: IntArray) -> None:
-        keep = np.ones(self.x.shape[0], bool)
-        keep[idx] = False
-        for i in idx:
-            self._all_votes[int(self.ids[i])] = self.votes[i].copy()
-        for name in ("x", "P", "t", "last", "ids", "group", "hits", "misses", "confirmed", "votes"):
+    def _births(
+        self, free: IntArray, t: FloatArray, xy: FloatArray, cov: FloatArray, cls: IntArray, group: IntArray,
+        score: FloatArray, birth: IntArray,
+    ) -> IntArray:
+        """Start one tentative track per birth key among the measurements ``free``; their ids."""
+        keys, inv = np.unique(birth[free], return_inverse=True)
+        m = keys.size
+        if m == free.size:
+            z, r = xy[free], cov[free]
+        else:
+            w = kalman.inv2(cov[free])
+            info = np.zeros((m, 2, 2))
+            vec = np.zeros((m, 2))
+            np.add.at(info, inv, w)
+            np.add.at(vec, inv, np.einsum("nij,nj->ni", w, xy[free]))
+            r = kalman.inv2(info)
+            z = np.einsum("nij,nj->ni", r, vec)
+        first = np.zeros(m, np.int64)
+        first[inv[::-1]] = free[::-1]  # the first measurement of each key gives its group
+        ids = np.arange(self._n_ids, self._n_ids + m)
+        self._n_ids += m
+        self._votes = _grow(self._votes, self._n_ids)
+        self._group = _grow(self._group, self._n_ids)
+        self._confirmed = _grow(self._confirmed, self._n_ids)
+        np.add.at(self._votes, (ids[inv], cls[free]), score[free])
+        self._group[ids] = group[first]
+        new_cls = self._votes[ids].argmax(axis=1)
+        x0, p0 = kalman.initial_state(z, r, self._v0[new_cls])
+        t0 = t[first]
+        self.x = np.concatenate([self.x, x0])
+        self.P = np.concatenate([self.P, p0])
+        self.t = np.concatenate([self.t, t0])
+        self.last = np.concatenate([self.last, t0])
+        self.ids = np.concatenate([self.ids, ids])
+        self.group = np.concatenate([self.group, group[first]])
+        self.cls = np.concatenate([self.cls, new_cls])
+        self.hits = np.concatenate([self.hits, np.ones(m, np.int64)])
+        self.misses = np.concatenate([self.misses, np.full(m, -1, np.int64)])
+        self.confirmed = np.concatenate([self.confirmed, np.zeros(m, bool)])
+        out: IntArray = ids[inv]
+        return out
+
+    def _end_slot(self, t_s: float | None) -> None:
+        """Count misses, confirm, refresh classes and drop dead tracks at the end of a slot."""
+        if self.x.shape[0] == 0:
+            return
+        cfg = self.config
+        self.misses += 1
+        promote = ~self.confirmed & (self.hits >= cfg.min_hits)
+        if promote.any():
+            self._confirmed[self.ids[promote]] = True
+            self.confirmed |= promote
+        self.cls = self._votes[self.ids].argmax(axis=1)
+        drop = ~self.confirmed & (self.misses > cfg.tentative_max_misses)
+        if t_s is not None:
+            drop |= self.confirmed & (t_s - self.last > self._coast[self.cls])
+        if drop.any():
+            self._retire(drop)
+
+    def _retire(self, drop: np.ndarray) -> None:
+        keep = ~drop
+        for name in ("x", "P", "t", "last", "ids", "group", "cls", "hits", "misses", "confirmed"):
             setattr(self, name, getattr(self, name)[keep])
 
-    def result(self) -> TrackAssignment:
-        """Confirmed tracks, numbered 0..T-1 in order of birth, and each observation's track."""
-        self._retire(np.arange(self.x.shape[0]))
-        confirmed = np.array(self._all_confirmed, bool)
-        lut = np.full(confirmed.size + 1, -1, np.int64)
+    def result(self, prov: IntArray) -> tuple[IntArray, IntArray, IntArray]:
+        """Confirmed tracks numbered 0..T-1 in order of birth: ``(track of each provisional id in
+        prov (same shape), track_class (T,), track_group (T,))``."""
+        n = self._n_ids
+        confirmed = self._confirmed[:n]
+        lut = np.full(n + 1, -1, np.int64)
         lut[:-1][confirmed] = np.arange(int(confirmed.sum()))
-        ids = np.concatenate(self._cluster_ids) if self._cluster_ids else np.zeros(0, np.int64)
-        prov = np.concatenate(self._cluster_prov) if self._cluster_prov else np.zeros(0, np.int64)
-        n_c = int(ids.max()) + 1 if ids.size else 0
-        cluster_track = np.full(n_c, -1, np.int64)
-        cluster_track[ids] = lut[prov]
-        votes = np.array(self._all_votes).reshape(-1, len(CLASSES))[confirmed]
-        groups = np.array(self._all_group, np.int64)[confirmed]
-        return TrackAssignment(cluster_track=cluster_track, track_class=votes.argmax(axis=1).astype(np.int64),
-                               track_group=groups)
+        out: IntArray = lut[np.where(prov >= 0, prov, n)]
+        return (out, self._votes[:n][confirmed].argmax(axis=1).astype(np.int64),
+                self._group[:n][confirmed].astype(np.int64))
+
+
+def _run(
+    tracker: Tracker, slot: IntArray, t: FloatArray, xy: FloatArray, cov: FloatArray, cls: IntArray,
+    camera: IntArray, score: FloatArray, birth: IntArray,
+) -> IntArray:
+    """Feed measurements sorted by slot to ``tracker``, one slot per step; provisional ids (M,)."""
+    prov = np.full(slot.size, -1, np.int64)
+    if slot.size == 0:
+        return prov
+    bounds = np.r_[0, np.nonzero(np.diff(slot))[0] + 1, slot.size].tolist()
+    cls = cls.astype(np.int64)
+    for a, b in itertools.pairwise(bounds):
+        prov[a:b] = tracker.step(t[a:b], xy[a:b], cov[a:b], cls[a:b], camera[a:b], score[a:b], birth[a:b])
+    return prov
+
+
+def track_detections(
+    fused: FusedObservations,
+    t: FloatArray,
+    xy: FloatArray,
+    cov: FloatArray,
+    camera: IntArray,
+    cls: IntArray,
+    score: FloatArray,
+    config: TrackerConfig | None = None,
+    transform: PointTransform | None = None,
+) -> TrackAssignment:
+    """Track the single-camera detections that :func:`~..fusion.associate.associate` used.
+
+    Args:
+        fused: the association of the same detections (its slots, and its clusters as births).
+        t: (N,) capture times, s. xy: (N, 2) plan positions, m. cov: (N, 2, 2), m^2 (invalid
+            rows may be NaN: only rows with ``fused.member_cluster >= 0`` are read).
+        camera: (N,) camera index. cls: (N,) class index. score: (N,) detection score.
+
+    Returns:
+        :class:`TrackAssignment` with ``detection_track`` (N,) and ``cluster_track`` (C,).
+    """
+    tracker = Tracker(config, transform)
+    mc = fused.member_cluster
+    rows = np.nonzero(mc >= 0)[0]
+    rows = rows[np.argsort(mc[rows], kind="stable")]  # clusters are sorted by slot
+    birth = mc[rows]
+    prov = _run(tracker, fused.slot[birth], t[rows], xy[rows], cov[rows], cls[rows], camera[rows], score[rows],
+                birth)
+    tr_rows, track_class, track_group = tracker.result(prov)
+    det = np.full(mc.size, -1, np.int64)
+    det[rows] = tr_rows
+    # A cluster's track: the one that took most of its detections.
+    cluster_track = np.full(len(fused), -1, np.int64)
+    got = tr_rows >= 0
+    if got.any():
+        n_t = int(track_class.size)
+        key = birth[got] * (n_t + 1) + tr_rows[got]
+        uk, cnt = np.unique(key, return_counts=True)
+        order = np.lexsort((cnt, uk // (n_t + 1)))
+        uk = uk[order]
+        cl = uk // (n_t + 1)
+        last = np.r_[cl[1:] != cl[:-1], True]
+        cluster_track[cl[last]] = uk[last] % (n_t + 1)
+    return TrackAssignment(cluster_track, track_class, track_group, det)
 
 
 def track_observations(
     fused: FusedObservations, config: TrackerConfig | None = None, transform: PointTransform | None = None
 ) -> TrackAssignment:
-    """Run a :class:`Tracker` over all slots of ``fused`` (which is sorted by slot)."""
+    """Run a :class:`Tracker` over the fused observations of ``fused`` (sorted by slot), one
+    measurement per cluster (``detection_track`` is None)."""
     tracker = Tracker(config, transform)
-    if len(fused) == 0:
-        return tracker.result()
-    bounds = np.r_[0, np.nonzero(np.diff(fused.slot))[0] + 1, len(fused)]
-    for a, b in itertools.pairwise(bounds):
-        tracker.step(fused.t[a:b], fused.xy[a:b], fused.cov[a:b], fused.cls[a:b], fused.group[a:b],
-                     fused.cameras[a:b], fused.score[a:b], np.arange(a, b))
-    out = tracker.result()
-    if out.cluster_track.size < len(fused):
-        pad = np.full(len(fused) - out.cluster_track.size, -1, np.int64)
-        out = TrackAssignment(np.concatenate([out.cluster_track, pad]), out.track_class, out.track_group)
-    return out
+    n = len(fused)
+    prov = _run(tracker, fused.slot, fused.t, fused.xy, fused.cov, fused.cls, np.zeros(n, np.int64), fused.score,
+                np.arange(n))
+    cluster_track, track_class, track_group = tracker.result(prov)
+    return TrackAssignment(cluster_track, track_class, track_group)

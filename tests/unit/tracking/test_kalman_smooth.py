@@ -102,3 +102,15 @@ def test_resampling_on_the_slot_grid_is_exact_for_straight_motion_across_a_gap()
     assert slot[0] == 1 and slot[-1] == 29 and np.all(np.diff(slot) == 1)
     np.testing.assert_allclose(state[:, :2], np.column_stack([3.0 * tau, 1.0 - tau]), atol=2e-3)
     np.testing.assert_allclose(state[:, 2:], np.tile([3.0, -1.0], (tau.size, 1)), atol=2e-2)
+
+
+def test_robust_weights_from_a_given_first_pass_equal_those_of_a_fresh_unweighted_solve() -> None:
+    tr, t, z, _ = _noisy_tracks(4)
+    z[7] += [2.0, -1.5]  # an outlier, so the weights differ from the information matrices
+    R = np.tile(np.diag([0.04, 0.09]), (t.size, 1, 1))
+    q, v0 = np.full(6, 0.7), np.full(6, 3.0)
+    first = smooth_batch(tr, t, z, R, q, v0, robust_passes=0)
+    fresh = smooth_batch(tr, t, z, R, q, v0, robust_passes=1)
+    reused = smooth_batch(tr, t, z, R, q, v0, robust_passes=1, x_init=first.x[first.order, :2])
+    np.testing.assert_allclose(reused.x, fresh.x, atol=1e-9)
+    assert not np.allclose(fresh.x, first.x, atol=1e-3)

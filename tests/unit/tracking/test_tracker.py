@@ -6,7 +6,7 @@ import numpy as np
 
 from worker.fusion.associate import FusedObservations
 from worker.fusion.classes import CLASS_GROUP, CLASS_INDEX, PERSON
-from worker.tracking.tracker import AffineTransform, TrackerConfig, track_observations
+from worker.tracking.tracker import AffineTransform, TrackerConfig, track_detections, track_observations
 
 CAR, TRUCK = CLASS_INDEX["car"], CLASS_INDEX["truck"]
 
@@ -91,3 +91,63 @@ def test_the_coordinate_transform_is_injected() -> None:
     # With positions in mm, the metre gates no longer match: every frame opens its own track.
     assert track_observations(observations(rows), transform=shift).n_tracks == 0
     assert track_observations(observations(rows)).n_tracks == 1
+
+
+def detections(rows: list[tuple[int, int, float, float, float, int]]) -> tuple[FusedObservations, dict]:  # type: ignore[type-arg]
+    """rows of (slot, camera, x, y, sigma, cluster) -> (fused, per-detection arrays) at 15 Hz.
+
+    Only what :func:`track_detections` reads of the association is filled in: the slots of the
+    clusters and each detection's cluster (``cluster`` numbers must follow the slots' order)."""
+    n = len(rows)
+    cl = np.array([r[5] for r in rows], np.int64)
+    n_c = int(cl.max()) + 1
+    c_slot = np.zeros(n_c, np.int64)
+    c_slot[cl] = [r[0] for r in rows]
+    fo = FusedObservations(
+        slot=c_slot, t=c_slot / 15.0, xy=np.zeros((n_c, 2)), cov=np.tile(np.eye(2), (n_c, 1, 1)),
+        cls=np.zeros(n_c, np.int64), group=np.zeros(n_c, np.int64), score=np.full(n_c, 0.9),
+        cameras=np.ones(n_c, np.int64), n_members=np.ones(n_c, np.int64), member_cluster=cl, rate_hz=15.0,
+        origin_s=0.0,
+    )
+    arrays = {"t": np.array([r[0] / 15.0 for r in rows]), "xy": np.array([[r[2], r[3]] for r in rows]),
+              "cov": np.array([np.eye(2) * r[4] ** 2 for r in rows]), "camera": np.array([r[1] for r in rows]),
+              "cls": np.zeros(n, np.int64), "score": np.full(n, 0.9)}
+    return fo, arrays
+
+
+def test_a_half_hidden_persons_vague_detection_merged_into_the_neighbours_cluster_goes_to_its_own_track() -> None:
+    # A walks 0.75 m beside B. In slots 20..27 the two precise cameras lose A; the third sees A
+    # only by a vague box-based point, pulled 0.25 m towards B, which association put into B's cluster.
+    rows, cluster = [], 0
+    for k in range(45):
+        x = 1.3 * k / 15
+        hidden = 20 <= k < 28
+        rows += [(k, 0, x, 0.0, 0.05, cluster), (k, 1, x, 0.0, 0.05, cluster)]
+        if hidden:
+            rows.append((k, 2, x, 0.5, 0.3, cluster))
+        cluster += 1
+        if not hidden:
+            rows += [(k, 0, x, 0.75, 0.05, cluster), (k, 1, x, 0.75, 0.05, cluster)]
+            cluster += 1
+    fo, a = detections(rows)
+    out = track_detections(fo, **a)
+    assert out.n_tracks == 2 and out.detection_track is not None
+    person_a = a["xy"][:, 1] > 0.4
+    assert len(set(out.detection_track[person_a].tolist())) == 1
+    assert len(set(out.detection_track[~person_a].tolist())) == 1
+
+
+def test_a_track_takes_at_most_one_detection_per_camera_in_a_slot() -> None:
+    # One person seen by camera 0, plus a second camera-0 detection 0.3 m away in every slot
+    # (a neighbour): they cannot both feed the person's track.
+    rows, cluster = [], 0
+    for k in range(30):
+        x = 1.2 * k / 15
+        rows += [(k, 0, x, 0.0, 0.05, cluster), (k, 0, x, 0.3, 0.05, cluster + 1)]
+        cluster += 2
+    fo, a = detections(rows)
+    out = track_detections(fo, **a)
+    assert out.detection_track is not None and out.n_tracks == 2
+    slot = np.rint(a["t"] * 15).astype(int)
+    for k in range(3, 30):
+        assert len(set(out.detection_track[slot == k].tolist())) == 2
