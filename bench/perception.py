@@ -9,6 +9,11 @@ Finally it times each model alone under different onnxruntime settings (threads,
 optimisation level, batching, int8 static quantisation). Each timing is the best of ``--repeats``.
 
     .venv/bin/python bench/perception.py [--clip PATH] [--frames 120] [--repeats 3] [--skip-tuning]
+    .venv/bin/python bench/perception.py --detector centernet,nanodet   # compare detectors in one run
+
+With several ``--detector`` names the footage check covers each, the stage table runs boxes only,
+the default pipeline on 1 thread and on 2 threads for each (alternating detectors), and the
+tuning table times each detector model.
 
 int8 needs the ``onnx`` package (a development dependency); it is skipped without it.
 """
@@ -33,7 +38,14 @@ import numpy as np
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
-from worker.perception import PipelineConfig, SessionConfig, StageTimer, detect_clip, load_model  # noqa: E402
+from worker.perception import (  # noqa: E402
+    NANODET_MIN_SCORES,
+    PipelineConfig,
+    SessionConfig,
+    StageTimer,
+    detect_clip,
+    load_model,
+)
 from worker.perception.detectors import CenterNetDetector  # noqa: E402
 from worker.perception.geometry import letterbox  # noqa: E402
 from worker.perception.models import DEFAULT_MODELS_DIR, LoadedModel  # noqa: E402
@@ -45,6 +57,23 @@ VTEST = Path("/usr/share/doc/opencv-doc/examples/data/vtest.avi")
 STAGES = (
     "decode", "preprocess", "model:centernet", "model:movenet-lightning", "model:movenet-multipose", "postprocess",
 )  # fmt: skip
+#: Per detector: the thresholds its default run uses (others: the pipeline's defaults).
+DETECTOR_MIN_SCORES: dict[str, dict[str, float]] = {"nanodet": NANODET_MIN_SCORES}
+
+
+def detector_config(detector: str, **changes: Any) -> PipelineConfig:
+    """The default pipeline with ``detector`` and its thresholds, then ``changes``."""
+    base = PipelineConfig(detector=detector)
+    if detector in DETECTOR_MIN_SCORES:
+        base = replace(base, min_scores=dict(DETECTOR_MIN_SCORES[detector]))
+    return replace(base, **changes)
+
+
+def stages_for(detectors: Sequence[str]) -> tuple[str, ...]:
+    """The per-stage columns: one model column per detector, then the pose models."""
+    if list(detectors) == ["centernet"]:
+        return STAGES
+    return ("decode", "preprocess", *(f"model:{d}" for d in detectors), *STAGES[3:])
 
 
 QUIET = {"max_busy": 1.0, "timeout": 0.0}  # set by --quiet: wait for other processes to leave the cores
@@ -152,17 +181,21 @@ def run_limit(clip: Path, frames: int, models: Models, calls: dict[str, int]) ->
 
 
 def stage_table(
-    clip: Path, frames: int, repeats: int, runs: Sequence[tuple[str, PipelineConfig, Any, bool]]
+    clip: Path,
+    frames: int,
+    repeats: int,
+    runs: Sequence[tuple[str, PipelineConfig, Any, bool]],
+    stages: Sequence[str] = STAGES,
 ) -> None:
     """Per run: wall-clock and CPU figures. Runs marked ``cpu`` time stages in CPU seconds of the
     calling thread (they use one intra-op thread, so onnxruntime works in that thread)."""
     print(f"\n## Whole stage vs. the limit — {clip.name}, {frames} frames, best of {repeats}\n")
-    header = " | ".join(s.removeprefix("model:") for s in STAGES)
+    header = " | ".join(s.removeprefix("model:") for s in stages)
     print(
         "| run | wall frames/s | wall ms/frame | CPU ms/frame | 2 workers × 1 thread, frames/s (from CPU) "
         f"| {header} (ms/frame; CPU for 1-thread runs) | pose runs/frame | limit ÷ stage, wall | limit ÷ stage, CPU |"
     )
-    print("| --- |" + " ---: |" * (4 + len(STAGES) + 3))
+    print("| --- |" + " ---: |" * (4 + len(stages) + 3))
     for label, config, rois, cpu_clock in runs:
         models = load_models(config, StageTimer(time.thread_time if cpu_clock else time.perf_counter))
         run_stage(clip, min(frames, 10), models, config, rois)  # warm-up
@@ -177,7 +210,7 @@ def stage_table(
         wall, _, timer = min(stage_runs, key=lambda run: run[0])
         cpu = min(run[1] for run in stage_runs)
         limit_wall, limit_cpu = min(w for w, _ in limits), min(c for _, c in limits)
-        per_stage = " | ".join(f"{1000 * timer.seconds.get(s, 0.0) / frames:.1f}" for s in STAGES)
+        per_stage = " | ".join(f"{1000 * timer.seconds.get(s, 0.0) / frames:.1f}" for s in stages)
         pose_runs = sum(timer.calls.get(f"model:{m}", 0) for m in ("movenet-lightning", "movenet-multipose"))
         projected = f"{2 * frames / cpu:.1f}" if cpu_clock else "—"
         print(
@@ -257,12 +290,15 @@ def agreement(model: LoadedModel, int8: Path, frames: list[np.ndarray]) -> str:
     return f"{matched}/{found}"
 
 
-def tuning_table(repeats: int) -> None:
+def tuning_table(repeats: int, detectors: Sequence[str] = ("centernet",)) -> None:
     print("\n## onnxruntime settings, each model alone (ms per call, median of 30, best of repeats)\n")
     frames = calibration_frames()
-    models = load_models(PipelineConfig(pose="movenet-lightning"))
+    models = load_models(PipelineConfig(detector=detectors[0], pose="movenet-lightning"))
     multipose = load_model("movenet-multipose")
-    feeds = _inputs(models, cv2.cvtColor(frames[0], cv2.COLOR_RGB2BGR))
+    first_bgr = cv2.cvtColor(frames[0], cv2.COLOR_RGB2BGR)
+    feeds = _inputs(models, first_bgr)
+    for detector in detectors[1:]:
+        feeds.update(_inputs(load_models(PipelineConfig(detector=detector, pose=None)), first_bgr))
     mp_feed = {multipose.input_names[0]: np.zeros((1, 256, 256, 3), np.int32)}
     rows: list[tuple[str, LoadedModel, dict[str, np.ndarray]]] = [
         (stage.removeprefix("model:"), model, feed) for stage, (model, feed) in feeds.items()
@@ -280,7 +316,7 @@ def tuning_table(repeats: int) -> None:
         for label, model, feed in rows:
             cells = [f"{min(time_model(model.path, feed, s) for _ in range(repeats)):.1f}" for _, s in settings]
             int8_cell = "—"
-            if label in ("centernet", "movenet-lightning"):
+            if label == "movenet-lightning" or label == models.detector.model.name == "centernet":
                 adapter = models.detector if label == "centernet" else models.pose
                 assert adapter is not None
                 calib = [
@@ -303,7 +339,32 @@ def tuning_table(repeats: int) -> None:
             print(f"| {label} | " + " | ".join(cells) + f" | {int8_cell} | {batch_cell} |")
 
 
-def footage_table() -> None:
+def footage_variants(detector: str) -> list[tuple[str, PipelineConfig]]:
+    """The configurations of the footage check for one detector."""
+    base = PipelineConfig()
+    if detector == "centernet":
+        return [
+            ("default: CenterNet ≥ 0.3 + Lightning per box, ≥ 5 confident keypoints", base),
+            ("CenterNet ≥ 0.2 + Lightning, keypoint check", replace(base, min_scores={"person": 0.2})),
+            ("CenterNet ≥ 0.3, no keypoint check", replace(base, min_person_keypoints=0)),
+            ("CenterNet ≥ 0.4, no keypoint check", replace(base, min_person_keypoints=0, min_scores={"person": 0.4})),
+            ("CenterNet ≥ 0.5, no keypoint check", replace(base, min_person_keypoints=0, min_scores={"person": 0.5})),
+            ("CenterNet ≥ 0.3 + MultiPose on windows", replace(base, pose="movenet-multipose")),
+        ]
+    variants = [(f"{detector}, its thresholds + Lightning, keypoint check", detector_config(detector))]
+    variants += [
+        (f"{detector} ≥ {t} + Lightning, keypoint check", detector_config(detector, min_scores={"person": t}))
+        for t in (0.3, 0.35)
+    ]
+    variants += [
+        (f"{detector} ≥ {t}, no keypoint check",
+         detector_config(detector, min_person_keypoints=0, min_scores={"person": t}))
+        for t in (0.3, 0.4, 0.5)
+    ]  # fmt: skip
+    return variants
+
+
+def footage_table(detectors: Sequence[str] = ("centernet",)) -> None:
     """Recall and false positives on the hand-annotated vtest.avi frames, for several configurations."""
     from tests.unit.perception.test_real_footage import VISIBLE, match
 
@@ -311,15 +372,7 @@ def footage_table() -> None:
     print("| configuration | found | recall | false positives | ground from ankles | pose runs/frame |")
     print("| --- | ---: | ---: | ---: | ---: | ---: |")
     total = sum(len(v) for v in VISIBLE.values())
-    base = PipelineConfig()
-    variants = [
-        ("default: CenterNet ≥ 0.3 + Lightning per box, ≥ 5 confident keypoints", base),
-        ("CenterNet ≥ 0.2 + Lightning, keypoint check", replace(base, min_scores={"person": 0.2})),
-        ("CenterNet ≥ 0.3, no keypoint check", replace(base, min_person_keypoints=0)),
-        ("CenterNet ≥ 0.4, no keypoint check", replace(base, min_person_keypoints=0, min_scores={"person": 0.4})),
-        ("CenterNet ≥ 0.5, no keypoint check", replace(base, min_person_keypoints=0, min_scores={"person": 0.5})),
-        ("CenterNet ≥ 0.3 + MultiPose on windows", replace(base, pose="movenet-multipose")),
-    ]
+    variants = [variant for detector in detectors for variant in footage_variants(detector)]
     for label, config in variants:
         models = load_models(config)
         records = list(detect_clip(VTEST, "cam1", frames=sorted(VISIBLE), models=models, config=config))
@@ -375,15 +428,20 @@ def main() -> None:
     parser.add_argument("--skip-stage", action="store_true")
     parser.add_argument("--only-footage", action="store_true", help="only the real-footage check")
     parser.add_argument(
+        "--detector", default="centernet", metavar="NAME[,NAME…]",
+        help="detector(s) from models/manifest.json; several are compared in the same run (default: centernet)",
+    )  # fmt: skip
+    parser.add_argument(
         "--quiet", type=float, default=0.0, metavar="SECONDS",
         help="before each timed run, wait up to SECONDS for the CPU to be < 15%% busy (shared machines)",
     )  # fmt: skip
     args = parser.parse_args()
     QUIET.update(max_busy=0.15, timeout=args.quiet)
+    detectors = [d.strip() for d in args.detector.split(",") if d.strip()]
     if not DEFAULT_MODELS_DIR.joinpath("manifest.json").exists():
         sys.exit("models/manifest.json is missing")
     if not args.skip_footage:
-        footage_table()
+        footage_table(detectors)
     if args.only_footage:
         return
     clip = args.clip or make_720p(VTEST, Path(tempfile.gettempdir()) / "bench-vtest-720p.mp4")
@@ -404,10 +462,22 @@ def main() -> None:
         ("whole frame, 2 threads, spinning", replace(default, session=spinning), None, False),
         ("crosswalk ROI, 2 threads", default, crosswalk, False),
     ]
+    if detectors != ["centernet"]:
+        # Alternate the detectors within each kind of run, so load from other processes hits them alike.
+        kinds: list[tuple[str, dict[str, Any], bool]] = [
+            ("whole frame, boxes only (no pose), 1 thread", {"session": one, "pose": None}, True),
+            ("whole frame, 1 thread", {"session": one}, True),
+            ("whole frame, 2 threads (default: no spinning)", {}, False),
+        ]
+        runs = [
+            (f"{detector}: {label}", detector_config(detector, **changes), None, cpu)
+            for label, changes, cpu in kinds
+            for detector in detectors
+        ]
     if not args.skip_stage:
-        stage_table(clip, args.frames, args.repeats, runs)
+        stage_table(clip, args.frames, args.repeats, runs, stages_for(detectors))
     if not args.skip_tuning:
-        tuning_table(args.repeats)
+        tuning_table(args.repeats, detectors)
 
 
 if __name__ == "__main__":

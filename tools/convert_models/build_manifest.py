@@ -5,7 +5,12 @@ checks the input/output names, element types and shapes the adapters rely on by 
 model on an input of the documented size, then records source, licence, layout and SHA-256.
 
     .venv/bin/python tools/convert_models/build_manifest.py --models-dir models \
-        --package-dir /tmp/…/package --tarball-sha256 … --converter-python /tmp/tf-venv/bin/python
+        --package-dir /tmp/…/package --tarball-sha256 … --converter-python /tmp/tf-venv/bin/python \
+        [--only nanodet]
+
+``--only NAME …`` re-verifies and rewrites only those entries; the others are kept exactly as they
+are in the existing manifest (their files are not touched either). Where the graph leaves an
+output's axes unnamed (NanoDet), the shape recorded is the one the first probe returned.
 """
 
 from __future__ import annotations
@@ -59,7 +64,36 @@ MODELS: dict[str, dict[str, Any]] = {
                        "1 bicycle, 2 car, 3 motorcycle, 5 bus, 7 truck)"},
         ],
     },
+    "nanodet": {
+        "adapter": "nanodet",
+        "task": "COCO-80 object detection",
+        "upstream": "NanoDet-g 416 (custom CSP backbone, PAN, GFL head) by RangiLyu (github.com/RangiLyu/nanodet, "
+        "config/legacy_v0.x_configs/nanodet-g.yml: 3.8M parameters, COCO mAP 22.9), trained on MS-COCO",
+        "licence": "Apache-2.0 (upstream NanoDet, Copyright 2020-2021 RangiLyu); TFJS conversion and packaging MIT "
+        "(Vladimir Mandic)",
+        "probe": [("input_1:0", "float32", [1, 3, 416, 416])],
+        "expect_outputs": {(1, 2704, 80), (1, 676, 80), (1, 169, 80), (1, 2704, 44), (1, 676, 44), (1, 169, 44)},
+        "patches": "none needed: no fused convolutions or TopKV2 in this graph (patch_tfjs.py runs and changes "
+        "nothing); H and W stay fixed (the PAN's resize sizes are constants)",
+        "inputs": [{"layout": "NCHW BGR float32, 416 × 416, (pixel − mean) / std with mean (103.53, 116.28, "
+                              "123.675), std (57.375, 57.12, 58.395) (NanoDet's img_norm_cfg; not in the graph); "
+                              "image letterboxed centred, black padding"}],
+        "output_layout": "nanodet",
+    },
 }
+
+
+def nanodet_layout(shape: list[int]) -> str:
+    """Layout of one NanoDet output, from its shape (the graph's output order follows the TFJS signature)."""
+    cells, channels = shape[1], shape[2]
+    stride = {2704: 8, 676: 16, 169: 32}[cells]
+    side = 416 // stride
+    if channels == 80:
+        return f"stride {stride}: ({side} × {side} = {cells} cells, row-major) × 80 COCO-80 class scores, after sigmoid"
+    return (
+        f"stride {stride}: {cells} cells × 4 sides (left, top, right, bottom) × 11 bins (reg_max 10), distance "
+        "logits: softmax, expectation × stride = input pixels from the cell centre ((j + 0.5) × stride)"
+    )
 
 
 def sha256(path: Path) -> str:
@@ -76,18 +110,27 @@ def tensor(meta: Any, layout: str) -> dict[str, Any]:
 def verify(path: Path, info: dict[str, Any]) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
     session = ort.InferenceSession(str(path), providers=["CPUExecutionProvider"])
     inputs, outputs = session.get_inputs(), session.get_outputs()
+    first_shapes: list[list[int]] = []
     for name, dtype, shape in info["probe"]:
         assert inputs[0].name == name, f"{path.name}: input is {inputs[0].name}, expected {name}"
         feed = np.zeros(shape, dtype=dtype)
         results = session.run(None, {name: feed})
         shapes = ", ".join(f"{o.name} {r.shape}" for o, r in zip(outputs, results, strict=True))
         print(f"  {path.name}: {name} {shape} {dtype} -> {shapes}")
+        if "expect_outputs" in info:
+            got = {tuple(r.shape) for r in results}
+            assert got == info["expect_outputs"], f"{path.name}: outputs {sorted(got)}, expected the GFL layout"
+        first_shapes = first_shapes or [list(r.shape) for r in results]
     layouts_in = [i.get("layout", "") for i in info["inputs"]]
-    layouts_out = [o.get("layout", "") for o in info["outputs"]]
-    return (
-        [tensor(m, layouts_in[i]) for i, m in enumerate(inputs)],
-        [tensor(m, layouts_out[i]) for i, m in enumerate(outputs)],
-    )
+    out_specs = [tensor(m, "") for m in outputs]
+    for i, spec in enumerate(out_specs):
+        if -1 in spec["shape"] and "expect_outputs" in info:  # unnamed axes: record what the probe returned
+            spec["shape"] = first_shapes[i]
+        if info.get("output_layout") == "nanodet":
+            spec["layout"] = nanodet_layout(spec["shape"])
+        else:
+            spec["layout"] = info["outputs"][i].get("layout", "")
+    return [tensor(m, layouts_in[i]) for i, m in enumerate(inputs)], out_specs
 
 
 def main() -> None:
@@ -97,7 +140,15 @@ def main() -> None:
     parser.add_argument("--tarball-sha256", required=True)
     parser.add_argument("--converter-python", required=True)
     parser.add_argument("--opset", type=int, required=True)
+    parser.add_argument(
+        "--only", nargs="+", metavar="NAME", choices=sorted(MODELS),
+        help="rewrite only these entries; keep the others as they are in the existing manifest",
+    )  # fmt: skip
     args = parser.parse_args()
+    manifest_path = args.models_dir / "manifest.json"
+    existing: dict[str, dict[str, Any]] = {}
+    if args.only:
+        existing = {e["name"]: e for e in json.loads(manifest_path.read_text())["models"]}
 
     version = json.loads((args.package_dir / "package.json").read_text())["version"]
     tool_versions = subprocess.run(
@@ -106,6 +157,10 @@ def main() -> None:
     ).stdout.split()  # fmt: skip
     entries = []
     for name, info in MODELS.items():
+        if args.only and name not in args.only:
+            if name in existing:
+                entries.append(existing[name])
+            continue
         path = args.models_dir / f"{name}.onnx"
         source_json = args.package_dir / "models" / f"{name}.json"
         generated_by = json.loads(source_json.read_text()).get("generatedBy", "")
@@ -132,7 +187,8 @@ def main() -> None:
                     "tf2onnx": tool_versions[1],
                     "opset": args.opset,
                     "command": f"python -m tf2onnx.convert --tfjs {name}.json --opset {args.opset}",
-                    "patches": "tools/convert_models/patch_tfjs.py (TArgs/num_args on fused convolutions, "
+                    "patches": info.get("patches")
+                    or "tools/convert_models/patch_tfjs.py (TArgs/num_args on fused convolutions, "
                     "Tk/index_type on TopKV2" + (", free H/W on the input)" if name == "movenet-multipose" else ")"),
                 },
                 "inputs": inputs,
@@ -145,7 +201,7 @@ def main() -> None:
         "The app verifies each file's sha256 before loading it.",
         "models": entries,
     }
-    (args.models_dir / "manifest.json").write_text(json.dumps(manifest, indent=2, ensure_ascii=False) + "\n")
+    manifest_path.write_text(json.dumps(manifest, indent=2, ensure_ascii=False) + "\n")
     print(f"wrote {args.models_dir / 'manifest.json'} ({len(entries)} models)")
 
 

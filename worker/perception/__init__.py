@@ -19,6 +19,7 @@ from .io import check_object, check_record, read_detections, write_detections
 from .models import LoadedModel, ModelSpec, SessionConfig, load_model, read_manifest, sha256_of
 from .pipeline import (
     DEFAULT_MIN_SCORES,
+    NANODET_MIN_SCORES,
     FramePipeline,
     Models,
     PipelineConfig,
@@ -34,6 +35,7 @@ __all__ = [
     "COCO_CLASSES",
     "COCO_KEYPOINTS",
     "DEFAULT_MIN_SCORES",
+    "NANODET_MIN_SCORES",
     "ROAD_USER_CLASSES",
     "ClipError",
     "Detections",

@@ -1,4 +1,4 @@
-"""Road-user detectors: CenterNet (shipped), Ultralytics YOLO detectors and YOLO-pose (configured).
+"""Road-user detectors: CenterNet and NanoDet (shipped), Ultralytics YOLO detectors and YOLO-pose (configured).
 
 Each adapter takes an RGB uint8 image (H, W, 3) — a whole frame or a crop — letterboxes it into
 the model's input, runs it and returns :class:`~.detections.Detections` in that image's pixels.
@@ -9,6 +9,10 @@ Layouts (verified with onnxruntime on the converted files, see docs/perception.m
 * ``centernet``: input float32 (1, 512, 512, 3) RGB 0–255, image at the top-left, zero padding;
   output ``tower_0/detections`` (1, 100, 6) = x1, y1, x2, y2 in input pixels, score, COCO-80 index
   (0-based, 0 = person).
+* ``nanodet`` (NanoDet-g, GFL head; decoding in :mod:`.nanodet`): input float32 (1, 3, 416, 416)
+  BGR, ``(pixel − mean) / std`` with NanoDet's mean/std, image centred, zero padding (black before
+  normalisation); outputs per stride 8, 16, 32: scores (1, N, 80) after sigmoid and box
+  distributions (1, N, 44) = 4 sides × 11 bins (logits), COCO-80 index order.
 * ``yolo_detector`` (Ultralytics YOLOv5u/v8/v11 export): input float32 (1, 3, H, W) RGB 0–1, centred,
   padded with 114; output (1, 4 + C, N) = cx, cy, w, h in input pixels, then C class scores (no
   objectness). (1, N, 4 + C) is accepted too. A model trained on other classes lists them in the
@@ -27,11 +31,16 @@ from numpy.typing import NDArray
 from .detections import COCO_CLASSES, PERSON, Detections
 from .geometry import Affine, letterbox, nms
 from .models import LoadedModel
+from .nanodet import NANODET_MEAN, NANODET_STD, NANODET_STRIDES, decode_nanodet
 from .tensors import Preprocess, input_hw, preprocess_for
 from .timing import StageTimer
 
 CENTERNET_DEFAULTS = Preprocess(layout="NHWC", dtype="float32", scale=1.0, pad_value=0, center=False)
 YOLO_DEFAULTS = Preprocess(layout="NCHW", dtype="float32", scale=1 / 255, pad_value=114, center=True)
+NANODET_DEFAULTS = Preprocess(
+    layout="NCHW", dtype="float32", scale=1.0, mean=NANODET_MEAN, std=NANODET_STD, pad_value=0, center=True,
+    channel_order="BGR",
+)  # fmt: skip
 
 
 def _cxcywh_to_xyxy(b: NDArray[np.float32]) -> NDArray[np.float32]:
@@ -130,6 +139,14 @@ class Detector:
     def decode(self, output: NDArray[Any], transform: Affine) -> Detections:
         raise NotImplementedError
 
+    def run_outputs(self) -> list[str]:
+        """The output names to fetch: ``output_name``, else the model's first output."""
+        return [self.output_name] if self.output_name else [self.model.output_names[0]]
+
+    def decode_outputs(self, outputs: list[NDArray[Any]], transform: Affine) -> Detections:
+        """Decode the fetched outputs (one by default: :meth:`decode`)."""
+        return self.decode(outputs[0], transform)
+
     def detect(self, image: NDArray[np.uint8]) -> Detections:
         """Detections in ``image``'s pixels (RGB uint8, H × W × 3)."""
         with self.timer("preprocess"):
@@ -137,10 +154,9 @@ class Detector:
                 image, self.size, pad_value=self.preprocess.pad_value, center=self.preprocess.center
             )
             tensor = self.preprocess.tensor(canvas)
-        outputs = [self.output_name] if self.output_name else [self.model.output_names[0]]
-        raw = self.model.run({self.model.input_names[0]: tensor}, outputs)[0]
+        raw = self.model.run({self.model.input_names[0]: tensor}, self.run_outputs())
         with self.timer("postprocess"):
-            found = self.decode(raw, transform)
+            found = self.decode_outputs(raw, transform)
             if self.class_map is not None:
                 classes = self.class_map[np.clip(found.classes, 0, len(self.class_map) - 1)]
                 found = Detections(found.boxes, found.scores, classes, found.keypoints).take(classes >= 0)
@@ -153,6 +169,27 @@ class CenterNetDetector(Detector):
 
     def decode(self, output: NDArray[Any], transform: Affine) -> Detections:
         return decode_centernet(output, transform, self.min_score)
+
+
+class NanoDetDetector(Detector):
+    """NanoDet (GFL head): every output is fetched and paired by shape; see :mod:`.nanodet`.
+
+    A manifest entry may set ``strides`` (default 8, 16, 32) and ``class_names`` (default COCO-80).
+    """
+
+    defaults = NANODET_DEFAULTS
+
+    def run_outputs(self) -> list[str]:
+        return list(self.model.output_names)
+
+    def decode_outputs(self, outputs: list[NDArray[Any]], transform: Affine) -> Detections:
+        names = self.model.spec.entry.get("class_names")
+        strides = tuple(int(s) for s in self.model.spec.entry.get("strides", NANODET_STRIDES))
+        width, height = self.size
+        boxes, scores, classes = decode_nanodet(
+            outputs, width, height, self.min_score, classes=80 if names is None else len(names), strides=strides
+        )
+        return Detections.create(transform.boxes_to_source(boxes), scores, classes)
 
 
 class YoloDetector(Detector):
@@ -177,6 +214,7 @@ class YoloV7Pose(YoloV8Pose):
 
 DETECTOR_ADAPTERS: dict[str, type[Detector]] = {
     "centernet": CenterNetDetector,
+    "nanodet": NanoDetDetector,
     "yolo_detector": YoloDetector,
     "yolov8_pose": YoloV8Pose,
     "yolov7_pose": YoloV7Pose,

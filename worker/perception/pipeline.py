@@ -36,6 +36,10 @@ from .video import FrameSource
 DEFAULT_MIN_SCORES: dict[str, float] = {
     "person": 0.3, "bicycle": 0.35, "car": 0.35, "motorcycle": 0.35, "bus": 0.35, "truck": 0.35,
 }  # fmt: skip
+#: Thresholds for ``PipelineConfig(detector="nanodet", min_scores=NANODET_MIN_SCORES)``, chosen the same way:
+#: at 0.3, three false people that pass the keypoint check (a traffic cone, a blue post at the frame edge, one box
+#: around two walkers) score 0.31–0.37; at 0.4 none is left and no pedestrian is lost (docs/perception.md).
+NANODET_MIN_SCORES: dict[str, float] = {**DEFAULT_MIN_SCORES, "person": 0.4}
 
 ProgressCallback = Callable[[int, int], None]
 """Called after each processed frame with (frames done, frames to do)."""
@@ -45,6 +49,8 @@ ProgressCallback = Callable[[int, int], None]
 class PipelineConfig:
     """Which models (manifest names) and thresholds the stage uses.
 
+    ``detector``: ``"centernet"`` (the default) or ``"nanodet"`` (Apache-2.0; use it with
+    ``min_scores=NANODET_MIN_SCORES``), or a configured YOLO entry.
     ``pose``: a MoveNet entry (keypoints per person box) or a YOLO-pose entry (which then finds
     the people itself, replacing the detector's people); ``None`` for boxes only.
     ``vehicle_keypoints``: an ApolloCar3D 24-keypoint entry, or ``None`` for box ground points.

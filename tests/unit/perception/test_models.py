@@ -14,7 +14,7 @@ from worker.perception.models import DEFAULT_MODELS_DIR
 
 from .tiny_models import constant_model, write_manifest
 
-SHIPPED = ["centernet", "movenet-lightning", "movenet-multipose"]
+SHIPPED = ["centernet", "movenet-lightning", "movenet-multipose", "nanodet"]
 
 
 @pytest.fixture
@@ -38,12 +38,24 @@ def test_every_shipped_model_matches_its_manifest_checksum() -> None:
         ("centernet", [1, 512, 512, 3], [1, 100, 6]),
         ("movenet-lightning", [1, 192, 192, 3], [1, 1, 17, 3]),
         ("movenet-multipose", [1, -1, -1, 3], [1, 6, 56]),
+        ("nanodet", [1, 3, 416, 416], [1, 2704, 44]),
     ],
 )
 def test_the_manifest_records_the_layouts_the_adapters_rely_on(name, input_shape, output_shape) -> None:
     spec = read_manifest()[name]
     assert list(spec.inputs[0].shape) == input_shape
     assert list(spec.outputs[-1].shape) == output_shape
+
+
+def test_nanodet_has_a_score_and_a_distribution_output_per_stride_and_runs_as_recorded() -> None:
+    spec = read_manifest()["nanodet"]
+    assert spec.adapter == "nanodet" and spec.entry["licence"].startswith("Apache-2.0")
+    recorded = sorted(tuple(o.shape) for o in spec.outputs)
+    assert recorded == sorted((1, (416 // s) ** 2, c) for s in (8, 16, 32) for c in (80, 44))
+    model = load_model("nanodet", config=SessionConfig(intra_op_threads=1))
+    outputs = model.run({"input_1:0": np.zeros((1, 3, 416, 416), np.float32)})
+    assert sorted(o.shape for o in outputs) == recorded
+    assert all(o.min() >= 0 and o.max() <= 1 for o in outputs if o.shape[2] == 80)  # scores come after a sigmoid
 
 
 def test_a_model_loads_with_the_session_options_asked_for(tiny_dir: Path) -> None:

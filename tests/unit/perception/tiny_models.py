@@ -61,3 +61,35 @@ def write_manifest(models_dir: Path, entries: list[dict[str, Any]]) -> Path:
     path = models_dir / "manifest.json"
     path.write_text(json.dumps({"format": 1, "models": entries}))
     return path
+
+
+def constant_outputs_model(
+    path: Path,
+    outputs: dict[str, np.ndarray],
+    *,
+    input_name: str = "images",
+    input_shape: tuple[int, ...] = (1, 3, 64, 64),
+) -> Path:
+    """Like :func:`constant_model`, with several outputs: each named output is always its value (float32)."""
+    nodes = [
+        helper.make_node("ReduceMax", [input_name], ["largest"], keepdims=0),
+        helper.make_node("Mul", ["largest", "zero"], ["nothing"]),
+    ]
+    initializers = [numpy_helper.from_array(np.zeros((), np.float32), "zero")]
+    graph_outputs = []
+    for n, (name, value) in enumerate(outputs.items()):
+        value = np.asarray(value, dtype=np.float32)
+        initializers.append(numpy_helper.from_array(value, f"value{n}"))
+        nodes.append(helper.make_node("Add", [f"value{n}", "nothing"], [name]))
+        graph_outputs.append(helper.make_tensor_value_info(name, TensorProto.FLOAT, list(value.shape)))
+    graph = helper.make_graph(
+        nodes,
+        "constants",
+        [helper.make_tensor_value_info(input_name, TensorProto.FLOAT, list(input_shape))],
+        graph_outputs,
+        initializer=initializers,
+    )
+    model = helper.make_model(graph, opset_imports=[helper.make_opsetid("", 17)], producer_name="perception-tests")
+    model.ir_version = 8
+    save_model(model, str(path))
+    return path

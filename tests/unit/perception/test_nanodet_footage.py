@@ -1,0 +1,103 @@
+"""NanoDet against CenterNet on the annotated vtest.avi frames of test_real_footage.py.
+
+Both run the whole stage (Lightning per person box, keypoint check) on the same six frames and
+34 pedestrians; CenterNet with the default thresholds, NanoDet with ``NANODET_MIN_SCORES``
+(person 0.4). docs/perception.md has the figures (2026-12-12: CenterNet 33/34, 0 false; NanoDet
+32/34, 0 false).
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+import pytest
+
+from worker.perception import NANODET_MIN_SCORES, FramePipeline, PipelineConfig, detect_clip, load_models
+
+from .test_real_footage import VISIBLE, VTEST, match
+
+NANODET = PipelineConfig(detector="nanodet", min_scores=NANODET_MIN_SCORES)
+
+
+def _records(config: PipelineConfig) -> dict[int, dict]:
+    if not VTEST.exists():
+        pytest.skip("Debian package opencv-doc is not installed (apt-get install opencv-doc)")
+    models = load_models(config)
+    return {r["frame"]: r for r in detect_clip(VTEST, "cam1", frames=sorted(VISIBLE), models=models, config=config)}
+
+
+def _score(records: dict[int, dict]) -> tuple[int, int]:
+    found = false_positives = 0
+    for frame, visible in VISIBLE.items():
+        hits, wrong = match([o for o in records[frame]["objects"] if o["class"] == "person"], visible)
+        found, false_positives = found + hits, false_positives + wrong
+    return found, false_positives
+
+
+@pytest.fixture(scope="module")
+def nanodet_records() -> dict[int, dict]:
+    return _records(NANODET)
+
+
+def test_nanodet_finds_the_pedestrians_about_as_well_as_centernet(nanodet_records) -> None:
+    total = sum(len(v) for v in VISIBLE.values())
+    found, false_positives = _score(nanodet_records)
+    centernet_found, centernet_false = _score(_records(PipelineConfig()))
+    assert found / total >= 0.9, f"NanoDet recall {found}/{total}"
+    assert false_positives <= 1, f"NanoDet: {false_positives} false people"
+    assert abs(found - centernet_found) <= 2, f"NanoDet {found}, CenterNet {centernet_found} of {total}"
+    assert centernet_false <= 1
+
+
+def test_at_720p_nanodet_still_finds_nine_in_ten_with_nothing_false() -> None:
+    """The annotated frames stretched to 1280 × 720 like the benchmark clip: NanoDet sees them at 416 px across.
+
+    2026-12-12: CenterNet 33/34, NanoDet 31/34 (the extra miss: frame 700, a man half behind the sign post), 0 false.
+    """
+    if not VTEST.exists():
+        pytest.skip("Debian package opencv-doc is not installed (apt-get install opencv-doc)")
+    capture = cv2.VideoCapture(str(VTEST))
+    frames = {}
+    for index in range(max(VISIBLE) + 1):
+        ok, frame = capture.read()
+        assert ok
+        if index in VISIBLE:
+            frames[index] = np.asarray(cv2.resize(frame, (1280, 720)), dtype=np.uint8)
+    sx, sy = 1280 / 768, 720 / 576
+    results = {}
+    for name, config in (("centernet", PipelineConfig()), ("nanodet", NANODET)):
+        pipeline = FramePipeline(config, 1280, 720, models=load_models(config))
+        found = false_positives = 0
+        for index, frame in frames.items():
+            people = [o for o in pipeline.process(frame) if o["class"] == "person"]
+            hits, wrong = match(people, [(x * sx, y * sy) for x, y in VISIBLE[index]])
+            found, false_positives = found + hits, false_positives + wrong
+        results[name] = (found, false_positives)
+    total = sum(len(v) for v in VISIBLE.values())
+    (found, false_positives), (centernet_found, _) = results["nanodet"], results["centernet"]
+    assert found / total >= 0.9 and false_positives <= 1, results
+    assert centernet_found - found <= 3, results
+
+
+def test_nanodet_people_have_upright_boxes_and_ankles(nanodet_records) -> None:
+    people = [o for r in nanodet_records.values() for o in r["objects"] if o["class"] == "person"]
+    for person in people:
+        x1, y1, x2, y2 = person["box"]
+        assert 0 <= x1 < x2 <= 768 and 0 <= y1 < y2 <= 576
+        assert 25 <= y2 - y1 <= 200 and 0.2 <= (x2 - x1) / (y2 - y1) <= 1.0
+    assert sum(p["ground_source"] == "ankles" for p in people) >= 0.8 * len(people)
+
+
+def test_nanodet_finds_the_parked_van_and_car_in_every_frame_once(nanodet_records) -> None:
+    for record in nanodet_records.values():
+        vehicles = [o for o in record["objects"] if o["class"] in ("car", "truck", "bus", "motorcycle")]
+        boxes = np.array([o["box"] for o in vehicles])
+        assert len(vehicles) == 2, vehicles  # the van (NanoDet calls it a car) and the car behind it, nothing else
+        assert any(b[0] > 630 and b[2] < 730 and b[3] < 110 for b in boxes)  # the white van
+        assert any(b[0] > 720 and b[3] < 110 for b in boxes)  # the car at the right edge
+
+
+def test_nanodet_sees_nothing_in_an_empty_scene() -> None:
+    models = load_models(NANODET)
+    grey = np.full((576, 768, 3), 128, np.uint8)
+    assert FramePipeline(NANODET, 768, 576, models=models).process(grey) == []
