@@ -79,11 +79,14 @@ def draw_objects(
         colour = colour_for(obj, highlight)
         strong = obj.track_id in highlight
         thickness = (3 if strong else 1) if not held else (2 if strong else 1)
-        x1, y1, x2, y2 = (round(float(v)) for v in obj.box)
+        if not np.all(np.isfinite(obj.box)):
+            continue
+        x1, y1, x2, y2 = (round(float(v)) for v in np.clip(obj.box, -1e4, 1e4))
         cv2.rectangle(frame, (x1, y1), (x2, y2), colour, thickness, cv2.LINE_AA)
         if obj.keypoints is not None:
             k = obj.keypoints
-            good = k[:, 2] >= KEYPOINT_MIN_SCORE
+            good = (k[:, 2] >= KEYPOINT_MIN_SCORE) & np.all(np.isfinite(k[:, :2]), axis=1) & np.all(
+                np.abs(k[:, :2]) < 1e4, axis=1)
             for a, b in COCO_EDGES:
                 if good[a] and good[b]:
                     cv2.line(frame, (int(k[a, 0]), int(k[a, 1])), (int(k[b, 0]), int(k[b, 1])), colour, 1, cv2.LINE_AA)
@@ -96,10 +99,13 @@ def draw_objects(
 def draw_polygon(frame: Frame, points: FloatArray, colour: tuple[int, int, int], *, dashed: bool = False) -> None:
     """A closed outline through (N, 2) pixel points; rows with NaN break the outline."""
     pts = np.asarray(points, np.float64)
+    # Points near the camera's plane project to huge pixel values that OpenCV cannot draw (its
+    # coordinates are int32); an outline that far out of the frame is not drawn at all.
+    limit = 4.0 * max(frame.shape[:2])
     n = len(pts)
     for i in range(n):
         a, b = pts[i], pts[(i + 1) % n]
-        if not (np.all(np.isfinite(a)) and np.all(np.isfinite(b))):
+        if not (np.all(np.isfinite(a)) and np.all(np.isfinite(b))) or max(np.abs(a).max(), np.abs(b).max()) > limit:
             continue
         if dashed:
             length = float(np.hypot(*(b - a)))

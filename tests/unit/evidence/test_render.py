@@ -157,3 +157,17 @@ def test_a_clip_that_stops_decoding_in_the_window_raises_and_leaves_nothing(tmp_
                         clip=clip, records={}, mapping=None, tracks=TrackWindow(trajectories([]), 0, 3),
                         out_path=out)
     assert list(out.parent.iterdir()) == []
+
+
+def test_outlines_far_outside_the_frame_or_not_finite_are_skipped_not_an_error() -> None:
+    from worker.evidence.overlay import DrawnObject, draw_objects, draw_polygon
+
+    frame = np.zeros((100, 200, 3), np.uint8)
+    # A footprint corner near the camera's plane projects to ~1e12 px: OpenCV's int32 cannot take it.
+    draw_polygon(frame, np.array([[10.0, 10.0], [1e12, 5.0], [50.0, np.nan], [60.0, 80.0]]), (0, 0, 255))
+    draw_polygon(frame, np.array([[10.0, 10.0], [150.0, 10.0], [150.0, 90.0]]), (0, 0, 255), dashed=True)
+    assert frame[10, 80, 2] == 255, "the finite, in-range edges are drawn"
+    keypoints = np.full((17, 3), 0.9)
+    keypoints[:, :2] = [[1e13, 1e13]] * 17
+    draw_objects(frame, [DrawnObject("person", np.array([20.0, 20.0, 40.0, 90.0]), keypoints, "3"),
+                         DrawnObject("car", np.array([np.nan, 0.0, 1.0, 1.0]), None, None)], {})
