@@ -158,6 +158,68 @@ def _predicted_boxes(project: Callable[[FloatArray], FloatArray], centre: FloatA
     return np.concatenate([px.min(axis=1), px.max(axis=1)], axis=1)
 
 
+def _edge_weights(
+    box: FloatArray, image_size: tuple[int, int], border_margin_px: float
+) -> tuple[FloatArray, BoolArray]:
+    """Inverse variances (N, 4) of the edges ``x1, y1, x2, y2`` of boxes (N, 4), pixels^-2, 0 for
+    an edge cut by the image border, and the cut mask (N, 4)."""
+    w, h = image_size
+    bw, bh = box[:, 2] - box[:, 0], box[:, 3] - box[:, 1]
+    # Edge noise, pixels: the sides and the top move with the unknown true length, width and
+    # height (class averages are used); the bottom edge is the ground contact of the nearest
+    # corner and moves least.
+    sigma = np.stack([np.hypot(1.5, 0.05 * bw), np.hypot(1.5, 0.07 * bh), np.hypot(1.5, 0.05 * bw),
+                      np.hypot(1.5, 0.03 * bh)], axis=1)
+    cut = np.stack([box[:, 0] <= border_margin_px, box[:, 1] <= border_margin_px,
+                    box[:, 2] >= w - border_margin_px, box[:, 3] >= h - border_margin_px], axis=1)
+    return np.where(cut, 0.0, 1.0 / sigma**2), cut
+
+
+def heading_costs(
+    project: Callable[[FloatArray], FloatArray],
+    box: FloatArray,
+    centre0: FloatArray,
+    dims: FloatArray,
+    image_size: tuple[int, int],
+    candidates: FloatArray,
+    *,
+    border_margin_px: float = 2.0,
+    edge_cap: float = 9.0,
+) -> FloatArray:
+    """How badly a class-sized box at each candidate heading explains each detected box (one camera).
+
+    For every detection and candidate heading the footprint centre is refitted
+    (:func:`refine_centres`, two Gauss-Newton steps from ``centre0``) and the squared edge
+    residuals, in units of their noise, are summed (each capped at ``edge_cap``, so an occluded
+    edge costs at most that; edges cut by the image border are left out). A footprint is the same
+    rectangle at ``h`` and ``h + pi``, so candidates in ``[0, pi)`` are enough.
+
+    Args:
+        project: world points (M, 3) metres -> raw pixels (M, 2) of this camera.
+        box: (N, 4) detected boxes, raw pixels. centre0: (N, 2) plan metres.
+        dims: (N, 3) length, width, height, metres. image_size: ``(width, height)`` pixels.
+        candidates: (H,) headings, radians.
+
+    Returns:
+        (N, H) cost (dimensionless); ``4 * edge_cap`` where the refit failed.
+    """
+    n, m = box.shape[0], candidates.shape[0]
+    if n == 0 or m == 0:
+        return np.zeros((n, m))
+    rep_box = np.repeat(box, m, axis=0)
+    rep_c = np.repeat(centre0, m, axis=0)
+    rep_h = np.tile(candidates, n)
+    rep_d = np.repeat(dims, m, axis=0)
+    centre, _, ok = refine_centres(project, rep_box, rep_c, rep_h, rep_d, image_size, iterations=2,
+                                   border_margin_px=border_margin_px)
+    weight, _ = _edge_weights(rep_box, image_size, border_margin_px)
+    r = _predicted_boxes(project, centre, rep_h, rep_d) - rep_box
+    term = np.minimum(np.where(np.isfinite(r), weight * r * r, edge_cap), edge_cap)
+    cost = np.where(ok, term.sum(axis=1), 4.0 * edge_cap)
+    out: FloatArray = cost.reshape(n, m)
+    return out
+
+
 def refine_centres(
     project: Callable[[FloatArray], FloatArray],
     box: FloatArray,
@@ -186,16 +248,7 @@ def refine_centres(
         edges, a box the model cannot reproduce, no convergence) ``centre0`` is returned.
     """
     n = box.shape[0]
-    w, h = image_size
-    bw, bh = box[:, 2] - box[:, 0], box[:, 3] - box[:, 1]
-    # Edge noise, pixels: the sides and the top move with the unknown true length, width and
-    # height (class averages are used); the bottom edge is the ground contact of the nearest
-    # corner and moves least.
-    sigma = np.stack([np.hypot(1.5, 0.05 * bw), np.hypot(1.5, 0.07 * bh), np.hypot(1.5, 0.05 * bw),
-                      np.hypot(1.5, 0.03 * bh)], axis=1)
-    cut = np.stack([box[:, 0] <= border_margin_px, box[:, 1] <= border_margin_px,
-                    box[:, 2] >= w - border_margin_px, box[:, 3] >= h - border_margin_px], axis=1)
-    weight = np.where(cut, 0.0, 1.0 / sigma**2)
+    weight, cut = _edge_weights(box, image_size, border_margin_px)
     c = centre0.copy()
     info = np.zeros((n, 2, 2))
     step = 0.05

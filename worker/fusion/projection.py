@@ -310,3 +310,51 @@ def project_detections(
         xy[rows], cov[rows], valid[rows] = out.xy, out.cov, out.valid
     valid &= table.score >= cfg.min_score
     return PlanDetections(xy=xy, cov=cov, valid=valid)
+
+
+def camera_origins(table: DetectionTable, mappings: Mapping[str, GroundMapping]) -> FloatArray:
+    """(N, 3) centre ``x, y, height`` (plan metres) of the camera that saw each row of ``table``;
+    NaN rows for cameras whose mapping does not know its position."""
+    out = np.full((len(table), 3), np.nan)
+    for ci, name in enumerate(table.cameras):
+        mapping = mappings.get(name)
+        pos = mapping.camera_position if mapping is not None else None
+        if pos is not None:
+            out[table.camera == ci] = np.asarray(pos, np.float64)[:3]
+    return out
+
+
+def at_class_height(
+    xy: FloatArray, cov: FloatArray, origin: FloatArray, det_cls: IntArray, new_cls: IntArray
+) -> tuple[FloatArray, FloatArray]:
+    """Vehicle positions as if the detector had said ``new_cls`` instead of ``det_cls``.
+
+    A vehicle's first-pass position is where the ray through its box centre is at half the
+    class height (:func:`project_camera`); a car called "truck" (1.7 m instead of 0.75 m) lands
+    ``dz * range / camera height`` nearer the camera, 2-3 m at 30 m range. Here each point
+    slides along its camera ray to half the height of ``new_cls`` (the track's class): the
+    ground direction scales by ``(H - h_new) / (H - h_det)`` about the camera's foot, and so does
+    the covariance (squared). Pedestrian rows, rows already of ``new_cls`` and rows without a
+    camera position are returned unchanged.
+
+    Args:
+        xy: (N, 2) plan metres. cov: (N, 2, 2) m^2. origin: (N, 3) camera centre per row
+            (:func:`camera_origins`). det_cls, new_cls: (N,) class indices.
+
+    Returns:
+        New ``(xy (N, 2), cov (N, 2, 2))`` arrays.
+    """
+    det_cls = det_cls.astype(np.int64)
+    new_cls = new_cls.astype(np.int64)
+    h_det = HEIGHTS[det_cls] / 2.0
+    h_new = HEIGHTS[new_cls] / 2.0
+    H = origin[:, 2]
+    move = (det_cls != PERSON) & (new_cls != PERSON) & (det_cls != new_cls) & np.isfinite(H)
+    xy_out = xy.copy()
+    cov_out = cov.copy()
+    if move.any():
+        s = (H[move] - h_new[move]) / (H[move] - h_det[move])
+        foot = origin[move, :2]
+        xy_out[move] = foot + (xy[move] - foot) * s[:, None]
+        cov_out[move] = cov[move] * (s * s)[:, None, None]
+    return xy_out, cov_out

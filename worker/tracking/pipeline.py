@@ -24,17 +24,26 @@ import numpy as np
 import pandas as pd
 
 from ..fusion.associate import AssociationConfig, FusedObservations, associate, infer_rate
-from ..fusion.classes import DIMENSIONS, HEIGHTS, PERSON, per_class
+from ..fusion.classes import DIMENSIONS, PERSON, per_class
 from ..fusion.detections import DetectionTable, table_from_arrays
-from ..fusion.footprint import refine_centres
 from ..fusion.mapping import GroundMapping
-from ..fusion.projection import PlanDetections, ProjectionConfig, check_calibrated, project_detections
+from ..fusion.projection import (
+    PlanDetections,
+    ProjectionConfig,
+    at_class_height,
+    camera_origins,
+    check_calibrated,
+    project_detections,
+)
+from .duplicates import DuplicateConfig, duplicate_tracks
+from .heading import HeadingConfig, smooth_headings
 from .kalman import FloatArray
-from .kinematics import hold_fill, kinematics
+from .kinematics import kinematics
 from .smooth import IntArray, Smoothed, resample, smooth_batch
 from .stitch import LinkConfig, StitchConfig, chunk_bounds, link_tracklets, stitch_chunks, track_ends_of
 from .tracker import PointTransform, TrackAssignment, TrackerConfig, track_detections
 from .trajectories import empty_trajectories, summarise, trajectories_frame
+from .vehicles import refit_boxes, track_headings
 
 
 @dataclass(frozen=True)
@@ -44,6 +53,8 @@ class PipelineConfig:
     Attributes:
         refine_vehicles: run step 5 (box refit with the track's heading and class).
         link: settings of gap bridging; None to skip it.
+        heading: settings of the vehicle heading smoother (:mod:`.heading`).
+        duplicates: settings of merging duplicate vehicle tracks (:mod:`.duplicates`); None to skip.
     """
 
     projection: ProjectionConfig = field(default_factory=ProjectionConfig)
@@ -52,6 +63,8 @@ class PipelineConfig:
     link: LinkConfig | None = field(default_factory=LinkConfig)
     stitch: StitchConfig = field(default_factory=StitchConfig)
     refine_vehicles: bool = True
+    heading: HeadingConfig = field(default_factory=HeadingConfig)
+    duplicates: DuplicateConfig | None = field(default_factory=DuplicateConfig)
 
 
 @dataclass(frozen=True, eq=False)
@@ -97,41 +110,16 @@ def _smooth(rows: IntArray, track: IntArray, n_tracks: int, z: FloatArray, R: Fl
                         x_init=x_init)
 
 
-def _refine(
-    table: DetectionTable,
-    mappings: Mapping[str, GroundMapping],
-    rows: IntArray,
-    track: IntArray,
-    track_class: IntArray,
-    sm: Smoothed,
-    z: FloatArray,
-    R: FloatArray,
-    border_margin_px: float,
-) -> None:
-    """Step 5, in place on ``z`` and ``R``: vehicle detections refitted with the track's state."""
-    # Smoothed state at each measurement (sm.order: measurement -> smoothed row).
-    state = sm.x[sm.order]
-    cls = track_class[track]
-    # Standing vehicles: hold the heading of the track's last moving moment (smoothed rows are
-    # in track and time order).
-    speed = np.hypot(sm.x[:, 2], sm.x[:, 3])
-    held_rows = hold_fill(np.arctan2(sm.x[:, 3], sm.x[:, 2]), speed >= 0.5, sm.track)
-    held = held_rows[sm.order]
-    use = (cls != PERSON) & np.isfinite(held)
-    for ci, name in enumerate(table.cameras):
-        mapping = mappings[name]
-        project = getattr(mapping, "project_world", None)
-        if project is None or getattr(mapping, "pose", None) is None:
-            continue
-        sel = np.nonzero(use & (table.camera[rows] == ci))[0]
-        if sel.size == 0:
-            continue
-        c_cls = cls[sel]
-        dims = np.column_stack([DIMENSIONS[c_cls], HEIGHTS[c_cls]])
-        centre, cov, ok = refine_centres(project, table.box[rows[sel]], state[sel, :2], held[sel], dims,
-                                         mapping.image_size, border_margin_px=border_margin_px)
-        z[rows[sel[ok]]] = centre[ok]
-        R[rows[sel[ok]]] = cov[ok]
+def _relabel(new_id: IntArray, track: IntArray, track_class: IntArray, n_tracks: int) -> tuple[IntArray, IntArray, int]:
+    """Tracks joined by ``new_id`` (T,): new ``track`` of each measurement (M,), ``track_class``
+    (T',) of the joined tracks (the class of the piece with most measurements) and T'."""
+    n_new = int(new_id.max()) + 1
+    length = np.bincount(track, minlength=n_tracks)
+    best = np.full(n_new, -1)
+    for old in np.argsort(-length, kind="stable"):
+        if best[new_id[old]] < 0:
+            best[new_id[old]] = old
+    return new_id[track], track_class[best], n_new
 
 
 def run(
@@ -158,8 +146,9 @@ def run(
     clock.lap("projection")
     fused = associate(table, plan, cfg.association)
     clock.lap("association")
+    origin = camera_origins(table, mappings) if transform is None else None
     assign = track_detections(fused, table.t, plan.xy, plan.cov, table.camera, table.cls, table.score, cfg.tracker,
-                              transform)
+                              transform, origin)
     clock.lap("tracking")
     rows, track = _measurements(fused, assign)
     n_tracks = assign.n_tracks
@@ -168,29 +157,38 @@ def run(
     if rows.size == 0:
         empty = empty_trajectories()
         return PipelineResult(empty, summarise(empty), {}, plan, fused, assign, clock.laps)
+    if origin is not None:
+        # Vehicle detections at the height of their track's class (a car the detector called
+        # "truck" in one frame is not 2-3 m off along its camera ray).
+        z[rows], R[rows] = at_class_height(z[rows], R[rows], origin[rows], table.cls[rows], track_class[track])
     # First pass (no outlier re-weighting): ends for gap bridging, headings for the vehicle refit.
     sm = _smooth(rows, track, n_tracks, z, R, table.t, track_class, cfg.tracker, robust=False)
     clock.lap("smoothing")
+    piece_class, link_id = track_class, np.arange(n_tracks)
     if cfg.link is not None:
         q = per_class(cfg.tracker.process_noise, default=1.0)[track_class]
         v0 = per_class(cfg.tracker.speed_sigma, default=5.0)[track_class]
         new_id = link_tracklets(track_ends_of(sm, q, v0), track_class, q, cfg.link)
         if new_id.max(initial=-1) + 1 < n_tracks:
-            # Merged tracks: class by the longest piece.
-            n_new = int(new_id.max()) + 1
-            length = np.bincount(track, minlength=n_tracks)
-            best = np.full(n_new, -1)
-            best_len = np.full(n_new, -1)
-            for old in np.argsort(-length, kind="stable"):
-                if best[new_id[old]] < 0:
-                    best[new_id[old]], best_len[new_id[old]] = old, length[old]
-            track_class = track_class[best]
-            track = new_id[track]
-            n_tracks = n_new
+            track, track_class, n_tracks = _relabel(new_id, track, track_class, n_tracks)
+            link_id = new_id
         clock.lap("gap bridging")
+    if cfg.duplicates is not None and np.any(track_class != PERSON):
+        # One vehicle tracked twice side by side (a split box, a camera that puts it a metre or
+        # two away): one track.
+        p_tr, p_slot, _, p_state = resample(sm, fused.rate_hz, fused.origin_s)
+        new_id = duplicate_tracks(link_id[p_tr], p_slot, p_state, track_class, cfg.duplicates)
+        if new_id.max(initial=-1) + 1 < n_tracks:
+            track, track_class, n_tracks = _relabel(new_id, track, track_class, n_tracks)
+            link_id = new_id[link_id]
+        clock.lap("duplicates")
+    heading_rows, prior = track_headings(sm, piece_class, link_id, table, mappings, rows, track, track_class,
+                                         cfg.heading, cfg.projection.border_margin_px)
+    clock.lap("headings")
     if cfg.refine_vehicles and np.any(track_class != PERSON):
         # ``sm`` still has the pieces before bridging: their states and headings are as good.
-        _refine(table, mappings, rows, track, track_class, sm, z, R, cfg.projection.border_margin_px)
+        refit_boxes(table, mappings, rows, track, track_class, sm, heading_rows, z, R,
+                    cfg.projection.border_margin_px)
         clock.lap("vehicle refit")
     # The outlier weights of this pass come from the first pass's residuals (one solve fewer).
     sm = _smooth(rows, track, n_tracks, z, R, table.t, track_class, cfg.tracker, x_init=sm.x[sm.order, :2])
@@ -198,8 +196,14 @@ def run(
     tr, slot, t, state = resample(sm, fused.rate_hz, fused.origin_s)
     kin = kinematics(tr, t, state[:, 2:])
     cls = track_class[tr]
+    heading_deg = kin.heading_deg
+    veh = cls != PERSON
+    if veh.any():
+        own = smooth_headings(tr[veh], t[veh], state[veh, 2:], prior[tr[veh]], cfg.heading)
+        heading_deg = heading_deg.copy()
+        heading_deg[veh] = np.degrees(own) % 360.0
     dims = DIMENSIONS[cls]
-    df = trajectories_frame(tr, cls, slot, t, state, kin.speed, kin.accel, kin.heading_deg, dims)
+    df = trajectories_frame(tr, cls, slot, t, state, kin.speed, kin.accel, heading_deg, dims)
     cams: dict[int, set[str]] = {}
     cam_bits = np.zeros(n_tracks, np.int64)
     np.bitwise_or.at(cam_bits, track, np.left_shift(1, table.camera[rows]).astype(np.int64))
@@ -259,5 +263,5 @@ def run_chunked(
         res = run(select_time(table, t0, t1), mappings, cfg)
         parts.append(res.trajectories)
         cams.append(res.cameras)
-    df, cameras = stitch_chunks(parts, bounds, cfg.stitch, cams)
+    df, cameras = stitch_chunks(parts, bounds, cfg.stitch, cams, cfg.heading)
     return df, summarise(df, {k: sorted(v) for k, v in cameras.items()}), cameras

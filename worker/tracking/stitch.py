@@ -23,6 +23,7 @@ from scipy.optimize import linear_sum_assignment
 from ..fusion.associate import _inv2
 from ..fusion.classes import CLASS_GROUP, CLASS_INDEX, per_class
 from . import kalman
+from .heading import HeadingConfig, smooth_headings
 from .kalman import FloatArray
 from .kinematics import kinematics
 from .smooth import IntArray, Smoothed, track_ends
@@ -171,6 +172,7 @@ def stitch_chunks(
     bounds: Sequence[tuple[float, float]],
     config: StitchConfig | None = None,
     cameras: Sequence[dict[int, set[str]]] | None = None,
+    heading: HeadingConfig | None = None,
 ) -> tuple[pd.DataFrame, dict[int, set[str]]]:
     """Join the Trajectories DataFrames of consecutive overlapping chunks.
 
@@ -246,6 +248,14 @@ def stitch_chunks(
     # One class per joined track (by rows), and kinematics recomputed across the seams.
     cls = all_df.groupby("track_id")["class"].agg(lambda s: s.value_counts().index[0])
     all_df["class"] = all_df["track_id"].map(cls)
-    kin = kinematics(all_df["track_id"].to_numpy(), all_df["t"].to_numpy(), all_df[["vx", "vy"]].to_numpy())
-    all_df["speed"], all_df["accel"], all_df["heading_deg"] = kin.speed, kin.accel, kin.heading_deg
+    track_id, t, v = all_df["track_id"].to_numpy(), all_df["t"].to_numpy(), all_df[["vx", "vy"]].to_numpy()
+    kin = kinematics(track_id, t, v)
+    heading_deg = kin.heading_deg.copy()
+    veh = (all_df["class"] != "person").to_numpy()
+    if veh.any():
+        # Vehicles: the speed-weighted heading of :mod:`.heading` across the seams; a joined track
+        # that never moved keeps its chunks' (box-axis) heading.
+        chunk_rad = np.radians(all_df["heading_deg"].to_numpy(np.float64)[veh])
+        heading_deg[veh] = np.degrees(smooth_headings(track_id[veh], t[veh], v[veh], chunk_rad, heading)) % 360.0
+    all_df["speed"], all_df["accel"], all_df["heading_deg"] = kin.speed, kin.accel, heading_deg
     return all_df[list(TRAJECTORY_COLUMNS)], out_cams

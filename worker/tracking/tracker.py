@@ -44,7 +44,8 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from ..fusion.associate import FusedObservations
-from ..fusion.classes import CLASS_GROUP, CLASSES, per_class
+from ..fusion.classes import CLASS_GROUP, CLASSES, PERSON, per_class
+from ..fusion.projection import at_class_height
 from . import kalman
 from .kalman import FloatArray
 
@@ -53,6 +54,8 @@ IntArray = np.ndarray
 #: Row key of the assignment: ``track * _CAMERA_STRIDE + camera`` (cameras are < 64: bit masks).
 _CAMERA_STRIDE = 64
 _NO_MATCH = 1e6
+#: Widening of the first (metre) gate for vehicle detections of another class than the track, m.
+_RECLASS_SLACK_M = 4.0
 
 
 class PointTransform(Protocol):
@@ -200,6 +203,7 @@ class Tracker:
         camera: IntArray,
         score: FloatArray,
         birth: IntArray,
+        origin: FloatArray | None = None,
     ) -> IntArray:
         """Process the ``k`` measurements of one slot; returns each one's provisional track id (k,).
 
@@ -208,6 +212,10 @@ class Tracker:
             cls: (k,) class indices. camera: (k,) camera index (< 64): a track takes at most one
                 measurement per camera. score: (k,) detection scores (class vote weights).
             birth: (k,) cluster key: unmatched measurements with one key start one track.
+            origin: (k, 3) centre of the camera that saw each measurement (plan metres), or None.
+                With it, a vehicle detection whose class differs from a track's (a car called
+                "truck") is compared with, and updates, that track at the track's class height
+                (:func:`~..fusion.projection.at_class_height`), not 2-3 m along its camera ray.
         """
         cfg = self.config
         xy, cov = self.transform(xy, cov)
@@ -233,25 +241,37 @@ class Tracker:
             dy = xy[None, :, 1] - self.x[:, None, 1]
             coast = t_s - self.last
             gate = self._gate[self.cls] + cfg.gate_growth_mps * np.maximum(coast, 0.0)
+            reclass = origin is not None and bool(np.any((cls != PERSON) & np.isfinite(origin[:, 2])))
             # Distance and class gates first (cheap, on all pairs); Mahalanobis on what is left.
-            near = (dx * dx + dy * dy <= (gate * gate)[:, None]) & (self.group[:, None] == group[None, :])
+            # A detection of another vehicle class may move by up to ``_RECLASS_SLACK_M`` when
+            # put at the track's class height: a wider first gate, the exact one below.
+            wide = gate + (_RECLASS_SLACK_M * (self.cls != PERSON) if reclass else 0.0)
+            near = (dx * dx + dy * dy <= (wide * wide)[:, None]) & (self.group[:, None] == group[None, :])
             ii, jj = np.nonzero(near)
+            zp, rp = xy[jj], cov[jj]
+            if ii.size and reclass and origin is not None:
+                zp, rp = at_class_height(zp, rp, origin[jj], cls[jj], self.cls[ii])
+                ex, ey = zp[:, 0] - self.x[ii, 0], zp[:, 1] - self.x[ii, 1]
+                ok = ex * ex + ey * ey <= gate[ii] ** 2
+                ii, jj, zp, rp, ex, ey = ii[ok], jj[ok], zp[ok], rp[ok], ex[ok], ey[ok]
+            elif ii.size:
+                ex, ey = dx[ii, jj], dy[ii, jj]
             if ii.size:
                 man = self._manoeuvre[self.cls[ii]]
-                a = self.P[ii, 0, 0] + cov[jj, 0, 0] + man
-                b = self.P[ii, 0, 1] + cov[jj, 0, 1]
-                d = self.P[ii, 1, 1] + cov[jj, 1, 1] + man
+                a = self.P[ii, 0, 0] + rp[:, 0, 0] + man
+                b = self.P[ii, 0, 1] + rp[:, 0, 1]
+                d = self.P[ii, 1, 1] + rp[:, 1, 1] + man
                 det = a * d - b * b
-                ex, ey = dx[ii, jj], dy[ii, jj]
                 m2 = (d * ex * ex - 2.0 * b * ex * ey + a * ey * ey) / det
                 ok = m2 <= cfg.mahalanobis_gate
-                ii, jj = ii[ok], jj[ok]
+                ii, jj, zp, rp = ii[ok], jj[ok], zp[ok], rp[ok]
                 value = m2[ok] + np.log(np.maximum(det[ok], 1e-12))
                 value += np.where(self.confirmed[ii], 0.0, cfg.tentative_penalty)
             if ii.size:
-                ii, jj = self._assign(ii, jj, value, camera)
+                pick = self._assign(ii, jj, value, camera)
+                ii, jj, zp, rp = ii[pick], jj[pick], zp[pick], rp[pick]
             if ii.size:
-                self._update(ii, jj, xy, cov, cls, score, t_s)
+                self._update(ii, jj, zp, rp, cls, score, t_s)
                 prov[jj] = self.ids[ii]
         free = prov < 0
         if free.any():
@@ -260,36 +280,43 @@ class Tracker:
         return prov
 
     @staticmethod
-    def _assign(ii: IntArray, jj: IntArray, value: FloatArray, camera: IntArray) -> tuple[IntArray, IntArray]:
-        """Optimal pairs from gated candidates ``(track ii, measurement jj)`` with costs ``value``."""
+    def _assign(ii: IntArray, jj: IntArray, value: FloatArray, camera: IntArray) -> IntArray:
+        """Optimal pairs from gated candidates ``(track ii, measurement jj)`` with costs ``value``:
+        the indices of the chosen candidates, sorted by track."""
         row_key = ii * _CAMERA_STRIDE + camera[jj]
         # A candidate that is alone in its row and in its column needs no solver (most are).
         r_id, r_inv, r_cnt = np.unique(row_key, return_inverse=True, return_counts=True)
         c_cnt = np.bincount(jj)
         if r_cnt.max() == 1 and c_cnt.max() == 1:
-            return ii, jj
+            out: IntArray = np.argsort(ii, kind="stable")
+            return out
         c_id, c_inv = np.unique(jj, return_inverse=True)
         cost = np.full((r_id.size, c_id.size), _NO_MATCH)
+        cand = np.full((r_id.size, c_id.size), -1, np.int64)
         cost[r_inv, c_inv] = value
+        cand[r_inv, c_inv] = np.arange(ii.size)
         r, c = linear_sum_assignment(cost)
         good = cost[r, c] < _NO_MATCH
-        return r_id[r[good]] // _CAMERA_STRIDE, c_id[c[good]]
+        # ``r`` is in row-key order, i.e. by track.
+        chosen: IntArray = cand[r[good], c[good]]
+        return chosen
 
     def _update(
         self, ii: IntArray, jj: IntArray, xy: FloatArray, cov: FloatArray, cls: IntArray, score: FloatArray,
         t_s: float,
     ) -> None:
-        """Kalman update of the tracks ``ii`` (sorted) with their measurements ``jj``, fused per track."""
+        """Kalman update of the tracks ``ii`` (sorted) with their measurements ``jj``, fused per track;
+        ``xy`` (m, 2) and ``cov`` (m, 2, 2) are the pairs' measurements (at the track's class)."""
         # ``ii`` comes sorted from :meth:`_assign`: its distinct values without a sort.
         head = np.r_[True, ii[1:] != ii[:-1]]
         rows = ii[head]
         if rows.size == ii.size:
-            z, r = xy[jj], cov[jj]
+            z, r = xy, cov
         else:
             # Several cameras' detections of one track: one information-weighted measurement.
             inv = np.cumsum(head) - 1
-            w = kalman.inv2(cov[jj])
-            wz = np.einsum("nij,nj->ni", w, xy[jj])
+            w = kalman.inv2(cov)
+            wz = np.einsum("nij,nj->ni", w, xy)
             info = np.zeros((rows.size, 2, 2))
             vec = np.zeros((rows.size, 2))
             np.add.at(info, inv, w)
@@ -380,7 +407,7 @@ class Tracker:
 
 def _run(
     tracker: Tracker, slot: IntArray, t: FloatArray, xy: FloatArray, cov: FloatArray, cls: IntArray,
-    camera: IntArray, score: FloatArray, birth: IntArray,
+    camera: IntArray, score: FloatArray, birth: IntArray, origin: FloatArray | None = None,
 ) -> IntArray:
     """Feed measurements sorted by slot to ``tracker``, one slot per step; provisional ids (M,)."""
     prov = np.full(slot.size, -1, np.int64)
@@ -389,7 +416,8 @@ def _run(
     bounds = np.r_[0, np.nonzero(np.diff(slot))[0] + 1, slot.size].tolist()
     cls = cls.astype(np.int64)
     for a, b in itertools.pairwise(bounds):
-        prov[a:b] = tracker.step(t[a:b], xy[a:b], cov[a:b], cls[a:b], camera[a:b], score[a:b], birth[a:b])
+        prov[a:b] = tracker.step(t[a:b], xy[a:b], cov[a:b], cls[a:b], camera[a:b], score[a:b], birth[a:b],
+                                 None if origin is None else origin[a:b])
     return prov
 
 
@@ -403,6 +431,7 @@ def track_detections(
     score: FloatArray,
     config: TrackerConfig | None = None,
     transform: PointTransform | None = None,
+    origin: FloatArray | None = None,
 ) -> TrackAssignment:
     """Track the single-camera detections that :func:`~..fusion.associate.associate` used.
 
@@ -411,6 +440,9 @@ def track_detections(
         t: (N,) capture times, s. xy: (N, 2) plan positions, m. cov: (N, 2, 2), m^2 (invalid
             rows may be NaN: only rows with ``fused.member_cluster >= 0`` are read).
         camera: (N,) camera index. cls: (N,) class index. score: (N,) detection score.
+        origin: (N, 3) centre of each row's camera (:func:`~..fusion.projection.camera_origins`),
+            or None: vehicle detections are then compared at their own class height only. Only
+            meaningful without a ``transform`` (positions in plan metres).
 
     Returns:
         :class:`TrackAssignment` with ``detection_track`` (N,) and ``cluster_track`` (C,).
@@ -421,7 +453,7 @@ def track_detections(
     rows = rows[np.argsort(mc[rows], kind="stable")]  # clusters are sorted by slot
     birth = mc[rows]
     prov = _run(tracker, fused.slot[birth], t[rows], xy[rows], cov[rows], cls[rows], camera[rows], score[rows],
-                birth)
+                birth, None if origin is None else origin[rows])
     tr_rows, track_class, track_group = tracker.result(prov)
     det = np.full(mc.size, -1, np.int64)
     det[rows] = tr_rows

@@ -9,6 +9,7 @@ from worker.fusion.footprint import (
     Footprint,
     cuboid_corners,
     footprint_from_points,
+    heading_costs,
     rectangle_corners,
     rectangle_iou,
     refine_centres,
@@ -70,3 +71,30 @@ def test_a_class_sized_box_is_refitted_to_its_detected_box() -> None:
     assert ok.all()
     np.testing.assert_allclose(got, centre, atol=0.02)
     assert np.all(np.linalg.eigvalsh(cov) > 0)
+
+
+@pytest.mark.parametrize("true_deg", [0.0, 37.5, 90.0, 135.0])
+def test_the_box_shape_tells_the_axis_of_a_vehicle_that_never_moved(true_deg: float) -> None:
+    # A standing car seen by each of the harness's three cameras: the candidate axis whose
+    # class-sized box explains the detected boxes best (summed over the cameras) is its own.
+    rigs = default_rigs()
+    mappings = mappings_from_site(site_dict(default_layout(), rigs))
+    centre = np.array([[4.0, -3.0]])
+    dims = np.array([[4.5, 1.8, 1.5]])
+    candidates = np.radians(np.arange(0.0, 180.0, 7.5))
+    total = np.zeros(candidates.size)
+    for rig in rigs:
+        m = mappings[rig.name]
+        px = m.project_world(cuboid_corners(centre, np.radians([true_deg]), dims).reshape(-1, 3)).reshape(-1, 8, 2)
+        box = np.concatenate([px.min(axis=1), px.max(axis=1)], axis=1)
+        # The first-pass position is off by half a metre; the refit inside takes care of it.
+        total += heading_costs(m.project_world, box, centre + 0.5, dims, m.image_size, candidates)[0]
+    best = np.degrees(candidates[np.argmin(total)])
+    assert abs((best - true_deg + 90.0) % 180.0 - 90.0) <= 7.5
+
+
+def test_heading_costs_of_no_boxes_are_empty() -> None:
+    mapping = mappings_from_site(site_dict(default_layout(), (default_rigs()[0],)))["cam1"]
+    got = heading_costs(mapping.project_world, np.zeros((0, 4)), np.zeros((0, 2)), np.zeros((0, 3)),
+                        mapping.image_size, np.zeros(3))
+    assert got.shape == (0, 3)

@@ -164,3 +164,24 @@ def test_a_box_cut_by_the_image_border_gives_no_box_based_ground_point() -> None
                    [False, False, True])
     out = project_detections(table, {"cam1": ScaleMapping()}, cfg)
     assert out.valid.tolist() == [False, False, True]
+
+
+def test_a_car_called_truck_slides_along_its_camera_ray_to_the_car_height() -> None:
+    from worker.fusion.projection import at_class_height
+
+    car, truck = CLASS_INDEX["car"], CLASS_INDEX["truck"]
+    origin = np.array([[0.0, -20.0, 10.0]] * 3)
+    # Where the ray through one box centre is at 1.7 m (truck) and at 0.75 m (car) height.
+    ground = np.array([0.0, 10.0])
+    at = [origin[0, :2] + (ground - origin[0, :2]) * (10.0 - h) / 10.0 for h in (1.7, 0.75)]
+    xy = np.array([at[0], at[0], [1.0, 2.0]])
+    cov = np.tile(np.eye(2) * 0.04, (3, 1, 1))
+    det = np.array([truck, car, PERSON])
+    new = np.array([car, car, car])
+    got, got_cov = at_class_height(xy, cov, origin, det, new)
+    np.testing.assert_allclose(got[0], at[1], atol=1e-12)  # moved towards the camera, 2.9 m
+    np.testing.assert_allclose(got[1:], xy[1:])  # already a car; a person: unchanged
+    s = (10.0 - 0.75) / (10.0 - 1.7)
+    np.testing.assert_allclose(got_cov[0], cov[0] * s * s)
+    unknown = np.full((3, 3), np.nan)
+    np.testing.assert_allclose(at_class_height(xy, cov, unknown, det, new)[0], xy)

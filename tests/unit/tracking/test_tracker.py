@@ -151,3 +151,26 @@ def test_a_track_takes_at_most_one_detection_per_camera_in_a_slot() -> None:
     slot = np.rint(a["t"] * 15).astype(int)
     for k in range(3, 30):
         assert len(set(out.detection_track[slot == k].tolist())) == 2
+
+
+def test_a_car_detection_called_truck_feeds_the_cars_track_at_the_car_height() -> None:
+    # A car drives east 40 m north of a camera standing at the origin (10 m up), seen every
+    # slot; in every third slot the detector says "truck", and the first-pass position (the ray
+    # cut at half the truck height) lands 4.1 m nearer the camera. With the cameras' positions
+    # the tracker compares such a detection at the track's class height: one track.
+    rows, cls = [], []
+    for k in range(45):
+        x = 6.0 * k / 15
+        as_truck = k % 3 == 2
+        scale = (10.0 - 1.7) / (10.0 - 0.75) if as_truck else 1.0
+        rows.append((k, 0, x * scale, 40.0 * scale, 0.2, k))
+        cls.append(TRUCK if as_truck else CAR)
+    fo, a = detections(rows)
+    a["cls"] = np.array(cls, np.int64)
+    fo = FusedObservations(**{**fo.__dict__, "cls": a["cls"], "group": CLASS_GROUP[a["cls"]].astype(np.int64)})
+    origin = np.tile([0.0, 0.0, 10.0], (len(rows), 1))
+    with_origin = track_detections(fo, **a, origin=origin)
+    assert with_origin.n_tracks == 1 and with_origin.track_class[0] == CAR
+    assert with_origin.detection_track is not None and np.all(with_origin.detection_track[3:] == 0)
+    without = track_detections(fo, **a)
+    assert without.detection_track is not None and np.any(without.detection_track[3:] != 0)

@@ -1,0 +1,158 @@
+"""Vehicle headings with speed-dependent trust, box axes of vehicles that never moved, duplicate tracks."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from worker.fusion.classes import CLASS_INDEX, PERSON
+from worker.tracking.duplicates import duplicate_tracks
+from worker.tracking.heading import axis_to_motion, smooth_headings
+
+CAR = CLASS_INDEX["car"]
+RATE = 15.0
+
+
+def _angle_deg(a: np.ndarray, b: float) -> np.ndarray:
+    return np.abs(np.degrees(np.angle(np.exp(1j * (a - np.radians(b))))))
+
+
+def _noise(n: int, sigma: float, seed: int = 0) -> np.ndarray:
+    return np.random.default_rng(seed).normal(0.0, sigma, (n, 2))
+
+
+def test_no_rows_give_no_headings() -> None:
+    assert smooth_headings(np.zeros(0, np.int64), np.zeros(0), np.zeros((0, 2))).shape == (0,)
+
+
+def test_a_vehicle_that_slows_and_stands_keeps_the_heading_it_had_at_speed() -> None:
+    # North at 8 m/s, braking to a stop over 4 s, then 20 s standing with 0.2 m/s velocity noise.
+    t = np.arange(0, 30, 1 / RATE)
+    speed = np.clip(8.0 * np.minimum(1.0, (10.0 - t) / 4.0), 0.0, 8.0)
+    v = np.column_stack([np.zeros_like(t), speed]) + _noise(t.size, 0.2)
+    h = smooth_headings(np.zeros(t.size, np.int64), t, v)
+    # (The last metre of braking, at 0.5-2 m/s with that noise, leaves a few degrees.)
+    assert np.all(_angle_deg(h, 90.0) < 5.0)
+    # The old rule (the velocity's direction, held below 0.3 m/s) is far off while standing.
+    raw = np.arctan2(v[:, 1], v[:, 0])
+    assert np.mean(_angle_deg(raw[t > 12], 90.0)) > 30.0
+
+
+def test_a_vehicle_that_stands_and_then_pulls_away_has_its_pull_away_heading_throughout() -> None:
+    t = np.arange(0, 20, 1 / RATE)
+    speed = np.clip(2.0 * (t - 12.0), 0.0, 10.0)
+    v = np.column_stack([-speed, np.zeros_like(t)]) + _noise(t.size, 0.2, seed=1)
+    h = smooth_headings(np.zeros(t.size, np.int64), t, v)
+    assert np.all(_angle_deg(h, 180.0) < 3.0)
+
+
+def test_a_turning_vehicle_follows_its_turn() -> None:
+    # A right turn on a 9 m radius at 5 m/s: the heading goes from 90 to 0 degrees.
+    t = np.arange(0, 2.8, 1 / RATE)
+    theta = np.pi / 2 - 5.0 / 9.0 * t
+    v = 5.0 * np.column_stack([np.cos(theta), np.sin(theta)])
+    h = smooth_headings(np.zeros(t.size, np.int64), t, v)
+    assert np.max(np.abs(np.angle(np.exp(1j * (h - theta))))) < np.radians(2.0)
+
+
+def test_a_track_that_never_moved_has_no_heading_unless_given_a_prior() -> None:
+    t = np.arange(0, 10, 1 / RATE)
+    v = _noise(t.size, 0.2, seed=2)
+    tr = np.zeros(t.size, np.int64)
+    assert np.all(np.isnan(smooth_headings(tr, t, v)))
+    got = smooth_headings(tr, t, v, prior=np.full(t.size, np.pi / 2))
+    np.testing.assert_allclose(got, np.pi / 2)
+
+
+def test_tracks_are_smoothed_independently() -> None:
+    t = np.r_[np.arange(0, 5, 1 / RATE), np.arange(0, 5, 1 / RATE)]
+    tr = np.repeat([0, 1], t.size // 2)
+    v = np.where(tr[:, None] == 0, [[5.0, 0.0]], [[0.0, -5.0]])
+    h = smooth_headings(tr, t, v)
+    assert np.all(_angle_deg(h[tr == 0], 0.0) < 0.5) and np.all(_angle_deg(h[tr == 1], -90.0) < 0.5)
+
+
+def test_an_axis_is_oriented_along_the_motion() -> None:
+    got = axis_to_motion(np.array([0.0, np.pi / 2]), np.array([[-1.0, 0.0], [0.0, 1.0]]))
+    np.testing.assert_allclose(np.cos(got), [-1.0, 0.0], atol=1e-12)
+    np.testing.assert_allclose(np.sin(got), [0.0, 1.0], atol=1e-12)
+
+
+def _pair(offset: tuple[float, float], v_b: tuple[float, float], n: int = 60) -> tuple[np.ndarray, ...]:
+    """Two car tracks on slots 0..n-1: A east at 6 m/s from the origin, B offset from A."""
+    k = np.arange(n)
+    a = np.column_stack([6.0 * k / RATE, np.zeros(n), np.full(n, 6.0), np.zeros(n)])
+    b = np.column_stack([offset[0] + v_b[0] * k / RATE, offset[1] + v_b[1] * k / RATE,
+                         np.full(n, v_b[0]), np.full(n, v_b[1])])
+    return (np.repeat([0, 1], n).astype(np.int64), np.r_[k, k].astype(np.int64), np.vstack([a, b]),
+            np.array([CAR, CAR], np.int64))
+
+
+@pytest.mark.parametrize(
+    ("offset", "v_b", "same"),
+    [
+        ((0.8, 0.4), (6.0, 0.0), True),  # one car tracked twice, 0.9 m apart, moving together
+        ((0.0, 3.5), (6.0, 0.0), False),  # its neighbour in the adjacent lane
+        ((-7.0, 0.0), (6.0, 0.0), False),  # the car behind it in the same lane
+        ((3.0, -3.0), (0.0, 6.0), False),  # a crossing car that meets it (a collision is kept)
+    ],
+)
+def test_only_tracks_that_overlap_while_moving_together_are_one_vehicle(
+    offset: tuple[float, float], v_b: tuple[float, float], same: bool
+) -> None:
+    track, slot, state, cls = _pair(offset, v_b)
+    ids = duplicate_tracks(track, slot, state, cls)
+    assert bool(ids[0] == ids[1]) == same
+
+
+def test_a_pedestrian_beside_a_car_is_no_duplicate() -> None:
+    track, slot, state, _ = _pair((0.3, 0.3), (6.0, 0.0))
+    ids = duplicate_tracks(track, slot, state, np.array([CAR, PERSON], np.int64))
+    assert ids[0] != ids[1]
+
+
+def test_two_standing_vehicles_on_one_spot_are_one_and_a_queue_is_not() -> None:
+    n = 40
+    k = np.arange(n)
+    still = np.zeros((n, 4))
+    track = np.repeat([0, 1, 2], n).astype(np.int64)
+    slot = np.r_[k, k, k].astype(np.int64)
+    state = np.vstack([still, still + np.array([0.5, 0.3, 0, 0]), still + np.array([0.0, 6.5, 0, 0])])
+    ids = duplicate_tracks(track, slot, state, np.full(3, CAR, np.int64))
+    assert ids[0] == ids[1] and ids[2] != ids[0]
+
+
+def _standing_car_records(heading_deg: float, seconds: float = 3.0) -> tuple[object, dict[str, object]]:
+    """Detections-file records of one car standing at (-1.75, -12) (the southern approach), boxes
+    exactly as its class-sized cuboid projects in each of the harness's three cameras, 10 fps."""
+    from worker.fusion.detections import concat_tables, table_from_records
+    from worker.fusion.footprint import cuboid_corners
+    from worker.fusion.mapping import mappings_from_site
+    from worker.scenes.cameras import default_rigs
+    from worker.scenes.generate import site_dict
+    from worker.scenes.layout import default_layout
+
+    rigs = default_rigs()
+    mappings = mappings_from_site(site_dict(default_layout(), rigs))
+    corners = cuboid_corners(np.array([[-1.75, -12.0]]), np.radians([heading_deg]), np.array([[4.5, 1.8, 1.5]]))
+    tables = []
+    for rig in rigs:
+        px = mappings[rig.name].project_world(corners.reshape(-1, 3))
+        box = [float(px[:, 0].min()), float(px[:, 1].min()), float(px[:, 0].max()), float(px[:, 1].max())]
+        recs = [{"camera": rig.name, "frame": f, "t": f / 10.0,
+                 "objects": [{"class": "car", "score": 0.9, "box": box, "keypoints": None}]}
+                for f in range(int(seconds * 10))]
+        tables.append(table_from_records(recs, source=f"{rig.name}.jsonl", camera=rig.name))
+    return concat_tables(tables), dict(mappings)
+
+
+@pytest.mark.parametrize("heading_deg", [90.0, 60.0])
+def test_a_queued_car_that_never_moved_gets_the_axis_of_its_image_boxes(heading_deg: float) -> None:
+    from worker.tracking.pipeline import run
+
+    table, mappings = _standing_car_records(heading_deg)
+    traj = run(table, mappings).trajectories  # type: ignore[arg-type]
+    assert traj["track_id"].nunique() == 1
+    h = traj["heading_deg"].to_numpy()
+    assert np.all(np.isfinite(h))  # was NaN (written as 0 degrees, east, by ``analyze``)
+    assert np.all(np.abs((h - heading_deg + 90.0) % 180.0 - 90.0) <= 7.5)

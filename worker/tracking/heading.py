@@ -1,0 +1,130 @@
+"""Vehicle headings with speed-dependent trust: a vehicle turns only as it moves.
+
+The direction of the smoothed velocity is a good heading at speed and noise when a vehicle
+crawls or stands (a smoothed velocity of a standing car is a few tenths of a m/s in a random
+direction). :func:`smooth_headings` treats it as a measurement whose weight grows with the
+square of the speed, and lets the heading change between two steps only in proportion to the
+distance travelled in between (a car's path has a curvature of at most about 1 / 5 m). The
+estimate is the minimiser, per track, of
+
+    sum_k w_k |u_k - v_k / |v_k| |^2  +  sum_k p_k |u_{k+1} - u_k|^2
+
+over unit-vector directions ``u_k`` relaxed to the plane (a linear smoother: one tridiagonal
+solve for all tracks), with ``w_k = max(|v_k|^2 - 4 sigma_v^2, 0) / sigma_v^2`` (the angle's
+inverse variance at speed, nothing below twice the velocity noise) and ``1 / p_k =
+(kappa ds_k)^2 + (spin dt_k)^2`` (``ds_k`` the distance travelled at speed above that noise
+floor). So a vehicle that slows, crawls and stands keeps the heading it had at speed, a vehicle
+that stands and then pulls away gets the heading it pulls away with, and a turning vehicle
+follows its turn. A track that never moved far enough at a usable speed has no heading of its
+own: it takes ``prior`` (in the pipeline: the axis of its image boxes,
+:func:`.vehicles.box_axes`), or NaN.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+FloatArray = npt.NDArray[np.float64]
+IntArray = npt.NDArray[np.int64]
+
+
+@dataclass(frozen=True)
+class HeadingConfig:
+    """Settings of :func:`smooth_headings`.
+
+    Attributes:
+        speed_sigma_mps: 1-sigma noise of the smoothed velocity per axis, m/s: below twice this
+            speed the velocity's direction is not used at all.
+        curvature_per_m: largest heading change per metre travelled, rad/m (1 / tightest turn
+            radius, with a margin).
+        spin_rad_s: heading change per second allowed while standing, rad/s.
+        moved_m: a track has a heading of its own when it travelled at least this far at
+            ``moving_mps`` or more, metres.
+        moving_mps: see ``moved_m``, m/s.
+    """
+
+    speed_sigma_mps: float = 0.25
+    curvature_per_m: float = 0.25
+    spin_rad_s: float = 0.005
+    moved_m: float = 2.0
+    moving_mps: float = 0.7
+
+
+def _bounds(track: IntArray) -> tuple[IntArray, IntArray]:
+    """Start row of each contiguous group and the group index of each row."""
+    n = track.shape[0]
+    new = np.r_[True, track[1:] != track[:-1]] if n else np.zeros(0, bool)
+    return np.nonzero(new)[0], np.cumsum(new) - 1
+
+
+def smooth_headings(
+    track: IntArray,
+    t: FloatArray,
+    velocity: FloatArray,
+    prior: FloatArray | None = None,
+    config: HeadingConfig | None = None,
+) -> FloatArray:
+    """Smoothed heading of every row (see the module docstring).
+
+    Args:
+        track: (K,) track of each row; a track's rows contiguous and in time order.
+        t: (K,) seconds. velocity: (K, 2) smoothed ``vx, vy``, m/s.
+        prior: (K,) heading in radians to use for rows of tracks that never moved (NaN: none);
+            None for no priors.
+        config: :class:`HeadingConfig`.
+
+    Returns:
+        (K,) radians in (-pi, pi]; NaN for rows of tracks that never moved and have no prior.
+    """
+    from scipy.linalg import solveh_banded
+
+    cfg = config or HeadingConfig()
+    n = int(track.shape[0])
+    if n == 0:
+        return np.zeros(0)
+    speed = np.hypot(velocity[:, 0], velocity[:, 1])
+    # Below twice the velocity noise the direction says nothing (weight 0), well above it the
+    # angle's variance is sigma^2 / speed^2.
+    w = np.maximum(speed**2 - (2.0 * cfg.speed_sigma_mps) ** 2, 0.0) / cfg.speed_sigma_mps**2
+    same = track[1:] == track[:-1]
+    dt = np.where(same, np.diff(t), 0.0)
+    # Distance travelled, counting only speed above the noise floor (a standing car's noisy
+    # velocity must not let its heading wander).
+    moving = np.maximum(speed - 2.0 * cfg.speed_sigma_mps, 0.0)
+    ds = 0.5 * (moving[1:] + moving[:-1]) * dt
+    var = (cfg.curvature_per_m * ds) ** 2 + (cfg.spin_rad_s * dt) ** 2
+    p = np.where(same, 1.0 / np.maximum(var, 1e-12), 0.0)
+    p = np.minimum(p, 1e9)
+    # Banded (lower) form of the symmetric tridiagonal matrix, one column per row.
+    ab = np.zeros((2, n))
+    ab[0] = w + 1e-9
+    ab[0, 1:] += p
+    ab[0, :-1] += p
+    ab[1, :-1] = -p
+    rhs = velocity * (w / np.maximum(speed, 1e-12))[:, None]  # w_k v_k / |v_k|
+    u = solveh_banded(ab, rhs, lower=True, check_finite=False)
+    heading = np.arctan2(u[:, 1], u[:, 0])
+    starts, gid = _bounds(track)
+    travelled = np.r_[np.where(same, 0.5 * (speed[1:] + speed[:-1]) * dt, 0.0), 0.0] * (speed >= cfg.moving_mps)
+    moved = np.bincount(gid, travelled, starts.size)[gid] >= cfg.moved_m
+    out = np.where(moved, heading, np.nan)
+    if prior is not None:
+        use = ~moved & np.isfinite(prior)
+        out[use] = np.angle(np.exp(1j * prior[use]))
+    return out
+
+
+def axis_to_motion(axis: FloatArray, velocity: FloatArray) -> FloatArray:
+    """Orient axes (a footprint's long axis, defined modulo pi) along the net motion.
+
+    Args:
+        axis: (K,) radians. velocity: (K, 2) m/s (e.g. a track's mean velocity).
+
+    Returns:
+        (K,) radians: ``axis`` or ``axis + pi``, whichever is closer to ``velocity``'s direction.
+    """
+    dot = np.cos(axis) * velocity[:, 0] + np.sin(axis) * velocity[:, 1]
+    return np.where(dot < 0, axis + np.pi, axis)

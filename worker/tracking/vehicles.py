@@ -1,0 +1,192 @@
+"""Vehicle-specific steps of the pipeline: headings, the box refit with the track's state.
+
+* :func:`track_headings`: a heading for every smoothed row of every vehicle track
+  (:func:`.heading.smooth_headings`), and for tracks that never moved, the axis of the
+  class-sized box that best explains their image boxes (:func:`box_axes`).
+* :func:`refit_boxes`: each camera's vehicle box refitted with the track's heading and class
+  (:func:`..fusion.footprint.refine_centres`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+
+import numpy as np
+
+from ..fusion.classes import DIMENSIONS, HEIGHTS, PERSON
+from ..fusion.detections import DetectionTable
+from ..fusion.footprint import heading_costs, refine_centres
+from ..fusion.mapping import GroundMapping
+from .heading import HeadingConfig, axis_to_motion, smooth_headings
+from .kalman import FloatArray
+from .smooth import IntArray, Smoothed
+
+#: Candidate footprint axes of :func:`box_axes`, radians in [0, pi).
+AXIS_CANDIDATES = np.radians(np.arange(0.0, 180.0, 7.5))
+
+
+def _projector(mapping: GroundMapping) -> Callable[[FloatArray], FloatArray] | None:
+    """The camera's world-to-pixel projection, or None without a pose."""
+    project = getattr(mapping, "project_world", None)
+    if project is None or getattr(mapping, "pose", None) is None:
+        return None
+    out: Callable[[FloatArray], FloatArray] = project
+    return out
+
+
+def box_axes(
+    table: DetectionTable,
+    mappings: Mapping[str, GroundMapping],
+    rows: IntArray,
+    track: IntArray,
+    track_class: IntArray,
+    centre: FloatArray,
+    need: IntArray,
+    *,
+    per_camera: int = 24,
+    border_margin_px: float = 2.0,
+) -> FloatArray:
+    """Footprint axis of each track in ``need``, from the shapes of its image boxes.
+
+    For each candidate axis (:data:`AXIS_CANDIDATES`) every sampled detection of the track is
+    refitted with a class-sized box at that axis (:func:`..fusion.footprint.heading_costs`); the
+    axis with the least total cost over all cameras wins. Cameras that see the vehicle from
+    different sides make the choice unambiguous; one camera alone tells along-the-view from
+    across-the-view.
+
+    Args:
+        table: the detections. mappings: per camera name (cameras without a pose are skipped).
+        rows: (M,) detection rows of the tracks' measurements; track: (M,) their track.
+        track_class: (T,) class of each track. centre: (M, 2) smoothed position at each row, m.
+        need: track indices to fit.
+        per_camera: at most this many detections per track and camera (evenly spaced).
+
+    Returns:
+        (T,) axis in radians [0, pi), NaN for tracks not in ``need`` or without a usable box.
+    """
+    n_tracks = int(track_class.shape[0])
+    out = np.full(n_tracks, np.nan)
+    if need.size == 0:
+        return out
+    wanted = np.zeros(n_tracks, bool)
+    wanted[need] = True
+    total = np.zeros((n_tracks, AXIS_CANDIDATES.size))
+    seen = np.zeros(n_tracks, bool)
+    for ci, name in enumerate(table.cameras):
+        mapping = mappings.get(name)
+        project = _projector(mapping) if mapping is not None else None
+        if project is None or mapping is None:
+            continue
+        sel = np.nonzero(wanted[track] & (table.camera[rows] == ci))[0]
+        if sel.size == 0:
+            continue
+        # Evenly spaced sample of at most ``per_camera`` per track (``sel`` is in row order).
+        order = np.argsort(track[sel], kind="stable")
+        sel = sel[order]
+        tr = track[sel]
+        first = np.r_[0, np.nonzero(np.diff(tr))[0] + 1]
+        count = np.diff(np.r_[first, tr.size])
+        rank = np.arange(tr.size) - np.repeat(first, count)
+        stride = np.maximum(count // per_camera, 1)
+        keep = (rank % np.repeat(stride, count) == 0) & (rank // np.repeat(stride, count) < per_camera)
+        sel = sel[keep]
+        cls = track_class[track[sel]]
+        dims = np.column_stack([DIMENSIONS[cls], HEIGHTS[cls]])
+        cost = heading_costs(project, table.box[rows[sel]], centre[sel], dims,
+                             mapping.image_size, AXIS_CANDIDATES, border_margin_px=border_margin_px)
+        np.add.at(total, track[sel], cost)
+        seen[track[sel]] = True
+    fit = seen & wanted
+    out[fit] = AXIS_CANDIDATES[np.argmin(total[fit], axis=1)]
+    return out
+
+
+def track_headings(
+    sm: Smoothed,
+    piece_class: IntArray,
+    link_id: IntArray,
+    table: DetectionTable,
+    mappings: Mapping[str, GroundMapping],
+    rows: IntArray,
+    track: IntArray,
+    track_class: IntArray,
+    config: HeadingConfig | None = None,
+    border_margin_px: float = 2.0,
+) -> tuple[FloatArray, FloatArray]:
+    """Headings of the smoothed rows, and box axes of the (linked) tracks that never moved.
+
+    Args:
+        sm: first-pass smoothing of the track pieces (before gap bridging).
+        piece_class: (P,) class of each piece. link_id: (P,) linked track of each piece.
+        table, mappings: the detections and the cameras.
+        rows: (M,) measurement rows; track: (M,) their linked track; track_class: (T,) its class.
+
+    Returns:
+        ``(heading (len(sm.t),) radians or NaN for pedestrians and unresolved vehicles,
+        prior (T,) radians: the oriented box axis of each linked vehicle track that never moved,
+        else NaN)``.
+    """
+    cfg = config or HeadingConfig()
+    n_tracks = int(track_class.shape[0])
+    vehicle_row = piece_class[sm.track] != PERSON
+    heading = np.full(sm.t.shape[0], np.nan)
+    prior = np.full(n_tracks, np.nan)
+    if not vehicle_row.any():
+        return heading, prior
+    vr = np.nonzero(vehicle_row)[0]
+    own = smooth_headings(sm.track[vr], sm.t[vr], sm.x[vr, 2:4], None, cfg)
+    heading[vr] = own
+    # Linked tracks none of whose pieces moved: their heading comes from their boxes.
+    moved = np.zeros(n_tracks, bool)
+    moved[link_id[sm.track[vr][np.isfinite(own)]]] = True
+    need = np.nonzero((track_class != PERSON) & ~moved)[0]
+    if need.size:
+        state = sm.x[sm.order]
+        axes = box_axes(table, mappings, rows, track, track_class, state[:, :2], need,
+                        border_margin_px=border_margin_px)
+        # Oriented along the track's mean velocity (it matters little: it hardly moves).
+        mean_v = np.zeros((n_tracks, 2))
+        cnt = np.bincount(track, minlength=n_tracks).astype(float)
+        for c in (0, 1):
+            mean_v[:, c] = np.bincount(track, state[:, 2 + c], n_tracks) / np.maximum(cnt, 1.0)
+        prior = np.where(np.isfinite(axes), axis_to_motion(np.nan_to_num(axes), mean_v), np.nan)
+        fill = vehicle_row & ~np.isfinite(heading)
+        heading[fill] = prior[link_id[sm.track[fill]]]
+    return heading, prior
+
+
+def refit_boxes(
+    table: DetectionTable,
+    mappings: Mapping[str, GroundMapping],
+    rows: IntArray,
+    track: IntArray,
+    track_class: IntArray,
+    sm: Smoothed,
+    heading_rows: FloatArray,
+    z: FloatArray,
+    R: FloatArray,
+    border_margin_px: float,
+) -> None:
+    """In place on ``z`` (N, 2) and ``R`` (N, 2, 2): vehicle detections refitted with the track's
+    state (``sm``, first pass), heading (``heading_rows``: radians per smoothed row) and class.
+
+    ``rows`` (M,) are measurement rows, ``track`` (M,) their track, ``track_class`` (T,).
+    """
+    state = sm.x[sm.order]
+    held = heading_rows[sm.order]
+    cls = track_class[track]
+    use = (cls != PERSON) & np.isfinite(held)
+    for ci, name in enumerate(table.cameras):
+        mapping = mappings[name]
+        project = _projector(mapping)
+        if project is None:
+            continue
+        sel = np.nonzero(use & (table.camera[rows] == ci))[0]
+        if sel.size == 0:
+            continue
+        c_cls = cls[sel]
+        dims = np.column_stack([DIMENSIONS[c_cls], HEIGHTS[c_cls]])
+        centre, cov, ok = refine_centres(project, table.box[rows[sel]], state[sel, :2],
+                                         held[sel], dims, mapping.image_size, border_margin_px=border_margin_px)
+        z[rows[sel[ok]]] = centre[ok]
+        R[rows[sel[ok]]] = cov[ok]
