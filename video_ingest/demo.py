@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import datetime as dt
 import json
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -100,6 +101,29 @@ def demo_load(*, work_dir: Path | None = None) -> DemoResult:
             )
             jobs.append(job)
     return DemoResult(study, jobs, created=True)
+
+
+def demo_analyse(study: Study) -> Job | None:
+    """Validate the demo's clips here and queue its analysis for the worker (once).
+
+    Returns the analysis job, or None when one already ran or runs (the demo is analysed once;
+    its page's Analyse button runs it again). Validation is quick and runs in-process so that
+    the analysis can be queued at once; the worker then finds those validation jobs finished.
+    """
+    from video_ingest.services import clip_validate
+    from worker.analysis import analysis_start
+    from worker.runner import run_job
+
+    validations = Job.objects.filter(study=study, kind=Job.Kind.VALIDATE_CLIP)
+    for job in validations.filter(state=Job.State.QUEUED):
+        run_job(job_id=job.pk, service=clip_validate)
+    deadline = time.monotonic() + 300  # a running worker may have taken one first: wait for it
+    while validations.exclude(state__in=Job.FINISHED_STATES).exists() and time.monotonic() < deadline:
+        time.sleep(0.5)
+    if Job.objects.filter(study=study, kind=Job.Kind.ANALYZE_STUDY).exclude(state=Job.State.FAILED).exists():
+        return None
+    with transaction.atomic():
+        return analysis_start(study=study, user=study.created_by)
 
 
 def demo_admin_create() -> None:

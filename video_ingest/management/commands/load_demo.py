@@ -7,7 +7,7 @@ from typing import Any
 
 from django.core.management.base import BaseCommand, CommandParser
 
-from video_ingest.demo import ADMIN_USERNAME, DEMO_PASSWORD, DEMO_USERNAME, demo_admin_create, demo_load
+from video_ingest.demo import ADMIN_USERNAME, DEMO_PASSWORD, DEMO_USERNAME, demo_admin_create, demo_analyse, demo_load
 
 
 class Command(BaseCommand):
@@ -19,6 +19,10 @@ class Command(BaseCommand):
             "--with-admin", action="store_true",
             help=f"Also create the superuser {ADMIN_USERNAME} (local demo machines only).",
         )
+        parser.add_argument(
+            "--analyse", action="store_true",
+            help="Validate the clips now and queue the demo's analysis for the worker (unless it ran already).",
+        )
 
     def handle(self, *args: Any, **options: Any) -> None:
         result = demo_load()
@@ -29,3 +33,7 @@ class Command(BaseCommand):
             f"{verb} demo study {result.study.pk} ({result.study}); "
             f"{len(result.jobs)} validation jobs. Log in as {DEMO_USERNAME} / {DEMO_PASSWORD}."
         )
+        if options["analyse"]:
+            job = demo_analyse(result.study)
+            self.stdout.write(f"Queued the analysis (job {job.pk}); the worker runs it." if job is not None
+                              else "The demo study's analysis ran already (press Analyse on its page to run it again).")

@@ -71,7 +71,9 @@ def main(argv: list[str] | None = None) -> None:
         target = out / f"{rig.name}.jsonl"
         if not (args.reuse and target.exists()):
             t1 = time.time()
-            write_detections(target, detect_clip(scene.paths[rig.name], rig.name, stride=args.stride,
+            cameras: list[dict[str, Any]] = list(scene.site["cameras"])  # type: ignore[call-overload]
+            roi = next(c["roi"] for c in cameras if c["name"] == rig.name)
+            write_detections(target, detect_clip(scene.paths[rig.name], rig.name, stride=args.stride, rois=[roi],
                                                  t_offset=clips[rig.name]["start_offset_s"], config=models_cfg))
             print(f"{rig.name}: detected in {time.time() - t1:.0f} s")
         records = list(read_detections(target))

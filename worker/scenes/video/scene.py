@@ -25,7 +25,7 @@ from ..agents import Population, simulate
 from ..cameras import CameraRig, make_rig
 from ..generate import site_dict, truth_frame
 from ..layout import Layout, Obstacle, default_layout
-from .ground import render_background
+from .ground import ground_hits, render_background
 from .plan import PlanImage, paint_plan
 from .sprites import SpriteBank, composite, load_bank, person_affine, vehicle_affine
 
@@ -264,6 +264,41 @@ def simulate_scene(config: VideoSceneConfig) -> Population:
                     pedestrian_rate=config.pedestrian_rate, group_mean=config.group_mean, cyclist_share=0.0)
 
 
+#: The demo cameras look at the study area and this far beyond it; their regions of interest
+#: stop there, as an engineer would draw them, so that queues far up an approach (where one
+#: pixel is most of a metre and consecutive cars seem to touch) are not tracked at all.
+ROI_MARGIN_M = 5.0
+
+
+def study_area_roi(rig: CameraRig, area: FloatArray, margin_m: float = ROI_MARGIN_M, step_px: int = 4) -> list[
+        list[float]]:
+    """The (M, 2) raw-pixel polygon of ``rig``'s frame whose ground lies in ``area`` grown by ``margin_m``.
+
+    ``area`` is a convex (K, 2) plan polygon (metres). Every ``step_px``-th pixel's ray is met with
+    the ground (:func:`.ground.ground_hits`, so the fisheye's curved edges come out right); the
+    largest connected part of the frame that sees the grown area becomes the polygon.
+    """
+    w, h = rig.image_size
+    us, vs = np.meshgrid(np.arange(0, w, step_px) + step_px / 2, np.arange(0, h, step_px) + step_px / 2)
+    hits = ground_hits(rig, np.column_stack([us.ravel(), vs.ravel()]))[:, :2]
+    centre = area.mean(axis=0)
+    radius = np.linalg.norm(area - centre, axis=1).max()
+    grown = centre + (area - centre) * (radius + margin_m * np.sqrt(2)) / radius
+    inside = np.zeros(len(hits), bool)
+    finite = np.all(np.isfinite(hits), axis=1)
+    edges = np.roll(grown, -1, axis=0) - grown
+    rel = hits[finite, None, :] - grown[None, :, :]
+    cross = edges[None, :, 0] * rel[:, :, 1] - edges[None, :, 1] * rel[:, :, 0]
+    inside[finite] = np.all(cross >= 0, axis=1) | np.all(cross <= 0, axis=1)
+    mask = inside.reshape(us.shape).astype(np.uint8)
+    contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+    if not contours:
+        return [[0.0, 0.0], [float(w), 0.0], [float(w), float(h)], [0.0, float(h)]]
+    outline = cv2.approxPolyDP(max(contours, key=cv2.contourArea), 1.0, True).reshape(-1, 2).astype(np.float64)
+    px = np.clip((outline + 0.5) * step_px, 0, [w, h])
+    return [[round(float(x), 1), round(float(y), 1)] for x, y in px]
+
+
 def render_scene(
     out_dir: Path, config: VideoSceneConfig | None = None, rigs: tuple[CameraRig, ...] | None = None,
     plan: PlanImage | None = None, *, reuse_clips: bool = False,
@@ -281,6 +316,8 @@ def render_scene(
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     site = site_dict(layout, cams, name="Demo intersection")
+    for entry, rig in zip(site["cameras"], cams, strict=True):
+        entry["roi"] = study_area_roi(rig, layout.study_area)
     paths = {"site": out / "site.json", "plan": out / "plan.png", "truth": out / "truth.csv"}
     todo = [r for r in cams if not (reuse_clips and (out / f"{r.name}.avi").exists())]
     if todo or not paths["plan"].exists():
