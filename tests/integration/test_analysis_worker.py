@@ -39,7 +39,8 @@ def test_the_analysis_runs_every_stage_on_the_worker_from_pixels_to_tracks(
     parent = wait_for_job(parent.pk, timeout_s=240)
     stages = {job.kind: job for job in parent.children.all()}
     assert parent.state == Job.State.SUCCEEDED, (parent.error, {k: (j.state, j.error) for k, j in stages.items()})
-    assert set(stages) == {Job.Kind.DETECT_CLIP, Job.Kind.TRACK_STUDY, Job.Kind.CONFLICTS_STUDY, Job.Kind.EVIDENCE_STUDY}
+    assert set(stages) == {Job.Kind.DETECT_CLIP, Job.Kind.TRACK_STUDY, Job.Kind.CONFLICTS_STUDY,
+                           Job.Kind.EVIDENCE_STUDY}
     assert all(job.state == Job.State.SUCCEEDED and job.progress == 100 for job in stages.values())
     assert DetectionsFile.objects.get(clip__study=study).frame_count == 30
     results = StudyResults.objects.get(study=study)
