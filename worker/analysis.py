@@ -31,8 +31,11 @@ WEIGHTS = {Job.Kind.DETECT_CLIP: 0.72, Job.Kind.TRACK_STUDY: 0.07, Job.Kind.TRAC
 
 
 @transaction.atomic
-def analysis_start(*, study: Study, user: User | None) -> Job:
-    """Queue the study's analysis; refuses while clips are still validating or one is running."""
+def analysis_start(*, study: Study, user: User | None, queue: str = "celery") -> Job:
+    """Queue the study's analysis; refuses while clips are still validating or one is running.
+
+    Every stage's job goes to the Celery ``queue`` (e.g. a lane of workers kept for urgent studies).
+    """
     active = [Job.State.QUEUED, Job.State.RUNNING]
     if Job.objects.filter(study=study, kind=Job.Kind.ANALYZE_STUDY, state__in=active).exists():
         raise ValidationError("An analysis of this study is already running; wait for it or open its job.")
@@ -42,7 +45,8 @@ def analysis_start(*, study: Study, user: User | None) -> Job:
         raise ValidationError(f"Wait until every clip is validated ({', '.join(pending)} still pending).")
     if not clips:
         raise ValidationError("Upload the study's clips first.")
-    parent = job_create(kind=Job.Kind.ANALYZE_STUDY, site=study.site, study=study, subject=str(study), created_by=user)
+    parent = job_create(kind=Job.Kind.ANALYZE_STUDY, site=study.site, study=study, subject=str(study), created_by=user,
+                        queue=queue)
     Job.objects.filter(pk=parent.pk).update(state=Job.State.RUNNING, started_at=timezone.now(), stage="Detection")
     children = []
     for clip in clips:
@@ -50,11 +54,11 @@ def analysis_start(*, study: Study, user: User | None) -> Job:
         subject = f"{clip.camera.name}: {clip.original_name}"
         if len(chunks) <= 1:  # one job for the whole clip
             children.append(job_create(kind=Job.Kind.DETECT_CLIP, site=study.site, study=study, clip=clip,
-                                       created_by=user, subject=subject))
+                                       created_by=user, subject=subject, queue=queue))
             continue
         for start, end in chunks:
             children.append(job_create(kind=Job.Kind.DETECT_CLIP, site=study.site, study=study, clip=clip,
-                                       created_by=user, subject=f"{subject}, frames {start}–{end - 1}"))
+                                       created_by=user, subject=f"{subject}, frames {start}–{end - 1}", queue=queue))
             Job.objects.filter(pk=children[-1].pk).update(frame_start=start, frame_end=end)
     Job.objects.filter(pk__in=[c.pk for c in children]).update(parent=parent)
     signatures = []
@@ -70,7 +74,8 @@ def analysis_start(*, study: Study, user: User | None) -> Job:
 
 
 def _next_stage(parent: Job, kind: str, subject: str) -> None:
-    child = job_create(kind=kind, site=parent.site, study=parent.study, subject=subject, created_by=parent.created_by)
+    child = job_create(kind=kind, site=parent.site, study=parent.study, subject=subject, created_by=parent.created_by,
+                       queue=parent.queue)
     Job.objects.filter(pk=child.pk).update(parent=parent)
     child.refresh_from_db()
     job_enqueue(job=child)

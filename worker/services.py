@@ -47,9 +47,10 @@ def job_create(
     study: Study | None = None,
     clip: Clip | None = None,
     created_by: User | None = None,
+    queue: str = "celery",
 ) -> Job:
     return Job.objects.create(
-        kind=kind, site=site, study=study, clip=clip, subject=subject, created_by=created_by
+        kind=kind, site=site, study=study, clip=clip, subject=subject, created_by=created_by, queue=queue
     )
 
 

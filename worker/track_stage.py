@@ -185,7 +185,7 @@ def _plan_chunks(job: Job, inputs: TrackingInputs, table: DetectionTable, count:
             if index in queued:
                 continue
             chunk = job_create(kind=Job.Kind.TRACK_CHUNK, site=study.site, study=study, created_by=job.created_by,
-                               subject=f"{study}: fusion and tracking, chunk {index + 1} of {count}")
+                               subject=f"{study}: fusion and tracking, chunk {index + 1} of {count}", queue=job.queue)
             Job.objects.filter(pk=chunk.pk).update(parent_id=job.parent_id, chunk_index=index)
             chunk.refresh_from_db()
             job_enqueue(job=chunk)
