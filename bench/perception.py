@@ -10,6 +10,7 @@ optimisation level, batching, int8 static quantisation). Each timing is the best
 
     .venv/bin/python bench/perception.py [--clip PATH] [--frames 120] [--repeats 3] [--skip-tuning]
     .venv/bin/python bench/perception.py --detector centernet,nanodet   # compare detectors in one run
+    .venv/bin/python bench/perception.py --demo-scene var/demo-scene --demo-stride 3   # tiling on the demo scene
 
 With several ``--detector`` names the footage check covers each, the stage table runs boxes only,
 the default pipeline on 1 thread and on 2 threads for each (alternating detectors), and the
@@ -39,11 +40,11 @@ REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
 from worker.perception import (  # noqa: E402
-    NANODET_MIN_SCORES,
     PipelineConfig,
     SessionConfig,
     StageTimer,
     detect_clip,
+    detector_min_scores,
     load_model,
 )
 from worker.perception.detectors import CenterNetDetector  # noqa: E402
@@ -57,16 +58,9 @@ VTEST = Path("/usr/share/doc/opencv-doc/examples/data/vtest.avi")
 STAGES = (
     "decode", "preprocess", "model:centernet", "model:movenet-lightning", "model:movenet-multipose", "postprocess",
 )  # fmt: skip
-#: Per detector: the thresholds its default run uses (others: the pipeline's defaults).
-DETECTOR_MIN_SCORES: dict[str, dict[str, float]] = {"nanodet": NANODET_MIN_SCORES}
-
-
 def detector_config(detector: str, **changes: Any) -> PipelineConfig:
-    """The default pipeline with ``detector`` and its thresholds, then ``changes``."""
-    base = PipelineConfig(detector=detector)
-    if detector in DETECTOR_MIN_SCORES:
-        base = replace(base, min_scores=dict(DETECTOR_MIN_SCORES[detector]))
-    return replace(base, **changes)
+    """The default pipeline with ``detector`` and its thresholds (``detector_min_scores``), then ``changes``."""
+    return replace(PipelineConfig(detector=detector, min_scores=detector_min_scores(detector)), **changes)
 
 
 def stages_for(detectors: Sequence[str]) -> tuple[str, ...]:
@@ -341,26 +335,30 @@ def tuning_table(repeats: int, detectors: Sequence[str] = ("centernet",)) -> Non
 
 def footage_variants(detector: str) -> list[tuple[str, PipelineConfig]]:
     """The configurations of the footage check for one detector."""
-    base = PipelineConfig()
+    base = detector_config(detector, tiles=None)
     if detector == "centernet":
-        return [
-            ("default: CenterNet ≥ 0.3 + Lightning per box, ≥ 5 confident keypoints", base),
+        variants = [
+            ("CenterNet ≥ 0.3 + Lightning per box, ≥ 5 confident keypoints, whole frame", base),
             ("CenterNet ≥ 0.2 + Lightning, keypoint check", replace(base, min_scores={"person": 0.2})),
             ("CenterNet ≥ 0.3, no keypoint check", replace(base, min_person_keypoints=0)),
             ("CenterNet ≥ 0.4, no keypoint check", replace(base, min_person_keypoints=0, min_scores={"person": 0.4})),
             ("CenterNet ≥ 0.5, no keypoint check", replace(base, min_person_keypoints=0, min_scores={"person": 0.5})),
             ("CenterNet ≥ 0.3 + MultiPose on windows", replace(base, pose="movenet-multipose")),
         ]
-    variants = [(f"{detector}, its thresholds + Lightning, keypoint check", detector_config(detector))]
-    variants += [
-        (f"{detector} ≥ {t} + Lightning, keypoint check", detector_config(detector, min_scores={"person": t}))
-        for t in (0.3, 0.35)
-    ]
-    variants += [
-        (f"{detector} ≥ {t}, no keypoint check",
-         detector_config(detector, min_person_keypoints=0, min_scores={"person": t}))
-        for t in (0.3, 0.4, 0.5)
-    ]  # fmt: skip
+    else:
+        variants = [(f"{detector}, its thresholds + Lightning, keypoint check", base)]
+        variants += [
+            (f"{detector} ≥ {t} + Lightning, keypoint check", replace(base, min_scores={"person": t}))
+            for t in (0.3, 0.35)
+        ]
+        variants += [
+            (f"{detector} ≥ {t}, no keypoint check", replace(base, min_person_keypoints=0, min_scores={"person": t}))
+            for t in (0.3, 0.4, 0.5)
+        ]
+    for tiles, whole in (((2, 1), False), ((2, 1), True), ((3, 2), False), ((3, 2), True)):
+        views = f"{'whole + ' if whole else ''}{tiles[0]}×{tiles[1]} tiles{'' if whole else ' only'}"
+        variants.append((f"{detector}, its thresholds, {views}", detector_config(detector, tiles=tiles,
+                                                                              tile_whole=whole)))
     return variants
 
 
@@ -372,7 +370,8 @@ def footage_table(detectors: Sequence[str] = ("centernet",)) -> None:
     print("| configuration | found | recall | false positives | ground from ankles | pose runs/frame |")
     print("| --- | ---: | ---: | ---: | ---: | ---: |")
     total = sum(len(v) for v in VISIBLE.values())
-    variants = [variant for detector in detectors for variant in footage_variants(detector)]
+    variants = [("**default** (`PipelineConfig()`)", PipelineConfig())]
+    variants += [variant for detector in detectors for variant in footage_variants(detector)]
     for label, config in variants:
         models = load_models(config)
         records = list(detect_clip(VTEST, "cam1", frames=sorted(VISIBLE), models=models, config=config))
@@ -414,6 +413,71 @@ def footage_table(detectors: Sequence[str] = ("centernet",)) -> None:
     )
 
 
+def demo_variants() -> list[tuple[str, PipelineConfig]]:
+    """The demo-scene comparison: each detector on the whole frame, with tiles added, with tiles only."""
+    out = []
+    for detector in ("nanodet", "centernet"):
+        base = detector_config(detector, session=SessionConfig(intra_op_threads=1), tiles=None)
+        out.append((f"{detector}, whole frame", base))
+        for tiles in ((2, 1), (3, 2)):
+            grid = f"{tiles[0]}×{tiles[1]}"
+            out.append((f"{detector}, whole + {grid} tiles", replace(base, tiles=tiles, tile_whole=True)))
+            out.append((f"{detector}, {grid} tiles only", replace(base, tiles=tiles, tile_whole=False)))
+    out.insert(5, ("nanodet, 4×3 tiles only", replace(out[4][1], tiles=(4, 3))))
+    return out
+
+
+def demo_scene_table(folder: Path, stride: int, only: Sequence[str] = ()) -> None:
+    """Image-level recall on the rendered demo scene (docs/demo-scene.md) and CPU time per frame, 1 thread.
+
+    ``folder`` holds ``cam1.avi`` … from ``python -m worker.scenes.video``; the truth is simulated
+    again (deterministic). Every ``stride``-th frame; CPU time of the whole process per frame and
+    the detector model's time (calling thread) per frame.
+    """
+    from worker.scenes.video.recall import camera_recall
+    from worker.scenes.video.scene import States, VideoSceneConfig, demo_rigs, simulate_scene
+
+    cfg = VideoSceneConfig()
+    population = simulate_scene(cfg)
+    states, rigs = States.of(population), demo_rigs(cfg.fps)
+    print(f"\n## Demo scene ({folder}), every frame with index divisible by {stride}, 1 thread\n")
+    print("| configuration | camera | frames | person recall | < 40 px | 40–80 px | ≥ 80 px | unmatched people "
+          "| vehicle recall | unmatched vehicles | CPU ms/frame | detector ms/frame | detector runs/frame "
+          "| pose runs/frame |")
+    print("| --- | --- |" + " ---: |" * 12)
+    for label, config in demo_variants():
+        if only and not any(word in label for word in only):
+            continue
+        models = load_models(config, StageTimer(time.thread_time))
+        person_in, person_found = np.zeros(3, int), np.zeros(3, int)
+        # frames, false people, vehicles in view, found, false, process CPU s, detector s, detector runs, pose runs
+        sums = np.zeros(9)
+        for rig in rigs:
+            models.timer.reset()
+            cpu = time.process_time()
+            records = list(detect_clip(folder / f"{rig.name}.avi", rig.name, stride=stride, models=models,
+                                       config=config))  # fmt: skip
+            cpu = time.process_time() - cpu
+            r = camera_recall(rig, population, states, records)
+            n = len(records)
+            det = models.timer.seconds.get(f"model:{config.detector}", 0.0)
+            runs = models.timer.calls.get(f"model:{config.detector}", 0)
+            pose = models.timer.calls.get("model:movenet-lightning", 0)
+            bins = " | ".join(f"{f}/{i}" for f, i in zip(r.found["person"], r.in_view["person"], strict=True))
+            print(f"| {label} | {rig.name} | {n} | {r.rate('person'):.3f} | {bins} | {r.false['person']} "
+                  f"| {r.rate('vehicle'):.3f} | {r.false['vehicle']} | {1000 * cpu / n:.1f} | {1000 * det / n:.1f} "
+                  f"| {runs / n:.1f} | {pose / n:.1f} |", flush=True)  # fmt: skip
+            person_in += r.in_view["person"]
+            person_found += r.found["person"]
+            sums += [n, r.false["person"], sum(r.in_view["vehicle"]), sum(r.found["vehicle"]), r.false["vehicle"], cpu,
+                     det, runs, pose]  # fmt: skip
+        frames, false, v_in, v_found, v_false, cpu_s, det_s, det_runs, pose_runs = sums
+        bins = " | ".join(f"{f}/{i}" for f, i in zip(person_found, person_in, strict=True))
+        print(f"| **{label}** | all | {frames:.0f} | **{person_found.sum() / max(1, person_in.sum()):.3f}** | {bins} "
+              f"| {false:.0f} | {v_found / max(1, v_in):.3f} | {v_false:.0f} | {1000 * cpu_s / frames:.1f} "
+              f"| {1000 * det_s / frames:.1f} | {det_runs / frames:.1f} | {pose_runs / frames:.1f} |", flush=True)
+
+
 def _size(adapter: Any) -> tuple[int, int]:
     return adapter.size if isinstance(adapter.size, tuple) else (adapter.size, adapter.size)
 
@@ -428,6 +492,12 @@ def main() -> None:
     parser.add_argument("--skip-stage", action="store_true")
     parser.add_argument("--only-footage", action="store_true", help="only the real-footage check")
     parser.add_argument(
+        "--demo-scene", type=Path, metavar="DIR",
+        help="only the tiling comparison on the rendered demo scene in DIR (python -m worker.scenes.video --out DIR)",
+    )  # fmt: skip
+    parser.add_argument("--demo-stride", type=int, default=3, help="every n-th frame of the demo scene (default 3)")
+    parser.add_argument("--demo-only", default="", metavar="WORD[,WORD…]", help="demo-scene runs whose label has one")
+    parser.add_argument(
         "--detector", default="centernet", metavar="NAME[,NAME…]",
         help="detector(s) from models/manifest.json; several are compared in the same run (default: centernet)",
     )  # fmt: skip
@@ -440,6 +510,9 @@ def main() -> None:
     detectors = [d.strip() for d in args.detector.split(",") if d.strip()]
     if not DEFAULT_MODELS_DIR.joinpath("manifest.json").exists():
         sys.exit("models/manifest.json is missing")
+    if args.demo_scene is not None:
+        demo_scene_table(args.demo_scene, args.demo_stride, [w for w in args.demo_only.split(",") if w])
+        return
     if not args.skip_footage:
         footage_table(detectors)
     if args.only_footage:

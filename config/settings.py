@@ -8,6 +8,7 @@ for PostgreSQL and Redis; the same code runs on both.
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 from typing import Any
 
@@ -162,13 +163,45 @@ JOB_RECOVERY_INTERVAL_SECONDS = env_float("JOB_RECOVERY_INTERVAL_SECONDS", 30.0,
 # Detection of a clip longer than this many frames is split into chunks of it, each its own job, so
 # the chunks of one long clip run in parallel on every worker there is (5 min at 15 fps).
 DETECTION_CHUNK_FRAMES = env_int("DETECTION_CHUNK_FRAMES", 4500, minimum=10)
+# Perception (docs/perception.md): the road-user detector (a manifest name in models/), the grid of
+# overlapping tiles it also runs on ("COLUMNSxROWS", or "off"), whether it still runs on the whole
+# frame as well, and onnxruntime's intra-op threads per worker process (0 = every core; a machine
+# running 2 worker processes wants 1 each). Keep the defaults in step with worker.perception's
+# PipelineConfig; a change of detector or tiling re-runs detection (the stage's fingerprint).
+PERCEPTION_DETECTOR = env_str("PERCEPTION_DETECTOR", "nanodet").strip()
+try:
+    _manifest = json.loads((BASE_DIR / "models" / "manifest.json").read_text())
+    _detectors = sorted(m["name"] for m in _manifest["models"] if not str(m.get("adapter", "")).startswith(
+        ("movenet", "apollo")))
+except (OSError, ValueError, KeyError, TypeError):
+    _detectors = []  # no readable manifest: loading the models will say so
+if _detectors and PERCEPTION_DETECTOR not in _detectors:
+    raise SettingError(
+        f"PERCEPTION_DETECTOR={PERCEPTION_DETECTOR!r} is not a detector in models/manifest.json; use one of "
+        f"{', '.join(_detectors)}."
+    )
+_tiles = env_str("PERCEPTION_TILES", "2x1").strip().lower().replace("×", "x")
+if _tiles in ("", "off", "none", "1x1"):
+    PERCEPTION_TILES: tuple[int, int] | None = None
+elif (
+    len(_grid := _tiles.split("x")) == 2
+    and all(p.strip().isdigit() and 1 <= int(p) <= 8 for p in _grid)
+):
+    PERCEPTION_TILES = (int(_grid[0]), int(_grid[1]))
+else:
+    raise SettingError(f"PERCEPTION_TILES={_tiles!r} is not COLUMNSxROWS with 1–8 each (e.g. 3x2), or off.")
+PERCEPTION_TILE_OVERLAP = env_float("PERCEPTION_TILE_OVERLAP", 0.2, minimum=0.0)
+if PERCEPTION_TILE_OVERLAP >= 0.9:
+    raise SettingError(f"PERCEPTION_TILE_OVERLAP={PERCEPTION_TILE_OVERLAP} must be below 0.9 (a share of a tile).")
+PERCEPTION_TILE_WHOLE = env_bool("PERCEPTION_TILE_WHOLE", False)
+PERCEPTION_THREADS = env_int("PERCEPTION_THREADS", 0, minimum=0)
 # Fusion and tracking of a long recording runs in chunks of this many seconds, each extended by the
 # overlap into the next and stitched there; with more than one chunk, each is its own job.
 TRACKING_CHUNK_SECONDS = env_float("TRACKING_CHUNK_SECONDS", 300.0, minimum=10.0)
 TRACKING_OVERLAP_SECONDS = env_float("TRACKING_OVERLAP_SECONDS", 10.0, minimum=2.0)
 # The analysis's last stage renders the video evidence of this many conflicts (serious first, then
 # by min TTC); reviewers ask for any other conflict's evidence from its page.
-EVIDENCE_AUTO_CONFLICTS = env_int("EVIDENCE_AUTO_CONFLICTS", 50, minimum=0)
+EVIDENCE_AUTO_CONFLICTS = env_int("EVIDENCE_AUTO_CONFLICTS", 20, minimum=0)
 # Job state lives in the Job table, not in a result backend.
 CELERY_TASK_IGNORE_RESULT = True
 CELERY_TASK_ACKS_LATE = True

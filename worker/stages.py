@@ -29,7 +29,9 @@ from worker.perception import (
     ModelFileError,
     PipelineConfig,
     RoiError,
+    SessionConfig,
     detect_clip,
+    detector_min_scores,
     read_manifest,
     write_detections,
 )
@@ -43,8 +45,22 @@ def models_dir() -> Path:
     return Path(settings.BASE_DIR) / "models"
 
 
+def perception_config() -> PipelineConfig:
+    """The stage's pipeline: ``PERCEPTION_DETECTOR`` with its thresholds, ``PERCEPTION_TILES`` (with
+    ``PERCEPTION_TILE_OVERLAP``, ``PERCEPTION_TILE_WHOLE``) and ``PERCEPTION_THREADS`` intra-op threads."""
+    return PipelineConfig(
+        detector=settings.PERCEPTION_DETECTOR,
+        min_scores=detector_min_scores(settings.PERCEPTION_DETECTOR),
+        tiles=settings.PERCEPTION_TILES,
+        tile_overlap=settings.PERCEPTION_TILE_OVERLAP,
+        tile_whole=settings.PERCEPTION_TILE_WHOLE,
+        session=SessionConfig(intra_op_threads=settings.PERCEPTION_THREADS),
+        models_dir=models_dir(),
+    )
+
+
 def detection_fingerprint(clip: Clip, config: PipelineConfig) -> str:
-    """SHA-256 of everything a clip's detections depend on."""
+    """SHA-256 of everything a clip's detections depend on (not the thread count: it changes the speed only)."""
     checksums = {name: spec.sha256 for name, spec in read_manifest(models_dir()).items()}
     used = [config.detector, config.pose, config.vehicle_keypoints]
     payload = {
@@ -57,6 +73,10 @@ def detection_fingerprint(clip: Clip, config: PipelineConfig) -> str:
         "min_scores": dict(config.min_scores),
         "keypoint_min_score": config.keypoint_min_score,
         "min_person_keypoints": config.min_person_keypoints,
+        "nms_iou": config.nms_iou,
+        "tiles": list(config.tiles) if config.tiles else None,
+        "tile_overlap": config.tile_overlap if config.tiles else None,
+        "tile_whole": config.tile_whole if config.tiles else None,
     }
     return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()
 
@@ -99,7 +119,7 @@ def clip_detect(
     clip = Clip.objects.select_related("camera", "study").filter(pk=job.clip_id).first() if job.clip_id else None
     if clip is None or clip.status != Clip.Status.VALID:
         return JobOutcome(Job.State.REJECTED, "The clip is gone or not validated; validate it and run again.")
-    config = PipelineConfig(models_dir=models_dir())
+    config = perception_config()
     fingerprint = detection_fingerprint(clip, config)
     existing = DetectionsFile.objects.filter(clip=clip).first()
     if existing is not None and existing.fingerprint == fingerprint and existing.file.storage.exists(

@@ -18,23 +18,29 @@ from .ground import person_ground_points, vehicle_box_ground, vehicle_keypoint_g
 from .io import check_object, check_record, read_detections, write_detections
 from .models import LoadedModel, ModelSpec, SessionConfig, load_model, read_manifest, sha256_of
 from .pipeline import (
+    CENTERNET_MIN_SCORES,
     DEFAULT_MIN_SCORES,
+    MIN_SCORES_BY_DETECTOR,
     NANODET_MIN_SCORES,
     FramePipeline,
     Models,
     PipelineConfig,
     ProgressCallback,
     detect_clip,
+    detector_min_scores,
     load_models,
 )
 from .roi import check_rois, crop_rects, points_in_rois
+from .tiles import parse_tiles, tile_rects
 from .timing import StageTimer
 from .video import FrameSource
 
 __all__ = [
+    "CENTERNET_MIN_SCORES",
     "COCO_CLASSES",
     "COCO_KEYPOINTS",
     "DEFAULT_MIN_SCORES",
+    "MIN_SCORES_BY_DETECTOR",
     "NANODET_MIN_SCORES",
     "ROAD_USER_CLASSES",
     "ClipError",
@@ -57,13 +63,16 @@ __all__ = [
     "check_rois",
     "crop_rects",
     "detect_clip",
+    "detector_min_scores",
     "load_model",
     "load_models",
+    "parse_tiles",
     "person_ground_points",
     "points_in_rois",
     "read_detections",
     "read_manifest",
     "sha256_of",
+    "tile_rects",
     "vehicle_box_ground",
     "vehicle_keypoint_ground",
     "write_detections",

@@ -23,23 +23,36 @@ from numpy.typing import NDArray
 from .detections import COCO_CLASSES, PERSON, ROAD_USER_IDS, VEHICLE_IDS, Detections
 from .detectors import DETECTOR_ADAPTERS, Detector
 from .errors import ModelFileError, RoiError
-from .geometry import clip_boxes, nms
+from .geometry import clip_boxes
 from .ground import person_ground_points, vehicle_box_ground, vehicle_keypoint_ground
 from .models import SessionConfig, load_model
 from .pose import POSE_ADAPTERS, VEHICLE_ADAPTERS, Apollo24Vehicle, MoveNetMultiPose, MoveNetSinglePose
-from .roi import Polygon, as_polygons, check_rois, crop_rects, distance_to_rois, points_in_rois
+from .roi import Polygon, Rect, as_polygons, check_rois, crop_rects, distance_to_rois, points_in_rois
+from .tiles import Tiles, concat_flags, edge_tolerance, merge_views, stitch_fragments, truncated_sides, view_rects
 from .timing import StageTimer
 from .video import FrameSource
 
 #: Score thresholds per class for CenterNet, chosen on annotated vtest.avi frames (docs/perception.md):
 #: people are confirmed by their keypoints as well (``min_person_keypoints``), so their threshold is lower.
-DEFAULT_MIN_SCORES: dict[str, float] = {
+CENTERNET_MIN_SCORES: dict[str, float] = {
     "person": 0.3, "bicycle": 0.35, "car": 0.35, "motorcycle": 0.35, "bus": 0.35, "truck": 0.35,
 }  # fmt: skip
-#: Thresholds for ``PipelineConfig(detector="nanodet", min_scores=NANODET_MIN_SCORES)``, chosen the same way:
-#: at 0.3, three false people that pass the keypoint check (a traffic cone, a blue post at the frame edge, one box
-#: around two walkers) score 0.31–0.37; at 0.4 none is left and no pedestrian is lost (docs/perception.md).
-NANODET_MIN_SCORES: dict[str, float] = {**DEFAULT_MIN_SCORES, "person": 0.4}
+#: Thresholds for NanoDet, chosen the same way: at 0.3, three false people that pass the keypoint check (a traffic
+#: cone, a blue post at the frame edge, one box around two walkers) score 0.31–0.37; at 0.4 none is left and no
+#: pedestrian is lost (docs/perception.md).
+NANODET_MIN_SCORES: dict[str, float] = {**CENTERNET_MIN_SCORES, "person": 0.4}
+#: Each shipped detector's thresholds; :func:`detector_min_scores` falls back to CenterNet's for other models.
+MIN_SCORES_BY_DETECTOR: dict[str, dict[str, float]] = {
+    "centernet": CENTERNET_MIN_SCORES, "nanodet": NANODET_MIN_SCORES,
+}  # fmt: skip
+#: The default detector's thresholds (``PipelineConfig().min_scores``).
+DEFAULT_MIN_SCORES: dict[str, float] = NANODET_MIN_SCORES
+
+
+def detector_min_scores(detector: str) -> dict[str, float]:
+    """A copy of the score thresholds per class for ``detector`` (a manifest name)."""
+    return dict(MIN_SCORES_BY_DETECTOR.get(detector, CENTERNET_MIN_SCORES))
+
 
 ProgressCallback = Callable[[int, int], None]
 """Called after each processed frame with (frames done, frames to do)."""
@@ -49,14 +62,19 @@ ProgressCallback = Callable[[int, int], None]
 class PipelineConfig:
     """Which models (manifest names) and thresholds the stage uses.
 
-    ``detector``: ``"centernet"`` (the default) or ``"nanodet"`` (Apache-2.0; use it with
-    ``min_scores=NANODET_MIN_SCORES``), or a configured YOLO entry.
+    ``detector``: ``"nanodet"`` (the default: NanoDet-g 416, Apache-2.0) or ``"centernet"``
+    (weights without a licence; use it with ``min_scores=CENTERNET_MIN_SCORES``), or a configured
+    YOLO entry. The default runs NanoDet on 2 × 1 overlapping tiles of each crop instead of the
+    whole crop: on the rendered demo scene that finds as many people and vehicles as CenterNet on
+    the whole frame (NanoDet alone on the whole frame misses most road users under 80 px) for
+    about the same CPU time; ``tiles=(3, 2)`` finds 40 % more people at 2.4 × the cost
+    (docs/perception.md, *Tiled detection*).
     ``pose``: a MoveNet entry (keypoints per person box) or a YOLO-pose entry (which then finds
     the people itself, replacing the detector's people); ``None`` for boxes only.
     ``vehicle_keypoints``: an ApolloCar3D 24-keypoint entry, or ``None`` for box ground points.
     """
 
-    detector: str = "centernet"
+    detector: str = "nanodet"
     pose: str | None = "movenet-lightning"
     vehicle_keypoints: str | None = None
     min_scores: Mapping[str, float] = field(default_factory=lambda: dict(DEFAULT_MIN_SCORES))
@@ -70,8 +88,23 @@ class PipelineConfig:
     #: ``keypoint_min_score`` to be kept: the detector's false people (posts, stones, cones at
     #: 0.2–0.38) get ≤ 2, real people ≥ 8 even when half hidden (docs/perception.md). 0 disables.
     min_person_keypoints: int = 5
+    #: Tiled detection: the detector runs on ``(columns, rows)`` overlapping tiles of each crop, neighbours
+    #: sharing ``tile_overlap`` of a tile, and the views are merged (:mod:`.tiles`). ``None``: the whole crop only.
+    tiles: Tiles | None = (2, 1)
+    tile_overlap: float = 0.2
+    #: With tiles: run on the whole crop as well (costs one more detector run; road users wider than the overlap
+    #: are stitched from their pieces without it).
+    tile_whole: bool = False
     session: SessionConfig = field(default_factory=SessionConfig)
     models_dir: Path | None = None
+
+    def __post_init__(self) -> None:
+        if self.tiles is not None:
+            columns, rows = self.tiles
+            if columns < 1 or rows < 1:
+                raise ValueError(f"tiles must be at least (1, 1) columns × rows, got {self.tiles}")
+        if not 0.0 <= self.tile_overlap < 1.0:
+            raise ValueError(f"tile_overlap is a share of a tile in [0, 1), got {self.tile_overlap}")
 
 
 @dataclass
@@ -138,18 +171,30 @@ class FramePipeline:
         if problem:
             raise RoiError(problem)
         self.crops = crop_rects(self.rois, width, height, margin=config.crop_margin, headroom=config.crop_headroom)
+        #: What the detector runs on: (view, the crop it belongs to, whether the view is a tile of it).
+        self.views: list[tuple[Rect, Rect, bool]] = [
+            (view, crop, is_tile)
+            for crop in self.crops
+            for view, is_tile in view_rects(crop, config.tiles, config.tile_overlap, config.tile_whole)
+        ]
         self.models = models or load_models(config)
         self.timer = self.models.timer
         unknown = set(config.min_scores) - set(ROAD_USER_IDS)
         if unknown:
             raise ValueError(f"min_scores for unknown classes {sorted(unknown)}; use {list(ROAD_USER_IDS)}")
         self._min_score = np.full(len(COCO_CLASSES), np.inf, np.float32)
+        fallback = detector_min_scores(config.detector)
         for name, class_id in ROAD_USER_IDS.items():
-            self._min_score[class_id] = config.min_scores.get(name, DEFAULT_MIN_SCORES[name])
+            self._min_score[class_id] = config.min_scores.get(name, fallback[name])
 
-    def _detect(self, rgb: NDArray[np.uint8], detector: Detector) -> Detections:
-        parts = []
-        for x1, y1, x2, y2 in self.crops:
+    def _detect(
+        self, rgb: NDArray[np.uint8], detector: Detector
+    ) -> tuple[Detections, NDArray[np.bool_], NDArray[np.int64]]:
+        """The detector on every view, in frame pixels, with (N, 4) flags: cut by a tile side (left, top, right,
+        bottom), and (N,) view ids: the tile's index in ``self.views``, −1 for a whole crop."""
+        parts, flags, ids = [], [], []
+        for index, (view, crop, is_tile) in enumerate(self.views):
+            x1, y1, x2, y2 = view
             found = detector.detect(rgb[y1:y2, x1:x2])
             with self.timer("postprocess"):
                 shift = np.array([x1, y1, x1, y1], np.float32)
@@ -157,31 +202,48 @@ class FramePipeline:
                 if found.keypoints is not None:
                     kps = found.keypoints.copy()
                     kps[..., :2] += shift[:2]
-                parts.append(Detections(found.boxes + shift, found.scores, found.classes, kps))
-        return Detections.concat(parts)
+                boxes = found.boxes + shift
+                parts.append(Detections(boxes, found.scores, found.classes, kps))
+                cut = truncated_sides(boxes, view, crop, edge_tolerance(view)) if is_tile else None
+                flags.append(np.zeros((len(boxes), 4), bool) if cut is None else cut)
+                ids.append(np.full(len(boxes), index if is_tile else -1, np.int64))
+        return Detections.concat(parts), concat_flags(flags), np.concatenate(ids)
+
+    def _merge(
+        self, found: Detections, cut: NDArray[np.bool_], views: NDArray[np.int64], groups: NDArray[np.int64]
+    ) -> Detections:
+        """Stitch road users cut by tile sides, then class-group NMS across views, untruncated first (:mod:`.tiles`)."""
+        if cut.any():
+            boxes, scores, cut, source = stitch_fragments(found.boxes, found.scores, groups, cut)
+            taken = found.take(source)
+            found = Detections(boxes, scores, taken.classes, taken.keypoints)
+            groups, views = groups[source], views[source]
+        kept = merge_views(found.boxes, found.scores, groups, cut, iou=self.config.nms_iou, views=views)
+        return found.take(kept)
 
     def detect_objects(self, rgb: NDArray[np.uint8]) -> Detections:
         """Road users in the frame (before ROI filtering); people keep YOLO-pose keypoints if any."""
-        found = self._detect(rgb, self.models.detector)
+        found, cut, views = self._detect(rgb, self.models.detector)
         people: Detections | None = None
         if self.models.person_detector is not None:
-            people = self._detect(rgb, self.models.person_detector)
+            people, people_cut, people_views = self._detect(rgb, self.models.person_detector)
         with self.timer("postprocess"):
+            keep = (found.classes >= 0) & (found.classes < len(COCO_CLASSES))
             if people is not None:
-                found = found.take(found.classes != PERSON)
-            valid = (found.classes >= 0) & (found.classes < len(COCO_CLASSES))
-            found = found.take(valid)
-            found = found.take(found.scores >= self._min_score[found.classes])
+                keep &= found.classes != PERSON
+            found, cut, views = found.take(keep), cut[keep], views[keep]
+            keep = found.scores >= self._min_score[found.classes]
+            found, cut, views = found.take(keep), cut[keep], views[keep]
             found = Detections(clip_boxes(found.boxes, self.width, self.height), found.scores, found.classes)
+            groups = np.where(found.classes == PERSON, 0, np.where(np.isin(found.classes, list(VEHICLE_IDS)), 2, 1))
+            found = self._merge(found, cut, views, groups.astype(np.int64))
             if people is not None:
-                people = people.take(people.scores >= self._min_score[PERSON])
+                keep = people.scores >= self._min_score[PERSON]
+                people, people_cut, people_views = people.take(keep), people_cut[keep], people_views[keep]
                 people = Detections(
                     clip_boxes(people.boxes, self.width, self.height), people.scores, people.classes, people.keypoints
                 )
-            groups = np.where(found.classes == PERSON, 0, np.where(np.isin(found.classes, list(VEHICLE_IDS)), 2, 1))
-            found = found.take(nms(found.boxes, found.scores, self.config.nms_iou, groups))
-            if people is not None:
-                people = people.take(nms(people.boxes, people.scores, self.config.nms_iou))
+                people = self._merge(people, people_cut, people_views, np.zeros(len(people), np.int64))
         return found if people is None else _with_people(found, people)
 
     def process(self, frame_bgr: NDArray[np.uint8]) -> list[dict[str, Any]]:

@@ -114,7 +114,7 @@ def test_the_apollo_model_gives_24_keypoints_in_image_pixels(models_dir: Path) -
 def test_configured_models_run_through_the_pipeline_with_their_ground_points(models_dir: Path) -> None:
     config = PipelineConfig(
         detector="tiny-yolo", pose="tiny-pose8", vehicle_keypoints="tiny-apollo", models_dir=models_dir,
-        min_scores={"person": 0.25, "car": 0.25, "truck": 0.25},
+        min_scores={"person": 0.25, "car": 0.25, "truck": 0.25}, tiles=None,
     )  # fmt: skip
     objects = FramePipeline(config, 128, 64).process(IMAGE)
     by_class = {o["class"]: o for o in objects}

@@ -96,7 +96,7 @@ def test_the_adapter_decodes_gfl_distributions_into_boxes_in_image_pixels(models
 def test_nanodet_runs_through_the_pipeline_as_the_configured_detector(models_dir: Path) -> None:
     config = PipelineConfig(
         detector="tiny-nanodet", pose=None, models_dir=models_dir,
-        min_scores={"person": 0.25, "car": 0.25, "truck": 0.25},
+        min_scores={"person": 0.25, "car": 0.25, "truck": 0.25}, tiles=None,
     )  # fmt: skip
     objects = FramePipeline(config, 128, 64).process(IMAGE)
     by_class = {o["class"]: o for o in objects}

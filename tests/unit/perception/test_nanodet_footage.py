@@ -1,9 +1,10 @@
 """NanoDet against CenterNet on the annotated vtest.avi frames of test_real_footage.py.
 
 Both run the whole stage (Lightning per person box, keypoint check) on the same six frames and
-34 pedestrians; CenterNet with the default thresholds, NanoDet with ``NANODET_MIN_SCORES``
-(person 0.4). docs/perception.md has the figures (2026-12-12: CenterNet 33/34, 0 false; NanoDet
-32/34, 0 false).
+34 pedestrians, on the whole frame (no tiles); CenterNet with ``CENTERNET_MIN_SCORES``, NanoDet
+with ``NANODET_MIN_SCORES`` (person 0.4). docs/perception.md has the figures (2026-12-12:
+CenterNet 33/34, 0 false; NanoDet 32/34, 0 false). The default, tiled pipeline is checked on the
+same frames in test_real_footage.py.
 """
 
 from __future__ import annotations
@@ -12,11 +13,19 @@ import cv2
 import numpy as np
 import pytest
 
-from worker.perception import NANODET_MIN_SCORES, FramePipeline, PipelineConfig, detect_clip, load_models
+from worker.perception import (
+    CENTERNET_MIN_SCORES,
+    NANODET_MIN_SCORES,
+    FramePipeline,
+    PipelineConfig,
+    detect_clip,
+    load_models,
+)
 
 from .test_real_footage import VISIBLE, VTEST, match
 
-NANODET = PipelineConfig(detector="nanodet", min_scores=NANODET_MIN_SCORES)
+NANODET = PipelineConfig(detector="nanodet", min_scores=NANODET_MIN_SCORES, tiles=None)
+CENTERNET = PipelineConfig(detector="centernet", min_scores=CENTERNET_MIN_SCORES, tiles=None)
 
 
 def _records(config: PipelineConfig) -> dict[int, dict]:
@@ -42,7 +51,7 @@ def nanodet_records() -> dict[int, dict]:
 def test_nanodet_finds_the_pedestrians_about_as_well_as_centernet(nanodet_records) -> None:
     total = sum(len(v) for v in VISIBLE.values())
     found, false_positives = _score(nanodet_records)
-    centernet_found, centernet_false = _score(_records(PipelineConfig()))
+    centernet_found, centernet_false = _score(_records(CENTERNET))
     assert found / total >= 0.9, f"NanoDet recall {found}/{total}"
     assert false_positives <= 1, f"NanoDet: {false_positives} false people"
     assert abs(found - centernet_found) <= 2, f"NanoDet {found}, CenterNet {centernet_found} of {total}"
@@ -65,7 +74,7 @@ def test_at_720p_nanodet_still_finds_nine_in_ten_with_nothing_false() -> None:
             frames[index] = np.asarray(cv2.resize(frame, (1280, 720)), dtype=np.uint8)
     sx, sy = 1280 / 768, 720 / 576
     results = {}
-    for name, config in (("centernet", PipelineConfig()), ("nanodet", NANODET)):
+    for name, config in (("centernet", CENTERNET), ("nanodet", NANODET)):
         pipeline = FramePipeline(config, 1280, 720, models=load_models(config))
         found = false_positives = 0
         for index, frame in frames.items():

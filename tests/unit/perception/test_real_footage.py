@@ -203,3 +203,31 @@ def test_a_missing_or_unreadable_clip_is_refused(models: Models, tmp_path: Path,
         detect_clip(tmp_path / "gone.mp4", "cam1", models=models)
     with pytest.raises(ClipError, match="cannot open this file as a video"):
         detect_clip(text_as_mp4, "cam1", models=models)
+
+
+def test_tiles_find_the_people_of_a_shrunken_frame_that_the_whole_frame_misses_each_once(models: Models) -> None:
+    """The annotated frames at half size (people 17–70 px) in the middle of a 960 × 540 grey frame, across the
+    seam of the default 2 × 1 tiles: NanoDet sees the whole frame at 416 px across (people 8–30 px)."""
+    if not VTEST.exists():
+        pytest.skip("Debian package opencv-doc is not installed (apt-get install opencv-doc)")
+    capture = cv2.VideoCapture(str(VTEST))
+    canvases = {}
+    for index in range(max(VISIBLE) + 1):
+        ok, frame = capture.read()
+        assert ok
+        if index in VISIBLE:
+            canvas = np.full((540, 960, 3), 110, np.uint8)
+            canvas[126:414, 288:672] = cv2.resize(frame, (384, 288), interpolation=cv2.INTER_AREA)
+            canvases[index] = canvas
+    results = {}
+    for name, tiles in (("whole", None), ("tiles", (2, 1))):
+        config = PipelineConfig(tiles=tiles)
+        pipeline = FramePipeline(config, 960, 540, models=models)
+        found = false_positives = 0
+        for index, canvas in canvases.items():
+            people = [o for o in pipeline.process(canvas) if o["class"] == "person"]
+            hits, wrong = match(people, [(288 + x / 2, 126 + y / 2) for x, y in VISIBLE[index]])
+            found, false_positives = found + hits, false_positives + wrong
+        results[name] = (found, false_positives)
+    assert results["tiles"][0] >= results["whole"][0] + 5, results
+    assert results["tiles"][1] <= 1, results  # a person across the seam is not counted twice
