@@ -27,8 +27,8 @@ from conflicts.measures import (
 )
 from worker.fusion.detections import DetectionsError, concat_tables, table_from_records
 from worker.fusion.mapping import CalibrationError, GroundMapping, mappings_from_site
-from worker.perception import PerceptionError, PipelineConfig, detect_clip, read_detections, write_detections
-from worker.stages import models_dir
+from worker.perception import PerceptionError, detect_clip, read_detections, write_detections
+from worker.stages import perception_config
 from worker.track_stage import CHUNK_S, OVERLAP_S, with_nominal_lens
 from worker.tracking.pipeline import run_chunked
 from worker.tracking.trajectories import write_trajectories
@@ -71,7 +71,7 @@ class Command(BaseCommand):
             rois = next((c.rois for c in spec.cameras if c.name == camera), None) or None
             try:
                 write_detections(target, detect_clip(video, camera, stride=options["stride"], rois=rois,
-                                                     config=PipelineConfig(models_dir=models_dir())))
+                                                     config=perception_config()))
             except PerceptionError as exc:
                 raise CommandError(str(exc)) from exc
             detections[camera] = target

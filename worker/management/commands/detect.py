@@ -7,8 +7,8 @@ from typing import Any
 
 from django.core.management.base import BaseCommand, CommandError, CommandParser
 
-from worker.perception import PerceptionError, PipelineConfig, detect_clip, write_detections
-from worker.stages import models_dir
+from worker.perception import PerceptionError, detect_clip, write_detections
+from worker.stages import perception_config
 
 
 def parse_roi(text: str) -> list[list[float]]:
@@ -46,7 +46,7 @@ class Command(BaseCommand):
         try:
             records = detect_clip(
                 options["video"], options["camera"], stride=options["stride"], frames=frames, rois=rois,
-                t_offset=options["offset"], config=PipelineConfig(models_dir=models_dir()), on_progress=progress,
+                t_offset=options["offset"], config=perception_config(), on_progress=progress,
             )
             lines = write_detections(options["out"], records)
         except PerceptionError as exc:
