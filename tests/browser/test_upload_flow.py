@@ -65,7 +65,8 @@ def test_a_real_clip_uploads_validates_and_shows_its_rate_and_size(
     assert job.locator("progress").evaluate("el => el.value") == 100
     assert job.locator(".job-pct").inner_text() == "100%"
     # The job's row turns "Succeeded" in place; the clip table is re-rendered just after.
-    page.locator("#clip-table tr.clip .clip-status:has-text('Valid')").first.wait_for(timeout=30_000)
+    # text-is, not has-text: has-text matches case-insensitive substrings, and "Waiting for validation" holds "valid".
+    page.locator("#clip-table tr.clip .clip-status:text-is('Valid')").first.wait_for(timeout=30_000)
     clip = page.locator("#clip-table tr.clip").first
     assert clip.locator(".clip-fps").inner_text() == "10"
     assert clip.locator(".clip-size").inner_text() == "768×576"
