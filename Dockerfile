@@ -7,3 +7,6 @@ COPY requirements.txt .
 RUN pip install --no-cache-dir -r requirements.txt
 COPY . .
 ENV DJANGO_SETTINGS_MODULE=config.settings APP_VAR_DIR=/srv/var
+# numba's compiled loops (fusion/tracking) are cached here, so a worker compiles them once, not at
+# every start (the application folder is read-only for the app user in many deployments).
+ENV NUMBA_CACHE_DIR=/srv/var/numba-cache

@@ -25,6 +25,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from . import jit
 from .classes import DIMENSIONS, class_index
 from .detections import BoolArray, FloatArray
 
@@ -153,8 +154,20 @@ def rectangle_iou(a: FloatArray, b: FloatArray) -> FloatArray:
 
 
 def _predicted_boxes(project: Callable[[FloatArray], FloatArray], centre: FloatArray, heading: FloatArray,
-                     dims: FloatArray) -> FloatArray:
-    px = project(cuboid_corners(centre, heading, dims).reshape(-1, 3)).reshape(-1, 8, 2)
+                     dims: FloatArray, offset: FloatArray | None = None) -> FloatArray:
+    """(N, 4) image boxes (raw pixels) of cuboids ``dims`` (N, 3) m at ``centre + offset`` (N, 2) m,
+    ``heading`` (N,) rad. A ``project`` that is a mapping's ``project_world`` (pose and lens known)
+    goes through the compiled :func:`.jit.cuboid_boxes` when numba is there; the same numbers."""
+    off = np.zeros(2) if offset is None else np.asarray(offset, np.float64)
+    owner = getattr(project, "__self__", None)
+    camera, pose = getattr(owner, "camera", None), getattr(owner, "pose", None)
+    if (jit.AVAILABLE and getattr(project, "__name__", "") == "project_world" and camera is not None
+            and pose is not None and camera.kind in ("pinhole", "fisheye")):
+        return jit.cuboid_boxes(pose.R, np.asarray(pose.centre, np.float64), camera.K, camera.dist,
+                                camera.kind == "fisheye", np.ascontiguousarray(centre, np.float64),
+                                np.ascontiguousarray(heading, np.float64), np.ascontiguousarray(dims, np.float64), off)
+    c = centre if offset is None else centre + off
+    px = project(cuboid_corners(c, heading, dims).reshape(-1, 3)).reshape(-1, 8, 2)
     return np.concatenate([px.min(axis=1), px.max(axis=1)], axis=1)
 
 
@@ -255,8 +268,8 @@ def refine_centres(
     ok = np.count_nonzero(~cut, axis=1) >= 2
     for _ in range(iterations):
         b0 = _predicted_boxes(project, c, heading, dims)
-        bx = _predicted_boxes(project, c + np.array([step, 0.0]), heading, dims)
-        by = _predicted_boxes(project, c + np.array([0.0, step]), heading, dims)
+        bx = _predicted_boxes(project, c, heading, dims, np.array([step, 0.0]))
+        by = _predicted_boxes(project, c, heading, dims, np.array([0.0, step]))
         jac = np.stack([(bx - b0) / step, (by - b0) / step], axis=2)  # (n, 4, 2)
         r = b0 - box
         good = np.all(np.isfinite(jac), axis=(1, 2)) & np.all(np.isfinite(r), axis=1)

@@ -104,6 +104,10 @@ def smooth_headings(
     ab[0, 1:] += p
     ab[0, :-1] += p
     ab[1, :-1] = -p
+    # Strict diagonal dominance by 1e-10 of the diagonal: a long chain of stiff links (p up to
+    # 1e9, a standing vehicle with w = 0) otherwise loses its Cholesky pivots to round-off
+    # (LinAlgError on an hour of the congested scene); the headings move by ~1e-10 rad.
+    ab[0] *= 1.0 + 1e-10
     rhs = velocity * (w / np.maximum(speed, 1e-12))[:, None]  # w_k v_k / |v_k|
     u = solveh_banded(ab, rhs, lower=True, check_finite=False)
     heading = np.arctan2(u[:, 1], u[:, 0])

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from ..fusion import jit
 from . import kalman
 from .kalman import FloatArray
 
@@ -272,7 +273,10 @@ def smooth_batch(
         ab[1, 0::4] += weights[:, 1, 0]
         rhs = np.zeros((n, 4))
         rhs[:, :2] = np.einsum("nij,nj->ni", weights, zm)
-        x = solveh_banded(ab, rhs.reshape(-1), lower=True, check_finite=False).reshape(n, 4)
+        if jit.AVAILABLE:
+            x = jit.solveh_banded_lower(ab, rhs.reshape(-1)).reshape(n, 4)
+        else:
+            x = solveh_banded(ab, rhs.reshape(-1), lower=True, check_finite=False).reshape(n, 4)
         if k + 1 < passes:
             weights = _robust_weights(zm - x[:, :2], info, outlier_nis)
     nan4 = np.full((n, 4), np.nan)

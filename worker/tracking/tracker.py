@@ -44,9 +44,9 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from ..fusion.associate import FusedObservations
-from ..fusion.classes import CLASS_GROUP, CLASSES, PERSON, per_class
+from ..fusion.classes import CLASS_GROUP, CLASSES, HEIGHTS, PERSON, per_class
 from ..fusion.projection import at_class_height
-from . import kalman
+from . import kalman, loop_jit
 from .kalman import FloatArray
 
 IntArray = np.ndarray
@@ -408,17 +408,54 @@ class Tracker:
 def _run(
     tracker: Tracker, slot: IntArray, t: FloatArray, xy: FloatArray, cov: FloatArray, cls: IntArray,
     camera: IntArray, score: FloatArray, birth: IntArray, origin: FloatArray | None = None,
+    jit: bool | None = None,
 ) -> IntArray:
-    """Feed measurements sorted by slot to ``tracker``, one slot per step; provisional ids (M,)."""
+    """Feed measurements sorted by slot to ``tracker``, one slot per step; provisional ids (M,).
+
+    ``jit``: run all slots in the compiled loop of :mod:`.loop_jit` (same result); None = when
+    numba is there and the tracker has no custom transform (the compiled loop tracks in the
+    measurements' own frame). False: the numpy :meth:`Tracker.step` per slot (the reference).
+    """
     prov = np.full(slot.size, -1, np.int64)
     if slot.size == 0:
         return prov
-    bounds = np.r_[0, np.nonzero(np.diff(slot))[0] + 1, slot.size].tolist()
+    if jit is None:
+        jit = loop_jit.AVAILABLE and tracker.transform is identity_transform
+    if jit and tracker.transform is not identity_transform:
+        raise ValueError("the compiled tracker loop supports the identity transform only")
     cls = cls.astype(np.int64)
+    if jit:
+        return _run_compiled(tracker, slot, t, xy, cov, cls, camera, score, birth, origin)
+    bounds = np.r_[0, np.nonzero(np.diff(slot))[0] + 1, slot.size].tolist()
     for a, b in itertools.pairwise(bounds):
         prov[a:b] = tracker.step(t[a:b], xy[a:b], cov[a:b], cls[a:b], camera[a:b], score[a:b], birth[a:b],
                                  None if origin is None else origin[a:b])
     return prov
+
+
+def _run_compiled(
+    tracker: Tracker, slot: IntArray, t: FloatArray, xy: FloatArray, cov: FloatArray, cls: IntArray,
+    camera: IntArray, score: FloatArray, birth: IntArray, origin: FloatArray | None,
+) -> IntArray:
+    """:func:`_run` through :func:`.loop_jit.run_slots`; leaves ``tracker``'s id registers as the
+    per-slot loop would (so :meth:`Tracker.result` applies), not its live tracks."""
+    if np.any(np.diff(slot) < 0) or np.any((np.diff(slot) == 0) & (np.diff(birth) < 0)):
+        raise ValueError("measurements must be sorted by slot, and by birth key within a slot")
+    cfg = tracker.config
+    bounds = np.r_[0, np.nonzero(np.diff(slot))[0] + 1, slot.size].astype(np.int64)
+    f64 = np.float64
+    prov, votes, group, confirmed, n_ids = loop_jit.run_slots(
+        bounds, np.ascontiguousarray(t, f64), np.ascontiguousarray(xy, f64), np.ascontiguousarray(cov, f64), cls,
+        CLASS_GROUP[cls].astype(np.int64), np.ascontiguousarray(camera, np.int64), np.ascontiguousarray(score, f64),
+        np.ascontiguousarray(birth, np.int64),
+        np.zeros((1, 3)) if origin is None else np.ascontiguousarray(origin, f64), origin is not None,
+        tracker._q, tracker._v0, tracker._gate, tracker._coast, tracker._manoeuvre, HEIGHTS / 2.0, PERSON,
+        len(CLASSES), float(cfg.gate_growth_mps), float(cfg.mahalanobis_gate), int(cfg.min_hits),
+        int(cfg.tentative_max_misses), float(cfg.tentative_penalty), _RECLASS_SLACK_M, _NO_MATCH,
+    )
+    tracker._votes, tracker._group, tracker._confirmed, tracker._n_ids = votes, group, confirmed, int(n_ids)
+    out: IntArray = prov
+    return out
 
 
 def track_detections(
@@ -432,6 +469,8 @@ def track_detections(
     config: TrackerConfig | None = None,
     transform: PointTransform | None = None,
     origin: FloatArray | None = None,
+    *,
+    jit: bool | None = None,
 ) -> TrackAssignment:
     """Track the single-camera detections that :func:`~..fusion.associate.associate` used.
 
@@ -443,6 +482,7 @@ def track_detections(
         origin: (N, 3) centre of each row's camera (:func:`~..fusion.projection.camera_origins`),
             or None: vehicle detections are then compared at their own class height only. Only
             meaningful without a ``transform`` (positions in plan metres).
+        jit: use the compiled slot loop (see :func:`_run`; None = when available).
 
     Returns:
         :class:`TrackAssignment` with ``detection_track`` (N,) and ``cluster_track`` (C,).
@@ -453,7 +493,7 @@ def track_detections(
     rows = rows[np.argsort(mc[rows], kind="stable")]  # clusters are sorted by slot
     birth = mc[rows]
     prov = _run(tracker, fused.slot[birth], t[rows], xy[rows], cov[rows], cls[rows], camera[rows], score[rows],
-                birth, None if origin is None else origin[rows])
+                birth, None if origin is None else origin[rows], jit)
     tr_rows, track_class, track_group = tracker.result(prov)
     det = np.full(mc.size, -1, np.int64)
     det[rows] = tr_rows
@@ -473,13 +513,14 @@ def track_detections(
 
 
 def track_observations(
-    fused: FusedObservations, config: TrackerConfig | None = None, transform: PointTransform | None = None
+    fused: FusedObservations, config: TrackerConfig | None = None, transform: PointTransform | None = None,
+    *, jit: bool | None = None,
 ) -> TrackAssignment:
     """Run a :class:`Tracker` over the fused observations of ``fused`` (sorted by slot), one
-    measurement per cluster (``detection_track`` is None)."""
+    measurement per cluster (``detection_track`` is None); ``jit`` as in :func:`_run`."""
     tracker = Tracker(config, transform)
     n = len(fused)
     prov = _run(tracker, fused.slot, fused.t, fused.xy, fused.cov, fused.cls, np.zeros(n, np.int64), fused.score,
-                np.arange(n))
+                np.arange(n), jit=jit)
     cluster_track, track_class, track_group = tracker.result(prov)
     return TrackAssignment(cluster_track, track_class, track_group)
