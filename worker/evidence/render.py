@@ -14,13 +14,17 @@ time (or a dark frame where the clip does not cover it), with
   frame of the minimum.
 
 The result is a WebM (VP8) file that browsers play natively, written to a temporary name and
-renamed into place, so a killed worker leaves no half-written evidence.
+renamed into place, so a killed worker leaves no half-written evidence. It is encoded by the
+``ffmpeg`` program when there is one (libvpx in real-time mode: about 5x faster than OpenCV's
+writer, whose encoder settings cannot be changed), else by OpenCV.
 """
 
 from __future__ import annotations
 
 import math
 import os
+import shutil
+import subprocess
 import tempfile
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
@@ -57,6 +61,52 @@ LABEL_GATE_M = (1.5, 2.5, 5.0)
 #: Detections of an earlier frame are shown (held) for at most this long when the detector used a stride.
 HOLD_S = 0.5
 FOURCC = "VP80"
+#: libvpx in real-time mode at a bit rate that keeps 20-px people legible at 960 px.
+FFMPEG_VP8 = ("-c:v", "libvpx", "-deadline", "realtime", "-cpu-used", "8", "-b:v", "1500k", "-pix_fmt", "yuv420p")
+
+
+class _Writer:
+    """WebM (VP8) out of BGR frames of one size: through ``ffmpeg`` (a pipe) or OpenCV's writer."""
+
+    def __init__(self, path: str, fps: float, size: tuple[int, int], encoder: str | None) -> None:
+        program = shutil.which("ffmpeg") if encoder in (None, "ffmpeg") else None
+        if encoder == "ffmpeg" and program is None:
+            raise RuntimeError("no ffmpeg program on this machine (apt-get install ffmpeg)")
+        self.process: subprocess.Popen[bytes] | None = None
+        self.writer: cv2.VideoWriter | None = None
+        if program is not None:
+            command = [program, "-loglevel", "error", "-y", "-f", "rawvideo", "-pix_fmt", "bgr24", "-s",
+                       f"{size[0]}x{size[1]}", "-r", f"{fps:g}", "-i", "-", *FFMPEG_VP8, "-f", "webm", path]
+            self.process = subprocess.Popen(command, stdin=subprocess.PIPE, stderr=subprocess.PIPE)
+        else:
+            self.writer = cv2.VideoWriter(path, cv2.VideoWriter.fourcc(*FOURCC), fps, size)
+            if not self.writer.isOpened():
+                raise RuntimeError("OpenCV cannot write WebM (VP8) here; install ffmpeg (apt-get install ffmpeg)")
+
+    def write(self, frame: npt.NDArray[np.uint8]) -> None:
+        if self.process is not None:
+            assert self.process.stdin is not None
+            self.process.stdin.write(np.ascontiguousarray(frame).tobytes())
+        elif self.writer is not None:
+            self.writer.write(frame)
+
+    def close(self) -> None:
+        """Finish the file; raises RuntimeError when ffmpeg failed."""
+        if self.process is not None:
+            assert self.process.stdin is not None and self.process.stderr is not None
+            self.process.stdin.close()
+            error = self.process.stderr.read().decode(errors="replace")
+            if self.process.wait() != 0:
+                raise RuntimeError(f"ffmpeg could not encode the evidence: {error.strip()[-500:]}")
+        elif self.writer is not None:
+            self.writer.release()
+
+    def abort(self) -> None:
+        if self.process is not None:
+            self.process.kill()
+            self.process.wait()
+        elif self.writer is not None:
+            self.writer.release()
 
 
 @dataclass(frozen=True)
@@ -291,11 +341,13 @@ def render_evidence(
     out_path: Path,
     clock: Callable[[float], str] | None = None,
     labels: Mapping[str, str] | None = None,
+    encoder: str | None = None,
 ) -> RenderInfo:
     """Write the annotated evidence clip of one camera to ``out_path`` (WebM, VP8); see the module doc.
 
     ``records``: the camera's Detections-file records by clip frame (only the window's are needed).
-    ``labels``: track id -> text for the banner legend (e.g. ``"car 12"``).
+    ``labels``: track id -> text for the banner legend (e.g. ``"car 12"``). ``encoder``: ``"ffmpeg"``,
+    ``"opencv"``, or None for ffmpeg when installed, else OpenCV.
     Raises :class:`ClipError` when the clip cannot be decoded over the window.
     """
     times = output_times(spec.t_min, spec.window_s, spec.fps)
@@ -310,10 +362,11 @@ def render_evidence(
     out_path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp_name = tempfile.mkstemp(suffix=".webm", dir=out_path.parent)
     os.close(fd)
-    writer = cv2.VideoWriter(tmp_name, cv2.VideoWriter.fourcc(*FOURCC), spec.fps, (width, height))
-    if not writer.isOpened():
+    try:
+        writer = _Writer(tmp_name, spec.fps, (width, height), encoder)
+    except BaseException:
         os.unlink(tmp_name)
-        raise RuntimeError("OpenCV cannot write WebM (VP8) here; install opencv-contrib-python-headless from PyPI")
+        raise
     valid = indices[indices >= 0]
     frames = _Frames(clip, int(valid[0])) if len(valid) else None
     with_video = with_detections = 0
@@ -342,14 +395,14 @@ def render_evidence(
                      f"{legend.get(spec.second_id, spec.second_id)}   dashed: fused position"]
             draw_header(image, lines, at_min_ttc=abs(dt) < 0.5 / spec.fps)
             writer.write(image)
+        writer.close()
     except BaseException:
-        writer.release()
+        writer.abort()
         os.unlink(tmp_name)
         raise
     finally:
         if frames is not None:
             frames.close()
-    writer.release()
     os.replace(tmp_name, out_path)
     return RenderInfo(len(times), with_video, with_detections, width, height, spec.fps)
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import shutil
 from pathlib import Path
 
 import cv2
@@ -121,7 +122,10 @@ def read_all(path: Path) -> list[np.ndarray]:
     return frames
 
 
-def test_evidence_video_is_synchronized_to_the_study_clock_and_annotated(tmp_path: Path) -> None:
+@pytest.mark.parametrize("encoder", ["ffmpeg", "opencv"])
+def test_evidence_video_is_synchronized_to_the_study_clock_and_annotated(tmp_path: Path, encoder: str) -> None:
+    if encoder == "ffmpeg" and shutil.which("ffmpeg") is None:
+        pytest.skip("no ffmpeg program (apt-get install ffmpeg); the OpenCV writer is tested below")
     clip_path = write_indexed_clip(tmp_path / "clip.avi", frames=40)
     # The clip starts 1 s into the study; the window 2.0–6.0 s covers clip frames 10–39, then no video.
     clip = ClipSource(clip_path, start_offset_s=1.0, fps=FPS, n_frames=40, width=scene.WIDTH, height=scene.HEIGHT)
@@ -132,7 +136,8 @@ def test_evidence_video_is_synchronized_to_the_study_clock_and_annotated(tmp_pat
     tracks = TrackWindow(trajectories([("5", "person", t, 2.0, 6.0) for t in np.arange(0.0, 8.0, 0.1)]), 1.0, 7.0)
     out = tmp_path / "evidence" / "cam1.webm"
     info = render_evidence(spec=EvidenceSpec("cam1", t_min=4.0, first_id="5", second_id="6", window_s=2.0, fps=FPS),
-                           clip=clip, records=records, mapping=mapping(), tracks=tracks, out_path=out)
+                           clip=clip, records=records, mapping=mapping(), tracks=tracks, out_path=out,
+                           encoder=encoder)
     assert info.frames == 41 and info.frames_with_video == 30 and info.frames_with_detections == 30
     assert sorted(p.name for p in out.parent.iterdir()) == ["cam1.webm"]  # no temporary file left
     frames = read_all(out)
