@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import signal
 import subprocess
 import sys
 import tempfile
@@ -56,8 +57,12 @@ print("RESULT", time.monotonic() - start)
         out = subprocess.run([sys.executable, "-c", driver], cwd=REPO, env=env, capture_output=True, text=True,
                              check=True).stdout
     finally:
-        os.killpg(worker.pid, 15)
-        worker.wait()
+        os.killpg(worker.pid, signal.SIGTERM)
+        try:
+            worker.wait(timeout=30)
+        except subprocess.TimeoutExpired:  # a warm shutdown that hangs must not hang the benchmark
+            os.killpg(worker.pid, signal.SIGKILL)
+            worker.wait()
     seconds = float(next(line for line in out.splitlines() if line.startswith("RESULT")).split()[1])
     return {"workers": concurrency, "seconds": seconds}
 

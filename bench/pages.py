@@ -194,10 +194,10 @@ def bench_client(user, study, repeat: int) -> list[tuple[str, float, float, floa
 
 def reset_server_caches() -> None:
     """Forget the trajectories cache and the parsed results files, as after a new analysis."""
-    from conflicts import selectors
+    from conflicts import results_files
 
-    selectors._STORES.clear()
-    selectors._MEMO.clear()
+    results_files._STORES.clear()
+    results_files._MEMO.clear()
     shutil.rmtree(VAR_DIR / "cache", ignore_errors=True)
 
 
