@@ -1,0 +1,74 @@
+"""Wall-clock camera-frames per second of the default perception stage with N worker processes at once.
+
+What a machine running ``celery worker --concurrency N`` with ``PERCEPTION_THREADS=1`` does: N
+processes, each with one onnxruntime thread, each running the production stage (``detect_clip``,
+the default detector, tiling and pose model) over its own copy of a 1280×720 H.264 clip, started
+together. Reported: total frames ÷ wall time from the first start to the last end, for 1 and N
+processes in the same run. Model loading is not timed (a worker loads once per job).
+
+    .venv/bin/python bench/perception_parallel.py [--clip PATH] [--frames 120] [--processes 2]
+"""
+
+from __future__ import annotations
+
+import argparse
+import multiprocessing as mp
+import sys
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(REPO))
+sys.path.insert(0, str(REPO / "bench"))
+
+
+def _run(clip: str, frames: int, start: mp.synchronize.Event, out: mp.Queue) -> None:  # type: ignore[type-arg]
+    from worker.perception import PipelineConfig, SessionConfig, detect_clip, load_models
+
+    config = PipelineConfig(models_dir=REPO / "models", session=SessionConfig(intra_op_threads=1))
+    models = load_models(config)
+    start.wait()
+    began = time.monotonic()
+    count = sum(1 for _ in detect_clip(clip, "cam", frames=range(frames), config=config, models=models))
+    out.put((began, time.monotonic(), count))
+
+
+def measure(clip: str, frames: int, processes: int) -> float:
+    start, out = mp.Event(), mp.Queue()
+    workers = [mp.Process(target=_run, args=(clip, frames, start, out)) for _ in range(processes)]
+    for w in workers:
+        w.start()
+    time.sleep(15)  # let every process load and check its models before the clock starts
+    start.set()
+    results = [out.get() for _ in workers]
+    for w in workers:
+        w.join()
+    began, ended = min(r[0] for r in results), max(r[1] for r in results)
+    return sum(r[2] for r in results) / (ended - began)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--clip", default="", help="default: vtest.avi scaled to 1280×720 H.264 (bench/perception.py)")
+    parser.add_argument("--frames", type=int, default=120)
+    parser.add_argument("--processes", type=int, default=2)
+    args = parser.parse_args()
+    clip = args.clip
+    if not clip:
+        import tempfile
+
+        from perception import make_720p  # bench/perception.py: vtest.avi scaled to 1280×720 H.264
+
+        source = Path("/usr/share/doc/opencv-doc/examples/data/vtest.avi")
+        clip = str(make_720p(source, Path(tempfile.mkdtemp(prefix="bench-720p-")) / "vtest-720p.mp4"))
+    one = measure(clip, args.frames, 1)
+    many = measure(clip, args.frames, args.processes)
+    print(f"clip {clip}, {args.frames} frames per process, default pipeline, 1 onnxruntime thread per process")
+    print("| processes | camera-frames/s (wall) |")
+    print("| ---: | ---: |")
+    print(f"| 1 | {one:.1f} |")
+    print(f"| {args.processes} | {many:.1f} |")
+
+
+if __name__ == "__main__":
+    main()
