@@ -7,6 +7,7 @@ import json
 from pathlib import Path
 
 import numpy as np
+import numpy.typing as npt
 import pandas as pd
 
 from worker.fusion.detections import DetectionTable
@@ -44,6 +45,12 @@ def load_table(path: Path) -> DetectionTable:
         return DetectionTable(cameras=tuple(str(c) for c in data["cameras"]),
                               sources=tuple(str(s) for s in data["sources"]),
                               **{name: data[name] for name in _TABLE_ARRAYS})
+
+
+def load_frame_times(path: Path) -> npt.NDArray[np.float64]:
+    """Only the (M,) frame times of a table :func:`save_table` wrote (an ``.npz`` member is read on its own)."""
+    with np.load(path, allow_pickle=False) as data:
+        return np.asarray(data["frame_t"], np.float64)
 
 
 def save_part(trajectories: pd.DataFrame, cameras: dict[int, set[str]], path: Path) -> None:

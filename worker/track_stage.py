@@ -31,7 +31,7 @@ from conflicts.models import StudyResults
 from conflicts.services import tracks_store
 from video_ingest.models import Clip, Study
 from video_ingest.storage import delete_stored, local_path, store_file
-from worker.chunks import load_part, load_table, save_part, save_table
+from worker.chunks import load_frame_times, load_part, load_table, save_part, save_table
 from worker.fusion.associate import infer_rate
 from worker.fusion.detections import DetectionsError, DetectionTable, concat_tables, table_from_records
 from worker.fusion.mapping import CalibrationError, GroundMapping, mappings_from_site
@@ -156,9 +156,14 @@ def study_track(
 
 def tracking_bounds(table: DetectionTable) -> list[tuple[float, float]]:
     """The time chunks ``run_chunked`` would cut the table into (none for an empty table)."""
-    if table.n_frames == 0:
+    return bounds_of_frame_times(table.frame_t)
+
+
+def bounds_of_frame_times(frame_t: Any) -> list[tuple[float, float]]:
+    """:func:`tracking_bounds` from the (M,) frame times alone (seconds, study clock)."""
+    if len(frame_t) == 0:
         return []
-    return chunk_bounds(float(table.frame_t.min()), float(table.frame_t.max()) + 1e-6,
+    return chunk_bounds(float(frame_t.min()), float(frame_t.max()) + 1e-6,
                         settings.TRACKING_CHUNK_SECONDS, settings.TRACKING_OVERLAP_SECONDS)
 
 
@@ -243,7 +248,7 @@ def _stitch_if_complete(inputs: TrackingInputs, run_pk: int) -> JobOutcome | Non
         if len(chunks) < run_row.chunk_count:
             return None
         with local_path(run_row.table) as path:
-            bounds = tracking_bounds(load_table(path))
+            bounds = bounds_of_frame_times(load_frame_times(path))  # not the whole table: its times
         parts, cameras = [], []
         for chunk in chunks:
             with local_path(chunk.file) as path:
