@@ -177,6 +177,26 @@ def _inv2(m00: float, m01: float, m10: float, m11: float) -> tuple[float, float,
 
 
 @njit(cache=True)
+def _fuse(  # pragma: no cover - compiled
+    rows: IntArray, R: FloatArray, Z: FloatArray
+) -> tuple[float, float, float, float, float, float]:
+    """Information-weighted mean of measurements ``Z[rows]`` (K, 2) with covariances ``R[rows]`` (K, 2, 2):
+    ``(z0, z1, r00, r01, r10, r11)``, summed in the order of ``rows`` (as the numpy reference does)."""
+    i00 = i01 = i10 = i11 = 0.0
+    v0 = v1 = 0.0
+    for p in rows:
+        w00, w01, w10, w11 = _inv2(R[p, 0, 0], R[p, 0, 1], R[p, 1, 0], R[p, 1, 1])
+        i00 += w00
+        i01 += w01
+        i10 += w10
+        i11 += w11
+        v0 += w00 * Z[p, 0] + w01 * Z[p, 1]
+        v1 += w10 * Z[p, 0] + w11 * Z[p, 1]
+    r00, r01, r10, r11 = _inv2(i00, i01, i10, i11)
+    return r00 * v0 + r01 * v1, r10 * v0 + r11 * v1, r00, r01, r10, r11
+
+
+@njit(cache=True)
 def run_slots(
     bounds: IntArray, t: FloatArray, xy: FloatArray, cov: FloatArray, cls: IntArray, group: IntArray,
     camera: IntArray, score: FloatArray, birth: IntArray, origin: FloatArray, use_origin: bool,
@@ -365,20 +385,7 @@ def run_slots(
                 else:
                     # Several cameras' detections of one track: one information-weighted measurement
                     # (every track of the slot goes through this, as in the reference).
-                    i00 = i01 = i10 = i11 = 0.0
-                    v0 = v1 = 0.0
-                    for g in range(q, e):
-                        p = ch[g]
-                        w00, w01, w10, w11 = _inv2(c_r[p, 0, 0], c_r[p, 0, 1], c_r[p, 1, 0], c_r[p, 1, 1])
-                        i00 += w00
-                        i01 += w01
-                        i10 += w10
-                        i11 += w11
-                        v0 += w00 * c_z[p, 0] + w01 * c_z[p, 1]
-                        v1 += w10 * c_z[p, 0] + w11 * c_z[p, 1]
-                    r00, r01, r10, r11 = _inv2(i00, i01, i10, i11)
-                    z0 = r00 * v0 + r01 * v1
-                    z1 = r10 * v0 + r11 * v1
+                    z0, z1, r00, r01, r10, r11 = _fuse(ch[q:e], c_r, c_z)
                 _kalman_update(x, P, i, z0, z1, r00, r01, r10, r11)
                 last[i] = t_s
                 hits[i] += 1
@@ -411,20 +418,7 @@ def run_slots(
                 z0, z1 = xy[j, 0], xy[j, 1]
                 r00, r01, r10, r11 = cov[j, 0, 0], cov[j, 0, 1], cov[j, 1, 0], cov[j, 1, 1]
             else:
-                i00 = i01 = i10 = i11 = 0.0
-                v0 = v1 = 0.0
-                for g in range(f, e):
-                    j = a0 + free[g]
-                    w00, w01, w10, w11 = _inv2(cov[j, 0, 0], cov[j, 0, 1], cov[j, 1, 0], cov[j, 1, 1])
-                    i00 += w00
-                    i01 += w01
-                    i10 += w10
-                    i11 += w11
-                    v0 += w00 * xy[j, 0] + w01 * xy[j, 1]
-                    v1 += w10 * xy[j, 0] + w11 * xy[j, 1]
-                r00, r01, r10, r11 = _inv2(i00, i01, i10, i11)
-                z0 = r00 * v0 + r01 * v1
-                z1 = r10 * v0 + r11 * v1
+                z0, z1, r00, r01, r10, r11 = _fuse(a0 + free[f:e], cov, xy)
             if n_ids == rcap:
                 rcap *= 2
                 votes = _grow_f2(votes, rcap)
