@@ -16,16 +16,8 @@ from calibration.geometry.pose import (
     pose_image_to_plan,
     pose_plan_to_image,
 )
+from tests.unit.calibration.test_accuracy import CAMERAS, PINHOLE, POLE, H, W  # the same known cameras
 
-W, H = 1920, 1080
-F_FISHEYE = float(np.hypot(W, H) / 2 / np.radians(85.0))
-PINHOLE = CameraModel.create("pinhole", [[960, 0, W / 2], [0, 960, H / 2], [0, 0, 1]], [-0.3, 0.1, 0, 0, 0], (W, H))
-FISHEYE = CameraModel.create(
-    "fisheye", [[F_FISHEYE, 0, W / 2], [0, F_FISHEYE, H / 2], [0, 0, 1]], [0.02, -0.01, 0.002, -0.0005], (W, H)
-)
-assert isinstance(PINHOLE, CameraModel) and isinstance(FISHEYE, CameraModel)
-CAMERAS = [pytest.param(PINHOLE, id="pinhole"), pytest.param(FISHEYE, id="fisheye")]
-POLE = (-4.0, -4.0, 8.0)
 AREA = np.array([[0, 0], [20, 0], [20, 20], [0, 20]], dtype=float)
 GRID = np.array([[a, b] for a in np.linspace(0, 20, 4) for b in np.linspace(0, 20, 4)])
 
