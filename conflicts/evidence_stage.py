@@ -91,11 +91,19 @@ def evidence_fps(clips: list[Clip]) -> float:
     return min(MAX_FPS, max((c.fps or 0.0 for c in clips), default=MAX_FPS))
 
 
-def current_fingerprints(conflict: Conflict, clips: list[Clip]) -> dict[int, str]:
-    """The fingerprint that up-to-date evidence of ``conflict`` from each clip has, by clip pk."""
-    results = StudyResults.objects.filter(study_id=conflict.study_id).first()
-    tracking = results.tracking_fingerprint if results else ""
-    detections = dict(DetectionsFile.objects.filter(clip__in=clips).values_list("clip_id", "fingerprint"))
+def current_fingerprints(
+    conflict: Conflict, clips: list[Clip], *, tracking: str | None = None, detections: Mapping[int, str] | None = None
+) -> dict[int, str]:
+    """The fingerprint that up-to-date evidence of ``conflict`` from each clip has, by clip pk.
+
+    ``tracking`` (the study's tracking fingerprint) and ``detections`` (clip pk -> detections
+    fingerprint) are read from the database unless the caller has them already.
+    """
+    if tracking is None:
+        results = StudyResults.objects.filter(study_id=conflict.study_id).first()
+        tracking = results.tracking_fingerprint if results else ""
+    if detections is None:
+        detections = dict(DetectionsFile.objects.filter(clip__in=clips).values_list("clip_id", "fingerprint"))
     fps = evidence_fps(clips)
     return {c.pk: evidence_fingerprint(conflict, c, detections.get(c.pk, ""), tracking, fps) for c in clips}
 
@@ -165,10 +173,10 @@ def study_evidence(
     for conflict in chosen:
         found = [c for c in (clip_covering(clips, name, conflict.t_min_ttc) for name in cameras_of(conflict)) if c]
         fps = evidence_fps(found)
+        fingerprints = current_fingerprints(conflict, found, tracking=results.tracking_fingerprint,
+                                            detections={pk: d.fingerprint for pk, d in detections.items()})
         for clip in found:
-            stored = detections.get(clip.pk)
-            fingerprint = evidence_fingerprint(conflict, clip, stored.fingerprint if stored else "",
-                                               results.tracking_fingerprint, fps)
+            fingerprint = fingerprints[clip.pk]
             old = existing.get((conflict.conflict_id, clip.camera.name))
             if old is None or old.fingerprint != fingerprint or not old.video:
                 todo.append((Target(conflict, clip, fps), fingerprint))
