@@ -414,7 +414,8 @@ def footage_table(detectors: Sequence[str] = ("centernet",)) -> None:
 
 
 def demo_variants() -> list[tuple[str, PipelineConfig]]:
-    """The demo-scene comparison: each detector on the whole frame, with tiles added, with tiles only."""
+    """The demo-scene comparison: the default (int8 NanoDet, 2 × 1 tiles) and int8 on 3 × 2 tiles, then each float
+    detector on the whole frame, with tiles added, with tiles only."""
     out = []
     for detector in ("nanodet", "centernet"):
         base = detector_config(detector, session=SessionConfig(intra_op_threads=1), tiles=None)
@@ -424,6 +425,9 @@ def demo_variants() -> list[tuple[str, PipelineConfig]]:
             out.append((f"{detector}, whole + {grid} tiles", replace(base, tiles=tiles, tile_whole=True)))
             out.append((f"{detector}, {grid} tiles only", replace(base, tiles=tiles, tile_whole=False)))
     out.insert(5, ("nanodet, 4×3 tiles only", replace(out[4][1], tiles=(4, 3))))
+    int8 = detector_config("nanodet-int8", session=SessionConfig(intra_op_threads=1))
+    out.insert(0, ("nanodet-int8, 2×1 tiles only (the default)", int8))
+    out.insert(1, ("nanodet-int8, 3×2 tiles only", replace(int8, tiles=(3, 2))))
     return out
 
 

@@ -168,7 +168,7 @@ DETECTION_CHUNK_FRAMES = env_int("DETECTION_CHUNK_FRAMES", 4500, minimum=10)
 # frame as well, and onnxruntime's intra-op threads per worker process (0 = every core; a machine
 # running 2 worker processes wants 1 each). Keep the defaults in step with worker.perception's
 # PipelineConfig; a change of detector or tiling re-runs detection (the stage's fingerprint).
-PERCEPTION_DETECTOR = env_str("PERCEPTION_DETECTOR", "nanodet").strip()
+PERCEPTION_DETECTOR = env_str("PERCEPTION_DETECTOR", "nanodet-int8").strip()
 try:
     _manifest = json.loads((BASE_DIR / "models" / "manifest.json").read_text())
     _detectors = sorted(m["name"] for m in _manifest["models"] if not str(m.get("adapter", "")).startswith(

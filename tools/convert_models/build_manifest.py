@@ -9,7 +9,9 @@ model on an input of the documented size, then records source, licence, layout a
         [--only nanodet]
 
 ``--only NAME …`` re-verifies and rewrites only those entries; the others are kept exactly as they
-are in the existing manifest (their files are not touched either). Where the graph leaves an
+are in the existing manifest (their files are not touched either). Entries derived from a converted
+file (``nanodet-int8``, written by ``quantize.py``) are always kept; when their source was converted
+again, the script says to re-derive them. Where the graph leaves an
 output's axes unnamed (NanoDet), the shape recorded is the one the first probe returned.
 """
 
@@ -74,7 +76,8 @@ MODELS: dict[str, dict[str, Any]] = {
         "probe": [("input_1:0", "float32", [1, 3, 416, 416])],
         "expect_outputs": {(1, 2704, 80), (1, 676, 80), (1, 169, 80), (1, 2704, 44), (1, 676, 44), (1, 169, 44)},
         "patches": "none needed: no fused convolutions or TopKV2 in this graph (patch_tfjs.py runs and changes "
-        "nothing); H and W stay fixed (the PAN's resize sizes are constants)",
+        "nothing); H and W stay 416 in the TFJS graph (its resize sizes are constants there), and are freed in "
+        "the ONNX graph by quantize.py for nanodet-int8 (the ONNX resizes go by scales)",
         "inputs": [{"layout": "NCHW BGR float32, 416 × 416, (pixel − mean) / std with mean (103.53, 116.28, "
                               "123.675), std (57.375, 57.12, 58.395) (NanoDet's img_norm_cfg; not in the graph); "
                               "image letterboxed centred, black padding"}],
@@ -147,7 +150,7 @@ def main() -> None:
     args = parser.parse_args()
     manifest_path = args.models_dir / "manifest.json"
     existing: dict[str, dict[str, Any]] = {}
-    if args.only:
+    if manifest_path.exists():
         existing = {e["name"]: e for e in json.loads(manifest_path.read_text())["models"]}
 
     version = json.loads((args.package_dir / "package.json").read_text())["version"]
@@ -195,6 +198,17 @@ def main() -> None:
                 "outputs": outputs,
             }
         )
+    # Entries derived from a converted file (nanodet-int8 by quantize.py) are kept; one whose source has a new
+    # checksum now must be derived again.
+    by_name = {e["name"]: e for e in entries}
+    for name, entry in existing.items():
+        if name in MODELS:
+            continue
+        entries.append(entry)
+        origin = entry.get("source", {})
+        source = by_name.get(origin.get("derived_from", ""))
+        if source is not None and source["sha256"] != origin.get("derived_from_sha256"):
+            print(f"  {name} was derived from the previous {source['name']}.onnx: run {origin.get('tool')} again")
     manifest = {
         "format": 1,
         "about": "ONNX models used by worker/perception; rebuild with tools/convert_models/convert.sh. "

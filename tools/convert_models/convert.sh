@@ -33,8 +33,10 @@ MODELS=(
   "nanodet -"
 )
 # NanoDet-g: no patch needed (plain Conv2D, no fused ops, no TopKV2; patch_tfjs.py changes nothing).
-# Its H and W cannot be freed: the PAN's ResizeBilinear nodes have constant output sizes (26×26,
-# 52×52, …), so a 256×416 input fails at the first Add after an upsample. It stays 416×416.
+# Its H and W cannot be freed in the TFJS graph: the PAN's ResizeBilinear nodes have constant output
+# sizes (26×26, 52×52, …), so a 256×416 input fails at the first Add after an upsample. In the ONNX
+# graph tf2onnx writes those resizes as scales (2, ½), so quantize.py frees H and W there for the
+# int8 model (the default detector), derived from nanodet.onnx after this script.
 
 SELECTED=("$@")
 if ((${#SELECTED[@]})); then
@@ -82,3 +84,8 @@ echo "== verifying with onnxruntime and writing $OUT/manifest.json"
 "$PROJECT_PYTHON" "$HERE/build_manifest.py" --models-dir "$OUT" --package-dir "$WORK/package" \
   --tarball-sha256 "$TARBALL_SHA256" --converter-python "$VENV/bin/python" --opset "$OPSET" \
   ${SELECTED[@]:+--only "${SELECTED[@]}"}
+
+if ((${#SELECTED[@]} == 0)) || printf '%s\n' "${SELECTED[@]}" | grep -qx nanodet; then
+  echo "== deriving nanodet-int8 from nanodet (tools/convert_models/quantize.py)"
+  "$PROJECT_PYTHON" "$HERE/quantize.py" --models-dir "$OUT"
+fi

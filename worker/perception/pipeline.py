@@ -43,7 +43,7 @@ CENTERNET_MIN_SCORES: dict[str, float] = {
 NANODET_MIN_SCORES: dict[str, float] = {**CENTERNET_MIN_SCORES, "person": 0.4}
 #: Each shipped detector's thresholds; :func:`detector_min_scores` falls back to CenterNet's for other models.
 MIN_SCORES_BY_DETECTOR: dict[str, dict[str, float]] = {
-    "centernet": CENTERNET_MIN_SCORES, "nanodet": NANODET_MIN_SCORES,
+    "centernet": CENTERNET_MIN_SCORES, "nanodet": NANODET_MIN_SCORES, "nanodet-int8": NANODET_MIN_SCORES,
 }  # fmt: skip
 #: The default detector's thresholds (``PipelineConfig().min_scores``).
 DEFAULT_MIN_SCORES: dict[str, float] = NANODET_MIN_SCORES
@@ -62,8 +62,10 @@ ProgressCallback = Callable[[int, int], None]
 class PipelineConfig:
     """Which models (manifest names) and thresholds the stage uses.
 
-    ``detector``: ``"nanodet"`` (the default: NanoDet-g 416, Apache-2.0) or ``"centernet"``
-    (weights without a licence; use it with ``min_scores=CENTERNET_MIN_SCORES``), or a configured
+    ``detector``: ``"nanodet-int8"`` (the default: NanoDet-g 416, Apache-2.0, quantised to int8 by
+    ``tools/convert_models/quantize.py`` — 1.9 × faster on one thread here, the same people found),
+    ``"nanodet"`` (its float32 original), ``"centernet"`` (weights without a licence; use it with
+    ``min_scores=CENTERNET_MIN_SCORES``), or a configured
     YOLO entry. The default runs NanoDet on 2 × 1 overlapping tiles of each crop instead of the
     whole crop: on the rendered demo scene that finds as many people and vehicles as CenterNet on
     the whole frame (NanoDet alone on the whole frame misses most road users under 80 px) for
@@ -74,7 +76,7 @@ class PipelineConfig:
     ``vehicle_keypoints``: an ApolloCar3D 24-keypoint entry, or ``None`` for box ground points.
     """
 
-    detector: str = "nanodet"
+    detector: str = "nanodet-int8"
     pose: str | None = "movenet-lightning"
     vehicle_keypoints: str | None = None
     min_scores: Mapping[str, float] = field(default_factory=lambda: dict(DEFAULT_MIN_SCORES))

@@ -9,6 +9,8 @@ same frames in test_real_footage.py.
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import cv2
 import numpy as np
 import pytest
@@ -110,3 +112,28 @@ def test_nanodet_sees_nothing_in_an_empty_scene() -> None:
     models = load_models(NANODET)
     grey = np.full((576, 768, 3), 128, np.uint8)
     assert FramePipeline(NANODET, 768, 576, models=models).process(grey) == []
+
+
+def test_the_int8_default_detector_finds_the_people_its_float_original_finds() -> None:
+    """nanodet-int8 (the default) against nanodet on the default 2 × 1 tiles: the same people on the annotated frames.
+
+    2026-12-12: both 32/34 with 0 false (docs/perception.md, *int8 NanoDet*); every float person box has an int8
+    box at IoU ≥ 0.7.
+    """
+    from worker.perception.geometry import box_iou
+
+    int8 = PipelineConfig()
+    assert int8.detector == "nanodet-int8"
+    records = {name: _records(config) for name, config in (("int8", int8), ("fp32", replace(int8, detector="nanodet")))}
+    scores = {name: _score(found) for name, found in records.items()}
+    assert scores["int8"][0] >= scores["fp32"][0] - 1 and scores["int8"][1] <= 1, scores
+    matched = total = 0
+    for frame in VISIBLE:
+        boxes = {
+            name: np.array([o["box"] for o in found[frame]["objects"] if o["class"] == "person"]).reshape(-1, 4)
+            for name, found in records.items()
+        }
+        total += len(boxes["fp32"])
+        if len(boxes["fp32"]) and len(boxes["int8"]):
+            matched += int((box_iou(boxes["fp32"], boxes["int8"]).max(axis=1) >= 0.7).sum())
+    assert matched >= total - 1, f"{matched} of {total} float person boxes have an int8 box at IoU ≥ 0.7"

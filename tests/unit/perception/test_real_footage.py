@@ -27,6 +27,7 @@ from worker.perception import (
     write_detections,
 )
 from worker.perception.pose import MoveNetMultiPose
+from worker.perception.tiles import tile_rects
 
 REPO = Path(__file__).resolve().parents[3]
 DEMO_CLIP = REPO / "demo" / "assets" / "vtest-30s.avi"
@@ -42,18 +43,24 @@ VISIBLE: dict[int, list[tuple[int, int]]] = {
 }
 
 
-def match(people: list[dict], visible: list[tuple[int, int]]) -> tuple[int, int]:
-    """(found, false positives): a detection finds a pedestrian whose centre lies in its box (one-to-one)."""
+def unmatched(people: list[dict], visible: list[tuple[int, int]]) -> tuple[int, list[dict]]:
+    """(found, the false detections): a detection finds a pedestrian whose centre lies in its box (one-to-one)."""
     remaining = list(visible)
-    false_positives = 0
+    false = []
     for person in sorted(people, key=lambda p: -p["score"]):
         x1, y1, x2, y2 = person["box"]
         hit = next((v for v in remaining if x1 <= v[0] <= x2 and y1 <= v[1] <= y2), None)
         if hit is None:
-            false_positives += 1
+            false.append(person)
         else:
             remaining.remove(hit)
-    return len(visible) - len(remaining), false_positives
+    return len(visible) - len(remaining), false
+
+
+def match(people: list[dict], visible: list[tuple[int, int]]) -> tuple[int, int]:
+    """(found, false positives), as :func:`unmatched` counts them."""
+    found, false = unmatched(people, visible)
+    return found, len(false)
 
 
 @pytest.fixture(scope="module")
@@ -219,15 +226,21 @@ def test_tiles_find_the_people_of_a_shrunken_frame_that_the_whole_frame_misses_e
             canvas = np.full((540, 960, 3), 110, np.uint8)
             canvas[126:414, 288:672] = cv2.resize(frame, (384, 288), interpolation=cv2.INTER_AREA)
             canvases[index] = canvas
-    results = {}
+    (_, seam_start, _, _), (seam_end, _, _, _) = tile_rects((0, 0, 960, 540), (2, 1), 0.2)  # x 427 … 533
+    results, on_seam = {}, []
     for name, tiles in (("whole", None), ("tiles", (2, 1))):
         config = PipelineConfig(tiles=tiles)
         pipeline = FramePipeline(config, 960, 540, models=models)
         found = false_positives = 0
         for index, canvas in canvases.items():
             people = [o for o in pipeline.process(canvas) if o["class"] == "person"]
-            hits, wrong = match(people, [(288 + x / 2, 126 + y / 2) for x, y in VISIBLE[index]])
-            found, false_positives = found + hits, false_positives + wrong
+            hits, false = unmatched(people, [(288 + x / 2, 126 + y / 2) for x, y in VISIBLE[index]])
+            found, false_positives = found + hits, false_positives + len(false)
+            if tiles is not None:
+                on_seam += [p["box"] for p in false if p["box"][2] > seam_start and p["box"][0] < seam_end]
         results[name] = (found, false_positives)
     assert results["tiles"][0] >= results["whole"][0] + 5, results
-    assert results["tiles"][1] <= 1, results  # a person across the seam is not counted twice
+    assert not on_seam, on_seam  # a person across the seam is not counted twice
+    # Elsewhere, 17–30 px people: the int8 detector (the default) gives one more box around two walkers side by side
+    # and a second, taller box on one person than its float original here (docs/perception.md, *int8 NanoDet*).
+    assert results["tiles"][1] <= 2, results
