@@ -9,7 +9,7 @@ Finally it times each model alone under different onnxruntime settings (threads,
 optimisation level, batching, int8 static quantisation). Each timing is the best of ``--repeats``.
 
     .venv/bin/python bench/perception.py [--clip PATH] [--frames 120] [--repeats 3] [--skip-tuning]
-    .venv/bin/python bench/perception.py --detector centernet,nanodet   # compare detectors in one run
+    .venv/bin/python bench/perception.py --detector nanodet,nanodet-int8   # compare detectors in one run
     .venv/bin/python bench/perception.py --demo-scene var/demo-scene --demo-stride 3   # tiling on the demo scene
 
 With several ``--detector`` names the footage check covers each, the stage table runs boxes only,
@@ -502,8 +502,8 @@ def main() -> None:
     parser.add_argument("--demo-stride", type=int, default=3, help="every n-th frame of the demo scene (default 3)")
     parser.add_argument("--demo-only", default="", metavar="WORD[,WORD…]", help="demo-scene runs whose label has one")
     parser.add_argument(
-        "--detector", default="centernet", metavar="NAME[,NAME…]",
-        help="detector(s) from models/manifest.json; several are compared in the same run (default: centernet)",
+        "--detector", default=PipelineConfig().detector, metavar="NAME[,NAME…]",
+        help="detector(s) from models/manifest.json; several are compared in the same run (default: the pipeline's)",
     )  # fmt: skip
     parser.add_argument(
         "--quiet", type=float, default=0.0, metavar="SECONDS",

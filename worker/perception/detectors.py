@@ -143,12 +143,19 @@ class Detector:
         """The output names to fetch: ``output_name``, else the model's first output."""
         return [self.output_name] if self.output_name else [self.model.output_names[0]]
 
-    def decode_outputs(self, outputs: list[NDArray[Any]], transform: Affine) -> Detections:
-        """Decode the fetched outputs (one by default: :meth:`decode`)."""
+    def decode_outputs(
+        self, outputs: list[NDArray[Any]], transform: Affine, class_min_scores: NDArray[np.float32] | None = None
+    ) -> Detections:
+        """Decode the fetched outputs (one by default: :meth:`decode`). ``class_min_scores`` is a hint in the
+        model's own class indices that an adapter may use to decode less; :meth:`detect` applies it anyway."""
         return self.decode(outputs[0], transform)
 
-    def detect(self, image: NDArray[np.uint8]) -> Detections:
-        """Detections in ``image``'s pixels (RGB uint8, H × W × 3)."""
+    def detect(self, image: NDArray[np.uint8], class_min_scores: NDArray[np.float32] | None = None) -> Detections:
+        """Detections in ``image``'s pixels (RGB uint8, H × W × 3).
+
+        ``class_min_scores`` (80,): with it, only detections scoring at least their COCO-80 class's threshold
+        (``inf``: a class not wanted) are returned.
+        """
         with self.timer("preprocess"):
             canvas, transform = letterbox(
                 image, self.size, pad_value=self.preprocess.pad_value, center=self.preprocess.center
@@ -156,10 +163,15 @@ class Detector:
             tensor = self.preprocess.tensor(canvas)
         raw = self.model.run({self.model.input_names[0]: tensor}, self.run_outputs())
         with self.timer("postprocess"):
-            found = self.decode_outputs(raw, transform)
+            # The thresholds are COCO-indexed; a model with its own classes gets no hint before its class map.
+            found = self.decode_outputs(raw, transform, class_min_scores if self.class_map is None else None)
             if self.class_map is not None:
                 classes = self.class_map[np.clip(found.classes, 0, len(self.class_map) - 1)]
                 found = Detections(found.boxes, found.scores, classes, found.keypoints).take(classes >= 0)
+            if class_min_scores is not None:
+                coco = (found.classes >= 0) & (found.classes < len(class_min_scores))
+                floor = np.where(coco, class_min_scores[np.clip(found.classes, 0, len(class_min_scores) - 1)], np.inf)
+                found = found.take(found.scores >= floor)
             return found
 
 
@@ -182,13 +194,16 @@ class NanoDetDetector(Detector):
     def run_outputs(self) -> list[str]:
         return list(self.model.output_names)
 
-    def decode_outputs(self, outputs: list[NDArray[Any]], transform: Affine) -> Detections:
+    def decode_outputs(
+        self, outputs: list[NDArray[Any]], transform: Affine, class_min_scores: NDArray[np.float32] | None = None
+    ) -> Detections:
         names = self.model.spec.entry.get("class_names")
         strides = tuple(int(s) for s in self.model.spec.entry.get("strides", NANODET_STRIDES))
         width, height = self.size
         boxes, scores, classes = decode_nanodet(
-            outputs, width, height, self.min_score, classes=80 if names is None else len(names), strides=strides
-        )
+            outputs, width, height, self.min_score, classes=80 if names is None else len(names), strides=strides,
+            class_min_scores=class_min_scores,
+        )  # fmt: skip
         return Detections.create(transform.boxes_to_source(boxes), scores, classes)
 
 

@@ -101,15 +101,34 @@ def decode_nanodet(
     iou: float = 0.6,
     max_candidates: int = 1000,
     max_detections: int = 100,
+    class_min_scores: NDArray[np.floating] | None = None,
 ) -> tuple[NDArray[np.float32], NDArray[np.float32], NDArray[np.int64]]:
     """NanoDet outputs for a ``width`` × ``height`` input → (boxes (M, 4) x1 y1 x2 y2 in input pixels,
     scores (M,) 0–1, class indices (M,)), class-wise NMS'd, best first, M ≤ ``max_detections``.
 
     At most ``max_candidates`` (cell, class) pairs, the best-scoring, go into NMS (upstream keeps
-    1000 per level), which bounds its cost when a low threshold lets many through."""
+    1000 per level), which bounds its cost when a low threshold lets many through.
+
+    ``class_min_scores`` (``classes``,): a threshold per class on top of ``min_score`` (``inf``: the
+    class is not wanted). Thresholding before the class-wise NMS gives the same boxes above the
+    thresholds as thresholding after it — a box below its class's threshold only ever suppresses
+    lower-scoring boxes of its class — and skips decoding the other 74 COCO classes and the
+    low-scoring candidates: 0.4 instead of 3.8 ms per 416² view (docs/perception.md)."""
+    wanted: NDArray[np.int64] | None = None
+    floor: NDArray[np.float32] | float = np.float32(min_score)
+    if class_min_scores is not None:
+        thresholds = np.maximum(np.asarray(class_min_scores, np.float32), np.float32(min_score))
+        if len(thresholds) != classes:
+            raise ValueError(f"class_min_scores has {len(thresholds)} thresholds for {classes} classes")
+        wanted = np.flatnonzero(np.isfinite(thresholds))
+        floor = thresholds[wanted]
     all_boxes, all_scores, all_classes = [], [], []
     for stride, scores, dist in split_levels(outputs, width, height, classes, strides):
-        cell, cls = np.nonzero(scores >= min_score)
+        if wanted is None:
+            cell, cls = np.nonzero(scores >= floor)
+        else:
+            cell, column = np.nonzero(scores[:, wanted] >= floor)
+            cls = wanted[column]
         if len(cell) == 0:
             continue
         cols, rows = level_cells(width, height, stride)

@@ -197,7 +197,7 @@ class FramePipeline:
         parts, flags, ids = [], [], []
         for index, (view, crop, is_tile) in enumerate(self.views):
             x1, y1, x2, y2 = view
-            found = detector.detect(rgb[y1:y2, x1:x2])
+            found = detector.detect(rgb[y1:y2, x1:x2], self._min_score)
             with self.timer("postprocess"):
                 shift = np.array([x1, y1, x1, y1], np.float32)
                 kps = None

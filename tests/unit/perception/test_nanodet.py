@@ -136,6 +136,34 @@ def test_a_low_threshold_is_bounded_by_the_candidate_cap() -> None:
     assert np.all((boxes >= 0) & (boxes <= 64))  # clipped to the input, as upstream does
 
 
+def test_per_class_thresholds_before_nms_keep_exactly_the_boxes_thresholding_after_it_keeps() -> None:
+    """Random heads: thresholding each class before the class-wise NMS equals thresholding the NMS'd boxes after."""
+    rng = np.random.default_rng(3)
+    outputs = []
+    for stride in (8, 16, 32):
+        cells = (64 // stride) ** 2
+        outputs += [rng.uniform(0, 0.6, (1, cells, 80)).astype(np.float32), rng.normal(0, 2, (1, cells, 44))]
+    floors = np.full(80, np.inf, np.float32)
+    floors[[PERSON, CAR, TRUCK]] = [0.4, 0.35, 0.5]
+    after = decode_nanodet(outputs, 64, 64, 0.1, max_candidates=100_000, max_detections=100_000)
+    keep = after[1] >= floors[after[2]]
+    before = decode_nanodet(outputs, 64, 64, 0.1, class_min_scores=floors, max_candidates=100_000)
+    assert len(before[0]) == keep.sum() > 10 and set(before[2].tolist()) == {PERSON, CAR, TRUCK}
+    order_after, order_before = np.lexsort((after[1][keep], after[2][keep])), np.lexsort((before[1], before[2]))
+    for a, b in zip((x[keep][order_after] for x in after), (x[order_before] for x in before), strict=True):
+        np.testing.assert_array_equal(a, b)
+    with pytest.raises(ValueError, match="3 thresholds for 80 classes"):
+        decode_nanodet(outputs, 64, 64, 0.1, class_min_scores=np.ones(3))
+
+
+def test_the_detector_returns_only_what_passes_its_class_thresholds(models_dir: Path) -> None:
+    detector = NanoDetDetector(load_model("tiny-nanodet", models_dir=models_dir), min_score=0.25)
+    floors = np.full(80, np.inf, np.float32)
+    floors[[PERSON, TRUCK]] = [0.85, 0.6]  # the person (0.8) is under its threshold; cars are not wanted
+    found = detector.detect(IMAGE, floors)
+    assert found.classes.tolist() == [TRUCK] and found.scores.tolist() == pytest.approx([0.65])
+
+
 def test_the_input_is_bgr_normalised_by_nanodets_mean_and_std() -> None:
     canvas = np.zeros((2, 3, 3), np.uint8)
     canvas[..., 0] = 255  # pure red in RGB
