@@ -115,7 +115,7 @@ def decode_nanodet(
     lower-scoring boxes of its class — and skips decoding the other 74 COCO classes and the
     low-scoring candidates: 0.4 instead of 3.8 ms per 416² view (docs/perception.md)."""
     wanted: NDArray[np.int64] | None = None
-    floor: NDArray[np.float32] | float = np.float32(min_score)
+    floor: NDArray[np.float32] = np.asarray(min_score, dtype=np.float32)
     if class_min_scores is not None:
         thresholds = np.maximum(np.asarray(class_min_scores, np.float32), np.float32(min_score))
         if len(thresholds) != classes:
