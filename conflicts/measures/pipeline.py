@@ -20,8 +20,8 @@ import pandas as pd
 
 from .classify import classify
 from .indicators import InteractionIndicators, TrackCache, compute_indicators
-from .interactions import Interactions, find_interactions
-from .problems import Problem
+from .interactions import Interactions, find_interactions, short_tracks
+from .problems import Problem, listing
 from .settings import ConflictSettings
 from .trajectories import Trajectories
 from .zones import Zone
@@ -104,5 +104,22 @@ def find_conflicts(
         batch = candidates[lo : lo + INDICATOR_BATCH]
         indicators += compute_indicators(trajectories, interactions, batch, settings=settings, cache=cache)
     span = (float(trajectories.t.min()), float(trajectories.t.max())) if trajectories.n_rows else None
+    warnings = trajectories.warnings + short_track_warnings(trajectories, settings)
     return ConflictTable(classify(indicators, settings, zones), tuple(indicators), interactions, settings, zones,
-                         trajectories.warnings, span)
+                         warnings, span)
+
+
+def short_track_warnings(trajectories: Trajectories, settings: ConflictSettings) -> tuple[Problem, ...]:
+    """A warning naming the tracks left out for lasting less than ``min_track_duration_s`` (none: no warning)."""
+    if trajectories.n_rows == 0:
+        return ()
+    short = np.flatnonzero(short_tracks(trajectories, settings))
+    if not len(short):
+        return ()
+    ids = [str(trajectories.track_ids[k]) for k in short]
+    return (Problem(
+        "short_tracks",
+        f"{len(ids)} of {trajectories.n_tracks} tracks last less than {settings.min_track_duration_s:g} s and were "
+        f"not analysed (tracks {listing(ids)}): too short for a trustworthy speed, and mostly tracking ghosts.",
+        tracks=tuple(ids),
+    ),)  # fmt: skip

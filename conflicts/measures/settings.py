@@ -43,6 +43,11 @@ class ConflictSettings:
             into overlap from a step with a finite TTC at most this; an overlap that appears from
             nowhere (ID switch, oversized box, footprints of a queue) is a tracking artefact and
             is not counted (``suspect_overlap_steps``).
+        min_track_duration_s: road users tracked for less than this (first to last row) are not
+            analysed: a track that short has no trustworthy velocity — the tracker's smoother has
+            had a handful of observations — and on real video it is mostly a ghost (detections of
+            different road users joined for a moment, a duplicate of a queued vehicle). They are
+            counted in the table's warnings. 0 analyses every track.
         max_gap_s: steps of a pair further apart in time than this start a new interaction.
         candidate_ttc_s: interactions whose minimum TTC is above this are screened out before
             their indicators are computed; the ``ttc_conflict_s`` threshold cannot exceed it.
@@ -68,6 +73,7 @@ class ConflictSettings:
     relative_speed_window_s: float = 0.5
     min_moving_speed_mps: float = 1.0
     overlap_entry_ttc_s: float = 0.5
+    min_track_duration_s: float = 1.0
     max_gap_s: float = 1.0
     candidate_ttc_s: float = 3.0
     pet_search_s: float = 10.0
@@ -84,7 +90,7 @@ class ConflictSettings:
 
     COMPUTE_FIELDS: ClassVar[tuple[str, ...]] = (
         "max_distance_m", "pair_kinds", "min_relative_speed_mps", "relative_speed_window_s", "min_moving_speed_mps",
-        "overlap_entry_ttc_s", "max_gap_s", "candidate_ttc_s", "pet_search_s",
+        "overlap_entry_ttc_s", "min_track_duration_s", "max_gap_s", "candidate_ttc_s", "pet_search_s",
     )
 
     def __post_init__(self) -> None:

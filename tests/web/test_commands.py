@@ -92,6 +92,21 @@ def test_the_conflicts_command_finds_a_pedestrian_conflict_in_a_trajectories_fil
     assert summary.exists() and "1 conflicts (1 serious)" in stdout.getvalue()
 
 
+def test_the_conflicts_command_warns_of_short_tracks_and_analyses_them_with_min_track_0(tmp_path: Path) -> None:
+    import pandas as pd
+
+    tracks, out = tmp_path / "tracks.csv", tmp_path / "conflicts.csv"
+    _crossing_csv(tracks)
+    df = pd.read_csv(tracks)
+    df = df[(df["track_id"] == 2) | df["t"].between(3.2, 3.8)]  # the car tracked for 0.6 s only
+    df.to_csv(tracks, index=False)
+    stdout, stderr = StringIO(), StringIO()
+    call_command("conflicts", "--trajectories", str(tracks), "--out", str(out), stdout=stdout, stderr=stderr)
+    assert len(pd.read_csv(out)) == 0 and "not analysed (tracks 1)" in stderr.getvalue()
+    call_command("conflicts", "--trajectories", str(tracks), "--out", str(out), "--min-track", "0", stdout=stdout)
+    assert len(pd.read_csv(out)) == 1
+
+
 def test_the_conflicts_command_names_the_bad_rows_of_a_trajectories_file(tmp_path: Path) -> None:
     import pandas as pd
 

@@ -33,13 +33,18 @@ class Command(BaseCommand):
         parser.add_argument("--ttc", type=float, default=1.5, help="Conflict at TTC ≤ this, s (SSAM 1.5).")
         parser.add_argument("--serious", type=float, default=1.0, help="Serious at TTC ≤ this, s (SSAM 1.0).")
         parser.add_argument("--pet", type=float, default=5.0, help="PET window, s (SSAM 5).")
+        parser.add_argument(
+            "--min-track", type=float, default=1.0,
+            help="Leave out road users tracked for less than this, s (default 1; 0 analyses every track).",
+        )  # fmt: skip
         parser.add_argument("--out", type=Path, required=True, help="Conflicts CSV to write.")
         parser.add_argument("--summary", type=Path, help="Also write the summary CSV (by type, severity, period).")
 
     def handle(self, *args: Any, **options: Any) -> None:
         try:
             settings = ConflictSettings(
-                ttc_conflict_s=options["ttc"], ttc_serious_s=options["serious"], pet_window_s=options["pet"]
+                ttc_conflict_s=options["ttc"], ttc_serious_s=options["serious"], pet_window_s=options["pet"],
+                min_track_duration_s=options["min_track"],
             )
         except ValueError as exc:
             raise CommandError(str(exc)) from exc

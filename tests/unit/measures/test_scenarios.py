@@ -240,6 +240,31 @@ def test_an_overlap_that_appears_from_nowhere_is_a_tracking_artefact_not_a_ttc_o
     assert sum(ind.suspect_overlap_steps for ind in table.indicators) > 0
 
 
+def _crossing_with_a_car_tracked_for(seconds: float) -> pd.DataFrame:
+    """A pedestrian crossing (x = 0, northbound 1.5 m/s) and a car (eastbound 10 m/s) whose track exists only for
+    ``seconds`` around the moment its TTC with the pedestrian is 1.0 s (t = 4), the pedestrian tracked 10 s."""
+    ped = straight(1, "person", at=(0, -1.5), velocity=(0, 1.5), t=ticks(0, 10), size=PED, t_ref=4.0)
+    # The car's front reaches x = -0.3 (the disc's edge) 1.0 s after t = 4: centre at x = -12.3 at t = 4.
+    car = straight(2, "car", at=(-12.3, 0), velocity=(10, 0), t=ticks(4 - seconds / 2, 4 + seconds / 2), size=CAR,
+                   t_ref=4.0)
+    return scene(ped, car)
+
+
+def test_a_road_user_tracked_for_less_than_a_second_is_left_out_with_a_warning_that_names_it() -> None:
+    short = find_conflicts(_crossing_with_a_car_tracked_for(0.8))
+    assert len(short.conflicts) == 0
+    (warning,) = [w for w in short.warnings if w.code == "short_tracks"]
+    assert warning.tracks == ("2",) and "1 of 2 tracks last less than 1 s" in warning.message
+    # The same car tracked for 1.2 s, or for 0.8 s with min_track_duration_s = 0, is analysed; its TTC falls from
+    # 1.0 s at t = 4 by a second per second until its track ends, at 4 + seconds / 2.
+    for seconds, settings in ((1.2, ConflictSettings()), (0.8, ConflictSettings(min_track_duration_s=0.0))):
+        table = find_conflicts(_crossing_with_a_car_tracked_for(seconds), settings=settings)
+        row = only_conflict(table)
+        assert row["ttc"] == pytest.approx(1.0 - seconds / 2, abs=1e-6)
+        assert row["t_min_ttc"] == pytest.approx(4.0 + seconds / 2)
+        assert not [w for w in table.warnings if w.code == "short_tracks"]
+
+
 def test_a_near_miss_that_never_touches_has_no_ttc_with_extents_but_a_point_ttc_and_a_pet() -> None:
     t = ticks(0, 10)
     ped = straight(1, "person", at=(0, 0), velocity=(0, 1.5), t=t, size=PED, t_ref=4.5)  # y = 1.5 (t - 4.5)
