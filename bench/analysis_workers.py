@@ -57,10 +57,13 @@ print("RESULT", time.monotonic() - start)
         out = subprocess.run([sys.executable, "-c", driver], cwd=REPO, env=env, capture_output=True, text=True,
                              check=True).stdout
     finally:
-        os.killpg(worker.pid, signal.SIGTERM)
+        # SIGTERM to the main process only: it stops its pool itself. A SIGTERM to the whole group kills idle
+        # pool children that may hold the pool's queue lock, and the warm shutdown then waits for it forever
+        # (README, "Stopping a worker").
+        worker.terminate()
         try:
-            worker.wait(timeout=30)
-        except subprocess.TimeoutExpired:  # a warm shutdown that hangs must not hang the benchmark
+            worker.wait(timeout=60)
+        except subprocess.TimeoutExpired:  # whatever the reason, a benchmark must not hang
             os.killpg(worker.pid, signal.SIGKILL)
             worker.wait()
     seconds = float(next(line for line in out.splitlines() if line.startswith("RESULT")).split()[1])

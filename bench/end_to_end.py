@@ -98,10 +98,13 @@ def run(stride: int, concurrency: int) -> dict[str, object]:
         done = subprocess.run([sys.executable, "-c", DRIVER.replace("STRIDE", str(stride))], cwd=REPO, env=env,
                               capture_output=True, text=True)
     finally:
-        os.killpg(worker.pid, signal.SIGTERM)
+        # SIGTERM to the main process only: it stops its pool itself. A SIGTERM to the whole group kills idle
+        # pool children that may hold the pool's queue lock, and the warm shutdown then waits for it forever
+        # (README, "Stopping a worker").
+        worker.terminate()
         try:
-            worker.wait(timeout=30)
-        except subprocess.TimeoutExpired:  # a warm shutdown that hangs must not hang the benchmark
+            worker.wait(timeout=60)
+        except subprocess.TimeoutExpired:  # whatever the reason, a benchmark must not hang
             os.killpg(worker.pid, signal.SIGKILL)
             worker.wait()
     if done.returncode != 0:

@@ -25,12 +25,12 @@ sys.path.insert(0, str(REPO))
 sys.path.insert(0, str(REPO / "bench"))
 
 
-def _run(clip: str, frames: int, detector: str, start: mp.synchronize.Event, out: mp.Queue) -> None:  # type: ignore[type-arg]
+def _run(clip: str, frames: int, detector: str, threads: int, start: mp.synchronize.Event, out: mp.Queue) -> None:  # type: ignore[type-arg]
     from worker.perception import PipelineConfig, SessionConfig, detect_clip, detector_min_scores, load_models
 
     config = PipelineConfig(
         detector=detector, min_scores=detector_min_scores(detector), models_dir=REPO / "models",
-        session=SessionConfig(intra_op_threads=1),
+        session=SessionConfig(intra_op_threads=threads),
     )  # fmt: skip
     models = load_models(config)
     start.wait()
@@ -39,9 +39,9 @@ def _run(clip: str, frames: int, detector: str, start: mp.synchronize.Event, out
     out.put((began, time.monotonic(), count))
 
 
-def measure(clip: str, frames: int, processes: int, detector: str) -> float:
+def measure(clip: str, frames: int, processes: int, detector: str, threads: int = 1) -> float:
     start, out = mp.Event(), mp.Queue()
-    workers = [mp.Process(target=_run, args=(clip, frames, detector, start, out)) for _ in range(processes)]
+    workers = [mp.Process(target=_run, args=(clip, frames, detector, threads, start, out)) for _ in range(processes)]
     for w in workers:
         w.start()
     time.sleep(15)  # let every process load and check its models before the clock starts
@@ -60,6 +60,11 @@ def main() -> None:
     parser.add_argument("--processes", type=int, default=2)
     parser.add_argument("--detectors", default="", help="comma-separated manifest names (default: the pipeline's)")
     parser.add_argument("--repeats", type=int, default=1, help="rounds over the detectors; each figure is the best")
+    parser.add_argument(
+        "--oversubscribed", action="store_true",
+        help="also run N processes with 2 onnxruntime threads each (what PERCEPTION_THREADS=0 meant before it shared "
+        "the cores)",
+    )  # fmt: skip
     args = parser.parse_args()
     clip = args.clip
     if not clip:
@@ -78,11 +83,18 @@ def main() -> None:
             for n in (1, args.processes):
                 rate = measure(clip, args.frames, n, detector)
                 best[detector, n] = max(best.get((detector, n), 0.0), rate)
+            if args.oversubscribed:
+                rate = measure(clip, args.frames, args.processes, detector, threads=2)
+                best[detector, -1] = max(best.get((detector, -1), 0.0), rate)
     print(f"clip {clip}, {args.frames} frames per process, default tiling and pose, 1 onnxruntime thread per process")
     print(f"| detector | 1 process, camera-frames/s (wall) | {args.processes} processes, camera-frames/s (wall) |")
     print("| --- | ---: | ---: |")
     for detector in detectors:
         print(f"| {detector} | {best[detector, 1]:.1f} | {best[detector, args.processes]:.1f} |")
+    if args.oversubscribed:
+        print(f"\n{args.processes} processes × 2 onnxruntime threads each:")
+        for detector in detectors:
+            print(f"| {detector} | | {best[detector, -1]:.1f} |")
 
 
 if __name__ == "__main__":

@@ -5,9 +5,10 @@ from __future__ import annotations
 import logging
 import os
 import threading
+from typing import Any
 
 from celery import Celery
-from celery.signals import worker_ready, worker_shutdown
+from celery.signals import worker_init, worker_ready, worker_shutdown
 
 os.environ.setdefault("DJANGO_SETTINGS_MODULE", "config.settings")
 
@@ -27,6 +28,29 @@ def ensure_broker_folders() -> None:
 
 log = logging.getLogger(__name__)
 _recovery_stop = threading.Event()
+
+
+def perception_threads_for(concurrency: object, cores: int) -> int:
+    """onnxruntime threads per worker process when ``PERCEPTION_THREADS=0``: the cores shared by the processes
+    (``concurrency``; anything but a positive int, e.g. Celery's ``"auto"``, counts as one per core)."""
+    processes = concurrency if isinstance(concurrency, int) and concurrency > 0 else cores
+    return max(1, cores // processes)
+
+
+@worker_init.connect
+def share_cores_between_processes(sender: Any = None, **_kwargs: object) -> None:
+    """``PERCEPTION_THREADS=0`` (the default): each of this worker's processes gets its share of the cores.
+
+    ``celery worker --concurrency 2`` on 2 cores then runs 1 onnxruntime thread per process instead of 2
+    each (4 threads on 2 cores): 20.8 against 19.3 camera-frames/s at 720p in the same run
+    (docs/perception.md). The pool's processes are forked after this signal and inherit the value.
+    """
+    from django.conf import settings
+
+    if settings.PERCEPTION_THREADS == 0:
+        cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+        settings.PERCEPTION_THREADS = perception_threads_for(getattr(sender, "concurrency", None), cores)
+        log.info("PERCEPTION_THREADS=0: %d onnxruntime thread(s) per worker process", settings.PERCEPTION_THREADS)
 
 
 @worker_ready.connect

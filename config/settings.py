@@ -165,9 +165,10 @@ JOB_RECOVERY_INTERVAL_SECONDS = env_float("JOB_RECOVERY_INTERVAL_SECONDS", 30.0,
 DETECTION_CHUNK_FRAMES = env_int("DETECTION_CHUNK_FRAMES", 4500, minimum=10)
 # Perception (docs/perception.md): the road-user detector (a manifest name in models/), the grid of
 # overlapping tiles it also runs on ("COLUMNSxROWS", or "off"), whether it still runs on the whole
-# frame as well, and onnxruntime's intra-op threads per worker process (0 = every core; a machine
-# running 2 worker processes wants 1 each). Keep the defaults in step with worker.perception's
-# PipelineConfig; a change of detector or tiling re-runs detection (the stage's fingerprint).
+# frame as well, and onnxruntime's intra-op threads per worker process (0 = the machine's cores
+# divided by the worker's --concurrency, set when a Celery worker starts: config/celery.py). Keep
+# the defaults in step with worker.perception's PipelineConfig; a change of detector or tiling
+# re-runs detection (the stage's fingerprint).
 PERCEPTION_DETECTOR = env_str("PERCEPTION_DETECTOR", "nanodet-int8").strip()
 try:
     _manifest = json.loads((BASE_DIR / "models" / "manifest.json").read_text())
