@@ -202,11 +202,11 @@ def _pieces(traj: Trajectories) -> tuple[IntArray, IntArray, IntArray, FloatArra
     return owner.astype(np.int64), traj.step[r0], traj.step[r1 - 1], box
 
 
-def short_tracks(traj: Trajectories, settings: ConflictSettings) -> IntArray:
-    """(K,) 1 for each track whose first and last rows are less than ``min_track_duration_s`` apart, else 0."""
+def short_tracks(traj: Trajectories, settings: ConflictSettings) -> BoolArray:
+    """(K,) whether each track's first and last rows are less than ``min_track_duration_s`` apart."""
     first, last = traj.t[traj.starts[:-1]], traj.t[traj.starts[1:] - 1]
     # Half a tick of tolerance: a track of n ticks lasts (n - 1) dt up to rounding of the clock.
-    return ((last - first) < settings.min_track_duration_s - 0.5 * traj.dt).astype(np.int64)  # type: ignore[no-any-return]
+    return np.asarray((last - first) < settings.min_track_duration_s - 0.5 * traj.dt, dtype=bool)
 
 
 def _piece_pairs(traj: Trajectories, settings: ConflictSettings) -> tuple[IntArray, IntArray, IntArray, IntArray]:
@@ -220,7 +220,7 @@ def _piece_pairs(traj: Trajectories, settings: ConflictSettings) -> tuple[IntArr
     cat = traj.track_category
     gap_x = np.maximum(0.0, np.maximum(box[i, 0], box[j, 0]) - np.minimum(box[i, 1], box[j, 1]))
     gap_y = np.maximum(0.0, np.maximum(box[i, 2], box[j, 2]) - np.minimum(box[i, 3], box[j, 3]))
-    long_enough = short_tracks(traj, settings) == 0
+    long_enough = ~short_tracks(traj, settings)
     keep = ((track[i] != track[j]) & allowed_kinds(settings)[cat[track[i]], cat[track[j]]]
             & long_enough[track[i]] & long_enough[track[j]]
             & (gap_x * gap_x + gap_y * gap_y <= settings.max_distance_m**2))
