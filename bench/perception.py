@@ -50,7 +50,7 @@ from worker.perception import (  # noqa: E402
 from worker.perception.detectors import CenterNetDetector  # noqa: E402
 from worker.perception.geometry import letterbox  # noqa: E402
 from worker.perception.models import DEFAULT_MODELS_DIR, LoadedModel  # noqa: E402
-from worker.perception.pipeline import Models, load_models  # noqa: E402
+from worker.perception.pipeline import TWO_TILES_PIXELS, Models, load_models  # noqa: E402
 from worker.perception.pose import decode_movenet_multipose  # noqa: E402
 from worker.perception.video import FrameSource  # noqa: E402
 
@@ -355,10 +355,12 @@ def footage_variants(detector: str) -> list[tuple[str, PipelineConfig]]:
             (f"{detector} ≥ {t}, no keypoint check", replace(base, min_person_keypoints=0, min_scores={"person": t}))
             for t in (0.3, 0.4, 0.5)
         ]
+    if detector != "centernet":
+        variants.append((f"{detector}, its thresholds, whole frame at 416²", replace(base, detector_pixels=None)))
     for tiles, whole in (((2, 1), False), ((2, 1), True), ((3, 2), False), ((3, 2), True)):
-        views = f"{'whole + ' if whole else ''}{tiles[0]}×{tiles[1]} tiles{'' if whole else ' only'}"
+        views = f"{'whole + ' if whole else ''}{tiles[0]}×{tiles[1]} tiles{'' if whole else ' only'} at 416²"
         variants.append((f"{detector}, its thresholds, {views}", detector_config(detector, tiles=tiles,
-                                                                              tile_whole=whole)))
+                                                                              tile_whole=whole, detector_pixels=None)))
     return variants
 
 
@@ -414,8 +416,9 @@ def footage_table(detectors: Sequence[str] = ("centernet",)) -> None:
 
 
 def demo_variants() -> list[tuple[str, PipelineConfig]]:
-    """The demo-scene comparison: the default (int8 NanoDet, 2 × 1 tiles) and int8 on 3 × 2 tiles, then each float
-    detector on the whole frame, with tiles added, with tiles only."""
+    """The demo-scene comparison: the default (int8 NanoDet, 2 × 1 tiles at 416²), int8 on one view at the pixels
+    of 2 and of 6 tiles and on 3 × 2 tiles, then each float detector on the whole frame, with tiles added, with
+    tiles only."""
     out = []
     for detector in ("nanodet", "centernet"):
         base = detector_config(detector, session=SessionConfig(intra_op_threads=1), tiles=None)
@@ -426,8 +429,12 @@ def demo_variants() -> list[tuple[str, PipelineConfig]]:
             out.append((f"{detector}, {grid} tiles only", replace(base, tiles=tiles, tile_whole=False)))
     out.insert(5, ("nanodet, 4×3 tiles only", replace(out[4][1], tiles=(4, 3))))
     int8 = detector_config("nanodet-int8", session=SessionConfig(intra_op_threads=1))
-    out.insert(0, ("nanodet-int8, 2×1 tiles only (the default)", int8))
-    out.insert(1, ("nanodet-int8, 3×2 tiles only", replace(int8, tiles=(3, 2))))
+    out[:0] = [
+        ("nanodet-int8, 2×1 tiles only at 416² (the default)", int8),
+        ("nanodet-int8, one view at 2 × 416² pixels", replace(int8, tiles=None, detector_pixels=TWO_TILES_PIXELS)),
+        ("nanodet-int8, 3×2 tiles only at 416²", replace(int8, tiles=(3, 2))),
+        ("nanodet-int8, one view at 6 × 416² pixels", replace(int8, tiles=None, detector_pixels=3 * TWO_TILES_PIXELS)),
+    ]
     return out
 
 

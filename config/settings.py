@@ -181,6 +181,10 @@ if _detectors and PERCEPTION_DETECTOR not in _detectors:
         f"PERCEPTION_DETECTOR={PERCEPTION_DETECTOR!r} is not a detector in models/manifest.json; use one of "
         f"{', '.join(_detectors)}."
     )
+# Detector input pixels per view for a model that takes any size (0: the model's own input size, 416²).
+PERCEPTION_DETECTOR_PIXELS = env_int("PERCEPTION_DETECTOR_PIXELS", 0, minimum=0)
+if 0 < PERCEPTION_DETECTOR_PIXELS < 32 * 32:
+    raise SettingError(f"PERCEPTION_DETECTOR_PIXELS={PERCEPTION_DETECTOR_PIXELS} is below 32² = 1024; use 0 or more.")
 _tiles = env_str("PERCEPTION_TILES", "2x1").strip().lower().replace("×", "x")
 if _tiles in ("", "off", "none", "1x1"):
     PERCEPTION_TILES: tuple[int, int] | None = None

@@ -46,11 +46,13 @@ def models_dir() -> Path:
 
 
 def perception_config() -> PipelineConfig:
-    """The stage's pipeline: ``PERCEPTION_DETECTOR`` with its thresholds, ``PERCEPTION_TILES`` (with
+    """The stage's pipeline: ``PERCEPTION_DETECTOR`` with its thresholds, ``PERCEPTION_DETECTOR_PIXELS``,
+    ``PERCEPTION_TILES`` (with
     ``PERCEPTION_TILE_OVERLAP``, ``PERCEPTION_TILE_WHOLE``) and ``PERCEPTION_THREADS`` intra-op threads."""
     return PipelineConfig(
         detector=settings.PERCEPTION_DETECTOR,
         min_scores=detector_min_scores(settings.PERCEPTION_DETECTOR),
+        detector_pixels=settings.PERCEPTION_DETECTOR_PIXELS or None,
         tiles=settings.PERCEPTION_TILES,
         tile_overlap=settings.PERCEPTION_TILE_OVERLAP,
         tile_whole=settings.PERCEPTION_TILE_WHOLE,
@@ -74,6 +76,7 @@ def detection_fingerprint(clip: Clip, config: PipelineConfig) -> str:
         "keypoint_min_score": config.keypoint_min_score,
         "min_person_keypoints": config.min_person_keypoints,
         "nms_iou": config.nms_iou,
+        "detector_pixels": config.detector_pixels,
         "tiles": list(config.tiles) if config.tiles else None,
         "tile_overlap": config.tile_overlap if config.tiles else None,
         "tile_whole": config.tile_whole if config.tiles else None,

@@ -133,6 +133,8 @@ class Detector:
         model.timer = self.timer
         self.preprocess = preprocess_for(model, self.defaults)
         self.size = input_hw(model, self.preprocess)  # (width, height)
+        #: Whether the model takes any input height and width (then :meth:`detect` may be given a ``size``).
+        self.free_axes = not all(isinstance(d, int) and d > 0 for d in model.input_shape(0)[1:])
         self.keypoints: int | None = None
         self.class_map = _class_map(model)
 
@@ -144,27 +146,41 @@ class Detector:
         return [self.output_name] if self.output_name else [self.model.output_names[0]]
 
     def decode_outputs(
-        self, outputs: list[NDArray[Any]], transform: Affine, class_min_scores: NDArray[np.float32] | None = None
+        self,
+        outputs: list[NDArray[Any]],
+        transform: Affine,
+        class_min_scores: NDArray[np.float32] | None = None,
+        size: tuple[int, int] | None = None,
     ) -> Detections:
         """Decode the fetched outputs (one by default: :meth:`decode`). ``class_min_scores`` is a hint in the
-        model's own class indices that an adapter may use to decode less; :meth:`detect` applies it anyway."""
+        model's own class indices that an adapter may use to decode less; :meth:`detect` applies it anyway.
+        ``size``: the (width, height) the model ran at."""
         return self.decode(outputs[0], transform)
 
-    def detect(self, image: NDArray[np.uint8], class_min_scores: NDArray[np.float32] | None = None) -> Detections:
+    def detect(
+        self,
+        image: NDArray[np.uint8],
+        class_min_scores: NDArray[np.float32] | None = None,
+        size: tuple[int, int] | None = None,
+    ) -> Detections:
         """Detections in ``image``'s pixels (RGB uint8, H × W × 3).
 
         ``class_min_scores`` (80,): with it, only detections scoring at least their COCO-80 class's threshold
-        (``inf``: a class not wanted) are returned.
+        (``inf``: a class not wanted) are returned. ``size``: the input (width, height) to letterbox the image
+        into, for a model with free axes (:attr:`free_axes`); default :attr:`size`.
         """
+        if size is not None and not self.free_axes and tuple(size) != tuple(self.size):
+            raise ValueError(f"{self.model.name!r} takes only {self.size[0]}×{self.size[1]} inputs, not {size}")
+        used: tuple[int, int] = (int(size[0]), int(size[1])) if size is not None else self.size
         with self.timer("preprocess"):
             canvas, transform = letterbox(
-                image, self.size, pad_value=self.preprocess.pad_value, center=self.preprocess.center
+                image, used, pad_value=self.preprocess.pad_value, center=self.preprocess.center
             )
             tensor = self.preprocess.tensor(canvas)
         raw = self.model.run({self.model.input_names[0]: tensor}, self.run_outputs())
         with self.timer("postprocess"):
             # The thresholds are COCO-indexed; a model with its own classes gets no hint before its class map.
-            found = self.decode_outputs(raw, transform, class_min_scores if self.class_map is None else None)
+            found = self.decode_outputs(raw, transform, class_min_scores if self.class_map is None else None, used)
             if self.class_map is not None:
                 classes = self.class_map[np.clip(found.classes, 0, len(self.class_map) - 1)]
                 found = Detections(found.boxes, found.scores, classes, found.keypoints).take(classes >= 0)
@@ -195,11 +211,15 @@ class NanoDetDetector(Detector):
         return list(self.model.output_names)
 
     def decode_outputs(
-        self, outputs: list[NDArray[Any]], transform: Affine, class_min_scores: NDArray[np.float32] | None = None
+        self,
+        outputs: list[NDArray[Any]],
+        transform: Affine,
+        class_min_scores: NDArray[np.float32] | None = None,
+        size: tuple[int, int] | None = None,
     ) -> Detections:
         names = self.model.spec.entry.get("class_names")
         strides = tuple(int(s) for s in self.model.spec.entry.get("strides", NANODET_STRIDES))
-        width, height = self.size
+        width, height = size or self.size
         boxes, scores, classes = decode_nanodet(
             outputs, width, height, self.min_score, classes=80 if names is None else len(names), strides=strides,
             class_min_scores=class_min_scores,

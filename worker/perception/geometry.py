@@ -81,6 +81,33 @@ def letterbox(
     return canvas, Affine(scale=new_w / w, dx=float(dx), dy=float(dy))
 
 
+def input_size_for(
+    width: int, height: int, pixels: int, *, multiple: int = 32, max_upscale: float = 4.0
+) -> tuple[int, int]:
+    """The model input (W, H) for a ``width`` × ``height`` view when the model takes any size: both
+    multiples of ``multiple``, W · H ≤ ``pixels``, the view letterboxed into it at the largest scale
+    that allows (at most ``max_upscale``, as :func:`letterbox`). At least one ``multiple`` each way.
+
+    E.g. 1280 × 720 with 2 × 416² pixels → (768, 448): the frame at scale 0.6 in one input, where
+    2 × 1 tiles of 416² see it at 0.54.
+    """
+    if width <= 0 or height <= 0 or pixels < multiple * multiple:
+        raise ValueError(f"need a view of positive size and ≥ {multiple}² pixels, got {width}×{height}, {pixels}")
+
+    def fit(scale: float) -> tuple[int, int]:
+        return max(multiple, -(-round(width * scale) // multiple) * multiple), max(
+            multiple, -(-round(height * scale) // multiple) * multiple
+        )
+
+    scale = min(max_upscale, (pixels / (width * height)) ** 0.5)
+    w, h = fit(scale)
+    # Rounding up to the multiple can overshoot the budget: shrink by 1 % steps until it fits (a few steps).
+    while w * h > pixels and (w > multiple or h > multiple):
+        scale *= 0.99
+        w, h = fit(scale)
+    return w, h
+
+
 def square_crop(
     image: NDArray[np.uint8], box: NDArray[np.floating], out_size: int, *, enlarge: float = 1.25
 ) -> tuple[NDArray[np.uint8], Affine]:

@@ -23,7 +23,7 @@ from numpy.typing import NDArray
 from .detections import COCO_CLASSES, PERSON, ROAD_USER_IDS, VEHICLE_IDS, Detections
 from .detectors import DETECTOR_ADAPTERS, Detector
 from .errors import ModelFileError, RoiError
-from .geometry import clip_boxes
+from .geometry import clip_boxes, input_size_for
 from .ground import person_ground_points, vehicle_box_ground, vehicle_keypoint_ground
 from .models import SessionConfig, load_model
 from .pose import POSE_ADAPTERS, VEHICLE_ADAPTERS, Apollo24Vehicle, MoveNetMultiPose, MoveNetSinglePose
@@ -47,6 +47,9 @@ MIN_SCORES_BY_DETECTOR: dict[str, dict[str, float]] = {
 }  # fmt: skip
 #: The default detector's thresholds (``PipelineConfig().min_scores``).
 DEFAULT_MIN_SCORES: dict[str, float] = NANODET_MIN_SCORES
+#: What two 416² tiles cost, spent on one view (``PipelineConfig(tiles=None, detector_pixels=TWO_TILES_PIXELS)``:
+#: 1280 × 720 → 768 × 448, scale 0.6 instead of the tiles' 0.54). Measured against the tiles in docs/perception.md.
+TWO_TILES_PIXELS = 2 * 416 * 416
 
 
 def detector_min_scores(detector: str) -> dict[str, float]:
@@ -90,8 +93,15 @@ class PipelineConfig:
     #: ``keypoint_min_score`` to be kept: the detector's false people (posts, stones, cones at
     #: 0.2–0.38) get ≤ 2, real people ≥ 8 even when half hidden (docs/perception.md). 0 disables.
     min_person_keypoints: int = 5
+    #: A detector that takes any input size (the int8 NanoDet) sees each view letterboxed into an input of at most
+    #: this many pixels (multiples of 32, :func:`.geometry.input_size_for`), so the scale follows the view's
+    #: size instead of a fixed 416². ``None`` (the default), or a model with a fixed input (CenterNet): the
+    #: model's own size. One view at ``3 * TWO_TILES_PIXELS`` finds as many people as 3 × 2 tiles with far fewer
+    #: unmatched vehicle boxes (docs/perception.md, *One view, sized by a pixel budget*).
+    detector_pixels: int | None = None
     #: Tiled detection: the detector runs on ``(columns, rows)`` overlapping tiles of each crop, neighbours
     #: sharing ``tile_overlap`` of a tile, and the views are merged (:mod:`.tiles`). ``None``: the whole crop only.
+    #: With ``detector_pixels`` each tile gets that many pixels.
     tiles: Tiles | None = (2, 1)
     tile_overlap: float = 0.2
     #: With tiles: run on the whole crop as well (costs one more detector run; road users wider than the overlap
@@ -107,6 +117,8 @@ class PipelineConfig:
                 raise ValueError(f"tiles must be at least (1, 1) columns × rows, got {self.tiles}")
         if not 0.0 <= self.tile_overlap < 1.0:
             raise ValueError(f"tile_overlap is a share of a tile in [0, 1), got {self.tile_overlap}")
+        if self.detector_pixels is not None and self.detector_pixels < 32 * 32:
+            raise ValueError(f"detector_pixels must be at least 32² = 1024 (or None), got {self.detector_pixels}")
 
 
 @dataclass
@@ -179,6 +191,7 @@ class FramePipeline:
             for crop in self.crops
             for view, is_tile in view_rects(crop, config.tiles, config.tile_overlap, config.tile_whole)
         ]
+        self._input_sizes: dict[tuple[Rect, int], tuple[int, int]] = {}
         self.models = models or load_models(config)
         self.timer = self.models.timer
         unknown = set(config.min_scores) - set(ROAD_USER_IDS)
@@ -197,7 +210,7 @@ class FramePipeline:
         parts, flags, ids = [], [], []
         for index, (view, crop, is_tile) in enumerate(self.views):
             x1, y1, x2, y2 = view
-            found = detector.detect(rgb[y1:y2, x1:x2], self._min_score)
+            found = detector.detect(rgb[y1:y2, x1:x2], self._min_score, self.input_size(view, detector))
             with self.timer("postprocess"):
                 shift = np.array([x1, y1, x1, y1], np.float32)
                 kps = None
@@ -210,6 +223,17 @@ class FramePipeline:
                 flags.append(np.zeros((len(boxes), 4), bool) if cut is None else cut)
                 ids.append(np.full(len(boxes), index if is_tile else -1, np.int64))
         return Detections.concat(parts), concat_flags(flags), np.concatenate(ids)
+
+    def input_size(self, view: Rect, detector: Detector) -> tuple[int, int] | None:
+        """The detector input (width, height) for ``view``: from ``detector_pixels`` when the model takes any
+        size, else ``None`` (the model's own)."""
+        if self.config.detector_pixels is None or not getattr(detector, "free_axes", False):
+            return None
+        key = (view, id(detector))
+        if key not in self._input_sizes:  # the views are fixed per camera: work it out once
+            x1, y1, x2, y2 = view
+            self._input_sizes[key] = input_size_for(x2 - x1, y2 - y1, self.config.detector_pixels)
+        return self._input_sizes[key]
 
     def _merge(
         self, found: Detections, cut: NDArray[np.bool_], views: NDArray[np.int64], groups: NDArray[np.int64]

@@ -115,15 +115,16 @@ def test_nanodet_sees_nothing_in_an_empty_scene() -> None:
 
 
 def test_the_int8_default_detector_finds_the_people_its_float_original_finds() -> None:
-    """nanodet-int8 (the default) against nanodet on the default 2 × 1 tiles: the same people on the annotated frames.
+    """nanodet-int8 (the default) against nanodet on the same views (2 × 1 tiles at 416², what the float model
+    takes): the same people on the annotated frames.
 
     2026-12-12: both 32/34 with 0 false (docs/perception.md, *int8 NanoDet*); every float person box has an int8
     box at IoU ≥ 0.7.
     """
     from worker.perception.geometry import box_iou
 
-    int8 = PipelineConfig()
-    assert int8.detector == "nanodet-int8"
+    assert PipelineConfig().detector == "nanodet-int8"
+    int8 = PipelineConfig(tiles=(2, 1), detector_pixels=None)
     records = {name: _records(config) for name, config in (("int8", int8), ("fp32", replace(int8, detector="nanodet")))}
     scores = {name: _score(found) for name, found in records.items()}
     assert scores["int8"][0] >= scores["fp32"][0] - 1 and scores["int8"][1] <= 1, scores

@@ -26,6 +26,7 @@ from worker.perception import (
     read_detections,
     write_detections,
 )
+from worker.perception.pipeline import TWO_TILES_PIXELS
 from worker.perception.pose import MoveNetMultiPose
 from worker.perception.tiles import tile_rects
 
@@ -214,7 +215,9 @@ def test_a_missing_or_unreadable_clip_is_refused(models: Models, tmp_path: Path,
 
 def test_tiles_find_the_people_of_a_shrunken_frame_that_the_whole_frame_misses_each_once(models: Models) -> None:
     """The annotated frames at half size (people 17–70 px) in the middle of a 960 × 540 grey frame, across the
-    seam of the default 2 × 1 tiles: NanoDet sees the whole frame at 416 px across (people 8–30 px)."""
+    seam of the default 2 × 1 tiles. At the model's own 416² input, NanoDet sees the whole frame at 416 px
+    across (people 8–30 px) and misses many; tiles find them. Two tiles' pixels spent on one view instead
+    (768 × 448, people 14–56 px) find as many, with no seam to mend."""
     if not VTEST.exists():
         pytest.skip("Debian package opencv-doc is not installed (apt-get install opencv-doc)")
     capture = cv2.VideoCapture(str(VTEST))
@@ -228,19 +231,24 @@ def test_tiles_find_the_people_of_a_shrunken_frame_that_the_whole_frame_misses_e
             canvases[index] = canvas
     (_, seam_start, _, _), (seam_end, _, _, _) = tile_rects((0, 0, 960, 540), (2, 1), 0.2)  # x 427 … 533
     results, on_seam = {}, []
-    for name, tiles in (("whole", None), ("tiles", (2, 1))):
-        config = PipelineConfig(tiles=tiles)
+    runs = (("whole at 416²", PipelineConfig(tiles=None)),
+            ("tiles at 416²", PipelineConfig()),
+            ("one view, 2 × 416²", PipelineConfig(tiles=None, detector_pixels=TWO_TILES_PIXELS)))  # fmt: skip
+    for name, config in runs:
         pipeline = FramePipeline(config, 960, 540, models=models)
         found = false_positives = 0
         for index, canvas in canvases.items():
             people = [o for o in pipeline.process(canvas) if o["class"] == "person"]
             hits, false = unmatched(people, [(288 + x / 2, 126 + y / 2) for x, y in VISIBLE[index]])
             found, false_positives = found + hits, false_positives + len(false)
-            if tiles is not None:
+            if config.tiles is not None:
                 on_seam += [p["box"] for p in false if p["box"][2] > seam_start and p["box"][0] < seam_end]
         results[name] = (found, false_positives)
-    assert results["tiles"][0] >= results["whole"][0] + 5, results
+    assert results["tiles at 416²"][0] >= results["whole at 416²"][0] + 5, results
     assert not on_seam, on_seam  # a person across the seam is not counted twice
-    # Elsewhere, 17–30 px people: the int8 detector (the default) gives one more box around two walkers side by side
-    # and a second, taller box on one person than its float original here (docs/perception.md, *int8 NanoDet*).
-    assert results["tiles"][1] <= 2, results
+    # Elsewhere, 17–30 px people: the int8 detector gives one more box around two walkers side by side and a second,
+    # taller box on one person than its float original on 416² tiles (docs/perception.md, *int8 NanoDet*).
+    assert results["tiles at 416²"][1] <= 2, results
+    # 2026-12-12: whole 416² 23–24, tiles 31 (2 false), one view at 2 × 416² 31 (0 false) of 34.
+    one_view = results["one view, 2 × 416²"]
+    assert one_view[0] >= results["tiles at 416²"][0] - 1 and one_view[1] <= 1, results

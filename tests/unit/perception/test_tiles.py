@@ -218,8 +218,11 @@ class BlobDetector(Detector):
         self.keypoints = None
         self.class_map = None
 
-    def detect(self, image: np.ndarray, class_min_scores: np.ndarray | None = None) -> Detections:
+    def detect(
+        self, image: np.ndarray, class_min_scores: np.ndarray | None = None, size: tuple[int, int] | None = None
+    ) -> Detections:
         assert class_min_scores is None or class_min_scores[0] == 0.5  # the pipeline passes its thresholds
+        assert size is None  # no free_axes attribute: a fixed-size model
         scale = min(128 / image.shape[1], 128 / image.shape[0], 1.0)
         count, _, stats, _ = cv2.connectedComponentsWithStats((image[..., 0] > 200).astype(np.uint8))
         rows = [s for s in stats[1:count] if s[3] * scale >= MIN_INPUT_PX]
