@@ -163,12 +163,19 @@ def job_start(*, job_id: int) -> Job | None:
     return job
 
 
+def fit_stage(text: str) -> str:
+    """``text`` cut to what ``Job.stage`` holds, with an ellipsis (a stage's message can list warnings; PostgreSQL
+    refuses a longer value where SQLite would store it)."""
+    limit = Job._meta.get_field("stage").max_length or len(text)
+    return text if len(text) <= limit else text[: limit - 1] + "…"
+
+
 def job_finish(*, job_id: int, state: str, error: str = "", stage: str = "") -> None:
     fields: dict[str, object] = {"state": state, "error": error, "finished_at": timezone.now()}
     if state == Job.State.SUCCEEDED:
-        fields.update(progress=100, stage=stage or "Done")
+        fields.update(progress=100, stage=fit_stage(stage or "Done"))
     elif stage:
-        fields["stage"] = stage
+        fields["stage"] = fit_stage(stage)
     Job.objects.filter(pk=job_id).update(**fields)
 
 

@@ -13,6 +13,7 @@ from worker.services import (
     ProgressReporter,
     job_can_retry,
     job_create,
+    job_finish,
     job_is_stalled,
     job_retry,
     job_start,
@@ -24,6 +25,17 @@ pytestmark = pytest.mark.django_db
 @pytest.fixture
 def job(site, study) -> Job:
     return job_create(kind=Job.Kind.VALIDATE_CLIP, site=site, study=study, subject="cam1: a.avi")
+
+
+def test_a_long_finishing_message_is_cut_to_the_stage_field_not_refused(job: Job) -> None:
+    """A stage's message may list warnings (the conflicts stage's short tracks); PostgreSQL refuses more than the
+    column holds, so the job would not finish at all."""
+    job_start(job_id=job.pk)
+    message = "13 conflicts; 1 warning(s): " + "tracks " + ", ".join(str(i) for i in range(200))
+    job_finish(job_id=job.pk, state=Job.State.SUCCEEDED, stage=message)
+    job.refresh_from_db()
+    assert job.state == Job.State.SUCCEEDED and len(job.stage) == Job._meta.get_field("stage").max_length
+    assert job.stage.startswith("13 conflicts; 1 warning(s): tracks 0, 1, 2") and job.stage.endswith("…")
 
 
 def test_starting_a_job_marks_it_running_and_counts_the_attempt(job: Job) -> None:
