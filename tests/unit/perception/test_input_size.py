@@ -25,7 +25,7 @@ BUDGET = 2 * 416 * 416
 def test_the_input_is_the_largest_multiple_of_32_within_the_budget(width, height, expected) -> None:
     w, h = input_size_for(width, height, BUDGET)
     assert (w, h) == expected and w % 32 == 0 and h % 32 == 0 and w * h <= BUDGET
-    # One more step of 32 on either side would break the budget or distort the letterbox beyond a step.
+    # The view fills the input up to less than one step of padding on each axis.
     scale = min(w / width, h / height)
     assert (w - width * scale) < 32 and (h - height * scale) < 32
 
