@@ -160,7 +160,7 @@ def manifest_entry(source: dict[str, Any], path: Path, frames: int, agreement: t
     entry = json.loads(json.dumps(source))  # a deep copy: inputs/outputs layouts, licence
     entry.update(
         name=TARGET, file=path.name, sha256=sha256(path), bytes=path.stat().st_size,
-        task="COCO-80 object detection (int8)",
+        task="COCO-80 object detection (int8)", precision="int8",
         preprocess={"input_size": list(DESIGN_SIZE)},
     )  # fmt: skip
     entry["source"] = {

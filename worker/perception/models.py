@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import logging
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -32,6 +33,8 @@ from numpy.typing import NDArray
 
 from .errors import ModelFileError
 from .timing import StageTimer
+
+log = logging.getLogger(__name__)
 
 #: ``models/`` at the repository root (this file is ``worker/perception/models.py``).
 DEFAULT_MODELS_DIR = Path(__file__).resolve().parents[2] / "models"
@@ -179,6 +182,31 @@ class LoadedModel:
         return [np.asarray(r) for r in result]
 
 
+def cpu_has_vnni(cpuinfo: str | None = None) -> bool | None:
+    """Whether the x86 CPU has VNNI (``avx512_vnni`` or ``avx_vnni`` in /proc/cpuinfo's flags); ``None`` when
+    that cannot be told (not Linux, not x86). ``cpuinfo`` is the file's text, read when not given."""
+    if cpuinfo is None:
+        try:
+            cpuinfo = Path("/proc/cpuinfo").read_text()
+        except OSError:
+            return None
+    flags = next((line.split(":", 1)[1].split() for line in cpuinfo.splitlines() if line.startswith("flags")), None)
+    if flags is None:
+        return None
+    return "avx512_vnni" in flags or "avx_vnni" in flags
+
+
+def _warn_if_int8_without_vnni(spec: ModelSpec) -> None:
+    """int8 convolutions on x86 without VNNI go through onnxruntime's U8S8 kernels, whose 16-bit intermediate sums
+    can saturate (pre-VNNI AVX2 / AVX-512): the model then loses accuracy. Say so once when such a model loads."""
+    if spec.entry.get("precision") == "int8" and cpu_has_vnni() is False:
+        log.warning(
+            "%s is an int8 model and this CPU has no VNNI: its 8-bit dot products may saturate and lose accuracy "
+            "(measured only on a VNNI CPU, docs/perception.md); set PERCEPTION_DETECTOR=nanodet for the float model",
+            spec.name,
+        )
+
+
 def load_model(
     name: str, *, models_dir: Path | None = None, config: SessionConfig | None = None
 ) -> LoadedModel:
@@ -217,4 +245,5 @@ def load_model(
         )
     except Exception as exc:  # onnxruntime raises its own (pybind) exception types
         raise ModelFileError(path, f"onnxruntime cannot open {name!r}: {exc}") from exc
+    _warn_if_int8_without_vnni(spec)
     return LoadedModel(spec, session, path)

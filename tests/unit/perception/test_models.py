@@ -136,3 +136,24 @@ def test_a_file_onnxruntime_cannot_read_is_reported_as_a_model_file_error(tmp_pa
     write_manifest(tmp_path, [{"name": "junk", "file": "junk.onnx", "adapter": "centernet"}])
     with pytest.raises(ModelFileError, match="onnxruntime cannot open 'junk'"):
         load_model("junk", models_dir=tmp_path)
+
+
+def test_vnni_is_read_from_the_cpu_flags() -> None:
+    from worker.perception.models import cpu_has_vnni
+
+    assert cpu_has_vnni("processor\t: 0\nflags\t\t: fpu sse avx2 avx512f avx512_vnni amx_int8\n") is True
+    assert cpu_has_vnni("flags\t\t: fpu sse avx2 avx_vnni\n") is True
+    assert cpu_has_vnni("flags\t\t: fpu sse avx2 avx512f avx512bw\n") is False  # Skylake-SP: U8S8 may saturate
+    assert cpu_has_vnni("Processor\t: ARMv8\nFeatures\t: fp asimd\n") is None
+
+
+def test_an_int8_model_on_a_cpu_without_vnni_says_what_to_do(monkeypatch, caplog) -> None:
+    from worker.perception import models
+
+    assert read_manifest()["nanodet-int8"].entry["precision"] == "int8"
+    monkeypatch.setattr(models, "cpu_has_vnni", lambda cpuinfo=None: False)
+    with caplog.at_level("WARNING", logger="worker.perception.models"):
+        load_model("nanodet-int8")
+        load_model("nanodet")  # the float model: nothing to say
+    (record,) = caplog.records
+    assert "no VNNI" in record.getMessage() and "PERCEPTION_DETECTOR=nanodet" in record.getMessage()
