@@ -12,11 +12,12 @@ from __future__ import annotations
 
 import argparse
 import os
-import signal
 import subprocess
 import sys
 import tempfile
 from pathlib import Path
+
+from workers import celery_worker  # bench/workers.py (bench/ is on the path when run as a script)
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -48,24 +49,9 @@ parent.refresh_from_db()
 assert parent.state == "succeeded", parent.error
 print("RESULT", time.monotonic() - start)
 """
-    worker = subprocess.Popen(
-        [sys.executable, "-m", "celery", "-A", "config.celery", "worker", "--concurrency", str(concurrency),
-         "--loglevel", "WARNING", "--without-gossip", "--without-mingle"],
-        cwd=REPO, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True,
-    )
-    try:
+    with celery_worker(env, concurrency):
         out = subprocess.run([sys.executable, "-c", driver], cwd=REPO, env=env, capture_output=True, text=True,
                              check=True).stdout
-    finally:
-        # SIGTERM to the main process only: it stops its pool itself. A SIGTERM to the whole group kills idle
-        # pool children that may hold the pool's queue lock, and the warm shutdown then waits for it forever
-        # (README, "Stopping a worker").
-        worker.terminate()
-        try:
-            worker.wait(timeout=60)
-        except subprocess.TimeoutExpired:  # whatever the reason, a benchmark must not hang
-            os.killpg(worker.pid, signal.SIGKILL)
-            worker.wait()
     seconds = float(next(line for line in out.splitlines() if line.startswith("RESULT")).split()[1])
     return {"workers": concurrency, "seconds": seconds}
 

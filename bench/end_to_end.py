@@ -22,11 +22,12 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import signal
 import subprocess
 import sys
 import tempfile
 from pathlib import Path
+
+from workers import celery_worker  # bench/workers.py (bench/ is on the path when run as a script)
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -89,24 +90,9 @@ print("RESULT", json.dumps({"perception_s": perception_s, "analysis_s": analysis
 def run(stride: int, concurrency: int) -> dict[str, object]:
     var_dir = tempfile.mkdtemp(prefix="bench-e2e-")
     env = {**os.environ, "APP_VAR_DIR": var_dir, "DJANGO_SETTINGS_MODULE": "config.settings"}
-    worker = subprocess.Popen(
-        [sys.executable, "-m", "celery", "-A", "config.celery", "worker", "--concurrency", str(concurrency),
-         "--loglevel", "WARNING", "--without-gossip", "--without-mingle"],
-        cwd=REPO, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True,
-    )
-    try:
+    with celery_worker(env, concurrency):
         done = subprocess.run([sys.executable, "-c", DRIVER.replace("STRIDE", str(stride))], cwd=REPO, env=env,
                               capture_output=True, text=True)
-    finally:
-        # SIGTERM to the main process only: it stops its pool itself. A SIGTERM to the whole group kills idle
-        # pool children that may hold the pool's queue lock, and the warm shutdown then waits for it forever
-        # (README, "Stopping a worker").
-        worker.terminate()
-        try:
-            worker.wait(timeout=60)
-        except subprocess.TimeoutExpired:  # whatever the reason, a benchmark must not hang
-            os.killpg(worker.pid, signal.SIGKILL)
-            worker.wait()
     if done.returncode != 0:
         raise SystemExit(f"the benchmark driver failed:\n{done.stderr[-4000:]}")
     line = next(line for line in done.stdout.splitlines() if line.startswith("RESULT"))
