@@ -24,7 +24,7 @@ from worker.perception import (
     load_models,
 )
 
-from .test_real_footage import VISIBLE, VTEST, match
+from .test_real_footage import VISIBLE, VTEST, match, visible_frames
 
 NANODET = PipelineConfig(detector="nanodet", min_scores=NANODET_MIN_SCORES, tiles=None)
 CENTERNET = PipelineConfig(detector="centernet", min_scores=CENTERNET_MIN_SCORES, tiles=None)
@@ -65,15 +65,8 @@ def test_at_720p_nanodet_still_finds_nine_in_ten_with_nothing_false() -> None:
 
     2026-12-12: CenterNet 33/34, NanoDet 31/34 (the extra miss: frame 700, a man half behind the sign post), 0 false.
     """
-    if not VTEST.exists():
-        pytest.skip("Debian package opencv-doc is not installed (apt-get install opencv-doc)")
-    capture = cv2.VideoCapture(str(VTEST))
-    frames = {}
-    for index in range(max(VISIBLE) + 1):
-        ok, frame = capture.read()
-        assert ok
-        if index in VISIBLE:
-            frames[index] = np.asarray(cv2.resize(frame, (1280, 720)), dtype=np.uint8)
+    frames = {index: np.asarray(cv2.resize(frame, (1280, 720)), dtype=np.uint8)
+              for index, frame in visible_frames().items()}  # fmt: skip
     sx, sy = 1280 / 768, 720 / 576
     results = {}
     for name, config in (("centernet", CENTERNET), ("nanodet", NANODET)):

@@ -58,6 +58,20 @@ def unmatched(people: list[dict], visible: list[tuple[int, int]]) -> tuple[int, 
     return len(visible) - len(remaining), false
 
 
+def visible_frames() -> dict[int, np.ndarray]:
+    """The annotated frames of vtest.avi (BGR, 576 × 768), by index; skips the test without opencv-doc."""
+    if not VTEST.exists():
+        pytest.skip("Debian package opencv-doc is not installed (apt-get install opencv-doc)")
+    capture = cv2.VideoCapture(str(VTEST))
+    frames = {}
+    for index in range(max(VISIBLE) + 1):
+        ok, frame = capture.read()
+        assert ok
+        if index in VISIBLE:
+            frames[index] = np.asarray(frame, dtype=np.uint8)
+    return frames
+
+
 def match(people: list[dict], visible: list[tuple[int, int]]) -> tuple[int, int]:
     """(found, false positives), as :func:`unmatched` counts them."""
     found, false = unmatched(people, visible)
@@ -218,17 +232,11 @@ def test_tiles_find_the_people_of_a_shrunken_frame_that_the_whole_frame_misses_e
     seam of the default 2 × 1 tiles. At the model's own 416² input, NanoDet sees the whole frame at 416 px
     across (people 8–30 px) and misses many; tiles find them. Two tiles' pixels spent on one view instead
     (768 × 448, people 14–56 px) find as many, with no seam to mend."""
-    if not VTEST.exists():
-        pytest.skip("Debian package opencv-doc is not installed (apt-get install opencv-doc)")
-    capture = cv2.VideoCapture(str(VTEST))
     canvases = {}
-    for index in range(max(VISIBLE) + 1):
-        ok, frame = capture.read()
-        assert ok
-        if index in VISIBLE:
-            canvas = np.full((540, 960, 3), 110, np.uint8)
-            canvas[126:414, 288:672] = cv2.resize(frame, (384, 288), interpolation=cv2.INTER_AREA)
-            canvases[index] = canvas
+    for index, frame in visible_frames().items():
+        canvas = np.full((540, 960, 3), 110, np.uint8)
+        canvas[126:414, 288:672] = cv2.resize(frame, (384, 288), interpolation=cv2.INTER_AREA)
+        canvases[index] = canvas
     (_, seam_start, _, _), (seam_end, _, _, _) = tile_rects((0, 0, 960, 540), (2, 1), 0.2)  # x 427 … 533
     results, on_seam = {}, []
     runs = (("whole at 416²", PipelineConfig(tiles=None)),
