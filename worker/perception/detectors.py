@@ -152,9 +152,8 @@ class Detector:
         class_min_scores: NDArray[np.float32] | None = None,
         size: tuple[int, int] | None = None,
     ) -> Detections:
-        """Decode the fetched outputs (one by default: :meth:`decode`). ``class_min_scores`` is a hint in the
-        model's own class indices that an adapter may use to decode less; :meth:`detect` applies it anyway.
-        ``size``: the (width, height) the model ran at."""
+        """Decode the fetched outputs (one by default: :meth:`decode`). ``class_min_scores``: the hint of
+        :meth:`detect`, in the model's own class indices. ``size``: the (width, height) the model ran at."""
         return self.decode(outputs[0], transform)
 
     def detect(
@@ -165,9 +164,10 @@ class Detector:
     ) -> Detections:
         """Detections in ``image``'s pixels (RGB uint8, H × W × 3).
 
-        ``class_min_scores`` (80,): with it, only detections scoring at least their COCO-80 class's threshold
-        (``inf``: a class not wanted) are returned. ``size``: the input (width, height) to letterbox the image
-        into, for a model with free axes (:attr:`free_axes`); default :attr:`size`.
+        ``class_min_scores`` (80,): each COCO-80 class's threshold (``inf``: not wanted), a hint an adapter may
+        use to decode less (NanoDet returns only what passes); the pipeline applies the thresholds itself.
+        ``size``: the input (width, height) to letterbox the image into, for a model with free axes
+        (:attr:`free_axes`); default :attr:`size`.
         """
         if size is not None and not self.free_axes and tuple(size) != tuple(self.size):
             raise ValueError(f"{self.model.name!r} takes only {self.size[0]}×{self.size[1]} inputs, not {size}")
@@ -184,10 +184,6 @@ class Detector:
             if self.class_map is not None:
                 classes = self.class_map[np.clip(found.classes, 0, len(self.class_map) - 1)]
                 found = Detections(found.boxes, found.scores, classes, found.keypoints).take(classes >= 0)
-            if class_min_scores is not None:
-                coco = (found.classes >= 0) & (found.classes < len(class_min_scores))
-                floor = np.where(coco, class_min_scores[np.clip(found.classes, 0, len(class_min_scores) - 1)], np.inf)
-                found = found.take(found.scores >= floor)
             return found
 
 
