@@ -197,6 +197,18 @@ def _fuse(  # pragma: no cover - compiled
 
 
 @njit(cache=True)
+def _move_slot(  # pragma: no cover - compiled
+    w: int, i: int, x: FloatArray, P: FloatArray, tt: FloatArray, last: FloatArray, ids: IntArray, tgroup: IntArray,
+    tcls: IntArray, hits: IntArray, misses: IntArray, conf: np.ndarray,
+) -> None:
+    """Slot ``i``'s live track into slot ``w`` (``w < i``): how the slot table closes the gaps of dropped tracks."""
+    x[w] = x[i]
+    P[w] = P[i]
+    tt[w], last[w], ids[w], tgroup[w] = tt[i], last[i], ids[i], tgroup[i]
+    tcls[w], hits[w], misses[w], conf[w] = tcls[i], hits[i], misses[i], conf[i]
+
+
+@njit(cache=True)
 def run_slots(
     bounds: IntArray, t: FloatArray, xy: FloatArray, cov: FloatArray, cls: IntArray, group: IntArray,
     camera: IntArray, score: FloatArray, birth: IntArray, origin: FloatArray, use_origin: bool,
@@ -256,10 +268,7 @@ def run_slots(
             for i in range(n):
                 if not (conf[i] and t_s - last[i] > coast_c[tcls[i]]):
                     if w != i:
-                        x[w] = x[i]
-                        P[w] = P[i]
-                        tt[w], last[w], ids[w], tgroup[w] = tt[i], last[i], ids[i], tgroup[i]
-                        tcls[w], hits[w], misses[w], conf[w] = tcls[i], hits[i], misses[i], conf[i]
+                        _move_slot(w, i, x, P, tt, last, ids, tgroup, tcls, hits, misses, conf)
                     w += 1
             n = w
         n_c = 0
@@ -464,10 +473,7 @@ def run_slots(
                 conf[i] and t_s - last[i] > coast_c[tcls[i]])
             if not drop:
                 if w != i:
-                    x[w] = x[i]
-                    P[w] = P[i]
-                    tt[w], last[w], ids[w], tgroup[w] = tt[i], last[i], ids[i], tgroup[i]
-                    tcls[w], hits[w], misses[w], conf[w] = tcls[i], hits[i], misses[i], conf[i]
+                    _move_slot(w, i, x, P, tt, last, ids, tgroup, tcls, hits, misses, conf)
                 w += 1
         n = w
     return prov, votes[:n_ids].copy(), reg_group[:n_ids].copy(), reg_conf[:n_ids].copy(), n_ids
