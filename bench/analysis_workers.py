@@ -31,10 +31,10 @@ django.setup()
 from django.core.management import call_command
 call_command("migrate", verbosity=0)
 from django.db import transaction
-from video_ingest.demo import demo_load
+from worker.demo import demo_load
 from video_ingest.models import Study
 from worker.analysis import analysis_start
-from worker.models import Job
+from jobs.models import Job
 result = demo_load()
 Study.objects.filter(pk=result.study.pk).update(detection_stride={stride})
 def wait(ids):

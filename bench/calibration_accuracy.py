@@ -22,9 +22,9 @@ import cv2
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
-from calibration.geometry import CameraModel, calibrate_from_images, distort_points, load_intrinsics, undistort_points
-from calibration.geometry.accuracy import ErrorMap, compare_ground_models, render_error_map_png, view_of_area
-from calibration.geometry.plumb_line import fit_plumb_line
+from core.geometry import CameraModel, calibrate_from_images, distort_points, load_intrinsics, undistort_points
+from core.geometry.accuracy import ErrorMap, compare_ground_models, render_error_map_png, view_of_area
+from core.geometry.plumb_line import fit_plumb_line
 
 ROOT = Path(__file__).resolve().parent.parent
 

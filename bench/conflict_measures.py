@@ -33,7 +33,7 @@ import numpy as np
 import pandas as pd
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
-from conflicts.measures import (
+from core.measures import (
     find_conflicts,
     read_trajectories,
     summarize,

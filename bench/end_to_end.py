@@ -4,7 +4,7 @@ ratio to the perception-only limit, measured in the same run (real models, real 
 Each run starts from an empty database and media folder (a temporary ``APP_VAR_DIR``): the demo
 study is loaded and validated; then, in this order,
 
-1. **perception alone** — the detection stage's own code (``worker.perception.detect_clip`` with
+1. **perception alone** — the detection stage's own code (``core.perception.detect_clip`` with
    the study's stride and each camera's ROIs) over every clip, one after the other in one process,
    models loaded once: the limit, since the models are the expensive part;
 2. **the whole analysis** — press "Analyse": a real ``celery worker`` (``--concurrency 1`` by
@@ -37,13 +37,14 @@ django.setup()
 from django.core.management import call_command
 call_command("migrate", verbosity=0)
 from django.db import transaction
-from video_ingest.demo import demo_load
+from worker.demo import demo_load
 from video_ingest.models import Clip, Study
-from video_ingest.storage import local_path
+from config.storage import local_path
 from worker.analysis import analysis_start
-from worker.models import DetectionsFile, Job
-from worker.perception import PipelineConfig, detect_clip, load_models
-from worker.stages import models_dir
+from jobs.models import Job
+from video_ingest.models import DetectionsFile
+from core.perception import PipelineConfig, detect_clip, load_models
+from worker.stages.detect import models_dir
 
 def wait(ids):
     while Job.objects.filter(pk__in=ids).exclude(state__in=["succeeded", "failed", "rejected"]).exists():

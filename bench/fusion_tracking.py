@@ -2,13 +2,14 @@
 
     .venv/bin/python bench/fusion_tracking.py            # the figure in docs/accuracy.md ("Speed")
     .venv/bin/python bench/fusion_tracking.py --quick    # 2 generated minutes, tiled to 10 minutes
-    .venv/bin/python bench/fusion_tracking.py --baseline DIR   # also time DIR/worker (an older version)
+    .venv/bin/python bench/fusion_tracking.py --baseline DIR   # also time DIR/core (an older version)
 
-``--baseline DIR`` imports ``DIR/worker`` (e.g. ``git archive COMMIT worker | tar -x -C DIR``) under
+``--baseline DIR`` imports ``DIR/core`` (e.g. ``git archive COMMIT core | tar -x -C DIR``; before the
+restructuring of issue 13 the same packages were in ``DIR/worker``, which is used when there is no ``core``) under
 another name and runs its pipeline on the same chunks, interleaved chunk by chunk with the current
 one, so that both figures come from one run on one (shared, noisy) machine.
 
-The scene generator (worker/scenes) makes ``--minutes`` of the congested scenario (about 30 road
+The scene generator (simulation) makes ``--minutes`` of the congested scenario (about 30 road
 users in the 40 m x 40 m study area at any time, more further up the approaches in view of the
 cameras). Generating a full hour takes longer than processing it, so those minutes are *reused*:
 the detections are tiled end to end (times and frame numbers shifted) up to ``--hours``. The
@@ -37,12 +38,12 @@ import numpy as np  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from calibration.geometry import points_in_polygon  # noqa: E402
-from worker.fusion.detections import DetectionTable, concat_tables, table_from_arrays, table_from_records  # noqa: E402
-from worker.fusion.mapping import mappings_from_site  # noqa: E402
-from worker.scenes.generate import congested, generate_scene  # noqa: E402
-from worker.tracking.pipeline import PipelineConfig, run, select_time  # noqa: E402
-from worker.tracking.stitch import chunk_bounds, stitch_chunks  # noqa: E402
+from core.fusion.detections import DetectionTable, concat_tables, table_from_arrays, table_from_records  # noqa: E402
+from core.fusion.mapping import mappings_from_site  # noqa: E402
+from core.geometry import points_in_polygon  # noqa: E402
+from core.tracking.pipeline import PipelineConfig, run, select_time  # noqa: E402
+from core.tracking.stitch import chunk_bounds, stitch_chunks  # noqa: E402
+from simulation.generate import congested, generate_scene  # noqa: E402
 
 
 def tile(table: DetectionTable, copies: int, period_s: float) -> DetectionTable:
@@ -62,13 +63,16 @@ def tile(table: DetectionTable, copies: int, period_s: float) -> DetectionTable:
 
 
 def load_baseline(root: str) -> tuple[ModuleType, ModuleType, ModuleType]:
-    """``(pipeline, stitch, mapping)`` modules of the ``worker`` package under ``root``, imported
-    as ``baseline_worker`` (its imports inside ``worker`` are relative, so they stay in it)."""
-    pkg = Path(root) / "worker"
+    """``(pipeline, stitch, mapping)`` modules of the ``core`` package under ``root`` (``worker`` in versions
+    before issue 13), imported as ``baseline_worker`` (its imports inside the package are relative, so they
+    stay in it)."""
+    pkg = Path(root) / "core"
+    if not pkg.is_dir():
+        pkg = Path(root) / "worker"
     spec = importlib.util.spec_from_file_location("baseline_worker", pkg / "__init__.py",
                                                   submodule_search_locations=[str(pkg)])
     if spec is None or spec.loader is None:
-        raise SystemExit(f"no worker package in {root}")
+        raise SystemExit(f"no core (or worker) package in {root}")
     module = importlib.util.module_from_spec(spec)
     sys.modules["baseline_worker"] = module
     spec.loader.exec_module(module)
@@ -109,7 +113,7 @@ def main() -> None:
     ap.add_argument("--overlap-s", type=float, default=10.0)
     ap.add_argument("--seed", type=int, default=7)
     ap.add_argument("--quick", action="store_true", help="2 minutes tiled to 10 (a smoke run)")
-    ap.add_argument("--baseline", default=None, help="folder holding an older worker package to time as well")
+    ap.add_argument("--baseline", default=None, help="folder holding an older core package to time as well")
     args = ap.parse_args()
     if args.quick:
         args.minutes, args.hours = 2.0, 10.0 / 60.0

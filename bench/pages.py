@@ -116,9 +116,9 @@ def build(args: argparse.Namespace):
 
     from accounts.services import team_create
     from calibration.services import site_create
-    from conflicts.measures import write_conflicts
     from conflicts.models import StudyResults
     from conflicts.services import results_store
+    from core.measures import write_conflicts
     from video_ingest.services import study_create
 
     call_command("migrate", verbosity=0)

@@ -39,7 +39,7 @@ import numpy as np
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
-from worker.perception import (  # noqa: E402
+from core.perception import (  # noqa: E402
     PipelineConfig,
     SessionConfig,
     StageTimer,
@@ -47,12 +47,12 @@ from worker.perception import (  # noqa: E402
     detector_min_scores,
     load_model,
 )
-from worker.perception.detectors import CenterNetDetector  # noqa: E402
-from worker.perception.geometry import letterbox  # noqa: E402
-from worker.perception.models import DEFAULT_MODELS_DIR, LoadedModel  # noqa: E402
-from worker.perception.pipeline import TWO_TILES_PIXELS, Models, load_models  # noqa: E402
-from worker.perception.pose import decode_movenet_multipose  # noqa: E402
-from worker.perception.video import FrameSource  # noqa: E402
+from core.perception.detectors import CenterNetDetector  # noqa: E402
+from core.perception.geometry import letterbox  # noqa: E402
+from core.perception.models import DEFAULT_MODELS_DIR, LoadedModel  # noqa: E402
+from core.perception.pipeline import TWO_TILES_PIXELS, Models, load_models  # noqa: E402
+from core.perception.pose import decode_movenet_multipose  # noqa: E402
+from core.perception.video import FrameSource  # noqa: E402
 
 VTEST = Path("/usr/share/doc/opencv-doc/examples/data/vtest.avi")
 STAGES = (
@@ -270,7 +270,7 @@ def agreement(model: LoadedModel, int8: Path, frames: list[np.ndarray]) -> str:
     """How many people CenterNet fp32 finds (score ≥ 0.3) that int8 also finds (IoU ≥ 0.5)."""
     import onnxruntime as ort
 
-    from worker.perception.geometry import box_iou
+    from core.perception.geometry import box_iou
 
     quantised = LoadedModel(model.spec, ort.InferenceSession(str(int8), providers=["CPUExecutionProvider"]), int8)
     reference, candidate = CenterNetDetector(model, min_score=0.3), CenterNetDetector(quantised, min_score=0.3)
@@ -390,8 +390,8 @@ def footage_table(detectors: Sequence[str] = ("centernet",)) -> None:
             f"| {pose / len(records):.1f} |"
         )
     # MultiPose alone on the whole frame (what it would see without detector boxes): 768×576 → 352×256.
-    from worker.perception.geometry import Affine, affine_for_cv2
-    from worker.perception.pose import MoveNetMultiPose
+    from core.perception.geometry import Affine, affine_for_cv2
+    from core.perception.pose import MoveNetMultiPose
 
     multipose = MoveNetMultiPose(load_model("movenet-multipose"))
     found = wrong = ankles = people_total = 0
@@ -441,12 +441,12 @@ def demo_variants() -> list[tuple[str, PipelineConfig]]:
 def demo_scene_table(folder: Path, stride: int, only: Sequence[str] = ()) -> None:
     """Image-level recall on the rendered demo scene (docs/demo-scene.md) and CPU time per frame, 1 thread.
 
-    ``folder`` holds ``cam1.avi`` … from ``python -m worker.scenes.video``; the truth is simulated
+    ``folder`` holds ``cam1.avi`` … from ``python -m simulation.video``; the truth is simulated
     again (deterministic). Every ``stride``-th frame; CPU time of the whole process per frame and
     the detector model's time (calling thread) per frame.
     """
-    from worker.scenes.video.recall import camera_recall
-    from worker.scenes.video.scene import States, VideoSceneConfig, demo_rigs, simulate_scene
+    from simulation.video.recall import camera_recall
+    from simulation.video.scene import States, VideoSceneConfig, demo_rigs, simulate_scene
 
     cfg = VideoSceneConfig()
     population = simulate_scene(cfg)
@@ -504,7 +504,7 @@ def main() -> None:
     parser.add_argument("--only-footage", action="store_true", help="only the real-footage check")
     parser.add_argument(
         "--demo-scene", type=Path, metavar="DIR",
-        help="only the tiling comparison on the rendered demo scene in DIR (python -m worker.scenes.video --out DIR)",
+        help="only the tiling comparison on the rendered demo scene in DIR (python -m simulation.video --out DIR)",
     )  # fmt: skip
     parser.add_argument("--demo-stride", type=int, default=3, help="every n-th frame of the demo scene (default 3)")
     parser.add_argument("--demo-only", default="", metavar="WORD[,WORD…]", help="demo-scene runs whose label has one")

@@ -26,7 +26,7 @@ sys.path.insert(0, str(REPO / "bench"))
 
 
 def _run(clip: str, frames: int, detector: str, threads: int, start: mp.synchronize.Event, out: mp.Queue) -> None:  # type: ignore[type-arg]
-    from worker.perception import PipelineConfig, SessionConfig, detect_clip, detector_min_scores, load_models
+    from core.perception import PipelineConfig, SessionConfig, detect_clip, detector_min_scores, load_models
 
     config = PipelineConfig(
         detector=detector, min_scores=detector_min_scores(detector), models_dir=REPO / "models",
@@ -74,7 +74,7 @@ def main() -> None:
 
         source = Path("/usr/share/doc/opencv-doc/examples/data/vtest.avi")
         clip = str(make_720p(source, Path(tempfile.mkdtemp(prefix="bench-720p-")) / "vtest-720p.mp4"))
-    from worker.perception import PipelineConfig
+    from core.perception import PipelineConfig
 
     detectors = [d.strip() for d in args.detectors.split(",") if d.strip()] or [PipelineConfig().detector]
     best: dict[tuple[str, int], float] = {}

@@ -18,12 +18,12 @@ import numpy as np
 from django.core.exceptions import ValidationError
 from django.db import transaction
 
-from calibration.geometry.camera import Failure
-from calibration.geometry.homography import HomographyFit, RegionHomography, assign_regions
-from calibration.geometry.pose import GroundModelFit, PoseFit, fit_ground_model
-from calibration.geometry.regions import RegionFit, check_region, fit_regions
 from calibration.models import Camera
 from calibration.services import camera_image_size, camera_model_of
+from core.geometry.camera import Failure
+from core.geometry.homography import HomographyFit, RegionHomography, assign_regions
+from core.geometry.pose import GroundModelFit, PoseFit, fit_ground_model
+from core.geometry.regions import RegionFit, check_region, fit_regions
 
 
 def _num(value: float) -> float | None:

@@ -13,8 +13,6 @@ from django.core.files.uploadedfile import UploadedFile
 from django.db import transaction
 
 from accounts.models import Team
-from calibration.geometry.camera import CameraModel, Failure
-from calibration.geometry.plan import metres_per_pixel, pixel_to_plan_from_distance, pixel_to_plan_from_latlon
 from calibration.models import Camera, Site, Zone
 from calibration.plan_image import check_plan_image
 from calibration.site_file import (
@@ -27,6 +25,8 @@ from calibration.site_file import (
     parse_site_file,
     site_file_dict,
 )
+from core.geometry.camera import CameraModel, Failure
+from core.geometry.plan import metres_per_pixel, pixel_to_plan_from_distance, pixel_to_plan_from_latlon
 
 
 @transaction.atomic

@@ -19,10 +19,10 @@ from typing import Any
 
 import numpy as np
 
-from calibration.geometry.camera import CameraModel, Failure
-from calibration.geometry.homography import HomographyFit, fit_homography
-from calibration.geometry.pose import fit_ground_model
-from calibration.geometry.regions import check_region, region_members
+from core.geometry.camera import CameraModel, Failure
+from core.geometry.homography import HomographyFit, fit_homography
+from core.geometry.pose import fit_ground_model
+from core.geometry.regions import check_region, region_members
 
 ZONE_KINDS = ("crosswalk", "sidewalk", "roadway", "approach")
 CAMERA_MODELS = ("pinhole", "fisheye")

@@ -1,20 +1,20 @@
-"""Pages for sites and their cameras. Thin: parse, call a service or selector, render."""
+"""Pages for sites: the list of sites and a site's plan image. Thin: parse, call a service or selector, render.
+
+The site page itself (cameras and studies) is in :mod:`video_ingest.views`, the app above this one.
+"""
 
 from __future__ import annotations
 
 from django.core.exceptions import ValidationError
-from django.http import FileResponse, Http404, HttpRequest, HttpResponse
+from django.http import FileResponse, Http404, HttpRequest
 from django.http.response import HttpResponseBase
 from django.shortcuts import redirect, render
-from django.views.decorators.http import require_POST
 
 from accounts.selectors import signed_in_user, teams_of
-from calibration.forms import CameraForm, SiteForm, SiteImportForm
-from calibration.models import Site
+from calibration.forms import SiteForm, SiteImportForm
 from calibration.selectors import site_get, site_list
-from calibration.services import camera_create, site_create
+from calibration.services import site_create
 from config.form_errors import attach_errors
-from video_ingest.forms import StudyForm
 
 
 def home(request: HttpRequest) -> HttpResponseBase:
@@ -40,47 +40,6 @@ def home(request: HttpRequest) -> HttpResponseBase:
         "calibration/home.html",
         {"sites": site_list(user=request.user), "form": form, "import_form": SiteImportForm()},
     )
-
-
-def site_page(
-    request: HttpRequest,
-    site: Site,
-    *,
-    camera_form: CameraForm | None = None,
-    study_form: StudyForm | None = None,
-    status: int = 200,
-) -> HttpResponse:
-    """The site page, with the forms given (bound, showing their errors) or empty ones."""
-    return render(
-        request,
-        "calibration/site_detail.html",
-        {
-            "site": site,
-            "cameras": site.cameras.all(),
-            "studies": site.studies.all(),
-            "camera_form": camera_form or CameraForm(),
-            "study_form": study_form or StudyForm(),
-        },
-        status=status,
-    )
-
-
-def site_detail(request: HttpRequest, site_id: int) -> HttpResponseBase:
-    return site_page(request, site_get(user=request.user, site_id=site_id))
-
-
-@require_POST
-def camera_add(request: HttpRequest, site_id: int) -> HttpResponseBase:
-    site = site_get(user=request.user, site_id=site_id)
-    form = CameraForm(request.POST)
-    if form.is_valid():
-        try:
-            camera_create(site=site, name=form.cleaned_data["name"], lens=form.cleaned_data["lens"])
-        except ValidationError as exc:
-            attach_errors(form, exc)
-    if form.errors:
-        return site_page(request, site, camera_form=form, status=400)
-    return redirect("site-detail", site_id=site.pk)
 
 
 def site_plan_image(request: HttpRequest, site_id: int) -> HttpResponseBase:

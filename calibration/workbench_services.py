@@ -15,24 +15,23 @@ import numpy as np
 from django.core.exceptions import ValidationError
 from django.core.files.uploadedfile import UploadedFile
 
-from calibration.geometry.camera import CameraModel, Failure
-from calibration.geometry.homography import plan_to_image
-from calibration.geometry.intrinsics import (
-    CalibrationReport,
-    calibrate_from_images,
-    frames_from_video,
-    load_intrinsics,
-)
-from calibration.geometry.plan import apply_plan_transform
-from calibration.geometry.plumb_line import PlumbLineFit, fit_plumb_line
 from calibration.models import Camera
 from calibration.pairs_services import PairsOutcome as PairsOutcome  # re-exported for views and tests
 from calibration.pairs_services import camera_pairs_state as camera_pairs_state
 from calibration.pairs_services import camera_pairs_update
 from calibration.pairs_services import camera_regions_set as camera_regions_set
 from calibration.services import camera_image_size, camera_model_of
-from video_ingest.models import Clip
-from video_ingest.storage import local_path
+from config.storage import local_path
+from core.geometry.camera import CameraModel, Failure
+from core.geometry.homography import plan_to_image
+from core.geometry.intrinsics import (
+    CalibrationReport,
+    calibrate_from_images,
+    frames_from_video,
+    load_intrinsics,
+)
+from core.geometry.plan import apply_plan_transform
+from core.geometry.plumb_line import PlumbLineFit, fit_plumb_line
 
 #: Zone outlines are cut into pieces this long before projection, so lens distortion bends them.
 ZONE_EDGE_STEP_M = 0.5
@@ -165,7 +164,9 @@ def camera_rois_set(*, camera: Camera, rois: Any) -> Camera:
 
 def camera_frame(*, camera: Camera, undistorted: bool = False) -> np.ndarray:
     """A frame from the middle of the camera's first valid clip (BGR), lens-corrected if asked."""
-    clip = Clip.objects.filter(camera=camera, status=Clip.Status.VALID).order_by("created_at").first()
+    # Through the reverse relation: video_ingest (the clips) sits above this app and is not imported here.
+    clips = camera.clips
+    clip = clips.filter(status=clips.model.Status.VALID).order_by("created_at").first()
     if clip is None:
         raise ValidationError(f"Upload and validate a clip of {camera.name} first: the workbench shows its frames.")
     with local_path(clip.file) as path:

@@ -4,11 +4,10 @@ from __future__ import annotations
 
 import logging
 import os
-import threading
 from typing import Any
 
 from celery import Celery
-from celery.signals import worker_init, worker_ready, worker_shutdown
+from celery.signals import worker_init
 
 os.environ.setdefault("DJANGO_SETTINGS_MODULE", "config.settings")
 
@@ -27,7 +26,6 @@ def ensure_broker_folders() -> None:
 
 
 log = logging.getLogger(__name__)
-_recovery_stop = threading.Event()
 
 
 def perception_threads_for(concurrency: object, cores: int) -> int:
@@ -51,33 +49,3 @@ def share_cores_between_processes(sender: Any = None, **_kwargs: object) -> None
         cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
         settings.PERCEPTION_THREADS = perception_threads_for(getattr(sender, "concurrency", None), cores)
         log.info("PERCEPTION_THREADS=0: %d onnxruntime thread(s) per worker process", settings.PERCEPTION_THREADS)
-
-
-@worker_ready.connect
-def start_job_recovery(**_kwargs: object) -> None:
-    """Each worker's main process queues again the jobs whose workers died (see jobs_recover_stalled)."""
-    from django.conf import settings
-
-    def loop() -> None:
-        from django.db import connection
-
-        from worker.services import jobs_recover_stalled
-
-        while True:
-            try:
-                recovered = jobs_recover_stalled()
-                if recovered:
-                    log.warning("queued again jobs whose worker stopped: %s", recovered)
-            except Exception:  # the loop must survive a database hiccup
-                log.exception("job recovery failed; trying again later")
-            finally:
-                connection.close()
-            if _recovery_stop.wait(settings.JOB_RECOVERY_INTERVAL_SECONDS):
-                return
-
-    threading.Thread(target=loop, name="job-recovery", daemon=True).start()
-
-
-@worker_shutdown.connect
-def stop_job_recovery(**_kwargs: object) -> None:
-    _recovery_stop.set()

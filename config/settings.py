@@ -40,9 +40,10 @@ INSTALLED_APPS = [
     "django.contrib.staticfiles",
     "accounts",
     "calibration",
+    "jobs",
     "video_ingest",
-    "worker",
     "conflicts",
+    "worker",
 ]
 
 MIDDLEWARE = [
@@ -155,7 +156,7 @@ else:
     }
 # Jobs: a running job's worker touches its heartbeat every JOB_HEARTBEAT_SECONDS; a job whose
 # heartbeat is older than JOB_STALL_SECONDS is taken to have lost its worker (killed, machine
-# gone) and is queued again, up to JOB_MAX_ATTEMPTS runs in all (worker/services.py).
+# gone) and is queued again, up to JOB_MAX_ATTEMPTS runs in all (jobs/services.py).
 JOB_HEARTBEAT_SECONDS = env_float("JOB_HEARTBEAT_SECONDS", 10.0, minimum=0.1)
 JOB_STALL_SECONDS = env_float("JOB_STALL_SECONDS", 60.0, minimum=1.0)
 JOB_MAX_ATTEMPTS = env_int("JOB_MAX_ATTEMPTS", 3, minimum=1)
@@ -167,7 +168,7 @@ DETECTION_CHUNK_FRAMES = env_int("DETECTION_CHUNK_FRAMES", 4500, minimum=10)
 # overlapping tiles it also runs on ("COLUMNSxROWS", or "off"), whether it still runs on the whole
 # frame as well, and onnxruntime's intra-op threads per worker process (0 = the machine's cores
 # divided by the worker's --concurrency, set when a Celery worker starts: config/celery.py). Keep
-# the defaults in step with worker.perception's PipelineConfig; a change of detector or tiling
+# the defaults in step with core.perception's PipelineConfig; a change of detector or tiling
 # re-runs detection (the stage's fingerprint).
 PERCEPTION_DETECTOR = env_str("PERCEPTION_DETECTOR", "nanodet-int8").strip()
 try:

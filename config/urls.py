@@ -4,9 +4,10 @@ from django.urls import include, path
 
 from calibration import views as site_views
 from calibration import workbench_views as bench
+from jobs import views as job_views
 from video_ingest import api as ingest_api
 from video_ingest import views as ingest_views
-from worker import views as job_views
+from worker import views as analysis_views
 
 urlpatterns = [
     path("", site_views.home, name="home"),
@@ -14,8 +15,8 @@ urlpatterns = [
     path("logout/", auth_views.LogoutView.as_view(), name="logout"),
     path("admin/", admin.site.urls),
     # Sites and cameras
-    path("sites/<int:site_id>/", site_views.site_detail, name="site-detail"),
-    path("sites/<int:site_id>/cameras/", site_views.camera_add, name="camera-add"),
+    path("sites/<int:site_id>/", ingest_views.site_detail, name="site-detail"),
+    path("sites/<int:site_id>/cameras/", ingest_views.camera_add, name="camera-add"),
     path("sites/<int:site_id>/plan/", site_views.site_plan_image, name="site-plan"),
     path("sites/import/", bench.site_file_import, name="site-import"),
     path("sites/<int:site_id>/site.json", bench.site_file_download, name="site-file"),
@@ -35,7 +36,7 @@ urlpatterns = [
     # Studies and clips
     path("sites/<int:site_id>/studies/", ingest_views.study_add, name="study-add"),
     path("studies/<int:study_id>/", ingest_views.study_detail, name="study-detail"),
-    path("studies/<int:study_id>/analyse/", ingest_views.study_analyse, name="study-analyse"),
+    path("studies/<int:study_id>/analyse/", analysis_views.study_analyse, name="study-analyse"),
     path("clips/<int:clip_id>/thumbnail/", ingest_views.clip_thumbnail, name="clip-thumbnail"),
     path("clips/<int:clip_id>/file/", ingest_views.clip_file, name="clip-file"),
     path("clips/<int:clip_id>/delete/", ingest_views.clip_remove, name="clip-delete"),
@@ -49,7 +50,7 @@ urlpatterns = [
     path("api/uploads/<uuid:upload_id>/chunk", ingest_api.upload_chunk, name="api-upload-chunk"),
     path("api/uploads/<uuid:upload_id>/complete", ingest_api.upload_finish, name="api-upload-complete"),
     path("api/studies/<int:study_id>/clips/", ingest_api.study_clips, name="api-study-clips"),
-    path("api/studies/<int:study_id>/jobs/", job_views.study_jobs_api, name="api-study-jobs"),
+    path("api/studies/<int:study_id>/jobs/", ingest_api.study_jobs_api, name="api-study-jobs"),
     path("api/jobs/<int:job_id>/", job_views.job_api, name="api-job"),
     path("api/jobs/<int:job_id>/retry/", job_views.job_retry_view, name="api-job-retry"),
     path("", include("conflicts.urls")),

@@ -47,7 +47,6 @@ import numpy as np
 import pandas as pd
 from django.db.models import QuerySet
 
-from conflicts.measures import CONFLICT_COLUMNS, EXTRA_COLUMNS, summarize, write_summary
 from conflicts.models import Conflict, ReviewDecision, StudyResults, Track
 from conflicts.selectors import (
     TrajectoryStore,
@@ -59,6 +58,7 @@ from conflicts.selectors import (
     study_start,
     trajectory_store,
 )
+from core.measures import CONFLICT_COLUMNS, EXTRA_COLUMNS, summarize, write_summary
 from video_ingest.models import Study
 
 REVIEW_COLUMNS = ("date_time", "reviewed_by", "reviewed_at", "review_notes")

@@ -29,14 +29,14 @@ import numpy as np
 import pandas as pd
 from django.conf import settings
 
-from conflicts.measures import (
+from conflicts.models import StudyResults
+from conflicts.plots import downsample_tracks
+from core.measures import (
     EXTRA_COLUMNS,
     TrajectoryError,
     trajectories_from_frame,
     trajectories_to_frame,
 )
-from conflicts.models import StudyResults
-from conflicts.plots import downsample_tracks
 
 T = TypeVar("T")
 COLUMNS = ("t", "frame", "x", "y", "vx", "vy", "speed", "accel", "heading_deg", "length", "width")

@@ -22,13 +22,7 @@ from django.shortcuts import get_object_or_404
 from django.urls import reverse
 
 from calibration.models import Site
-from conflicts.evidence_stage import cameras_of, clip_covering, current_fingerprints
-from conflicts.measures import (
-    CONFLICT_COLUMNS,
-    CONFLICT_TYPES,
-    DEFAULT_PERIODS,
-    summarize,
-)
+from conflicts.evidence import cameras_of, clip_covering, current_fingerprints
 from conflicts.models import Conflict, ConflictEvidence, ReviewDecision, StudyResults, Track
 from conflicts.plots import PlanBackdrop
 from conflicts.results_files import (  # noqa: F401 - the views use them through this module
@@ -43,9 +37,15 @@ from conflicts.results_files import (  # noqa: F401 - the views use them through
     trajectory_store,
     trajectory_store_warm,
 )
+from core.measures import (
+    CONFLICT_COLUMNS,
+    CONFLICT_TYPES,
+    DEFAULT_PERIODS,
+    summarize,
+)
+from jobs.models import Job
 from video_ingest.models import Clip, Study
 from video_ingest.selectors import Viewer, studies_visible_to
-from worker.models import Job
 
 OFF_PEAK = "off-peak"
 PERIOD_NAMES = (*(p.name for p in DEFAULT_PERIODS), OFF_PEAK)

@@ -12,9 +12,9 @@ from django.db import transaction
 from django.forms.models import model_to_dict
 
 from conflicts.models import Conflict, ReviewDecision, Track
+from jobs.models import Job
+from jobs.services import job_create, job_enqueue
 from video_ingest.models import Study
-from worker.models import Job
-from worker.services import job_create, job_enqueue
 
 #: A decision made on a conflict of an earlier run is re-attached to a conflict of the new run
 #: between the same classes of road user whose minimum TTC is this close in time and place.

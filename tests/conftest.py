@@ -218,7 +218,7 @@ def celery_worker_process(django_db_setup, django_db_blocker, tmp_path_factory) 
 
 def wait_for_job(job_id: int, timeout_s: float = 60.0):
     """Poll the Job row until the worker finishes it; returns the finished job."""
-    from worker.models import Job
+    from jobs.models import Job
 
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:

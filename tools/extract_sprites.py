@@ -6,7 +6,7 @@
 Needs Debian's ``opencv-doc`` package (vtest.avi and a few documentation photos); the result is
 committed, so rendering the demo does not. People: six walking cycles of ten frames from
 vtest.avi (background subtraction inside CenterNet's person boxes, see
-worker/scenes/video/extract.py). Vehicles: GrabCut inside hand-picked rectangles of four photos
+simulation/video/extract.py). Vehicles: GrabCut inside hand-picked rectangles of four photos
 (see demo/assets/ATTRIBUTION.md for sources and licences). Writes PNG (BGRA) files and
 ``sprites.json`` (kind, view, facing, file names).
 """
@@ -24,8 +24,8 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from worker.perception.pipeline import PipelineConfig, load_models  # noqa: E402
-from worker.scenes.video.extract import cut_out, person_sprites  # noqa: E402
+from core.perception.pipeline import PipelineConfig, load_models  # noqa: E402
+from simulation.video.extract import cut_out, person_sprites  # noqa: E402
 
 #: name: (file under the source dir, rectangle x, y, w, h, view, facing (+1: front towards +x),
 #: erase the blue tracking box drawn on the tutorial image first).

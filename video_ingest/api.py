@@ -22,6 +22,8 @@ from django.views.decorators.http import require_GET, require_http_methods, requ
 
 from accounts.selectors import signed_in_user
 from calibration.models import Camera
+from jobs.models import Job
+from jobs.selectors import job_as_dict
 from video_ingest.models import Upload
 from video_ingest.selectors import clip_as_dict, clips_of, study_get, upload_get
 from video_ingest.uploads import (
@@ -115,3 +117,10 @@ def upload_finish(request: HttpRequest, upload_id: uuid.UUID) -> JsonResponse:
 def study_clips(request: HttpRequest, study_id: int) -> JsonResponse:
     study = study_get(user=request.user, study_id=study_id)
     return JsonResponse({"clips": [clip_as_dict(clip) for clip in clips_of(study=study)]})
+
+
+@require_GET
+def study_jobs_api(request: HttpRequest, study_id: int) -> JsonResponse:
+    study = study_get(user=request.user, study_id=study_id)
+    jobs = Job.objects.filter(study=study).select_related("site")[:100]
+    return JsonResponse({"jobs": [job_as_dict(job) for job in jobs]})

@@ -1,4 +1,4 @@
-"""Studies (one recording session at a site) and their synchronized clips."""
+"""Studies (one recording session at a site), their synchronized clips, and each clip's stored detections."""
 
 from __future__ import annotations
 
@@ -106,3 +106,54 @@ class Upload(models.Model):
 
     def __str__(self) -> str:
         return f"{self.filename} ({self.received_bytes}/{self.size_bytes} bytes)"
+
+
+class DetectionsFile(models.Model):
+    """The stored detections of one clip (design.md's detections file, JSON Lines).
+
+    ``fingerprint`` hashes everything the detections depend on (the clip's checksum, the
+    models' checksums, the stride, the regions of interest): a run with the same fingerprint
+    re-uses the file instead of running the models again.
+    """
+
+    clip = models.OneToOneField(Clip, on_delete=models.CASCADE, related_name="detections")
+    file = models.FileField(max_length=500)
+    fingerprint = models.CharField(max_length=64)
+    frame_count = models.PositiveIntegerField()
+    object_count = models.PositiveIntegerField()
+    seconds = models.FloatField(help_text="wall-clock time the models took")
+    created_at = models.DateTimeField(auto_now=True)
+
+    class Meta:
+        db_table = "worker_detectionsfile"  # the name from when the model lived in the worker app
+
+    def __str__(self) -> str:
+        return f"detections of clip {self.clip_id}: {self.frame_count} frames, {self.object_count} objects"
+
+
+class DetectionsChunk(models.Model):
+    """The detections of frames ``[frame_start, frame_end)`` of a long clip, from one chunk's job.
+
+    When every chunk of a clip with the same ``fingerprint`` is in, they are joined in frame
+    order into the clip's :class:`DetectionsFile` and deleted.
+    """
+
+    clip = models.ForeignKey(Clip, on_delete=models.CASCADE, related_name="detection_chunks")
+    frame_start = models.PositiveIntegerField()
+    frame_end = models.PositiveIntegerField()
+    file = models.FileField(max_length=500)
+    fingerprint = models.CharField(max_length=64)
+    frame_count = models.PositiveIntegerField()
+    object_count = models.PositiveIntegerField()
+    seconds = models.FloatField(help_text="wall-clock time the models took")
+    created_at = models.DateTimeField(auto_now=True)
+
+    class Meta:
+        db_table = "worker_detectionschunk"  # the name from when the model lived in the worker app
+        ordering = ["clip", "frame_start"]
+        constraints = [
+            models.UniqueConstraint(fields=["clip", "frame_start", "frame_end"], name="detections_chunk_unique")
+        ]
+
+    def __str__(self) -> str:
+        return f"detections of clip {self.clip_id}, frames {self.frame_start}–{self.frame_end - 1}"

@@ -13,6 +13,10 @@ from django.core.files.base import ContentFile
 from django.db import transaction
 
 from calibration.models import Camera, Site
+from config.storage import delete_stored, local_path
+from jobs.models import Job
+from jobs.runner import JobOutcome
+from jobs.services import ProgressReporter
 from video_ingest.models import Clip, Study, Upload
 from video_ingest.probe import (
     ProbeFailure,
@@ -22,11 +26,7 @@ from video_ingest.probe import (
     probe_video,
     sha256_file,
 )
-from video_ingest.storage import delete_stored, local_path
 from video_ingest.uploads import clip_create_from_file
-from worker.models import Job
-from worker.runner import JobOutcome
-from worker.services import ProgressReporter
 
 VIDEO_SUFFIXES = {".mp4", ".avi", ".mkv", ".mov", ".m4v", ".mts", ".ts", ".webm", ".mpg", ".mpeg"}
 

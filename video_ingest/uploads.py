@@ -23,9 +23,9 @@ from django.db import transaction
 from django.utils import timezone
 
 from calibration.models import Camera
+from config.storage import delete_stored, store_file
+from jobs.models import Job
 from video_ingest.models import Clip, Study, Upload
-from video_ingest.storage import delete_stored, store_file
-from worker.models import Job
 
 _COPY_BLOCK = 1024 * 1024
 
@@ -173,7 +173,7 @@ def clip_create_from_file(
 
     ``enqueue=False`` leaves the job queued but unsent, for callers that run it in-process.
     """
-    from worker.services import job_create, job_enqueue
+    from jobs.services import job_create, job_enqueue
 
     if camera.site_id != study.site_id:
         raise ValidationError(f"Camera {camera.name!r} is not at this study's site.")

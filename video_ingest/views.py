@@ -2,21 +2,63 @@
 
 from __future__ import annotations
 
-from django.contrib import messages
 from django.core.exceptions import ValidationError
-from django.http import FileResponse, Http404, HttpRequest
+from django.http import FileResponse, Http404, HttpRequest, HttpResponse
 from django.http.response import HttpResponseBase
 from django.shortcuts import redirect, render
 from django.views.decorators.http import require_POST
 
 from accounts.selectors import signed_in_user
+from calibration.forms import CameraForm
+from calibration.models import Site
 from calibration.selectors import site_get
-from calibration.views import site_page
+from calibration.services import camera_create
 from config.form_errors import attach_errors
+from jobs.models import Job
 from video_ingest.forms import StudyForm
 from video_ingest.selectors import clip_get, clips_of, study_get
 from video_ingest.services import clip_delete, study_create
-from worker.models import Job
+
+
+def site_page(
+    request: HttpRequest,
+    site: Site,
+    *,
+    camera_form: CameraForm | None = None,
+    study_form: StudyForm | None = None,
+    status: int = 200,
+) -> HttpResponse:
+    """The site page, with the forms given (bound, showing their errors) or empty ones."""
+    return render(
+        request,
+        "calibration/site_detail.html",
+        {
+            "site": site,
+            "cameras": site.cameras.all(),
+            "studies": site.studies.all(),
+            "camera_form": camera_form or CameraForm(),
+            "study_form": study_form or StudyForm(),
+        },
+        status=status,
+    )
+
+
+def site_detail(request: HttpRequest, site_id: int) -> HttpResponseBase:
+    return site_page(request, site_get(user=request.user, site_id=site_id))
+
+
+@require_POST
+def camera_add(request: HttpRequest, site_id: int) -> HttpResponseBase:
+    site = site_get(user=request.user, site_id=site_id)
+    form = CameraForm(request.POST)
+    if form.is_valid():
+        try:
+            camera_create(site=site, name=form.cleaned_data["name"], lens=form.cleaned_data["lens"])
+        except ValidationError as exc:
+            attach_errors(form, exc)
+    if form.errors:
+        return site_page(request, site, camera_form=form, status=400)
+    return redirect("site-detail", site_id=site.pk)
 
 
 @require_POST
@@ -62,21 +104,6 @@ def clip_thumbnail(request: HttpRequest, clip_id: int) -> HttpResponseBase:
 def clip_file(request: HttpRequest, clip_id: int) -> HttpResponseBase:
     clip = clip_get(user=request.user, clip_id=clip_id)
     return FileResponse(clip.file.open("rb"), as_attachment=True, filename=clip.original_name)
-
-
-@require_POST
-def study_analyse(request: HttpRequest, study_id: int) -> HttpResponseBase:
-    """Start the analysis: detection of every clip, fusion and tracking, then conflicts."""
-    from worker.analysis import analysis_start
-
-    study = study_get(user=request.user, study_id=study_id)
-    try:
-        job = analysis_start(study=study, user=signed_in_user(request))
-    except ValidationError as exc:
-        messages.error(request, " ".join(exc.messages))
-    else:
-        messages.success(request, f"Analysis started (job {job.pk}); each stage's progress is shown below.")
-    return redirect("study-detail", study_id=study.pk)
 
 
 @require_POST

@@ -20,10 +20,10 @@ from django.db import transaction
 from django.utils import timezone
 
 from config.celery import app as celery_app
+from jobs.models import Job
+from jobs.services import TASK_FOR_KIND, job_create, job_enqueue, job_task_id_assign
 from video_ingest.models import Clip, Study
 from worker.chunks import chunk_ranges
-from worker.models import Job
-from worker.services import TASK_FOR_KIND, job_create, job_enqueue, job_task_id_assign
 
 #: Shares of the analysis's progress bar.
 WEIGHTS = {Job.Kind.DETECT_CLIP: 0.72, Job.Kind.TRACK_STUDY: 0.07, Job.Kind.TRACK_CHUNK: 0.07,
@@ -127,3 +127,9 @@ def analysis_advance(*, parent_id: int) -> None:
         elif evidence and evidence[-1].state == Job.State.SUCCEEDED:
             fields.update(state=Job.State.SUCCEEDED, progress=100, stage="Done", finished_at=timezone.now())
         Job.objects.filter(pk=parent.pk).update(**fields)
+
+
+def advance_parent_of(*, job: Job, **_kwargs: object) -> None:
+    """``jobs.signals.job_finished`` receiver: a stage job of an analysis ended, so the analysis moves on."""
+    if job.parent_id is not None:
+        analysis_advance(parent_id=job.parent_id)

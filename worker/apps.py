@@ -3,9 +3,11 @@ from django.apps import AppConfig
 
 class WorkerConfig(AppConfig):
     name = "worker"
-    verbose_name = "Jobs"
+    verbose_name = "Analysis stages"
 
     def ready(self) -> None:
-        from config.celery import ensure_broker_folders
+        from jobs.signals import job_finished
+        from worker.analysis import advance_parent_of
 
-        ensure_broker_folders()
+        # The runner (jobs/, below this app) announces each finished job; the analysis moves on from it.
+        job_finished.connect(advance_parent_of, dispatch_uid="worker.analysis.advance_parent_of")

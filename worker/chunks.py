@@ -10,7 +10,7 @@ import numpy as np
 import numpy.typing as npt
 import pandas as pd
 
-from worker.fusion.detections import DetectionTable
+from core.fusion.detections import DetectionTable
 
 
 def chunk_ranges(frame_count: int, stride: int, chunk_frames: int) -> list[tuple[int, int]]:
@@ -27,7 +27,7 @@ def chunk_ranges(frame_count: int, stride: int, chunk_frames: int) -> list[tuple
 
 # --- Tracking in time chunks: what the chunk jobs share through storage -------------------------
 
-#: The DetectionTable's array fields (see worker/fusion/detections.py), stored as they are.
+#: The DetectionTable's array fields (see core/fusion/detections.py), stored as they are.
 _TABLE_ARRAYS = ("frame_camera", "frame_number", "frame_t", "frame_line", "camera", "frame", "t", "cls", "score",
                  "box", "ground_px", "from_ankles")
 

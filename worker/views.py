@@ -1,57 +1,27 @@
-"""Job pages and their JSON twins, polled by static/js/jobs.js for live progress."""
+"""The one page action of the worker side: start a study's analysis."""
 
 from __future__ import annotations
 
 from django.contrib import messages
 from django.core.exceptions import ValidationError
-from django.http import HttpRequest, JsonResponse
+from django.http import HttpRequest
 from django.http.response import HttpResponseBase
-from django.shortcuts import redirect, render
-from django.utils.http import url_has_allowed_host_and_scheme
-from django.views.decorators.http import require_GET, require_POST
+from django.shortcuts import redirect
+from django.views.decorators.http import require_POST
 
+from accounts.selectors import signed_in_user
 from video_ingest.selectors import study_get
-from worker.models import Job
-from worker.selectors import job_as_dict, job_get, jobs_visible_to
-from worker.services import job_retry
-
-
-def job_list(request: HttpRequest) -> HttpResponseBase:
-    return render(request, "worker/job_list.html", {"jobs": jobs_visible_to(user=request.user)[:200]})
-
-
-def job_detail(request: HttpRequest, job_id: int) -> HttpResponseBase:
-    job = job_get(user=request.user, job_id=job_id)
-    return render(request, "worker/job_detail.html", {"job": job, "single_job": [job]})
+from worker.analysis import analysis_start
 
 
 @require_POST
-def job_retry_view(request: HttpRequest, job_id: int) -> HttpResponseBase:
-    job = job_get(user=request.user, job_id=job_id)
-    wants_json = request.path.startswith("/api/")
-    try:
-        job = job_retry(job=job)
-    except ValidationError as exc:
-        if wants_json:
-            return JsonResponse({"error": " ".join(exc.messages)}, status=409)
-        messages.error(request, " ".join(exc.messages))
-        return redirect("job-detail", job_id=job.pk)
-    if wants_json:
-        return JsonResponse(job_as_dict(job))
-    messages.info(request, f"Job {job.pk} is queued again.")
-    back = request.POST.get("next", "")
-    if not url_has_allowed_host_and_scheme(back, allowed_hosts={request.get_host()}):
-        back = f"/jobs/{job.pk}/"
-    return redirect(back)
-
-
-@require_GET
-def job_api(request: HttpRequest, job_id: int) -> JsonResponse:
-    return JsonResponse(job_as_dict(job_get(user=request.user, job_id=job_id)))
-
-
-@require_GET
-def study_jobs_api(request: HttpRequest, study_id: int) -> JsonResponse:
+def study_analyse(request: HttpRequest, study_id: int) -> HttpResponseBase:
+    """Start the analysis: detection of every clip, fusion and tracking, then conflicts."""
     study = study_get(user=request.user, study_id=study_id)
-    jobs = Job.objects.filter(study=study).select_related("site")[:100]
-    return JsonResponse({"jobs": [job_as_dict(job) for job in jobs]})
+    try:
+        job = analysis_start(study=study, user=signed_in_user(request))
+    except ValidationError as exc:
+        messages.error(request, " ".join(exc.messages))
+    else:
+        messages.success(request, f"Analysis started (job {job.pk}); each stage's progress is shown below.")
+    return redirect("study-detail", study_id=study.pk)

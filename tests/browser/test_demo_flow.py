@@ -9,8 +9,8 @@ from pathlib import Path
 
 import pytest
 
-from video_ingest.demo import DEMO_PASSWORD, DEMO_USERNAME, demo_analyse, demo_load
-from worker.models import Job
+from jobs.models import Job
+from worker.demo import DEMO_PASSWORD, DEMO_USERNAME, demo_analyse, demo_load
 
 pytestmark = [pytest.mark.browser, pytest.mark.worker, pytest.mark.django_db(transaction=True)]
 

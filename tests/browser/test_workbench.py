@@ -13,11 +13,11 @@ import numpy as np
 import pytest
 from django.core.files.base import ContentFile
 
+from jobs.runner import run_job
 from tests.browser.test_upload_flow import _log_in
 from tests.scene_factory import PLAN_POINTS, WIDTH, project, true_homography
 from video_ingest.services import clip_validate
 from video_ingest.uploads import clip_create_from_file
-from worker.runner import run_job
 
 pytestmark = [pytest.mark.browser, pytest.mark.django_db(transaction=True)]
 

@@ -9,12 +9,12 @@ from django.db import transaction
 
 from calibration import workbench_services as cams
 from conflicts.models import StudyResults, Track
+from jobs.models import Job
 from tests.conftest import wait_for_job
 from tests.scene_factory import HEIGHT, PLAN_POINTS, WIDTH, project
-from video_ingest.models import Study
+from video_ingest.models import DetectionsFile, Study
 from video_ingest.uploads import clip_create_from_file
 from worker.analysis import analysis_start
-from worker.models import DetectionsFile, Job
 
 pytestmark = [pytest.mark.worker, pytest.mark.django_db(transaction=True)]
 

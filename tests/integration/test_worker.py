@@ -7,10 +7,10 @@ from pathlib import Path
 import pytest
 from django.core.management import call_command
 
+from jobs.models import Job
 from tests.conftest import wait_for_job
 from video_ingest.models import Clip
 from video_ingest.uploads import clip_create_from_file
-from worker.models import Job
 
 pytestmark = [pytest.mark.worker, pytest.mark.django_db(transaction=True)]
 

@@ -13,11 +13,11 @@ import pytest
 from django.conf import settings
 from django.db import transaction
 
+from jobs.models import Job
+from jobs.services import job_enqueue
 from tests.conftest import WorkerProcess, wait_for_job
 from video_ingest.models import Clip
 from video_ingest.uploads import clip_create_from_file
-from worker.models import Job
-from worker.services import job_enqueue
 
 pytestmark = [pytest.mark.worker, pytest.mark.django_db(transaction=True)]
 
@@ -88,13 +88,12 @@ def test_a_worker_killed_during_an_analysis_leaves_no_duplicated_or_missing_rows
 ) -> None:
     from calibration import workbench_services as cams
     from conflicts.models import StudyResults, Track
+    from core.perception import read_detections
+    from jobs.runner import run_job
     from tests.scene_factory import HEIGHT, PLAN_POINTS, WIDTH, project
-    from video_ingest.models import Study
+    from video_ingest.models import DetectionsChunk, DetectionsFile, Study
     from video_ingest.services import clip_validate
     from worker.analysis import analysis_start
-    from worker.models import DetectionsChunk, DetectionsFile
-    from worker.perception import read_detections
-    from worker.runner import run_job
 
     settings.DETECTION_CHUNK_FRAMES = 100  # the 300-frame clip in three chunk jobs
     Study.objects.filter(pk=study.pk).update(detection_stride=2)

@@ -7,11 +7,11 @@ from pathlib import Path
 import pytest
 from django.core.exceptions import ValidationError
 
+from jobs.models import Job
+from jobs.services import job_create, job_retry
 from video_ingest.models import Clip
 from video_ingest.uploads import clip_create_from_file
 from worker.analysis import analysis_advance, analysis_start
-from worker.models import Job
-from worker.services import job_create, job_retry
 
 pytestmark = pytest.mark.django_db
 

@@ -14,11 +14,11 @@ from django.core.files.uploadedfile import SimpleUploadedFile
 from calibration import workbench_services as cams
 from calibration.models import Camera, Site, Zone
 from calibration.services import site_export, site_import, site_plan_scale_set, zone_save
+from jobs.runner import run_job
 from tests.conftest import OPENCV_DATA
 from tests.scene_factory import HEIGHT, PLAN_POINTS, WIDTH, project, true_homography
 from video_ingest.services import clip_validate
 from video_ingest.uploads import clip_create_from_file
-from worker.runner import run_job
 
 pytestmark = pytest.mark.django_db
 
@@ -273,9 +273,9 @@ def _traced_lines(dist: np.ndarray) -> list[list[list[float]]]:
 
 
 def test_straight_lines_traced_on_a_distorted_frame_give_a_lens_that_straightens_them(camera: Camera) -> None:
-    from calibration.geometry.camera import undistort_points
-    from calibration.geometry.plumb_line import straightness_px
     from calibration.services import camera_model_of
+    from core.geometry.camera import undistort_points
+    from core.geometry.plumb_line import straightness_px
 
     dist = np.array([-0.3, 0.08, 0.0, 0.0, 0.0])
     lines = _traced_lines(dist)

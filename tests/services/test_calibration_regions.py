@@ -15,8 +15,8 @@ from django.core.management import CommandError, call_command
 from calibration import workbench_services as cams
 from calibration.models import Camera, Site
 from calibration.services import site_export, site_import
+from core.fusion.mapping import CalibrationError, HomographyMapping, RegionMapping, camera_pose, mappings_from_site
 from tests.scene_factory import HEIGHT, PLAN_POINTS, WIDTH, K, project, true_homography
-from worker.fusion.mapping import CalibrationError, HomographyMapping, RegionMapping, camera_pose, mappings_from_site
 
 pytestmark = pytest.mark.django_db
 

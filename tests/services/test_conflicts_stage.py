@@ -10,11 +10,11 @@ import pytest
 from django.core.files.base import ContentFile
 
 from conflicts.models import Conflict, StudyResults
-from conflicts.stage import study_conflicts
+from jobs.models import Job
+from jobs.runner import run_job
+from jobs.services import job_create
 from tests.unit.measures.scenes import piecewise, straight, ticks
-from worker.models import Job
-from worker.runner import run_job
-from worker.services import job_create
+from worker.stages.measures import study_conflicts
 
 pytestmark = pytest.mark.django_db
 

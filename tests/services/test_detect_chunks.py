@@ -8,16 +8,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from video_ingest.models import Clip, Study
+from core.perception import read_detections
+from jobs.models import Job
+from jobs.runner import run_job
+from jobs.services import job_create
+from video_ingest.models import Clip, DetectionsChunk, DetectionsFile, Study
 from video_ingest.services import clip_validate
 from video_ingest.uploads import clip_create_from_file
 from worker.analysis import analysis_start
 from worker.chunks import chunk_ranges
-from worker.models import DetectionsChunk, DetectionsFile, Job
-from worker.perception import read_detections
-from worker.runner import run_job
-from worker.services import job_create
-from worker.stages import clip_detect
+from worker.stages.detect import clip_detect
 
 pytestmark = pytest.mark.django_db
 

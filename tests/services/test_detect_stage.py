@@ -10,14 +10,14 @@ import pytest
 from django.core.management import call_command
 from django.core.management.base import CommandError
 
-from video_ingest.models import Clip, Study
+from core.perception import read_detections
+from jobs.models import Job
+from jobs.runner import run_job
+from jobs.services import job_create
+from video_ingest.models import Clip, DetectionsFile, Study
 from video_ingest.services import clip_validate
 from video_ingest.uploads import clip_create_from_file
-from worker.models import DetectionsFile, Job
-from worker.perception import read_detections
-from worker.runner import run_job
-from worker.services import job_create
-from worker.stages import clip_detect
+from worker.stages.detect import clip_detect
 
 pytestmark = pytest.mark.django_db
 

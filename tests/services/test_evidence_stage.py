@@ -18,17 +18,17 @@ import pytest
 from django.core.files.base import ContentFile
 
 from calibration import workbench_services as cams
-from conflicts.evidence_stage import study_evidence
 from conflicts.models import Conflict, ConflictEvidence, StudyResults
 from conflicts.selectors import conflict_evidence
 from conflicts.services import evidence_request
+from jobs.models import Job
+from jobs.runner import run_job
+from jobs.services import job_create
 from tests import scene_factory as scene
 from tests.services.test_exports import CID, build_results, trajectories_frame
-from video_ingest.models import Clip
+from video_ingest.models import Clip, DetectionsFile
 from video_ingest.uploads import clip_create_from_file
-from worker.models import DetectionsFile, Job
-from worker.runner import run_job
-from worker.services import job_create
+from worker.stages.evidence import study_evidence
 
 pytestmark = pytest.mark.django_db
 

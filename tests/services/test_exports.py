@@ -22,9 +22,9 @@ from django.core.files.base import ContentFile
 from calibration.services import zone_save
 from conflicts import selectors as sel
 from conflicts.exports import EXPORT_COLUMNS, conflicts_table, write_summary_csv, write_traffic_intelligence
-from conflicts.measures import CONFLICT_COLUMNS
 from conflicts.models import Conflict, StudyResults
 from conflicts.services import conflict_review, results_store
+from core.measures import CONFLICT_COLUMNS
 
 pytestmark = pytest.mark.django_db
 

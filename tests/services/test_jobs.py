@@ -8,8 +8,8 @@ import pytest
 from django.core.exceptions import ValidationError
 from django.utils import timezone
 
-from worker.models import Job
-from worker.services import (
+from jobs.models import Job
+from jobs.services import (
     ProgressReporter,
     job_can_retry,
     job_create,

@@ -1,6 +1,6 @@
 """The fusion-and-tracking stage against the database, on a generated scene with known truth.
 
-The scene generator (worker/scenes) writes a site file, one detections file per camera and the
+The scene generator (simulation) writes a site file, one detections file per camera and the
 true trajectories; the stage must turn the stored detections into tracks close to the truth,
 and then the conflicts stage must run on its output.
 """
@@ -17,16 +17,16 @@ from django.core.files.base import ContentFile
 
 from calibration.services import site_import
 from conflicts.models import StudyResults, Track
-from conflicts.stage import study_conflicts
-from video_ingest.models import Clip
+from core.fusion.detections import concat_tables, table_from_records
+from jobs.models import Job
+from jobs.runner import run_job
+from jobs.services import job_create
+from simulation import Scene, congested, evaluate, generate_scene, write_scene
+from video_ingest.models import Clip, DetectionsFile
 from video_ingest.services import study_create
 from video_ingest.uploads import clip_create_from_file
-from worker.fusion.detections import concat_tables, table_from_records
-from worker.models import DetectionsFile, Job
-from worker.runner import run_job
-from worker.scenes import Scene, congested, evaluate, generate_scene, write_scene
-from worker.services import job_create
-from worker.track_stage import study_track
+from worker.stages.measures import study_conflicts
+from worker.stages.track import study_track
 
 pytestmark = pytest.mark.django_db
 
@@ -106,10 +106,10 @@ def test_tracking_waits_for_every_clips_detections(scene_study) -> None:
 def test_a_long_recording_is_tracked_in_parallel_chunks_that_stitch_to_what_one_process_gives(
     scene_study, settings
 ) -> None:
-    from worker.fusion.detections import concat_tables as concat
+    from core.fusion.detections import concat_tables as concat
+    from core.tracking.pipeline import run_chunked
     from worker.models import TrackingRun
-    from worker.track_stage import chunk_track, tracking_inputs
-    from worker.tracking.pipeline import run_chunked
+    from worker.stages.track import chunk_track, tracking_inputs
 
     settings.TRACKING_CHUNK_SECONDS, settings.TRACKING_OVERLAP_SECONDS = 8.0, 2.0  # 20 s: 3 chunks
     plan = _run(scene_study, Job.Kind.TRACK_STUDY, study_track)

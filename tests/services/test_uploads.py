@@ -9,6 +9,7 @@ from pathlib import Path
 import pytest
 from django.core.exceptions import ValidationError
 
+from jobs.models import Job
 from video_ingest.models import Clip, Upload
 from video_ingest.uploads import (
     UploadConflict,
@@ -19,7 +20,6 @@ from video_ingest.uploads import (
     upload_receive_chunk,
     upload_start,
 )
-from worker.models import Job
 
 pytestmark = pytest.mark.django_db
 

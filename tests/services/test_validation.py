@@ -6,12 +6,12 @@ from pathlib import Path
 
 import pytest
 
+from jobs.models import Job
+from jobs.runner import run_job
 from tests.video_factory import write_clip
 from video_ingest.models import Clip, Upload
 from video_ingest.services import clip_validate
 from video_ingest.uploads import clip_create_from_file
-from worker.models import Job
-from worker.runner import run_job
 
 pytestmark = pytest.mark.django_db
 
@@ -115,7 +115,7 @@ def test_a_clip_of_another_size_than_its_camera_is_rejected(study, tmp_path: Pat
 
 
 def test_an_unexpected_error_fails_the_job_so_it_can_be_retried(study, demo_clip: Path) -> None:
-    from worker.services import job_can_retry
+    from jobs.services import job_can_retry
 
     _clip, job = _import(study, demo_clip)
 

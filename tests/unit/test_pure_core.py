@@ -10,17 +10,20 @@ from pathlib import Path
 import pytest
 
 REPO = Path(__file__).resolve().parents[2]
-#: Packages of the pure core: plain Python on numpy arrays, no framework.
-PURE_PACKAGES = ["calibration/geometry", "worker/perception", "worker/fusion", "worker/tracking", "conflicts/measures"]
+#: The pure core and the ground-truth harness: plain Python on numpy arrays, no framework, no Django app
+#: (the same list as mypy's strict modules in pyproject.toml and the README's map).
+PURE_PACKAGES = ["core", "simulation"]
+#: Pure modules inside the Django apps: they may import the core and each other, but no framework.
+APP_PURE_MODULES = ["config/env.py", "video_ingest/probe.py", "calibration/plan_image.py", "calibration/site_file.py",
+                    "conflicts/plots.py"]
+APP_FORBIDDEN = ("django", "celery", "kombu", "worker", "jobs", "accounts")
 PURE_MODULES = [
-    "config/env.py",
-    "video_ingest/probe.py",
-    "calibration/plan_image.py",
-    "calibration/site_file.py",
-    "conflicts/plots.py",
+    *APP_PURE_MODULES,
     *sorted(str(p.relative_to(REPO)) for package in PURE_PACKAGES for p in (REPO / package).rglob("*.py")),
 ]
-FORBIDDEN = ("django", "celery", "kombu", "worker", "accounts")
+#: Frameworks, and the Django apps that sit above the core (an import of one would pull Django in).
+FORBIDDEN = ("django", "celery", "kombu", "accounts", "calibration", "config", "conflicts", "jobs", "video_ingest",
+             "worker")
 
 
 def _imported_roots(path: Path) -> set[str]:
@@ -35,7 +38,8 @@ def _imported_roots(path: Path) -> set[str]:
 
 @pytest.mark.parametrize("module", PURE_MODULES)
 def test_a_pure_core_module_imports_no_framework(module: str) -> None:
-    assert not _imported_roots(REPO / module) & set(FORBIDDEN)
+    forbidden = APP_FORBIDDEN if module in APP_PURE_MODULES else FORBIDDEN
+    assert not _imported_roots(REPO / module) & set(forbidden)
 
 
 def test_importing_the_pure_core_loads_no_framework_module() -> None:

@@ -8,9 +8,9 @@ import pytest
 from django.test import Client
 
 from calibration.services import zone_save
+from jobs.runner import run_job
 from video_ingest.services import clip_validate
 from video_ingest.uploads import clip_create_from_file, upload_start
-from worker.runner import run_job
 
 pytestmark = pytest.mark.django_db
 

@@ -122,7 +122,7 @@ def test_the_conflicts_command_names_the_bad_rows_of_a_trajectories_file(tmp_pat
 def test_analyze_turns_a_scenes_detections_and_site_file_into_trajectories_and_conflicts(tmp_path: Path) -> None:
     import pandas as pd
 
-    from worker.scenes import congested, generate_scene, write_scene
+    from simulation import congested, generate_scene, write_scene
 
     files = write_scene(generate_scene(congested(seed=11, duration_s=15.0)), tmp_path / "scene")
     cameras = [name for name in files if name not in ("site", "truth")]

@@ -12,8 +12,8 @@ from django.core.management import call_command
 from django.test import Client
 
 from calibration.models import Camera, Site
+from jobs.models import Job
 from video_ingest.models import Clip
-from worker.models import Job
 
 pytestmark = pytest.mark.django_db
 

@@ -8,9 +8,9 @@ import pytest
 from django.test import Client
 
 from conflicts.models import Conflict, ConflictEvidence
+from jobs.models import Job
 from tests.services.test_evidence_stage import evidence_inputs, run_evidence
 from tests.services.test_exports import CID
-from worker.models import Job
 
 pytestmark = pytest.mark.django_db
 

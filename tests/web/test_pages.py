@@ -9,8 +9,8 @@ import pytest
 from django.test import Client
 
 from calibration.models import Site
+from jobs.models import Job
 from video_ingest.models import Clip, Study
-from worker.models import Job
 
 pytestmark = pytest.mark.django_db
 

@@ -211,7 +211,7 @@ def main() -> None:
             print(f"  {name} was derived from the previous {source['name']}.onnx: run {origin.get('tool')} again")
     manifest = {
         "format": 1,
-        "about": "ONNX models used by worker/perception; rebuild with tools/convert_models/convert.sh. "
+        "about": "ONNX models used by core/perception; rebuild with tools/convert_models/convert.sh. "
         "The app verifies each file's sha256 before loading it.",
         "models": entries,
     }

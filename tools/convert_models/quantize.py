@@ -48,10 +48,10 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO))
 
-from worker.perception.detectors import NANODET_DEFAULTS  # noqa: E402
-from worker.perception.geometry import box_iou, letterbox  # noqa: E402
-from worker.perception.nanodet import decode_nanodet  # noqa: E402
-from worker.perception.tiles import view_rects  # noqa: E402
+from core.perception.detectors import NANODET_DEFAULTS  # noqa: E402
+from core.perception.geometry import box_iou, letterbox  # noqa: E402
+from core.perception.nanodet import decode_nanodet  # noqa: E402
+from core.perception.tiles import view_rects  # noqa: E402
 
 VTEST = Path("/usr/share/doc/opencv-doc/examples/data/vtest.avi")
 SOURCE, TARGET = "nanodet", "nanodet-int8"

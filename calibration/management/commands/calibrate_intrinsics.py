@@ -11,8 +11,8 @@ import cv2
 import numpy as np
 from django.core.management.base import BaseCommand, CommandError, CommandParser
 
-from calibration.geometry.camera import Failure
-from calibration.geometry.intrinsics import calibrate_from_images
+from core.geometry.camera import Failure
+from core.geometry.intrinsics import calibrate_from_images
 
 
 def parse_board(text: str) -> tuple[int, int]:

@@ -15,11 +15,11 @@ from typing import Any
 import numpy as np
 from django.core.management.base import BaseCommand, CommandError, CommandParser
 
-from calibration.geometry.camera import CameraModel, Failure
-from calibration.geometry.homography import HomographyFit
-from calibration.geometry.pose import PoseFit, fit_ground_model
-from calibration.geometry.regions import fit_regions
 from calibration.site_file import SiteFileProblems, parse_site_file
+from core.geometry.camera import CameraModel, Failure
+from core.geometry.homography import HomographyFit
+from core.geometry.pose import PoseFit, fit_ground_model
+from core.geometry.regions import fit_regions
 
 
 def _unfitted(camera: Any) -> Any:

@@ -8,7 +8,7 @@ from typing import Any
 
 from django.core.management.base import BaseCommand, CommandError, CommandParser
 
-from conflicts.measures import (
+from core.measures import (
     ConflictSettings,
     TrajectoryError,
     Zone,

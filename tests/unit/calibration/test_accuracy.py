@@ -1,4 +1,4 @@
-"""Tests for calibration.geometry.accuracy: synthetic plan-position error of fitted homographies."""
+"""Tests for core.geometry.accuracy: synthetic plan-position error of fitted homographies."""
 
 from __future__ import annotations
 
@@ -8,8 +8,8 @@ import cv2
 import numpy as np
 import pytest
 
-from calibration.geometry import CameraModel, Failure, fit_homography, image_to_plan, undistort_points
-from calibration.geometry.accuracy import (
+from core.geometry import CameraModel, Failure, fit_homography, image_to_plan, undistort_points
+from core.geometry.accuracy import (
     ErrorMap,
     GroundView,
     convex_hull,

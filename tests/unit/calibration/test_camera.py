@@ -1,4 +1,4 @@
-"""Tests for calibration.geometry.camera."""
+"""Tests for core.geometry.camera."""
 
 from __future__ import annotations
 
@@ -8,14 +8,14 @@ import cv2
 import numpy as np
 import pytest
 
-from calibration.geometry import (
+from core.geometry import (
     CameraModel,
     Failure,
     distort_points,
     undistort_points,
     validate_camera,
 )
-from calibration.geometry.camera import as_points, denormalize_points, normalize_pixels
+from core.geometry.camera import as_points, denormalize_points, normalize_pixels
 
 W, H = 1280, 720
 K_PINHOLE = np.array([[800.0, 0.0, 640.0], [0.0, 820.0, 360.0], [0.0, 0.0, 1.0]])

@@ -1,4 +1,4 @@
-"""Tests for calibration.geometry.homography."""
+"""Tests for core.geometry.homography."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import cv2
 import numpy as np
 import pytest
 
-from calibration.geometry import (
+from core.geometry import (
     CameraModel,
     Failure,
     HomographyFit,
@@ -22,8 +22,8 @@ from calibration.geometry import (
     plan_to_image,
     points_in_polygon,
 )
-from calibration.geometry import homography as homography_module
-from calibration.geometry.camera import denormalize_points
+from core.geometry import homography as homography_module
+from core.geometry.camera import denormalize_points
 
 W, H = 1920, 1080
 K = np.array([[1000.0, 0.0, 960.0], [0.0, 1000.0, 540.0], [0.0, 0.0, 1.0]])

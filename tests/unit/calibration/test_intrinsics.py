@@ -1,4 +1,4 @@
-"""Tests for calibration.geometry.intrinsics."""
+"""Tests for core.geometry.intrinsics."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ import cv2
 import numpy as np
 import pytest
 
-from calibration.geometry import (
+from core.geometry import (
     CalibrationReport,
     CameraModel,
     Failure,

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from calibration.geometry.camera import Failure
-from calibration.geometry.plan import (
+from core.geometry.camera import Failure
+from core.geometry.plan import (
     apply_plan_transform,
     latlon_to_local_m,
     metres_per_pixel,

@@ -1,4 +1,4 @@
-"""Tests for calibration.geometry.plumb_line (lens distortion from traced straight lines)."""
+"""Tests for core.geometry.plumb_line (lens distortion from traced straight lines)."""
 
 from __future__ import annotations
 
@@ -9,9 +9,9 @@ import cv2
 import numpy as np
 import pytest
 
-from calibration.geometry import CameraModel, Failure, distort_points, undistort_points
-from calibration.geometry import plumb_line as plumb_line_module
-from calibration.geometry.plumb_line import PlumbLineFit, fit_plumb_line, focal_from_hfov, straightness_px
+from core.geometry import CameraModel, Failure, distort_points, undistort_points
+from core.geometry import plumb_line as plumb_line_module
+from core.geometry.plumb_line import PlumbLineFit, fit_plumb_line, focal_from_hfov, straightness_px
 
 W, H = 1280, 720
 CENTRE = np.array([W / 2, H / 2])

@@ -1,13 +1,13 @@
-"""Tests for calibration.geometry.pose: the camera pose from point pairs with known intrinsics."""
+"""Tests for core.geometry.pose: the camera pose from point pairs with known intrinsics."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from calibration.geometry import CameraModel, Failure
-from calibration.geometry.accuracy import compare_ground_models, ground_homography, project_ground, view_of_area
-from calibration.geometry.pose import (
+from core.geometry import CameraModel, Failure
+from core.geometry.accuracy import compare_ground_models, ground_homography, project_ground, view_of_area
+from core.geometry.pose import (
     FOUR_PAIR_MAX_RMS_PX,
     PoseFit,
     fit_ground_model,

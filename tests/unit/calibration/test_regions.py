@@ -1,12 +1,12 @@
-"""Tests for calibration.geometry.regions: several homography regions per camera."""
+"""Tests for core.geometry.regions: several homography regions per camera."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from calibration.geometry import CameraModel, HomographyFit, RegionHomography, apply_homography
-from calibration.geometry.regions import check_region, fit_regions, image_to_plan_with_regions, region_members
+from core.geometry import CameraModel, HomographyFit, RegionHomography, apply_homography
+from core.geometry.regions import check_region, fit_regions, image_to_plan_with_regions, region_members
 
 LEFT = [[0, 0], [50, 0], [50, 100], [0, 100]]
 RIGHT = [[50, 0], [100, 0], [100, 100], [50, 100]]
@@ -82,7 +82,7 @@ def test_regions_undistort_before_their_homography() -> None:
     a = RegionHomography.create("a", [[0, 0], [100, 0], [100, 100], [0, 100]], H_A)
     assert isinstance(a, RegionHomography)
     raw = np.array([[10.0, 15.0]])
-    from calibration.geometry import undistort_points
+    from core.geometry import undistort_points
 
     expected = apply_homography(H_A, undistort_points(CAMERA, raw))
     np.testing.assert_allclose(image_to_plan_with_regions(CAMERA, [a], None, raw), expected, atol=1e-9)

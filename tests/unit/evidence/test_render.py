@@ -10,9 +10,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from calibration.geometry import CameraModel
-from tests import scene_factory as scene
-from worker.evidence import (
+from core.evidence import (
     ClipSource,
     EvidenceSpec,
     TrackWindow,
@@ -21,9 +19,11 @@ from worker.evidence import (
     output_times,
     render_evidence,
 )
-from worker.evidence.render import footprint_outline
-from worker.fusion.mapping import HomographyMapping, camera_pose
-from worker.perception.errors import ClipError
+from core.evidence.render import footprint_outline
+from core.fusion.mapping import HomographyMapping, camera_pose
+from core.geometry import CameraModel
+from core.perception.errors import ClipError
+from tests import scene_factory as scene
 
 FPS = 10.0
 
@@ -165,7 +165,7 @@ def test_a_clip_that_stops_decoding_in_the_window_raises_and_leaves_nothing(tmp_
 
 
 def test_outlines_far_outside_the_frame_or_not_finite_are_skipped_not_an_error() -> None:
-    from worker.evidence.overlay import DrawnObject, draw_objects, draw_polygon
+    from core.evidence.overlay import DrawnObject, draw_objects, draw_polygon
 
     frame = np.zeros((100, 200, 3), np.uint8)
     # A footprint corner near the camera's plane projects to ~1e12 px: OpenCV's int32 cannot take it.

@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from worker.fusion.associate import AssociationConfig, _pairs, _resolve, associate
-from worker.fusion.classes import CLASS_INDEX, PERSON
-from worker.fusion.detections import table_from_arrays
-from worker.fusion.projection import PlanDetections
+from core.fusion.associate import AssociationConfig, _pairs, _resolve, associate
+from core.fusion.classes import CLASS_INDEX, PERSON
+from core.fusion.detections import table_from_arrays
+from core.fusion.projection import PlanDetections
 
 CAR = CLASS_INDEX["car"]
 

@@ -7,8 +7,8 @@ from typing import Any
 import numpy as np
 import pytest
 
-from worker.fusion.classes import CLASS_INDEX
-from worker.fusion.detections import (
+from core.fusion.classes import CLASS_INDEX
+from core.fusion.detections import (
     DetectionsError,
     concat_tables,
     empty_table,

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from worker.fusion.footprint import (
+from core.fusion.footprint import (
     Footprint,
     cuboid_corners,
     footprint_from_points,
@@ -14,10 +14,10 @@ from worker.fusion.footprint import (
     rectangle_iou,
     refine_centres,
 )
-from worker.fusion.mapping import mappings_from_site
-from worker.scenes.cameras import default_rigs
-from worker.scenes.generate import site_dict
-from worker.scenes.layout import default_layout
+from core.fusion.mapping import mappings_from_site
+from simulation.cameras import default_rigs
+from simulation.generate import site_dict
+from simulation.layout import default_layout
 
 
 def test_a_footprint_from_its_four_corners_equals_the_truth() -> None:

@@ -5,12 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from worker.fusion import jit
-from worker.fusion.footprint import _predicted_boxes, cuboid_corners
-from worker.fusion.mapping import mappings_from_site
-from worker.scenes.cameras import default_rigs
-from worker.scenes.generate import site_dict
-from worker.scenes.layout import default_layout
+from core.fusion import jit
+from core.fusion.footprint import _predicted_boxes, cuboid_corners
+from core.fusion.mapping import mappings_from_site
+from simulation.cameras import default_rigs
+from simulation.generate import site_dict
+from simulation.layout import default_layout
 
 pytestmark = pytest.mark.skipif(not jit.AVAILABLE, reason="numba not installed (the numpy path is the only one)")
 

@@ -8,10 +8,9 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 
-from calibration.geometry import distort_points
-from worker.fusion.classes import CLASS_INDEX, PERSON
-from worker.fusion.detections import table_from_arrays, table_from_records
-from worker.fusion.mapping import (
+from core.fusion.classes import CLASS_INDEX, PERSON
+from core.fusion.detections import table_from_arrays, table_from_records
+from core.fusion.mapping import (
     CalibrationError,
     CameraPose,
     camera_pose,
@@ -20,10 +19,11 @@ from worker.fusion.mapping import (
     plan_jacobian,
     project_points,
 )
-from worker.fusion.projection import ProjectionConfig, project_detections
-from worker.scenes.cameras import default_rigs, make_rig
-from worker.scenes.generate import site_dict
-from worker.scenes.layout import default_layout
+from core.fusion.projection import ProjectionConfig, project_detections
+from core.geometry import distort_points
+from simulation.cameras import default_rigs, make_rig
+from simulation.generate import site_dict
+from simulation.layout import default_layout
 
 
 @pytest.fixture(scope="module")
@@ -167,7 +167,7 @@ def test_a_box_cut_by_the_image_border_gives_no_box_based_ground_point() -> None
 
 
 def test_a_car_called_truck_slides_along_its_camera_ray_to_the_car_height() -> None:
-    from worker.fusion.projection import at_class_height
+    from core.fusion.projection import at_class_height
 
     car, truck = CLASS_INDEX["car"], CLASS_INDEX["truck"]
     origin = np.array([[0.0, -20.0, 10.0]] * 3)

@@ -11,7 +11,7 @@ from collections.abc import Callable
 import numpy as np
 import pandas as pd
 
-from conflicts.measures import Trajectories, trajectories_from_frame
+from core.measures import Trajectories, trajectories_from_frame
 
 HZ = 15
 DT = 1.0 / HZ

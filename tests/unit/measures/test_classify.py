@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-import conflicts.measures.pipeline as pipeline
-from conflicts.measures import (
+import core.measures.pipeline as pipeline
+from core.measures import (
     CYCLIST,
     PEDESTRIAN,
     VEHICLE,
@@ -149,7 +149,7 @@ def test_the_approach_comes_from_the_first_approach_zone_a_vehicle_is_in_else_th
     car_in_zone = straight(1, "car", at=(-60, 0), velocity=(10, 0), t=t, size=CAR)
     car_elsewhere = straight(2, "car", at=(20, -60), velocity=(0, 10), t=t, size=CAR)
     traj = scene(car_in_zone, car_elsewhere)
-    from conflicts.measures import track_movement
+    from core.measures import track_movement
 
     assert track_movement(traj, 0, zones).approach == "West leg"
     assert track_movement(traj, 1, zones).approach == "NB"

@@ -8,7 +8,7 @@ import io
 import pandas as pd
 import pytest
 
-from conflicts.measures import (
+from core.measures import (
     ALL_COLUMNS,
     CONFLICT_COLUMNS,
     find_conflicts,

@@ -8,8 +8,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from conflicts.measures import VEHICLE, ConflictSettings, find_interactions, trajectories_from_frame
-from conflicts.measures.interactions import CHUNK_PAIR_STEPS, PIECE_ROWS
+from core.measures import VEHICLE, ConflictSettings, find_interactions, trajectories_from_frame
+from core.measures.interactions import CHUNK_PAIR_STEPS, PIECE_ROWS
 
 from .scenes import CAR, PED, rows, straight, ticks
 
@@ -102,7 +102,7 @@ def test_a_pair_that_drifts_apart_and_back_is_two_interactions() -> None:
 
 
 def test_long_tracks_are_cut_into_pieces_and_chunks_without_losing_ticks(monkeypatch) -> None:
-    import conflicts.measures.interactions as module
+    import core.measures.interactions as module
 
     t = ticks(0, 60)
     traj = trajectories_from_frame(pd.concat([

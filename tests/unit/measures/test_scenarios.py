@@ -13,15 +13,15 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from conflicts.measures import (
+from core.measures import (
     ConflictSettings,
     find_conflicts,
     interaction_indicators,
     post_encroachment_time,
     zones_from_site,
 )
-from conflicts.measures.interactions import find_interactions
-from conflicts.measures.trajectories import trajectories_from_frame
+from core.measures.interactions import find_interactions
+from core.measures.trajectories import trajectories_from_frame
 
 from .scenes import CAR, DT, PED, piecewise, rows, scene, square, straight, ticks
 
@@ -287,7 +287,7 @@ def test_a_near_miss_that_never_touches_has_no_ttc_with_extents_but_a_point_ttc_
 
 
 def test_no_trajectories_give_an_empty_conflicts_table_with_every_column() -> None:
-    from conflicts.measures import ALL_COLUMNS, Trajectories
+    from core.measures import ALL_COLUMNS, Trajectories
 
     table = find_conflicts(Trajectories.empty())
     assert list(table.conflicts.columns) == list(ALL_COLUMNS)
@@ -332,7 +332,7 @@ def test_pet_is_never_negative() -> None:
                      t_ref=rng.uniform(3, 9))
         traj = scene(a, b)
         fa, fb = (np.column_stack([traj.x[traj.rows(k)], traj.y[traj.rows(k)]]) for k in (0, 1))
-        from conflicts.measures.interactions import footprints_of
+        from core.measures.interactions import footprints_of
 
         r = post_encroachment_time(traj.t[traj.rows(0)], fa, footprints_of(traj, np.arange(*traj.rows(0).indices(
             traj.n_rows))), traj.t[traj.rows(1)], fb, footprints_of(traj, np.arange(*traj.rows(1).indices(

@@ -8,7 +8,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from conflicts.measures import (
+from core.measures import (
     COLUMNS,
     TrajectoryChecks,
     TrajectoryError,

@@ -9,8 +9,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from conflicts.measures import Footprints, contact_point, overlapping, ttc, ttc_point
-from conflicts.measures.ttc import Placed, corners, ttc_disc_disc, ttc_disc_rect, ttc_rect_rect
+from core.measures import Footprints, contact_point, overlapping, ttc, ttc_point
+from core.measures.ttc import Placed, corners, ttc_disc_disc, ttc_disc_rect, ttc_rect_rect
 
 INF = math.inf
 

@@ -14,9 +14,9 @@ import numpy as np
 import pytest
 from onnx import TensorProto
 
-from worker.perception import FramePipeline, PipelineConfig, load_model
-from worker.perception.detectors import YoloDetector, YoloV7Pose, YoloV8Pose
-from worker.perception.pose import APOLLO_GROUND_KEYPOINTS, Apollo24Vehicle
+from core.perception import FramePipeline, PipelineConfig, load_model
+from core.perception.detectors import YoloDetector, YoloV7Pose, YoloV8Pose
+from core.perception.pose import APOLLO_GROUND_KEYPOINTS, Apollo24Vehicle
 
 from .tiny_models import constant_model, write_manifest
 
@@ -132,7 +132,7 @@ def test_configured_models_run_through_the_pipeline_with_their_ground_points(mod
 
 
 def test_a_model_whose_adapter_cannot_serve_the_role_is_refused(models_dir: Path) -> None:
-    from worker.perception import ModelFileError, load_models
+    from core.perception import ModelFileError, load_models
 
     with pytest.raises(ModelFileError, match="cannot serve as the detector"):
         load_models(PipelineConfig(detector="tiny-apollo", pose=None, models_dir=models_dir))
@@ -142,7 +142,7 @@ def test_a_model_whose_adapter_cannot_serve_the_role_is_refused(models_dir: Path
 
 def test_an_int_input_model_is_fed_ints(tmp_path: Path) -> None:
     """The MoveNet defaults feed int32; a model declaring int32 input runs with them."""
-    from worker.perception.pose import MoveNetSinglePose
+    from core.perception.pose import MoveNetSinglePose
 
     out = np.zeros((1, 1, 17, 3), np.float32)
     out[0, 0, :, :] = [0.5, 0.25, 0.7]  # y, x normalised, score

@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from worker.perception import check_rois, crop_rects, person_ground_points, points_in_rois, vehicle_box_ground
-from worker.perception.geometry import nms
-from worker.perception.ground import vehicle_keypoint_ground
-from worker.perception.pose import APOLLO_GROUND_KEYPOINTS, plan_windows
+from core.perception import check_rois, crop_rects, person_ground_points, points_in_rois, vehicle_box_ground
+from core.perception.geometry import nms
+from core.perception.ground import vehicle_keypoint_ground
+from core.perception.pose import APOLLO_GROUND_KEYPOINTS, plan_windows
 
 BOX = [100.0, 50.0, 140.0, 150.0]  # a person 40 × 100 px; bottom centre (120, 150)
 

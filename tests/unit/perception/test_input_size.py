@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from worker.perception import FramePipeline, PipelineConfig, load_models
-from worker.perception.geometry import input_size_for
-from worker.perception.pipeline import TWO_TILES_PIXELS
+from core.perception import FramePipeline, PipelineConfig, load_models
+from core.perception.geometry import input_size_for
+from core.perception.pipeline import TWO_TILES_PIXELS
 
 BUDGET = 2 * 416 * 416
 

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from worker.perception import DetectionsFileError, check_record, read_detections, write_detections
+from core.perception import DetectionsFileError, check_record, read_detections, write_detections
 
 PERSON = {
     "class": "person", "score": 0.91, "box": [10.0, 20.0, 30.0, 80.0],

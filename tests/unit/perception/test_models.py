@@ -9,8 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from worker.perception import ModelFileError, SessionConfig, load_model, read_manifest, sha256_of
-from worker.perception.models import DEFAULT_MODELS_DIR
+from core.perception import ModelFileError, SessionConfig, load_model, read_manifest, sha256_of
+from core.perception.models import DEFAULT_MODELS_DIR
 
 from .tiny_models import constant_model, write_manifest
 
@@ -139,7 +139,7 @@ def test_a_file_onnxruntime_cannot_read_is_reported_as_a_model_file_error(tmp_pa
 
 
 def test_vnni_is_read_from_the_cpu_flags() -> None:
-    from worker.perception.models import cpu_has_vnni
+    from core.perception.models import cpu_has_vnni
 
     assert cpu_has_vnni("processor\t: 0\nflags\t\t: fpu sse avx2 avx512f avx512_vnni amx_int8\n") is True
     assert cpu_has_vnni("flags\t\t: fpu sse avx2 avx_vnni\n") is True
@@ -148,11 +148,11 @@ def test_vnni_is_read_from_the_cpu_flags() -> None:
 
 
 def test_an_int8_model_on_a_cpu_without_vnni_says_what_to_do(monkeypatch, caplog) -> None:
-    from worker.perception import models
+    from core.perception import models
 
     assert read_manifest()["nanodet-int8"].entry["precision"] == "int8"
     monkeypatch.setattr(models, "cpu_has_vnni", lambda cpuinfo=None: False)
-    with caplog.at_level("WARNING", logger="worker.perception.models"):
+    with caplog.at_level("WARNING", logger="core.perception.models"):
         load_model("nanodet-int8")
         load_model("nanodet")  # the float model: nothing to say
     (record,) = caplog.records

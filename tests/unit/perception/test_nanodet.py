@@ -14,9 +14,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from worker.perception import FramePipeline, PipelineConfig, load_model
-from worker.perception.detectors import NANODET_DEFAULTS, NanoDetDetector
-from worker.perception.nanodet import cell_centres, decode_nanodet, distribution_distances, split_levels
+from core.perception import FramePipeline, PipelineConfig, load_model
+from core.perception.detectors import NANODET_DEFAULTS, NanoDetDetector
+from core.perception.nanodet import cell_centres, decode_nanodet, distribution_distances, split_levels
 
 from .tiny_models import constant_outputs_model, write_manifest
 

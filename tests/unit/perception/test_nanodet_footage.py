@@ -15,7 +15,7 @@ import cv2
 import numpy as np
 import pytest
 
-from worker.perception import (
+from core.perception import (
     CENTERNET_MIN_SCORES,
     NANODET_MIN_SCORES,
     FramePipeline,
@@ -114,7 +114,7 @@ def test_the_int8_default_detector_finds_the_people_its_float_original_finds() -
     2026-12-12: both 32/34 with 0 false (docs/perception.md, *int8 NanoDet*); every float person box has an int8
     box at IoU ≥ 0.7.
     """
-    from worker.perception.geometry import box_iou
+    from core.perception.geometry import box_iou
 
     assert PipelineConfig().detector == "nanodet-int8"
     int8 = PipelineConfig(tiles=(2, 1), detector_pixels=None)

@@ -14,7 +14,7 @@ import cv2
 import numpy as np
 import pytest
 
-from worker.perception import (
+from core.perception import (
     ClipError,
     FramePipeline,
     Models,
@@ -26,9 +26,9 @@ from worker.perception import (
     read_detections,
     write_detections,
 )
-from worker.perception.pipeline import TWO_TILES_PIXELS
-from worker.perception.pose import MoveNetMultiPose
-from worker.perception.tiles import tile_rects
+from core.perception.pipeline import TWO_TILES_PIXELS
+from core.perception.pose import MoveNetMultiPose
+from core.perception.tiles import tile_rects
 
 REPO = Path(__file__).resolve().parents[3]
 DEMO_CLIP = REPO / "demo" / "assets" / "vtest-30s.avi"
@@ -158,7 +158,7 @@ def test_an_empty_scene_gives_no_objects(models: Models) -> None:
 
 
 def test_multipose_on_windows_finds_people_in_a_group(models: Models) -> None:
-    from worker.perception import load_model
+    from core.perception import load_model
 
     capture = cv2.VideoCapture(str(DEMO_CLIP))
     capture.set(cv2.CAP_PROP_POS_FRAMES, 250)

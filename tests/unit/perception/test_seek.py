@@ -8,8 +8,8 @@ import cv2
 import numpy as np
 import pytest
 
+from core.perception.video import SEEK_AFTER_FRAMES, FrameSource
 from tests.conftest import DEMO_CLIP
-from worker.perception.video import SEEK_AFTER_FRAMES, FrameSource
 
 
 def _sequential(path: Path, wanted: list[int]) -> dict[int, np.ndarray]:

@@ -20,12 +20,12 @@ import cv2
 import numpy as np
 import pytest
 
-from worker.perception import FramePipeline, PipelineConfig
-from worker.perception.detections import Detections
-from worker.perception.detectors import Detector
-from worker.perception.geometry import nms
-from worker.perception.pipeline import Models
-from worker.perception.tiles import (
+from core.perception import FramePipeline, PipelineConfig
+from core.perception.detections import Detections
+from core.perception.detectors import Detector
+from core.perception.geometry import nms
+from core.perception.pipeline import Models
+from core.perception.tiles import (
     merge_views,
     parse_tiles,
     stitch_fragments,
@@ -33,7 +33,7 @@ from worker.perception.tiles import (
     truncated_sides,
     view_rects,
 )
-from worker.perception.timing import StageTimer
+from core.perception.timing import StageTimer
 
 from .tiny_models import constant_model, write_manifest
 

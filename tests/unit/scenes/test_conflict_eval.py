@@ -10,14 +10,14 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from conflicts.measures import find_conflicts, trajectories_from_frame, zones_from_site
-from worker.fusion.detections import concat_tables, table_from_records
-from worker.fusion.mapping import mappings_from_site
-from worker.scenes.agents import simulate
-from worker.scenes.conflict_eval import ErrorStats, evaluate_conflicts, kind_of, match_conflicts
-from worker.scenes.generate import Scene, conflict_scenario, congested, generate_scene, truth_frame
-from worker.scenes.staging import ConflictStaging, keep_off_road
-from worker.tracking.pipeline import run
+from core.fusion.detections import concat_tables, table_from_records
+from core.fusion.mapping import mappings_from_site
+from core.measures import find_conflicts, trajectories_from_frame, zones_from_site
+from core.tracking.pipeline import run
+from simulation.agents import simulate
+from simulation.conflict_eval import ErrorStats, evaluate_conflicts, kind_of, match_conflicts
+from simulation.generate import Scene, conflict_scenario, congested, generate_scene, truth_frame
+from simulation.staging import ConflictStaging, keep_off_road
 
 
 def _conflicts(rows: list[tuple[int, int, float, float, float]]) -> pd.DataFrame:

@@ -5,14 +5,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from worker.fusion.classes import CLASS_INDEX
-from worker.scenes.agents import Population
-from worker.scenes.cameras import make_rig
-from worker.scenes.video.ground import ground_hits, render_background
-from worker.scenes.video.plan import PAINT, PlanImage, paint_plan
-from worker.scenes.video.recall import camera_recall, true_boxes
-from worker.scenes.video.scene import States, VideoSceneConfig, render_frame
-from worker.scenes.video.sprites import Person, SpriteBank, Vehicle, composite, load_bank, person_affine
+from core.fusion.classes import CLASS_INDEX
+from simulation.agents import Population
+from simulation.cameras import make_rig
+from simulation.video.ground import ground_hits, render_background
+from simulation.video.plan import PAINT, PlanImage, paint_plan
+from simulation.video.recall import camera_recall, true_boxes
+from simulation.video.scene import States, VideoSceneConfig, render_frame
+from simulation.video.sprites import Person, SpriteBank, Vehicle, composite, load_bank, person_affine
 
 PINHOLE = make_rig("p", "pinhole", image_size=(320, 180), focal_px=190.0, dist=[-0.12, 0.02, 0.0, 0.0, 0.0],
                    centre=[18.0, 16.0, 10.0], target=[-5.0, -4.0, 0.0])

@@ -13,12 +13,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from worker.fusion.detections import concat_tables, table_from_records
-from worker.fusion.mapping import CalibrationError, mappings_from_site
-from worker.scenes.evaluate import evaluate
-from worker.scenes.generate import Scene, congested, generate_scene, write_scene
-from worker.tracking.pipeline import run, run_chunked
-from worker.tracking.trajectories import TRAJECTORY_COLUMNS, read_trajectories, write_trajectories
+from core.fusion.detections import concat_tables, table_from_records
+from core.fusion.mapping import CalibrationError, mappings_from_site
+from core.tracking.pipeline import run, run_chunked
+from core.tracking.trajectories import TRAJECTORY_COLUMNS, read_trajectories, write_trajectories
+from simulation.evaluate import evaluate
+from simulation.generate import Scene, congested, generate_scene, write_scene
 
 REPO = Path(__file__).resolve().parents[3]
 

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from worker.fusion.classes import CLASS_INDEX, PERSON
-from worker.tracking.duplicates import duplicate_tracks
-from worker.tracking.heading import axis_to_motion, smooth_headings
+from core.fusion.classes import CLASS_INDEX, PERSON
+from core.tracking.duplicates import duplicate_tracks
+from core.tracking.heading import axis_to_motion, smooth_headings
 
 CAR = CLASS_INDEX["car"]
 RATE = 15.0
@@ -125,12 +125,12 @@ def test_two_standing_vehicles_on_one_spot_are_one_and_a_queue_is_not() -> None:
 def _standing_car_records(heading_deg: float, seconds: float = 3.0) -> tuple[object, dict[str, object]]:
     """Detections-file records of one car standing at (-1.75, -12) (the southern approach), boxes
     exactly as its class-sized cuboid projects in each of the harness's three cameras, 10 fps."""
-    from worker.fusion.detections import concat_tables, table_from_records
-    from worker.fusion.footprint import cuboid_corners
-    from worker.fusion.mapping import mappings_from_site
-    from worker.scenes.cameras import default_rigs
-    from worker.scenes.generate import site_dict
-    from worker.scenes.layout import default_layout
+    from core.fusion.detections import concat_tables, table_from_records
+    from core.fusion.footprint import cuboid_corners
+    from core.fusion.mapping import mappings_from_site
+    from simulation.cameras import default_rigs
+    from simulation.generate import site_dict
+    from simulation.layout import default_layout
 
     rigs = default_rigs()
     mappings = mappings_from_site(site_dict(default_layout(), rigs))
@@ -148,7 +148,7 @@ def _standing_car_records(heading_deg: float, seconds: float = 3.0) -> tuple[obj
 
 @pytest.mark.parametrize("heading_deg", [90.0, 60.0])
 def test_a_queued_car_that_never_moved_gets_the_axis_of_its_image_boxes(heading_deg: float) -> None:
-    from worker.tracking.pipeline import run
+    from core.tracking.pipeline import run
 
     table, mappings = _standing_car_records(heading_deg)
     traj = run(table, mappings).trajectories  # type: ignore[arg-type]

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from worker.tracking import kalman
-from worker.tracking.smooth import resample, rts_smooth, smooth_batch, track_ends
+from core.tracking import kalman
+from core.tracking.smooth import resample, rts_smooth, smooth_batch, track_ends
 
 
 def test_predict_equals_the_textbook_matrices() -> None:

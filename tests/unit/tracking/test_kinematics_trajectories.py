@@ -8,8 +8,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from worker.tracking.kinematics import hold_fill, kinematics
-from worker.tracking.trajectories import (
+from core.tracking.kinematics import hold_fill, kinematics
+from core.tracking.trajectories import (
     SUMMARY_COLUMNS,
     TRAJECTORY_COLUMNS,
     check_trajectories,

@@ -7,14 +7,14 @@ import pytest
 from scipy.linalg import solveh_banded
 from scipy.optimize import linear_sum_assignment
 
-from worker.fusion import jit
-from worker.fusion.associate import associate
-from worker.fusion.mapping import mappings_from_site
-from worker.fusion.projection import camera_origins, project_detections
-from worker.scenes.generate import congested, generate_scene
-from worker.tracking import loop_jit
-from worker.tracking.pipeline import PipelineConfig
-from worker.tracking.tracker import track_detections, track_observations
+from core.fusion import jit
+from core.fusion.associate import associate
+from core.fusion.mapping import mappings_from_site
+from core.fusion.projection import camera_origins, project_detections
+from core.tracking import loop_jit
+from core.tracking.pipeline import PipelineConfig
+from core.tracking.tracker import track_detections, track_observations
+from simulation.generate import congested, generate_scene
 
 pytestmark = pytest.mark.skipif(not loop_jit.AVAILABLE, reason="numba not installed (the numpy path is the only one)")
 

@@ -7,7 +7,7 @@ import importlib.util
 import numpy as np
 import pytest
 
-from worker.scenes.metrics import Frame, clear_mot, detection_scores, hota, idf1
+from simulation.metrics import Frame, clear_mot, detection_scores, hota, idf1
 
 
 def frame(gt: list[tuple[int, float]], pr: list[tuple[int, float]], gt_out: tuple[int, ...] = ()) -> Frame:

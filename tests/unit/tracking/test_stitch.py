@@ -6,11 +6,11 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from worker.fusion.classes import PERSON
-from worker.tracking.kinematics import kinematics
-from worker.tracking.smooth import smooth_batch
-from worker.tracking.stitch import chunk_bounds, link_tracklets, stitch_chunks, track_ends_of
-from worker.tracking.trajectories import TRAJECTORY_COLUMNS, trajectories_frame
+from core.fusion.classes import PERSON
+from core.tracking.kinematics import kinematics
+from core.tracking.smooth import smooth_batch
+from core.tracking.stitch import chunk_bounds, link_tracklets, stitch_chunks, track_ends_of
+from core.tracking.trajectories import TRAJECTORY_COLUMNS, trajectories_frame
 
 
 def test_chunks_cover_the_recording_with_overlap() -> None:

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from worker.fusion.associate import FusedObservations
-from worker.fusion.classes import CLASS_GROUP, CLASS_INDEX, PERSON
-from worker.tracking.tracker import AffineTransform, TrackerConfig, track_detections, track_observations
+from core.fusion.associate import FusedObservations
+from core.fusion.classes import CLASS_GROUP, CLASS_INDEX, PERSON
+from core.tracking.tracker import AffineTransform, TrackerConfig, track_detections, track_observations
 
 CAR, TRUCK = CLASS_INDEX["car"], CLASS_INDEX["truck"]
 

@@ -60,9 +60,10 @@ class Command(BaseCommand):
                 f"imported {clip.original_name} as clip {clip.pk} (camera {clip.camera.name}), job {job.pk}"
             )
         if options["now"]:
-            from worker.tasks import validate_clip
+            from jobs.runner import run_job
+            from video_ingest.services import clip_validate
 
             for _clip, job in imported:
-                validate_clip(job.pk)
+                run_job(job_id=job.pk, service=clip_validate)  # what the worker's task runs
                 job.refresh_from_db()
                 self.stdout.write(f"job {job.pk}: {job.state} {job.error}")

@@ -16,7 +16,9 @@ from typing import Any, cast
 from django.core.management.base import BaseCommand, CommandError, CommandParser
 
 from calibration.site_file import SiteFileProblems, parse_site_file, site_file_dict
-from conflicts.measures import (
+from core.fusion.detections import DetectionsError, concat_tables, table_from_records
+from core.fusion.mapping import CalibrationError, GroundMapping, mappings_from_site
+from core.measures import (
     TrajectoryError,
     find_conflicts,
     summarize,
@@ -25,13 +27,11 @@ from conflicts.measures import (
     write_summary,
     zones_from_site,
 )
-from worker.fusion.detections import DetectionsError, concat_tables, table_from_records
-from worker.fusion.mapping import CalibrationError, GroundMapping, mappings_from_site
-from worker.perception import PerceptionError, detect_clip, read_detections, write_detections
-from worker.stages import perception_config
-from worker.track_stage import CHUNK_S, OVERLAP_S, with_nominal_lens
-from worker.tracking.pipeline import run_chunked
-from worker.tracking.trajectories import write_trajectories
+from core.perception import PerceptionError, detect_clip, read_detections, write_detections
+from core.tracking.pipeline import run_chunked
+from core.tracking.trajectories import write_trajectories
+from worker.stages.detect import perception_config
+from worker.stages.track import CHUNK_S, OVERLAP_S, with_nominal_lens
 
 
 def named_paths(values: list[str], option: str) -> dict[str, Path]:

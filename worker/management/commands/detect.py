@@ -7,8 +7,8 @@ from typing import Any
 
 from django.core.management.base import BaseCommand, CommandError, CommandParser
 
-from worker.perception import PerceptionError, detect_clip, write_detections
-from worker.stages import perception_config
+from core.perception import PerceptionError, detect_clip, write_detections
+from worker.stages.detect import perception_config
 
 
 def parse_roi(text: str) -> list[list[float]]:

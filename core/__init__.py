@@ -1,0 +1,7 @@
+"""The pure core: pixels → detections → plan points → tracks → measures, on numpy; no Django, no Celery.
+
+``geometry`` (camera models, homographies) · ``perception`` (pixels → detections) · ``fusion`` (detections →
+plan points) · ``tracking`` (plan points → tracks; the trajectories format) · ``measures`` (tracks →
+interactions → conflicts) · ``evidence`` (annotated video of a conflict). ``tests/unit/test_pure_core.py``
+keeps it free of frameworks and of the Django apps above it.
+"""

@@ -1,0 +1,113 @@
+"""Generate a ground-truth scene, run the pipeline on it and print the scores.
+
+    python -m simulation --seed 7 --seconds 180                 # the congested scenario
+    python -m simulation --seed 7 --seconds 180 --pedestrian-rate 0.9 --group-mean 2.5
+    python -m simulation --seconds 60 --out var/scene           # also write site, detections, truth
+    python -m simulation conflicts --seed 21 --seconds 180      # staged conflicts: found vs true
+
+The detections go through the Detections-file dicts (as a real file would), then
+:func:`core.tracking.pipeline.run`; the report is :meth:`simulation.evaluate.Report.markdown`
+(with ``conflicts``: :meth:`simulation.conflict_eval.ConflictReport.markdown`, on the scene of
+:func:`simulation.generate.conflict_scenario`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+import time
+from pathlib import Path
+
+from core.fusion.detections import concat_tables, table_from_records
+from core.fusion.mapping import mappings_from_site
+from core.geometry import points_in_polygon
+from core.tracking.pipeline import PipelineConfig, run, run_chunked
+from core.tracking.trajectories import write_trajectories
+
+from .conflict_eval import evaluate_conflicts
+from .evaluate import evaluate
+from .generate import conflict_scenario, congested, generate_scene, write_scene
+
+
+def conflicts_main(argv: list[str]) -> None:
+    """``python -m simulation conflicts``: staged conflicts, found against true."""
+    ap = argparse.ArgumentParser(prog="python -m simulation conflicts",
+                                 description="Conflicts found on tracked trajectories against the truth's.")
+    ap.add_argument("--seed", type=int, default=21)
+    ap.add_argument("--seconds", type=float, default=180.0)
+    ap.add_argument("--staged", type=int, default=None, help="staged pedestrian near-misses (default 1 per 12 s)")
+    ap.add_argument("--out", default=None, help="write truth.csv, trajectories.csv, staged.csv, matched.csv")
+    args = ap.parse_args(argv)
+    cfg = conflict_scenario(seed=args.seed, duration_s=args.seconds, staged_conflicts=args.staged)
+    t0 = time.process_time()
+    scene = generate_scene(cfg)
+    t_gen = time.process_time() - t0
+    table = concat_tables([table_from_records(list(scene.records(r.name)), source=f"{r.name}.jsonl", camera=r.name)
+                           for r in scene.rigs])
+    res = run(table, mappings_from_site(scene.site))
+    t_pipe = time.process_time() - t0 - t_gen
+    rep = evaluate_conflicts(scene.truth, res.trajectories, scene.site, scene.layout.study_area, staged=scene.staged)
+    print(f"scene: seed {args.seed}, {args.seconds:g} s, {len(scene.staged)} staged events "
+          f"({', '.join(f'{k} {n}' for k, n in scene.staged['kind'].value_counts().items())}); "
+          f"generation {t_gen:.1f} s, pipeline {t_pipe:.1f} s CPU")
+    print(rep.markdown())
+    if args.out:
+        out = Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        scene.truth.to_csv(out / "truth.csv", index=False, float_format="%.4f")
+        write_trajectories(res.trajectories, out / "trajectories.csv")
+        rep.staged.to_csv(out / "staged.csv", index=False, float_format="%.3f")
+        rep.matched.to_csv(out / "matched.csv", index=False, float_format="%.3f")
+        print(f"wrote truth.csv, trajectories.csv, staged.csv and matched.csv to {out}")
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Command-line entry (see the module docstring)."""
+    args_in = sys.argv[1:] if argv is None else argv
+    if args_in[:1] == ["conflicts"]:
+        conflicts_main(args_in[1:])
+        return
+    ap = argparse.ArgumentParser(prog="python -m simulation", description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--seed", type=int, default=7)
+    ap.add_argument("--seconds", type=float, default=180.0)
+    ap.add_argument("--vehicle-rate", type=float, default=None, help="arrivals per second per lane")
+    ap.add_argument("--pedestrian-rate", type=float, default=None, help="arrivals per second")
+    ap.add_argument("--group-mean", type=float, default=None)
+    ap.add_argument("--chunk-s", type=float, default=None, help="process in chunks of this length")
+    ap.add_argument("--no-refit", action="store_true", help="skip the vehicle box refit")
+    ap.add_argument("--out", default=None, help="write site.json, <camera>.jsonl, truth.csv, trajectories.csv")
+    args = ap.parse_args(args_in)
+    overrides = {k: v for k, v in (("vehicle_rate_per_lane", args.vehicle_rate), ("pedestrian_rate",
+                 args.pedestrian_rate), ("group_mean", args.group_mean)) if v is not None}
+    cfg = congested(seed=args.seed, duration_s=args.seconds, **overrides)
+    scene = generate_scene(cfg)
+    truth = scene.truth
+    inside = points_in_polygon(scene.layout.study_area, truth[["x", "y"]].to_numpy())
+    per_frame = truth[inside].groupby("frame")
+    peds = truth[inside & (truth["class"] == "person")].groupby("frame").size().mean()
+    table = concat_tables([table_from_records(list(scene.records(r.name)), source=f"{r.name}.jsonl", camera=r.name)
+                           for r in scene.rigs])
+    mappings = mappings_from_site(scene.site)
+    pipe = dataclasses.replace(PipelineConfig(), refine_vehicles=not args.no_refit)
+    t0 = time.process_time()
+    res = run(table, mappings, pipe)
+    trajectories = res.trajectories
+    if args.chunk_s:
+        trajectories, _, _ = run_chunked(table, mappings, pipe, chunk_s=args.chunk_s)
+    cpu = time.process_time() - t0
+    rep = evaluate(truth, table, res.plan, res.fused, trajectories, scene.layout.study_area)
+    print(f"scene: seed {args.seed}, {args.seconds:g} s, vehicle rate {cfg.vehicle_rate_per_lane:g}/s/lane, "
+          f"pedestrian rate {cfg.pedestrian_rate:g}/s, group mean {cfg.group_mean:g}; "
+          f"{per_frame.size().mean():.1f} road users in the study area on average ({peds:.1f} pedestrians); "
+          f"{len(table)} detections; pipeline {cpu:.1f} s CPU")
+    print(rep.markdown())
+    if args.out:
+        paths = write_scene(scene, args.out)
+        write_trajectories(trajectories, paths["site"].parent / "trajectories.csv")
+        print(f"wrote {', '.join(str(p) for p in paths.values())} and trajectories.csv")
+
+
+if __name__ == "__main__":
+    main()

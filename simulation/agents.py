@@ -1,0 +1,571 @@
+"""Road users of a ground-truth scene: vehicles that queue at the signal and turn, pedestrians
+who walk the sidewalks, wait at the kerb and cross.
+
+Vehicles follow the Intelligent Driver Model along their lane's path (a leader in the same
+lane, a virtual stopped leader at the stop line when the signal says stop); cyclists are slow
+vehicles in the kerb lane. Pedestrians walk at their own speed along a route of sidewalk and
+crosswalk segments and wait at the kerb until the walk signal of their crosswalk.
+
+Everything is driven by one ``numpy.random.Generator``, so a seed fixes the scene.
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass
+from functools import cache
+from typing import Protocol
+
+import numpy as np
+import numpy.typing as npt
+
+from core.fusion.classes import CLASS_INDEX, DIMENSIONS, HEIGHTS
+
+from .layout import (
+    SIDEWALK,
+    Path,
+    crosswalk_ends,
+    crosswalk_walk_approach,
+    rot90,
+    signal_green,
+    signal_stop,
+    vehicle_path,
+)
+
+FloatArray = npt.NDArray[np.float64]
+IntArray = npt.NDArray[np.int64]
+
+#: Vehicle class mix (cyclists are added separately).
+VEHICLE_MIX = {"car": 0.84, "truck": 0.06, "bus": 0.05, "motorcycle": 0.05}
+
+
+@dataclass(frozen=True, eq=False)
+class Population:
+    """True states of all road users on the simulation clock (``step / fps`` seconds).
+
+    Per road user (U rows): ``cls`` (U,) class index, ``dims`` (U, 3) length, width, height in
+    metres (a pedestrian's length and width are the 0.5 m disc; height is the stature).
+
+    Per state (S rows, sorted by user then step): ``user``, ``step`` (S,) int64; ``xy`` (S, 2)
+    plan metres of the footprint centre (the ground point between the feet for a pedestrian);
+    ``heading`` (S,) radians, 0 = east, counter-clockwise; ``speed`` (S,) m/s.
+    """
+
+    fps: float
+    cls: IntArray
+    dims: FloatArray
+    user: IntArray
+    step: IntArray
+    xy: FloatArray
+    heading: FloatArray
+    speed: FloatArray
+
+    @property
+    def n_users(self) -> int:
+        """Number of road users (U)."""
+        return int(self.cls.shape[0])
+
+
+@cache
+def _paths() -> dict[tuple[int, int, str], Path]:
+    out = {}
+    for approach in range(4):
+        for lane, moves in ((0, ("straight", "left")), (1, ("straight", "right"))):
+            for move in moves:
+                out[(approach, lane, move)] = vehicle_path(approach, lane, move)
+    return out
+
+
+def _vehicle_dims(rng: np.random.Generator, cls: int) -> FloatArray:
+    base = np.array([*DIMENSIONS[cls], HEIGHTS[cls]])
+    return base * (1.0 + rng.normal(0.0, 0.06, 3).clip(-0.15, 0.15))
+
+
+class VehicleBehaviour(Protocol):
+    """Optional driver behaviour on top of the IDM (see :mod:`.behaviour`): yielding, gap
+    acceptance, staged late braking. Called by :func:`simulate_vehicles`."""
+
+    def add_vehicle(self, index: int, cls: int, dims: FloatArray, path: Path, approach: int, move: str) -> None:
+        """A vehicle entered (indices count up from 0 in order of entry)."""
+
+    def begin_step(self, k: int, t: float, active: list[int], s: list[float], v: list[float]) -> None:
+        """Step ``k`` (time ``t``) starts; ``s``, ``v`` are every vehicle's front arc length and speed."""
+
+    def accel(self, i: int, a_idm: float, v_des: float, gap: float, dv: float, leader: int) -> float:
+        """Vehicle ``i``'s acceleration (m/s²) given the plain IDM's ``a_idm``, its desired speed,
+        the IDM's ``gap, dv`` (leader or stop line) and its lane leader (-1: none)."""
+
+
+Walk = tuple[IntArray, FloatArray, FloatArray, FloatArray]
+StagedUser = tuple[int, FloatArray, IntArray, FloatArray, FloatArray, FloatArray]
+
+
+class Staging(Protocol):
+    """Driver behaviour and staged road users for :func:`simulate` (see :mod:`.staging`)."""
+
+    def behaviour(self, walks: list[Walk], fps: float, k_offset: int) -> VehicleBehaviour:
+        """The behaviour of the vehicles, given the pedestrians' walks (steps on the study clock;
+        the vehicle simulation's step ``k`` is study step ``k - k_offset``)."""
+
+    def staged_users(self, vehicles: list[tuple[int, FloatArray, Path]],
+                     history: list[tuple[IntArray, FloatArray, FloatArray]], walks: list[Walk], fps: float,
+                     k_offset: int, n_steps: int) -> list[StagedUser]:
+        """Road users added after the simulation: ``(class, dims (3,), study steps (k,), xy (k, 2),
+        heading (k,), speed (k,))`` each."""
+
+    def set_user_ids(self, ids: dict[tuple[str, int], int]) -> None:
+        """Population user ids of ``("vehicle" | "pedestrian" | "staged", index)``."""
+
+
+def idm_accel(v: float, v_des: float, gap: float, dv: float) -> float:
+    """Intelligent Driver Model acceleration (m/s², at least -8) at speed ``v`` towards ``v_des``
+    with a gap (m) to an obstacle closing at ``dv`` (m/s)."""
+    s_star = 2.0 + v * 1.2 + v * dv / (2 * np.sqrt(1.5 * 2.0))
+    a = 1.5 * (1 - (v / max(v_des, 0.1)) ** 4 - (max(s_star, 0.0) / max(gap, 0.1)) ** 2)
+    return float(max(a, -8.0))
+
+
+def simulate_vehicles(
+    rng: np.random.Generator,
+    *,
+    t_start: float,
+    t_end: float,
+    fps: float,
+    rate_per_lane: float,
+    cyclist_share: float,
+    behaviour: VehicleBehaviour | None = None,
+) -> tuple[list[tuple[int, FloatArray, Path]], list[tuple[IntArray, FloatArray, FloatArray]]]:
+    """IDM simulation of all approaches.
+
+    ``behaviour`` (optional) adjusts each vehicle's acceleration every step (yielding to
+    pedestrians and to oncoming traffic, staged late braking); without it, vehicles only follow
+    their lane leader and stop at red, and drive through each other in the intersection.
+
+    Returns ``(vehicles, history)``: per vehicle ``(class index, dims (3,), path)`` and per
+    vehicle ``(steps (k,), arc length of the front bumper (k,), speed (k,))``.
+    """
+    paths = _paths()
+    dt = 1.0 / fps
+    n_steps = round((t_end - t_start) * fps)
+    lanes = [(a, ln) for a in range(4) for ln in (0, 1)]
+    # Poisson arrivals per lane, queued at the entry until there is room.
+    arrivals: dict[tuple[int, int], list[float]] = {}
+    for lane in lanes:
+        n = rng.poisson(rate_per_lane * (t_end - t_start))
+        arrivals[lane] = sorted(rng.uniform(t_start, t_end, n).tolist())
+    vehicles: list[tuple[int, FloatArray, Path]] = []
+    info: list[tuple[Path, float, float, int]] = []  # path, length, v0, approach
+    last_in_lane: dict[tuple[int, int], int] = {}
+    leader: list[int] = []
+    s_now: list[float] = []
+    v_now: list[float] = []
+    hist_steps: list[list[int]] = []
+    hist_s: list[list[float]] = []
+    hist_v: list[list[float]] = []
+    active: list[int] = []
+    for k in range(n_steps):
+        t = t_start + k * dt
+        for lane in lanes:
+            queue = arrivals[lane]
+            if not queue or queue[0] > t:
+                continue
+            prev = last_in_lane.get(lane)
+            if prev is not None and prev in active and s_now[prev] - info[prev][1] < 12.0:
+                continue  # no room at the entry yet
+            queue.pop(0)
+            approach, ln = lane
+            if ln == 1 and rng.random() < cyclist_share:
+                cls, move, v0 = CLASS_INDEX["bicycle"], "straight", float(rng.uniform(4.0, 6.0))
+            else:
+                names = list(VEHICLE_MIX)
+                cls = CLASS_INDEX[str(rng.choice(names, p=list(VEHICLE_MIX.values())))]
+                turn = "left" if ln == 0 else "right"
+                move = turn if rng.random() < 0.3 else "straight"
+                v0 = float(rng.uniform(10.0, 14.0))
+            dims = _vehicle_dims(rng, cls)
+            idx = len(vehicles)
+            vehicles.append((cls, dims, paths[(approach, ln, move)]))
+            if behaviour is not None:
+                behaviour.add_vehicle(idx, cls, dims, paths[(approach, ln, move)], approach, move)
+            info.append((paths[(approach, ln, move)], float(dims[0]), v0, approach))
+            leader.append(prev if prev is not None else -1)
+            last_in_lane[lane] = idx
+            v_start = v0 if prev is None or prev not in active else min(v0, v_now[prev] + 2.0)
+            s_now.append(0.0)
+            v_now.append(v_start)
+            hist_steps.append([])
+            hist_s.append([])
+            hist_v.append([])
+            active.append(idx)
+        done = []
+        accel = []
+        stop_now = [bool(signal_stop(a, t)) for a in range(4)]
+        if behaviour is not None:
+            behaviour.begin_step(k, t, active, s_now, v_now)
+        for i in active:
+            path, length, v0, approach = info[i]
+            s, v = s_now[i], v_now[i]
+            ci = min(int(np.searchsorted(path.s, max(s, 0.0))), len(path.s) - 1)
+            v_des = min(v0, float(path.curvature_speed[ci]))
+            gap, dv = 1e9, 0.0
+            lead = leader[i]
+            if lead >= 0 and lead in active:
+                lpath, llen, _, _ = info[lead]
+                if s_now[lead] - llen < min(lpath.shared_s, path.shared_s) + 2.0:
+                    gap, dv = s_now[lead] - llen - s, v - v_now[lead]
+            if stop_now[approach] and s < path.stop_s:
+                dist = path.stop_s - s
+                if dist > v * v / (2 * 4.0) and dist < gap:  # can still stop comfortably
+                    gap, dv = dist, v
+            a = idm_accel(v, v_des, gap, dv)
+            if behaviour is not None:
+                a = behaviour.accel(i, a, v_des, gap, dv, lead if lead >= 0 and lead in active else -1)
+            accel.append(a)
+        for i, a in zip(list(active), accel, strict=True):
+            path, length, _, _ = info[i]
+            v = max(0.0, v_now[i] + a * dt)
+            s_now[i] += v * dt
+            v_now[i] = v
+            hist_steps[i].append(k)
+            hist_s[i].append(s_now[i])
+            hist_v[i].append(v)
+            if s_now[i] - length > path.length - 1.0:
+                done.append(i)
+        for i in done:
+            active.remove(i)
+    history = [
+        (np.array(a, np.int64), np.array(b), np.array(c)) for a, b, c in zip(hist_steps, hist_s, hist_v, strict=True)
+    ]
+    return vehicles, history
+
+
+def _corner(leg: int, end: int) -> FloatArray:
+    """Sidewalk corner next to end ``end`` (0 or 1) of the crosswalk across ``leg``."""
+    mid = (SIDEWALK[0] + SIDEWALK[1]) / 2
+    return rot90(np.array([-mid, mid if end else -mid]), leg)
+
+
+def pedestrian_route(rng: np.random.Generator, far: float = 45.0) -> tuple[FloatArray, int, int, int]:
+    """A random route: arrive along a sidewalk arm, cross one crosswalk, leave along another arm.
+
+    Returns ``(waypoints (K, 2), index of the kerb waypoint, crosswalk leg, crosswalk end)``.
+    About one route in six turns the corner without crossing (kerb index -1).
+    """
+    leg = int(rng.integers(4))
+    ends = crosswalk_ends(leg)
+    d = int(rng.integers(2))
+    start, finish = ends[d], ends[1 - d]
+    c_in, c_out = _corner(leg, d), _corner(leg, 1 - d)
+
+    def arm(corner: FloatArray, axis: int) -> FloatArray:
+        # Leave the corner along one of its two sidewalk arms, straight out to ``far``.
+        out = corner.copy()
+        out[axis] = np.sign(corner[axis]) * far
+        return out
+
+    if rng.random() < 1 / 6:
+        axis = int(rng.integers(2))
+        pts = np.array([arm(c_in, axis), c_in, arm(c_in, 1 - axis)])
+        return keep_right(pts, rng.uniform(0.25, 1.2)), -1, leg, d
+    pts = np.array([arm(c_in, int(rng.integers(2))), c_in, start, finish, c_out, arm(c_out, int(rng.integers(2)))])
+    # Walk on the right of the walkway, so that opposite flows (and the crowd waiting at the far
+    # kerb) are side by side rather than through each other.
+    return keep_right(pts, rng.uniform(0.25, 1.2)), 2, leg, d
+
+
+def keep_right(points: FloatArray, offset: float) -> FloatArray:
+    """The polyline (K, 2) moved ``offset`` metres to the right of its direction of travel
+    (mitred corners)."""
+    d = np.diff(points, axis=0)
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    right = np.column_stack([d[:, 1], -d[:, 0]])
+    out = points.copy()
+    out[0] += offset * right[0]
+    out[-1] += offset * right[-1]
+    for i in range(1, len(points) - 1):
+        a, b = right[i - 1], right[i]
+        denom = 1.0 + float(a @ b)
+        out[i] += offset * (a + b) / denom if denom > 1e-6 else offset * b
+    return out
+
+
+def _formation(n: int, direction: FloatArray, spacing: float = 0.75) -> FloatArray:
+    """(n, 2) offsets of a group walking together: rows of up to three abreast (``spacing``
+    apart, extending to the right of the direction of travel), rows 0.8 m apart."""
+    fwd = direction / max(float(np.linalg.norm(direction)), 1e-9)
+    left = np.array([-fwd[1], fwd[0]])
+    out = np.zeros((n, 2))
+    for k in range(n):
+        row, col = divmod(k, 3)
+        # Abreast towards the right-hand edge of the walkway (the route keeps right already).
+        out[k] = -col * spacing * left - row * 0.8 * fwd
+    return out
+
+
+def _walk(
+    pts: FloatArray, v: float, t_begin: float, wait_at: int, t_walk: float, fps: float, t_start: float, t_end: float
+) -> tuple[IntArray, FloatArray, FloatArray, FloatArray] | None:
+    """Steps, positions, headings and speeds of one pedestrian walking ``pts`` at ``v`` m/s from
+    ``t_begin``, waiting at waypoint ``wait_at`` (-1: never) until ``t_walk``.
+
+    Corners other than the waiting spot are cut (chamfered 0.6 m each way): people round corners.
+    """
+    keep = []
+    for i in range(len(pts)):
+        if 0 < i < len(pts) - 1 and i != wait_at:
+            d_in = pts[i] - pts[i - 1]
+            d_out = pts[i + 1] - pts[i]
+            c_in = min(0.6, 0.4 * float(np.linalg.norm(d_in)))
+            c_out = min(0.6, 0.4 * float(np.linalg.norm(d_out)))
+            keep.append(pts[i] - c_in * d_in / max(float(np.linalg.norm(d_in)), 1e-9))
+            keep.append(pts[i] + c_out * d_out / max(float(np.linalg.norm(d_out)), 1e-9))
+        else:
+            keep.append(pts[i])
+    if wait_at >= 0:
+        wait_at = 2 * wait_at - 1  # every interior point before it became two
+    pts = np.array(keep)
+    seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+    cum = np.concatenate([[0.0], np.cumsum(seg)])
+    wait, t_wait0 = 0.0, np.inf
+    if wait_at >= 0:
+        t_wait0 = cum[wait_at] / v
+        wait = max(t_walk - (t_begin + t_wait0), 0.0)
+    total = cum[-1] / v + wait
+    k0 = max(int(np.ceil(t_begin * fps)), int(np.ceil(t_start * fps)))
+    k1 = min(int(np.floor((t_begin + total) * fps)), int(np.floor(t_end * fps)) - 1)
+    if k1 <= k0:
+        return None
+    steps = np.arange(k0, k1 + 1)
+    tau = steps / fps - t_begin
+    moving = (tau < t_wait0) | (tau >= t_wait0 + wait)
+    # People do not start or stop instantly: a 1.2 s moving average of the speed (about
+    # 1.2 m/s^2), integrated again, keeps the route and the stopping point.
+    speed = np.where(moving, v, 0.0)
+    width = round(1.2 * fps)
+    padded = np.concatenate([np.full(width, speed[0]), speed, np.full(width, speed[-1])])
+    smooth = np.convolve(padded, np.ones(width) / width, mode="same")[width:-width]
+    s0 = min(tau[0], t_wait0) * v + max(tau[0] - t_wait0 - wait, 0.0) * v
+    s = s0 + np.concatenate([[0.0], np.cumsum(0.5 * (smooth[1:] + smooth[:-1])) / fps])
+    s = np.clip(s, 0.0, cum[-1])
+    xy = np.column_stack([np.interp(s, cum, pts[:, 0]), np.interp(s, cum, pts[:, 1])])
+    segi = np.clip(np.searchsorted(cum, s, side="right") - 1, 0, len(seg) - 1)
+    dirs = np.diff(pts, axis=0)
+    heading = np.arctan2(dirs[segi, 1], dirs[segi, 0])
+    return steps.astype(np.int64), xy, heading, np.where(smooth > 0.05, smooth, 0.0)
+
+
+def simulate_pedestrians(
+    rng: np.random.Generator, *, t_start: float, t_end: float, fps: float, rate: float, group_mean: float
+) -> tuple[list[float], list[tuple[IntArray, FloatArray, FloatArray, FloatArray]]]:
+    """Kinematic pedestrians; returns statures and per pedestrian ``(steps, xy, heading, speed)``.
+
+    Groups walk abreast (0.75 m apart, so nobody overlaps), on the right of the walkway. People
+    who must wait for the walk signal take their own spot at the kerb: a grid 0.75 m along the
+    kerb (to the right of their crossing direction, so the two crowds of a crosswalk stand apart)
+    and 0.9 m deep, filled in order of arrival; they then cross straight ahead as a wide front.
+    """
+    statures: list[float] = []
+    out: list[tuple[IntArray, FloatArray, FloatArray, FloatArray]] = []
+    n_groups = rng.poisson(rate / group_mean * (t_end - t_start))
+    slots: dict[tuple[int, int, int], int] = {}
+    for t0 in np.sort(rng.uniform(t_start, t_end, n_groups)):
+        route, kerb, leg, end = pedestrian_route(rng)
+        size = 1 + int(rng.poisson(group_mean - 1))
+        v = float(rng.uniform(1.1, 1.6))
+        members: list[tuple[FloatArray, int, float]] = []
+        t_walk = -np.inf
+        if kerb >= 0:
+            seg = np.linalg.norm(np.diff(route, axis=0), axis=1)
+            t_kerb = t0 + float(seg[:kerb].sum()) / v
+            grid = t_kerb + np.arange(0.0, 60.0, 0.1)
+            ok = np.nonzero(signal_green(crosswalk_walk_approach(leg), grid, walk=True))[0]
+            t_walk = float(grid[ok[0]]) if ok.size else t_kerb
+        if kerb >= 0 and t_walk > t_kerb + 0.5:
+            ends = crosswalk_ends(leg)
+            start, finish = ends[end], ends[1 - end]
+            across = (finish - start) / np.linalg.norm(finish - start)
+            right = np.array([across[1], -across[0]])
+            key = (leg, end, round(t_walk))
+            first = slots.get(key, 0)
+            slots[key] = first + size
+            offsets = _formation(size, route[1] - route[0])
+            for m in range(size):
+                col, row = divmod(first + m, 2)
+                spot = start + right * (0.375 + 0.75 * col) - across * (0.9 * row)
+                far_side = spot + (finish - start) + across * 0.9 * row
+                off = offsets[m]
+                pts = np.array([route[0] + off, route[1] + off, spot, far_side, route[4] + off, route[5] + off])
+                members.append((pts, 2, t_walk + float(rng.uniform(0.2, 1.5))))
+        else:
+            offsets = _formation(size, route[1] - route[0])
+            members = [(route + offsets[m], -1, -np.inf) for m in range(size)]
+        for pts, wait_at, t_go in members:
+            walked = _walk(pts, v * float(rng.uniform(0.97, 1.03)), float(t0), wait_at, t_go, fps, t_start, t_end)
+            if walked is None:
+                continue
+            statures.append(float(rng.normal(1.7, 0.08)))
+            out.append(walked)
+    return statures, out
+
+
+def separate_pedestrians(
+    walks: list[tuple[IntArray, FloatArray, FloatArray, FloatArray]], fps: float, min_gap: float = 0.6
+) -> list[tuple[IntArray, FloatArray, FloatArray, FloatArray]]:
+    """Keep pedestrians at least ``min_gap`` metres apart, as people do.
+
+    Planned routes cross at corners and crowds; each step, pairs closer than ``min_gap`` are
+    pushed apart (half the overlap each) and the push is added to a per-person offset that decays
+    by 15 % a step, so people drift back onto their route; the offsets are then averaged over a
+    second, so people sidestep smoothly (the gap can dip a little below ``min_gap``). Speeds and
+    headings are recomputed from the moved positions (headings held while standing).
+    """
+    if not walks:
+        return walks
+    from scipy.spatial import cKDTree
+
+    who = np.concatenate([np.full(w[0].size, i) for i, w in enumerate(walks)])
+    step = np.concatenate([w[0] for w in walks])
+    planned = np.vstack([w[1] for w in walks])
+    order = np.argsort(step, kind="stable")
+    bounds = np.r_[0, np.nonzero(np.diff(step[order]))[0] + 1, order.size]
+    offset = np.zeros((len(walks), 2))
+    moved = planned.copy()
+    for a, b in itertools.pairwise(bounds):
+        rows = order[a:b]
+        ids = who[rows]
+        offset[ids] *= 0.85
+        pos = planned[rows] + offset[ids]
+        for _ in range(2):
+            pairs = cKDTree(pos).query_pairs(min_gap, output_type="ndarray") if rows.size > 1 else np.zeros((0, 2), int)
+            if pairs.size == 0:
+                break
+            d = pos[pairs[:, 1]] - pos[pairs[:, 0]]
+            dist = np.maximum(np.hypot(d[:, 0], d[:, 1]), 1e-6)
+            push = (0.5 * (min_gap - dist) / dist)[:, None] * d
+            delta = np.zeros_like(pos)
+            np.add.at(delta, pairs[:, 1], push)
+            np.add.at(delta, pairs[:, 0], -push)
+            pos += delta
+        offset[ids] = pos - planned[rows]
+        moved[rows] = pos
+    out = []
+    width = max(round(1.0 * fps), 1)
+    for i, (steps, _, heading, speed) in enumerate(walks):
+        mine = who == i
+        # Sidesteps are smoothed over a second: people steer, they are not shoved.
+        off = moved[mine] - planned[mine]
+        if off.shape[0] > width:
+            pad = np.concatenate([np.repeat(off[:1], width, 0), off, np.repeat(off[-1:], width, 0)])
+            kernel = np.ones(width) / width
+            off = np.column_stack([np.convolve(pad[:, k], kernel, mode="same")[width:-width] for k in (0, 1)])
+        xy = planned[mine] + off
+        if steps.size > 2:
+            vel = np.gradient(xy, 1.0 / fps, axis=0)
+            sp = np.hypot(vel[:, 0], vel[:, 1])
+            hd = np.where(sp > 0.2, np.arctan2(vel[:, 1], vel[:, 0]), heading)
+        else:
+            sp, hd = speed, heading
+        out.append((steps, xy, hd, sp))
+    return out
+
+
+def simulate(
+    rng: np.random.Generator,
+    *,
+    duration_s: float,
+    fps: float = 15.0,
+    warmup_s: float = 60.0,
+    vehicle_rate_per_lane: float = 0.05,
+    cyclist_share: float = 0.08,
+    pedestrian_rate: float = 0.25,
+    group_mean: float = 1.6,
+    staging: Staging | None = None,
+) -> Population:
+    """Simulate ``duration_s`` seconds (after a warm-up, so the scene starts populated).
+
+    Args:
+        rng: the random generator (its state fixes the scene).
+        duration_s: length of the study, seconds; steps are ``0 .. duration_s * fps - 1``.
+        fps: simulation rate (the common-clock grid of the truth).
+        warmup_s: seconds simulated before 0 and thrown away.
+        vehicle_rate_per_lane: mean vehicle arrivals per second per approach lane (8 lanes).
+        cyclist_share: share of kerb-lane arrivals that are cyclists.
+        pedestrian_rate: mean pedestrian arrivals per second over the whole site.
+        group_mean: mean size of a group walking together (>= 1).
+        staging: driver behaviour and staged road users (:class:`Staging`); None keeps the plain
+            simulation (and its random draws) unchanged.
+    """
+    t0 = -warmup_s
+    k_offset = round(-t0 * fps)
+    extra: list[tuple[int, FloatArray, IntArray, FloatArray, FloatArray, FloatArray]] = []
+    if staging is None:
+        vehicles, vhist = simulate_vehicles(
+            rng, t_start=t0, t_end=duration_s, fps=fps, rate_per_lane=vehicle_rate_per_lane,
+            cyclist_share=cyclist_share,
+        )
+        statures, phist = simulate_pedestrians(
+            rng, t_start=t0, t_end=duration_s, fps=fps, rate=pedestrian_rate, group_mean=max(group_mean, 1.0)
+        )
+        phist = separate_pedestrians(phist, fps)
+    else:
+        # Pedestrians first (they do not react to vehicles), so that drivers can yield to them.
+        rng_v, rng_p = rng.spawn(2)
+        statures, phist = simulate_pedestrians(
+            rng_p, t_start=t0, t_end=duration_s, fps=fps, rate=pedestrian_rate, group_mean=max(group_mean, 1.0)
+        )
+        phist = separate_pedestrians(phist, fps)
+        vehicles, vhist = simulate_vehicles(
+            rng_v, t_start=t0, t_end=duration_s, fps=fps, rate_per_lane=vehicle_rate_per_lane,
+            cyclist_share=cyclist_share, behaviour=staging.behaviour(phist, fps, k_offset),
+        )
+        extra = staging.staged_users(vehicles, vhist, phist, fps, k_offset, round(duration_s * fps))
+    cls: list[int] = []
+    dims: list[FloatArray] = []
+    users: list[IntArray] = []
+    steps: list[IntArray] = []
+    xys: list[FloatArray] = []
+    heads: list[FloatArray] = []
+    speeds: list[FloatArray] = []
+    n_steps = round(duration_s * fps)
+
+    ids: dict[tuple[str, int], int] = {}
+
+    def add(c: int, d: FloatArray, st: IntArray, xy: FloatArray, hd: FloatArray, sp: FloatArray,
+            key: tuple[str, int]) -> None:
+        keep = (st >= 0) & (st < n_steps)
+        if np.count_nonzero(keep) < 2:
+            return
+        ids[key] = len(cls)
+        users.append(np.full(int(np.count_nonzero(keep)), len(cls), np.int64))
+        cls.append(c)
+        dims.append(d)
+        steps.append(st[keep])
+        xys.append(xy[keep])
+        heads.append(hd[keep])
+        speeds.append(sp[keep])
+
+    for n, ((c, d, path), (st, s, v)) in enumerate(zip(vehicles, vhist, strict=True)):
+        if st.size == 0:
+            continue
+        xy, hd = path.at(s - d[0] / 2)
+        add(c, d, st - k_offset, xy, hd, v, ("vehicle", n))
+    person = CLASS_INDEX["person"]
+    for n, (stature, (st, xy, hd, sp)) in enumerate(zip(statures, phist, strict=True)):
+        add(person, np.array([0.5, 0.5, stature]), st, xy, hd, sp, ("pedestrian", n))  # already on the study clock
+    for n, (c, d, st, xy, hd, sp) in enumerate(extra):
+        add(c, d, st, xy, hd, sp, ("staged", n))
+    if staging is not None:
+        staging.set_user_ids(ids)
+    if not cls:
+        return Population(fps, np.zeros(0, np.int64), np.zeros((0, 3)), np.zeros(0, np.int64), np.zeros(0, np.int64),
+                          np.zeros((0, 2)), np.zeros(0), np.zeros(0))
+    return Population(
+        fps=fps,
+        cls=np.array(cls, np.int64),
+        dims=np.array(dims),
+        user=np.concatenate(users),
+        step=np.concatenate(steps),
+        xy=np.vstack(xys),
+        heading=np.concatenate(heads),
+        speed=np.concatenate(speeds),
+    )

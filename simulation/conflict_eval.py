@@ -1,0 +1,283 @@
+"""Conflicts found against conflicts staged: the conflicts pipeline scored on a generated scene.
+
+The *true* conflicts are what :func:`core.measures.find_conflicts` finds on the scene's true
+trajectories (``Scene.truth``, the Trajectories-file columns); the *found* conflicts are what it
+finds, with the same (default) settings and zones, on the trajectories the production pipeline
+(:func:`core.tracking.pipeline.run`) makes from the scene's detections.
+
+Matching: every track is given, frame by frame, the true road user it is matched to by the
+harness's CLEAR-MOT matching (:func:`.metrics.clear_mot`: Hungarian within 1 m for pedestrians,
+2 m for vehicles, correspondences kept while valid). A found conflict stands for the pair of true
+road users its two tracks are matched to most often over its conflict period (± 0.5 s); it
+matches a true conflict of the same pair whose period overlaps its own within ``time_tol_s``
+(1 s), one to one, closest min-TTC times first. Only conflicts whose point ``(x, y)`` lies in the
+study area count: a true one outside is not expected, a found one outside is neither right nor
+wrong unless it matches a true one inside.
+
+Reported (:class:`ConflictReport`): precision and recall, counts per severity and the severity
+confusion, and for matched conflicts the min-TTC error ``found - true`` (mean absolute, max
+absolute, mean) for pedestrian and vehicle-vehicle conflicts, and the PET error where both have a
+PET. The same errors over *candidates* (both tables re-classified at TTC <= 3 s) show the error
+without the selection at the 1.5 s threshold. The staging's design log is compared with the
+truth's conflicts of the staged pairs.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+import pandas as pd
+
+from core.geometry import points_in_polygon
+from core.measures import ConflictSettings, ConflictTable, find_conflicts, trajectories_from_frame, zones_from_site
+
+from .evaluate import build_frames
+from .metrics import DEFAULT_GATES, clear_mot
+
+FloatArray = npt.NDArray[np.float64]
+
+VEHICLES = frozenset({"car", "truck", "bus", "motorcycle"})
+#: Min-TTC error target for pedestrian conflicts (issue 6), seconds.
+PEDESTRIAN_TTC_TARGET_S = 0.2
+
+
+def track_identities(truth: pd.DataFrame, trajectories: pd.DataFrame,
+                     gates: tuple[float, float] = DEFAULT_GATES) -> pd.DataFrame:
+    """Per (track, frame), the true road user the track is matched to (CLEAR-MOT matching over
+    the whole plane). Returns columns ``track_id, frame, t, true_id`` (matched rows only)."""
+    if truth.empty or trajectories.empty:
+        return pd.DataFrame({"track_id": [], "frame": [], "t": [], "true_id": []})
+    f0 = int(truth["frame"].min())
+    n = int(truth["frame"].max()) - f0 + 1
+    gt = truth.assign(q=truth["frame"] - f0)
+    pred = trajectories.assign(q=trajectories["frame"] - f0)
+    pred = pred[(pred["q"] >= 0) & (pred["q"] < n)]
+    everywhere = np.array([[-1e6, -1e6], [1e6, -1e6], [1e6, 1e6], [-1e6, 1e6]])
+    frames, g_rows, p_rows = build_frames(gt, pred, n, everywhere)
+    mot = clear_mot(frames, gates)
+    k = np.array([p[0] for p in mot.pairs], np.int64)
+    rows = []
+    for kk in np.unique(k):
+        sel = [p for p in mot.pairs if p[0] == kk]
+        g = g_rows[kk]["track_id"].to_numpy()[[p[1] for p in sel]]
+        pr = p_rows[kk].iloc[[p[2] for p in sel]]
+        rows.append(pd.DataFrame({"track_id": pr["track_id"].to_numpy(), "frame": pr["frame"].to_numpy(),
+                                  "t": pr["t"].to_numpy(), "true_id": g}))
+    return pd.concat(rows, ignore_index=True) if rows else pd.DataFrame(
+        {"track_id": [], "frame": [], "t": [], "true_id": []})
+
+
+def _identity(ident: pd.DataFrame, track: Any, t0: float, t1: float) -> int:
+    """The true id a track is matched to most often between ``t0`` and ``t1`` (-1: never)."""
+    m = ident[(ident["track_id"] == track) & (ident["t"] >= t0) & (ident["t"] <= t1)]
+    if m.empty:
+        return -1
+    return int(m["true_id"].mode().iloc[0])
+
+
+def kind_of(first_class: str, second_class: str) -> str:
+    """``pedestrian``, ``vehicle-vehicle`` or ``cyclist`` (cyclist-vehicle) for a class pair."""
+    classes = {first_class, second_class}
+    if "person" in classes:
+        return "pedestrian"
+    if classes <= VEHICLES:
+        return "vehicle-vehicle"
+    return "cyclist"
+
+
+def match_conflicts(found: pd.DataFrame, truth: pd.DataFrame, ident: pd.DataFrame,
+                    time_tol_s: float = 1.0) -> tuple[list[tuple[int, int]], list[tuple[int, int]]]:
+    """One-to-one matches ``(found row, truth row)`` (positional) and each found row's true pair.
+
+    Returns ``(matches, pairs)``; ``pairs[i]`` is found row ``i``'s ``(true id, true id)``.
+    """
+    pairs = []
+    for r in found.itertuples(index=False):
+        t0, t1 = float(r.t_start) - 0.5, float(r.t_end) + 0.5
+        pairs.append((_identity(ident, int(r.first_id), t0, t1), _identity(ident, int(r.second_id), t0, t1)))
+    options = []
+    t_first = truth["first_id"].astype(np.int64).to_numpy()
+    t_second = truth["second_id"].astype(np.int64).to_numpy()
+    for i, (r, (a, b)) in enumerate(zip(found.itertuples(index=False), pairs, strict=True)):
+        if a < 0 or b < 0:
+            continue
+        same = ((t_first == a) & (t_second == b)) | ((t_first == b) & (t_second == a))
+        overlap = (truth["t_start"].to_numpy() - time_tol_s <= float(r.t_end)) & \
+                  (truth["t_end"].to_numpy() + time_tol_s >= float(r.t_start))
+        for jj in np.flatnonzero(same & overlap).tolist():
+            options.append((abs(float(r.t_min_ttc) - float(truth["t_min_ttc"].iloc[jj])), i, int(jj)))
+    matches: list[tuple[int, int]] = []
+    used_f: set[int] = set()
+    used_t: set[int] = set()
+    for _, i, j in sorted(options):
+        if i not in used_f and j not in used_t:
+            matches.append((i, j))
+            used_f.add(i)
+            used_t.add(j)
+    return matches, pairs
+
+
+@dataclass
+class ErrorStats:
+    """Errors ``found - true`` (s) of one group of matched conflicts."""
+
+    n: int
+    mae: float
+    max_abs: float
+    bias: float
+
+    @classmethod
+    def of(cls, err: FloatArray) -> ErrorStats:
+        e = np.asarray(err, np.float64)
+        e = e[np.isfinite(e)]
+        if e.size == 0:
+            return cls(0, float("nan"), float("nan"), float("nan"))
+        return cls(int(e.size), float(np.mean(np.abs(e))), float(np.max(np.abs(e))), float(np.mean(e)))
+
+
+@dataclass
+class ConflictReport:
+    """Scores of one scene (see the module docstring)."""
+
+    n_true: int
+    n_found: int
+    n_matched: int
+    severity: pd.DataFrame  # rows: true severity (and "none"), columns: found severity (and "missed")
+    ttc_error: dict[str, ErrorStats]
+    pet_error: dict[str, ErrorStats]
+    candidate_ttc_error: dict[str, ErrorStats]
+    staged: pd.DataFrame
+    matched: pd.DataFrame = field(default_factory=pd.DataFrame)
+
+    @property
+    def precision(self) -> float:
+        """Matched found conflicts / found conflicts in the study area."""
+        return self.n_matched / max(self.n_found, 1)
+
+    @property
+    def recall(self) -> float:
+        """Matched true conflicts / true conflicts in the study area."""
+        return self.n_matched / max(self.n_true, 1)
+
+    def markdown(self) -> str:
+        """Markdown tables of the report."""
+        out = [f"true conflicts {self.n_true}, found {self.n_found}, matched {self.n_matched}: "
+               f"precision {self.precision:.3f}, recall {self.recall:.3f}", "",
+               "| true \\ found | " + " | ".join(self.severity.columns) + " |",
+               "|---" * (len(self.severity.columns) + 1) + "|"]
+        for name, row in self.severity.iterrows():
+            out.append(f"| {name} | " + " | ".join(str(int(v)) for v in row.to_numpy()) + " |")
+        out += ["", "| error (found - true), s | n | mean abs | max abs | mean |", "|---|---|---|---|---|"]
+        for label, table in (("min TTC", self.ttc_error), ("PET", self.pet_error),
+                             ("min TTC, candidates <= 3 s", self.candidate_ttc_error)):
+            for kind, st in table.items():
+                out.append(f"| {label}, {kind} | {st.n} | {st.mae:.3f} | {st.max_abs:.3f} | {st.bias:+.3f} |")
+        if len(self.staged):
+            out += ["", "| staged | n | truth has it (TTC <= 3 s) | truth conflict (<= 1.5 s) | "
+                    "mean abs (truth - design), s | max abs |", "|---|---|---|---|---|---|"]
+            for kind, g in self.staged.groupby("kind"):
+                d = (g["truth_ttc"] - g["design_s"]).abs()
+                out.append(f"| {kind} | {len(g)} | {int(g['truth_ttc'].notna().sum())} | "
+                           f"{int((g['truth_ttc'] <= 1.5).sum())} | {d.mean():.3f} | {d.max():.3f} |")
+        return "\n".join(out)
+
+
+def _inside(df: pd.DataFrame, area: FloatArray) -> npt.NDArray[np.bool_]:
+    if df.empty:
+        return np.zeros(0, bool)
+    return points_in_polygon(area, df[["x", "y"]].to_numpy(np.float64))
+
+
+def _errors(found: pd.DataFrame, truth: pd.DataFrame, matches: list[tuple[int, int]],
+            column: str) -> dict[str, ErrorStats]:
+    groups: dict[str, list[float]] = {"pedestrian": [], "vehicle-vehicle": [], "cyclist": []}
+    for i, j in matches:
+        t = truth.iloc[j]
+        groups[kind_of(str(t["first_class"]), str(t["second_class"]))].append(
+            float(found[column].iloc[i]) - float(t[column]))
+    return {k: ErrorStats.of(np.array(v)) for k, v in groups.items()}
+
+
+def staged_versus_truth(staged: pd.DataFrame, truth_candidates: pd.DataFrame) -> pd.DataFrame:
+    """Each staged event with the min TTC of the truth's candidate (TTC <= 3 s) on the same pair
+    from 3 s before to 6 s after the design time (NaN: the truth has none)."""
+    out = staged.copy()
+    ttc = []
+    for r in staged.itertuples(index=False):
+        a, b = int(r.first_id), int(r.second_id)
+        c = truth_candidates
+        same = (((c["first_id"] == a) & (c["second_id"] == b)) | ((c["first_id"] == b) & (c["second_id"] == a)))
+        near = same & (c["t_min_ttc"] >= r.t - 3.0) & (c["t_min_ttc"] <= r.t + 6.0)
+        ttc.append(float(c.loc[near, "ttc"].min()) if near.any() else float("nan"))
+    out["truth_ttc"] = ttc
+    return out
+
+
+def _as_int_ids(df: pd.DataFrame) -> pd.DataFrame:
+    return df.assign(first_id=df["first_id"].astype(np.int64), second_id=df["second_id"].astype(np.int64))
+
+
+def conflict_tables(truth: pd.DataFrame, trajectories: pd.DataFrame, site: dict[str, Any],
+                    settings: ConflictSettings | None = None) -> tuple[ConflictTable, ConflictTable]:
+    """The conflicts of the true and of the tracked trajectories, same settings and zones."""
+    zones = zones_from_site(site)
+    tracked = trajectories.assign(heading_deg=trajectories["heading_deg"].fillna(0.0))  # as `analyze` does
+    return (find_conflicts(trajectories_from_frame(truth), settings=settings, zones=zones),
+            find_conflicts(trajectories_from_frame(tracked), settings=settings, zones=zones))
+
+
+def evaluate_conflicts(truth: pd.DataFrame, trajectories: pd.DataFrame, site: dict[str, Any], area: FloatArray,
+                       *, staged: pd.DataFrame | None = None, settings: ConflictSettings | None = None,
+                       time_tol_s: float = 1.0) -> ConflictReport:
+    """Score the conflicts of ``trajectories`` against those of ``truth`` (module docstring).
+
+    Args:
+        truth: the scene's true trajectories (design.md columns, ``track_id`` = true id).
+        trajectories: the pipeline's (design.md columns, ``frame`` on the truth's grid).
+        site: the Site-file dict (its zones are used).
+        area: (M, 2) study-area polygon, plan metres.
+        staged: the staging's design log (``Scene.staged``), or None.
+        settings: conflict settings (default: the study defaults, SSAM thresholds).
+    """
+    true_table, found_table = conflict_tables(truth, trajectories, site, settings)
+    ident = track_identities(truth, trajectories)
+    true_c = _as_int_ids(true_table.conflicts).reset_index(drop=True)
+    found_c = found_table.conflicts.reset_index(drop=True)
+    matches, _ = match_conflicts(found_c, true_c, ident, time_tol_s)
+    t_in, f_in = _inside(true_c, area), _inside(found_c, area)
+    matches = [(i, j) for i, j in matches if t_in[j]]
+    matched_f = {i for i, _ in matches}
+    counted_f = [i for i in range(len(found_c)) if f_in[i] or i in matched_f]
+    # Severity confusion over the conflicts that count.
+    sev = ["serious", "conflict"]
+    conf = pd.DataFrame(0, index=[*sev, "none"], columns=[*sev, "missed"])
+    by_truth = {j: i for i, j in matches}
+    for j in np.flatnonzero(t_in).tolist():
+        fs = found_c["severity"].iloc[by_truth[j]] if j in by_truth else "missed"
+        conf.loc[true_c["severity"].iloc[j], fs] += 1
+    for i in counted_f:
+        if i not in matched_f:
+            conf.loc["none", found_c["severity"].iloc[i]] += 1
+    # Errors over candidates: both tables re-classified at the candidate threshold.
+    cand_t = _as_int_ids(true_table.reclassify(ttc_conflict_s=true_table.settings.candidate_ttc_s).conflicts)
+    cand_f = found_table.reclassify(ttc_conflict_s=found_table.settings.candidate_ttc_s).conflicts
+    cand_t, cand_f = cand_t.reset_index(drop=True), cand_f.reset_index(drop=True)
+    cm, _ = match_conflicts(cand_f, cand_t, ident, time_tol_s)
+    ct_in = _inside(cand_t, area)
+    cm = [(i, j) for i, j in cm if ct_in[j]]
+    matched_rows = pd.DataFrame([{
+        "true_first": true_c["first_id"].iloc[j], "true_second": true_c["second_id"].iloc[j],
+        "kind": kind_of(str(true_c["first_class"].iloc[j]), str(true_c["second_class"].iloc[j])),
+        "t_true": true_c["t_min_ttc"].iloc[j], "t_found": found_c["t_min_ttc"].iloc[i],
+        "ttc_true": true_c["ttc"].iloc[j], "ttc_found": found_c["ttc"].iloc[i],
+        "pet_true": true_c["pet"].iloc[j], "pet_found": found_c["pet"].iloc[i],
+    } for i, j in matches])
+    staged_cmp = staged_versus_truth(staged, cand_t) if staged is not None and len(staged) else pd.DataFrame()
+    return ConflictReport(
+        n_true=int(np.count_nonzero(t_in)), n_found=len(counted_f), n_matched=len(matches), severity=conf,
+        ttc_error=_errors(found_c, true_c, matches, "ttc"), pet_error=_errors(found_c, true_c, matches, "pet"),
+        candidate_ttc_error=_errors(cand_f, cand_t, cm, "ttc"), staged=staged_cmp, matched=matched_rows,
+    )

@@ -1,0 +1,117 @@
+"""The safety-measures stage: a study's trajectories file → conflicts (rows, CSV, summary, curves).
+
+Re-classification without recomputing the tracks: this stage reads the stored trajectories, so
+a change of thresholds or zones re-runs only it (its fingerprint says when nothing changed).
+"""
+
+from __future__ import annotations
+
+import datetime as dt
+import hashlib
+import io
+import json
+import math
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+from django.core.files.base import ContentFile
+
+from calibration.services import site_export
+from config.storage import local_path
+from conflicts.models import StudyResults
+from conflicts.services import conflicts_store
+from core.measures import (
+    ConflictSettings,
+    ConflictTable,
+    TrajectoryError,
+    find_conflicts,
+    read_trajectories,
+    summarize,
+    write_conflicts,
+    write_summary,
+    zones_from_site,
+)
+from jobs.models import Job
+from jobs.runner import JobOutcome
+from jobs.services import ProgressReporter
+from video_ingest.models import Study
+
+CONFLICT_STAGES = {"Reading trajectories": (0, 20), "Computing measures": (20, 85), "Saving conflicts": (85, 100)}
+#: The conflict pages show the TTC curve and speeds this long either side of the minimum TTC.
+CURVE_WINDOW_S = 3.0
+
+
+def study_conflict_settings(study: Study) -> ConflictSettings:
+    return ConflictSettings(
+        ttc_conflict_s=study.ttc_conflict_s, ttc_serious_s=study.ttc_serious_s, pet_window_s=study.pet_window_s
+    )
+
+
+def _fingerprint(results: StudyResults, settings: ConflictSettings, zones: list[dict[str, Any]]) -> str:
+    payload = {"tracking": results.tracking_fingerprint, "settings": repr(settings), "zones": zones}
+    return hashlib.sha256(json.dumps(payload, sort_keys=True, default=str).encode()).hexdigest()
+
+
+def _finite(values: np.ndarray) -> list[float | None]:
+    return [float(v) if math.isfinite(v) else None for v in np.asarray(values, dtype=np.float64)]
+
+
+def conflict_curves(table: ConflictTable) -> dict[str, Any]:
+    """The curves JSON of StudyResults: TTC and both speeds within ±3 s of each minimum."""
+    curves = {}
+    for conflict_id in table.conflicts["conflict_id"]:
+        ind = table.indicators_of(conflict_id)
+        near = np.abs(ind.t - ind.t_min_ttc) <= CURVE_WINDOW_S
+        curves[str(conflict_id)] = {
+            "t": _finite(ind.t[near]), "ttc": _finite(np.where(ind.valid, ind.ttc, np.nan)[near]),
+            "first_speed": _finite(ind.first.speed[near]), "second_speed": _finite(ind.second.speed[near]),
+        }
+    return {"conflicts": curves}
+
+
+def study_conflicts(
+    *, job: Job, make_reporter: Callable[[dict[str, tuple[int, int]]], ProgressReporter]
+) -> JobOutcome:
+    report = make_reporter(CONFLICT_STAGES)
+    if job.study_id is None:
+        return JobOutcome(Job.State.REJECTED, "This job belongs to no study.")
+    study = Study.objects.select_related("site").get(pk=job.study_id)
+    results = StudyResults.objects.filter(study=study).first()
+    if results is None or not results.trajectories:
+        return JobOutcome(Job.State.REJECTED, "There are no trajectories yet: run the tracking stage first.")
+    settings = study_conflict_settings(study)
+    zones = site_export(site=study.site)["zones"]
+    fingerprint = _fingerprint(results, settings, zones)
+    if fingerprint == results.conflicts_fingerprint and results.conflicts_csv:
+        return JobOutcome(Job.State.SUCCEEDED, stage="Nothing changed since the last run: conflicts kept")
+    report("Reading trajectories", 0.0)
+    try:
+        with local_path(results.trajectories) as path:
+            trajectories = read_trajectories(path)
+    except TrajectoryError as problem:
+        return JobOutcome(Job.State.REJECTED, f"The trajectories file cannot be analysed: {problem}")
+    report("Computing measures", 0.0)
+    table = find_conflicts(trajectories, settings=settings, zones=zones_from_site({"zones": zones}))
+    report("Saving conflicts", 0.0)
+    start = dt.datetime.combine(study.recorded_on, study.start_time)
+    conflicts_buffer, summary_buffer = io.StringIO(), io.StringIO()
+    write_conflicts(table.conflicts, conflicts_buffer)
+    write_summary(summarize(table.conflicts, start=start, span_s=table.span_s), summary_buffer)
+    curves = json.dumps(conflict_curves(table), allow_nan=False)
+    stored = conflicts_store(study=study, conflicts=table.conflicts.to_dict("records"))
+    for field, name, text in [
+        ("conflicts_csv", "conflicts.csv", conflicts_buffer.getvalue()),
+        ("summary_csv", "summary.csv", summary_buffer.getvalue()),
+        ("curves", "conflict-curves.json", curves),
+    ]:
+        old = getattr(results, field)
+        if old:
+            old.delete(save=False)
+        getattr(results, field).save(name, ContentFile(text.encode()), save=False)
+    results.conflicts_fingerprint = fingerprint
+    results.save()
+    warnings = f"; {len(table.warnings)} warning(s): " + "; ".join(w.message for w in table.warnings[:3]) if (
+        table.warnings
+    ) else ""
+    return JobOutcome(Job.State.SUCCEEDED, stage=f"{stored} conflicts{warnings}")
