@@ -50,8 +50,9 @@ assert parent.state == "succeeded", parent.error
 print("RESULT", time.monotonic() - start)
 """
     with celery_worker(env, concurrency):
-        out = subprocess.run([sys.executable, "-c", driver], cwd=REPO, env=env, capture_output=True, text=True,
-                             check=True).stdout
+        out = subprocess.run(
+            [sys.executable, "-c", driver], cwd=REPO, env=env, capture_output=True, text=True, check=True
+        ).stdout
     seconds = float(next(line for line in out.splitlines() if line.startswith("RESULT")).split()[1])
     return {"workers": concurrency, "seconds": seconds}
 

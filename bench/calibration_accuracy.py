@@ -50,8 +50,14 @@ def layouts(size: float) -> dict[str, np.ndarray]:
     g = np.linspace(0.0, size, 4)
     grid = np.array([[a, b] for a in g for b in g])
     edge = np.linspace(0.0, size, 4)[:-1]
-    perimeter = np.vstack([np.column_stack([edge, 0 * edge]), np.column_stack([0 * edge + size, edge]),
-                           np.column_stack([size - edge, 0 * edge + size]), np.column_stack([0 * edge, size - edge])])
+    perimeter = np.vstack(
+        [
+            np.column_stack([edge, 0 * edge]),
+            np.column_stack([0 * edge + size, edge]),
+            np.column_stack([size - edge, 0 * edge + size]),
+            np.column_stack([0 * edge, size - edge]),
+        ]
+    )
     far = size * np.array([[1.0, 0.5], [0.5, 1.0], [0.75, 1.0], [1.0, 0.75]])
     return {"perimeter (12)": perimeter, "4x4 grid (16)": grid, "4x4 grid + 4 far (20)": np.vstack([grid, far])}
 
@@ -63,10 +69,14 @@ def _stats(m: ErrorMap) -> str:
 
 def homography_table(trials: int, png: bool) -> None:
     print("## Plan-position error, homography vs camera pose (per-cell RMS over noise draws), metres\n")
-    print("Same clicks for both models; *≤ 0.1 m*: share of the calibrated area within 0.1 m; *pose chosen*: "
-          "trials in which the automatic choice (F-test) took the pose.\n")
-    print("| camera | area | pairs | σ (px) | H max | H p95 | H RMS | H ≤ 0.1 m | pose max | pose p95 | pose RMS "
-          "| pose ≤ 0.1 m | chosen max | pose chosen |")
+    print(
+        "Same clicks for both models; *≤ 0.1 m*: share of the calibrated area within 0.1 m; *pose chosen*: "
+        "trials in which the automatic choice (F-test) took the pose.\n"
+    )
+    print(
+        "| camera | area | pairs | σ (px) | H max | H p95 | H RMS | H ≤ 0.1 m | pose max | pose p95 | pose RMS "
+        "| pose ≤ 0.1 m | chosen max | pose chosen |"
+    )
     print("| --- | --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |")
     written = []
     for name, cam in cameras().items():
@@ -80,14 +90,18 @@ def homography_table(trials: int, png: bool) -> None:
                         print(f"| {name} | {size:.0f}×{size:.0f} m | {label} | {noise} | {r} |")
                         continue
                     h, pose, chosen = r.maps["homography"], r.maps["pose"], r.maps["chosen"]
-                    print(f"| {name} | {size:.0f}×{size:.0f} m | {label} | {noise} | {_stats(h)} | {_stats(pose)} | "
-                          f"{chosen.max_m:.3f} | {r.pose_chosen}/{r.n_trials} |")
+                    print(
+                        f"| {name} | {size:.0f}×{size:.0f} m | {label} | {noise} | {_stats(h)} | {_stats(pose)} | "
+                        f"{chosen.max_m:.3f} | {r.pose_chosen}/{r.n_trials} |"
+                    )
                     if png and size == 30.0 and label.startswith("4x4 grid +") and noise == 1.0:
                         for model, m, suffix in (("homography", h, ""), ("camera pose", pose, "pose-")):
                             out = ROOT / "docs" / "img" / f"calibration-error-map-{suffix}{name}.png"
-                            title = (f"{name} {W}x{H} on an 8 m pole at (-4, -4) m, 30 x 30 m area, 20 pairs (dots)\n"
-                                     f"{model}; 1 px noise per axis: per-cell RMS of {trials} draws; "
-                                     "white: 0.1 m contour")
+                            title = (
+                                f"{name} {W}x{H} on an 8 m pole at (-4, -4) m, 30 x 30 m area, 20 pairs (dots)\n"
+                                f"{model}; 1 px noise per axis: per-cell RMS of {trials} draws; "
+                                "white: 0.1 m contour"
+                            )
                             data = render_error_map_png(m, out, vmax_m=0.2, threshold_m=0.1, title=title)
                             written.append(f"wrote {out.relative_to(ROOT)} ({len(data) // 1024} KB)")
     print("\n" + "\n".join(written) + "\n")
@@ -129,15 +143,19 @@ def traces(cam: CameraModel, n: int, seed: int, noise: float = 0.5) -> list[np.n
 def plumb_line_table(trials: int) -> None:
     print("## Plumb-line recovery (1280×720, traces of 30 points with 0.5 px noise, default options)\n")
     print("Median / 90th percentile over random trace sets of the largest error over the image.\n")
-    print("| camera | traces | undistortion error, whole image (px) | undistortion error, < 360 px from centre "
-          "(px) | ray error, whole image (raw px) | straightness RMS before → after (px) | fits |")
+    print(
+        "| camera | traces | undistortion error, whole image (px) | undistortion error, < 360 px from centre "
+        "(px) | ray error, whole image (raw px) | straightness RMS before → after (px) | fits |"
+    )
     print("| --- | ---: | --- | --- | --- | --- | ---: |")
     w, h = 1280, 720
     true = {
-        "pinhole k1=-0.3 k2=0.08 f=800": CameraModel.create("pinhole", [[800, 0, 640], [0, 800, 360], [0, 0, 1]],
-                                                             [-0.3, 0.08, 0, 0], (w, h)),
-        "fisheye f=500": CameraModel.create("fisheye", [[500, 0, 640], [0, 500, 360], [0, 0, 1]],
-                                            [0.02, -0.01, 0.002, -0.0005], (w, h)),
+        "pinhole k1=-0.3 k2=0.08 f=800": CameraModel.create(
+            "pinhole", [[800, 0, 640], [0, 800, 360], [0, 0, 1]], [-0.3, 0.08, 0, 0], (w, h)
+        ),
+        "fisheye f=500": CameraModel.create(
+            "fisheye", [[500, 0, 640], [0, 500, 360], [0, 0, 1]], [0.02, -0.01, 0.002, -0.0005], (w, h)
+        ),
     }
     u, v = np.meshgrid(np.linspace(0, w, 65), np.linspace(0, h, 37))
     grid = np.column_stack([u.ravel(), v.ravel()])
@@ -159,8 +177,10 @@ def plumb_line_table(trials: int) -> None:
                 ray = np.linalg.norm(distort_points(cam, est) - grid, axis=1)
                 rows.append((und.max(), und[central].max(), ray.max(), fit.rms_before_px, fit.rms_after_px))
             a = np.array(rows)
-            print(f"| {name} | {n} | {cell(a[:, 0])} | {cell(a[:, 1])} | {cell(a[:, 2])} | "
-                  f"{a[:, 3].mean():.1f} → {a[:, 4].mean():.2f} | {len(a)}/{trials} |")
+            print(
+                f"| {name} | {n} | {cell(a[:, 0])} | {cell(a[:, 1])} | {cell(a[:, 2])} | "
+                f"{a[:, 3].mean():.1f} → {a[:, 4].mean():.2f} | {len(a)}/{trials} |"
+            )
     print()
 
 
@@ -178,9 +198,12 @@ def chessboard() -> None:
     print(f"## Chessboard: {len(files)} photos, {len(report.used_views)} used, RMS {report.rms_px:.3f} px\n")
     print("| | ours | published | difference |")
     print("| --- | ---: | ---: | ---: |")
-    for key, a, b in [("fx", ours.fx, published.fx), ("fy", ours.fy, published.fy),
-                      ("cx", ours.principal_point[0], published.principal_point[0]),
-                      ("cy", ours.principal_point[1], published.principal_point[1])]:
+    for key, a, b in [
+        ("fx", ours.fx, published.fx),
+        ("fy", ours.fy, published.fy),
+        ("cx", ours.principal_point[0], published.principal_point[0]),
+        ("cy", ours.principal_point[1], published.principal_point[1]),
+    ]:
         print(f"| {key} | {a:.2f} | {b:.2f} | {100 * (a - b) / b:+.2f} % |")
     print(f"\ndist ours {np.round(ours.dist, 4).tolist()}, published {np.round(published.dist, 4).tolist()}\n")
 

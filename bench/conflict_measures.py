@@ -149,8 +149,17 @@ def generate(hours: float, seed: int) -> pd.DataFrame:
     out: list[pd.DataFrame] = []
     next_id = 1
 
-    def emit(kind: str, path: Path2D, quarter: int, t: np.ndarray, s: np.ndarray, v: np.ndarray, a: np.ndarray,
-             length: float, width: float) -> None:
+    def emit(
+        kind: str,
+        path: Path2D,
+        quarter: int,
+        t: np.ndarray,
+        s: np.ndarray,
+        v: np.ndarray,
+        a: np.ndarray,
+        length: float,
+        width: float,
+    ) -> None:
         nonlocal next_id
         keep = (s >= 0) & (s <= path.s[-1]) & (t >= 0) & (t < duration)
         if keep.sum() < 2:
@@ -159,11 +168,25 @@ def generate(hours: float, seed: int) -> pd.DataFrame:
         x, y, h = path.at(s)
         pts = rotate(np.column_stack([x, y]), quarter) + rng.normal(0, NOISE_M, (len(t), 2))
         h = h + quarter * np.pi / 2
-        out.append(pd.DataFrame({
-            "track_id": next_id, "class": kind, "t": t, "frame": np.rint(t * HZ).astype(int),
-            "x": pts[:, 0], "y": pts[:, 1], "vx": v * np.cos(h), "vy": v * np.sin(h), "speed": v, "accel": a,
-            "heading_deg": np.degrees(np.arctan2(np.sin(h), np.cos(h))), "length": length, "width": width,
-        }))
+        out.append(
+            pd.DataFrame(
+                {
+                    "track_id": next_id,
+                    "class": kind,
+                    "t": t,
+                    "frame": np.rint(t * HZ).astype(int),
+                    "x": pts[:, 0],
+                    "y": pts[:, 1],
+                    "vx": v * np.cos(h),
+                    "vy": v * np.sin(h),
+                    "speed": v,
+                    "accel": a,
+                    "heading_deg": np.degrees(np.arctan2(np.sin(h), np.cos(h))),
+                    "length": length,
+                    "width": width,
+                }
+            )
+        )
         next_id += 1
 
     stop_s = APPROACH - STOP_LINE
@@ -268,13 +291,19 @@ def main() -> None:
     read_s, traj = best_of(args.repeat, lambda: read_trajectories(csv))
     find_s, table = best_of(args.repeat, lambda: find_conflicts(traj))
     counts = table.conflicts.groupby(["conflict_type", "severity"]).size()
-    print(f"synthetic: {args.hours:g} h, {len(df):,} rows, {df['track_id'].nunique():,} tracks, "
-          f"road users present: mean {present.mean():.1f}, max {present.max()} ({HZ:g} Hz)")
-    print(f"interactions: {len(table.interactions):,}; candidates (min TTC <= {table.settings.candidate_ttc_s} s): "
-          f"{len(table.indicators):,}; conflicts: {len(table.conflicts):,}")
+    print(
+        f"synthetic: {args.hours:g} h, {len(df):,} rows, {df['track_id'].nunique():,} tracks, "
+        f"road users present: mean {present.mean():.1f}, max {present.max()} ({HZ:g} Hz)"
+    )
+    print(
+        f"interactions: {len(table.interactions):,}; candidates (min TTC <= {table.settings.candidate_ttc_s} s): "
+        f"{len(table.indicators):,}; conflicts: {len(table.conflicts):,}"
+    )
     print(counts.to_string())
-    print(f"read + validate CSV: {read_s:.2f} s; find_conflicts: {find_s:.2f} s; "
-          f"total {read_s + find_s:.2f} s (one core, best of {args.repeat})")
+    print(
+        f"read + validate CSV: {read_s:.2f} s; find_conflicts: {find_s:.2f} s; "
+        f"total {read_s + find_s:.2f} s (one core, best of {args.repeat})"
+    )
     if args.keep:
         write_conflicts(table.conflicts, folder / "conflicts.csv")
         write_summary(summarize(table.conflicts, start=None, span_s=table.span_s), folder / "summary.csv")

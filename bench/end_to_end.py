@@ -92,8 +92,13 @@ def run(stride: int, concurrency: int) -> dict[str, object]:
     var_dir = tempfile.mkdtemp(prefix="bench-e2e-")
     env = {**os.environ, "APP_VAR_DIR": var_dir, "DJANGO_SETTINGS_MODULE": "config.settings"}
     with celery_worker(env, concurrency):
-        done = subprocess.run([sys.executable, "-c", DRIVER.replace("STRIDE", str(stride))], cwd=REPO, env=env,
-                              capture_output=True, text=True)
+        done = subprocess.run(
+            [sys.executable, "-c", DRIVER.replace("STRIDE", str(stride))],
+            cwd=REPO,
+            env=env,
+            capture_output=True,
+            text=True,
+        )
     if done.returncode != 0:
         raise SystemExit(f"the benchmark driver failed:\n{done.stderr[-4000:]}")
     line = next(line for line in done.stdout.splitlines() if line.startswith("RESULT"))
@@ -108,24 +113,32 @@ def main() -> None:
     r = run(args.stride, args.concurrency)
     perception, analysis = float(r["perception_s"]), float(r["analysis_s"])  # type: ignore[arg-type]
     frames = int(r["frames"])  # type: ignore[call-overload]
-    print(f"{r['clips']} clips, {frames} camera-frames through the models; {r['tracks']} tracks, "
-          f"{r['conflicts']} conflicts")
+    print(
+        f"{r['clips']} clips, {frames} camera-frames through the models; {r['tracks']} tracks, "
+        f"{r['conflicts']} conflicts"
+    )
     print("| run | wall (s) | camera-frames/s | ÷ perception alone |")
     print("| --- | ---: | ---: | ---: |")
     print(f"| perception alone (the limit) | {perception:.1f} | {frames / perception:.1f} | 1.00 |")
-    print(f"| whole analysis, {args.concurrency} worker process(es) | {analysis:.1f} | {frames / analysis:.1f} | "
-          f"{analysis / perception:.2f} |")
+    print(
+        f"| whole analysis, {args.concurrency} worker process(es) | {analysis:.1f} | {frames / analysis:.1f} | "
+        f"{analysis / perception:.2f} |"
+    )
     stages = dict(r["stages"])  # type: ignore[call-overload]
     evidence = float(stages.get("Video evidence", 0.0))
-    print(f"| clips to conflicts (the analysis without its video-evidence stage) | {analysis - evidence:.1f} | "
-          f"{frames / (analysis - evidence):.1f} | {(analysis - evidence) / perception:.2f} |")
+    print(
+        f"| clips to conflicts (the analysis without its video-evidence stage) | {analysis - evidence:.1f} | "
+        f"{frames / (analysis - evidence):.1f} | {(analysis - evidence) / perception:.2f} |"
+    )
     print("\n| stage | job time (s) | share of the analysis wall time |")
     print("| --- | ---: | ---: |")
     for name, seconds in stages.items():
         print(f"| {name} | {seconds:.1f} | {100 * seconds / analysis:.0f} % |")
     busy = sum(stages.values())
-    print(f"| queueing and hand-over between stages | {max(0.0, analysis - busy):.1f} | "
-          f"{100 * max(0.0, analysis - busy) / analysis:.0f} % |")
+    print(
+        f"| queueing and hand-over between stages | {max(0.0, analysis - busy):.1f} | "
+        f"{100 * max(0.0, analysis - busy) / analysis:.0f} % |"
+    )
 
 
 if __name__ == "__main__":

@@ -53,12 +53,24 @@ def tile(table: DetectionTable, copies: int, period_s: float) -> DetectionTable:
     parts = []
     for k in range(copies):
         dt, df = k * period_s, k * frames_per
-        parts.append(table_from_arrays(
-            cameras=table.cameras, sources=table.sources, frame_camera=table.frame_camera,
-            frame_number=table.frame_number + df, frame_t=table.frame_t + dt, frame_line=table.frame_line,
-            camera=table.camera, frame=table.frame + df, t=table.t + dt, cls=table.cls, score=table.score,
-            box=table.box, ground_px=table.ground_px, from_ankles=table.from_ankles,
-        ))
+        parts.append(
+            table_from_arrays(
+                cameras=table.cameras,
+                sources=table.sources,
+                frame_camera=table.frame_camera,
+                frame_number=table.frame_number + df,
+                frame_t=table.frame_t + dt,
+                frame_line=table.frame_line,
+                camera=table.camera,
+                frame=table.frame + df,
+                t=table.t + dt,
+                cls=table.cls,
+                score=table.score,
+                box=table.box,
+                ground_px=table.ground_px,
+                from_ankles=table.from_ankles,
+            )
+        )
     return concat_tables(parts)
 
 
@@ -69,15 +81,18 @@ def load_baseline(root: str) -> tuple[ModuleType, ModuleType, ModuleType]:
     pkg = Path(root) / "core"
     if not pkg.is_dir():
         pkg = Path(root) / "worker"
-    spec = importlib.util.spec_from_file_location("baseline_worker", pkg / "__init__.py",
-                                                  submodule_search_locations=[str(pkg)])
+    spec = importlib.util.spec_from_file_location(
+        "baseline_worker", pkg / "__init__.py", submodule_search_locations=[str(pkg)]
+    )
     if spec is None or spec.loader is None:
         raise SystemExit(f"no core (or worker) package in {root}")
     module = importlib.util.module_from_spec(spec)
     sys.modules["baseline_worker"] = module
     spec.loader.exec_module(module)
-    return tuple(importlib.import_module(f"baseline_worker.{m}")  # type: ignore[return-value]
-                 for m in ("tracking.pipeline", "tracking.stitch", "fusion.mapping"))
+    return tuple(
+        importlib.import_module(f"baseline_worker.{m}")  # type: ignore[return-value]
+        for m in ("tracking.pipeline", "tracking.stitch", "fusion.mapping")
+    )
 
 
 def time_chunks(runs: dict[str, Any], table: DetectionTable, bounds: list[tuple[float, float]]) -> dict[str, Any]:
@@ -129,18 +144,23 @@ def main() -> None:
     table = tile(scene.detections, copies, period)
     table = select_time(table, 0.0, args.hours * 3600.0)
     mappings = mappings_from_site(scene.site)
-    print(f"generated {args.minutes:g} min in {gen_s:.0f} s (untimed); {present:.1f} road users in the study area "
-          f"on average; tiled x{copies} to {args.hours:g} h")
-    print(f"input: {len(table.cameras)} cameras, {table.n_frames} camera frames, {len(table)} detections "
-          f"({len(table) / table.n_frames:.1f} per camera frame)")
+    print(
+        f"generated {args.minutes:g} min in {gen_s:.0f} s (untimed); {present:.1f} road users in the study area "
+        f"on average; tiled x{copies} to {args.hours:g} h"
+    )
+    print(
+        f"input: {len(table.cameras)} cameras, {table.n_frames} camera frames, {len(table)} detections "
+        f"({len(table) / table.n_frames:.1f} per camera frame)"
+    )
 
     # Detections-file dicts -> columnar table, measured on 20 s of records with all key points.
     small = generate_scene(congested(seed=args.seed, duration_s=20.0))
     records = [list(small.records(r.name)) for r in small.rigs]
     n_obj = sum(len(rec["objects"]) for recs in records for rec in recs)
     c0 = time.process_time()
-    concat_tables([table_from_records(recs, source=f"{r.name}.jsonl")
-                   for recs, r in zip(records, small.rigs, strict=True)])
+    concat_tables(
+        [table_from_records(recs, source=f"{r.name}.jsonl") for recs, r in zip(records, small.rigs, strict=True)]
+    )
     parse_s = time.process_time() - c0
     print(f"parsing dicts: {n_obj / parse_s:,.0f} objects/s ({1e6 * parse_s / n_obj:.1f} us each; not in the figure)")
 
@@ -148,16 +168,27 @@ def main() -> None:
     runs: dict[str, Any] = {"current": (run, select_time, stitch_chunks, PipelineConfig(), mappings)}
     if args.baseline:
         b_pipe, b_stitch, b_map = load_baseline(args.baseline)
-        runs = {"baseline": (b_pipe.run, b_pipe.select_time, b_stitch.stitch_chunks, b_pipe.PipelineConfig(),
-                             b_map.mappings_from_site(scene.site)), **runs}
+        runs = {
+            "baseline": (
+                b_pipe.run,
+                b_pipe.select_time,
+                b_stitch.stitch_chunks,
+                b_pipe.PipelineConfig(),
+                b_map.mappings_from_site(scene.site),
+            ),
+            **runs,
+        }
     results = time_chunks(runs, table, bounds)
     hours = args.hours
     for name, o in results.items():
         df = o["df"]
-        print(f"{name}: fusion + tracking of {hours:g} h in {len(bounds)} chunks: {o['cpu']:.1f} s CPU, "
-              f"{o['wall']:.1f} s wall ({o['cpu'] / hours:.1f} CPU s per hour of recording; target < 60)")
+        print(
+            f"{name}: fusion + tracking of {hours:g} h in {len(bounds)} chunks: {o['cpu']:.1f} s CPU, "
+            f"{o['wall']:.1f} s wall ({o['cpu'] / hours:.1f} CPU s per hour of recording; target < 60)"
+        )
         print("  per stage (CPU s): " + ", ".join(f"{k} {v:.1f}" for k, v in o["stages"].items()))
         print(f"  output: {df['track_id'].nunique()} tracks, {len(df)} trajectory rows")
+
 
 if __name__ == "__main__":
     main()

@@ -47,29 +47,34 @@ os.environ["DJANGO_SETTINGS_MODULE"] = "config.settings_test"
 PASSWORD = "bench-pages-password"
 
 SPEED = {"person": 1.3, "bicycle": 4.0, "car": 9.0, "motorcycle": 10.0, "bus": 7.0, "truck": 7.0}
-SIZE = {"person": (0.6, 0.6), "bicycle": (1.8, 0.6), "car": (4.5, 1.8), "motorcycle": (2.2, 0.8),
-        "bus": (12.0, 2.55), "truck": (10.0, 2.5)}
-OTHER_CLASSES = (["person"] * 35 + ["car"] * 50 + ["bicycle"] * 7 + ["truck"] * 4 + ["bus"] * 2
-                 + ["motorcycle"] * 2)
+SIZE = {
+    "person": (0.6, 0.6),
+    "bicycle": (1.8, 0.6),
+    "car": (4.5, 1.8),
+    "motorcycle": (2.2, 0.8),
+    "bus": (12.0, 2.55),
+    "truck": (10.0, 2.5),
+}
+OTHER_CLASSES = ["person"] * 35 + ["car"] * 50 + ["bicycle"] * 7 + ["truck"] * 4 + ["bus"] * 2 + ["motorcycle"] * 2
 
 
 def scene(n_tracks: int, n_conflicts: int, hours: float, hz: float, rng: np.random.Generator):
     """(trajectories frame, track summaries, conflict rows, curves) of the synthetic study."""
     span = hours * 3600.0
     classes = np.array(rng.choice(OTHER_CLASSES, n_tracks), dtype=object)
-    classes[0: 2 * n_conflicts: 2], classes[1: 2 * n_conflicts: 2] = "person", "car"
+    classes[0 : 2 * n_conflicts : 2], classes[1 : 2 * n_conflicts : 2] = "person", "car"
     t0 = rng.uniform(0, span - 30, n_tracks)
-    meet = t0[0: 2 * n_conflicts: 2] + 7.0
-    t0[1: 2 * n_conflicts: 2] = meet - 4.0  # the car arrives 4 s after it enters
+    meet = t0[0 : 2 * n_conflicts : 2] + 7.0
+    t0[1 : 2 * n_conflicts : 2] = meet - 4.0  # the car arrives 4 s after it enters
     is_person = classes == "person"
     duration = np.where(is_person, rng.normal(15, 5, n_tracks), rng.normal(8, 3, n_tracks)).clip(3, 40)
     duration[: 2 * n_conflicts] = np.where(is_person[: 2 * n_conflicts], 14.0, 8.0)
     speed = np.array([SPEED[c] for c in classes]) * rng.uniform(0.8, 1.2, n_tracks)
     heading = rng.uniform(0, 2 * np.pi, n_tracks)
-    heading[0: 2 * n_conflicts: 2], heading[1: 2 * n_conflicts: 2] = np.pi / 2, 0.0
+    heading[0 : 2 * n_conflicts : 2], heading[1 : 2 * n_conflicts : 2] = np.pi / 2, 0.0
     x0, y0 = rng.uniform(0, 60, n_tracks), rng.uniform(0, 45, n_tracks)
-    x0[0: 2 * n_conflicts: 2], y0[0: 2 * n_conflicts: 2] = 30.0, 22.0 - 7.0 * speed[0: 2 * n_conflicts: 2]
-    x0[1: 2 * n_conflicts: 2], y0[1: 2 * n_conflicts: 2] = 30.0 - 4.0 * speed[1: 2 * n_conflicts: 2], 22.0
+    x0[0 : 2 * n_conflicts : 2], y0[0 : 2 * n_conflicts : 2] = 30.0, 22.0 - 7.0 * speed[0 : 2 * n_conflicts : 2]
+    x0[1 : 2 * n_conflicts : 2], y0[1 : 2 * n_conflicts : 2] = 30.0 - 4.0 * speed[1 : 2 * n_conflicts : 2], 22.0
     steps = (duration * hz).astype(np.int64) + 1
     starts = np.concatenate([[0], np.cumsum(steps)])
     track = np.repeat(np.arange(n_tracks), steps)
@@ -77,34 +82,75 @@ def scene(n_tracks: int, n_conflicts: int, hours: float, hz: float, rng: np.rand
     vx, vy = speed * np.cos(heading), speed * np.sin(heading)
     t = t0[track] + local
     sizes = np.array([SIZE[c] for c in classes])
-    frame = pd.DataFrame({
-        "track_id": (track + 1).astype(str), "class": classes[track], "t": t.round(3),
-        "frame": np.rint(t * hz).astype(np.int64), "x": (x0[track] + vx[track] * local).round(3),
-        "y": (y0[track] + vy[track] * local).round(3), "vx": vx[track].round(3), "vy": vy[track].round(3),
-        "speed": speed[track].round(3), "accel": 0.0, "heading_deg": np.degrees(heading[track]).round(2) % 360,
-        "length": sizes[track, 0], "width": sizes[track, 1],
-    })
-    tracks = [{"track_id": str(k + 1), "class": classes[k], "t_first": t0[k], "t_last": t0[k] + duration[k],
-               "length_m": speed[k] * duration[k], "mean_speed": speed[k], "cameras": "cam1,cam2"}
-              for k in range(n_tracks)]
+    frame = pd.DataFrame(
+        {
+            "track_id": (track + 1).astype(str),
+            "class": classes[track],
+            "t": t.round(3),
+            "frame": np.rint(t * hz).astype(np.int64),
+            "x": (x0[track] + vx[track] * local).round(3),
+            "y": (y0[track] + vy[track] * local).round(3),
+            "vx": vx[track].round(3),
+            "vy": vy[track].round(3),
+            "speed": speed[track].round(3),
+            "accel": 0.0,
+            "heading_deg": np.degrees(heading[track]).round(2) % 360,
+            "length": sizes[track, 0],
+            "width": sizes[track, 1],
+        }
+    )
+    tracks = [
+        {
+            "track_id": str(k + 1),
+            "class": classes[k],
+            "t_first": t0[k],
+            "t_last": t0[k] + duration[k],
+            "length_m": speed[k] * duration[k],
+            "mean_speed": speed[k],
+            "cameras": "cam1,cam2",
+        }
+        for k in range(n_tracks)
+    ]
     severity = rng.choice(["serious", "conflict"], n_conflicts, p=[0.3, 0.7])
     ttc = np.where(severity == "serious", rng.uniform(0.3, 1.0, n_conflicts), rng.uniform(1.0, 1.5, n_conflicts))
     conflicts, curves = [], {}
     for i in range(n_conflicts):
         a, b = 2 * i + 1, 2 * i + 2
         cid = f"{a}-{b}-{int(np.rint(meet[i] * hz))}"
-        conflicts.append({
-            "conflict_id": cid, "t_min_ttc": meet[i], "x": 30.0, "y": 22.0, "conflict_type": "pedestrian",
-            "first_id": str(a), "second_id": str(b), "first_class": "person", "second_class": "car",
-            "first_movement": "crossing", "second_movement": rng.choice(["through EB", "right turn from SB"]),
-            "ttc": ttc[i], "pet": rng.uniform(0.5, 4.0), "max_s": speed[b - 1], "delta_s": speed[b - 1] - 1.3,
-            "dr": -2.0, "max_d": -3.5, "severity": severity[i], "zone": rng.choice(["Crosswalk N", "Crosswalk E"]),
-            "cameras": "cam1,cam2", "first_speed": speed[a - 1], "second_speed": speed[b - 1], "drac": 3.0,
-        })
+        conflicts.append(
+            {
+                "conflict_id": cid,
+                "t_min_ttc": meet[i],
+                "x": 30.0,
+                "y": 22.0,
+                "conflict_type": "pedestrian",
+                "first_id": str(a),
+                "second_id": str(b),
+                "first_class": "person",
+                "second_class": "car",
+                "first_movement": "crossing",
+                "second_movement": rng.choice(["through EB", "right turn from SB"]),
+                "ttc": ttc[i],
+                "pet": rng.uniform(0.5, 4.0),
+                "max_s": speed[b - 1],
+                "delta_s": speed[b - 1] - 1.3,
+                "dr": -2.0,
+                "max_d": -3.5,
+                "severity": severity[i],
+                "zone": rng.choice(["Crosswalk N", "Crosswalk E"]),
+                "cameras": "cam1,cam2",
+                "first_speed": speed[a - 1],
+                "second_speed": speed[b - 1],
+                "drac": 3.0,
+            }
+        )
         window = np.round(meet[i] + np.arange(-30, 31) / hz, 3)
-        curves[cid] = {"t": window.tolist(), "ttc": (ttc[i] + np.abs(window - meet[i]) * 0.4).round(3).tolist(),
-                       "first_speed": [round(speed[a - 1], 3)] * len(window),
-                       "second_speed": (speed[b - 1] - 0.8 * np.clip(window - meet[i] + 1, 0, None)).round(3).tolist()}
+        curves[cid] = {
+            "t": window.tolist(),
+            "ttc": (ttc[i] + np.abs(window - meet[i]) * 0.4).round(3).tolist(),
+            "first_speed": [round(speed[a - 1], 3)] * len(window),
+            "second_speed": (speed[b - 1] - 0.8 * np.clip(window - meet[i] + 1, 0, None)).round(3).tolist(),
+        }
     return frame, tracks, conflicts, {"conflicts": curves}
 
 
@@ -123,17 +169,23 @@ def build(args: argparse.Namespace):
 
     call_command("migrate", verbosity=0)
     user = User.objects.create_user(username="bench", password=PASSWORD)
-    site = site_create(team=team_create(name="Bench", owner=user), name="Bench intersection",
-                       camera_names=["cam1", "cam2", "cam3"], created_by=user)
+    site = site_create(
+        team=team_create(name="Bench", owner=user),
+        name="Bench intersection",
+        camera_names=["cam1", "cam2", "cam3"],
+        created_by=user,
+    )
     plan = np.full((900, 1200, 3), 210, dtype=np.uint8)
     site.plan_image.save("plan.png", ContentFile(cv2.imencode(".png", plan)[1].tobytes()), save=False)
     site.plan_pixel_to_plan = [[0.05, 0.0, 0.0], [0.0, -0.05, 45.0], [0.0, 0.0, 1.0]]
     site.save()
-    study = study_create(site=site, name="Weekday", recorded_on=dt.date(2026, 3, 10), start_time=dt.time(7, 0),
-                         created_by=user)
+    study = study_create(
+        site=site, name="Weekday", recorded_on=dt.date(2026, 3, 10), start_time=dt.time(7, 0), created_by=user
+    )
     started = time.perf_counter()
-    frame, tracks, conflicts, curves = scene(args.tracks, args.conflicts, args.hours, args.hz,
-                                             np.random.default_rng(args.seed))
+    frame, tracks, conflicts, curves = scene(
+        args.tracks, args.conflicts, args.hours, args.hz, np.random.default_rng(args.seed)
+    )
     csv = frame.to_csv(index=False).encode()
     results_store(study=study, tracks=tracks, conflicts=conflicts)
     results = StudyResults.objects.create(study=study)
@@ -143,8 +195,11 @@ def build(args: argparse.Namespace):
     results.conflicts_csv.save("conflicts.csv", ContentFile(buffer.getvalue().encode()), save=False)
     results.curves.save("curves.json", ContentFile(json.dumps(curves).encode()), save=False)
     results.save()
-    print(f"built {args.tracks} road users ({len(frame):,} time steps, {len(csv) / 1e6:.0f} MB CSV) and "
-          f"{args.conflicts} conflicts in {time.perf_counter() - started:.1f} s", file=sys.stderr)
+    print(
+        f"built {args.tracks} road users ({len(frame):,} time steps, {len(csv) / 1e6:.0f} MB CSV) and "
+        f"{args.conflicts} conflicts in {time.perf_counter() - started:.1f} s",
+        file=sys.stderr,
+    )
     return user, study, len(frame)
 
 
@@ -164,8 +219,10 @@ def bench_client(user, study, repeat: int) -> list[tuple[str, float, float, floa
     conflict = Conflict.objects.filter(study=study).order_by("t_min_ttc")[1000]
     pages = [
         ("conflict table, page 1", f"/studies/{study.pk}/conflicts/"),
-        ("conflict table, filtered + sorted, page 5",
-         f"/studies/{study.pk}/conflicts/?severity=conflict&zone=Crosswalk+N&sort=-ttc&page=5"),
+        (
+            "conflict table, filtered + sorted, page 5",
+            f"/studies/{study.pk}/conflicts/?severity=conflict&zone=Crosswalk+N&sort=-ttc&page=5",
+        ),
         ("conflict table, evening peak", f"/studies/{study.pk}/conflicts/?period=evening+peak&per_page=200"),
         ("overview plan plot data (JSON)", f"/studies/{study.pk}/results/overview.json"),
         ("overview plan plot data (JSON, gzipped)", f"/studies/{study.pk}/results/overview.json", "gzip"),
@@ -178,6 +235,7 @@ def bench_client(user, study, repeat: int) -> list[tuple[str, float, float, floa
     ]
     rows = []
     for name, url, *encoding in pages:
+
         def get(url: str = url, encoding: list[str] = encoding) -> bytes:
             response = client.get(url, headers={"accept-encoding": encoding[0]} if encoding else None)
             assert response.status_code == 200, (url, response.status_code)
@@ -217,9 +275,11 @@ def bench_browser(study) -> list[tuple[str, float, float]]:
         raise server.error
     base = f"http://localhost:{server.port}"
     conflict = Conflict.objects.filter(study=study).order_by("t_min_ttc")[1000]
-    pages = [("conflict table", f"/studies/{study.pk}/conflicts/", "#conflict-table"),
-             ("overview plan plot drawn", f"/studies/{study.pk}/results/", "#overview-plot[data-ready='1']"),
-             ("conflict page plots drawn", f"/conflicts/{conflict.pk}/", "#replay-plot[data-ready='1']")]
+    pages = [
+        ("conflict table", f"/studies/{study.pk}/conflicts/", "#conflict-table"),
+        ("overview plan plot drawn", f"/studies/{study.pk}/results/", "#overview-plot[data-ready='1']"),
+        ("conflict page plots drawn", f"/conflicts/{conflict.pk}/", "#replay-plot[data-ready='1']"),
+    ]
     rows = []
     try:
         with sync_playwright() as playwright:
@@ -266,8 +326,10 @@ def main() -> None:
     try:
         user, study, steps = build(args)
         rows = bench_client(user, study, args.repeat)
-        print(f"\n{args.tracks:,} road users, {steps:,} time steps, {args.conflicts:,} conflicts; Django test client, "
-              f"warm = best / median of {args.repeat}\n")
+        print(
+            f"\n{args.tracks:,} road users, {steps:,} time steps, {args.conflicts:,} conflicts; Django test client, "
+            f"warm = best / median of {args.repeat}\n"
+        )
         print("| request | cold (s) | warm best (s) | warm median (s) | response |")
         print("| --- | ---: | ---: | ---: | ---: |")
         for name, cold, best, median, size in rows:

@@ -58,6 +58,8 @@ VTEST = Path("/usr/share/doc/opencv-doc/examples/data/vtest.avi")
 STAGES = (
     "decode", "preprocess", "model:centernet", "model:movenet-lightning", "model:movenet-multipose", "postprocess",
 )  # fmt: skip
+
+
 def detector_config(detector: str, **changes: Any) -> PipelineConfig:
     """The default pipeline with ``detector`` and its thresholds (``detector_min_scores``), then ``changes``."""
     return replace(PipelineConfig(detector=detector, min_scores=detector_min_scores(detector)), **changes)
@@ -76,6 +78,7 @@ QUIET = {"max_busy": 1.0, "timeout": 0.0}  # set by --quiet: wait for other proc
 def _busy_fraction(interval: float = 0.5) -> float:
     """Share of all cores busy over ``interval`` seconds (Linux /proc/stat; 0.0 elsewhere)."""
     try:
+
         def sample() -> tuple[int, int]:
             fields = [int(v) for v in Path("/proc/stat").read_text().split("\n")[0].split()[1:]]
             return sum(fields), fields[3] + fields[4]  # total, idle + iowait
@@ -359,8 +362,12 @@ def footage_variants(detector: str) -> list[tuple[str, PipelineConfig]]:
         variants.append((f"{detector}, its thresholds, whole frame at 416²", replace(base, detector_pixels=None)))
     for tiles, whole in (((2, 1), False), ((2, 1), True), ((3, 2), False), ((3, 2), True)):
         views = f"{'whole + ' if whole else ''}{tiles[0]}×{tiles[1]} tiles{'' if whole else ' only'} at 416²"
-        variants.append((f"{detector}, its thresholds, {views}", detector_config(detector, tiles=tiles,
-                                                                              tile_whole=whole, detector_pixels=None)))
+        variants.append(
+            (
+                f"{detector}, its thresholds, {views}",
+                detector_config(detector, tiles=tiles, tile_whole=whole, detector_pixels=None),
+            )
+        )
     return variants
 
 
@@ -452,9 +459,11 @@ def demo_scene_table(folder: Path, stride: int, only: Sequence[str] = ()) -> Non
     population = simulate_scene(cfg)
     states, rigs = States.of(population), demo_rigs(cfg.fps)
     print(f"\n## Demo scene ({folder}), every frame with index divisible by {stride}, 1 thread\n")
-    print("| configuration | camera | frames | person recall | < 40 px | 40–80 px | ≥ 80 px | unmatched people "
-          "| vehicle recall | unmatched vehicles | CPU ms/frame | detector ms/frame | detector runs/frame "
-          "| pose runs/frame |")
+    print(
+        "| configuration | camera | frames | person recall | < 40 px | 40–80 px | ≥ 80 px | unmatched people "
+        "| vehicle recall | unmatched vehicles | CPU ms/frame | detector ms/frame | detector runs/frame "
+        "| pose runs/frame |"
+    )
     print("| --- | --- |" + " ---: |" * 12)
     for label, config in demo_variants():
         if only and not any(word in label for word in only):
@@ -484,9 +493,12 @@ def demo_scene_table(folder: Path, stride: int, only: Sequence[str] = ()) -> Non
                      det, runs, pose]  # fmt: skip
         frames, false, v_in, v_found, v_false, cpu_s, det_s, det_runs, pose_runs = sums
         bins = " | ".join(f"{f}/{i}" for f, i in zip(person_found, person_in, strict=True))
-        print(f"| **{label}** | all | {frames:.0f} | **{person_found.sum() / max(1, person_in.sum()):.3f}** | {bins} "
-              f"| {false:.0f} | {v_found / max(1, v_in):.3f} | {v_false:.0f} | {1000 * cpu_s / frames:.1f} "
-              f"| {1000 * det_s / frames:.1f} | {det_runs / frames:.1f} | {pose_runs / frames:.1f} |", flush=True)
+        print(
+            f"| **{label}** | all | {frames:.0f} | **{person_found.sum() / max(1, person_in.sum()):.3f}** | {bins} "
+            f"| {false:.0f} | {v_found / max(1, v_in):.3f} | {v_false:.0f} | {1000 * cpu_s / frames:.1f} "
+            f"| {1000 * det_s / frames:.1f} | {det_runs / frames:.1f} | {pose_runs / frames:.1f} |",
+            flush=True,
+        )
 
 
 def _size(adapter: Any) -> tuple[int, int]:

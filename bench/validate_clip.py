@@ -65,8 +65,10 @@ def long_clip(source: Path, target: Path, repeats: int) -> Path:
 
 
 def main(paths: list[Path]) -> None:
-    print("| clip | frames | full decode (s) | checksum (s) | every-frame probe (s) | sampled probe (s) "
-          "| every-frame / full decode | sampled / full decode |")
+    print(
+        "| clip | frames | full decode (s) | checksum (s) | every-frame probe (s) | sampled probe (s) "
+        "| every-frame / full decode | sampled / full decode |"
+    )
     print("| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |")
     for path in paths:
         if not path.exists():

@@ -54,7 +54,8 @@ class CheckerboardForm(forms.Form):
         help_text="10–30 sharp photos of the board at many angles and positions, or a short clip of it being moved."
     )
     board = forms.RegexField(
-        regex=r"^\s*\d+\s*[x×]\s*\d+\s*$", initial="9x6",
+        regex=r"^\s*\d+\s*[x×]\s*\d+\s*$",
+        initial="9x6",
         help_text="Inner corners, columns × rows (a board of 10×7 squares has 9×6).",
     )
     square_mm = forms.FloatField(min_value=1.0, initial=25.0, label="Square size (mm)")

@@ -30,9 +30,7 @@ class Site(models.Model):
 
     class Meta:
         ordering = ["name"]
-        constraints = [
-            models.UniqueConstraint(fields=["team", "name"], name="site_name_unique_in_team")
-        ]
+        constraints = [models.UniqueConstraint(fields=["team", "name"], name="site_name_unique_in_team")]
 
     def __str__(self) -> str:
         return self.name
@@ -76,9 +74,7 @@ class Camera(models.Model):
 
     class Meta:
         ordering = ["site", "name"]
-        constraints = [
-            models.UniqueConstraint(fields=["site", "name"], name="camera_name_unique_in_site")
-        ]
+        constraints = [models.UniqueConstraint(fields=["site", "name"], name="camera_name_unique_in_site")]
 
     def __str__(self) -> str:
         return f"{self.site.name} / {self.name}"

@@ -55,11 +55,20 @@ class PairsOutcome:
 
     def as_dict(self) -> dict[str, Any]:
         return {
-            "pairs": self.pairs, "errors_m": self.errors_m, "inliers": self.inliers,
-            "rms_m": self.rms_m, "message": self.message, "warnings": self.warnings,
-            "fitted": self.rms_m is not None, "model": self.model, "model_reason": self.model_reason,
-            "homography_rms_m": self.homography_rms_m, "pose": self.pose, "regions": self.regions,
-            "region_of": self.region_of, "region_errors_m": self.region_errors_m,
+            "pairs": self.pairs,
+            "errors_m": self.errors_m,
+            "inliers": self.inliers,
+            "rms_m": self.rms_m,
+            "message": self.message,
+            "warnings": self.warnings,
+            "fitted": self.rms_m is not None,
+            "model": self.model,
+            "model_reason": self.model_reason,
+            "homography_rms_m": self.homography_rms_m,
+            "pose": self.pose,
+            "regions": self.regions,
+            "region_of": self.region_of,
+            "region_errors_m": self.region_errors_m,
         }
 
 
@@ -96,8 +105,10 @@ def _clean_regions(camera: Camera, regions: Any) -> list[dict[str, Any]]:
             polygon = np.asarray(region.get("polygon"), dtype=np.float64)
         except (TypeError, ValueError) as exc:
             raise ValidationError(f"Region {index + 1}: the polygon must be [u, v] points.") from exc
-        problem = check_region(name or "", polygon, size) if polygon.ndim == 2 and polygon.shape[-1] == 2 else Failure(
-            "bad_polygon", f"Region {index + 1}: the polygon must be [u, v] points."
+        problem = (
+            check_region(name or "", polygon, size)
+            if polygon.ndim == 2 and polygon.shape[-1] == 2
+            else Failure("bad_polygon", f"Region {index + 1}: the polygon must be [u, v] points.")
         )
         if problem is not None:
             raise ValidationError(problem.message)
@@ -114,15 +125,19 @@ def _too_few(n: int) -> Failure:
     )
 
 
-def _evaluate(camera: Camera, pairs: list[dict[str, list[float]]], regions: list[dict[str, Any]]) -> tuple[
-    GroundModelFit | Failure, list[RegionFit]
-]:
+def _evaluate(
+    camera: Camera, pairs: list[dict[str, list[float]]], regions: list[dict[str, Any]]
+) -> tuple[GroundModelFit | Failure, list[RegionFit]]:
     model = camera_model_of(camera)
     image = [p["image"] for p in pairs]
     plan = [p["plan"] for p in pairs]
     whole = fit_ground_model(image, plan, model) if len(pairs) >= 4 else _too_few(len(pairs))
-    parts = fit_regions(np.asarray(image).reshape(-1, 2), np.asarray(plan).reshape(-1, 2), model,
-                        [(r["name"], r["polygon"]) for r in regions])
+    parts = fit_regions(
+        np.asarray(image).reshape(-1, 2),
+        np.asarray(plan).reshape(-1, 2),
+        model,
+        [(r["name"], r["polygon"]) for r in regions],
+    )
     return whole, parts
 
 
@@ -133,12 +148,17 @@ def _outcome(
     regions, used = [], []
     for part in parts:
         fitted = isinstance(part.fit, HomographyFit)
-        regions.append({
-            "name": part.name, "polygon": part.polygon_px.tolist(), "members": list(part.members),
-            "fitted": fitted, "rms_m": part.fit.rms_m if isinstance(part.fit, HomographyFit) else None,
-            "message": part.fit.message if isinstance(part.fit, Failure) else "",
-            "warnings": list(part.fit.warnings) if isinstance(part.fit, HomographyFit) else [],
-        })
+        regions.append(
+            {
+                "name": part.name,
+                "polygon": part.polygon_px.tolist(),
+                "members": list(part.members),
+                "fitted": fitted,
+                "rms_m": part.fit.rms_m if isinstance(part.fit, HomographyFit) else None,
+                "message": part.fit.message if isinstance(part.fit, Failure) else "",
+                "warnings": list(part.fit.warnings) if isinstance(part.fit, HomographyFit) else [],
+            }
+        )
         if isinstance(part.fit, HomographyFit):
             region = RegionHomography.create(part.name, part.polygon_px, part.fit.H)
             if isinstance(region, RegionHomography):
@@ -155,15 +175,27 @@ def _outcome(
     hfit = whole.homography
     pose: dict[str, Any] | None = None
     if isinstance(whole.pose, PoseFit):
-        pose = {"rms_m": whole.pose.rms_m, "rms_px": whole.pose.rms_px, "height_m": float(whole.pose.centre_m[2]),
-                "errors_m": [_num(e) for e in whole.pose.residuals_m]}
+        pose = {
+            "rms_m": whole.pose.rms_m,
+            "rms_px": whole.pose.rms_px,
+            "height_m": float(whole.pose.centre_m[2]),
+            "errors_m": [_num(e) for e in whole.pose.residuals_m],
+        }
     elif isinstance(whole.pose, Failure):
         pose = {"message": whole.pose.message}
     chosen = whole.pose if whole.model == "pose" and isinstance(whole.pose, PoseFit) else hfit
     return PairsOutcome(
-        pairs, [_num(e) for e in chosen.residuals_m], [bool(i) for i in chosen.inlier_mask], chosen.rms_m, "",
-        list(chosen.warnings), model=whole.model, model_reason=whole.reason, homography_rms_m=hfit.rms_m,
-        pose=pose, **common,  # type: ignore[arg-type]
+        pairs,
+        [_num(e) for e in chosen.residuals_m],
+        [bool(i) for i in chosen.inlier_mask],
+        chosen.rms_m,
+        "",
+        list(chosen.warnings),
+        model=whole.model,
+        model_reason=whole.reason,
+        homography_rms_m=hfit.rms_m,
+        pose=pose,
+        **common,  # type: ignore[arg-type]
     )
 
 
@@ -175,8 +207,11 @@ def _save(camera: Camera, pairs: list[dict[str, list[float]]], regions: list[dic
     camera.homography_rms_m = whole.rms_m if isinstance(whole, GroundModelFit) else None
     camera.ground_model = whole.model if isinstance(whole, GroundModelFit) and H is not None else "homography"
     camera.regions = [
-        {"name": r["name"], "polygon": r["polygon"],
-         "H": part.fit.H.tolist() if isinstance(part.fit, HomographyFit) else None}
+        {
+            "name": r["name"],
+            "polygon": r["polygon"],
+            "H": part.fit.H.tolist() if isinstance(part.fit, HomographyFit) else None,
+        }
         for r, part in zip(regions, parts, strict=True)
     ]
     camera.save(update_fields=["point_pairs", "H", "homography_rms_m", "ground_model", "regions"])
@@ -192,9 +227,11 @@ def camera_pairs_update(*, camera: Camera, pairs: Any, regions: Any = None) -> P
     saved; a whole-image model or a region without a fit is cleared and the outcome says why.
     """
     cleaned = _clean_pairs(camera, pairs)
-    kept = _clean_regions(camera, regions) if regions is not None else [
-        {"name": r["name"], "polygon": r["polygon"], "H": None} for r in camera.regions
-    ]
+    kept = (
+        _clean_regions(camera, regions)
+        if regions is not None
+        else [{"name": r["name"], "polygon": r["polygon"], "H": None} for r in camera.regions]
+    )
     return _save(camera, cleaned, kept)
 
 

@@ -26,6 +26,4 @@ def site_list(*, user: User | AnonymousUser) -> QuerySet[Site]:
 
 
 def camera_get(*, user: User | AnonymousUser, camera_id: int) -> Camera:
-    return get_object_or_404(
-        Camera.objects.filter(site__in=sites_visible_to(user=user)), pk=camera_id
-    )
+    return get_object_or_404(Camera.objects.filter(site__in=sites_visible_to(user=user)), pk=camera_id)

@@ -106,7 +106,7 @@ def _points(value: Any) -> list[tuple[float, float]] | None:
 def _parse_camera(index: int, data: Any, problems: list[str]) -> CameraSpec | None:
     where = f"cameras[{index}]"
     if not isinstance(data, dict) or not isinstance(data.get("name"), str) or not data["name"].strip():
-        problems.append(f"{where}: each camera needs a non-empty \"name\"")
+        problems.append(f'{where}: each camera needs a non-empty "name"')
         return None
     where = f"cameras[{index}] ({data['name']})"
     start = len(problems)
@@ -116,10 +116,7 @@ def _parse_camera(index: int, data: Any, problems: list[str]) -> CameraSpec | No
     size = data.get("image_size")
     image_size = None
     if size is not None:
-        if (
-            not isinstance(size, list) or len(size) != 2
-            or not all(isinstance(v, int) and v > 0 for v in size)
-        ):
+        if not isinstance(size, list) or len(size) != 2 or not all(isinstance(v, int) and v > 0 for v in size):
             problems.append(f"{where}.image_size: give [width, height] in whole pixels")
         else:
             image_size = (size[0], size[1])
@@ -140,9 +137,9 @@ def _parse_camera(index: int, data: Any, problems: list[str]) -> CameraSpec | No
         image = _points([pair.get("image")]) if isinstance(pair, dict) else None
         plan = _points([pair.get("plan")]) if isinstance(pair, dict) else None
         if image is None or plan is None:
-            problems.append(f"{where}.point_pairs[{j}]: needs \"image\": [u, v] and \"plan\": [x, y] numbers")
+            problems.append(f'{where}.point_pairs[{j}]: needs "image": [u, v] and "plan": [x, y] numbers')
             continue
-        (u, v), = image
+        ((u, v),) = image
         if image_size is not None and not (0 <= u <= image_size[0] and 0 <= v <= image_size[1]):
             problems.append(
                 f"{where}.point_pairs[{j}]: image point ({u:g}, {v:g}) is outside the "
@@ -167,7 +164,7 @@ def _parse_camera(index: int, data: Any, problems: list[str]) -> CameraSpec | No
     if ground_model not in GROUND_MODELS:
         problems.append(f"{where}.ground_model: {ground_model!r} is not one of {', '.join(GROUND_MODELS)}")
     elif ground_model == "pose" and K is None:
-        problems.append(f"{where}.ground_model: \"pose\" needs the intrinsics K")
+        problems.append(f'{where}.ground_model: "pose" needs the intrinsics K')
     if len(problems) > start:
         return None
     created = CameraModel.create(model, K, dist, image_size) if K is not None and image_size else None
@@ -189,14 +186,18 @@ def _rows(matrix: Any) -> list[list[float]]:
 
 
 def _parse_regions(
-    where: str, value: Any, image_size: tuple[int, int] | None, pairs: list[PointPair],
-    camera: CameraModel | None, problems: list[str],
+    where: str,
+    value: Any,
+    image_size: tuple[int, int] | None,
+    pairs: list[PointPair],
+    camera: CameraModel | None,
+    problems: list[str],
 ) -> list[RegionSpec] | None:
     """The camera's homography regions; None (with problems added) when one is unusable."""
     if value is None:
         return []
     if not isinstance(value, list):
-        problems.append(f"{where}.regions: a list of {{\"name\", \"polygon\", \"H\"}} objects")
+        problems.append(f'{where}.regions: a list of {{"name", "polygon", "H"}} objects')
         return None
     start, regions, names = len(problems), [], set()
     for j, entry in enumerate(value):
@@ -204,7 +205,7 @@ def _parse_regions(
         polygon = _points(entry.get("polygon")) if isinstance(entry, dict) else None
         label = f"{where}.regions[{j}]"
         if not isinstance(name, str) or polygon is None:
-            problems.append(f"{label}: needs a \"name\" and a \"polygon\" of [u, v] points")
+            problems.append(f'{label}: needs a "name" and a "polygon" of [u, v] points')
             continue
         name = name.strip()
         failure = check_region(name, polygon, image_size)
@@ -246,7 +247,7 @@ def parse_site_file(data: Any) -> SiteSpec | SiteFileProblems:
     """Validate a parsed site-file JSON object."""
     problems: list[str] = []
     if not isinstance(data, dict):
-        return SiteFileProblems(["the file must hold one JSON object {\"name\": ..., \"cameras\": [...]}"])
+        return SiteFileProblems(['the file must hold one JSON object {"name": ..., "cameras": [...]}'])
     name = data.get("name")
     if not isinstance(name, str) or not name.strip():
         problems.append("name: the site needs a name")
@@ -275,8 +276,11 @@ def parse_site_file(data: Any) -> SiteSpec | SiteFileProblems:
     if problems:
         return SiteFileProblems(problems)
     return SiteSpec(
-        name=str(name).strip(), plan_image=str(plan.get("image") or ""), pixel_to_plan=pixel_to_plan,
-        cameras=[c for c in cameras if c is not None], zones=zones,
+        name=str(name).strip(),
+        plan_image=str(plan.get("image") or ""),
+        pixel_to_plan=pixel_to_plan,
+        cameras=[c for c in cameras if c is not None],
+        zones=zones,
     )
 
 

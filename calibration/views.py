@@ -26,10 +26,12 @@ def home(request: HttpRequest) -> HttpResponseBase:
         else:
             try:
                 site = site_create(
-                    team=teams[0], name=form.cleaned_data["name"],
+                    team=teams[0],
+                    name=form.cleaned_data["name"],
                     description=form.cleaned_data["description"],
                     camera_names=form.camera_names(),
-                    plan_image=form.cleaned_data.get("plan_image"), created_by=signed_in_user(request),
+                    plan_image=form.cleaned_data.get("plan_image"),
+                    created_by=signed_in_user(request),
                 )
             except ValidationError as exc:
                 attach_errors(form, exc)

@@ -71,7 +71,10 @@ def camera_intrinsics_from_values(*, camera: Camera, K: Any, dist: Any, kind: st
     if size is None:
         raise ValidationError("Validate a clip of this camera first: the intrinsics are in pixels of its frames.")
     return camera_intrinsics_set(
-        camera=camera, model=CameraModel.create(kind, K, dist, size), source="entered by hand", rms_px=None  # type: ignore[arg-type]
+        camera=camera,
+        model=CameraModel.create(kind, K, dist, size),
+        source="entered by hand",
+        rms_px=None,  # type: ignore[arg-type]
     )
 
 
@@ -149,9 +152,7 @@ def camera_rois_set(*, camera: Camera, rois: Any) -> Camera:
         points = np.asarray(roi, dtype=np.float64)
         if points.ndim != 2 or points.shape[1] != 2 or len(points) < 3 or not np.all(np.isfinite(points)):
             raise ValidationError(f"Region {index + 1} must be a polygon of at least 3 points.")
-        if size is not None and (
-            points.min() < 0 or points[:, 0].max() > size[0] or points[:, 1].max() > size[1]
-        ):
+        if size is not None and (points.min() < 0 or points[:, 0].max() > size[0] or points[:, 1].max() > size[1]):
             raise ValidationError(f"Region {index + 1} reaches outside the {size[0]}×{size[1]} frame.")
         cleaned.append(points.tolist())
     camera.rois = cleaned
@@ -216,8 +217,14 @@ def camera_overlay(*, camera: Camera) -> np.ndarray:
     mask = ((w > 1e-9) & near).astype(np.uint8) * 255
     bgra = np.dstack([frame, mask])
     return np.asarray(
-        cv2.warpPerspective(bgra, to_plan_px, (plan.shape[1], plan.shape[0]), flags=cv2.INTER_LINEAR,
-                            borderMode=cv2.BORDER_CONSTANT, borderValue=(0, 0, 0, 0))
+        cv2.warpPerspective(
+            bgra,
+            to_plan_px,
+            (plan.shape[1], plan.shape[0]),
+            flags=cv2.INTER_LINEAR,
+            borderMode=cv2.BORDER_CONSTANT,
+            borderValue=(0, 0, 0, 0),
+        )
     )
 
 
@@ -234,10 +241,13 @@ def zones_in_camera(*, camera: Camera) -> list[dict[str, Any]]:
             steps = max(1, int(np.ceil(np.linalg.norm(b - a) / ZONE_EDGE_STEP_M)))
             dense.extend(a + (b - a) * t for t in np.linspace(0, 1, steps + 1)[1:])
         image = plan_to_image(model, camera.H, np.asarray(dense))
-        outlines.append({
-            "name": zone.name, "kind": zone.kind,
-            "points": [[float(u), float(v)] if np.all(np.isfinite([u, v])) else None for u, v in image],
-        })
+        outlines.append(
+            {
+                "name": zone.name,
+                "kind": zone.kind,
+                "points": [[float(u), float(v)] if np.all(np.isfinite([u, v])) else None for u, v in image],
+            }
+        )
     return outlines
 
 

@@ -47,8 +47,7 @@ def _problem(exc: ValidationError, status: int = 400) -> JsonResponse:
 
 def _zones(site_id: int) -> list[dict[str, Any]]:
     return [
-        {"id": z.pk, "name": z.name, "kind": z.kind, "polygon": z.polygon}
-        for z in Zone.objects.filter(site_id=site_id)
+        {"id": z.pk, "name": z.name, "kind": z.kind, "polygon": z.polygon} for z in Zone.objects.filter(site_id=site_id)
     ]
 
 
@@ -58,13 +57,20 @@ def workbench(request: HttpRequest, camera_id: int) -> HttpResponseBase:
     has_clip = camera.clips.filter(status="valid").exists()
     data = {
         "camera": {
-            "id": camera.pk, "name": camera.name, "lens": camera.lens,
+            "id": camera.pk,
+            "name": camera.name,
+            "lens": camera.lens,
             "image_size": [camera.image_width, camera.image_height] if camera.image_width else None,
-            "has_frame": has_clip, "rois": camera.rois, "has_intrinsics": camera.K is not None,
+            "has_frame": has_clip,
+            "rois": camera.rois,
+            "has_intrinsics": camera.K is not None,
         },
         "site": {
-            "id": site.pk, "has_plan": bool(site.plan_image), "pixel_to_plan": site.plan_pixel_to_plan,
-            "zones": _zones(site.pk), "zone_kinds": Zone.Kind.choices,
+            "id": site.pk,
+            "has_plan": bool(site.plan_image),
+            "pixel_to_plan": site.plan_pixel_to_plan,
+            "zones": _zones(site.pk),
+            "zone_kinds": Zone.Kind.choices,
         },
         "fit": cams.camera_pairs_state(camera=camera).as_dict(),
     }
@@ -72,10 +78,15 @@ def workbench(request: HttpRequest, camera_id: int) -> HttpResponseBase:
         request,
         "calibration/workbench.html",
         {
-            "camera": camera, "site": site, "has_clip": has_clip, "workbench_data": data,
-            "checkerboard_form": CheckerboardForm(), "file_form": IntrinsicsFileForm(),
+            "camera": camera,
+            "site": site,
+            "has_clip": has_clip,
+            "workbench_data": data,
+            "checkerboard_form": CheckerboardForm(),
+            "file_form": IntrinsicsFileForm(),
             "values_form": IntrinsicsValuesForm(initial={"kind": camera.lens}),
-            "plan_form": PlanImageForm(), "other_cameras": site.cameras.exclude(pk=camera.pk),
+            "plan_form": PlanImageForm(),
+            "other_cameras": site.cameras.exclude(pk=camera.pk),
             "intrinsics_summary": camera_model_summary(camera),
         },
     )
@@ -111,7 +122,7 @@ def camera_pairs_api(request: HttpRequest, camera_id: int) -> JsonResponse:
     try:
         body = _json_body(request)
         if not isinstance(body, dict):
-            raise ValidationError("Send a JSON object {\"pairs\": [...], \"regions\": [...]}.")
+            raise ValidationError('Send a JSON object {"pairs": [...], "regions": [...]}.')
         pairs = body.get("pairs", camera.point_pairs)
         outcome = cams.camera_pairs_update(camera=camera, pairs=pairs, regions=body.get("regions"))
     except ValidationError as exc:
@@ -140,11 +151,15 @@ def camera_plumb_lines_api(request: HttpRequest, camera_id: int) -> JsonResponse
         )
     except (ValidationError, TypeError, ValueError) as exc:
         return _problem(exc if isinstance(exc, ValidationError) else ValidationError("Send lines as [[u, v], ...]."))
-    return JsonResponse({
-        "rms_before_px": fit.rms_before_px, "rms_after_px": fit.rms_after_px,
-        "line_rms_after_px": [float(v) for v in fit.line_rms_after_px], "warnings": list(fit.warnings),
-        "summary": camera_model_summary(camera),
-    })
+    return JsonResponse(
+        {
+            "rms_before_px": fit.rms_before_px,
+            "rms_after_px": fit.rms_after_px,
+            "line_rms_after_px": [float(v) for v in fit.line_rms_after_px],
+            "warnings": list(fit.warnings),
+            "summary": camera_model_summary(camera),
+        }
+    )
 
 
 @require_GET
@@ -164,12 +179,16 @@ def camera_intrinsics(request: HttpRequest, camera_id: int) -> HttpResponseBase:
             if not board_form.is_valid():
                 raise ValidationError(_form_errors(board_form))
             report = cams.camera_intrinsics_from_checkerboard(
-                camera=camera, images=board_form.cleaned_data["images"], board=board_form.board_size(),
-                square_m=board_form.cleaned_data["square_mm"] / 1000.0, fisheye=camera.lens == "fisheye",
+                camera=camera,
+                images=board_form.cleaned_data["images"],
+                board=board_form.board_size(),
+                square_m=board_form.cleaned_data["square_mm"] / 1000.0,
+                fisheye=camera.lens == "fisheye",
             )
             dropped = len(report.dropped_views)
             messages.success(
-                request, f"Calibrated from {len(report.used_views)} photos: RMS {report.rms_px:.2f} px"
+                request,
+                f"Calibrated from {len(report.used_views)} photos: RMS {report.rms_px:.2f} px"
                 + (f"; {dropped} photo(s) left out." if dropped else "."),
             )
         elif method == "file":
@@ -183,7 +202,9 @@ def camera_intrinsics(request: HttpRequest, camera_id: int) -> HttpResponseBase:
             if not values_form.is_valid():
                 raise ValidationError(_form_errors(values_form))
             cams.camera_intrinsics_from_values(
-                camera=camera, K=values_form.cleaned_data["K"], dist=values_form.cleaned_data["dist"],
+                camera=camera,
+                K=values_form.cleaned_data["K"],
+                dist=values_form.cleaned_data["dist"],
                 kind=values_form.cleaned_data["kind"],
             )
             messages.success(request, "Intrinsics saved.")
@@ -208,14 +229,18 @@ def site_plan_scale_api(request: HttpRequest, site_id: int) -> JsonResponse:
         body = _json_body(request)
         latlon = body.get("latlon1"), body.get("latlon2")
         site = site_plan_scale_set(
-            site=site, p1_px=body.get("p1"), p2_px=body.get("p2"),
+            site=site,
+            p1_px=body.get("p1"),
+            p2_px=body.get("p2"),
             distance_m=float(body["distance_m"]) if body.get("distance_m") not in (None, "") else None,
             latlon1=tuple(map(float, latlon[0])) if latlon[0] else None,  # type: ignore[arg-type]
             latlon2=tuple(map(float, latlon[1])) if latlon[1] else None,  # type: ignore[arg-type]
         )
     except (ValidationError, TypeError, ValueError) as exc:
-        message = exc if isinstance(exc, ValidationError) else ValidationError(
-            "Give two points and a distance in metres, or two latitude/longitude pairs."
+        message = (
+            exc
+            if isinstance(exc, ValidationError)
+            else ValidationError("Give two points and a distance in metres, or two latitude/longitude pairs.")
         )
         return _problem(message)
     return JsonResponse({"pixel_to_plan": site.plan_pixel_to_plan, "note": site.plan_scale_note})
@@ -227,8 +252,11 @@ def site_zones_api(request: HttpRequest, site_id: int) -> JsonResponse:
     try:
         body = _json_body(request)
         zone = zone_save(
-            site=site, name=str(body.get("name", "")), kind=str(body.get("kind", "")),
-            polygon=body.get("polygon") or [], zone_id=body.get("id"),
+            site=site,
+            name=str(body.get("name", "")),
+            kind=str(body.get("kind", "")),
+            polygon=body.get("polygon") or [],
+            zone_id=body.get("id"),
         )
     except (ValidationError, TypeError, ValueError) as exc:
         return _problem(exc if isinstance(exc, ValidationError) else ValidationError("A zone needs points."))
@@ -282,8 +310,11 @@ def site_file_import(request: HttpRequest) -> HttpResponseBase:
         except (json.JSONDecodeError, UnicodeDecodeError) as exc:
             raise ValidationError(f"The site file is not valid JSON ({exc}).") from exc
         site = site_import(
-            team=teams[0], data=data, plan_image=form.cleaned_data.get("plan_image"),
-            created_by=signed_in_user(request), name=form.cleaned_data.get("name") or None,
+            team=teams[0],
+            data=data,
+            plan_image=form.cleaned_data.get("plan_image"),
+            created_by=signed_in_user(request),
+            name=form.cleaned_data.get("name") or None,
         )
     except ValidationError as exc:
         messages.error(request, " ".join(exc.messages) + " Nothing was imported.")

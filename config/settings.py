@@ -173,8 +173,9 @@ DETECTION_CHUNK_FRAMES = env_int("DETECTION_CHUNK_FRAMES", 4500, minimum=10)
 PERCEPTION_DETECTOR = env_str("PERCEPTION_DETECTOR", "nanodet-int8").strip()
 try:
     _manifest = json.loads((BASE_DIR / "models" / "manifest.json").read_text())
-    _detectors = sorted(m["name"] for m in _manifest["models"] if not str(m.get("adapter", "")).startswith(
-        ("movenet", "apollo")))
+    _detectors = sorted(
+        m["name"] for m in _manifest["models"] if not str(m.get("adapter", "")).startswith(("movenet", "apollo"))
+    )
 except (OSError, ValueError, KeyError, TypeError):
     _detectors = []  # no readable manifest: loading the models will say so
 if _detectors and PERCEPTION_DETECTOR not in _detectors:
@@ -189,10 +190,7 @@ if 0 < PERCEPTION_DETECTOR_PIXELS < 32 * 32:
 _tiles = env_str("PERCEPTION_TILES", "2x1").strip().lower().replace("×", "x")
 if _tiles in ("", "off", "none", "1x1"):
     PERCEPTION_TILES: tuple[int, int] | None = None
-elif (
-    len(_grid := _tiles.split("x")) == 2
-    and all(p.strip().isdigit() and 1 <= int(p) <= 8 for p in _grid)
-):
+elif len(_grid := _tiles.split("x")) == 2 and all(p.strip().isdigit() and 1 <= int(p) <= 8 for p in _grid):
     PERCEPTION_TILES = (int(_grid[0]), int(_grid[1]))
 else:
     raise SettingError(f"PERCEPTION_TILES={_tiles!r} is not COLUMNSxROWS with 1–8 each (e.g. 3x2), or off.")

@@ -18,8 +18,18 @@ class DecisionInline(admin.TabularInline):
 
 @admin.register(Conflict)
 class ConflictAdmin(admin.ModelAdmin):
-    list_display = ["conflict_id", "study", "t_min_ttc", "conflict_type", "first_class", "second_class", "ttc",
-                    "pet", "severity", "review_status"]
+    list_display = [
+        "conflict_id",
+        "study",
+        "t_min_ttc",
+        "conflict_type",
+        "first_class",
+        "second_class",
+        "ttc",
+        "pet",
+        "severity",
+        "review_status",
+    ]
     list_filter = ["severity", "conflict_type", "review_status", "study"]
     inlines = [DecisionInline]
 

@@ -41,8 +41,19 @@ def clip_covering(clips: list[Clip], camera: str, t: float) -> Clip | None:
 
 
 def evidence_fingerprint(conflict: Conflict, clip: Clip, detections: str, tracking: str, fps: float) -> str:
-    payload = [RENDER_VERSION, conflict.conflict_id, round(conflict.t_min_ttc, 3), conflict.first_id,
-               conflict.second_id, clip.pk, clip.sha256, detections, tracking, WINDOW_S, fps]
+    payload = [
+        RENDER_VERSION,
+        conflict.conflict_id,
+        round(conflict.t_min_ttc, 3),
+        conflict.first_id,
+        conflict.second_id,
+        clip.pk,
+        clip.sha256,
+        detections,
+        tracking,
+        WINDOW_S,
+        fps,
+    ]
     return hashlib.sha256(json.dumps(payload, default=str).encode()).hexdigest()
 
 

@@ -42,8 +42,9 @@ def conflict_evidence_request(request: HttpRequest, conflict_pk: int) -> HttpRes
 
 @require_GET
 def evidence_file(request: HttpRequest, evidence_pk: int) -> HttpResponseBase:
-    evidence = get_object_or_404(ConflictEvidence.objects.filter(study__in=studies_visible_to(user=request.user)),
-                                 pk=evidence_pk)
+    evidence = get_object_or_404(
+        ConflictEvidence.objects.filter(study__in=studies_visible_to(user=request.user)), pk=evidence_pk
+    )
     if not evidence.video:
         raise Http404("This evidence has no video.")
     return ranged_file_response(request, evidence.video, content_type="video/webm")

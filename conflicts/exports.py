@@ -177,9 +177,12 @@ def write_traffic_intelligence(
             _write_steps(connection, store, ids, names, t0, step)
         _write_interactions(connection, chosen, ids, conflict_curves(results=results), t0, step)
         info = {
-            "study": str(study), "recorded_on": study.recorded_on.isoformat(),
+            "study": str(study),
+            "recorded_on": study.recorded_on.isoformat(),
             "start_time": study.start_time.isoformat(),
-            "t0": repr(t0), "dt": repr(step), "clock": "t = t0 + frame_number * dt (s, study clock)",
+            "t0": repr(t0),
+            "dt": repr(step),
+            "clock": "t = t0 + frame_number * dt (s, study clock)",
             "units": "metres; velocities in metres per frame (Traffic Intelligence's unit)",
             "tracks": "all" if all_tracks else "road users of the exported conflicts",
             "exported_at": dt.datetime.now(dt.UTC).isoformat(timespec="seconds"),
@@ -193,8 +196,12 @@ def write_traffic_intelligence(
 
 
 def _write_steps(
-    connection: sqlite3.Connection, store: TrajectoryStore, ids: Mapping[str, int], names: Sequence[str],
-    t0: float, step: float,
+    connection: sqlite3.Connection,
+    store: TrajectoryStore,
+    ids: Mapping[str, int],
+    names: Sequence[str],
+    t0: float,
+    step: float,
 ) -> None:
     index = {t: k for k, t in enumerate(store.track_ids)}
     tracks = [index[n] for n in names if n in index]
@@ -214,8 +221,12 @@ def _write_steps(
 
 
 def _write_interactions(
-    connection: sqlite3.Connection, conflicts: Sequence[Conflict], ids: Mapping[str, int],
-    curves: Mapping[str, Mapping[str, Sequence[float | None]]], t0: float, step: float,
+    connection: sqlite3.Connection,
+    conflicts: Sequence[Conflict],
+    ids: Mapping[str, int],
+    curves: Mapping[str, Mapping[str, Sequence[float | None]]],
+    t0: float,
+    step: float,
 ) -> None:
     for number, c in enumerate(conflicts, start=1):
         at = int(_frames([c.t_min_ttc], t0, step)[0])
@@ -227,9 +238,17 @@ def _write_interactions(
         first, last = int(min(frames.min(), at)), int(max(frames.max(), at))
         _insert(connection, "interactions", [(number, ids[c.first_id], ids[c.second_id], first, last)], 5)
         finite = np.isfinite(values)
-        _insert(connection, "indicators", ((number, TI_TTC, int(f), float(v))
-                                           for f, v in zip(frames[finite], values[finite], strict=True)), 4)
+        _insert(
+            connection,
+            "indicators",
+            ((number, TI_TTC, int(f), float(v)) for f, v in zip(frames[finite], values[finite], strict=True)),
+            4,
+        )
         if c.pet is not None:
             _insert(connection, "indicators", [(number, TI_PET, at, float(c.pet))], 4)
-        _insert(connection, "conflict_details", [(number, c.conflict_id, c.conflict_type, c.severity,
-                                                   c.review_status, c.zone, c.t_min_ttc, c.ttc, c.pet)], 9)
+        _insert(
+            connection,
+            "conflict_details",
+            [(number, c.conflict_id, c.conflict_type, c.severity, c.review_status, c.zone, c.t_min_ttc, c.ttc, c.pet)],
+            9,
+        )

@@ -72,9 +72,7 @@ class Conflict(models.Model):
 
     class Meta:
         ordering = ["study", "t_min_ttc"]
-        constraints = [
-            models.UniqueConstraint(fields=["study", "conflict_id"], name="conflict_id_unique_in_study")
-        ]
+        constraints = [models.UniqueConstraint(fields=["study", "conflict_id"], name="conflict_id_unique_in_study")]
         indexes = [
             models.Index(fields=["study", "severity"]),
             models.Index(fields=["study", "conflict_type"]),

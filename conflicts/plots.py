@@ -28,8 +28,12 @@ IntArray = npt.NDArray[np.int64]
 Figure = dict[str, Any]
 
 CLASS_COLOURS = {
-    "person": "#d62728", "bicycle": "#2ca02c", "car": "#1f77b4", "motorcycle": "#9467bd",
-    "bus": "#ff7f0e", "truck": "#8c564b",
+    "person": "#d62728",
+    "bicycle": "#2ca02c",
+    "car": "#1f77b4",
+    "motorcycle": "#9467bd",
+    "bus": "#ff7f0e",
+    "truck": "#8c564b",
 }
 OTHER_COLOUR = "#7f7f7f"
 FIRST_COLOUR, SECOND_COLOUR = "#1f77b4", "#d62728"
@@ -110,7 +114,10 @@ class PlotFrame:
         bounds = bounds or extent
         xaxis: dict[str, Any] = {"title": {"text": "x (m, east)"}, "zeroline": False, "showgrid": extent is None}
         yaxis: dict[str, Any] = {
-            "title": {"text": "y (m, north)"}, "zeroline": False, "scaleanchor": "x", "scaleratio": 1,
+            "title": {"text": "y (m, north)"},
+            "zeroline": False,
+            "scaleanchor": "x",
+            "scaleratio": 1,
             "showgrid": extent is None,
         }
         if self.in_pixels:
@@ -119,15 +126,30 @@ class PlotFrame:
         if bounds is not None:
             xaxis["range"], yaxis["range"] = [bounds[0], bounds[1]], [bounds[2], bounds[3]]
         layout: dict[str, Any] = {
-            "xaxis": xaxis, "yaxis": yaxis, "height": height, "margin": {"l": 50, "r": 10, "t": 10, "b": 40},
-            "legend": {"orientation": "h", "y": -0.08}, "hovermode": "closest", "plot_bgcolor": "#fff",
+            "xaxis": xaxis,
+            "yaxis": yaxis,
+            "height": height,
+            "margin": {"l": 50, "r": 10, "t": 10, "b": 40},
+            "legend": {"orientation": "h", "y": -0.08},
+            "hovermode": "closest",
+            "plot_bgcolor": "#fff",
         }
         if extent is not None and self.backdrop is not None:
-            layout["images"] = [{
-                "source": self.backdrop.url, "xref": "x", "yref": "y", "x": extent[0], "y": extent[3],
-                "sizex": extent[1] - extent[0], "sizey": extent[3] - extent[2], "xanchor": "left",
-                "yanchor": "top", "sizing": "stretch", "layer": "below",
-            }]
+            layout["images"] = [
+                {
+                    "source": self.backdrop.url,
+                    "xref": "x",
+                    "yref": "y",
+                    "x": extent[0],
+                    "y": extent[3],
+                    "sizex": extent[1] - extent[0],
+                    "sizey": extent[3] - extent[2],
+                    "xanchor": "left",
+                    "yanchor": "top",
+                    "sizing": "stretch",
+                    "layer": "below",
+                }
+            ]
         return layout
 
 
@@ -153,8 +175,12 @@ def data_bounds(
         return None
     x0, x1, y0, y1 = x[finite].min(), x[finite].max(), y[finite].min(), y[finite].max()
     grow_x, grow_y = max(0.0, minimum - (x1 - x0)) / 2, max(0.0, minimum - (y1 - y0)) / 2
-    return (float(x0 - margin - grow_x), float(x1 + margin + grow_x),
-            float(y0 - margin - grow_y), float(y1 + margin + grow_y))
+    return (
+        float(x0 - margin - grow_x),
+        float(x1 + margin + grow_x),
+        float(y0 - margin - grow_y),
+        float(y1 + margin + grow_y),
+    )
 
 
 # --- Overview: every trajectory, downsampled ------------------------------------------------
@@ -224,9 +250,16 @@ def overview_figure(
         ids = np.asarray([float(i) if numeric_ids else k for k, i in enumerate(track_ids)])[track[rows]]
         px, py, sp, tt, ii = _with_breaks(track[rows], ax[rows], ay[rows], speed[rows], t[rows], ids)
         trace: dict[str, Any] = {
-            "type": "scatter", "mode": "lines", "name": name, "legendgroup": name,
-            "x": typed(px), "y": typed(py), "customdata": typed(np.column_stack([ii, sp, tt])),
-            "line": {"width": 1.2, "color": colour_of(name)}, "opacity": 0.7, "meta": {"role": "paths", "class": name},
+            "type": "scatter",
+            "mode": "lines",
+            "name": name,
+            "legendgroup": name,
+            "x": typed(px),
+            "y": typed(py),
+            "customdata": typed(np.column_stack([ii, sp, tt])),
+            "line": {"width": 1.2, "color": colour_of(name)},
+            "opacity": 0.7,
+            "meta": {"role": "paths", "class": name},
             "hovertemplate": "track %{customdata[0]}<br>%{customdata[1]:.1f} m/s<br>t = %{customdata[2]:.1f} s"
             f"<extra>{name}</extra>",
         }
@@ -261,9 +294,19 @@ def conflict_heatmap_figure(
         if len(polygon) < 3:
             continue
         px, py = frame.xy([p[0] for p in [*polygon, polygon[0]]], [p[1] for p in [*polygon, polygon[0]]])
-        data.append({"type": "scatter", "mode": "lines", "x": plain(px), "y": plain(py), "name": name,
-                     "line": {"color": "#00a651", "width": 1.5}, "hoverinfo": "name", "legendgroup": "zones",
-                     "showlegend": False})
+        data.append(
+            {
+                "type": "scatter",
+                "mode": "lines",
+                "x": plain(px),
+                "y": plain(py),
+                "name": name,
+                "line": {"color": "#00a651", "width": 1.5},
+                "hoverinfo": "name",
+                "legendgroup": "zones",
+                "showlegend": False,
+            }
+        )
     finite = np.isfinite(ax) & np.isfinite(ay)
     if finite.any():
         step = bin_m * frame.units_per_metre
@@ -272,18 +315,35 @@ def conflict_heatmap_figure(
         y_edges = np.arange(min(extent[2], ay[finite].min()), max(extent[3], ay[finite].max()) + step, step)
         counts, _, _ = np.histogram2d(ax[finite], ay[finite], bins=[x_edges, y_edges])
         z = np.where(counts.T > 0, counts.T, np.nan)
-        data.append({
-            "type": "heatmap", "x": plain((x_edges[:-1] + x_edges[1:]) / 2),
-            "y": plain((y_edges[:-1] + y_edges[1:]) / 2),
-            "z": typed(z), "colorscale": "YlOrRd", "reversescale": True, "opacity": 0.75, "zmin": 0,
-            "colorbar": {"title": {"text": f"per {bin_m:g} m²"}, "thickness": 12}, "name": "conflicts per cell",
-            "hovertemplate": "%{z} conflict(s)<extra></extra>", "hoverongaps": False,
-        })
-    data.append({
-        "type": "scatter", "mode": "markers", "x": plain(ax), "y": plain(ay), "text": list(labels),
-        "customdata": list(links), "name": "conflicts", "hovertemplate": "%{text}<extra></extra>",
-        "marker": {"size": 6, "color": "#222", "line": {"width": 1, "color": "#fff"}},
-    })
+        data.append(
+            {
+                "type": "heatmap",
+                "x": plain((x_edges[:-1] + x_edges[1:]) / 2),
+                "y": plain((y_edges[:-1] + y_edges[1:]) / 2),
+                "z": typed(z),
+                "colorscale": "YlOrRd",
+                "reversescale": True,
+                "opacity": 0.75,
+                "zmin": 0,
+                "colorbar": {"title": {"text": f"per {bin_m:g} m²"}, "thickness": 12},
+                "name": "conflicts per cell",
+                "hovertemplate": "%{z} conflict(s)<extra></extra>",
+                "hoverongaps": False,
+            }
+        )
+    data.append(
+        {
+            "type": "scatter",
+            "mode": "markers",
+            "x": plain(ax),
+            "y": plain(ay),
+            "text": list(labels),
+            "customdata": list(links),
+            "name": "conflicts",
+            "hovertemplate": "%{text}<extra></extra>",
+            "marker": {"size": 6, "color": "#222", "line": {"width": 1, "color": "#fff"}},
+        }
+    )
     bounds = None if frame.backdrop else data_bounds(ax, ay, margin=5.0, minimum=20.0)
     return {"data": data, "layout": frame.layout(bounds=bounds, height=520)}
 
@@ -304,33 +364,77 @@ def ttc_figure(
     rel = np.asarray(t, dtype=np.float64) - t_min
     data: list[dict[str, Any]] = []
     if len(rel):
-        data.append({"type": "scatter", "mode": "lines", "x": plain(rel, 3), "y": plain(ttc, 3), "name": "TTC",
-                     "line": {"color": "#1f77b4", "width": 2}, "hovertemplate": "%{x:+.1f} s: TTC %{y:.2f} s"
-                     "<extra></extra>"})
+        data.append(
+            {
+                "type": "scatter",
+                "mode": "lines",
+                "x": plain(rel, 3),
+                "y": plain(ttc, 3),
+                "name": "TTC",
+                "line": {"color": "#1f77b4", "width": 2},
+                "hovertemplate": "%{x:+.1f} s: TTC %{y:.2f} s<extra></extra>",
+            }
+        )
     if ttc_min is not None:
-        data.append({"type": "scatter", "mode": "markers+text", "x": [0.0], "y": [round(ttc_min, 3)],
-                     "name": "minimum", "text": [f"min TTC {ttc_min:.2f} s"], "textposition": "bottom right",
-                     "marker": {"size": 11, "color": "#d62728", "symbol": "diamond"}})
+        data.append(
+            {
+                "type": "scatter",
+                "mode": "markers+text",
+                "x": [0.0],
+                "y": [round(ttc_min, 3)],
+                "name": "minimum",
+                "text": [f"min TTC {ttc_min:.2f} s"],
+                "textposition": "bottom right",
+                "marker": {"size": 11, "color": "#d62728", "symbol": "diamond"},
+            }
+        )
     top = max([conflict_s * 2, *(v for v in plain(ttc) if v is not None)], default=conflict_s * 2)
     layout: dict[str, Any] = {
-        "height": 300, "margin": {"l": 50, "r": 10, "t": 10, "b": 40}, "showlegend": False,
+        "height": 300,
+        "margin": {"l": 50, "r": 10, "t": 10, "b": 40},
+        "showlegend": False,
         "xaxis": {"title": {"text": "time from minimum TTC (s)"}, "zeroline": True},
         "yaxis": {"title": {"text": "TTC (s)"}, "rangemode": "tozero", "range": [0, min(top, 10.0) * 1.05]},
         "shapes": [
-            {"type": "line", "xref": "paper", "x0": 0, "x1": 1, "y0": level, "y1": level,
-             "line": {"dash": "dot", "color": colour, "width": 1}}
+            {
+                "type": "line",
+                "xref": "paper",
+                "x0": 0,
+                "x1": 1,
+                "y0": level,
+                "y1": level,
+                "line": {"dash": "dot", "color": colour, "width": 1},
+            }
             for level, colour in ((conflict_s, "#ff7f0e"), (serious_s, "#d62728"))
         ],
         "annotations": [
-            {"xref": "paper", "x": 1, "y": level, "text": label, "showarrow": False, "xanchor": "right",
-             "yanchor": "bottom", "font": {"size": 10, "color": colour}}
-            for level, label, colour in ((conflict_s, f"conflict ≤ {conflict_s:g} s", "#ff7f0e"),
-                                         (serious_s, f"serious ≤ {serious_s:g} s", "#d62728"))
+            {
+                "xref": "paper",
+                "x": 1,
+                "y": level,
+                "text": label,
+                "showarrow": False,
+                "xanchor": "right",
+                "yanchor": "bottom",
+                "font": {"size": 10, "color": colour},
+            }
+            for level, label, colour in (
+                (conflict_s, f"conflict ≤ {conflict_s:g} s", "#ff7f0e"),
+                (serious_s, f"serious ≤ {serious_s:g} s", "#d62728"),
+            )
         ],
     }
     if not len(rel):
-        layout["annotations"].append({"xref": "paper", "yref": "paper", "x": 0.5, "y": 0.9, "showarrow": False,
-                                      "text": "No TTC curve stored for this conflict: only its minimum."})
+        layout["annotations"].append(
+            {
+                "xref": "paper",
+                "yref": "paper",
+                "x": 0.5,
+                "y": 0.9,
+                "showarrow": False,
+                "text": "No TTC curve stored for this conflict: only its minimum.",
+            }
+        )
         layout["xaxis"]["range"] = [-3, 3]
     return {"data": data, "layout": layout}
 
@@ -339,17 +443,38 @@ def speed_profiles_figure(*, series: Sequence[tuple[str, FloatArray, FloatArray]
     """Speed over time (seconds from the minimum TTC) of each ``(label, t, speed)``."""
     colours = [FIRST_COLOUR, SECOND_COLOUR, OTHER_COLOUR]
     data = [
-        {"type": "scatter", "mode": "lines", "x": plain(np.asarray(t) - t_min, 3), "y": plain(speed, 3), "name": label,
-         "line": {"color": colours[min(k, 2)], "width": 2}, "hovertemplate": "%{x:+.1f} s: %{y:.2f} m/s"}
+        {
+            "type": "scatter",
+            "mode": "lines",
+            "x": plain(np.asarray(t) - t_min, 3),
+            "y": plain(speed, 3),
+            "name": label,
+            "line": {"color": colours[min(k, 2)], "width": 2},
+            "hovertemplate": "%{x:+.1f} s: %{y:.2f} m/s",
+        }
         for k, (label, t, speed) in enumerate(series)
     ]
-    return {"data": data, "layout": {
-        "height": 300, "margin": {"l": 50, "r": 10, "t": 10, "b": 40}, "legend": {"orientation": "h", "y": 1.12},
-        "xaxis": {"title": {"text": "time from minimum TTC (s)"}}, "yaxis": {"title": {"text": "speed (m/s)"},
-                                                                               "rangemode": "tozero"},
-        "shapes": [{"type": "line", "yref": "paper", "x0": 0, "x1": 0, "y0": 0, "y1": 1,
-                    "line": {"dash": "dot", "color": "#888", "width": 1}}],
-    }}
+    return {
+        "data": data,
+        "layout": {
+            "height": 300,
+            "margin": {"l": 50, "r": 10, "t": 10, "b": 40},
+            "legend": {"orientation": "h", "y": 1.12},
+            "xaxis": {"title": {"text": "time from minimum TTC (s)"}},
+            "yaxis": {"title": {"text": "speed (m/s)"}, "rangemode": "tozero"},
+            "shapes": [
+                {
+                    "type": "line",
+                    "yref": "paper",
+                    "x0": 0,
+                    "x1": 0,
+                    "y0": 0,
+                    "y1": 1,
+                    "line": {"dash": "dot", "color": "#888", "width": 1},
+                }
+            ],
+        },
+    }
 
 
 @dataclass(frozen=True)
@@ -384,14 +509,20 @@ def _outline_at(frame: PlotFrame, user: RoadUserWindow, when: float, tolerance: 
     k = int(np.argmin(np.abs(user.t - when)))
     if abs(user.t[k] - when) > tolerance:
         return [], []
-    shape = footprint(user.x[k], user.y[k], user.heading_deg[k], user.length[k], user.width[k],
-                      disc=user.road_user_class == "person")
+    shape = footprint(
+        user.x[k], user.y[k], user.heading_deg[k], user.length[k], user.width[k], disc=user.road_user_class == "person"
+    )
     px, py = frame.xy(shape[:, 0], shape[:, 1])
     return plain(px, 3), plain(py, 3)
 
 
 def conflict_replay_figure(
-    *, frame: PlotFrame, first: RoadUserWindow, second: RoadUserWindow, t_min: float, point: tuple[float, float],
+    *,
+    frame: PlotFrame,
+    first: RoadUserWindow,
+    second: RoadUserWindow,
+    t_min: float,
+    point: tuple[float, float],
     max_frames: int = 121,
 ) -> Figure:
     """The two road users' paths, their footprints replayed with a slider, and the min-TTC point."""
@@ -404,18 +535,46 @@ def conflict_replay_figure(
     data: list[dict[str, Any]] = []
     for user, colour in zip((first, second), colours, strict=True):
         px, py = frame.xy(user.x, user.y)
-        data.append({"type": "scatter", "mode": "lines", "x": plain(px, 3), "y": plain(py, 3), "name": user.label,
-                     "line": {"color": colour, "width": 2, "dash": "dot"}, "text": plain(user.t - t_min, 2),
-                     "hovertemplate": "%{text:+.1f} s<extra>" + user.label + "</extra>"})
+        data.append(
+            {
+                "type": "scatter",
+                "mode": "lines",
+                "x": plain(px, 3),
+                "y": plain(py, 3),
+                "name": user.label,
+                "line": {"color": colour, "width": 2, "dash": "dot"},
+                "text": plain(user.t - t_min, 2),
+                "hovertemplate": "%{text:+.1f} s<extra>" + user.label + "</extra>",
+            }
+        )
     start = float(times[int(np.argmin(np.abs(times - t_min)))]) if len(times) else t_min
     for user, colour in zip((first, second), colours, strict=True):
         ox, oy = _outline_at(frame, user, start, tolerance)
-        data.append({"type": "scatter", "mode": "lines", "fill": "toself", "x": ox, "y": oy, "showlegend": False,
-                     "name": f"{user.label} footprint", "line": {"color": colour, "width": 2}, "hoverinfo": "name",
-                     "fillcolor": colour + "66"})
+        data.append(
+            {
+                "type": "scatter",
+                "mode": "lines",
+                "fill": "toself",
+                "x": ox,
+                "y": oy,
+                "showlegend": False,
+                "name": f"{user.label} footprint",
+                "line": {"color": colour, "width": 2},
+                "hoverinfo": "name",
+                "fillcolor": colour + "66",
+            }
+        )
     cx, cy = frame.xy([point[0]], [point[1]])
-    data.append({"type": "scatter", "mode": "markers", "x": plain(cx), "y": plain(cy), "name": "min TTC point",
-                 "marker": {"symbol": "x", "size": 12, "color": "#000"}})
+    data.append(
+        {
+            "type": "scatter",
+            "mode": "markers",
+            "x": plain(cx),
+            "y": plain(cy),
+            "name": "min TTC point",
+            "marker": {"symbol": "x", "size": 12, "color": "#000"},
+        }
+    )
     frames = []
     for k, when in enumerate(times):
         outlines = [_outline_at(frame, user, float(when), tolerance) for user in (first, second)]
@@ -427,21 +586,39 @@ def conflict_replay_figure(
     animate = {"mode": "immediate", "frame": {"duration": 0, "redraw": False}, "transition": {"duration": 0}}
     layout["legend"] = {"orientation": "h", "x": 0, "y": 1.02, "yanchor": "bottom"}
     layout["margin"] = {"l": 50, "r": 10, "t": 30, "b": 40}
-    layout["sliders"] = [{
-        "active": int(np.argmin(np.abs(times - t_min))) if len(times) else 0, "x": 0.1, "len": 0.9,
-        "currentvalue": {"prefix": "t − t(min TTC) = ", "suffix": " s"}, "pad": {"t": 50},
-        "steps": [{"method": "animate", "label": f"{when - t_min:+.1f}", "args": [[str(k)], animate]}
-                  for k, when in enumerate(times)],
-    }]
-    layout["updatemenus"] = [{
-        "type": "buttons", "showactive": False, "x": 0.1, "y": 0, "xanchor": "right", "yanchor": "top",
-        "direction": "left", "pad": {"t": 87, "r": 10},
-        "buttons": [
-            {"label": "▶", "method": "animate",
-             "args": [None, {**animate, "frame": {"duration": 100, "redraw": False}, "fromcurrent": True}]},
-            {"label": "❚❚", "method": "animate", "args": [[None], animate]},
-        ],
-    }]
+    layout["sliders"] = [
+        {
+            "active": int(np.argmin(np.abs(times - t_min))) if len(times) else 0,
+            "x": 0.1,
+            "len": 0.9,
+            "currentvalue": {"prefix": "t − t(min TTC) = ", "suffix": " s"},
+            "pad": {"t": 50},
+            "steps": [
+                {"method": "animate", "label": f"{when - t_min:+.1f}", "args": [[str(k)], animate]}
+                for k, when in enumerate(times)
+            ],
+        }
+    ]
+    layout["updatemenus"] = [
+        {
+            "type": "buttons",
+            "showactive": False,
+            "x": 0.1,
+            "y": 0,
+            "xanchor": "right",
+            "yanchor": "top",
+            "direction": "left",
+            "pad": {"t": 87, "r": 10},
+            "buttons": [
+                {
+                    "label": "▶",
+                    "method": "animate",
+                    "args": [None, {**animate, "frame": {"duration": 100, "redraw": False}, "fromcurrent": True}],
+                },
+                {"label": "❚❚", "method": "animate", "args": [[None], animate]},
+            ],
+        }
+    ]
     return {"data": data, "layout": layout, "frames": frames}
 
 
@@ -454,10 +631,20 @@ def track_path_figure(
     """A road user's path on the plan, its samples coloured by speed."""
     px, py = frame.xy(x, y)
     trace = {
-        "type": "scattergl", "mode": "lines+markers", "x": typed(px), "y": typed(py), "name": road_user_class,
-        "customdata": typed(np.column_stack([t, speed])), "line": {"color": colour_of(road_user_class), "width": 1},
-        "marker": {"size": 5, "color": typed(speed), "colorscale": "Viridis", "showscale": True,
-                   "colorbar": {"title": {"text": "m/s"}, "thickness": 12}},
+        "type": "scattergl",
+        "mode": "lines+markers",
+        "x": typed(px),
+        "y": typed(py),
+        "name": road_user_class,
+        "customdata": typed(np.column_stack([t, speed])),
+        "line": {"color": colour_of(road_user_class), "width": 1},
+        "marker": {
+            "size": 5,
+            "color": typed(speed),
+            "colorscale": "Viridis",
+            "showscale": True,
+            "colorbar": {"title": {"text": "m/s"}, "thickness": 12},
+        },
         "hovertemplate": "t = %{customdata[0]:.1f} s<br>%{customdata[1]:.2f} m/s<extra></extra>",
     }
     bounds = data_bounds(px, py, margin=5.0 * frame.units_per_metre, minimum=20.0 * frame.units_per_metre)
@@ -466,17 +653,35 @@ def track_path_figure(
 
 def track_profiles_figure(*, t: FloatArray, speed: FloatArray, accel: FloatArray) -> Figure:
     """Speed (top) and acceleration (bottom) over the study clock, on a shared time axis."""
-    return {"data": [
-        {"type": "scattergl", "mode": "lines", "x": typed(t, "float64"), "y": typed(speed), "name": "speed (m/s)",
-         "line": {"color": FIRST_COLOUR}},
-        {"type": "scattergl", "mode": "lines", "x": typed(t, "float64"), "y": typed(accel),
-         "name": "acceleration (m/s²)", "yaxis": "y2", "line": {"color": SECOND_COLOUR}},
-    ], "layout": {
-        "height": 380, "margin": {"l": 55, "r": 10, "t": 10, "b": 40}, "legend": {"orientation": "h", "y": 1.1},
-        "xaxis": {"title": {"text": "t (s, study clock)"}, "anchor": "y2"},
-        "yaxis": {"title": {"text": "speed (m/s)"}, "domain": [0.55, 1], "rangemode": "tozero"},
-        "yaxis2": {"title": {"text": "accel. (m/s²)"}, "domain": [0, 0.42], "zeroline": True},
-    }}
+    return {
+        "data": [
+            {
+                "type": "scattergl",
+                "mode": "lines",
+                "x": typed(t, "float64"),
+                "y": typed(speed),
+                "name": "speed (m/s)",
+                "line": {"color": FIRST_COLOUR},
+            },
+            {
+                "type": "scattergl",
+                "mode": "lines",
+                "x": typed(t, "float64"),
+                "y": typed(accel),
+                "name": "acceleration (m/s²)",
+                "yaxis": "y2",
+                "line": {"color": SECOND_COLOUR},
+            },
+        ],
+        "layout": {
+            "height": 380,
+            "margin": {"l": 55, "r": 10, "t": 10, "b": 40},
+            "legend": {"orientation": "h", "y": 1.1},
+            "xaxis": {"title": {"text": "t (s, study clock)"}, "anchor": "y2"},
+            "yaxis": {"title": {"text": "speed (m/s)"}, "domain": [0.55, 1], "rangemode": "tozero"},
+            "yaxis2": {"title": {"text": "accel. (m/s²)"}, "domain": [0, 0.42], "zeroline": True},
+        },
+    }
 
 
 def camera_timeline_figure(*, t: FloatArray, cameras: Sequence[str | None]) -> Figure:
@@ -490,15 +695,28 @@ def camera_timeline_figure(*, t: FloatArray, cameras: Sequence[str | None]) -> F
         if not mask.any():
             continue
         ys = np.where(mask, float(row), np.nan)
-        data.append({"type": "scatter", "mode": "lines", "x": plain(t, 3), "y": plain(ys), "name": name,
-                     "line": {"width": 10, "color": OTHER_COLOUR if row == len(names) else None},
-                     "hovertemplate": f"{name}<br>t = %{{x:.1f}} s<extra></extra>"})
+        data.append(
+            {
+                "type": "scatter",
+                "mode": "lines",
+                "x": plain(t, 3),
+                "y": plain(ys),
+                "name": name,
+                "line": {"width": 10, "color": OTHER_COLOUR if row == len(names) else None},
+                "hovertemplate": f"{name}<br>t = %{{x:.1f}} s<extra></extra>",
+            }
+        )
     labels = [*names, "no camera (gap bridged)"]
-    return {"data": data, "layout": {
-        "height": 110 + 32 * len(labels), "margin": {"l": 160, "r": 10, "t": 10, "b": 40}, "showlegend": False,
-        "xaxis": {"title": {"text": "t (s, study clock)"}},
-        "yaxis": {"tickvals": list(range(len(labels))), "ticktext": labels, "range": [-0.6, len(labels) - 0.4]},
-    }}
+    return {
+        "data": data,
+        "layout": {
+            "height": 110 + 32 * len(labels),
+            "margin": {"l": 160, "r": 10, "t": 10, "b": 40},
+            "showlegend": False,
+            "xaxis": {"title": {"text": "t (s, study clock)"}},
+            "yaxis": {"tickvals": list(range(len(labels))), "ticktext": labels, "range": [-0.6, len(labels) - 0.4]},
+        },
+    }
 
 
 # --- Summary ---------------------------------------------------------------------------------
@@ -507,12 +725,25 @@ def camera_timeline_figure(*, t: FloatArray, cameras: Sequence[str | None]) -> F
 def ttc_boxplot_figure(*, groups: Mapping[str, Sequence[float]]) -> Figure:
     """A box of minimum TTC per conflict type (all points shown beside each box)."""
     data = [
-        {"type": "box", "name": name, "y": plain(values, 3), "boxpoints": "all", "jitter": 0.4, "pointpos": -1.6,
-         "marker": {"size": 4}, "hovertemplate": "%{y:.2f} s<extra>" + name + "</extra>"}
+        {
+            "type": "box",
+            "name": name,
+            "y": plain(values, 3),
+            "boxpoints": "all",
+            "jitter": 0.4,
+            "pointpos": -1.6,
+            "marker": {"size": 4},
+            "hovertemplate": "%{y:.2f} s<extra>" + name + "</extra>",
+        }
         for name, values in groups.items()
     ]
-    return {"data": data, "layout": {
-        "height": 380, "margin": {"l": 55, "r": 10, "t": 10, "b": 60}, "showlegend": False,
-        "yaxis": {"title": {"text": "minimum TTC (s)"}, "rangemode": "tozero"},
-        "xaxis": {"title": {"text": "conflict type"}},
-    }}
+    return {
+        "data": data,
+        "layout": {
+            "height": 380,
+            "margin": {"l": 55, "r": 10, "t": 10, "b": 60},
+            "showlegend": False,
+            "yaxis": {"title": {"text": "minimum TTC (s)"}, "rangemode": "tozero"},
+            "xaxis": {"title": {"text": "conflict type"}},
+        },
+    }

@@ -102,8 +102,10 @@ def conflict_extras(*, results: StudyResults | None) -> dict[str, dict[str, floa
             return {}
         numbers = df[columns].apply(pd.to_numeric, errors="coerce").astype(float)
         values = numbers.astype(object).where(np.isfinite(numbers), None)
-        return {str(cid): dict(zip(columns, row, strict=True))
-                for cid, row in zip(df["conflict_id"], values.itertuples(index=False, name=None), strict=True)}
+        return {
+            str(cid): dict(zip(columns, row, strict=True))
+            for cid, row in zip(df["conflict_id"], values.itertuples(index=False, name=None), strict=True)
+        }
 
     return _memo(_file_key(results, "conflicts_csv"), load)
 
@@ -260,8 +262,11 @@ def _build_cache(results: StudyResults, folder: Path) -> None:
     steps = np.diff(columns[0])[track[1:] == track[:-1]] if len(track) > 1 else np.zeros(0)
     steps = steps[steps > 0]
     meta: dict[str, Any] = {
-        "track_ids": [str(u) for u in uniques], "classes": classes, "starts": starts.tolist(),
-        "dt": float(np.median(steps)) if len(steps) else 1.0, "t0": float(columns[0].min()) if len(t) else 0.0,
+        "track_ids": [str(u) for u in uniques],
+        "classes": classes,
+        "starts": starts.tolist(),
+        "dt": float(np.median(steps)) if len(steps) else 1.0,
+        "t0": float(columns[0].min()) if len(t) else 0.0,
         "camera_values": None,
     }
     staging = folder.parent / f".{folder.name}.{uuid.uuid4().hex[:8]}"
@@ -272,8 +277,14 @@ def _build_cache(results: StudyResults, folder: Path) -> None:
         np.save(staging / "cameras.npy", camera_codes.astype(np.int32))
         meta["camera_values"] = [str(v) for v in camera_values]
     keep = downsample_tracks(track, columns[0])
-    np.savez(staging / "overview.npz", track=track[keep], t=columns[0, keep], x=columns[2, keep],
-             y=columns[3, keep], speed=columns[6, keep])
+    np.savez(
+        staging / "overview.npz",
+        track=track[keep],
+        t=columns[0, keep],
+        x=columns[2, keep],
+        y=columns[3, keep],
+        speed=columns[6, keep],
+    )
     (staging / "meta.json").write_text(json.dumps(meta))
     try:
         os.rename(staging, folder)

@@ -89,8 +89,9 @@ def plan_backdrop(*, site: Site) -> PlanBackdrop | None:
     if size is None:
         return None
     matrix = tuple((float(row[0]), float(row[1]), float(row[2])) for row in site.plan_pixel_to_plan)
-    return PlanBackdrop(url=reverse("site-plan", args=[site.pk]), width_px=size[0], height_px=size[1],
-                        pixel_to_plan=matrix)
+    return PlanBackdrop(
+        url=reverse("site-plan", args=[site.pk]), width_px=size[0], height_px=size[1], pixel_to_plan=matrix
+    )
 
 
 def _image_size(site: Site) -> tuple[int, int] | None:
@@ -124,8 +125,16 @@ def clock_label(study: Study, t: float) -> str:
 # --- The conflict table ----------------------------------------------------------------------
 
 SORTS = {
-    "time": "t_min_ttc", "type": "conflict_type", "movement": "first_movement", "zone": "zone", "ttc": "ttc",
-    "pet": "pet", "max_s": "max_s", "delta_s": "delta_s", "severity": "severity_rank", "review": "review_status",
+    "time": "t_min_ttc",
+    "type": "conflict_type",
+    "movement": "first_movement",
+    "zone": "zone",
+    "ttc": "ttc",
+    "pet": "pet",
+    "max_s": "max_s",
+    "delta_s": "delta_s",
+    "severity": "severity_rank",
+    "review": "review_status",
 }
 
 
@@ -192,14 +201,21 @@ def _clock_filter(study: Study, query: ConflictQuery) -> Q | None:
 def conflicts_matching(*, study: Study, query: ConflictQuery) -> QuerySet[Conflict]:
     """The study's conflicts that pass the filters, in the query's order (ties by time and id)."""
     conflicts = Conflict.objects.filter(study=study)
-    exact = {"conflict_type": query.conflict_type, "severity": query.severity, "zone": query.zone,
-             "review_status": query.review_status}
+    exact = {
+        "conflict_type": query.conflict_type,
+        "severity": query.severity,
+        "zone": query.zone,
+        "review_status": query.review_status,
+    }
     conflicts = conflicts.filter(**{name: value for name, value in exact.items() if value})
     clock = _clock_filter(study, query)
     if clock is not None:
         conflicts = conflicts.filter(clock)
-    rank = Case(*(When(severity=s, then=Value(k)) for k, s in enumerate(SEVERITY_ORDER)),
-                default=Value(len(SEVERITY_ORDER)), output_field=IntegerField())
+    rank = Case(
+        *(When(severity=s, then=Value(k)) for k, s in enumerate(SEVERITY_ORDER)),
+        default=Value(len(SEVERITY_ORDER)),
+        output_field=IntegerField(),
+    )
     field = SORTS.get(query.sort, "t_min_ttc")
     key = F(field).desc(nulls_last=True) if query.descending else F(field).asc(nulls_last=True)
     return conflicts.annotate(severity_rank=rank).order_by(key, "t_min_ttc", "conflict_id")
@@ -244,9 +260,11 @@ def conflict_history(*, conflict: Conflict) -> QuerySet[ReviewDecision]:
 def conflict_neighbours(*, conflict: Conflict) -> dict[str, int | None]:
     """Primary keys of the previous and next conflicts in time, and of the next one not reviewed."""
     later = Conflict.objects.filter(study_id=conflict.study_id).filter(
-        Q(t_min_ttc__gt=conflict.t_min_ttc) | Q(t_min_ttc=conflict.t_min_ttc, conflict_id__gt=conflict.conflict_id))
+        Q(t_min_ttc__gt=conflict.t_min_ttc) | Q(t_min_ttc=conflict.t_min_ttc, conflict_id__gt=conflict.conflict_id)
+    )
     earlier = Conflict.objects.filter(study_id=conflict.study_id).filter(
-        Q(t_min_ttc__lt=conflict.t_min_ttc) | Q(t_min_ttc=conflict.t_min_ttc, conflict_id__lt=conflict.conflict_id))
+        Q(t_min_ttc__lt=conflict.t_min_ttc) | Q(t_min_ttc=conflict.t_min_ttc, conflict_id__lt=conflict.conflict_id)
+    )
     pending = later.filter(review_status=Conflict.Review.UNREVIEWED).order_by("t_min_ttc", "conflict_id")
     return {
         "previous": earlier.order_by("-t_min_ttc", "-conflict_id").values_list("pk", flat=True).first(),
@@ -277,8 +295,9 @@ class CameraEvidence:
 def conflict_evidence(*, conflict: Conflict) -> list[CameraEvidence]:
     """One entry per camera that saw the conflict (every camera of the site when unknown)."""
     clips = list(conflict.study.clips.filter(status=Clip.Status.VALID).select_related("camera"))
-    stored = {e.camera: e for e in ConflictEvidence.objects.filter(study=conflict.study,
-                                                                   conflict_key=conflict.conflict_id)}
+    stored = {
+        e.camera: e for e in ConflictEvidence.objects.filter(study=conflict.study, conflict_key=conflict.conflict_id)
+    }
     covering = {name: clip_covering(clips, name, conflict.t_min_ttc) for name in cameras_of(conflict)}
     fingerprints = current_fingerprints(conflict, [c for c in covering.values() if c is not None])
     out = []
@@ -344,9 +363,15 @@ def study_summary(*, study: Study, scope: str) -> StudySummary:
     totals = {"conflict_type": "all", "total": len(df), **{s: sum(r[s] for r in by_type) for s in SEVERITY_ORDER[:2]}}
     periods = summarize(df, start=study_start(study), span_s=observed_span(study=study))
     by_period = [
-        {"day_type": r["day_type"], "period": r["period"], "hours": None if pd.isna(r["hours"]) else float(r["hours"]),
-         "total": int(r["total"]), "serious": int(r["serious"]), "conflict": int(r["conflict"]),
-         "per_hour": float(r["total"]) / float(r["hours"]) if not pd.isna(r["hours"]) and r["hours"] > 0 else None}
+        {
+            "day_type": r["day_type"],
+            "period": r["period"],
+            "hours": None if pd.isna(r["hours"]) else float(r["hours"]),
+            "total": int(r["total"]),
+            "serious": int(r["serious"]),
+            "conflict": int(r["conflict"]),
+            "per_hour": float(r["total"]) / float(r["hours"]) if not pd.isna(r["hours"]) and r["hours"] > 0 else None,
+        }
         for r in periods.to_dict("records")
     ]
     ttc = df.dropna(subset=["ttc"]) if len(df) else df
@@ -364,5 +389,8 @@ def period_labels() -> dict[str, str]:
 
 
 def track_conflicts(*, track: Track) -> QuerySet[Conflict]:
-    return Conflict.objects.filter(study_id=track.study_id).filter(
-        Q(first_id=track.track_id) | Q(second_id=track.track_id)).order_by("t_min_ttc")
+    return (
+        Conflict.objects.filter(study_id=track.study_id)
+        .filter(Q(first_id=track.track_id) | Q(second_id=track.track_id))
+        .order_by("t_min_ttc")
+    )

@@ -22,8 +22,25 @@ REATTACH_WITHIN_S = 1.0
 REATTACH_WITHIN_M = 3.0
 
 CONFLICT_FIELDS = [
-    "conflict_id", "t_min_ttc", "x", "y", "conflict_type", "first_id", "second_id", "first_class", "second_class",
-    "first_movement", "second_movement", "ttc", "pet", "max_s", "delta_s", "dr", "max_d", "severity", "zone",
+    "conflict_id",
+    "t_min_ttc",
+    "x",
+    "y",
+    "conflict_type",
+    "first_id",
+    "second_id",
+    "first_class",
+    "second_class",
+    "first_movement",
+    "second_movement",
+    "ttc",
+    "pet",
+    "max_s",
+    "delta_s",
+    "dr",
+    "max_d",
+    "severity",
+    "zone",
     "cameras",
 ]
 OPTIONAL_FLOATS = {"ttc", "pet", "max_s", "delta_s", "dr", "max_d"}
@@ -57,9 +74,14 @@ def tracks_store(*, study: Study, tracks: Iterable[Mapping[str, Any]]) -> int:
     Track.objects.bulk_create(
         [
             Track(
-                study=study, track_id=str(t["track_id"]), road_user_class=str(t["class"]),
-                t_first=float(t["t_first"]), t_last=float(t["t_last"]), length_m=float(t["length_m"]),
-                mean_speed=float(t["mean_speed"]), cameras=str(t.get("cameras") or ""),
+                study=study,
+                track_id=str(t["track_id"]),
+                road_user_class=str(t["class"]),
+                t_first=float(t["t_first"]),
+                t_last=float(t["t_last"]),
+                length_m=float(t["length_m"]),
+                mean_speed=float(t["mean_speed"]),
+                cameras=str(t.get("cameras") or ""),
             )
             for t in tracks
         ],
@@ -127,8 +149,13 @@ def conflict_review(
         raise ValidationError("Write the note first.")
     snapshot = model_to_dict(conflict, fields=[*CONFLICT_FIELDS, "review_status"])
     record = ReviewDecision.objects.create(
-        study_id=conflict.study_id, conflict=conflict, decision=decision, note=note.strip(),
-        new_type=new_type.strip(), snapshot=snapshot, decided_by=user,
+        study_id=conflict.study_id,
+        conflict=conflict,
+        decision=decision,
+        note=note.strip(),
+        new_type=new_type.strip(),
+        snapshot=snapshot,
+        decided_by=user,
     )
     _apply(conflict, record)
     return record
@@ -137,14 +164,23 @@ def conflict_review(
 @transaction.atomic
 def evidence_request(*, conflict: Conflict, user: User) -> Job:
     """Queue the rendering of a conflict's video evidence (or return the job already doing it)."""
-    active = Job.objects.filter(study=conflict.study, kind=Job.Kind.EVIDENCE_STUDY, conflict_key=conflict.conflict_id,
-                                state__in=[Job.State.QUEUED, Job.State.RUNNING]).first()
+    active = Job.objects.filter(
+        study=conflict.study,
+        kind=Job.Kind.EVIDENCE_STUDY,
+        conflict_key=conflict.conflict_id,
+        state__in=[Job.State.QUEUED, Job.State.RUNNING],
+    ).first()
     if active is not None:
         return active
     if not conflict.study.clips.exists():
         raise ValidationError("This study has no clips, so there is no video to show.")
-    job = job_create(kind=Job.Kind.EVIDENCE_STUDY, site=conflict.study.site, study=conflict.study,
-                     subject=f"{conflict.study}: evidence of conflict {conflict.conflict_id}", created_by=user)
+    job = job_create(
+        kind=Job.Kind.EVIDENCE_STUDY,
+        site=conflict.study.site,
+        study=conflict.study,
+        subject=f"{conflict.study}: evidence of conflict {conflict.conflict_id}",
+        created_by=user,
+    )
     Job.objects.filter(pk=job.pk).update(conflict_key=conflict.conflict_id)
     job.refresh_from_db()
     return job_enqueue(job=job)

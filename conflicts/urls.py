@@ -15,8 +15,11 @@ urlpatterns = [
     path("studies/<int:study_id>/conflicts.csv", views.export_conflicts_csv, name="export-conflicts"),
     path("studies/<int:study_id>/trajectories.csv", views.export_trajectories_csv, name="export-trajectories"),
     path("studies/<int:study_id>/summary.csv", views.export_summary_csv, name="export-summary"),
-    path("studies/<int:study_id>/traffic-intelligence.sqlite", views.export_traffic_intelligence,
-         name="export-traffic-intelligence"),
+    path(
+        "studies/<int:study_id>/traffic-intelligence.sqlite",
+        views.export_traffic_intelligence,
+        name="export-traffic-intelligence",
+    ),
     path("conflicts/<int:conflict_pk>/", views.conflict_detail, name="conflict-detail"),
     path("conflicts/<int:conflict_pk>/review/", views.conflict_review_view, name="conflict-review"),
     path("conflicts/<int:conflict_pk>/evidence/", evidence_views.conflict_evidence_request, name="conflict-evidence"),

@@ -79,12 +79,18 @@ def _frame(study: Study) -> plots.PlotFrame:
 
 def _heatmap(study: Study, conflicts: Any) -> dict[str, Any]:
     rows = list(conflicts.values("pk", "x", "y", "conflict_type", "ttc", "severity", "t_min_ttc"))
-    labels = [f"{r['conflict_type']} · {r['severity']}<br>TTC {r['ttc'] if r['ttc'] is not None else '–'} s · "
-              f"{sel.clock_label(study, r['t_min_ttc'])}" for r in rows]
+    labels = [
+        f"{r['conflict_type']} · {r['severity']}<br>TTC {r['ttc'] if r['ttc'] is not None else '–'} s · "
+        f"{sel.clock_label(study, r['t_min_ttc'])}"
+        for r in rows
+    ]
     return plots.conflict_heatmap_figure(
-        frame=_frame(study), x=np.array([r["x"] for r in rows], dtype=float),
-        y=np.array([r["y"] for r in rows], dtype=float), labels=labels,
-        links=[reverse("conflict-detail", args=[r["pk"]]) for r in rows], zones=sel.site_zones(site=study.site),
+        frame=_frame(study),
+        x=np.array([r["x"] for r in rows], dtype=float),
+        y=np.array([r["y"] for r in rows], dtype=float),
+        labels=labels,
+        links=[reverse("conflict-detail", args=[r["pk"]]) for r in rows],
+        zones=sel.site_zones(site=study.site),
     )
 
 
@@ -98,11 +104,19 @@ def study_results(request: HttpRequest, study_id: int) -> HttpResponseBase:
         return empty
     sel.trajectory_store_warm(results=results)  # built while the browser loads plotly.js
     counts = sel.class_counts(study=study)
-    return render(request, "conflicts/results.html", _context(
-        study, results, counts=counts, n_tracks=sum(c["n"] for c in counts),
-        n_conflicts=study.conflicts.count(), plan=sel.plan_backdrop(site=study.site),
-        heatmap=_heatmap(study, sel.conflicts_in_scope(study=study, scope="not_rejected")),
-    ))
+    return render(
+        request,
+        "conflicts/results.html",
+        _context(
+            study,
+            results,
+            counts=counts,
+            n_tracks=sum(c["n"] for c in counts),
+            n_conflicts=study.conflicts.count(),
+            plan=sel.plan_backdrop(site=study.site),
+            heatmap=_heatmap(study, sel.conflicts_in_scope(study=study, scope="not_rejected")),
+        ),
+    )
 
 
 def _gzipped_json(request: HttpRequest, payload: dict[str, Any]) -> HttpResponse:
@@ -127,15 +141,33 @@ def study_results_data(request: HttpRequest, study_id: int) -> HttpResponse:
     if store is None or not len(store.overview["t"]):
         return JsonResponse({"figure": None, "message": "This study has no trajectories file yet."})
     ov = store.overview
-    figure = plots.overview_figure(frame=_frame(study), track=ov["track"], track_ids=store.track_ids,
-                                   track_class=store.track_class, t=ov["t"], x=ov["x"], y=ov["y"], speed=ov["speed"])
+    figure = plots.overview_figure(
+        frame=_frame(study),
+        track=ov["track"],
+        track_ids=store.track_ids,
+        track_class=store.track_class,
+        t=ov["t"],
+        x=ov["x"],
+        y=ov["y"],
+        speed=ov["speed"],
+    )
     t = ov["t"]
     step = float(np.median(np.diff(t)[ov["track"][1:] == ov["track"][:-1]])) if len(t) > 1 else 0.5
     start = sel.study_start(study)
-    return _gzipped_json(request, {"figure": figure, "points": len(t), "tracks": len(store.track_ids), "replay": {
-        "t_min": float(t.min()), "t_max": float(t.max()), "step": max(step, 0.1),
-        "start_s": start.hour * 3600 + start.minute * 60 + start.second,
-    }})
+    return _gzipped_json(
+        request,
+        {
+            "figure": figure,
+            "points": len(t),
+            "tracks": len(store.track_ids),
+            "replay": {
+                "t_min": float(t.min()),
+                "t_max": float(t.max()),
+                "step": max(step, 0.1),
+                "start_s": start.hour * 3600 + start.minute * 60 + start.second,
+            },
+        },
+    )
 
 
 # --- 2. Conflict table -------------------------------------------------------------------------
@@ -150,17 +182,20 @@ class ConflictFilterForm(forms.Form):
     period = forms.ChoiceField(required=False)
     time_from = forms.TimeField(required=False, label="From", widget=forms.TimeInput(attrs={"type": "time"}))
     time_to = forms.TimeField(required=False, label="To", widget=forms.TimeInput(attrs={"type": "time"}))
-    per_page = forms.TypedChoiceField(required=False, coerce=int, empty_value=None, label="Rows",
-                                      choices=[(n, n) for n in (25, 50, 100, 200)])
+    per_page = forms.TypedChoiceField(
+        required=False, coerce=int, empty_value=None, label="Rows", choices=[(n, n) for n in (25, 50, 100, 200)]
+    )
 
     def __init__(self, data: QueryDict, *, types: list[str], zones: list[str]) -> None:
         if not data.get("per_page"):
             data = data.copy()
             data["per_page"] = "50"
         super().__init__(data)
-        choices = {"conflict_type": [("", "any"), *((t, t) for t in types)],
-                   "zone": [("", "any"), *((z, z) for z in zones)],
-                   "period": [("", "any time"), *sel.period_labels().items()]}
+        choices = {
+            "conflict_type": [("", "any"), *((t, t) for t in types)],
+            "zone": [("", "any"), *((z, z) for z in zones)],
+            "period": [("", "any time"), *sel.period_labels().items()],
+        }
         for name, options in choices.items():
             field = self.fields[name]
             assert isinstance(field, forms.ChoiceField)
@@ -193,22 +228,45 @@ def conflict_table(request: HttpRequest, study_id: int) -> HttpResponseBase:
     per_page = form.cleaned_data.get("per_page") or 50
     page = Paginator(conflicts, per_page).get_page(request.GET.get("page"))
     headers = [
-        (key, label, _query_with(request.GET, sort=("-" if sort == key else "") + key, page=None),
-         "▲" if sort == key else "▼" if sort == "-" + key else "")
-        for key, label in (("time", "Time"), ("type", "Type"), ("movement", "Movements"), ("zone", "Zone"),
-                           ("ttc", "Min TTC (s)"), ("pet", "PET (s)"), ("max_s", "MaxS (m/s)"),
-                           ("delta_s", "ΔS (m/s)"), ("severity", "Severity"), ("review", "Review"))
+        (
+            key,
+            label,
+            _query_with(request.GET, sort=("-" if sort == key else "") + key, page=None),
+            "▲" if sort == key else "▼" if sort == "-" + key else "",
+        )
+        for key, label in (
+            ("time", "Time"),
+            ("type", "Type"),
+            ("movement", "Movements"),
+            ("zone", "Zone"),
+            ("ttc", "Min TTC (s)"),
+            ("pet", "PET (s)"),
+            ("max_s", "MaxS (m/s)"),
+            ("delta_s", "ΔS (m/s)"),
+            ("severity", "Severity"),
+            ("review", "Review"),
+        )
     ]
-    return render(request, "conflicts/conflict_table.html", _context(
-        study, results, form=form, page=page, headers=headers, total=study.conflicts.count(),
-        rows=sel.conflict_rows(study=study, conflicts=page.object_list, results=results),
-        page_links={
-            "first": _query_with(request.GET, page=1), "last": _query_with(request.GET, page=page.paginator.num_pages),
-            "previous": _query_with(request.GET, page=page.previous_page_number()) if page.has_previous() else "",
-            "next": _query_with(request.GET, page=page.next_page_number()) if page.has_next() else "",
-        },
-        export_query=_query_with(request.GET, page=None, sort=None, per_page=None),
-    ))
+    return render(
+        request,
+        "conflicts/conflict_table.html",
+        _context(
+            study,
+            results,
+            form=form,
+            page=page,
+            headers=headers,
+            total=study.conflicts.count(),
+            rows=sel.conflict_rows(study=study, conflicts=page.object_list, results=results),
+            page_links={
+                "first": _query_with(request.GET, page=1),
+                "last": _query_with(request.GET, page=page.paginator.num_pages),
+                "previous": _query_with(request.GET, page=page.previous_page_number()) if page.has_previous() else "",
+                "next": _query_with(request.GET, page=page.next_page_number()) if page.has_next() else "",
+            },
+            export_query=_query_with(request.GET, page=None, sort=None, per_page=None),
+        ),
+    )
 
 
 # --- 3. One conflict ---------------------------------------------------------------------------
@@ -217,8 +275,9 @@ def conflict_table(request: HttpRequest, study_id: int) -> HttpResponseBase:
 def _window(series: sel.TrackSeries | None, label: str) -> plots.RoadUserWindow | None:
     if series is None or not len(series):
         return None
-    return plots.RoadUserWindow(label, series.road_user_class, series.t, series.x, series.y, series.heading_deg,
-                                series.length, series.width)
+    return plots.RoadUserWindow(
+        label, series.road_user_class, series.t, series.x, series.y, series.heading_deg, series.length, series.width
+    )
 
 
 def _conflict_figures(conflict: Conflict, results: StudyResults | None, window_s: float = 3.0) -> dict[str, Any]:
@@ -243,8 +302,14 @@ def _conflict_figures(conflict: Conflict, results: StudyResults | None, window_s
     curve_ttc = np.asarray([np.nan if v is None else v for v in curve.get("ttc") or []], dtype=float)
     if len(curve_t) != len(curve_ttc):
         curve_t = curve_ttc = np.zeros(0)
-    found["ttc"] = plots.ttc_figure(t=curve_t, ttc=curve_ttc, t_min=t, ttc_min=conflict.ttc,
-                                    conflict_s=study.ttc_conflict_s, serious_s=study.ttc_serious_s)
+    found["ttc"] = plots.ttc_figure(
+        t=curve_t,
+        ttc=curve_ttc,
+        t_min=t,
+        ttc_min=conflict.ttc,
+        conflict_s=study.ttc_conflict_s,
+        serious_s=study.ttc_serious_s,
+    )
     speeds = []
     for label, key, series in ((labels[0], "first_speed", first), (labels[1], "second_speed", second)):
         values = curve.get(key)
@@ -256,8 +321,11 @@ def _conflict_figures(conflict: Conflict, results: StudyResults | None, window_s
             found.setdefault("speed_source", "the trajectories file")
     found["speeds"] = plots.speed_profiles_figure(series=speeds, t_min=t) if speeds else None
     a, b = _window(first, labels[0]), _window(second, labels[1])
-    found["replay"] = (plots.conflict_replay_figure(frame=_frame(study), first=a, second=b, t_min=t,
-                                                    point=(conflict.x, conflict.y)) if a and b else None)
+    found["replay"] = (
+        plots.conflict_replay_figure(frame=_frame(study), first=a, second=b, t_min=t, point=(conflict.x, conflict.y))
+        if a and b
+        else None
+    )
     return found
 
 
@@ -269,12 +337,22 @@ def conflict_detail(request: HttpRequest, conflict_pk: int) -> HttpResponseBase:
         extras = sel.conflict_extras(results=results).get(str(conflict.conflict_id), {})
     except sel.ResultsFileError:
         extras = {}
-    return render(request, "conflicts/conflict_detail.html", _context(
-        study, results, conflict=conflict, clock=sel.clock_label(study, conflict.t_min_ttc), extras=extras,
-        figures=_conflict_figures(conflict, results), history=sel.conflict_history(conflict=conflict),
-        neighbours=sel.conflict_neighbours(conflict=conflict), types=sel.type_choices(study=study),
-        **_evidence_context(conflict),
-    ))
+    return render(
+        request,
+        "conflicts/conflict_detail.html",
+        _context(
+            study,
+            results,
+            conflict=conflict,
+            clock=sel.clock_label(study, conflict.t_min_ttc),
+            extras=extras,
+            figures=_conflict_figures(conflict, results),
+            history=sel.conflict_history(conflict=conflict),
+            neighbours=sel.conflict_neighbours(conflict=conflict),
+            types=sel.type_choices(study=study),
+            **_evidence_context(conflict),
+        ),
+    )
 
 
 def _evidence_context(conflict: Conflict) -> dict[str, Any]:
@@ -282,10 +360,13 @@ def _evidence_context(conflict: Conflict) -> dict[str, Any]:
     ready = [e.evidence for e in evidence if e.evidence is not None]
     window = (ready[0].t_to - ready[0].t_from) / 2 if ready else 0.0
     return {
-        "evidence": evidence, "evidence_jobs": jobs, "evidence_ready": bool(ready),
+        "evidence": evidence,
+        "evidence_jobs": jobs,
+        "evidence_ready": bool(ready),
         "evidence_missing": any(e.clip is not None and e.evidence is None for e in evidence),
         "evidence_running": any(not j.is_finished for j in jobs),
-        "evidence_window": f"{window:.3f}", "evidence_span": f"{2 * window:.3f}",
+        "evidence_window": f"{window:.3f}",
+        "evidence_span": f"{2 * window:.3f}",
         "evidence_fps": f"{ready[0].fps:g}" if ready else "10",
     }
 
@@ -295,13 +376,21 @@ def conflict_review_view(request: HttpRequest, conflict_pk: int) -> HttpResponse
     conflict = sel.conflict_get(user=request.user, pk=conflict_pk)
     decision = request.POST.get("decision", "")
     try:
-        record = conflict_review(conflict=conflict, user=signed_in_user(request), decision=decision,
-                                 note=request.POST.get("note", ""), new_type=request.POST.get("new_type", ""))
+        record = conflict_review(
+            conflict=conflict,
+            user=signed_in_user(request),
+            decision=decision,
+            note=request.POST.get("note", ""),
+            new_type=request.POST.get("new_type", ""),
+        )
     except ValidationError as exc:
         messages.error(request, " ".join(exc.messages))
         return redirect("conflict-detail", conflict_pk=conflict.pk)
-    messages.success(request, f"{record.get_decision_display()}: conflict {conflict.conflict_id} at "
-                              f"{sel.clock_label(conflict.study, conflict.t_min_ttc)}.")
+    messages.success(
+        request,
+        f"{record.get_decision_display()}: conflict {conflict.conflict_id} at "
+        f"{sel.clock_label(conflict.study, conflict.t_min_ttc)}.",
+    )
     following = sel.conflict_neighbours(conflict=conflict)["next_unreviewed"]
     if request.POST.get("then") == "next" and following:
         return redirect("conflict-detail", conflict_pk=following)
@@ -323,16 +412,31 @@ def track_detail(request: HttpRequest, study_id: int, track_id: str) -> HttpResp
     except sel.ResultsFileError as exc:
         problem = str(exc)
     if series is not None and len(series):
-        figures["path"] = plots.track_path_figure(frame=_frame(study), t=series.t, x=series.x, y=series.y,
-                                                  speed=series.speed, road_user_class=track.road_user_class)
+        figures["path"] = plots.track_path_figure(
+            frame=_frame(study),
+            t=series.t,
+            x=series.x,
+            y=series.y,
+            speed=series.speed,
+            road_user_class=track.road_user_class,
+        )
         figures["profiles"] = plots.track_profiles_figure(t=series.t, speed=series.speed, accel=series.accel)
         if series.cameras is not None:
             figures["cameras"] = plots.camera_timeline_figure(t=series.t, cameras=series.cameras)
-    return render(request, "conflicts/track_detail.html", _context(
-        study, results, track=track, figures=figures, problem=problem, steps=len(series) if series else 0,
-        cameras=[c for c in track.cameras.replace(";", ",").split(",") if c.strip()],
-        conflicts=sel.track_conflicts(track=track),
-    ))
+    return render(
+        request,
+        "conflicts/track_detail.html",
+        _context(
+            study,
+            results,
+            track=track,
+            figures=figures,
+            problem=problem,
+            steps=len(series) if series else 0,
+            cameras=[c for c in track.cameras.replace(";", ",").split(",") if c.strip()],
+            conflicts=sel.track_conflicts(track=track),
+        ),
+    )
 
 
 # --- 5. Summary and the printable report -------------------------------------------------------
@@ -345,8 +449,13 @@ def _scope(request: HttpRequest, default: str = "not_rejected") -> str:
 
 def _summary_context(study: Study, scope: str) -> dict[str, Any]:
     summary = sel.study_summary(study=study, scope=scope)
-    return {"summary": summary, "scope": scope, "scopes": sel.SCOPES, "period_labels": sel.period_labels(),
-            "boxplot": plots.ttc_boxplot_figure(groups=summary.ttc_by_type) if summary.ttc_by_type else None}
+    return {
+        "summary": summary,
+        "scope": scope,
+        "scopes": sel.SCOPES,
+        "period_labels": sel.period_labels(),
+        "boxplot": plots.ttc_boxplot_figure(groups=summary.ttc_by_type) if summary.ttc_by_type else None,
+    }
 
 
 def study_summary_view(request: HttpRequest, study_id: int) -> HttpResponseBase:
@@ -366,11 +475,21 @@ def study_report(request: HttpRequest, study_id: int) -> HttpResponseBase:
     scope = _scope(request)
     conflicts = sel.conflicts_in_scope(study=study, scope=scope).order_by("t_min_ttc", "conflict_id")
     counts = sel.class_counts(study=study)
-    return render(request, "conflicts/report.html", _context(
-        study, results, **_summary_context(study, scope), counts=counts, n_tracks=sum(c["n"] for c in counts),
-        rows=sel.conflict_rows(study=study, conflicts=conflicts[:REPORT_ROWS], results=results),
-        n_rows=conflicts.count(), report_rows=REPORT_ROWS, heatmap=_heatmap(study, conflicts),
-    ))
+    return render(
+        request,
+        "conflicts/report.html",
+        _context(
+            study,
+            results,
+            **_summary_context(study, scope),
+            counts=counts,
+            n_tracks=sum(c["n"] for c in counts),
+            rows=sel.conflict_rows(study=study, conflicts=conflicts[:REPORT_ROWS], results=results),
+            n_rows=conflicts.count(),
+            report_rows=REPORT_ROWS,
+            heatmap=_heatmap(study, conflicts),
+        ),
+    )
 
 
 # --- 6. Downloads ------------------------------------------------------------------------------
@@ -401,8 +520,12 @@ def export_trajectories_csv(request: HttpRequest, study_id: int) -> HttpResponse
     results = sel.results_of(study=study)
     if results is None or not results.trajectories:
         raise Http404("This study has no trajectories file yet.")
-    return FileResponse(results.trajectories.open("rb"), as_attachment=True,
-                        filename=_filename(study, "trajectories.csv"), content_type="text/csv")
+    return FileResponse(
+        results.trajectories.open("rb"),
+        as_attachment=True,
+        filename=_filename(study, "trajectories.csv"),
+        content_type="text/csv",
+    )
 
 
 def export_summary_csv(request: HttpRequest, study_id: int) -> HttpResponse:
@@ -423,8 +546,9 @@ def export_traffic_intelligence(request: HttpRequest, study_id: int) -> HttpResp
     folder = Path(tempfile.mkdtemp(prefix="ti-export-"))
     path = folder / "export.sqlite"
     try:
-        write_traffic_intelligence(study=study, conflicts=conflicts, results=sel.results_of(study=study), path=path,
-                                   all_tracks=not confirmed)
+        write_traffic_intelligence(
+            study=study, conflicts=conflicts, results=sel.results_of(study=study), path=path, all_tracks=not confirmed
+        )
     except sel.ResultsFileError as exc:
         path.unlink(missing_ok=True)
         folder.rmdir()

@@ -42,9 +42,7 @@ class Job(models.Model):
         "video_ingest.Study", on_delete=models.CASCADE, null=True, blank=True, related_name="jobs"
     )
     # SET_NULL: a rejected clip is deleted, but its job stays to tell the user why.
-    clip = models.ForeignKey(
-        "video_ingest.Clip", on_delete=models.SET_NULL, null=True, blank=True, related_name="jobs"
-    )
+    clip = models.ForeignKey("video_ingest.Clip", on_delete=models.SET_NULL, null=True, blank=True, related_name="jobs")
     # An analysis job is the parent of its stages' jobs (detection per clip, tracking, conflicts).
     parent = models.ForeignKey("self", on_delete=models.CASCADE, null=True, blank=True, related_name="children")
     # A video-evidence job for one conflict names it (its stable conflict_id, not the row, which

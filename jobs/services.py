@@ -33,7 +33,6 @@ TASK_FOR_KIND = {
 }
 
 
-
 def stall_after() -> timedelta:
     """A running job whose worker has not reported for this long has lost its worker."""
     return timedelta(seconds=settings.JOB_STALL_SECONDS)
@@ -97,7 +96,8 @@ def jobs_recover_stalled() -> list[int]:
                 continue  # its worker came back, or another recoverer was first
             if job.attempts >= settings.JOB_MAX_ATTEMPTS:
                 job_finish(
-                    job_id=job.pk, state=Job.State.FAILED,
+                    job_id=job.pk,
+                    state=Job.State.FAILED,
                     error=f"The worker stopped {job.attempts} times while running this job (killed or out of "
                     "memory). Press Retry to try again; if it keeps failing, tell your administrator.",
                 )
@@ -197,14 +197,10 @@ class ProgressReporter:
         low, high = self.stages[stage]
         percent = int(low + (high - low) * min(max(fraction, 0.0), 1.0))
         now = time.monotonic()
-        if percent == self._last_percent or (
-            now - self._last_write < self.min_interval_s and fraction < 1.0
-        ):
+        if percent == self._last_percent or (now - self._last_write < self.min_interval_s and fraction < 1.0):
             return
         self._last_write, self._last_percent = now, percent
-        Job.objects.filter(pk=self.job_id).update(
-            progress=percent, stage=stage, heartbeat_at=timezone.now()
-        )
+        Job.objects.filter(pk=self.job_id).update(progress=percent, stage=stage, heartbeat_at=timezone.now())
 
     def stage(self, stage: str) -> Callable[[float], None]:
         """A one-argument callback for code that only knows fractions."""

@@ -32,8 +32,10 @@ from .generate import conflict_scenario, congested, generate_scene, write_scene
 
 def conflicts_main(argv: list[str]) -> None:
     """``python -m simulation conflicts``: staged conflicts, found against true."""
-    ap = argparse.ArgumentParser(prog="python -m simulation conflicts",
-                                 description="Conflicts found on tracked trajectories against the truth's.")
+    ap = argparse.ArgumentParser(
+        prog="python -m simulation conflicts",
+        description="Conflicts found on tracked trajectories against the truth's.",
+    )
     ap.add_argument("--seed", type=int, default=21)
     ap.add_argument("--seconds", type=float, default=180.0)
     ap.add_argument("--staged", type=int, default=None, help="staged pedestrian near-misses (default 1 per 12 s)")
@@ -43,14 +45,17 @@ def conflicts_main(argv: list[str]) -> None:
     t0 = time.process_time()
     scene = generate_scene(cfg)
     t_gen = time.process_time() - t0
-    table = concat_tables([table_from_records(list(scene.records(r.name)), source=f"{r.name}.jsonl", camera=r.name)
-                           for r in scene.rigs])
+    table = concat_tables(
+        [table_from_records(list(scene.records(r.name)), source=f"{r.name}.jsonl", camera=r.name) for r in scene.rigs]
+    )
     res = run(table, mappings_from_site(scene.site))
     t_pipe = time.process_time() - t0 - t_gen
     rep = evaluate_conflicts(scene.truth, res.trajectories, scene.site, scene.layout.study_area, staged=scene.staged)
-    print(f"scene: seed {args.seed}, {args.seconds:g} s, {len(scene.staged)} staged events "
-          f"({', '.join(f'{k} {n}' for k, n in scene.staged['kind'].value_counts().items())}); "
-          f"generation {t_gen:.1f} s, pipeline {t_pipe:.1f} s CPU")
+    print(
+        f"scene: seed {args.seed}, {args.seconds:g} s, {len(scene.staged)} staged events "
+        f"({', '.join(f'{k} {n}' for k, n in scene.staged['kind'].value_counts().items())}); "
+        f"generation {t_gen:.1f} s, pipeline {t_pipe:.1f} s CPU"
+    )
     print(rep.markdown())
     if args.out:
         out = Path(args.out)
@@ -68,8 +73,9 @@ def main(argv: list[str] | None = None) -> None:
     if args_in[:1] == ["conflicts"]:
         conflicts_main(args_in[1:])
         return
-    ap = argparse.ArgumentParser(prog="python -m simulation", description=__doc__,
-                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(
+        prog="python -m simulation", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     ap.add_argument("--seed", type=int, default=7)
     ap.add_argument("--seconds", type=float, default=180.0)
     ap.add_argument("--vehicle-rate", type=float, default=None, help="arrivals per second per lane")
@@ -79,16 +85,24 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--no-refit", action="store_true", help="skip the vehicle box refit")
     ap.add_argument("--out", default=None, help="write site.json, <camera>.jsonl, truth.csv, trajectories.csv")
     args = ap.parse_args(args_in)
-    overrides = {k: v for k, v in (("vehicle_rate_per_lane", args.vehicle_rate), ("pedestrian_rate",
-                 args.pedestrian_rate), ("group_mean", args.group_mean)) if v is not None}
+    overrides = {
+        k: v
+        for k, v in (
+            ("vehicle_rate_per_lane", args.vehicle_rate),
+            ("pedestrian_rate", args.pedestrian_rate),
+            ("group_mean", args.group_mean),
+        )
+        if v is not None
+    }
     cfg = congested(seed=args.seed, duration_s=args.seconds, **overrides)
     scene = generate_scene(cfg)
     truth = scene.truth
     inside = points_in_polygon(scene.layout.study_area, truth[["x", "y"]].to_numpy())
     per_frame = truth[inside].groupby("frame")
     peds = truth[inside & (truth["class"] == "person")].groupby("frame").size().mean()
-    table = concat_tables([table_from_records(list(scene.records(r.name)), source=f"{r.name}.jsonl", camera=r.name)
-                           for r in scene.rigs])
+    table = concat_tables(
+        [table_from_records(list(scene.records(r.name)), source=f"{r.name}.jsonl", camera=r.name) for r in scene.rigs]
+    )
     mappings = mappings_from_site(scene.site)
     pipe = dataclasses.replace(PipelineConfig(), refine_vehicles=not args.no_refit)
     t0 = time.process_time()
@@ -98,10 +112,12 @@ def main(argv: list[str] | None = None) -> None:
         trajectories, _, _ = run_chunked(table, mappings, pipe, chunk_s=args.chunk_s)
     cpu = time.process_time() - t0
     rep = evaluate(truth, table, res.plan, res.fused, trajectories, scene.layout.study_area)
-    print(f"scene: seed {args.seed}, {args.seconds:g} s, vehicle rate {cfg.vehicle_rate_per_lane:g}/s/lane, "
-          f"pedestrian rate {cfg.pedestrian_rate:g}/s, group mean {cfg.group_mean:g}; "
-          f"{per_frame.size().mean():.1f} road users in the study area on average ({peds:.1f} pedestrians); "
-          f"{len(table)} detections; pipeline {cpu:.1f} s CPU")
+    print(
+        f"scene: seed {args.seed}, {args.seconds:g} s, vehicle rate {cfg.vehicle_rate_per_lane:g}/s/lane, "
+        f"pedestrian rate {cfg.pedestrian_rate:g}/s, group mean {cfg.group_mean:g}; "
+        f"{per_frame.size().mean():.1f} road users in the study area on average ({peds:.1f} pedestrians); "
+        f"{len(table)} detections; pipeline {cpu:.1f} s CPU"
+    )
     print(rep.markdown())
     if args.out:
         paths = write_scene(scene, args.out)

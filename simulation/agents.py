@@ -107,9 +107,15 @@ class Staging(Protocol):
         """The behaviour of the vehicles, given the pedestrians' walks (steps on the study clock;
         the vehicle simulation's step ``k`` is study step ``k - k_offset``)."""
 
-    def staged_users(self, vehicles: list[tuple[int, FloatArray, Path]],
-                     history: list[tuple[IntArray, FloatArray, FloatArray]], walks: list[Walk], fps: float,
-                     k_offset: int, n_steps: int) -> list[StagedUser]:
+    def staged_users(
+        self,
+        vehicles: list[tuple[int, FloatArray, Path]],
+        history: list[tuple[IntArray, FloatArray, FloatArray]],
+        walks: list[Walk],
+        fps: float,
+        k_offset: int,
+        n_steps: int,
+    ) -> list[StagedUser]:
         """Road users added after the simulation: ``(class, dims (3,), study steps (k,), xy (k, 2),
         heading (k,), speed (k,))`` each."""
 
@@ -500,7 +506,11 @@ def simulate(
     extra: list[tuple[int, FloatArray, IntArray, FloatArray, FloatArray, FloatArray]] = []
     if staging is None:
         vehicles, vhist = simulate_vehicles(
-            rng, t_start=t0, t_end=duration_s, fps=fps, rate_per_lane=vehicle_rate_per_lane,
+            rng,
+            t_start=t0,
+            t_end=duration_s,
+            fps=fps,
+            rate_per_lane=vehicle_rate_per_lane,
             cyclist_share=cyclist_share,
         )
         statures, phist = simulate_pedestrians(
@@ -515,8 +525,13 @@ def simulate(
         )
         phist = separate_pedestrians(phist, fps)
         vehicles, vhist = simulate_vehicles(
-            rng_v, t_start=t0, t_end=duration_s, fps=fps, rate_per_lane=vehicle_rate_per_lane,
-            cyclist_share=cyclist_share, behaviour=staging.behaviour(phist, fps, k_offset),
+            rng_v,
+            t_start=t0,
+            t_end=duration_s,
+            fps=fps,
+            rate_per_lane=vehicle_rate_per_lane,
+            cyclist_share=cyclist_share,
+            behaviour=staging.behaviour(phist, fps, k_offset),
         )
         extra = staging.staged_users(vehicles, vhist, phist, fps, k_offset, round(duration_s * fps))
     cls: list[int] = []
@@ -530,8 +545,9 @@ def simulate(
 
     ids: dict[tuple[str, int], int] = {}
 
-    def add(c: int, d: FloatArray, st: IntArray, xy: FloatArray, hd: FloatArray, sp: FloatArray,
-            key: tuple[str, int]) -> None:
+    def add(
+        c: int, d: FloatArray, st: IntArray, xy: FloatArray, hd: FloatArray, sp: FloatArray, key: tuple[str, int]
+    ) -> None:
         keep = (st >= 0) & (st < n_steps)
         if np.count_nonzero(keep) < 2:
             return
@@ -557,8 +573,16 @@ def simulate(
     if staging is not None:
         staging.set_user_ids(ids)
     if not cls:
-        return Population(fps, np.zeros(0, np.int64), np.zeros((0, 3)), np.zeros(0, np.int64), np.zeros(0, np.int64),
-                          np.zeros((0, 2)), np.zeros(0), np.zeros(0))
+        return Population(
+            fps,
+            np.zeros(0, np.int64),
+            np.zeros((0, 3)),
+            np.zeros(0, np.int64),
+            np.zeros(0, np.int64),
+            np.zeros((0, 2)),
+            np.zeros(0),
+            np.zeros(0),
+        )
     return Population(
         fps=fps,
         cls=np.array(cls, np.int64),

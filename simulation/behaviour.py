@@ -75,8 +75,11 @@ def crosswalk_intervals(path: Path, margin_m: float = 0.5) -> list[tuple[float, 
     out: list[tuple[float, float, int]] = []
     for leg in range(4):
         local = rot90(path.points, -leg)  # leg 0's frame: crosswalk at x in [-13.5, -10.5]
-        inside = ((local[:, 0] >= -CROSSWALK[1] - margin_m) & (local[:, 0] <= -CROSSWALK[0] + margin_m)
-                  & (np.abs(local[:, 1]) <= ROAD_HALF + 0.5))
+        inside = (
+            (local[:, 0] >= -CROSSWALK[1] - margin_m)
+            & (local[:, 0] <= -CROSSWALK[0] + margin_m)
+            & (np.abs(local[:, 1]) <= ROAD_HALF + 0.5)
+        )
         idx = np.flatnonzero(inside)
         if idx.size == 0:
             continue
@@ -188,8 +191,11 @@ class CourteousDriving:
             late = self._late_braking(i, veh, s, v, v_des, leader)
             if late is not None:
                 return late
-        for obstacle in (self._pedestrian_obstacle(veh, s, v), self._turn_obstacle(i, veh, s, v),
-                         self._oncoming_turner(i, veh, s)):
+        for obstacle in (
+            self._pedestrian_obstacle(veh, s, v),
+            self._turn_obstacle(i, veh, s, v),
+            self._oncoming_turner(i, veh, s),
+        ):
             if obstacle is not None:
                 a = min(a, idm_accel(v, v_des, obstacle, v))
         return a
@@ -228,8 +234,7 @@ class CourteousDriving:
                 veh.late_state = "done"  # already too close when it started: not a designed event
                 return None
             veh.late_state = "braking"
-            self.events.append(StagedEvent("rear_end", ("vehicle", i), ("vehicle", leader),
-                                           self._t, float(ttc_now)))
+            self.events.append(StagedEvent("rear_end", ("vehicle", i), ("vehicle", leader), self._t, float(ttc_now)))
         if closing <= 0.2:
             veh.late_state = "done"
             return None
@@ -299,8 +304,9 @@ class CourteousDriving:
             if s >= wait_at - 0.5 or v > 1.0:
                 veh.committed = s >= wait_at - 0.5
                 if veh.committed and veh.aggressive and partner >= 0 and worst < 2.5:
-                    self.events.append(StagedEvent("crossing", ("vehicle", i), ("vehicle", partner), self._t,
-                                                   float(worst)))
+                    self.events.append(
+                        StagedEvent("crossing", ("vehicle", i), ("vehicle", partner), self._t, float(worst))
+                    )
             return None
         return max(wait_at - s, 0.0)
 

@@ -121,8 +121,10 @@ class CameraRig:
             "model": self.model.kind,
             "K": self.model.K.tolist(),
             "dist": self.model.dist.tolist(),
-            "point_pairs": [{"image": [round(float(u), 3), round(float(v), 3)], "plan": [float(x), float(y)]}
-                            for (u, v), (x, y) in zip(raw, seen, strict=True)],
+            "point_pairs": [
+                {"image": [round(float(u), 3), round(float(v), 3)], "plan": [float(x), float(y)]}
+                for (u, v), (x, y) in zip(raw, seen, strict=True)
+            ],
             "H": self.homography().tolist(),
             "roi": [[0, 0], [w, 0], [w, h], [0, h]],
         }
@@ -164,10 +166,35 @@ def default_rigs() -> tuple[CameraRig, ...]:
     after sync.
     """
     return (
-        make_rig("cam1", "pinhole", image_size=(1920, 1080), focal_px=1150.0, dist=[-0.12, 0.02, 0.0, 0.0, 0.0],
-                 centre=[18.0, 16.0, 10.0], target=[-5.0, -4.0, 0.0], start_s=0.0),
-        make_rig("cam2", "pinhole", image_size=(1280, 720), focal_px=720.0, dist=[-0.1, 0.015, 0.0, 0.0],
-                 centre=[-17.0, -16.0, 9.0], target=[5.0, 4.0, 0.0], start_s=0.37, clock_error_s=0.02),
-        make_rig("cam3", "fisheye", image_size=(1280, 960), focal_px=470.0, dist=[0.02, -0.004, 0.0, 0.0],
-                 centre=[-4.0, 8.0, 10.0], target=[4.0, -4.0, 0.0], start_s=1.02),
+        make_rig(
+            "cam1",
+            "pinhole",
+            image_size=(1920, 1080),
+            focal_px=1150.0,
+            dist=[-0.12, 0.02, 0.0, 0.0, 0.0],
+            centre=[18.0, 16.0, 10.0],
+            target=[-5.0, -4.0, 0.0],
+            start_s=0.0,
+        ),
+        make_rig(
+            "cam2",
+            "pinhole",
+            image_size=(1280, 720),
+            focal_px=720.0,
+            dist=[-0.1, 0.015, 0.0, 0.0],
+            centre=[-17.0, -16.0, 9.0],
+            target=[5.0, 4.0, 0.0],
+            start_s=0.37,
+            clock_error_s=0.02,
+        ),
+        make_rig(
+            "cam3",
+            "fisheye",
+            image_size=(1280, 960),
+            focal_px=470.0,
+            dist=[0.02, -0.004, 0.0, 0.0],
+            centre=[-4.0, 8.0, 10.0],
+            target=[4.0, -4.0, 0.0],
+            start_s=1.02,
+        ),
     )

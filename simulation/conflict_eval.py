@@ -44,8 +44,9 @@ VEHICLES = frozenset({"car", "truck", "bus", "motorcycle"})
 PEDESTRIAN_TTC_TARGET_S = 0.2
 
 
-def track_identities(truth: pd.DataFrame, trajectories: pd.DataFrame,
-                     gates: tuple[float, float] = DEFAULT_GATES) -> pd.DataFrame:
+def track_identities(
+    truth: pd.DataFrame, trajectories: pd.DataFrame, gates: tuple[float, float] = DEFAULT_GATES
+) -> pd.DataFrame:
     """Per (track, frame), the true road user the track is matched to (CLEAR-MOT matching over
     the whole plane). Returns columns ``track_id, frame, t, true_id`` (matched rows only)."""
     if truth.empty or trajectories.empty:
@@ -64,10 +65,21 @@ def track_identities(truth: pd.DataFrame, trajectories: pd.DataFrame,
         sel = [p for p in mot.pairs if p[0] == kk]
         g = g_rows[kk]["track_id"].to_numpy()[[p[1] for p in sel]]
         pr = p_rows[kk].iloc[[p[2] for p in sel]]
-        rows.append(pd.DataFrame({"track_id": pr["track_id"].to_numpy(), "frame": pr["frame"].to_numpy(),
-                                  "t": pr["t"].to_numpy(), "true_id": g}))
-    return pd.concat(rows, ignore_index=True) if rows else pd.DataFrame(
-        {"track_id": [], "frame": [], "t": [], "true_id": []})
+        rows.append(
+            pd.DataFrame(
+                {
+                    "track_id": pr["track_id"].to_numpy(),
+                    "frame": pr["frame"].to_numpy(),
+                    "t": pr["t"].to_numpy(),
+                    "true_id": g,
+                }
+            )
+        )
+    return (
+        pd.concat(rows, ignore_index=True)
+        if rows
+        else pd.DataFrame({"track_id": [], "frame": [], "t": [], "true_id": []})
+    )
 
 
 def _identity(ident: pd.DataFrame, track: Any, t0: float, t1: float) -> int:
@@ -88,8 +100,9 @@ def kind_of(first_class: str, second_class: str) -> str:
     return "cyclist"
 
 
-def match_conflicts(found: pd.DataFrame, truth: pd.DataFrame, ident: pd.DataFrame,
-                    time_tol_s: float = 1.0) -> tuple[list[tuple[int, int]], list[tuple[int, int]]]:
+def match_conflicts(
+    found: pd.DataFrame, truth: pd.DataFrame, ident: pd.DataFrame, time_tol_s: float = 1.0
+) -> tuple[list[tuple[int, int]], list[tuple[int, int]]]:
     """One-to-one matches ``(found row, truth row)`` (positional) and each found row's true pair.
 
     Returns ``(matches, pairs)``; ``pairs[i]`` is found row ``i``'s ``(true id, true id)``.
@@ -105,8 +118,9 @@ def match_conflicts(found: pd.DataFrame, truth: pd.DataFrame, ident: pd.DataFram
         if a < 0 or b < 0:
             continue
         same = ((t_first == a) & (t_second == b)) | ((t_first == b) & (t_second == a))
-        overlap = (truth["t_start"].to_numpy() - time_tol_s <= float(r.t_end)) & \
-                  (truth["t_end"].to_numpy() + time_tol_s >= float(r.t_start))
+        overlap = (truth["t_start"].to_numpy() - time_tol_s <= float(r.t_end)) & (
+            truth["t_end"].to_numpy() + time_tol_s >= float(r.t_start)
+        )
         for jj in np.flatnonzero(same & overlap).tolist():
             options.append((abs(float(r.t_min_ttc) - float(truth["t_min_ttc"].iloc[jj])), i, int(jj)))
     matches: list[tuple[int, int]] = []
@@ -164,24 +178,36 @@ class ConflictReport:
 
     def markdown(self) -> str:
         """Markdown tables of the report."""
-        out = [f"true conflicts {self.n_true}, found {self.n_found}, matched {self.n_matched}: "
-               f"precision {self.precision:.3f}, recall {self.recall:.3f}", "",
-               "| true \\ found | " + " | ".join(self.severity.columns) + " |",
-               "|---" * (len(self.severity.columns) + 1) + "|"]
+        out = [
+            f"true conflicts {self.n_true}, found {self.n_found}, matched {self.n_matched}: "
+            f"precision {self.precision:.3f}, recall {self.recall:.3f}",
+            "",
+            "| true \\ found | " + " | ".join(self.severity.columns) + " |",
+            "|---" * (len(self.severity.columns) + 1) + "|",
+        ]
         for name, row in self.severity.iterrows():
             out.append(f"| {name} | " + " | ".join(str(int(v)) for v in row.to_numpy()) + " |")
         out += ["", "| error (found - true), s | n | mean abs | max abs | mean |", "|---|---|---|---|---|"]
-        for label, table in (("min TTC", self.ttc_error), ("PET", self.pet_error),
-                             ("min TTC, candidates <= 3 s", self.candidate_ttc_error)):
+        for label, table in (
+            ("min TTC", self.ttc_error),
+            ("PET", self.pet_error),
+            ("min TTC, candidates <= 3 s", self.candidate_ttc_error),
+        ):
             for kind, st in table.items():
                 out.append(f"| {label}, {kind} | {st.n} | {st.mae:.3f} | {st.max_abs:.3f} | {st.bias:+.3f} |")
         if len(self.staged):
-            out += ["", "| staged | n | truth has it (TTC <= 3 s) | truth conflict (<= 1.5 s) | "
-                    "mean abs (truth - design), s | max abs |", "|---|---|---|---|---|---|"]
+            out += [
+                "",
+                "| staged | n | truth has it (TTC <= 3 s) | truth conflict (<= 1.5 s) | "
+                "mean abs (truth - design), s | max abs |",
+                "|---|---|---|---|---|---|",
+            ]
             for kind, g in self.staged.groupby("kind"):
                 d = (g["truth_ttc"] - g["design_s"]).abs()
-                out.append(f"| {kind} | {len(g)} | {int(g['truth_ttc'].notna().sum())} | "
-                           f"{int((g['truth_ttc'] <= 1.5).sum())} | {d.mean():.3f} | {d.max():.3f} |")
+                out.append(
+                    f"| {kind} | {len(g)} | {int(g['truth_ttc'].notna().sum())} | "
+                    f"{int((g['truth_ttc'] <= 1.5).sum())} | {d.mean():.3f} | {d.max():.3f} |"
+                )
         return "\n".join(out)
 
 
@@ -191,13 +217,15 @@ def _inside(df: pd.DataFrame, area: FloatArray) -> npt.NDArray[np.bool_]:
     return points_in_polygon(area, df[["x", "y"]].to_numpy(np.float64))
 
 
-def _errors(found: pd.DataFrame, truth: pd.DataFrame, matches: list[tuple[int, int]],
-            column: str) -> dict[str, ErrorStats]:
+def _errors(
+    found: pd.DataFrame, truth: pd.DataFrame, matches: list[tuple[int, int]], column: str
+) -> dict[str, ErrorStats]:
     groups: dict[str, list[float]] = {"pedestrian": [], "vehicle-vehicle": [], "cyclist": []}
     for i, j in matches:
         t = truth.iloc[j]
         groups[kind_of(str(t["first_class"]), str(t["second_class"]))].append(
-            float(found[column].iloc[i]) - float(t[column]))
+            float(found[column].iloc[i]) - float(t[column])
+        )
     return {k: ErrorStats.of(np.array(v)) for k, v in groups.items()}
 
 
@@ -209,7 +237,7 @@ def staged_versus_truth(staged: pd.DataFrame, truth_candidates: pd.DataFrame) ->
     for r in staged.itertuples(index=False):
         a, b = int(r.first_id), int(r.second_id)
         c = truth_candidates
-        same = (((c["first_id"] == a) & (c["second_id"] == b)) | ((c["first_id"] == b) & (c["second_id"] == a)))
+        same = ((c["first_id"] == a) & (c["second_id"] == b)) | ((c["first_id"] == b) & (c["second_id"] == a))
         near = same & (c["t_min_ttc"] >= r.t - 3.0) & (c["t_min_ttc"] <= r.t + 6.0)
         ttc.append(float(c.loc[near, "ttc"].min()) if near.any() else float("nan"))
     out["truth_ttc"] = ttc
@@ -220,18 +248,28 @@ def _as_int_ids(df: pd.DataFrame) -> pd.DataFrame:
     return df.assign(first_id=df["first_id"].astype(np.int64), second_id=df["second_id"].astype(np.int64))
 
 
-def conflict_tables(truth: pd.DataFrame, trajectories: pd.DataFrame, site: dict[str, Any],
-                    settings: ConflictSettings | None = None) -> tuple[ConflictTable, ConflictTable]:
+def conflict_tables(
+    truth: pd.DataFrame, trajectories: pd.DataFrame, site: dict[str, Any], settings: ConflictSettings | None = None
+) -> tuple[ConflictTable, ConflictTable]:
     """The conflicts of the true and of the tracked trajectories, same settings and zones."""
     zones = zones_from_site(site)
     tracked = trajectories.assign(heading_deg=trajectories["heading_deg"].fillna(0.0))  # as `analyze` does
-    return (find_conflicts(trajectories_from_frame(truth), settings=settings, zones=zones),
-            find_conflicts(trajectories_from_frame(tracked), settings=settings, zones=zones))
+    return (
+        find_conflicts(trajectories_from_frame(truth), settings=settings, zones=zones),
+        find_conflicts(trajectories_from_frame(tracked), settings=settings, zones=zones),
+    )
 
 
-def evaluate_conflicts(truth: pd.DataFrame, trajectories: pd.DataFrame, site: dict[str, Any], area: FloatArray,
-                       *, staged: pd.DataFrame | None = None, settings: ConflictSettings | None = None,
-                       time_tol_s: float = 1.0) -> ConflictReport:
+def evaluate_conflicts(
+    truth: pd.DataFrame,
+    trajectories: pd.DataFrame,
+    site: dict[str, Any],
+    area: FloatArray,
+    *,
+    staged: pd.DataFrame | None = None,
+    settings: ConflictSettings | None = None,
+    time_tol_s: float = 1.0,
+) -> ConflictReport:
     """Score the conflicts of ``trajectories`` against those of ``truth`` (module docstring).
 
     Args:
@@ -268,16 +306,31 @@ def evaluate_conflicts(truth: pd.DataFrame, trajectories: pd.DataFrame, site: di
     cm, _ = match_conflicts(cand_f, cand_t, ident, time_tol_s)
     ct_in = _inside(cand_t, area)
     cm = [(i, j) for i, j in cm if ct_in[j]]
-    matched_rows = pd.DataFrame([{
-        "true_first": true_c["first_id"].iloc[j], "true_second": true_c["second_id"].iloc[j],
-        "kind": kind_of(str(true_c["first_class"].iloc[j]), str(true_c["second_class"].iloc[j])),
-        "t_true": true_c["t_min_ttc"].iloc[j], "t_found": found_c["t_min_ttc"].iloc[i],
-        "ttc_true": true_c["ttc"].iloc[j], "ttc_found": found_c["ttc"].iloc[i],
-        "pet_true": true_c["pet"].iloc[j], "pet_found": found_c["pet"].iloc[i],
-    } for i, j in matches])
+    matched_rows = pd.DataFrame(
+        [
+            {
+                "true_first": true_c["first_id"].iloc[j],
+                "true_second": true_c["second_id"].iloc[j],
+                "kind": kind_of(str(true_c["first_class"].iloc[j]), str(true_c["second_class"].iloc[j])),
+                "t_true": true_c["t_min_ttc"].iloc[j],
+                "t_found": found_c["t_min_ttc"].iloc[i],
+                "ttc_true": true_c["ttc"].iloc[j],
+                "ttc_found": found_c["ttc"].iloc[i],
+                "pet_true": true_c["pet"].iloc[j],
+                "pet_found": found_c["pet"].iloc[i],
+            }
+            for i, j in matches
+        ]
+    )
     staged_cmp = staged_versus_truth(staged, cand_t) if staged is not None and len(staged) else pd.DataFrame()
     return ConflictReport(
-        n_true=int(np.count_nonzero(t_in)), n_found=len(counted_f), n_matched=len(matches), severity=conf,
-        ttc_error=_errors(found_c, true_c, matches, "ttc"), pet_error=_errors(found_c, true_c, matches, "pet"),
-        candidate_ttc_error=_errors(cand_f, cand_t, cm, "ttc"), staged=staged_cmp, matched=matched_rows,
+        n_true=int(np.count_nonzero(t_in)),
+        n_found=len(counted_f),
+        n_matched=len(matches),
+        severity=conf,
+        ttc_error=_errors(found_c, true_c, matches, "ttc"),
+        pet_error=_errors(found_c, true_c, matches, "pet"),
+        candidate_ttc_error=_errors(cand_f, cand_t, cm, "ttc"),
+        staged=staged_cmp,
+        matched=matched_rows,
     )

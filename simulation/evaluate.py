@@ -48,17 +48,19 @@ def truth_at(truth: pd.DataFrame, times: FloatArray, fps: float) -> pd.DataFrame
     nxt = base[["frame", "track_id", "x", "y", "speed"]].assign(frame=base["frame"] - 1)
     m = m0.merge(nxt, left_on=["f0", "track_id"], right_on=["frame", "track_id"], suffixes=("", "_1"))
     a = m["a"].to_numpy()
-    out = pd.DataFrame({
-        "q": m["q"].to_numpy(),
-        "track_id": m["track_id"].to_numpy(),
-        "class": m["class"].to_numpy(),
-        "x": m["x"].to_numpy() * (1 - a) + m["x_1"].to_numpy() * a,
-        "y": m["y"].to_numpy() * (1 - a) + m["y_1"].to_numpy() * a,
-        "speed": m["speed"].to_numpy() * (1 - a) + m["speed_1"].to_numpy() * a,
-        "heading_deg": m["heading_deg"].to_numpy(),
-        "length": m["length"].to_numpy(),
-        "width": m["width"].to_numpy(),
-    })
+    out = pd.DataFrame(
+        {
+            "q": m["q"].to_numpy(),
+            "track_id": m["track_id"].to_numpy(),
+            "class": m["class"].to_numpy(),
+            "x": m["x"].to_numpy() * (1 - a) + m["x_1"].to_numpy() * a,
+            "y": m["y"].to_numpy() * (1 - a) + m["y_1"].to_numpy() * a,
+            "speed": m["speed"].to_numpy() * (1 - a) + m["speed_1"].to_numpy() * a,
+            "heading_deg": m["heading_deg"].to_numpy(),
+            "length": m["length"].to_numpy(),
+            "width": m["width"].to_numpy(),
+        }
+    )
     return out.sort_values(["q", "track_id"], kind="stable").reset_index(drop=True)
 
 
@@ -125,8 +127,10 @@ class Report:
         """Markdown tables of the report."""
         lines = ["| level | precision | recall | F1 | ped. RMSE (m) | veh. RMSE (m) |", "|---|---|---|---|---|---|"]
         for lv in self.levels:
-            lines.append(f"| {lv.name} | {lv.precision:.3f} | {lv.recall:.3f} | {lv.f1:.3f} | "
-                         f"{lv.rmse_person_m:.3f} | {lv.rmse_vehicle_m:.3f} |")
+            lines.append(
+                f"| {lv.name} | {lv.precision:.3f} | {lv.recall:.3f} | {lv.f1:.3f} | "
+                f"{lv.rmse_person_m:.3f} | {lv.rmse_vehicle_m:.3f} |"
+            )
         lines += ["", "| tracking metric | value |", "|---|---|"]
         lines += [f"| {k} | {v:.3f} |" if isinstance(v, float) else f"| {k} | {v} |" for k, v in self.tracking.items()]
         return "\n".join(lines)
@@ -174,16 +178,24 @@ def evaluate(
             gt = truth_at(truth, times, fps)
             rows = np.nonzero((table.camera == ci) & plan.valid)[0]
             q = np.searchsorted(table.frame_number[fr], table.frame[rows])
-            pred = pd.DataFrame({"q": q, "track_id": np.arange(rows.size), "class": table.cls[rows],
-                                 "x": plan.xy[rows, 0], "y": plan.xy[rows, 1]})
+            pred = pd.DataFrame(
+                {
+                    "q": q,
+                    "track_id": np.arange(rows.size),
+                    "class": table.cls[rows],
+                    "x": plan.xy[rows, 0],
+                    "y": plan.xy[rows, 1],
+                }
+            )
             frames, _, _ = build_frames(gt, pred, fr.size, area)
             levels.append(_level(name, frames, gates))
     if fused is not None and len(fused):
         slots = np.unique(fused.slot)
         q = np.searchsorted(slots, fused.slot)
         gt = truth_at(truth, fused.origin_s + slots / fused.rate_hz, fps)
-        pred = pd.DataFrame({"q": q, "track_id": np.arange(len(fused)), "class": fused.cls,
-                             "x": fused.xy[:, 0], "y": fused.xy[:, 1]})
+        pred = pd.DataFrame(
+            {"q": q, "track_id": np.arange(len(fused)), "class": fused.cls, "x": fused.xy[:, 0], "y": fused.xy[:, 1]}
+        )
         frames, _, _ = build_frames(gt, pred, slots.size, area)
         levels.append(_level("fused", frames, gates))
     f0 = int(truth["frame"].min()) if len(truth) else 0
@@ -206,8 +218,10 @@ def evaluate(
             pa.append([p["x"], p["y"], np.radians(h if np.isfinite(h) else 0.0), p["length"], p["width"]])
     if ga:
         a, b = np.array(ga), np.array(pa)
-        ious = rectangle_iou(rectangle_corners(a[:, :2], a[:, 2], a[:, 3], a[:, 4]),
-                             rectangle_corners(b[:, :2], b[:, 2], b[:, 3], b[:, 4])).tolist()
+        ious = rectangle_iou(
+            rectangle_corners(a[:, :2], a[:, 2], a[:, 3], a[:, 4]),
+            rectangle_corners(b[:, :2], b[:, 2], b[:, 3], b[:, 4]),
+        ).tolist()
     n_true = int(gt[points_in_polygon(area, gt[["x", "y"]].to_numpy())]["track_id"].nunique()) if len(gt) else 0
     h = hota(frames, gates)
     tracks.extra = {"speed_rmse_mps": float(np.sqrt(np.mean(np.square(speed_err)))) if speed_err else float("nan")}

@@ -33,8 +33,21 @@ from .layout import Layout, default_layout
 from .render import DetectorModel, Rendered, render_camera
 from .staging import ConflictStaging
 
-TRAJECTORY_COLUMNS = ["track_id", "class", "t", "frame", "x", "y", "vx", "vy", "speed", "accel", "heading_deg",
-                      "length", "width"]
+TRAJECTORY_COLUMNS = [
+    "track_id",
+    "class",
+    "t",
+    "frame",
+    "x",
+    "y",
+    "vx",
+    "vy",
+    "speed",
+    "accel",
+    "heading_deg",
+    "length",
+    "width",
+]
 
 
 @dataclass(frozen=True)
@@ -82,8 +95,9 @@ def congested(seed: int = 7, duration_s: float = 180.0, **overrides: Any) -> Sce
     return SceneConfig(seed=seed, duration_s=duration_s, **params)
 
 
-def conflict_scenario(seed: int = 21, duration_s: float = 180.0, staged_conflicts: int | None = None,
-                      **overrides: Any) -> SceneConfig:
+def conflict_scenario(
+    seed: int = 21, duration_s: float = 180.0, staged_conflicts: int | None = None, **overrides: Any
+) -> SceneConfig:
     """The congested scenario with staged conflicts (docs/measures.md): courteous traffic and, by
     default, one staged pedestrian near-miss per 12 s plus the staged rear-end and left-turn
     mistakes of :mod:`.behaviour`."""
@@ -104,8 +118,9 @@ class Scene:
     site: dict[str, Any]
     detections: DetectionTable
     truth: pd.DataFrame
-    staged: pd.DataFrame = field(default_factory=lambda: pd.DataFrame(
-        {"kind": [], "first_id": [], "second_id": [], "t": [], "design_s": []}))
+    staged: pd.DataFrame = field(
+        default_factory=lambda: pd.DataFrame({"kind": [], "first_id": [], "second_id": [], "t": [], "design_s": []})
+    )
 
     def records(self, camera: str) -> Iterator[dict[str, Any]]:
         """Detections-file dicts of ``camera``, one per frame, in order (needs key points)."""
@@ -118,12 +133,14 @@ class Scene:
             objects = []
             for i in range(a, b):
                 name = CLASSES[int(r.cls[i])]
-                objects.append({
-                    "class": name,
-                    "score": round(float(r.score[i]), 3),
-                    "box": [round(float(v), 2) for v in r.box[i]],
-                    "keypoints": np.round(r.keypoints[i], 2).tolist() if name == "person" else None,
-                })
+                objects.append(
+                    {
+                        "class": name,
+                        "score": round(float(r.score[i]), 3),
+                        "box": [round(float(v), 2) for v in r.box[i]],
+                        "keypoints": np.round(r.keypoints[i], 2).tolist() if name == "person" else None,
+                    }
+                )
             yield {"camera": camera, "frame": f, "t": round(t, 4), "objects": objects}
 
 
@@ -141,29 +158,42 @@ def truth_frame(pop: Population) -> pd.DataFrame:
         if b - a > 1:
             accel[a:b] = np.gradient(pop.speed[a:b], 1.0 / pop.fps)
     dims = pop.dims[pop.user]
-    return pd.DataFrame({
-        "track_id": pop.user,
-        "class": np.array(CLASSES, dtype=object)[pop.cls[pop.user]],
-        "t": pop.step / pop.fps,
-        "frame": pop.step,
-        "x": pop.xy[:, 0],
-        "y": pop.xy[:, 1],
-        "vx": pop.speed * np.cos(pop.heading),
-        "vy": pop.speed * np.sin(pop.heading),
-        "speed": pop.speed,
-        "accel": accel,
-        "heading_deg": np.degrees(pop.heading) % 360.0,
-        "length": dims[:, 0],
-        "width": dims[:, 1],
-    })
+    return pd.DataFrame(
+        {
+            "track_id": pop.user,
+            "class": np.array(CLASSES, dtype=object)[pop.cls[pop.user]],
+            "t": pop.step / pop.fps,
+            "frame": pop.step,
+            "x": pop.xy[:, 0],
+            "y": pop.xy[:, 1],
+            "vx": pop.speed * np.cos(pop.heading),
+            "vy": pop.speed * np.sin(pop.heading),
+            "speed": pop.speed,
+            "accel": accel,
+            "heading_deg": np.degrees(pop.heading) % 360.0,
+            "length": dims[:, 0],
+            "width": dims[:, 1],
+        }
+    )
 
 
 def _table(rig: CameraRig, r: Rendered, source: str) -> DetectionTable:
     gp, from_ankles = ground_points(r.cls, r.box, r.ankles)
     return table_from_arrays(
-        cameras=[rig.name], sources=[source], frame_camera=np.zeros(r.frame.size, np.int64), frame_number=r.frame,
-        frame_t=r.t, frame_line=r.frame + 1, camera=np.zeros(r.cls.size, np.int64), frame=r.obj_frame,
-        t=r.t[r.obj_frame], cls=r.cls, score=r.score, box=r.box, ground_px=gp, from_ankles=from_ankles,
+        cameras=[rig.name],
+        sources=[source],
+        frame_camera=np.zeros(r.frame.size, np.int64),
+        frame_number=r.frame,
+        frame_t=r.t,
+        frame_line=r.frame + 1,
+        camera=np.zeros(r.cls.size, np.int64),
+        frame=r.obj_frame,
+        t=r.t[r.obj_frame],
+        cls=r.cls,
+        score=r.score,
+        box=r.box,
+        ground_px=gp,
+        from_ankles=from_ankles,
     )
 
 
@@ -187,25 +217,46 @@ def generate_scene(config: SceneConfig | None = None, rigs: tuple[CameraRig, ...
     rng = np.random.default_rng(cfg.seed)
     staging = None
     if cfg.staged_conflicts > 0:
-        staging = ConflictStaging(cfg.seed, pedestrian_events=cfg.staged_conflicts,
-                                  late_braker_share=cfg.late_braker_share,
-                                  aggressive_turn_share=cfg.aggressive_turn_share)
+        staging = ConflictStaging(
+            cfg.seed,
+            pedestrian_events=cfg.staged_conflicts,
+            late_braker_share=cfg.late_braker_share,
+            aggressive_turn_share=cfg.aggressive_turn_share,
+        )
     pop = simulate(
-        rng, duration_s=cfg.duration_s, fps=cfg.fps, vehicle_rate_per_lane=cfg.vehicle_rate_per_lane,
-        cyclist_share=cfg.cyclist_share, pedestrian_rate=cfg.pedestrian_rate, group_mean=cfg.group_mean,
+        rng,
+        duration_s=cfg.duration_s,
+        fps=cfg.fps,
+        vehicle_rate_per_lane=cfg.vehicle_rate_per_lane,
+        cyclist_share=cfg.cyclist_share,
+        pedestrian_rate=cfg.pedestrian_rate,
+        group_mean=cfg.group_mean,
         staging=staging,
     )
     rendered = {}
     tables = []
     for k, rig in enumerate(cams):
         cam_rng = np.random.default_rng([cfg.seed, k + 1])
-        r = render_camera(rig, pop, layout.obstacles, cfg.detector, cam_rng, duration_s=cfg.duration_s,
-                          keep_keypoints=cfg.keep_keypoints)
+        r = render_camera(
+            rig,
+            pop,
+            layout.obstacles,
+            cfg.detector,
+            cam_rng,
+            duration_s=cfg.duration_s,
+            keep_keypoints=cfg.keep_keypoints,
+        )
         rendered[rig.name] = r
         tables.append(_table(rig, r, f"{rig.name}.jsonl"))
     return Scene(
-        config=cfg, layout=layout, rigs=cams, population=pop, rendered=rendered, site=site_dict(layout, cams),
-        detections=concat_tables(tables), truth=truth_frame(pop),
+        config=cfg,
+        layout=layout,
+        rigs=cams,
+        population=pop,
+        rendered=rendered,
+        site=site_dict(layout, cams),
+        detections=concat_tables(tables),
+        truth=truth_frame(pop),
         **({"staged": _in_study(staging.events(), cfg.duration_s)} if staging is not None else {}),
     )
 

@@ -141,8 +141,12 @@ def vehicle_path(approach: int, lane: int, movement: str) -> Path:
     base = _sample_path(pieces, stop_s=ENTRY - STOP_LINE, shared_s=shared)
     pts = rot90(base.points, approach)
     return Path(
-        points=pts, s=base.s, heading=base.heading + approach * np.pi / 2, stop_s=base.stop_s,
-        shared_s=base.shared_s, curvature_speed=base.curvature_speed,
+        points=pts,
+        s=base.s,
+        heading=base.heading + approach * np.pi / 2,
+        stop_s=base.stop_s,
+        shared_s=base.shared_s,
+        curvature_speed=base.curvature_speed,
     )
 
 
@@ -220,16 +224,28 @@ def _zones() -> tuple[dict[str, Any], ...]:
     zones: list[dict[str, Any]] = []
     names = ("West", "South", "East", "North")
     for leg in range(4):
-        band = np.array([[-CROSSWALK[1], -ROAD_HALF], [-CROSSWALK[0], -ROAD_HALF], [-CROSSWALK[0], ROAD_HALF],
-                         [-CROSSWALK[1], ROAD_HALF]])
+        band = np.array(
+            [
+                [-CROSSWALK[1], -ROAD_HALF],
+                [-CROSSWALK[0], -ROAD_HALF],
+                [-CROSSWALK[0], ROAD_HALF],
+                [-CROSSWALK[1], ROAD_HALF],
+            ]
+        )
         zones.append({"name": f"Crosswalk {names[leg]}", "kind": "crosswalk", "polygon": rot90(band, leg).tolist()})
         approach = np.array([[-40.0, -ROAD_HALF], [-STOP_LINE, -ROAD_HALF], [-STOP_LINE, 0.0], [-40.0, 0.0]])
         direction = ("EB", "NB", "WB", "SB")[leg]
         zones.append({"name": direction, "kind": "approach", "polygon": rot90(approach, leg).tolist()})
-        walk = np.array([[-40.0, -SIDEWALK[1]], [-SIDEWALK[0], -SIDEWALK[1]], [-SIDEWALK[0], -SIDEWALK[0]],
-                         [-40.0, -SIDEWALK[0]]])
-        zones.append({"name": f"Sidewalk {names[leg]}-{names[(leg + 1) % 4]}", "kind": "sidewalk",
-                      "polygon": rot90(walk, leg).tolist()})
+        walk = np.array(
+            [[-40.0, -SIDEWALK[1]], [-SIDEWALK[0], -SIDEWALK[1]], [-SIDEWALK[0], -SIDEWALK[0]], [-40.0, -SIDEWALK[0]]]
+        )
+        zones.append(
+            {
+                "name": f"Sidewalk {names[leg]}-{names[(leg + 1) % 4]}",
+                "kind": "sidewalk",
+                "polygon": rot90(walk, leg).tolist(),
+            }
+        )
     box = np.array([[-ROAD_HALF, -ROAD_HALF], [ROAD_HALF, -ROAD_HALF], [ROAD_HALF, ROAD_HALF], [-ROAD_HALF, ROAD_HALF]])
     zones.append({"name": "Intersection", "kind": "roadway", "polygon": box.tolist()})
     return tuple(zones)

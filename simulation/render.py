@@ -39,13 +39,27 @@ BoolArray = npt.NDArray[np.bool_]
 
 #: Key point offsets in the body frame: (forward m, left m, height as a share of stature).
 #: The last column flags points that swing with the gait (1 = leg/arm swings forward).
-_BODY = np.array([
-    [0.10, 0.00, 0.930, 0], [0.08, 0.03, 0.945, 0], [0.08, -0.03, 0.945, 0], [0.00, 0.07, 0.930, 0],
-    [0.00, -0.07, 0.930, 0], [0.00, 0.19, 0.820, 0], [0.00, -0.19, 0.820, 0], [0.02, 0.22, 0.630, -0.5],
-    [0.02, -0.22, 0.630, 0.5], [0.04, 0.23, 0.480, -0.8], [0.04, -0.23, 0.480, 0.8], [0.00, 0.11, 0.530, 0],
-    [0.00, -0.11, 0.530, 0], [0.00, 0.10, 0.280, 0.5], [0.00, -0.10, 0.280, -0.5], [0.00, 0.09, 0.0, 1.0],
-    [0.00, -0.09, 0.0, -1.0],
-])
+_BODY = np.array(
+    [
+        [0.10, 0.00, 0.930, 0],
+        [0.08, 0.03, 0.945, 0],
+        [0.08, -0.03, 0.945, 0],
+        [0.00, 0.07, 0.930, 0],
+        [0.00, -0.07, 0.930, 0],
+        [0.00, 0.19, 0.820, 0],
+        [0.00, -0.19, 0.820, 0],
+        [0.02, 0.22, 0.630, -0.5],
+        [0.02, -0.22, 0.630, 0.5],
+        [0.04, 0.23, 0.480, -0.8],
+        [0.04, -0.23, 0.480, 0.8],
+        [0.00, 0.11, 0.530, 0],
+        [0.00, -0.11, 0.530, 0],
+        [0.00, 0.10, 0.280, 0.5],
+        [0.00, -0.10, 0.280, -0.5],
+        [0.00, 0.09, 0.0, 1.0],
+        [0.00, -0.09, 0.0, -1.0],
+    ]
+)
 ANKLE_HEIGHT_M = 0.05
 STRIDE_M = 1.4
 SWING_M = 0.3
@@ -242,15 +256,21 @@ def render_camera(
         nearer = (depth[:, None, :] < depth[:, :, None]) & ok[:, None, :]
         occ = np.where(nearer[..., None], solid[:, None, :, :], np.nan)
         if obst_box.size:
-            ob = np.where((obst_depth[None, None, :] < depth[..., None])[..., None] & obst_ok[None, None, :, None],
-                          obst_box[None, None], np.nan)
+            ob = np.where(
+                (obst_depth[None, None, :] < depth[..., None])[..., None] & obst_ok[None, None, :, None],
+                obst_box[None, None],
+                np.nan,
+            )
             occ = np.concatenate([occ, ob], axis=2)
         g = (np.arange(5) + 0.5) / 5
         gx, gy = np.meshgrid(g, g)
-        samples = np.stack([
-            full[..., None, 0] + gx.ravel() * (full[..., None, 2] - full[..., None, 0]),
-            full[..., None, 1] + gy.ravel() * (full[..., None, 3] - full[..., None, 1]),
-        ], -1)
+        samples = np.stack(
+            [
+                full[..., None, 0] + gx.ravel() * (full[..., None, 2] - full[..., None, 0]),
+                full[..., None, 1] + gy.ravel() * (full[..., None, 3] - full[..., None, 1]),
+            ],
+            -1,
+        )
         f_occ = _covered(samples, occ).mean(axis=-1)
         kp_occ = _covered(px[:, :, :17], occ)
         # Detection: a latent AR(1) Gaussian per user makes misses come in runs.
@@ -267,7 +287,7 @@ def render_camera(
             continue
         # Noise on boxes and key points, proportional to object size.
         bh = height_px[fi, ui]
-        bwid = (full[fi, ui, 2] - full[fi, ui, 0])
+        bwid = full[fi, ui, 2] - full[fi, ui, 0]
         sb = np.maximum(1.0, model.box_sigma_rel * np.stack([bwid, bh, bwid, bh], -1))
         box = full[fi, ui] + rng.normal(size=(fi.size, 4)) * sb
         box = np.stack([box[:, 0].clip(0, w), box[:, 1].clip(0, h), box[:, 2].clip(0, w), box[:, 3].clip(0, h)], -1)
@@ -332,8 +352,13 @@ def _false_positives(
     cand = cand[rig.visible_ground(cand, margin_px=30.0)]
     if cand.size == 0 or n_events == 0:
         empty: dict[str, npt.NDArray[np.generic]] = {
-                 "frame": np.zeros(0, np.int64), "cls": np.zeros(0, np.int64), "score": np.zeros(0),
-                 "box": np.zeros((0, 4)), "kp": np.zeros((0, 17, 3)), "user": np.zeros(0, np.int64)}
+            "frame": np.zeros(0, np.int64),
+            "cls": np.zeros(0, np.int64),
+            "score": np.zeros(0),
+            "box": np.zeros((0, 4)),
+            "kp": np.zeros((0, 17, 3)),
+            "user": np.zeros(0, np.int64),
+        }
         return empty
     for _ in range(n_events):
         start = int(rng.integers(n_frames))
@@ -342,10 +367,19 @@ def _false_positives(
         is_person = rng.random() < 0.6
         c = PERSON if is_person else CLASS_INDEX["car"]
         dims = np.array([0.5, 0.5, 1.7]) if is_person else np.array([4.5, 1.8, 1.5])
-        pop = Population(15.0, np.array([c]), dims[None], np.zeros(1, np.int64), np.zeros(1, np.int64),
-                         g[None], np.zeros(1), np.zeros(1))
-        pts = _points_3d(pop, np.zeros(1, np.int64), g[None, None], np.full((1, 1), rng.uniform(-np.pi, np.pi)),
-                         np.zeros((1, 1)))
+        pop = Population(
+            15.0,
+            np.array([c]),
+            dims[None],
+            np.zeros(1, np.int64),
+            np.zeros(1, np.int64),
+            g[None],
+            np.zeros(1),
+            np.zeros(1),
+        )
+        pts = _points_3d(
+            pop, np.zeros(1, np.int64), g[None, None], np.full((1, 1), rng.uniform(-np.pi, np.pi)), np.zeros((1, 1))
+        )
         px, _ = rig.project(pts)
         box = _boxes(px, np.array([[is_person]]))[0, 0]
         if not np.all(np.isfinite(box)):

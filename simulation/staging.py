@@ -78,14 +78,25 @@ class ConflictStaging:
         kept on the kerb (in place: the same list is the scene's pedestrians)."""
         self._fps, self._k_offset = fps, k_offset
         walks[:] = [keep_off_road(w) for w in walks]
-        self._driving = CourteousDriving(walks, fps, k_offset, np.random.default_rng([self.seed, 0xD71]),
-                                         late_braker_share=self.late_braker_share,
-                                         aggressive_turn_share=self.aggressive_turn_share)
+        self._driving = CourteousDriving(
+            walks,
+            fps,
+            k_offset,
+            np.random.default_rng([self.seed, 0xD71]),
+            late_braker_share=self.late_braker_share,
+            aggressive_turn_share=self.aggressive_turn_share,
+        )
         return self._driving
 
-    def staged_users(self, vehicles: list[tuple[int, FloatArray, Path]],
-                     history: list[tuple[IntArray, FloatArray, FloatArray]], walks: list[Walk], fps: float,
-                     k_offset: int, n_steps: int) -> list[StagedUser]:
+    def staged_users(
+        self,
+        vehicles: list[tuple[int, FloatArray, Path]],
+        history: list[tuple[IntArray, FloatArray, FloatArray]],
+        walks: list[Walk],
+        fps: float,
+        k_offset: int,
+        n_steps: int,
+    ) -> list[StagedUser]:
         """The staged pedestrians (class, dims, study steps, xy, heading, speed each)."""
         users: list[StagedUser] = []
         cands = _passages(vehicles, history, fps, k_offset, n_steps)
@@ -98,8 +109,18 @@ class ConflictStaging:
             if n in used or any(abs(t_mid - t) < self.min_separation_s for t in taken):
                 continue
             tau = float(self._rng.uniform(*self.tau_range))
-            staged = _stage_pedestrian(vehicles[n], history[n], s_mid, leg, tau, self._rng, fps, k_offset, n_steps,
-                                       list(zip(vehicles, history, strict=True)))
+            staged = _stage_pedestrian(
+                vehicles[n],
+                history[n],
+                s_mid,
+                leg,
+                tau,
+                self._rng,
+                fps,
+                k_offset,
+                n_steps,
+                list(zip(vehicles, history, strict=True)),
+            )
             if staged is None:
                 continue
             user, t_evade, ttc_evade = staged
@@ -118,8 +139,16 @@ class ConflictStaging:
         """One row per staged event: ``kind, first_id, second_id, t, design_s`` (population user
         ids; -1 when that road user never appeared in the study period)."""
         evs = self._events + (self._driving.events if self._driving is not None else [])
-        rows = [{"kind": e.kind, "first_id": self._ids.get(e.first, -1), "second_id": self._ids.get(e.second, -1),
-                 "t": e.t, "design_s": e.design_s} for e in evs]
+        rows = [
+            {
+                "kind": e.kind,
+                "first_id": self._ids.get(e.first, -1),
+                "second_id": self._ids.get(e.second, -1),
+                "t": e.t,
+                "design_s": e.design_s,
+            }
+            for e in evs
+        ]
         df = pd.DataFrame(rows, columns=["kind", "first_id", "second_id", "t", "design_s"])
         return df[(df["first_id"] >= 0) & (df["second_id"] >= 0)].sort_values("t").reset_index(drop=True)
 
@@ -142,8 +171,13 @@ def keep_off_road(walk: Walk) -> Walk:
     return steps, xy, heading, speed
 
 
-def _passages(vehicles: list[tuple[int, FloatArray, Path]], history: list[tuple[IntArray, FloatArray, FloatArray]],
-              fps: float, k_offset: int, n_steps: int) -> list[tuple[int, float, float, int]]:
+def _passages(
+    vehicles: list[tuple[int, FloatArray, Path]],
+    history: list[tuple[IntArray, FloatArray, FloatArray]],
+    fps: float,
+    k_offset: int,
+    n_steps: int,
+) -> list[tuple[int, float, float, int]]:
     """Vehicle passages over a crosswalk at >= 3 m/s inside the study period (with 4 s to spare at
     the start and 8 s at the end): ``(vehicle, study time, arc length of the crosswalk's middle, leg)``."""
     out = []
@@ -161,8 +195,13 @@ def _passages(vehicles: list[tuple[int, FloatArray, Path]], history: list[tuple[
     return out
 
 
-def _touches(vehicle: tuple[int, FloatArray, Path], hist: tuple[IntArray, FloatArray, FloatArray], ks: IntArray,
-             xy: FloatArray, k_offset: int) -> bool:
+def _touches(
+    vehicle: tuple[int, FloatArray, Path],
+    hist: tuple[IntArray, FloatArray, FloatArray],
+    ks: IntArray,
+    xy: FloatArray,
+    k_offset: int,
+) -> bool:
     """Whether a pedestrian at ``xy`` (K, 2) on study steps ``ks`` (K,) ever overlaps ``vehicle``."""
     _, dims, path = vehicle
     steps, s_front, _ = hist
@@ -175,14 +214,27 @@ def _touches(vehicle: tuple[int, FloatArray, Path], hist: tuple[IntArray, FloatA
     at = np.searchsorted(ks, study[common])
     if float(np.min(np.linalg.norm(v_xy - xy[at], axis=1))) > dims[0] / 2 + dims[1] / 2 + 1.0:
         return False
-    gap = ttc(xy[at], np.zeros((m, 2)), Footprints.discs(PED_RADIUS + 0.1, m), v_xy, np.zeros((m, 2)),
-              Footprints.rectangles(dims[0], dims[1], v_h, n=m))
+    gap = ttc(
+        xy[at],
+        np.zeros((m, 2)),
+        Footprints.discs(PED_RADIUS + 0.1, m),
+        v_xy,
+        np.zeros((m, 2)),
+        Footprints.rectangles(dims[0], dims[1], v_h, n=m),
+    )
     return bool(np.any(gap == 0.0))
 
 
 def _stage_pedestrian(
-    vehicle: tuple[int, FloatArray, Path], hist: tuple[IntArray, FloatArray, FloatArray], s_mid: float, leg: int,
-    tau: float, rng: np.random.Generator, fps: float, k_offset: int, n_steps: int,
+    vehicle: tuple[int, FloatArray, Path],
+    hist: tuple[IntArray, FloatArray, FloatArray],
+    s_mid: float,
+    leg: int,
+    tau: float,
+    rng: np.random.Generator,
+    fps: float,
+    k_offset: int,
+    n_steps: int,
     others: list[tuple[tuple[int, FloatArray, Path], tuple[IntArray, FloatArray, FloatArray]]],
 ) -> tuple[StagedUser, float, float] | None:
     """A pedestrian who nearly walks into ``vehicle`` on the crosswalk of ``leg`` (module docstring).

@@ -85,9 +85,7 @@ def south_team(outsider):
 def site(north_team, owner):
     from calibration.services import site_create
 
-    return site_create(
-        team=north_team, name="Main & 1st", camera_names=["cam1", "cam2", "cam3"], created_by=owner
-    )
+    return site_create(team=north_team, name="Main & 1st", camera_names=["cam1", "cam2", "cam3"], created_by=owner)
 
 
 @pytest.fixture
@@ -95,8 +93,11 @@ def study(site, owner):
     from video_ingest.services import study_create
 
     return study_create(
-        site=site, name="Tuesday AM peak", recorded_on=dt.date(2026, 3, 10),
-        start_time=dt.time(7, 30), created_by=owner,
+        site=site,
+        name="Tuesday AM peak",
+        recorded_on=dt.date(2026, 3, 10),
+        start_time=dt.time(7, 30),
+        created_by=owner,
     )
 
 
@@ -169,10 +170,30 @@ class WorkerProcess:
         self.log_path = log_path
         self._log = open(log_path, "w")  # noqa: SIM115 - closed in stop()
         self.process = subprocess.Popen(
-            [sys.executable, "-m", "celery", "-A", "config.celery", "worker", "--loglevel", "INFO",
-             "--concurrency", "1", "--pool", "prefork", "--without-gossip", "--without-mingle",
-             "--queues", queues, "--hostname", f"test-{uuid.uuid4().hex[:8]}@%h"],
-            cwd=REPO, env=environment, stdout=self._log, stderr=subprocess.STDOUT,
+            [
+                sys.executable,
+                "-m",
+                "celery",
+                "-A",
+                "config.celery",
+                "worker",
+                "--loglevel",
+                "INFO",
+                "--concurrency",
+                "1",
+                "--pool",
+                "prefork",
+                "--without-gossip",
+                "--without-mingle",
+                "--queues",
+                queues,
+                "--hostname",
+                f"test-{uuid.uuid4().hex[:8]}@%h",
+            ],
+            cwd=REPO,
+            env=environment,
+            stdout=self._log,
+            stderr=subprocess.STDOUT,
             start_new_session=True,  # its own process group, so kill() takes the pool children too
         )
 

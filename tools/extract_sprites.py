@@ -89,8 +89,9 @@ def main() -> None:
             name = f"person{i}_{k}.png"
             cv2.imwrite(str(args.out / name), sprite, [cv2.IMWRITE_PNG_COMPRESSION, 9])
             names.append(name)
-        manifest["people"].append({"frames": names, "facing": person.facing, "source": "vtest.avi",
-                                   "source_frames": person.source_frames})
+        manifest["people"].append(
+            {"frames": names, "facing": person.facing, "source": "vtest.avi", "source_frames": person.source_frames}
+        )
     for name, (rel, rect, view, facing, erase) in VEHICLES.items():
         image = read_image(args.source_dir / rel)
         if erase:
@@ -99,12 +100,15 @@ def main() -> None:
         if sprite is None:
             raise SystemExit(f"{name}: GrabCut found nothing in {rect}")
         cv2.imwrite(str(args.out / f"{name}.png"), sprite, [cv2.IMWRITE_PNG_COMPRESSION, 9])
-        manifest["vehicles"].append({"file": f"{name}.png", "view": view, "facing": facing,
-                                     "source": Path(rel).name, "rect": list(rect)})
+        manifest["vehicles"].append(
+            {"file": f"{name}.png", "view": view, "facing": facing, "source": Path(rel).name, "rect": list(rect)}
+        )
     (args.out / "sprites.json").write_text(json.dumps(manifest, indent=1) + "\n")
     total = sum(p.stat().st_size for p in args.out.iterdir())
-    print(f"wrote {len(manifest['people'])} people and {len(manifest['vehicles'])} vehicles to {args.out} "
-          f"({total / 1e6:.2f} MB)")
+    print(
+        f"wrote {len(manifest['people'])} people and {len(manifest['vehicles'])} vehicles to {args.out} "
+        f"({total / 1e6:.2f} MB)"
+    )
 
 
 if __name__ == "__main__":

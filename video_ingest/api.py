@@ -66,8 +66,12 @@ def uploads_start(request: HttpRequest, study_id: int) -> JsonResponse:
         return _error("Choose one of this site's cameras for the clip.")
     try:
         upload = upload_start(
-            study=study, camera=camera, filename=filename, size_bytes=size,
-            user=signed_in_user(request), start_offset_s=offset_s,
+            study=study,
+            camera=camera,
+            filename=filename,
+            size_bytes=size,
+            user=signed_in_user(request),
+            start_offset_s=offset_s,
         )
     except ValidationError as exc:
         return _error(" ".join(exc.messages))
@@ -93,7 +97,10 @@ def upload_chunk(request: HttpRequest, upload_id: uuid.UUID) -> JsonResponse:
         return _error("Give the chunk's byte offset as ?offset=N and send a Content-Length.")
     try:
         upload = upload_receive_chunk(
-            upload=upload, offset=offset, stream=request, length=length,  # type: ignore[arg-type]
+            upload=upload,
+            offset=offset,
+            stream=request,
+            length=length,  # type: ignore[arg-type]
             sha256=request.headers.get("X-Chunk-SHA256", ""),
         )
     except UploadConflict as conflict:

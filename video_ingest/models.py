@@ -98,9 +98,7 @@ class Upload(models.Model):
     start_offset_s = models.FloatField(default=0.0)
     status = models.CharField(max_length=10, choices=Status.choices, default=Status.RECEIVING)
     clip = models.OneToOneField(Clip, on_delete=models.SET_NULL, null=True, blank=True, related_name="+")
-    created_by = models.ForeignKey(
-        settings.AUTH_USER_MODEL, on_delete=models.CASCADE, related_name="+"
-    )
+    created_by = models.ForeignKey(settings.AUTH_USER_MODEL, on_delete=models.CASCADE, related_name="+")
     created_at = models.DateTimeField(auto_now_add=True)
     updated_at = models.DateTimeField(auto_now=True)
 

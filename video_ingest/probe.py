@@ -195,8 +195,7 @@ def probe_video(
         if not np.isfinite(fps) or fps <= 0 or fps > 1000:
             return ProbeFailure(
                 "bad_fps",
-                f"{name} does not state a usable frame rate ({fps:g} fps). Re-export it with a "
-                "constant frame rate.",
+                f"{name} does not state a usable frame rate ({fps:g} fps). Re-export it with a constant frame rate.",
             )
         if width <= 0 or height <= 0:
             return ProbeFailure("no_size", f"{name} has no frame size; re-export the clip.")
@@ -234,7 +233,11 @@ def probe_video(
         )
     # A header that promised a few frames more than were written is common; count what decodes.
     return VideoProbe(
-        fps=fps, frame_count=scan.decodable, width=width, height=height, codec=codec,
+        fps=fps,
+        frame_count=scan.decodable,
+        width=width,
+        height=height,
+        codec=codec,
         thumbnail=scan.thumbnail,
     )
 

@@ -36,8 +36,9 @@ def clips_of(*, study: Study) -> QuerySet[Clip]:
 def upload_get(*, user: Viewer, upload_id: uuid.UUID) -> Upload:
     """An upload is private to the person sending it."""
     return get_object_or_404(
-        Upload.objects.filter(study__in=studies_visible_to(user=user), created_by_id=user.pk)
-        .select_related("study", "camera"),
+        Upload.objects.filter(study__in=studies_visible_to(user=user), created_by_id=user.pk).select_related(
+            "study", "camera"
+        ),
         pk=upload_id,
     )
 

@@ -50,7 +50,11 @@ def study_create(
     if not name:
         raise ValidationError({"name": "Give the study a name, e.g. 'Weekday AM peak'."})
     return Study.objects.create(
-        site=site, name=name, recorded_on=recorded_on, start_time=start_time, notes=notes,
+        site=site,
+        name=name,
+        recorded_on=recorded_on,
+        start_time=start_time,
+        notes=notes,
         created_by=created_by,
     )
 
@@ -69,14 +73,10 @@ def _delete_files(names: list[str | None]) -> None:
         delete_stored(name)
 
 
-def clip_validate(
-    *, job: Job, make_reporter: Callable[[dict[str, tuple[int, int]]], ProgressReporter]
-) -> JobOutcome:
+def clip_validate(*, job: Job, make_reporter: Callable[[dict[str, tuple[int, int]]], ProgressReporter]) -> JobOutcome:
     """Checksum, probe and sample-decode the job's clip; keep it if usable, delete it if not."""
     report = make_reporter(VALIDATION_STAGES)
-    clip = (
-        Clip.objects.select_related("camera", "study").filter(pk=job.clip_id).first() if job.clip_id else None
-    )
+    clip = Clip.objects.select_related("camera", "study").filter(pk=job.clip_id).first() if job.clip_id else None
     if clip is None:
         return JobOutcome(Job.State.REJECTED, "The clip was deleted before it could be validated.")
     label = f"{clip.camera.name}: {clip.original_name}"
@@ -99,16 +99,12 @@ def clip_validate(
 def _reject(clip: Clip, label: str, problem: str) -> JobOutcome:
     """Remove a clip that cannot be used (row and files) and say why on its job."""
     clip_delete(clip=clip)
-    return JobOutcome(
-        Job.State.REJECTED, f"{label} was rejected and removed. {problem}", stage="Rejected"
-    )
+    return JobOutcome(Job.State.REJECTED, f"{label} was rejected and removed. {problem}", stage="Rejected")
 
 
 def _disagreement(clip: Clip, fps: float, width: int, height: int) -> str | None:
     camera = clip.camera
-    if camera.image_width and camera.image_height and (
-        (camera.image_width, camera.image_height) != (width, height)
-    ):
+    if camera.image_width and camera.image_height and ((camera.image_width, camera.image_height) != (width, height)):
         return (
             f"Its frames are {width}×{height} but camera {camera.name} records "
             f"{camera.image_width}×{camera.image_height} (its calibration is in those pixels). "
@@ -163,8 +159,14 @@ def clips_import_folder(
             continue
         imported.append(
             clip_create_from_file(
-                study=study, camera=camera, source=path, original_name=path.name,
-                start_offset_s=0.0, user=user, move=not copy, enqueue=enqueue,
+                study=study,
+                camera=camera,
+                source=path,
+                original_name=path.name,
+                start_offset_s=0.0,
+                user=user,
+                move=not copy,
+                enqueue=enqueue,
             )
         )
     return imported

@@ -69,8 +69,12 @@ def upload_start(
             f"{settings.UPLOAD_MAX_BYTES / 1024**3:.1f} GB; split it or ask your administrator."
         )
     existing = Upload.objects.filter(
-        study=study, camera=camera, filename=filename, size_bytes=size_bytes,
-        created_by=user, status=Upload.Status.RECEIVING,
+        study=study,
+        camera=camera,
+        filename=filename,
+        size_bytes=size_bytes,
+        created_by=user,
+        status=Upload.Status.RECEIVING,
     ).first()
     if existing is not None:
         on_disk = part_path(existing).stat().st_size if part_path(existing).exists() else 0
@@ -82,8 +86,12 @@ def upload_start(
             existing.save(update_fields=["received_bytes", "updated_at"])
         return existing
     upload = Upload.objects.create(
-        study=study, camera=camera, filename=filename, size_bytes=size_bytes,
-        start_offset_s=start_offset_s, created_by=user,
+        study=study,
+        camera=camera,
+        filename=filename,
+        size_bytes=size_bytes,
+        start_offset_s=start_offset_s,
+        created_by=user,
     )
     path = part_path(upload)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -97,9 +105,7 @@ def _truncate(path: Path, size: int) -> None:
             handle.truncate(size)
 
 
-def upload_receive_chunk(
-    *, upload: Upload, offset: int, stream: BinaryIO, length: int, sha256: str = ""
-) -> Upload:
+def upload_receive_chunk(*, upload: Upload, offset: int, stream: BinaryIO, length: int, sha256: str = "") -> Upload:
     """Write ``length`` bytes from ``stream`` at ``offset``; verify the chunk's digest if given."""
     if upload.status != Upload.Status.RECEIVING:
         raise ValidationError("This upload is already complete.")
@@ -139,15 +145,19 @@ def upload_complete(*, upload: Upload) -> tuple[Clip, Job]:
     """Turn a fully received upload into a Clip and queue its validation job."""
     if upload.received_bytes != upload.size_bytes:
         raise ValidationError(
-            f"Only {upload.received_bytes} of {upload.size_bytes} bytes have arrived; "
-            "send the rest before completing."
+            f"Only {upload.received_bytes} of {upload.size_bytes} bytes have arrived; send the rest before completing."
         )
     path = part_path(upload)
     if not path.exists() or path.stat().st_size != upload.size_bytes:
         raise ValidationError("The uploaded data is missing on the server; upload the file again.")
     clip, job = clip_create_from_file(
-        study=upload.study, camera=upload.camera, source=path, original_name=upload.filename,
-        start_offset_s=upload.start_offset_s, user=upload.created_by, move=True,
+        study=upload.study,
+        camera=upload.camera,
+        source=path,
+        original_name=upload.filename,
+        start_offset_s=upload.start_offset_s,
+        user=upload.created_by,
+        move=True,
     )
     Upload.objects.filter(pk=upload.pk).update(status=Upload.Status.COMPLETE, clip=clip)
     return clip, job
@@ -178,18 +188,25 @@ def clip_create_from_file(
     if camera.site_id != study.site_id:
         raise ValidationError(f"Camera {camera.name!r} is not at this study's site.")
     size = source.stat().st_size
-    stored = store_file(
-        source=source, name=f"studies/{study.pk}/clips/{safe_filename(original_name)}", move=move
-    )
+    stored = store_file(source=source, name=f"studies/{study.pk}/clips/{safe_filename(original_name)}", move=move)
     try:
         with transaction.atomic():
             clip = Clip.objects.create(
-                study=study, camera=camera, file=stored, original_name=original_name,
-                size_bytes=size, start_offset_s=start_offset_s, uploaded_by=user,
+                study=study,
+                camera=camera,
+                file=stored,
+                original_name=original_name,
+                size_bytes=size,
+                start_offset_s=start_offset_s,
+                uploaded_by=user,
             )
             job = job_create(
-                kind=Job.Kind.VALIDATE_CLIP, site=study.site, study=study, clip=clip,
-                subject=f"{camera.name}: {original_name}", created_by=user,
+                kind=Job.Kind.VALIDATE_CLIP,
+                site=study.site,
+                study=study,
+                clip=clip,
+                subject=f"{camera.name}: {original_name}",
+                created_by=user,
             )
             if enqueue:
                 job_enqueue(job=job)

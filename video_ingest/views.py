@@ -84,9 +84,7 @@ def study_detail(request: HttpRequest, study_id: int) -> HttpResponseBase:
             "study": study,
             "site": study.site,
             "cameras": study.site.cameras.all(),
-            "camera_choices": [
-                {"id": camera.pk, "name": camera.name} for camera in study.site.cameras.all()
-            ],
+            "camera_choices": [{"id": camera.pk, "name": camera.name} for camera in study.site.cameras.all()],
             "clips": clips_of(study=study),
             "jobs": Job.objects.filter(study=study)[:50],
             "can_analyse": clips_of(study=study).exists(),

@@ -26,8 +26,13 @@ from video_ingest.models import Clip, Study
 from worker.chunks import chunk_ranges
 
 #: Shares of the analysis's progress bar.
-WEIGHTS = {Job.Kind.DETECT_CLIP: 0.72, Job.Kind.TRACK_STUDY: 0.07, Job.Kind.TRACK_CHUNK: 0.07,
-           Job.Kind.CONFLICTS_STUDY: 0.08, Job.Kind.EVIDENCE_STUDY: 0.06}
+WEIGHTS = {
+    Job.Kind.DETECT_CLIP: 0.72,
+    Job.Kind.TRACK_STUDY: 0.07,
+    Job.Kind.TRACK_CHUNK: 0.07,
+    Job.Kind.CONFLICTS_STUDY: 0.08,
+    Job.Kind.EVIDENCE_STUDY: 0.06,
+}
 
 
 @transaction.atomic
@@ -45,28 +50,48 @@ def analysis_start(*, study: Study, user: User | None, queue: str = "celery") ->
         raise ValidationError(f"Wait until every clip is validated ({', '.join(pending)} still pending).")
     if not clips:
         raise ValidationError("Upload the study's clips first.")
-    parent = job_create(kind=Job.Kind.ANALYZE_STUDY, site=study.site, study=study, subject=str(study), created_by=user,
-                        queue=queue)
+    parent = job_create(
+        kind=Job.Kind.ANALYZE_STUDY, site=study.site, study=study, subject=str(study), created_by=user, queue=queue
+    )
     Job.objects.filter(pk=parent.pk).update(state=Job.State.RUNNING, started_at=timezone.now(), stage="Detection")
     children = []
     for clip in clips:
         chunks = chunk_ranges(int(clip.frame_count or 0), study.detection_stride, settings.DETECTION_CHUNK_FRAMES)
         subject = f"{clip.camera.name}: {clip.original_name}"
         if len(chunks) <= 1:  # one job for the whole clip
-            children.append(job_create(kind=Job.Kind.DETECT_CLIP, site=study.site, study=study, clip=clip,
-                                       created_by=user, subject=subject, queue=queue))
+            children.append(
+                job_create(
+                    kind=Job.Kind.DETECT_CLIP,
+                    site=study.site,
+                    study=study,
+                    clip=clip,
+                    created_by=user,
+                    subject=subject,
+                    queue=queue,
+                )
+            )
             continue
         for start, end in chunks:
-            children.append(job_create(kind=Job.Kind.DETECT_CLIP, site=study.site, study=study, clip=clip,
-                                       created_by=user, subject=f"{subject}, frames {start}–{end - 1}", queue=queue))
+            children.append(
+                job_create(
+                    kind=Job.Kind.DETECT_CLIP,
+                    site=study.site,
+                    study=study,
+                    clip=clip,
+                    created_by=user,
+                    subject=f"{subject}, frames {start}–{end - 1}",
+                    queue=queue,
+                )
+            )
             Job.objects.filter(pk=children[-1].pk).update(frame_start=start, frame_end=end)
     Job.objects.filter(pk__in=[c.pk for c in children]).update(parent=parent)
     signatures = []
     for child in children:
         job_task_id_assign(job=child)
         signatures.append(
-            celery_app.signature(TASK_FOR_KIND[Job.Kind.DETECT_CLIP], args=[child.pk], queue=child.queue)
-            .set(task_id=child.celery_task_id)
+            celery_app.signature(TASK_FOR_KIND[Job.Kind.DETECT_CLIP], args=[child.pk], queue=child.queue).set(
+                task_id=child.celery_task_id
+            )
         )
     transaction.on_commit(lambda: group(signatures).apply_async())
     parent.refresh_from_db()
@@ -74,8 +99,14 @@ def analysis_start(*, study: Study, user: User | None, queue: str = "celery") ->
 
 
 def _next_stage(parent: Job, kind: str, subject: str) -> None:
-    child = job_create(kind=kind, site=parent.site, study=parent.study, subject=subject, created_by=parent.created_by,
-                       queue=parent.queue)
+    child = job_create(
+        kind=kind,
+        site=parent.site,
+        study=parent.study,
+        subject=subject,
+        created_by=parent.created_by,
+        queue=parent.queue,
+    )
     Job.objects.filter(pk=child.pk).update(parent=parent)
     child.refresh_from_db()
     job_enqueue(job=child)
@@ -102,7 +133,9 @@ def analysis_advance(*, parent_id: int) -> None:
         if failed:
             first = failed[0]
             fields.update(
-                state=Job.State.FAILED, finished_at=timezone.now(), stage=f"Stopped at {first.get_kind_display()}",
+                state=Job.State.FAILED,
+                finished_at=timezone.now(),
+                stage=f"Stopped at {first.get_kind_display()}",
                 error=f"{first.get_kind_display()} of {first.subject} {first.state}: {first.error} "
                 "Fix the cause and retry that job (its page has a Retry button); the analysis then goes on.",
             )
@@ -116,8 +149,11 @@ def analysis_advance(*, parent_id: int) -> None:
         if detect and all(c.state == Job.State.SUCCEEDED for c in detect) and not track:
             _next_stage(parent, Job.Kind.TRACK_STUDY, f"{parent.study}: fusion and tracking")
             fields["stage"] = "Fusion and tracking"
-        elif track and track[-1].state == Job.State.SUCCEEDED and not conflicts and all(
-            c.state == Job.State.SUCCEEDED for c in by_kind.get(Job.Kind.TRACK_CHUNK, [])
+        elif (
+            track
+            and track[-1].state == Job.State.SUCCEEDED
+            and not conflicts
+            and all(c.state == Job.State.SUCCEEDED for c in by_kind.get(Job.Kind.TRACK_CHUNK, []))
         ):  # a long recording's tracking chunks (queued by the tracking job) must all be in
             _next_stage(parent, Job.Kind.CONFLICTS_STUDY, f"{parent.study}: safety measures")
             fields["stage"] = "Safety measures"

@@ -89,15 +89,23 @@ def demo_load(*, work_dir: Path | None = None) -> DemoResult:
             camera.intrinsics_source = "the rendering camera's own intrinsics"
             camera.save(update_fields=["description", "intrinsics_source"])
         study = study_create(
-            site=site, name="Weekday morning", recorded_on=dt.date(2026, 3, 10),
-            start_time=dt.time(8, 0), created_by=user,
+            site=site,
+            name="Weekday morning",
+            recorded_on=dt.date(2026, 3, 10),
+            start_time=dt.time(8, 0),
+            created_by=user,
         )
         jobs = []
         for name, clip in sorted(clips.items()):
             path = scene_dir / clip["file"]
             _clip, job = clip_create_from_file(
-                study=study, camera=site.cameras.get(name=name), source=path,
-                original_name=path.name, start_offset_s=float(clip["start_offset_s"]), user=user, move=False,
+                study=study,
+                camera=site.cameras.get(name=name),
+                source=path,
+                original_name=path.name,
+                start_offset_s=float(clip["start_offset_s"]),
+                user=user,
+                move=False,
             )
             jobs.append(job)
     return DemoResult(study, jobs, created=True)

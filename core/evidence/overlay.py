@@ -18,8 +18,22 @@ Frame = npt.NDArray[np.uint8]
 
 #: COCO-17 skeleton (pairs of key point indices) for drawing people.
 COCO_EDGES: tuple[tuple[int, int], ...] = (
-    (0, 1), (0, 2), (1, 3), (2, 4), (5, 6), (5, 7), (7, 9), (6, 8), (8, 10), (5, 11), (6, 12),
-    (11, 12), (11, 13), (13, 15), (12, 14), (14, 16),
+    (0, 1),
+    (0, 2),
+    (1, 3),
+    (2, 4),
+    (5, 6),
+    (5, 7),
+    (7, 9),
+    (6, 8),
+    (8, 10),
+    (5, 11),
+    (6, 12),
+    (11, 12),
+    (11, 13),
+    (13, 15),
+    (12, 14),
+    (14, 16),
 )
 KEYPOINT_MIN_SCORE = 0.3
 
@@ -85,8 +99,11 @@ def draw_objects(
         cv2.rectangle(frame, (x1, y1), (x2, y2), colour, thickness, cv2.LINE_AA)
         if obj.keypoints is not None:
             k = obj.keypoints
-            good = (k[:, 2] >= KEYPOINT_MIN_SCORE) & np.all(np.isfinite(k[:, :2]), axis=1) & np.all(
-                np.abs(k[:, :2]) < 1e4, axis=1)
+            good = (
+                (k[:, 2] >= KEYPOINT_MIN_SCORE)
+                & np.all(np.isfinite(k[:, :2]), axis=1)
+                & np.all(np.abs(k[:, :2]) < 1e4, axis=1)
+            )
             for a, b in COCO_EDGES:
                 if good[a] and good[b]:
                     cv2.line(frame, (int(k[a, 0]), int(k[a, 1])), (int(k[b, 0]), int(k[b, 1])), colour, 1, cv2.LINE_AA)
@@ -137,6 +154,14 @@ def blank_frame(width: int, height: int, message: str) -> Frame:
     frame = np.full((height, width, 3), 32, np.uint8)
     scale = max(0.5, height / 900)
     (w, h), _ = cv2.getTextSize(message, cv2.FONT_HERSHEY_SIMPLEX, scale, 1)
-    cv2.putText(frame, message, ((width - w) // 2, (height + h) // 2), cv2.FONT_HERSHEY_SIMPLEX, scale,
-                (200, 200, 200), 1, cv2.LINE_AA)
+    cv2.putText(
+        frame,
+        message,
+        ((width - w) // 2, (height + h) // 2),
+        cv2.FONT_HERSHEY_SIMPLEX,
+        scale,
+        (200, 200, 200),
+        1,
+        cv2.LINE_AA,
+    )
     return frame

@@ -75,8 +75,26 @@ class _Writer:
         self.process: subprocess.Popen[bytes] | None = None
         self.writer: cv2.VideoWriter | None = None
         if program is not None:
-            command = [program, "-loglevel", "error", "-y", "-f", "rawvideo", "-pix_fmt", "bgr24", "-s",
-                       f"{size[0]}x{size[1]}", "-r", f"{fps:g}", "-i", "-", *FFMPEG_VP8, "-f", "webm", path]
+            command = [
+                program,
+                "-loglevel",
+                "error",
+                "-y",
+                "-f",
+                "rawvideo",
+                "-pix_fmt",
+                "bgr24",
+                "-s",
+                f"{size[0]}x{size[1]}",
+                "-r",
+                f"{fps:g}",
+                "-i",
+                "-",
+                *FFMPEG_VP8,
+                "-f",
+                "webm",
+                path,
+            ]
             self.process = subprocess.Popen(command, stdin=subprocess.PIPE, stderr=subprocess.PIPE)
         else:
             self.writer = cv2.VideoWriter(path, cv2.VideoWriter.fourcc(*FOURCC), fps, size)
@@ -233,7 +251,7 @@ def ground_points(objects: Sequence[Mapping[str, Any]]) -> FloatArray:
     for i, obj in enumerate(objects):
         if obj["class"] == "person" and obj.get("keypoints"):
             kp = np.asarray(obj["keypoints"], np.float64).reshape(1, 17, 3)
-            points[i] = person_ground_points(boxes[i:i + 1], kp)[0][0]
+            points[i] = person_ground_points(boxes[i : i + 1], kp)[0][0]
     return points
 
 
@@ -271,8 +289,12 @@ def footprint_outline(x: float, y: float, heading_deg: float, length: float, wid
         return np.column_stack([x + r * np.cos(a), y + r * np.sin(a), np.zeros(16)])
     h = math.radians(heading_deg if math.isfinite(heading_deg) else 0.0)
     f, s = np.array([math.cos(h), math.sin(h)]), np.array([-math.sin(h), math.cos(h)])
-    corners = [f * length / 2 + s * width / 2, -f * length / 2 + s * width / 2, -f * length / 2 - s * width / 2,
-               f * length / 2 - s * width / 2]
+    corners = [
+        f * length / 2 + s * width / 2,
+        -f * length / 2 + s * width / 2,
+        -f * length / 2 - s * width / 2,
+        f * length / 2 - s * width / 2,
+    ]
     return np.array([[x + c[0], y + c[1], 0.0] for c in corners])
 
 
@@ -390,9 +412,11 @@ def render_evidence(
                 _draw_fused(image, states, track_id, colour, mapping, sx, sy)
             dt = float(t) - spec.t_min
             when = clock(float(t)) if clock else f"t = {t:.2f} s"
-            lines = [f"{spec.camera}  {when}  (min TTC {dt:+.1f} s)",
-                     f"orange: {legend.get(spec.first_id, spec.first_id)}   magenta: "
-                     f"{legend.get(spec.second_id, spec.second_id)}   dashed: fused position"]
+            lines = [
+                f"{spec.camera}  {when}  (min TTC {dt:+.1f} s)",
+                f"orange: {legend.get(spec.first_id, spec.first_id)}   magenta: "
+                f"{legend.get(spec.second_id, spec.second_id)}   dashed: fused position",
+            ]
             draw_header(image, lines, at_min_ttc=abs(dt) < 0.5 / spec.fps)
             writer.write(image)
         writer.close()
@@ -408,8 +432,12 @@ def render_evidence(
 
 
 def _drawn(
-    record: Mapping[str, Any], mapping: GroundMapping | None, tracks: TrackWindow, clip: ClipSource,
-    sx: float, sy: float,
+    record: Mapping[str, Any],
+    mapping: GroundMapping | None,
+    tracks: TrackWindow,
+    clip: ClipSource,
+    sx: float,
+    sy: float,
 ) -> list[DrawnObject]:
     objects = list(record.get("objects") or [])
     labels = label_objects(objects, mapping, tracks.at(float(record["t"])))
@@ -424,14 +452,25 @@ def _drawn(
 
 
 def _draw_fused(
-    image: npt.NDArray[np.uint8], states: TrackStates, track_id: str, colour: tuple[int, int, int],
-    mapping: GroundMapping | None, sx: float, sy: float,
+    image: npt.NDArray[np.uint8],
+    states: TrackStates,
+    track_id: str,
+    colour: tuple[int, int, int],
+    mapping: GroundMapping | None,
+    sx: float,
+    sy: float,
 ) -> None:
     if track_id not in states.ids:
         return
     i = states.ids.index(track_id)
-    outline = footprint_outline(float(states.xy[i, 0]), float(states.xy[i, 1]), float(states.heading_deg[i]),
-                                float(states.length[i]), float(states.width[i]), states.classes[i] == "person")
+    outline = footprint_outline(
+        float(states.xy[i, 0]),
+        float(states.xy[i, 1]),
+        float(states.heading_deg[i]),
+        float(states.length[i]),
+        float(states.width[i]),
+        states.classes[i] == "person",
+    )
     px = _project(mapping, outline)
     if px is None:
         return

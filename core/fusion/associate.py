@@ -45,8 +45,7 @@ class AssociationConfig:
     """
 
     gate_m: dict[str, float] = field(
-        default_factory=lambda: {"person": 1.0, "bicycle": 1.5, "motorcycle": 1.5, "car": 2.5, "bus": 4.0,
-                                 "truck": 3.5}
+        default_factory=lambda: {"person": 1.0, "bicycle": 1.5, "motorcycle": 1.5, "car": 2.5, "bus": 4.0, "truck": 3.5}
     )
     mahalanobis_gate: float = CHI2_2DOF_999
     rate_hz: float | None = None

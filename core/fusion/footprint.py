@@ -53,8 +53,9 @@ class Footprint:
 
     def corners(self) -> FloatArray:
         """(4, 2) corners, counter-clockwise, plan metres."""
-        return rectangle_corners(self.centre[None], np.array([self.heading]), np.array([self.length]),
-                                 np.array([self.width]))[0]
+        return rectangle_corners(
+            self.centre[None], np.array([self.heading]), np.array([self.length]), np.array([self.width])
+        )[0]
 
 
 def rectangle_corners(centre: FloatArray, heading: FloatArray, length: FloatArray, width: FloatArray) -> FloatArray:
@@ -153,19 +154,37 @@ def rectangle_iou(a: FloatArray, b: FloatArray) -> FloatArray:
     return out
 
 
-def _predicted_boxes(project: Callable[[FloatArray], FloatArray], centre: FloatArray, heading: FloatArray,
-                     dims: FloatArray, offset: FloatArray | None = None) -> FloatArray:
+def _predicted_boxes(
+    project: Callable[[FloatArray], FloatArray],
+    centre: FloatArray,
+    heading: FloatArray,
+    dims: FloatArray,
+    offset: FloatArray | None = None,
+) -> FloatArray:
     """(N, 4) image boxes (raw pixels) of cuboids ``dims`` (N, 3) m at ``centre + offset`` (N, 2) m,
     ``heading`` (N,) rad. A ``project`` that is a mapping's ``project_world`` (pose and lens known)
     goes through the compiled :func:`.jit.cuboid_boxes` when numba is there; the same numbers."""
     off = np.zeros(2) if offset is None else np.asarray(offset, np.float64)
     owner = getattr(project, "__self__", None)
     camera, pose = getattr(owner, "camera", None), getattr(owner, "pose", None)
-    if (jit.AVAILABLE and getattr(project, "__name__", "") == "project_world" and camera is not None
-            and pose is not None and camera.kind in ("pinhole", "fisheye")):
-        return jit.cuboid_boxes(pose.R, np.asarray(pose.centre, np.float64), camera.K, camera.dist,
-                                camera.kind == "fisheye", np.ascontiguousarray(centre, np.float64),
-                                np.ascontiguousarray(heading, np.float64), np.ascontiguousarray(dims, np.float64), off)
+    if (
+        jit.AVAILABLE
+        and getattr(project, "__name__", "") == "project_world"
+        and camera is not None
+        and pose is not None
+        and camera.kind in ("pinhole", "fisheye")
+    ):
+        return jit.cuboid_boxes(
+            pose.R,
+            np.asarray(pose.centre, np.float64),
+            camera.K,
+            camera.dist,
+            camera.kind == "fisheye",
+            np.ascontiguousarray(centre, np.float64),
+            np.ascontiguousarray(heading, np.float64),
+            np.ascontiguousarray(dims, np.float64),
+            off,
+        )
     c = centre if offset is None else centre + off
     px = project(cuboid_corners(c, heading, dims).reshape(-1, 3)).reshape(-1, 8, 2)
     return np.concatenate([px.min(axis=1), px.max(axis=1)], axis=1)
@@ -181,10 +200,18 @@ def _edge_weights(
     # Edge noise, pixels: the sides and the top move with the unknown true length, width and
     # height (class averages are used); the bottom edge is the ground contact of the nearest
     # corner and moves least.
-    sigma = np.stack([np.hypot(1.5, 0.05 * bw), np.hypot(1.5, 0.07 * bh), np.hypot(1.5, 0.05 * bw),
-                      np.hypot(1.5, 0.03 * bh)], axis=1)
-    cut = np.stack([box[:, 0] <= border_margin_px, box[:, 1] <= border_margin_px,
-                    box[:, 2] >= w - border_margin_px, box[:, 3] >= h - border_margin_px], axis=1)
+    sigma = np.stack(
+        [np.hypot(1.5, 0.05 * bw), np.hypot(1.5, 0.07 * bh), np.hypot(1.5, 0.05 * bw), np.hypot(1.5, 0.03 * bh)], axis=1
+    )
+    cut = np.stack(
+        [
+            box[:, 0] <= border_margin_px,
+            box[:, 1] <= border_margin_px,
+            box[:, 2] >= w - border_margin_px,
+            box[:, 3] >= h - border_margin_px,
+        ],
+        axis=1,
+    )
     return np.where(cut, 0.0, 1.0 / sigma**2), cut
 
 
@@ -223,8 +250,9 @@ def heading_costs(
     rep_c = np.repeat(centre0, m, axis=0)
     rep_h = np.tile(candidates, n)
     rep_d = np.repeat(dims, m, axis=0)
-    centre, _, ok = refine_centres(project, rep_box, rep_c, rep_h, rep_d, image_size, iterations=2,
-                                   border_margin_px=border_margin_px)
+    centre, _, ok = refine_centres(
+        project, rep_box, rep_c, rep_h, rep_d, image_size, iterations=2, border_margin_px=border_margin_px
+    )
     weight, _ = _edge_weights(rep_box, image_size, border_margin_px)
     r = _predicted_boxes(project, centre, rep_h, rep_d) - rep_box
     term = np.minimum(np.where(np.isfinite(r), weight * r * r, edge_cap), edge_cap)

@@ -47,8 +47,15 @@ def njit(*args: Any, **kwargs: Any) -> Any:
 
 @njit(cache=True)
 def cuboid_boxes(  # pragma: no cover - compiled
-    R: FloatArray, c: FloatArray, K: FloatArray, dist: FloatArray, fisheye: bool, centre: FloatArray,
-    heading: FloatArray, dims: FloatArray, offset: FloatArray,
+    R: FloatArray,
+    c: FloatArray,
+    K: FloatArray,
+    dist: FloatArray,
+    fisheye: bool,
+    centre: FloatArray,
+    heading: FloatArray,
+    dims: FloatArray,
+    offset: FloatArray,
 ) -> FloatArray:
     """(N, 4) boxes ``x1, y1, x2, y2`` (raw pixels) of cuboids standing on the ground, NaN where a
     corner is behind the camera.

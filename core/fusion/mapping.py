@@ -365,13 +365,23 @@ def mapping_from_site_camera(cam: Mapping[str, Any]) -> HomographyMapping | Regi
     roi_px = np.asarray(roi, np.float64).reshape(-1, 2) if roi else None
     if regions:
         return RegionMapping(
-            camera=model, regions=tuple(_region(name, cam, model, r) for r in regions), image_size=size,
-            camera_position=found.centre if found else None, roi=roi_px, fallback_H=h, pose=found,
+            camera=model,
+            regions=tuple(_region(name, cam, model, r) for r in regions),
+            image_size=size,
+            camera_position=found.centre if found else None,
+            roi=roi_px,
+            fallback_H=h,
+            pose=found,
         )
     if h is None:
         raise CalibrationError(name, "no whole-image homography")
     return HomographyMapping(
-        camera=model, H=h, image_size=size, camera_position=found.centre if found else None, roi=roi_px, pose=found,
+        camera=model,
+        H=h,
+        image_size=size,
+        camera_position=found.centre if found else None,
+        roi=roi_px,
+        pose=found,
     )
 
 

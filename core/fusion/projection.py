@@ -61,8 +61,14 @@ class ProjectionConfig:
     ankle_height_m: float = 0.05
     vehicle_height_sigma_rel: float = 0.08
     model_sigma_m: dict[str, float] = field(
-        default_factory=lambda: {"person": 0.05, "bicycle": 0.15, "motorcycle": 0.15, "car": 0.2, "bus": 0.35,
-                                 "truck": 0.35}
+        default_factory=lambda: {
+            "person": 0.05,
+            "bicycle": 0.15,
+            "motorcycle": 0.15,
+            "car": 0.2,
+            "bus": 0.35,
+            "truck": 0.35,
+        }
     )
     border_margin_px: float = 2.0
     box_foot_offset_m: float = 0.2
@@ -255,8 +261,9 @@ def project_camera(
     if config.debias_iterations > 0 and project is not None and getattr(mapping, "pose", None) is not None:
         veh = np.nonzero(~person & np.all(np.isfinite(xy), axis=1))[0]
         if veh.size:
-            xy[veh], extra = debias_vehicles(mapping, project, xy[veh], cls[veh].astype(np.int64),
-                                             config.debias_iterations)
+            xy[veh], extra = debias_vehicles(
+                mapping, project, xy[veh], cls[veh].astype(np.int64), config.debias_iterations
+            )
             cov[veh] += extra
     floor = per_class(config.model_sigma_m, default=0.1)[cls.astype(np.int64)]
     cov[:, 0, 0] += floor**2

@@ -330,8 +330,13 @@ def compare_ground_models(
         chosen += fit.model == "pose"
     assert first is not None
     maps = {
-        key: ErrorMap(x_m=first.x_m, y_m=first.y_m, error_m=np.sqrt(np.mean(np.stack(m) ** 2, axis=0)),
-                      hull_m=first.hull_m, pairs_plan_m=first.pairs_plan_m)
+        key: ErrorMap(
+            x_m=first.x_m,
+            y_m=first.y_m,
+            error_m=np.sqrt(np.mean(np.stack(m) ** 2, axis=0)),
+            hull_m=first.hull_m,
+            pairs_plan_m=first.pairs_plan_m,
+        )
         for key, m in stacks.items()
     }
     return ModelComparison(maps=maps, pose_chosen=chosen, n_trials=n_trials)
@@ -377,8 +382,11 @@ def render_error_map_png(
     colour[~area] = _OUTSIDE
     colour = cv2.resize(colour, (nx * cell, ny * cell), interpolation=cv2.INTER_NEAREST)
 
-    lines = [*(t for t in title.split("\n") if t), f"max {error_map.max_m:.3f} m   p95 {error_map.p95_m:.3f} m   "
-             f"RMS {error_map.rms_m:.3f} m   (x east, y north; grey: outside the calibrated area)"]
+    lines = [
+        *(t for t in title.split("\n") if t),
+        f"max {error_map.max_m:.3f} m   p95 {error_map.p95_m:.3f} m   "
+        f"RMS {error_map.rms_m:.3f} m   (x east, y north; grey: outside the calibrated area)",
+    ]
     text_w = max(cv2.getTextSize(t, _FONT, 0.42, 1)[0][0] for t in lines) + 8
     pad, caption, legend = 12, 8 + 18 * len(lines), 100
     h_map, w_map = colour.shape[:2]

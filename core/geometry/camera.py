@@ -139,9 +139,7 @@ def _readonly(arr: FloatArray) -> FloatArray:
     return out
 
 
-def _check_parameters(
-    kind: str, K: npt.ArrayLike, dist: npt.ArrayLike, image_size: Any
-) -> Failure | None:
+def _check_parameters(kind: str, K: npt.ArrayLike, dist: npt.ArrayLike, image_size: Any) -> Failure | None:
     if kind not in CAMERA_KINDS:
         return Failure("bad_kind", f"Unknown camera model {kind!r}; use 'pinhole' or 'fisheye'.")
     try:
@@ -150,9 +148,7 @@ def _check_parameters(
     except (TypeError, ValueError):
         return Failure("bad_shape", "K and dist must be numeric arrays.")
     if k_arr.size != 9:
-        return Failure(
-            "bad_shape", f"Camera matrix K must be 3x3, got shape {k_arr.shape}; re-enter K."
-        )
+        return Failure("bad_shape", f"Camera matrix K must be 3x3, got shape {k_arr.shape}; re-enter K.")
     k_arr = k_arr.reshape(3, 3)
     if not np.all(np.isfinite(k_arr)):
         return Failure(
@@ -185,8 +181,7 @@ def _check_parameters(
     if k_arr[0, 0] <= 0.0 or k_arr[1, 1] <= 0.0:
         return Failure(
             "bad_focal_length",
-            f"Focal lengths must be positive, got fx={k_arr[0, 0]:g}, fy={k_arr[1, 1]:g}; "
-            "recalibrate the camera.",
+            f"Focal lengths must be positive, got fx={k_arr[0, 0]:g}, fy={k_arr[1, 1]:g}; recalibrate the camera.",
         )
     try:
         width, height = (float(v) for v in image_size)

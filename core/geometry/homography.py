@@ -114,9 +114,7 @@ def _apply_front(H: FloatArray, pts: FloatArray) -> FloatArray:
     return out
 
 
-def image_to_plan(
-    camera: CameraModel | None, H: npt.ArrayLike, raw_px: npt.ArrayLike
-) -> FloatArray:
+def image_to_plan(camera: CameraModel | None, H: npt.ArrayLike, raw_px: npt.ArrayLike) -> FloatArray:
     """Raw image pixels (N, 2) -> plan metres (N, 2): undistort, then apply ``H``.
 
     Rows that cannot be undistorted or lie above the horizon (``w <= 0``) are NaN.
@@ -125,9 +123,7 @@ def image_to_plan(
     return _apply_front(h, undistort_points(camera, raw_px))
 
 
-def plan_to_image(
-    camera: CameraModel | None, H: npt.ArrayLike, plan_m: npt.ArrayLike
-) -> FloatArray:
+def plan_to_image(camera: CameraModel | None, H: npt.ArrayLike, plan_m: npt.ArrayLike) -> FloatArray:
     """Plan metres (N, 2) -> raw image pixels (N, 2): apply ``inv(H)``, then distort.
 
     Rows behind the camera (``w <= 0`` under ``inv(H)``) are NaN.
@@ -172,9 +168,7 @@ def _collinear_subset(pts: FloatArray, tol: float = COLLINEAR_TOL) -> list[int] 
     return None
 
 
-def _check_collinear(
-    image_px: FloatArray, plan_m: FloatArray, index: Sequence[int] | None = None
-) -> Failure | None:
+def _check_collinear(image_px: FloatArray, plan_m: FloatArray, index: Sequence[int] | None = None) -> Failure | None:
     """``index`` maps row numbers back to pair numbers (default: identity)."""
     for name, pts in (("image", image_px), ("plan", plan_m)):
         subset = _collinear_subset(pts)
@@ -242,9 +236,7 @@ def _dlt(src: FloatArray, dst: FloatArray) -> FloatArray | None:
     r, est, w = residual(h)
     for _ in range(20) if np.all(np.isfinite(r)) else ():
         pw = p / w[:, None]
-        jac = np.vstack(
-            [np.hstack([pw, zero, -est[:, :1] * pw]), np.hstack([zero, pw, -est[:, 1:] * pw])]
-        )
+        jac = np.vstack([np.hstack([pw, zero, -est[:, :1] * pw]), np.hstack([zero, pw, -est[:, 1:] * pw])])
         step = np.linalg.lstsq(jac, -r, rcond=None)[0]
         h_new = (h + step) / np.linalg.norm(h + step)
         r_new, est_new, w_new = residual(h_new)
@@ -290,13 +282,10 @@ def fit_homography(
     if plan.shape[0] != n:
         return Failure(
             "mismatched_pairs",
-            f"Got {n} image points but {plan.shape[0]} plan points; every image point needs "
-            "exactly one plan point.",
+            f"Got {n} image points but {plan.shape[0]} plan points; every image point needs exactly one plan point.",
         )
     if n < 4:
-        return Failure(
-            "too_few_points", f"At least 4 point pairs are needed to fit a homography, got {n}."
-        )
+        return Failure("too_few_points", f"At least 4 point pairs are needed to fit a homography, got {n}.")
     if not (np.isfinite(ransac_threshold_m) and ransac_threshold_m > 0):
         return Failure("bad_threshold", "ransac_threshold_m must be a positive number of metres.")
     bad = np.nonzero(~np.all(np.isfinite(img), axis=1) | ~np.all(np.isfinite(plan), axis=1))[0]
@@ -428,9 +417,7 @@ class RegionHomography:
     H: FloatArray
 
     @classmethod
-    def create(
-        cls, name: str, polygon_px: npt.ArrayLike, H: npt.ArrayLike
-    ) -> RegionHomography | Failure:
+    def create(cls, name: str, polygon_px: npt.ArrayLike, H: npt.ArrayLike) -> RegionHomography | Failure:
         """Validate and build a region; returns a :class:`Failure` for a bad polygon or H."""
         try:
             poly = as_points(polygon_px, "polygon_px")
@@ -443,9 +430,7 @@ class RegionHomography:
         if abs(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1))) <= 1e-9:
             return Failure("bad_polygon", f"Region {name!r} polygon has zero area.")
         if h.shape != (3, 3) or not np.all(np.isfinite(h)) or abs(np.linalg.det(h)) < 1e-300:
-            return Failure(
-                "bad_homography", f"Region {name!r} needs a finite, invertible 3x3 homography."
-            )
+            return Failure("bad_homography", f"Region {name!r} needs a finite, invertible 3x3 homography.")
         poly.setflags(write=False)
         h = h.copy()
         h.setflags(write=False)

@@ -69,9 +69,7 @@ def board_object_points(board_size: tuple[int, int], square_size_m: float) -> Fl
     return np.column_stack([grid, np.zeros(len(grid))]).astype(np.float64)
 
 
-def find_outlier_views(
-    errors_px: npt.ArrayLike, factor: float = 3.0, min_error_px: float = 0.5
-) -> tuple[int, ...]:
+def find_outlier_views(errors_px: npt.ArrayLike, factor: float = 3.0, min_error_px: float = 0.5) -> tuple[int, ...]:
     """Indices of views whose error exceeds ``factor`` * median and ``min_error_px`` pixels."""
     err = np.asarray(errors_px, dtype=np.float64).reshape(-1)
     if err.size == 0:
@@ -256,8 +254,7 @@ def calibrate_from_images(
     if len(sizes) != 1:
         return Failure(
             "mixed_sizes",
-            f"Images have different sizes {sorted(sizes)}; all must come from the same camera "
-            "at the same resolution.",
+            f"Images have different sizes {sorted(sizes)}; all must come from the same camera at the same resolution.",
         )
     (size,) = sizes
     obj = board_object_points((cols, rows), square_size_m)
@@ -300,9 +297,7 @@ def _read_filestorage(path: Path) -> dict[str, Any] | Failure:
     try:
         fs = cv2.FileStorage(str(path), cv2.FILE_STORAGE_READ)
     except (cv2.error, SystemError) as exc:
-        return Failure(
-            "parse_error", f"Could not parse {path.name} as OpenCV YAML/XML: {exc.__cause__ or exc}"
-        )
+        return Failure("parse_error", f"Could not parse {path.name} as OpenCV YAML/XML: {exc.__cause__ or exc}")
     try:
         if not fs.isOpened():
             return Failure("parse_error", f"Could not open {path.name} as OpenCV YAML/XML.")
@@ -334,14 +329,12 @@ def _intrinsics_from_mapping(
     if k is None:
         return Failure(
             "missing_key",
-            f"{name} has no camera matrix (expected one of {', '.join(_K_KEYS)}; found keys: "
-            f"{present}).",
+            f"{name} has no camera matrix (expected one of {', '.join(_K_KEYS)}; found keys: {present}).",
         )
     if dist is None:
         return Failure(
             "missing_key",
-            f"{name} has no distortion coefficients (expected one of {', '.join(_DIST_KEYS)}; "
-            f"found keys: {present}).",
+            f"{name} has no distortion coefficients (expected one of {', '.join(_DIST_KEYS)}; found keys: {present}).",
         )
     model = _pick(data, _MODEL_KEYS)
     if model is None:
@@ -379,9 +372,7 @@ def _intrinsics_from_mapping(
     return cam
 
 
-def load_intrinsics(
-    path: str | Path, image_size: tuple[int, int] | None = None
-) -> CameraModel | Failure:
+def load_intrinsics(path: str | Path, image_size: tuple[int, int] | None = None) -> CameraModel | Failure:
     """Read intrinsics from an OpenCV FileStorage (.yml/.yaml/.xml) or JSON (.json) file.
 
     FileStorage keys: ``camera_matrix`` (or cameraMatrix, K), ``distortion_coefficients`` (or

@@ -79,9 +79,7 @@ def pixel_to_plan_from_latlon(
         return points
     for lat, lon in (latlon1, latlon2):
         if not (math.isfinite(lat) and math.isfinite(lon) and -90 < lat < 90 and -180 <= lon <= 180):
-            return Failure(
-                "bad_latlon", "Give latitude between -90 and 90 and longitude between -180 and 180 degrees."
-            )
+            return Failure("bad_latlon", "Give latitude between -90 and 90 and longitude between -180 and 180 degrees.")
     a, b = points
     target = latlon_to_local_m([latlon1[0], latlon2[0]], [latlon1[1], latlon2[1]], *latlon1)
     ground = float(np.hypot(*(target[1] - target[0])))

@@ -176,9 +176,7 @@ def fit_pose(
         image), ``not_converged``.
     """
     if camera is None:
-        return Failure(
-            "no_intrinsics", "A camera pose needs the lens intrinsics (K); calibrate the lens first."
-        )
+        return Failure("no_intrinsics", "A camera pose needs the lens intrinsics (K); calibrate the lens first.")
     hfit = homography if homography is not None else fit_homography(image_px, plan_m, camera, ransac_threshold_m)
     if isinstance(hfit, Failure):
         return hfit
@@ -227,9 +225,15 @@ def fit_pose(
     if int(np.count_nonzero(inl)) == 4:
         warnings.append("Only 4 pairs: add more to check the pose.")
     return PoseFit(
-        R=rot, t=t, centre_m=centre, H=pose_homography(camera.K, rot, t),
-        residuals_m=res_m, reprojection_px=reproj, inlier_mask=inl.copy(),
-        rms_m=float(np.sqrt(np.mean(res_m[inl] ** 2))), rms_px=float(np.sqrt(np.mean(reproj[inl] ** 2))),
+        R=rot,
+        t=t,
+        centre_m=centre,
+        H=pose_homography(camera.K, rot, t),
+        residuals_m=res_m,
+        reprojection_px=reproj,
+        inlier_mask=inl.copy(),
+        rms_m=float(np.sqrt(np.mean(res_m[inl] ** 2))),
+        rms_px=float(np.sqrt(np.mean(reproj[inl] ** 2))),
         warnings=tuple(warnings),
     )
 
@@ -292,8 +296,11 @@ def homography_reprojection_rss(
 
 
 def choose_ground_model(
-    image_px: npt.ArrayLike, plan_m: npt.ArrayLike, camera: CameraModel | None,
-    homography: HomographyFit, pose: PoseFit | Failure | None,
+    image_px: npt.ArrayLike,
+    plan_m: npt.ArrayLike,
+    camera: CameraModel | None,
+    homography: HomographyFit,
+    pose: PoseFit | Failure | None,
 ) -> tuple[GroundModel, str]:
     """``("pose" | "homography", reason)``: the pose unless the homography fits significantly better.
 

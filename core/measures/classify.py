@@ -69,8 +69,9 @@ def conflict_type(angle_deg: float, first_category: int, second_category: int, s
 
 
 def _label(user: RoadUserSeries, settings: ConflictSettings) -> str:
-    return movement_label(user.movement, user.category, turn_min_deg=settings.turn_min_deg,
-                          u_turn_min_deg=settings.u_turn_min_deg)
+    return movement_label(
+        user.movement, user.category, turn_min_deg=settings.turn_min_deg, u_turn_min_deg=settings.u_turn_min_deg
+    )
 
 
 def _cameras(users: Sequence[RoadUserSeries], sl: slice) -> str:
@@ -102,25 +103,43 @@ def conflict_row(
                 zone = zone or zone_at(float(user.x[ind.i_min]), float(user.y[ind.i_min]), zones)
     frame = int(ind.frame[ind.i_min])
     return {
-        "t_min_ttc": ind.t_min_ttc, "x": ind.x, "y": ind.y,
+        "t_min_ttc": ind.t_min_ttc,
+        "x": ind.x,
+        "y": ind.y,
         "conflict_type": conflict_type(ind.conflict_angle_deg, first.category, second.category, settings),
-        "first_id": first.track_id, "second_id": second.track_id, "ttc": ind.min_ttc,
+        "first_id": first.track_id,
+        "second_id": second.track_id,
+        "ttc": ind.min_ttc,
         "pet": ind.pet.pet if ind.pet.pet <= settings.pet_window_s else np.nan,
         "max_s": float(max(first.speed[sl].max(), second.speed[sl].max())),
         "delta_s": ind.delta_s,
         "dr": float(accel[braking[0]] if len(braking) else accel.min()),
         "max_d": float(accel.min()),
         "conflict_id": f"{first.track_id}-{second.track_id}-{frame}",
-        "first_class": first.cls, "second_class": second.cls,
-        "first_movement": _label(first, settings), "second_movement": _label(second, settings),
-        "severity": level, "zone": zone, "cameras": _cameras((first, second), sl), "review_status": "pending",
-        "frame": frame, "t_start": float(ind.t[period[0]]), "t_end": float(ind.t[period[1]]),
-        "conflict_angle": ind.conflict_angle_deg, "drac": ind.max_drac,
-        "first_speed": ind.speed_first, "second_speed": ind.speed_second, "ttc_point": ind.min_ttc_point,
-        "first_csp_x": float(first.x[period[0]]), "first_csp_y": float(first.y[period[0]]),
-        "first_cep_x": float(first.x[period[1]]), "first_cep_y": float(first.y[period[1]]),
-        "second_csp_x": float(second.x[period[0]]), "second_csp_y": float(second.y[period[0]]),
-        "second_cep_x": float(second.x[period[1]]), "second_cep_y": float(second.y[period[1]]),
+        "first_class": first.cls,
+        "second_class": second.cls,
+        "first_movement": _label(first, settings),
+        "second_movement": _label(second, settings),
+        "severity": level,
+        "zone": zone,
+        "cameras": _cameras((first, second), sl),
+        "review_status": "pending",
+        "frame": frame,
+        "t_start": float(ind.t[period[0]]),
+        "t_end": float(ind.t[period[1]]),
+        "conflict_angle": ind.conflict_angle_deg,
+        "drac": ind.max_drac,
+        "first_speed": ind.speed_first,
+        "second_speed": ind.speed_second,
+        "ttc_point": ind.min_ttc_point,
+        "first_csp_x": float(first.x[period[0]]),
+        "first_csp_y": float(first.y[period[0]]),
+        "first_cep_x": float(first.x[period[1]]),
+        "first_cep_y": float(first.y[period[1]]),
+        "second_csp_x": float(second.x[period[0]]),
+        "second_csp_y": float(second.y[period[0]]),
+        "second_cep_x": float(second.x[period[1]]),
+        "second_cep_y": float(second.y[period[1]]),
     }
 
 

@@ -29,18 +29,61 @@ import numpy as np
 import pandas as pd
 
 CONFLICT_COLUMNS = (
-    "t_min_ttc", "x", "y", "conflict_type", "first_id", "second_id", "ttc", "pet", "max_s", "delta_s",
-    "dr", "max_d", "conflict_id", "first_class", "second_class", "first_movement", "second_movement",
-    "severity", "zone", "cameras", "review_status",
+    "t_min_ttc",
+    "x",
+    "y",
+    "conflict_type",
+    "first_id",
+    "second_id",
+    "ttc",
+    "pet",
+    "max_s",
+    "delta_s",
+    "dr",
+    "max_d",
+    "conflict_id",
+    "first_class",
+    "second_class",
+    "first_movement",
+    "second_movement",
+    "severity",
+    "zone",
+    "cameras",
+    "review_status",
 )
 EXTRA_COLUMNS = (
-    "frame", "t_start", "t_end", "conflict_angle", "drac", "first_speed", "second_speed", "ttc_point",
-    "first_csp_x", "first_csp_y", "first_cep_x", "first_cep_y",
-    "second_csp_x", "second_csp_y", "second_cep_x", "second_cep_y",
+    "frame",
+    "t_start",
+    "t_end",
+    "conflict_angle",
+    "drac",
+    "first_speed",
+    "second_speed",
+    "ttc_point",
+    "first_csp_x",
+    "first_csp_y",
+    "first_cep_x",
+    "first_cep_y",
+    "second_csp_x",
+    "second_csp_y",
+    "second_cep_x",
+    "second_cep_y",
 )
 ALL_COLUMNS = CONFLICT_COLUMNS + EXTRA_COLUMNS
-_TEXT_COLUMNS = ("conflict_type", "first_id", "second_id", "conflict_id", "first_class", "second_class",
-                 "first_movement", "second_movement", "severity", "zone", "cameras", "review_status")
+_TEXT_COLUMNS = (
+    "conflict_type",
+    "first_id",
+    "second_id",
+    "conflict_id",
+    "first_class",
+    "second_class",
+    "first_movement",
+    "second_movement",
+    "severity",
+    "zone",
+    "cameras",
+    "review_status",
+)
 _TYPES = ("pedestrian", "rear_end", "crossing", "lane_change", "head_on", "unclassified")
 
 
@@ -81,8 +124,12 @@ def read_conflicts(source: str | PathLike[str] | IO[str]) -> pd.DataFrame:
     Raises:
         ValueError: a contract column is missing.
     """
-    df = pd.read_csv(source, dtype=dict.fromkeys(_TEXT_COLUMNS, str), keep_default_na=False,
-                     na_values={c: [""] for c in ALL_COLUMNS if c not in _TEXT_COLUMNS})
+    df = pd.read_csv(
+        source,
+        dtype=dict.fromkeys(_TEXT_COLUMNS, str),
+        keep_default_na=False,
+        na_values={c: [""] for c in ALL_COLUMNS if c not in _TEXT_COLUMNS},
+    )
     missing = [c for c in CONFLICT_COLUMNS if c not in df.columns]
     if missing:
         raise ValueError(f"Not a conflicts file: missing column(s) {', '.join(missing)}.")
@@ -135,8 +182,10 @@ def summarize(
     for cell in [*cells, ("all", "all")]:
         sub = df if cell == ("all", "all") else df[(df["day_type"] == cell[0]) & (df["period"] == cell[1])]
         row: dict[str, object] = {
-            "day_type": cell[0], "period": cell[1],
-            "hours": sum(hours.values()) if cell == ("all", "all") else hours[cell], "total": len(sub),
+            "day_type": cell[0],
+            "period": cell[1],
+            "hours": sum(hours.values()) if cell == ("all", "all") else hours[cell],
+            "total": len(sub),
         }
         row.update({sev: int((sub["severity"] == sev).sum()) for sev in ("serious", "conflict")})
         row.update({typ: int((sub["conflict_type"] == typ).sum()) for typ in _TYPES})

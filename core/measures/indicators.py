@@ -186,10 +186,19 @@ def _series(traj: Trajectories, cache: TrackCache, k: int, rows: IntArray) -> Ro
     direction = cache.direction_deg(k)[rows - traj.starts[k]]
     track_id = traj.track_ids[k]
     return RoadUserSeries(
-        track=k, track_id=track_id.item() if isinstance(track_id, np.generic) else track_id,
-        cls=str(traj.track_class[k]), category=int(traj.track_category[k]), movement=cache.movement(k),
-        x=traj.x[rows], y=traj.y[rows], vx=traj.vx[rows], vy=traj.vy[rows], speed=traj.speed[rows],
-        accel=traj.accel[rows], direction_deg=direction, footprint=footprints_of(traj, rows),
+        track=k,
+        track_id=track_id.item() if isinstance(track_id, np.generic) else track_id,
+        cls=str(traj.track_class[k]),
+        category=int(traj.track_category[k]),
+        movement=cache.movement(k),
+        x=traj.x[rows],
+        y=traj.y[rows],
+        vx=traj.vx[rows],
+        vy=traj.vy[rows],
+        speed=traj.speed[rows],
+        accel=traj.accel[rows],
+        direction_deg=direction,
+        footprint=footprints_of(traj, rows),
         cameras=traj.cameras[rows] if traj.cameras is not None else None,
     )
 
@@ -254,33 +263,63 @@ def compute_indicators(
     for e in range(len(which)):
         rows_a = _window(traj, int(ta[e]), int(s0[e]) - pad, int(s1[e]) + pad)
         rows_b = _window(traj, int(tb[e]), int(s0[e]) - pad, int(s1[e]) + pad)
-        pet_inputs.append(PetInput(traj.t[rows_a], np.column_stack([traj.x[rows_a], traj.y[rows_a]]),
-                                   footprints_of(traj, rows_a), traj.t[rows_b],
-                                   np.column_stack([traj.x[rows_b], traj.y[rows_b]]), footprints_of(traj, rows_b),
-                                   traj.speed[rows_a], traj.speed[rows_b]))
+        pet_inputs.append(
+            PetInput(
+                traj.t[rows_a],
+                np.column_stack([traj.x[rows_a], traj.y[rows_a]]),
+                footprints_of(traj, rows_a),
+                traj.t[rows_b],
+                np.column_stack([traj.x[rows_b], traj.y[rows_b]]),
+                footprints_of(traj, rows_b),
+                traj.speed[rows_a],
+                traj.speed[rows_b],
+            )
+        )
     pets = pet_batch(pet_inputs, max_pet=settings.pet_search_s)
     out = []
     for e in range(len(which)):
         sl = slice(int(bounds[e]), int(bounds[e + 1]))
-        out.append(_one(traj, int(ta[e]), int(tb[e]), ra[sl], rb[sl], tau_all[sl], point_all[sl], pets[e],
-                        settings, cache))
+        out.append(
+            _one(traj, int(ta[e]), int(tb[e]), ra[sl], rb[sl], tau_all[sl], point_all[sl], pets[e], settings, cache)
+        )
     return out
 
 
 def interaction_indicators(
-    traj: Trajectories, track_a: int, track_b: int, start_step: int, end_step: int,
-    *, settings: ConflictSettings, cache: TrackCache | None = None,
+    traj: Trajectories,
+    track_a: int,
+    track_b: int,
+    start_step: int,
+    end_step: int,
+    *,
+    settings: ConflictSettings,
+    cache: TrackCache | None = None,
 ) -> InteractionIndicators:
     """Indicators of the interaction of tracks ``track_a`` and ``track_b`` over clock ticks
     ``[start_step, end_step]`` (as found by :func:`~.interactions.find_interactions`)."""
-    one = Interactions(np.array([track_a]), np.array([track_b]), np.array([start_step]), np.array([end_step]),
-                       np.array([0]), np.array([np.nan]), np.array([np.nan]))
+    one = Interactions(
+        np.array([track_a]),
+        np.array([track_b]),
+        np.array([start_step]),
+        np.array([end_step]),
+        np.array([0]),
+        np.array([np.nan]),
+        np.array([np.nan]),
+    )
     return compute_indicators(traj, one, np.array([0]), settings=settings, cache=cache or TrackCache(traj, ()))[0]
 
 
 def _one(
-    traj: Trajectories, track_a: int, track_b: int, ra: IntArray, rb: IntArray, tau: FloatArray,
-    tau_point: FloatArray, pet: PetResult, settings: ConflictSettings, cache: TrackCache,
+    traj: Trajectories,
+    track_a: int,
+    track_b: int,
+    ra: IntArray,
+    rb: IntArray,
+    tau: FloatArray,
+    tau_point: FloatArray,
+    pet: PetResult,
+    settings: ConflictSettings,
+    cache: TrackCache,
 ) -> InteractionIndicators:
     """Assemble one interaction's indicators from its ticks' TTCs and its PET."""
     suspect = suspect_overlaps(tau, traj.step[ra], settings.overlap_entry_ttc_s)
@@ -318,10 +357,26 @@ def _one(
     else:
         m, x, y, speeds, delta_s, angle, t_min = float("inf"), nan, nan, (nan, nan), nan, nan, nan
     return InteractionIndicators(
-        first=first, second=second, t=traj.t[ra], frame=traj.frame[ra], ttc=tau, ttc_point=tau_point,
-        valid=valid, drac=drac, i_min=i_min, min_ttc=m, t_min_ttc=t_min, x=x, y=y, pet=pet,
-        speed_first=speeds[0], speed_second=speeds[1], delta_s=delta_s, conflict_angle_deg=angle,
+        first=first,
+        second=second,
+        t=traj.t[ra],
+        frame=traj.frame[ra],
+        ttc=tau,
+        ttc_point=tau_point,
+        valid=valid,
+        drac=drac,
+        i_min=i_min,
+        min_ttc=m,
+        t_min_ttc=t_min,
+        x=x,
+        y=y,
+        pet=pet,
+        speed_first=speeds[0],
+        speed_second=speeds[1],
+        delta_s=delta_s,
+        conflict_angle_deg=angle,
         max_drac=float(finite_drac.max()) if len(finite_drac) else 0.0,
         min_ttc_point=float(tau_point.min()) if len(tau_point) else float("inf"),
-        order_source=source, suspect_overlap_steps=int(suspect.sum()),
+        order_source=source,
+        suspect_overlap_steps=int(suspect.sum()),
     )

@@ -62,12 +62,19 @@ class Interactions:
 
     def to_frame(self, traj: Trajectories) -> pd.DataFrame:
         """A table with the tracks' ids and classes and start/end times in seconds."""
-        return pd.DataFrame({
-            "first_id": traj.track_ids[self.track_a], "second_id": traj.track_ids[self.track_b],
-            "first_class": traj.track_class[self.track_a], "second_class": traj.track_class[self.track_b],
-            "t_start": traj.t0 + self.start_step * traj.dt, "t_end": traj.t0 + self.end_step * traj.dt,
-            "n_steps": self.n_steps, "min_distance": self.min_distance, "screen_ttc": self.screen_ttc,
-        })
+        return pd.DataFrame(
+            {
+                "first_id": traj.track_ids[self.track_a],
+                "second_id": traj.track_ids[self.track_b],
+                "first_class": traj.track_class[self.track_a],
+                "second_class": traj.track_class[self.track_b],
+                "t_start": traj.t0 + self.start_step * traj.dt,
+                "t_end": traj.t0 + self.end_step * traj.dt,
+                "n_steps": self.n_steps,
+                "min_distance": self.min_distance,
+                "screen_ttc": self.screen_ttc,
+            }
+        )
 
     @classmethod
     def empty(cls) -> Interactions:
@@ -118,7 +125,11 @@ def relative_speed_half_window(traj: Trajectories, settings: ConflictSettings) -
 
 
 def ttc_gate(
-    traj: Trajectories, row_a: IntArray, row_b: IntArray, settings: ConflictSettings, *,
+    traj: Trajectories,
+    row_a: IntArray,
+    row_b: IntArray,
+    settings: ConflictSettings,
+    *,
     rel_speed: FloatArray | None = None,
 ) -> BoolArray:
     """(M,) whether TTC is defined for each simultaneous row pair (see :class:`ConflictSettings`).
@@ -127,16 +138,21 @@ def ttc_gate(
     of :func:`relative_speed`; else the instantaneous one) is >= ``min_relative_speed_mps``, and
     some road user of the pair that is not a pedestrian moves at >= ``min_moving_speed_mps``.
     """
-    rel = np.hypot(traj.vx[row_b] - traj.vx[row_a], traj.vy[row_b] - traj.vy[row_a]) if rel_speed is None \
-        else rel_speed
+    rel = np.hypot(traj.vx[row_b] - traj.vx[row_a], traj.vy[row_b] - traj.vy[row_a]) if rel_speed is None else rel_speed
     speed_a = np.where(traj.is_disc[row_a], 0.0, traj.speed[row_a])
     speed_b = np.where(traj.is_disc[row_b], 0.0, traj.speed[row_b])
-    return np.asarray((rel >= settings.min_relative_speed_mps)
-                      & (np.maximum(speed_a, speed_b) >= settings.min_moving_speed_mps))
+    return np.asarray(
+        (rel >= settings.min_relative_speed_mps) & (np.maximum(speed_a, speed_b) >= settings.min_moving_speed_mps)
+    )
 
 
 def pair_ttc(
-    traj: Trajectories, row_a: IntArray, row_b: IntArray, settings: ConflictSettings, *, below: float | None = None,
+    traj: Trajectories,
+    row_a: IntArray,
+    row_b: IntArray,
+    settings: ConflictSettings,
+    *,
+    below: float | None = None,
     rel_speed: FloatArray | None = None,
 ) -> FloatArray:
     """TTC with extents (s) of simultaneous row pairs, inf where :func:`ttc_gate` says undefined.
@@ -197,8 +213,14 @@ def _pieces(traj: Trajectories) -> tuple[IntArray, IntArray, IntArray, FloatArra
     owner, index = expand_ranges(np.zeros(traj.n_tracks, dtype=np.int64), counts)
     r0 = traj.starts[owner] + index * PIECE_ROWS
     r1 = np.minimum(r0 + PIECE_ROWS, traj.starts[owner + 1])
-    box = np.column_stack([np.minimum.reduceat(traj.x, r0), np.maximum.reduceat(traj.x, r0),
-                           np.minimum.reduceat(traj.y, r0), np.maximum.reduceat(traj.y, r0)])
+    box = np.column_stack(
+        [
+            np.minimum.reduceat(traj.x, r0),
+            np.maximum.reduceat(traj.x, r0),
+            np.minimum.reduceat(traj.y, r0),
+            np.maximum.reduceat(traj.y, r0),
+        ]
+    )
     return owner.astype(np.int64), traj.step[r0], traj.step[r1 - 1], box
 
 
@@ -221,9 +243,13 @@ def _piece_pairs(traj: Trajectories, settings: ConflictSettings) -> tuple[IntArr
     gap_x = np.maximum(0.0, np.maximum(box[i, 0], box[j, 0]) - np.minimum(box[i, 1], box[j, 1]))
     gap_y = np.maximum(0.0, np.maximum(box[i, 2], box[j, 2]) - np.minimum(box[i, 3], box[j, 3]))
     long_enough = ~short_tracks(traj, settings)
-    keep = ((track[i] != track[j]) & allowed_kinds(settings)[cat[track[i]], cat[track[j]]]
-            & long_enough[track[i]] & long_enough[track[j]]
-            & (gap_x * gap_x + gap_y * gap_y <= settings.max_distance_m**2))
+    keep = (
+        (track[i] != track[j])
+        & allowed_kinds(settings)[cat[track[i]], cat[track[j]]]
+        & long_enough[track[i]]
+        & long_enough[track[j]]
+        & (gap_x * gap_x + gap_y * gap_y <= settings.max_distance_m**2)
+    )
     i, j = i[keep], j[keep]
     ta, tb = np.minimum(track[i], track[j]), np.maximum(track[i], track[j])
     c0, c1 = np.maximum(s0[i], s0[j]), np.minimum(s1[i], s1[j])
@@ -268,8 +294,16 @@ def find_interactions(traj: Trajectories, settings: ConflictSettings | None = No
         smooth = relative_speed(traj, ra, rb, key != np.concatenate([[-1], key[:-1]]), half)
         raw = np.hypot(traj.vx[rb] - traj.vx[ra], traj.vy[rb] - traj.vy[ra])
         tau = pair_ttc(traj, ra, rb, settings, below=settings.candidate_ttc_s, rel_speed=np.maximum(smooth, raw))
-        pieces.append((key[start], step[start], step[last], np.diff(np.concatenate([start, [len(key)]])),
-                       np.sqrt(np.minimum.reduceat(dist2, start)), np.minimum.reduceat(tau, start)))
+        pieces.append(
+            (
+                key[start],
+                step[start],
+                step[last],
+                np.diff(np.concatenate([start, [len(key)]])),
+                np.sqrt(np.minimum.reduceat(dist2, start)),
+                np.minimum.reduceat(tau, start),
+            )
+        )
     if not pieces:
         return Interactions.empty()
     key, s0, s1, n, dist, tau = (np.concatenate([p[i] for p in pieces]) for i in range(6))

@@ -60,9 +60,7 @@ def smooth_derivative(
     return out
 
 
-def hold_heading(
-    vx: FloatArray, vy: FloatArray, starts: IntArray, *, fallback: FloatArray | None = None
-) -> FloatArray:
+def hold_heading(vx: FloatArray, vy: FloatArray, starts: IntArray, *, fallback: FloatArray | None = None) -> FloatArray:
     """Direction of travel (radians, 0 = east, counter-clockwise), held while slow.
 
     Rows slower than :data:`HEADING_MIN_SPEED` take the heading of the last faster row of the same

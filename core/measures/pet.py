@@ -95,10 +95,17 @@ STANDING_SPEED = 0.2
 
 
 def post_encroachment_time(
-    t_a: FloatArray, pos_a: FloatArray, fp_a: Footprints,
-    t_b: FloatArray, pos_b: FloatArray, fp_b: Footprints,
-    *, max_pet: float, refine: int = 8,
-    speed_a: FloatArray | None = None, speed_b: FloatArray | None = None,
+    t_a: FloatArray,
+    pos_a: FloatArray,
+    fp_a: Footprints,
+    t_b: FloatArray,
+    pos_b: FloatArray,
+    fp_b: Footprints,
+    *,
+    max_pet: float,
+    refine: int = 8,
+    speed_a: FloatArray | None = None,
+    speed_b: FloatArray | None = None,
 ) -> PetResult:
     """PET of A and B from their samples (see the module docstring and :class:`PetInput`).
 
@@ -127,8 +134,9 @@ def _intervals(items: Sequence[PetInput], live: Sequence[int], side: str) -> _In
     parts = []
     for c in live:
         it = items[c]
-        t, pos, fp, speed = (it.t_a, it.pos_a, it.fp_a, it.speed_a) if side == "a" else (
-            it.t_b, it.pos_b, it.fp_b, it.speed_b)
+        t, pos, fp, speed = (
+            (it.t_a, it.pos_a, it.fp_a, it.speed_a) if side == "a" else (it.t_b, it.pos_b, it.fp_b, it.speed_b)
+        )
         n = len(t)
         standing = np.zeros(n, dtype=bool) if speed is None else np.asarray(speed) < STANDING_SPEED
         start = np.ones(n, dtype=bool)
@@ -139,9 +147,12 @@ def _intervals(items: Sequence[PetInput], live: Sequence[int], side: str) -> _In
         mean = np.column_stack([np.add.reduceat(pos[:, 0], first), np.add.reduceat(pos[:, 1], first)]) / count[:, None]
         parts.append((np.full(len(first), c), t[first], t[last], mean, fp.take(first), first, last))
     return _Intervals(
-        item=np.concatenate([p[0] for p in parts]).astype(np.int64), lo=np.concatenate([p[1] for p in parts]),
-        hi=np.concatenate([p[2] for p in parts]), pos=np.concatenate([p[3] for p in parts]),
-        fp=Footprints.concat([p[4] for p in parts]), src_lo=np.concatenate([p[5] for p in parts]).astype(np.int64),
+        item=np.concatenate([p[0] for p in parts]).astype(np.int64),
+        lo=np.concatenate([p[1] for p in parts]),
+        hi=np.concatenate([p[2] for p in parts]),
+        pos=np.concatenate([p[3] for p in parts]),
+        fp=Footprints.concat([p[4] for p in parts]),
+        src_lo=np.concatenate([p[5] for p in parts]).astype(np.int64),
         src_hi=np.concatenate([p[6] for p in parts]).astype(np.int64),
     )
 
@@ -151,8 +162,9 @@ def _gap(a: _Intervals, i: IntArray, b: _Intervals, j: IntArray) -> FloatArray:
     return np.asarray(np.maximum(0.0, np.maximum(b.lo[j] - a.hi[i], a.lo[i] - b.hi[j])), dtype=np.float64)
 
 
-def _close_pairs(a: _Intervals, b: _Intervals, items: Sequence[PetInput], live: Sequence[int]
-                 ) -> tuple[IntArray, IntArray]:
+def _close_pairs(
+    a: _Intervals, b: _Intervals, items: Sequence[PetInput], live: Sequence[int]
+) -> tuple[IntArray, IntArray]:
     """Interval pairs of the same item whose centres are within the sum of circumscribed radii."""
     reach_a = np.zeros(len(items))
     reach_b = np.zeros(len(items))
@@ -209,8 +221,9 @@ def _first_hit(group: IntArray, gap: FloatArray, test: Callable[[IntArray], Bool
     return best
 
 
-def _dense(t: FloatArray, pos: FloatArray, heading: FloatArray, i: int, refine: int
-           ) -> tuple[FloatArray, FloatArray, FloatArray]:
+def _dense(
+    t: FloatArray, pos: FloatArray, heading: FloatArray, i: int, refine: int
+) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Times, centres and headings over samples ``i - 1 .. i + 1`` at ``refine`` per interval."""
     lo, hi = max(i - 1, 0), min(i + 1, len(t) - 1)
     if hi == lo:
@@ -239,12 +252,17 @@ def pet_batch(items: Sequence[PetInput], *, max_pet: float, refine: int = 8) -> 
     gap = _gap(a, i, b, j)
     keep = gap <= max_pet
     i, j, gap = i[keep], j[keep], gap[keep]
-    best = _first_hit(a.item[i], gap, lambda sel: overlapping(a.pos[i[sel]], a.fp.take(i[sel]), b.pos[j[sel]],
-                                                              b.fp.take(j[sel])), len(items))
+    best = _first_hit(
+        a.item[i],
+        gap,
+        lambda sel: overlapping(a.pos[i[sel]], a.fp.take(i[sel]), b.pos[j[sel]], b.fp.take(j[sel])),
+        len(items),
+    )
 
     # Refinement, batched: per item, every pair of interpolated A and B states around its best pair.
-    refined: list[tuple[int, int, int, bool, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray,
-                        FloatArray, int, int]] = []
+    refined: list[
+        tuple[int, int, int, bool, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, int, int]
+    ] = []
     for c in (int(v) for v in np.flatnonzero(best >= 0)):
         it, k = items[c], int(best[c])
         ei, ej = int(i[k]), int(j[k])
@@ -256,8 +274,18 @@ def pet_batch(items: Sequence[PetInput], *, max_pet: float, refine: int = 8) -> 
         a_first = bool(b.lo[ej] >= a.hi[ei])
         ia = int(a.src_hi[ei] if a_first else a.src_lo[ei])
         jb = int(b.src_lo[ej] if a_first else b.src_hi[ej])
-        refined.append((c, ei, ej, a_first, *_dense(it.t_a, it.pos_a, it.fp_a.heading, ia, refine),
-                        *_dense(it.t_b, it.pos_b, it.fp_b.heading, jb, refine), ia, jb))
+        refined.append(
+            (
+                c,
+                ei,
+                ej,
+                a_first,
+                *_dense(it.t_a, it.pos_a, it.fp_a.heading, ia, refine),
+                *_dense(it.t_b, it.pos_b, it.fp_b.heading, jb, refine),
+                ia,
+                jb,
+            )
+        )
     if not refined:
         return results
     n_a = np.array([len(r[4]) for r in refined])

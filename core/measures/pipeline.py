@@ -66,15 +66,25 @@ class ConflictTable:
         if new.compute_key() != self.settings.compute_key():
             changed = [n for n in ConflictSettings.COMPUTE_FIELDS if getattr(new, n) != getattr(self.settings, n)]
             raise ValueError(f"{', '.join(changed)} changed: that needs find_conflicts again, not reclassify.")
-        return ConflictTable(classify(self.indicators, new, self.zones), self.indicators, self.interactions, new,
-                             self.zones, self.warnings, self.span_s)
+        return ConflictTable(
+            classify(self.indicators, new, self.zones),
+            self.indicators,
+            self.interactions,
+            new,
+            self.zones,
+            self.warnings,
+            self.span_s,
+        )
 
     def indicators_of(self, conflict_id: str) -> InteractionIndicators:
         """The indicators (TTC curve, series) behind one conflict row."""
         row = self.conflicts.loc[self.conflicts["conflict_id"] == conflict_id].iloc[0]
         for ind in self.indicators:
-            if (str(ind.first.track_id), str(ind.second.track_id)) == (str(row["first_id"]), str(row["second_id"])) \
-                    and ind.i_min >= 0 and int(ind.frame[ind.i_min]) == int(row["frame"]):
+            if (
+                (str(ind.first.track_id), str(ind.second.track_id)) == (str(row["first_id"]), str(row["second_id"]))
+                and ind.i_min >= 0
+                and int(ind.frame[ind.i_min]) == int(row["frame"])
+            ):
                 return ind
         raise KeyError(conflict_id)
 
@@ -105,8 +115,9 @@ def find_conflicts(
         indicators += compute_indicators(trajectories, interactions, batch, settings=settings, cache=cache)
     span = (float(trajectories.t.min()), float(trajectories.t.max())) if trajectories.n_rows else None
     warnings = trajectories.warnings + short_track_warnings(trajectories, settings)
-    return ConflictTable(classify(indicators, settings, zones), tuple(indicators), interactions, settings, zones,
-                         warnings, span)
+    return ConflictTable(
+        classify(indicators, settings, zones), tuple(indicators), interactions, settings, zones, warnings, span
+    )
 
 
 def short_track_warnings(trajectories: Trajectories, settings: ConflictSettings) -> tuple[Problem, ...]:

@@ -89,8 +89,16 @@ class ConflictSettings:
     braking_threshold_mps2: float = 0.5
 
     COMPUTE_FIELDS: ClassVar[tuple[str, ...]] = (
-        "max_distance_m", "pair_kinds", "min_relative_speed_mps", "relative_speed_window_s", "min_moving_speed_mps",
-        "overlap_entry_ttc_s", "min_track_duration_s", "max_gap_s", "candidate_ttc_s", "pet_search_s",
+        "max_distance_m",
+        "pair_kinds",
+        "min_relative_speed_mps",
+        "relative_speed_window_s",
+        "min_moving_speed_mps",
+        "overlap_entry_ttc_s",
+        "min_track_duration_s",
+        "max_gap_s",
+        "candidate_ttc_s",
+        "pet_search_s",
     )
 
     def __post_init__(self) -> None:
@@ -102,8 +110,10 @@ class ConflictSettings:
         if not self.max_distance_m > 0:
             problems.append("max_distance_m must be > 0")
         if not self.ttc_serious_s <= self.ttc_conflict_s <= self.candidate_ttc_s:
-            problems.append(f"need ttc_serious_s <= ttc_conflict_s <= candidate_ttc_s, got {self.ttc_serious_s}, "
-                            f"{self.ttc_conflict_s}, {self.candidate_ttc_s}")
+            problems.append(
+                f"need ttc_serious_s <= ttc_conflict_s <= candidate_ttc_s, got {self.ttc_serious_s}, "
+                f"{self.ttc_conflict_s}, {self.candidate_ttc_s}"
+            )
         if not self.pet_window_s <= self.pet_search_s:
             problems.append(f"pet_window_s ({self.pet_window_s}) cannot exceed pet_search_s ({self.pet_search_s})")
         if not self.rear_end_max_deg <= self.crossing_min_deg <= self.head_on_min_deg <= 180.0:

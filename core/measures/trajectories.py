@@ -36,8 +36,19 @@ from .problems import Problem, TrajectoryError
 from .validation import TrajectoryChecks, check_and_build
 
 COLUMNS = (
-    "track_id", "class", "t", "frame", "x", "y", "vx", "vy",
-    "speed", "accel", "heading_deg", "length", "width",
+    "track_id",
+    "class",
+    "t",
+    "frame",
+    "x",
+    "y",
+    "vx",
+    "vy",
+    "speed",
+    "accel",
+    "heading_deg",
+    "length",
+    "width",
 )
 REQUIRED_COLUMNS = ("track_id", "class", "t", "x", "y")
 #: Radius (m) of a pedestrian disc whose file gives no usable diameter.
@@ -163,10 +174,26 @@ class Trajectories:
         """No rows, no tracks."""
         f, i = np.zeros(0), np.zeros(0, dtype=np.int64)
         return cls(
-            track_ids=np.zeros(0, dtype=np.int64), track_class=np.zeros(0, dtype=object),
-            track_category=i, starts=np.zeros(1, dtype=np.int64), track=i, t=f, step=i, frame=i,
-            x=f, y=f, vx=f, vy=f, speed=f, accel=f, heading_deg=f, length=f, width=f, line=i,
-            dt=1.0, t0=0.0,
+            track_ids=np.zeros(0, dtype=np.int64),
+            track_class=np.zeros(0, dtype=object),
+            track_category=i,
+            starts=np.zeros(1, dtype=np.int64),
+            track=i,
+            t=f,
+            step=i,
+            frame=i,
+            x=f,
+            y=f,
+            vx=f,
+            vy=f,
+            speed=f,
+            accel=f,
+            heading_deg=f,
+            length=f,
+            width=f,
+            line=i,
+            dt=1.0,
+            t0=0.0,
         )
 
 
@@ -198,17 +225,22 @@ def trajectories_from_frame(
     df = frame.rename(columns=lambda c: str(c).strip().lower())
     missing = [c for c in REQUIRED_COLUMNS if c not in df.columns]
     if missing:
-        raise TrajectoryError([Problem("missing_columns", f"Missing required column(s): {', '.join(missing)}. "
-                                       f"A trajectories file needs {', '.join(REQUIRED_COLUMNS)}.")])
+        raise TrajectoryError(
+            [
+                Problem(
+                    "missing_columns",
+                    f"Missing required column(s): {', '.join(missing)}. "
+                    f"A trajectories file needs {', '.join(REQUIRED_COLUMNS)}.",
+                )
+            ]
+        )
     if len(df) == 0:
         return Trajectories.empty()
     built = check_and_build(df, checks=checks, line_offset=line_offset, unit=unit)
     return Trajectories(**built)
 
 
-def read_trajectories(
-    source: str | PathLike[str] | IO[str], *, checks: TrajectoryChecks | None = None
-) -> Trajectories:
+def read_trajectories(source: str | PathLike[str] | IO[str], *, checks: TrajectoryChecks | None = None) -> Trajectories:
     """Read and validate a trajectories CSV (see the module docstring for the contract).
 
     Raises:
@@ -238,9 +270,17 @@ def trajectories_to_frame(traj: Trajectories) -> pd.DataFrame:
     data: dict[str, Any] = {
         "track_id": traj.track_ids[traj.track],
         "class": traj.track_class[traj.track],
-        "t": traj.t, "frame": traj.frame, "x": traj.x, "y": traj.y, "vx": traj.vx, "vy": traj.vy,
-        "speed": traj.speed, "accel": traj.accel, "heading_deg": traj.heading_deg,
-        "length": traj.length, "width": traj.width,
+        "t": traj.t,
+        "frame": traj.frame,
+        "x": traj.x,
+        "y": traj.y,
+        "vx": traj.vx,
+        "vy": traj.vy,
+        "speed": traj.speed,
+        "accel": traj.accel,
+        "heading_deg": traj.heading_deg,
+        "length": traj.length,
+        "width": traj.width,
     }
     if traj.cameras is not None:
         data["cameras"] = traj.cameras
@@ -253,8 +293,9 @@ def write_trajectories(traj: Trajectories, target: str | PathLike[str] | IO[str]
     buf = io.StringIO()
     # Rounded per column rather than one float_format: the clock needs more digits than metres
     # do, and a 72-hour study has t up to 259200 s.
-    rounded = df.round({"t": 6, "x": 4, "y": 4, "vx": 4, "vy": 4, "speed": 4, "accel": 4,
-                        "heading_deg": 3, "length": 3, "width": 3})
+    rounded = df.round(
+        {"t": 6, "x": 4, "y": 4, "vx": 4, "vy": 4, "speed": 4, "accel": 4, "heading_deg": 3, "length": 3, "width": 3}
+    )
     rounded.to_csv(buf, index=False, lineterminator="\n")
     if hasattr(target, "write"):
         target.write(buf.getvalue())

@@ -79,8 +79,9 @@ class Footprints:
         return cls(np.ones(len(r), dtype=bool), r, r.copy(), np.zeros(len(r)))
 
     @classmethod
-    def rectangles(cls, length: FloatArray | float, width: FloatArray | float, heading: FloatArray | float,
-                   n: int | None = None) -> Footprints:
+    def rectangles(
+        cls, length: FloatArray | float, width: FloatArray | float, heading: FloatArray | float, n: int | None = None
+    ) -> Footprints:
         """Rectangles of full ``length`` × ``width`` (m) oriented at ``heading`` (radians)."""
         shape = (n,) if n is not None else np.broadcast_shapes(np.shape(length), np.shape(width), np.shape(heading))
         hl = np.array(np.broadcast_to(np.asarray(length, dtype=np.float64) / 2, shape), dtype=np.float64)
@@ -141,8 +142,12 @@ def _to_frame(vec: FloatArray, heading: FloatArray) -> FloatArray:
 
 
 def ttc_disc_rect(
-    rel_pos: FloatArray, rel_vel: FloatArray, radius: FloatArray | float,
-    half_length: FloatArray | float, half_width: FloatArray | float, heading: FloatArray | float,
+    rel_pos: FloatArray,
+    rel_vel: FloatArray,
+    radius: FloatArray | float,
+    half_length: FloatArray | float,
+    half_width: FloatArray | float,
+    heading: FloatArray | float,
 ) -> FloatArray:
     """First contact of a moving disc with a rectangle at rest.
 
@@ -157,8 +162,9 @@ def ttc_disc_rect(
     """
     p = np.asarray(rel_pos, dtype=np.float64).reshape(-1, 2)
     n = len(p)
-    r, hl, hw, h = (np.broadcast_to(np.asarray(a, dtype=np.float64), (n,)) for a in (radius, half_length,
-                                                                                     half_width, heading))
+    r, hl, hw, h = (
+        np.broadcast_to(np.asarray(a, dtype=np.float64), (n,)) for a in (radius, half_length, half_width, heading)
+    )
     q = _to_frame(p, h)
     w = _to_frame(np.asarray(rel_vel, dtype=np.float64).reshape(-1, 2), h)
     best = np.full(n, np.inf)
@@ -174,9 +180,14 @@ def ttc_disc_rect(
 
 
 def ttc_rect_rect(
-    rel_pos: FloatArray, rel_vel: FloatArray,
-    a_half_length: FloatArray | float, a_half_width: FloatArray | float, a_heading: FloatArray | float,
-    b_half_length: FloatArray | float, b_half_width: FloatArray | float, b_heading: FloatArray | float,
+    rel_pos: FloatArray,
+    rel_vel: FloatArray,
+    a_half_length: FloatArray | float,
+    a_half_width: FloatArray | float,
+    a_heading: FloatArray | float,
+    b_half_length: FloatArray | float,
+    b_half_width: FloatArray | float,
+    b_heading: FloatArray | float,
 ) -> FloatArray:
     """First contact of two rectangles (separating axes over the relative motion).
 
@@ -191,16 +202,22 @@ def ttc_rect_rect(
     p = np.asarray(rel_pos, dtype=np.float64).reshape(-1, 2)
     v = np.asarray(rel_vel, dtype=np.float64).reshape(-1, 2)
     n = len(p)
-    la, wa, ha, lb, wb, hb = (np.broadcast_to(np.asarray(a, dtype=np.float64), (n,)) for a in (
-        a_half_length, a_half_width, a_heading, b_half_length, b_half_width, b_heading))
+    la, wa, ha, lb, wb, hb = (
+        np.broadcast_to(np.asarray(a, dtype=np.float64), (n,))
+        for a in (a_half_length, a_half_width, a_heading, b_half_length, b_half_width, b_heading)
+    )
     ua = np.stack([np.cos(ha), np.sin(ha)], axis=1)
     na = np.stack([-ua[:, 1], ua[:, 0]], axis=1)
     ub = np.stack([np.cos(hb), np.sin(hb)], axis=1)
     nb = np.stack([-ub[:, 1], ub[:, 0]], axis=1)
     enter, exit_ = np.full(n, -np.inf), np.full(n, np.inf)
     for axis in (ua, na, ub, nb):
-        support = (la * np.abs(_dot(axis, ua)) + wa * np.abs(_dot(axis, na))
-                   + lb * np.abs(_dot(axis, ub)) + wb * np.abs(_dot(axis, nb)))
+        support = (
+            la * np.abs(_dot(axis, ua))
+            + wa * np.abs(_dot(axis, na))
+            + lb * np.abs(_dot(axis, ub))
+            + wb * np.abs(_dot(axis, nb))
+        )
         lo, hi = _slab(_dot(axis, p), _dot(axis, v), support)
         enter, exit_ = np.maximum(enter, lo), np.minimum(exit_, hi)
     return _first_entry(enter, exit_)
@@ -248,16 +265,26 @@ def ttc(
         out[m] = ttc_disc_disc(p[m], v[m], fp_a.half_length[m] + fp_b.half_length[m])
     m = ~da & db
     if m.any():
-        out[m] = ttc_disc_rect(p[m], v[m], fp_b.half_length[m], fp_a.half_length[m], fp_a.half_width[m],
-                               fp_a.heading[m])
+        out[m] = ttc_disc_rect(
+            p[m], v[m], fp_b.half_length[m], fp_a.half_length[m], fp_a.half_width[m], fp_a.heading[m]
+        )
     m = da & ~db
     if m.any():
-        out[m] = ttc_disc_rect(-p[m], -v[m], fp_a.half_length[m], fp_b.half_length[m], fp_b.half_width[m],
-                               fp_b.heading[m])
+        out[m] = ttc_disc_rect(
+            -p[m], -v[m], fp_a.half_length[m], fp_b.half_length[m], fp_b.half_width[m], fp_b.heading[m]
+        )
     m = ~da & ~db
     if m.any():
-        out[m] = ttc_rect_rect(p[m], v[m], fp_a.half_length[m], fp_a.half_width[m], fp_a.heading[m],
-                               fp_b.half_length[m], fp_b.half_width[m], fp_b.heading[m])
+        out[m] = ttc_rect_rect(
+            p[m],
+            v[m],
+            fp_a.half_length[m],
+            fp_a.half_width[m],
+            fp_a.heading[m],
+            fp_b.half_length[m],
+            fp_b.half_width[m],
+            fp_b.heading[m],
+        )
     return out
 
 
@@ -310,15 +337,23 @@ class Placed(NamedTuple):
 def placed(pos: FloatArray, fp: Footprints, i: int, pos_index: int | None = None) -> Placed:
     """Footprint ``i`` of ``fp`` centred at ``pos[i]`` (or at ``pos[pos_index]``), pos (N, 2)."""
     k = i if pos_index is None else pos_index
-    return Placed(float(pos[k, 0]), float(pos[k, 1]), bool(fp.is_disc[i]), float(fp.half_length[i]),
-                  float(fp.half_width[i]), float(fp.heading[i]))
+    return Placed(
+        float(pos[k, 0]),
+        float(pos[k, 1]),
+        bool(fp.is_disc[i]),
+        float(fp.half_length[i]),
+        float(fp.half_width[i]),
+        float(fp.heading[i]),
+    )
 
 
 def corners(shape: Placed, grow: float = 0.0) -> FloatArray:
     """(4, 2) corners of a rectangle, counter-clockwise, each side moved out by ``grow`` (m)."""
     c, s = np.cos(shape.heading), np.sin(shape.heading)
-    local = np.array([[1.0, 1.0], [-1.0, 1.0], [-1.0, -1.0], [1.0, -1.0]]) * [shape.half_length + grow,
-                                                                             shape.half_width + grow]
+    local = np.array([[1.0, 1.0], [-1.0, 1.0], [-1.0, -1.0], [1.0, -1.0]]) * [
+        shape.half_length + grow,
+        shape.half_width + grow,
+    ]
     return np.column_stack([shape.x + local[:, 0] * c - local[:, 1] * s, shape.y + local[:, 0] * s + local[:, 1] * c])
 
 
@@ -326,8 +361,9 @@ def _inside(points: FloatArray, rect: Placed, grow: float) -> BoolArray:
     """(n,) whether ``points`` (n, 2) lie in ``rect`` grown by ``grow`` metres."""
     c, s = np.cos(rect.heading), np.sin(rect.heading)
     dx, dy = points[:, 0] - rect.x, points[:, 1] - rect.y
-    return np.asarray((np.abs(dx * c + dy * s) <= rect.half_length + grow)
-                      & (np.abs(-dx * s + dy * c) <= rect.half_width + grow))
+    return np.asarray(
+        (np.abs(dx * c + dy * s) <= rect.half_length + grow) & (np.abs(-dx * s + dy * c) <= rect.half_width + grow)
+    )
 
 
 def contact_point(a: Placed, b: Placed) -> tuple[float, float]:

@@ -93,8 +93,14 @@ def check_and_build(df: pd.DataFrame, *, checks: TrajectoryChecks, line_offset: 
     unknown = np.array([name not in CLASS_CATEGORY for name in names] + [True])[cls_codes]
     if unknown.any():
         found = sorted({str(cls_uniques[c]) if c >= 0 else "(empty)" for c in cls_codes[unknown]})
-        errors.append(_rows("unknown_class", f"Unknown class {listing(found)} (expected one of "
-                            f"{', '.join(CLASS_CATEGORY)}) at", line[unknown], unit))
+        errors.append(
+            _rows(
+                "unknown_class",
+                f"Unknown class {listing(found)} (expected one of {', '.join(CLASS_CATEGORY)}) at",
+                line[unknown],
+                unit,
+            )
+        )
     for col in ("length", "width"):
         if col in num and (num[col] < 0).any():
             errors.append(_rows("negative_size", f"Column {col} is negative at", line[num[col] < 0], unit))
@@ -106,12 +112,20 @@ def check_and_build(df: pd.DataFrame, *, checks: TrajectoryChecks, line_offset: 
     t, codes = num["t"][order], id_codes[order]
     same = codes[1:] == codes[:-1]
     dt_rows = np.diff(t)
-    for mask, code, what in ((same & (dt_rows < 0), "time_backwards", "goes backwards"),
-                             (same & (dt_rows == 0), "duplicate_time", "repeats")):
+    for mask, code, what in (
+        (same & (dt_rows < 0), "time_backwards", "goes backwards"),
+        (same & (dt_rows == 0), "duplicate_time", "repeats"),
+    ):
         if mask.any():
             ids = listing(np.unique(np.asarray(id_uniques)[codes[1:][mask]]))
-            errors.append(_rows(code, f"Time {what} within track(s) {ids}: t is not greater than the track's "
-                                "previous row at", line[order][1:][mask], unit))
+            errors.append(
+                _rows(
+                    code,
+                    f"Time {what} within track(s) {ids}: t is not greater than the track's previous row at",
+                    line[order][1:][mask],
+                    unit,
+                )
+            )
     if errors:
         raise TrajectoryError(errors)
 
@@ -121,15 +135,27 @@ def check_and_build(df: pd.DataFrame, *, checks: TrajectoryChecks, line_offset: 
     track_cls = counts.argmax(axis=1)
     mixed = np.flatnonzero((counts > 0).sum(axis=1) > 1)
     if len(mixed):
-        warnings.append(Problem("class_changes", f"The class changes within track(s) "
-                                f"{listing(np.asarray(id_uniques)[mixed])}; each takes its most frequent class.",
-                                tracks=tuple(str(v) for v in np.asarray(id_uniques)[mixed])))
+        warnings.append(
+            Problem(
+                "class_changes",
+                f"The class changes within track(s) "
+                f"{listing(np.asarray(id_uniques)[mixed])}; each takes its most frequent class.",
+                tracks=tuple(str(v) for v in np.asarray(id_uniques)[mixed]),
+            )
+        )
     rows_per_track = np.bincount(id_codes, minlength=n_tracks)
     single = np.flatnonzero(rows_per_track == 1)
     if len(single):
         single_lines = line[np.isin(id_codes, single)]
-        warnings.append(_rows("single_point", f"Track(s) {listing(np.asarray(id_uniques)[single])} have a single "
-                              "point and are left out of the analysis:", single_lines, unit))
+        warnings.append(
+            _rows(
+                "single_point",
+                f"Track(s) {listing(np.asarray(id_uniques)[single])} have a single "
+                "point and are left out of the analysis:",
+                single_lines,
+                unit,
+            )
+        )
     keep_track = rows_per_track > 1
     keep = keep_track[codes]
     order = order[keep]
@@ -152,8 +178,15 @@ def check_and_build(df: pd.DataFrame, *, checks: TrajectoryChecks, line_offset: 
     off = np.abs(t - (t0 + step * dt)) > checks.grid_tolerance * dt
     collide = (np.diff(step) == 0) & (np.diff(track) == 0)
     if off.any() or collide.any():
-        warnings.append(_rows("resampled", f"Timestamps are not on a common {dt:.4g} s clock (e.g. at", line[off],
-                              unit, tail="); every track was resampled onto it by linear interpolation."))
+        warnings.append(
+            _rows(
+                "resampled",
+                f"Timestamps are not on a common {dt:.4g} s clock (e.g. at",
+                line[off],
+                unit,
+                tail="); every track was resampled onto it by linear interpolation.",
+            )
+        )
         interp = {c: v for c, v in cols.items() if c not in ("t", "frame")}
         step, starts, src, interp = resample_tracks(t, interp, starts, t0=t0, dt=dt)
         cols = {**interp, "t": t0 + step * dt}
@@ -171,8 +204,14 @@ def check_and_build(df: pd.DataFrame, *, checks: TrajectoryChecks, line_offset: 
     if "speed" in cols and "vx, vy" not in derived:
         differ = np.abs(cols["speed"] - speed) > 0.5 + 0.1 * speed
         if differ.mean() > 0.01:
-            warnings.append(_rows("speed_mismatch", "Column speed disagrees with hypot(vx, vy) (vx, vy are used) at",
-                                  line[differ], unit))
+            warnings.append(
+                _rows(
+                    "speed_mismatch",
+                    "Column speed disagrees with hypot(vx, vy) (vx, vy are used) at",
+                    line[differ],
+                    unit,
+                )
+            )
     if "heading_deg" not in cols:
         derived.append("heading_deg")
         cols["heading_deg"] = np.degrees(hold_heading(cols["vx"], cols["vy"], starts))
@@ -186,21 +225,32 @@ def check_and_build(df: pd.DataFrame, *, checks: TrajectoryChecks, line_offset: 
             cols[col] = default
         elif (cols[col] == 0).any():
             zero = cols[col] == 0
-            warnings.append(_rows("zero_size", f"Column {col} is 0 (the class's usual size is used) at",
-                                  line[zero], unit))
+            warnings.append(
+                _rows("zero_size", f"Column {col} is 0 (the class's usual size is used) at", line[zero], unit)
+            )
             cols[col] = np.where(zero, default, cols[col])
     if derived:
-        how = {"vx, vy": "vx, vy by Savitzky–Golay differentiation of x, y over 1 s",
-               "heading_deg": "heading_deg from the direction of travel",
-               "accel": "accel by Savitzky–Golay differentiation of the speed",
-               "length": "length from the class", "width": "width from the class"}
-        warnings.append(Problem("derived_columns", f"Column(s) {', '.join(derived)} were missing and were derived: "
-                                + "; ".join(how[d] for d in derived) + "."))
+        how = {
+            "vx, vy": "vx, vy by Savitzky–Golay differentiation of x, y over 1 s",
+            "heading_deg": "heading_deg from the direction of travel",
+            "accel": "accel by Savitzky–Golay differentiation of the speed",
+            "length": "length from the class",
+            "width": "width from the class",
+        }
+        warnings.append(
+            Problem(
+                "derived_columns",
+                f"Column(s) {', '.join(derived)} were missing and were derived: "
+                + "; ".join(how[d] for d in derived)
+                + ".",
+            )
+        )
 
     problems = _speed_checks(speed, t, starts, track, track_category, track_ids, line, checks, unit)
     if "vx, vy" not in derived:
-        problems += _velocity_check(cols["x"], cols["y"], t, speed, track, track_category, track_ids, line, checks,
-                                    unit)
+        problems += _velocity_check(
+            cols["x"], cols["y"], t, speed, track, track_category, track_ids, line, checks, unit
+        )
     if "heading_deg" not in derived:
         problems += _heading_check(cols, speed, track, track_category, track_ids, line, checks, unit)
     for is_error, problem in problems:
@@ -212,12 +262,28 @@ def check_and_build(df: pd.DataFrame, *, checks: TrajectoryChecks, line_offset: 
 
     frame = np.rint(cols["frame"]).astype(np.int64) if "frame" in cols else step.copy()
     return {
-        "track_ids": track_ids, "track_class": track_class, "track_category": track_category,
-        "starts": starts, "track": track, "t": t, "step": step, "frame": frame,
-        "x": cols["x"], "y": cols["y"], "vx": cols["vx"], "vy": cols["vy"], "speed": speed,
-        "accel": cols["accel"], "heading_deg": np.asarray(wrap_deg(cols["heading_deg"])),
-        "length": cols["length"], "width": cols["width"], "line": line, "dt": dt, "t0": t0,
-        "cameras": cameras, "warnings": tuple(warnings),
+        "track_ids": track_ids,
+        "track_class": track_class,
+        "track_category": track_category,
+        "starts": starts,
+        "track": track,
+        "t": t,
+        "step": step,
+        "frame": frame,
+        "x": cols["x"],
+        "y": cols["y"],
+        "vx": cols["vx"],
+        "vy": cols["vy"],
+        "speed": speed,
+        "accel": cols["accel"],
+        "heading_deg": np.asarray(wrap_deg(cols["heading_deg"])),
+        "length": cols["length"],
+        "width": cols["width"],
+        "line": line,
+        "dt": dt,
+        "t0": t0,
+        "cameras": cameras,
+        "warnings": tuple(warnings),
     }
 
 
@@ -247,8 +313,14 @@ def _rows(code: str, text: str, lines: np.ndarray, unit: str, *, tail: str = "."
 
 
 def _share_problem(
-    code: str, bad: IntArray, category: IntArray, track_ids: np.ndarray, checks: TrajectoryChecks, text: str,
-    lines: np.ndarray, unit: str,
+    code: str,
+    bad: IntArray,
+    category: IntArray,
+    track_ids: np.ndarray,
+    checks: TrajectoryChecks,
+    text: str,
+    lines: np.ndarray,
+    unit: str,
 ) -> list[tuple[bool, Problem]]:
     """An error when ``bad`` (track indices) is a large share of its category, else a warning."""
     out = []
@@ -256,16 +328,25 @@ def _share_problem(
         bad_c = bad[category[bad] == cat]
         total = int((category == cat).sum())
         is_error = len(bad_c) >= checks.unit_error_share * total
-        msg = (f"{len(bad_c)} of {total} {CATEGORY_NAMES[cat]} tracks ({listing(track_ids[bad_c])}) {text} "
-               f"at {where(lines, unit)}.")
+        msg = (
+            f"{len(bad_c)} of {total} {CATEGORY_NAMES[cat]} tracks ({listing(track_ids[bad_c])}) {text} "
+            f"at {where(lines, unit)}."
+        )
         kept = tuple(int(v) for v in np.unique(lines)[:MAX_KEPT_LINES])
         out.append((is_error, Problem(code, msg, lines=kept, tracks=tuple(str(v) for v in track_ids[bad_c]))))
     return out
 
 
 def _speed_checks(
-    speed: FloatArray, t: FloatArray, starts: IntArray, track: IntArray, track_category: IntArray,
-    track_ids: np.ndarray, line: IntArray, checks: TrajectoryChecks, unit: str,
+    speed: FloatArray,
+    t: FloatArray,
+    starts: IntArray,
+    track: IntArray,
+    track_category: IntArray,
+    track_ids: np.ndarray,
+    line: IntArray,
+    checks: TrajectoryChecks,
+    unit: str,
 ) -> list[tuple[bool, Problem]]:
     row_cat = track_category[track]
     limit = np.asarray(checks.max_speed_mps)[row_cat]
@@ -278,21 +359,33 @@ def _speed_checks(
         rs, re = run_start[sel], run_end[sel]
         rows = np.concatenate([np.arange(a, b + 1) for a, b in zip(rs, re, strict=True)])
         med = float(np.median(speed[rows]))
-        hint = (f"median {med:.1f} m/s as read; if positions are in feet that is {med / FEET_PER_METRE:.1f} m/s, "
-                "if in pixels calibrate to plan metres first")
-        text = (f"keep a speed above {checks.max_speed_mps[cat]:g} m/s for {checks.sustained_s:g} s or more "
-                f"({hint})")
+        hint = (
+            f"median {med:.1f} m/s as read; if positions are in feet that is {med / FEET_PER_METRE:.1f} m/s, "
+            "if in pixels calibrate to plan metres first"
+        )
+        text = f"keep a speed above {checks.max_speed_mps[cat]:g} m/s for {checks.sustained_s:g} s or more ({hint})"
         spans = [f"{line[a]}–{line[b]}" for a, b in zip(rs, re, strict=True)]
-        problems = _share_problem("implausible_speed", np.unique(track[rs]), track_category, track_ids, checks,
-                                  text, line[rs], unit)
-        out += [(e, Problem(p.code, p.message.rstrip(".") + f" (runs {listing(spans)}).", p.lines, p.tracks))
-                for e, p in problems]
+        problems = _share_problem(
+            "implausible_speed", np.unique(track[rs]), track_category, track_ids, checks, text, line[rs], unit
+        )
+        out += [
+            (e, Problem(p.code, p.message.rstrip(".") + f" (runs {listing(spans)}).", p.lines, p.tracks))
+            for e, p in problems
+        ]
     return out
 
 
 def _velocity_check(
-    x: FloatArray, y: FloatArray, t: FloatArray, speed: FloatArray, track: IntArray, track_category: IntArray,
-    track_ids: np.ndarray, line: IntArray, checks: TrajectoryChecks, unit: str,
+    x: FloatArray,
+    y: FloatArray,
+    t: FloatArray,
+    speed: FloatArray,
+    track: IntArray,
+    track_category: IntArray,
+    track_ids: np.ndarray,
+    line: IntArray,
+    checks: TrajectoryChecks,
+    unit: str,
 ) -> list[tuple[bool, Problem]]:
     """Speed from positions vs speed from ``vx, vy``, median per track over moving stretches.
 
@@ -307,7 +400,7 @@ def _velocity_check(
     same = track[lag:] == track[:-lag]
     from_pos = np.hypot(x[lag:] - x[:-lag], y[lag:] - y[:-lag]) / np.where(same, t[lag:] - t[:-lag], 1.0)
     cs = np.concatenate([[0.0], np.cumsum(speed)])
-    from_vel = (cs[lag + 1:] - cs[:-lag - 1]) / (lag + 1)
+    from_vel = (cs[lag + 1 :] - cs[: -lag - 1]) / (lag + 1)
     moving = same & (from_vel > 1.0) & (from_pos > 1.0)
     if not moving.any():
         return []
@@ -320,15 +413,24 @@ def _velocity_check(
         return []
     factor = float(np.exp(np.median(med.loc[bad].to_numpy())))
     first_rows = np.array([np.flatnonzero(track == k)[0] for k in bad])
-    text = (f"have vx, vy that disagree with their positions (speed from vx, vy ≈ {factor:.2f} × the speed "
-            "from positions; different units?)")
-    return _share_problem("velocity_mismatch", bad.astype(np.int64), track_category, track_ids, checks, text,
-                          line[first_rows], unit)
+    text = (
+        f"have vx, vy that disagree with their positions (speed from vx, vy ≈ {factor:.2f} × the speed "
+        "from positions; different units?)"
+    )
+    return _share_problem(
+        "velocity_mismatch", bad.astype(np.int64), track_category, track_ids, checks, text, line[first_rows], unit
+    )
 
 
 def _heading_check(
-    cols: dict[str, FloatArray], speed: FloatArray, track: IntArray, track_category: IntArray,
-    track_ids: np.ndarray, line: IntArray, checks: TrajectoryChecks, unit: str,
+    cols: dict[str, FloatArray],
+    speed: FloatArray,
+    track: IntArray,
+    track_category: IntArray,
+    track_ids: np.ndarray,
+    line: IntArray,
+    checks: TrajectoryChecks,
+    unit: str,
 ) -> list[tuple[bool, Problem]]:
     """Vehicles' ``heading_deg`` vs their direction of travel (0° = east, counter-clockwise)."""
     moving = (speed > 2.0) & (track_category[track] == VEHICLE)
@@ -342,7 +444,10 @@ def _heading_check(
     if not len(bad):
         return []
     first_rows = np.array([np.flatnonzero(track == k)[0] for k in bad])
-    text = (f"have heading_deg more than {checks.heading_max_deg:g}° off their direction of travel (the file's "
-            "heading is 0° = east, counter-clockwise; compass bearings?)")
-    return _share_problem("heading_mismatch", bad.astype(np.int64), track_category, track_ids, checks, text,
-                          line[first_rows], unit)
+    text = (
+        f"have heading_deg more than {checks.heading_max_deg:g}° off their direction of travel (the file's "
+        "heading is 0° = east, counter-clockwise; compass bearings?)"
+    )
+    return _share_problem(
+        "heading_mismatch", bad.astype(np.int64), track_category, track_ids, checks, text, line[first_rows], unit
+    )

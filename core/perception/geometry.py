@@ -41,9 +41,7 @@ class Affine:
 def affine_for_cv2(transform: Affine) -> NDArray[np.float64]:
     """The 2×3 matrix for ``cv2.warpAffine`` (pixel centres) equivalent to a corner-coordinate map."""
     s = transform.scale
-    return np.array(
-        [[s, 0.0, transform.dx + 0.5 * s - 0.5], [0.0, s, transform.dy + 0.5 * s - 0.5]], dtype=np.float64
-    )
+    return np.array([[s, 0.0, transform.dx + 0.5 * s - 0.5], [0.0, s, transform.dy + 0.5 * s - 0.5]], dtype=np.float64)
 
 
 def letterbox(

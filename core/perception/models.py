@@ -171,9 +171,7 @@ class LoadedModel:
         """The session's shape for an input; free axes are strings or ``None``."""
         return tuple(self.session.get_inputs()[index].shape)
 
-    def run(
-        self, feeds: Mapping[str, NDArray[Any]], outputs: Sequence[str] | None = None
-    ) -> list[NDArray[Any]]:
+    def run(self, feeds: Mapping[str, NDArray[Any]], outputs: Sequence[str] | None = None) -> list[NDArray[Any]]:
         clock = self.timer.clock if self.timer is not None else time.perf_counter
         start = clock()
         result = self.session.run(list(outputs) if outputs is not None else None, dict(feeds))
@@ -207,9 +205,7 @@ def _warn_if_int8_without_vnni(spec: ModelSpec) -> None:
         )
 
 
-def load_model(
-    name: str, *, models_dir: Path | None = None, config: SessionConfig | None = None
-) -> LoadedModel:
+def load_model(name: str, *, models_dir: Path | None = None, config: SessionConfig | None = None) -> LoadedModel:
     """Verify and open the model ``name`` of the manifest in ``models_dir`` (default: ``models/``).
 
     Raises :class:`ModelFileError` when the manifest has no such model, the file is missing, its

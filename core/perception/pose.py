@@ -117,7 +117,7 @@ def plan_windows(
         within: NDArray[np.bool_] = np.all(boxes[:, :2] >= window[:2], axis=1)
         within &= np.all(boxes[:, 2:] <= window[2:], axis=1)
         inside = [int(j) for j in unassigned if within[j]]
-        members = [int(first), *[j for j in inside if j != first][:max_people - 1]]
+        members = [int(first), *[j for j in inside if j != first][: max_people - 1]]
         windows.append((window, members))
         unassigned = [j for j in unassigned if j not in members]
     return windows

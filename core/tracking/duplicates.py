@@ -133,8 +133,11 @@ def _overlapping_pairs(
     length = 0.5 * (DIMENSIONS[cls[i], 0] + DIMENSIONS[cls[j], 0])
     width = 0.5 * (DIMENSIONS[cls[i], 1] + DIMENSIONS[cls[j], 1])
     moving = speed >= cfg.moving_mps
-    overlap = np.where(moving, (along < cfg.along_share * length) & (across < cfg.across_share * width),
-                       np.hypot(d[:, 0], d[:, 1]) < cfg.standing_m)
+    overlap = np.where(
+        moving,
+        (along < cfg.along_share * length) & (across < cfg.across_share * width),
+        np.hypot(d[:, 0], d[:, 1]) < cfg.standing_m,
+    )
     sel = overlap & (dv <= cfg.max_dv_mps)
     out: IntArray = np.column_stack([i[sel], j[sel]]).astype(np.int64)
     return out

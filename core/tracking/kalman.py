@@ -88,9 +88,7 @@ def inv2(m: FloatArray) -> FloatArray:
     return out
 
 
-def update(
-    x: FloatArray, P: FloatArray, z: FloatArray, R: FloatArray
-) -> tuple[FloatArray, FloatArray, FloatArray]:
+def update(x: FloatArray, P: FloatArray, z: FloatArray, R: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Update ``n`` filters with position measurements.
 
     Args:

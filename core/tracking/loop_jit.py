@@ -198,8 +198,18 @@ def _fuse(  # pragma: no cover - compiled
 
 @njit(cache=True)
 def _move_slot(  # pragma: no cover - compiled
-    w: int, i: int, x: FloatArray, P: FloatArray, tt: FloatArray, last: FloatArray, ids: IntArray, tgroup: IntArray,
-    tcls: IntArray, hits: IntArray, misses: IntArray, conf: np.ndarray,
+    w: int,
+    i: int,
+    x: FloatArray,
+    P: FloatArray,
+    tt: FloatArray,
+    last: FloatArray,
+    ids: IntArray,
+    tgroup: IntArray,
+    tcls: IntArray,
+    hits: IntArray,
+    misses: IntArray,
+    conf: np.ndarray,
 ) -> None:
     """Slot ``i``'s live track into slot ``w`` (``w < i``): how the slot table closes the gaps of dropped tracks."""
     x[w] = x[i]
@@ -210,11 +220,32 @@ def _move_slot(  # pragma: no cover - compiled
 
 @njit(cache=True)
 def run_slots(
-    bounds: IntArray, t: FloatArray, xy: FloatArray, cov: FloatArray, cls: IntArray, group: IntArray,
-    camera: IntArray, score: FloatArray, birth: IntArray, origin: FloatArray, use_origin: bool,
-    q_c: FloatArray, v0_c: FloatArray, gate_c: FloatArray, coast_c: FloatArray, man_c: FloatArray,
-    half_h: FloatArray, person: int, n_classes: int, gate_growth: float, mahalanobis_gate: float,
-    min_hits: int, tentative_max_misses: int, tentative_penalty: float, slack_m: float, no_match: float,
+    bounds: IntArray,
+    t: FloatArray,
+    xy: FloatArray,
+    cov: FloatArray,
+    cls: IntArray,
+    group: IntArray,
+    camera: IntArray,
+    score: FloatArray,
+    birth: IntArray,
+    origin: FloatArray,
+    use_origin: bool,
+    q_c: FloatArray,
+    v0_c: FloatArray,
+    gate_c: FloatArray,
+    coast_c: FloatArray,
+    man_c: FloatArray,
+    half_h: FloatArray,
+    person: int,
+    n_classes: int,
+    gate_growth: float,
+    mahalanobis_gate: float,
+    min_hits: int,
+    tentative_max_misses: int,
+    tentative_penalty: float,
+    slack_m: float,
+    no_match: float,
 ) -> tuple[IntArray, FloatArray, IntArray, np.ndarray, int]:  # pragma: no cover - compiled
     """All slots of :func:`.tracker._run` in one call.
 
@@ -261,7 +292,7 @@ def run_slots(
         k = bounds[s + 1] - a0
         if k == 0:
             continue
-        t_s = _mean(t[a0:a0 + k])
+        t_s = _mean(t[a0 : a0 + k])
         # Expiry before matching.
         if n:
             w = 0
@@ -295,7 +326,7 @@ def run_slots(
                 P[i, 2, 1] = B10 + dt * C01
                 P[i, 3, 0] = B01 + dt * C10
                 P[i, 3, 1] = B11 + dt * C11
-                qa, qb, qc = q * dt ** 3.0 / 3.0, q * dt ** 2.0 / 2.0, q * dt
+                qa, qb, qc = q * dt**3.0 / 3.0, q * dt**2.0 / 2.0, q * dt
                 P[i, 0, 0] += qa
                 P[i, 1, 1] += qa
                 P[i, 0, 2] += qb
@@ -362,7 +393,7 @@ def run_slots(
                     n_c += 1
         got = np.full(k, -1, np.int64)  # live-track row that took each measurement
         if n_c:
-            used_lsap = _choose(c_i, c_j, c_v, c_ok, n_c, camera[a0:a0 + k], k, no_match)
+            used_lsap = _choose(c_i, c_j, c_v, c_ok, n_c, camera[a0 : a0 + k], k, no_match)
             # The chosen pairs in the reference's order: by track, then (after the solver) by camera.
             ch = np.empty(n_c, np.int64)
             n_ch = 0
@@ -469,8 +500,7 @@ def run_slots(
                 reg_conf[ids[i]] = True
                 conf[i] = True
             tcls[i] = np.argmax(votes[ids[i]])
-            drop = (not conf[i] and misses[i] > tentative_max_misses) or (
-                conf[i] and t_s - last[i] > coast_c[tcls[i]])
+            drop = (not conf[i] and misses[i] > tentative_max_misses) or (conf[i] and t_s - last[i] > coast_c[tcls[i]])
             if not drop:
                 if w != i:
                     _move_slot(w, i, x, P, tt, last, ids, tgroup, tcls, hits, misses, conf)
@@ -480,8 +510,9 @@ def run_slots(
 
 
 @njit(cache=True)
-def _choose(c_i: IntArray, c_j: IntArray, c_v: FloatArray, c_ok: np.ndarray, n_c: int, camera: IntArray, k: int,
-            no_match: float) -> bool:  # pragma: no cover - compiled
+def _choose(
+    c_i: IntArray, c_j: IntArray, c_v: FloatArray, c_ok: np.ndarray, n_c: int, camera: IntArray, k: int, no_match: float
+) -> bool:  # pragma: no cover - compiled
     """Mark in ``c_ok`` the candidates of the optimal assignment (rows: (track, camera), columns:
     measurements); candidates are sorted by track, as from ``np.nonzero``. True when the solver ran
     (False: no two candidates share a row or a column, and all are chosen)."""
@@ -534,8 +565,9 @@ def _choose(c_i: IntArray, c_j: IntArray, c_v: FloatArray, c_ok: np.ndarray, n_c
 
 
 @njit(cache=True)
-def _kalman_update(x: FloatArray, P: FloatArray, i: int, z0: float, z1: float, r00: float, r01: float, r10: float,
-                   r11: float) -> None:  # pragma: no cover - compiled
+def _kalman_update(
+    x: FloatArray, P: FloatArray, i: int, z0: float, z1: float, r00: float, r01: float, r10: float, r11: float
+) -> None:  # pragma: no cover - compiled
     """:func:`.kalman.update` of track row ``i`` in place."""
     y0, y1 = z0 - x[i, 0], z1 - x[i, 1]
     s00, s01, s10, s11 = _inv2(P[i, 0, 0] + r00, P[i, 0, 1] + r01, P[i, 1, 0] + r10, P[i, 1, 1] + r11)
@@ -587,4 +619,3 @@ def _grow_f22(a: FloatArray, cap: int) -> FloatArray:  # pragma: no cover - comp
     out = np.zeros((cap, 2, 2)) if a.shape[1] == 2 else np.zeros((cap, 4, 4))
     out[: a.shape[0]] = a
     return out
-

@@ -101,13 +101,23 @@ def _measurements(fused: FusedObservations, assign: TrackAssignment) -> tuple[In
     return rows[keep], tr[keep]
 
 
-def _smooth(rows: IntArray, track: IntArray, n_tracks: int, z: FloatArray, R: FloatArray, t: FloatArray,
-            track_class: IntArray, cfg: TrackerConfig, robust: bool = True,
-            x_init: FloatArray | None = None) -> Smoothed:
+def _smooth(
+    rows: IntArray,
+    track: IntArray,
+    n_tracks: int,
+    z: FloatArray,
+    R: FloatArray,
+    t: FloatArray,
+    track_class: IntArray,
+    cfg: TrackerConfig,
+    robust: bool = True,
+    x_init: FloatArray | None = None,
+) -> Smoothed:
     q = per_class(cfg.process_noise, default=1.0)[track_class]
     v0 = per_class(cfg.speed_sigma, default=5.0)[track_class]
-    return smooth_batch(track, t[rows], z[rows], R[rows], q[:n_tracks], v0[:n_tracks], robust_passes=int(robust),
-                        x_init=x_init)
+    return smooth_batch(
+        track, t[rows], z[rows], R[rows], q[:n_tracks], v0[:n_tracks], robust_passes=int(robust), x_init=x_init
+    )
 
 
 def _relabel(new_id: IntArray, track: IntArray, track_class: IntArray, n_tracks: int) -> tuple[IntArray, IntArray, int]:
@@ -147,8 +157,9 @@ def run(
     fused = associate(table, plan, cfg.association)
     clock.lap("association")
     origin = camera_origins(table, mappings) if transform is None else None
-    assign = track_detections(fused, table.t, plan.xy, plan.cov, table.camera, table.cls, table.score, cfg.tracker,
-                              transform, origin)
+    assign = track_detections(
+        fused, table.t, plan.xy, plan.cov, table.camera, table.cls, table.score, cfg.tracker, transform, origin
+    )
     clock.lap("tracking")
     rows, track = _measurements(fused, assign)
     n_tracks = assign.n_tracks
@@ -182,13 +193,22 @@ def run(
             track, track_class, n_tracks = _relabel(new_id, track, track_class, n_tracks)
             link_id = new_id[link_id]
         clock.lap("duplicates")
-    heading_rows, prior = track_headings(sm, piece_class, link_id, table, mappings, rows, track, track_class,
-                                         cfg.heading, cfg.projection.border_margin_px)
+    heading_rows, prior = track_headings(
+        sm,
+        piece_class,
+        link_id,
+        table,
+        mappings,
+        rows,
+        track,
+        track_class,
+        cfg.heading,
+        cfg.projection.border_margin_px,
+    )
     clock.lap("headings")
     if cfg.refine_vehicles and np.any(track_class != PERSON):
         # ``sm`` still has the pieces before bridging: their states and headings are as good.
-        refit_boxes(table, mappings, rows, track, track_class, sm, heading_rows, z, R,
-                    cfg.projection.border_margin_px)
+        refit_boxes(table, mappings, rows, track, track_class, sm, heading_rows, z, R, cfg.projection.border_margin_px)
         clock.lap("vehicle refit")
     # The outlier weights of this pass come from the first pass's residuals (one solve fewer).
     sm = _smooth(rows, track, n_tracks, z, R, table.t, track_class, cfg.tracker, x_init=sm.x[sm.order, :2])
@@ -232,10 +252,20 @@ def select_time(table: DetectionTable, t0: float, t1: float) -> DetectionTable:
     fm = (table.frame_t >= t0) & (table.frame_t < t1)
     om = (table.t >= t0) & (table.t < t1)
     return table_from_arrays(
-        cameras=table.cameras, sources=table.sources, frame_camera=table.frame_camera[fm],
-        frame_number=table.frame_number[fm], frame_t=table.frame_t[fm], frame_line=table.frame_line[fm],
-        camera=table.camera[om], frame=table.frame[om], t=table.t[om], cls=table.cls[om], score=table.score[om],
-        box=table.box[om], ground_px=table.ground_px[om], from_ankles=table.from_ankles[om],
+        cameras=table.cameras,
+        sources=table.sources,
+        frame_camera=table.frame_camera[fm],
+        frame_number=table.frame_number[fm],
+        frame_t=table.frame_t[fm],
+        frame_line=table.frame_line[fm],
+        camera=table.camera[om],
+        frame=table.frame[om],
+        t=table.t[om],
+        cls=table.cls[om],
+        score=table.score[om],
+        box=table.box[om],
+        ground_px=table.ground_px[om],
+        from_ankles=table.from_ankles[om],
     )
 
 

@@ -215,8 +215,7 @@ def smooth_batch(
     inv_out[order] = gid
     if n == 0:
         empty = np.zeros((0, 4))
-        return Smoothed(mtr, np.zeros(0), empty, np.zeros((0, 4, 4)), empty, starts, inv_out,
-                        np.zeros((0, 2, 2)))
+        return Smoothed(mtr, np.zeros(0), empty, np.zeros((0, 4, 4)), empty, starts, inv_out, np.zeros((0, 2, 2)))
     w = kalman.inv2(rs)
     wz = np.einsum("nij,nj->ni", w, zs)
     info: FloatArray = np.asarray(
@@ -280,8 +279,9 @@ def smooth_batch(
         if k + 1 < passes:
             weights = _robust_weights(zm - x[:, :2], info, outlier_nis)
     nan4 = np.full((n, 4), np.nan)
-    return Smoothed(track=mtr, t=tm, x=x, P=np.full((n, 4, 4), np.nan), x_filt=nan4, starts=starts, order=inv_out,
-                    R_meas=r_merged)
+    return Smoothed(
+        track=mtr, t=tm, x=x, P=np.full((n, 4, 4), np.nan), x_filt=nan4, starts=starts, order=inv_out, R_meas=r_merged
+    )
 
 
 def _robust_weights(resid: FloatArray, info: FloatArray, outlier_nis: float) -> FloatArray:

@@ -43,19 +43,15 @@ class LinkConfig:
 
     max_gap_s: float = 6.0
     gate_m: dict[str, float] = field(
-        default_factory=lambda: {"person": 1.0, "bicycle": 2.0, "motorcycle": 2.5, "car": 2.5, "bus": 3.5,
-                                 "truck": 3.5}
+        default_factory=lambda: {"person": 1.0, "bicycle": 2.0, "motorcycle": 2.5, "car": 2.5, "bus": 3.5, "truck": 3.5}
     )
     growth_mps: dict[str, float] = field(
-        default_factory=lambda: {"person": 0.6, "bicycle": 1.5, "motorcycle": 2.5, "car": 2.5, "bus": 2.0,
-                                 "truck": 2.0}
+        default_factory=lambda: {"person": 0.6, "bicycle": 1.5, "motorcycle": 2.5, "car": 2.5, "bus": 2.0, "truck": 2.0}
     )
     mahalanobis_gate: float = 16.0
 
 
-def link_tracklets(
-    ends: TrackEnds, track_class: IntArray, q: FloatArray, config: LinkConfig | None = None
-) -> IntArray:
+def link_tracklets(ends: TrackEnds, track_class: IntArray, q: FloatArray, config: LinkConfig | None = None) -> IntArray:
     """New track id for each of the T tracks; linked tracks share one id.
 
     Args:

@@ -103,29 +103,38 @@ class TrackerConfig:
     """
 
     process_noise: dict[str, float] = field(
-        default_factory=lambda: {"person": 0.5, "bicycle": 1.0, "motorcycle": 3.0, "car": 3.0, "bus": 1.5,
-                                 "truck": 1.5}
+        default_factory=lambda: {"person": 0.5, "bicycle": 1.0, "motorcycle": 3.0, "car": 3.0, "bus": 1.5, "truck": 1.5}
     )
     speed_sigma: dict[str, float] = field(
-        default_factory=lambda: {"person": 1.5, "bicycle": 5.0, "motorcycle": 10.0, "car": 10.0, "bus": 8.0,
-                                 "truck": 8.0}
+        default_factory=lambda: {
+            "person": 1.5,
+            "bicycle": 5.0,
+            "motorcycle": 10.0,
+            "car": 10.0,
+            "bus": 8.0,
+            "truck": 8.0,
+        }
     )
     gate_m: dict[str, float] = field(
-        default_factory=lambda: {"person": 1.5, "bicycle": 2.5, "motorcycle": 3.0, "car": 3.5, "bus": 5.0,
-                                 "truck": 5.0}
+        default_factory=lambda: {"person": 1.5, "bicycle": 2.5, "motorcycle": 3.0, "car": 3.5, "bus": 5.0, "truck": 5.0}
     )
     gate_growth_mps: float = 1.0
     mahalanobis_gate: float = 16.0
     min_hits: int = 3
     tentative_max_misses: int = 2
     max_coast_s: dict[str, float] = field(
-        default_factory=lambda: {"person": 3.0, "bicycle": 2.5, "motorcycle": 2.0, "car": 2.5, "bus": 3.0,
-                                 "truck": 3.0}
+        default_factory=lambda: {"person": 3.0, "bicycle": 2.5, "motorcycle": 2.0, "car": 2.5, "bus": 3.0, "truck": 3.0}
     )
     tentative_penalty: float = 2.0
     manoeuvre_m: dict[str, float] = field(
-        default_factory=lambda: {"person": 0.15, "bicycle": 0.5, "motorcycle": 0.8, "car": 0.8, "bus": 0.8,
-                                 "truck": 0.8}
+        default_factory=lambda: {
+            "person": 0.15,
+            "bicycle": 0.5,
+            "motorcycle": 0.8,
+            "car": 0.8,
+            "bus": 0.8,
+            "truck": 0.8,
+        }
     )
 
 
@@ -302,7 +311,13 @@ class Tracker:
         return chosen
 
     def _update(
-        self, ii: IntArray, jj: IntArray, xy: FloatArray, cov: FloatArray, cls: IntArray, score: FloatArray,
+        self,
+        ii: IntArray,
+        jj: IntArray,
+        xy: FloatArray,
+        cov: FloatArray,
+        cls: IntArray,
+        score: FloatArray,
         t_s: float,
     ) -> None:
         """Kalman update of the tracks ``ii`` (sorted) with their measurements ``jj``, fused per track;
@@ -330,8 +345,15 @@ class Tracker:
         np.add.at(self._votes, (self.ids[ii], cls[jj]), score[jj])
 
     def _births(
-        self, free: IntArray, t: FloatArray, xy: FloatArray, cov: FloatArray, cls: IntArray, group: IntArray,
-        score: FloatArray, birth: IntArray,
+        self,
+        free: IntArray,
+        t: FloatArray,
+        xy: FloatArray,
+        cov: FloatArray,
+        cls: IntArray,
+        group: IntArray,
+        score: FloatArray,
+        birth: IntArray,
     ) -> IntArray:
         """Start one tentative track per birth key among the measurements ``free``; their ids."""
         keys, inv = np.unique(birth[free], return_inverse=True)
@@ -401,13 +423,24 @@ class Tracker:
         lut = np.full(n + 1, -1, np.int64)
         lut[:-1][confirmed] = np.arange(int(confirmed.sum()))
         out: IntArray = lut[np.where(prov >= 0, prov, n)]
-        return (out, self._votes[:n][confirmed].argmax(axis=1).astype(np.int64),
-                self._group[:n][confirmed].astype(np.int64))
+        return (
+            out,
+            self._votes[:n][confirmed].argmax(axis=1).astype(np.int64),
+            self._group[:n][confirmed].astype(np.int64),
+        )
 
 
 def _run(
-    tracker: Tracker, slot: IntArray, t: FloatArray, xy: FloatArray, cov: FloatArray, cls: IntArray,
-    camera: IntArray, score: FloatArray, birth: IntArray, origin: FloatArray | None = None,
+    tracker: Tracker,
+    slot: IntArray,
+    t: FloatArray,
+    xy: FloatArray,
+    cov: FloatArray,
+    cls: IntArray,
+    camera: IntArray,
+    score: FloatArray,
+    birth: IntArray,
+    origin: FloatArray | None = None,
     jit: bool | None = None,
 ) -> IntArray:
     """Feed measurements sorted by slot to ``tracker``, one slot per step; provisional ids (M,).
@@ -428,14 +461,30 @@ def _run(
         return _run_compiled(tracker, slot, t, xy, cov, cls, camera, score, birth, origin)
     bounds = np.r_[0, np.nonzero(np.diff(slot))[0] + 1, slot.size].tolist()
     for a, b in itertools.pairwise(bounds):
-        prov[a:b] = tracker.step(t[a:b], xy[a:b], cov[a:b], cls[a:b], camera[a:b], score[a:b], birth[a:b],
-                                 None if origin is None else origin[a:b])
+        prov[a:b] = tracker.step(
+            t[a:b],
+            xy[a:b],
+            cov[a:b],
+            cls[a:b],
+            camera[a:b],
+            score[a:b],
+            birth[a:b],
+            None if origin is None else origin[a:b],
+        )
     return prov
 
 
 def _run_compiled(
-    tracker: Tracker, slot: IntArray, t: FloatArray, xy: FloatArray, cov: FloatArray, cls: IntArray,
-    camera: IntArray, score: FloatArray, birth: IntArray, origin: FloatArray | None,
+    tracker: Tracker,
+    slot: IntArray,
+    t: FloatArray,
+    xy: FloatArray,
+    cov: FloatArray,
+    cls: IntArray,
+    camera: IntArray,
+    score: FloatArray,
+    birth: IntArray,
+    origin: FloatArray | None,
 ) -> IntArray:
     """:func:`_run` through :func:`.loop_jit.run_slots`; leaves ``tracker``'s id registers as the
     per-slot loop would (so :meth:`Tracker.result` applies), not its live tracks."""
@@ -445,13 +494,32 @@ def _run_compiled(
     bounds = np.r_[0, np.nonzero(np.diff(slot))[0] + 1, slot.size].astype(np.int64)
     f64 = np.float64
     prov, votes, group, confirmed, n_ids = loop_jit.run_slots(
-        bounds, np.ascontiguousarray(t, f64), np.ascontiguousarray(xy, f64), np.ascontiguousarray(cov, f64), cls,
-        CLASS_GROUP[cls].astype(np.int64), np.ascontiguousarray(camera, np.int64), np.ascontiguousarray(score, f64),
+        bounds,
+        np.ascontiguousarray(t, f64),
+        np.ascontiguousarray(xy, f64),
+        np.ascontiguousarray(cov, f64),
+        cls,
+        CLASS_GROUP[cls].astype(np.int64),
+        np.ascontiguousarray(camera, np.int64),
+        np.ascontiguousarray(score, f64),
         np.ascontiguousarray(birth, np.int64),
-        np.zeros((1, 3)) if origin is None else np.ascontiguousarray(origin, f64), origin is not None,
-        tracker._q, tracker._v0, tracker._gate, tracker._coast, tracker._manoeuvre, HEIGHTS / 2.0, PERSON,
-        len(CLASSES), float(cfg.gate_growth_mps), float(cfg.mahalanobis_gate), int(cfg.min_hits),
-        int(cfg.tentative_max_misses), float(cfg.tentative_penalty), _RECLASS_SLACK_M, _NO_MATCH,
+        np.zeros((1, 3)) if origin is None else np.ascontiguousarray(origin, f64),
+        origin is not None,
+        tracker._q,
+        tracker._v0,
+        tracker._gate,
+        tracker._coast,
+        tracker._manoeuvre,
+        HEIGHTS / 2.0,
+        PERSON,
+        len(CLASSES),
+        float(cfg.gate_growth_mps),
+        float(cfg.mahalanobis_gate),
+        int(cfg.min_hits),
+        int(cfg.tentative_max_misses),
+        float(cfg.tentative_penalty),
+        _RECLASS_SLACK_M,
+        _NO_MATCH,
     )
     tracker._votes, tracker._group, tracker._confirmed, tracker._n_ids = votes, group, confirmed, int(n_ids)
     out: IntArray = prov
@@ -492,8 +560,19 @@ def track_detections(
     rows = np.nonzero(mc >= 0)[0]
     rows = rows[np.argsort(mc[rows], kind="stable")]  # clusters are sorted by slot
     birth = mc[rows]
-    prov = _run(tracker, fused.slot[birth], t[rows], xy[rows], cov[rows], cls[rows], camera[rows], score[rows],
-                birth, None if origin is None else origin[rows], jit)
+    prov = _run(
+        tracker,
+        fused.slot[birth],
+        t[rows],
+        xy[rows],
+        cov[rows],
+        cls[rows],
+        camera[rows],
+        score[rows],
+        birth,
+        None if origin is None else origin[rows],
+        jit,
+    )
     tr_rows, track_class, track_group = tracker.result(prov)
     det = np.full(mc.size, -1, np.int64)
     det[rows] = tr_rows
@@ -513,14 +592,27 @@ def track_detections(
 
 
 def track_observations(
-    fused: FusedObservations, config: TrackerConfig | None = None, transform: PointTransform | None = None,
-    *, jit: bool | None = None,
+    fused: FusedObservations,
+    config: TrackerConfig | None = None,
+    transform: PointTransform | None = None,
+    *,
+    jit: bool | None = None,
 ) -> TrackAssignment:
     """Run a :class:`Tracker` over the fused observations of ``fused`` (sorted by slot), one
     measurement per cluster (``detection_track`` is None); ``jit`` as in :func:`_run`."""
     tracker = Tracker(config, transform)
     n = len(fused)
-    prov = _run(tracker, fused.slot, fused.t, fused.xy, fused.cov, fused.cls, np.zeros(n, np.int64), fused.score,
-                np.arange(n), jit=jit)
+    prov = _run(
+        tracker,
+        fused.slot,
+        fused.t,
+        fused.xy,
+        fused.cov,
+        fused.cls,
+        np.zeros(n, np.int64),
+        fused.score,
+        np.arange(n),
+        jit=jit,
+    )
     cluster_track, track_class, track_group = tracker.result(prov)
     return TrackAssignment(cluster_track, track_class, track_group)

@@ -22,10 +22,29 @@ import pandas as pd
 from ..fusion.classes import CLASSES
 
 TRAJECTORY_COLUMNS: tuple[str, ...] = (
-    "track_id", "class", "t", "frame", "x", "y", "vx", "vy", "speed", "accel", "heading_deg", "length", "width",
+    "track_id",
+    "class",
+    "t",
+    "frame",
+    "x",
+    "y",
+    "vx",
+    "vy",
+    "speed",
+    "accel",
+    "heading_deg",
+    "length",
+    "width",
 )
 SUMMARY_COLUMNS: tuple[str, ...] = (
-    "track_id", "class", "first_t", "last_t", "n_steps", "length_travelled_m", "mean_speed_mps", "cameras",
+    "track_id",
+    "class",
+    "first_t",
+    "last_t",
+    "n_steps",
+    "length_travelled_m",
+    "mean_speed_mps",
+    "cameras",
 )
 
 FloatArray = npt.NDArray[np.float64]
@@ -35,8 +54,15 @@ IntArray = npt.NDArray[np.int64]
 def empty_trajectories() -> pd.DataFrame:
     """A Trajectories DataFrame with no rows and the right columns and dtypes."""
     return trajectories_frame(
-        np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0),
-        np.zeros((0, 4)), np.zeros(0), np.zeros(0), np.zeros(0), np.zeros((0, 2)),
+        np.zeros(0, np.int64),
+        np.zeros(0, np.int64),
+        np.zeros(0, np.int64),
+        np.zeros(0),
+        np.zeros((0, 4)),
+        np.zeros(0),
+        np.zeros(0),
+        np.zeros(0),
+        np.zeros((0, 2)),
     )
 
 
@@ -54,21 +80,23 @@ def trajectories_frame(
     """Assemble the DataFrame (K rows): ids, class indices, slots, times, ``state`` (K, 4)
     ``x, y, vx, vy``, kinematics (K,) and ``dims`` (K, 2) length, width."""
     names = np.array(CLASSES, dtype=object)
-    return pd.DataFrame({
-        "track_id": track_id.astype(np.int64),
-        "class": pd.Series(names[cls] if cls.size else np.zeros(0, dtype=object), dtype=object),
-        "t": t.astype(np.float64),
-        "frame": frame.astype(np.int64),
-        "x": state[:, 0],
-        "y": state[:, 1],
-        "vx": state[:, 2],
-        "vy": state[:, 3],
-        "speed": speed,
-        "accel": accel,
-        "heading_deg": heading_deg,
-        "length": dims[:, 0],
-        "width": dims[:, 1],
-    })
+    return pd.DataFrame(
+        {
+            "track_id": track_id.astype(np.int64),
+            "class": pd.Series(names[cls] if cls.size else np.zeros(0, dtype=object), dtype=object),
+            "t": t.astype(np.float64),
+            "frame": frame.astype(np.int64),
+            "x": state[:, 0],
+            "y": state[:, 1],
+            "vx": state[:, 2],
+            "vy": state[:, 3],
+            "speed": speed,
+            "accel": accel,
+            "heading_deg": heading_deg,
+            "length": dims[:, 0],
+            "width": dims[:, 1],
+        }
+    )
 
 
 def check_trajectories(df: pd.DataFrame) -> None:
@@ -95,15 +123,17 @@ def summarise(df: pd.DataFrame, cameras: Mapping[int, Sequence[str]] | None = No
     step = np.hypot(d.groupby("track_id")["x"].diff().fillna(0.0), d.groupby("track_id")["y"].diff().fillna(0.0))
     d = d.assign(_step=step.to_numpy())
     g = d.groupby("track_id", sort=True)
-    out = pd.DataFrame({
-        "track_id": g["t"].size().index.to_numpy(),
-        "class": g["class"].first().to_numpy(),
-        "first_t": g["t"].min().to_numpy(),
-        "last_t": g["t"].max().to_numpy(),
-        "n_steps": g["t"].size().to_numpy(),
-        "length_travelled_m": g["_step"].sum().to_numpy(),
-        "mean_speed_mps": g["speed"].mean().to_numpy(),
-    })
+    out = pd.DataFrame(
+        {
+            "track_id": g["t"].size().index.to_numpy(),
+            "class": g["class"].first().to_numpy(),
+            "first_t": g["t"].min().to_numpy(),
+            "last_t": g["t"].max().to_numpy(),
+            "n_steps": g["t"].size().to_numpy(),
+            "length_travelled_m": g["_step"].sum().to_numpy(),
+            "mean_speed_mps": g["speed"].mean().to_numpy(),
+        }
+    )
     cams = cameras or {}
     out["cameras"] = [",".join(cams.get(int(i), ())) for i in out["track_id"]]
     return out

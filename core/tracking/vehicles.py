@@ -92,8 +92,15 @@ def box_axes(
         sel = sel[keep]
         cls = track_class[track[sel]]
         dims = np.column_stack([DIMENSIONS[cls], HEIGHTS[cls]])
-        cost = heading_costs(project, table.box[rows[sel]], centre[sel], dims,
-                             mapping.image_size, AXIS_CANDIDATES, border_margin_px=border_margin_px)
+        cost = heading_costs(
+            project,
+            table.box[rows[sel]],
+            centre[sel],
+            dims,
+            mapping.image_size,
+            AXIS_CANDIDATES,
+            border_margin_px=border_margin_px,
+        )
         np.add.at(total, track[sel], cost)
         seen[track[sel]] = True
     fit = seen & wanted
@@ -142,8 +149,9 @@ def track_headings(
     need = np.nonzero((track_class != PERSON) & ~moved)[0]
     if need.size:
         state = sm.x[sm.order]
-        axes = box_axes(table, mappings, rows, track, track_class, state[:, :2], need,
-                        border_margin_px=border_margin_px)
+        axes = box_axes(
+            table, mappings, rows, track, track_class, state[:, :2], need, border_margin_px=border_margin_px
+        )
         # Oriented along the track's mean velocity (it matters little: it hardly moves).
         mean_v = np.zeros((n_tracks, 2))
         cnt = np.bincount(track, minlength=n_tracks).astype(float)
@@ -186,7 +194,14 @@ def refit_boxes(
             continue
         c_cls = cls[sel]
         dims = np.column_stack([DIMENSIONS[c_cls], HEIGHTS[c_cls]])
-        centre, cov, ok = refine_centres(project, table.box[rows[sel]], state[sel, :2],
-                                         held[sel], dims, mapping.image_size, border_margin_px=border_margin_px)
+        centre, cov, ok = refine_centres(
+            project,
+            table.box[rows[sel]],
+            state[sel, :2],
+            held[sel],
+            dims,
+            mapping.image_size,
+            border_margin_px=border_margin_px,
+        )
         z[rows[sel[ok]]] = centre[ok]
         R[rows[sel[ok]]] = cov[ok]

@@ -50,8 +50,9 @@ def _conflicts(trajectories: Any, site: dict[str, Any]) -> Any:
 
 def main(argv: list[str] | None = None) -> None:
     """Command-line entry (see the module docstring)."""
-    ap = argparse.ArgumentParser(prog="python -m simulation.video", description=__doc__,
-                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(
+        prog="python -m simulation.video", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     ap.add_argument("--out", type=Path, default=Path("var/demo-scene"))
     ap.add_argument("--seed", type=int, default=VideoSceneConfig.seed)
     ap.add_argument("--seconds", type=float, default=VideoSceneConfig.duration_s)
@@ -73,8 +74,17 @@ def main(argv: list[str] | None = None) -> None:
             t1 = time.time()
             cameras: list[dict[str, Any]] = list(scene.site["cameras"])  # type: ignore[call-overload]
             roi = next(c["roi"] for c in cameras if c["name"] == rig.name)
-            write_detections(target, detect_clip(scene.paths[rig.name], rig.name, stride=args.stride, rois=[roi],
-                                                 t_offset=clips[rig.name]["start_offset_s"], config=models_cfg))
+            write_detections(
+                target,
+                detect_clip(
+                    scene.paths[rig.name],
+                    rig.name,
+                    stride=args.stride,
+                    rois=[roi],
+                    t_offset=clips[rig.name]["start_offset_s"],
+                    config=models_cfg,
+                ),
+            )
             print(f"{rig.name}: detected in {time.time() - t1:.0f} s")
         records = list(read_detections(target))
         recalls.append(camera_recall(rig, scene.population, states, records))
@@ -89,15 +99,19 @@ def main(argv: list[str] | None = None) -> None:
     grid = truth_on_grid(truth, rate, int(truth["t"].max() * rate) + 1)
     rep = evaluate(grid, table, res.plan, res.fused, res.trajectories, scene.layout.study_area, fps=rate)
     inside = points_in_polygon(scene.layout.study_area, truth[["x", "y"]].to_numpy())
-    print(f"\nscene: seed {cfg.seed}, {cfg.duration_s:g} s; "
-          f"{truth[inside].groupby('frame').size().mean():.1f} road users in the study area on average "
-          f"({truth[inside & (truth['class'] == 'person')].groupby('frame').size().mean():.1f} pedestrians); "
-          f"{len(table)} detections\n")
+    print(
+        f"\nscene: seed {cfg.seed}, {cfg.duration_s:g} s; "
+        f"{truth[inside].groupby('frame').size().mean():.1f} road users in the study area on average "
+        f"({truth[inside & (truth['class'] == 'person')].groupby('frame').size().mean():.1f} pedestrians); "
+        f"{len(table)} detections\n"
+    )
     print(rep.markdown())
     for name, frame in (("tracks", res.trajectories), ("truth", truth)):
         found = _conflicts(frame, scene.site)
-        rows = [f"t={r.t_min_ttc:.1f} s {r.first_class}/{r.second_class} TTC {r.ttc:.2f} s ({r.severity})"
-                for r in found.itertuples()]
+        rows = [
+            f"t={r.t_min_ttc:.1f} s {r.first_class}/{r.second_class} TTC {r.ttc:.2f} s ({r.severity})"
+            for r in found.itertuples()
+        ]
         print(f"\nconflicts in the {name}: {len(found)}" + ("; " + "; ".join(rows) if rows else ""))
 
 

@@ -42,8 +42,9 @@ def foreground_mask(frame: U8, background: U8, threshold: float = 28.0) -> U8:
     shadow = (ratio.min(axis=2) > 0.35) & (ratio.max(axis=2) < 0.92) & (np.ptp(ratio, axis=2) < 0.12)
     mask = ((diff > threshold) & ~shadow).astype(np.uint8) * 255
     mask = cv2.morphologyEx(mask, cv2.MORPH_CLOSE, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5)))
-    out: U8 = np.asarray(cv2.morphologyEx(mask, cv2.MORPH_OPEN, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (3, 3))),
-                         np.uint8)
+    out: U8 = np.asarray(
+        cv2.morphologyEx(mask, cv2.MORPH_OPEN, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (3, 3))), np.uint8
+    )
     return out
 
 
@@ -174,8 +175,11 @@ def person_sprites(
             fg = foreground_mask(video_frames[f], background)
             mask[b:d, a:c] = largest_component(fg[b:d, a:c])
             sprite = sprite_from_mask(video_frames[f], mask)
-            if (sprite is None or np.count_nonzero(sprite[..., 3] > 127) < 0.2 * (c - a) * (d - b)
-                    or sprite.shape[0] < 0.9 * (y2 - y1)):
+            if (
+                sprite is None
+                or np.count_nonzero(sprite[..., 3] > 127) < 0.2 * (c - a) * (d - b)
+                or sprite.shape[0] < 0.9 * (y2 - y1)
+            ):
                 break  # a poor mask: part of the body matched the background
             sprites.append(sprite)
         if len(sprites) < cycle:

@@ -54,13 +54,18 @@ def pixel_rays(rig: CameraRig, px: npt.ArrayLike) -> FloatArray:
         scale = np.where(theta_d > 1e-12, np.sin(theta) / np.maximum(theta_d, 1e-12), 1.0)
         d = np.column_stack([xy * scale[:, None], np.cos(theta)])
     else:
-        und = cv2.undistortPoints(xy.reshape(-1, 1, 2), np.eye(3), np.asarray(model.dist, np.float64),
-                                  criteria=(cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 40, 1e-10))
+        und = cv2.undistortPoints(
+            xy.reshape(-1, 1, 2),
+            np.eye(3),
+            np.asarray(model.dist, np.float64),
+            criteria=(cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 40, 1e-10),
+        )
         und = np.asarray(und, np.float64).reshape(-1, 2)
         d = np.column_stack([und, np.ones(len(und))])
         # Where the iteration failed, re-distorting misses the pixel: drop those rays.
-        back = cv2.projectPoints(d.reshape(-1, 1, 3), np.zeros(3), np.zeros(3), model.K,
-                                 np.asarray(model.dist, np.float64))[0].reshape(-1, 2)
+        back = cv2.projectPoints(
+            d.reshape(-1, 1, 3), np.zeros(3), np.zeros(3), model.K, np.asarray(model.dist, np.float64)
+        )[0].reshape(-1, 2)
         ok = np.hypot(*(back - p).T) < 0.05
     d /= np.linalg.norm(d, axis=1, keepdims=True)
     ok &= d[:, 2] > MIN_COS_OFF_AXIS[model.kind]
@@ -104,8 +109,17 @@ def render_background(rig: CameraRig, plan: PlanImage, supersample: int = 3) -> 
         pts = rig.centre[None, :2] + np.where(hit, s, 0.0)[:, None] * rays[:, :2]
         ppx = plan.plan_to_pixel(pts).astype(np.float32)
         shape = (vv.size, us.size)
-        tex = cv2.remap(plan.image, ppx[:, 0].reshape(shape), ppx[:, 1].reshape(shape), cv2.INTER_LINEAR,
-                        borderMode=cv2.BORDER_REPLICATE).reshape(-1, 3).astype(np.float64)
+        tex = (
+            cv2.remap(
+                plan.image,
+                ppx[:, 0].reshape(shape),
+                ppx[:, 1].reshape(shape),
+                cv2.INTER_LINEAR,
+                borderMode=cv2.BORDER_REPLICATE,
+            )
+            .reshape(-1, 3)
+            .astype(np.float64)
+        )
         dist = np.where(hit, s, MAX_RANGE_M)
         fog = (1.0 - np.exp(-dist / HAZE_M))[:, None]
         col = tex * (1 - fog) + HAZE * fog

@@ -89,7 +89,8 @@ def paint_plan(extent_m: float = 60.0, m_per_px: float = 0.05, seed: int = 3) ->
     ax, ay = np.abs(x), np.abs(y)
     road = (ay < ROAD_HALF) | (ax < ROAD_HALF)
     kerb_band = ((ay >= ROAD_HALF) & (ay < SIDEWALK[0]) & (ax >= ROAD_HALF)) | (
-        (ax >= ROAD_HALF) & (ax < SIDEWALK[0]) & (ay >= ROAD_HALF))
+        (ax >= ROAD_HALF) & (ax < SIDEWALK[0]) & (ay >= ROAD_HALF)
+    )
     walk = ~road & (((ay < SIDEWALK[1]) & (ax >= ROAD_HALF)) | ((ax < SIDEWALK[1]) & (ay >= ROAD_HALF)))
     img = np.empty((n, n, 3), np.float32)
     img[:] = GRASS

@@ -59,8 +59,13 @@ def true_boxes(rig: CameraRig, pop: Population, states: States, t: float) -> tup
 
 
 def camera_recall(
-    rig: CameraRig, pop: Population, states: States, records: Iterable[Mapping[str, Any]], *,
-    min_height_px: tuple[float, float] = (20.0, 14.0), min_iou: float = 0.3,
+    rig: CameraRig,
+    pop: Population,
+    states: States,
+    records: Iterable[Mapping[str, Any]],
+    *,
+    min_height_px: tuple[float, float] = (20.0, 14.0),
+    min_iou: float = 0.3,
 ) -> Recall:
     """Recall of detections-file ``records`` of ``rig``'s clip (frame numbers from 0 at the clip's
     start) against the truth; see the module docstring."""
@@ -73,8 +78,9 @@ def camera_recall(
         t = rig.start_s + int(rec["frame"]) / rig.fps
         boxes, grp = true_boxes(rig, pop, states, t)
         ok = np.all(np.isfinite(boxes), axis=1)
-        clipped = np.column_stack([boxes[:, 0].clip(0, w), boxes[:, 1].clip(0, h), boxes[:, 2].clip(0, w),
-                                   boxes[:, 3].clip(0, h)])
+        clipped = np.column_stack(
+            [boxes[:, 0].clip(0, w), boxes[:, 1].clip(0, h), boxes[:, 2].clip(0, w), boxes[:, 3].clip(0, h)]
+        )
         area = np.maximum((boxes[:, 2] - boxes[:, 0]) * (boxes[:, 3] - boxes[:, 1]), 1e-9)
         inside = np.maximum(clipped[:, 2] - clipped[:, 0], 0) * np.maximum(clipped[:, 3] - clipped[:, 1], 0) / area
         height = boxes[:, 3] - boxes[:, 1]
@@ -104,11 +110,16 @@ def camera_recall(
 
 def recall_markdown(results: list[Recall]) -> str:
     """A markdown table of recall per camera and group, with the counts by height."""
-    lines = ["| camera | group | in view | found | recall | < 40 px | 40–80 px | ≥ 80 px | unmatched detections |",
-             "|---|---|---|---|---|---|---|---|---|"]
+    lines = [
+        "| camera | group | in view | found | recall | < 40 px | 40–80 px | ≥ 80 px | unmatched detections |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
     for r in results:
         for g in ("person", "vehicle"):
             cells = [f"{f}/{n}" for f, n in zip(r.found[g], r.in_view[g], strict=True)]
-            lines.append(f"| {r.camera} | {g} | {sum(r.in_view[g])} | {sum(r.found[g])} | {r.rate(g):.3f} | "
-                         + " | ".join(cells) + f" | {r.false[g]} |")
+            lines.append(
+                f"| {r.camera} | {g} | {sum(r.in_view[g])} | {sum(r.found[g])} | {r.rate(g):.3f} | "
+                + " | ".join(cells)
+                + f" | {r.false[g]} |"
+            )
     return "\n".join(lines)

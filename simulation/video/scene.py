@@ -44,12 +44,40 @@ def demo_rigs(fps: float = 10.0) -> tuple[CameraRig, ...]:
     loss (CenterNet sees 512 px across anyway): cam1 and cam2 pinhole 960×540, cam3 fisheye 800×600;
     ``fps`` frames per second, clips starting 0, 0.37 and 1.02 s into the study, cam2's clock 20 ms off."""
     return (
-        make_rig("cam1", "pinhole", image_size=(960, 540), focal_px=575.0, dist=[-0.12, 0.02, 0.0, 0.0, 0.0],
-                 centre=[18.0, 16.0, 10.0], target=[-5.0, -4.0, 0.0], fps=fps, start_s=0.0),
-        make_rig("cam2", "pinhole", image_size=(960, 540), focal_px=540.0, dist=[-0.1, 0.015, 0.0, 0.0],
-                 centre=[-17.0, -16.0, 9.0], target=[5.0, 4.0, 0.0], fps=fps, start_s=0.37, clock_error_s=0.02),
-        make_rig("cam3", "fisheye", image_size=(800, 600), focal_px=294.0, dist=[0.02, -0.004, 0.0, 0.0],
-                 centre=[-4.0, 8.0, 10.0], target=[4.0, -4.0, 0.0], fps=fps, start_s=1.02),
+        make_rig(
+            "cam1",
+            "pinhole",
+            image_size=(960, 540),
+            focal_px=575.0,
+            dist=[-0.12, 0.02, 0.0, 0.0, 0.0],
+            centre=[18.0, 16.0, 10.0],
+            target=[-5.0, -4.0, 0.0],
+            fps=fps,
+            start_s=0.0,
+        ),
+        make_rig(
+            "cam2",
+            "pinhole",
+            image_size=(960, 540),
+            focal_px=540.0,
+            dist=[-0.1, 0.015, 0.0, 0.0],
+            centre=[-17.0, -16.0, 9.0],
+            target=[5.0, 4.0, 0.0],
+            fps=fps,
+            start_s=0.37,
+            clock_error_s=0.02,
+        ),
+        make_rig(
+            "cam3",
+            "fisheye",
+            image_size=(800, 600),
+            focal_px=294.0,
+            dist=[0.02, -0.004, 0.0, 0.0],
+            centre=[-4.0, 8.0, 10.0],
+            target=[4.0, -4.0, 0.0],
+            fps=fps,
+            start_s=1.02,
+        ),
     )
 
 
@@ -178,8 +206,15 @@ def _shadow(layer: npt.NDArray[np.float32], rig: CameraRig, ground: FloatArray) 
 
 
 def render_frame(
-    rig: CameraRig, background: U8, bank: SpriteBank, pop: Population, states: States,
-    obstacles: tuple[Obstacle, ...], t: float, rng: np.random.Generator, config: VideoSceneConfig,
+    rig: CameraRig,
+    background: U8,
+    bank: SpriteBank,
+    pop: Population,
+    states: States,
+    obstacles: tuple[Obstacle, ...],
+    t: float,
+    rng: np.random.Generator,
+    config: VideoSceneConfig,
 ) -> U8:
     """One camera frame at common-clock time ``t``: (H, W, 3) BGR uint8."""
     frame = background.copy()
@@ -212,8 +247,15 @@ def render_frame(
             person = bank.people[u % len(bank.people)]
             n = len(person.frames)
             sprite = person.frames[int(walked[j] / GAIT_CYCLE_M * n) % n]
-            pts, _ = rig.project(np.array([[p[0], p[1], 0.0], [p[0], p[1], dims[2]],
-                                           [p[0] + 0.5 * np.cos(heading[j]), p[1] + 0.5 * np.sin(heading[j]), 0.0]]))
+            pts, _ = rig.project(
+                np.array(
+                    [
+                        [p[0], p[1], 0.0],
+                        [p[0], p[1], dims[2]],
+                        [p[0] + 0.5 * np.cos(heading[j]), p[1] + 0.5 * np.sin(heading[j]), 0.0],
+                    ]
+                )
+            )
             if not np.all(np.isfinite(pts)):
                 continue
             moving_right = (pts[2, 0] - pts[0, 0]) >= 0
@@ -227,11 +269,13 @@ def render_frame(
                 continue
             to_cam = rig.centre[:2] - p
             cos_view = float(np.cos(heading[j]) * to_cam[0] + np.sin(heading[j]) * to_cam[1]) / max(
-                float(np.linalg.norm(to_cam)), 1e-9)
+                float(np.linalg.norm(to_cam)), 1e-9
+            )
             view = "front" if cos_view > 0.72 else "rear" if cos_view < -0.72 else "side"
             vehicle = bank.vehicle_for(view, u)
-            front, _ = rig.project(np.array([[*(p + 0.5 * dims[0] * np.array([np.cos(heading[j]),
-                                                                             np.sin(heading[j])])), 0.0]]))
+            front, _ = rig.project(
+                np.array([[*(p + 0.5 * dims[0] * np.array([np.cos(heading[j]), np.sin(heading[j])])), 0.0]])
+            )
             mirror = view == "side" and ((front[0, 0] - base[0, 0]) >= 0) != (vehicle.facing > 0)
             gain = 0.8 + 0.35 * ((u * 0.618) % 1.0)
             composite(frame, vehicle.image, vehicle_affine(vehicle.image, cpx, base[0], base[1], mirror), gain)
@@ -261,8 +305,15 @@ class RenderedScene:
 def simulate_scene(config: VideoSceneConfig) -> Population:
     """The road users of the scene (deterministic by ``config.seed``)."""
     rng = np.random.default_rng(config.seed)
-    return simulate(rng, duration_s=config.duration_s, fps=15.0, vehicle_rate_per_lane=config.vehicle_rate_per_lane,
-                    pedestrian_rate=config.pedestrian_rate, group_mean=config.group_mean, cyclist_share=0.0)
+    return simulate(
+        rng,
+        duration_s=config.duration_s,
+        fps=15.0,
+        vehicle_rate_per_lane=config.vehicle_rate_per_lane,
+        pedestrian_rate=config.pedestrian_rate,
+        group_mean=config.group_mean,
+        cyclist_share=0.0,
+    )
 
 
 #: The demo cameras look at the study area and this far beyond it; their regions of interest
@@ -271,8 +322,9 @@ def simulate_scene(config: VideoSceneConfig) -> Population:
 ROI_MARGIN_M = 5.0
 
 
-def study_area_roi(rig: CameraRig, area: FloatArray, margin_m: float = ROI_MARGIN_M, step_px: int = 4) -> list[
-        list[float]]:
+def study_area_roi(
+    rig: CameraRig, area: FloatArray, margin_m: float = ROI_MARGIN_M, step_px: int = 4
+) -> list[list[float]]:
     """The (M, 2) raw-pixel polygon of ``rig``'s frame whose ground lies in ``area`` grown by ``margin_m``.
 
     ``area`` is a convex (K, 2) plan polygon (metres). Every ``step_px``-th pixel's ray is met with
@@ -301,8 +353,12 @@ def study_area_roi(rig: CameraRig, area: FloatArray, margin_m: float = ROI_MARGI
 
 
 def render_scene(
-    out_dir: Path, config: VideoSceneConfig | None = None, rigs: tuple[CameraRig, ...] | None = None,
-    plan: PlanImage | None = None, *, reuse_clips: bool = False,
+    out_dir: Path,
+    config: VideoSceneConfig | None = None,
+    rigs: tuple[CameraRig, ...] | None = None,
+    plan: PlanImage | None = None,
+    *,
+    reuse_clips: bool = False,
 ) -> RenderedScene:
     """Render the scene into ``out_dir``: ``<camera>.avi`` (XVID), ``site.json``, ``plan.png``,
     ``clips.json`` (each clip's file, offset and fps), ``truth.csv`` and ``frame_<camera>.png``
@@ -337,8 +393,9 @@ def render_scene(
         writer = cv2.VideoWriter(str(target), cv2.VideoWriter.fourcc(*"XVID"), rig.fps, rig.image_size)
         try:
             for f in range(n_frames):
-                frame = render_frame(rig, background, bank, pop, states, layout.obstacles,
-                                     rig.start_s + f / rig.fps, rng, cfg)
+                frame = render_frame(
+                    rig, background, bank, pop, states, layout.obstacles, rig.start_s + f / rig.fps, rng, cfg
+                )
                 writer.write(frame)
                 if f == n_frames // 2:
                     cv2.imwrite(str(out / f"frame_{rig.name}.png"), frame)
@@ -347,8 +404,10 @@ def render_scene(
     paths["site"].write_text(json.dumps(site, indent=1))
     # The clips' offsets on the study clock, as a user would enter them after syncing (cam2's
     # residual 20 ms error included: its frames are really captured at start_s + frame / fps).
-    clips = {r.name: {"file": f"{r.name}.avi", "start_offset_s": round(r.start_s + r.clock_error_s, 4), "fps": r.fps}
-             for r in cams}
+    clips = {
+        r.name: {"file": f"{r.name}.avi", "start_offset_s": round(r.start_s + r.clock_error_s, 4), "fps": r.fps}
+        for r in cams
+    }
     paths["clips"] = out / "clips.json"
     paths["clips"].write_text(json.dumps(clips, indent=1))
     truth = truth_frame(pop)

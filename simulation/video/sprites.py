@@ -94,8 +94,14 @@ def composite(frame: U8, sprite: U8, affine: FloatArray, gain: float = 1.0) -> t
         return None
     shifted = affine.copy()
     shifted[:, 2] -= (x1, y1)
-    patch = cv2.warpAffine(sprite, shifted, (x2 - x1, y2 - y1), flags=cv2.INTER_LINEAR,
-                           borderMode=cv2.BORDER_CONSTANT, borderValue=(0, 0, 0, 0))
+    patch = cv2.warpAffine(
+        sprite,
+        shifted,
+        (x2 - x1, y2 - y1),
+        flags=cv2.INTER_LINEAR,
+        borderMode=cv2.BORDER_CONSTANT,
+        borderValue=(0, 0, 0, 0),
+    )
     alpha = patch[..., 3:4].astype(np.float32) / 255.0
     roi = frame[y1:y2, x1:x2].astype(np.float32)
     blended = roi * (1.0 - alpha) + np.clip(patch[..., :3].astype(np.float32) * gain, 0, 255) * alpha
@@ -116,8 +122,9 @@ def person_affine(sprite: U8, foot_px: FloatArray, head_px: FloatArray, mirror: 
     return affine_from_points(src, dst)
 
 
-def vehicle_affine(sprite: U8, corners_px: FloatArray, base_px: FloatArray, top_px: FloatArray,
-                   mirror: bool) -> FloatArray:
+def vehicle_affine(
+    sprite: U8, corners_px: FloatArray, base_px: FloatArray, top_px: FloatArray, mirror: bool
+) -> FloatArray:
     """Affine (2, 3) putting the sprite's rectangle on the rectangle aligned with the image's
     vertical at the vehicle (``base_px`` -> ``top_px``, (2,) each) that holds ``corners_px`` (8, 2),
     the projected corners of its box; ``mirror`` flips it left-right."""
@@ -132,7 +139,8 @@ def vehicle_affine(sprite: U8, corners_px: FloatArray, base_px: FloatArray, top_
     a0, a1, b0, b1 = a.min(), a.max(), b.min(), b.max()
     # b grows upwards; the rectangle's bottom edge is b0 (nearest the ground), its top b1.
     left, right_end = (a1, a0) if mirror else (a0, a1)
-    dst = np.array([base_px + left * right + b0 * up, base_px + right_end * right + b0 * up,
-                    base_px + left * right + b1 * up])
+    dst = np.array(
+        [base_px + left * right + b0 * up, base_px + right_end * right + b0 * up, base_px + left * right + b1 * up]
+    )
     src = np.array([[0.0, sh], [sw, sh], [0.0, 0.0]])
     return affine_from_points(src, dst)

@@ -42,17 +42,24 @@ def test_the_demo_user_watches_the_analysis_and_reviews_a_conflict_with_its_evid
     deadline = time.monotonic() + 1200
     while not Job.objects.get(pk=analysis.pk).is_finished:
         assert time.monotonic() < deadline, "the analysis did not finish in 20 min: " + "; ".join(
-            f"{j.get_kind_display()} {j.state} {j.progress}% {j.stage}" for j in Job.objects.filter(parent=analysis))
+            f"{j.get_kind_display()} {j.state} {j.progress}% {j.stage}" for j in Job.objects.filter(parent=analysis)
+        )
         time.sleep(2)
     final = Job.objects.get(pk=analysis.pk)
     assert final.state == Job.State.SUCCEEDED, final.error
     page.wait_for_function(f"document.querySelector(\"{row}\")?.dataset.state === 'succeeded'", timeout=30_000)
-    elapsed = {j.get_kind_display(): round((j.finished_at - j.started_at).total_seconds())
-               for j in Job.objects.filter(parent=analysis)}
+    elapsed = {
+        j.get_kind_display(): round((j.finished_at - j.started_at).total_seconds())
+        for j in Job.objects.filter(parent=analysis)
+    }
     print("demo analysis stage seconds:", elapsed)
     stages = {job.kind: job.state for job in Job.objects.get(pk=analysis.pk).children.all()}
-    assert set(stages) >= {Job.Kind.DETECT_CLIP, Job.Kind.TRACK_STUDY, Job.Kind.CONFLICTS_STUDY,
-                           Job.Kind.EVIDENCE_STUDY}
+    assert set(stages) >= {
+        Job.Kind.DETECT_CLIP,
+        Job.Kind.TRACK_STUDY,
+        Job.Kind.CONFLICTS_STUDY,
+        Job.Kind.EVIDENCE_STUDY,
+    }
     assert set(stages.values()) == {Job.State.SUCCEEDED}
     page.goto(f"/studies/{study.pk}/conflicts/?sort=ttc")
     first = page.locator("#conflict-table tr.conflict-row a").first

@@ -39,8 +39,10 @@ def test_a_reviewer_renders_the_evidence_and_plays_both_cameras_in_step(
     times = page.evaluate(f"{VIDEOS}.map(v => v.currentTime)")
     assert abs(times[0] - times[1]) < 0.25, f"the cameras drifted apart: {times}"
     page.click("#evidence-play")  # pause
-    page.evaluate("(() => { const s = document.getElementById('evidence-seek'); s.value = '1.2'; "
-                  "s.dispatchEvent(new Event('input')); })()")
+    page.evaluate(
+        "(() => { const s = document.getElementById('evidence-seek'); s.value = '1.2'; "
+        "s.dispatchEvent(new Event('input')); })()"
+    )
     page.wait_for_function(f"{VIDEOS}.every(v => Math.abs(v.currentTime - 1.2) < 0.01)")
     assert page.locator("#evidence-time").inner_text() == "−1.8 s from min TTC"
     page.click("#evidence-forward")

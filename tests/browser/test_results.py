@@ -53,8 +53,10 @@ def test_the_overview_draws_every_trajectory_on_the_plan_and_the_slider_replays_
     assert page.locator("#track-total").inner_text() == "6"
     markers = page.locator("#overview-plot .replay-layer circle")
     assert markers.count() == 1, "at the start only the first pedestrian is there"
-    page.evaluate("(() => { const s = document.getElementById('replay-time'); s.value = '7'; "
-                  "s.dispatchEvent(new Event('input')); })()")
+    page.evaluate(
+        "(() => { const s = document.getElementById('replay-time'); s.value = '7'; "
+        "s.dispatchEvent(new Event('input')); })()"
+    )
     page.wait_for_function("document.querySelectorAll('#overview-plot .replay-layer circle').length === 2")
     colours = sorted(markers.nth(i).get_attribute("fill") for i in range(2))
     assert colours == ["#1f77b4", "#d62728"], "the car and the pedestrian at 07:30:07"

@@ -106,7 +106,9 @@ def test_three_cameras_upload_at_once_each_with_its_own_bar(
     # The camera is guessed from the file name.
     cameras = page.locator("#upload-table select.upload-camera")
     assert [cameras.nth(i).evaluate("s => s.selectedOptions[0].text") for i in range(3)] == [
-        "North", "South", "Fisheye"
+        "North",
+        "South",
+        "Fisheye",
     ]
     page.click("#upload-start")
     _wait_for(page, "document.querySelectorAll('#job-table tr.job .state-succeeded').length === 3", 120_000)
@@ -117,5 +119,7 @@ def test_three_cameras_upload_at_once_each_with_its_own_bar(
         30_000,
     )
     assert sorted(page.locator("#clip-table tr.clip td:nth-child(2)").all_inner_texts()) == [
-        "Fisheye", "North", "South"
+        "Fisheye",
+        "North",
+        "South",
     ]

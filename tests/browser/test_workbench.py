@@ -35,8 +35,14 @@ def _plan_px(plan_m: np.ndarray) -> np.ndarray:
 def calibration_site(site, study, demo_clip: Path):
     camera = site.cameras.get(name="cam1")
     _clip, job = clip_create_from_file(
-        study=study, camera=camera, source=demo_clip, original_name="cam1.avi", start_offset_s=0.0,
-        user=None, move=False, enqueue=False,
+        study=study,
+        camera=camera,
+        source=demo_clip,
+        original_name="cam1.avi",
+        start_offset_s=0.0,
+        user=None,
+        move=False,
+        enqueue=False,
     )
     run_job(job_id=job.pk, service=clip_validate)
     capture = cv2.VideoCapture(str(demo_clip))

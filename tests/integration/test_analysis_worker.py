@@ -26,11 +26,18 @@ def test_the_analysis_runs_every_stage_on_the_worker_from_pixels_to_tracks(
     camera = study.site.cameras.get(name="cam1")
     camera.image_width, camera.image_height = WIDTH, HEIGHT
     camera.save()
-    pairs = [{"image": list(map(float, i)), "plan": list(map(float, p))}
-             for i, p in zip(project(PLAN_POINTS), PLAN_POINTS, strict=True)]
+    pairs = [
+        {"image": list(map(float, i)), "plan": list(map(float, p))}
+        for i, p in zip(project(PLAN_POINTS), PLAN_POINTS, strict=True)
+    ]
     cams.camera_pairs_update(camera=camera, pairs=pairs)  # a plausible ground plane for the campus road
     _clip, validation = clip_create_from_file(
-        study=study, camera=camera, source=demo_clip, original_name="cam1.avi", start_offset_s=0.0, user=owner,
+        study=study,
+        camera=camera,
+        source=demo_clip,
+        original_name="cam1.avi",
+        start_offset_s=0.0,
+        user=owner,
         move=False,
     )
     assert wait_for_job(validation.pk).state == Job.State.SUCCEEDED
@@ -39,8 +46,12 @@ def test_the_analysis_runs_every_stage_on_the_worker_from_pixels_to_tracks(
     parent = wait_for_job(parent.pk, timeout_s=240)
     stages = {job.kind: job for job in parent.children.all()}
     assert parent.state == Job.State.SUCCEEDED, (parent.error, {k: (j.state, j.error) for k, j in stages.items()})
-    assert set(stages) == {Job.Kind.DETECT_CLIP, Job.Kind.TRACK_STUDY, Job.Kind.CONFLICTS_STUDY,
-                           Job.Kind.EVIDENCE_STUDY}
+    assert set(stages) == {
+        Job.Kind.DETECT_CLIP,
+        Job.Kind.TRACK_STUDY,
+        Job.Kind.CONFLICTS_STUDY,
+        Job.Kind.EVIDENCE_STUDY,
+    }
     assert all(job.state == Job.State.SUCCEEDED and job.progress == 100 for job in stages.values())
     assert DetectionsFile.objects.get(clip__study=study).frame_count == 30
     results = StudyResults.objects.get(study=study)

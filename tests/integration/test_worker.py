@@ -19,8 +19,13 @@ def test_the_worker_validates_a_real_clip_to_completion(
     celery_worker_process, study, owner, demo_clip: Path, settings
 ) -> None:
     clip, job = clip_create_from_file(
-        study=study, camera=study.site.cameras.get(name="cam1"), source=demo_clip,
-        original_name="cam1-0730.avi", start_offset_s=0.0, user=owner, move=False,
+        study=study,
+        camera=study.site.cameras.get(name="cam1"),
+        source=demo_clip,
+        original_name="cam1-0730.avi",
+        start_offset_s=0.0,
+        user=owner,
+        move=False,
     )
     job = wait_for_job(job.pk)
     assert (job.state, job.progress, job.attempts) == (Job.State.SUCCEEDED, 100, 1), job.error
@@ -36,8 +41,13 @@ def test_the_worker_rejects_a_corrupt_clip_and_removes_it(
     celery_worker_process, study, owner, truncated_clip: Path
 ) -> None:
     clip, job = clip_create_from_file(
-        study=study, camera=study.site.cameras.get(name="cam2"), source=truncated_clip,
-        original_name="cam2-0730.avi", start_offset_s=0.0, user=owner, move=False,
+        study=study,
+        camera=study.site.cameras.get(name="cam2"),
+        source=truncated_clip,
+        original_name="cam2-0730.avi",
+        start_offset_s=0.0,
+        user=owner,
+        move=False,
     )
     stored = Path(clip.file.path)
     job = wait_for_job(job.pk)

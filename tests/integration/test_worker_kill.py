@@ -52,8 +52,14 @@ def test_a_job_killed_with_its_worker_completes_on_the_next_worker_once(study, o
     try:
         first.wait_ready()
         clip, job = clip_create_from_file(
-            study=study, camera=study.site.cameras.get(name="cam1"), source=source, original_name="cam1-long.avi",
-            start_offset_s=0.0, user=owner, move=True, enqueue=False,
+            study=study,
+            camera=study.site.cameras.get(name="cam1"),
+            source=source,
+            original_name="cam1-long.avi",
+            start_offset_s=0.0,
+            user=owner,
+            move=True,
+            enqueue=False,
         )
         Job.objects.filter(pk=job.pk).update(queue=QUEUE)
         job.refresh_from_db()
@@ -100,10 +106,23 @@ def test_a_worker_killed_during_an_analysis_leaves_no_duplicated_or_missing_rows
     camera = study.site.cameras.get(name="cam1")
     camera.image_width, camera.image_height = WIDTH, HEIGHT
     camera.save()
-    cams.camera_pairs_update(camera=camera, pairs=[{"image": list(map(float, i)), "plan": list(map(float, p))}
-                                                   for i, p in zip(project(PLAN_POINTS), PLAN_POINTS, strict=True)])
-    clip, validation = clip_create_from_file(study=study, camera=camera, source=demo_clip, original_name="cam1.avi",
-                                             start_offset_s=0.0, user=owner, move=False, enqueue=False)
+    cams.camera_pairs_update(
+        camera=camera,
+        pairs=[
+            {"image": list(map(float, i)), "plan": list(map(float, p))}
+            for i, p in zip(project(PLAN_POINTS), PLAN_POINTS, strict=True)
+        ],
+    )
+    clip, validation = clip_create_from_file(
+        study=study,
+        camera=camera,
+        source=demo_clip,
+        original_name="cam1.avi",
+        start_offset_s=0.0,
+        user=owner,
+        move=False,
+        enqueue=False,
+    )
     run_job(job_id=validation.pk, service=clip_validate)
     first = WorkerProcess(tmp_path / "first.log", queues=QUEUE, env=FAST_RECOVERY)
     second = None
@@ -112,8 +131,11 @@ def test_a_worker_killed_during_an_analysis_leaves_no_duplicated_or_missing_rows
         with transaction.atomic():
             parent = analysis_start(study=Study.objects.get(pk=study.pk), user=owner, queue=QUEUE)
         deadline = time.monotonic() + 120
-        while (running := Job.objects.filter(parent=parent, kind=Job.Kind.DETECT_CLIP, state=Job.State.RUNNING,
-                                             progress__gt=20).first()) is None:
+        while (
+            running := Job.objects.filter(
+                parent=parent, kind=Job.Kind.DETECT_CLIP, state=Job.State.RUNNING, progress__gt=20
+            ).first()
+        ) is None:
             assert time.monotonic() < deadline, "the first worker never got into a detection chunk"
             time.sleep(0.1)
         first.kill()  # mid-chunk: its detections are half computed, nothing of them stored

@@ -21,8 +21,14 @@ def two_valid_clips(study, demo_clip: Path) -> list[Clip]:
     clips = []
     for camera in ("cam1", "cam2"):
         clip, job = clip_create_from_file(
-            study=study, camera=study.site.cameras.get(name=camera), source=demo_clip,
-            original_name=f"{camera}.avi", start_offset_s=0.0, user=None, move=False, enqueue=False,
+            study=study,
+            camera=study.site.cameras.get(name=camera),
+            source=demo_clip,
+            original_name=f"{camera}.avi",
+            start_offset_s=0.0,
+            user=None,
+            move=False,
+            enqueue=False,
         )
         Clip.objects.filter(pk=clip.pk).update(status=Clip.Status.VALID, fps=10.0, frame_count=300)
         Job.objects.filter(pk=job.pk).update(state=Job.State.SUCCEEDED)
@@ -31,8 +37,7 @@ def two_valid_clips(study, demo_clip: Path) -> list[Clip]:
 
 
 def _finish(job: Job, state: str = Job.State.SUCCEEDED, error: str = "") -> None:
-    Job.objects.filter(pk=job.pk).update(state=state, progress=100 if state == Job.State.SUCCEEDED else 40,
-                                         error=error)
+    Job.objects.filter(pk=job.pk).update(state=state, progress=100 if state == Job.State.SUCCEEDED else 40, error=error)
     assert job.parent_id is not None
     analysis_advance(parent_id=job.parent_id)
 

@@ -123,7 +123,7 @@ def test_the_published_chessboard_photos_give_the_published_intrinsics(site) -> 
     published = cv2.FileStorage(str(OPENCV_DATA / "left_intrinsics.yml"), cv2.FILE_STORAGE_READ)
     K_published = published.getNode("camera_matrix").mat()
     K = np.asarray(camera.K)
-    for (row, col) in [(0, 0), (1, 1), (0, 2), (1, 2)]:
+    for row, col in [(0, 0), (1, 1), (0, 2), (1, 2)]:
         assert K[row, col] == pytest.approx(K_published[row, col], rel=0.01)
     assert (camera.image_width, camera.image_height) == (640, 480)
     assert report.rms_px < 0.5 and "checkerboard 9×6" in camera.intrinsics_source
@@ -133,8 +133,9 @@ def test_a_checkerboard_not_found_in_any_photo_is_a_clear_error(site) -> None:
     camera = site.cameras.get(name="cam2")
     blank = _png(640, 480)
     with pytest.raises(ValidationError, match=r"(?i)checkerboard|corners"):
-        cams.camera_intrinsics_from_checkerboard(camera=camera, images=[blank], board=(9, 6), square_m=0.025,
-                                                 fisheye=False)
+        cams.camera_intrinsics_from_checkerboard(
+            camera=camera, images=[blank], board=(9, 6), square_m=0.025, fisheye=False
+        )
     camera.refresh_from_db()
     assert camera.K is None
 
@@ -195,9 +196,7 @@ def test_a_site_file_exports_and_imports_to_the_same_calibration(site, camera: C
     zone_save(site=site, name="EB", kind="approach", polygon=[[-20, 0], [-5, 0], [-5, 3], [-20, 3]])
     exported = site_export(site=site)
     text = json.dumps(exported)  # it is plain JSON
-    imported = site_import(
-        team=south_team, data=json.loads(text), plan_image=_png(), created_by=outsider, name="Copy"
-    )
+    imported = site_import(team=south_team, data=json.loads(text), plan_image=_png(), created_by=outsider, name="Copy")
     again = site_export(site=imported)
     assert again == {**exported, "name": "Copy"}
     cam1 = next(c for c in again["cameras"] if c["name"] == "cam1")
@@ -214,13 +213,32 @@ def test_a_site_file_without_H_gets_it_fitted_from_its_pairs(south_team) -> None
 @pytest.mark.parametrize(
     ("camera_entry", "words"),
     [
-        ({"name": "c", "image_size": [WIDTH, HEIGHT], "K": [[600, 0, 384], [0, 600, 288], [0, 0, 1]],
-          "dist": [float("nan"), 0, 0, 0]}, "NaN"),
-        ({"name": "c", "image_size": [WIDTH, HEIGHT],
-          "point_pairs": [{"image": [10, 10], "plan": [0, 0]}, {"image": [20, 20], "plan": [1, 1]},
-                          {"image": [30, 30], "plan": [2, 2]}, {"image": [40, 40], "plan": [3, 3]}]}, "collinear"),
-        ({"name": "c", "image_size": [WIDTH, HEIGHT], "point_pairs": [{"image": [5000, 10], "plan": [0, 0]}]},
-         "outside the 768×576 frame"),
+        (
+            {
+                "name": "c",
+                "image_size": [WIDTH, HEIGHT],
+                "K": [[600, 0, 384], [0, 600, 288], [0, 0, 1]],
+                "dist": [float("nan"), 0, 0, 0],
+            },
+            "NaN",
+        ),
+        (
+            {
+                "name": "c",
+                "image_size": [WIDTH, HEIGHT],
+                "point_pairs": [
+                    {"image": [10, 10], "plan": [0, 0]},
+                    {"image": [20, 20], "plan": [1, 1]},
+                    {"image": [30, 30], "plan": [2, 2]},
+                    {"image": [40, 40], "plan": [3, 3]},
+                ],
+            },
+            "collinear",
+        ),
+        (
+            {"name": "c", "image_size": [WIDTH, HEIGHT], "point_pairs": [{"image": [5000, 10], "plan": [0, 0]}]},
+            "outside the 768×576 frame",
+        ),
         ({"name": "c", "model": "spherical"}, "not one of"),
         ({"name": "c", "H": [[1, 0], [0, 1]]}, "invertible 3×3"),
     ],
@@ -236,8 +254,14 @@ def test_a_bad_site_file_names_the_problem_and_creates_nothing(south_team, camer
 
 def test_the_overlay_warps_the_corrected_frame_onto_the_plan(camera: Camera, study, demo_clip: Path) -> None:
     _clip, job = clip_create_from_file(
-        study=study, camera=camera, source=demo_clip, original_name="cam1.avi", start_offset_s=0.0,
-        user=None, move=False, enqueue=False,
+        study=study,
+        camera=camera,
+        source=demo_clip,
+        original_name="cam1.avi",
+        start_offset_s=0.0,
+        user=None,
+        move=False,
+        enqueue=False,
     )
     run_job(job_id=job.pk, service=clip_validate)
     site = camera.site
@@ -266,6 +290,7 @@ def _traced_lines(dist: np.ndarray) -> list[list[list[float]]]:
     for y in (1.0, 6.0, 14.0):  # east-west lines
         plan = np.column_stack([np.linspace(-9.0, 9.0, 12), np.full(12, y)])
         lines.append(project(plan, dist=dist))
+
     def in_frame(line: np.ndarray) -> np.ndarray:
         return line[(line[:, 0] > 0) & (line[:, 0] < WIDTH) & (line[:, 1] > 0) & (line[:, 1] < HEIGHT)]
 
@@ -308,7 +333,10 @@ def test_a_short_clip_of_the_board_calibrates_like_the_photos(site, tmp_path: Pa
     writer.release()
     camera = site.cameras.get(name="cam2")
     report = cams.camera_intrinsics_from_checkerboard(
-        camera=camera, images=[SimpleUploadedFile("board.avi", clip.read_bytes())], board=(9, 6), square_m=0.025,
+        camera=camera,
+        images=[SimpleUploadedFile("board.avi", clip.read_bytes())],
+        board=(9, 6),
+        square_m=0.025,
         fisheye=False,
     )
     camera.refresh_from_db()

@@ -59,7 +59,8 @@ def _raised_right(plan: np.ndarray) -> np.ndarray:
 def test_pairs_inside_each_region_get_their_own_exact_fit(camera: Camera) -> None:
     plan = _raised_right(GROUND)
     outcome = cams.camera_pairs_update(
-        camera=camera, pairs=_pairs(plan, project(GROUND)),
+        camera=camera,
+        pairs=_pairs(plan, project(GROUND)),
         regions=[{"name": "west", "polygon": LEFT}, {"name": "east", "polygon": RIGHT}],
     )
     camera.refresh_from_db()
@@ -112,8 +113,9 @@ def test_the_pairs_api_saves_regions_and_refuses_bad_ones_with_a_message(client,
     ok = client.post(url, {"regions": [{"name": "west", "polygon": LEFT}]}, content_type="application/json")
     assert ok.status_code == 200 and ok.json()["regions"][0]["fitted"]
     assert len(ok.json()["pairs"]) == len(GROUND), "posting only regions keeps the pairs"
-    bad = client.post(url, {"regions": [{"name": "x", "polygon": [[0, 0], [5000, 0], [0, 10]]}]},
-                      content_type="application/json")
+    bad = client.post(
+        url, {"regions": [{"name": "x", "polygon": [[0, 0], [5000, 0], [0, 10]]}]}, content_type="application/json"
+    )
     assert bad.status_code == 400 and "outside" in bad.json()["error"]
     camera.refresh_from_db()
     assert [r["name"] for r in camera.regions] == ["west"]
@@ -164,8 +166,14 @@ def test_without_intrinsics_there_is_no_pose_and_the_homography_is_used(camera: 
 def test_regions_and_the_pose_survive_export_and_import(camera: Camera, south_team) -> None:
     _with_lens(camera)
     noisy = project(GROUND) + np.random.default_rng(2).normal(0, 1.0, (len(GROUND), 2))
-    cams.camera_pairs_update(camera=camera, pairs=_pairs(GROUND, noisy), regions=[
-        {"name": "west", "polygon": LEFT}, {"name": "corner", "polygon": [[700, 500], [768, 500], [768, 576]]}])
+    cams.camera_pairs_update(
+        camera=camera,
+        pairs=_pairs(GROUND, noisy),
+        regions=[
+            {"name": "west", "polygon": LEFT},
+            {"name": "corner", "polygon": [[700, 500], [768, 500], [768, 576]]},
+        ],
+    )
     exported = site_export(site=camera.site)
     cam1 = next(c for c in exported["cameras"] if c["name"] == "cam1")
     assert cam1["ground_model"] == "pose"
@@ -182,9 +190,17 @@ def test_a_camera_without_regions_exports_exactly_the_keys_of_design_md(camera: 
 
 def test_a_site_file_region_without_H_is_fitted_from_the_pairs_inside(south_team) -> None:
     plan = _raised_right(GROUND)
-    data = {"name": "R", "cameras": [{"name": "c", "image_size": [WIDTH, HEIGHT],
-                                      "point_pairs": _pairs(plan, project(GROUND)),
-                                      "regions": [{"name": "east", "polygon": RIGHT}]}]}
+    data = {
+        "name": "R",
+        "cameras": [
+            {
+                "name": "c",
+                "image_size": [WIDTH, HEIGHT],
+                "point_pairs": _pairs(plan, project(GROUND)),
+                "regions": [{"name": "east", "polygon": RIGHT}],
+            }
+        ],
+    }
     camera = site_import(team=south_team, data=data).cameras.get()
     (east,) = camera.regions
     east_pairs = [p for p in camera.point_pairs if p["image"][0] > 384]
@@ -199,7 +215,7 @@ def test_a_site_file_region_without_H_is_fitted_from_the_pairs_inside(south_team
     [
         ([{"name": "a", "polygon": [[0, 0], [900, 0], [900, 100]]}], "regions[0]: Region 'a' reaches outside"),
         ([{"name": "a", "polygon": LEFT}, {"name": "a", "polygon": RIGHT}], "regions[1]: the region name 'a'"),
-        ([{"polygon": LEFT}], "regions[0]: needs a \"name\""),
+        ([{"polygon": LEFT}], 'regions[0]: needs a "name"'),
         ([{"name": "a", "polygon": LEFT, "H": [[1, 0], [0, 1]]}], "regions[0].H: must be an invertible"),
         ({"name": "a"}, "regions: a list"),
     ],
@@ -214,8 +230,12 @@ def test_a_bad_region_in_a_site_file_names_its_place_and_nothing_is_imported(sou
 
 
 def test_a_site_file_asking_for_a_pose_without_intrinsics_is_refused(south_team) -> None:
-    data = {"name": "P", "cameras": [{"name": "c", "image_size": [WIDTH, HEIGHT], "ground_model": "pose",
-                                      "H": true_homography().tolist()}]}
+    data = {
+        "name": "P",
+        "cameras": [
+            {"name": "c", "image_size": [WIDTH, HEIGHT], "ground_model": "pose", "H": true_homography().tolist()}
+        ],
+    }
     with pytest.raises(ValidationError, match=r"ground_model: \"pose\" needs the intrinsics K"):
         site_import(team=south_team, data=data)
 
@@ -227,11 +247,23 @@ def test_a_site_file_asking_for_a_pose_without_intrinsics_is_refused(south_team)
 
 def test_fit_homography_prints_the_pose_and_each_region(tmp_path: Path) -> None:
     plan = _raised_right(GROUND)
-    site = {"name": "T", "cameras": [{
-        "name": "cam1", "image_size": [WIDTH, HEIGHT], "K": K.tolist(), "dist": [0, 0, 0, 0],
-        "point_pairs": _pairs(plan, project(GROUND)),
-        "regions": [{"name": "west", "polygon": LEFT}, {"name": "east", "polygon": RIGHT},
-                    {"name": "tiny", "polygon": [[0, 0], [50, 0], [0, 50]]}]}]}
+    site = {
+        "name": "T",
+        "cameras": [
+            {
+                "name": "cam1",
+                "image_size": [WIDTH, HEIGHT],
+                "K": K.tolist(),
+                "dist": [0, 0, 0, 0],
+                "point_pairs": _pairs(plan, project(GROUND)),
+                "regions": [
+                    {"name": "west", "polygon": LEFT},
+                    {"name": "east", "polygon": RIGHT},
+                    {"name": "tiny", "polygon": [[0, 0], [50, 0], [0, 50]]},
+                ],
+            }
+        ],
+    }
     path = tmp_path / "site.json"
     path.write_text(json.dumps(site))
     out = StringIO()
@@ -245,8 +277,17 @@ def test_fit_homography_prints_the_pose_and_each_region(tmp_path: Path) -> None:
 
 
 def test_fit_homography_names_a_bad_region_and_fails(tmp_path: Path) -> None:
-    site = {"name": "T", "cameras": [{"name": "cam1", "image_size": [WIDTH, HEIGHT], "point_pairs": _pairs(GROUND),
-                                      "regions": [{"name": "w", "polygon": [[0, 0], [9000, 0], [0, 10]]}]}]}
+    site = {
+        "name": "T",
+        "cameras": [
+            {
+                "name": "cam1",
+                "image_size": [WIDTH, HEIGHT],
+                "point_pairs": _pairs(GROUND),
+                "regions": [{"name": "w", "polygon": [[0, 0], [9000, 0], [0, 10]]}],
+            }
+        ],
+    }
     path = tmp_path / "site.json"
     path.write_text(json.dumps(site))
     with pytest.raises(CommandError, match=r"regions\[0\]: Region 'w' reaches outside"):
@@ -256,8 +297,9 @@ def test_fit_homography_names_a_bad_region_and_fails(tmp_path: Path) -> None:
 def test_the_mapping_uses_each_regions_homography_and_the_whole_image_one_outside(camera: Camera) -> None:
     _with_lens(camera)
     plan = _raised_right(GROUND)
-    cams.camera_pairs_update(camera=camera, pairs=_pairs(plan, project(GROUND)),
-                             regions=[{"name": "east", "polygon": RIGHT}])
+    cams.camera_pairs_update(
+        camera=camera, pairs=_pairs(plan, project(GROUND)), regions=[{"name": "east", "polygon": RIGHT}]
+    )
     site = site_export(site=camera.site)
     mapping = mappings_from_site({"cameras": [c for c in site["cameras"] if c["name"] == "cam1"]})["cam1"]
     assert isinstance(mapping, RegionMapping)

@@ -38,8 +38,14 @@ def test_chunks_cover_the_clip_on_the_stride_grid() -> None:
 def valid_clip(study: Study, demo_clip: Path) -> Clip:
     Study.objects.filter(pk=study.pk).update(detection_stride=10)  # 30 of the 300 frames
     clip, job = clip_create_from_file(
-        study=study, camera=study.site.cameras.get(name="cam1"), source=demo_clip, original_name="cam1.avi",
-        start_offset_s=1.0, user=None, move=False, enqueue=False,
+        study=study,
+        camera=study.site.cameras.get(name="cam1"),
+        source=demo_clip,
+        original_name="cam1.avi",
+        start_offset_s=1.0,
+        user=None,
+        move=False,
+        enqueue=False,
     )
     run_job(job_id=job.pk, service=clip_validate)
     clip.refresh_from_db()
@@ -71,8 +77,9 @@ def test_an_analysis_cuts_a_long_clip_into_chunk_jobs_whose_detections_join_into
     records = list(read_detections(joined.file.path))
     assert [r["frame"] for r in records] == list(range(0, 300, 10)) and joined.frame_count == 30
     # One job over the whole clip gives the same detections.
-    whole_job = job_create(kind=Job.Kind.DETECT_CLIP, site=valid_clip.study.site, study=valid_clip.study,
-                           clip=valid_clip, subject="whole")
+    whole_job = job_create(
+        kind=Job.Kind.DETECT_CLIP, site=valid_clip.study.site, study=valid_clip.study, clip=valid_clip, subject="whole"
+    )
     DetectionsFile.objects.filter(clip=valid_clip).update(fingerprint="force a fresh run")
     assert _run(whole_job).state == Job.State.SUCCEEDED
     whole = list(read_detections(DetectionsFile.objects.get(clip=valid_clip).file.path))

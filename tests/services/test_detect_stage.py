@@ -26,8 +26,14 @@ pytestmark = pytest.mark.django_db
 def valid_clip(study: Study, demo_clip: Path) -> Clip:
     Study.objects.filter(pk=study.pk).update(detection_stride=60)  # 5 frames of the 300: a quick test
     clip, job = clip_create_from_file(
-        study=study, camera=study.site.cameras.get(name="cam1"), source=demo_clip, original_name="cam1.avi",
-        start_offset_s=2.5, user=None, move=False, enqueue=False,
+        study=study,
+        camera=study.site.cameras.get(name="cam1"),
+        source=demo_clip,
+        original_name="cam1.avi",
+        start_offset_s=2.5,
+        user=None,
+        move=False,
+        enqueue=False,
     )
     run_job(job_id=job.pk, service=clip_validate)
     clip.refresh_from_db()
@@ -70,10 +76,22 @@ def test_detection_is_reused_when_nothing_changed_and_rerun_when_the_rois_change
 def test_the_detect_command_writes_a_detections_file(demo_clip: Path, tmp_path: Path) -> None:
     out = tmp_path / "cam1.jsonl"
     stdout = StringIO()
-    call_command("detect", "--video", str(demo_clip), "--camera", "cam1", "--frames", "0,150", "--out", str(out),
-                 stdout=stdout, stderr=StringIO())
+    call_command(
+        "detect",
+        "--video",
+        str(demo_clip),
+        "--camera",
+        "cam1",
+        "--frames",
+        "0,150",
+        "--out",
+        str(out),
+        stdout=stdout,
+        stderr=StringIO(),
+    )
     lines = [json.loads(line) for line in out.read_text().splitlines()]
     assert [r["frame"] for r in lines] == [0, 150] and "wrote 2 frames" in stdout.getvalue()
     with pytest.raises(CommandError, match=r"(?i)not a video|cannot|could not|missing|no such"):
-        call_command("detect", "--video", str(tmp_path / "missing.avi"), "--camera", "c", "--out", str(out),
-                     stderr=StringIO())
+        call_command(
+            "detect", "--video", str(tmp_path / "missing.avi"), "--camera", "c", "--out", str(out), stderr=StringIO()
+        )

@@ -46,8 +46,10 @@ def detections_jsonl(frame: pd.DataFrame, camera: str, n_frames: int) -> bytes:
     for k in range(0, n_frames, 2):
         t = k / FPS
         rows = frame[np.isclose(frame["t"], t)]
-        objects = [{"class": r["class"], "score": 0.9, "box": _box(r["x"], r["y"]), "keypoints": None}
-                   for r in rows.to_dict("records")]
+        objects = [
+            {"class": r["class"], "score": 0.9, "box": _box(r["x"], r["y"]), "keypoints": None}
+            for r in rows.to_dict("records")
+        ]
         lines.append(json.dumps({"camera": camera, "frame": k, "t": t, "objects": objects}))
     return ("\n".join(lines) + "\n").encode()
 
@@ -58,17 +60,32 @@ def evidence_inputs(study, source: Path, user=None) -> list[Clip]:
     camera = study.site.cameras.get(name="cam1")
     camera.image_width, camera.image_height = scene.WIDTH, scene.HEIGHT
     camera.save()
-    pairs = [{"image": list(map(float, i)), "plan": list(map(float, p))}
-             for i, p in zip(scene.project(scene.PLAN_POINTS), scene.PLAN_POINTS, strict=True)]
+    pairs = [
+        {"image": list(map(float, i)), "plan": list(map(float, p))}
+        for i, p in zip(scene.project(scene.PLAN_POINTS), scene.PLAN_POINTS, strict=True)
+    ]
     cams.camera_pairs_update(camera=camera, pairs=pairs)
     clips = []
     for name in ("cam1", "cam2"):
         clip, job = clip_create_from_file(
-            study=study, camera=study.site.cameras.get(name=name), source=source, original_name=f"{name}.avi",
-            start_offset_s=0.0, user=user, move=False, enqueue=False,
+            study=study,
+            camera=study.site.cameras.get(name=name),
+            source=source,
+            original_name=f"{name}.avi",
+            start_offset_s=0.0,
+            user=user,
+            move=False,
+            enqueue=False,
         )
-        Clip.objects.filter(pk=clip.pk).update(status=Clip.Status.VALID, fps=FPS, frame_count=300, width=scene.WIDTH,
-                                               height=scene.HEIGHT, duration_s=30.0, sha256=f"sha-{name}")
+        Clip.objects.filter(pk=clip.pk).update(
+            status=Clip.Status.VALID,
+            fps=FPS,
+            frame_count=300,
+            width=scene.WIDTH,
+            height=scene.HEIGHT,
+            duration_s=30.0,
+            sha256=f"sha-{name}",
+        )
         Job.objects.filter(pk=job.pk).update(state=Job.State.SUCCEEDED)
         clips.append(Clip.objects.get(pk=clip.pk))
     stored = DetectionsFile(clip=clips[0], fingerprint="det-cam1", frame_count=150, object_count=0, seconds=0.0)
@@ -115,8 +132,11 @@ def test_the_stage_renders_each_camera_that_saw_a_conflict_in_step_and_keeps_wha
     assert shown["cam1"].evidence == rows[0] and shown["cam2"].evidence == rows[1]
     # Conflict 3 names no cameras: every camera of the site is listed, and no clip covers 17:00.
     late = conflict_evidence(conflict=Conflict.objects.get(study=study, conflict_id=CID[3]))
-    assert [(e.camera, e.clip, e.evidence) for e in late] == [("cam1", None, None), ("cam2", None, None),
-                                                              ("cam3", None, None)]
+    assert [(e.camera, e.clip, e.evidence) for e in late] == [
+        ("cam1", None, None),
+        ("cam2", None, None),
+        ("cam3", None, None),
+    ]
     again = run_evidence(study)
     assert again.state == Job.State.SUCCEEDED and "up to date" in again.stage
 

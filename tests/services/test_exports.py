@@ -55,12 +55,23 @@ def trajectories_frame(road_users=ROAD_USERS, *, cameras: bool = True) -> pd.Dat
     for track_id, cls, t0, duration, x0, y0, vx, vy in road_users:
         t = t0 + np.arange(int(duration * HZ) + 1) / HZ
         size = (0.6, 0.6) if cls == "person" else (1.8, 0.6) if cls == "bicycle" else (4.5, 1.8)
-        part = pd.DataFrame({
-            "track_id": track_id, "class": cls, "t": t, "frame": np.rint(t * HZ).astype(int),
-            "x": x0 + vx * (t - t0), "y": y0 + vy * (t - t0), "vx": vx, "vy": vy, "speed": float(np.hypot(vx, vy)),
-            "accel": 0.0, "heading_deg": float(np.degrees(np.arctan2(vy, vx)) % 360), "length": size[0],
-            "width": size[1],
-        })
+        part = pd.DataFrame(
+            {
+                "track_id": track_id,
+                "class": cls,
+                "t": t,
+                "frame": np.rint(t * HZ).astype(int),
+                "x": x0 + vx * (t - t0),
+                "y": y0 + vy * (t - t0),
+                "vx": vx,
+                "vy": vy,
+                "speed": float(np.hypot(vx, vy)),
+                "accel": 0.0,
+                "heading_deg": float(np.degrees(np.arctan2(vy, vx)) % 360),
+                "length": size[0],
+                "width": size[1],
+            }
+        )
         if cameras:  # the first pedestrian is unseen between 5 and 6 s: a gap that tracking bridged
             part["cameras"] = np.where((t >= 5.0) & (t < 6.0), "", np.where(t < 5.0, "cam1;cam2", "cam2"))
             part.loc[part["cameras"] == "", "cameras"] = None
@@ -72,8 +83,12 @@ def _curve(t_min: float, ttc_min: float, first_speed: float, second_speed: float
     t = np.round(t_min + np.arange(-30, 31) / HZ, 3)
     ttc: list[float | None] = [round(ttc_min + abs(v - t_min) * 0.5, 3) for v in t]
     ttc[0] = None  # no collision course at the very start
-    return {"t": t.tolist(), "ttc": ttc, "first_speed": [first_speed] * len(t),
-            "second_speed": [second_speed - 0.5 * max(0.0, v - t_min) for v in t]}
+    return {
+        "t": t.tolist(),
+        "ttc": ttc,
+        "first_speed": [first_speed] * len(t),
+        "second_speed": [second_speed - 0.5 * max(0.0, v - t_min) for v in t],
+    }
 
 
 def plan_png() -> bytes:
@@ -91,24 +106,61 @@ def build_results(study, *, curves: bool = True, cameras: bool = True, extra_con
     zone_save(site=site, name="Crosswalk N", kind="crosswalk", polygon=[[8, 0], [12, 0], [12, 20], [8, 20]])
     frame = trajectories_frame(cameras=cameras)
     tracks = [
-        {"track_id": tid, "class": cls, "t_first": t0, "t_last": t0 + dur, "length_m": float(np.hypot(vx, vy) * dur),
-         "mean_speed": float(np.hypot(vx, vy)), "cameras": "cam1,cam2" if tid == "1" else "cam3"}
+        {
+            "track_id": tid,
+            "class": cls,
+            "t_first": t0,
+            "t_last": t0 + dur,
+            "length_m": float(np.hypot(vx, vy) * dur),
+            "mean_speed": float(np.hypot(vx, vy)),
+            "cameras": "cam1,cam2" if tid == "1" else "cam3",
+        }
         for tid, cls, t0, dur, _x, _y, vx, vy in ROAD_USERS
     ]
     classes = {r[0]: r[1] for r in ROAD_USERS}
     rows = [
-        {"conflict_id": cid, "t_min_ttc": t, "x": 10.0 + t / 10000, "y": 10.0, "conflict_type": kind, "first_id": a,
-         "second_id": b, "first_class": classes[a], "second_class": classes[b], "first_movement": "crossing",
-         "second_movement": "through EB", "ttc": ttc, "pet": pet, "max_s": 8.0, "delta_s": 6.6, "dr": -2.0,
-         "max_d": -3.0, "severity": severity, "zone": zone, "cameras": cams}
+        {
+            "conflict_id": cid,
+            "t_min_ttc": t,
+            "x": 10.0 + t / 10000,
+            "y": 10.0,
+            "conflict_type": kind,
+            "first_id": a,
+            "second_id": b,
+            "first_class": classes[a],
+            "second_class": classes[b],
+            "first_movement": "crossing",
+            "second_movement": "through EB",
+            "ttc": ttc,
+            "pet": pet,
+            "max_s": 8.0,
+            "delta_s": 6.6,
+            "dr": -2.0,
+            "max_d": -3.0,
+            "severity": severity,
+            "zone": zone,
+            "cameras": cams,
+        }
         for cid, t, a, b, kind, severity, ttc, pet, zone, cams in CONFLICTS
     ]
-    rows += [{**rows[0], "conflict_id": f"1-2-{200 + 10 * k}", "t_min_ttc": 20.0 + k, "ttc": 1.0 + (k % 5) / 10,
-              "severity": "conflict" if k % 5 else "serious"} for k in range(extra_conflicts)]
+    rows += [
+        {
+            **rows[0],
+            "conflict_id": f"1-2-{200 + 10 * k}",
+            "t_min_ttc": 20.0 + k,
+            "ttc": 1.0 + (k % 5) / 10,
+            "severity": "conflict" if k % 5 else "serious",
+        }
+        for k in range(extra_conflicts)
+    ]
     results_store(study=study, tracks=tracks, conflicts=rows)
     extras = pd.DataFrame(rows)[list(CONFLICT_COLUMNS[:-1])].assign(
-        review_status="unreviewed", frame=[int(r["t_min_ttc"] * HZ) for r in rows], drac=3.1,
-        first_speed=[1.4 if r["first_class"] == "person" else 3.0 for r in rows], second_speed=8.0, conflict_angle=90.0,
+        review_status="unreviewed",
+        frame=[int(r["t_min_ttc"] * HZ) for r in rows],
+        drac=3.1,
+        first_speed=[1.4 if r["first_class"] == "person" else 3.0 for r in rows],
+        second_speed=8.0,
+        conflict_angle=90.0,
     )
     results = StudyResults.objects.create(study=study)
     results.trajectories.save("trajectories.csv", ContentFile(frame.to_csv(index=False).encode()), save=False)
@@ -139,8 +191,20 @@ def numbers(conflicts) -> list[int]:
 def test_the_conflicts_csv_puts_the_contract_columns_first_in_design_order(study, results) -> None:
     table = conflicts_table(study=study, conflicts=study.conflicts.order_by("t_min_ttc"), results=results)
     assert tuple(table.columns) == EXPORT_COLUMNS
-    assert tuple(table.columns[:12]) == ("t_min_ttc", "x", "y", "conflict_type", "first_id", "second_id", "ttc",
-                                         "pet", "max_s", "delta_s", "dr", "max_d")
+    assert tuple(table.columns[:12]) == (
+        "t_min_ttc",
+        "x",
+        "y",
+        "conflict_type",
+        "first_id",
+        "second_id",
+        "ttc",
+        "pet",
+        "max_s",
+        "delta_s",
+        "dr",
+        "max_d",
+    )
     assert tuple(table.columns[: len(CONFLICT_COLUMNS)]) == CONFLICT_COLUMNS
     assert list(table["conflict_id"]) == [CID[1], CID[2], CID[3]]
     assert table.loc[0, "date_time"] == "2026-03-10T07:30:07.000"
@@ -156,8 +220,9 @@ def test_the_conflicts_csv_carries_review_status_type_changes_and_notes(study, r
     assert (row["conflict_type"], row["review_status"], row["reviewed_by"]) == ("lane_change", "confirmed", "tomas")
     assert row["review_notes"] == "cyclist swerves"
     assert table[table["conflict_id"] == CID[3]].iloc[0]["review_status"] == "rejected"
-    confirmed = conflicts_table(study=study, results=results,
-                                conflicts=sel.conflicts_in_scope(study=study, scope="confirmed"))
+    confirmed = conflicts_table(
+        study=study, results=results, conflicts=sel.conflicts_in_scope(study=study, scope="confirmed")
+    )
     assert list(confirmed["conflict_id"]) == [CID[2]]
 
 
@@ -183,7 +248,10 @@ def test_the_summary_counts_by_period_on_the_study_clock_and_leaves_out_rejected
     assert summary.ttc_by_type == {"pedestrian": [0.8, 1.4]}
     everything = sel.study_summary(study=study, scope="all")
     assert {(r["conflict_type"], r["serious"], r["conflict"]) for r in everything.by_type} == {
-        ("pedestrian", 1, 1), ("crossing", 0, 1), ("all", 1, 2)}
+        ("pedestrian", 1, 1),
+        ("crossing", 0, 1),
+        ("all", 1, 2),
+    }
 
 
 def test_the_summary_csv_is_the_measures_format_from_the_database(study, results, owner) -> None:
@@ -208,8 +276,10 @@ def _ti(study, results, tmp_path: Path, **kwargs) -> sqlite3.Connection:
 
 def test_the_traffic_intelligence_file_has_the_tools_tables_and_columns(study, results, tmp_path: Path) -> None:
     db = _ti(study, results, tmp_path)
-    columns = {t: [c[1] for c in db.execute(f"PRAGMA table_info({t})")] for t in
-               ("objects", "objects_features", "positions", "velocities", "interactions", "indicators")}
+    columns = {
+        t: [c[1] for c in db.execute(f"PRAGMA table_info({t})")]
+        for t in ("objects", "objects_features", "positions", "velocities", "interactions", "indicators")
+    }
     assert columns == {
         "objects": ["object_id", "road_user_type", "n_objects"],
         "objects_features": ["object_id", "trajectory_id"],
@@ -227,36 +297,44 @@ def test_traffic_intelligence_positions_and_velocities_follow_the_trajectories_f
     assert db.execute("SELECT COUNT(*) FROM positions").fetchone()[0] == len(trajectories_frame())
     frames = [r[0] for r in db.execute("SELECT frame_number FROM positions WHERE trajectory_id = 2 ORDER BY 1")]
     assert frames == list(range(frames[0], frames[0] + 51)), "consecutive ticks within a track"
-    x, y = db.execute("SELECT x_coordinate, y_coordinate FROM positions WHERE trajectory_id = 2 "
-                      "AND frame_number = ?", (frames[10],)).fetchone()
+    x, y = db.execute(
+        "SELECT x_coordinate, y_coordinate FROM positions WHERE trajectory_id = 2 AND frame_number = ?", (frames[10],)
+    ).fetchone()
     assert (x, y) == pytest.approx((8.0, 10.0))  # the car is 1 s (8 m) along
     vx, vy = db.execute("SELECT x_coordinate, y_coordinate FROM velocities WHERE trajectory_id = 2 LIMIT 1").fetchone()
     assert (vx, vy) == pytest.approx((0.8, 0.0)), "metres per frame at 10 Hz"
-    t0, step = (float(v) for (v,) in db.execute("SELECT value FROM study_info WHERE key IN ('t0', 'dt') ORDER BY key"
-                                                 " DESC"))
+    t0, step = (
+        float(v) for (v,) in db.execute("SELECT value FROM study_info WHERE key IN ('t0', 'dt') ORDER BY key DESC")
+    )
     assert t0 + frames[0] * step == pytest.approx(3.0)
 
 
 def test_traffic_intelligence_indicators_hold_the_ttc_curve_and_pet(study, results, tmp_path: Path) -> None:
     db = _ti(study, results, tmp_path)
-    interactions = db.execute("SELECT id, object_id1, object_id2, first_frame_number, last_frame_number "
-                              "FROM interactions ORDER BY id").fetchall()
+    interactions = db.execute(
+        "SELECT id, object_id1, object_id2, first_frame_number, last_frame_number FROM interactions ORDER BY id"
+    ).fetchall()
     assert [row[:3] for row in interactions] == [(1, 1, 2), (2, 3, 4), (3, 5, 6)]
     assert interactions[0][4] - interactions[0][3] == 60  # the ±3 s curve at 10 Hz
-    ttc = db.execute("SELECT frame_number, value FROM indicators WHERE interaction_id = 1 AND indicator_type = 7 "
-                     "ORDER BY frame_number").fetchall()
+    ttc = db.execute(
+        "SELECT frame_number, value FROM indicators WHERE interaction_id = 1 AND indicator_type = 7 "
+        "ORDER BY frame_number"
+    ).fetchall()
     assert len(ttc) == 60 and min(v for _, v in ttc) == pytest.approx(0.8), "the curve without its null sample"
     assert db.execute("SELECT value FROM indicators WHERE interaction_id = 2 AND indicator_type = 7").fetchall() == [
-        (1.3,)], "no curve: the minimum alone"
+        (1.3,)
+    ], "no curve: the minimum alone"
     pet = dict(db.execute("SELECT interaction_id, value FROM indicators WHERE indicator_type = 10"))
     assert pet == {1: pytest.approx(1.2), 3: pytest.approx(2.5)}
 
 
-def test_traffic_intelligence_for_confirmed_conflicts_keeps_only_their_road_users(study, results, owner,
-                                                                                    tmp_path) -> None:
+def test_traffic_intelligence_for_confirmed_conflicts_keeps_only_their_road_users(
+    study, results, owner, tmp_path
+) -> None:
     conflict_review(conflict=_conflict(study, 2), user=owner, decision="confirm")
-    db = _ti(study, results, tmp_path, conflicts=sel.conflicts_in_scope(study=study, scope="confirmed"),
-             all_tracks=False)
+    db = _ti(
+        study, results, tmp_path, conflicts=sel.conflicts_in_scope(study=study, scope="confirmed"), all_tracks=False
+    )
     assert sorted(r[0] for r in db.execute("SELECT object_id FROM objects")) == [3, 4]
     assert {r[0] for r in db.execute("SELECT DISTINCT trajectory_id FROM positions")} == {3, 4}
     assert db.execute("SELECT conflict_id FROM conflict_details").fetchall() == [(CID[2],)]
@@ -307,17 +385,39 @@ def test_the_review_status_filter_sees_decisions(study, results, owner) -> None:
 
 
 def test_a_multi_day_study_filters_each_day_and_its_day_type(study, results) -> None:
-    results_store(study=study, tracks=[], conflicts=[
-        {**{c: getattr(_conflict(study, 1), c) for c in ("x", "y", "conflict_type", "first_id", "second_id",
-                                                          "first_class", "second_class", "severity")},
-         "conflict_id": f"day-{k}", "t_min_ttc": 60.0 + 86400 * k, "ttc": 1.0} for k in range(6)])
+    results_store(
+        study=study,
+        tracks=[],
+        conflicts=[
+            {
+                **{
+                    c: getattr(_conflict(study, 1), c)
+                    for c in (
+                        "x",
+                        "y",
+                        "conflict_type",
+                        "first_id",
+                        "second_id",
+                        "first_class",
+                        "second_class",
+                        "severity",
+                    )
+                },
+                "conflict_id": f"day-{k}",
+                "t_min_ttc": 60.0 + 86400 * k,
+                "ttc": 1.0,
+            }
+            for k in range(6)
+        ],
+    )
     # Tuesday 07:31 + k days: Saturday and Sunday are k = 4, 5.
     weekend = sel.conflicts_matching(study=study, query=sel.ConflictQuery(day_type="weekend", period="morning peak"))
     assert [c.conflict_id for c in weekend] == ["day-4", "day-5"]
 
 
-def test_the_trajectory_cache_slices_a_track_and_is_rebuilt_for_a_new_analysis(study, results, settings,
-                                                                                 tmp_path) -> None:
+def test_the_trajectory_cache_slices_a_track_and_is_rebuilt_for_a_new_analysis(
+    study, results, settings, tmp_path
+) -> None:
     settings.RESULTS_CACHE_DIR = tmp_path / "cache"
     store = sel.trajectory_store(results=results)
     assert store is not None and store.n_rows == len(trajectories_frame())

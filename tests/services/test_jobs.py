@@ -73,8 +73,14 @@ def test_a_job_that_reports_progress_is_not_stalled(job: Job) -> None:
 
 @pytest.mark.parametrize(
     ("stage", "fraction", "percent"),
-    [("Reading", 0.0, 0), ("Reading", 1.0, 50), ("Writing", 0.0, 50), ("Writing", 1.0, 100),
-     ("Writing", 7.0, 100), ("Reading", -1.0, 0)],
+    [
+        ("Reading", 0.0, 0),
+        ("Reading", 1.0, 50),
+        ("Writing", 0.0, 50),
+        ("Writing", 1.0, 100),
+        ("Writing", 7.0, 100),
+        ("Reading", -1.0, 0),
+    ],
 )
 def test_progress_maps_each_stage_onto_its_share_of_the_bar(
     job: Job, stage: str, fraction: float, percent: int

@@ -49,12 +49,19 @@ def scene_study(north_team, scene_files: dict[str, Path], demo_clip: Path):
     study = study_create(site=site, name="Synthetic", recorded_on=dt.date(2026, 3, 10), start_time=dt.time(8, 0))
     for camera in site.cameras.all():
         clip, _job = clip_create_from_file(
-            study=study, camera=camera, source=demo_clip, original_name=f"{camera.name}.avi", start_offset_s=0.0,
-            user=None, move=False, enqueue=False,
+            study=study,
+            camera=camera,
+            source=demo_clip,
+            original_name=f"{camera.name}.avi",
+            start_offset_s=0.0,
+            user=None,
+            move=False,
+            enqueue=False,
         )
         Clip.objects.filter(pk=clip.pk).update(status=Clip.Status.VALID)
-        stored = DetectionsFile(clip=clip, fingerprint=f"scene-{camera.name}", frame_count=0, object_count=0,
-                                seconds=0.0)
+        stored = DetectionsFile(
+            clip=clip, fingerprint=f"scene-{camera.name}", frame_count=0, object_count=0, seconds=0.0
+        )
         stored.file.save(f"{camera.name}.jsonl", ContentFile(scene_files[camera.name].read_bytes()), save=True)
     return study
 
@@ -73,8 +80,21 @@ def test_tracking_turns_stored_detections_into_trajectories_close_to_the_truth(
     assert job.state == Job.State.SUCCEEDED, job.error
     results = StudyResults.objects.get(study=scene_study)
     tracks = pd.read_csv(results.trajectories.path)
-    assert set(tracks.columns) >= {"track_id", "class", "t", "frame", "x", "y", "vx", "vy", "speed", "accel",
-                                   "heading_deg", "length", "width"}
+    assert set(tracks.columns) >= {
+        "track_id",
+        "class",
+        "t",
+        "frame",
+        "x",
+        "y",
+        "vx",
+        "vy",
+        "speed",
+        "accel",
+        "heading_deg",
+        "length",
+        "width",
+    }
     # Scored against the truth by the harness (docs/accuracy.md), through the stored files.
     lines = {rig.name: scene_files[rig.name].read_text().splitlines() for rig in scene.rigs}
     table = concat_tables([table_from_records(map(json.loads, lines[name]), camera=name) for name in lines])
@@ -129,11 +149,16 @@ def test_a_long_recording_is_tracked_in_parallel_chunks_that_stitch_to_what_one_
     stitched = pd.read_csv(StudyResults.objects.get(study=scene_study).trajectories.path)
     # The same chunks in one process (run_chunked) give the same trajectories.
     inputs = tracking_inputs(scene_study)
-    tables = [table_from_records(map(json.loads, Path(d.file.path).read_text().splitlines()), camera=d.clip.camera.name)
-              for d in DetectionsFile.objects.filter(clip__study=scene_study).select_related("clip__camera")]
+    tables = [
+        table_from_records(map(json.loads, Path(d.file.path).read_text().splitlines()), camera=d.clip.camera.name)
+        for d in DetectionsFile.objects.filter(clip__study=scene_study).select_related("clip__camera")
+    ]
     serial, _summary, _ = run_chunked(concat(tables), inputs.mappings, inputs.config, chunk_s=8.0, overlap_s=2.0)
     serial["heading_deg"] = serial["heading_deg"].fillna(0.0)
     assert len(stitched) == len(serial) and stitched["track_id"].nunique() == serial["track_id"].nunique()
-    np.testing.assert_allclose(stitched[["t", "x", "y", "speed"]].to_numpy(),
-                               serial.sort_values(["track_id", "t"])[["t", "x", "y", "speed"]].to_numpy(), atol=1e-4)
+    np.testing.assert_allclose(
+        stitched[["t", "x", "y", "speed"]].to_numpy(),
+        serial.sort_values(["track_id", "t"])[["t", "x", "y", "speed"]].to_numpy(),
+        atol=1e-4,
+    )
     assert Track.objects.filter(study=scene_study).count() == stitched["track_id"].nunique()

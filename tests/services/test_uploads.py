@@ -29,15 +29,21 @@ CHUNK = 100_000
 def _send(upload: Upload, data: bytes, offset: int, *, digest: bool = True) -> Upload:
     chunk = data[offset : offset + CHUNK]
     return upload_receive_chunk(
-        upload=upload, offset=offset, stream=io.BytesIO(chunk), length=len(chunk),
+        upload=upload,
+        offset=offset,
+        stream=io.BytesIO(chunk),
+        length=len(chunk),
         sha256=hashlib.sha256(chunk).hexdigest() if digest else "",
     )
 
 
 def _start(study, owner, data: bytes, name: str = "cam1-0730.avi") -> Upload:
     return upload_start(
-        study=study, camera=study.site.cameras.get(name="cam1"), filename=name,
-        size_bytes=len(data), user=owner,
+        study=study,
+        camera=study.site.cameras.get(name="cam1"),
+        filename=name,
+        size_bytes=len(data),
+        user=owner,
     )
 
 
@@ -93,7 +99,10 @@ def test_a_damaged_chunk_is_discarded_and_the_upload_stays_where_it_was(study, o
     _send(upload, data, 0)
     with pytest.raises(ValidationError, match="arrived damaged"):
         upload_receive_chunk(
-            upload=upload, offset=CHUNK, stream=io.BytesIO(b"z" * CHUNK), length=CHUNK,
+            upload=upload,
+            offset=CHUNK,
+            stream=io.BytesIO(b"z" * CHUNK),
+            length=CHUNK,
             sha256=hashlib.sha256(b"y" * CHUNK).hexdigest(),
         )
     assert Upload.objects.get(pk=upload.pk).received_bytes == CHUNK
@@ -142,8 +151,13 @@ def test_abandoning_an_upload_removes_its_part_file(study, owner) -> None:
 
 @pytest.mark.parametrize(
     ("given", "expected"),
-    [("cam1.avi", "cam1.avi"), ("../../etc/passwd", "passwd"), (r"C:\clips\north cam.mp4", "north_cam.mp4"),
-     ("", "clip"), ("...", "clip")],
+    [
+        ("cam1.avi", "cam1.avi"),
+        ("../../etc/passwd", "passwd"),
+        (r"C:\clips\north cam.mp4", "north_cam.mp4"),
+        ("", "clip"),
+        ("...", "clip"),
+    ],
 )
 def test_file_names_lose_paths_and_odd_characters(given: str, expected: str) -> None:
     assert safe_filename(given) == expected

@@ -18,8 +18,14 @@ pytestmark = pytest.mark.django_db
 
 def _import(study, path: Path, camera: str = "cam1", owner=None) -> tuple[Clip, Job]:
     return clip_create_from_file(
-        study=study, camera=study.site.cameras.get(name=camera), source=path,
-        original_name=path.name, start_offset_s=0.0, user=owner, move=False, enqueue=False,
+        study=study,
+        camera=study.site.cameras.get(name=camera),
+        source=path,
+        original_name=path.name,
+        start_offset_s=0.0,
+        user=owner,
+        move=False,
+        enqueue=False,
     )
 
 
@@ -38,7 +44,11 @@ def test_a_good_clip_gets_its_measurements_checksum_and_thumbnail(study, demo_cl
     assert (job.state, job.progress, job.error) == (Job.State.SUCCEEDED, 100, "")
     assert job.attempts == 1 and job.started_at and job.finished_at
     assert (clip.status, clip.fps, clip.frame_count, clip.width, clip.height) == (
-        Clip.Status.VALID, 10.0, 300, 768, 576
+        Clip.Status.VALID,
+        10.0,
+        300,
+        768,
+        576,
     )
     assert clip.duration_s == pytest.approx(30.0)
     assert clip.sha256 == hashlib.sha256(demo_clip.read_bytes()).hexdigest()

@@ -21,8 +21,17 @@ from config.env import (
 
 @pytest.mark.parametrize(
     ("raw", "expected"),
-    [("1", True), ("true", True), ("YES", True), ("on", True), ("0", False), ("false", False),
-     ("No", False), ("off", False), ("", False)],
+    [
+        ("1", True),
+        ("true", True),
+        ("YES", True),
+        ("on", True),
+        ("0", False),
+        ("false", False),
+        ("No", False),
+        ("off", False),
+        ("", False),
+    ],
 )
 def test_booleans_are_parsed_in_their_usual_spellings(raw: str, expected: bool) -> None:
     assert env_bool("FLAG", not expected, environ={"FLAG": raw}) is expected
@@ -61,7 +70,11 @@ def test_a_postgresql_url_gives_every_connection_part() -> None:
     config = parse_database_url("postgresql://traffic:s%40cret@db.local:5433/conflicts?sslmode=require")
     assert config.engine == "django.db.backends.postgresql"
     assert (config.user, config.password, config.host, config.port, config.name) == (
-        "traffic", "s@cret", "db.local", "5433", "conflicts"
+        "traffic",
+        "s@cret",
+        "db.local",
+        "5433",
+        "conflicts",
     )
     assert config.as_django()["OPTIONS"] == {"sslmode": "require"}
 
@@ -74,8 +87,7 @@ def test_an_absolute_sqlite_url_keeps_its_leading_slash() -> None:
 
 @pytest.mark.parametrize(
     ("url", "words"),
-    [("mysql://u@h/db", "not supported"), ("postgresql://u@h/", "no database name"),
-     ("sqlite://", "file path")],
+    [("mysql://u@h/db", "not supported"), ("postgresql://u@h/", "no database name"), ("sqlite://", "file path")],
 )
 def test_an_unusable_database_url_is_refused_with_an_example(url: str, words: str) -> None:
     with pytest.raises(SettingError, match=words):

@@ -14,16 +14,31 @@ REPO = Path(__file__).resolve().parents[2]
 #: (the same list as mypy's strict modules in pyproject.toml and the README's map).
 PURE_PACKAGES = ["core", "simulation"]
 #: Pure modules inside the Django apps: they may import the core and each other, but no framework.
-APP_PURE_MODULES = ["config/env.py", "video_ingest/probe.py", "calibration/plan_image.py", "calibration/site_file.py",
-                    "conflicts/plots.py"]
+APP_PURE_MODULES = [
+    "config/env.py",
+    "video_ingest/probe.py",
+    "calibration/plan_image.py",
+    "calibration/site_file.py",
+    "conflicts/plots.py",
+]
 APP_FORBIDDEN = ("django", "celery", "kombu", "worker", "jobs", "accounts")
 PURE_MODULES = [
     *APP_PURE_MODULES,
     *sorted(str(p.relative_to(REPO)) for package in PURE_PACKAGES for p in (REPO / package).rglob("*.py")),
 ]
 #: Frameworks, and the Django apps that sit above the core (an import of one would pull Django in).
-FORBIDDEN = ("django", "celery", "kombu", "accounts", "calibration", "config", "conflicts", "jobs", "video_ingest",
-             "worker")
+FORBIDDEN = (
+    "django",
+    "celery",
+    "kombu",
+    "accounts",
+    "calibration",
+    "config",
+    "conflicts",
+    "jobs",
+    "video_ingest",
+    "worker",
+)
 
 
 def _imported_roots(path: Path) -> set[str]:
@@ -50,7 +65,5 @@ def test_importing_the_pure_core_loads_no_framework_module() -> None:
         + "bad = sorted(m for m in sys.modules if m.split('.')[0] in ('django', 'celery', 'kombu'))\n"
         + "print(','.join(bad))\n"
     )
-    result = subprocess.run(
-        [sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True, check=True
-    )
+    result = subprocess.run([sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True, check=True)
     assert result.stdout.strip() == ""

@@ -18,8 +18,14 @@ pytestmark = pytest.mark.django_db
 @pytest.fixture
 def validated_clip(study, owner, demo_clip: Path):
     clip, job = clip_create_from_file(
-        study=study, camera=study.site.cameras.get(name="cam1"), source=demo_clip,
-        original_name="cam1.avi", start_offset_s=0.0, user=owner, move=False, enqueue=False,
+        study=study,
+        camera=study.site.cameras.get(name="cam1"),
+        source=demo_clip,
+        original_name="cam1.avi",
+        start_offset_s=0.0,
+        user=owner,
+        move=False,
+        enqueue=False,
     )
     run_job(job_id=job.pk, service=clip_validate)
     clip.refresh_from_db()
@@ -67,9 +73,7 @@ def north_urls(validated_clip, owner):
     }
 
 
-def test_an_outsider_gets_404_for_every_page_api_and_file_of_another_team(
-    north_urls, outsider, south_team
-) -> None:
+def test_an_outsider_gets_404_for_every_page_api_and_file_of_another_team(north_urls, outsider, south_team) -> None:
     client = Client()
     client.force_login(outsider)
     for name, (method, url) in north_urls.items():
@@ -87,8 +91,19 @@ def test_an_outsider_does_not_see_our_site_or_jobs_in_lists(north_urls, outsider
 def test_a_teammate_sees_the_same_site_study_clip_and_job(north_urls, teammate) -> None:
     client = Client()
     client.force_login(teammate)
-    for name in ["site page", "study page", "clip thumbnail", "clip file", "job page", "job api", "site file",
-                 "camera workbench", "camera frame", "camera pairs api", "camera zones api"]:
+    for name in [
+        "site page",
+        "study page",
+        "clip thumbnail",
+        "clip file",
+        "job page",
+        "job api",
+        "site file",
+        "camera workbench",
+        "camera frame",
+        "camera pairs api",
+        "camera zones api",
+    ]:
         method, url = north_urls[name]
         assert getattr(client, method)(url).status_code == 200, name
 

@@ -21,8 +21,16 @@ def test_calibrate_intrinsics_on_the_published_photos_agrees_within_one_percent(
         pytest.skip("Debian package opencv-doc is not installed")
     out, camera_file = StringIO(), tmp_path / "cam.json"
     call_command(
-        "calibrate_intrinsics", "--images", str(OPENCV_DATA / "left[0-9][0-9].jpg"), "--board", "9x6",
-        "--square", "0.025", "--out", str(camera_file), stdout=out,
+        "calibrate_intrinsics",
+        "--images",
+        str(OPENCV_DATA / "left[0-9][0-9].jpg"),
+        "--board",
+        "9x6",
+        "--square",
+        "0.025",
+        "--out",
+        str(camera_file),
+        stdout=out,
     )
     result = json.loads(out.getvalue())
     storage = cv2.FileStorage(str(OPENCV_DATA / "left_intrinsics.yml"), cv2.FILE_STORAGE_READ)
@@ -47,11 +55,17 @@ def test_calibrate_intrinsics_without_a_board_in_any_photo_fails_clearly(tmp_pat
 def test_fit_homography_prints_the_fit_and_each_pairs_error(tmp_path: Path) -> None:
     image = project(PLAN_POINTS)
     site = {
-        "name": "T", "cameras": [{
-            "name": "cam1", "image_size": [WIDTH, HEIGHT],
-            "point_pairs": [{"image": list(map(float, i)), "plan": list(map(float, p))}
-                            for i, p in zip(image, PLAN_POINTS, strict=True)],
-        }],
+        "name": "T",
+        "cameras": [
+            {
+                "name": "cam1",
+                "image_size": [WIDTH, HEIGHT],
+                "point_pairs": [
+                    {"image": list(map(float, i)), "plan": list(map(float, p))}
+                    for i, p in zip(image, PLAN_POINTS, strict=True)
+                ],
+            }
+        ],
     }
     path = tmp_path / "site.json"
     path.write_text(json.dumps(site))
@@ -82,13 +96,26 @@ def test_the_conflicts_command_finds_a_pedestrian_conflict_in_a_trajectories_fil
     tracks, out, summary = tmp_path / "tracks.csv", tmp_path / "conflicts.csv", tmp_path / "summary.csv"
     _crossing_csv(tracks)
     stdout = StringIO()
-    call_command("conflicts", "--trajectories", str(tracks), "--out", str(out), "--summary", str(summary),
-                 stdout=stdout)
+    call_command(
+        "conflicts", "--trajectories", str(tracks), "--out", str(out), "--summary", str(summary), stdout=stdout
+    )
     conflicts = pd.read_csv(out)
     assert len(conflicts) == 1 and conflicts.loc[0, "conflict_type"] == "pedestrian"
     assert conflicts.loc[0, "severity"] == "serious" and conflicts.loc[0, "ttc"] < 1.0
-    assert list(conflicts.columns[:12]) == ["t_min_ttc", "x", "y", "conflict_type", "first_id", "second_id", "ttc",
-                                            "pet", "max_s", "delta_s", "dr", "max_d"]
+    assert list(conflicts.columns[:12]) == [
+        "t_min_ttc",
+        "x",
+        "y",
+        "conflict_type",
+        "first_id",
+        "second_id",
+        "ttc",
+        "pet",
+        "max_s",
+        "delta_s",
+        "dr",
+        "max_d",
+    ]
     assert summary.exists() and "1 conflicts (1 serious)" in stdout.getvalue()
 
 
@@ -136,5 +163,12 @@ def test_analyze_turns_a_scenes_detections_and_site_file_into_trajectories_and_c
     assert (tmp_path / "out" / "conflicts.csv").exists() and (tmp_path / "out" / "summary.csv").exists()
     assert "road users" in stdout.getvalue()
     with pytest.raises(CommandError, match="no camera nope"):
-        call_command("analyze", "--site", str(files["site"]), "--detections", f"nope={files[cameras[0]]}",
-                     "--out", str(tmp_path / "x"))
+        call_command(
+            "analyze",
+            "--site",
+            str(files["site"]),
+            "--detections",
+            f"nope={files[cameras[0]]}",
+            "--out",
+            str(tmp_path / "x"),
+        )

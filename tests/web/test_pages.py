@@ -72,8 +72,11 @@ def test_a_study_without_a_date_is_refused_with_the_form_shown_again(client_of, 
 def _put_chunk(client: Client, upload_id: str, data: bytes, offset: int, size: int) -> object:
     chunk = data[offset : offset + size]
     return client.generic(
-        "PUT", f"/api/uploads/{upload_id}/chunk?offset={offset}", chunk,
-        content_type="application/octet-stream", HTTP_X_CHUNK_SHA256=hashlib.sha256(chunk).hexdigest(),
+        "PUT",
+        f"/api/uploads/{upload_id}/chunk?offset={offset}",
+        chunk,
+        content_type="application/octet-stream",
+        HTTP_X_CHUNK_SHA256=hashlib.sha256(chunk).hexdigest(),
     )
 
 
@@ -86,7 +89,9 @@ def test_an_upload_over_http_survives_a_dropped_connection_and_resumes(client_of
     assert _put_chunk(client_of, state["id"], data, 0, chunk).status_code == 200
     # The connection drops in the middle of the second chunk: only part of it arrives.
     partial = client_of.generic(
-        "PUT", f"/api/uploads/{state['id']}/chunk?offset={chunk}", data[chunk : chunk + 1000],
+        "PUT",
+        f"/api/uploads/{state['id']}/chunk?offset={chunk}",
+        data[chunk : chunk + 1000],
         content_type="application/octet-stream",
         HTTP_X_CHUNK_SHA256=hashlib.sha256(data[chunk : 2 * chunk]).hexdigest(),
     )
@@ -129,8 +134,14 @@ def test_a_failed_job_can_be_retried_from_its_page(
     from video_ingest.uploads import clip_create_from_file
 
     _clip, job = clip_create_from_file(
-        study=study, camera=study.site.cameras.get(name="cam1"), source=demo_clip,
-        original_name="cam1.avi", start_offset_s=0.0, user=None, move=False, enqueue=False,
+        study=study,
+        camera=study.site.cameras.get(name="cam1"),
+        source=demo_clip,
+        original_name="cam1.avi",
+        start_offset_s=0.0,
+        user=None,
+        move=False,
+        enqueue=False,
     )
     Job.objects.filter(pk=job.pk).update(state=Job.State.FAILED, error="The worker hit an internal error")
     page = client_of.get(f"/jobs/{job.pk}/").content.decode()
@@ -147,22 +158,32 @@ def test_a_succeeded_job_cannot_be_retried(client_of, study, demo_clip: Path) ->
     from video_ingest.uploads import clip_create_from_file
 
     _clip, job = clip_create_from_file(
-        study=study, camera=study.site.cameras.get(name="cam1"), source=demo_clip,
-        original_name="cam1.avi", start_offset_s=0.0, user=None, move=False, enqueue=False,
+        study=study,
+        camera=study.site.cameras.get(name="cam1"),
+        source=demo_clip,
+        original_name="cam1.avi",
+        start_offset_s=0.0,
+        user=None,
+        move=False,
+        enqueue=False,
     )
     Job.objects.filter(pk=job.pk).update(state=Job.State.SUCCEEDED)
     response = client_of.post(f"/api/jobs/{job.pk}/retry/")
     assert response.status_code == 409 and "only failed or stalled" in response.json()["error"]
 
 
-def test_retry_returns_to_the_page_it_came_from_but_never_to_another_site(
-    client_of, study, demo_clip: Path
-) -> None:
+def test_retry_returns_to_the_page_it_came_from_but_never_to_another_site(client_of, study, demo_clip: Path) -> None:
     from video_ingest.uploads import clip_create_from_file
 
     _clip, job = clip_create_from_file(
-        study=study, camera=study.site.cameras.get(name="cam1"), source=demo_clip,
-        original_name="cam1.avi", start_offset_s=0.0, user=None, move=False, enqueue=False,
+        study=study,
+        camera=study.site.cameras.get(name="cam1"),
+        source=demo_clip,
+        original_name="cam1.avi",
+        start_offset_s=0.0,
+        user=None,
+        move=False,
+        enqueue=False,
     )
     Job.objects.filter(pk=job.pk).update(state=Job.State.FAILED)
     response = client_of.post(f"/jobs/{job.pk}/retry/", {"next": f"/studies/{study.pk}/"})

@@ -191,8 +191,9 @@ def test_the_table_header_sorts_and_a_second_click_reverses(client_of, study, re
 
 def test_a_review_decision_is_stored_with_who_and_shown_in_the_history(client_of, study, results, owner) -> None:
     pk = _pk(study, 1)
-    response = client_of.post(f"/conflicts/{pk}/review/", {"decision": "retype", "new_type": "crossing",
-                                                           "note": "the driver turns right"})
+    response = client_of.post(
+        f"/conflicts/{pk}/review/", {"decision": "retype", "new_type": "crossing", "note": "the driver turns right"}
+    )
     assert response.status_code == 302 and response["Location"] == f"/conflicts/{pk}/"
     client_of.post(f"/conflicts/{pk}/review/", {"decision": "confirm"})
     conflict = Conflict.objects.get(pk=pk)
@@ -252,8 +253,11 @@ def test_the_road_user_page_shows_its_profiles_and_which_cameras_saw_it_when(cli
     assert set(figures) == {"path", "profiles", "cameras"}
     rows = {t["name"]: t for t in figures["cameras"]["data"]}
     assert sorted(rows) == ["cam1", "cam2", "no camera (gap bridged)"]
-    gap = [x for x, y in zip(rows["no camera (gap bridged)"]["x"], rows["no camera (gap bridged)"]["y"], strict=True)
-           if y is not None]
+    gap = [
+        x
+        for x, y in zip(rows["no camera (gap bridged)"]["x"], rows["no camera (gap bridged)"]["y"], strict=True)
+        if y is not None
+    ]
     assert min(gap) == pytest.approx(5.0) and max(gap) == pytest.approx(5.9)
     assert [c.conflict_id for c in response.context["conflicts"]] == [CID[1]]
 
@@ -283,8 +287,9 @@ def test_the_trajectories_and_traffic_intelligence_downloads_parse(client_of, st
     frame = pd.read_csv(io.BytesIO(b"".join(response.streaming_content)))
     assert len(frame) == len(trajectories_frame())
     sqlite_file = tmp_path / "export.sqlite"
-    sqlite_file.write_bytes(b"".join(client_of.get(f"/studies/{study.pk}/traffic-intelligence.sqlite")
-                                     .streaming_content))
+    sqlite_file.write_bytes(
+        b"".join(client_of.get(f"/studies/{study.pk}/traffic-intelligence.sqlite").streaming_content)
+    )
     db = sqlite3.connect(sqlite_file)
     assert db.execute("SELECT COUNT(*) FROM interactions").fetchone()[0] == 3
 
@@ -349,8 +354,13 @@ def test_a_north_up_plan_is_drawn_in_metres_and_a_rotated_one_in_its_pixels() ->
 
 def test_the_heat_map_counts_every_conflict_once_and_leaves_empty_cells_transparent() -> None:
     frame = plots.plot_frame(None)
-    figure = plots.conflict_heatmap_figure(frame=frame, x=np.array([1.0, 1.5, 9.0]), y=np.array([1.0, 1.2, 9.0]),
-                                           labels=["a", "b", "c"], links=["/1", "/2", "/3"])
+    figure = plots.conflict_heatmap_figure(
+        frame=frame,
+        x=np.array([1.0, 1.5, 9.0]),
+        y=np.array([1.0, 1.2, 9.0]),
+        labels=["a", "b", "c"],
+        links=["/1", "/2", "/3"],
+    )
     z = plots_decode(next(t for t in figure["data"] if t["type"] == "heatmap")["z"])
     assert np.nansum(z) == 3 and np.nanmax(z) == 2 and np.isnan(z).sum() == z.size - 2
     assert plots.conflict_heatmap_figure(frame=frame, x=np.zeros(0), y=np.zeros(0), labels=[], links=[])["data"]

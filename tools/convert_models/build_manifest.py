@@ -36,10 +36,18 @@ MODELS: dict[str, dict[str, Any]] = {
         "upstream": "MoveNet.MultiPose Lightning v1 by Google (TF Hub tfjs-model/movenet/multipose/lightning/1)",
         "licence": "Apache-2.0 (upstream MoveNet, Google); TFJS conversion and packaging MIT (Vladimir Mandic)",
         "probe": [("input", "int32", [1, 256, 256, 3]), ("input", "int32", [1, 192, 320, 3])],
-        "inputs": [{"layout": "NHWC RGB 0–255 int32; H and W free, multiples of 32 (256 on the long side is the "
-                              "model's design size)"}],
-        "outputs": [{"layout": "6 people × 56: 17 × (y, x, score) normalised to the input height/width in COCO "
-                               "keypoint order, then ymin, xmin, ymax, xmax (normalised), person score"}],
+        "inputs": [
+            {
+                "layout": "NHWC RGB 0–255 int32; H and W free, multiples of 32 (256 on the long side is the "
+                "model's design size)"
+            }
+        ],
+        "outputs": [
+            {
+                "layout": "6 people × 56: 17 × (y, x, score) normalised to the input height/width in COCO "
+                "keypoint order, then ymin, xmin, ymax, xmax (normalised), person score"
+            }
+        ],
     },
     "movenet-lightning": {
         "adapter": "movenet_singlepose",
@@ -62,8 +70,10 @@ MODELS: dict[str, dict[str, Any]] = {
         "outputs": [
             {"layout": "(1, 128, 128, 4) box regression (not used)"},
             {"layout": "(1, 128, 128, 80) class heat-maps (not used)"},
-            {"layout": "100 × (x1, y1, x2, y2 in input pixels, score 0–1, COCO-80 class index 0-based: 0 person, "
-                       "1 bicycle, 2 car, 3 motorcycle, 5 bus, 7 truck)"},
+            {
+                "layout": "100 × (x1, y1, x2, y2 in input pixels, score 0–1, COCO-80 class index 0-based: 0 person, "
+                "1 bicycle, 2 car, 3 motorcycle, 5 bus, 7 truck)"
+            },
         ],
     },
     "nanodet": {
@@ -78,9 +88,13 @@ MODELS: dict[str, dict[str, Any]] = {
         "patches": "none needed: no fused convolutions or TopKV2 in this graph (patch_tfjs.py runs and changes "
         "nothing); H and W stay 416 in the TFJS graph (its resize sizes are constants there), and are freed in "
         "the ONNX graph by quantize.py for nanodet-int8 (the ONNX resizes go by scales)",
-        "inputs": [{"layout": "NCHW BGR float32, 416 × 416, (pixel − mean) / std with mean (103.53, 116.28, "
-                              "123.675), std (57.375, 57.12, 58.395) (NanoDet's img_norm_cfg; not in the graph); "
-                              "image letterboxed centred, black padding"}],
+        "inputs": [
+            {
+                "layout": "NCHW BGR float32, 416 × 416, (pixel − mean) / std with mean (103.53, 116.28, "
+                "123.675), std (57.375, 57.12, 58.395) (NanoDet's img_norm_cfg; not in the graph); "
+                "image letterboxed centred, black padding"
+            }
+        ],
         "output_layout": "nanodet",
     },
 }
@@ -192,7 +206,8 @@ def main() -> None:
                     "command": f"python -m tf2onnx.convert --tfjs {name}.json --opset {args.opset}",
                     "patches": info.get("patches")
                     or "tools/convert_models/patch_tfjs.py (TArgs/num_args on fused convolutions, "
-                    "Tk/index_type on TopKV2" + (", free H/W on the input)" if name == "movenet-multipose" else ")"),
+                    "Tk/index_type on TopKV2"
+                    + (", free H/W on the input)" if name == "movenet-multipose" else ")"),
                 },
                 "inputs": inputs,
                 "outputs": outputs,

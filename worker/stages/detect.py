@@ -92,8 +92,14 @@ def _detect(
     try:
         with local_path(clip.file) as path:
             records = detect_clip(
-                path, clip.camera.name, stride=clip.study.detection_stride, frames=frames,
-                rois=clip.camera.rois or None, t_offset=clip.start_offset_s, fps=clip.fps, config=config,
+                path,
+                clip.camera.name,
+                stride=clip.study.detection_stride,
+                frames=frames,
+                rois=clip.camera.rois or None,
+                t_offset=clip.start_offset_s,
+                fps=clip.fps,
+                config=config,
                 on_progress=lambda done, total: report("Detecting", done / max(total, 1)),
             )
             objects = 0
@@ -109,14 +115,13 @@ def _detect(
         return JobOutcome(Job.State.REJECTED, f"{label}: {problem} Nothing was saved.", stage="Rejected")
     except ModelFileError as problem:
         return JobOutcome(
-            Job.State.FAILED, f"{problem} Reinstall the models (models/ in the repository) and press Retry.",
+            Job.State.FAILED,
+            f"{problem} Reinstall the models (models/ in the repository) and press Retry.",
             stage="Model files",
         )
 
 
-def clip_detect(
-    *, job: Job, make_reporter: Callable[[dict[str, tuple[int, int]]], ProgressReporter]
-) -> JobOutcome:
+def clip_detect(*, job: Job, make_reporter: Callable[[dict[str, tuple[int, int]]], ProgressReporter]) -> JobOutcome:
     """Detect road users in every ``detection_stride``-th frame of the job's clip (or of its chunk)."""
     report = make_reporter(DETECTION_STAGES)
     clip = Clip.objects.select_related("camera", "study").filter(pk=job.clip_id).first() if job.clip_id else None
@@ -125,8 +130,10 @@ def clip_detect(
     config = perception_config()
     fingerprint = detection_fingerprint(clip, config)
     existing = DetectionsFile.objects.filter(clip=clip).first()
-    if existing is not None and existing.fingerprint == fingerprint and existing.file.storage.exists(
-        existing.file.name or ""
+    if (
+        existing is not None
+        and existing.fingerprint == fingerprint
+        and existing.file.storage.exists(existing.file.name or "")
     ):
         return JobOutcome(Job.State.SUCCEEDED, stage="Re-used the detections of an identical earlier run")
     if job.frame_start is not None and job.frame_end is not None:
@@ -154,8 +161,13 @@ def _replace_detections(clip: Clip, stored: str, fingerprint: str, counts: tuple
     old = DetectionsFile.objects.filter(clip=clip).values_list("file", flat=True).first()
     DetectionsFile.objects.update_or_create(
         clip=clip,
-        defaults={"file": stored, "fingerprint": fingerprint, "frame_count": counts[0], "object_count": counts[1],
-                  "seconds": seconds},
+        defaults={
+            "file": stored,
+            "fingerprint": fingerprint,
+            "frame_count": counts[0],
+            "object_count": counts[1],
+            "seconds": seconds,
+        },
     )
     if old and old != stored:
         delete_stored(old)
@@ -181,15 +193,26 @@ def _detect_chunk(
             if isinstance(counts, JobOutcome):
                 return counts
             report("Saving detections", 0.0)
-            stored = store_file(source=out, name=f"studies/{clip.study_id}/detections/clip-{clip.pk}-{start}.jsonl",
-                                move=True)
+            stored = store_file(
+                source=out, name=f"studies/{clip.study_id}/detections/clip-{clip.pk}-{start}.jsonl", move=True
+            )
         seconds = time.monotonic() - started
-        old = DetectionsChunk.objects.filter(clip=clip, frame_start=start, frame_end=end).values_list(
-            "file", flat=True).first()
+        old = (
+            DetectionsChunk.objects.filter(clip=clip, frame_start=start, frame_end=end)
+            .values_list("file", flat=True)
+            .first()
+        )
         DetectionsChunk.objects.update_or_create(
-            clip=clip, frame_start=start, frame_end=end,
-            defaults={"file": stored, "fingerprint": fingerprint, "frame_count": counts[0], "object_count": counts[1],
-                      "seconds": seconds},
+            clip=clip,
+            frame_start=start,
+            frame_end=end,
+            defaults={
+                "file": stored,
+                "fingerprint": fingerprint,
+                "frame_count": counts[0],
+                "object_count": counts[1],
+                "seconds": seconds,
+            },
         )
         if old and old != stored:
             delete_stored(old)
@@ -202,10 +225,16 @@ def _detect_chunk(
 def _expected_chunks(job: Job, clip: Clip) -> list[tuple[int, int]]:
     """The chunks the clip was cut into: those of this job's analysis, else the current setting's."""
     if job.parent_id is not None:
-        siblings = Job.objects.filter(parent_id=job.parent_id, clip=clip, kind=Job.Kind.DETECT_CLIP,
-                                      frame_start__isnull=False)
-        found = sorted({(int(a), int(b)) for a, b in siblings.values_list("frame_start", "frame_end")
-                        if a is not None and b is not None})
+        siblings = Job.objects.filter(
+            parent_id=job.parent_id, clip=clip, kind=Job.Kind.DETECT_CLIP, frame_start__isnull=False
+        )
+        found = sorted(
+            {
+                (int(a), int(b))
+                for a, b in siblings.values_list("frame_start", "frame_end")
+                if a is not None and b is not None
+            }
+        )
         if found:
             return found
     return chunk_ranges(int(clip.frame_count or 0), clip.study.detection_stride, settings.DETECTION_CHUNK_FRAMES)
@@ -222,8 +251,9 @@ def chunks_merge(*, clip: Clip, fingerprint: str, ranges: list[tuple[int, int]])
         existing = DetectionsFile.objects.filter(clip=clip, fingerprint=fingerprint).first()
         if existing is not None:
             return True
-        chunks = {(c.frame_start, c.frame_end): c for c in DetectionsChunk.objects.filter(
-            clip=clip, fingerprint=fingerprint)}
+        chunks = {
+            (c.frame_start, c.frame_end): c for c in DetectionsChunk.objects.filter(clip=clip, fingerprint=fingerprint)
+        }
         if not ranges or any(r not in chunks for r in ranges):
             return False
         ordered = [chunks[r] for r in ranges]

@@ -45,6 +45,8 @@ from worker.stages.track import with_nominal_lens
 log = logging.getLogger(__name__)
 
 EVIDENCE_STAGES = {"Reading detections": (0, 15), "Rendering clips": (15, 100)}
+
+
 @dataclass(frozen=True)
 class Target:
     """One evidence clip to make: a conflict seen from one camera's clip."""
@@ -59,8 +61,10 @@ def conflicts_for(job: Job, study: Study) -> list[Conflict] | str:
     conflicts = Conflict.objects.filter(study=study).select_related("study__site")
     if job.conflict_key:
         found = list(conflicts.filter(conflict_id=job.conflict_key))
-        return found or (f"Conflict {job.conflict_key} is no longer in the study (the analysis ran again); "
-                         "open the conflict table and choose the conflict there.")
+        return found or (
+            f"Conflict {job.conflict_key} is no longer in the study (the analysis ran again); "
+            "open the conflict table and choose the conflict there."
+        )
     rank = Case(When(severity=Conflict.Severity.SERIOUS, then=Value(0)), default=Value(1), output_field=IntegerField())
     return list(conflicts.annotate(rank=rank).order_by("rank", "ttc", "t_min_ttc")[: settings.EVIDENCE_AUTO_CONFLICTS])
 
@@ -96,9 +100,7 @@ def _clock(study: Study) -> Callable[[float], str]:
     return label
 
 
-def study_evidence(
-    *, job: Job, make_reporter: Callable[[dict[str, tuple[int, int]]], ProgressReporter]
-) -> JobOutcome:
+def study_evidence(*, job: Job, make_reporter: Callable[[dict[str, tuple[int, int]]], ProgressReporter]) -> JobOutcome:
     report = make_reporter(EVIDENCE_STAGES)
     if job.study_id is None:
         return JobOutcome(Job.State.REJECTED, "This job belongs to no study.")
@@ -110,8 +112,11 @@ def study_evidence(
     if isinstance(chosen, str):
         return JobOutcome(Job.State.REJECTED, chosen)
     if not job.conflict_key:  # the study-wide stage also drops the evidence of conflicts that are gone
-        _discard(ConflictEvidence.objects.filter(study=study).exclude(
-            conflict_key__in=Conflict.objects.filter(study=study).values("conflict_id")))
+        _discard(
+            ConflictEvidence.objects.filter(study=study).exclude(
+                conflict_key__in=Conflict.objects.filter(study=study).values("conflict_id")
+            )
+        )
     clips = list(Clip.objects.filter(study=study, status=Clip.Status.VALID).select_related("camera"))
     detections = {d.clip_id: d for d in DetectionsFile.objects.filter(clip__in=clips)}
     existing = {(e.conflict_key, e.camera): e for e in ConflictEvidence.objects.filter(study=study)}
@@ -119,8 +124,12 @@ def study_evidence(
     for conflict in chosen:
         found = [c for c in (clip_covering(clips, name, conflict.t_min_ttc) for name in cameras_of(conflict)) if c]
         fps = evidence_fps(found)
-        fingerprints = current_fingerprints(conflict, found, tracking=results.tracking_fingerprint,
-                                            detections={pk: d.fingerprint for pk, d in detections.items()})
+        fingerprints = current_fingerprints(
+            conflict,
+            found,
+            tracking=results.tracking_fingerprint,
+            detections={pk: d.fingerprint for pk, d in detections.items()},
+        )
         for clip in found:
             fingerprint = fingerprints[clip.pk]
             old = existing.get((conflict.conflict_id, clip.camera.name))
@@ -130,8 +139,11 @@ def study_evidence(
         return JobOutcome(Job.State.SUCCEEDED, stage=f"Evidence of {len(chosen)} conflict(s) is up to date")
     report("Reading detections", 0.0)
     with local_path(results.trajectories) as path:
-        trajectories = pd.read_csv(path, usecols=["track_id", "class", "t", "x", "y", "heading_deg", "length",
-                                                  "width"], dtype={"track_id": str})
+        trajectories = pd.read_csv(
+            path,
+            usecols=["track_id", "class", "t", "x", "y", "heading_deg", "length", "width"],
+            dtype={"track_id": str},
+        )
     records = _records_by_clip(todo, detections, report)
     if isinstance(records, str):
         return JobOutcome(Job.State.REJECTED, records)
@@ -144,13 +156,27 @@ def study_evidence(
     for items in by_clip.values():
         clip = items[0][0].clip
         with local_path(clip.file) as clip_path, tempfile.TemporaryDirectory() as tmp:
-            source = ClipSource(Path(clip_path), clip.start_offset_s, float(clip.fps or 0), int(clip.frame_count or 0),
-                                int(clip.width or 0), int(clip.height or 0))
+            source = ClipSource(
+                Path(clip_path),
+                clip.start_offset_s,
+                float(clip.fps or 0),
+                int(clip.frame_count or 0),
+                int(clip.width or 0),
+                int(clip.height or 0),
+            )
             for target, fingerprint in items:
                 report("Rendering clips", rendered / len(todo))
                 try:
-                    _render_one(target, fingerprint, source, records[clip.pk], mappings.get(clip.camera.name),
-                                trajectories, Path(tmp), clock)
+                    _render_one(
+                        target,
+                        fingerprint,
+                        source,
+                        records[clip.pk],
+                        mappings.get(clip.camera.name),
+                        trajectories,
+                        Path(tmp),
+                        clock,
+                    )
                 except ClipError as problem:
                     problems.append(f"{clip.camera.name}: {problem}")
                     break  # the rest of this clip would fail the same way
@@ -197,26 +223,45 @@ def _mappings(study: Study, cameras: set[str]) -> dict[str, GroundMapping]:
 
 
 def _render_one(
-    target: Target, fingerprint: str, source: ClipSource, records: Mapping[int, Mapping[str, Any]],
-    mapping: GroundMapping | None, trajectories: pd.DataFrame, tmp: Path, clock: Callable[[float], str],
+    target: Target,
+    fingerprint: str,
+    source: ClipSource,
+    records: Mapping[int, Mapping[str, Any]],
+    mapping: GroundMapping | None,
+    trajectories: pd.DataFrame,
+    tmp: Path,
+    clock: Callable[[float], str],
 ) -> None:
     conflict, clip = target.conflict, target.clip
-    spec = EvidenceSpec(clip.camera.name, conflict.t_min_ttc, conflict.first_id, conflict.second_id,
-                        window_s=WINDOW_S, fps=target.fps)
+    spec = EvidenceSpec(
+        clip.camera.name, conflict.t_min_ttc, conflict.first_id, conflict.second_id, window_s=WINDOW_S, fps=target.fps
+    )
     tracks = TrackWindow(trajectories, conflict.t_min_ttc - WINDOW_S, conflict.t_min_ttc + WINDOW_S)
     out = tmp / f"{conflict.conflict_id}-{clip.camera.pk}.webm"
     info = render_evidence(
-        spec=spec, clip=source, records=records, mapping=mapping, tracks=tracks, out_path=out, clock=clock,
-        labels={conflict.first_id: f"{conflict.first_class} {conflict.first_id}",
-                conflict.second_id: f"{conflict.second_class} {conflict.second_id}"},
+        spec=spec,
+        clip=source,
+        records=records,
+        mapping=mapping,
+        tracks=tracks,
+        out_path=out,
+        clock=clock,
+        labels={
+            conflict.first_id: f"{conflict.first_class} {conflict.first_id}",
+            conflict.second_id: f"{conflict.second_class} {conflict.second_id}",
+        },
     )
-    evidence = ConflictEvidence(study=conflict.study, conflict_key=conflict.conflict_id, camera=clip.camera.name,
-                                clip=clip)
+    evidence = ConflictEvidence(
+        study=conflict.study, conflict_key=conflict.conflict_id, camera=clip.camera.name, clip=clip
+    )
     with open(out, "rb") as handle:
         evidence.video.save(f"{conflict.conflict_id}/{clip.camera.pk}.webm", File(handle), save=False)
     with transaction.atomic():
-        old = (ConflictEvidence.objects.select_for_update()
-               .filter(study=conflict.study, conflict_key=conflict.conflict_id, camera=clip.camera.name).first())
+        old = (
+            ConflictEvidence.objects.select_for_update()
+            .filter(study=conflict.study, conflict_key=conflict.conflict_id, camera=clip.camera.name)
+            .first()
+        )
         old_name = old.video.name if old is not None else ""
         row = old or evidence
         row.clip, row.video = clip, evidence.video

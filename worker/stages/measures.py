@@ -64,15 +64,15 @@ def conflict_curves(table: ConflictTable) -> dict[str, Any]:
         ind = table.indicators_of(conflict_id)
         near = np.abs(ind.t - ind.t_min_ttc) <= CURVE_WINDOW_S
         curves[str(conflict_id)] = {
-            "t": _finite(ind.t[near]), "ttc": _finite(np.where(ind.valid, ind.ttc, np.nan)[near]),
-            "first_speed": _finite(ind.first.speed[near]), "second_speed": _finite(ind.second.speed[near]),
+            "t": _finite(ind.t[near]),
+            "ttc": _finite(np.where(ind.valid, ind.ttc, np.nan)[near]),
+            "first_speed": _finite(ind.first.speed[near]),
+            "second_speed": _finite(ind.second.speed[near]),
         }
     return {"conflicts": curves}
 
 
-def study_conflicts(
-    *, job: Job, make_reporter: Callable[[dict[str, tuple[int, int]]], ProgressReporter]
-) -> JobOutcome:
+def study_conflicts(*, job: Job, make_reporter: Callable[[dict[str, tuple[int, int]]], ProgressReporter]) -> JobOutcome:
     report = make_reporter(CONFLICT_STAGES)
     if job.study_id is None:
         return JobOutcome(Job.State.REJECTED, "This job belongs to no study.")
@@ -111,7 +111,9 @@ def study_conflicts(
         getattr(results, field).save(name, ContentFile(text.encode()), save=False)
     results.conflicts_fingerprint = fingerprint
     results.save()
-    warnings = f"; {len(table.warnings)} warning(s): " + "; ".join(w.message for w in table.warnings[:3]) if (
-        table.warnings
-    ) else ""
+    warnings = (
+        f"; {len(table.warnings)} warning(s): " + "; ".join(w.message for w in table.warnings[:3])
+        if (table.warnings)
+        else ""
+    )
     return JobOutcome(Job.State.SUCCEEDED, stage=f"{stored} conflicts{warnings}")

@@ -59,7 +59,9 @@ def tracking_fingerprint(
     keys = ("name", "model", "image_size", "K", "dist", "H", "roi", "rois", "regions", "ground_model")
     calibration = [{k: camera.get(k) for k in keys} for camera in cameras]
     payload = {
-        "detections": sorted(d.fingerprint for d in detections), "cameras": calibration, "config": repr(config),
+        "detections": sorted(d.fingerprint for d in detections),
+        "cameras": calibration,
+        "config": repr(config),
         "chunk": [settings.TRACKING_CHUNK_SECONDS, settings.TRACKING_OVERLAP_SECONDS],
     }
     return hashlib.sha256(json.dumps(payload, sort_keys=True, default=str).encode()).hexdigest()
@@ -78,7 +80,10 @@ def with_nominal_lens(camera: dict[str, Any]) -> dict[str, Any]:
     width, height = camera["image_size"]
     focal = NOMINAL_FOCAL_IN_WIDTHS * width
     return {
-        **camera, "model": "pinhole", "dist": [0.0, 0.0, 0.0, 0.0, 0.0], "nominal_lens": True,
+        **camera,
+        "model": "pinhole",
+        "dist": [0.0, 0.0, 0.0, 0.0, 0.0],
+        "nominal_lens": True,
         "K": [[focal, 0.0, width / 2.0], [0.0, focal, height / 2.0], [0.0, 0.0, 1.0]],
     }
 
@@ -118,9 +123,7 @@ def tracking_inputs(study: Study) -> TrackingInputs | JobOutcome:
     return TrackingInputs(study, clips, files, mappings, nominal, config, fingerprint)
 
 
-def study_track(
-    *, job: Job, make_reporter: Callable[[dict[str, tuple[int, int]]], ProgressReporter]
-) -> JobOutcome:
+def study_track(*, job: Job, make_reporter: Callable[[dict[str, tuple[int, int]]], ProgressReporter]) -> JobOutcome:
     report = make_reporter(TRACK_STAGES)
     if job.study_id is None:
         return JobOutcome(Job.State.REJECTED, "This job belongs to no study.")
@@ -138,8 +141,9 @@ def study_track(
         try:
             with local_path(stored.file) as path:
                 tables.append(
-                    table_from_records(read_detections(path), source=Path(stored.file.name or "").name,
-                                       camera=clip.camera.name)
+                    table_from_records(
+                        read_detections(path), source=Path(stored.file.name or "").name, camera=clip.camera.name
+                    )
                 )
         except (DetectionsError, DetectionsFileError) as problem:
             return JobOutcome(Job.State.REJECTED, f"The detections of {clip.original_name} cannot be used: {problem}")
@@ -148,9 +152,13 @@ def study_track(
     if len(bounds) > 1:
         return _plan_chunks(job, inputs, table, len(bounds))
     report("Fusing and tracking", 0.0)
-    trajectories, summary, _cameras = run_chunked(table, inputs.mappings, inputs.config,
-                                                  chunk_s=settings.TRACKING_CHUNK_SECONDS,
-                                                  overlap_s=settings.TRACKING_OVERLAP_SECONDS)
+    trajectories, summary, _cameras = run_chunked(
+        table,
+        inputs.mappings,
+        inputs.config,
+        chunk_s=settings.TRACKING_CHUNK_SECONDS,
+        overlap_s=settings.TRACKING_OVERLAP_SECONDS,
+    )
     report("Saving trajectories", 0.0)
     return _store(inputs, results, trajectories, summary)
 
@@ -164,8 +172,12 @@ def bounds_of_frame_times(frame_t: Any) -> list[tuple[float, float]]:
     """:func:`tracking_bounds` from the (M,) frame times alone (seconds, study clock)."""
     if len(frame_t) == 0:
         return []
-    return chunk_bounds(float(frame_t.min()), float(frame_t.max()) + 1e-6,
-                        settings.TRACKING_CHUNK_SECONDS, settings.TRACKING_OVERLAP_SECONDS)
+    return chunk_bounds(
+        float(frame_t.min()),
+        float(frame_t.max()) + 1e-6,
+        settings.TRACKING_CHUNK_SECONDS,
+        settings.TRACKING_OVERLAP_SECONDS,
+    )
 
 
 def _plan_chunks(job: Job, inputs: TrackingInputs, table: DetectionTable, count: int) -> JobOutcome:
@@ -178,20 +190,28 @@ def _plan_chunks(job: Job, inputs: TrackingInputs, table: DetectionTable, count:
         with tempfile.TemporaryDirectory() as tmp:
             path = Path(tmp) / "detections.npz"
             save_table(table, path)
-            name = store_file(source=path, name=f"studies/{study.pk}/tracking/{inputs.fingerprint[:16]}.npz",
-                              move=True)
-        run_row = TrackingRun.objects.create(study=study, fingerprint=inputs.fingerprint, table=name,
-                                             chunk_count=count)
+            name = store_file(source=path, name=f"studies/{study.pk}/tracking/{inputs.fingerprint[:16]}.npz", move=True)
+        run_row = TrackingRun.objects.create(study=study, fingerprint=inputs.fingerprint, table=name, chunk_count=count)
     with transaction.atomic():
         # A plan job that runs again (its worker was killed after queueing) queues nothing twice.
-        queued = set(Job.objects.filter(kind=Job.Kind.TRACK_CHUNK, study=study, parent_id=job.parent_id,
-                                        created_at__gte=job.created_at).exclude(state=Job.State.FAILED)
-                     .values_list("chunk_index", flat=True))
+        queued = set(
+            Job.objects.filter(
+                kind=Job.Kind.TRACK_CHUNK, study=study, parent_id=job.parent_id, created_at__gte=job.created_at
+            )
+            .exclude(state=Job.State.FAILED)
+            .values_list("chunk_index", flat=True)
+        )
         for index in range(count):
             if index in queued:
                 continue
-            chunk = job_create(kind=Job.Kind.TRACK_CHUNK, site=study.site, study=study, created_by=job.created_by,
-                               subject=f"{study}: fusion and tracking, chunk {index + 1} of {count}", queue=job.queue)
+            chunk = job_create(
+                kind=Job.Kind.TRACK_CHUNK,
+                site=study.site,
+                study=study,
+                created_by=job.created_by,
+                subject=f"{study}: fusion and tracking, chunk {index + 1} of {count}",
+                queue=job.queue,
+            )
             Job.objects.filter(pk=chunk.pk).update(parent_id=job.parent_id, chunk_index=index)
             chunk.refresh_from_db()
             job_enqueue(job=chunk)
@@ -199,9 +219,7 @@ def _plan_chunks(job: Job, inputs: TrackingInputs, table: DetectionTable, count:
     return JobOutcome(Job.State.SUCCEEDED, stage=f"Split into {count} chunks of {minutes:g} min, tracked in parallel")
 
 
-def chunk_track(
-    *, job: Job, make_reporter: Callable[[dict[str, tuple[int, int]]], ProgressReporter]
-) -> JobOutcome:
+def chunk_track(*, job: Job, make_reporter: Callable[[dict[str, tuple[int, int]]], ProgressReporter]) -> JobOutcome:
     """Track one time chunk of a :class:`TrackingRun`; the last chunk in stitches the run."""
     report = make_reporter(CHUNK_STAGES)
     if job.study_id is None or job.chunk_index is None:
@@ -215,8 +233,10 @@ def chunk_track(
         results = StudyResults.objects.filter(study=study).first()
         if results is not None and results.tracking_fingerprint == inputs.fingerprint:
             return JobOutcome(Job.State.SUCCEEDED, stage="Already stitched into the trajectories")
-        return JobOutcome(Job.State.REJECTED, "The detections or the calibration changed since this tracking run "
-                          "was planned; run the analysis again.")
+        return JobOutcome(
+            Job.State.REJECTED,
+            "The detections or the calibration changed since this tracking run was planned; run the analysis again.",
+        )
     index = int(job.chunk_index)
     if not run_row.chunks.filter(index=index).exists():
         report("Loading detections", 0.0)
@@ -231,8 +251,9 @@ def chunk_track(
         with tempfile.TemporaryDirectory() as tmp:
             path = Path(tmp) / "part.npz"
             save_part(result.trajectories, result.cameras, path)
-            name = store_file(source=path, name=f"studies/{study.pk}/tracking/{run_row.fingerprint[:16]}-{index}.npz",
-                              move=True)
+            name = store_file(
+                source=path, name=f"studies/{study.pk}/tracking/{run_row.fingerprint[:16]}-{index}.npz", move=True
+            )
         TrackingChunk.objects.get_or_create(run=run_row, index=index, defaults={"file": name})
     report("Stitching", 0.0)
     stitched = _stitch_if_complete(inputs, run_row.pk)
@@ -291,8 +312,15 @@ def _store(inputs: TrackingInputs, results: StudyResults, trajectories: Any, sum
     tracks_store(
         study=study,
         tracks=[
-            {"track_id": row["track_id"], "class": row["class"], "t_first": row["first_t"], "t_last": row["last_t"],
-             "length_m": row["length_travelled_m"], "mean_speed": row["mean_speed_mps"], "cameras": row["cameras"]}
+            {
+                "track_id": row["track_id"],
+                "class": row["class"],
+                "t_first": row["first_t"],
+                "t_last": row["last_t"],
+                "length_m": row["length_travelled_m"],
+                "mean_speed": row["mean_speed_mps"],
+                "cameras": row["cameras"],
+            }
             for row in summary.to_dict("records")
         ],
     )

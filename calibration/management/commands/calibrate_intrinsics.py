@@ -53,8 +53,12 @@ class Command(BaseCommand):
             raise CommandError(report.message)
         K = np.asarray(report.camera.K)
         result = {
-            "fx": K[0, 0], "fy": K[1, 1], "cx": K[0, 2], "cy": K[1, 2],
-            "dist": [float(v) for v in report.camera.dist], "rms": report.rms_px,
+            "fx": K[0, 0],
+            "fy": K[1, 1],
+            "cx": K[0, 2],
+            "cy": K[1, 2],
+            "dist": [float(v) for v in report.camera.dist],
+            "rms": report.rms_px,
             "image_size": list(report.camera.image_size),
             "used": [Path(paths[i]).name for i in report.used_views],
             "dropped": [{"file": Path(paths[v.index]).name, "reason": v.reason} for v in report.dropped_views],
@@ -62,7 +66,9 @@ class Command(BaseCommand):
         self.stdout.write(json.dumps(result, indent=2, default=float))
         if options["out"]:
             camera_file = {
-                "model": report.camera.kind, "K": K.tolist(), "dist": result["dist"],
+                "model": report.camera.kind,
+                "K": K.tolist(),
+                "dist": result["dist"],
                 "image_size": result["image_size"],
             }
             options["out"].write_text(json.dumps(camera_file, indent=2))

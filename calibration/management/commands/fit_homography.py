@@ -47,7 +47,7 @@ class Command(BaseCommand):
         except (OSError, json.JSONDecodeError) as exc:
             raise CommandError(f"Cannot read {options['site']}: {exc}") from exc
         if not isinstance(data, dict):
-            raise CommandError(f"{options['site']} must hold one JSON object with \"cameras\".")
+            raise CommandError(f'{options["site"]} must hold one JSON object with "cameras".')
         cameras = data.get("cameras")
         data = {**data, "cameras": [_unfitted(c) for c in cameras] if isinstance(cameras, list) else cameras}
         spec = parse_site_file(data)
@@ -59,7 +59,8 @@ class Command(BaseCommand):
             raise CommandError(f"No camera {options['camera']!r} in {options['site']} (it has: {names}).")
         created = (
             CameraModel.create(camera.model, camera.K, camera.dist, camera.image_size)  # type: ignore[arg-type]
-            if camera.K is not None and camera.image_size else None
+            if camera.K is not None and camera.image_size
+            else None
         )
         model = created if isinstance(created, CameraModel) else None
         image = [p.image for p in camera.point_pairs]
@@ -88,12 +89,18 @@ class Command(BaseCommand):
                     "pairs": list(part.members),
                     "H": part.fit.H.tolist() if isinstance(part.fit, HomographyFit) else None,
                     "rms_m": part.fit.rms_m if isinstance(part.fit, HomographyFit) else None,
-                    "errors_m": [float(e) for e in part.fit.residuals_m] if isinstance(part.fit, HomographyFit)
+                    "errors_m": [float(e) for e in part.fit.residuals_m]
+                    if isinstance(part.fit, HomographyFit)
                     else None,
                     "message": part.fit.message if isinstance(part.fit, Failure) else "",
                 }
-                for part in fit_regions(np.asarray(image), np.asarray(plan), model,
-                                        [(r.name, r.polygon) for r in camera.regions], options["threshold"])
+                for part in fit_regions(
+                    np.asarray(image),
+                    np.asarray(plan),
+                    model,
+                    [(r.name, r.polygon) for r in camera.regions],
+                    options["threshold"],
+                )
             ],
         }
         self.stdout.write(json.dumps(report, indent=2))
@@ -105,7 +112,12 @@ def _pose_report(pose: PoseFit | Failure | None) -> dict[str, Any] | None:
     if isinstance(pose, Failure):
         return {"message": pose.message}
     return {
-        "R": pose.R.tolist(), "t": pose.t.tolist(), "centre_m": pose.centre_m.tolist(), "H": pose.H.tolist(),
-        "rms_m": pose.rms_m, "rms_px": pose.rms_px, "errors_m": [float(e) for e in pose.residuals_m],
+        "R": pose.R.tolist(),
+        "t": pose.t.tolist(),
+        "centre_m": pose.centre_m.tolist(),
+        "H": pose.H.tolist(),
+        "rms_m": pose.rms_m,
+        "rms_px": pose.rms_px,
+        "errors_m": [float(e) for e in pose.residuals_m],
         "reprojection_px": [float(e) for e in pose.reprojection_px],
     }

@@ -43,7 +43,9 @@ class Command(BaseCommand):
     def handle(self, *args: Any, **options: Any) -> None:
         try:
             settings = ConflictSettings(
-                ttc_conflict_s=options["ttc"], ttc_serious_s=options["serious"], pet_window_s=options["pet"],
+                ttc_conflict_s=options["ttc"],
+                ttc_serious_s=options["serious"],
+                pet_window_s=options["pet"],
                 min_track_duration_s=options["min_track"],
             )
         except ValueError as exc:

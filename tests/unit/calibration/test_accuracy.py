@@ -183,7 +183,10 @@ def test_no_pairs_give_an_empty_map_and_no_trials_a_failure() -> None:
 
 def test_an_empty_error_map_has_nan_statistics() -> None:
     empty = ErrorMap(
-        x_m=np.arange(3.0), y_m=np.arange(2.0), error_m=np.full((2, 3), np.nan), hull_m=np.zeros((0, 2)),
+        x_m=np.arange(3.0),
+        y_m=np.arange(2.0),
+        error_m=np.full((2, 3), np.nan),
+        hull_m=np.zeros((0, 2)),
         pairs_plan_m=np.zeros((0, 2)),
     )
     assert empty.valid.size == 0 and all(np.isnan([empty.max_m, empty.p95_m, empty.rms_m]))
@@ -213,7 +216,10 @@ def test_the_error_map_renders_to_a_small_png_with_a_legend(tmp_path: Path) -> N
 
 def test_an_all_nan_error_map_still_renders() -> None:
     empty = ErrorMap(
-        x_m=np.arange(4.0), y_m=np.arange(4.0), error_m=np.full((4, 4), np.nan), hull_m=np.zeros((0, 2)),
+        x_m=np.arange(4.0),
+        y_m=np.arange(4.0),
+        error_m=np.full((4, 4), np.nan),
+        hull_m=np.zeros((0, 2)),
         pairs_plan_m=np.zeros((0, 2)),
     )
     img = cv2.imdecode(np.frombuffer(render_error_map_png(empty), np.uint8), cv2.IMREAD_COLOR)

@@ -60,9 +60,7 @@ def with_k(**entries: float) -> np.ndarray:
         ("fisheye", DIST_FISHEYE),
     ],
 )
-def test_valid_parameters_build_a_camera_with_read_only_float_arrays(
-    kind: str, dist: list[float]
-) -> None:
+def test_valid_parameters_build_a_camera_with_read_only_float_arrays(kind: str, dist: list[float]) -> None:
     cam = make(kind, K_PINHOLE.tolist(), dist)
     assert cam.kind == kind
     assert cam.K.dtype == np.float64 and cam.K.shape == (3, 3)
@@ -197,17 +195,13 @@ def test_pinhole_distortion_matches_opencv_project_points() -> None:
 def test_pinhole_undistortion_matches_opencv_undistort_points_to_convergence() -> None:
     raw = image_grid()
     criteria = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 500, 1e-14)
-    expected = cv2.undistortPoints(
-        raw.reshape(-1, 1, 2), PINHOLE.K, PINHOLE.dist, P=PINHOLE.K, criteria=criteria
-    )
+    expected = cv2.undistortPoints(raw.reshape(-1, 1, 2), PINHOLE.K, PINHOLE.dist, P=PINHOLE.K, criteria=criteria)
     np.testing.assert_allclose(undistort_points(PINHOLE, raw), expected.reshape(-1, 2), atol=1e-6)
 
 
 @pytest.mark.parametrize("camera", CAMERAS)
 @pytest.mark.parametrize("func", [undistort_points, distort_points])
-def test_non_finite_rows_become_nan_and_other_rows_are_unaffected(
-    camera: CameraModel, func: Any
-) -> None:
+def test_non_finite_rows_become_nan_and_other_rows_are_unaffected(camera: CameraModel, func: Any) -> None:
     pts = np.array([[100.0, 200.0], [np.nan, 5.0], [300.0, np.inf], [640.0, 360.0]])
     out = func(camera, pts)
     assert np.all(np.isnan(out[1:3]))
@@ -239,8 +233,13 @@ def test_inputs_are_not_modified(camera: CameraModel) -> None:
 
 
 @pytest.mark.parametrize(
-    ("kind", "dist"), [("pinhole", [0.0, 0.0, 0.0, 0.0]), ("pinhole", [-0.2, 0.05, 0.0, 0.0]),
-                       ("fisheye", [0.0, 0.0, 0.0, 0.0]), ("fisheye", [0.05, -0.01, 0.0, 0.0])],
+    ("kind", "dist"),
+    [
+        ("pinhole", [0.0, 0.0, 0.0, 0.0]),
+        ("pinhole", [-0.2, 0.05, 0.0, 0.0]),
+        ("fisheye", [0.0, 0.0, 0.0, 0.0]),
+        ("fisheye", [0.05, -0.01, 0.0, 0.0]),
+    ],
 )
 def test_a_skewed_camera_round_trips_and_a_pinhole_without_distortion_is_the_identity(
     kind: str, dist: list[float]

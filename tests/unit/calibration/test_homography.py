@@ -88,9 +88,7 @@ def proj(h: np.ndarray) -> np.ndarray:
         ([[100.0, 200.0], [20.0, -40.0]], [[15.0, 10.0], [11.0, 22.0]]),
     ],
 )
-def test_apply_homography_of_a_scale_and_translation_gives_the_analytic_answer(
-    pts: Any, expected: Any
-) -> None:
+def test_apply_homography_of_a_scale_and_translation_gives_the_analytic_answer(pts: Any, expected: Any) -> None:
     out = apply_homography(H_SCALE, pts)
     assert out.shape == np.asarray(expected).reshape(-1, 2).shape
     np.testing.assert_allclose(out, np.asarray(expected).reshape(-1, 2), atol=1e-12)
@@ -155,9 +153,7 @@ def test_plan_to_image_then_image_to_plan_is_the_identity(kind: str) -> None:
     raw = distort_points(cam, project_ground(plan))
     fit = fit_ok(raw, plan, cam)
     probe = np.random.default_rng(3).uniform([-5.0, 2.0], [10.0, 25.0], (50, 2))
-    np.testing.assert_allclose(
-        image_to_plan(cam, fit.H, plan_to_image(cam, fit.H, probe)), probe, atol=1e-6
-    )
+    np.testing.assert_allclose(image_to_plan(cam, fit.H, plan_to_image(cam, fit.H, probe)), probe, atol=1e-6)
 
 
 @pytest.mark.parametrize("func", [image_to_plan, plan_to_image])
@@ -340,9 +336,7 @@ L_SHAPE = [[0.0, 0.0], [10.0, 0.0], [10.0, 4.0], [4.0, 4.0], [4.0, 10.0], [0.0, 
     ],
     ids=["empty", "inside and outside", "boundary and vertex", "concave"],
 )
-def test_points_in_polygon_includes_the_boundary(
-    polygon: Any, pts: Any, expected: list[bool]
-) -> None:
+def test_points_in_polygon_includes_the_boundary(polygon: Any, pts: Any, expected: list[bool]) -> None:
     out = points_in_polygon(polygon, pts)
     assert out.dtype == bool
     assert out.tolist() == expected
@@ -355,9 +349,7 @@ def make_region(name: str, polygon: Any, h: np.ndarray) -> RegionHomography:
 
 
 LEFT = make_region("left", [[0, 0], [960, 0], [960, 1080], [0, 1080]], H_SCALE)
-RIGHT = make_region(
-    "right", [[900, 0], [1920, 0], [1920, 1080], [900, 1080]], np.diag([0.1, 0.1, 1.0])
-)
+RIGHT = make_region("right", [[900, 0], [1920, 0], [1920, 1080], [900, 1080]], np.diag([0.1, 0.1, 1.0]))
 
 
 def test_assign_regions_uses_the_first_matching_region_and_minus_one_for_none() -> None:

@@ -49,15 +49,11 @@ def synthetic_views(kind: str, n_views: int = 12, seed: int = 0) -> list[np.ndar
     views = []
     for _ in range(n_views):
         rvec = rng.uniform(-0.5, 0.5, 3)
-        tvec = np.array(
-            [rng.uniform(-0.06, 0.06), rng.uniform(-0.04, 0.04), rng.uniform(0.35, 0.5)]
-        )
+        tvec = np.array([rng.uniform(-0.06, 0.06), rng.uniform(-0.04, 0.04), rng.uniform(0.35, 0.5)])
         if kind == "pinhole":
             pts, _ = cv2.projectPoints(centred, rvec, tvec, K_TRUE, DIST_PINHOLE)
         else:
-            pts, _ = cv2.fisheye.projectPoints(
-                centred.reshape(-1, 1, 3), rvec, tvec, K_FISHEYE, DIST_FISHEYE
-            )
+            pts, _ = cv2.fisheye.projectPoints(centred.reshape(-1, 1, 3), rvec, tvec, K_FISHEYE, DIST_FISHEYE)
         pts = pts.reshape(-1, 2)
         assert np.all((pts > 0) & (pts < SIZE))
         views.append(pts)
@@ -72,9 +68,7 @@ def calibrate_ok(*args: Any, **kwargs: Any) -> CalibrationReport:
 
 def test_board_object_points_follow_opencv_corner_order_in_metres() -> None:
     obj = board_object_points((3, 2), 0.5)
-    expected = np.array(
-        [[0, 0, 0], [0.5, 0, 0], [1, 0, 0], [0, 0.5, 0], [0.5, 0.5, 0], [1, 0.5, 0]]
-    )
+    expected = np.array([[0, 0, 0], [0.5, 0, 0], [1, 0, 0], [0, 0.5, 0], [0.5, 0.5, 0], [1, 0.5, 0]])
     np.testing.assert_allclose(obj, expected)
 
 
@@ -138,9 +132,7 @@ def test_too_few_views_with_corners_return_a_failure() -> None:
         ([2.0, 0.3, 0.3, 0.3, 5.0], (0, 4)),
     ],
 )
-def test_outlier_views_are_those_far_above_the_median_error(
-    errors: list[float], expected: tuple[int, ...]
-) -> None:
+def test_outlier_views_are_those_far_above_the_median_error(errors: list[float], expected: tuple[int, ...]) -> None:
     assert find_outlier_views(errors) == expected
 
 
@@ -351,9 +343,7 @@ GOOD_JSON = {
         ([1, 2, 3], ["JSON object"]),
     ],
 )
-def test_bad_json_intrinsics_return_a_failure(
-    tmp_path: Path, content: Any, words: list[str]
-) -> None:
+def test_bad_json_intrinsics_return_a_failure(tmp_path: Path, content: Any, words: list[str]) -> None:
     path = tmp_path / "cam.json"
     path.write_text(json.dumps(content))
     result = load_intrinsics(path)
@@ -369,9 +359,7 @@ def test_bad_json_intrinsics_return_a_failure(
         ("cam.yml", "%YAML:1.0\n---\nK: [1, 2,\n", ["Could not parse"]),
     ],
 )
-def test_unparseable_files_return_a_failure(
-    tmp_path: Path, name: str, text: str, words: list[str]
-) -> None:
+def test_unparseable_files_return_a_failure(tmp_path: Path, name: str, text: str, words: list[str]) -> None:
     path = tmp_path / name
     path.write_text(text)
     result = load_intrinsics(path)

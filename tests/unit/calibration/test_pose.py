@@ -69,12 +69,20 @@ def test_rays_that_never_reach_the_height_are_nan() -> None:
     ("image", "plan", "camera", "code"),
     [
         ([[10, 10], [20, 20], [30, 35]], [[0, 0], [1, 0], [1, 1]], PINHOLE, "too_few_points"),
-        ([[100, 100], [400, 100], [700, 100], [1000, 100], [1300, 100]],
-         [[0, 0], [1, 0], [2, 0], [3, 0], [4, 0]], PINHOLE, "collinear_points"),
+        (
+            [[100, 100], [400, 100], [700, 100], [1000, 100], [1300, 100]],
+            [[0, 0], [1, 0], [2, 0], [3, 0], [4, 0]],
+            PINHOLE,
+            "collinear_points",
+        ),
         ([[100, 100], [400, 120], [np.nan, 300], [700, 600]], [[0, 0], [5, 0], [5, 5], [0, 5]], PINHOLE, "non_finite"),
         ([[100, 100], [400, 120], [300, 300], [700, 600]], [[0, 0], [5, 0], [5, 5], [0, 5]], None, "no_intrinsics"),
-        ([[100, 100], [100, 100.5], [300, 300], [700, 600]], [[0, 0], [5, 0], [5, 5], [0, 5]], PINHOLE,
-         "duplicate_points"),
+        (
+            [[100, 100], [100, 100.5], [300, 300], [700, 600]],
+            [[0, 0], [5, 0], [5, 5], [0, 5]],
+            PINHOLE,
+            "duplicate_points",
+        ),
     ],
 )
 def test_degenerate_input_is_a_clear_failure(image, plan, camera, code: str) -> None:  # type: ignore[no-untyped-def]

@@ -80,8 +80,18 @@ def test_study_times_map_to_the_nearest_clip_frame_and_outside_the_clip_to_minus
 
 
 def test_track_states_interpolate_between_rows_and_stop_at_gaps() -> None:
-    window = TrackWindow(trajectories([("1", "person", 0.0, 0.0, 0.0), ("1", "person", 0.2, 2.0, 0.0),
-                                       ("2", "car", 0.0, 5.0, 5.0), ("2", "car", 2.0, 9.0, 5.0)]), 0.0, 2.0)
+    window = TrackWindow(
+        trajectories(
+            [
+                ("1", "person", 0.0, 0.0, 0.0),
+                ("1", "person", 0.2, 2.0, 0.0),
+                ("2", "car", 0.0, 5.0, 5.0),
+                ("2", "car", 2.0, 9.0, 5.0),
+            ]
+        ),
+        0.0,
+        2.0,
+    )
     states = window.at(0.1)
     assert states.ids == ["1"]  # track 2's rows are 2 s apart: no state in between
     np.testing.assert_allclose(states.xy, [[1.0, 0.0]])
@@ -92,10 +102,15 @@ def test_track_states_interpolate_between_rows_and_stop_at_gaps() -> None:
 
 
 def test_a_detection_takes_the_id_of_the_nearest_track_of_its_group_within_the_gate() -> None:
-    objects = [{"class": "person", "score": 0.9, "box": person_box(2.0, 6.0), "keypoints": None},
-               {"class": "person", "score": 0.8, "box": person_box(-4.0, 10.0), "keypoints": None}]
-    window = TrackWindow(trajectories([("7", "person", 0.0, 2.3, 6.1), ("8", "car", 0.0, -4.0, 10.0),
-                                       ("9", "person", 0.0, -4.0, 13.0)]), 0.0, 0.0)
+    objects = [
+        {"class": "person", "score": 0.9, "box": person_box(2.0, 6.0), "keypoints": None},
+        {"class": "person", "score": 0.8, "box": person_box(-4.0, 10.0), "keypoints": None},
+    ]
+    window = TrackWindow(
+        trajectories([("7", "person", 0.0, 2.3, 6.1), ("8", "car", 0.0, -4.0, 10.0), ("9", "person", 0.0, -4.0, 13.0)]),
+        0.0,
+        0.0,
+    )
     labels = label_objects(objects, mapping(), window.at(0.0))
     # Person 1 → track 7 (0.3 m away); person 2: the car is a different group, track 9 is 3 m away.
     assert labels == ["7", None]
@@ -130,14 +145,26 @@ def test_evidence_video_is_synchronized_to_the_study_clock_and_annotated(tmp_pat
     # The clip starts 1 s into the study; the window 2.0–6.0 s covers clip frames 10–39, then no video.
     clip = ClipSource(clip_path, start_offset_s=1.0, fps=FPS, n_frames=40, width=scene.WIDTH, height=scene.HEIGHT)
     box = person_box(2.0, 6.0)
-    records = {k: {"camera": "cam1", "frame": k, "t": 1.0 + k / FPS,
-                   "objects": [{"class": "person", "score": 0.9, "box": box, "keypoints": None}]}
-               for k in range(0, 40, 2)}  # detector stride 2
+    records = {
+        k: {
+            "camera": "cam1",
+            "frame": k,
+            "t": 1.0 + k / FPS,
+            "objects": [{"class": "person", "score": 0.9, "box": box, "keypoints": None}],
+        }
+        for k in range(0, 40, 2)
+    }  # detector stride 2
     tracks = TrackWindow(trajectories([("5", "person", t, 2.0, 6.0) for t in np.arange(0.0, 8.0, 0.1)]), 1.0, 7.0)
     out = tmp_path / "evidence" / "cam1.webm"
-    info = render_evidence(spec=EvidenceSpec("cam1", t_min=4.0, first_id="5", second_id="6", window_s=2.0, fps=FPS),
-                           clip=clip, records=records, mapping=mapping(), tracks=tracks, out_path=out,
-                           encoder=encoder)
+    info = render_evidence(
+        spec=EvidenceSpec("cam1", t_min=4.0, first_id="5", second_id="6", window_s=2.0, fps=FPS),
+        clip=clip,
+        records=records,
+        mapping=mapping(),
+        tracks=tracks,
+        out_path=out,
+        encoder=encoder,
+    )
     assert info.frames == 41 and info.frames_with_video == 30 and info.frames_with_detections == 30
     assert sorted(p.name for p in out.parent.iterdir()) == ["cam1.webm"]  # no temporary file left
     frames = read_all(out)
@@ -158,9 +185,14 @@ def test_a_clip_that_stops_decoding_in_the_window_raises_and_leaves_nothing(tmp_
     clip = ClipSource(clip_path, start_offset_s=0.0, fps=FPS, n_frames=40, width=scene.WIDTH, height=scene.HEIGHT)
     out = tmp_path / "evidence" / "cam1.webm"
     with pytest.raises(ClipError, match="stops decoding"):
-        render_evidence(spec=EvidenceSpec("cam1", t_min=1.5, first_id="1", second_id="2", window_s=1.0, fps=FPS),
-                        clip=clip, records={}, mapping=None, tracks=TrackWindow(trajectories([]), 0, 3),
-                        out_path=out)
+        render_evidence(
+            spec=EvidenceSpec("cam1", t_min=1.5, first_id="1", second_id="2", window_s=1.0, fps=FPS),
+            clip=clip,
+            records={},
+            mapping=None,
+            tracks=TrackWindow(trajectories([]), 0, 3),
+            out_path=out,
+        )
     assert list(out.parent.iterdir()) == []
 
 
@@ -174,5 +206,11 @@ def test_outlines_far_outside_the_frame_or_not_finite_are_skipped_not_an_error()
     assert frame[10, 80, 2] == 255, "the finite, in-range edges are drawn"
     keypoints = np.full((17, 3), 0.9)
     keypoints[:, :2] = [[1e13, 1e13]] * 17
-    draw_objects(frame, [DrawnObject("person", np.array([20.0, 20.0, 40.0, 90.0]), keypoints, "3"),
-                         DrawnObject("car", np.array([np.nan, 0.0, 1.0, 1.0]), None, None)], {})
+    draw_objects(
+        frame,
+        [
+            DrawnObject("person", np.array([20.0, 20.0, 40.0, 90.0]), keypoints, "3"),
+            DrawnObject("car", np.array([np.nan, 0.0, 1.0, 1.0]), None, None),
+        ],
+        {},
+    )

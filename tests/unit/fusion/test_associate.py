@@ -19,10 +19,18 @@ def scene(rows: list[tuple[int, float, int, float, float, float]]):  # type: ign
     t = np.array([r[1] for r in rows])
     frames = [(c, tt) for c, tt in sorted({(r[0], r[1]) for r in rows})]
     table = table_from_arrays(
-        cameras=["cam1", "cam2", "cam3"], frame_camera=[f[0] for f in frames],
-        frame_number=[round(f[1] * 15) for f in frames], frame_t=[f[1] for f in frames], camera=cams,
-        frame=np.rint(t * 15).astype(int), t=t, cls=[r[2] for r in rows], score=np.full(len(rows), 0.8),
-        box=np.zeros((len(rows), 4)), ground_px=np.zeros((len(rows), 2)), from_ankles=np.ones(len(rows), bool),
+        cameras=["cam1", "cam2", "cam3"],
+        frame_camera=[f[0] for f in frames],
+        frame_number=[round(f[1] * 15) for f in frames],
+        frame_t=[f[1] for f in frames],
+        camera=cams,
+        frame=np.rint(t * 15).astype(int),
+        t=t,
+        cls=[r[2] for r in rows],
+        score=np.full(len(rows), 0.8),
+        box=np.zeros((len(rows), 4)),
+        ground_px=np.zeros((len(rows), 2)),
+        from_ankles=np.ones(len(rows), bool),
     )
     order = np.lexsort((np.rint(t * 15), cams))
     xy = np.array([[r[3], r[4]] for r in rows]).reshape(-1, 2)[order]
@@ -62,8 +70,12 @@ def test_the_same_person_seen_by_two_cameras_is_one_inverse_covariance_weighted_
 
 
 def test_two_cameras_two_people_are_paired_correctly_not_greedily() -> None:
-    rows = [(0, 0.0, PERSON, 0.0, 0.0, 0.1), (0, 0.0, PERSON, 0.8, 0.0, 0.1),
-            (1, 0.0, PERSON, 0.45, 0.0, 0.1), (1, 0.0, PERSON, 1.2, 0.0, 0.1)]
+    rows = [
+        (0, 0.0, PERSON, 0.0, 0.0, 0.1),
+        (0, 0.0, PERSON, 0.8, 0.0, 0.1),
+        (1, 0.0, PERSON, 0.45, 0.0, 0.1),
+        (1, 0.0, PERSON, 1.2, 0.0, 0.1),
+    ]
     table, plan = scene(rows)
     fused = associate(table, plan, AssociationConfig(rate_hz=15.0))
     assert len(fused) == 2
@@ -90,8 +102,12 @@ def test_the_vehicle_gate_is_wider_than_the_pedestrian_gate() -> None:
 
 
 def test_three_cameras_fuse_into_one_and_different_slots_stay_apart() -> None:
-    rows = [(0, 0.0, PERSON, 0.0, 0.0, 0.1), (1, 0.0, PERSON, 0.1, 0.0, 0.1), (2, 0.0, PERSON, 0.0, 0.1, 0.1),
-            (0, 1 / 15, PERSON, 0.1, 0.0, 0.1)]
+    rows = [
+        (0, 0.0, PERSON, 0.0, 0.0, 0.1),
+        (1, 0.0, PERSON, 0.1, 0.0, 0.1),
+        (2, 0.0, PERSON, 0.0, 0.1, 0.1),
+        (0, 1 / 15, PERSON, 0.1, 0.0, 0.1),
+    ]
     table, plan = scene(rows)
     fused = associate(table, plan, AssociationConfig(rate_hz=15.0))
     assert fused.n_members.tolist() == [3, 1] and fused.slot.tolist() == [0, 1]

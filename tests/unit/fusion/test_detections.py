@@ -68,8 +68,9 @@ def test_ground_points_handles_no_rows() -> None:
 
 def test_tables_of_several_files_concatenate_sorted_by_camera_and_frame() -> None:
     a = table_from_records([frame("cam2", 0, 0.05, [person([0, 0, 10, 30], None)])], source="b.jsonl")
-    b = table_from_records([frame("cam1", 0, 0.0, []), frame("cam1", 1, 0.1, [person([0, 0, 10, 30], None)])],
-                           source="a.jsonl")
+    b = table_from_records(
+        [frame("cam1", 0, 0.0, []), frame("cam1", 1, 0.1, [person([0, 0, 10, 30], None)])], source="a.jsonl"
+    )
     both = concat_tables([a, b])
     assert both.cameras == ("cam2", "cam1")
     assert both.n_frames == 3 and len(both) == 2
@@ -80,16 +81,40 @@ def test_tables_of_several_files_concatenate_sorted_by_camera_and_frame() -> Non
 BAD = [
     ([frame("cam1", 2, 0.2, []), frame("cam1", 1, 0.1, [])], "line 2", "frames out of order", "frame 1"),
     ([frame("cam1", 2, 0.2, []), frame("cam1", 2, 0.3, [])], "line 2", "duplicate frame", "frame 2"),
-    ([frame("cam1", 0, 0.0, [{"class": "dog", "score": 0.5, "box": [0, 0, 1, 1], "keypoints": None}])],
-     "line 1", "unknown class 'dog'", "camera 'cam1' frame 0"),
-    ([frame("cam1", 0, 0.0, [{"class": "person", "score": 0.5, "box": [0, 0, 1, 1],
-                              "keypoints": [[0, 0, 1]] * 16}])], "line 1", "17 [x, y, score] triples", "got 16"),
-    ([frame("cam1", 0, 0.0, [{"class": "person", "score": 0.5, "box": [0, 0, 1, 1],
-                              "keypoints": [[0, 0]] * 17}])], "line 1", "17 [x, y, score] triples", "frame 0"),
-    ([frame("cam1", 0, 0.0, [{"class": "car", "score": 0.5, "box": [5, 0, 1, 1], "keypoints": None}])],
-     "line 1", "x1 <= x2", "object 0"),
-    ([frame("cam1", 0, 0.0, [{"class": "car", "score": 1.5, "box": [0, 0, 1, 1], "keypoints": None}])],
-     "line 1", "[0, 1]", "score"),
+    (
+        [frame("cam1", 0, 0.0, [{"class": "dog", "score": 0.5, "box": [0, 0, 1, 1], "keypoints": None}])],
+        "line 1",
+        "unknown class 'dog'",
+        "camera 'cam1' frame 0",
+    ),
+    (
+        [
+            frame(
+                "cam1", 0, 0.0, [{"class": "person", "score": 0.5, "box": [0, 0, 1, 1], "keypoints": [[0, 0, 1]] * 16}]
+            )
+        ],
+        "line 1",
+        "17 [x, y, score] triples",
+        "got 16",
+    ),
+    (
+        [frame("cam1", 0, 0.0, [{"class": "person", "score": 0.5, "box": [0, 0, 1, 1], "keypoints": [[0, 0]] * 17}])],
+        "line 1",
+        "17 [x, y, score] triples",
+        "frame 0",
+    ),
+    (
+        [frame("cam1", 0, 0.0, [{"class": "car", "score": 0.5, "box": [5, 0, 1, 1], "keypoints": None}])],
+        "line 1",
+        "x1 <= x2",
+        "object 0",
+    ),
+    (
+        [frame("cam1", 0, 0.0, [{"class": "car", "score": 1.5, "box": [0, 0, 1, 1], "keypoints": None}])],
+        "line 1",
+        "[0, 1]",
+        "score",
+    ),
     ([frame("cam1", 0, 0.1, []), frame("cam1", 1, 0.1, [])], "line 2", "does not increase", "frame 1"),
     ([{"camera": "cam1", "frame": -1, "t": 0.0, "objects": []}], "line 1", "non-negative integer", "cam1"),
     ([{"camera": "cam1", "frame": 0, "t": "soon", "objects": []}], "line 1", "finite number", "frame 0"),

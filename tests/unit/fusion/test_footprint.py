@@ -95,6 +95,7 @@ def test_the_box_shape_tells_the_axis_of_a_vehicle_that_never_moved(true_deg: fl
 
 def test_heading_costs_of_no_boxes_are_empty() -> None:
     mapping = mappings_from_site(site_dict(default_layout(), (default_rigs()[0],)))["cam1"]
-    got = heading_costs(mapping.project_world, np.zeros((0, 4)), np.zeros((0, 2)), np.zeros((0, 3)),
-                        mapping.image_size, np.zeros(3))
+    got = heading_costs(
+        mapping.project_world, np.zeros((0, 4)), np.zeros((0, 2)), np.zeros((0, 3)), mapping.image_size, np.zeros(3)
+    )
     assert got.shape == (0, 3)

@@ -62,13 +62,24 @@ def test_3d_points_project_exactly_like_calibration_geometry(rigs, site) -> None
 
 
 def test_project_points_matches_distort_points_for_a_fisheye() -> None:
-    rig = make_rig("f", "fisheye", image_size=(1280, 960), focal_px=400.0, dist=[0.05, -0.01, 0.002, 0.0],
-                   centre=[0.0, 0.0, 8.0], target=[5.0, 5.0, 0.0])
+    rig = make_rig(
+        "f",
+        "fisheye",
+        image_size=(1280, 960),
+        focal_px=400.0,
+        dist=[0.05, -0.01, 0.002, 0.0],
+        centre=[0.0, 0.0, 8.0],
+        target=[5.0, 5.0, 0.0],
+    )
     pose = CameraPose(rig.R, rig.centre)
     pts = np.array([[3.0, 4.0, 0.0], [10.0, 2.0, 1.0]])
     xc = (pts - rig.centre) @ rig.R.T
-    und = np.column_stack([rig.model.K[0, 0] * xc[:, 0] / xc[:, 2] + rig.model.K[0, 2],
-                           rig.model.K[1, 1] * xc[:, 1] / xc[:, 2] + rig.model.K[1, 2]])
+    und = np.column_stack(
+        [
+            rig.model.K[0, 0] * xc[:, 0] / xc[:, 2] + rig.model.K[0, 2],
+            rig.model.K[1, 1] * xc[:, 1] / xc[:, 2] + rig.model.K[1, 2],
+        ]
+    )
     np.testing.assert_allclose(project_points(rig.model, pose, pts), distort_points(rig.model, und), atol=1e-6)
 
 
@@ -121,8 +132,17 @@ class ScaleMapping:
 def _table(cls: list[int], boxes: list[list[float]], ground: list[list[float]], ankles: list[bool]):  # type: ignore[no-untyped-def]
     n = len(cls)
     return table_from_arrays(
-        cameras=["cam1"], frame_camera=[0], frame_number=[0], frame_t=[0.0], camera=np.zeros(n, int),
-        frame=np.zeros(n, int), t=np.zeros(n), cls=cls, score=np.full(n, 0.9), box=boxes, ground_px=ground,
+        cameras=["cam1"],
+        frame_camera=[0],
+        frame_number=[0],
+        frame_t=[0.0],
+        camera=np.zeros(n, int),
+        frame=np.zeros(n, int),
+        t=np.zeros(n),
+        cls=cls,
+        score=np.full(n, 0.9),
+        box=boxes,
+        ground_px=ground,
         from_ankles=ankles,
     )
 
@@ -160,8 +180,9 @@ def test_points_far_from_the_camera_are_less_certain(site) -> None:  # type: ign
 def test_a_box_cut_by_the_image_border_gives_no_box_based_ground_point() -> None:
     cfg = ProjectionConfig()
     boxes = [[0, 100, 50, 150], [500, 900, 520, 1000], [500, 900, 520, 1000]]
-    table = _table([CLASS_INDEX["car"], PERSON, PERSON], boxes, [[25, 150], [510, 1000], [510, 990]],
-                   [False, False, True])
+    table = _table(
+        [CLASS_INDEX["car"], PERSON, PERSON], boxes, [[25, 150], [510, 1000], [510, 990]], [False, False, True]
+    )
     out = project_detections(table, {"cam1": ScaleMapping()}, cfg)
     assert out.valid.tolist() == [False, False, True]
 

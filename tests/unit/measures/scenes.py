@@ -24,9 +24,19 @@ def ticks(t0: float, t1: float) -> np.ndarray:
     return np.arange(round(t0 * HZ), round(t1 * HZ) + 1) / HZ
 
 
-def rows(track_id: int, cls: str, t: np.ndarray, x: np.ndarray, y: np.ndarray, vx: np.ndarray, vy: np.ndarray,
-         *, size: tuple[float, float], heading_deg: np.ndarray | None = None,
-         accel: np.ndarray | None = None) -> pd.DataFrame:
+def rows(
+    track_id: int,
+    cls: str,
+    t: np.ndarray,
+    x: np.ndarray,
+    y: np.ndarray,
+    vx: np.ndarray,
+    vy: np.ndarray,
+    *,
+    size: tuple[float, float],
+    heading_deg: np.ndarray | None = None,
+    accel: np.ndarray | None = None,
+) -> pd.DataFrame:
     """Rows of one track; the heading defaults to the direction of travel (held when stopped)."""
     n = len(t)
     if heading_deg is None:
@@ -36,26 +46,53 @@ def rows(track_id: int, cls: str, t: np.ndarray, x: np.ndarray, y: np.ndarray, v
         idx = np.maximum.accumulate(np.where(speed > 0.1, np.arange(n), 0))
         idx = np.where(idx == 0, moving[0] if len(moving) else 0, idx)
         heading_deg = h[idx]
-    return pd.DataFrame({
-        "track_id": track_id, "class": cls, "t": t, "frame": np.rint(t * HZ).astype(int),
-        "x": x, "y": y, "vx": vx, "vy": vy, "speed": np.hypot(vx, vy),
-        "accel": np.zeros(n) if accel is None else accel,
-        "heading_deg": heading_deg, "length": size[0], "width": size[1],
-    })
+    return pd.DataFrame(
+        {
+            "track_id": track_id,
+            "class": cls,
+            "t": t,
+            "frame": np.rint(t * HZ).astype(int),
+            "x": x,
+            "y": y,
+            "vx": vx,
+            "vy": vy,
+            "speed": np.hypot(vx, vy),
+            "accel": np.zeros(n) if accel is None else accel,
+            "heading_deg": heading_deg,
+            "length": size[0],
+            "width": size[1],
+        }
+    )
 
 
-def straight(track_id: int, cls: str, *, at: tuple[float, float], velocity: tuple[float, float], t: np.ndarray,
-             size: tuple[float, float], t_ref: float = 0.0) -> pd.DataFrame:
+def straight(
+    track_id: int,
+    cls: str,
+    *,
+    at: tuple[float, float],
+    velocity: tuple[float, float],
+    t: np.ndarray,
+    size: tuple[float, float],
+    t_ref: float = 0.0,
+) -> pd.DataFrame:
     """Constant velocity, passing ``at`` at time ``t_ref``."""
     vx, vy = velocity
     n = len(t)
-    return rows(track_id, cls, t, at[0] + vx * (t - t_ref), at[1] + vy * (t - t_ref), np.full(n, vx),
-                np.full(n, vy), size=size)
+    return rows(
+        track_id, cls, t, at[0] + vx * (t - t_ref), at[1] + vy * (t - t_ref), np.full(n, vx), np.full(n, vy), size=size
+    )
 
 
-def piecewise(track_id: int, cls: str, *, t: np.ndarray, start: tuple[float, float],
-              velocity: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]], size: tuple[float, float],
-              accel: np.ndarray | None = None) -> pd.DataFrame:
+def piecewise(
+    track_id: int,
+    cls: str,
+    *,
+    t: np.ndarray,
+    start: tuple[float, float],
+    velocity: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]],
+    size: tuple[float, float],
+    accel: np.ndarray | None = None,
+) -> pd.DataFrame:
     """Positions integrated exactly from a velocity that is constant between ticks.
 
     ``velocity(t)`` gives (vx, vy) at each tick; the position advances by ``v(t_k) * dt`` from tick

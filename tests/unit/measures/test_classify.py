@@ -35,8 +35,14 @@ def rear_end(leader_id: int, lane_y: float, min_ttc: float, t_switch: float = 3.
     t = ticks(0, 8)
     g0 = 6 * (t_switch + min_ttc)
     lead = straight(leader_id, "car", at=(g0 + 4, lane_y), velocity=(8, 0), t=t, size=CAR)
-    follow = piecewise(leader_id + 1, "car", t=t, start=(0, lane_y), size=CAR,
-                       velocity=lambda t: (np.where(t <= t_switch + 1e-9, 14.0, 8.0), np.zeros_like(t)))
+    follow = piecewise(
+        leader_id + 1,
+        "car",
+        t=t,
+        start=(0, lane_y),
+        size=CAR,
+        velocity=lambda t: (np.where(t <= t_switch + 1e-9, 14.0, 8.0), np.zeros_like(t)),
+    )
     return lead, follow
 
 
@@ -85,15 +91,18 @@ def test_reclassifying_with_a_changed_compute_setting_is_refused() -> None:
         table.reclassify(max_distance_m=30.0)
 
 
-@pytest.mark.parametrize("changes", [
-    {"ttc_serious_s": 2.0},  # serious above conflict
-    {"ttc_conflict_s": 4.0},  # above what the candidates were screened for
-    {"pet_window_s": 20.0},
-    {"rear_end_max_deg": 90.0},
-    {"max_distance_m": 0.0},
-    {"min_relative_speed_mps": -1.0},
-    {"pair_kinds": (("pedestrian", "tram"),)},
-])
+@pytest.mark.parametrize(
+    "changes",
+    [
+        {"ttc_serious_s": 2.0},  # serious above conflict
+        {"ttc_conflict_s": 4.0},  # above what the candidates were screened for
+        {"pet_window_s": 20.0},
+        {"rear_end_max_deg": 90.0},
+        {"max_distance_m": 0.0},
+        {"min_relative_speed_mps": -1.0},
+        {"pair_kinds": (("pedestrian", "tram"),)},
+    ],
+)
 def test_settings_that_make_no_sense_are_refused(changes) -> None:
     with pytest.raises(ValueError, match="Invalid conflict settings"):
         ConflictSettings(**changes)
@@ -102,16 +111,35 @@ def test_settings_that_make_no_sense_are_refused(changes) -> None:
 def test_severity_boundaries_are_inclusive() -> None:
     s = ConflictSettings()
     assert [severity(v, s) for v in (0.0, 1.0, 1.0001, 1.5, 1.5001, math.inf)] == [
-        "serious", "serious", "conflict", "conflict", "", ""]
+        "serious",
+        "serious",
+        "conflict",
+        "conflict",
+        "",
+        "",
+    ]
 
 
-@pytest.mark.parametrize(("angle", "expected"), [
-    (0.0, "rear_end"), (29.9, "rear_end"), (-29.9, "rear_end"),
-    (30.0, "lane_change"), (60.0, "lane_change"), (85.0, "lane_change"), (-45.0, "lane_change"),
-    (85.1, "crossing"), (90.0, "crossing"), (-120.0, "crossing"), (149.9, "crossing"),
-    (150.0, "head_on"), (180.0, "head_on"), (-170.0, "head_on"),
-    (float("nan"), "unclassified"),
-])
+@pytest.mark.parametrize(
+    ("angle", "expected"),
+    [
+        (0.0, "rear_end"),
+        (29.9, "rear_end"),
+        (-29.9, "rear_end"),
+        (30.0, "lane_change"),
+        (60.0, "lane_change"),
+        (85.0, "lane_change"),
+        (-45.0, "lane_change"),
+        (85.1, "crossing"),
+        (90.0, "crossing"),
+        (-120.0, "crossing"),
+        (149.9, "crossing"),
+        (150.0, "head_on"),
+        (180.0, "head_on"),
+        (-170.0, "head_on"),
+        (float("nan"), "unclassified"),
+    ],
+)
 def test_vehicle_pairs_are_typed_by_conflict_angle(angle: float, expected: str) -> None:
     assert conflict_type(angle, VEHICLE, VEHICLE, ConflictSettings()) == expected
     assert conflict_type(angle, CYCLIST, VEHICLE, ConflictSettings()) == expected
@@ -125,14 +153,28 @@ def test_any_pair_with_a_pedestrian_is_a_pedestrian_conflict() -> None:
 def test_angle_limits_are_study_settings() -> None:
     wide = ConflictSettings(rear_end_max_deg=45.0, crossing_min_deg=60.0, head_on_min_deg=170.0)
     assert [conflict_type(a, VEHICLE, VEHICLE, wide) for a in (40, 50, 65, 160, 175)] == [
-        "rear_end", "lane_change", "crossing", "crossing", "head_on"]
+        "rear_end",
+        "lane_change",
+        "crossing",
+        "crossing",
+        "head_on",
+    ]
 
 
-@pytest.mark.parametrize(("turn", "expected"), [
-    (0.0, "EB through"), (44.0, "EB through"), (-44.0, "EB through"),
-    (45.0, "EB left"), (90.0, "EB left"), (-90.0, "EB right"), (-134.0, "EB right"),
-    (135.0, "EB u-turn"), (-180.0, "EB u-turn"),
-])
+@pytest.mark.parametrize(
+    ("turn", "expected"),
+    [
+        (0.0, "EB through"),
+        (44.0, "EB through"),
+        (-44.0, "EB through"),
+        (45.0, "EB left"),
+        (90.0, "EB left"),
+        (-90.0, "EB right"),
+        (-134.0, "EB right"),
+        (135.0, "EB u-turn"),
+        (-180.0, "EB u-turn"),
+    ],
+)
 def test_a_vehicle_movement_is_its_approach_and_its_turn(turn: float, expected: str) -> None:
     movement = Movement("EB", 0.0, turn, turn)
     assert movement_label(movement, VEHICLE, turn_min_deg=45.0, u_turn_min_deg=135.0) == expected
@@ -140,7 +182,8 @@ def test_a_vehicle_movement_is_its_approach_and_its_turn(turn: float, expected: 
 
 def test_a_pedestrian_movement_is_its_walking_direction() -> None:
     assert movement_label(Movement("NB", 95.0, 95.0, 0.0), PEDESTRIAN, turn_min_deg=45, u_turn_min_deg=135) == (
-        "walk NB")
+        "walk NB"
+    )
 
 
 def test_the_approach_comes_from_the_first_approach_zone_a_vehicle_is_in_else_the_compass() -> None:
@@ -157,10 +200,12 @@ def test_the_approach_comes_from_the_first_approach_zone_a_vehicle_is_in_else_th
 
 
 def test_a_conflict_point_in_a_crosswalk_inside_an_approach_is_named_after_the_crosswalk() -> None:
-    zones = zones_from_site([
-        {"name": "EB", "kind": "approach", "polygon": square(-30, -10, 0, 10)},
-        {"name": "Crosswalk W", "kind": "crosswalk", "polygon": square(-15, -8, -12, 8)},
-    ])
+    zones = zones_from_site(
+        [
+            {"name": "EB", "kind": "approach", "polygon": square(-30, -10, 0, 10)},
+            {"name": "Crosswalk W", "kind": "crosswalk", "polygon": square(-15, -8, -12, 8)},
+        ]
+    )
     assert zone_at(-13.5, 0.0, zones) == "Crosswalk W"
     assert zone_at(-20.0, 0.0, zones) == "EB"
     assert zone_at(50.0, 0.0, zones) == ""

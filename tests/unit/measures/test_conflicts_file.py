@@ -23,8 +23,26 @@ from .test_classify import three_rear_ends
 
 # The columns as design.md lists them.
 CONTRACT = [
-    "t_min_ttc", "x", "y", "conflict_type", "first_id", "second_id", "ttc", "pet", "max_s", "delta_s", "dr", "max_d",
-    "conflict_id", "first_class", "second_class", "first_movement", "second_movement", "severity", "zone", "cameras",
+    "t_min_ttc",
+    "x",
+    "y",
+    "conflict_type",
+    "first_id",
+    "second_id",
+    "ttc",
+    "pet",
+    "max_s",
+    "delta_s",
+    "dr",
+    "max_d",
+    "conflict_id",
+    "first_class",
+    "second_class",
+    "first_movement",
+    "second_movement",
+    "severity",
+    "zone",
+    "cameras",
     "review_status",
 ]
 
@@ -66,40 +84,52 @@ def test_a_file_missing_a_contract_column_is_not_a_conflicts_file() -> None:
 FRIDAY_6AM = dt.datetime(2025, 3, 7, 6, 0)  # a Friday
 
 
-@pytest.mark.parametrize(("hours_after", "expected"), [
-    (1.0, ("weekday", "morning peak")),  # Fri 07:00: a period starts at its first minute
-    (2.99, ("weekday", "morning peak")),
-    (3.0, ("weekday", "off-peak")),  # Fri 09:00: and ends before its last
-    (10.5, ("weekday", "evening peak")),  # Fri 16:30
-    (12.5, ("weekday", "off-peak")),  # Fri 18:30
-    (25.0, ("weekend", "morning peak")),  # Sat 07:00
-    (72.0, ("weekday", "off-peak")),  # Mon 06:00
-])
+@pytest.mark.parametrize(
+    ("hours_after", "expected"),
+    [
+        (1.0, ("weekday", "morning peak")),  # Fri 07:00: a period starts at its first minute
+        (2.99, ("weekday", "morning peak")),
+        (3.0, ("weekday", "off-peak")),  # Fri 09:00: and ends before its last
+        (10.5, ("weekday", "evening peak")),  # Fri 16:30
+        (12.5, ("weekday", "off-peak")),  # Fri 18:30
+        (25.0, ("weekend", "morning peak")),  # Sat 07:00
+        (72.0, ("weekday", "off-peak")),  # Mon 06:00
+    ],
+)
 def test_periods_are_morning_and_evening_peaks_of_the_local_clock(hours_after: float, expected) -> None:
     assert period_of(FRIDAY_6AM + dt.timedelta(hours=hours_after)) == expected
 
 
 def test_the_summary_counts_conflicts_by_day_type_period_type_and_severity_with_hours_observed() -> None:
     h = 3600.0
-    conflicts = pd.DataFrame({
-        "t_min_ttc": [1 * h, 1.5 * h, 10.5 * h, 12.5 * h, 25 * h],
-        "conflict_type": ["pedestrian", "rear_end", "pedestrian", "crossing", "head_on"],
-        "severity": ["serious", "conflict", "conflict", "serious", "serious"],
-    })
+    conflicts = pd.DataFrame(
+        {
+            "t_min_ttc": [1 * h, 1.5 * h, 10.5 * h, 12.5 * h, 25 * h],
+            "conflict_type": ["pedestrian", "rear_end", "pedestrian", "crossing", "head_on"],
+            "severity": ["serious", "conflict", "conflict", "serious", "serious"],
+        }
+    )
     summary = summarize(conflicts, start=FRIDAY_6AM, span_s=(0.0, 26 * h)).set_index(["day_type", "period"])
-    assert summary.loc[("weekday", "morning peak"), ["total", "serious", "conflict", "pedestrian", "rear_end"]
-                       ].tolist() == [2, 1, 1, 1, 1]
+    assert summary.loc[
+        ("weekday", "morning peak"), ["total", "serious", "conflict", "pedestrian", "rear_end"]
+    ].tolist() == [2, 1, 1, 1, 1]
     assert summary.loc[("weekday", "evening peak"), "pedestrian"] == 1
     assert summary.loc[("weekday", "off-peak"), "crossing"] == 1
     assert summary.loc[("weekend", "morning peak"), "head_on"] == 1
     assert summary.loc[("all", "all"), "total"] == 5
     # Friday 06:00 to Saturday 08:00: 2 h morning peak, 2 h evening peak, 14 h off-peak on the
     # weekday; 1 h morning peak (07:00-08:00) and 7 h off-peak on the weekend.
-    assert summary["hours"].to_dict() == pytest.approx({
-        ("weekday", "morning peak"): 2, ("weekday", "evening peak"): 2, ("weekday", "off-peak"): 14,
-        ("weekend", "morning peak"): 1, ("weekend", "evening peak"): 0, ("weekend", "off-peak"): 7,
-        ("all", "all"): 26,
-    })
+    assert summary["hours"].to_dict() == pytest.approx(
+        {
+            ("weekday", "morning peak"): 2,
+            ("weekday", "evening peak"): 2,
+            ("weekday", "off-peak"): 14,
+            ("weekend", "morning peak"): 1,
+            ("weekend", "evening peak"): 0,
+            ("weekend", "off-peak"): 7,
+            ("all", "all"): 26,
+        }
+    )
 
 
 def test_without_a_study_start_the_summary_has_one_unknown_period() -> None:

@@ -30,8 +30,18 @@ def random_scene(seed: int, n_tracks: int = 40, extent: float = 300.0) -> pd.Dat
         vx, vy = speed * np.cos(h), speed * np.sin(h)
         x0, y0 = rng.uniform(-extent / 2, extent / 2, 2)
         size = PED if cls == "person" else CAR
-        parts.append(rows(k + 1, cls, t, x0 + vx * (t - t0), y0 + vy * (t - t0), np.full(len(t), vx),
-                          np.full(len(t), vy), size=size))
+        parts.append(
+            rows(
+                k + 1,
+                cls,
+                t,
+                x0 + vx * (t - t0),
+                y0 + vy * (t - t0),
+                np.full(len(t), vx),
+                np.full(len(t), vy),
+                size=size,
+            )
+        )
     return pd.concat(parts, ignore_index=True)
 
 
@@ -64,8 +74,15 @@ def test_interactions_are_exactly_the_common_ticks_within_the_distance(seed: int
             if cur is None or cur - prev > max_gap:
                 runs.append((a, b, start, prev))
                 start = cur
-    got = sorted(zip(found.track_a.tolist(), found.track_b.tolist(), found.start_step.tolist(),
-                     found.end_step.tolist(), strict=True))
+    got = sorted(
+        zip(
+            found.track_a.tolist(),
+            found.track_b.tolist(),
+            found.start_step.tolist(),
+            found.end_step.tolist(),
+            strict=True,
+        )
+    )
     assert got == sorted(runs)
     assert len(runs) > 5  # the scene does have interactions
     # n_steps counts the ticks within the distance.
@@ -77,11 +94,15 @@ def test_interactions_are_exactly_the_common_ticks_within_the_distance(seed: int
 
 def test_pedestrian_pairs_are_not_interactions_but_pedestrian_vehicle_pairs_are() -> None:
     t = ticks(0, 5)
-    traj = trajectories_from_frame(pd.concat([
-        straight(1, "person", at=(0, 0), velocity=(1, 0), t=t, size=PED),
-        straight(2, "person", at=(0, 2), velocity=(1, 0), t=t, size=PED),
-        straight(3, "car", at=(0, 10), velocity=(1, 0), t=t, size=CAR),
-    ]))
+    traj = trajectories_from_frame(
+        pd.concat(
+            [
+                straight(1, "person", at=(0, 0), velocity=(1, 0), t=t, size=PED),
+                straight(2, "person", at=(0, 2), velocity=(1, 0), t=t, size=PED),
+                straight(3, "car", at=(0, 10), velocity=(1, 0), t=t, size=CAR),
+            ]
+        )
+    )
     found = find_interactions(traj)
     pairs = {(traj.track_ids[a], traj.track_ids[b]) for a, b in zip(found.track_a, found.track_b, strict=True)}
     assert pairs == {(1, 3), (2, 3)}
@@ -92,10 +113,14 @@ def test_pedestrian_pairs_are_not_interactions_but_pedestrian_vehicle_pairs_are(
 def test_a_pair_that_drifts_apart_and_back_is_two_interactions() -> None:
     t = ticks(0, 30)
     y = np.where((t > 10) & (t < 20), 100.0, 0.0)  # 100 m away for 10 s
-    traj = trajectories_from_frame(pd.concat([
-        straight(1, "car", at=(0, -5), velocity=(0.5, 0), t=t, size=CAR),
-        rows(2, "car", t, 0.5 * t, y, np.full(len(t), 0.5), np.zeros(len(t)), size=CAR),
-    ]))
+    traj = trajectories_from_frame(
+        pd.concat(
+            [
+                straight(1, "car", at=(0, -5), velocity=(0.5, 0), t=t, size=CAR),
+                rows(2, "car", t, 0.5 * t, y, np.full(len(t), 0.5), np.zeros(len(t)), size=CAR),
+            ]
+        )
+    )
     found = find_interactions(traj)
     assert len(found) == 2
     assert list(found.end_step - found.start_step + 1) == list(found.n_steps)
@@ -105,10 +130,14 @@ def test_long_tracks_are_cut_into_pieces_and_chunks_without_losing_ticks(monkeyp
     import core.measures.interactions as module
 
     t = ticks(0, 60)
-    traj = trajectories_from_frame(pd.concat([
-        straight(1, "car", at=(0, 0), velocity=(0.1, 0), t=t, size=CAR),
-        straight(2, "car", at=(5, 0), velocity=(0.1, 0), t=t, size=CAR),
-    ]))
+    traj = trajectories_from_frame(
+        pd.concat(
+            [
+                straight(1, "car", at=(0, 0), velocity=(0.1, 0), t=t, size=CAR),
+                straight(2, "car", at=(5, 0), velocity=(0.1, 0), t=t, size=CAR),
+            ]
+        )
+    )
     assert len(t) > 4 * PIECE_ROWS
     monkeypatch.setattr(module, "CHUNK_PAIR_STEPS", 97)  # many chunks, boundaries inside the run
     found = find_interactions(traj)

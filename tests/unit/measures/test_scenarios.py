@@ -37,8 +37,14 @@ def test_cars_crossing_at_right_angles_have_the_hand_computed_min_ttc_and_are_a_
     a = straight(1, "car", at=(-50, 0), velocity=(10, 0), t=t, size=CAR)
     # B drives north along x = 0 at 10 m/s, y = -52 + 10 t, and stops dead after the tick t = 3.6
     # (at y = -16, its front at -14: it never reaches A's lane |y| <= 1).
-    b = piecewise(2, "car", t=t, start=(0, -52), size=CAR,
-                  velocity=lambda t: (np.zeros_like(t), np.where(t <= 3.6 + 1e-9, 10.0, 0.0)))
+    b = piecewise(
+        2,
+        "car",
+        t=t,
+        start=(0, -52),
+        size=CAR,
+        velocity=lambda t: (np.zeros_like(t), np.where(t <= 3.6 + 1e-9, 10.0, 0.0)),
+    )
     table = find_conflicts(scene(a, b))
     row = only_conflict(table)
     # At t = 3.6: A at (-14, 0), B at (0, -16); p = B - A = (14, -16), v = (-10, 10).
@@ -101,8 +107,15 @@ def test_a_rear_end_approach_has_the_hand_computed_ttc_pet_drac_dr_and_max_d() -
     accel = np.zeros_like(t)
     for when, value in ((41, -0.3), (42, -2.0), (43, -4.0), (44, -1.0), (45, -6.0)):  # ticks k / 15
         accel[np.isclose(t, when / 15)] = value
-    follow = piecewise(2, "car", t=t, start=(0, 0), size=CAR, accel=accel,
-                       velocity=lambda t: (np.where(t <= 3 + 1e-9, 14.0, 8.0), np.zeros_like(t)))
+    follow = piecewise(
+        2,
+        "car",
+        t=t,
+        start=(0, 0),
+        size=CAR,
+        accel=accel,
+        velocity=lambda t: (np.where(t <= 3 + 1e-9, 14.0, 8.0), np.zeros_like(t)),
+    )
     row = only_conflict(find_conflicts(scene(lead, follow)))
     # Gap F front -> L rear at t: (29.2 - 2) - (14 t + 2) + 8 t = 25.2 - 6 t, closing at 6 m/s:
     # TTC(t) = 4.2 - t. The minimum is at the last tick before F slows: TTC(3) = 1.2 s.
@@ -132,7 +145,14 @@ def test_a_head_on_approach_stopped_in_time_is_a_serious_head_on_conflict() -> N
         return lambda t: (np.where(t <= stop + 1e-9, speed, 0.0), np.zeros_like(t))
 
     a = piecewise(1, "car", t=t, start=(-50, 0), velocity=moving(10.0), size=CAR)
-    b = piecewise(2, "car", t=t, start=(50, 0.5), velocity=moving(-10.0), size=CAR,)
+    b = piecewise(
+        2,
+        "car",
+        t=t,
+        start=(50, 0.5),
+        velocity=moving(-10.0),
+        size=CAR,
+    )
     b["heading_deg"] = 180.0
     row = only_conflict(find_conflicts(scene(a, b)))
     # Fronts 100 - 4 = 96 m apart at t = 0, closing at 20 m/s (lanes overlap: |0.5| < 1 + 1):
@@ -161,10 +181,12 @@ def right_turn_and_pedestrian(brake: float = 8.0) -> tuple[pd.DataFrame, pd.Data
     return car, ped
 
 
-SITE = {"zones": [
-    {"name": "Crosswalk S", "kind": "crosswalk", "polygon": square(-8, -8.5, 8, -5.5)},
-    {"name": "EB", "kind": "approach", "polygon": square(-60, 5, -10.5, 15)},
-]}
+SITE = {
+    "zones": [
+        {"name": "Crosswalk S", "kind": "crosswalk", "polygon": square(-8, -8.5, 8, -5.5)},
+        {"name": "EB", "kind": "approach", "polygon": square(-60, 5, -10.5, 15)},
+    ]
+}
 
 
 def test_a_pedestrian_stepping_out_in_front_of_a_right_turning_car_is_typed_by_movement_and_crosswalk() -> None:
@@ -245,8 +267,9 @@ def _crossing_with_a_car_tracked_for(seconds: float) -> pd.DataFrame:
     ``seconds`` around the moment its TTC with the pedestrian is 1.0 s (t = 4), the pedestrian tracked 10 s."""
     ped = straight(1, "person", at=(0, -1.5), velocity=(0, 1.5), t=ticks(0, 10), size=PED, t_ref=4.0)
     # The car's front reaches x = -0.3 (the disc's edge) 1.0 s after t = 4: centre at x = -12.3 at t = 4.
-    car = straight(2, "car", at=(-12.3, 0), velocity=(10, 0), t=ticks(4 - seconds / 2, 4 + seconds / 2), size=CAR,
-                   t_ref=4.0)
+    car = straight(
+        2, "car", at=(-12.3, 0), velocity=(10, 0), t=ticks(4 - seconds / 2, 4 + seconds / 2), size=CAR, t_ref=4.0
+    )
     return scene(ped, car)
 
 
@@ -326,15 +349,29 @@ def test_pet_is_never_negative() -> None:
     rng = np.random.default_rng(2)
     t = ticks(0, 12)
     for _ in range(20):
-        a = straight(1, "car", at=(rng.uniform(-5, 5), 0), velocity=(rng.uniform(5, 15), 0), t=t, size=CAR,
-                     t_ref=rng.uniform(3, 9))
-        b = straight(2, "person", at=(0, 0), velocity=(0, rng.uniform(0.8, 2.0)), t=t, size=PED,
-                     t_ref=rng.uniform(3, 9))
+        a = straight(
+            1,
+            "car",
+            at=(rng.uniform(-5, 5), 0),
+            velocity=(rng.uniform(5, 15), 0),
+            t=t,
+            size=CAR,
+            t_ref=rng.uniform(3, 9),
+        )
+        b = straight(
+            2, "person", at=(0, 0), velocity=(0, rng.uniform(0.8, 2.0)), t=t, size=PED, t_ref=rng.uniform(3, 9)
+        )
         traj = scene(a, b)
         fa, fb = (np.column_stack([traj.x[traj.rows(k)], traj.y[traj.rows(k)]]) for k in (0, 1))
         from core.measures.interactions import footprints_of
 
-        r = post_encroachment_time(traj.t[traj.rows(0)], fa, footprints_of(traj, np.arange(*traj.rows(0).indices(
-            traj.n_rows))), traj.t[traj.rows(1)], fb, footprints_of(traj, np.arange(*traj.rows(1).indices(
-                traj.n_rows))), max_pet=10.0)
+        r = post_encroachment_time(
+            traj.t[traj.rows(0)],
+            fa,
+            footprints_of(traj, np.arange(*traj.rows(0).indices(traj.n_rows))),
+            traj.t[traj.rows(1)],
+            fb,
+            footprints_of(traj, np.arange(*traj.rows(1).indices(traj.n_rows))),
+            max_pet=10.0,
+        )
         assert r.pet >= 0

@@ -22,14 +22,18 @@ from .scenes import CAR, PED, straight, ticks
 
 def walkers(n: int = 4, speed: float = 1.4) -> pd.DataFrame:
     t = ticks(0, 10)
-    return pd.concat([straight(k + 1, "person", at=(0, 3.0 * k), velocity=(speed, 0), t=t, size=PED)
-                      for k in range(n)], ignore_index=True)
+    return pd.concat(
+        [straight(k + 1, "person", at=(0, 3.0 * k), velocity=(speed, 0), t=t, size=PED) for k in range(n)],
+        ignore_index=True,
+    )
 
 
 def cars(n: int = 3, speed: float = 12.0) -> pd.DataFrame:
     t = ticks(0, 10)
-    return pd.concat([straight(100 + k, "car", at=(-60, 3.5 * k), velocity=(speed, 0), t=t, size=CAR)
-                      for k in range(n)], ignore_index=True)
+    return pd.concat(
+        [straight(100 + k, "car", at=(-60, 3.5 * k), velocity=(speed, 0), t=t, size=CAR) for k in range(n)],
+        ignore_index=True,
+    )
 
 
 def as_csv(df: pd.DataFrame) -> io.StringIO:

@@ -85,8 +85,9 @@ RECT_RECT = [
 @pytest.mark.parametrize(("p", "v", "b_half", "b_heading", "a_heading", "expected"), RECT_RECT)
 def test_rectangle_rectangle_ttc_matches_the_hand_computed_table(p, v, b_half, b_heading, a_heading, expected) -> None:
     a_half = (1.0, 1.0) if a_heading is None else (2.0, 1.0)
-    got = ttc_rect_rect(np.array([p]), np.array([v]), *a_half, math.radians(a_heading or 0.0),
-                        *b_half, math.radians(b_heading))[0]
+    got = ttc_rect_rect(
+        np.array([p]), np.array([v]), *a_half, math.radians(a_heading or 0.0), *b_half, math.radians(b_heading)
+    )[0]
     assert got == pytest.approx(expected, abs=1e-9)
 
 
@@ -114,6 +115,7 @@ def test_the_solvers_accept_the_empty_case() -> None:
 
 # ---- An independent oracle: distances between shapes, computed without slabs or quadratics ----
 
+
 def _segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
     ab = b - a
     s = np.clip(np.dot(p - a, ab) / np.dot(ab, ab), 0.0, 1.0)
@@ -123,12 +125,14 @@ def _segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
 def _segments_cross(a: np.ndarray, b: np.ndarray, c: np.ndarray, d: np.ndarray) -> bool:
     def side(p: np.ndarray, q: np.ndarray, r: np.ndarray) -> float:
         return float((q[0] - p[0]) * (r[1] - p[1]) - (q[1] - p[1]) * (r[0] - p[0]))
+
     return side(a, b, c) * side(a, b, d) < 0 and side(c, d, a) * side(c, d, b) < 0
 
 
 def _inside(p: np.ndarray, poly: np.ndarray) -> bool:
     def cross(u: np.ndarray, w: np.ndarray) -> float:
         return float(u[0] * w[1] - u[1] * w[0])
+
     return all(cross(poly[(k + 1) % 4] - poly[k], p - poly[k]) >= 0 for k in range(4))
 
 
@@ -147,8 +151,10 @@ def oracle_distance(a: Placed, b: Placed) -> float:
         return 0.0
     if any(_segments_cross(pa[i], pa[(i + 1) % 4], pb[j], pb[(j + 1) % 4]) for i in range(4) for j in range(4)):
         return 0.0
-    return min(min(_segment_distance(p, pb[k], pb[(k + 1) % 4]) for p in pa for k in range(4)),
-               min(_segment_distance(p, pa[k], pa[(k + 1) % 4]) for p in pb for k in range(4)))
+    return min(
+        min(_segment_distance(p, pb[k], pb[(k + 1) % 4]) for p in pa for k in range(4)),
+        min(_segment_distance(p, pa[k], pa[(k + 1) % 4]) for p in pb for k in range(4)),
+    )
 
 
 shape = st.tuples(st.booleans(), st.floats(0.2, 3.0), st.floats(0.2, 1.5), st.floats(-math.pi, math.pi))
@@ -163,8 +169,9 @@ def _placed(kind: tuple[bool, float, float, float], x: float, y: float) -> Place
 
 @settings(max_examples=120, deadline=None, derandomize=True, database=None)
 @given(shape, shape, coord, coord, coord, coord, speed, speed, speed, speed)
-def test_the_exact_ttc_is_the_first_time_the_oracle_sees_the_shapes_touch(sa, sb, xa, ya, xb, yb, vxa, vya, vxb, vyb
-                                                                           ) -> None:
+def test_the_exact_ttc_is_the_first_time_the_oracle_sees_the_shapes_touch(
+    sa, sb, xa, ya, xb, yb, vxa, vya, vxb, vyb
+) -> None:
     a, b = _placed(sa, xa, ya), _placed(sb, xb, yb)
     fa = Footprints(np.array([a.is_disc]), np.array([a.half_length]), np.array([a.half_width]), np.array([a.heading]))
     fb = Footprints(np.array([b.is_disc]), np.array([b.half_length]), np.array([b.half_width]), np.array([b.heading]))

@@ -27,8 +27,9 @@ def _conflicts(rows: list[tuple[int, int, float, float, float]]) -> pd.DataFrame
 
 def _identities(pairs: dict[int, int], t: np.ndarray) -> pd.DataFrame:
     """Each track of ``pairs`` matched to its true id at every time of ``t``."""
-    return pd.DataFrame([{"track_id": k, "frame": i, "t": ti, "true_id": v}
-                         for k, v in pairs.items() for i, ti in enumerate(t)])
+    return pd.DataFrame(
+        [{"track_id": k, "frame": i, "t": ti, "true_id": v} for k, v in pairs.items() for i, ti in enumerate(t)]
+    )
 
 
 def test_a_found_conflict_matches_the_true_one_of_the_same_pair_and_time_in_either_order() -> None:
@@ -57,8 +58,15 @@ def test_each_true_conflict_is_matched_once_to_the_nearest_found_one() -> None:
     assert matches == [(1, 0)]
 
 
-@pytest.mark.parametrize(("a", "b", "kind"), [("person", "car", "pedestrian"), ("bus", "car", "vehicle-vehicle"),
-                                               ("bicycle", "truck", "cyclist"), ("car", "person", "pedestrian")])
+@pytest.mark.parametrize(
+    ("a", "b", "kind"),
+    [
+        ("person", "car", "pedestrian"),
+        ("bus", "car", "vehicle-vehicle"),
+        ("bicycle", "truck", "cyclist"),
+        ("car", "person", "pedestrian"),
+    ],
+)
 def test_conflict_kinds_follow_the_classes(a: str, b: str, kind: str) -> None:
     assert kind_of(a, b) == kind
 
@@ -83,9 +91,15 @@ def staged_truth() -> tuple[pd.DataFrame, pd.DataFrame]:
     """45 s of the conflict scenario, simulated only (no cameras): truth conflicts and design log."""
     cfg = conflict_scenario(seed=5, duration_s=45.0, staged_conflicts=4)
     staging = ConflictStaging(cfg.seed, pedestrian_events=4)
-    pop = simulate(np.random.default_rng(cfg.seed), duration_s=45.0, vehicle_rate_per_lane=cfg.vehicle_rate_per_lane,
-                   cyclist_share=cfg.cyclist_share, pedestrian_rate=cfg.pedestrian_rate, group_mean=cfg.group_mean,
-                   staging=staging)
+    pop = simulate(
+        np.random.default_rng(cfg.seed),
+        duration_s=45.0,
+        vehicle_rate_per_lane=cfg.vehicle_rate_per_lane,
+        cyclist_share=cfg.cyclist_share,
+        pedestrian_rate=cfg.pedestrian_rate,
+        group_mean=cfg.group_mean,
+        staging=staging,
+    )
     table = find_conflicts(trajectories_from_frame(truth_frame(pop)))
     cands = table.reclassify(ttc_conflict_s=3.0).conflicts
     return cands, staging.events()
@@ -96,8 +110,10 @@ def test_staged_pedestrian_near_misses_are_in_the_truth_with_the_designed_ttc(st
     peds = events[(events["kind"] == "pedestrian") & (events["t"] >= 0)]
     assert len(peds) >= 3
     for e in peds.itertuples():
-        same = cands[((cands["first_id"] == e.first_id) & (cands["second_id"] == e.second_id))
-                     | ((cands["first_id"] == e.second_id) & (cands["second_id"] == e.first_id))]
+        same = cands[
+            ((cands["first_id"] == e.first_id) & (cands["second_id"] == e.second_id))
+            | ((cands["first_id"] == e.second_id) & (cands["second_id"] == e.first_id))
+        ]
         assert len(same) >= 1, e
         assert 0.6 - 0.2 <= e.design_s <= 1.8
         assert abs(float(same["ttc"].min()) - e.design_s) <= 0.15  # the pedestrian stopped in time
@@ -106,15 +122,23 @@ def test_staged_pedestrian_near_misses_are_in_the_truth_with_the_designed_ttc(st
 
 def test_courteous_background_has_far_fewer_collisions_than_the_plain_simulation() -> None:
     def collisions(staging: ConflictStaging | None) -> int:
-        pop = simulate(np.random.default_rng(3), duration_s=40.0, vehicle_rate_per_lane=0.14, pedestrian_rate=0.45,
-                       group_mean=2.0, staging=staging)
+        pop = simulate(
+            np.random.default_rng(3),
+            duration_s=40.0,
+            vehicle_rate_per_lane=0.14,
+            pedestrian_rate=0.45,
+            group_mean=2.0,
+            staging=staging,
+        )
         c = find_conflicts(trajectories_from_frame(truth_frame(pop))).conflicts
         return int((c["ttc"] == 0.0).sum())
 
     plain = collisions(None)
     assert plain >= 5  # the plain generator drives through people and through left-turners
-    assert collisions(ConflictStaging(3, pedestrian_events=0, late_braker_share=0.0,
-                                      aggressive_turn_share=0.0)) <= plain / 3
+    assert (
+        collisions(ConflictStaging(3, pedestrian_events=0, late_braker_share=0.0, aggressive_turn_share=0.0))
+        <= plain / 3
+    )
 
 
 def test_without_staging_the_scene_has_no_staged_log_and_the_plain_config_is_unchanged() -> None:
@@ -129,8 +153,9 @@ def scene() -> Scene:
 
 
 def test_conflicts_found_on_tracks_match_the_true_ones_within_bounds(scene: Scene) -> None:
-    table = concat_tables([table_from_records(list(scene.records(r.name)), source=f"{r.name}.jsonl", camera=r.name)
-                           for r in scene.rigs])
+    table = concat_tables(
+        [table_from_records(list(scene.records(r.name)), source=f"{r.name}.jsonl", camera=r.name) for r in scene.rigs]
+    )
     res = run(table, mappings_from_site(scene.site))
     rep = evaluate_conflicts(scene.truth, res.trajectories, scene.site, scene.layout.study_area, staged=scene.staged)
     assert rep.n_true >= 3 and rep.n_found >= 1

@@ -14,10 +14,24 @@ from simulation.video.recall import camera_recall, true_boxes
 from simulation.video.scene import States, VideoSceneConfig, render_frame
 from simulation.video.sprites import Person, SpriteBank, Vehicle, composite, load_bank, person_affine
 
-PINHOLE = make_rig("p", "pinhole", image_size=(320, 180), focal_px=190.0, dist=[-0.12, 0.02, 0.0, 0.0, 0.0],
-                   centre=[18.0, 16.0, 10.0], target=[-5.0, -4.0, 0.0])
-FISHEYE = make_rig("f", "fisheye", image_size=(320, 240), focal_px=118.0, dist=[0.02, -0.004, 0.0, 0.0],
-                   centre=[-4.0, 8.0, 10.0], target=[4.0, -4.0, 0.0])
+PINHOLE = make_rig(
+    "p",
+    "pinhole",
+    image_size=(320, 180),
+    focal_px=190.0,
+    dist=[-0.12, 0.02, 0.0, 0.0, 0.0],
+    centre=[18.0, 16.0, 10.0],
+    target=[-5.0, -4.0, 0.0],
+)
+FISHEYE = make_rig(
+    "f",
+    "fisheye",
+    image_size=(320, 240),
+    focal_px=118.0,
+    dist=[0.02, -0.004, 0.0, 0.0],
+    centre=[-4.0, 8.0, 10.0],
+    target=[4.0, -4.0, 0.0],
+)
 NO_EFFECTS = VideoSceneConfig(blur_sigma_px=0.0, noise_sigma=0.0)
 
 
@@ -110,8 +124,16 @@ def test_a_sprite_is_warped_between_the_foot_and_head_points() -> None:
 @pytest.mark.parametrize("rig", [PINHOLE, FISHEYE], ids=["pinhole", "fisheye"])
 def test_a_rendered_pedestrian_stands_on_its_projected_foot_point(rig) -> None:
     person = CLASS_INDEX["person"]
-    pop = Population(15.0, np.array([person]), np.array([[0.5, 0.5, 1.75]]), np.zeros(3, np.int64),
-                     np.arange(3, dtype=np.int64), np.array([[2.0, -3.0]] * 3), np.zeros(3), np.zeros(3))
+    pop = Population(
+        15.0,
+        np.array([person]),
+        np.array([[0.5, 0.5, 1.75]]),
+        np.zeros(3, np.int64),
+        np.arange(3, dtype=np.int64),
+        np.array([[2.0, -3.0]] * 3),
+        np.zeros(3),
+        np.zeros(3),
+    )
     bank = SpriteBank((Person((_block(60, 20),), 1),), (Vehicle(_block(20, 40), "side", 1),))
     background = np.zeros((rig.image_size[1], rig.image_size[0], 3), np.uint8)
     frame = render_frame(rig, background, bank, pop, States.of(pop), (), 0.05, np.random.default_rng(0), NO_EFFECTS)
@@ -125,13 +147,28 @@ def test_a_rendered_pedestrian_stands_on_its_projected_foot_point(rig) -> None:
 
 def test_recall_counts_a_matching_detection_and_ignores_tiny_road_users() -> None:
     car = CLASS_INDEX["car"]
-    pop = Population(15.0, np.array([car]), np.array([[4.5, 1.8, 1.5]]), np.zeros(30, np.int64),
-                     np.arange(30, dtype=np.int64), np.array([[0.0, -5.0]] * 30), np.zeros(30), np.zeros(30))
-    rig = make_rig("c", "pinhole", image_size=(320, 180), focal_px=190.0, dist=[0, 0, 0, 0, 0],
-                   centre=[18.0, 16.0, 10.0], target=[-5.0, -4.0, 0.0], fps=10.0)
+    pop = Population(
+        15.0,
+        np.array([car]),
+        np.array([[4.5, 1.8, 1.5]]),
+        np.zeros(30, np.int64),
+        np.arange(30, dtype=np.int64),
+        np.array([[0.0, -5.0]] * 30),
+        np.zeros(30),
+        np.zeros(30),
+    )
+    rig = make_rig(
+        "c",
+        "pinhole",
+        image_size=(320, 180),
+        focal_px=190.0,
+        dist=[0, 0, 0, 0, 0],
+        centre=[18.0, 16.0, 10.0],
+        target=[-5.0, -4.0, 0.0],
+        fps=10.0,
+    )
     box, _ = true_boxes(rig, pop, States.of(pop), 0.0)
-    records = [{"frame": 0, "objects": [{"class": "car", "box": box[0].tolist()}]},
-               {"frame": 1, "objects": []}]
+    records = [{"frame": 0, "objects": [{"class": "car", "box": box[0].tolist()}]}, {"frame": 1, "objects": []}]
     r = camera_recall(rig, pop, States.of(pop), records)
     assert sum(r.in_view["vehicle"]) == 2 and sum(r.found["vehicle"]) == 1 and r.rate("vehicle") == 0.5
     assert camera_recall(rig, pop, States.of(pop), records, min_height_px=(20.0, 500.0)).in_view["vehicle"] == [0, 0, 0]

@@ -30,8 +30,9 @@ def scene() -> Scene:
 
 @pytest.fixture(scope="module")
 def table(scene: Scene):  # type: ignore[no-untyped-def]
-    return concat_tables([table_from_records(list(scene.records(r.name)), source=f"{r.name}.jsonl", camera=r.name)
-                          for r in scene.rigs])
+    return concat_tables(
+        [table_from_records(list(scene.records(r.name)), source=f"{r.name}.jsonl", camera=r.name) for r in scene.rigs]
+    )
 
 
 def test_the_generator_is_deterministic_by_seed() -> None:
@@ -104,6 +105,9 @@ def test_the_scene_generator_imports_no_framework() -> None:
     for path in (REPO / "worker" / "scenes").rglob("*.py"):
         tree = ast.parse(path.read_text())
         roots = {a.name.split(".")[0] for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names}
-        roots |= {n.module.split(".")[0] for n in ast.walk(tree)
-                  if isinstance(n, ast.ImportFrom) and n.module and n.level == 0}
+        roots |= {
+            n.module.split(".")[0]
+            for n in ast.walk(tree)
+            if isinstance(n, ast.ImportFrom) and n.module and n.level == 0
+        }
         assert not roots & {"django", "celery", "kombu"}, path

@@ -82,10 +82,15 @@ def _pair(offset: tuple[float, float], v_b: tuple[float, float], n: int = 60) ->
     """Two car tracks on slots 0..n-1: A east at 6 m/s from the origin, B offset from A."""
     k = np.arange(n)
     a = np.column_stack([6.0 * k / RATE, np.zeros(n), np.full(n, 6.0), np.zeros(n)])
-    b = np.column_stack([offset[0] + v_b[0] * k / RATE, offset[1] + v_b[1] * k / RATE,
-                         np.full(n, v_b[0]), np.full(n, v_b[1])])
-    return (np.repeat([0, 1], n).astype(np.int64), np.r_[k, k].astype(np.int64), np.vstack([a, b]),
-            np.array([CAR, CAR], np.int64))
+    b = np.column_stack(
+        [offset[0] + v_b[0] * k / RATE, offset[1] + v_b[1] * k / RATE, np.full(n, v_b[0]), np.full(n, v_b[1])]
+    )
+    return (
+        np.repeat([0, 1], n).astype(np.int64),
+        np.r_[k, k].astype(np.int64),
+        np.vstack([a, b]),
+        np.array([CAR, CAR], np.int64),
+    )
 
 
 @pytest.mark.parametrize(
@@ -139,9 +144,15 @@ def _standing_car_records(heading_deg: float, seconds: float = 3.0) -> tuple[obj
     for rig in rigs:
         px = mappings[rig.name].project_world(corners.reshape(-1, 3))
         box = [float(px[:, 0].min()), float(px[:, 1].min()), float(px[:, 0].max()), float(px[:, 1].max())]
-        recs = [{"camera": rig.name, "frame": f, "t": f / 10.0,
-                 "objects": [{"class": "car", "score": 0.9, "box": box, "keypoints": None}]}
-                for f in range(int(seconds * 10))]
+        recs = [
+            {
+                "camera": rig.name,
+                "frame": f,
+                "t": f / 10.0,
+                "objects": [{"class": "car", "score": 0.9, "box": box, "keypoints": None}],
+            }
+            for f in range(int(seconds * 10))
+        ]
         tables.append(table_from_records(recs, source=f"{rig.name}.jsonl", camera=rig.name))
     return concat_tables(tables), dict(mappings)
 

@@ -96,8 +96,9 @@ def test_a_robust_pass_resists_one_wild_measurement() -> None:
 def test_resampling_on_the_slot_grid_is_exact_for_straight_motion_across_a_gap() -> None:
     t = np.r_[np.arange(0, 10) / 15.0, np.arange(25, 30) / 15.0] + 0.01  # a one-second gap
     z = np.column_stack([3.0 * t, 1.0 - t])
-    sm = smooth_batch(np.zeros(t.size, np.int64), t, z, np.tile(np.eye(2) * 1e-6, (t.size, 1, 1)), np.array([0.1]),
-                      np.array([5.0]))
+    sm = smooth_batch(
+        np.zeros(t.size, np.int64), t, z, np.tile(np.eye(2) * 1e-6, (t.size, 1, 1)), np.array([0.1]), np.array([5.0])
+    )
     _, slot, tau, state = resample(sm, 15.0, 0.0)
     assert slot[0] == 1 and slot[-1] == 29 and np.all(np.diff(slot) == 1)
     np.testing.assert_allclose(state[:, :2], np.column_stack([3.0 * tau, 1.0 - tau]), atol=2e-3)

@@ -55,8 +55,17 @@ def _frame() -> pd.DataFrame:
     t = np.arange(4) / 15.0
     state = np.column_stack([1.5 * t, np.zeros(4), np.full(4, 1.5), np.zeros(4)])
     kin = kinematics(np.zeros(4, np.int64), t, state[:, 2:])
-    return trajectories_frame(np.zeros(4, np.int64), np.zeros(4, np.int64), np.arange(4), t, state, kin.speed,
-                              kin.accel, kin.heading_deg, np.full((4, 2), 0.5))
+    return trajectories_frame(
+        np.zeros(4, np.int64),
+        np.zeros(4, np.int64),
+        np.arange(4),
+        t,
+        state,
+        kin.speed,
+        kin.accel,
+        kin.heading_deg,
+        np.full((4, 2), 0.5),
+    )
 
 
 def test_the_trajectories_table_has_exactly_the_design_columns() -> None:

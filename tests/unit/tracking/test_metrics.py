@@ -13,10 +13,14 @@ from simulation.metrics import Frame, clear_mot, detection_scores, hota, idf1
 def frame(gt: list[tuple[int, float]], pr: list[tuple[int, float]], gt_out: tuple[int, ...] = ()) -> Frame:
     """People on a line: (id, x) for truth and predictions; ``gt_out`` ids are outside the area."""
     return Frame(
-        gt_id=np.array([g for g, _ in gt], np.int64), gt_xy=np.array([[x, 0.0] for _, x in gt]).reshape(-1, 2),
-        gt_kind=np.zeros(len(gt), np.int64), gt_in=np.array([g not in gt_out for g, _ in gt], bool),
-        pr_id=np.array([p for p, _ in pr], np.int64), pr_xy=np.array([[x, 0.0] for _, x in pr]).reshape(-1, 2),
-        pr_kind=np.zeros(len(pr), np.int64), pr_in=np.ones(len(pr), bool),
+        gt_id=np.array([g for g, _ in gt], np.int64),
+        gt_xy=np.array([[x, 0.0] for _, x in gt]).reshape(-1, 2),
+        gt_kind=np.zeros(len(gt), np.int64),
+        gt_in=np.array([g not in gt_out for g, _ in gt], bool),
+        pr_id=np.array([p for p, _ in pr], np.int64),
+        pr_xy=np.array([[x, 0.0] for _, x in pr]).reshape(-1, 2),
+        pr_kind=np.zeros(len(pr), np.int64),
+        pr_in=np.ones(len(pr), bool),
     )
 
 
@@ -84,8 +88,11 @@ def test_hota_and_idf1_agree_with_trackeval() -> None:
     def data(scale: float) -> dict:
         sims = [np.clip(1 - np.abs(f.gt_xy[:, None, 0] - f.pr_xy[None, :, 0]) / scale, 0, 1) for f in frames]
         return {
-            "num_tracker_dets": sum(f.pr_id.size for f in frames), "num_gt_dets": sum(f.gt_id.size for f in frames),
-            "num_gt_ids": len(g_ids), "num_tracker_ids": len(p_ids), "num_timesteps": len(frames),
+            "num_tracker_dets": sum(f.pr_id.size for f in frames),
+            "num_gt_dets": sum(f.gt_id.size for f in frames),
+            "num_gt_ids": len(g_ids),
+            "num_tracker_ids": len(p_ids),
+            "num_timesteps": len(frames),
             "gt_ids": [np.array([gl[int(v)] for v in f.gt_id], int) for f in frames],
             "tracker_ids": [np.array([pl[int(v)] for v in f.pr_id], int) for f in frames],
             "similarity_scores": sims,

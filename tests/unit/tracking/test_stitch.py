@@ -23,8 +23,17 @@ def test_chunks_cover_the_recording_with_overlap() -> None:
 def _walk(tid: int, t: np.ndarray, x0: float, vx: float, y: float) -> pd.DataFrame:
     state = np.column_stack([x0 + vx * t, np.full(t.size, y), np.full(t.size, vx), np.zeros(t.size)])
     kin = kinematics(np.full(t.size, tid), t, state[:, 2:])
-    return trajectories_frame(np.full(t.size, tid), np.full(t.size, PERSON), np.rint(t * 15).astype(np.int64), t,
-                              state, kin.speed, kin.accel, kin.heading_deg, np.full((t.size, 2), 0.5))
+    return trajectories_frame(
+        np.full(t.size, tid),
+        np.full(t.size, PERSON),
+        np.rint(t * 15).astype(np.int64),
+        t,
+        state,
+        kin.speed,
+        kin.accel,
+        kin.heading_deg,
+        np.full((t.size, 2), 0.5),
+    )
 
 
 def test_stitching_two_overlapping_chunks_yields_one_id_per_road_user() -> None:
@@ -55,8 +64,11 @@ def test_a_track_that_reappears_where_its_motion_predicts_is_linked() -> None:
     t3 = np.arange(75, 110) / 15.0
     tr = np.r_[np.zeros(t1.size), np.ones(t2.size), np.full(t3.size, 2)].astype(np.int64)
     t = np.r_[t1, t2, t3]
-    z = np.r_[np.column_stack([1.3 * t1, np.zeros(t1.size)]), np.column_stack([1.3 * t2, np.zeros(t2.size)]),
-              np.column_stack([1.3 * t3, np.full(t3.size, 6.0)])]  # someone else, 6 m away
+    z = np.r_[
+        np.column_stack([1.3 * t1, np.zeros(t1.size)]),
+        np.column_stack([1.3 * t2, np.zeros(t2.size)]),
+        np.column_stack([1.3 * t3, np.full(t3.size, 6.0)]),
+    ]  # someone else, 6 m away
     R = np.tile(np.eye(2) * 0.01, (t.size, 1, 1))
     q, v0 = np.full(3, 0.5), np.full(3, 1.5)
     sm = smooth_batch(tr, t, z, R, q, v0)

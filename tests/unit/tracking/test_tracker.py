@@ -18,10 +18,18 @@ def observations(rows: list[tuple[int, float, float, int]], sigma: float = 0.1) 
     slot = np.array([r[0] for r in rows], np.int64)
     cls = np.array([r[3] for r in rows], np.int64)
     return FusedObservations(
-        slot=slot, t=slot / 15.0, xy=np.array([[r[1], r[2]] for r in rows]).reshape(n, 2),
-        cov=np.tile(np.eye(2) * sigma**2, (n, 1, 1)), cls=cls, group=CLASS_GROUP[cls].astype(np.int64),
-        score=np.full(n, 0.9), cameras=np.ones(n, np.int64), n_members=np.ones(n, np.int64),
-        member_cluster=np.arange(n), rate_hz=15.0, origin_s=0.0,
+        slot=slot,
+        t=slot / 15.0,
+        xy=np.array([[r[1], r[2]] for r in rows]).reshape(n, 2),
+        cov=np.tile(np.eye(2) * sigma**2, (n, 1, 1)),
+        cls=cls,
+        group=CLASS_GROUP[cls].astype(np.int64),
+        score=np.full(n, 0.9),
+        cameras=np.ones(n, np.int64),
+        n_members=np.ones(n, np.int64),
+        member_cluster=np.arange(n),
+        rate_hz=15.0,
+        origin_s=0.0,
     )
 
 
@@ -104,14 +112,27 @@ def detections(rows: list[tuple[int, int, float, float, float, int]]) -> tuple[F
     c_slot = np.zeros(n_c, np.int64)
     c_slot[cl] = [r[0] for r in rows]
     fo = FusedObservations(
-        slot=c_slot, t=c_slot / 15.0, xy=np.zeros((n_c, 2)), cov=np.tile(np.eye(2), (n_c, 1, 1)),
-        cls=np.zeros(n_c, np.int64), group=np.zeros(n_c, np.int64), score=np.full(n_c, 0.9),
-        cameras=np.ones(n_c, np.int64), n_members=np.ones(n_c, np.int64), member_cluster=cl, rate_hz=15.0,
+        slot=c_slot,
+        t=c_slot / 15.0,
+        xy=np.zeros((n_c, 2)),
+        cov=np.tile(np.eye(2), (n_c, 1, 1)),
+        cls=np.zeros(n_c, np.int64),
+        group=np.zeros(n_c, np.int64),
+        score=np.full(n_c, 0.9),
+        cameras=np.ones(n_c, np.int64),
+        n_members=np.ones(n_c, np.int64),
+        member_cluster=cl,
+        rate_hz=15.0,
         origin_s=0.0,
     )
-    arrays = {"t": np.array([r[0] / 15.0 for r in rows]), "xy": np.array([[r[2], r[3]] for r in rows]),
-              "cov": np.array([np.eye(2) * r[4] ** 2 for r in rows]), "camera": np.array([r[1] for r in rows]),
-              "cls": np.zeros(n, np.int64), "score": np.full(n, 0.9)}
+    arrays = {
+        "t": np.array([r[0] / 15.0 for r in rows]),
+        "xy": np.array([[r[2], r[3]] for r in rows]),
+        "cov": np.array([np.eye(2) * r[4] ** 2 for r in rows]),
+        "camera": np.array([r[1] for r in rows]),
+        "cls": np.zeros(n, np.int64),
+        "score": np.full(n, 0.9),
+    }
     return fo, arrays
 
 

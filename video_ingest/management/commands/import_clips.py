@@ -41,6 +41,7 @@ class Command(BaseCommand):
             def camera_for_file(path: Path) -> Camera | None:
                 return chosen
         else:
+
             def camera_for_file(path: Path) -> Camera | None:
                 matches = [c for c in cameras if c.name.lower() in path.name.lower()]
                 if len(matches) != 1:
@@ -50,8 +51,11 @@ class Command(BaseCommand):
 
         try:
             imported = clips_import_folder(
-                study=study, folder=options["folder"], camera_for_file=camera_for_file,
-                copy=not options["move"], enqueue=not options["now"],
+                study=study,
+                folder=options["folder"],
+                camera_for_file=camera_for_file,
+                copy=not options["move"],
+                enqueue=not options["now"],
             )
         except ValidationError as exc:
             raise CommandError(" ".join(exc.messages)) from exc

@@ -70,8 +70,9 @@ class Command(BaseCommand):
             self.stderr.write(f"detecting in {video} ({camera}) ...")
             rois = next((c.rois for c in spec.cameras if c.name == camera), None) or None
             try:
-                write_detections(target, detect_clip(video, camera, stride=options["stride"], rois=rois,
-                                                     config=perception_config()))
+                write_detections(
+                    target, detect_clip(video, camera, stride=options["stride"], rois=rois, config=perception_config())
+                )
             except PerceptionError as exc:
                 raise CommandError(str(exc)) from exc
             detections[camera] = target

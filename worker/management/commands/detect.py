@@ -45,8 +45,14 @@ class Command(BaseCommand):
 
         try:
             records = detect_clip(
-                options["video"], options["camera"], stride=options["stride"], frames=frames, rois=rois,
-                t_offset=options["offset"], config=perception_config(), on_progress=progress,
+                options["video"],
+                options["camera"],
+                stride=options["stride"],
+                frames=frames,
+                rois=rois,
+                t_offset=options["offset"],
+                config=perception_config(),
+                on_progress=progress,
             )
             lines = write_detections(options["out"], records)
         except PerceptionError as exc:

@@ -11,16 +11,20 @@ from worker.demo import ADMIN_USERNAME, DEMO_PASSWORD, DEMO_USERNAME, demo_admin
 
 
 class Command(BaseCommand):
-    help = ("Create the demo team, user, calibrated site and study with three clips rendered from a "
-            "ground-truth scene (idempotent; the first run renders them, about a minute).")
+    help = (
+        "Create the demo team, user, calibrated site and study with three clips rendered from a "
+        "ground-truth scene (idempotent; the first run renders them, about a minute)."
+    )
 
     def add_arguments(self, parser: CommandParser) -> None:
         parser.add_argument(
-            "--with-admin", action="store_true",
+            "--with-admin",
+            action="store_true",
             help=f"Also create the superuser {ADMIN_USERNAME} (local demo machines only).",
         )
         parser.add_argument(
-            "--analyse", action="store_true",
+            "--analyse",
+            action="store_true",
             help="Validate the clips now and queue the demo's analysis for the worker (unless it ran already).",
         )
 
@@ -35,5 +39,8 @@ class Command(BaseCommand):
         )
         if options["analyse"]:
             job = demo_analyse(result.study)
-            self.stdout.write(f"Queued the analysis (job {job.pk}); the worker runs it." if job is not None
-                              else "The demo study's analysis ran already (press Analyse on its page to run it again).")
+            self.stdout.write(
+                f"Queued the analysis (job {job.pk}); the worker runs it."
+                if job is not None
+                else "The demo study's analysis ran already (press Analyse on its page to run it again)."
+            )
