@@ -99,8 +99,8 @@ def upload_chunk(request: HttpRequest, upload_id: uuid.UUID) -> JsonResponse:
         upload = upload_receive_chunk(
             upload=upload,
             offset=offset,
-            stream=request,
-            length=length,  # type: ignore[arg-type]
+            stream=request,  # type: ignore[arg-type]  # HttpRequest reads like a binary file
+            length=length,
             sha256=request.headers.get("X-Chunk-SHA256", ""),
         )
     except UploadConflict as conflict:
