@@ -66,9 +66,8 @@ def truth_at(truth: pd.DataFrame, times: FloatArray, fps: float) -> pd.DataFrame
 
 def _kind(cls: np.ndarray) -> np.ndarray:
     names = np.asarray(cls)
-    if names.dtype.kind in "iu":
-        return (names != PERSON).astype(np.int64)
-    return (names != "person").astype(np.int64)
+    vehicle: np.ndarray = np.not_equal(names, PERSON if names.dtype.kind in "iu" else "person")
+    return vehicle.astype(np.int64)
 
 
 def build_frames(

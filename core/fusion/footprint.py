@@ -53,9 +53,10 @@ class Footprint:
 
     def corners(self) -> FloatArray:
         """(4, 2) corners, counter-clockwise, plan metres."""
-        return rectangle_corners(
+        corners: FloatArray = rectangle_corners(
             self.centre[None], np.array([self.heading]), np.array([self.length]), np.array([self.width])
         )[0]
+        return corners
 
 
 def rectangle_corners(centre: FloatArray, heading: FloatArray, length: FloatArray, width: FloatArray) -> FloatArray:

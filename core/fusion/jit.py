@@ -17,7 +17,8 @@ from __future__ import annotations
 
 import math
 import os
-from typing import Any
+from collections.abc import Callable
+from typing import Any, TypeVar
 
 import numpy as np
 
@@ -35,14 +36,18 @@ except ImportError:  # pragma: no cover
 AVAILABLE = _numba is not None
 
 
-def njit(*args: Any, **kwargs: Any) -> Any:
-    """``numba.njit`` when numba is there; otherwise a stand-in that leaves the function plain
-    Python (importable; callers check :data:`AVAILABLE` and take their numpy path instead)."""
+Function = TypeVar("Function", bound=Callable[..., Any])
+
+
+def njit(**options: Any) -> Callable[[Function], Function]:
+    """``numba.njit(**options)`` when numba is there; otherwise a stand-in that leaves the function plain
+    Python (importable; callers check :data:`AVAILABLE` and take their numpy path instead).
+
+    Typed as keeping the function's signature: a compiled function is called like the Python one."""
     if _numba is not None:
-        return _numba.njit(*args, **kwargs)
-    if args and callable(args[0]):
-        return args[0]
-    return lambda f: f
+        compile_with: Callable[[Function], Function] = _numba.njit(**options)
+        return compile_with
+    return lambda function: function
 
 
 @njit(cache=True)

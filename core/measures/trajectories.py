@@ -140,7 +140,7 @@ class Trajectories:
     @cached_property
     def is_disc(self) -> np.ndarray:
         """(N,) bool: the road user is a disc (pedestrians) rather than a rectangle."""
-        return self.category == PEDESTRIAN
+        return np.equal(self.category, PEDESTRIAN)
 
     @cached_property
     def half_length(self) -> FloatArray:

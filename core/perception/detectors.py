@@ -57,10 +57,11 @@ def _channels_first(output: NDArray[Any], channels: int) -> NDArray[np.float32]:
     a = np.asarray(output, dtype=np.float32)
     if a.ndim != 3 or a.shape[0] != 1:
         raise ValueError(f"expected a (1, C, N) output, got {a.shape}")
+    rows: NDArray[np.float32] = a[0]  # (C, N) or (N, C)
     if a.shape[1] == channels:
-        return a[0].T
+        return rows.T
     if a.shape[2] == channels:
-        return a[0]
+        return rows
     raise ValueError(f"expected {channels} channels on axis 1 or 2, got {a.shape}")
 
 

@@ -33,7 +33,7 @@ _INF = np.inf
 @njit(cache=True)
 def _mean(a: FloatArray) -> float:  # pragma: no cover - compiled
     """``np.mean`` of a contiguous 1-D array, with numpy's pairwise summation (bit for bit)."""
-    return _pairwise(a, 0, a.shape[0]) / a.shape[0]
+    return float(_pairwise(a, 0, a.shape[0]) / a.shape[0])
 
 
 @njit(cache=True)
@@ -61,7 +61,7 @@ def _block(a: FloatArray, lo: int, n: int) -> float:  # pragma: no cover - compi
     while i < n:
         res += a[lo + i]
         i += 1
-    return res
+    return float(res)
 
 
 @njit(cache=True)
@@ -96,7 +96,7 @@ def _pairwise(a: FloatArray, lo: int, n: int) -> float:  # pragma: no cover - co
             vals[nv - 2] = vals[nv - 2] + vals[nv - 1]
             nv -= 1
             top -= 1
-    return vals[0]
+    return float(vals[0])
 
 
 @njit(cache=True)
