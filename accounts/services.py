@@ -1,8 +1,7 @@
-"""Writes for teams and users."""
+"""Writes for teams and their memberships."""
 
 from __future__ import annotations
 
-from django.contrib.auth import get_user_model
 from django.contrib.auth.models import User
 from django.db import transaction
 
@@ -20,7 +19,3 @@ def team_create(*, name: str, owner: User | None = None) -> Team:
 def membership_add(*, team: Team, user: User, role: str = Membership.Role.MEMBER) -> Membership:
     membership, _ = Membership.objects.get_or_create(team=team, user=user, defaults={"role": role})
     return membership
-
-
-def user_create(*, username: str, password: str, email: str = "") -> User:
-    return get_user_model().objects.create_user(username=username, password=password, email=email)

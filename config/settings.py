@@ -8,7 +8,6 @@ for PostgreSQL and Redis; the same code runs on both.
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Any
 
@@ -107,8 +106,7 @@ STATIC_URL = "static/"
 STATICFILES_DIRS = [BASE_DIR / "static"]
 STATIC_ROOT = VAR_DIR / "static"
 # Serve static files straight from static/ (no collectstatic step needed on one machine).
-WHITENOISE_USE_FINDERS = True
-STATIC_ROOT.mkdir(parents=True, exist_ok=True)
+WHITENOISE_USE_FINDERS = True  # STATIC_ROOT is created when the apps start (jobs/apps.py)
 
 _media_storage = env_str("MEDIA_STORAGE", "local")
 if _media_storage == "local":
@@ -135,6 +133,9 @@ MEDIA_ROOT = Path(env_str("MEDIA_ROOT", str(VAR_DIR / "media"))).resolve()
 # Chunked uploads are assembled here before they become clips; it must be on the same
 # filesystem as MEDIA_ROOT so the final move is a rename, not a copy of several GB.
 UPLOAD_PARTIAL_DIR = MEDIA_ROOT / "partial-uploads"
+# The results pages' local, memory-mapped copy of each study's trajectories (conflicts/results_files.py): a cache,
+# rebuilt from the stored trajectories file when missing.
+RESULTS_CACHE_DIR = Path(env_str("RESULTS_CACHE_DIR", str(VAR_DIR / "cache" / "results"))).resolve()
 UPLOAD_CHUNK_BYTES = env_int("UPLOAD_CHUNK_BYTES", 8 * 1024 * 1024, minimum=64 * 1024)
 UPLOAD_MAX_BYTES = env_int("UPLOAD_MAX_BYTES", 64 * 1024**3, minimum=1)
 # Clips whose frame rate differs from the study's other clips by more than this are rejected.
@@ -170,19 +171,8 @@ DETECTION_CHUNK_FRAMES = env_int("DETECTION_CHUNK_FRAMES", 4500, minimum=10)
 # divided by the worker's --concurrency, set when a Celery worker starts: config/celery.py). Keep
 # the defaults in step with core.perception's PipelineConfig; a change of detector or tiling
 # re-runs detection (the stage's fingerprint).
+# The detector is checked against models/manifest.json when the apps start (worker/perception_settings.py).
 PERCEPTION_DETECTOR = env_str("PERCEPTION_DETECTOR", "nanodet-int8").strip()
-try:
-    _manifest = json.loads((BASE_DIR / "models" / "manifest.json").read_text())
-    _detectors = sorted(
-        m["name"] for m in _manifest["models"] if not str(m.get("adapter", "")).startswith(("movenet", "apollo"))
-    )
-except (OSError, ValueError, KeyError, TypeError):
-    _detectors = []  # no readable manifest: loading the models will say so
-if _detectors and PERCEPTION_DETECTOR not in _detectors:
-    raise SettingError(
-        f"PERCEPTION_DETECTOR={PERCEPTION_DETECTOR!r} is not a detector in models/manifest.json; use one of "
-        f"{', '.join(_detectors)}."
-    )
 # Detector input pixels per view for a model that takes any size (0: the model's own input size, 416²).
 PERCEPTION_DETECTOR_PIXELS = env_int("PERCEPTION_DETECTOR_PIXELS", 0, minimum=0)
 if 0 < PERCEPTION_DETECTOR_PIXELS < 32 * 32:

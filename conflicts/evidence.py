@@ -7,15 +7,15 @@ The conflict page reads these to say whether the stored evidence is current; the
 
 from __future__ import annotations
 
-import hashlib
-import json
 from collections.abc import Mapping
 
 from conflicts.models import Conflict, StudyResults
+from core.fingerprint import fingerprint_of
 from video_ingest.models import Clip, DetectionsFile
 
-#: Seconds of video before and after the minimum TTC.
-WINDOW_S = 3.0
+#: Seconds shown before and after a conflict's minimum TTC: its video evidence, and the TTC curve and speeds on
+#: its page (``worker.stages.measures.conflict_curves``).
+AROUND_MIN_TTC_S = 3.0
 MAX_FPS = 15.0
 #: Bump when the drawing changes, so stored evidence is re-rendered.
 RENDER_VERSION = 1
@@ -28,14 +28,14 @@ def cameras_of(conflict: Conflict) -> list[str]:
 
 
 def clip_covering(clips: list[Clip], camera: str, t: float) -> Clip | None:
-    """The camera's clip that contains study time ``t`` (the nearest one overlapping ±WINDOW_S)."""
+    """The camera's clip that contains study time ``t`` (the nearest one overlapping ±AROUND_MIN_TTC_S)."""
     best, best_gap = None, float("inf")
     for clip in clips:
         if clip.camera.name != camera or not clip.fps or not clip.frame_count:
             continue
         start, end = clip.start_offset_s, clip.start_offset_s + clip.frame_count / clip.fps
         gap = 0.0 if start <= t <= end else min(abs(t - start), abs(t - end))
-        if gap <= WINDOW_S and gap < best_gap:
+        if gap <= AROUND_MIN_TTC_S and gap < best_gap:
             best, best_gap = clip, gap
     return best
 
@@ -51,10 +51,10 @@ def evidence_fingerprint(conflict: Conflict, clip: Clip, detections: str, tracki
         clip.sha256,
         detections,
         tracking,
-        WINDOW_S,
+        AROUND_MIN_TTC_S,
         fps,
     ]
-    return hashlib.sha256(json.dumps(payload, default=str).encode()).hexdigest()
+    return fingerprint_of(payload)
 
 
 def evidence_fps(clips: list[Clip]) -> float:

@@ -180,7 +180,6 @@ def evidence_request(*, conflict: Conflict, user: User) -> Job:
         study=conflict.study,
         subject=f"{conflict.study}: evidence of conflict {conflict.conflict_id}",
         created_by=user,
+        conflict_key=conflict.conflict_id,
     )
-    Job.objects.filter(pk=job.pk).update(conflict_key=conflict.conflict_id)
-    job.refresh_from_db()
     return job_enqueue(job=job)

@@ -47,9 +47,28 @@ def job_create(
     clip: Clip | None = None,
     created_by: User | None = None,
     queue: str = "celery",
+    parent: Job | None = None,
+    frame_start: int | None = None,
+    frame_end: int | None = None,
+    chunk_index: int | None = None,
+    conflict_key: str = "",
 ) -> Job:
+    """A new queued job. ``parent``: the analysis it is a stage of; ``frame_start``/``frame_end``: the frames
+    [start, end) of a detection chunk; ``chunk_index``: a tracking chunk's index; ``conflict_key``: the one
+    conflict an evidence job renders."""
     return Job.objects.create(
-        kind=kind, site=site, study=study, clip=clip, subject=subject, created_by=created_by, queue=queue
+        kind=kind,
+        site=site,
+        study=study,
+        clip=clip,
+        subject=subject,
+        created_by=created_by,
+        queue=queue,
+        parent=parent,
+        frame_start=frame_start,
+        frame_end=frame_end,
+        chunk_index=chunk_index,
+        conflict_key=conflict_key,
     )
 
 

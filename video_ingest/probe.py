@@ -172,13 +172,9 @@ def probe_video(
     their length, so an hours-long clip is checked in seconds (see bench/validate_clip.py).
     """
     name = Path(path).name
-    try:
-        file_size = os.path.getsize(path)
-    except OSError as exc:
-        return ProbeFailure("missing", f"{name} could not be read ({exc.strerror}); upload it again.")
-    if file_size == 0:
-        return ProbeFailure("empty", f"{name} is empty (0 bytes); copy the clip again from the recorder.")
-
+    failure = _file_failure(path, name)
+    if failure is not None:
+        return failure
     capture = cv2.VideoCapture(os.fspath(path))
     try:
         if not capture.isOpened():
@@ -192,31 +188,57 @@ def probe_video(
         width = int(capture.get(cv2.CAP_PROP_FRAME_WIDTH))
         height = int(capture.get(cv2.CAP_PROP_FRAME_HEIGHT))
         codec = _fourcc_text(capture.get(cv2.CAP_PROP_FOURCC))
-        if not np.isfinite(fps) or fps <= 0 or fps > 1000:
-            return ProbeFailure(
-                "bad_fps",
-                f"{name} does not state a usable frame rate ({fps:g} fps). Re-export it with a constant frame rate.",
-            )
-        if width <= 0 or height <= 0:
-            return ProbeFailure("no_size", f"{name} has no frame size; re-export the clip.")
-        if declared <= 0:
-            return ProbeFailure(
-                "no_frames",
-                f"{name} contains no video frames (zero-length clip). Check the export settings "
-                "of the recorder and upload the clip again.",
-            )
+        failure = _header_failure(name, fps, (width, height), declared)
+        if failure is not None:
+            return failure
         if declared <= full_decode_frames:
             scan = _scan_every_frame(capture, declared, (width, height), on_progress)
         else:
             scan = _scan_samples(capture, declared, (width, height), samples, on_progress)
     finally:
         capture.release()
+    return _scanned_probe(name, scan, fps, (width, height), declared, codec)
 
+
+def _file_failure(path: str | os.PathLike[str], name: str) -> ProbeFailure | None:
+    """Why the file cannot be a clip before it is opened (missing, empty), or None."""
+    try:
+        file_size = os.path.getsize(path)
+    except OSError as exc:
+        return ProbeFailure("missing", f"{name} could not be read ({exc.strerror}); upload it again.")
+    if file_size == 0:
+        return ProbeFailure("empty", f"{name} is empty (0 bytes); copy the clip again from the recorder.")
+    return None
+
+
+def _header_failure(name: str, fps: float, size: tuple[int, int], declared: int) -> ProbeFailure | None:
+    """What is wrong with what the opened clip declares (frame rate, frame size, frame count), or None."""
+    if not np.isfinite(fps) or fps <= 0 or fps > 1000:
+        return ProbeFailure(
+            "bad_fps",
+            f"{name} does not state a usable frame rate ({fps:g} fps). Re-export it with a constant frame rate.",
+        )
+    if size[0] <= 0 or size[1] <= 0:
+        return ProbeFailure("no_size", f"{name} has no frame size; re-export the clip.")
+    if declared <= 0:
+        return ProbeFailure(
+            "no_frames",
+            f"{name} contains no video frames (zero-length clip). Check the export settings "
+            "of the recorder and upload the clip again.",
+        )
+    return None
+
+
+def _scanned_probe(
+    name: str, scan: _Scan, fps: float, size: tuple[int, int], declared: int, codec: str
+) -> VideoProbe | ProbeFailure:
+    """The clip's measurements, or what decoding found wrong (a frame of another size, nothing decodes, frames
+    missing at the end)."""
     if scan.odd_size is not None:
         index, odd_width, odd_height = scan.odd_size
         return ProbeFailure(
             "size_changes",
-            f"{name} changes frame size mid-clip ({width}×{height} declared, "
+            f"{name} changes frame size mid-clip ({size[0]}×{size[1]} declared, "
             f"{odd_width}×{odd_height} at frame {index}); re-export it at one size.",
         )
     if scan.decodable == 0 or scan.thumbnail is None:
@@ -235,8 +257,8 @@ def probe_video(
     return VideoProbe(
         fps=fps,
         frame_count=scan.decodable,
-        width=width,
-        height=height,
+        width=size[0],
+        height=size[1],
         codec=codec,
         thumbnail=scan.thumbnail,
     )

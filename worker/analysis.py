@@ -68,6 +68,7 @@ def analysis_start(*, study: Study, user: User | None, queue: str = "celery") ->
                     created_by=user,
                     subject=subject,
                     queue=queue,
+                    parent=parent,
                 )
             )
             continue
@@ -81,10 +82,11 @@ def analysis_start(*, study: Study, user: User | None, queue: str = "celery") ->
                     created_by=user,
                     subject=f"{subject}, frames {start}–{end - 1}",
                     queue=queue,
+                    parent=parent,
+                    frame_start=start,
+                    frame_end=end,
                 )
             )
-            Job.objects.filter(pk=children[-1].pk).update(frame_start=start, frame_end=end)
-    Job.objects.filter(pk__in=[c.pk for c in children]).update(parent=parent)
     signatures = []
     for child in children:
         job_task_id_assign(job=child)
@@ -106,9 +108,8 @@ def _next_stage(parent: Job, kind: str, subject: str) -> None:
         subject=subject,
         created_by=parent.created_by,
         queue=parent.queue,
+        parent=parent,
     )
-    Job.objects.filter(pk=child.pk).update(parent=parent)
-    child.refresh_from_db()
     job_enqueue(job=child)
 
 

@@ -6,6 +6,13 @@ class WorkerConfig(AppConfig):
     verbose_name = "Analysis stages"
 
     def ready(self) -> None:
+        from django.conf import settings
+
+        from worker.perception_settings import check_perception_detector, models_dir
+
+        # A wrong PERCEPTION_DETECTOR stops every process at start, naming the variable (before the heavy imports).
+        check_perception_detector(settings.PERCEPTION_DETECTOR, models_dir())
+
         from jobs.signals import job_finished
         from worker.analysis import advance_parent_of
 

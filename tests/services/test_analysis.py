@@ -49,21 +49,25 @@ def test_analysis_detects_every_clip_then_tracks_then_computes_conflicts_then_re
         parent = analysis_start(study=study, user=owner)
     assert len(sent) == 1, "the detection jobs go out together, as one Celery group"
     detect = list(parent.children.order_by("pk"))
-    assert [j.kind for j in detect] == [Job.Kind.DETECT_CLIP] * 2 and {j.clip for j in detect} == set(two_valid_clips)
+    assert [j.kind for j in detect] == [Job.Kind.DETECT_CLIP] * 2
+    assert {j.clip for j in detect} == set(two_valid_clips)
     _finish(detect[0])
     assert not parent.children.filter(kind=Job.Kind.TRACK_STUDY).exists(), "tracking waits for every clip"
     parent.refresh_from_db()
-    assert parent.state == Job.State.RUNNING and parent.progress == 36  # half of detection's 72 %
+    assert parent.state == Job.State.RUNNING
+    assert parent.progress == 36  # half of detection's 72 %
     _finish(detect[1])
     track = parent.children.get(kind=Job.Kind.TRACK_STUDY)
-    assert track.state == Job.State.QUEUED and track.celery_task_id
+    assert track.state == Job.State.QUEUED
+    assert track.celery_task_id
     _finish(track)
     conflicts = parent.children.get(kind=Job.Kind.CONFLICTS_STUDY)
     _finish(conflicts)
     parent.refresh_from_db()
     assert (parent.state, parent.stage) == (Job.State.RUNNING, "Video evidence")
     evidence = parent.children.get(kind=Job.Kind.EVIDENCE_STUDY)
-    assert evidence.state == Job.State.QUEUED and evidence.conflict_key == ""
+    assert evidence.state == Job.State.QUEUED
+    assert evidence.conflict_key == ""
     _finish(evidence)
     parent.refresh_from_db()
     assert (parent.state, parent.progress, parent.stage) == (Job.State.SUCCEEDED, 100, "Done")
@@ -75,13 +79,16 @@ def test_a_failed_stage_stops_the_analysis_and_its_retry_carries_it_on(study, ow
     _finish(first)
     _finish(second, Job.State.REJECTED, "cam2: the clip stops decoding at 0:00:12.")
     parent.refresh_from_db()
-    assert parent.state == Job.State.FAILED and "stops decoding" in parent.error and "retry that job" in parent.error
+    assert parent.state == Job.State.FAILED
+    assert "stops decoding" in parent.error
+    assert "retry that job" in parent.error
     job_retry(job=parent)  # retries the stage that failed
     second.refresh_from_db()
     assert second.state == Job.State.QUEUED
     _finish(second)
     parent.refresh_from_db()
-    assert parent.state == Job.State.RUNNING and parent.children.filter(kind=Job.Kind.TRACK_STUDY).exists()
+    assert parent.state == Job.State.RUNNING
+    assert parent.children.filter(kind=Job.Kind.TRACK_STUDY).exists()
 
 
 def test_an_analysis_needs_validated_clips_and_only_runs_once_at_a_time(study, owner, two_valid_clips) -> None:
@@ -101,8 +108,14 @@ def test_the_safety_measures_wait_for_every_tracking_chunk_of_a_long_recording(s
     track = parent.children.get(kind=Job.Kind.TRACK_STUDY)
     chunks = []
     for index in range(2):  # what the tracking job queues for a recording of two chunks
-        chunk = job_create(kind=Job.Kind.TRACK_CHUNK, site=study.site, study=study, subject=f"chunk {index}")
-        Job.objects.filter(pk=chunk.pk).update(parent=parent, chunk_index=index)
+        chunk = job_create(
+            kind=Job.Kind.TRACK_CHUNK,
+            site=study.site,
+            study=study,
+            subject=f"chunk {index}",
+            parent=parent,
+            chunk_index=index,
+        )
         chunks.append(Job.objects.get(pk=chunk.pk))
     _finish(track)
     _finish(chunks[0])

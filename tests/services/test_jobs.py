@@ -34,8 +34,10 @@ def test_a_long_finishing_message_is_cut_to_the_stage_field_not_refused(job: Job
     message = "13 conflicts; 1 warning(s): " + "tracks " + ", ".join(str(i) for i in range(200))
     job_finish(job_id=job.pk, state=Job.State.SUCCEEDED, stage=message)
     job.refresh_from_db()
-    assert job.state == Job.State.SUCCEEDED and len(job.stage) == Job._meta.get_field("stage").max_length
-    assert job.stage.startswith("13 conflicts; 1 warning(s): tracks 0, 1, 2") and job.stage.endswith("…")
+    assert job.state == Job.State.SUCCEEDED
+    assert len(job.stage) == Job._meta.get_field("stage").max_length
+    assert job.stage.startswith("13 conflicts; 1 warning(s): tracks 0, 1, 2")
+    assert job.stage.endswith("…")
 
 
 def test_starting_a_job_marks_it_running_and_counts_the_attempt(job: Job) -> None:
@@ -43,7 +45,8 @@ def test_starting_a_job_marks_it_running_and_counts_the_attempt(job: Job) -> Non
     assert started is not None
     job.refresh_from_db()
     assert (job.state, job.attempts) == (Job.State.RUNNING, 1)
-    assert job.started_at and job.heartbeat_at
+    assert job.started_at
+    assert job.heartbeat_at
 
 
 def test_a_running_job_that_still_reports_is_not_taken_by_a_second_worker(job: Job) -> None:
@@ -57,7 +60,8 @@ def test_a_running_job_silent_for_five_minutes_is_stalled_and_may_be_retried(job
     job_start(job_id=job.pk)
     Job.objects.filter(pk=job.pk).update(heartbeat_at=timezone.now() - timedelta(minutes=6))
     job.refresh_from_db()
-    assert job_is_stalled(job) and job_can_retry(job)
+    assert job_is_stalled(job)
+    assert job_can_retry(job)
     assert job_start(job_id=job.pk) is not None, "a redelivered task takes over a stalled job"
 
 
@@ -115,3 +119,16 @@ def test_a_retried_job_is_queued_again_with_a_new_task_id(job: Job) -> None:
     retried = job_retry(job=job)
     assert (retried.state, retried.error, retried.progress) == (Job.State.QUEUED, "", 0)
     assert retried.celery_task_id not in ("", "old")
+
+
+def test_a_job_is_created_with_its_parent_frames_chunk_and_conflict(site, study) -> None:
+    parent = job_create(kind=Job.Kind.ANALYZE_STUDY, site=site, study=study, subject="analysis")
+    fields = {"parent": parent, "frame_start": 4500, "frame_end": 9000, "chunk_index": 2, "conflict_key": "3-7-120"}
+    child = job_create(kind=Job.Kind.DETECT_CLIP, site=site, study=study, subject="cam1, frames", **fields)
+    stored = Job.objects.get(pk=child.pk)
+    for job in (child, stored):
+        assert (job.parent_id, job.frame_start, job.frame_end) == (parent.pk, 4500, 9000)
+        assert (job.chunk_index, job.conflict_key) == (2, "3-7-120")
+    assert list(parent.children.all()) == [stored]
+    plain = job_create(kind=Job.Kind.VALIDATE_CLIP, site=site, study=study, subject="cam1: a.avi")
+    assert (plain.parent_id, plain.frame_start, plain.chunk_index, plain.conflict_key) == (None, None, None, "")

@@ -33,7 +33,8 @@ def test_the_demo_clip_measures_as_the_real_recording_it_is(demo_clip: Path, ful
     assert (probe.fps, probe.frame_count, probe.width, probe.height) == (10.0, 300, 768, 576)
     assert probe.duration_s == pytest.approx(30.0)
     assert probe.thumbnail.shape == (576, 768, 3)
-    assert fractions[-1] == 1.0 and fractions == sorted(fractions)
+    assert fractions[-1] == 1.0
+    assert fractions == sorted(fractions)
 
 
 def test_the_full_opencv_sample_decodes_to_its_last_frame(vtest_avi: Path) -> None:
@@ -47,7 +48,8 @@ def test_a_truncated_file_is_refused_and_says_how_far_it_decodes(truncated_clip:
     probe = probe_video(truncated_clip, full_decode_frames=full_decode_frames)
     assert isinstance(probe, ProbeFailure)
     assert probe.reason == "truncated"
-    assert "of 300" in probe.message and "Copy the complete file again" in probe.message
+    assert "of 300" in probe.message
+    assert "Copy the complete file again" in probe.message
     # Both strategies find the same last decodable frame: about half of the bytes, half the frames.
     decodable = int(probe.message.split("(frame ")[1].split(" ")[0])
     assert 100 < decodable < 200
@@ -64,19 +66,22 @@ def test_an_empty_file_is_refused_before_decoding(tmp_path: Path) -> None:
     path = tmp_path / "empty.mp4"
     path.write_bytes(b"")
     probe = probe_video(path)
-    assert isinstance(probe, ProbeFailure) and probe.reason == "empty"
+    assert isinstance(probe, ProbeFailure)
+    assert probe.reason == "empty"
 
 
 def test_a_container_without_frames_is_a_zero_length_clip(tmp_path: Path) -> None:
     path = write_clip(tmp_path / "zero.avi", frames=0)
     probe = probe_video(path)
-    assert isinstance(probe, ProbeFailure) and probe.reason == "no_frames"
+    assert isinstance(probe, ProbeFailure)
+    assert probe.reason == "no_frames"
     assert "zero-length" in probe.message
 
 
 def test_a_missing_file_is_a_failure_value_not_an_exception(tmp_path: Path) -> None:
     probe = probe_video(tmp_path / "gone.avi")
-    assert isinstance(probe, ProbeFailure) and probe.reason == "missing"
+    assert isinstance(probe, ProbeFailure)
+    assert probe.reason == "missing"
 
 
 @BOTH_STRATEGIES
@@ -116,7 +121,8 @@ def test_frame_rates_agree_within_the_tolerance(fps: float, others: list[float],
     message = fps_mismatch(fps, others, tolerance=0.05)
     assert (message is None) is agrees
     if message is not None:
-        assert "Re-export" in message and f"{fps:.3g} fps" in message
+        assert "Re-export" in message
+        assert f"{fps:.3g} fps" in message
 
 
 def test_the_file_checksum_is_sha256_of_its_bytes(tmp_path: Path) -> None:
@@ -134,3 +140,37 @@ def test_a_thumbnail_is_a_jpeg_no_wider_than_asked() -> None:
     decoded = cv2.imdecode(np.frombuffer(jpeg, np.uint8), cv2.IMREAD_COLOR)
     assert jpeg[:2] == b"\xff\xd8"
     assert decoded.shape == (288, 384, 3)
+
+
+@pytest.mark.parametrize(
+    ("fps", "size", "declared", "kind"),
+    [
+        (float("nan"), (320, 240), 30, "bad_fps"),
+        (0.0, (320, 240), 30, "bad_fps"),
+        (1001.0, (320, 240), 30, "bad_fps"),
+        (25.0, (0, 240), 30, "no_size"),
+        (25.0, (320, 240), 0, "no_frames"),
+        (25.0, (320, 240), 30, None),
+    ],
+)
+def test_what_a_clip_declares_is_checked_before_it_is_decoded(fps, size, declared, kind) -> None:
+    from video_ingest.probe import _header_failure
+
+    failure = _header_failure("c.avi", fps, size, declared)
+    assert (failure.reason if failure is not None else None) == kind
+
+
+def test_what_decoding_finds_is_told_with_the_frames_involved() -> None:
+    from video_ingest.probe import _Scan, _scanned_probe
+
+    frame = np.zeros((240, 320, 3), np.uint8)
+    odd = _scanned_probe("c.avi", _Scan(5, frame, (5, 640, 480)), 25.0, (320, 240), 30, "MJPG")
+    assert isinstance(odd, ProbeFailure)
+    assert odd.reason == "size_changes"
+    assert "(320×240 declared, 640×480 at frame 5)" in odd.message
+    nothing = _scanned_probe("c.avi", _Scan(0, None), 25.0, (320, 240), 30, "MJPG")
+    assert isinstance(nothing, ProbeFailure)
+    assert nothing.reason == "corrupt"
+    probe = _scanned_probe("c.avi", _Scan(29, frame), 25.0, (320, 240), 30, "MJPG")
+    assert isinstance(probe, VideoProbe)
+    assert (probe.frame_count, probe.width, probe.height, probe.codec) == (29, 320, 240, "MJPG")

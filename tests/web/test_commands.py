@@ -39,7 +39,8 @@ def test_calibrate_intrinsics_on_the_published_photos_agrees_within_one_percent(
     assert result["fy"] == pytest.approx(published[1, 1], rel=0.01)
     assert result["cx"] == pytest.approx(published[0, 2], rel=0.01)
     assert result["cy"] == pytest.approx(published[1, 2], rel=0.01)
-    assert result["rms"] < 0.5 and len(result["dist"]) == 5
+    assert result["rms"] < 0.5
+    assert len(result["dist"]) == 5
     assert json.loads(camera_file.read_text())["image_size"] == [640, 480]
 
 
@@ -72,7 +73,8 @@ def test_fit_homography_prints_the_fit_and_each_pairs_error(tmp_path: Path) -> N
     out = StringIO()
     call_command("fit_homography", "--site", str(path), "--camera", "cam1", stdout=out)
     report = json.loads(out.getvalue())
-    assert report["rms_m"] < 1e-6 and len(report["pairs"]) == len(PLAN_POINTS)
+    assert report["rms_m"] < 1e-6
+    assert len(report["pairs"]) == len(PLAN_POINTS)
     assert all(p["inlier"] for p in report["pairs"])
     with pytest.raises(CommandError, match=r"No camera 'cam9'.*it has: cam1"):
         call_command("fit_homography", "--site", str(path), "--camera", "cam9")
@@ -100,8 +102,10 @@ def test_the_conflicts_command_finds_a_pedestrian_conflict_in_a_trajectories_fil
         "conflicts", "--trajectories", str(tracks), "--out", str(out), "--summary", str(summary), stdout=stdout
     )
     conflicts = pd.read_csv(out)
-    assert len(conflicts) == 1 and conflicts.loc[0, "conflict_type"] == "pedestrian"
-    assert conflicts.loc[0, "severity"] == "serious" and conflicts.loc[0, "ttc"] < 1.0
+    assert len(conflicts) == 1
+    assert conflicts.loc[0, "conflict_type"] == "pedestrian"
+    assert conflicts.loc[0, "severity"] == "serious"
+    assert conflicts.loc[0, "ttc"] < 1.0
     assert list(conflicts.columns[:12]) == [
         "t_min_ttc",
         "x",
@@ -116,7 +120,8 @@ def test_the_conflicts_command_finds_a_pedestrian_conflict_in_a_trajectories_fil
         "dr",
         "max_d",
     ]
-    assert summary.exists() and "1 conflicts (1 serious)" in stdout.getvalue()
+    assert summary.exists()
+    assert "1 conflicts (1 serious)" in stdout.getvalue()
 
 
 def test_the_conflicts_command_warns_of_short_tracks_and_analyses_them_with_min_track_0(tmp_path: Path) -> None:
@@ -129,7 +134,8 @@ def test_the_conflicts_command_warns_of_short_tracks_and_analyses_them_with_min_
     df.to_csv(tracks, index=False)
     stdout, stderr = StringIO(), StringIO()
     call_command("conflicts", "--trajectories", str(tracks), "--out", str(out), stdout=stdout, stderr=stderr)
-    assert len(pd.read_csv(out)) == 0 and "not analysed (tracks 1)" in stderr.getvalue()
+    assert len(pd.read_csv(out)) == 0
+    assert "not analysed (tracks 1)" in stderr.getvalue()
     call_command("conflicts", "--trajectories", str(tracks), "--out", str(out), "--min-track", "0", stdout=stdout)
     assert len(pd.read_csv(out)) == 1
 
@@ -146,6 +152,7 @@ def test_the_conflicts_command_names_the_bad_rows_of_a_trajectories_file(tmp_pat
         call_command("conflicts", "--trajectories", str(tracks), "--out", str(tmp_path / "c.csv"))
 
 
+@pytest.mark.slow  # runs the pipeline on a generated scene
 def test_analyze_turns_a_scenes_detections_and_site_file_into_trajectories_and_conflicts(tmp_path: Path) -> None:
     import pandas as pd
 
@@ -159,8 +166,10 @@ def test_analyze_turns_a_scenes_detections_and_site_file_into_trajectories_and_c
     stdout = StringIO()
     call_command(*args, stdout=stdout)
     trajectories = pd.read_csv(tmp_path / "out" / "trajectories.csv")
-    assert trajectories["track_id"].nunique() > 10 and not trajectories["heading_deg"].isna().any()
-    assert (tmp_path / "out" / "conflicts.csv").exists() and (tmp_path / "out" / "summary.csv").exists()
+    assert trajectories["track_id"].nunique() > 10
+    assert not trajectories["heading_deg"].isna().any()
+    assert (tmp_path / "out" / "conflicts.csv").exists()
+    assert (tmp_path / "out" / "summary.csv").exists()
     assert "road users" in stdout.getvalue()
     with pytest.raises(CommandError, match="no camera nope"):
         call_command(
@@ -172,3 +181,64 @@ def test_analyze_turns_a_scenes_detections_and_site_file_into_trajectories_and_c
             "--out",
             str(tmp_path / "x"),
         )
+
+
+@pytest.mark.slow  # runs the pipeline on a generated scene
+def test_analyze_cuts_the_recording_into_the_settings_tracking_chunks(tmp_path: Path, settings, monkeypatch) -> None:
+    from simulation import congested, generate_scene, write_scene
+    from worker.management.commands import analyze
+
+    settings.TRACKING_CHUNK_SECONDS, settings.TRACKING_OVERLAP_SECONDS = 8.0, 2.0
+    used: list[tuple[float, float]] = []
+
+    def spy(*args, chunk_s: float, overlap_s: float, **kwargs):
+        used.append((chunk_s, overlap_s))
+        return real(*args, chunk_s=chunk_s, overlap_s=overlap_s, **kwargs)
+
+    real = analyze.run_chunked
+    monkeypatch.setattr(analyze, "run_chunked", spy)
+    files = write_scene(generate_scene(congested(seed=11, duration_s=15.0)), tmp_path / "scene")
+    args = ["analyze", "--site", str(files["site"]), "--out", str(tmp_path / "out")]
+    for name in (name for name in files if name not in ("site", "truth")):
+        args += ["--detections", f"{name}={files[name]}"]
+    call_command(*args, stdout=StringIO())
+    assert used == [(8.0, 2.0)]
+    assert (tmp_path / "out" / "trajectories.csv").exists()
+
+
+@pytest.mark.django_db
+def test_import_clips_puts_each_file_on_the_camera_its_name_names_and_validates_it_with_now(
+    tmp_path: Path, study
+) -> None:
+    from tests.video_factory import write_clip
+    from video_ingest.models import Clip
+
+    folder = tmp_path / "footage"
+    folder.mkdir()
+    write_clip(folder / "CAM2-morning.avi")
+    write_clip(folder / "unnamed.avi")
+    stdout, stderr = StringIO(), StringIO()
+    call_command("import_clips", str(folder), "--study", str(study.pk), "--now", stdout=stdout, stderr=stderr)
+    clip = Clip.objects.get(study=study)
+    assert clip.camera.name == "cam2"
+    assert clip.status == Clip.Status.VALID
+    assert "skipped unnamed.avi: no single camera name in the file name" in stderr.getvalue()
+    assert f"imported CAM2-morning.avi as clip {clip.pk} (camera cam2)" in stdout.getvalue()
+    assert ": succeeded" in stdout.getvalue()
+
+
+@pytest.mark.django_db
+def test_import_clips_with_camera_puts_every_file_on_it_and_refuses_an_unknown_one(tmp_path: Path, study) -> None:
+    from tests.video_factory import write_clip
+    from video_ingest.models import Clip
+
+    folder = tmp_path / "footage"
+    folder.mkdir()
+    write_clip(folder / "a.avi")
+    write_clip(folder / "b.avi")
+    with pytest.raises(CommandError, match=r"Main & 1st has no camera 'cam9' \(it has: cam1, cam2, cam3\)"):
+        call_command("import_clips", str(folder), "--study", str(study.pk), "--camera", "cam9")
+    call_command("import_clips", str(folder), "--study", str(study.pk), "--camera", "cam3", stdout=StringIO())
+    assert sorted(Clip.objects.filter(study=study).values_list("camera__name", flat=True)) == ["cam3", "cam3"]
+    with pytest.raises(CommandError, match="There is no study 999999"):
+        call_command("import_clips", str(folder), "--study", "999999")

@@ -8,8 +8,6 @@ each chunk writes its own file and the last one in joins them into the clip's.
 
 from __future__ import annotations
 
-import hashlib
-import json
 import shutil
 import tempfile
 import time
@@ -21,6 +19,7 @@ from django.conf import settings
 from django.db import transaction
 
 from config.storage import delete_stored, local_path, store_file
+from core.fingerprint import fingerprint_of
 from core.perception import (
     ClipError,
     ModelFileError,
@@ -37,12 +36,9 @@ from jobs.runner import JobOutcome
 from jobs.services import ProgressReporter
 from video_ingest.models import Clip, DetectionsChunk, DetectionsFile
 from worker.chunks import chunk_ranges
+from worker.perception_settings import models_dir
 
 DETECTION_STAGES = {"Loading models": (0, 3), "Detecting": (3, 97), "Saving detections": (97, 100)}
-
-
-def models_dir() -> Path:
-    return Path(settings.BASE_DIR) / "models"
 
 
 def perception_config() -> PipelineConfig:
@@ -81,7 +77,7 @@ def detection_fingerprint(clip: Clip, config: PipelineConfig) -> str:
         "tile_overlap": config.tile_overlap if config.tiles else None,
         "tile_whole": config.tile_whole if config.tiles else None,
     }
-    return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()
+    return fingerprint_of(payload)
 
 
 def _detect(

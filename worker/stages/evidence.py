@@ -29,13 +29,14 @@ from django.db.models import Case, IntegerField, Value, When
 
 from calibration.services import site_export
 from config.storage import local_path
-from conflicts.evidence import WINDOW_S, cameras_of, clip_covering, current_fingerprints, evidence_fps
+from conflicts.evidence import AROUND_MIN_TTC_S, cameras_of, clip_covering, current_fingerprints, evidence_fps
 from conflicts.models import Conflict, ConflictEvidence, StudyResults
 from core.evidence import ClipSource, EvidenceSpec, TrackWindow, render_evidence
 from core.evidence.render import HOLD_S
 from core.fusion.mapping import CalibrationError, GroundMapping, mapping_from_site_camera
 from core.perception import DetectionsFileError, read_detections
 from core.perception.errors import ClipError
+from core.tracking.trajectories import read_trajectories_table
 from jobs.models import Job
 from jobs.runner import JobOutcome
 from jobs.services import ProgressReporter
@@ -119,36 +120,57 @@ def study_evidence(*, job: Job, make_reporter: Callable[[dict[str, tuple[int, in
         )
     clips = list(Clip.objects.filter(study=study, status=Clip.Status.VALID).select_related("camera"))
     detections = {d.clip_id: d for d in DetectionsFile.objects.filter(clip__in=clips)}
+    todo = _out_of_date(study, chosen, clips, detections, results.tracking_fingerprint)
+    if not todo:
+        return JobOutcome(Job.State.SUCCEEDED, stage=f"Evidence of {len(chosen)} conflict(s) is up to date")
+    report("Reading detections", 0.0)
+    with local_path(results.trajectories) as path:
+        trajectories = read_trajectories_table(
+            path, columns=["track_id", "class", "t", "x", "y", "heading_deg", "length", "width"], integer_ids=False
+        )
+    records = _records_by_clip(todo, detections, report)
+    if isinstance(records, str):
+        return JobOutcome(Job.State.REJECTED, records)
+    mappings = _mappings(study, {t.clip.camera.name for t, _ in todo})
+    rendered, problems = _render_all(todo, records, mappings, trajectories, _clock(study), report)
+    if problems:
+        return JobOutcome(Job.State.REJECTED, "Some evidence could not be rendered: " + "; ".join(problems))
+    return JobOutcome(Job.State.SUCCEEDED, stage=f"{rendered} evidence clip(s) of {len(chosen)} conflict(s)")
+
+
+def _out_of_date(
+    study: Study,
+    chosen: list[Conflict],
+    clips: list[Clip],
+    detections: Mapping[int, DetectionsFile],
+    tracking: str,
+) -> list[tuple[Target, str]]:
+    """The evidence clips to render, each with its fingerprint: those missing, or stored with another fingerprint."""
     existing = {(e.conflict_key, e.camera): e for e in ConflictEvidence.objects.filter(study=study)}
     todo: list[tuple[Target, str]] = []
     for conflict in chosen:
         found = [c for c in (clip_covering(clips, name, conflict.t_min_ttc) for name in cameras_of(conflict)) if c]
         fps = evidence_fps(found)
         fingerprints = current_fingerprints(
-            conflict,
-            found,
-            tracking=results.tracking_fingerprint,
-            detections={pk: d.fingerprint for pk, d in detections.items()},
+            conflict, found, tracking=tracking, detections={pk: d.fingerprint for pk, d in detections.items()}
         )
         for clip in found:
             fingerprint = fingerprints[clip.pk]
             old = existing.get((conflict.conflict_id, clip.camera.name))
             if old is None or old.fingerprint != fingerprint or not old.video:
                 todo.append((Target(conflict, clip, fps), fingerprint))
-    if not todo:
-        return JobOutcome(Job.State.SUCCEEDED, stage=f"Evidence of {len(chosen)} conflict(s) is up to date")
-    report("Reading detections", 0.0)
-    with local_path(results.trajectories) as path:
-        trajectories = pd.read_csv(
-            path,
-            usecols=["track_id", "class", "t", "x", "y", "heading_deg", "length", "width"],
-            dtype={"track_id": str},
-        )
-    records = _records_by_clip(todo, detections, report)
-    if isinstance(records, str):
-        return JobOutcome(Job.State.REJECTED, records)
-    mappings = _mappings(study, {t.clip.camera.name for t, _ in todo})
-    clock = _clock(study)
+    return todo
+
+
+def _render_all(
+    todo: list[tuple[Target, str]],
+    records: Mapping[int, Mapping[int, Mapping[str, Any]]],
+    mappings: Mapping[str, GroundMapping],
+    trajectories: pd.DataFrame,
+    clock: Callable[[float], str],
+    report: ProgressReporter,
+) -> tuple[int, list[str]]:
+    """Render every clip of ``todo``, one source clip at a time: how many were rendered, and the problems."""
     rendered, problems = 0, []
     by_clip: dict[int, list[tuple[Target, str]]] = {}
     for item in todo:
@@ -181,9 +203,7 @@ def study_evidence(*, job: Job, make_reporter: Callable[[dict[str, tuple[int, in
                     problems.append(f"{clip.camera.name}: {problem}")
                     break  # the rest of this clip would fail the same way
                 rendered += 1
-    if problems:
-        return JobOutcome(Job.State.REJECTED, "Some evidence could not be rendered: " + "; ".join(problems))
-    return JobOutcome(Job.State.SUCCEEDED, stage=f"{rendered} evidence clip(s) of {len(chosen)} conflict(s)")
+    return rendered, problems
 
 
 def _records_by_clip(
@@ -192,8 +212,8 @@ def _records_by_clip(
     windows: dict[int, list[tuple[int, int]]] = {}
     for target, _ in todo:
         clip, fps = target.clip, float(target.clip.fps or 0)
-        lo = int((target.conflict.t_min_ttc - WINDOW_S - HOLD_S - clip.start_offset_s) * fps) - 1
-        hi = int((target.conflict.t_min_ttc + WINDOW_S - clip.start_offset_s) * fps) + 1
+        lo = int((target.conflict.t_min_ttc - AROUND_MIN_TTC_S - HOLD_S - clip.start_offset_s) * fps) - 1
+        hi = int((target.conflict.t_min_ttc + AROUND_MIN_TTC_S - clip.start_offset_s) * fps) + 1
         windows.setdefault(clip.pk, []).append((max(0, lo), hi))
     out: dict[int, dict[int, dict[str, Any]]] = {}
     for done, (clip_pk, spans) in enumerate(windows.items()):
@@ -234,9 +254,14 @@ def _render_one(
 ) -> None:
     conflict, clip = target.conflict, target.clip
     spec = EvidenceSpec(
-        clip.camera.name, conflict.t_min_ttc, conflict.first_id, conflict.second_id, window_s=WINDOW_S, fps=target.fps
+        clip.camera.name,
+        conflict.t_min_ttc,
+        conflict.first_id,
+        conflict.second_id,
+        window_s=AROUND_MIN_TTC_S,
+        fps=target.fps,
     )
-    tracks = TrackWindow(trajectories, conflict.t_min_ttc - WINDOW_S, conflict.t_min_ttc + WINDOW_S)
+    tracks = TrackWindow(trajectories, conflict.t_min_ttc - AROUND_MIN_TTC_S, conflict.t_min_ttc + AROUND_MIN_TTC_S)
     out = tmp / f"{conflict.conflict_id}-{clip.camera.pk}.webm"
     info = render_evidence(
         spec=spec,
@@ -265,7 +290,7 @@ def _render_one(
         old_name = old.video.name if old is not None else ""
         row = old or evidence
         row.clip, row.video = clip, evidence.video
-        row.t_from, row.t_to = conflict.t_min_ttc - WINDOW_S, conflict.t_min_ttc + WINDOW_S
+        row.t_from, row.t_to = conflict.t_min_ttc - AROUND_MIN_TTC_S, conflict.t_min_ttc + AROUND_MIN_TTC_S
         row.fps, row.frames = info.fps, info.frames
         row.frames_with_video, row.frames_with_detections = info.frames_with_video, info.frames_with_detections
         row.fingerprint = fingerprint

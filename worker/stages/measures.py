@@ -7,7 +7,6 @@ a change of thresholds or zones re-runs only it (its fingerprint says when nothi
 from __future__ import annotations
 
 import datetime as dt
-import hashlib
 import io
 import json
 import math
@@ -19,8 +18,10 @@ from django.core.files.base import ContentFile
 
 from calibration.services import site_export
 from config.storage import local_path
+from conflicts.evidence import AROUND_MIN_TTC_S
 from conflicts.models import StudyResults
 from conflicts.services import conflicts_store
+from core.fingerprint import fingerprint_of
 from core.measures import (
     ConflictSettings,
     ConflictTable,
@@ -38,8 +39,6 @@ from jobs.services import ProgressReporter
 from video_ingest.models import Study
 
 CONFLICT_STAGES = {"Reading trajectories": (0, 20), "Computing measures": (20, 85), "Saving conflicts": (85, 100)}
-#: The conflict pages show the TTC curve and speeds this long either side of the minimum TTC.
-CURVE_WINDOW_S = 3.0
 
 
 def study_conflict_settings(study: Study) -> ConflictSettings:
@@ -50,7 +49,7 @@ def study_conflict_settings(study: Study) -> ConflictSettings:
 
 def _fingerprint(results: StudyResults, settings: ConflictSettings, zones: list[dict[str, Any]]) -> str:
     payload = {"tracking": results.tracking_fingerprint, "settings": repr(settings), "zones": zones}
-    return hashlib.sha256(json.dumps(payload, sort_keys=True, default=str).encode()).hexdigest()
+    return fingerprint_of(payload)
 
 
 def _finite(values: np.ndarray) -> list[float | None]:
@@ -62,7 +61,7 @@ def conflict_curves(table: ConflictTable) -> dict[str, Any]:
     curves = {}
     for conflict_id in table.conflicts["conflict_id"]:
         ind = table.indicators_of(conflict_id)
-        near = np.abs(ind.t - ind.t_min_ttc) <= CURVE_WINDOW_S
+        near = np.abs(ind.t - ind.t_min_ttc) <= AROUND_MIN_TTC_S
         curves[str(conflict_id)] = {
             "t": _finite(ind.t[near]),
             "ttc": _finite(np.where(ind.valid, ind.ttc, np.nan)[near]),

@@ -13,8 +13,6 @@ the trajectories, exactly what ``run_chunked`` gives in one process.
 
 from __future__ import annotations
 
-import hashlib
-import json
 import logging
 import tempfile
 from collections.abc import Callable, Mapping
@@ -30,6 +28,7 @@ from calibration.services import site_export
 from config.storage import delete_stored, local_path, store_file
 from conflicts.models import StudyResults
 from conflicts.services import tracks_store
+from core.fingerprint import fingerprint_of
 from core.fusion.associate import infer_rate
 from core.fusion.detections import DetectionsError, DetectionTable, concat_tables, table_from_records
 from core.fusion.mapping import CalibrationError, GroundMapping, mappings_from_site
@@ -48,8 +47,6 @@ log = logging.getLogger(__name__)
 
 TRACK_STAGES = {"Reading detections": (0, 25), "Fusing and tracking": (25, 90), "Saving trajectories": (90, 100)}
 CHUNK_STAGES = {"Loading detections": (0, 10), "Fusing and tracking": (10, 90), "Stitching": (90, 100)}
-#: Defaults of the chunking (the settings TRACKING_CHUNK_SECONDS and TRACKING_OVERLAP_SECONDS).
-CHUNK_S, OVERLAP_S = 300.0, 10.0
 
 
 def tracking_fingerprint(
@@ -64,7 +61,7 @@ def tracking_fingerprint(
         "config": repr(config),
         "chunk": [settings.TRACKING_CHUNK_SECONDS, settings.TRACKING_OVERLAP_SECONDS],
     }
-    return hashlib.sha256(json.dumps(payload, sort_keys=True, default=str).encode()).hexdigest()
+    return fingerprint_of(payload)
 
 
 #: For a camera with a homography but no lens calibration: an ideal pinhole with its principal
@@ -211,9 +208,9 @@ def _plan_chunks(job: Job, inputs: TrackingInputs, table: DetectionTable, count:
                 created_by=job.created_by,
                 subject=f"{study}: fusion and tracking, chunk {index + 1} of {count}",
                 queue=job.queue,
+                parent=job.parent,
+                chunk_index=index,
             )
-            Job.objects.filter(pk=chunk.pk).update(parent_id=job.parent_id, chunk_index=index)
-            chunk.refresh_from_db()
             job_enqueue(job=chunk)
     minutes = settings.TRACKING_CHUNK_SECONDS / 60
     return JobOutcome(Job.State.SUCCEEDED, stage=f"Split into {count} chunks of {minutes:g} min, tracked in parallel")

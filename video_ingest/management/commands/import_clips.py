@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -9,6 +10,7 @@ from django.core.exceptions import ValidationError
 from django.core.management.base import BaseCommand, CommandError, CommandParser
 
 from calibration.models import Camera
+from jobs.models import Job
 from video_ingest.models import Study
 from video_ingest.services import clips_import_folder
 
@@ -31,24 +33,7 @@ class Command(BaseCommand):
         study = Study.objects.select_related("site").filter(pk=options["study"]).first()
         if study is None:
             raise CommandError(f"There is no study {options['study']}.")
-        cameras = list(Camera.objects.filter(site=study.site))
-        if options["camera"]:
-            chosen = next((c for c in cameras if c.name == options["camera"]), None)
-            if chosen is None:
-                names = ", ".join(c.name for c in cameras) or "none"
-                raise CommandError(f"{study.site.name} has no camera {options['camera']!r} (it has: {names}).")
-
-            def camera_for_file(path: Path) -> Camera | None:
-                return chosen
-        else:
-
-            def camera_for_file(path: Path) -> Camera | None:
-                matches = [c for c in cameras if c.name.lower() in path.name.lower()]
-                if len(matches) != 1:
-                    self.stderr.write(f"skipped {path.name}: no single camera name in the file name")
-                    return None
-                return matches[0]
-
+        camera_for_file = self.camera_chooser(study, options["camera"])
         try:
             imported = clips_import_folder(
                 study=study,
@@ -64,10 +49,33 @@ class Command(BaseCommand):
                 f"imported {clip.original_name} as clip {clip.pk} (camera {clip.camera.name}), job {job.pk}"
             )
         if options["now"]:
-            from jobs.runner import run_job
-            from video_ingest.services import clip_validate
+            self.validate_here([job for _clip, job in imported])
 
-            for _clip, job in imported:
-                run_job(job_id=job.pk, service=clip_validate)  # what the worker's task runs
-                job.refresh_from_db()
-                self.stdout.write(f"job {job.pk}: {job.state} {job.error}")
+    def camera_chooser(self, study: Study, name: str | None) -> Callable[[Path], Camera | None]:
+        """Which camera a file goes to: the camera ``name`` for every file, or the one whose name is in the file's."""
+        cameras = list(Camera.objects.filter(site=study.site))
+        if name:
+            chosen = next((c for c in cameras if c.name == name), None)
+            if chosen is None:
+                names = ", ".join(c.name for c in cameras) or "none"
+                raise CommandError(f"{study.site.name} has no camera {name!r} (it has: {names}).")
+            return lambda _path: chosen
+
+        def camera_in_file_name(path: Path) -> Camera | None:
+            matches = [c for c in cameras if c.name.lower() in path.name.lower()]
+            if len(matches) != 1:
+                self.stderr.write(f"skipped {path.name}: no single camera name in the file name")
+                return None
+            return matches[0]
+
+        return camera_in_file_name
+
+    def validate_here(self, jobs: list[Job]) -> None:
+        """``--now``: run each validation job in this process, as the worker's task would."""
+        from jobs.runner import run_job
+        from video_ingest.services import clip_validate
+
+        for job in jobs:
+            run_job(job_id=job.pk, service=clip_validate)  # what the worker's task runs
+            job.refresh_from_db()
+            self.stdout.write(f"job {job.pk}: {job.state} {job.error}")

@@ -13,6 +13,7 @@ import json
 from pathlib import Path
 from typing import Any, cast
 
+from django.conf import settings
 from django.core.management.base import BaseCommand, CommandError, CommandParser
 
 from calibration.site_file import SiteFileProblems, parse_site_file, site_file_dict
@@ -31,7 +32,7 @@ from core.perception import PerceptionError, detect_clip, read_detections, write
 from core.tracking.pipeline import run_chunked
 from core.tracking.trajectories import write_trajectories
 from worker.stages.detect import perception_config
-from worker.stages.track import CHUNK_S, OVERLAP_S, with_nominal_lens
+from worker.stages.track import with_nominal_lens
 
 
 def named_paths(values: list[str], option: str) -> dict[str, Path]:
@@ -90,7 +91,12 @@ class Command(BaseCommand):
             mappings = cast(dict[str, GroundMapping], mappings_from_site({"cameras": cameras}))
         except (DetectionsError, PerceptionError, CalibrationError) as exc:
             raise CommandError(str(exc)) from exc
-        trajectories, summary, _ = run_chunked(concat_tables(tables), mappings, chunk_s=CHUNK_S, overlap_s=OVERLAP_S)
+        trajectories, summary, _ = run_chunked(  # chunked as the worker's tracking stage is
+            concat_tables(tables),
+            mappings,
+            chunk_s=settings.TRACKING_CHUNK_SECONDS,
+            overlap_s=settings.TRACKING_OVERLAP_SECONDS,
+        )
         trajectories["heading_deg"] = trajectories["heading_deg"].fillna(0.0)  # never moved: see track_stage
         write_trajectories(trajectories, out / "trajectories.csv")
         summary.to_csv(out / "tracks.csv", index=False, float_format="%.3f")
