@@ -58,11 +58,12 @@ from conflicts.selectors import (
     study_start,
     trajectory_store,
 )
-from core.measures import CONFLICT_COLUMNS, EXTRA_COLUMNS, summarize, write_summary
+from core.measures import ALL_COLUMNS, CONFLICT_COLUMNS, summarize, write_summary
 from video_ingest.models import Study
 
 REVIEW_COLUMNS = ("date_time", "reviewed_by", "reviewed_at", "review_notes")
-EXPORT_COLUMNS = (*CONFLICT_COLUMNS, *EXTRA_COLUMNS, *REVIEW_COLUMNS)
+#: The conflicts file's columns (the contract's, then the extra ones: ``core.measures.ALL_COLUMNS``), then the review's.
+EXPORT_COLUMNS = (*ALL_COLUMNS, *REVIEW_COLUMNS)
 TI_USER_TYPES = {"car": 1, "person": 2, "motorcycle": 3, "bicycle": 4, "bus": 5, "truck": 6}
 TI_TTC, TI_PET = 7, 10
 TI_SCHEMA = (

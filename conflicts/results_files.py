@@ -7,6 +7,10 @@ the overview — that later reads slice in milliseconds. The cache is keyed by t
 results' save time, so a new analysis is read afresh; ``RESULTS_CACHE_DIR`` (default
 ``<VAR_DIR>/cache/results``) says where it lives. Calling :func:`trajectory_store` once after an
 analysis warms it (the tracking stage does).
+
+Each file is parsed by its format's one reader and its columns are the format's:
+:func:`core.tracking.trajectories.read_trajectories_table` (``TRAJECTORY_COLUMNS``, ``NUMERIC_COLUMNS``)
+and :func:`core.measures.read_conflicts_table` (``EXTRA_COLUMNS``).
 """
 
 from __future__ import annotations
@@ -34,13 +38,13 @@ from conflicts.plots import downsample_tracks
 from core.measures import (
     EXTRA_COLUMNS,
     TrajectoryError,
+    read_conflicts_table,
     trajectories_from_frame,
     trajectories_to_frame,
 )
+from core.tracking.trajectories import NUMERIC_COLUMNS, TRAJECTORY_COLUMNS, read_trajectories_table
 
 T = TypeVar("T")
-COLUMNS = ("t", "frame", "x", "y", "vx", "vy", "speed", "accel", "heading_deg", "length", "width")
-FILE_COLUMNS = ("track_id", "class", *COLUMNS)
 
 
 class ResultsFileError(Exception):
@@ -94,7 +98,7 @@ def conflict_extras(*, results: StudyResults | None) -> dict[str, dict[str, floa
     def load() -> dict[str, dict[str, float | None]]:
         try:
             with results.conflicts_csv.open("rb") as handle:
-                df = pd.read_csv(handle, dtype={"conflict_id": str})
+                df = read_conflicts_table(handle)
         except (OSError, ValueError) as exc:
             raise ResultsFileError(f"The conflicts file cannot be read: {exc}") from exc
         columns = [c for c in EXTRA_COLUMNS if c in df.columns]
@@ -156,7 +160,7 @@ class TrajectoryStore:
         return int(self.starts[-1])
 
     def column(self, name: str) -> np.ndarray:
-        return self.columns[COLUMNS.index(name)]
+        return self.columns[NUMERIC_COLUMNS.index(name)]
 
     def series(self, track_id: str, t_from: float = -math.inf, t_to: float = math.inf) -> TrackSeries | None:
         """The road user's rows with ``t_from <= t <= t_to``, or None if the file has no such track."""
@@ -171,7 +175,7 @@ class TrajectoryStore:
         if self.cameras is not None and self.camera_values is not None:
             values = self.camera_values
             cameras = [values[c] if c >= 0 else None for c in self.cameras[a:b].tolist()]
-        return TrackSeries(str(track_id), self.track_class[k], dict(zip(COLUMNS, block, strict=True)), cameras)
+        return TrackSeries(str(track_id), self.track_class[k], dict(zip(NUMERIC_COLUMNS, block, strict=True)), cameras)
 
 
 _STORES: OrderedDict[str, TrajectoryStore] = OrderedDict()
@@ -180,7 +184,7 @@ logger = logging.getLogger(__name__)
 
 
 def _cache_folder(results: StudyResults) -> Path:
-    root = Path(getattr(settings, "RESULTS_CACHE_DIR", Path(settings.VAR_DIR) / "cache" / "results"))
+    root = Path(settings.RESULTS_CACHE_DIR)
     digest = hashlib.sha1("|".join(map(str, _file_key(results, "trajectories"))).encode()).hexdigest()[:20]
     return root / f"study-{results.study_id}" / digest
 
@@ -231,11 +235,11 @@ def trajectory_store(*, results: StudyResults | None) -> TrajectoryStore | None:
 def _read_trajectories_file(results: StudyResults) -> pd.DataFrame:
     try:
         with results.trajectories.open("rb") as handle:
-            df = pd.read_csv(handle, dtype={"track_id": str, "class": str, "cameras": str}, skipinitialspace=True)
+            df = read_trajectories_table(handle, integer_ids=False)  # ids are compared as text here
     except (OSError, ValueError) as exc:
         raise ResultsFileError(f"The trajectories file cannot be read: {exc}") from exc
     df = df.rename(columns=lambda c: str(c).strip().lower())
-    if all(c in df.columns for c in FILE_COLUMNS) and len(df):
+    if all(c in df.columns for c in TRAJECTORY_COLUMNS) and len(df):
         return df
     # An imported file without the derived columns: the analysis's own reader fills them in.
     try:
@@ -253,8 +257,9 @@ def _build_cache(results: StudyResults, folder: Path) -> None:
     t = df["t"].to_numpy(dtype=np.float64)
     order = np.lexsort((t, codes))
     track = codes[order].astype(np.int64)
-    columns = np.empty((len(COLUMNS), len(df)), dtype=np.float64)
-    for k, name in enumerate(COLUMNS):  # column by column: five times faster than one 2-D gather
+    # One row per numeric column of the file, in its order (row 0 is t).
+    columns = np.empty((len(NUMERIC_COLUMNS), len(df)), dtype=np.float64)
+    for k, name in enumerate(NUMERIC_COLUMNS):  # column by column: five times faster than one 2-D gather
         np.take(df[name].to_numpy(dtype=np.float64), order, out=columns[k])
     starts = np.concatenate([[0], np.cumsum(np.bincount(track, minlength=len(uniques)))]).astype(np.int64)
     first_rows = order[starts[:-1]] if len(uniques) else np.zeros(0, dtype=np.int64)
@@ -277,14 +282,9 @@ def _build_cache(results: StudyResults, folder: Path) -> None:
         np.save(staging / "cameras.npy", camera_codes.astype(np.int32))
         meta["camera_values"] = [str(v) for v in camera_values]
     keep = downsample_tracks(track, columns[0])
-    np.savez(
-        staging / "overview.npz",
-        track=track[keep],
-        t=columns[0, keep],
-        x=columns[2, keep],
-        y=columns[3, keep],
-        speed=columns[6, keep],
-    )
+    row = {name: k for k, name in enumerate(NUMERIC_COLUMNS)}
+    overview = {name: columns[row[name], keep] for name in ("t", "x", "y", "speed")}
+    np.savez(staging / "overview.npz", track=track[keep], **overview)
     (staging / "meta.json").write_text(json.dumps(meta))
     try:
         os.rename(staging, folder)

@@ -26,8 +26,6 @@ from conflicts.evidence import cameras_of, clip_covering, current_fingerprints
 from conflicts.models import Conflict, ConflictEvidence, ReviewDecision, StudyResults, Track
 from conflicts.plots import PlanBackdrop
 from conflicts.results_files import (  # noqa: F401 - the views use them through this module
-    COLUMNS,
-    FILE_COLUMNS,
     ResultsFileError,
     TrackSeries,
     TrajectoryStore,

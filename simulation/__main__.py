@@ -60,7 +60,7 @@ def conflicts_main(argv: list[str]) -> None:
     if args.out:
         out = Path(args.out)
         out.mkdir(parents=True, exist_ok=True)
-        scene.truth.to_csv(out / "truth.csv", index=False, float_format="%.4f")
+        write_trajectories(scene.truth, out / "truth.csv")
         write_trajectories(res.trajectories, out / "trajectories.csv")
         rep.staged.to_csv(out / "staged.csv", index=False, float_format="%.3f")
         rep.matched.to_csv(out / "matched.csv", index=False, float_format="%.3f")

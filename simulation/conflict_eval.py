@@ -31,6 +31,7 @@ import numpy as np
 import numpy.typing as npt
 import pandas as pd
 
+from core.classes import CLASS_CATEGORY, VEHICLE
 from core.geometry import points_in_polygon
 from core.measures import ConflictSettings, ConflictTable, find_conflicts, trajectories_from_frame, zones_from_site
 
@@ -39,7 +40,7 @@ from .metrics import DEFAULT_GATES, clear_mot
 
 FloatArray = npt.NDArray[np.float64]
 
-VEHICLES = frozenset({"car", "truck", "bus", "motorcycle"})
+VEHICLES = frozenset(name for name, category in CLASS_CATEGORY.items() if category == VEHICLE)
 #: Min-TTC error target for pedestrian conflicts (issue 6), seconds.
 PEDESTRIAN_TTC_TARGET_S = 0.2
 

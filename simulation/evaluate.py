@@ -21,8 +21,8 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from core.classes import PERSON
 from core.fusion.associate import FusedObservations
-from core.fusion.classes import PERSON
 from core.fusion.detections import DetectionTable
 from core.fusion.footprint import rectangle_corners, rectangle_iou
 from core.fusion.projection import PlanDetections

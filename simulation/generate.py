@@ -24,30 +24,15 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from core.fusion.classes import CLASSES
+from core.classes import CLASSES
 from core.fusion.detections import DetectionTable, concat_tables, ground_points, table_from_arrays
+from core.tracking.trajectories import TRAJECTORY_COLUMNS, write_trajectories
 
 from .agents import Population, simulate
 from .cameras import CameraRig, default_rigs
 from .layout import Layout, default_layout
 from .render import DetectorModel, Rendered, render_camera
 from .staging import ConflictStaging
-
-TRAJECTORY_COLUMNS = [
-    "track_id",
-    "class",
-    "t",
-    "frame",
-    "x",
-    "y",
-    "vx",
-    "vy",
-    "speed",
-    "accel",
-    "heading_deg",
-    "length",
-    "width",
-]
 
 
 @dataclass(frozen=True)
@@ -148,7 +133,7 @@ def truth_frame(pop: Population) -> pd.DataFrame:
     """The true trajectories as a Trajectories-file DataFrame (design.md columns).
 
     ``frame`` is the common-clock step, ``t = frame / fps``; ``accel`` is the time derivative of
-    the speed; a pedestrian's ``length`` and ``width`` are its 0.5 m disc.
+    the speed; a pedestrian's ``length`` and ``width`` are the class's (:mod:`core.classes`).
     """
     if pop.user.size == 0:
         return pd.DataFrame({c: pd.Series(dtype=float) for c in TRAJECTORY_COLUMNS})
@@ -278,5 +263,5 @@ def write_scene(scene: Scene, out_dir: str | Path) -> dict[str, Path]:
             for rec in scene.records(rig.name):
                 fh.write(json.dumps(rec, separators=(",", ":")) + "\n")
         paths[rig.name] = p
-    scene.truth.to_csv(paths["truth"], index=False, float_format="%.4f")
+    write_trajectories(scene.truth, paths["truth"])
     return paths

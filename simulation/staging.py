@@ -27,7 +27,7 @@ import numpy as np
 import numpy.typing as npt
 import pandas as pd
 
-from core.fusion.classes import CLASS_INDEX
+from core.classes import CLASS_INDEX, DIMENSIONS, PERSON
 from core.measures import Footprints, ttc
 
 from .agents import IntArray, StagedUser, Walk
@@ -36,8 +36,8 @@ from .layout import CROSSWALK, ROAD_HALF, SIDEWALK, Path, rot90
 
 FloatArray = npt.NDArray[np.float64]
 
-#: Pedestrian disc radius (m) of the truth (its 0.5 m disc).
-PED_RADIUS = 0.25
+#: Pedestrian disc radius (m) of the truth, as the measures make it: half the larger side of the class's footprint.
+PED_RADIUS = float(DIMENSIONS[PERSON].max()) / 2
 #: How hard a startled pedestrian stops, and how fast they set off again (m/s²).
 PED_STOP, PED_GO = 3.0, 1.5
 
@@ -314,8 +314,7 @@ def _stage_pedestrian(
             break
     else:
         return None
-    person = CLASS_INDEX["person"]
-    dims_p = np.array([0.5, 0.5, float(rng.normal(1.7, 0.08))])
+    dims_p = np.array([*DIMENSIONS[PERSON], float(rng.normal(1.7, 0.08))])
     head = np.where((tt >= t_go) & (not forward), np.arctan2(-u[1], -u[0]), np.arctan2(u[1], u[0]))
-    user: StagedUser = (person, dims_p, ks.astype(np.int64), xy, head, sp)
+    user: StagedUser = (PERSON, dims_p, ks.astype(np.int64), xy, head, sp)
     return user, t_stop, float(curve[i_stop])

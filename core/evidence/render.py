@@ -37,7 +37,7 @@ import numpy.typing as npt
 import pandas as pd
 from scipy.optimize import linear_sum_assignment
 
-from ..fusion.classes import CLASS_GROUP, CLASS_INDEX
+from ..classes import CLASS_GROUP, CLASS_INDEX
 from ..fusion.mapping import GroundMapping
 from ..perception.errors import ClipError
 from ..perception.ground import box_bottom_centres, person_ground_points

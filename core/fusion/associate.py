@@ -5,7 +5,7 @@ The common clock is cut into slots of ``1 / rate_hz`` seconds (slot ``k`` is cen
 are merged one after the other (in the order of the table's cameras): the detections of the
 next camera are matched to the clusters built so far by a globally optimal assignment
 (Hungarian, :func:`scipy.optimize.linear_sum_assignment`) on the squared Mahalanobis distance,
-within the same class group (see :data:`~.classes.CLASS_GROUP`), gated twice: by a distance in
+within the same class group (see :data:`core.classes.CLASS_GROUP`), gated twice: by a distance in
 metres per class and by a chi-square bound on the Mahalanobis distance. Unmatched detections
 open new clusters. A fused position is the inverse-covariance-weighted mean of the members,
 ``x = (sum S_i^-1)^-1 sum S_i^-1 x_i``, with covariance ``(sum S_i^-1)^-1``.
@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
-from .classes import CLASS_GROUP, CLASSES, per_class
+from ..classes import CLASS_GROUP, CLASSES, per_class
 from .detections import BoolArray, DetectionTable, FloatArray, IntArray
 from .projection import PlanDetections
 

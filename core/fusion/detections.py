@@ -20,12 +20,12 @@ Ground points (raw image pixels):
   projection uses its centre, see :mod:`.projection`).
 
 Bad input raises :class:`DetectionsError`, whose message names the source, the line, the
-camera and the frame, and nothing is returned: no partial tables.
+camera and the frame, and nothing is returned: no partial tables. A record is checked by
+:func:`core.perception.io.check_record`, the one check of the Detections file's records.
 """
 
 from __future__ import annotations
 
-import math
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, TypeAlias
@@ -33,7 +33,8 @@ from typing import Any, TypeAlias
 import numpy as np
 import numpy.typing as npt
 
-from .classes import CLASS_INDEX, CLASSES, PERSON
+from ..classes import CLASS_INDEX, CLASSES, PERSON
+from ..perception.io import CheckedRecord, check_record
 
 FloatArray: TypeAlias = npt.NDArray[np.float64]
 IntArray: TypeAlias = npt.NDArray[np.int64]
@@ -84,7 +85,7 @@ class DetectionTable:
 
     Per object (N rows, in the same order as their frames):
         camera, frame, t: (N,) as above, repeated for each object of a frame.
-        cls: (N,) int64 index into :data:`~.classes.CLASSES`.
+        cls: (N,) int64 index into :data:`core.classes.CLASSES`.
         score: (N,) float64 detection score in [0, 1].
         box: (N, 4) float64 ``x1, y1, x2, y2`` raw pixels.
         ground_px: (N, 2) float64 raw-pixel ground point (see the module docstring).
@@ -308,16 +309,6 @@ def ground_points(
     return out, use
 
 
-def _number(value: Any) -> float:
-    """A finite float from a JSON number (bools are not numbers here)."""
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise TypeError
-    out = float(value)
-    if not math.isfinite(out):
-        raise ValueError
-    return out
-
-
 def table_from_records(
     records: Iterable[Mapping[str, Any]],
     *,
@@ -327,6 +318,11 @@ def table_from_records(
 ) -> DetectionTable:
     """Parse Detections-file dicts (one per camera frame) into a :class:`DetectionTable`.
 
+    Each record is checked by :func:`core.perception.io.check_record`, the one check of a
+    detections record (its messages are the ones raised here; the records that
+    :func:`core.perception.io.read_detections` yields were checked as they were read and are not
+    checked again), then the order of each camera's records.
+
     Args:
         records: the parsed JSON lines, in file order.
         source: name of the file, used in error messages.
@@ -334,120 +330,118 @@ def table_from_records(
         lines: the line number of each record (default: 1, 2, 3, ...), for error messages.
 
     Raises:
-        DetectionsError: naming source, line, camera and frame, for a missing or mistyped
-            field, an unknown class, keypoints that are not 17 ``[x, y, score]`` triples, a box
-            with ``x2 < x1`` or ``y2 < y1``, a score outside [0, 1], a frame that repeats or
-            goes backwards, or a time that does not increase.
+        DetectionsError: naming source, line, camera and frame, for a record that fails the check
+            (a missing or mistyped field, an unknown class, a score outside [0, 1], a box with
+            ``x2 < x1`` or ``y2 < y1``, keypoints that are not 17 ``[x, y, score]`` triples for a
+            person or 24 for a vehicle, ...), a record of another camera than ``camera``, a frame
+            that repeats or goes backwards, or a time that does not increase.
     """
     names: list[str] = [] if camera is None else [camera]
     last: dict[int, tuple[int, float, int]] = {}
-    f_cam: list[int] = []
-    f_num: list[int] = []
-    f_t: list[float] = []
-    f_line: list[int] = []
-    o_rows: list[tuple[int, int, float, int, float]] = []
-    o_box: list[tuple[float, float, float, float]] = []
-    o_ankles: list[Any] = []
+    frames: list[tuple[int, int, float, int]] = []
+    objects = _Objects()
     for pos, rec in enumerate(records):
         line = lines[pos] if lines is not None else pos + 1
-
-        def fail(problem: str, cam: str | None = None, frm: int | None = None, _line: int = line) -> DetectionsError:
-            return DetectionsError(problem, source=source, line=_line, camera=cam, frame=frm)
-
-        if not isinstance(rec, Mapping):
-            raise fail(f"expected a JSON object per line, got {type(rec).__name__}")
-        cam = rec.get("camera")
-        if not isinstance(cam, str) or not cam:
-            raise fail("'camera' must be a non-empty string")
-        frm = rec.get("frame")
-        if isinstance(frm, bool) or not isinstance(frm, int) or frm < 0:
-            raise fail(f"'frame' must be a non-negative integer, got {frm!r}", cam)
-        try:
-            t = _number(rec.get("t"))
-        except (TypeError, ValueError):
-            raise fail(f"'t' must be a finite number of seconds, got {rec.get('t')!r}", cam, frm) from None
-        if camera is not None and cam != camera:
-            raise fail(f"this file is for camera {camera!r}", cam, frm)
+        cam, frm, t = _checked_frame(rec, source=source, line=line, camera=camera)
         if cam not in names:
             names.append(cam)
         ci = names.index(cam)
-        if ci in last:
-            prev_frame, prev_t, prev_line = last[ci]
-            if frm == prev_frame:
-                raise fail(f"duplicate frame (already on line {prev_line})", cam, frm)
-            if frm < prev_frame:
-                raise fail(f"frames out of order: frame {frm} after frame {prev_frame} (line {prev_line})", cam, frm)
-            if not t > prev_t:
-                raise fail(f"time t={t:g} s does not increase over frame {prev_frame}'s t={prev_t:g} s", cam, frm)
+        problem = _order_problem(last.get(ci), frm, t)
+        if problem:
+            raise DetectionsError(problem, source=source, line=line, camera=cam, frame=frm)
         last[ci] = (frm, t, line)
-        objects = rec.get("objects")
-        if not isinstance(objects, list):
-            raise fail("'objects' must be a list", cam, frm)
-        f_cam.append(ci)
-        f_num.append(frm)
-        f_t.append(t)
-        f_line.append(line)
-        for k, obj in enumerate(objects):
-            what = f"object {k}: "
-            if not isinstance(obj, Mapping):
-                raise fail(what + "must be a JSON object", cam, frm)
-            name = obj.get("class")
-            if name not in CLASS_INDEX:
-                raise fail(what + f"unknown class {name!r}; expected one of {', '.join(CLASSES)}", cam, frm)
-            try:
-                score = _number(obj.get("score"))
-            except (TypeError, ValueError):
-                raise fail(what + f"'score' must be a finite number, got {obj.get('score')!r}", cam, frm) from None
-            if not 0.0 <= score <= 1.0:
-                raise fail(what + f"'score' must be in [0, 1], got {score:g}", cam, frm)
-            box = obj.get("box")
-            try:
-                if not isinstance(box, list | tuple) or len(box) != 4:
-                    raise TypeError
-                x1, y1, x2, y2 = (_number(v) for v in box)
-            except (TypeError, ValueError):
-                raise fail(what + f"'box' must be 4 finite numbers [x1, y1, x2, y2], got {box!r}", cam, frm) from None
-            if x2 < x1 or y2 < y1:
-                raise fail(what + f"'box' needs x1 <= x2 and y1 <= y2, got {box!r}", cam, frm)
-            kp = obj.get("keypoints")
-            ankles = None
-            if kp is not None:
-                if not isinstance(kp, list) or len(kp) != N_KEYPOINTS:
-                    n_kp = len(kp) if isinstance(kp, list) else type(kp).__name__
-                    problem = f"'keypoints' must be 17 [x, y, score] triples in COCO order, got {n_kp}"
-                    raise fail(what + problem, cam, frm)
-                try:
-                    arr = np.asarray(kp, dtype=np.float64)
-                except (TypeError, ValueError):
-                    arr = np.zeros(0)
-                if arr.shape != (N_KEYPOINTS, 3):
-                    raise fail(what + "'keypoints' must be 17 [x, y, score] triples of numbers", cam, frm)
-                ankles = arr[[LEFT_ANKLE, RIGHT_ANKLE]]
-            o_rows.append((ci, frm, t, CLASS_INDEX[name], score))
-            o_box.append((x1, y1, x2, y2))
-            o_ankles.append(ankles)
-    n = len(o_rows)
-    rows = np.array(o_rows, dtype=np.float64).reshape(n, 5)
-    boxes = np.array(o_box, dtype=np.float64).reshape(n, 4)
-    ankle_arr = np.full((n, 2, 3), np.nan)
-    for i, a in enumerate(o_ankles):
-        if a is not None:
-            ankle_arr[i] = a
-    cls = rows[:, 3].astype(np.int64)
-    gp, from_ankles = ground_points(cls, boxes, ankle_arr)
-    return table_from_arrays(
-        cameras=names,
-        sources=[source] * len(names),
-        frame_camera=f_cam,
-        frame_number=f_num,
-        frame_t=f_t,
-        frame_line=f_line,
-        camera=rows[:, 0].astype(np.int64),
-        frame=rows[:, 1].astype(np.int64),
-        t=rows[:, 2],
-        cls=cls,
-        score=rows[:, 4],
-        box=boxes,
-        ground_px=gp,
-        from_ankles=from_ankles,
+        frames.append((ci, frm, t, line))
+        objects.add(ci, frm, t, rec["objects"])
+    frame_cols = list(zip(*frames, strict=True)) or [(), (), (), ()]
+    return objects.table(
+        names,
+        source,
+        frame_camera=np.array(frame_cols[0], dtype=np.int64),
+        frame_number=np.array(frame_cols[1], dtype=np.int64),
+        frame_t=np.array(frame_cols[2], dtype=np.float64),
+        frame_line=np.array(frame_cols[3], dtype=np.int64),
     )
+
+
+def _checked_frame(rec: Any, *, source: str, line: int, camera: str | None) -> tuple[str, int, float]:
+    """``(camera, frame, t)`` of a record that passes the check; raises :class:`DetectionsError`."""
+    problem = None if isinstance(rec, CheckedRecord) else check_record(rec)
+    cam, frm = _where(rec)
+    if problem:
+        raise DetectionsError(problem, source=source, line=line, camera=cam, frame=frm)
+    assert cam is not None and frm is not None  # a checked record has both
+    if camera is not None and cam != camera:
+        raise DetectionsError(f"this file is for camera {camera!r}", source=source, line=line, camera=cam, frame=frm)
+    return cam, frm, float(rec["t"])
+
+
+def _where(rec: Any) -> tuple[str | None, int | None]:
+    """The camera (when it is a name) and the frame (when it is a whole number >= 0 too) of a
+    record, to say where a problem is."""
+    cam = rec.get("camera") if isinstance(rec, Mapping) else None
+    if not isinstance(cam, str) or not cam:
+        return None, None
+    frm = rec.get("frame")
+    if isinstance(frm, bool) or not isinstance(frm, int) or frm < 0:
+        return cam, None
+    return cam, frm
+
+
+def _order_problem(previous: tuple[int, float, int] | None, frm: int, t: float) -> str | None:
+    """What is wrong with frame ``frm`` at ``t`` (s) after the camera's ``previous`` (frame, t, line)."""
+    if previous is None:
+        return None
+    prev_frame, prev_t, prev_line = previous
+    if frm == prev_frame:
+        return f"duplicate frame (already on line {prev_line})"
+    if frm < prev_frame:
+        return f"frames out of order: frame {frm} after frame {prev_frame} (line {prev_line})"
+    if not t > prev_t:
+        return f"time t={t:g} s does not increase over frame {prev_frame}'s t={prev_t:g} s"
+    return None
+
+
+class _Objects:
+    """The objects of checked records, collected row by row (N objects in all)."""
+
+    def __init__(self) -> None:
+        self.rows: list[tuple[int, int, float, int, float]] = []  # camera index, frame, t, class, score
+        self.boxes: list[Sequence[float]] = []
+        self.ankles: list[Any] = []  # (2, 3) left and right ankle of a person with keypoints, else None
+
+    def add(self, ci: int, frm: int, t: float, objects: Sequence[Mapping[str, Any]]) -> None:
+        """The objects of one checked record (camera index ``ci``, frame ``frm``, time ``t`` s)."""
+        for obj in objects:
+            name = obj["class"]
+            self.rows.append((ci, frm, t, CLASS_INDEX[name], float(obj["score"])))
+            self.boxes.append(obj["box"])
+            kp = obj["keypoints"]  # checked: null, 17 COCO triples for a person, 24 for a vehicle
+            self.ankles.append(
+                np.asarray(kp, np.float64)[[LEFT_ANKLE, RIGHT_ANKLE]] if kp is not None and name == "person" else None
+            )
+
+    def table(self, names: list[str], source: str, **frame_arrays: IntArray | FloatArray) -> DetectionTable:
+        """The table of these objects and the frames' arrays (``frame_camera``, ``frame_number``,
+        ``frame_t``, ``frame_line``), with each person's ground point."""
+        n = len(self.rows)
+        rows = np.array(self.rows, dtype=np.float64).reshape(n, 5)
+        boxes = np.array(self.boxes, dtype=np.float64).reshape(n, 4)
+        ankle_arr = np.full((n, 2, 3), np.nan)
+        for i, a in enumerate(self.ankles):
+            if a is not None:
+                ankle_arr[i] = a
+        cls = rows[:, 3].astype(np.int64)
+        gp, from_ankles = ground_points(cls, boxes, ankle_arr)
+        return table_from_arrays(
+            cameras=names,
+            sources=[source] * len(names),
+            **frame_arrays,
+            camera=rows[:, 0].astype(np.int64),
+            frame=rows[:, 1].astype(np.int64),
+            t=rows[:, 2],
+            cls=cls,
+            score=rows[:, 4],
+            box=boxes,
+            ground_px=gp,
+            from_ankles=from_ankles,
+        )

@@ -1,7 +1,7 @@
 """Vehicle footprints: oriented rectangles on the ground, from whatever the cameras saw.
 
-Two ways in, both completing what is missing from the heading and the average dimensions of
-the class (:data:`~.classes.CLASS_DIMENSIONS_M`), as the seed paper did:
+Two ways in, both completing what is missing from the heading and the typical dimensions of
+the class (:data:`core.classes.DIMENSIONS`), as the seed paper did:
 
 * :func:`footprint_from_points` takes ground points on the vehicle's outline (projected
   ground-level key points of any camera: wheels, lights, box corners). With three or more
@@ -25,8 +25,8 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from ..classes import DIMENSIONS, class_index
 from . import jit
-from .classes import DIMENSIONS, class_index
 from .detections import BoolArray, FloatArray
 
 #: (4,) signs of the corners along and across the heading: front-left, front-right, rear-right,

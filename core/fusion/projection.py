@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .classes import DIMENSIONS, HEIGHTS, PERSON, per_class
+from ..classes import DIMENSIONS, HEIGHTS, PERSON, per_class
 from .detections import BoolArray, DetectionTable, FloatArray, IntArray
 from .mapping import CalibrationError, GroundMapping, in_roi, plan_jacobian
 

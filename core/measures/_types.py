@@ -1,48 +1,37 @@
-"""Array aliases and road-user categories shared by the measures modules."""
+"""Array aliases shared by the measures modules, and the measures' view of the road-user classes.
+
+The classes, their conflict categories and their footprints are :mod:`core.classes` (the one table that
+fusion and tracking read too); this module only names them as the measures use them.
+"""
 
 from __future__ import annotations
 
-from typing import Any, TypeAlias
+from typing import Any, Final, TypeAlias
 
 import numpy as np
 import numpy.typing as npt
+
+from ..classes import CATEGORY_NAMES, CLASS_ALIASES, CLASS_CATEGORY, CYCLIST, FOOTPRINT_M, PEDESTRIAN, VEHICLE
 
 FloatArray: TypeAlias = npt.NDArray[np.float64]
 IntArray: TypeAlias = npt.NDArray[np.int64]
 BoolArray: TypeAlias = npt.NDArray[np.bool_]
 AnyArray: TypeAlias = npt.NDArray[Any]
 
-#: Road-user categories (``Trajectories.track_category`` values).
-PEDESTRIAN = 0
-CYCLIST = 1
-VEHICLE = 2
-CATEGORY_NAMES = ("pedestrian", "cyclist", "vehicle")
+#: Footprint (length, width) in metres used when a trajectories file has no size for a road user: the
+#: class's footprint of :data:`core.classes.FOOTPRINT_M`, the size the tracker writes for it too.
+DEFAULT_SIZE_M: Final[dict[str, tuple[float, float]]] = FOOTPRINT_M
 
-#: The classes of the detections file and the category each belongs to.
-CLASS_CATEGORY: dict[str, int] = {
-    "person": PEDESTRIAN,
-    "bicycle": CYCLIST,
-    "car": VEHICLE,
-    "motorcycle": VEHICLE,
-    "bus": VEHICLE,
-    "truck": VEHICLE,
-}
-#: Other tools' names for the same classes (drone data sets, simulators).
-CLASS_ALIASES: dict[str, str] = {
-    "pedestrian": "person",
-    "ped": "person",
-    "cyclist": "bicycle",
-    "bike": "bicycle",
-    "motorbike": "motorcycle",
-    "van": "car",
-}
-#: Footprint (length, width) in metres used when a file has no size for a road user. A
-#: pedestrian is a disc of diameter 0.6 m (radius 0.3 m, the issue's default).
-DEFAULT_SIZE_M: dict[str, tuple[float, float]] = {
-    "person": (0.6, 0.6),
-    "bicycle": (1.8, 0.6),
-    "car": (4.5, 1.8),
-    "motorcycle": (2.2, 0.8),
-    "bus": (12.0, 2.55),
-    "truck": (10.0, 2.5),
-}
+__all__ = [
+    "CATEGORY_NAMES",
+    "CLASS_ALIASES",
+    "CLASS_CATEGORY",
+    "CYCLIST",
+    "DEFAULT_SIZE_M",
+    "PEDESTRIAN",
+    "VEHICLE",
+    "AnyArray",
+    "BoolArray",
+    "FloatArray",
+    "IntArray",
+]

@@ -70,7 +70,8 @@ EXTRA_COLUMNS = (
     "second_cep_y",
 )
 ALL_COLUMNS = CONFLICT_COLUMNS + EXTRA_COLUMNS
-_TEXT_COLUMNS = (
+#: The columns that hold text (ids and labels); every other column is a number.
+TEXT_COLUMNS = (
     "conflict_type",
     "first_id",
     "second_id",
@@ -118,18 +119,27 @@ def write_conflicts(conflicts: pd.DataFrame, target: str | PathLike[str] | IO[st
             fh.write(buf.getvalue())
 
 
-def read_conflicts(source: str | PathLike[str] | IO[str]) -> pd.DataFrame:
-    """Read a conflicts CSV; ids and labels stay text, missing extra columns are added empty.
+def read_conflicts_table(source: str | PathLike[str] | IO[str] | IO[bytes]) -> pd.DataFrame:
+    """Parse a conflicts CSV as it is (the file's columns, nothing checked or added).
+
+    Ids and labels (:data:`TEXT_COLUMNS`) stay text, an empty cell ``""``; in the other columns of
+    :data:`ALL_COLUMNS` an empty cell is NaN (a column with text in it stays text).
+    """
+    return pd.read_csv(
+        source,
+        dtype=dict.fromkeys(TEXT_COLUMNS, str),
+        keep_default_na=False,
+        na_values={c: [""] for c in ALL_COLUMNS if c not in TEXT_COLUMNS},
+    )
+
+
+def read_conflicts(source: str | PathLike[str] | IO[str] | IO[bytes]) -> pd.DataFrame:
+    """Read a conflicts CSV (:func:`read_conflicts_table`); missing extra columns are added empty.
 
     Raises:
         ValueError: a contract column is missing.
     """
-    df = pd.read_csv(
-        source,
-        dtype=dict.fromkeys(_TEXT_COLUMNS, str),
-        keep_default_na=False,
-        na_values={c: [""] for c in ALL_COLUMNS if c not in _TEXT_COLUMNS},
-    )
+    df = read_conflicts_table(source)
     missing = [c for c in CONFLICT_COLUMNS if c not in df.columns]
     if missing:
         raise ValueError(f"Not a conflicts file: missing column(s) {', '.join(missing)}.")

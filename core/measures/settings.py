@@ -102,11 +102,23 @@ class ConflictSettings:
     )
 
     def __post_init__(self) -> None:
+        """Check every setting; raises ValueError listing all the problems found."""
+        problems = self._negative_numbers() + self._order_problems() + self._pair_kind_problems()
+        if problems:
+            raise ValueError("Invalid conflict settings: " + "; ".join(problems) + ".")
+
+    def _negative_numbers(self) -> list[str]:
+        """A problem for each numeric field (seconds, metres, m/s, m/s², degrees) that is not >= 0 (NaN too)."""
         problems = []
         for f in dataclasses.fields(self):
             value = getattr(self, f.name)
             if isinstance(value, float | int) and not isinstance(value, bool) and not value >= 0:
                 problems.append(f"{f.name} must be a number >= 0, not {value!r}")
+        return problems
+
+    def _order_problems(self) -> list[str]:
+        """A problem for each limit out of order: TTC thresholds (s), PET window (s), conflict angles (°), turns (°)."""
+        problems = []
         if not self.max_distance_m > 0:
             problems.append("max_distance_m must be > 0")
         if not self.ttc_serious_s <= self.ttc_conflict_s <= self.candidate_ttc_s:
@@ -120,11 +132,15 @@ class ConflictSettings:
             problems.append("need rear_end_max_deg <= crossing_min_deg <= head_on_min_deg <= 180")
         if not self.turn_min_deg < self.u_turn_min_deg:
             problems.append("need turn_min_deg < u_turn_min_deg")
-        for pair in self.pair_kinds:
-            if len(pair) != 2 or any(kind not in CATEGORY_NAMES for kind in pair):
-                problems.append(f"pair_kinds entries are pairs of {', '.join(CATEGORY_NAMES)}, not {pair!r}")
-        if problems:
-            raise ValueError("Invalid conflict settings: " + "; ".join(problems) + ".")
+        return problems
+
+    def _pair_kind_problems(self) -> list[str]:
+        """A problem for each ``pair_kinds`` entry that is not a pair of category names."""
+        return [
+            f"pair_kinds entries are pairs of {', '.join(CATEGORY_NAMES)}, not {pair!r}"
+            for pair in self.pair_kinds
+            if len(pair) != 2 or any(kind not in CATEGORY_NAMES for kind in pair)
+        ]
 
     def replace(self, **changes: Any) -> ConflictSettings:
         """A copy with ``changes`` applied (and checked)."""

@@ -1,6 +1,7 @@
-"""The trajectories file: read, validate, hold in columns, write.
+"""The trajectories file in columns: read, validate, hold, write.
 
-File contract (``../shared/design.md``), one CSV row per track per time step::
+File contract (``../shared/design.md``; the format, its reader and its writer belong to
+:mod:`core.tracking.trajectories`), one CSV row per track per time step::
 
     track_id, class, t, frame, x, y, vx, vy, speed, accel, heading_deg, length, width
 
@@ -13,7 +14,7 @@ are the footprint's (a pedestrian's disc diameter). An optional ``cameras`` colu
 simulation data); they are then derived — velocities by Savitzky–Golay differentiation of the
 positions, headings from the velocity, sizes from the class — and a warning says so. When the
 file has ``vx, vy`` they are used as they are: they come from the tracker's smoother, which is
-better than differencing positions again.
+better than differencing positions again. The checks are :mod:`.validation`'s.
 
 In memory, :class:`Trajectories` keeps one numpy array per column, rows sorted by track then
 time, and the offsets of each track, so an hour of 30 road users at 15 Hz (1.6 M rows) is a few
@@ -22,35 +23,29 @@ dozen megabytes and every operation is vectorised.
 
 from __future__ import annotations
 
-import io
 from dataclasses import dataclass, field
 from functools import cached_property
-from os import PathLike
-from typing import IO, Any
+from typing import Any
 
 import numpy as np
 import pandas as pd
 
+from ..tracking.trajectories import (
+    NUMERIC_COLUMNS,
+    REQUIRED_COLUMNS,
+    ROUNDED_DECIMALS,
+    TRAJECTORY_COLUMNS,
+    CsvSource,
+    CsvTarget,
+    read_trajectories_table,
+)
+from ..tracking.trajectories import write_trajectories as write_table
 from ._types import PEDESTRIAN, AnyArray, FloatArray, IntArray
 from .problems import Problem, TrajectoryError
-from .validation import TrajectoryChecks, check_and_build
+from .validation import TrajectoryChecks, check_and_build, check_required_columns
 
-COLUMNS = (
-    "track_id",
-    "class",
-    "t",
-    "frame",
-    "x",
-    "y",
-    "vx",
-    "vy",
-    "speed",
-    "accel",
-    "heading_deg",
-    "length",
-    "width",
-)
-REQUIRED_COLUMNS = ("track_id", "class", "t", "x", "y")
+#: The file's columns (:data:`core.tracking.trajectories.TRAJECTORY_COLUMNS`, under its older name here).
+COLUMNS = TRAJECTORY_COLUMNS
 #: Radius (m) of a pedestrian disc whose file gives no usable diameter.
 DEFAULT_PEDESTRIAN_RADIUS_M = 0.3
 
@@ -223,82 +218,40 @@ def trajectories_from_frame(
     """
     checks = checks or TrajectoryChecks()
     df = frame.rename(columns=lambda c: str(c).strip().lower())
-    missing = [c for c in REQUIRED_COLUMNS if c not in df.columns]
-    if missing:
-        raise TrajectoryError(
-            [
-                Problem(
-                    "missing_columns",
-                    f"Missing required column(s): {', '.join(missing)}. "
-                    f"A trajectories file needs {', '.join(REQUIRED_COLUMNS)}.",
-                )
-            ]
-        )
+    check_required_columns(df)
     if len(df) == 0:
         return Trajectories.empty()
     built = check_and_build(df, checks=checks, line_offset=line_offset, unit=unit)
     return Trajectories(**built)
 
 
-def read_trajectories(source: str | PathLike[str] | IO[str], *, checks: TrajectoryChecks | None = None) -> Trajectories:
+def read_trajectories(source: CsvSource, *, checks: TrajectoryChecks | None = None) -> Trajectories:
     """Read and validate a trajectories CSV (see the module docstring for the contract).
+
+    Parsed by :func:`core.tracking.trajectories.read_trajectories_table` (ids that are all integers
+    become integers), checked by :func:`trajectories_from_frame`.
 
     Raises:
         TrajectoryError: as :func:`trajectories_from_frame`; rows are named by CSV line number.
     """
     try:
-        df = pd.read_csv(source, dtype={"track_id": str, "class": str, "cameras": str}, skipinitialspace=True)
+        df = read_trajectories_table(source)
     except pd.errors.EmptyDataError:
         raise TrajectoryError([Problem("empty_file", "The trajectories file is empty (no header row).")]) from None
-    # Ids that are all canonical integers become integers ("007" stays text, so it still matches
-    # the id other files use); decided on the distinct ids, not on every row.
-    if "track_id" in df.columns:
-        codes, uniques = pd.factorize(df["track_id"])
-        if (codes >= 0).all() and all(_is_int_text(u) for u in uniques):
-            df["track_id"] = np.array([int(u) for u in uniques], dtype=np.int64)[codes]
     return trajectories_from_frame(df, checks=checks, line_offset=2, unit="line")
 
 
-def _is_int_text(text: object) -> bool:
-    s = str(text)
-    digits = s[1:] if s.startswith("-") else s
-    return digits.isdigit() and str(int(s)) == s
-
-
 def trajectories_to_frame(traj: Trajectories) -> pd.DataFrame:
-    """The trajectories as a table with the file's columns (and ``cameras`` when known)."""
-    data: dict[str, Any] = {
-        "track_id": traj.track_ids[traj.track],
-        "class": traj.track_class[traj.track],
-        "t": traj.t,
-        "frame": traj.frame,
-        "x": traj.x,
-        "y": traj.y,
-        "vx": traj.vx,
-        "vy": traj.vy,
-        "speed": traj.speed,
-        "accel": traj.accel,
-        "heading_deg": traj.heading_deg,
-        "length": traj.length,
-        "width": traj.width,
-    }
+    """The trajectories as a table (N rows) with the file's columns (and ``cameras`` when known)."""
+    data: dict[str, Any] = {"track_id": traj.track_ids[traj.track], "class": traj.track_class[traj.track]}
+    data.update({c: getattr(traj, c) for c in NUMERIC_COLUMNS})
     if traj.cameras is not None:
         data["cameras"] = traj.cameras
     return pd.DataFrame(data)
 
 
-def write_trajectories(traj: Trajectories, target: str | PathLike[str] | IO[str]) -> None:
-    """Write the trajectories CSV: millimetres, milliseconds (6 decimals for the clock)."""
-    df = trajectories_to_frame(traj)
-    buf = io.StringIO()
-    # Rounded per column rather than one float_format: the clock needs more digits than metres
-    # do, and a 72-hour study has t up to 259200 s.
-    rounded = df.round(
-        {"t": 6, "x": 4, "y": 4, "vx": 4, "vy": 4, "speed": 4, "accel": 4, "heading_deg": 3, "length": 3, "width": 3}
-    )
-    rounded.to_csv(buf, index=False, lineterminator="\n")
-    if hasattr(target, "write"):
-        target.write(buf.getvalue())
-    else:
-        with open(target, "w", encoding="utf-8", newline="") as fh:
-            fh.write(buf.getvalue())
+def write_trajectories(traj: Trajectories, target: CsvTarget) -> None:
+    """Write the trajectories CSV with :func:`core.tracking.trajectories.write_trajectories`, rounded
+    per column (:data:`~core.tracking.trajectories.ROUNDED_DECIMALS`): the clock to the microsecond,
+    metres and m/s to 4 decimals, degrees and sizes to 3."""
+    write_table(trajectories_to_frame(traj), target, decimals=ROUNDED_DECIMALS)

@@ -10,18 +10,27 @@ jogger, a tracking glitch).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
 import pandas as pd
 from pandas.api.types import is_numeric_dtype
 
-from ._types import CATEGORY_NAMES, CLASS_ALIASES, CLASS_CATEGORY, DEFAULT_SIZE_M, VEHICLE, FloatArray, IntArray
+from ..tracking.trajectories import NUMERIC_COLUMNS, REQUIRED_COLUMNS
+from ._types import (
+    CATEGORY_NAMES,
+    CLASS_ALIASES,
+    CLASS_CATEGORY,
+    DEFAULT_SIZE_M,
+    VEHICLE,
+    AnyArray,
+    FloatArray,
+    IntArray,
+)
 from .kinematics import hold_heading, resample_tracks, runs, smooth_derivative, wrap_deg
 from .problems import Problem, TrajectoryError, listing, where
 
-NUMERIC_COLUMNS = ("t", "frame", "x", "y", "vx", "vy", "speed", "accel", "heading_deg", "length", "width")
 FEET_PER_METRE = 3.2808
 #: At most this many line numbers are kept on a :class:`Problem` (messages list 10).
 MAX_KEPT_LINES = 1000
@@ -56,8 +65,28 @@ class TrajectoryChecks:
     strict: bool = False
 
 
+def check_required_columns(df: pd.DataFrame) -> None:
+    """Raise :class:`TrajectoryError` naming the required columns that ``df`` (lower-case names) lacks."""
+    missing = [c for c in REQUIRED_COLUMNS if c not in df.columns]
+    if missing:
+        raise TrajectoryError(
+            [
+                Problem(
+                    "missing_columns",
+                    f"Missing required column(s): {', '.join(missing)}. "
+                    f"A trajectories file needs {', '.join(REQUIRED_COLUMNS)}.",
+                )
+            ]
+        )
+
+
 def check_and_build(df: pd.DataFrame, *, checks: TrajectoryChecks, line_offset: int, unit: str) -> dict[str, Any]:
     """Validate ``df`` (lower-case column names, at least the required ones, > 0 rows).
+
+    In turn: the values (numbers, ids, classes, sizes), time order within each track, one class per
+    track and no single-point tracks, the common clock (resampling onto it when needed), the
+    derived columns, and the plausibility of speeds, velocities and headings. Each stage raises
+    what it found before the next one starts.
 
     Returns:
         The keyword arguments of :class:`~.trajectories.Trajectories`.
@@ -65,11 +94,90 @@ def check_and_build(df: pd.DataFrame, *, checks: TrajectoryChecks, line_offset: 
     Raises:
         TrajectoryError: every error found.
     """
-    n = len(df)
-    line = np.arange(n, dtype=np.int64) + line_offset
-    errors: list[Problem] = []
+    line = np.arange(len(df), dtype=np.int64) + line_offset
     warnings: list[Problem] = []
+    num, labels = _parse(df, line, unit)
+    order = _time_order(num["t"], labels, line, unit)
+    table = _tracks(df, num, labels, order, line, unit, warnings)
+    table, dt, t0, step = _on_common_clock(table, checks, unit, warnings)
+    derived, speed = _derive_columns(table, dt, unit, warnings)
+    _plausibility(table, speed, derived, checks, unit, warnings)
+    cols = table.cols
+    frame = np.rint(cols["frame"]).astype(np.int64) if "frame" in cols else step.copy()
+    return {
+        "track_ids": table.track_ids,
+        "track_class": table.track_class,
+        "track_category": table.track_category,
+        "starts": table.starts,
+        "track": table.track,
+        "t": cols["t"],
+        "step": step,
+        "frame": frame,
+        "x": cols["x"],
+        "y": cols["y"],
+        "vx": cols["vx"],
+        "vy": cols["vy"],
+        "speed": speed,
+        "accel": cols["accel"],
+        "heading_deg": np.asarray(wrap_deg(cols["heading_deg"])),
+        "length": cols["length"],
+        "width": cols["width"],
+        "line": table.line,
+        "dt": dt,
+        "t0": t0,
+        "cameras": table.cameras,
+        "warnings": tuple(warnings),
+    }
 
+
+@dataclass(frozen=True)
+class _Labels:
+    """The file's ids and classes, factorized (N rows in file order).
+
+    Attributes:
+        id_codes: (N,) index into ``id_uniques`` (-1: empty). id_uniques: (K,) the distinct ids.
+        cls_codes: (N,) index into ``names`` (-1: empty). names: the distinct classes, lower-case,
+            other tools' names mapped to ours (:data:`~._types.CLASS_ALIASES`).
+    """
+
+    id_codes: IntArray
+    id_uniques: AnyArray
+    cls_codes: IntArray
+    names: list[str]
+
+
+@dataclass(frozen=True)
+class _Table:
+    """The rows kept (N rows sorted by track then time, K tracks), as they are being built: ``cols``
+    (N,) per numeric column (:func:`_derive_columns` adds the missing ones), ``track`` (N,) index,
+    ``starts`` (K + 1,) offsets, ``line`` (N,) source lines, ``cameras`` (N,) or None, and per track
+    (K,) ``track_ids``, ``track_class``, ``track_category``."""
+
+    cols: dict[str, FloatArray]
+    track: IntArray
+    starts: IntArray
+    line: IntArray
+    cameras: AnyArray | None
+    track_ids: AnyArray
+    track_class: AnyArray
+    track_category: IntArray
+
+
+def _parse(df: pd.DataFrame, line: IntArray, unit: str) -> tuple[dict[str, FloatArray], _Labels]:
+    """The numeric columns present (N,) each and the labels; raises every value that is unusable."""
+    errors: list[Problem] = []
+    num = _numbers(df, line, unit, errors)
+    labels = _labels(df, line, unit, errors)
+    for col in ("length", "width"):
+        if col in num and (num[col] < 0).any():
+            errors.append(_rows("negative_size", f"Column {col} is negative at", line[num[col] < 0], unit))
+    if errors:
+        raise TrajectoryError(errors)
+    return num, labels
+
+
+def _numbers(df: pd.DataFrame, line: IntArray, unit: str, errors: list[Problem]) -> dict[str, FloatArray]:
+    """Each numeric column present as (N,) float64; text and missing values are added to ``errors``."""
     num: dict[str, FloatArray] = {}
     for col in NUMERIC_COLUMNS:
         if col not in df.columns:
@@ -84,7 +192,11 @@ def check_and_build(df: pd.DataFrame, *, checks: TrajectoryChecks, line_offset: 
         if bad.any():
             errors.append(_rows("nan", f"Column {col} is empty, NaN or infinite at", line[bad], unit))
         num[col] = arr
+    return num
 
+
+def _labels(df: pd.DataFrame, line: IntArray, unit: str, errors: list[Problem]) -> _Labels:
+    """Ids and classes factorized; empty ids and unknown classes are added to ``errors``."""
     id_codes, id_uniques = pd.factorize(df["track_id"])
     if (id_codes < 0).any():
         errors.append(_rows("nan", "Column track_id is empty at", line[id_codes < 0], unit))
@@ -101,23 +213,23 @@ def check_and_build(df: pd.DataFrame, *, checks: TrajectoryChecks, line_offset: 
                 unit,
             )
         )
-    for col in ("length", "width"):
-        if col in num and (num[col] < 0).any():
-            errors.append(_rows("negative_size", f"Column {col} is negative at", line[num[col] < 0], unit))
-    if errors:
-        raise TrajectoryError(errors)
+    return _Labels(id_codes.astype(np.int64), np.asarray(id_uniques), cls_codes.astype(np.int64), names)
 
-    # Time must increase within each track in file order; sorting would hide a clock fault.
-    order = np.argsort(id_codes, kind="stable")
-    t, codes = num["t"][order], id_codes[order]
+
+def _time_order(t: FloatArray, labels: _Labels, line: IntArray, unit: str) -> IntArray:
+    """(N,) row order by track, file order within a track; raises a time that goes backwards or
+    repeats within a track in file order (sorting would hide a clock fault)."""
+    order = np.argsort(labels.id_codes, kind="stable")
+    t, codes = t[order], labels.id_codes[order]
     same = codes[1:] == codes[:-1]
     dt_rows = np.diff(t)
+    errors: list[Problem] = []
     for mask, code, what in (
         (same & (dt_rows < 0), "time_backwards", "goes backwards"),
         (same & (dt_rows == 0), "duplicate_time", "repeats"),
     ):
         if mask.any():
-            ids = listing(np.unique(np.asarray(id_uniques)[codes[1:][mask]]))
+            ids = listing(np.unique(labels.id_uniques[codes[1:][mask]]))
             errors.append(
                 _rows(
                     code,
@@ -128,74 +240,119 @@ def check_and_build(df: pd.DataFrame, *, checks: TrajectoryChecks, line_offset: 
             )
     if errors:
         raise TrajectoryError(errors)
+    return order
 
-    # One class per track: the most frequent one when a tracker re-labels a road user.
-    n_tracks, n_cls = len(id_uniques), len(cls_uniques)
-    counts = np.bincount(id_codes * n_cls + cls_codes, minlength=n_tracks * n_cls).reshape(n_tracks, n_cls)
-    track_cls = counts.argmax(axis=1)
+
+def _track_classes(labels: _Labels, warnings: list[Problem]) -> IntArray:
+    """(K,) index into ``labels.names`` of each track's class: the most frequent one when a tracker
+    re-labels a road user (with a warning naming the tracks)."""
+    n_tracks, n_cls = len(labels.id_uniques), len(labels.names)
+    flat = labels.id_codes * n_cls + labels.cls_codes
+    counts = np.bincount(flat, minlength=n_tracks * n_cls).reshape(n_tracks, n_cls)
     mixed = np.flatnonzero((counts > 0).sum(axis=1) > 1)
     if len(mixed):
         warnings.append(
             Problem(
                 "class_changes",
                 f"The class changes within track(s) "
-                f"{listing(np.asarray(id_uniques)[mixed])}; each takes its most frequent class.",
-                tracks=tuple(str(v) for v in np.asarray(id_uniques)[mixed]),
+                f"{listing(labels.id_uniques[mixed])}; each takes its most frequent class.",
+                tracks=tuple(str(v) for v in labels.id_uniques[mixed]),
             )
         )
-    rows_per_track = np.bincount(id_codes, minlength=n_tracks)
+    return np.asarray(counts.argmax(axis=1), dtype=np.int64)
+
+
+def _tracks(
+    df: pd.DataFrame,
+    num: dict[str, FloatArray],
+    labels: _Labels,
+    order: IntArray,
+    line: IntArray,
+    unit: str,
+    warnings: list[Problem],
+) -> _Table:
+    """The rows in ``order`` without the single-point tracks (a warning names them), per track
+    their class; raises when no track is left."""
+    track_cls = _track_classes(labels, warnings)
+    rows_per_track = np.bincount(labels.id_codes, minlength=len(labels.id_uniques))
     single = np.flatnonzero(rows_per_track == 1)
     if len(single):
-        single_lines = line[np.isin(id_codes, single)]
         warnings.append(
             _rows(
                 "single_point",
-                f"Track(s) {listing(np.asarray(id_uniques)[single])} have a single "
-                "point and are left out of the analysis:",
-                single_lines,
+                f"Track(s) {listing(labels.id_uniques[single])} have a single point and are left out of the analysis:",
+                line[np.isin(labels.id_codes, single)],
                 unit,
             )
         )
     keep_track = rows_per_track > 1
-    keep = keep_track[codes]
-    order = order[keep]
-    new_index = np.cumsum(keep_track) - 1
-    track = new_index[id_codes[order]].astype(np.int64)
-    track_ids = np.asarray(id_uniques)[keep_track]
-    track_class = np.array([names[c] for c in track_cls[keep_track]], dtype=object)
-    track_category = np.array([CLASS_CATEGORY[c] for c in track_class], dtype=np.int64)
-    starts = np.concatenate([[0], np.cumsum(rows_per_track[keep_track])]).astype(np.int64)
-    cols = {c: v[order] for c, v in num.items()}
-    line = line[order]
-    cameras = df["cameras"].to_numpy(dtype=object)[order] if "cameras" in df.columns else None
+    order = order[keep_track[labels.id_codes[order]]]
     if len(order) == 0:
         raise TrajectoryError([*warnings, Problem("no_tracks", "No track has two or more points.")])
+    track_class = np.array([labels.names[c] for c in track_cls[keep_track]], dtype=object)
+    return _Table(
+        cols={c: v[order] for c, v in num.items()},
+        track=(np.cumsum(keep_track) - 1)[labels.id_codes[order]].astype(np.int64),
+        starts=np.concatenate([[0], np.cumsum(rows_per_track[keep_track])]).astype(np.int64),
+        line=line[order],
+        cameras=df["cameras"].to_numpy(dtype=object)[order] if "cameras" in df.columns else None,
+        track_ids=labels.id_uniques[keep_track],
+        track_class=track_class,
+        track_category=np.array([CLASS_CATEGORY[c] for c in track_class], dtype=np.int64),
+    )
 
-    # The common clock: the usual time step, ticks from the earliest time.
-    t = cols["t"]
-    dt, t0 = common_clock(t, track)
+
+def _on_common_clock(
+    table: _Table, checks: TrajectoryChecks, unit: str, warnings: list[Problem]
+) -> tuple[_Table, float, float, IntArray]:
+    """``(table, dt, t0, step)``: the common clock (the usual time step, ticks from the earliest
+    time) and each row's (N,) tick. When timestamps are off the clock or two rows of a track fall
+    on one tick, every track is resampled onto it (linear interpolation; ``frame`` is dropped and
+    becomes the tick) and a warning says so."""
+    t = table.cols["t"]
+    dt, t0 = common_clock(t, table.track)
     step = np.rint((t - t0) / dt).astype(np.int64)
     off = np.abs(t - (t0 + step * dt)) > checks.grid_tolerance * dt
-    collide = (np.diff(step) == 0) & (np.diff(track) == 0)
-    if off.any() or collide.any():
-        warnings.append(
-            _rows(
-                "resampled",
-                f"Timestamps are not on a common {dt:.4g} s clock (e.g. at",
-                line[off],
-                unit,
-                tail="); every track was resampled onto it by linear interpolation.",
-            )
+    collide = (np.diff(step) == 0) & (np.diff(table.track) == 0)
+    if not (off.any() or collide.any()):
+        return table, dt, t0, step
+    warnings.append(
+        _rows(
+            "resampled",
+            f"Timestamps are not on a common {dt:.4g} s clock (e.g. at",
+            table.line[off],
+            unit,
+            tail="); every track was resampled onto it by linear interpolation.",
         )
-        interp = {c: v for c, v in cols.items() if c not in ("t", "frame")}
-        step, starts, src, interp = resample_tracks(t, interp, starts, t0=t0, dt=dt)
-        cols = {**interp, "t": t0 + step * dt}
-        track = np.repeat(np.arange(len(starts) - 1), np.diff(starts)).astype(np.int64)
-        line = line[src]
-        cameras = cameras[src] if cameras is not None else None
-    t = cols["t"]
+    )
+    interp = {c: v for c, v in table.cols.items() if c not in ("t", "frame")}
+    step, starts, src, interp = resample_tracks(t, interp, table.starts, t0=t0, dt=dt)
+    resampled = replace(
+        table,
+        cols={**interp, "t": np.asarray(t0 + step * dt, dtype=np.float64)},
+        starts=starts,
+        track=np.repeat(np.arange(len(starts) - 1), np.diff(starts)).astype(np.int64),
+        line=table.line[src],
+        cameras=table.cameras[src] if table.cameras is not None else None,
+    )
+    return resampled, dt, t0, step
 
-    derived = []
+
+#: How each derived column is made, for the warning that says so.
+_DERIVED_HOW = {
+    "vx, vy": "vx, vy by Savitzky–Golay differentiation of x, y over 1 s",
+    "heading_deg": "heading_deg from the direction of travel",
+    "accel": "accel by Savitzky–Golay differentiation of the speed",
+    "length": "length from the class",
+    "width": "width from the class",
+}
+
+
+def _derive_columns(table: _Table, dt: float, unit: str, warnings: list[Problem]) -> tuple[list[str], FloatArray]:
+    """Fill in the columns the file lacks (into ``table.cols``) and return their names and the (N,)
+    speed ``hypot(vx, vy)`` (m/s); a file's ``speed`` column is only compared with it."""
+    cols, starts = table.cols, table.starts
+    derived: list[str] = []
     if "vx" not in cols or "vy" not in cols:
         derived.append("vx, vy")
         cols["vx"] = smooth_derivative(cols["x"], starts, dt=dt, deriv=1)
@@ -208,7 +365,7 @@ def check_and_build(df: pd.DataFrame, *, checks: TrajectoryChecks, line_offset: 
                 _rows(
                     "speed_mismatch",
                     "Column speed disagrees with hypot(vx, vy) (vx, vy are used) at",
-                    line[differ],
+                    table.line[differ],
                     unit,
                 )
             )
@@ -218,73 +375,59 @@ def check_and_build(df: pd.DataFrame, *, checks: TrajectoryChecks, line_offset: 
     if "accel" not in cols:
         derived.append("accel")
         cols["accel"] = smooth_derivative(speed, starts, dt=dt, deriv=1)
+    _fill_sizes(table, derived, unit, warnings)
+    if derived:
+        warnings.append(
+            Problem(
+                "derived_columns",
+                f"Column(s) {', '.join(derived)} were missing and were derived: "
+                + "; ".join(_DERIVED_HOW[d] for d in derived)
+                + ".",
+            )
+        )
+    return derived, speed
+
+
+def _fill_sizes(table: _Table, derived: list[str], unit: str, warnings: list[Problem]) -> None:
+    """``length, width`` from the class where the file has none (added to ``derived``) or a 0 (a warning)."""
+    cols = table.cols
     for col, which in (("length", 0), ("width", 1)):
-        default = np.array([DEFAULT_SIZE_M[c][which] for c in track_class])[track]
+        default = np.array([DEFAULT_SIZE_M[c][which] for c in table.track_class])[table.track]
         if col not in cols:
             derived.append(col)
             cols[col] = default
         elif (cols[col] == 0).any():
             zero = cols[col] == 0
             warnings.append(
-                _rows("zero_size", f"Column {col} is 0 (the class's usual size is used) at", line[zero], unit)
+                _rows("zero_size", f"Column {col} is 0 (the class's usual size is used) at", table.line[zero], unit)
             )
             cols[col] = np.where(zero, default, cols[col])
-    if derived:
-        how = {
-            "vx, vy": "vx, vy by Savitzky–Golay differentiation of x, y over 1 s",
-            "heading_deg": "heading_deg from the direction of travel",
-            "accel": "accel by Savitzky–Golay differentiation of the speed",
-            "length": "length from the class",
-            "width": "width from the class",
-        }
-        warnings.append(
-            Problem(
-                "derived_columns",
-                f"Column(s) {', '.join(derived)} were missing and were derived: "
-                + "; ".join(how[d] for d in derived)
-                + ".",
-            )
-        )
 
-    problems = _speed_checks(speed, t, starts, track, track_category, track_ids, line, checks, unit)
+
+def _plausibility(
+    table: _Table,
+    speed: FloatArray,
+    derived: list[str],
+    checks: TrajectoryChecks,
+    unit: str,
+    warnings: list[Problem],
+) -> None:
+    """Speeds, velocities against positions and headings against travel (not for derived columns):
+    errors raised with every warning when ``checks.strict``, warnings added to ``warnings``."""
+    cols, t, track, line = table.cols, table.cols["t"], table.track, table.line
+    category, ids = table.track_category, table.track_ids
+    problems = _speed_checks(speed, t, table.starts, track, category, ids, line, checks, unit)
     if "vx, vy" not in derived:
-        problems += _velocity_check(
-            cols["x"], cols["y"], t, speed, track, track_category, track_ids, line, checks, unit
-        )
+        problems += _velocity_check(cols["x"], cols["y"], t, speed, track, category, ids, line, checks, unit)
     if "heading_deg" not in derived:
-        problems += _heading_check(cols, speed, track, track_category, track_ids, line, checks, unit)
+        problems += _heading_check(cols, speed, track, category, ids, line, checks, unit)
+    errors: list[Problem] = []
     for is_error, problem in problems:
         (errors if is_error else warnings).append(problem)
     if checks.strict:
         errors += warnings
     if errors:
         raise TrajectoryError(errors)
-
-    frame = np.rint(cols["frame"]).astype(np.int64) if "frame" in cols else step.copy()
-    return {
-        "track_ids": track_ids,
-        "track_class": track_class,
-        "track_category": track_category,
-        "starts": starts,
-        "track": track,
-        "t": t,
-        "step": step,
-        "frame": frame,
-        "x": cols["x"],
-        "y": cols["y"],
-        "vx": cols["vx"],
-        "vy": cols["vy"],
-        "speed": speed,
-        "accel": cols["accel"],
-        "heading_deg": np.asarray(wrap_deg(cols["heading_deg"])),
-        "length": cols["length"],
-        "width": cols["width"],
-        "line": line,
-        "dt": dt,
-        "t0": t0,
-        "cameras": cameras,
-        "warnings": tuple(warnings),
-    }
 
 
 def common_clock(t: FloatArray, track: IntArray) -> tuple[float, float]:

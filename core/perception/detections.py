@@ -8,6 +8,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from ..classes import CLASSES
+
 #: The 80 COCO detection classes in the contiguous 0-based order that CenterNet and Ultralytics
 #: YOLO use (verified on the converted CenterNet: people are 0, cars 2, vans come out as truck 7).
 COCO_CLASSES: tuple[str, ...] = (
@@ -22,8 +24,8 @@ COCO_CLASSES: tuple[str, ...] = (
     "scissors", "teddy bear", "hair drier", "toothbrush",
 )  # fmt: skip
 
-#: Road users kept by the pipeline (the detections-file contract's classes).
-ROAD_USER_CLASSES: tuple[str, ...] = ("person", "bicycle", "car", "motorcycle", "bus", "truck")
+#: Road users kept by the pipeline (the detections-file contract's classes: :data:`core.classes.CLASSES`).
+ROAD_USER_CLASSES: tuple[str, ...] = CLASSES
 ROAD_USER_IDS: dict[str, int] = {name: COCO_CLASSES.index(name) for name in ROAD_USER_CLASSES}
 PERSON = ROAD_USER_IDS["person"]
 VEHICLE_IDS: frozenset[int] = frozenset(ROAD_USER_IDS[n] for n in ("car", "motorcycle", "bus", "truck"))

@@ -30,7 +30,18 @@ from .detections import ROAD_USER_CLASSES
 from .errors import DetectionsFileError
 
 GROUND_SOURCES = ("ankles", "box", "keypoints")
-_VEHICLES = ("car", "motorcycle", "bus", "truck")
+#: How many keypoints an object of each class may have when it has any: 17 COCO points for a
+#: person, 24 ApolloCar3D points for a vehicle; a bicycle has none (null).
+KEYPOINT_COUNTS: dict[str, tuple[int, ...]] = {
+    "person": (17,),
+    **dict.fromkeys(("car", "motorcycle", "bus", "truck"), (24,)),
+}
+
+
+class CheckedRecord(dict[str, Any]):
+    """A record that passed :func:`check_record`: what :func:`read_detections` yields, so that
+    ``core.fusion.detections.table_from_records`` does not check it a second time. A record
+    changed after reading is the changer's to check again (``check_record``)."""
 
 
 def _is_number(v: Any) -> bool:
@@ -50,36 +61,55 @@ def check_object(obj: Any) -> str | None:
     cls = obj.get("class")
     if cls not in ROAD_USER_CLASSES:
         return f"unknown class {cls!r}; expected one of {', '.join(ROAD_USER_CLASSES)}"
+    problem = _score_and_box_problem(obj) or _keypoints_problem(obj, cls) or _ground_problem(obj)
+    return f"{cls}: {problem}" if problem else None
+
+
+def _score_and_box_problem(obj: dict[str, Any]) -> str | None:
     score = obj.get("score")
     if not (isinstance(score, int | float) and _is_number(score) and 0 <= score <= 1):
-        return f"{cls}: score must be a number from 0 to 1, got {score!r}"
+        return f"score must be a number from 0 to 1, got {score!r}"
     box = obj.get("box")
     if not (isinstance(box, list) and len(box) == 4 and all(_is_number(v) for v in box)):
-        return f"{cls}: box must be [x1, y1, x2, y2], got {box!r}"
+        return f"box must be [x1, y1, x2, y2], got {box!r}"
     if box[2] < box[0] or box[3] < box[1]:
-        return f"{cls}: box {box} has x2 < x1 or y2 < y1"
+        return f"box {box} has x2 < x1 or y2 < y1"
+    return None
+
+
+def _keypoints_problem(obj: dict[str, Any], cls: str) -> str | None:
     if "keypoints" not in obj:
-        return f"{cls}: 'keypoints' is missing (use null when there are none)"
+        return "'keypoints' is missing (use null when there are none)"
     kps = obj["keypoints"]
-    if kps is not None:
-        allowed = (17,) if cls == "person" else (24,) if cls in _VEHICLES else ()
-        if not isinstance(kps, list) or len(kps) not in allowed:
-            count = len(kps) if isinstance(kps, list) else type(kps).__name__
-            expected = " or ".join(str(n) for n in allowed) or "none (null)"
-            return f"{cls}: keypoints must be {expected} [x, y, score] triples, got {count}"
-        if not _points(kps, 3):
-            return f"{cls}: every keypoint must be [x, y, score] numbers"
+    if kps is None:
+        return None
+    allowed = KEYPOINT_COUNTS.get(cls, ())
+    if not isinstance(kps, list) or len(kps) not in allowed:
+        count = len(kps) if isinstance(kps, list) else type(kps).__name__
+        expected = " or ".join(str(n) for n in allowed) or "none (null)"
+        return f"keypoints must be {expected} [x, y, score] triples, got {count}"
+    if not _points(kps, 3):
+        return "every keypoint must be [x, y, score] numbers"
+    return None
+
+
+def _ground_problem(obj: dict[str, Any]) -> str | None:
     if "ground" in obj and not _points([obj["ground"]], 2):
-        return f"{cls}: ground must be [x, y], got {obj['ground']!r}"
+        return f"ground must be [x, y], got {obj['ground']!r}"
     if "ground_source" in obj and obj["ground_source"] not in GROUND_SOURCES:
-        return f"{cls}: ground_source must be one of {', '.join(GROUND_SOURCES)}, got {obj['ground_source']!r}"
+        return f"ground_source must be one of {', '.join(GROUND_SOURCES)}, got {obj['ground_source']!r}"
     if "ground_points" in obj and not _points(obj["ground_points"], 2):
-        return f"{cls}: ground_points must be a list of [x, y]"
+        return "ground_points must be a list of [x, y]"
     return None
 
 
 def check_record(record: Any) -> str | None:
-    """``None`` when ``record`` is a valid line of a detections file, else what is wrong with it."""
+    """``None`` when ``record`` is a valid line of a detections file, else what is wrong with it.
+
+    The one check of a detections record: :func:`read_detections` and :func:`write_detections`
+    use it, and so does ``core.fusion.detections.table_from_records`` for records from anywhere.
+    Frame order across records is the reader's and the table's to check.
+    """
     if not isinstance(record, dict):
         return f"a line must be a JSON object, got {type(record).__name__}"
     missing = [k for k in ("camera", "frame", "t", "objects") if k not in record]
@@ -101,8 +131,8 @@ def check_record(record: Any) -> str | None:
     return None
 
 
-def read_detections(path: Path | str) -> Iterator[dict[str, Any]]:
-    """Records of a detections file, checked as they are read.
+def read_detections(path: Path | str) -> Iterator[CheckedRecord]:
+    """Records of a detections file, checked as they are read (:class:`CheckedRecord` dicts).
 
     Raises :class:`DetectionsFileError` naming the file and line for bad JSON, an invalid record,
     or a frame that repeats or goes backwards for its camera.
@@ -130,7 +160,7 @@ def read_detections(path: Path | str) -> Iterator[dict[str, Any]]:
                     "frames must increase — sort the file by frame and drop repeats",
                 )  # fmt: skip
             last[camera] = frame
-            yield record
+            yield CheckedRecord(record)
 
 
 def write_detections(path: Path | str, records: Iterable[dict[str, Any]]) -> int:

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
-from ..fusion.classes import CLASS_GROUP, DIMENSIONS, PERSON
+from ..classes import CLASS_GROUP, DIMENSIONS, PERSON
 from .kalman import FloatArray
 from .smooth import IntArray
 

@@ -23,8 +23,8 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 import pandas as pd
 
+from ..classes import DIMENSIONS, PERSON, per_class
 from ..fusion.associate import AssociationConfig, FusedObservations, associate, infer_rate
-from ..fusion.classes import DIMENSIONS, PERSON, per_class
 from ..fusion.detections import DetectionTable, table_from_arrays
 from ..fusion.mapping import GroundMapping
 from ..fusion.projection import (

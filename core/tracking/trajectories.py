@@ -1,26 +1,35 @@
-"""The Trajectories file of ``shared/design.md`` and its per-track summary rows.
+"""The Trajectories file of ``shared/design.md``: its one schema, reader and writer; per-track summary rows.
 
-One row per track per time step, exactly these columns, in this order::
+One row per track per time step, these columns in this order::
 
     track_id, class, t, frame, x, y, vx, vy, speed, accel, heading_deg, length, width
 
-(metres, seconds, m/s, m/s^2, heading 0 deg = east, counter-clockwise). ``frame`` is the slot of
-the study's common clock (``t = origin + frame / rate``). ``x, y`` is the footprint centre of a
-vehicle and the ground point between the feet of a pedestrian; ``length, width`` the footprint's
-(a pedestrian's disc diameter, twice).
+then, optionally, ``cameras`` (``"cam1;cam2"``: the cameras that saw the road user at that step).
+Metres, seconds, m/s, m/s^2, heading 0 deg = east, counter-clockwise. ``frame`` is the slot of the
+study's common clock (``t = origin + frame / rate``). ``x, y`` is the footprint centre of a vehicle
+and the ground point between the feet of a pedestrian; ``length, width`` the footprint's (a
+pedestrian's disc diameter, twice).
+
+This module owns the format: the column lists (:data:`TRAJECTORY_COLUMNS`, :data:`REQUIRED_COLUMNS`,
+:data:`NUMERIC_COLUMNS`, :data:`OPTIONAL_COLUMNS`), the one parser (:func:`read_trajectories_table`)
+and the one writer (:func:`write_trajectories`). The measures (``core.measures.trajectories``, whose
+``core.measures.validation`` checks an imported table and derives missing columns), the results
+pages, the evidence stage and the simulation use them from here.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from pathlib import Path
+from os import PathLike
+from typing import IO, TypeAlias
 
 import numpy as np
 import numpy.typing as npt
 import pandas as pd
 
-from ..fusion.classes import CLASSES
+from ..classes import CLASSES
 
+#: The contract's columns, in the file's order.
 TRAJECTORY_COLUMNS: tuple[str, ...] = (
     "track_id",
     "class",
@@ -36,6 +45,31 @@ TRAJECTORY_COLUMNS: tuple[str, ...] = (
     "length",
     "width",
 )
+#: What a file made by another tool must have; the measures derive the rest (``core.measures.validation``).
+REQUIRED_COLUMNS: tuple[str, ...] = ("track_id", "class", "t", "x", "y")
+#: The numeric columns (float64 in memory; ``frame`` is a whole number), in the file's order.
+NUMERIC_COLUMNS: tuple[str, ...] = TRAJECTORY_COLUMNS[2:]
+#: Columns a file may have after the contract's, in this order.
+OPTIONAL_COLUMNS: tuple[str, ...] = ("cameras",)
+#: Columns read as text: ids such as ``007`` keep their zeros (see :func:`read_trajectories_table`).
+TEXT_COLUMNS: tuple[str, ...] = ("track_id", "class", "cameras")
+#: How :func:`write_trajectories` writes numbers by default (the pipeline's file): 4 decimals, i.e.
+#: 0.1 mm, 0.1 ms, 0.0001 m/s, at any magnitude.
+FLOAT_FORMAT = "%.4f"
+#: The rounded form of :func:`write_trajectories` (``core.measures.write_trajectories``): decimals per
+#: column, each number then written in its shortest form (``1.5``, not ``1.5000``).
+ROUNDED_DECIMALS: Mapping[str, int] = {
+    "t": 6,
+    "x": 4,
+    "y": 4,
+    "vx": 4,
+    "vy": 4,
+    "speed": 4,
+    "accel": 4,
+    "heading_deg": 3,
+    "length": 3,
+    "width": 3,
+}
 SUMMARY_COLUMNS: tuple[str, ...] = (
     "track_id",
     "class",
@@ -49,6 +83,9 @@ SUMMARY_COLUMNS: tuple[str, ...] = (
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
+#: Where a trajectories CSV is read from or written to: a path, or an open text (or, to read, binary) file.
+CsvSource: TypeAlias = str | PathLike[str] | IO[str] | IO[bytes]
+CsvTarget: TypeAlias = str | PathLike[str] | IO[str]
 
 
 def empty_trajectories() -> pd.DataFrame:
@@ -99,11 +136,22 @@ def trajectories_frame(
     )
 
 
+def file_columns(df: pd.DataFrame) -> tuple[str, ...]:
+    """The columns a file of ``df`` has, in order: the contract's, then the optional ones ``df`` has."""
+    return TRAJECTORY_COLUMNS + tuple(c for c in OPTIONAL_COLUMNS if c in df.columns)
+
+
 def check_trajectories(df: pd.DataFrame) -> None:
-    """Raise ``ValueError`` unless ``df`` has exactly the design.md columns in order, known
-    classes, and each track's rows in strictly increasing time."""
-    if tuple(df.columns) != TRAJECTORY_COLUMNS:
-        raise ValueError(f"trajectory columns must be {list(TRAJECTORY_COLUMNS)}, got {list(df.columns)}")
+    """Raise ``ValueError`` unless ``df`` is a table the writer may write as it is.
+
+    That is the contract's columns in order (then, optionally, :data:`OPTIONAL_COLUMNS`), known
+    classes, and each track's rows in strictly increasing time. It guards what this package and the
+    measures write; a table imported from another tool is checked (and completed) by
+    ``core.measures.validation`` instead, which names every bad row.
+    """
+    expected = file_columns(df)
+    if tuple(df.columns) != expected:
+        raise ValueError(f"trajectory columns must be {list(expected)}, got {list(df.columns)}")
     unknown = set(df["class"].unique()) - set(CLASSES)
     if unknown:
         raise ValueError(f"unknown classes {sorted(unknown)} in trajectories")
@@ -139,15 +187,71 @@ def summarise(df: pd.DataFrame, cameras: Mapping[int, Sequence[str]] | None = No
     return out
 
 
-def write_trajectories(df: pd.DataFrame, path: str | Path) -> None:
-    """Write the Trajectories CSV (checked first), 4 decimals."""
-    check_trajectories(df)
-    df.to_csv(path, index=False, float_format="%.4f")
+def read_trajectories_table(
+    source: CsvSource, *, columns: Sequence[str] | None = None, integer_ids: bool = True
+) -> pd.DataFrame:
+    """Parse a Trajectories CSV written by any tool, as it is: no check, nothing derived.
+
+    Args:
+        source: a path or an open file.
+        columns: read only these columns (the file must have them), e.g. what a stage needs of a
+            long study; None: all.
+        integer_ids: turn ``track_id`` into int64 when every distinct id is a canonical integer
+            (``"007"`` stays text, so it still matches the id other files use); False: ids stay
+            text, for callers that compare them as text.
+
+    Returns:
+        One row per line (N rows), the file's column names and order. ``track_id`` (unless
+        converted), ``class`` and ``cameras`` are text (an empty cell is NaN); the other columns are
+        whatever pandas reads (float64 or int64 for numbers, text where a cell is not a number).
+
+    Raises:
+        pandas.errors.EmptyDataError: the file is empty (no header row).
+        ValueError: the CSV cannot be parsed, or a column of ``columns`` is missing.
+    """
+    df = pd.read_csv(
+        source,
+        dtype=dict.fromkeys(TEXT_COLUMNS, str),
+        skipinitialspace=True,
+        usecols=list(columns) if columns is not None else None,
+    )
+    if integer_ids and "track_id" in df.columns:
+        codes, uniques = pd.factorize(df["track_id"])
+        if (codes >= 0).all() and all(_is_int_text(u) for u in uniques):
+            df["track_id"] = np.array([int(u) for u in uniques], dtype=np.int64)[codes]
+    return df
 
 
-def read_trajectories(path: str | Path) -> pd.DataFrame:
-    """Read a Trajectories CSV written by any tool; checks the columns (see
-    :func:`check_trajectories`)."""
-    df = pd.read_csv(path, dtype={"class": object})
+def _is_int_text(text: object) -> bool:
+    s = str(text)
+    digits = s[1:] if s.startswith("-") else s
+    return digits.isdigit() and str(int(s)) == s
+
+
+def read_trajectories(path: CsvSource) -> pd.DataFrame:
+    """Read a Trajectories CSV into the table the tracker builds (``class`` as objects), checked by
+    :func:`check_trajectories` (``ValueError``); parsed by :func:`read_trajectories_table`."""
+    df = read_trajectories_table(path)
+    if "class" in df.columns:
+        df["class"] = df["class"].astype(object)
     check_trajectories(df)
     return df
+
+
+def write_trajectories(df: pd.DataFrame, target: CsvTarget, *, decimals: Mapping[str, int] | None = None) -> None:
+    """Write the Trajectories CSV, checked first (:func:`check_trajectories`, ``ValueError``).
+
+    Args:
+        df: the table, the contract's columns in order (then optionally ``cameras``).
+        target: a path (written as UTF-8) or an open text file.
+        decimals: None (the pipeline's file): every float with :data:`FLOAT_FORMAT`. Or the number
+            of decimals per column (:data:`ROUNDED_DECIMALS`, the measures' writer): each listed
+            column rounded, then every number written in its shortest form.
+
+    Lines end in ``\\n``.
+    """
+    check_trajectories(df)
+    if decimals is None:
+        df.to_csv(target, index=False, float_format=FLOAT_FORMAT, lineterminator="\n")
+    else:
+        df.round(dict(decimals)).to_csv(target, index=False, lineterminator="\n")

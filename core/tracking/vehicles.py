@@ -13,7 +13,7 @@ from collections.abc import Callable, Mapping
 
 import numpy as np
 
-from ..fusion.classes import DIMENSIONS, HEIGHTS, PERSON
+from ..classes import DIMENSIONS, HEIGHTS, PERSON
 from ..fusion.detections import DetectionTable
 from ..fusion.footprint import heading_costs, refine_centres
 from ..fusion.mapping import GroundMapping

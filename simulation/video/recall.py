@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from core.fusion.classes import PERSON
+from core.classes import PERSON
 
 from ..agents import Population
 from ..cameras import CameraRig

@@ -20,7 +20,8 @@ import numpy as np
 import numpy.typing as npt
 import pandas as pd
 
-from core.fusion.classes import PERSON
+from core.classes import PERSON
+from core.tracking.trajectories import write_trajectories
 
 from ..agents import Population, simulate
 from ..cameras import CameraRig, make_rig
@@ -411,5 +412,5 @@ def render_scene(
     paths["clips"] = out / "clips.json"
     paths["clips"].write_text(json.dumps(clips, indent=1))
     truth = truth_frame(pop)
-    truth.to_csv(paths["truth"], index=False, float_format="%.4f")
+    write_trajectories(truth, paths["truth"])
     return RenderedScene(paths, cams, layout, pop, truth, site)

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from core.classes import CLASS_INDEX, PERSON
 from core.fusion.associate import AssociationConfig, _pairs, _resolve, associate
-from core.fusion.classes import CLASS_INDEX, PERSON
 from core.fusion.detections import table_from_arrays
 from core.fusion.projection import PlanDetections
 
@@ -41,7 +41,8 @@ def scene(rows: list[tuple[int, float, int, float, float, float]]):  # type: ign
 def test_no_detections_give_no_observations() -> None:
     table, plan = scene([])
     fused = associate(table, plan, AssociationConfig(rate_hz=15.0))
-    assert len(fused) == 0 and fused.member_cluster.shape == (0,)
+    assert len(fused) == 0
+    assert fused.member_cluster.shape == (0,)
 
 
 def test_pairs_lists_every_match_of_equal_keys() -> None:
@@ -65,7 +66,8 @@ def test_the_same_person_seen_by_two_cameras_is_one_inverse_covariance_weighted_
     w1, w2 = 1 / 0.1**2, 1 / 0.2**2
     np.testing.assert_allclose(fused.xy[0], [(w1 * 1.0 + w2 * 1.3) / (w1 + w2), 0.0])
     np.testing.assert_allclose(fused.cov[0], np.eye(2) / (w1 + w2))
-    assert fused.cameras[0] == 0b011 and fused.n_members[0] == 2
+    assert fused.cameras[0] == 0b011
+    assert fused.n_members[0] == 2
     np.testing.assert_allclose(fused.t[0], 0.01)
 
 
@@ -93,7 +95,8 @@ def test_gates_in_metres_and_mahalanobis_both_apply(dx: float, sigma: float, n: 
 def test_a_person_and_a_car_at_the_same_place_are_not_fused() -> None:
     table, plan = scene([(0, 0.0, PERSON, 0.0, 0.0, 0.2), (1, 0.0, CAR, 0.1, 0.0, 0.4)])
     fused = associate(table, plan, AssociationConfig(rate_hz=15.0))
-    assert len(fused) == 2 and sorted(fused.cls.tolist()) == [PERSON, CAR]
+    assert len(fused) == 2
+    assert sorted(fused.cls.tolist()) == [PERSON, CAR]
 
 
 def test_the_vehicle_gate_is_wider_than_the_pedestrian_gate() -> None:
@@ -110,5 +113,6 @@ def test_three_cameras_fuse_into_one_and_different_slots_stay_apart() -> None:
     ]
     table, plan = scene(rows)
     fused = associate(table, plan, AssociationConfig(rate_hz=15.0))
-    assert fused.n_members.tolist() == [3, 1] and fused.slot.tolist() == [0, 1]
+    assert fused.n_members.tolist() == [3, 1]
+    assert fused.slot.tolist() == [0, 1]
     assert fused.cameras[0] == 0b111

@@ -25,7 +25,8 @@ def test_a_footprint_from_its_four_corners_equals_the_truth() -> None:
     fp = footprint_from_points(truth.corners(), "car")
     assert fp is not None
     np.testing.assert_allclose(fp.centre, truth.centre, atol=1e-4)
-    assert fp.length == pytest.approx(4.6, abs=1e-4) and fp.width == pytest.approx(1.9, abs=1e-4)
+    assert fp.length == pytest.approx(4.6, abs=1e-4)
+    assert fp.width == pytest.approx(1.9, abs=1e-4)
     assert np.cos(2 * (fp.heading - truth.heading)) == pytest.approx(1.0)  # up to front/back
     assert fp.measured == (True, True)
 
@@ -43,7 +44,8 @@ def test_the_hidden_side_is_completed_away_from_the_camera_with_class_dimensions
     fp = footprint_from_points(near_edge, "car", heading=0.0, camera_xy=np.array([0.0, -20.0]))
     assert fp is not None
     np.testing.assert_allclose(fp.centre, [0.0, 0.0], atol=1e-9)
-    assert (fp.length, fp.width) == pytest.approx((4.5, 1.8)) and fp.measured == (True, False)
+    assert (fp.length, fp.width) == pytest.approx((4.5, 1.8))
+    assert fp.measured == (True, False)
 
 
 def test_one_point_without_a_heading_is_not_enough() -> None:

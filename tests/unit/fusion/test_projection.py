@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 
-from core.fusion.classes import CLASS_INDEX, PERSON
+from core.classes import CLASS_INDEX, PERSON
 from core.fusion.detections import table_from_arrays, table_from_records
 from core.fusion.mapping import (
     CalibrationError,

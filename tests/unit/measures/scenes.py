@@ -112,3 +112,29 @@ def scene(*tracks: pd.DataFrame) -> Trajectories:
 def square(x0: float, y0: float, x1: float, y1: float) -> list[list[float]]:
     """A rectangle polygon (counter-clockwise)."""
     return [[x0, y0], [x1, y0], [x1, y1], [x0, y1]]
+
+
+def rear_end(leader_id: int, lane_y: float, min_ttc: float, t_switch: float = 3.0):
+    """A follower at 14 m/s behind a leader at 8 m/s slows to 8 m/s after ``t_switch``.
+
+    Gap front-to-rear at t: g0 - 6 t, so TTC(t) = g0 / 6 - t and the minimum, at t_switch, is
+    ``min_ttc`` when g0 = 6 (t_switch + min_ttc); the leader's centre starts at g0 + 4 (two half
+    lengths of 2 m).
+    """
+    t = ticks(0, 8)
+    g0 = 6 * (t_switch + min_ttc)
+    lead = straight(leader_id, "car", at=(g0 + 4, lane_y), velocity=(8, 0), t=t, size=CAR)
+    follow = piecewise(
+        leader_id + 1,
+        "car",
+        t=t,
+        start=(0, lane_y),
+        size=CAR,
+        velocity=lambda t: (np.where(t <= t_switch + 1e-9, 14.0, 8.0), np.zeros_like(t)),
+    )
+    return lead, follow
+
+
+def three_rear_ends():
+    # Lanes 10 m apart: the cars of different lanes pass each other side by side (no TTC).
+    return scene(*rear_end(1, 0.0, 0.8), *rear_end(3, 10.0, 1.25), *rear_end(5, 20.0, 2.0))

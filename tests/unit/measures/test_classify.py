@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 import pytest
 
 import core.measures.pipeline as pipeline
@@ -22,33 +21,7 @@ from core.measures import (
     zones_from_site,
 )
 
-from .scenes import CAR, piecewise, scene, square, straight, ticks
-
-
-def rear_end(leader_id: int, lane_y: float, min_ttc: float, t_switch: float = 3.0):
-    """A follower at 14 m/s behind a leader at 8 m/s slows to 8 m/s after ``t_switch``.
-
-    Gap front-to-rear at t: g0 - 6 t, so TTC(t) = g0 / 6 - t and the minimum, at t_switch, is
-    ``min_ttc`` when g0 = 6 (t_switch + min_ttc); the leader's centre starts at g0 + 4 (two half
-    lengths of 2 m).
-    """
-    t = ticks(0, 8)
-    g0 = 6 * (t_switch + min_ttc)
-    lead = straight(leader_id, "car", at=(g0 + 4, lane_y), velocity=(8, 0), t=t, size=CAR)
-    follow = piecewise(
-        leader_id + 1,
-        "car",
-        t=t,
-        start=(0, lane_y),
-        size=CAR,
-        velocity=lambda t: (np.where(t <= t_switch + 1e-9, 14.0, 8.0), np.zeros_like(t)),
-    )
-    return lead, follow
-
-
-def three_rear_ends():
-    # Lanes 10 m apart: the cars of different lanes pass each other side by side (no TTC).
-    return scene(*rear_end(1, 0.0, 0.8), *rear_end(3, 10.0, 1.25), *rear_end(5, 20.0, 2.0))
+from .scenes import CAR, scene, square, straight, three_rear_ends, ticks
 
 
 def by_follower(table) -> dict[int, str]:

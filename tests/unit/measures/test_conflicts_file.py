@@ -14,12 +14,13 @@ from core.measures import (
     find_conflicts,
     period_of,
     read_conflicts,
+    read_conflicts_table,
     summarize,
     write_conflicts,
     write_summary,
 )
 
-from .test_classify import three_rear_ends
+from .scenes import three_rear_ends
 
 # The columns as design.md lists them.
 CONTRACT = [
@@ -79,6 +80,15 @@ def test_an_empty_conflicts_table_writes_just_the_header() -> None:
 def test_a_file_missing_a_contract_column_is_not_a_conflicts_file() -> None:
     with pytest.raises(ValueError, match="severity"):
         read_conflicts(io.StringIO("t_min_ttc,x,y\n1,2,3\n"))
+
+
+def test_the_table_reader_parses_any_conflicts_columns_with_the_files_types() -> None:
+    table = read_conflicts_table(io.StringIO("conflict_id,first_id,drac,first_speed\n007,12,,3.5\n"))
+    assert list(table.columns) == ["conflict_id", "first_id", "drac", "first_speed"]
+    assert table["conflict_id"].tolist() == ["007"]
+    assert table["first_id"].tolist() == ["12"]
+    assert pd.isna(table["drac"][0])
+    assert table["first_speed"][0] == 3.5
 
 
 FRIDAY_6AM = dt.datetime(2025, 3, 7, 6, 0)  # a Friday

@@ -2,19 +2,26 @@
 
 from __future__ import annotations
 
+import io
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import pytest
 
+import core.measures
+from core.measures import validation
 from core.tracking.kinematics import hold_fill, kinematics
 from core.tracking.trajectories import (
+    NUMERIC_COLUMNS,
+    REQUIRED_COLUMNS,
+    ROUNDED_DECIMALS,
     SUMMARY_COLUMNS,
     TRAJECTORY_COLUMNS,
     check_trajectories,
     empty_trajectories,
     read_trajectories,
+    read_trajectories_table,
     summarise,
     trajectories_frame,
     write_trajectories,
@@ -91,6 +98,54 @@ def test_the_csv_round_trips(tmp_path: Path) -> None:
 def test_a_malformed_table_is_refused(change, message: str) -> None:  # type: ignore[no-untyped-def]
     with pytest.raises(ValueError, match=message):
         check_trajectories(change(_frame()))
+
+
+def test_the_measures_take_the_trajectories_columns_from_here() -> None:
+    assert core.measures.COLUMNS is TRAJECTORY_COLUMNS
+    assert core.measures.REQUIRED_COLUMNS is REQUIRED_COLUMNS
+    assert validation.NUMERIC_COLUMNS is NUMERIC_COLUMNS
+    assert TRAJECTORY_COLUMNS[2:] == NUMERIC_COLUMNS
+
+
+def test_the_pipelines_file_has_every_float_with_four_decimals(tmp_path: Path) -> None:
+    write_trajectories(_frame(), tmp_path / "t.csv")
+    lines = (tmp_path / "t.csv").read_bytes().split(b"\n")
+    assert lines[0] == ",".join(TRAJECTORY_COLUMNS).encode()
+    assert lines[2] == b"0,person,0.0667,1,0.1000,0.0000,1.5000,0.0000,1.5000,0.0000,0.0000,0.5000,0.5000"
+
+
+def test_the_rounded_form_rounds_per_column_and_keeps_the_cameras_column(tmp_path: Path) -> None:
+    df = _frame().assign(cameras="cam1;cam2")
+    write_trajectories(df, tmp_path / "t.csv", decimals=ROUNDED_DECIMALS)
+    lines = (tmp_path / "t.csv").read_text().splitlines()
+    assert lines[0] == ",".join([*TRAJECTORY_COLUMNS, "cameras"])
+    assert lines[2] == "0,person,0.066667,1,0.1,0.0,1.5,0.0,1.5,0.0,0.0,0.5,0.5,cam1;cam2"
+
+
+def test_a_column_out_of_place_is_not_written(tmp_path: Path) -> None:
+    df = _frame()
+    with pytest.raises(ValueError, match="columns"):
+        write_trajectories(df[["class", *TRAJECTORY_COLUMNS[:1], *TRAJECTORY_COLUMNS[2:]]], tmp_path / "t.csv")
+    with pytest.raises(ValueError, match="columns"):
+        write_trajectories(df.assign(note="x"), tmp_path / "t.csv")
+
+
+def test_the_reader_turns_integer_ids_into_integers_and_keeps_other_ids_as_text() -> None:
+    text = "track_id,class,t,x,y,cameras\n7,car,0,1,2,cam1\n7,car,0.1,1,2,\n12,car,0,5,5,cam2\n"
+    df = read_trajectories_table(io.StringIO(text))
+    assert df["track_id"].dtype == np.int64
+    assert df["track_id"].tolist() == [7, 7, 12]
+    assert df["cameras"][0] == "cam1"
+    assert pd.isna(df["cameras"][1])
+    assert read_trajectories_table(io.StringIO(text), integer_ids=False)["track_id"].tolist() == ["7", "7", "12"]
+    zeros = read_trajectories_table(io.StringIO(text.replace("\n12,", "\n012,")))
+    assert zeros["track_id"].tolist() == ["7", "7", "012"]
+    assert list(read_trajectories_table(io.StringIO(text), columns=["track_id", "t"]).columns) == ["track_id", "t"]
+
+
+def test_an_empty_file_is_an_empty_data_error() -> None:
+    with pytest.raises(pd.errors.EmptyDataError):
+        read_trajectories_table(io.StringIO(""))
 
 
 def test_summary_rows_give_class_times_length_speed_and_cameras() -> None:
