@@ -7,9 +7,9 @@ from pathlib import Path
 import pytest
 
 from conflicts.models import Conflict
-from tests.browser.test_upload_flow import _log_in
-from tests.services.test_evidence_stage import evidence_inputs
-from tests.services.test_exports import CID
+from tests.browser.actions import log_in
+from tests.evidence_factory import evidence_inputs
+from tests.results_factory import CID
 
 pytestmark = [pytest.mark.browser, pytest.mark.worker, pytest.mark.django_db(transaction=True)]
 
@@ -23,7 +23,7 @@ def test_a_reviewer_renders_the_evidence_and_plays_both_cameras_in_step(
     conflict = Conflict.objects.get(study=study, conflict_id=CID[1])
     errors: list[str] = []
     page.on("pageerror", lambda error: errors.append(str(error)))
-    _log_in(page, owner.username)
+    log_in(page, owner.username)
     page.goto(f"/conflicts/{conflict.pk}/")
     assert page.locator("#evidence .evidence-missing").count() == 2, "cam1 and cam2 have clips, nothing rendered"
     page.click("#evidence-render")

@@ -10,8 +10,8 @@ import pandas as pd
 import pytest
 
 from conflicts.models import Conflict
-from tests.browser.test_upload_flow import _log_in
-from tests.services.test_exports import CID, build_results, trajectories_frame
+from tests.browser.actions import log_in
+from tests.results_factory import CID, build_results, trajectories_frame
 
 pytestmark = [pytest.mark.browser, pytest.mark.django_db(transaction=True)]
 
@@ -42,7 +42,7 @@ def _traces(page, selector: str) -> int:
 def test_the_overview_draws_every_trajectory_on_the_plan_and_the_slider_replays_them(
     page, owner, analysed, errors
 ) -> None:
-    _log_in(page, owner.username)
+    log_in(page, owner.username)
     page.goto(f"/studies/{analysed.pk}/results/")
     assert _traces(page, "#overview-plot") == 3  # one trace of paths per class
     plot = "document.querySelector('#overview-plot')"
@@ -66,14 +66,15 @@ def test_the_overview_draws_every_trajectory_on_the_plan_and_the_slider_replays_
 
 
 def test_filters_and_sorting_change_the_rows(page, owner, analysed, errors) -> None:
-    _log_in(page, owner.username)
+    log_in(page, owner.username)
     page.goto(f"/studies/{analysed.pk}/conflicts/")
     rows = page.locator("#conflict-table tr.conflict-row")
     assert rows.count() == 3
     page.select_option("#conflict-filters select[name=severity]", "serious")
     page.click("#conflict-filters button[type=submit]")
     page.wait_for_url("**severity=serious**")
-    assert rows.count() == 1 and rows.first.get_attribute("data-conflict-id") == CID[1]
+    assert rows.count() == 1
+    assert rows.first.get_attribute("data-conflict-id") == CID[1]
     page.select_option("#conflict-filters select[name=severity]", "")
     page.select_option("#conflict-filters select[name=period]", "evening peak")
     page.click("#conflict-filters button[type=submit]")
@@ -88,7 +89,7 @@ def test_filters_and_sorting_change_the_rows(page, owner, analysed, errors) -> N
 
 
 def test_a_review_decision_survives_a_reload(page, owner, analysed, errors) -> None:
-    _log_in(page, owner.username)
+    log_in(page, owner.username)
     page.goto(f"/conflicts/{_pk(analysed, 2)}/")
     assert page.locator("#review-status").inner_text() == "Not reviewed"
     page.uncheck("#review-form input[name=then]")
@@ -99,14 +100,15 @@ def test_a_review_decision_survives_a_reload(page, owner, analysed, errors) -> N
     assert page.locator("#review-status").inner_text() == "Confirmed"
     history = page.locator("#review-history tr.decision")
     assert history.count() == 1
-    assert owner.username in history.first.inner_text() and "cyclist brakes hard" in history.first.inner_text()
+    assert owner.username in history.first.inner_text()
+    assert "cyclist brakes hard" in history.first.inner_text()
     page.goto(f"/studies/{analysed.pk}/conflicts/?review_status=confirmed")
     assert page.locator("#conflict-table tr.conflict-row").count() == 1
     assert not errors
 
 
 def test_the_conflict_page_draws_the_ttc_curve_the_speeds_and_the_replay(page, owner, analysed, errors) -> None:
-    _log_in(page, owner.username)
+    log_in(page, owner.username)
     page.goto(f"/conflicts/{_pk(analysed, 1)}/")
     assert _traces(page, "#ttc-plot") == 2  # the curve and its marked minimum
     assert _traces(page, "#speed-plot") == 2
@@ -120,7 +122,7 @@ def test_the_conflict_page_draws_the_ttc_curve_the_speeds_and_the_replay(page, o
 
 
 def test_the_road_user_and_summary_pages_draw_their_plots(page, owner, analysed, errors) -> None:
-    _log_in(page, owner.username)
+    log_in(page, owner.username)
     page.goto(f"/studies/{analysed.pk}/tracks/1/")
     assert _traces(page, "#path-plot") == 1
     assert _traces(page, "#profile-plot") == 2
@@ -139,7 +141,7 @@ def _download(page, selector: str, target: Path) -> Path:
 
 
 def test_the_exports_download_and_parse(page, owner, analysed, errors, tmp_path: Path) -> None:
-    _log_in(page, owner.username)
+    log_in(page, owner.username)
     page.goto(f"/studies/{analysed.pk}/results/")
     conflicts = pd.read_csv(_download(page, "#download-conflicts", tmp_path / "c.csv"))
     assert list(conflicts.columns[:6]) == ["t_min_ttc", "x", "y", "conflict_type", "first_id", "second_id"]
@@ -156,13 +158,15 @@ def test_the_exports_download_and_parse(page, owner, analysed, errors, tmp_path:
 
 
 def test_the_report_prints_with_its_plots_and_without_the_page_chrome(page, owner, analysed, errors) -> None:
-    _log_in(page, owner.username)
+    log_in(page, owner.username)
     page.goto(f"/studies/{analysed.pk}/report/?scope=all")
     assert _traces(page, "#report-heatmap") >= 2
     assert _traces(page, "#report-boxplot") == 2
     assert page.locator("#report-conflicts tbody tr").count() == 3
     page.emulate_media(media="print")
-    assert not page.locator("header.topbar").is_visible() and not page.locator("#print-report").is_visible()
+    assert not page.locator("header.topbar").is_visible()
+    assert not page.locator("#print-report").is_visible()
     pdf = page.pdf(format="A4")
-    assert pdf[:4] == b"%PDF" and len(io.BytesIO(pdf).getvalue()) > 20_000
+    assert pdf[:4] == b"%PDF"
+    assert len(io.BytesIO(pdf).getvalue()) > 20_000
     assert not errors

@@ -6,18 +6,9 @@ from pathlib import Path
 
 import pytest
 
-from tests.conftest import PASSWORD
+from tests.browser.actions import log_in
 
 pytestmark = [pytest.mark.browser, pytest.mark.worker, pytest.mark.django_db(transaction=True)]
-
-
-def _log_in(page, username: str) -> None:
-    page.goto("/")
-    assert "/login/" in page.url
-    page.fill("input[name=username]", username)
-    page.fill("input[name=password]", PASSWORD)
-    page.click("button[type=submit]")
-    page.wait_for_url("**/")
 
 
 def _create_site_and_study(page) -> None:
@@ -54,7 +45,7 @@ def _upload(page, files: list[Path]) -> None:
 def test_a_real_clip_uploads_validates_and_shows_its_rate_and_size(
     page, owner, north_team, celery_worker_process, vtest_avi: Path
 ) -> None:
-    _log_in(page, owner.username)
+    log_in(page, owner.username)
     _create_site_and_study(page)
     _upload(page, [vtest_avi])
     row = page.locator("#upload-table tr.upload-row").first
@@ -80,7 +71,7 @@ def test_a_real_clip_uploads_validates_and_shows_its_rate_and_size(
 def test_a_text_file_renamed_mp4_shows_a_clear_error_and_leaves_no_clip(
     page, owner, north_team, celery_worker_process, text_as_mp4: Path
 ) -> None:
-    _log_in(page, owner.username)
+    log_in(page, owner.username)
     _create_site_and_study(page)
     _upload(page, [text_as_mp4])
     job = page.locator("#job-table tr.job").first
@@ -100,7 +91,7 @@ def test_three_cameras_upload_at_once_each_with_its_own_bar(
         target = tmp_path / f"{camera}-0730.avi"
         target.write_bytes(demo_clip.read_bytes())
         files.append(target)
-    _log_in(page, owner.username)
+    log_in(page, owner.username)
     _create_site_and_study(page)
     page.set_input_files("#clip-files", [str(f) for f in files])
     # The camera is guessed from the file name.

@@ -14,7 +14,7 @@ import pytest
 from django.core.files.base import ContentFile
 
 from jobs.runner import run_job
-from tests.browser.test_upload_flow import _log_in
+from tests.browser.actions import log_in
 from tests.scene_factory import PLAN_POINTS, WIDTH, project, true_homography
 from video_ingest.services import clip_validate
 from video_ingest.uploads import clip_create_from_file
@@ -65,7 +65,7 @@ def _click(page, selector: str, natural: tuple[float, float], natural_width: flo
 
 def test_clicked_pairs_show_their_errors_the_fit_and_the_overlay(page, owner, calibration_site) -> None:
     camera = calibration_site
-    _log_in(page, owner.username)
+    log_in(page, owner.username)
     page.goto(f"/cameras/{camera.pk}/calibrate/")
     page.wait_for_function("document.getElementById('camera-frame').naturalWidth > 0")
     page.wait_for_function("document.getElementById('plan-image').naturalWidth > 0")
@@ -76,9 +76,11 @@ def test_clicked_pairs_show_their_errors_the_fit_and_the_overlay(page, owner, ca
         page.wait_for_function(f"document.querySelectorAll('#pair-table tr.pair').length === {i + 1}")
     page.locator("#fit-summary:has-text('Homography fitted from 5 pairs')").wait_for()
     errors = [float(t) for t in page.locator("#pair-table td.pair-error").all_inner_texts()]
-    assert len(errors) == 5 and max(errors) < 0.3, errors
+    assert len(errors) == 5, errors
+    assert max(errors) < 0.3, errors
     camera.refresh_from_db()
-    assert camera.H is not None and len(camera.point_pairs) == 5
+    assert camera.H is not None
+    assert len(camera.point_pairs) == 5
 
     # Dragging the first pair's camera point far off makes its error large.
     marker = page.locator("#camera-svg circle").first
@@ -111,7 +113,7 @@ def test_a_plan_without_a_scale_says_so_when_clicked(page, owner, calibration_si
     site.plan_pixel_to_plan = None
     site.plan_scale_note = ""
     site.save()
-    _log_in(page, owner.username)
+    log_in(page, owner.username)
     page.goto(f"/cameras/{calibration_site.pk}/calibrate/")
     assert "The plan has no scale yet" in page.locator("#scale-note").inner_text()
     page.wait_for_function("document.getElementById('plan-image').naturalWidth > 0")
@@ -123,7 +125,7 @@ def test_the_scale_is_set_by_two_clicks_and_a_distance(page, owner, calibration_
     site = calibration_site.site
     site.plan_pixel_to_plan = None
     site.save()
-    _log_in(page, owner.username)
+    log_in(page, owner.username)
     page.goto(f"/cameras/{calibration_site.pk}/calibrate/")
     page.wait_for_function("document.getElementById('plan-image').naturalWidth > 0")
     page.check("input[name=plan-mode][value=scale]")
@@ -145,7 +147,7 @@ def test_a_region_drawn_on_the_frame_gets_the_pairs_picked_inside_it_and_its_own
     page, owner, calibration_site
 ) -> None:
     camera = calibration_site
-    _log_in(page, owner.username)
+    log_in(page, owner.username)
     page.goto(f"/cameras/{camera.pk}/calibrate/")
     page.wait_for_function("document.getElementById('camera-frame').naturalWidth > 0")
     page.wait_for_function("document.getElementById('plan-image').naturalWidth > 0")
@@ -178,9 +180,11 @@ def test_a_region_drawn_on_the_frame_gets_the_pairs_picked_inside_it_and_its_own
     regions = page.locator("#pair-table td.pair-region").all_inner_texts()
     assert regions == ["near"] * 5 + ["—"]
     region_errors = page.locator("#pair-table td.pair-region-error").all_inner_texts()
-    assert all(float(e) < 0.3 for e in region_errors[:5]) and region_errors[5] == "—"
+    assert all(float(e) < 0.3 for e in region_errors[:5])
+    assert region_errors[5] == "—"
     camera.refresh_from_db()
-    assert camera.regions[0]["name"] == "near" and camera.regions[0]["H"] is not None
+    assert camera.regions[0]["name"] == "near"
+    assert camera.regions[0]["H"] is not None
 
     # The region survives a reload; deleting it leaves the pairs and the whole-image fit.
     page.reload()
@@ -190,7 +194,8 @@ def test_a_region_drawn_on_the_frame_gets_the_pairs_picked_inside_it_and_its_own
     assert page.locator("#pair-table td.pair-region").all_inner_texts() == ["—"] * 6
     assert "Homography fitted from 6 pairs" in page.locator("#fit-summary").inner_text()
     camera.refresh_from_db()
-    assert camera.regions == [] and len(camera.point_pairs) == 6
+    assert camera.regions == []
+    assert len(camera.point_pairs) == 6
 
 
 def _frame_point_at(page, client: tuple[float, float]) -> list[float]:
@@ -237,7 +242,7 @@ def _wait_saved(page) -> None:
 
 def test_the_loupe_sub_pixel_clicks_and_arrow_key_nudges(page, owner, calibration_site) -> None:
     camera = calibration_site
-    _log_in(page, owner.username)
+    log_in(page, owner.username)
     page.goto(f"/cameras/{camera.pk}/calibrate/")
     page.wait_for_function("document.getElementById('camera-frame').naturalWidth > 0")
     page.wait_for_function("document.getElementById('plan-image').naturalWidth > 0")
@@ -253,7 +258,8 @@ def test_the_loupe_sub_pixel_clicks_and_arrow_key_nudges(page, owner, calibratio
     loupe.wait_for(state="visible")
     assert loupe.get_attribute("data-zoom") == "8"
     state = page.evaluate("window.workbench.loupe")
-    assert state["side"] == "image" and state["zoom"] == 8
+    assert state["side"] == "image"
+    assert state["zoom"] == 8
     assert state["centre"] == pytest.approx(_frame_point_at(page, client), abs=0.002)
     assert state["centre"] == pytest.approx([431.37, 290.61], abs=1.0 / scale)
     samples = page.evaluate(LOUPE_SAMPLES_JS)
@@ -279,7 +285,8 @@ def test_the_loupe_sub_pixel_clicks_and_arrow_key_nudges(page, owner, calibratio
         _click(page, "#plan-image", plan_pt, PLAN_SIZE[0])
         page.wait_for_function(f"document.querySelectorAll('#pair-table tr.pair').length === {i + 1}")
     page.locator("#fit-summary:has-text('Homography fitted from 5 pairs')").wait_for()
-    assert page.locator("#plan-loupe").is_visible() and page.locator("#camera-loupe").is_hidden()
+    assert page.locator("#plan-loupe").is_visible()
+    assert page.locator("#camera-loupe").is_hidden()
     camera.refresh_from_db()
     stored = [p["image"] for p in camera.point_pairs]
     for got, want in zip(stored, clicked, strict=True):
@@ -348,5 +355,6 @@ def test_the_loupe_sub_pixel_clicks_and_arrow_key_nudges(page, owner, calibratio
     page.wait_for_function("document.querySelectorAll('#pair-table tr.pair').length === 4")
     _wait_saved(page)
     camera.refresh_from_db()
-    assert len(camera.point_pairs) == 4 and camera.point_pairs[0]["image"] == pytest.approx(expected, abs=1e-6)
+    assert len(camera.point_pairs) == 4
+    assert camera.point_pairs[0]["image"] == pytest.approx(expected, abs=1e-6)
     assert [p["image"] for p in camera.point_pairs[1:]] == stored[1:4]

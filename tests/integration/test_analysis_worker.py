@@ -55,7 +55,9 @@ def test_the_analysis_runs_every_stage_on_the_worker_from_pixels_to_tracks(
     assert all(job.state == Job.State.SUCCEEDED and job.progress == 100 for job in stages.values())
     assert DetectionsFile.objects.get(clip__study=study).frame_count == 30
     results = StudyResults.objects.get(study=study)
-    assert results.trajectories and results.conflicts_csv and results.summary_csv
+    assert results.trajectories
+    assert results.conflicts_csv
+    assert results.summary_csv
     assert Track.objects.filter(study=study, road_user_class="person").count() >= 3, "vtest.avi's pedestrians"
 
     # Analysing again without changes re-uses every stage's output.

@@ -51,7 +51,8 @@ def test_the_worker_rejects_a_corrupt_clip_and_removes_it(
     )
     stored = Path(clip.file.path)
     job = wait_for_job(job.pk)
-    assert job.state == Job.State.REJECTED and "truncated or corrupt" in job.error
+    assert job.state == Job.State.REJECTED
+    assert "truncated or corrupt" in job.error
     assert not Clip.objects.filter(pk=clip.pk).exists()
     assert not stored.exists()
 

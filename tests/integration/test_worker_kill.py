@@ -80,11 +80,13 @@ def test_a_job_killed_with_its_worker_completes_on_the_next_worker_once(study, o
             if worker is not None:
                 worker.stop()
     assert job.state == Job.State.SUCCEEDED, job.error
-    assert job.attempts == 2 and job.progress == 100
+    assert job.attempts == 2
+    assert job.progress == 100
     assert "queued again jobs whose worker stopped" in second.log_path.read_text()
     clip.refresh_from_db()
     assert Clip.objects.filter(study=study).count() == 1
-    assert clip.sha256 == expected_sha and clip.frame_count == 300
+    assert clip.sha256 == expected_sha
+    assert clip.frame_count == 300
     assert len(list(Path(clip.thumbnail.path).parent.iterdir())) == 1, "one thumbnail, not one per attempt"
     Path(clip.file.path).unlink()  # 1.5 GB of (sparse) zeros need not stay in the test media
 
@@ -152,7 +154,8 @@ def test_a_worker_killed_during_an_analysis_leaves_no_duplicated_or_missing_rows
     assert sum(j.kind == Job.Kind.DETECT_CLIP for j in stages) == 3
     stored = DetectionsFile.objects.get(clip=clip)
     frames = [r["frame"] for r in read_detections(stored.file.path)]
-    assert frames == list(range(0, 300, 2)) and stored.frame_count == 150, "every frame once, in order"
+    assert frames == list(range(0, 300, 2)), "every frame once, in order"
+    assert stored.frame_count == 150, "every frame once, in order"
     assert not DetectionsChunk.objects.exists()
     trajectories = StudyResults.objects.get(study=study).trajectories.path
     assert Track.objects.filter(study=study).count() == pd.read_csv(trajectories)["track_id"].nunique() > 0

@@ -67,11 +67,16 @@ def test_pairs_inside_each_region_get_their_own_exact_fit(camera: Camera) -> Non
     assert [r["name"] for r in camera.regions] == ["west", "east"]
     assert all(r["H"] is not None for r in camera.regions)
     west, east = outcome.regions
-    assert west["fitted"] and east["fitted"] and west["rms_m"] < 1e-6 and east["rms_m"] < 1e-6
-    assert len(west["members"]) == 9 and len(east["members"]) == 9
+    assert west["fitted"]
+    assert east["fitted"]
+    assert west["rms_m"] < 1e-6
+    assert east["rms_m"] < 1e-6
+    assert len(west["members"]) == 9
+    assert len(east["members"]) == 9
     assert set(outcome.region_of) == {"west", "east"}
     assert max(e for e in outcome.region_errors_m if e is not None) < 1e-6
-    assert outcome.rms_m is not None and outcome.rms_m > 0.05, "one homography cannot fit two planes"
+    assert outcome.rms_m is not None, "one homography cannot fit two planes"
+    assert outcome.rms_m > 0.05, "one homography cannot fit two planes"
 
 
 def test_a_region_with_too_few_pairs_is_kept_but_unfitted_and_says_how_many_to_add(camera: Camera) -> None:
@@ -80,8 +85,10 @@ def test_a_region_with_too_few_pairs_is_kept_but_unfitted_and_says_how_many_to_a
     )
     camera.refresh_from_db()
     (region,) = outcome.regions
-    assert not region["fitted"] and "add 4 more" in region["message"]
-    assert camera.regions[0]["H"] is None and camera.H is not None
+    assert not region["fitted"]
+    assert "add 4 more" in region["message"]
+    assert camera.regions[0]["H"] is None
+    assert camera.H is not None
     assert outcome.region_of == [None] * len(PLAN_POINTS)
 
 
@@ -111,12 +118,14 @@ def test_the_pairs_api_saves_regions_and_refuses_bad_ones_with_a_message(client,
     url = f"/api/cameras/{camera.pk}/pairs"
     client.post(url, {"pairs": _pairs(GROUND)}, content_type="application/json")
     ok = client.post(url, {"regions": [{"name": "west", "polygon": LEFT}]}, content_type="application/json")
-    assert ok.status_code == 200 and ok.json()["regions"][0]["fitted"]
+    assert ok.status_code == 200
+    assert ok.json()["regions"][0]["fitted"]
     assert len(ok.json()["pairs"]) == len(GROUND), "posting only regions keeps the pairs"
     bad = client.post(
         url, {"regions": [{"name": "x", "polygon": [[0, 0], [5000, 0], [0, 10]]}]}, content_type="application/json"
     )
-    assert bad.status_code == 400 and "outside" in bad.json()["error"]
+    assert bad.status_code == 400
+    assert "outside" in bad.json()["error"]
     camera.refresh_from_db()
     assert [r["name"] for r in camera.regions] == ["west"]
 
@@ -137,11 +146,15 @@ def test_with_known_intrinsics_the_camera_pose_is_used_and_finds_the_camera(came
     noisy = project(GROUND) + np.random.default_rng(1).normal(0, 1.0, (len(GROUND), 2))
     outcome = cams.camera_pairs_update(camera=camera, pairs=_pairs(GROUND, noisy))
     camera.refresh_from_db()
-    assert outcome.model == "pose" and camera.ground_model == "pose"
-    assert outcome.pose is not None and outcome.pose["rms_px"] < 1.5 and "6 parameters" in outcome.model_reason
+    assert outcome.model == "pose"
+    assert camera.ground_model == "pose"
+    assert outcome.pose is not None
+    assert outcome.pose["rms_px"] < 1.5
+    assert "6 parameters" in outcome.model_reason
     pose = camera_pose(K, camera.H)
     np.testing.assert_allclose(pose.centre, [0.0, -8.0, 8.0], atol=0.15)
-    assert outcome.homography_rms_m is not None and outcome.rms_m is not None
+    assert outcome.homography_rms_m is not None
+    assert outcome.rms_m is not None
 
 
 def test_with_a_wrong_focal_length_the_homography_is_kept_and_the_reason_given(camera: Camera) -> None:
@@ -149,13 +162,16 @@ def test_with_a_wrong_focal_length_the_homography_is_kept_and_the_reason_given(c
     noisy = project(GROUND) + np.random.default_rng(1).normal(0, 0.5, (len(GROUND), 2))
     outcome = cams.camera_pairs_update(camera=camera, pairs=_pairs(GROUND, noisy))
     camera.refresh_from_db()
-    assert outcome.model == "homography" and camera.ground_model == "homography"
+    assert outcome.model == "homography"
+    assert camera.ground_model == "homography"
     assert "significantly better" in outcome.model_reason
 
 
 def test_without_intrinsics_there_is_no_pose_and_the_homography_is_used(camera: Camera) -> None:
     outcome = cams.camera_pairs_update(camera=camera, pairs=_pairs(GROUND))
-    assert outcome.model == "homography" and outcome.pose is None and "no lens intrinsics" in outcome.model_reason
+    assert outcome.model == "homography"
+    assert outcome.pose is None
+    assert "no lens intrinsics" in outcome.model_reason
 
 
 # --------------------------------------------------------------------------------------------
@@ -177,7 +193,8 @@ def test_regions_and_the_pose_survive_export_and_import(camera: Camera, south_te
     exported = site_export(site=camera.site)
     cam1 = next(c for c in exported["cameras"] if c["name"] == "cam1")
     assert cam1["ground_model"] == "pose"
-    assert [r["name"] for r in cam1["regions"]] == ["west", "corner"] and cam1["regions"][1]["H"] is None
+    assert [r["name"] for r in cam1["regions"]] == ["west", "corner"]
+    assert cam1["regions"][1]["H"] is None
     copy = site_import(team=south_team, data=json.loads(json.dumps(exported)), name="Copy")
     assert site_export(site=copy) == {**exported, "name": "Copy"}
 
@@ -270,10 +287,15 @@ def test_fit_homography_prints_the_pose_and_each_region(tmp_path: Path) -> None:
     call_command("fit_homography", "--site", str(path), "--camera", "cam1", stdout=out)
     report = json.loads(out.getvalue())
     west, east, tiny = report["regions"]
-    assert west["rms_m"] < 1e-6 and east["rms_m"] < 1e-6 and len(east["pairs"]) == 9
-    assert tiny["H"] is None and "0 pair(s) inside" in tiny["message"]
-    assert report["pose"]["rms_px"] > 1.0 and report["rms_m"] > 0.05, "two planes fit neither one pose nor one H"
-    assert report["ground_model"] in ("pose", "homography") and report["ground_model_reason"].startswith("Using the")
+    assert west["rms_m"] < 1e-6
+    assert east["rms_m"] < 1e-6
+    assert len(east["pairs"]) == 9
+    assert tiny["H"] is None
+    assert "0 pair(s) inside" in tiny["message"]
+    assert report["pose"]["rms_px"] > 1.0, "two planes fit neither one pose nor one H"
+    assert report["rms_m"] > 0.05, "two planes fit neither one pose nor one H"
+    assert report["ground_model"] in ("pose", "homography")
+    assert report["ground_model_reason"].startswith("Using the")
 
 
 def test_fit_homography_names_a_bad_region_and_fails(tmp_path: Path) -> None:
@@ -311,7 +333,8 @@ def test_the_mapping_uses_each_regions_homography_and_the_whole_image_one_outsid
     w = np.array([*project(west)[0], 1.0]) @ whole.T
     np.testing.assert_allclose(mapping.to_plan(project(west)), [w[:2] / w[2]], atol=1e-9)
     plan_xy, jac = mapping.to_plan_with_jacobian(project(np.vstack([east, west])))
-    assert np.all(np.isfinite(jac)) and np.all(np.isfinite(plan_xy))
+    assert np.all(np.isfinite(jac))
+    assert np.all(np.isfinite(plan_xy))
 
 
 def test_a_region_without_a_homography_stops_the_mapping_naming_camera_and_region(camera: Camera) -> None:
@@ -328,7 +351,8 @@ def test_a_pose_camera_maps_points_above_the_ground(camera: Camera) -> None:
     cams.camera_pairs_update(camera=camera, pairs=_pairs(GROUND))
     site = site_export(site=camera.site)
     mapping = mappings_from_site({"cameras": [c for c in site["cameras"] if c["name"] == "cam1"]})["cam1"]
-    assert isinstance(mapping, HomographyMapping) and mapping.pose is not None
+    assert isinstance(mapping, HomographyMapping)
+    assert mapping.pose is not None
     head = np.array([[2.0, 10.0, 1.7]])
     px = mapping.project_world(head)
     np.testing.assert_allclose(mapping.to_plan_at_height(px, 1.7), head[:, :2], atol=1e-6)

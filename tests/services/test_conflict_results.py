@@ -76,7 +76,8 @@ def test_a_review_decision_is_kept_with_who_and_when_and_applied(study, owner) -
     decision = conflict_review(conflict=conflict, user=owner, decision="confirm", note="driver brakes late")
     conflict.refresh_from_db()
     assert (conflict.review_status, conflict.conflict_type) == ("confirmed", "pedestrian-left-turn")
-    assert decision.decided_by == owner and decision.decided_at is not None
+    assert decision.decided_by == owner
+    assert decision.decided_at is not None
     assert decision.snapshot["ttc"] == 1.2
 
 

@@ -53,8 +53,10 @@ def test_the_stage_stores_conflicts_and_writes_the_csv_summary_and_curves(study,
     job = _run(study)
     assert job.state == Job.State.SUCCEEDED, job.error
     conflict = Conflict.objects.get(study=study)
-    assert conflict.conflict_type == "pedestrian" and conflict.severity == "conflict"
-    assert conflict.ttc == pytest.approx(1.1, abs=0.15) and conflict.dr == pytest.approx(-6.0)
+    assert conflict.conflict_type == "pedestrian"
+    assert conflict.severity == "conflict"
+    assert conflict.ttc == pytest.approx(1.1, abs=0.15)
+    assert conflict.dr == pytest.approx(-6.0)
     results.refresh_from_db()
     csv = pd.read_csv(results.conflicts_csv.path)
     assert list(csv["conflict_id"]) == [conflict.conflict_id]
@@ -71,7 +73,8 @@ def test_an_unchanged_run_keeps_its_conflicts_and_a_new_threshold_reclassifies(s
     study.ttc_conflict_s, study.ttc_serious_s = 0.5, 0.2  # stricter than this near miss
     study.save()
     job = _run(study)
-    assert job.state == Job.State.SUCCEEDED and ttc > 0.5
+    assert job.state == Job.State.SUCCEEDED
+    assert ttc > 0.5
     assert not Conflict.objects.filter(study=study).exists()
 
 
@@ -80,5 +83,6 @@ def test_a_trajectories_file_with_bad_rows_is_rejected_with_its_lines(study, res
     bad[3] = ",".join("nan" if i == 4 else v for i, v in enumerate(bad[3].split(",")))
     results.trajectories.save("trajectories.csv", ContentFile("\n".join(bad).encode()), save=True)
     job = _run(study)
-    assert job.state == Job.State.REJECTED and "line 4" in job.error
+    assert job.state == Job.State.REJECTED
+    assert "line 4" in job.error
     assert not Conflict.objects.filter(study=study).exists()

@@ -19,7 +19,7 @@ from worker.analysis import analysis_start
 from worker.chunks import chunk_ranges
 from worker.stages.detect import clip_detect
 
-pytestmark = pytest.mark.django_db
+pytestmark = [pytest.mark.django_db, pytest.mark.slow]  # slow: real models on every chunk of a clip
 
 
 def test_chunks_cover_the_clip_on_the_stride_grid() -> None:
@@ -29,7 +29,8 @@ def test_chunks_cover_the_clip_on_the_stride_grid() -> None:
     assert chunk_ranges(50, 1, 100) == [(0, 50)]
     for count, stride, size in [(1000, 3, 97), (999, 10, 10), (10, 4, 1)]:
         ranges = chunk_ranges(count, stride, size)
-        assert ranges[0][0] == 0 and ranges[-1][1] == count
+        assert ranges[0][0] == 0
+        assert ranges[-1][1] == count
         assert all(a[1] == b[0] for a, b in itertools.pairwise(ranges))
         assert all(start % stride == 0 for start, _ in ranges)
 
@@ -71,11 +72,13 @@ def test_an_analysis_cuts_a_long_clip_into_chunk_jobs_whose_detections_join_into
         assert _run(job).state == Job.State.SUCCEEDED, job.error
         assert not DetectionsFile.objects.filter(clip=valid_clip).exists()
     last = _run(chunks[1])
-    assert last.state == Job.State.SUCCEEDED and "complete" in last.stage
+    assert last.state == Job.State.SUCCEEDED
+    assert "complete" in last.stage
     joined = DetectionsFile.objects.get(clip=valid_clip)
     assert not DetectionsChunk.objects.exists(), "the chunk files are gone once joined"
     records = list(read_detections(joined.file.path))
-    assert [r["frame"] for r in records] == list(range(0, 300, 10)) and joined.frame_count == 30
+    assert [r["frame"] for r in records] == list(range(0, 300, 10))
+    assert joined.frame_count == 30
     # One job over the whole clip gives the same detections.
     whole_job = job_create(
         kind=Job.Kind.DETECT_CLIP, site=valid_clip.study.site, study=valid_clip.study, clip=valid_clip, subject="whole"

@@ -52,11 +52,13 @@ def test_detection_writes_the_clips_detections_file_with_people_on_the_study_clo
     assert job.state == Job.State.SUCCEEDED, job.error
     stored = DetectionsFile.objects.get(clip=valid_clip)
     records = list(read_detections(stored.file.path))
-    assert [r["frame"] for r in records] == [0, 60, 120, 180, 240] and stored.frame_count == 5
+    assert [r["frame"] for r in records] == [0, 60, 120, 180, 240]
+    assert stored.frame_count == 5
     assert [r["t"] for r in records] == pytest.approx([2.5, 8.5, 14.5, 20.5, 26.5])  # offset + frame / 10 fps
     people = [o for r in records for o in r["objects"] if o["class"] == "person"]
     assert len(people) >= 10, "vtest.avi shows several pedestrians in every frame"
-    assert all(len(p["keypoints"]) == 17 for p in people) and stored.object_count >= len(people)
+    assert all(len(p["keypoints"]) == 17 for p in people)
+    assert stored.object_count >= len(people)
 
 
 def test_detection_is_reused_when_nothing_changed_and_rerun_when_the_rois_change(valid_clip: Clip) -> None:
@@ -68,9 +70,11 @@ def test_detection_is_reused_when_nothing_changed_and_rerun_when_the_rois_change
     camera.save()
     job = _detect(valid_clip)
     stored = DetectionsFile.objects.get(clip=valid_clip)
-    assert "Re-used" not in job.stage and stored.fingerprint != first
+    assert "Re-used" not in job.stage
+    assert stored.fingerprint != first
     grounds = [o["ground"][1] for r in read_detections(stored.file.path) for o in r["objects"]]
-    assert grounds and min(grounds) >= 300 * 0.8, "what is kept stands inside the region"
+    assert grounds, "what is kept stands inside the region"
+    assert min(grounds) >= 300 * 0.8, "what is kept stands inside the region"
 
 
 def test_the_detect_command_writes_a_detections_file(demo_clip: Path, tmp_path: Path) -> None:
@@ -90,7 +94,8 @@ def test_the_detect_command_writes_a_detections_file(demo_clip: Path, tmp_path: 
         stderr=StringIO(),
     )
     lines = [json.loads(line) for line in out.read_text().splitlines()]
-    assert [r["frame"] for r in lines] == [0, 150] and "wrote 2 frames" in stdout.getvalue()
+    assert [r["frame"] for r in lines] == [0, 150]
+    assert "wrote 2 frames" in stdout.getvalue()
     with pytest.raises(CommandError, match=r"(?i)not a video|cannot|could not|missing|no such"):
         call_command(
             "detect", "--video", str(tmp_path / "missing.avi"), "--camera", "c", "--out", str(out), stderr=StringIO()

@@ -28,7 +28,7 @@ from video_ingest.uploads import clip_create_from_file
 from worker.stages.measures import study_conflicts
 from worker.stages.track import study_track
 
-pytestmark = pytest.mark.django_db
+pytestmark = [pytest.mark.django_db, pytest.mark.slow]  # slow: tracks generated scenes
 
 
 @pytest.fixture(scope="module")
@@ -113,14 +113,17 @@ def test_tracking_refuses_a_camera_without_calibration(scene_study) -> None:
     camera.H, camera.point_pairs = None, []
     camera.save()
     job = _run(scene_study, Job.Kind.TRACK_STUDY, study_track)
-    assert job.state == Job.State.REJECTED and "Calibrate the cameras first" in job.error and camera.name in job.error
+    assert job.state == Job.State.REJECTED
+    assert "Calibrate the cameras first" in job.error
+    assert camera.name in job.error
     assert not StudyResults.objects.filter(study=scene_study).exclude(trajectories="").exists()
 
 
 def test_tracking_waits_for_every_clips_detections(scene_study) -> None:
     DetectionsFile.objects.filter(clip__study=scene_study).first().delete()
     job = _run(scene_study, Job.Kind.TRACK_STUDY, study_track)
-    assert job.state == Job.State.REJECTED and "Run detection first" in job.error
+    assert job.state == Job.State.REJECTED
+    assert "Run detection first" in job.error
 
 
 def test_a_long_recording_is_tracked_in_parallel_chunks_that_stitch_to_what_one_process_gives(
@@ -133,18 +136,22 @@ def test_a_long_recording_is_tracked_in_parallel_chunks_that_stitch_to_what_one_
 
     settings.TRACKING_CHUNK_SECONDS, settings.TRACKING_OVERLAP_SECONDS = 8.0, 2.0  # 20 s: 3 chunks
     plan = _run(scene_study, Job.Kind.TRACK_STUDY, study_track)
-    assert plan.state == Job.State.SUCCEEDED and "Split into 3 chunks" in plan.stage, plan.error
+    assert plan.state == Job.State.SUCCEEDED, plan.error
+    assert "Split into 3 chunks" in plan.stage, plan.error
     chunks = list(Job.objects.filter(kind=Job.Kind.TRACK_CHUNK, study=scene_study).order_by("chunk_index"))
-    assert [c.chunk_index for c in chunks] == [0, 1, 2] and all(c.state == Job.State.QUEUED for c in chunks)
+    assert [c.chunk_index for c in chunks] == [0, 1, 2]
+    assert all(c.state == Job.State.QUEUED for c in chunks)
     assert not StudyResults.objects.filter(study=scene_study).exclude(trajectories="").exists()
     for job in (chunks[2], chunks[0]):  # workers take them in any order
         run_job(job_id=job.pk, service=chunk_track)
         job.refresh_from_db()
-        assert job.state == Job.State.SUCCEEDED and "tracked" in job.stage, job.error
+        assert job.state == Job.State.SUCCEEDED, job.error
+        assert "tracked" in job.stage, job.error
         assert not StudyResults.objects.filter(study=scene_study).exclude(trajectories="").exists()
     run_job(job_id=chunks[1].pk, service=chunk_track)
     chunks[1].refresh_from_db()
-    assert chunks[1].state == Job.State.SUCCEEDED and "Stitched 3 chunks" in chunks[1].stage, chunks[1].error
+    assert chunks[1].state == Job.State.SUCCEEDED, chunks[1].error
+    assert "Stitched 3 chunks" in chunks[1].stage, chunks[1].error
     assert not TrackingRun.objects.exists(), "the run and its files are gone once stitched"
     stitched = pd.read_csv(StudyResults.objects.get(study=scene_study).trajectories.path)
     # The same chunks in one process (run_chunked) give the same trajectories.
@@ -155,7 +162,8 @@ def test_a_long_recording_is_tracked_in_parallel_chunks_that_stitch_to_what_one_
     ]
     serial, _summary, _ = run_chunked(concat(tables), inputs.mappings, inputs.config, chunk_s=8.0, overlap_s=2.0)
     serial["heading_deg"] = serial["heading_deg"].fillna(0.0)
-    assert len(stitched) == len(serial) and stitched["track_id"].nunique() == serial["track_id"].nunique()
+    assert len(stitched) == len(serial)
+    assert stitched["track_id"].nunique() == serial["track_id"].nunique()
     np.testing.assert_allclose(
         stitched[["t", "x", "y", "speed"]].to_numpy(),
         serial.sort_values(["track_id", "t"])[["t", "x", "y", "speed"]].to_numpy(),

@@ -54,8 +54,11 @@ def test_chunks_sent_in_order_assemble_into_the_original_file(study, owner, demo
         upload = _send(upload, data, offset)
     clip, job = upload_complete(upload=upload)
     assert Path(clip.file.path).read_bytes() == data
-    assert clip.size_bytes == len(data) and clip.status == Clip.Status.PENDING
-    assert job.kind == Job.Kind.VALIDATE_CLIP and job.clip == clip and job.state == Job.State.QUEUED
+    assert clip.size_bytes == len(data)
+    assert clip.status == Clip.Status.PENDING
+    assert job.kind == Job.Kind.VALIDATE_CLIP
+    assert job.clip == clip
+    assert job.state == Job.State.QUEUED
     assert not part_path(upload).exists(), "the part file became the clip (moved, not copied)"
     assert Upload.objects.get(pk=upload.pk).status == Upload.Status.COMPLETE
 
@@ -67,7 +70,8 @@ def test_starting_the_same_file_again_resumes_where_it_stopped(study, owner) -> 
     _send(first, data, CHUNK)
     # The browser tab was closed; the user picks the same file again.
     resumed = _start(study, owner, data)
-    assert resumed.pk == first.pk and resumed.received_bytes == 2 * CHUNK
+    assert resumed.pk == first.pk
+    assert resumed.received_bytes == 2 * CHUNK
     for offset in range(resumed.received_bytes, len(data), CHUNK):
         resumed = _send(resumed, data, offset)
     clip, _job = upload_complete(upload=resumed)
@@ -146,7 +150,8 @@ def test_abandoning_an_upload_removes_its_part_file(study, owner) -> None:
     _send(upload, data, 0)
     path = part_path(upload)
     upload_abort(upload=upload)
-    assert not path.exists() and not Upload.objects.exists()
+    assert not path.exists()
+    assert not Upload.objects.exists()
 
 
 @pytest.mark.parametrize(
@@ -176,4 +181,5 @@ def test_only_uploads_abandoned_longer_than_the_limit_are_pruned(study, owner) -
     Upload.objects.filter(pk=old.pk).update(updated_at=timezone.now() - timedelta(days=8))
     call_command("prune_uploads", "--days", "7")
     assert list(Upload.objects.values_list("filename", flat=True)) == ["fresh.avi"]
-    assert not part_path(old).exists() and part_path(fresh).exists()
+    assert not part_path(old).exists()
+    assert part_path(fresh).exists()

@@ -42,7 +42,9 @@ def test_a_good_clip_gets_its_measurements_checksum_and_thumbnail(study, demo_cl
     job = _validate(job)
     clip.refresh_from_db()
     assert (job.state, job.progress, job.error) == (Job.State.SUCCEEDED, 100, "")
-    assert job.attempts == 1 and job.started_at and job.finished_at
+    assert job.attempts == 1
+    assert job.started_at
+    assert job.finished_at
     assert (clip.status, clip.fps, clip.frame_count, clip.width, clip.height) == (
         Clip.Status.VALID,
         10.0,
@@ -93,17 +95,20 @@ def test_a_bad_clip_is_rejected_with_its_reason_and_leaves_no_row_or_file(
     with django_capture_on_commit_callbacks(execute=True):  # files go once the deletion commits
         job = _validate(job)
     assert job.state == Job.State.REJECTED
-    assert f"cam1: {path.name} was rejected and removed." in job.error and words in job.error
+    assert f"cam1: {path.name} was rejected and removed." in job.error
+    assert words in job.error
     assert not Clip.objects.filter(pk=clip.pk).exists()
     assert not Upload.objects.exists()
     assert not stored.exists()
-    assert job.clip_id is None and job.subject == f"cam1: {path.name}"
+    assert job.clip_id is None
+    assert job.subject == f"cam1: {path.name}"
 
 
 def test_a_zero_length_clip_is_rejected(study, tmp_path: Path) -> None:
     _clip, job = _import(study, write_clip(tmp_path / "zero.avi", frames=0))
     job = _validate(job)
-    assert job.state == Job.State.REJECTED and "zero-length" in job.error
+    assert job.state == Job.State.REJECTED
+    assert "zero-length" in job.error
 
 
 def test_a_clip_whose_rate_differs_from_the_studys_others_is_rejected(study, tmp_path: Path) -> None:
@@ -112,7 +117,9 @@ def test_a_clip_whose_rate_differs_from_the_studys_others_is_rejected(study, tmp
     _second, job = _import(study, write_clip(tmp_path / "b.avi", fps=25.0), camera="cam2")
     job = _validate(job)
     assert job.state == Job.State.REJECTED
-    assert "25 fps" in job.error and "10 fps" in job.error and "Re-export" in job.error
+    assert "25 fps" in job.error
+    assert "10 fps" in job.error
+    assert "Re-export" in job.error
     assert Clip.objects.filter(study=study).count() == 1
 
 
@@ -121,7 +128,9 @@ def test_a_clip_of_another_size_than_its_camera_is_rejected(study, tmp_path: Pat
     _validate(job)
     _second, job = _import(study, write_clip(tmp_path / "b.avi", size=(640, 480)))
     job = _validate(job)
-    assert job.state == Job.State.REJECTED and "640×480" in job.error and "320×240" in job.error
+    assert job.state == Job.State.REJECTED
+    assert "640×480" in job.error
+    assert "320×240" in job.error
 
 
 def test_an_unexpected_error_fails_the_job_so_it_can_be_retried(study, demo_clip: Path) -> None:
@@ -135,6 +144,7 @@ def test_an_unexpected_error_fails_the_job_so_it_can_be_retried(study, demo_clip
     run_job(job_id=job.pk, service=broken_service)  # type: ignore[arg-type]
     job.refresh_from_db()
     assert job.state == Job.State.FAILED
-    assert "disk unplugged" in job.error and "Retry" in job.error
+    assert "disk unplugged" in job.error
+    assert "Retry" in job.error
     assert job_can_retry(job)
     assert Clip.objects.filter(pk=job.clip_id).exists(), "a failure keeps the clip for the retry"

@@ -116,7 +116,8 @@ def test_an_anonymous_visitor_is_sent_to_log_in_and_apis_answer_401(north_urls) 
             assert response.status_code == 401, name
             assert "Log in" in response.json()["error"]
         else:
-            assert response.status_code == 302 and response["Location"].startswith("/login/"), name
+            assert response.status_code == 302, name
+            assert response["Location"].startswith("/login/"), name
 
 
 def test_an_upload_is_private_to_the_person_sending_it(north_urls, teammate) -> None:

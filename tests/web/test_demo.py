@@ -15,7 +15,7 @@ from calibration.models import Camera, Site
 from jobs.models import Job
 from video_ingest.models import Clip
 
-pytestmark = pytest.mark.django_db
+pytestmark = [pytest.mark.django_db, pytest.mark.slow]  # slow: renders the demo clips
 
 
 @pytest.fixture(scope="module")
@@ -31,18 +31,23 @@ def test_the_demo_creates_a_user_a_calibrated_site_and_a_study_with_three_render
     assert "Log in as demo / demo-intersection" in out.getvalue()
     cameras = {c.name: c for c in Camera.objects.filter(site__name="Demo intersection")}
     assert sorted(cameras) == ["cam1", "cam2", "cam3"]
-    assert cameras["cam3"].lens == Camera.Lens.FISHEYE and cameras["cam1"].lens == Camera.Lens.PINHOLE
+    assert cameras["cam3"].lens == Camera.Lens.FISHEYE
+    assert cameras["cam1"].lens == Camera.Lens.PINHOLE
     assert all(c.K is not None and c.H is not None and len(c.point_pairs) >= 8 for c in cameras.values())
     # The calibration is the rendering cameras' own: the same K and distortion as the site file written
     # beside the clips.
     written = {c["name"]: c for c in json.loads((var_dir / "demo-scene" / "site.json").read_text())["cameras"]}
     for name, camera in cameras.items():
-        assert np.allclose(camera.K, written[name]["K"]) and np.allclose(camera.dist, written[name]["dist"])
+        assert np.allclose(camera.K, written[name]["K"])
+        assert np.allclose(camera.dist, written[name]["dist"])
         assert (camera.image_width, camera.image_height) == tuple(written[name]["image_size"])
     site = Site.objects.get(name="Demo intersection")
-    assert site.plan_image and site.plan_pixel_to_plan is not None and site.zones.count() == 13
+    assert site.plan_image
+    assert site.plan_pixel_to_plan is not None
+    assert site.zones.count() == 13
     clips = Clip.objects.filter(study__site__name="Demo intersection")
-    assert clips.count() == 3 and Job.objects.filter(kind=Job.Kind.VALIDATE_CLIP, clip__in=clips).count() == 3
+    assert clips.count() == 3
+    assert Job.objects.filter(kind=Job.Kind.VALIDATE_CLIP, clip__in=clips).count() == 3
     offsets = {c.camera.name: c.start_offset_s for c in clips}
     assert offsets == {"cam1": 0.0, "cam2": pytest.approx(0.39), "cam3": pytest.approx(1.02)}
     client = Client()

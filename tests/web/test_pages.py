@@ -25,7 +25,8 @@ def client_of(owner, north_team):
 def test_creating_a_site_with_cameras_leads_to_its_page(client_of) -> None:
     response = client_of.post("/", {"name": "Elm & Oak", "cameras": "NW pole, SE pole, Fisheye"})
     site = Site.objects.get(name="Elm & Oak")
-    assert response.status_code == 302 and response["Location"] == f"/sites/{site.pk}/"
+    assert response.status_code == 302
+    assert response["Location"] == f"/sites/{site.pk}/"
     assert sorted(site.cameras.values_list("name", flat=True)) == ["Fisheye", "NW pole", "SE pole"]
     assert "NW pole" in client_of.get(response["Location"]).content.decode()
 
@@ -61,12 +62,14 @@ def test_adding_a_camera_and_a_study_from_the_site_page(client_of, site) -> None
     study = Study.objects.get(name="Saturday")
     assert response["Location"] == f"/studies/{study.pk}/"
     page = client_of.get(response["Location"]).content.decode()
-    assert "Upload clips" in page and "cam4" in page
+    assert "Upload clips" in page
+    assert "cam4" in page
 
 
 def test_a_study_without_a_date_is_refused_with_the_form_shown_again(client_of, site) -> None:
     response = client_of.post(f"/sites/{site.pk}/studies/", {"name": "No date"})
-    assert response.status_code == 400 and "This field is required" in response.content.decode()
+    assert response.status_code == 400
+    assert "This field is required" in response.content.decode()
 
 
 def _put_chunk(client: Client, upload_id: str, data: bytes, offset: int, size: int) -> object:
@@ -95,10 +98,12 @@ def test_an_upload_over_http_survives_a_dropped_connection_and_resumes(client_of
         content_type="application/octet-stream",
         HTTP_X_CHUNK_SHA256=hashlib.sha256(data[chunk : 2 * chunk]).hexdigest(),
     )
-    assert partial.status_code == 400 and partial.json()["received_bytes"] == chunk
+    assert partial.status_code == 400
+    assert partial.json()["received_bytes"] == chunk
     # The page reloads and asks to start the same file: the server says where to go on.
     resumed = client_of.post(f"/api/studies/{study.pk}/uploads/", start, content_type="application/json").json()
-    assert resumed["id"] == state["id"] and resumed["received_bytes"] == chunk
+    assert resumed["id"] == state["id"]
+    assert resumed["received_bytes"] == chunk
     offset = chunk
     while offset < len(data):
         response = _put_chunk(client_of, state["id"], data, offset, chunk)
@@ -107,7 +112,8 @@ def test_an_upload_over_http_survives_a_dropped_connection_and_resumes(client_of
     done = client_of.post(f"/api/uploads/{state['id']}/complete").json()
     clip = Clip.objects.get(pk=done["clip_id"])
     assert Path(clip.file.path).read_bytes() == data
-    assert clip.camera == camera and clip.start_offset_s == 1.5
+    assert clip.camera == camera
+    assert clip.start_offset_s == 1.5
     assert Job.objects.get(pk=done["job_id"]).state == Job.State.QUEUED
 
 
@@ -116,7 +122,8 @@ def test_a_chunk_at_the_wrong_offset_answers_409_with_the_right_one(client_of, s
     start = {"camera_id": camera.pk, "filename": "a.avi", "size": 1000}
     state = client_of.post(f"/api/studies/{study.pk}/uploads/", start, content_type="application/json").json()
     response = _put_chunk(client_of, state["id"], b"a" * 1000, 500, 500)
-    assert response.status_code == 409 and response.json()["received_bytes"] == 0
+    assert response.status_code == 409
+    assert response.json()["received_bytes"] == 0
 
 
 def test_starting_an_upload_for_a_camera_of_another_site_is_refused(client_of, study, south_team) -> None:
@@ -125,7 +132,8 @@ def test_starting_an_upload_for_a_camera_of_another_site_is_refused(client_of, s
     far = site_create(team=south_team, name="Far", camera_names=["far"]).cameras.get()
     start = {"camera_id": far.pk, "filename": "a.avi", "size": 1000}
     response = client_of.post(f"/api/studies/{study.pk}/uploads/", start, content_type="application/json")
-    assert response.status_code == 400 and "Choose one of this site's cameras" in response.json()["error"]
+    assert response.status_code == 400
+    assert "Choose one of this site's cameras" in response.json()["error"]
 
 
 def test_a_failed_job_can_be_retried_from_its_page(
@@ -145,7 +153,8 @@ def test_a_failed_job_can_be_retried_from_its_page(
     )
     Job.objects.filter(pk=job.pk).update(state=Job.State.FAILED, error="The worker hit an internal error")
     page = client_of.get(f"/jobs/{job.pk}/").content.decode()
-    assert "internal error" in page and "Retry" in page
+    assert "internal error" in page
+    assert "Retry" in page
     with django_capture_on_commit_callbacks(execute=False) as callbacks:
         response = client_of.post(f"/jobs/{job.pk}/retry/")
     assert response.status_code == 302
@@ -169,7 +178,8 @@ def test_a_succeeded_job_cannot_be_retried(client_of, study, demo_clip: Path) ->
     )
     Job.objects.filter(pk=job.pk).update(state=Job.State.SUCCEEDED)
     response = client_of.post(f"/api/jobs/{job.pk}/retry/")
-    assert response.status_code == 409 and "only failed or stalled" in response.json()["error"]
+    assert response.status_code == 409
+    assert "only failed or stalled" in response.json()["error"]
 
 
 def test_retry_returns_to_the_page_it_came_from_but_never_to_another_site(client_of, study, demo_clip: Path) -> None:
@@ -211,7 +221,8 @@ def test_a_bad_site_file_shows_its_problems_and_imports_nothing(client_of) -> No
     bad = b'{"name": "Bad", "cameras": [{"name": "c", "K": [[1, 2], [3, 4]]}]}'
     response = client_of.post("/sites/import/", {"site_file": SimpleUploadedFile("s.json", bad)}, follow=True)
     page = response.content.decode()
-    assert "cameras[0] (c).K: must be a 3×3 matrix" in page and "Nothing was imported" in page
+    assert "cameras[0] (c).K: must be a 3×3 matrix" in page
+    assert "Nothing was imported" in page
     assert not Site.objects.filter(name="Bad").exists()
     response = client_of.post("/sites/import/", {"site_file": SimpleUploadedFile("s.json", b"{not json")}, follow=True)
     assert "not valid JSON" in response.content.decode()

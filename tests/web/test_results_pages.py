@@ -19,7 +19,7 @@ from django.test import Client
 
 from conflicts import plots
 from conflicts.models import Conflict, ReviewDecision
-from tests.services.test_exports import CID, NUMBER, build_results, trajectories_frame
+from tests.results_factory import CID, NUMBER, build_results, trajectories_frame
 
 pytestmark = pytest.mark.django_db
 
@@ -84,7 +84,8 @@ def test_an_anonymous_visitor_is_sent_to_log_in_from_every_results_page(results_
     client = Client()
     for name, (method, url) in results_urls.items():
         response = getattr(client, method)(url)
-        assert response.status_code == 302 and response["Location"].startswith("/login/"), name
+        assert response.status_code == 302, name
+        assert response["Location"].startswith("/login/"), name
 
 
 def test_a_road_user_or_conflict_that_does_not_exist_is_a_404(client_of, study, results) -> None:
@@ -103,16 +104,20 @@ def test_no_page_loads_anything_from_another_site(client_of, study, results) -> 
     for url in (f"/studies/{study.pk}/results/", f"/conflicts/{_pk(study, 1)}/", f"/studies/{study.pk}/report/"):
         html = client_of.get(url).content.decode()
         assert "/vendor/plotly.min.js?v=" in html
-        assert "cdn" not in html.lower() and "https://" not in html
+        assert "cdn" not in html.lower()
+        assert "https://" not in html
 
 
 def test_plotly_is_served_offline_gzipped_and_cached_for_a_year(client_of) -> None:
     zipped = client_of.get("/vendor/plotly.min.js", HTTP_ACCEPT_ENCODING="gzip, br")
-    assert zipped.status_code == 200 and zipped["Content-Encoding"] == "gzip"
+    assert zipped.status_code == 200
+    assert zipped["Content-Encoding"] == "gzip"
     assert "max-age=31536000" in zipped["Cache-Control"]
     assert b"plotly.js v" in gzip.decompress(zipped.content)[:200]
     plain = Client().get("/vendor/plotly.min.js")  # public library code: no login needed
-    assert plain.status_code == 200 and "Content-Encoding" not in plain and len(plain.content) > 1_000_000
+    assert plain.status_code == 200
+    assert "Content-Encoding" not in plain
+    assert len(plain.content) > 1_000_000
 
 
 # --- Overview ----------------------------------------------------------------------------------
@@ -130,7 +135,8 @@ def test_the_overview_data_is_downsampled_and_drawn_on_the_plan(client_of, study
     response = client_of.get(f"/studies/{study.pk}/results/overview.json", HTTP_ACCEPT_ENCODING="gzip")
     assert response["Content-Encoding"] == "gzip"
     payload = json.loads(gzip.decompress(response.content))
-    assert payload["tracks"] == 6 and payload["points"] < len(trajectories_frame()) / 4
+    assert payload["tracks"] == 6
+    assert payload["points"] < len(trajectories_frame()) / 4
     traces = {t["name"]: t for t in payload["figure"]["data"] if t["meta"]["role"] == "paths"}
     assert sorted(traces) == ["bicycle", "car", "person"]
     cars = plots_decode(traces["car"]["customdata"]).reshape(-1, 3)
@@ -138,7 +144,8 @@ def test_the_overview_data_is_downsampled_and_drawn_on_the_plan(client_of, study
     image = payload["figure"]["layout"]["images"][0]
     assert image["source"] == f"/sites/{study.site.pk}/plan/"
     assert (image["x"], image["y"], image["sizex"], image["sizey"]) == pytest.approx((0, 30, 40, 30))
-    assert payload["replay"]["step"] == pytest.approx(0.5) and payload["replay"]["start_s"] == 7.5 * 3600
+    assert payload["replay"]["step"] == pytest.approx(0.5)
+    assert payload["replay"]["start_s"] == 7.5 * 3600
 
 
 # --- Conflict table ----------------------------------------------------------------------------
@@ -169,9 +176,12 @@ def test_the_conflict_table_pages_on_the_server_and_keeps_the_filters_in_its_lin
     build_results(study, extra_conflicts=120)
     url = f"/studies/{study.pk}/conflicts/"
     first = client_of.get(url, {"conflict_type": "pedestrian", "sort": "ttc"})
-    assert first.context["page"].paginator.count == 122 and len(first.context["rows"]) == 50
+    assert first.context["page"].paginator.count == 122
+    assert len(first.context["rows"]) == 50
     next_link = first.context["page_links"]["next"]
-    assert "conflict_type=pedestrian" in next_link and "sort=ttc" in next_link and "page=2" in next_link
+    assert "conflict_type=pedestrian" in next_link
+    assert "sort=ttc" in next_link
+    assert "page=2" in next_link
     last = client_of.get(url + first.context["page_links"]["last"])
     assert len(last.context["rows"]) == 22
     ttcs = [row.conflict.ttc for row in first.context["rows"]]
@@ -182,7 +192,8 @@ def test_the_conflict_table_pages_on_the_server_and_keeps_the_filters_in_its_lin
 def test_the_table_header_sorts_and_a_second_click_reverses(client_of, study, results) -> None:
     response = client_of.get(f"/studies/{study.pk}/conflicts/", {"sort": "ttc", "severity": "conflict"})
     links = {key: link for key, _label, link, _arrow in response.context["headers"]}
-    assert "sort=-ttc" in links["ttc"] and "severity=conflict" in links["ttc"]
+    assert "sort=-ttc" in links["ttc"]
+    assert "severity=conflict" in links["ttc"]
     assert "sort=pet" in links["pet"]
 
 
@@ -194,13 +205,16 @@ def test_a_review_decision_is_stored_with_who_and_shown_in_the_history(client_of
     response = client_of.post(
         f"/conflicts/{pk}/review/", {"decision": "retype", "new_type": "crossing", "note": "the driver turns right"}
     )
-    assert response.status_code == 302 and response["Location"] == f"/conflicts/{pk}/"
+    assert response.status_code == 302
+    assert response["Location"] == f"/conflicts/{pk}/"
     client_of.post(f"/conflicts/{pk}/review/", {"decision": "confirm"})
     conflict = Conflict.objects.get(pk=pk)
     assert (conflict.conflict_type, conflict.review_status) == ("crossing", "confirmed")
     assert ReviewDecision.objects.filter(conflict=conflict, decided_by=owner).count() == 2
     html = client_of.get(f"/conflicts/{pk}/").content.decode()
-    assert "pedestrian → crossing" in html and "the driver turns right" in html and owner.username in html
+    assert "pedestrian → crossing" in html
+    assert "the driver turns right" in html
+    assert owner.username in html
 
 
 def test_confirming_with_then_next_opens_the_next_unreviewed_conflict(client_of, study, results) -> None:
@@ -219,14 +233,19 @@ def test_the_conflict_page_plots_the_stored_curve_the_replay_and_the_clip_times(
     response = client_of.get(f"/conflicts/{_pk(study, 1)}/")
     figures = response.context["figures"]
     ttc = figures["ttc"]["data"]
-    assert ttc[0]["x"][0] == pytest.approx(-3.0) and ttc[0]["y"][0] is None and ttc[1]["y"] == [0.8]
+    assert ttc[0]["x"][0] == pytest.approx(-3.0)
+    assert ttc[0]["y"][0] is None
+    assert ttc[1]["y"] == [0.8]
     assert figures["speed_source"] == "the TTC curves file"
     replay = figures["replay"]
-    assert len(replay["frames"]) == 61 and replay["layout"]["sliders"][0]["active"] == 30
+    assert len(replay["frames"]) == 61
+    assert replay["layout"]["sliders"][0]["active"] == 30
     car_outline = replay["frames"][30]["data"][1]
     assert max(car_outline["x"]) - min(car_outline["x"]) == pytest.approx(4.5)  # a 4.5 m car heading east
     html = response.content.decode()
-    assert "Video evidence" in html and "cam1" in html and "cam2" in html
+    assert "Video evidence" in html
+    assert "cam1" in html
+    assert "cam2" in html
 
 
 def test_without_a_curve_the_speeds_come_from_the_trajectories_file(client_of, study, results) -> None:
@@ -234,14 +253,16 @@ def test_without_a_curve_the_speeds_come_from_the_trajectories_file(client_of, s
     assert figures["speed_source"] == "the trajectories file"
     speeds = figures["speeds"]["data"]
     assert [s["name"] for s in speeds] == ["car 3", "bicycle 4"]
-    assert speeds[0]["y"][0] == pytest.approx(3.0) and speeds[1]["y"][0] == pytest.approx(2.5)
+    assert speeds[0]["y"][0] == pytest.approx(3.0)
+    assert speeds[1]["y"][0] == pytest.approx(2.5)
     assert len(figures["ttc"]["data"]) == 1, "only the minimum, marked"
 
 
 def test_the_conflict_page_survives_a_missing_trajectories_file(client_of, study, results) -> None:
     results.trajectories.delete()
     response = client_of.get(f"/conflicts/{_pk(study, 2)}/")
-    assert response.status_code == 200 and response.context["figures"]["replay"] is None
+    assert response.status_code == 200
+    assert response.context["figures"]["replay"] is None
 
 
 # --- Road user, summary, downloads ---------------------------------------------------------------
@@ -258,14 +279,16 @@ def test_the_road_user_page_shows_its_profiles_and_which_cameras_saw_it_when(cli
         for x, y in zip(rows["no camera (gap bridged)"]["x"], rows["no camera (gap bridged)"]["y"], strict=True)
         if y is not None
     ]
-    assert min(gap) == pytest.approx(5.0) and max(gap) == pytest.approx(5.9)
+    assert min(gap) == pytest.approx(5.0)
+    assert max(gap) == pytest.approx(5.9)
     assert [c.conflict_id for c in response.context["conflicts"]] == [CID[1]]
 
 
 def test_the_summary_page_has_both_tables_and_the_box_plot(client_of, study, results) -> None:
     response = client_of.get(f"/studies/{study.pk}/summary/", {"scope": "all"})
     html = response.content.decode()
-    assert "morning peak 07:00–09:00" in html and "evening peak 16:30–18:30" in html
+    assert "morning peak 07:00–09:00" in html
+    assert "evening peak 16:30–18:30" in html
     boxes = {b["name"]: b["y"] for b in response.context["boxplot"]["data"]}
     assert boxes == {"crossing": [1.3], "pedestrian": [0.8, 1.4]}
 
@@ -274,7 +297,8 @@ def test_the_conflicts_download_keeps_the_tables_filters_or_only_confirmed_ones(
     client_of.post(f"/conflicts/{_pk(study, 3)}/review/", {"decision": "confirm"})
     url = f"/studies/{study.pk}/conflicts.csv"
     everything = pd.read_csv(io.StringIO(client_of.get(url).content.decode()))
-    assert len(everything) == 3 and list(everything.columns[:3]) == ["t_min_ttc", "x", "y"]
+    assert len(everything) == 3
+    assert list(everything.columns[:3]) == ["t_min_ttc", "x", "y"]
     confirmed = client_of.get(url, {"scope": "confirmed"})
     assert "confirmed-conflicts.csv" in confirmed["Content-Disposition"]
     assert list(pd.read_csv(io.StringIO(confirmed.content.decode()))["conflict_id"]) == [CID[3]]
@@ -324,7 +348,8 @@ def test_downsampling_keeps_the_rate_and_the_total_within_limits(tracks, hz, max
     track = np.concatenate([np.full(n, k) for k, n in enumerate(tracks)]).astype(np.int64) if tracks else np.zeros(0)
     t = np.concatenate([np.arange(n) / 10.0 for n in tracks]) if tracks else np.zeros(0)
     rows = plots.downsample_tracks(track.astype(np.int64), t, max_hz=hz, max_points=max_points)
-    assert len(rows) <= max_points and (len(rows) == expected if expected < max_points else True)
+    assert len(rows) <= max_points
+    assert len(rows) == expected if expected < max_points else True
     if len(tracks) and max_points > 1000:
         assert len(rows) == expected
 
@@ -340,11 +365,13 @@ def test_a_vehicle_footprint_is_a_rectangle_along_its_heading_and_a_pedestrian_a
 
 def test_a_north_up_plan_is_drawn_in_metres_and_a_rotated_one_in_its_pixels() -> None:
     north_up = plots.plot_frame(plots.PlanBackdrop("/p", 400, 300, ((0.1, 0, 0), (0, -0.1, 30), (0, 0, 1))))
-    assert not north_up.in_pixels and north_up.extent() == pytest.approx((0, 40, 0, 30))
+    assert not north_up.in_pixels
+    assert north_up.extent() == pytest.approx((0, 40, 0, 30))
     angle = np.radians(30)
     c, s = 0.1 * np.cos(angle), 0.1 * np.sin(angle)
     rotated = plots.plot_frame(plots.PlanBackdrop("/p", 400, 300, ((c, s, 5.0), (s, -c, 7.0), (0, 0, 1))))
-    assert rotated.in_pixels and rotated.units_per_metre == pytest.approx(10.0)
+    assert rotated.in_pixels
+    assert rotated.units_per_metre == pytest.approx(10.0)
     u, v = 120.0, 80.0
     x, y = c * u + s * v + 5.0, s * u - c * v + 7.0  # the pixel's plan position
     px, py = rotated.xy(np.array([x]), np.array([y]))
@@ -362,7 +389,9 @@ def test_the_heat_map_counts_every_conflict_once_and_leaves_empty_cells_transpar
         links=["/1", "/2", "/3"],
     )
     z = plots_decode(next(t for t in figure["data"] if t["type"] == "heatmap")["z"])
-    assert np.nansum(z) == 3 and np.nanmax(z) == 2 and np.isnan(z).sum() == z.size - 2
+    assert np.nansum(z) == 3
+    assert np.nanmax(z) == 2
+    assert np.isnan(z).sum() == z.size - 2
     assert plots.conflict_heatmap_figure(frame=frame, x=np.zeros(0), y=np.zeros(0), labels=[], links=[])["data"]
 
 

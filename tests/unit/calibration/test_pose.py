@@ -16,7 +16,7 @@ from core.geometry.pose import (
     pose_image_to_plan,
     pose_plan_to_image,
 )
-from tests.unit.calibration.test_accuracy import CAMERAS, PINHOLE, POLE, H, W  # the same known cameras
+from tests.unit.calibration.cameras import CAMERAS, PINHOLE, POLE, H, W  # the same known cameras
 
 AREA = np.array([[0, 0], [20, 0], [20, 20], [0, 20]], dtype=float)
 GRID = np.array([[a, b] for a in np.linspace(0, 20, 4) for b in np.linspace(0, 20, 4)])

@@ -98,7 +98,8 @@ def test_track_states_interpolate_between_rows_and_stop_at_gaps() -> None:
     assert window.at(2.0).ids == ["2"]
     assert window.at(7.0).ids == []
     empty = TrackWindow(trajectories([]), 0.0, 1.0).at(0.5)
-    assert empty.ids == [] and empty.xy.shape == (0, 2)
+    assert empty.ids == []
+    assert empty.xy.shape == (0, 2)
 
 
 def test_a_detection_takes_the_id_of_the_nearest_track_of_its_group_within_the_gate() -> None:
@@ -165,7 +166,9 @@ def test_evidence_video_is_synchronized_to_the_study_clock_and_annotated(tmp_pat
         out_path=out,
         encoder=encoder,
     )
-    assert info.frames == 41 and info.frames_with_video == 30 and info.frames_with_detections == 30
+    assert info.frames == 41
+    assert info.frames_with_video == 30
+    assert info.frames_with_detections == 30
     assert sorted(p.name for p in out.parent.iterdir()) == ["cam1.webm"]  # no temporary file left
     frames = read_all(out)
     assert len(frames) == 41
@@ -177,7 +180,8 @@ def test_evidence_video_is_synchronized_to_the_study_clock_and_annotated(tmp_pat
     # The first road user's box is drawn in orange (BGR ≈ 0, 150, 255) on its left edge.
     x1, y1, _, y2 = (int(v) for v in box)
     edge = frames[0][int((y1 + y2) / 2), x1 - 1 : x1 + 2].astype(int)
-    assert (edge[:, 2] > 180).any() and (edge[:, 0] < 90).any()
+    assert (edge[:, 2] > 180).any()
+    assert (edge[:, 0] < 90).any()
 
 
 def test_a_clip_that_stops_decoding_in_the_window_raises_and_leaves_nothing(tmp_path: Path) -> None:

@@ -82,7 +82,8 @@ def test_a_yolo_pose_export_gives_one_person_with_keypoints_in_image_pixels(mode
     assert found.classes.tolist() == [0]
     assert found.scores[0] == pytest.approx(0.9)
     np.testing.assert_allclose(found.boxes[0], [*_to_image(24, 16), *_to_image(40, 48)], atol=1e-4)
-    assert found.keypoints is not None and found.keypoints.shape == (1, 17, 3)
+    assert found.keypoints is not None
+    assert found.keypoints.shape == (1, 17, 3)
     np.testing.assert_allclose(found.keypoints[0, 15], [*_to_image(28, 46), 0.9], atol=1e-4)
     np.testing.assert_allclose(found.keypoints[0, 0], [*_to_image(32, 20), 0.8], atol=1e-4)
 
@@ -124,7 +125,8 @@ def test_configured_models_run_through_the_pipeline_with_their_ground_points(mod
     assert len(person["keypoints"]) == 17
     assert person["ground_source"] == "ankles"
     assert person["ground"] == pytest.approx(list(_to_image(32, 46)), abs=0.1)
-    assert car["ground_source"] == "keypoints" and len(car["keypoints"]) == 24
+    assert car["ground_source"] == "keypoints"
+    assert len(car["keypoints"]) == 24
     assert len(car["ground_points"]) == len(APOLLO_GROUND_KEYPOINTS)
     scale = 32 / 54
     xs = [37 + (4 + 3 * n) / scale for n in range(len(APOLLO_GROUND_KEYPOINTS))]

@@ -39,11 +39,15 @@ def test_a_person_stands_on_the_ankle_midpoint_when_confident_else_the_box_botto
 
 def test_no_people_give_empty_ground_tables() -> None:
     points, flags = person_ground_points(np.zeros((0, 4)), np.zeros((0, 17, 3)))
-    assert points.shape == (0, 2) and flags.shape == (0,)
+    assert points.shape == (0, 2)
+    assert flags.shape == (0,)
     corners, centres = vehicle_box_ground(np.zeros((0, 4)))
-    assert corners.shape == (0, 2, 2) and centres.shape == (0, 2)
+    assert corners.shape == (0, 2, 2)
+    assert centres.shape == (0, 2)
     used, centre, sources = vehicle_keypoint_ground(np.zeros((0, 4)), np.zeros((0, 24, 3)))
-    assert used == [] and centre.shape == (0, 2) and sources == []
+    assert used == []
+    assert centre.shape == (0, 2)
+    assert sources == []
 
 
 def test_a_vehicle_box_gives_its_bottom_corners() -> None:

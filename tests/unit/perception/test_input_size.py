@@ -24,10 +24,14 @@ BUDGET = 2 * 416 * 416
 )
 def test_the_input_is_the_largest_multiple_of_32_within_the_budget(width, height, expected) -> None:
     w, h = input_size_for(width, height, BUDGET)
-    assert (w, h) == expected and w % 32 == 0 and h % 32 == 0 and w * h <= BUDGET
+    assert (w, h) == expected
+    assert w % 32 == 0
+    assert h % 32 == 0
+    assert w * h <= BUDGET
     # The view fills the input up to less than one step of padding on each axis.
     scale = min(w / width, h / height)
-    assert (w - width * scale) < 32 and (h - height * scale) < 32
+    assert (w - width * scale) < 32
+    assert (h - height * scale) < 32
 
 
 def test_the_budget_keeps_the_view_aspect_and_never_goes_below_one_step() -> None:
@@ -41,7 +45,8 @@ def test_the_budget_keeps_the_view_aspect_and_never_goes_below_one_step() -> Non
 
 def test_one_view_with_a_budget_runs_the_int8_detector_once_per_frame_at_the_budgeted_size() -> None:
     config = PipelineConfig(tiles=None, detector_pixels=BUDGET)
-    assert config.detector == "nanodet-int8" and BUDGET == TWO_TILES_PIXELS
+    assert config.detector == "nanodet-int8"
+    assert BUDGET == TWO_TILES_PIXELS
     models = load_models(config)
     shapes: list[tuple[int, ...]] = []
     run = models.detector.model.run
@@ -58,13 +63,16 @@ def test_one_view_with_a_budget_runs_the_int8_detector_once_per_frame_at_the_bud
     assert PipelineConfig().detector_pixels is None
     crop = FramePipeline(config, 1280, 720, [[[100, 500], [500, 500], [500, 700], [100, 700]]], models=models)
     crop.process(np.full((720, 1280, 3), 90, np.uint8))
-    assert len(shapes) == 1 and shapes[0][2] * shapes[0][3] <= BUDGET and shapes[0] != (1, 3, 416, 416)
+    assert len(shapes) == 1
+    assert shapes[0][2] * shapes[0][3] <= BUDGET
+    assert shapes[0] != (1, 3, 416, 416)
 
 
 def test_a_model_with_a_fixed_input_keeps_its_size_and_refuses_another() -> None:
     config = PipelineConfig(detector="nanodet", tiles=None, detector_pixels=BUDGET)  # the float original: 416² only
     models = load_models(config)
-    assert not models.detector.free_axes and models.detector.size == (416, 416)
+    assert not models.detector.free_axes
+    assert models.detector.size == (416, 416)
     pipeline = FramePipeline(config, 1280, 720, models=models)
     assert pipeline.input_size(pipeline.views[0][0], models.detector) is None
     with pytest.raises(ValueError, match=r"takes only 416×416 inputs"):

@@ -43,7 +43,8 @@ def test_records_written_are_read_back_unchanged(tmp_path: Path) -> None:
 def test_an_empty_clip_gives_an_empty_file(tmp_path: Path) -> None:
     path = tmp_path / "empty.jsonl"
     assert write_detections(path, []) == 0
-    assert path.read_text() == "" and list(read_detections(path)) == []
+    assert path.read_text() == ""
+    assert list(read_detections(path)) == []
 
 
 def test_a_failure_while_writing_leaves_the_old_file_and_no_temporary_file(tmp_path: Path) -> None:

@@ -103,7 +103,8 @@ def test_nanodet_runs_through_the_pipeline_as_the_configured_detector(models_dir
     assert sorted(by_class) == ["car", "person"]  # car and truck on one spot: the motor-vehicle NMS keeps the car
     person = by_class["person"]
     assert person["box"] == pytest.approx([*_to_image(24, 20), *_to_image(40, 44)], abs=0.1)
-    assert person["ground"] == pytest.approx([64.0, 56.0], abs=0.1) and person["ground_source"] == "box"
+    assert person["ground"] == pytest.approx([64.0, 56.0], abs=0.1)
+    assert person["ground_source"] == "box"
     assert by_class["car"]["box"] == pytest.approx([16.0, 0.0, 80.0, 48.0], abs=0.1)
 
 
@@ -132,7 +133,9 @@ def test_a_low_threshold_is_bounded_by_the_candidate_cap() -> None:
         scores[:, PERSON] = np.maximum(scores[:, PERSON], 0.2)  # every cell a weak person
     outputs = [a[None] for pair in levels.values() for a in pair]
     boxes, scores, classes = decode_nanodet(outputs, 64, 64, 0.1, max_candidates=10, max_detections=5)
-    assert len(boxes) <= 5 and scores[0] == pytest.approx(0.8) and classes[0] == PERSON
+    assert len(boxes) <= 5
+    assert scores[0] == pytest.approx(0.8)
+    assert classes[0] == PERSON
     assert np.all((boxes >= 0) & (boxes <= 64))  # clipped to the input, as upstream does
 
 
@@ -148,7 +151,8 @@ def test_per_class_thresholds_before_nms_keep_exactly_the_boxes_thresholding_aft
     after = decode_nanodet(outputs, 64, 64, 0.1, max_candidates=100_000, max_detections=100_000)
     keep = after[1] >= floors[after[2]]
     before = decode_nanodet(outputs, 64, 64, 0.1, class_min_scores=floors, max_candidates=100_000)
-    assert len(before[0]) == keep.sum() > 10 and set(before[2].tolist()) == {PERSON, CAR, TRUCK}
+    assert len(before[0]) == keep.sum() > 10
+    assert set(before[2].tolist()) == {PERSON, CAR, TRUCK}
     order_after, order_before = np.lexsort((after[1][keep], after[2][keep])), np.lexsort((before[1], before[2]))
     for a, b in zip((x[keep][order_after] for x in after), (x[order_before] for x in before), strict=True):
         np.testing.assert_array_equal(a, b)
@@ -161,14 +165,16 @@ def test_the_detector_returns_only_what_passes_its_class_thresholds(models_dir: 
     floors = np.full(80, np.inf, np.float32)
     floors[[PERSON, TRUCK]] = [0.85, 0.6]  # the person (0.8) is under its threshold; cars are not wanted
     found = detector.detect(IMAGE, floors)
-    assert found.classes.tolist() == [TRUCK] and found.scores.tolist() == pytest.approx([0.65])
+    assert found.classes.tolist() == [TRUCK]
+    assert found.scores.tolist() == pytest.approx([0.65])
 
 
 def test_the_input_is_bgr_normalised_by_nanodets_mean_and_std() -> None:
     canvas = np.zeros((2, 3, 3), np.uint8)
     canvas[..., 0] = 255  # pure red in RGB
     tensor = NANODET_DEFAULTS.tensor(canvas)
-    assert tensor.shape == (1, 3, 2, 3) and tensor.dtype == np.float32
+    assert tensor.shape == (1, 3, 2, 3)
+    assert tensor.dtype == np.float32
     np.testing.assert_allclose(tensor[0, :, 0, 0], [-103.53 / 57.375, -116.28 / 57.12, (255 - 123.675) / 58.395],
                                rtol=1e-6)  # fmt: skip
 

@@ -24,7 +24,9 @@ from core.perception import (
     load_models,
 )
 
-from .test_real_footage import VISIBLE, VTEST, match, visible_frames
+from .footage import VISIBLE, VTEST, match, visible_frames
+
+pytestmark = pytest.mark.slow  # real models on real footage
 
 NANODET = PipelineConfig(detector="nanodet", min_scores=NANODET_MIN_SCORES, tiles=None)
 CENTERNET = PipelineConfig(detector="centernet", min_scores=CENTERNET_MIN_SCORES, tiles=None)
@@ -79,7 +81,8 @@ def test_at_720p_nanodet_still_finds_nine_in_ten_with_nothing_false() -> None:
         results[name] = (found, false_positives)
     total = sum(len(v) for v in VISIBLE.values())
     (found, false_positives), (centernet_found, _) = results["nanodet"], results["centernet"]
-    assert found / total >= 0.9 and false_positives <= 1, results
+    assert found / total >= 0.9, results
+    assert false_positives <= 1, results
     assert centernet_found - found <= 3, results
 
 
@@ -87,8 +90,10 @@ def test_nanodet_people_have_upright_boxes_and_ankles(nanodet_records) -> None:
     people = [o for r in nanodet_records.values() for o in r["objects"] if o["class"] == "person"]
     for person in people:
         x1, y1, x2, y2 = person["box"]
-        assert 0 <= x1 < x2 <= 768 and 0 <= y1 < y2 <= 576
-        assert 25 <= y2 - y1 <= 200 and 0.2 <= (x2 - x1) / (y2 - y1) <= 1.0
+        assert 0 <= x1 < x2 <= 768
+        assert 0 <= y1 < y2 <= 576
+        assert 25 <= y2 - y1 <= 200
+        assert 0.2 <= (x2 - x1) / (y2 - y1) <= 1.0
     assert sum(p["ground_source"] == "ankles" for p in people) >= 0.8 * len(people)
 
 
@@ -120,7 +125,8 @@ def test_the_int8_default_detector_finds_the_people_its_float_original_finds() -
     int8 = PipelineConfig(tiles=(2, 1), detector_pixels=None)
     records = {name: _records(config) for name, config in (("int8", int8), ("fp32", replace(int8, detector="nanodet")))}
     scores = {name: _score(found) for name, found in records.items()}
-    assert scores["int8"][0] >= scores["fp32"][0] - 1 and scores["int8"][1] <= 1, scores
+    assert scores["int8"][0] >= scores["fp32"][0] - 1, scores
+    assert scores["int8"][1] <= 1, scores
     matched = total = 0
     for frame in VISIBLE:
         boxes = {

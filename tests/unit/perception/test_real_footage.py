@@ -30,52 +30,9 @@ from core.perception.pipeline import TWO_TILES_PIXELS
 from core.perception.pose import MoveNetMultiPose
 from core.perception.tiles import tile_rects
 
-REPO = Path(__file__).resolve().parents[3]
-DEMO_CLIP = REPO / "demo" / "assets" / "vtest-30s.avi"
-VTEST = Path("/usr/share/doc/opencv-doc/examples/data/vtest.avi")
+from .footage import DEMO_CLIP, VISIBLE, VTEST, match, unmatched, visible_frames
 
-VISIBLE: dict[int, list[tuple[int, int]]] = {
-    0: [(514, 194), (660, 279), (268, 265)],
-    100: [(603, 195), (362, 237), (526, 188), (393, 217), (228, 77), (506, 186), (440, 222)],
-    250: [(399, 277), (208, 186), (615, 304), (560, 225), (644, 154), (50, 208), (668, 156)],
-    400: [(603, 169), (715, 354), (290, 239)],
-    550: [(196, 441), (135, 198), (262, 443), (655, 356), (611, 206), (422, 185)],
-    700: [(532, 200), (380, 212), (198, 201), (123, 342), (293, 251), (484, 166), (416, 179), (704, 260)],
-}
-
-
-def unmatched(people: list[dict], visible: list[tuple[int, int]]) -> tuple[int, list[dict]]:
-    """(found, the false detections): a detection finds a pedestrian whose centre lies in its box (one-to-one)."""
-    remaining = list(visible)
-    false = []
-    for person in sorted(people, key=lambda p: -p["score"]):
-        x1, y1, x2, y2 = person["box"]
-        hit = next((v for v in remaining if x1 <= v[0] <= x2 and y1 <= v[1] <= y2), None)
-        if hit is None:
-            false.append(person)
-        else:
-            remaining.remove(hit)
-    return len(visible) - len(remaining), false
-
-
-def visible_frames() -> dict[int, np.ndarray]:
-    """The annotated frames of vtest.avi (BGR, 576 × 768), by index; skips the test without opencv-doc."""
-    if not VTEST.exists():
-        pytest.skip("Debian package opencv-doc is not installed (apt-get install opencv-doc)")
-    capture = cv2.VideoCapture(str(VTEST))
-    frames = {}
-    for index in range(max(VISIBLE) + 1):
-        ok, frame = capture.read()
-        assert ok
-        if index in VISIBLE:
-            frames[index] = np.asarray(frame, dtype=np.uint8)
-    return frames
-
-
-def match(people: list[dict], visible: list[tuple[int, int]]) -> tuple[int, int]:
-    """(found, false positives), as :func:`unmatched` counts them."""
-    found, false = unmatched(people, visible)
-    return found, len(false)
+pytestmark = pytest.mark.slow  # real models on real footage
 
 
 @pytest.fixture(scope="module")
@@ -107,15 +64,18 @@ def test_people_have_plausible_boxes_and_keypoints_inside_them(vtest_records) ->
     inside = total = 0
     for person in people:
         x1, y1, x2, y2 = person["box"]
-        assert 0 <= x1 < x2 <= 768 and 0 <= y1 < y2 <= 576
-        assert 25 <= y2 - y1 <= 200 and 0.2 <= (x2 - x1) / (y2 - y1) <= 1.0  # upright people of this scene
+        assert 0 <= x1 < x2 <= 768
+        assert 0 <= y1 < y2 <= 576
+        assert 25 <= y2 - y1 <= 200
+        assert 0.2 <= (x2 - x1) / (y2 - y1) <= 1.0  # upright people of this scene
         kps = np.array(person["keypoints"])
         assert kps.shape == (17, 3)
         confident = kps[kps[:, 2] >= 0.3, :2]
         mx, my = np.median(confident, axis=0)
         # A person half hidden behind a post has a narrow box and keypoints reaching behind the post.
         w, h = x2 - x1, y2 - y1
-        assert x1 - 0.25 * h <= mx <= x2 + 0.25 * h and y1 <= my <= y2
+        assert x1 - 0.25 * h <= mx <= x2 + 0.25 * h
+        assert y1 <= my <= y2
         inside += int(np.sum((abs(confident[:, 0] - mx) <= w / 2 + 0.15 * w) & (confident[:, 1] >= y1 - 0.15 * h)
                              & (confident[:, 1] <= y2 + 0.15 * h)))  # fmt: skip
         total += len(confident)
@@ -191,7 +151,8 @@ def test_a_clip_that_stops_decoding_midway_is_an_error_and_writes_nothing(
     records = detect_clip(truncated_clip, "cam1", stride=50, models=models)
     with pytest.raises(ClipError, match=r"stops decoding at frame \d+ of 300.*truncated or damaged"):
         write_detections(out, records)
-    assert not out.exists() and list(tmp_path.glob("*.tmp")) == []
+    assert not out.exists()
+    assert list(tmp_path.glob("*.tmp")) == []
 
 
 def test_a_frame_of_another_size_is_an_error(models: Models, tmp_path: Path) -> None:
@@ -259,4 +220,5 @@ def test_tiles_find_the_people_of_a_shrunken_frame_that_the_whole_frame_misses_e
     assert results["tiles at 416²"][1] <= 2, results
     # 2026-12-12: whole 416² 23–24, tiles 31 (2 false), one view at 2 × 416² 31 (0 false) of 34.
     one_view = results["one view, 2 × 416²"]
-    assert one_view[0] >= results["tiles at 416²"][0] - 1 and one_view[1] <= 1, results
+    assert one_view[0] >= results["tiles at 416²"][0] - 1, results
+    assert one_view[1] <= 1, results

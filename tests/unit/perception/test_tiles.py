@@ -135,7 +135,8 @@ def test_fragments_of_a_bus_across_three_tiles_are_stitched_into_one_box() -> No
     out, scores, flags, source = stitch_fragments(boxes, np.array([0.5, 0.8, 0.4, 0.9]), np.array([2, 2, 2, 0]), cut)
     assert len(out) == 2
     np.testing.assert_allclose(out[0], [40, 20, 170, 61])
-    assert scores[0] == pytest.approx(0.8) and source.tolist() == [1, 3]
+    assert scores[0] == pytest.approx(0.8)
+    assert source.tolist() == [1, 3]
     assert not flags.any(), "the stitched bus is not cut any more"
 
 

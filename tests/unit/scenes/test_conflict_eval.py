@@ -19,6 +19,8 @@ from simulation.conflict_eval import ErrorStats, evaluate_conflicts, kind_of, ma
 from simulation.generate import Scene, conflict_scenario, congested, generate_scene, truth_frame
 from simulation.staging import ConflictStaging, keep_off_road
 
+pytestmark = pytest.mark.slow  # generates and tracks harness scenes
+
 
 def _conflicts(rows: list[tuple[int, int, float, float, float]]) -> pd.DataFrame:
     """Conflict rows ``(first_id, second_id, t_start, t_min_ttc, t_end)``."""

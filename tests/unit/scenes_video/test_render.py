@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from core.fusion.classes import CLASS_INDEX
+from core.classes import CLASS_INDEX
 from simulation.agents import Population
 from simulation.cameras import make_rig
 from simulation.video.ground import ground_hits, render_background

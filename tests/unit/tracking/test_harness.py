@@ -20,6 +20,9 @@ from core.tracking.trajectories import TRAJECTORY_COLUMNS, read_trajectories, wr
 from simulation.evaluate import evaluate
 from simulation.generate import Scene, congested, generate_scene, write_scene
 
+pytestmark = pytest.mark.slow  # generates and tracks harness scenes
+
+
 REPO = Path(__file__).resolve().parents[3]
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from core.fusion.classes import CLASS_INDEX, PERSON
+from core.classes import CLASS_INDEX, PERSON
 from core.tracking.duplicates import duplicate_tracks
 from core.tracking.heading import axis_to_motion, smooth_headings
 

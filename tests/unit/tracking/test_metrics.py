@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import importlib.util
-
 import numpy as np
 import pytest
 
@@ -76,8 +74,8 @@ def _random_frames(seed: int) -> list[Frame]:
     return frames
 
 
-@pytest.mark.skipif(importlib.util.find_spec("trackeval") is None, reason="trackeval is not installed")
 def test_hota_and_idf1_agree_with_trackeval() -> None:
+    # TrackEval is a dev requirement (requirements-dev-nodeps.txt): this cross-check runs everywhere, CI included.
     from trackeval.metrics import HOTA, Identity
 
     frames = _random_frames(3)

@@ -6,7 +6,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from core.fusion.classes import PERSON
+from core.classes import PERSON
 from core.tracking.kinematics import kinematics
 from core.tracking.smooth import smooth_batch
 from core.tracking.stitch import chunk_bounds, link_tracklets, stitch_chunks, track_ends_of

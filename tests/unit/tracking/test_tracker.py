@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from core.classes import CLASS_GROUP, CLASS_INDEX, PERSON
 from core.fusion.associate import FusedObservations
-from core.fusion.classes import CLASS_GROUP, CLASS_INDEX, PERSON
 from core.tracking.tracker import AffineTransform, TrackerConfig, track_detections, track_observations
 
 CAR, TRUCK = CLASS_INDEX["car"], CLASS_INDEX["truck"]

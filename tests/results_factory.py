@@ -1,0 +1,163 @@
+"""A small analysed study stored in the database and media, for the services, page and browser tests.
+
+``build_results`` stores six road users moving in straight lines at 10 Hz, three conflicts at different
+times of day, a TTC curves file for two of them, a conflicts file with the extra columns, and a plan image
+with its scale; ``CID`` and ``NUMBER`` map the conflicts' numbers 1–3 to their stable ids and back.
+"""
+
+from __future__ import annotations
+
+import json
+
+import cv2
+import numpy as np
+import pandas as pd
+from django.core.files.base import ContentFile
+
+from calibration.services import zone_save
+from conflicts.models import StudyResults
+from conflicts.services import results_store
+from core.measures import CONFLICT_COLUMNS
+
+HZ = 10.0
+PIXEL_TO_PLAN = [[0.1, 0.0, 0.0], [0.0, -0.1, 30.0], [0.0, 0.0, 1.0]]  # 400 × 300 px = 40 × 30 m, north up
+# (track id, class, t0, duration, start x, y, velocity vx, vy): the study starts 07:30 on a Tuesday.
+ROAD_USERS = [
+    ("1", "person", 0.0, 14.0, 10.0, 2.0, 0.0, 1.4),
+    ("2", "car", 3.0, 5.0, 0.0, 10.0, 8.0, 0.0),
+    ("3", "car", 5400.0, 10.0, 38.0, 20.0, -3.0, 0.0),  # 09:00 → off-peak
+    ("4", "bicycle", 5400.0, 10.0, 20.0, 2.0, 0.0, 2.5),
+    ("5", "person", 34200.0, 10.0, 30.0, 5.0, 0.0, 1.2),  # 17:00 → evening peak
+    ("6", "car", 34200.0, 8.0, 40.0, 12.0, -5.0, 0.0),
+]
+CONFLICTS = [
+    # id (the measures': first-second-frame), t, first, second, type, severity, ttc, pet, zone, cameras
+    ("1-2-70", 7.0, "1", "2", "pedestrian", "serious", 0.8, 1.2, "Crosswalk N", "cam1,cam2"),
+    ("3-4-54050", 5405.0, "3", "4", "crossing", "conflict", 1.3, None, "", "cam3"),
+    ("5-6-342050", 34205.0, "5", "6", "pedestrian", "conflict", 1.4, 2.5, "Crosswalk S", ""),
+]
+#: The scene's conflicts by their number in time order (1, 2, 3), for readable tests.
+CID = {k + 1: row[0] for k, row in enumerate(CONFLICTS)}
+NUMBER = {cid: k for k, cid in CID.items()}
+
+
+def trajectories_frame(road_users=ROAD_USERS, *, cameras: bool = True) -> pd.DataFrame:
+    parts = []
+    for track_id, cls, t0, duration, x0, y0, vx, vy in road_users:
+        t = t0 + np.arange(int(duration * HZ) + 1) / HZ
+        size = (0.6, 0.6) if cls == "person" else (1.8, 0.6) if cls == "bicycle" else (4.5, 1.8)
+        part = pd.DataFrame(
+            {
+                "track_id": track_id,
+                "class": cls,
+                "t": t,
+                "frame": np.rint(t * HZ).astype(int),
+                "x": x0 + vx * (t - t0),
+                "y": y0 + vy * (t - t0),
+                "vx": vx,
+                "vy": vy,
+                "speed": float(np.hypot(vx, vy)),
+                "accel": 0.0,
+                "heading_deg": float(np.degrees(np.arctan2(vy, vx)) % 360),
+                "length": size[0],
+                "width": size[1],
+            }
+        )
+        if cameras:  # the first pedestrian is unseen between 5 and 6 s: a gap that tracking bridged
+            part["cameras"] = np.where((t >= 5.0) & (t < 6.0), "", np.where(t < 5.0, "cam1;cam2", "cam2"))
+            part.loc[part["cameras"] == "", "cameras"] = None
+        parts.append(part)
+    return pd.concat(parts, ignore_index=True)
+
+
+def _curve(t_min: float, ttc_min: float, first_speed: float, second_speed: float) -> dict[str, list]:
+    t = np.round(t_min + np.arange(-30, 31) / HZ, 3)
+    ttc: list[float | None] = [round(ttc_min + abs(v - t_min) * 0.5, 3) for v in t]
+    ttc[0] = None  # no collision course at the very start
+    return {
+        "t": t.tolist(),
+        "ttc": ttc,
+        "first_speed": [first_speed] * len(t),
+        "second_speed": [second_speed - 0.5 * max(0.0, v - t_min) for v in t],
+    }
+
+
+def plan_png() -> bytes:
+    image = np.full((300, 400, 3), 200, dtype=np.uint8)
+    cv2.rectangle(image, (0, 180), (400, 220), (90, 90, 90), -1)  # an east-west road at y = 8–12 m
+    return cv2.imencode(".png", image)[1].tobytes()
+
+
+def build_results(study, *, curves: bool = True, cameras: bool = True, extra_conflicts: int = 0) -> StudyResults:
+    """Store the scene's tracks, conflicts and files for ``study`` (see the module docstring)."""
+    site = study.site
+    site.plan_image.save("plan.png", ContentFile(plan_png()), save=False)
+    site.plan_pixel_to_plan = PIXEL_TO_PLAN
+    site.save()
+    zone_save(site=site, name="Crosswalk N", kind="crosswalk", polygon=[[8, 0], [12, 0], [12, 20], [8, 20]])
+    frame = trajectories_frame(cameras=cameras)
+    tracks = [
+        {
+            "track_id": tid,
+            "class": cls,
+            "t_first": t0,
+            "t_last": t0 + dur,
+            "length_m": float(np.hypot(vx, vy) * dur),
+            "mean_speed": float(np.hypot(vx, vy)),
+            "cameras": "cam1,cam2" if tid == "1" else "cam3",
+        }
+        for tid, cls, t0, dur, _x, _y, vx, vy in ROAD_USERS
+    ]
+    classes = {r[0]: r[1] for r in ROAD_USERS}
+    rows = [
+        {
+            "conflict_id": cid,
+            "t_min_ttc": t,
+            "x": 10.0 + t / 10000,
+            "y": 10.0,
+            "conflict_type": kind,
+            "first_id": a,
+            "second_id": b,
+            "first_class": classes[a],
+            "second_class": classes[b],
+            "first_movement": "crossing",
+            "second_movement": "through EB",
+            "ttc": ttc,
+            "pet": pet,
+            "max_s": 8.0,
+            "delta_s": 6.6,
+            "dr": -2.0,
+            "max_d": -3.0,
+            "severity": severity,
+            "zone": zone,
+            "cameras": cams,
+        }
+        for cid, t, a, b, kind, severity, ttc, pet, zone, cams in CONFLICTS
+    ]
+    rows += [
+        {
+            **rows[0],
+            "conflict_id": f"1-2-{200 + 10 * k}",
+            "t_min_ttc": 20.0 + k,
+            "ttc": 1.0 + (k % 5) / 10,
+            "severity": "conflict" if k % 5 else "serious",
+        }
+        for k in range(extra_conflicts)
+    ]
+    results_store(study=study, tracks=tracks, conflicts=rows)
+    extras = pd.DataFrame(rows)[list(CONFLICT_COLUMNS[:-1])].assign(
+        review_status="unreviewed",
+        frame=[int(r["t_min_ttc"] * HZ) for r in rows],
+        drac=3.1,
+        first_speed=[1.4 if r["first_class"] == "person" else 3.0 for r in rows],
+        second_speed=8.0,
+        conflict_angle=90.0,
+    )
+    results = StudyResults.objects.create(study=study)
+    results.trajectories.save("trajectories.csv", ContentFile(frame.to_csv(index=False).encode()), save=False)
+    results.conflicts_csv.save("conflicts.csv", ContentFile(extras.to_csv(index=False).encode()), save=False)
+    if curves:
+        payload = {"conflicts": {CID[1]: _curve(7.0, 0.8, 1.4, 8.0), CID[3]: _curve(34205.0, 1.4, 1.2, 5.0)}}
+        results.curves.save("curves.json", ContentFile(json.dumps(payload).encode()), save=False)
+    results.save()
+    return results
