@@ -19,7 +19,7 @@ from typing import Protocol
 import numpy as np
 import numpy.typing as npt
 
-from core.fusion.classes import CLASS_INDEX, DIMENSIONS, HEIGHTS
+from core.classes import CLASS_INDEX, DIMENSIONS, HEIGHTS
 
 from .layout import (
     SIDEWALK,

@@ -27,7 +27,7 @@ import numpy.typing as npt
 from scipy.signal import lfilter
 from scipy.special import ndtr
 
-from core.fusion.classes import CLASS_GROUP, CLASS_INDEX, PERSON
+from core.classes import CLASS_GROUP, CLASS_INDEX, PERSON
 
 from .agents import Population
 from .cameras import CameraRig

@@ -21,7 +21,7 @@ import pandas as pd
 from scipy.optimize import linear_sum_assignment
 
 from ..fusion.associate import _inv2
-from ..fusion.classes import CLASS_GROUP, CLASS_INDEX, per_class
+from ..classes import CLASS_GROUP, CLASS_INDEX, per_class
 from . import kalman
 from .heading import HeadingConfig, smooth_headings
 from .kalman import FloatArray

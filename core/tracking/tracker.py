@@ -44,7 +44,7 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from ..fusion.associate import FusedObservations
-from ..fusion.classes import CLASS_GROUP, CLASSES, HEIGHTS, PERSON, per_class
+from ..classes import CLASS_GROUP, CLASSES, HEIGHTS, PERSON, per_class
 from ..fusion.projection import at_class_height
 from . import kalman, loop_jit
 from .kalman import FloatArray
