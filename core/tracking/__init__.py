@@ -6,9 +6,9 @@ rows; :func:`run_chunked` does the same for a long recording in overlapping chun
 :mod:`.trajectories` owns the trajectories file: its columns, its one reader and its one writer.
 """
 
-from .pipeline import PipelineConfig, PipelineResult, run, run_chunked, select_time
-from .stitch import LinkConfig, StitchConfig, chunk_bounds, link_tracklets, stitch_chunks
-from .tracker import AffineTransform, TrackAssignment, Tracker, TrackerConfig, track_detections, track_observations
+from importlib import import_module
+from typing import TYPE_CHECKING, Any
+
 from .trajectories import (
     NUMERIC_COLUMNS,
     OPTIONAL_COLUMNS,
@@ -21,6 +21,36 @@ from .trajectories import (
     summarise,
     write_trajectories,
 )
+
+if TYPE_CHECKING:
+    from .pipeline import PipelineConfig, PipelineResult, run, run_chunked, select_time
+    from .stitch import LinkConfig, StitchConfig, chunk_bounds, link_tracklets, stitch_chunks
+    from .tracker import (
+        AffineTransform,
+        TrackAssignment,
+        Tracker,
+        TrackerConfig,
+        track_detections,
+        track_observations,
+    )
+
+#: Imported on first use (PEP 562): the pipeline pulls in the compiled kernels (numba, seconds to load), which a
+#: web process that only reads and writes the trajectories file does not need.
+_LAZY = {
+    **dict.fromkeys(("PipelineConfig", "PipelineResult", "run", "run_chunked", "select_time"), ".pipeline"),
+    **dict.fromkeys(("LinkConfig", "StitchConfig", "chunk_bounds", "link_tracklets", "stitch_chunks"), ".stitch"),
+    **dict.fromkeys(
+        ("AffineTransform", "TrackAssignment", "Tracker", "TrackerConfig", "track_detections", "track_observations"),
+        ".tracker",
+    ),
+}
+
+
+def __getattr__(name: str) -> Any:
+    if name not in _LAZY:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    return getattr(import_module(_LAZY[name], __name__), name)
+
 
 __all__ = [
     "NUMERIC_COLUMNS",
