@@ -20,11 +20,12 @@ threads then share it), best of ``--repeat``: reading the CSV (with validation),
 from __future__ import annotations
 
 import argparse
+import itertools
 import os
 import sys
 import tempfile
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TypeVar
@@ -141,125 +142,153 @@ def profile(t: np.ndarray, t_arr: float, v0: float, s_q: float | None, t_dep: fl
     return s, v, a
 
 
+#: One synthetic track before it is cut to the study and the approach: ``(class, path, quarter, t (n,) s,
+#: arclength (n,) m, speed (n,) m/s, acceleration (n,) m/s², length m, width m)``.
+Track = tuple[str, Path2D, int, np.ndarray, np.ndarray, np.ndarray, np.ndarray, float, float]
+
+
 def generate(hours: float, seed: int) -> pd.DataFrame:
-    """The synthetic trajectories table (the trajectories file's columns)."""
+    """The synthetic trajectories table (the trajectories file's columns).
+
+    The tracks are drawn lazily (:func:`vehicle_tracks`, :func:`pedestrian_tracks`) and each is put in the
+    table (:func:`track_frame`, which draws its position noise) before the next is drawn, so one seed gives
+    one table.
+    """
     rng = np.random.default_rng(seed)
     duration = hours * 3600.0
     paths = eb_paths()
     out: list[pd.DataFrame] = []
-    next_id = 1
+    for track in itertools.chain(vehicle_tracks(rng, paths, duration), pedestrian_tracks(rng, duration)):
+        frame = track_frame(rng, len(out) + 1, track, duration)
+        if frame is not None:
+            out.append(frame)
+    return pd.concat(out, ignore_index=True)
 
-    def emit(
-        kind: str,
-        path: Path2D,
-        quarter: int,
-        t: np.ndarray,
-        s: np.ndarray,
-        v: np.ndarray,
-        a: np.ndarray,
-        length: float,
-        width: float,
-    ) -> None:
-        nonlocal next_id
-        keep = (s >= 0) & (s <= path.s[-1]) & (t >= 0) & (t < duration)
-        if keep.sum() < 2:
-            return
-        t, s, v, a = t[keep], s[keep], v[keep], a[keep]
-        x, y, h = path.at(s)
-        pts = rotate(np.column_stack([x, y]), quarter) + rng.normal(0, NOISE_M, (len(t), 2))
-        h = h + quarter * np.pi / 2
-        out.append(
-            pd.DataFrame(
-                {
-                    "track_id": next_id,
-                    "class": kind,
-                    "t": t,
-                    "frame": np.rint(t * HZ).astype(int),
-                    "x": pts[:, 0],
-                    "y": pts[:, 1],
-                    "vx": v * np.cos(h),
-                    "vy": v * np.sin(h),
-                    "speed": v,
-                    "accel": a,
-                    "heading_deg": np.degrees(np.arctan2(np.sin(h), np.cos(h))),
-                    "length": length,
-                    "width": width,
-                }
-            )
-        )
-        next_id += 1
 
-    stop_s = APPROACH - STOP_LINE
+def track_frame(rng: np.random.Generator, track_id: int, track: Track, duration: float) -> pd.DataFrame | None:
+    """The rows of one track inside its path and the study ``[0, duration)`` s, rotated to its approach, with
+    3 cm of position noise; None when fewer than 2 rows are left."""
+    kind, path, quarter, t, s, v, a, length, width = track
+    keep = (s >= 0) & (s <= path.s[-1]) & (t >= 0) & (t < duration)
+    if keep.sum() < 2:
+        return None
+    t, s, v, a = t[keep], s[keep], v[keep], a[keep]
+    x, y, h = path.at(s)
+    pts = rotate(np.column_stack([x, y]), quarter) + rng.normal(0, NOISE_M, (len(t), 2))
+    h = h + quarter * np.pi / 2
+    return pd.DataFrame(
+        {
+            "track_id": track_id,
+            "class": kind,
+            "t": t,
+            "frame": np.rint(t * HZ).astype(int),
+            "x": pts[:, 0],
+            "y": pts[:, 1],
+            "vx": v * np.cos(h),
+            "vy": v * np.sin(h),
+            "speed": v,
+            "accel": a,
+            "heading_deg": np.degrees(np.arctan2(np.sin(h), np.cos(h))),
+            "length": length,
+            "width": width,
+        }
+    )
+
+
+def vehicle_tracks(rng: np.random.Generator, paths: dict[str, Path2D], duration: float) -> Iterator[Track]:
+    """Every vehicle and cyclist of the ``duration`` s, approach by approach, lane by lane."""
     for quarter in range(4):
-        lanes: dict[str, list[float]] = {"inner": [], "outer": [], "bike": []}
-        for lane, rate in (("inner", 0.06), ("outer", 0.06), ("bike", 0.01)):
-            t_arr = np.cumsum(rng.exponential(1.0 / rate, int(duration * rate * 1.3) + 10))
-            t_arr = t_arr[t_arr < duration]
-            # At least 2 s between entries: t'_k = max(t_k, t'_(k-1) + 2) = 2k + max_(j<=k)(t_j - 2j).
-            k = np.arange(len(t_arr))
-            t_arr = np.maximum.accumulate(t_arr - 2.0 * k) + 2.0 * k
-            t_arr = t_arr[t_arr < duration]
-            lanes[lane] = list(t_arr)
-        for lane, arrivals in lanes.items():
-            queue_green, queue_len, queue_n, clear = -1.0, 0.0, 0, -1e9
-            for t0 in arrivals:
-                if lane == "bike":
-                    kind, length, width, v0, path = "bicycle", 1.8, 0.6, rng.uniform(4, 6), paths["bike"]
-                else:
-                    bus = rng.random() < 0.03
-                    kind, length, width = ("bus", 12.0, 2.55) if bus else ("car", 4.5, 1.8)
-                    v0 = rng.uniform(10, 13)
-                    turn = rng.random()
-                    name = ("left" if lane == "inner" else "right") if turn < 0.25 else f"through_{lane}"
-                    path = paths[name]
-                s_stop = stop_s - length / 2
-                t_reach = t0 + s_stop / v0
-                g0, g1 = green_window(quarter, t_reach)
-                if g0 <= t_reach <= g1 - 2.0 and t_reach >= clear:
-                    s_q, t_dep = None, 0.0
-                    clear = t_reach + 2.0
-                else:
-                    if g0 != queue_green:
-                        queue_green, queue_len, queue_n = g0, 0.0, 0
-                    s_q = s_stop - queue_len
-                    queue_len += length + 3.0
-                    t_stop_est = t0 + s_q / v0 + v0 / (2 * DECEL)
-                    t_dep = max(g0 + 1.0 + 1.5 * queue_n, t_stop_est + 1.0)
-                    queue_n += 1
-                    clear = t_dep + np.sqrt(2 * max(s_stop - s_q, 0.1) / ACCEL) + 2.0
-                t_end = t0 + (path.s[-1] + 60.0) / v0 + (0 if s_q is None else t_dep - t0)
-                t = np.arange(np.ceil(t0 * HZ), np.floor(t_end * HZ)) / HZ
-                s, v, a = profile(t, t0, v0, s_q, t_dep)
-                emit(kind, path, quarter, t, s, v, a, length, width)
+        for lane, arrivals in lane_arrivals(rng, duration).items():
+            yield from lane_tracks(rng, paths, quarter, lane, arrivals)
 
-    # Pedestrians: each leg's crosswalk, both directions; walk with the parallel green.
+
+def lane_arrivals(rng: np.random.Generator, duration: float) -> dict[str, list[float]]:
+    """Poisson arrival times (s) in each lane of one approach, at least 2 s apart."""
+    lanes: dict[str, list[float]] = {"inner": [], "outer": [], "bike": []}
+    for lane, rate in (("inner", 0.06), ("outer", 0.06), ("bike", 0.01)):
+        t_arr = np.cumsum(rng.exponential(1.0 / rate, int(duration * rate * 1.3) + 10))
+        t_arr = t_arr[t_arr < duration]
+        # At least 2 s between entries: t'_k = max(t_k, t'_(k-1) + 2) = 2k + max_(j<=k)(t_j - 2j).
+        k = np.arange(len(t_arr))
+        t_arr = np.maximum.accumulate(t_arr - 2.0 * k) + 2.0 * k
+        t_arr = t_arr[t_arr < duration]
+        lanes[lane] = list(t_arr)
+    return lanes
+
+
+def lane_tracks(
+    rng: np.random.Generator, paths: dict[str, Path2D], quarter: int, lane: str, arrivals: list[float]
+) -> Iterator[Track]:
+    """The vehicles arriving at times ``arrivals`` (s) in ``lane`` of approach ``quarter``: through the green,
+    or queued at the stop line (behind the vehicles already waiting) and discharged 1.5 s apart."""
+    stop_s = APPROACH - STOP_LINE
+    queue_green, queue_len, queue_n, clear = -1.0, 0.0, 0, -1e9
+    for t0 in arrivals:
+        if lane == "bike":
+            kind, length, width, v0, path = "bicycle", 1.8, 0.6, rng.uniform(4, 6), paths["bike"]
+        else:
+            bus = rng.random() < 0.03
+            kind, length, width = ("bus", 12.0, 2.55) if bus else ("car", 4.5, 1.8)
+            v0 = rng.uniform(10, 13)
+            turn = rng.random()
+            name = ("left" if lane == "inner" else "right") if turn < 0.25 else f"through_{lane}"
+            path = paths[name]
+        s_stop = stop_s - length / 2
+        t_reach = t0 + s_stop / v0
+        g0, g1 = green_window(quarter, t_reach)
+        if g0 <= t_reach <= g1 - 2.0 and t_reach >= clear:
+            s_q, t_dep = None, 0.0
+            clear = t_reach + 2.0
+        else:
+            if g0 != queue_green:
+                queue_green, queue_len, queue_n = g0, 0.0, 0
+            s_q = s_stop - queue_len
+            queue_len += length + 3.0
+            t_stop_est = t0 + s_q / v0 + v0 / (2 * DECEL)
+            t_dep = max(g0 + 1.0 + 1.5 * queue_n, t_stop_est + 1.0)
+            queue_n += 1
+            clear = t_dep + np.sqrt(2 * max(s_stop - s_q, 0.1) / ACCEL) + 2.0
+        t_end = t0 + (path.s[-1] + 60.0) / v0 + (0 if s_q is None else t_dep - t0)
+        t = np.arange(np.ceil(t0 * HZ), np.floor(t_end * HZ)) / HZ
+        s, v, a = profile(t, t0, v0, s_q, t_dep)
+        yield kind, path, quarter, t, s, v, a, length, width
+
+
+def pedestrian_tracks(rng: np.random.Generator, duration: float) -> Iterator[Track]:
+    """Pedestrians on each leg's crosswalk, both directions; they walk with the parallel green (8 % against
+    it), else wait at the kerb for it."""
     for quarter in range(4):
         for direction in (1, -1):
             rate = 0.043
             walkers = np.cumsum(rng.exponential(1.0 / rate, int(duration * rate * 1.3) + 10))
             for t0 in walkers[walkers < duration]:
-                v0 = rng.uniform(1.1, 1.7)
-                ys = np.array([-22.0, -9.0, 9.0, 22.0]) * direction
-                pts = np.column_stack([np.full(4, -CROSSWALK), ys])
-                path = Path2D.of(pts)
-                t_curb = t0 + 13.0 / v0
-                walk0, walk1 = green_window(quarter + 1, t_curb)  # parallel to the crossing direction
-                walk1 -= 7.0
-                if rng.random() < 0.08 or walk0 <= t_curb <= walk1 - 4.0:
-                    s_q, t_dep = None, 0.0
-                else:
-                    s_q = 13.0
-                    t_dep = max(walk0 + rng.uniform(0, 3), t_curb)
-                t_end = t0 + 44.0 / v0 + (0 if s_q is None else t_dep - t_curb)
-                t = np.arange(np.ceil(t0 * HZ), np.floor(t_end * HZ)) / HZ
-                if s_q is None:
-                    s, v, a = profile(t, t0, v0, None, 0.0)
-                else:
-                    s = np.where(t < t_curb, v0 * (t - t0), np.where(t < t_dep, s_q, s_q + v0 * (t - t_dep)))
-                    v = np.where((t >= t_curb) & (t < t_dep), 0.0, v0)
-                    a = np.zeros_like(t)
-                emit("person", path, quarter, t, s, v, a, 0.6, 0.6)
-    return pd.concat(out, ignore_index=True)
+                yield one_pedestrian(rng, quarter, direction, t0)
+
+
+def one_pedestrian(rng: np.random.Generator, quarter: int, direction: int, t0: float) -> Track:
+    """One pedestrian reaching the crosswalk of leg ``quarter`` (walking north if ``direction`` is 1) 13 m
+    after ``t0`` (s), at 1.1-1.7 m/s."""
+    v0 = rng.uniform(1.1, 1.7)
+    ys = np.array([-22.0, -9.0, 9.0, 22.0]) * direction
+    pts = np.column_stack([np.full(4, -CROSSWALK), ys])
+    path = Path2D.of(pts)
+    t_curb = t0 + 13.0 / v0
+    walk0, walk1 = green_window(quarter + 1, t_curb)  # parallel to the crossing direction
+    walk1 -= 7.0
+    if rng.random() < 0.08 or walk0 <= t_curb <= walk1 - 4.0:
+        s_q, t_dep = None, 0.0
+    else:
+        s_q = 13.0
+        t_dep = max(walk0 + rng.uniform(0, 3), t_curb)
+    t_end = t0 + 44.0 / v0 + (0 if s_q is None else t_dep - t_curb)
+    t = np.arange(np.ceil(t0 * HZ), np.floor(t_end * HZ)) / HZ
+    if s_q is None:
+        s, v, a = profile(t, t0, v0, None, 0.0)
+    else:
+        s = np.where(t < t_curb, v0 * (t - t0), np.where(t < t_dep, s_q, s_q + v0 * (t - t_dep)))
+        v = np.where((t >= t_curb) & (t < t_dep), 0.0, v0)
+        a = np.zeros_like(t)
+    return "person", path, quarter, t, s, v, a, 0.6, 0.6
 
 
 def best_of(repeat: int, func: Callable[[], T]) -> tuple[float, T]:

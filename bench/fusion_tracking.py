@@ -81,6 +81,11 @@ def load_baseline(root: str) -> tuple[ModuleType, ModuleType, ModuleType]:
     pkg = Path(root) / "core"
     if not pkg.is_dir():
         pkg = Path(root) / "worker"
+        # That layout imported the camera geometry absolutely as calibration.geometry, which is core.geometry now
+        # (moved without a change, issue 13): let its imports find it there.
+        import core.geometry
+
+        sys.modules.setdefault("calibration.geometry", core.geometry)
     spec = importlib.util.spec_from_file_location(
         "baseline_worker", pkg / "__init__.py", submodule_search_locations=[str(pkg)]
     )

@@ -104,6 +104,8 @@ def _points(value: Any) -> list[tuple[float, float]] | None:
 
 
 def _parse_camera(index: int, data: Any, problems: list[str]) -> CameraSpec | None:
+    """``cameras[index]`` of the file, or None with its problems added to ``problems`` (in the file's order of
+    keys: model, image_size, K, point_pairs, H, roi, ground_model, then the fits and regions)."""
     where = f"cameras[{index}]"
     if not isinstance(data, dict) or not isinstance(data.get("name"), str) or not data["name"].strip():
         problems.append(f'{where}: each camera needs a non-empty "name"')
@@ -113,58 +115,13 @@ def _parse_camera(index: int, data: Any, problems: list[str]) -> CameraSpec | No
     model = data.get("model", "pinhole")
     if model not in CAMERA_MODELS:
         problems.append(f"{where}.model: {model!r} is not one of {', '.join(CAMERA_MODELS)}")
-    size = data.get("image_size")
-    image_size = None
-    if size is not None:
-        if not isinstance(size, list) or len(size) != 2 or not all(isinstance(v, int) and v > 0 for v in size):
-            problems.append(f"{where}.image_size: give [width, height] in whole pixels")
-        else:
-            image_size = (size[0], size[1])
-    K = None
+    image_size = _parse_image_size(where, data.get("image_size"), problems)
     dist = [float(v) for v in data.get("dist", []) if isinstance(v, (int, float))]
-    if data.get("K") is not None:
-        K = _matrix(data["K"], (3, 3))
-        if K is None:
-            problems.append(f"{where}.K: must be a 3×3 matrix of finite numbers")
-        elif image_size is None:
-            problems.append(f"{where}.image_size: needed with K (the intrinsics are in pixels of that size)")
-        elif model in CAMERA_MODELS:
-            checked = CameraModel.create(model, K, data.get("dist", []), image_size)  # type: ignore[arg-type]
-            if isinstance(checked, Failure):
-                problems.append(f"{where}: {checked.message}")
-    pairs = []
-    for j, pair in enumerate(data.get("point_pairs", [])):
-        image = _points([pair.get("image")]) if isinstance(pair, dict) else None
-        plan = _points([pair.get("plan")]) if isinstance(pair, dict) else None
-        if image is None or plan is None:
-            problems.append(f'{where}.point_pairs[{j}]: needs "image": [u, v] and "plan": [x, y] numbers')
-            continue
-        ((u, v),) = image
-        if image_size is not None and not (0 <= u <= image_size[0] and 0 <= v <= image_size[1]):
-            problems.append(
-                f"{where}.point_pairs[{j}]: image point ({u:g}, {v:g}) is outside the "
-                f"{image_size[0]}×{image_size[1]} frame"
-            )
-            continue
-        pairs.append(PointPair(image[0], plan[0]))
-    H = None
-    if data.get("H") is not None:
-        H = _matrix(data["H"], (3, 3))
-        if H is None or abs(np.linalg.det(np.asarray(H))) < 1e-12:
-            problems.append(f"{where}.H: must be an invertible 3×3 matrix of finite numbers")
-            H = None
-    rois = []
-    for j, roi in enumerate(_roi_list(data)):
-        polygon = _points(roi)
-        if polygon is None or len(polygon) < 3:
-            problems.append(f"{where}.roi[{j}]: a region of interest is a polygon of at least 3 [u, v] points")
-        else:
-            rois.append(polygon)
-    ground_model = data.get("ground_model", "homography")
-    if ground_model not in GROUND_MODELS:
-        problems.append(f"{where}.ground_model: {ground_model!r} is not one of {', '.join(GROUND_MODELS)}")
-    elif ground_model == "pose" and K is None:
-        problems.append(f'{where}.ground_model: "pose" needs the intrinsics K')
+    K = _parse_intrinsics(where, data, model, image_size, problems)
+    pairs = _parse_point_pairs(where, data.get("point_pairs", []), image_size, problems)
+    H = _invertible_matrix(f"{where}.H", data["H"], problems) if data.get("H") is not None else None
+    rois = _parse_rois(where, data, problems)
+    ground_model = _parse_ground_model(where, data, K, problems)
     if len(problems) > start:
         return None
     created = CameraModel.create(model, K, dist, image_size) if K is not None and image_size else None
@@ -179,6 +136,88 @@ def _parse_camera(index: int, data: Any, problems: list[str]) -> CameraSpec | No
     if regions is None:
         return None
     return CameraSpec(data["name"].strip(), model, image_size, K, dist, pairs, H, rois, ground_model, regions)
+
+
+def _parse_image_size(where: str, size: Any, problems: list[str]) -> tuple[int, int] | None:
+    """``image_size`` as ``(width, height)`` whole pixels; None when absent or (with a problem added) invalid."""
+    if size is None:
+        return None
+    if not isinstance(size, list) or len(size) != 2 or not all(isinstance(v, int) and v > 0 for v in size):
+        problems.append(f"{where}.image_size: give [width, height] in whole pixels")
+        return None
+    return (size[0], size[1])
+
+
+def _parse_intrinsics(
+    where: str, data: dict[str, Any], model: Any, image_size: tuple[int, int] | None, problems: list[str]
+) -> list[list[float]] | None:
+    """The camera's K (3×3, pixels of ``image_size``), or None when absent or invalid. A K is checked with the
+    camera's ``dist`` as a whole camera; problems are added, but a K that is a valid matrix is returned."""
+    if data.get("K") is None:
+        return None
+    K = _matrix(data["K"], (3, 3))
+    if K is None:
+        problems.append(f"{where}.K: must be a 3×3 matrix of finite numbers")
+    elif image_size is None:
+        problems.append(f"{where}.image_size: needed with K (the intrinsics are in pixels of that size)")
+    elif model in CAMERA_MODELS:
+        checked = CameraModel.create(model, K, data.get("dist", []), image_size)
+        if isinstance(checked, Failure):
+            problems.append(f"{where}: {checked.message}")
+    return K
+
+
+def _parse_point_pairs(
+    where: str, value: Any, image_size: tuple[int, int] | None, problems: list[str]
+) -> list[PointPair]:
+    """The valid ``point_pairs`` (image in raw pixels inside the frame, plan in metres); a problem for each other."""
+    pairs = []
+    for j, pair in enumerate(value):
+        image = _points([pair.get("image")]) if isinstance(pair, dict) else None
+        plan = _points([pair.get("plan")]) if isinstance(pair, dict) else None
+        if image is None or plan is None:
+            problems.append(f'{where}.point_pairs[{j}]: needs "image": [u, v] and "plan": [x, y] numbers')
+            continue
+        ((u, v),) = image
+        if image_size is not None and not (0 <= u <= image_size[0] and 0 <= v <= image_size[1]):
+            problems.append(
+                f"{where}.point_pairs[{j}]: image point ({u:g}, {v:g}) is outside the "
+                f"{image_size[0]}×{image_size[1]} frame"
+            )
+            continue
+        pairs.append(PointPair(image[0], plan[0]))
+    return pairs
+
+
+def _invertible_matrix(label: str, value: Any, problems: list[str]) -> list[list[float]] | None:
+    """``value`` as an invertible 3×3 matrix of finite numbers (a homography), or None with a problem added."""
+    H = _matrix(value, (3, 3))
+    if H is None or abs(np.linalg.det(np.asarray(H))) < 1e-12:
+        problems.append(f"{label}: must be an invertible 3×3 matrix of finite numbers")
+        return None
+    return H
+
+
+def _parse_rois(where: str, data: dict[str, Any], problems: list[str]) -> list[list[tuple[float, float]]]:
+    """The valid regions of interest (polygons of at least 3 raw pixels); a problem for each other."""
+    rois = []
+    for j, roi in enumerate(_roi_list(data)):
+        polygon = _points(roi)
+        if polygon is None or len(polygon) < 3:
+            problems.append(f"{where}.roi[{j}]: a region of interest is a polygon of at least 3 [u, v] points")
+        else:
+            rois.append(polygon)
+    return rois
+
+
+def _parse_ground_model(where: str, data: dict[str, Any], K: list[list[float]] | None, problems: list[str]) -> Any:
+    """``ground_model`` as written (default ``"homography"``); a problem if unknown, or ``"pose"`` without K."""
+    ground_model = data.get("ground_model", "homography")
+    if ground_model not in GROUND_MODELS:
+        problems.append(f"{where}.ground_model: {ground_model!r} is not one of {', '.join(GROUND_MODELS)}")
+    elif ground_model == "pose" and K is None:
+        problems.append(f'{where}.ground_model: "pose" needs the intrinsics K')
+    return ground_model
 
 
 def _rows(matrix: Any) -> list[list[float]]:
@@ -199,39 +238,52 @@ def _parse_regions(
     if not isinstance(value, list):
         problems.append(f'{where}.regions: a list of {{"name", "polygon", "H"}} objects')
         return None
-    start, regions, names = len(problems), [], set()
+    start, regions, names = len(problems), [], set[str]()
     for j, entry in enumerate(value):
-        name = entry.get("name") if isinstance(entry, dict) else None
-        polygon = _points(entry.get("polygon")) if isinstance(entry, dict) else None
-        label = f"{where}.regions[{j}]"
-        if not isinstance(name, str) or polygon is None:
-            problems.append(f'{label}: needs a "name" and a "polygon" of [u, v] points')
-            continue
-        name = name.strip()
-        failure = check_region(name, polygon, image_size)
-        if failure is not None:
-            problems.append(f"{label}: {failure.message}")
-            continue
-        if name in names:
-            problems.append(f"{label}: the region name {name!r} is used twice")
-            continue
-        names.add(name)
-        H = None
-        if entry.get("H") is not None:
-            H = _matrix(entry["H"], (3, 3))
-            if H is None or abs(np.linalg.det(np.asarray(H))) < 1e-12:
-                problems.append(f"{label}.H: must be an invertible 3×3 matrix of finite numbers")
-                continue
-        else:
-            members = region_members(polygon, [p.image for p in pairs]) if pairs else ()
-            if len(members) >= 4:
-                fit = fit_homography([pairs[i].image for i in members], [pairs[i].plan for i in members], camera)
-                if not isinstance(fit, HomographyFit):
-                    problems.append(f"{label} ({name}): {fit.message}")
-                    continue
-                H = _rows(fit.H)
-        regions.append(RegionSpec(name, polygon, H))
+        region = _parse_region(f"{where}.regions[{j}]", entry, names, image_size, pairs, camera, problems)
+        if region is not None:
+            regions.append(region)
     return None if len(problems) > start else regions
+
+
+def _parse_region(
+    label: str,
+    entry: Any,
+    names: set[str],
+    image_size: tuple[int, int] | None,
+    pairs: list[PointPair],
+    camera: CameraModel | None,
+    problems: list[str],
+) -> RegionSpec | None:
+    """One region (polygon in raw pixels, H undistorted px → plan metres, fitted on the pairs inside when
+    omitted), or None with a problem added; its name is added to ``names`` (the names already used)."""
+    name = entry.get("name") if isinstance(entry, dict) else None
+    polygon = _points(entry.get("polygon")) if isinstance(entry, dict) else None
+    if not isinstance(name, str) or polygon is None:
+        problems.append(f'{label}: needs a "name" and a "polygon" of [u, v] points')
+        return None
+    name = name.strip()
+    failure = check_region(name, polygon, image_size)
+    if failure is not None:
+        problems.append(f"{label}: {failure.message}")
+        return None
+    if name in names:
+        problems.append(f"{label}: the region name {name!r} is used twice")
+        return None
+    names.add(name)
+    if entry.get("H") is not None:
+        H = _invertible_matrix(f"{label}.H", entry["H"], problems)
+        if H is None:
+            return None
+        return RegionSpec(name, polygon, H)
+    members = region_members(polygon, [p.image for p in pairs]) if pairs else ()
+    if len(members) < 4:
+        return RegionSpec(name, polygon, None)
+    fit = fit_homography([pairs[i].image for i in members], [pairs[i].plan for i in members], camera)
+    if not isinstance(fit, HomographyFit):
+        problems.append(f"{label} ({name}): {fit.message}")
+        return None
+    return RegionSpec(name, polygon, _rows(fit.H))
 
 
 def _roi_list(data: dict[str, Any]) -> list[Any]:
@@ -252,17 +304,39 @@ def parse_site_file(data: Any) -> SiteSpec | SiteFileProblems:
     if not isinstance(name, str) or not name.strip():
         problems.append("name: the site needs a name")
     plan = data.get("plan") or {}
-    pixel_to_plan = None
-    if plan.get("pixel_to_plan") is not None:
-        pixel_to_plan = _matrix(plan["pixel_to_plan"], (3, 3))
-        if pixel_to_plan is None or abs(np.linalg.det(np.asarray(pixel_to_plan))) < 1e-18:
-            problems.append("plan.pixel_to_plan: must be an invertible 3×3 matrix of finite numbers")
+    pixel_to_plan = _parse_pixel_to_plan(plan.get("pixel_to_plan"), problems)
     cameras = [_parse_camera(i, c, problems) for i, c in enumerate(data.get("cameras") or [])]
     names = [c.name for c in cameras if c is not None]
     for duplicate in sorted({n for n in names if names.count(n) > 1}):
         problems.append(f"cameras: the name {duplicate!r} is used twice")
+    zones = _parse_zones(data.get("zones") or [], problems)
+    if problems:
+        return SiteFileProblems(problems)
+    return SiteSpec(
+        name=str(name).strip(),
+        plan_image=str(plan.get("image") or ""),
+        pixel_to_plan=pixel_to_plan,
+        cameras=[c for c in cameras if c is not None],
+        zones=zones,
+    )
+
+
+def _parse_pixel_to_plan(value: Any, problems: list[str]) -> list[list[float]] | None:
+    """The plan image's pixel → plan metres 3×3 matrix; None when absent, or invalid (then a problem is added,
+    but a finite 3×3 matrix that is singular is still returned)."""
+    if value is None:
+        return None
+    pixel_to_plan = _matrix(value, (3, 3))
+    if pixel_to_plan is None or abs(np.linalg.det(np.asarray(pixel_to_plan))) < 1e-18:
+        problems.append("plan.pixel_to_plan: must be an invertible 3×3 matrix of finite numbers")
+    return pixel_to_plan
+
+
+def _parse_zones(value: Any, problems: list[str]) -> list[ZoneSpec]:
+    """The valid zones (a name, a kind of :data:`ZONE_KINDS`, a polygon of at least 3 points in plan metres);
+    a problem for each other."""
     zones = []
-    for i, zone in enumerate(data.get("zones") or []):
+    for i, zone in enumerate(value):
         polygon = _points(zone.get("polygon")) if isinstance(zone, dict) else None
         zone_name = zone.get("name") if isinstance(zone, dict) else None
         if not isinstance(zone_name, str) or not zone_name.strip():
@@ -273,15 +347,7 @@ def parse_site_file(data: Any) -> SiteSpec | SiteFileProblems:
             problems.append(f"zones[{i}] ({zone_name}).polygon: at least 3 [x, y] points in metres")
         else:
             zones.append(ZoneSpec(zone_name.strip(), zone["kind"], polygon))
-    if problems:
-        return SiteFileProblems(problems)
-    return SiteSpec(
-        name=str(name).strip(),
-        plan_image=str(plan.get("image") or ""),
-        pixel_to_plan=pixel_to_plan,
-        cameras=[c for c in cameras if c is not None],
-        zones=zones,
-    )
+    return zones
 
 
 def site_file_dict(spec: SiteSpec) -> dict[str, Any]:

@@ -19,7 +19,7 @@ from typing import Protocol
 import numpy as np
 import numpy.typing as npt
 
-from core.classes import CLASS_INDEX, DIMENSIONS, HEIGHTS
+from core.classes import CLASS_INDEX, DIMENSIONS, HEIGHTS, PERSON
 
 from .layout import (
     SIDEWALK,
@@ -150,7 +150,6 @@ def simulate_vehicles(
     Returns ``(vehicles, history)``: per vehicle ``(class index, dims (3,), path)`` and per
     vehicle ``(steps (k,), arc length of the front bumper (k,), speed (k,))``.
     """
-    paths = _paths()
     dt = 1.0 / fps
     n_steps = round((t_end - t_start) * fps)
     lanes = [(a, ln) for a in range(4) for ln in (0, 1)]
@@ -159,90 +158,132 @@ def simulate_vehicles(
     for lane in lanes:
         n = rng.poisson(rate_per_lane * (t_end - t_start))
         arrivals[lane] = sorted(rng.uniform(t_start, t_end, n).tolist())
-    vehicles: list[tuple[int, FloatArray, Path]] = []
-    info: list[tuple[Path, float, float, int]] = []  # path, length, v0, approach
-    last_in_lane: dict[tuple[int, int], int] = {}
-    leader: list[int] = []
-    s_now: list[float] = []
-    v_now: list[float] = []
-    hist_steps: list[list[int]] = []
-    hist_s: list[list[float]] = []
-    hist_v: list[list[float]] = []
-    active: list[int] = []
+    traffic = _Traffic(_paths(), behaviour)
     for k in range(n_steps):
         t = t_start + k * dt
         for lane in lanes:
-            queue = arrivals[lane]
-            if not queue or queue[0] > t:
-                continue
-            prev = last_in_lane.get(lane)
-            if prev is not None and prev in active and s_now[prev] - info[prev][1] < 12.0:
-                continue  # no room at the entry yet
-            queue.pop(0)
-            approach, ln = lane
-            if ln == 1 and rng.random() < cyclist_share:
-                cls, move, v0 = CLASS_INDEX["bicycle"], "straight", float(rng.uniform(4.0, 6.0))
-            else:
-                names = list(VEHICLE_MIX)
-                cls = CLASS_INDEX[str(rng.choice(names, p=list(VEHICLE_MIX.values())))]
-                turn = "left" if ln == 0 else "right"
-                move = turn if rng.random() < 0.3 else "straight"
-                v0 = float(rng.uniform(10.0, 14.0))
-            dims = _vehicle_dims(rng, cls)
-            idx = len(vehicles)
-            vehicles.append((cls, dims, paths[(approach, ln, move)]))
-            if behaviour is not None:
-                behaviour.add_vehicle(idx, cls, dims, paths[(approach, ln, move)], approach, move)
-            info.append((paths[(approach, ln, move)], float(dims[0]), v0, approach))
-            leader.append(prev if prev is not None else -1)
-            last_in_lane[lane] = idx
-            v_start = v0 if prev is None or prev not in active else min(v0, v_now[prev] + 2.0)
-            s_now.append(0.0)
-            v_now.append(v_start)
-            hist_steps.append([])
-            hist_s.append([])
-            hist_v.append([])
-            active.append(idx)
-        done = []
-        accel = []
+            if traffic.has_room(lane, arrivals[lane], t):
+                arrivals[lane].pop(0)
+                traffic.enter(rng, lane, cyclist_share)
+        traffic.step(k, t, dt)
+    history = [
+        (np.array(a, np.int64), np.array(b), np.array(c))
+        for a, b, c in zip(traffic.hist_steps, traffic.hist_s, traffic.hist_v, strict=True)
+    ]
+    return traffic.vehicles, history
+
+
+class _Traffic:
+    """The vehicles of :func:`simulate_vehicles` so far, and their state at the current step.
+
+    Attributes:
+        paths: the lane paths, by ``(approach, lane, move)``.
+        behaviour: the optional driver behaviour.
+        vehicles: per vehicle ``(class index, dims (3,) m, path)``, in order of entry.
+        info: per vehicle ``(path, length m, desired speed m/s, approach)``.
+        leader: per vehicle, the vehicle that entered its lane before it (-1: none).
+        s_now, v_now: per vehicle, the arc length of its front bumper (m) and its speed (m/s) now.
+        hist_steps, hist_s, hist_v: per vehicle, the steps it was on the road and its s (m), v (m/s) then.
+        active: the vehicles on the road.
+        last_in_lane: per entry lane ``(approach, lane)``, the vehicle that entered it last.
+    """
+
+    def __init__(self, paths: dict[tuple[int, int, str], Path], behaviour: VehicleBehaviour | None) -> None:
+        self.paths = paths
+        self.behaviour = behaviour
+        self.vehicles: list[tuple[int, FloatArray, Path]] = []
+        self.info: list[tuple[Path, float, float, int]] = []
+        self.leader: list[int] = []
+        self.s_now: list[float] = []
+        self.v_now: list[float] = []
+        self.hist_steps: list[list[int]] = []
+        self.hist_s: list[list[float]] = []
+        self.hist_v: list[list[float]] = []
+        self.active: list[int] = []
+        self.last_in_lane: dict[tuple[int, int], int] = {}
+
+    def has_room(self, lane: tuple[int, int], queue: list[float], t: float) -> bool:
+        """Whether the next vehicle queued at ``lane``'s entry (arrival times ``queue``, s) may enter at
+        ``t`` (s): it has arrived, and the lane's last vehicle is 12 m in."""
+        if not queue or queue[0] > t:
+            return False
+        prev = self.last_in_lane.get(lane)
+        return not (prev is not None and prev in self.active and self.s_now[prev] - self.info[prev][1] < 12.0)
+
+    def enter(self, rng: np.random.Generator, lane: tuple[int, int], cyclist_share: float) -> None:
+        """A new vehicle enters ``lane``: a cyclist (kerb lane, share ``cyclist_share``) going straight at
+        4-6 m/s, or a vehicle of :data:`VEHICLE_MIX` turning (30 %) or going straight at 10-14 m/s; it starts
+        no faster than 2 m/s above the vehicle ahead in its lane."""
+        approach, ln = lane
+        if ln == 1 and rng.random() < cyclist_share:
+            cls, move, v0 = CLASS_INDEX["bicycle"], "straight", float(rng.uniform(4.0, 6.0))
+        else:
+            names = list(VEHICLE_MIX)
+            cls = CLASS_INDEX[str(rng.choice(names, p=list(VEHICLE_MIX.values())))]
+            turn = "left" if ln == 0 else "right"
+            move = turn if rng.random() < 0.3 else "straight"
+            v0 = float(rng.uniform(10.0, 14.0))
+        dims = _vehicle_dims(rng, cls)
+        idx = len(self.vehicles)
+        path = self.paths[(approach, ln, move)]
+        self.vehicles.append((cls, dims, path))
+        if self.behaviour is not None:
+            self.behaviour.add_vehicle(idx, cls, dims, path, approach, move)
+        self.info.append((path, float(dims[0]), v0, approach))
+        prev = self.last_in_lane.get(lane)
+        self.leader.append(prev if prev is not None else -1)
+        self.last_in_lane[lane] = idx
+        v_start = v0 if prev is None or prev not in self.active else min(v0, self.v_now[prev] + 2.0)
+        self.s_now.append(0.0)
+        self.v_now.append(v_start)
+        self.hist_steps.append([])
+        self.hist_s.append([])
+        self.hist_v.append([])
+        self.active.append(idx)
+
+    def step(self, k: int, t: float, dt: float) -> None:
+        """Step ``k`` at time ``t`` (s): every vehicle on the road accelerates for ``dt`` (s) and moves; those
+        past the end of their path leave."""
         stop_now = [bool(signal_stop(a, t)) for a in range(4)]
-        if behaviour is not None:
-            behaviour.begin_step(k, t, active, s_now, v_now)
-        for i in active:
-            path, length, v0, approach = info[i]
-            s, v = s_now[i], v_now[i]
-            ci = min(int(np.searchsorted(path.s, max(s, 0.0))), len(path.s) - 1)
-            v_des = min(v0, float(path.curvature_speed[ci]))
-            gap, dv = 1e9, 0.0
-            lead = leader[i]
-            if lead >= 0 and lead in active:
-                lpath, llen, _, _ = info[lead]
-                if s_now[lead] - llen < min(lpath.shared_s, path.shared_s) + 2.0:
-                    gap, dv = s_now[lead] - llen - s, v - v_now[lead]
-            if stop_now[approach] and s < path.stop_s:
-                dist = path.stop_s - s
-                if dist > v * v / (2 * 4.0) and dist < gap:  # can still stop comfortably
-                    gap, dv = dist, v
-            a = idm_accel(v, v_des, gap, dv)
-            if behaviour is not None:
-                a = behaviour.accel(i, a, v_des, gap, dv, lead if lead >= 0 and lead in active else -1)
-            accel.append(a)
-        for i, a in zip(list(active), accel, strict=True):
-            path, length, _, _ = info[i]
-            v = max(0.0, v_now[i] + a * dt)
-            s_now[i] += v * dt
-            v_now[i] = v
-            hist_steps[i].append(k)
-            hist_s[i].append(s_now[i])
-            hist_v[i].append(v)
-            if s_now[i] - length > path.length - 1.0:
+        if self.behaviour is not None:
+            self.behaviour.begin_step(k, t, self.active, self.s_now, self.v_now)
+        accel = [self.accel(i, stop_now) for i in self.active]
+        done = []
+        for i, a in zip(list(self.active), accel, strict=True):
+            path, length, _, _ = self.info[i]
+            v = max(0.0, self.v_now[i] + a * dt)
+            self.s_now[i] += v * dt
+            self.v_now[i] = v
+            self.hist_steps[i].append(k)
+            self.hist_s[i].append(self.s_now[i])
+            self.hist_v[i].append(v)
+            if self.s_now[i] - length > path.length - 1.0:
                 done.append(i)
         for i in done:
-            active.remove(i)
-    history = [
-        (np.array(a, np.int64), np.array(b), np.array(c)) for a, b, c in zip(hist_steps, hist_s, hist_v, strict=True)
-    ]
-    return vehicles, history
+            self.active.remove(i)
+
+    def accel(self, i: int, stop_now: list[bool]) -> float:
+        """Vehicle ``i``'s acceleration (m/s²): the IDM towards its desired speed (capped by its path's
+        curvature) behind its lane leader, or the stop line of an approach that must stop (``stop_now``
+        per approach) if it can still stop comfortably; then the behaviour's adjustment."""
+        path, _, v0, approach = self.info[i]
+        s, v = self.s_now[i], self.v_now[i]
+        ci = min(int(np.searchsorted(path.s, max(s, 0.0))), len(path.s) - 1)
+        v_des = min(v0, float(path.curvature_speed[ci]))
+        gap, dv = 1e9, 0.0
+        lead = self.leader[i]
+        if lead >= 0 and lead in self.active:
+            lpath, llen, _, _ = self.info[lead]
+            if self.s_now[lead] - llen < min(lpath.shared_s, path.shared_s) + 2.0:
+                gap, dv = self.s_now[lead] - llen - s, v - self.v_now[lead]
+        if stop_now[approach] and s < path.stop_s:
+            dist = path.stop_s - s
+            if dist > v * v / (2 * 4.0) and dist < gap:  # can still stop comfortably
+                gap, dv = dist, v
+        a = idm_accel(v, v_des, gap, dv)
+        if self.behaviour is not None:
+            a = self.behaviour.accel(i, a, v_des, gap, dv, lead if lead >= 0 and lead in self.active else -1)
+        return a
 
 
 def _corner(leg: int, end: int) -> FloatArray:
@@ -565,9 +606,8 @@ def simulate(
             continue
         xy, hd = path.at(s - d[0] / 2)
         add(c, d, st - k_offset, xy, hd, v, ("vehicle", n))
-    person = CLASS_INDEX["person"]
     for n, (stature, (st, xy, hd, sp)) in enumerate(zip(statures, phist, strict=True)):
-        add(person, np.array([0.5, 0.5, stature]), st, xy, hd, sp, ("pedestrian", n))  # already on the study clock
+        add(PERSON, np.array([*DIMENSIONS[PERSON], stature]), st, xy, hd, sp, ("pedestrian", n))  # on the study clock
     for n, (c, d, st, xy, hd, sp) in enumerate(extra):
         add(c, d, st, xy, hd, sp, ("staged", n))
     if staging is not None:

@@ -27,7 +27,7 @@ import numpy.typing as npt
 from scipy.signal import lfilter
 from scipy.special import ndtr
 
-from core.classes import CLASS_GROUP, CLASS_INDEX, PERSON
+from core.classes import CLASS_GROUP, CLASS_INDEX, DIMENSIONS, HEIGHTS, PERSON
 
 from .agents import Population
 from .cameras import CameraRig
@@ -205,120 +205,227 @@ def render_camera(
     keep_keypoints: bool = True,
     chunk_frames: int = 150,
 ) -> Rendered:
-    """Simulate camera ``rig``'s detector over the study (see the module docstring)."""
-    w, h = rig.image_size
+    """Simulate camera ``rig``'s detector over the study (see the module docstring).
+
+    The frames are rendered ``chunk_frames`` at a time (:func:`_render_chunk`); the false positives
+    (:func:`_false_positives`) are drawn after all of them, then every object is sorted by frame.
+    """
     n_frames = int(np.floor((duration_s - rig.start_s) * rig.fps - 1e-9))
-    obst_px = [rig.project(o.corners()) for o in obstacles]
-    obst_box = np.array([_boxes(p[None], np.zeros(1, bool))[0] for p, _ in obst_px]).reshape(-1, 4)
-    obst_depth = np.array([np.linalg.norm(np.array([*o.centre, o.size[2] / 2]) - rig.centre) for o in obstacles])
-    obst_ok = np.all(np.isfinite(obst_box), axis=1)
+    obstacle_boxes = _obstacle_boxes(rig, obstacles)
     latent: dict[int, float] = {}
     rows: dict[str, list[npt.NDArray[np.generic]]] = {k: [] for k in ("frame", "cls", "score", "box", "kp", "user")}
     for f0 in range(0, max(n_frames, 0), chunk_frames):
         frames = np.arange(f0, min(f0 + chunk_frames, n_frames))
-        t_true = rig.start_s + frames / rig.fps
-        steps_f = t_true * pop.fps
-        k0, k1 = int(np.floor(steps_f[0])), int(np.floor(steps_f[-1])) + 1
-        users, xy_d, hd_d, sp_d, pr_d = _dense(pop, k0, k1)
-        if users.size == 0:
-            continue
-        i0 = (np.floor(steps_f) - k0).astype(int)
-        a = (steps_f - np.floor(steps_f))[:, None]
-        present = pr_d[i0] & pr_d[i0 + 1]
-        xy = xy_d[i0] * (1 - a[..., None]) + xy_d[i0 + 1] * a[..., None]
-        dh = np.angle(np.exp(1j * (hd_d[i0 + 1] - hd_d[i0])))
-        hd = hd_d[i0] + a * dh
-        sp = sp_d[i0] * (1 - a) + sp_d[i0 + 1] * a
-        phase = 2 * np.pi * (t_true[:, None] * sp / STRIDE_M) + users[None, :] * 1.7
-        phase = np.where(sp > 0.05, phase, 0.0)
-        xy = np.where(present[..., None], xy, 0.0)
-        pts = _points_3d(pop, users, xy, hd, phase)
-        px, _ = rig.project(pts)
-        person = pop.cls[users] == PERSON
-        full = _boxes(px, person[None, :])
-        ok = present & np.all(np.isfinite(full), axis=-1)
-        full = np.where(ok[..., None], full, 0.0)
-        clip = np.stack(
-            [full[..., 0].clip(0, w), full[..., 1].clip(0, h), full[..., 2].clip(0, w), full[..., 3].clip(0, h)], -1
-        )
-        area = np.maximum((full[..., 2] - full[..., 0]) * (full[..., 3] - full[..., 1]), 1e-9)
-        vis = np.maximum(clip[..., 2] - clip[..., 0], 0) * np.maximum(clip[..., 3] - clip[..., 1], 0) / area
-        height_px = full[..., 3] - full[..., 1]
-        min_h = np.where(person, model.min_height_px[0], model.min_height_px[1])[None, :]
-        ok &= (vis >= 0.5) & (height_px >= min_h)
-        centre3 = np.concatenate([xy, (pop.dims[users, 2] / 2)[None, :, None].repeat(len(frames), 0)], -1)
-        depth = np.linalg.norm(centre3 - rig.centre, axis=-1)
-        # Occluders: nearer road users (their boxes shrunk: a person's box is mostly background)
-        # and obstacles.
-        shrink = np.where(person, 0.3, 0.08)[None, :, None]
-        bw = (full[..., 2] - full[..., 0])[..., None]
-        solid = full + np.concatenate([shrink * bw, 0 * bw, -shrink * bw, 0 * bw], -1)
-        nearer = (depth[:, None, :] < depth[:, :, None]) & ok[:, None, :]
-        occ = np.where(nearer[..., None], solid[:, None, :, :], np.nan)
-        if obst_box.size:
-            ob = np.where(
-                (obst_depth[None, None, :] < depth[..., None])[..., None] & obst_ok[None, None, :, None],
-                obst_box[None, None],
-                np.nan,
-            )
-            occ = np.concatenate([occ, ob], axis=2)
-        g = (np.arange(5) + 0.5) / 5
-        gx, gy = np.meshgrid(g, g)
-        samples = np.stack(
-            [
-                full[..., None, 0] + gx.ravel() * (full[..., None, 2] - full[..., None, 0]),
-                full[..., None, 1] + gy.ravel() * (full[..., None, 3] - full[..., None, 1]),
-            ],
-            -1,
-        )
-        f_occ = _covered(samples, occ).mean(axis=-1)
-        kp_occ = _covered(px[:, :, :17], occ)
-        # Detection: a latent AR(1) Gaussian per user makes misses come in runs.
-        p = model.p_detect * np.clip(1 - (f_occ / model.max_occlusion) ** 2, 0, 1) * np.clip((vis - 0.5) / 0.3, 0, 1)
-        p *= np.clip(height_px / (2 * min_h), 0.5, 1.0)
-        rho = model.miss_correlation
-        z0 = np.array([latent.get(int(u), rng.normal()) for u in users])
-        noise = rng.normal(size=(len(frames), users.size)) * np.sqrt(1 - rho**2)
-        z, _ = lfilter([1.0], [1.0, -rho], noise, axis=0, zi=(rho * z0)[None, :])
-        latent.update({int(u): float(v) for u, v in zip(users, z[-1], strict=True)})
-        det = ok & (ndtr(z) < p)
-        fi, ui = np.nonzero(det)
-        if fi.size == 0:
-            continue
-        # Noise on boxes and key points, proportional to object size.
-        bh = height_px[fi, ui]
-        bwid = full[fi, ui, 2] - full[fi, ui, 0]
-        sb = np.maximum(1.0, model.box_sigma_rel * np.stack([bwid, bh, bwid, bh], -1))
-        box = full[fi, ui] + rng.normal(size=(fi.size, 4)) * sb
-        box = np.stack([box[:, 0].clip(0, w), box[:, 1].clip(0, h), box[:, 2].clip(0, w), box[:, 3].clip(0, h)], -1)
-        box[:, 2] = np.maximum(box[:, 2], box[:, 0])
-        box[:, 3] = np.maximum(box[:, 3], box[:, 1])
-        kp = px[fi, ui, :17].copy()
-        sk = np.maximum(1.0, model.keypoint_sigma_rel * bh)[:, None, None]
-        hidden = kp_occ[fi, ui]
-        kp += rng.normal(size=kp.shape) * sk * np.where(hidden, 4.0, 1.0)[..., None]
-        score_kp = np.where(hidden, rng.uniform(0.02, 0.25, hidden.shape), rng.uniform(0.6, 0.98, hidden.shape))
-        inside = (kp[..., 0] >= 0) & (kp[..., 0] <= w) & (kp[..., 1] >= 0) & (kp[..., 1] <= h)
-        score_kp = np.where(inside, score_kp, 0.0)
-        drop = rng.random((fi.size, 2)) < model.ankle_dropout
-        score_kp[:, 15:17] = np.where(drop, rng.uniform(0.05, 0.29, drop.shape), score_kp[:, 15:17])
-        keypoints = np.concatenate([kp, score_kp[..., None]], -1)
-        cls = pop.cls[users[ui]].copy()
-        confuse = (cls != PERSON) & (rng.random(cls.size) < model.class_confusion)
-        for i in np.nonzero(confuse)[0]:
-            same = np.nonzero((CLASS_GROUP[cls[i]] == CLASS_GROUP) & (np.arange(len(CLASS_GROUP)) != cls[i]))[0]
-            if same.size:
-                cls[i] = int(rng.choice(same))
-        score = rng.uniform(0.5, 0.95, fi.size) * (1 - 0.5 * f_occ[fi, ui])
-        rows["frame"].append(frames[fi])
-        rows["cls"].append(cls)
-        rows["score"].append(score)
-        rows["box"].append(box)
-        rows["kp"].append(keypoints)
-        rows["user"].append(users[ui])
+        chunk = _render_chunk(rig, pop, obstacle_boxes, model, rng, frames, latent)
+        for key, value in (chunk or {}).items():
+            rows[key].append(value)
     fp = _false_positives(rig, model, rng, n_frames)
     for key, value in fp.items():
         rows[key].append(value)
+    return _rendered(rig, rows, n_frames, keep_keypoints)
+
+
+def _obstacle_boxes(rig: CameraRig, obstacles: tuple[Obstacle, ...]) -> tuple[FloatArray, FloatArray, BoolArray]:
+    """Per obstacle (O): its image box (O, 4) in pixels, the distance of its centre from the camera (O,) in
+    metres, and whether the box is finite (O,)."""
+    obst_px = [rig.project(o.corners()) for o in obstacles]
+    obst_box = np.array([_boxes(p[None], np.zeros(1, bool))[0] for p, _ in obst_px]).reshape(-1, 4)
+    obst_depth = np.array([np.linalg.norm(np.array([*o.centre, o.size[2] / 2]) - rig.centre) for o in obstacles])
+    obst_ok = np.all(np.isfinite(obst_box), axis=1)
+    return obst_box, obst_depth, obst_ok
+
+
+def _render_chunk(
+    rig: CameraRig,
+    pop: Population,
+    obstacle_boxes: tuple[FloatArray, FloatArray, BoolArray],
+    model: DetectorModel,
+    rng: np.random.Generator,
+    frames: IntArray,
+    latent: dict[int, float],
+) -> dict[str, npt.NDArray[np.generic]] | None:
+    """The detections of the camera ``frames`` (F,): per object (N), its ``frame`` (N,), ``cls`` (N,),
+    ``score`` (N,), ``box`` (N, 4) px, ``kp`` (N, 17, 3) key points (px, px, score) and true ``user`` (N,);
+    None when no road user is present, or none is detected. ``latent`` (user -> the miss process's last
+    value) carries over from chunk to chunk."""
+    t_true = rig.start_s + frames / rig.fps
+    state = _states_at(pop, t_true)
+    if state is None:
+        return None
+    users, xy, hd, sp, present = state
+    phase = 2 * np.pi * (t_true[:, None] * sp / STRIDE_M) + users[None, :] * 1.7
+    phase = np.where(sp > 0.05, phase, 0.0)
+    xy = np.where(present[..., None], xy, 0.0)
+    px, _ = rig.project(_points_3d(pop, users, xy, hd, phase))
+    person = pop.cls[users] == PERSON
+    full, ok, vis, height_px, min_h = _visible_boxes(rig, model, px, person, present)
+    centre3 = np.concatenate([xy, (pop.dims[users, 2] / 2)[None, :, None].repeat(len(frames), 0)], -1)
+    depth = np.linalg.norm(centre3 - rig.centre, axis=-1)
+    f_occ, kp_occ = _occlusion(full, ok, person, depth, px, obstacle_boxes)
+    det = _detected(model, rng, users, latent, ok, f_occ, vis, height_px, min_h)
+    fi, ui = np.nonzero(det)
+    if fi.size == 0:
+        return None
+    box, keypoints = _noisy_detections(rig, model, rng, full[fi, ui], px[fi, ui, :17], kp_occ[fi, ui])
+    cls = _confused_classes(model, rng, pop.cls[users[ui]].copy())
+    score = rng.uniform(0.5, 0.95, fi.size) * (1 - 0.5 * f_occ[fi, ui])
+    return {"frame": frames[fi], "cls": cls, "score": score, "box": box, "kp": keypoints, "user": users[ui]}
+
+
+def _states_at(
+    pop: Population, t_true: FloatArray
+) -> tuple[IntArray, FloatArray, FloatArray, FloatArray, BoolArray] | None:
+    """The true states at the capture times ``t_true`` (F,) s, interpolated between simulation steps, of the
+    U road users present around them: ``(users (U,), xy (F, U, 2) m, heading (F, U) rad, speed (F, U) m/s,
+    present (F, U))``; None when there are none."""
+    steps_f = t_true * pop.fps
+    k0, k1 = int(np.floor(steps_f[0])), int(np.floor(steps_f[-1])) + 1
+    users, xy_d, hd_d, sp_d, pr_d = _dense(pop, k0, k1)
+    if users.size == 0:
+        return None
+    i0 = (np.floor(steps_f) - k0).astype(int)
+    a = (steps_f - np.floor(steps_f))[:, None]
+    present = pr_d[i0] & pr_d[i0 + 1]
+    xy = xy_d[i0] * (1 - a[..., None]) + xy_d[i0 + 1] * a[..., None]
+    dh = np.angle(np.exp(1j * (hd_d[i0 + 1] - hd_d[i0])))
+    hd = hd_d[i0] + a * dh
+    sp = sp_d[i0] * (1 - a) + sp_d[i0 + 1] * a
+    return users, xy, hd, sp, present
+
+
+def _visible_boxes(
+    rig: CameraRig, model: DetectorModel, px: FloatArray, person: BoolArray, present: BoolArray
+) -> tuple[FloatArray, BoolArray, FloatArray, FloatArray, FloatArray]:
+    """The amodal boxes of the projected points ``px`` (F, U, 19, 2) and which objects can be detected.
+
+    Returns ``(full (F, U, 4) px, zero where not ok; ok (F, U): present, in view, at least half inside the
+    frame and tall enough; vis (F, U) share of the box inside the frame; height_px (F, U); min_h (1, U) the
+    smallest height detected, px)``.
+    """
+    w, h = rig.image_size
+    full = _boxes(px, person[None, :])
+    ok = present & np.all(np.isfinite(full), axis=-1)
+    full = np.where(ok[..., None], full, 0.0)
+    clip = np.stack(
+        [full[..., 0].clip(0, w), full[..., 1].clip(0, h), full[..., 2].clip(0, w), full[..., 3].clip(0, h)], -1
+    )
+    area = np.maximum((full[..., 2] - full[..., 0]) * (full[..., 3] - full[..., 1]), 1e-9)
+    vis = np.maximum(clip[..., 2] - clip[..., 0], 0) * np.maximum(clip[..., 3] - clip[..., 1], 0) / area
+    height_px = full[..., 3] - full[..., 1]
+    min_h = np.where(person, model.min_height_px[0], model.min_height_px[1])[None, :]
+    ok &= (vis >= 0.5) & (height_px >= min_h)
+    return full, ok, vis, height_px, min_h
+
+
+def _occlusion(
+    full: FloatArray,
+    ok: BoolArray,
+    person: BoolArray,
+    depth: FloatArray,
+    px: FloatArray,
+    obstacle_boxes: tuple[FloatArray, FloatArray, BoolArray],
+) -> tuple[FloatArray, BoolArray]:
+    """How much each object is hidden: ``(f_occ (F, U), the share of a 5 x 5 grid over its box covered;
+    kp_occ (F, U, 17), which key points are covered)``.
+
+    Occluders: nearer road users (their boxes shrunk: a person's box is mostly background) and obstacles;
+    ``full`` (F, U, 4) px the boxes, ``ok`` (F, U) the objects that can be seen, ``depth`` (F, U) their
+    distances from the camera (m), ``px`` (F, U, 19, 2) their projected points.
+    """
+    obst_box, obst_depth, obst_ok = obstacle_boxes
+    shrink = np.where(person, 0.3, 0.08)[None, :, None]
+    bw = (full[..., 2] - full[..., 0])[..., None]
+    solid = full + np.concatenate([shrink * bw, 0 * bw, -shrink * bw, 0 * bw], -1)
+    nearer = (depth[:, None, :] < depth[:, :, None]) & ok[:, None, :]
+    occ = np.where(nearer[..., None], solid[:, None, :, :], np.nan)
+    if obst_box.size:
+        ob = np.where(
+            (obst_depth[None, None, :] < depth[..., None])[..., None] & obst_ok[None, None, :, None],
+            obst_box[None, None],
+            np.nan,
+        )
+        occ = np.concatenate([occ, ob], axis=2)
+    g = (np.arange(5) + 0.5) / 5
+    gx, gy = np.meshgrid(g, g)
+    samples = np.stack(
+        [
+            full[..., None, 0] + gx.ravel() * (full[..., None, 2] - full[..., None, 0]),
+            full[..., None, 1] + gy.ravel() * (full[..., None, 3] - full[..., None, 1]),
+        ],
+        -1,
+    )
+    f_occ = _covered(samples, occ).mean(axis=-1)
+    kp_occ = _covered(px[:, :, :17], occ)
+    return f_occ, kp_occ
+
+
+def _detected(
+    model: DetectorModel,
+    rng: np.random.Generator,
+    users: IntArray,
+    latent: dict[int, float],
+    ok: BoolArray,
+    f_occ: FloatArray,
+    vis: FloatArray,
+    height_px: FloatArray,
+    min_h: FloatArray,
+) -> BoolArray:
+    """(F, U) which objects the detector reports: a latent AR(1) Gaussian per user (``latent``, updated)
+    makes misses come in runs; the detection probability falls with occlusion ``f_occ``, the share in the
+    frame ``vis`` and a box height (``height_px``) near the smallest detected (``min_h``)."""
+    p = model.p_detect * np.clip(1 - (f_occ / model.max_occlusion) ** 2, 0, 1) * np.clip((vis - 0.5) / 0.3, 0, 1)
+    p *= np.clip(height_px / (2 * min_h), 0.5, 1.0)
+    rho = model.miss_correlation
+    z0 = np.array([latent.get(int(u), rng.normal()) for u in users])
+    noise = rng.normal(size=(ok.shape[0], users.size)) * np.sqrt(1 - rho**2)
+    z, _ = lfilter([1.0], [1.0, -rho], noise, axis=0, zi=(rho * z0)[None, :])
+    latent.update({int(u): float(v) for u, v in zip(users, z[-1], strict=True)})
+    det: BoolArray = ok & (ndtr(z) < p)
+    return det
+
+
+def _noisy_detections(
+    rig: CameraRig, model: DetectorModel, rng: np.random.Generator, full: FloatArray, kp: FloatArray, hidden: BoolArray
+) -> tuple[FloatArray, FloatArray]:
+    """The N detected objects' boxes (N, 4) px and key points (N, 17, 3) (px, px, score), with noise
+    proportional to the object's size; ``full`` (N, 4) px the true boxes, ``kp`` (N, 17, 2) px the true key
+    points, ``hidden`` (N, 17) the occluded ones (more noise, low scores). Ankles sometimes score low."""
+    w, h = rig.image_size
+    n = full.shape[0]
+    bh = full[:, 3] - full[:, 1]
+    bwid = full[:, 2] - full[:, 0]
+    sb = np.maximum(1.0, model.box_sigma_rel * np.stack([bwid, bh, bwid, bh], -1))
+    box = full + rng.normal(size=(n, 4)) * sb
+    box = np.stack([box[:, 0].clip(0, w), box[:, 1].clip(0, h), box[:, 2].clip(0, w), box[:, 3].clip(0, h)], -1)
+    box[:, 2] = np.maximum(box[:, 2], box[:, 0])
+    box[:, 3] = np.maximum(box[:, 3], box[:, 1])
+    kp = kp.copy()
+    sk = np.maximum(1.0, model.keypoint_sigma_rel * bh)[:, None, None]
+    kp += rng.normal(size=kp.shape) * sk * np.where(hidden, 4.0, 1.0)[..., None]
+    score_kp = np.where(hidden, rng.uniform(0.02, 0.25, hidden.shape), rng.uniform(0.6, 0.98, hidden.shape))
+    inside = (kp[..., 0] >= 0) & (kp[..., 0] <= w) & (kp[..., 1] >= 0) & (kp[..., 1] <= h)
+    score_kp = np.where(inside, score_kp, 0.0)
+    drop = rng.random((n, 2)) < model.ankle_dropout
+    score_kp[:, 15:17] = np.where(drop, rng.uniform(0.05, 0.29, drop.shape), score_kp[:, 15:17])
+    return box, np.concatenate([kp, score_kp[..., None]], -1)
+
+
+def _confused_classes(model: DetectorModel, rng: np.random.Generator, cls: IntArray) -> IntArray:
+    """The reported classes (N,) of the true ``cls`` (N,) (changed in place): a vehicle is reported, with
+    chance ``model.class_confusion``, as another class of its group."""
+    confuse = (cls != PERSON) & (rng.random(cls.size) < model.class_confusion)
+    for i in np.nonzero(confuse)[0]:
+        same = np.nonzero((CLASS_GROUP[cls[i]] == CLASS_GROUP) & (np.arange(len(CLASS_GROUP)) != cls[i]))[0]
+        if same.size:
+            cls[i] = int(rng.choice(same))
+    return cls
+
+
+def _rendered(
+    rig: CameraRig, rows: dict[str, list[npt.NDArray[np.generic]]], n_frames: int, keep_keypoints: bool
+) -> Rendered:
+    """The :class:`Rendered` of the objects' ``rows`` (per key, the chunks' arrays), sorted by frame
+    (stable), for the camera's ``n_frames`` frames."""
     frame = np.concatenate(rows["frame"]).astype(np.int64) if rows["frame"] else np.zeros(0, np.int64)
     order = np.argsort(frame, kind="stable")
     cat = {k: np.concatenate(v)[order] if v else None for k, v in rows.items()}
@@ -366,7 +473,7 @@ def _false_positives(
         g = cand[rng.integers(len(cand))]
         is_person = rng.random() < 0.6
         c = PERSON if is_person else CLASS_INDEX["car"]
-        dims = np.array([0.5, 0.5, 1.7]) if is_person else np.array([4.5, 1.8, 1.5])
+        dims = np.array([*DIMENSIONS[c], HEIGHTS[c]])
         pop = Population(
             15.0,
             np.array([c]),

@@ -140,8 +140,31 @@ def _readonly(arr: FloatArray) -> FloatArray:
 
 
 def _check_parameters(kind: str, K: npt.ArrayLike, dist: npt.ArrayLike, image_size: Any) -> Failure | None:
+    """The first problem with a camera's parameters, checked in a fixed order, or ``None``.
+
+    Args:
+        kind: model name; must be one of :data:`CAMERA_KINDS`.
+        K: camera matrix, 9 numbers in pixels (reshaped to (3, 3)).
+        dist: distortion coefficients, flattened to (n,).
+        image_size: ``(width, height)`` of the raw frame in pixels.
+    """
     if kind not in CAMERA_KINDS:
         return Failure("bad_kind", f"Unknown camera model {kind!r}; use 'pinhole' or 'fisheye'.")
+    arrays = _numeric_arrays(K, dist)
+    if isinstance(arrays, Failure):
+        return arrays
+    k_arr, d_arr = arrays
+    failure = _check_dist_length(kind, d_arr) or _check_matrix_form(k_arr)
+    if failure is not None:
+        return failure
+    size = _check_image_size(image_size)
+    if isinstance(size, Failure):
+        return size
+    return _check_principal_point(k_arr, *size)
+
+
+def _numeric_arrays(K: npt.ArrayLike, dist: npt.ArrayLike) -> tuple[FloatArray, FloatArray] | Failure:
+    """``(K, dist)`` as float64 arrays of shape (3, 3) and (n,), all finite, or the :class:`Failure`."""
     try:
         k_arr = np.asarray(K, dtype=np.float64)
         d_arr = np.asarray(dist, dtype=np.float64).reshape(-1)
@@ -160,6 +183,11 @@ def _check_parameters(kind: str, K: npt.ArrayLike, dist: npt.ArrayLike, image_si
             "non_finite",
             "Distortion coefficients contain NaN or infinite values; recalibrate or re-import.",
         )
+    return k_arr, d_arr
+
+
+def _check_dist_length(kind: str, d_arr: FloatArray) -> Failure | None:
+    """Whether the (n,) distortion coefficients have the length the model ``kind`` needs."""
     if kind == "pinhole" and d_arr.size not in PINHOLE_DIST_LENGTHS:
         return Failure(
             "bad_dist_length",
@@ -172,6 +200,11 @@ def _check_parameters(kind: str, K: npt.ArrayLike, dist: npt.ArrayLike, image_si
             f"A fisheye camera needs exactly 4 distortion coefficients (k1 k2 k3 k4), got "
             f"{d_arr.size}; supply k1..k4 or choose the pinhole model.",
         )
+    return None
+
+
+def _check_matrix_form(k_arr: FloatArray) -> Failure | None:
+    """Whether the (3, 3) K (pixels) is upper triangular with last row (0, 0, 1) and positive focal lengths."""
     if not np.allclose(k_arr[2], [0.0, 0.0, 1.0]) or k_arr[1, 0] != 0.0:
         return Failure(
             "bad_matrix",
@@ -183,6 +216,11 @@ def _check_parameters(kind: str, K: npt.ArrayLike, dist: npt.ArrayLike, image_si
             "bad_focal_length",
             f"Focal lengths must be positive, got fx={k_arr[0, 0]:g}, fy={k_arr[1, 1]:g}; recalibrate the camera.",
         )
+    return None
+
+
+def _check_image_size(image_size: Any) -> tuple[float, float] | Failure:
+    """``(width, height)`` in pixels as floats if they are positive whole numbers, else the :class:`Failure`."""
     try:
         width, height = (float(v) for v in image_size)
     except (TypeError, ValueError):
@@ -194,6 +232,11 @@ def _check_parameters(kind: str, K: npt.ArrayLike, dist: npt.ArrayLike, image_si
         )
     if width != int(width) or height != int(height):
         return Failure("bad_image_size", "image_size must be whole pixels.")
+    return width, height
+
+
+def _check_principal_point(k_arr: FloatArray, width: float, height: float) -> Failure | None:
+    """Whether K's principal point ``(cx, cy)`` (pixels) lies inside the ``width`` x ``height`` image."""
     cx, cy = float(k_arr[0, 2]), float(k_arr[1, 2])
     if not (0.0 <= cx <= width and 0.0 <= cy <= height):
         return Failure(

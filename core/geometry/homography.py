@@ -273,6 +273,39 @@ def fit_homography(
         inliers, a fit that folds the plane (the horizon passes through the points) or an
         ill-conditioned matrix.
     """
+    pairs = _read_pairs(image_px, plan_m, ransac_threshold_m)
+    if isinstance(pairs, Failure):
+        return pairs
+    img, plan = pairs
+    und = _undistort_pairs(camera, img, plan)
+    if isinstance(und, Failure):
+        return und
+    # Work with the plan translated to its centroid: plan coordinates may be large projected
+    # values (e.g. UTM). No scaling, so the threshold stays in metres.
+    centroid = plan.mean(axis=0)
+    refit = _fit_on_inliers(und, plan, centroid, ransac_threshold_m)
+    if isinstance(refit, Failure):
+        return refit
+    h_c, inliers = refit
+    shift = np.array([[1.0, 0.0, centroid[0]], [0.0, 1.0, centroid[1]], [0.0, 0.0, 1.0]])
+    h = shift @ h_c
+    cond = _condition_number(h, und[inliers], plan[inliers])
+    if isinstance(cond, Failure):
+        return cond
+    oriented = _orient_unfolded(h / np.linalg.norm(h), und[inliers])
+    if isinstance(oriented, Failure):
+        return oriented
+    h, det_j = oriented
+    return _homography_fit(h, und, plan, inliers, cond, mirrored=bool(det_j[0] > 0))
+
+
+def _read_pairs(
+    image_px: npt.ArrayLike, plan_m: npt.ArrayLike, ransac_threshold_m: float
+) -> tuple[FloatArray, FloatArray] | Failure:
+    """The pairs as two finite (N, 2) float64 arrays (raw pixels, plan metres), N >= 4, or the :class:`Failure`.
+
+    Also checks that ``ransac_threshold_m`` (metres) is positive and finite.
+    """
     try:
         img = as_points(image_px, "image_px")
         plan = as_points(plan_m, "plan_m")
@@ -294,6 +327,12 @@ def fit_homography(
             "non_finite",
             f"Pairs {bad.tolist()} contain NaN or infinite coordinates; re-enter or remove them.",
         )
+    return img, plan
+
+
+def _undistort_pairs(camera: CameraModel | None, img: FloatArray, plan: FloatArray) -> FloatArray | Failure:
+    """(N, 2) undistorted pixels of the raw pixels ``img`` (N, 2), or the :class:`Failure` if some cannot be
+    undistorted or the pairs (with ``plan``, (N, 2) metres) are duplicated or collinear."""
     und = undistort_points(camera, img)
     bad = np.nonzero(~np.all(np.isfinite(und), axis=1))[0]
     if bad.size:
@@ -305,10 +344,25 @@ def fit_homography(
     failure = _check_duplicates(img, plan) or _check_collinear(und, plan)
     if failure is not None:
         return failure
+    return und
 
-    # Work with the plan translated to its centroid: plan coordinates may be large projected
-    # values (e.g. UTM). No scaling, so the threshold stays in metres.
-    centroid = plan.mean(axis=0)
+
+def _fit_on_inliers(
+    und: FloatArray, plan: FloatArray, centroid: FloatArray, ransac_threshold_m: float
+) -> tuple[FloatArray, BoolArray] | Failure:
+    """RANSAC (N > 4), then up to 3 DLT refits on the inliers until the inlier set is stable.
+
+    Args:
+        und: (N, 2) undistorted pixels.
+        plan: (N, 2) plan metres.
+        centroid: (2,) the plan points' centroid, metres; the fit is to ``plan - centroid``.
+        ransac_threshold_m: inlier threshold, metres.
+
+    Returns:
+        ``(H, inliers)``: (3, 3) undistorted pixels -> centred plan metres (not normalised) and the
+        (N,) bool inlier mask of its residuals, or the :class:`Failure`.
+    """
+    n = und.shape[0]
     plan_c = plan - centroid
     fit_failed = Failure(
         "fit_failed",
@@ -320,18 +374,9 @@ def fit_homography(
         return fit_failed
     h: FloatArray | None = None
     for _ in range(3):  # refit on the inliers until the inlier set is stable
-        n_in = int(np.count_nonzero(inliers))
-        if n_in < 4:
-            return Failure(
-                "too_few_inliers",
-                f"Only {n_in} of {n} pairs agree within {ransac_threshold_m:g} m; check the "
-                "pairs are matched correctly, or raise ransac_threshold_m.",
-            )
-        if n_in < n:
-            index = np.nonzero(inliers)[0].tolist()
-            failure = _check_collinear(und[inliers], plan[inliers], index)
-            if failure is not None:
-                return Failure(failure.code, f"Among the inliers: {failure.message}")
+        failure = _check_inliers(und, plan, inliers, ransac_threshold_m)
+        if failure is not None:
+            return failure
         h = _dlt(und[inliers], plan_c[inliers])
         if h is None:
             return fit_failed
@@ -339,13 +384,34 @@ def fit_homography(
         if np.array_equal(new_inliers, inliers):
             break
         inliers = new_inliers
-    n_in = int(np.count_nonzero(inliers))
-    if h is None or n_in < 4:
+    if h is None or int(np.count_nonzero(inliers)) < 4:
         return fit_failed
+    return h, inliers
 
-    shift = np.array([[1.0, 0.0, centroid[0]], [0.0, 1.0, centroid[1]], [0.0, 0.0, 1.0]])
-    h = shift @ h
-    t_img, t_plan = _hartley(und[inliers]), _hartley(plan[inliers])
+
+def _check_inliers(und: FloatArray, plan: FloatArray, inliers: BoolArray, ransac_threshold_m: float) -> Failure | None:
+    """Whether the (N,) bool ``inliers`` of the pairs (``und`` (N, 2) pixels, ``plan`` (N, 2) metres) are at
+    least 4 and, if a proper subset, not collinear."""
+    n = inliers.shape[0]
+    n_in = int(np.count_nonzero(inliers))
+    if n_in < 4:
+        return Failure(
+            "too_few_inliers",
+            f"Only {n_in} of {n} pairs agree within {ransac_threshold_m:g} m; check the "
+            "pairs are matched correctly, or raise ransac_threshold_m.",
+        )
+    if n_in < n:
+        index = np.nonzero(inliers)[0].tolist()
+        failure = _check_collinear(und[inliers], plan[inliers], index)
+        if failure is not None:
+            return Failure(failure.code, f"Among the inliers: {failure.message}")
+    return None
+
+
+def _condition_number(h: FloatArray, und_in: FloatArray, plan_in: FloatArray) -> float | Failure:
+    """Condition number of the Hartley-normalised (3, 3) ``h`` (pixels -> metres), normalised on the inlier
+    pairs ``und_in`` (M, 2) pixels and ``plan_in`` (M, 2) metres, or the :class:`Failure` if it is too large."""
+    t_img, t_plan = _hartley(und_in), _hartley(plan_in)
     h_norm = t_plan @ h @ np.linalg.inv(t_img)
     cond = float(np.linalg.cond(h_norm))
     if not np.isfinite(cond) or cond > MAX_CONDITION:
@@ -354,10 +420,15 @@ def fit_homography(
             f"The fitted homography is ill-conditioned (condition number {cond:.3g}); the "
             "points are probably nearly collinear or mismatched. Add well-spread pairs.",
         )
+    return cond
+
+
+def _orient_unfolded(h: FloatArray, und_in: FloatArray) -> tuple[FloatArray, FloatArray] | Failure:
+    """``(H, det_j)``: the unit-norm (3, 3) ``h`` signed so that ``w > 0`` at the inlier pixels ``und_in``
+    (M, 2), and its (M,) Jacobian determinants (m² per px²) there; a :class:`Failure` if it folds the plane."""
     # No fold: w = H[2] @ [u, v, 1] (affine in u, v) must keep one sign over the inliers, and
     # so must the Jacobian determinant det(H) / w**3 of the map.
-    h = h / np.linalg.norm(h)
-    w = np.column_stack([und[inliers], np.ones(n_in)]) @ h[2]
+    w = np.column_stack([und_in, np.ones(und_in.shape[0])]) @ h[2]
     if np.all(w < 0):
         h, w = -h, -w
     det_j = np.linalg.det(h) / w**3
@@ -367,11 +438,18 @@ def fit_homography(
             "The fitted homography folds the plane: its horizon passes between the points, so "
             "some points would map behind the camera. Check the pairs are matched correctly.",
         )
+    return h, det_j
 
+
+def _homography_fit(
+    h: FloatArray, und: FloatArray, plan: FloatArray, inliers: BoolArray, cond: float, *, mirrored: bool
+) -> HomographyFit:
+    """The :class:`HomographyFit` of the final (3, 3) ``h``: residuals (metres) of all N pairs (``und`` (N, 2)
+    pixels, ``plan`` (N, 2) metres), RMS over the (N,) ``inliers`` with a finite residual, and the warnings."""
+    n = und.shape[0]
     residuals = _residuals(h, und, plan)
     inliers = inliers & np.isfinite(residuals)
     rms = float(np.sqrt(np.mean(residuals[inliers] ** 2)))
-    mirrored = bool(det_j[0] > 0)
     outliers = tuple(int(i) for i in np.nonzero(~inliers)[0])
     warnings = [
         text

@@ -323,6 +323,13 @@ def _pick(data: dict[str, Any], keys: Sequence[str]) -> Any:
 def _intrinsics_from_mapping(
     data: dict[str, Any], name: str, image_size: tuple[int, int] | None
 ) -> CameraModel | Failure:
+    """The camera described by the keys of an intrinsics file, or the :class:`Failure` naming the file ``name``.
+
+    Args:
+        data: the file's top-level keys; K (3, 3) in pixels, dist (n,), the size in pixels.
+        name: the file's name, for the messages.
+        image_size: ``(width, height)`` in pixels; overrides the file's size when given.
+    """
     k = _pick(data, _K_KEYS)
     dist = _pick(data, _DIST_KEYS)
     present = ", ".join(sorted(data)) or "none"
@@ -336,25 +343,54 @@ def _intrinsics_from_mapping(
             "missing_key",
             f"{name} has no distortion coefficients (expected one of {', '.join(_DIST_KEYS)}; found keys: {present}).",
         )
-    model = _pick(data, _MODEL_KEYS)
-    if model is None:
-        model = "fisheye" if data.get("fisheye_model") not in (None, 0, 0.0) else "pinhole"
-    model = str(model).strip().lower()
-    if model in _FISHEYE_NAMES:
-        model = "fisheye"
-    elif model in ("pinhole", "plumb_bob", "radtan", "opencv"):
-        model = "pinhole"
-    size: Any = image_size
-    if size is None:
-        size = _pick(data, _SIZE_KEYS)
-        if size is None and data.get("image_width") is not None:
-            size = (data.get("image_width"), data.get("image_height"))
+    model = _model_name(data)
+    size = image_size if image_size is not None else _file_image_size(data)
     if size is None:
         return Failure(
             "missing_key",
             f"{name} has no image size (image_width/image_height or image_size); pass "
             "image_size=(width, height) of the calibration resolution.",
         )
+    arrays = _numeric_intrinsics(k, dist, size, model, name)
+    if isinstance(arrays, Failure):
+        return arrays
+    k_arr, d_arr, size_arr = arrays
+    cam = CameraModel.create(model, k_arr, d_arr, (size_arr[0], size_arr[1]))
+    if isinstance(cam, Failure):
+        return Failure(cam.code, f"{name}: {cam.message}")
+    return cam
+
+
+def _model_name(data: dict[str, Any]) -> str:
+    """The lens model a file names, lower case: ``"fisheye"`` or ``"pinhole"`` for their known aliases, else
+    the name as written (which :meth:`CameraModel.create` refuses); pinhole unless ``fisheye_model`` is set."""
+    model = _pick(data, _MODEL_KEYS)
+    if model is None:
+        model = "fisheye" if data.get("fisheye_model") not in (None, 0, 0.0) else "pinhole"
+    model = str(model).strip().lower()
+    if model in _FISHEYE_NAMES:
+        return "fisheye"
+    if model in ("pinhole", "plumb_bob", "radtan", "opencv"):
+        return "pinhole"
+    return model
+
+
+def _file_image_size(data: dict[str, Any]) -> Any:
+    """The file's image size in pixels (``image_size`` or ``(image_width, image_height)``), or ``None``."""
+    size = _pick(data, _SIZE_KEYS)
+    if size is None and data.get("image_width") is not None:
+        size = (data.get("image_width"), data.get("image_height"))
+    return size
+
+
+def _numeric_intrinsics(
+    k: Any, dist: Any, size: Any, model: str, name: str
+) -> tuple[FloatArray, FloatArray, FloatArray] | Failure:
+    """``(K, dist, size)`` as float64 arrays: K as given (reshaped later), dist (n,), size (2,) pixels.
+
+    A pinhole file's rational/thin-prism coefficients (8, 12, 14 of them) are cut to 5 if the
+    extra terms are 0. Returns a :class:`Failure` for values that are not numeric or a bad size.
+    """
     try:
         k_arr = np.asarray(k, dtype=np.float64)
         d_arr = np.asarray(dist, dtype=np.float64).reshape(-1)
@@ -366,10 +402,7 @@ def _intrinsics_from_mapping(
     # Rational/thin-prism files (8, 12, 14 coefficients) are accepted if the extra terms are 0.
     if model == "pinhole" and d_arr.size > 5 and not np.any(d_arr[5:]):
         d_arr = d_arr[:5]
-    cam = CameraModel.create(model, k_arr, d_arr, (size_arr[0], size_arr[1]))
-    if isinstance(cam, Failure):
-        return Failure(cam.code, f"{name}: {cam.message}")
-    return cam
+    return k_arr, d_arr, size_arr
 
 
 def load_intrinsics(path: str | Path, image_size: tuple[int, int] | None = None) -> CameraModel | Failure:

@@ -345,6 +345,58 @@ def _check_lines(lines: Sequence[npt.ArrayLike], width: int, height: int) -> lis
     return pts
 
 
+@dataclass(frozen=True, eq=False)
+class _Traces:
+    """The stacked traces of one fit and how its parameter vector maps to a lens.
+
+    Attributes:
+        kind: the lens model.
+        n_rad: number of radial coefficients fitted.
+        tangential: whether p1, p2 are fitted (pinhole only).
+        fit_focal: whether the last parameter is ``log(f / f0)`` (fisheye only).
+        f0: the given or prior focal length, pixels.
+        raw: (N, 2) raw pixels of all traces, stacked.
+        starts: (L,) row of ``raw`` where each trace starts.
+        centre: (2,) principal point, pixels.
+    """
+
+    kind: CameraKind
+    n_rad: int
+    tangential: bool
+    fit_focal: bool
+    f0: float
+    raw: FloatArray
+    starts: IndexArray
+    centre: FloatArray
+
+    def focal(self, p: FloatArray) -> float:
+        """Focal length (pixels) of the parameters ``p`` (P,) of either stage."""
+        return self.f0 * float(np.exp(p[-1])) if self.fit_focal else self.f0
+
+    def unpack(self, p: FloatArray) -> tuple[float, FloatArray]:
+        """Parameters (P,) -> (focal length px, OpenCV coefficients (5,) pinhole or (4,) fisheye)."""
+        kind, n_rad = self.kind, self.n_rad
+        coeffs = np.zeros(5 if kind == "pinhole" else 4)
+        coeffs[: min(n_rad, 2 if kind == "pinhole" else 4)] = p[: min(n_rad, 2 if kind == "pinhole" else 4)]
+        if kind == "pinhole" and n_rad == 3:
+            coeffs[4] = p[2]
+        if self.tangential:
+            coeffs[2:4] = p[n_rad : n_rad + 2]
+        return self.focal(p), coeffs
+
+    def opencv_residuals(self, p: FloatArray) -> FloatArray:
+        """(N,) residuals (raw pixels) of the OpenCV model with parameters ``p`` (P,): stage 2."""
+        f, coeffs = self.unpack(p)
+        lens = _undistort_normalized(self.kind, coeffs, (self.raw - self.centre) / f)
+        return _residuals(lens, f, self.raw, self.starts, self.centre)
+
+    def explicit_residuals(self, q: FloatArray) -> FloatArray:
+        """(N,) residuals (raw pixels) of the explicit polynomial with parameters ``q`` (n_rad [+ 1],): stage 1."""
+        f = self.focal(q)
+        lens = _undistort_explicit(self.kind, q[: self.n_rad], (self.raw - self.centre) / f)
+        return _residuals(lens, f, self.raw, self.starts, self.centre)
+
+
 def fit_plumb_line(
     lines: Sequence[npt.ArrayLike],
     image_size: tuple[int, int],
@@ -381,6 +433,40 @@ def fit_plumb_line(
     failure = _check_options(kind, n_rad, tangential, fit_focal, noise_px)
     if failure is not None:
         return failure
+    frame = _frame(image_size, principal_point)
+    if isinstance(frame, Failure):
+        return frame
+    width, height, centre = frame
+    corners = np.array([[0, 0], [width, 0], [0, height], [width, height]], dtype=np.float64)
+    r_max = float(np.max(np.linalg.norm(corners - centre, axis=1)))
+    focal = _initial_focal(kind, focal_px, hfov_deg, width, r_max)
+    if isinstance(focal, Failure):
+        return focal
+    f0, source = focal
+    checked = _check_lines(lines, width, height)
+    if isinstance(checked, Failure):
+        return checked
+    raw, starts = _stack(checked)
+    traces = _Traces(kind, n_rad, tangential, fit_focal, f0, raw, starts, centre)
+    names = [f"k{i + 1}" for i in range(n_rad)] + ["p1", "p2"] * tangential + ["f"] * fit_focal
+    sensitivity = _sensitivity(raw, starts, centre, r_max)
+    failure = _check_constraining(traces, sensitivity, len(names))
+    if failure is not None:
+        return failure
+    solved = _solve_two_stage(traces, len(names), r_max, noise_px)
+    if isinstance(solved, str):
+        return Failure("not_converged", f"The distortion fit did not converge ({solved}); trace more lines.")
+    camera = _fitted_camera(traces, solved[0], r_max, (width, height))
+    if isinstance(camera, Failure):
+        return camera
+    return _plumb_line_fit(traces, camera, solved, tuple(names), sensitivity, r_max, source)
+
+
+def _frame(
+    image_size: tuple[int, int], principal_point: tuple[float, float] | None
+) -> tuple[int, int, FloatArray] | Failure:
+    """``(width, height, centre)``: the image size in pixels and the (2,) principal point in pixels (default
+    the image centre), or the :class:`Failure` if either is invalid or the point lies outside the image."""
     try:
         width, height = (int(v) for v in image_size)
     except (TypeError, ValueError):
@@ -392,17 +478,14 @@ def fit_plumb_line(
         return Failure("bad_principal_point", "principal_point must be two finite pixel values.")
     if not (0 <= centre[0] <= width and 0 <= centre[1] <= height):
         return Failure("principal_point_outside", f"Principal point {tuple(centre)} lies outside the image.")
-    corners = np.array([[0, 0], [width, 0], [0, height], [width, height]], dtype=np.float64)
-    r_max = float(np.max(np.linalg.norm(corners - centre, axis=1)))
-    focal = _initial_focal(kind, focal_px, hfov_deg, width, r_max)
-    if isinstance(focal, Failure):
-        return focal
-    f0, source = focal
-    checked = _check_lines(lines, width, height)
-    if isinstance(checked, Failure):
-        return checked
-    raw, starts = _stack(checked)
-    sensitivity = _sensitivity(raw, starts, centre, r_max)
+    return width, height, centre
+
+
+def _check_constraining(traces: _Traces, sensitivity: FloatArray, n_params: int) -> Failure | None:
+    """Whether the traces can determine ``n_params`` parameters: at least :data:`MIN_LINES` with a
+    ``sensitivity`` (L,) (pixels) of :data:`MIN_LINE_SENSITIVITY_PX`, more points than parameters, and (for a
+    fisheye) every point less than 90 degrees off-axis with the focal length ``traces.f0``."""
+    raw, starts = traces.raw, traces.starts
     weak = np.nonzero(sensitivity < MIN_LINE_SENSITIVITY_PX)[0]
     if starts.size - weak.size < MIN_LINES:
         return Failure(
@@ -411,46 +494,52 @@ def fit_plumb_line(
             "distortion (a line through the centre stays straight under any lens). Trace long features "
             "near the image edges.",
         )
-    names = [f"k{i + 1}" for i in range(n_rad)] + ["p1", "p2"] * tangential + ["f"] * fit_focal
-    if raw.shape[0] - 2 * starts.size <= len(names):
+    if raw.shape[0] - 2 * starts.size <= n_params:
         return Failure("too_few_points", "Too few points for the parameters fitted; click more points per line.")
-    if kind == "fisheye" and not np.all(_undistort_normalized(kind, np.zeros(4), (raw - centre) / f0)[1]):
+    f0 = traces.f0
+    if traces.kind == "fisheye" and not np.all(
+        _undistort_normalized(traces.kind, np.zeros(4), (raw - traces.centre) / f0)[1]
+    ):
         return Failure(
             "bad_fov",
             f"With the focal length {f0:.0f} px some traced points are 90 degrees or more off-axis; give a "
             "larger focal_px or a smaller hfov_deg.",
         )
+    return None
 
-    def unpack(p: FloatArray) -> tuple[float, FloatArray]:
-        """Parameters -> (focal length px, OpenCV coefficients (5,) pinhole or (4,) fisheye)."""
-        coeffs = np.zeros(5 if kind == "pinhole" else 4)
-        coeffs[: min(n_rad, 2 if kind == "pinhole" else 4)] = p[: min(n_rad, 2 if kind == "pinhole" else 4)]
-        if kind == "pinhole" and n_rad == 3:
-            coeffs[4] = p[2]
-        if tangential:
-            coeffs[2:4] = p[n_rad : n_rad + 2]
-        return (f0 * float(np.exp(p[-1])) if fit_focal else f0), coeffs
 
-    def opencv_residuals(p: FloatArray) -> FloatArray:
-        f, coeffs = unpack(p)
-        return _residuals(_undistort_normalized(kind, coeffs, (raw - centre) / f), f, raw, starts, centre)
+def _solve_two_stage(
+    traces: _Traces, n_params: int, r_max: float, noise_px: float
+) -> tuple[FloatArray, FloatArray] | str:
+    """Stage 1, the explicit polynomial; stage 2, the OpenCV model started from its conversion.
 
-    def explicit_residuals(q: FloatArray) -> FloatArray:
-        f = f0 * float(np.exp(q[-1])) if fit_focal else f0
-        return _residuals(_undistort_explicit(kind, q[:n_rad], (raw - centre) / f), f, raw, starts, centre)
+    Args:
+        traces: the traces and parameterisation.
+        n_params: P, the number of parameters of stage 2.
+        r_max: distance from the principal point to the farthest image corner, pixels.
+        noise_px: the soft-L1 loss scale, pixels.
 
-    # Stage 1: the explicit polynomial; stage 2: the OpenCV model from its conversion.
-    solved = _solve(explicit_residuals, np.zeros(n_rad + int(fit_focal)), noise_px)
-    if not isinstance(solved, str):
-        x0 = np.zeros(len(names))
-        x0[-1] = solved[0][-1] if fit_focal else 0.0
-        x0[:n_rad] = _explicit_to_opencv(solved[0][:n_rad], r_max / unpack(x0)[0])
-        solved = _solve(opencv_residuals, x0, noise_px)
+    Returns:
+        ``(params (P,), Jacobian (N, P))`` of stage 2, or the solver's message on failure.
+    """
+    n_rad = traces.n_rad
+    solved = _solve(traces.explicit_residuals, np.zeros(n_rad + int(traces.fit_focal)), noise_px)
     if isinstance(solved, str):
-        return Failure("not_converged", f"The distortion fit did not converge ({solved}); trace more lines.")
-    params, jac = solved
-    f, coeffs = unpack(params)
-    ok = _undistort_normalized(kind, coeffs, (raw - centre) / f)[1]
+        return solved
+    x0 = np.zeros(n_params)
+    x0[-1] = solved[0][-1] if traces.fit_focal else 0.0
+    x0[:n_rad] = _explicit_to_opencv(solved[0][:n_rad], r_max / traces.unpack(x0)[0])
+    return _solve(traces.opencv_residuals, x0, noise_px)
+
+
+def _fitted_camera(
+    traces: _Traces, params: FloatArray, r_max: float, image_size: tuple[int, int]
+) -> CameraModel | Failure:
+    """The camera of the fitted parameters ``params`` (P,), or a :class:`Failure` if it cannot undistort every
+    traced point or its radial map folds within ``r_max`` pixels of the principal point."""
+    kind = traces.kind
+    f, coeffs = traces.unpack(params)
+    ok = _undistort_normalized(kind, coeffs, (traces.raw - traces.centre) / f)[1]
     if not np.all(ok):
         return Failure(
             "not_converged",
@@ -465,28 +554,37 @@ def fit_plumb_line(
             "principal point), so some pixels would have two undistorted positions. Trace lines nearer the "
             "edges, or fit fewer coefficients (n_radial).",
         )
+    centre = traces.centre
     k = np.array([[f, 0.0, centre[0]], [0.0, f, centre[1]], [0.0, 0.0, 1.0]])
-    camera = CameraModel.create(kind, k, coeffs if kind == "fisheye" or n_rad == 3 else coeffs[:4], (width, height))
+    camera = CameraModel.create(kind, k, coeffs if kind == "fisheye" or traces.n_rad == 3 else coeffs[:4], image_size)
     if isinstance(camera, Failure):
         return Failure(camera.code, f"The fit produced an invalid camera: {camera.message}")
+    return camera
 
-    before, after = _line_fit(raw, starts)[0], opencv_residuals(params)
+
+def _plumb_line_fit(
+    traces: _Traces,
+    camera: CameraModel,
+    solved: tuple[FloatArray, FloatArray],
+    names: tuple[str, ...],
+    sensitivity: FloatArray,
+    r_max: float,
+    source: FocalSource,
+) -> PlumbLineFit:
+    """The :class:`PlumbLineFit` of the fitted ``camera``: residuals before and after (raw pixels), the
+    parameters' standard errors from the (N, P) Jacobian in ``solved``, the coverage and the warnings."""
+    raw, starts = traces.raw, traces.starts
+    params, jac = solved
+    f, coeffs = traces.unpack(params)
+    before, after = _line_fit(raw, starts)[0], traces.opencv_residuals(params)
     sigma2 = float(np.sum(after**2)) / max(raw.shape[0] - 2 * starts.size - len(names), 1)
     try:
         std = np.sqrt(np.clip(np.diag(np.linalg.inv(jac.T @ jac)) * sigma2, 0.0, None))
     except np.linalg.LinAlgError:
         std = np.full(len(names), np.inf)
-    if fit_focal:
+    if traces.fit_focal:
         std[-1] *= f  # the parameter is log(f / f0)
-    coverage = float(np.max(np.linalg.norm(raw - centre, axis=1))) / r_max
-    warnings = [f"Lines {weak.tolist()} hardly constrain the distortion (too short or too central)."] * bool(weak.size)
-    if coverage < MIN_COVERAGE:
-        warnings.append(
-            f"The traces reach only {coverage:.0%} of the way to the image corners; the distortion beyond "
-            "is extrapolated. Trace features nearer the corners."
-        )
-    if kind == "fisheye" and not np.all(_undistort_normalized(kind, coeffs, (corners - centre) / f)[1]):
-        warnings.append("The image corners are 90 degrees or more off-axis and cannot be mapped to the ground.")
+    coverage = float(np.max(np.linalg.norm(raw - traces.centre, axis=1))) / r_max
     return PlumbLineFit(
         camera=camera,
         rms_before_px=float(np.sqrt(np.mean(before**2))),
@@ -494,9 +592,36 @@ def fit_plumb_line(
         line_rms_before_px=_per_line_rms(before, starts),
         line_rms_after_px=_per_line_rms(after, starts),
         line_sensitivity_px=sensitivity,
-        parameter_names=tuple(names),
+        parameter_names=names,
         parameter_std=std,
         coverage=coverage,
-        focal_source="fitted" if fit_focal else source,
-        warnings=tuple(warnings),
+        focal_source="fitted" if traces.fit_focal else source,
+        warnings=_fit_warnings(traces, sensitivity, coverage, f, coeffs, camera.image_size),
     )
+
+
+def _fit_warnings(
+    traces: _Traces,
+    sensitivity: FloatArray,
+    coverage: float,
+    f: float,
+    coeffs: FloatArray,
+    image_size: tuple[int, int],
+) -> tuple[str, ...]:
+    """Notes on a usable fit: weak traces (``sensitivity`` (L,) pixels), low ``coverage`` (a fraction of the
+    corner radius), and, for a fisheye with focal length ``f`` (pixels) and coefficients ``coeffs`` (4,), image
+    corners (of the ``image_size`` (width, height) pixels frame) 90 degrees or more off-axis."""
+    weak = np.nonzero(sensitivity < MIN_LINE_SENSITIVITY_PX)[0]
+    warnings = [f"Lines {weak.tolist()} hardly constrain the distortion (too short or too central)."] * bool(weak.size)
+    if coverage < MIN_COVERAGE:
+        warnings.append(
+            f"The traces reach only {coverage:.0%} of the way to the image corners; the distortion beyond "
+            "is extrapolated. Trace features nearer the corners."
+        )
+    width, height = image_size
+    corners = np.array([[0, 0], [width, 0], [0, height], [width, height]], dtype=np.float64)
+    if traces.kind == "fisheye" and not np.all(
+        _undistort_normalized(traces.kind, coeffs, (corners - traces.centre) / f)[1]
+    ):
+        warnings.append("The image corners are 90 degrees or more off-axis and cannot be mapped to the ground.")
+    return tuple(warnings)

@@ -20,8 +20,8 @@ import numpy as np
 import pandas as pd
 from scipy.optimize import linear_sum_assignment
 
-from ..fusion.associate import _inv2
 from ..classes import CLASS_GROUP, CLASS_INDEX, per_class
+from ..fusion.associate import _inv2
 from . import kalman
 from .heading import HeadingConfig, smooth_headings
 from .kalman import FloatArray
@@ -190,55 +190,96 @@ def stitch_chunks(
     next_id = 0
     for k, df in enumerate(chunks):
         df = df.copy()
-        cams_k = cameras[k] if cameras is not None else {}
         local_ids = sorted(df["track_id"].unique().tolist())
         mapping: dict[int, int] = {}
         if prev is not None and len(prev) and len(df):
-            seam_t = bounds[k][0]
-            overlap_end = bounds[k - 1][1]
-            cut = (seam_t + overlap_end) / 2.0
-            a_win = prev[(prev["t"] >= seam_t) & (prev["t"] <= overlap_end)]
-            b_win = df[(df["t"] >= seam_t) & (df["t"] <= overlap_end)]
-            merged = a_win.merge(b_win, on="frame", suffixes=("_a", "_b"))
-            if len(merged):
-                ga = CLASS_GROUP[merged["class_a"].map(CLASS_INDEX).to_numpy()]
-                gb = CLASS_GROUP[merged["class_b"].map(CLASS_INDEX).to_numpy()]
-                merged = merged[ga == gb].assign(
-                    d=np.hypot(merged["x_a"] - merged["x_b"], merged["y_a"] - merged["y_b"])[ga == gb],
-                    g=ga[ga == gb],
-                )
-                pairs = merged.groupby(["track_id_a", "track_id_b"])
-                stats = pairs.agg(d=("d", "mean"), n=("d", "size"), g=("g", "first"))
-                limit = np.array(cfg.max_mean_distance_m)[stats["g"].to_numpy()]
-                stats = stats[(stats["n"] >= cfg.min_common_steps) & (stats["d"].to_numpy() <= limit)]
-                if len(stats):
-                    ia = stats.index.get_level_values(0).to_numpy()
-                    ib = stats.index.get_level_values(1).to_numpy()
-                    ra, xa = np.unique(ia, return_inverse=True)
-                    rb, xb = np.unique(ib, return_inverse=True)
-                    cost = np.full((ra.size, rb.size), 1e9)
-                    cost[xa, xb] = stats["d"].to_numpy()
-                    r, c = linear_sum_assignment(cost)
-                    for i, j in zip(r, c, strict=True):
-                        if cost[i, j] < 1e9:
-                            mapping[int(rb[j])] = int(ra[i])
+            seam_t, overlap_end = bounds[k][0], bounds[k - 1][1]
+            mapping = _seam_matches(prev, df, seam_t, overlap_end, cfg)
             if mapping:
-                a_ids = set(mapping.values())
-                # Joined tracks: earlier piece up to the cut, later piece from it.
-                drop_prev = prev["track_id"].isin(a_ids) & (prev["t"] >= cut)
-                out_parts[-1] = out_parts[-1][~drop_prev.reindex(out_parts[-1].index, fill_value=False)]
-                df = df[~(df["track_id"].isin(list(mapping)) & (df["t"] < cut))]
-        for lid in local_ids:
-            if lid not in mapping:
-                mapping[lid] = next_id
-                next_id += 1
-        for lid, gid in mapping.items():
-            out_cams.setdefault(gid, set()).update(cams_k.get(lid, set()))
+                out_parts[-1], df = _cut_at_seam(out_parts[-1], prev, df, mapping, (seam_t + overlap_end) / 2.0)
+        next_id = _number_new_tracks(local_ids, mapping, next_id)
+        _merge_cameras(out_cams, mapping, cameras[k] if cameras is not None else {})
         df["track_id"] = df["track_id"].map(mapping).astype(np.int64)
         out_parts.append(df)
         prev = df
     if not out_parts:
         return pd.DataFrame(columns=list(TRAJECTORY_COLUMNS)), out_cams
+    return _joined_trajectories(out_parts, heading), out_cams
+
+
+def _seam_matches(
+    prev: pd.DataFrame, df: pd.DataFrame, seam_t: float, overlap_end: float, cfg: StitchConfig
+) -> dict[int, int]:
+    """Which tracks of a chunk continue tracks of the previous one: local id in ``df`` -> global id in ``prev``.
+
+    Pairs of the same class group are compared over the overlap ``[seam_t, overlap_end]`` (seconds) at their
+    common frames; those with at least ``cfg.min_common_steps`` of them and a mean distance (metres) within
+    the group's limit are assigned one to one (Hungarian on the mean distance).
+    """
+    a_win = prev[(prev["t"] >= seam_t) & (prev["t"] <= overlap_end)]
+    b_win = df[(df["t"] >= seam_t) & (df["t"] <= overlap_end)]
+    merged = a_win.merge(b_win, on="frame", suffixes=("_a", "_b"))
+    mapping: dict[int, int] = {}
+    if not len(merged):
+        return mapping
+    ga = CLASS_GROUP[merged["class_a"].map(CLASS_INDEX).to_numpy()]
+    gb = CLASS_GROUP[merged["class_b"].map(CLASS_INDEX).to_numpy()]
+    merged = merged[ga == gb].assign(
+        d=np.hypot(merged["x_a"] - merged["x_b"], merged["y_a"] - merged["y_b"])[ga == gb],
+        g=ga[ga == gb],
+    )
+    pairs = merged.groupby(["track_id_a", "track_id_b"])
+    stats = pairs.agg(d=("d", "mean"), n=("d", "size"), g=("g", "first"))
+    limit = np.array(cfg.max_mean_distance_m)[stats["g"].to_numpy()]
+    stats = stats[(stats["n"] >= cfg.min_common_steps) & (stats["d"].to_numpy() <= limit)]
+    if not len(stats):
+        return mapping
+    ia = stats.index.get_level_values(0).to_numpy()
+    ib = stats.index.get_level_values(1).to_numpy()
+    ra, xa = np.unique(ia, return_inverse=True)
+    rb, xb = np.unique(ib, return_inverse=True)
+    cost = np.full((ra.size, rb.size), 1e9)
+    cost[xa, xb] = stats["d"].to_numpy()
+    r, c = linear_sum_assignment(cost)
+    for i, j in zip(r, c, strict=True):
+        if cost[i, j] < 1e9:
+            mapping[int(rb[j])] = int(ra[i])
+    return mapping
+
+
+def _cut_at_seam(
+    last_part: pd.DataFrame, prev: pd.DataFrame, df: pd.DataFrame, mapping: dict[int, int], cut: float
+) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """Joined tracks: the earlier piece up to the ``cut`` (seconds), the later piece from it.
+
+    Returns ``(last_part, df)``: the previous chunk's output without the joined tracks' rows at or after the
+    cut (``prev`` is that output, its ids global), and this chunk's rows without the rows before it.
+    """
+    a_ids = set(mapping.values())
+    drop_prev = prev["track_id"].isin(a_ids) & (prev["t"] >= cut)
+    last_part = last_part[~drop_prev.reindex(last_part.index, fill_value=False)]
+    df = df[~(df["track_id"].isin(list(mapping)) & (df["t"] < cut))]
+    return last_part, df
+
+
+def _number_new_tracks(local_ids: list[int], mapping: dict[int, int], next_id: int) -> int:
+    """Give each local id not in ``mapping`` the next global id (in place); returns the next id free."""
+    for lid in local_ids:
+        if lid not in mapping:
+            mapping[lid] = next_id
+            next_id += 1
+    return next_id
+
+
+def _merge_cameras(out_cams: dict[int, set[str]], mapping: dict[int, int], cams_k: dict[int, set[str]]) -> None:
+    """Add the cameras of each local track (``cams_k``: local id -> names) to its global id's (in place)."""
+    for lid, gid in mapping.items():
+        out_cams.setdefault(gid, set()).update(cams_k.get(lid, set()))
+
+
+def _joined_trajectories(out_parts: list[pd.DataFrame], heading: HeadingConfig | None) -> pd.DataFrame:
+    """The chunks' parts, global ids, as one Trajectories DataFrame: one row per (track, frame), one class
+    per track (its most frequent), speed (m/s), acceleration (m/s²) and heading (degrees) recomputed."""
     all_df = pd.concat(out_parts, ignore_index=True).sort_values(["track_id", "t"], kind="stable")
     all_df = all_df.drop_duplicates(["track_id", "frame"], keep="first").reset_index(drop=True)
     # One class per joined track (by rows), and kinematics recomputed across the seams.
@@ -254,4 +295,5 @@ def stitch_chunks(
         chunk_rad = np.radians(all_df["heading_deg"].to_numpy(np.float64)[veh])
         heading_deg[veh] = np.degrees(smooth_headings(track_id[veh], t[veh], v[veh], chunk_rad, heading)) % 360.0
     all_df["speed"], all_df["accel"], all_df["heading_deg"] = kin.speed, kin.accel, heading_deg
-    return all_df[list(TRAJECTORY_COLUMNS)], out_cams
+    out: pd.DataFrame = all_df[list(TRAJECTORY_COLUMNS)]
+    return out

@@ -43,8 +43,8 @@ from typing import Protocol
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
-from ..fusion.associate import FusedObservations
 from ..classes import CLASS_GROUP, CLASSES, HEIGHTS, PERSON, per_class
+from ..fusion.associate import FusedObservations
 from ..fusion.projection import at_class_height
 from . import kalman, loop_jit
 from .kalman import FloatArray
@@ -226,7 +226,6 @@ class Tracker:
                 "truck") is compared with, and updates, that track at the track's class height
                 (:func:`~..fusion.projection.at_class_height`), not 2-3 m along its camera ray.
         """
-        cfg = self.config
         xy, cov = self.transform(xy, cov)
         k = xy.shape[0]
         prov = np.full(k, -1, np.int64)
@@ -235,50 +234,10 @@ class Tracker:
             return prov
         t_s = float(t.mean())
         group = CLASS_GROUP[cls]
+        self._expire(t_s)
         if self.x.shape[0]:
-            # Tracks past their coasting budget end before this slot is matched.
-            expired = self.confirmed & (t_s - self.last > self._coast[self.cls])
-            if expired.any():
-                self._retire(expired)
-        n = self.x.shape[0]
-        if n:
-            # Every live track moves to the slot's time; a track that is not updated keeps the
-            # prediction (composing constant-velocity predictions is exact), so no per-track clock.
-            self.x, self.P = kalman.predict(self.x, self.P, np.maximum(t_s - self.t, 0.0), self._q[self.cls])
-            self.t[:] = t_s
-            dx = xy[None, :, 0] - self.x[:, None, 0]
-            dy = xy[None, :, 1] - self.x[:, None, 1]
-            coast = t_s - self.last
-            gate = self._gate[self.cls] + cfg.gate_growth_mps * np.maximum(coast, 0.0)
-            reclass = origin is not None and bool(np.any((cls != PERSON) & np.isfinite(origin[:, 2])))
-            # Distance and class gates first (cheap, on all pairs); Mahalanobis on what is left.
-            # A detection of another vehicle class may move by up to ``_RECLASS_SLACK_M`` when
-            # put at the track's class height: a wider first gate, the exact one below.
-            wide = gate + (_RECLASS_SLACK_M * (self.cls != PERSON) if reclass else 0.0)
-            near = (dx * dx + dy * dy <= (wide * wide)[:, None]) & (self.group[:, None] == group[None, :])
-            ii, jj = np.nonzero(near)
-            zp, rp = xy[jj], cov[jj]
-            if ii.size and reclass and origin is not None:
-                zp, rp = at_class_height(zp, rp, origin[jj], cls[jj], self.cls[ii])
-                ex, ey = zp[:, 0] - self.x[ii, 0], zp[:, 1] - self.x[ii, 1]
-                ok = ex * ex + ey * ey <= gate[ii] ** 2
-                ii, jj, zp, rp, ex, ey = ii[ok], jj[ok], zp[ok], rp[ok], ex[ok], ey[ok]
-            elif ii.size:
-                ex, ey = dx[ii, jj], dy[ii, jj]
-            if ii.size:
-                man = self._manoeuvre[self.cls[ii]]
-                a = self.P[ii, 0, 0] + rp[:, 0, 0] + man
-                b = self.P[ii, 0, 1] + rp[:, 0, 1]
-                d = self.P[ii, 1, 1] + rp[:, 1, 1] + man
-                det = a * d - b * b
-                m2 = (d * ex * ex - 2.0 * b * ex * ey + a * ey * ey) / det
-                ok = m2 <= cfg.mahalanobis_gate
-                ii, jj, zp, rp = ii[ok], jj[ok], zp[ok], rp[ok]
-                value = m2[ok] + np.log(np.maximum(det[ok], 1e-12))
-                value += np.where(self.confirmed[ii], 0.0, cfg.tentative_penalty)
-            if ii.size:
-                pick = self._assign(ii, jj, value, camera)
-                ii, jj, zp, rp = ii[pick], jj[pick], zp[pick], rp[pick]
+            self._predict(t_s)
+            ii, jj, zp, rp = self._match(t_s, xy, cov, cls, group, camera, origin)
             if ii.size:
                 self._update(ii, jj, zp, rp, cls, score, t_s)
                 prov[jj] = self.ids[ii]
@@ -287,6 +246,102 @@ class Tracker:
             prov[free] = self._births(np.nonzero(free)[0], t, xy, cov, cls, group, score, birth)
         self._end_slot(t_s)
         return prov
+
+    def _expire(self, t_s: float) -> None:
+        """End the confirmed tracks past their coasting budget (s) at the slot time ``t_s`` (s), before matching."""
+        if self.x.shape[0]:
+            expired = self.confirmed & (t_s - self.last > self._coast[self.cls])
+            if expired.any():
+                self._retire(expired)
+
+    def _predict(self, t_s: float) -> None:
+        """Move every live track to the slot time ``t_s`` (s).
+
+        A track that is not updated keeps the prediction (composing constant-velocity predictions is
+        exact), so there is no per-track clock.
+        """
+        self.x, self.P = kalman.predict(self.x, self.P, np.maximum(t_s - self.t, 0.0), self._q[self.cls])
+        self.t[:] = t_s
+
+    def _match(
+        self,
+        t_s: float,
+        xy: FloatArray,
+        cov: FloatArray,
+        cls: IntArray,
+        group: IntArray,
+        camera: IntArray,
+        origin: FloatArray | None,
+    ) -> tuple[IntArray, IntArray, FloatArray, FloatArray]:
+        """Pairs of a live track and a measurement of the slot (arguments as in :meth:`step`, ``group`` (k,) the
+        measurements' class groups): gated, then assigned at most one per track and camera.
+
+        Returns:
+            ``(ii, jj, zp, rp)``: track rows (m,) sorted, measurement indices (m,), and each pair's
+            measurement (m, 2) in metres and covariance (m, 2, 2) in m², at the track's class height.
+        """
+        ii, jj, zp, rp, ex, ey = self._gate_pairs(t_s, xy, cov, cls, group, origin)
+        if not ii.size:
+            return ii, jj, zp, rp
+        ii, jj, zp, rp, value = self._mahalanobis(ii, jj, zp, rp, ex, ey)
+        if not ii.size:
+            return ii, jj, zp, rp
+        pick = self._assign(ii, jj, value, camera)
+        return ii[pick], jj[pick], zp[pick], rp[pick]
+
+    def _gate_pairs(
+        self,
+        t_s: float,
+        xy: FloatArray,
+        cov: FloatArray,
+        cls: IntArray,
+        group: IntArray,
+        origin: FloatArray | None,
+    ) -> tuple[IntArray, IntArray, FloatArray, FloatArray, FloatArray, FloatArray]:
+        """Candidate pairs within the distance gate (metres, growing with the coast) and of one class group.
+
+        Distance and class gates first (cheap, on all pairs); Mahalanobis is left to :meth:`_mahalanobis`. A
+        detection of another vehicle class may move by up to ``_RECLASS_SLACK_M`` when put at the track's
+        class height: a wider first gate, the exact one after the move.
+
+        Returns:
+            ``(ii, jj, zp, rp, ex, ey)``: track rows (m,), measurement indices (m,), the pairs' measurements
+            (m, 2) m and covariances (m, 2, 2) m², and the innovations along x and y (m,) m.
+        """
+        dx = xy[None, :, 0] - self.x[:, None, 0]
+        dy = xy[None, :, 1] - self.x[:, None, 1]
+        coast = t_s - self.last
+        gate = self._gate[self.cls] + self.config.gate_growth_mps * np.maximum(coast, 0.0)
+        reclass = origin is not None and bool(np.any((cls != PERSON) & np.isfinite(origin[:, 2])))
+        wide = gate + (_RECLASS_SLACK_M * (self.cls != PERSON) if reclass else 0.0)
+        near = (dx * dx + dy * dy <= (wide * wide)[:, None]) & (self.group[:, None] == group[None, :])
+        ii, jj = np.nonzero(near)
+        zp, rp = xy[jj], cov[jj]
+        if ii.size and reclass and origin is not None:
+            zp, rp = at_class_height(zp, rp, origin[jj], cls[jj], self.cls[ii])
+            ex, ey = zp[:, 0] - self.x[ii, 0], zp[:, 1] - self.x[ii, 1]
+            ok = ex * ex + ey * ey <= gate[ii] ** 2
+            return ii[ok], jj[ok], zp[ok], rp[ok], ex[ok], ey[ok]
+        return ii, jj, zp, rp, dx[ii, jj], dy[ii, jj]
+
+    def _mahalanobis(
+        self, ii: IntArray, jj: IntArray, zp: FloatArray, rp: FloatArray, ex: FloatArray, ey: FloatArray
+    ) -> tuple[IntArray, IntArray, FloatArray, FloatArray, FloatArray]:
+        """The candidate pairs (as returned by :meth:`_gate_pairs`) within the Mahalanobis gate, and each one's
+        cost (m,): squared Mahalanobis distance + log det of the innovation covariance (m²), plus the penalty
+        of a tentative track."""
+        cfg = self.config
+        man = self._manoeuvre[self.cls[ii]]
+        a = self.P[ii, 0, 0] + rp[:, 0, 0] + man
+        b = self.P[ii, 0, 1] + rp[:, 0, 1]
+        d = self.P[ii, 1, 1] + rp[:, 1, 1] + man
+        det = a * d - b * b
+        m2 = (d * ex * ex - 2.0 * b * ex * ey + a * ey * ey) / det
+        ok = m2 <= cfg.mahalanobis_gate
+        ii, jj, zp, rp = ii[ok], jj[ok], zp[ok], rp[ok]
+        value = m2[ok] + np.log(np.maximum(det[ok], 1e-12))
+        value += np.where(self.confirmed[ii], 0.0, cfg.tentative_penalty)
+        return ii, jj, zp, rp, value
 
     @staticmethod
     def _assign(ii: IntArray, jj: IntArray, value: FloatArray, camera: IntArray) -> IntArray:

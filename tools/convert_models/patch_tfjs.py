@@ -31,40 +31,53 @@ FUSED_CONV_OPS = ("_FusedConv2D", "FusedDepthwiseConv2dNative")
 def patch_graph(model: dict[str, Any], dynamic_hw: str | None = None) -> dict[str, int]:
     """Patch ``model`` (a parsed TFJS model.json) in place; return how many nodes of each kind changed."""
     counts = {"fused_conv": 0, "topk": 0, "placeholder": 0}
-    nodes = list(model["modelTopology"]["node"])
-    for function in model["modelTopology"].get("library", {}).get("function", []):
-        nodes.extend(function.get("nodeDef", []))
-    for node in nodes:
+    for node in _graph_nodes(model):
         attr = node.setdefault("attr", {})
         if node["op"] in FUSED_CONV_OPS:
-            data_inputs = [name for name in node.get("input", []) if not name.startswith("^")]
-            extra = len(data_inputs) - 2
-            if extra < 1:
-                raise ValueError(f"{node['name']}: a fused convolution with {len(data_inputs)} inputs")
-            attr["num_args"] = {"i": str(extra)}
-            if node["op"] == "_FusedConv2D":  # the depthwise op's registry entry has no TArgs
-                attr["TArgs"] = {"list": {"type": ["DT_FLOAT"] * extra}}
+            _patch_fused_conv(node, attr)
             counts["fused_conv"] += 1
         elif node["op"] == "TopKV2":
             attr.setdefault("Tk", {"type": "DT_INT32"})
             attr.setdefault("index_type", {"type": "DT_INT32"})
             counts["topk"] += 1
         elif node["op"] == "Placeholder" and dynamic_hw is not None and node["name"] == dynamic_hw:
-            dims = attr["shape"]["shape"]["dim"]
-            if len(dims) != 4:
-                raise ValueError(f"{node['name']}: expected a 4-D NHWC placeholder, got {len(dims)} dims")
-            dims[1]["size"] = "-1"
-            dims[2]["size"] = "-1"
+            _make_hw_dynamic(node["name"], attr["shape"]["shape"]["dim"])
             counts["placeholder"] += 1
     if dynamic_hw is not None:
         if counts["placeholder"] != 1:
             raise ValueError(f"no Placeholder named {dynamic_hw!r} in the graph")
         for signature_input in model.get("signature", {}).get("inputs", {}).values():
             if signature_input["name"].split(":")[0] == dynamic_hw:
-                dims = signature_input["tensorShape"]["dim"]
-                dims[1]["size"] = "-1"
-                dims[2]["size"] = "-1"
+                _make_hw_dynamic(dynamic_hw, signature_input["tensorShape"]["dim"], check=False)
     return counts
+
+
+def _graph_nodes(model: dict[str, Any]) -> list[dict[str, Any]]:
+    """The nodes of the graph and of its library's functions."""
+    nodes = list(model["modelTopology"]["node"])
+    for function in model["modelTopology"].get("library", {}).get("function", []):
+        nodes.extend(function.get("nodeDef", []))
+    return nodes
+
+
+def _patch_fused_conv(node: dict[str, Any], attr: dict[str, Any]) -> None:
+    """``num_args`` (and ``TArgs`` for ``_FusedConv2D``) of a fused convolution: its inputs after the image
+    and the filter."""
+    data_inputs = [name for name in node.get("input", []) if not name.startswith("^")]
+    extra = len(data_inputs) - 2
+    if extra < 1:
+        raise ValueError(f"{node['name']}: a fused convolution with {len(data_inputs)} inputs")
+    attr["num_args"] = {"i": str(extra)}
+    if node["op"] == "_FusedConv2D":  # the depthwise op's registry entry has no TArgs
+        attr["TArgs"] = {"list": {"type": ["DT_FLOAT"] * extra}}
+
+
+def _make_hw_dynamic(name: str, dims: list[dict[str, Any]], check: bool = True) -> None:
+    """Set the height and width of an NHWC shape's ``dims`` to -1 (``check``: it must have 4)."""
+    if check and len(dims) != 4:
+        raise ValueError(f"{name}: expected a 4-D NHWC placeholder, got {len(dims)} dims")
+    dims[1]["size"] = "-1"
+    dims[2]["size"] = "-1"
 
 
 def main() -> None:
