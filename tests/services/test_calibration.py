@@ -46,7 +46,8 @@ def _pairs(plan: np.ndarray = PLAN_POINTS, noise_px: float = 0.0) -> list[dict[s
 def test_pairs_from_a_known_camera_fit_its_true_homography_with_no_error(camera: Camera) -> None:
     outcome = cams.camera_pairs_update(camera=camera, pairs=_pairs())
     camera.refresh_from_db()
-    assert outcome.rms_m == pytest.approx(0.0, abs=1e-6) and outcome.message == ""
+    assert outcome.rms_m == pytest.approx(0.0, abs=1e-6)
+    assert outcome.message == ""
     assert all(e < 1e-6 for e in outcome.errors_m if e is not None)
     H = np.asarray(camera.H)
     np.testing.assert_allclose(H / H[2, 2], true_homography(), atol=1e-6)
@@ -54,13 +55,15 @@ def test_pairs_from_a_known_camera_fit_its_true_homography_with_no_error(camera:
 
 def test_one_pixel_of_click_noise_keeps_plan_errors_small(camera: Camera) -> None:
     outcome = cams.camera_pairs_update(camera=camera, pairs=_pairs(noise_px=1.0))
-    assert outcome.rms_m is not None and outcome.rms_m < 0.1
+    assert outcome.rms_m is not None
+    assert outcome.rms_m < 0.1
 
 
 def test_fewer_than_four_pairs_are_kept_but_give_no_homography(camera: Camera) -> None:
     outcome = cams.camera_pairs_update(camera=camera, pairs=_pairs()[:3])
     camera.refresh_from_db()
-    assert camera.H is None and len(camera.point_pairs) == 3
+    assert camera.H is None
+    assert len(camera.point_pairs) == 3
     assert "add 1 more" in outcome.message
 
 
@@ -68,7 +71,8 @@ def test_collinear_pairs_give_a_clear_message_and_no_homography(camera: Camera) 
     line = np.array([[-6.0, 2.0], [-2.0, 2.0], [2.0, 2.0], [6.0, 2.0]])
     outcome = cams.camera_pairs_update(camera=camera, pairs=_pairs(line))
     camera.refresh_from_db()
-    assert camera.H is None and "collinear" in outcome.message.lower()
+    assert camera.H is None
+    assert "collinear" in outcome.message.lower()
 
 
 def test_a_pair_outside_the_frame_is_refused_and_nothing_is_saved(camera: Camera) -> None:
@@ -90,8 +94,10 @@ def test_lens_intrinsics_refit_the_homography_on_undistorted_pixels(camera: Came
         camera=camera, K=[[600, 0, 384], [0, 600, 288], [0, 0, 1]], dist=dist.tolist(), kind="pinhole"
     )
     with_lens = cams.camera_pairs_state(camera=camera)
-    assert without_lens.rms_m is not None and without_lens.rms_m > 0.05
-    assert with_lens.rms_m is not None and with_lens.rms_m < 1e-4
+    assert without_lens.rms_m is not None
+    assert without_lens.rms_m > 0.05
+    assert with_lens.rms_m is not None
+    assert with_lens.rms_m < 1e-4
 
 
 @pytest.mark.parametrize(
@@ -126,7 +132,8 @@ def test_the_published_chessboard_photos_give_the_published_intrinsics(site) -> 
     for row, col in [(0, 0), (1, 1), (0, 2), (1, 2)]:
         assert K[row, col] == pytest.approx(K_published[row, col], rel=0.01)
     assert (camera.image_width, camera.image_height) == (640, 480)
-    assert report.rms_px < 0.5 and "checkerboard 9×6" in camera.intrinsics_source
+    assert report.rms_px < 0.5
+    assert "checkerboard 9×6" in camera.intrinsics_source
 
 
 def test_a_checkerboard_not_found_in_any_photo_is_a_clear_error(site) -> None:
@@ -248,8 +255,10 @@ def test_a_bad_site_file_names_the_problem_and_creates_nothing(south_team, camer
     with pytest.raises(ValidationError) as error:
         site_import(team=south_team, data={"name": "Bad", "cameras": [camera_entry]})
     message = " ".join(error.value.messages)
-    assert "cameras[0] (c)" in message and words.lower() in message.lower()
-    assert Site.objects.count() == sites_before and not Camera.objects.filter(name="c").exists()
+    assert "cameras[0] (c)" in message
+    assert words.lower() in message.lower()
+    assert Site.objects.count() == sites_before
+    assert not Camera.objects.filter(name="c").exists()
 
 
 def test_the_overlay_warps_the_corrected_frame_onto_the_plan(camera: Camera, study, demo_clip: Path) -> None:
@@ -275,7 +284,8 @@ def test_the_overlay_warps_the_corrected_frame_onto_the_plan(camera: Camera, stu
     # Plan (5, 5) m is in view (plan pixel (50, 350) at 10 cm/px, origin bottom-left); plan
     # (5, 39) m is beyond the top of the frame (the frame's top edge sees the ground ~31 m ahead).
     alpha = overlay[:, :, 3]
-    assert alpha[350, 50] == 255 and alpha[10, 50] == 0
+    assert alpha[350, 50] == 255
+    assert alpha[10, 50] == 0
     frame = cams.camera_frame(camera=camera)
     u, v = project(np.array([[5.0, 5.0]]))[0]
     np.testing.assert_allclose(overlay[350, 50, :3], frame[round(v), round(u)], atol=40)
@@ -306,8 +316,10 @@ def test_straight_lines_traced_on_a_distorted_frame_give_a_lens_that_straightens
     lines = _traced_lines(dist)
     fit = cams.camera_intrinsics_from_plumb_lines(camera=camera, lines=lines)
     camera.refresh_from_db()
-    assert camera.K is not None and "straight lines (" in camera.intrinsics_source
-    assert fit.rms_before_px > 2.0 and fit.rms_after_px < 0.1
+    assert camera.K is not None
+    assert "straight lines (" in camera.intrinsics_source
+    assert fit.rms_before_px > 2.0
+    assert fit.rms_after_px < 0.1
     model = camera_model_of(camera)
     straightened = [undistort_points(model, np.asarray(line)) for line in lines]
     assert float(np.max(straightness_px(straightened))) < 0.2
@@ -340,6 +352,7 @@ def test_a_short_clip_of_the_board_calibrates_like_the_photos(site, tmp_path: Pa
         fisheye=False,
     )
     camera.refresh_from_db()
-    assert report.rms_px < 1.0 and len(report.used_views) >= 10
+    assert report.rms_px < 1.0
+    assert len(report.used_views) >= 10
     assert np.asarray(camera.K)[0, 0] == pytest.approx(536.0, rel=0.02)
     assert "views" in camera.intrinsics_source

@@ -13,6 +13,7 @@ PINHOLE = CameraModel.create("pinhole", [[960, 0, W / 2], [0, 960, H / 2], [0, 0
 FISHEYE = CameraModel.create(
     "fisheye", [[F_FISHEYE, 0, W / 2], [0, F_FISHEYE, H / 2], [0, 0, 1]], [0.02, -0.01, 0.002, -0.0005], (W, H)
 )
-assert isinstance(PINHOLE, CameraModel) and isinstance(FISHEYE, CameraModel)
+assert isinstance(PINHOLE, CameraModel)
+assert isinstance(FISHEYE, CameraModel)
 CAMERAS = [pytest.param(PINHOLE, id="pinhole"), pytest.param(FISHEYE, id="fisheye")]
 POLE = (-4.0, -4.0, 8.0)  # 8 m up, 4 m back from the south-west corner of the area

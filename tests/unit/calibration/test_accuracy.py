@@ -64,7 +64,8 @@ def test_looking_straight_down_is_refused() -> None:
 
 def test_ground_behind_the_camera_projects_to_nan() -> None:
     px = project_ground(view(PINHOLE), [[-40.0, -40.0], [10.0, 10.0]])
-    assert np.all(np.isnan(px[0])) and np.all(np.isfinite(px[1]))
+    assert np.all(np.isnan(px[0]))
+    assert np.all(np.isfinite(px[1]))
     assert in_image(PINHOLE, px).tolist() == [False, True]
 
 
@@ -97,8 +98,10 @@ def test_the_convex_hull_of_a_square_with_an_inner_point_is_the_square() -> None
 @pytest.mark.parametrize("camera", CAMERAS)
 def test_noise_free_pairs_give_a_zero_error_map(camera: CameraModel) -> None:
     result = simulate_calibration(view(camera), pairs(20.0), noise_px=0.0, spacing_m=0.5)
-    assert isinstance(result, ErrorMap) and result.fit is not None
-    assert result.max_m < 1e-6 and result.fit.rms_m < 1e-6
+    assert isinstance(result, ErrorMap)
+    assert result.fit is not None
+    assert result.max_m < 1e-6
+    assert result.fit.rms_m < 1e-6
 
 
 @pytest.mark.parametrize("camera", CAMERAS)
@@ -109,7 +112,9 @@ def test_one_pixel_noise_keeps_plan_positions_within_a_tenth_of_a_metre_over_the
     result = monte_carlo_error_map(view(camera), pairs(20.0), noise_px=1.0, n_trials=20, spacing_m=0.5)
     assert isinstance(result, ErrorMap)
     assert result.valid.size == result.error_m.size  # the whole square is calibrated and in view
-    assert result.max_m <= 0.1 and result.p95_m <= 0.07 and result.rms_m <= 0.05
+    assert result.max_m <= 0.1
+    assert result.p95_m <= 0.07
+    assert result.rms_m <= 0.05
 
 
 def test_the_error_is_largest_far_from_the_camera() -> None:
@@ -124,7 +129,8 @@ def test_the_error_scales_with_the_clicking_noise() -> None:
     one, two = (
         monte_carlo_error_map(view(PINHOLE), pairs(20.0), noise_px=n, n_trials=10, spacing_m=1.0) for n in (1.0, 2.0)
     )
-    assert isinstance(one, ErrorMap) and isinstance(two, ErrorMap)
+    assert isinstance(one, ErrorMap)
+    assert isinstance(two, ErrorMap)
     assert two.rms_m / one.rms_m == pytest.approx(2.0, rel=0.1)
 
 
@@ -144,33 +150,41 @@ def test_cells_outside_the_convex_hull_of_the_pairs_are_nan() -> None:
     assert result.error_m.shape == (result.y_m.size, result.x_m.size) == (20, 20)
     gx, gy = np.meshgrid(result.x_m, result.y_m)
     inside = gx + gy <= 20.0  # the hypotenuse itself counts as inside
-    assert np.all(np.isfinite(result.error_m[inside])) and np.all(np.isnan(result.error_m[~inside]))
-    assert result.hull_m.shape == (3, 2) and result.max_m < 1e-6
+    assert np.all(np.isfinite(result.error_m[inside]))
+    assert np.all(np.isnan(result.error_m[~inside]))
+    assert result.hull_m.shape == (3, 2)
+    assert result.max_m < 1e-6
 
 
 def test_a_pair_outside_the_image_is_a_failure() -> None:
     result = simulate_calibration(view(PINHOLE), np.vstack([pairs(20.0), [[-40.0, -40.0]]]))
-    assert isinstance(result, Failure) and result.code == "outside_image" and "20" in result.message
+    assert isinstance(result, Failure)
+    assert result.code == "outside_image"
+    assert "20" in result.message
 
 
 def test_too_few_pairs_return_the_homography_fit_failure() -> None:
     result = monte_carlo_error_map(view(PINHOLE), pairs(20.0)[:3], n_trials=3)
-    assert isinstance(result, Failure) and result.code == "too_few_points"
+    assert isinstance(result, Failure)
+    assert result.code == "too_few_points"
 
 
 def test_a_homography_that_sends_the_area_beyond_its_horizon_gives_infinite_errors() -> None:
     v = view(PINHOLE)
     flipped = -ground_homography(v)  # w < 0 everywhere: every visible cell maps beyond the horizon
     result = evaluate_error_map(v, PINHOLE, flipped, pairs(20.0), spacing_m=2.0)
-    assert result.valid.size == result.error_m.size and np.all(np.isinf(result.valid))
+    assert result.valid.size == result.error_m.size
+    assert np.all(np.isinf(result.valid))
     assert result.max_m == np.inf
 
 
 def test_no_pairs_give_an_empty_map_and_no_trials_a_failure() -> None:
     empty = evaluate_error_map(view(PINHOLE), PINHOLE, np.eye(3), np.zeros((0, 2)))
-    assert empty.error_m.shape == (0, 0) and np.isnan(empty.max_m)
+    assert empty.error_m.shape == (0, 0)
+    assert np.isnan(empty.max_m)
     result = monte_carlo_error_map(view(PINHOLE), pairs(20.0), n_trials=0)
-    assert isinstance(result, Failure) and result.code == "no_trials"
+    assert isinstance(result, Failure)
+    assert result.code == "no_trials"
 
 
 def test_an_empty_error_map_has_nan_statistics() -> None:
@@ -181,7 +195,8 @@ def test_an_empty_error_map_has_nan_statistics() -> None:
         hull_m=np.zeros((0, 2)),
         pairs_plan_m=np.zeros((0, 2)),
     )
-    assert empty.valid.size == 0 and all(np.isnan([empty.max_m, empty.p95_m, empty.rms_m]))
+    assert empty.valid.size == 0
+    assert all(np.isnan([empty.max_m, empty.p95_m, empty.rms_m]))
 
 
 # --------------------------------------------------------------------------------------------
@@ -196,7 +211,9 @@ def test_the_error_map_renders_to_a_small_png_with_a_legend(tmp_path: Path) -> N
     assert isinstance(result, ErrorMap)
     out = tmp_path / "map.png"
     data = render_error_map_png(result, out, vmax_m=0.2, title="test map")
-    assert data[:8] == b"\x89PNG\r\n\x1a\n" and out.read_bytes() == data and len(data) < 150_000
+    assert data[:8] == b"\x89PNG\r\n\x1a\n"
+    assert out.read_bytes() == data
+    assert len(data) < 150_000
     img = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_COLOR)
     cell = 480 // result.x_m.size
     assert img.shape[1] >= result.x_m.size * cell + 90  # map plus legend strip
@@ -215,7 +232,8 @@ def test_an_all_nan_error_map_still_renders() -> None:
         pairs_plan_m=np.zeros((0, 2)),
     )
     img = cv2.imdecode(np.frombuffer(render_error_map_png(empty), np.uint8), cv2.IMREAD_COLOR)
-    assert img is not None and img.shape[0] > 4
+    assert img is not None
+    assert img.shape[0] > 4
 
 
 def test_undistorting_the_projected_pairs_matches_the_pinhole_projection() -> None:

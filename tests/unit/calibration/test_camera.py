@@ -63,10 +63,12 @@ def with_k(**entries: float) -> np.ndarray:
 def test_valid_parameters_build_a_camera_with_read_only_float_arrays(kind: str, dist: list[float]) -> None:
     cam = make(kind, K_PINHOLE.tolist(), dist)
     assert cam.kind == kind
-    assert cam.K.dtype == np.float64 and cam.K.shape == (3, 3)
+    assert cam.K.dtype == np.float64
+    assert cam.K.shape == (3, 3)
     assert cam.dist.shape == (len(dist),)
     assert cam.image_size == (W, H)
-    assert not cam.K.flags.writeable and not cam.dist.flags.writeable
+    assert not cam.K.flags.writeable
+    assert not cam.dist.flags.writeable
     assert validate_camera(cam) is None
 
 
@@ -105,7 +107,8 @@ def test_invalid_parameters_return_a_failure_that_says_what_is_wrong(
 def test_validate_camera_catches_a_directly_constructed_invalid_camera() -> None:
     bad = CameraModel(kind="pinhole", K=with_k(fx=np.nan), dist=np.zeros(5), image_size=(W, H))
     failure = validate_camera(bad)
-    assert isinstance(failure, Failure) and failure.code == "non_finite"
+    assert isinstance(failure, Failure)
+    assert failure.code == "non_finite"
 
 
 def test_to_dict_round_trips_through_create() -> None:
@@ -127,7 +130,8 @@ def test_to_dict_round_trips_through_create() -> None:
 )
 def test_as_points_accepts_n_by_2_and_opencv_layouts(pts: Any, shape: tuple[int, int]) -> None:
     out = as_points(pts)
-    assert out.shape == shape and out.dtype == np.float64
+    assert out.shape == shape
+    assert out.dtype == np.float64
 
 
 @pytest.mark.parametrize("pts", [np.ones(3), np.ones((4, 3)), np.ones((2, 2, 2))])
@@ -154,7 +158,8 @@ CAMERAS = [pytest.param(PINHOLE, id="pinhole"), pytest.param(FISHEYE, id="fishey
 @pytest.mark.parametrize("func", [undistort_points, distort_points])
 def test_empty_input_gives_an_empty_n_by_2_array(camera: CameraModel | None, func: Any) -> None:
     out = func(camera, np.zeros((0, 2)))
-    assert out.shape == (0, 2) and out.dtype == np.float64
+    assert out.shape == (0, 2)
+    assert out.dtype == np.float64
 
 
 @pytest.mark.parametrize("camera", CAMERAS)

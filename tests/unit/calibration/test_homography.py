@@ -97,7 +97,8 @@ def test_apply_homography_of_a_scale_and_translation_gives_the_analytic_answer(p
 def test_apply_homography_gives_nan_where_the_point_maps_to_infinity() -> None:
     h = np.array([[1.0, 0, 0], [0, 1.0, 0], [1.0, 0, -1.0]])  # w = u - 1
     out = apply_homography(h, [[1.0, 5.0], [2.0, 5.0], [np.nan, 0.0]])
-    assert np.all(np.isnan(out[0])) and np.all(np.isnan(out[2]))
+    assert np.all(np.isnan(out[0]))
+    assert np.all(np.isnan(out[2]))
     np.testing.assert_allclose(out[1], [2.0, 5.0])
 
 
@@ -121,8 +122,11 @@ def test_fit_recovers_a_pure_scale_and_translation_homography(n: int) -> None:
     plan = apply_homography(H_SCALE, image)
     fit = fit_ok(image, plan, None)
     np.testing.assert_allclose(proj(fit.H), H_SCALE, atol=1e-9)
-    assert fit.residuals_m.shape == (n,) and fit.inlier_mask.shape == (n,)
-    assert fit.rms_m < 1e-9 and fit.inlier_mask.all() and fit.outlier_indices == ()
+    assert fit.residuals_m.shape == (n,)
+    assert fit.inlier_mask.shape == (n,)
+    assert fit.rms_m < 1e-9
+    assert fit.inlier_mask.all()
+    assert fit.outlier_indices == ()
     assert not fit.mirrored
     assert any("Only 4 pairs" in w for w in fit.warnings) == (n == 4)
 
@@ -138,7 +142,8 @@ def test_fit_on_a_synthetic_ground_camera_recovers_plan_points_to_a_micrometre(k
     raw = distort_points(cam, und)
     assert np.all((raw >= 0) & (raw <= [W, H]))
     fit = fit_ok(raw, plan, cam)
-    assert fit.rms_m < 1e-6 and np.max(fit.residuals_m) < 1e-6
+    assert fit.rms_m < 1e-6
+    assert np.max(fit.residuals_m) < 1e-6
     assert fit.inlier_mask.all()
     assert not fit.mirrored, "a camera above the ground gives a negative Jacobian determinant"
     np.testing.assert_allclose(image_to_plan(cam, fit.H, raw), plan, atol=1e-6)
@@ -185,7 +190,8 @@ def test_ransac_flags_one_gross_outlier_and_fits_the_rest_exactly() -> None:
     bad_plan[7] += [6.0, -4.0]
     fit = fit_ok(image, bad_plan, None, ransac_threshold_m=0.5)
     assert fit.outlier_indices == (7,)
-    assert not fit.inlier_mask[7] and fit.inlier_mask.sum() == len(plan) - 1
+    assert not fit.inlier_mask[7]
+    assert fit.inlier_mask.sum() == len(plan) - 1
     assert fit.residuals_m[7] == pytest.approx(np.hypot(6.0, 4.0), rel=1e-3)
     assert fit.rms_m < 1e-6
     assert any("outliers" in w for w in fit.warnings)
@@ -202,7 +208,8 @@ def test_noisy_clicks_give_an_rms_of_the_noise_size() -> None:
 def test_a_mirrored_map_is_accepted_with_a_warning() -> None:
     plan = apply_homography(H_SCALE, SQUARE_PX)[:, ::-1]  # x and y swapped
     fit = fit_ok(SQUARE_PX, plan, None)
-    assert fit.mirrored and any("swapped" in w for w in fit.warnings)
+    assert fit.mirrored
+    assert any("swapped" in w for w in fit.warnings)
     assert fit.rms_m < 1e-9
 
 
@@ -286,7 +293,8 @@ def test_degenerate_input_returns_a_failure_with_a_clear_message(
 @pytest.mark.parametrize("threshold", [0.0, -1.0, float("nan")])
 def test_a_non_positive_ransac_threshold_returns_a_failure(threshold: float) -> None:
     result = fit_homography(GRID_PX, GRID_PLAN, None, ransac_threshold_m=threshold)
-    assert isinstance(result, Failure) and "ransac_threshold_m" in result.message
+    assert isinstance(result, Failure)
+    assert "ransac_threshold_m" in result.message
 
 
 def test_image_points_outside_the_lens_model_return_a_failure() -> None:
@@ -295,13 +303,15 @@ def test_image_points_outside_the_lens_model_return_a_failure() -> None:
     assert isinstance(wide, CameraModel)
     image = replace(SQUARE_PX, 0, [0.0, 0.0])
     result = fit_homography(image, GOOD_PLAN, wide)
-    assert isinstance(result, Failure) and "cannot be undistorted" in result.message
+    assert isinstance(result, Failure)
+    assert "cannot be undistorted" in result.message
 
 
 def test_a_none_matrix_from_opencv_returns_a_failure(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setattr(cv2, "findHomography", lambda *a, **k: (None, None))
     result = fit_homography(GRID_PX, GRID_PLAN, None)
-    assert isinstance(result, Failure) and "Could not fit" in result.message
+    assert isinstance(result, Failure)
+    assert "Could not fit" in result.message
 
 
 def test_an_opencv_error_returns_a_failure(monkeypatch: pytest.MonkeyPatch) -> None:
@@ -315,7 +325,8 @@ def test_an_opencv_error_returns_a_failure(monkeypatch: pytest.MonkeyPatch) -> N
 def test_an_ill_conditioned_fit_returns_a_failure(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setattr(homography_module, "MAX_CONDITION", 1.0)
     result = fit_homography(GRID_PX, GRID_PLAN, None)
-    assert isinstance(result, Failure) and "ill-conditioned" in result.message
+    assert isinstance(result, Failure)
+    assert "ill-conditioned" in result.message
 
 
 # --------------------------------------------------------------------------------------------

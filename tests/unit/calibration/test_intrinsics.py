@@ -99,8 +99,10 @@ def test_a_view_with_inconsistent_corners_is_dropped_for_high_error() -> None:
     obj = board_object_points(BOARD, 0.03)
     report = calibrate_ok([obj] * len(views), views, SIZE)
     assert [(d.index, d.reason) for d in report.dropped_views] == [(4, "high_error")]
-    assert report.dropped_views[0].error_px is not None and report.dropped_views[0].error_px > 1
-    assert 4 not in report.used_views and len(report.used_views) == len(views) - 1
+    assert report.dropped_views[0].error_px is not None
+    assert report.dropped_views[0].error_px > 1
+    assert 4 not in report.used_views
+    assert len(report.used_views) == len(views) - 1
     assert report.rms_px < 0.2
     np.testing.assert_allclose(report.camera.K, K_TRUE, rtol=0.01)
 
@@ -119,7 +121,8 @@ def test_too_few_views_with_corners_return_a_failure() -> None:
     obj = board_object_points(BOARD, 0.03)
     result = calibrate_from_corners([obj] * 3, views, SIZE)
     assert isinstance(result, Failure)
-    assert "only 2 of 3" in result.message and "board_size" in result.message
+    assert "only 2 of 3" in result.message
+    assert "board_size" in result.message
 
 
 @pytest.mark.parametrize(
@@ -145,7 +148,8 @@ def test_outlier_views_are_those_far_above_the_median_error(errors: list[float],
 def sample_photos() -> list[np.ndarray]:
     paths = sorted(DATA.glob("left[0-9][0-9].jpg"))
     images = [np.asarray(cv2.imread(str(p))) for p in paths]
-    assert len(images) >= 10 and all(im.ndim == 3 for im in images)
+    assert len(images) >= 10
+    assert all(im.ndim == 3 for im in images)
     return images
 
 
@@ -164,7 +168,8 @@ def test_calibrating_the_sample_photos_matches_the_published_intrinsics(
     published = load_intrinsics(PUBLISHED)
     assert isinstance(published, CameraModel)
     cam = photo_report.camera
-    assert cam.image_size == (640, 480) and cam.dist.shape == (5,)
+    assert cam.image_size == (640, 480)
+    assert cam.dist.shape == (5,)
     for ours, theirs in [
         (cam.fx, published.fx),
         (cam.fy, published.fy),
@@ -191,7 +196,8 @@ def test_the_sample_photos_also_calibrate_as_a_fisheye(sample_photos: list[np.nd
     gray = [cv2.cvtColor(im, cv2.COLOR_BGR2GRAY) for im in sample_photos]
     report = calibrate_from_images(gray, BOARD, 0.025, kind="fisheye")
     assert isinstance(report, CalibrationReport), report
-    assert report.camera.kind == "fisheye" and report.camera.dist.shape == (4,)
+    assert report.camera.kind == "fisheye"
+    assert report.camera.dist.shape == (4,)
     assert report.camera.fx == pytest.approx(536.0, rel=0.05)
     assert report.rms_px < 0.5
 
@@ -201,7 +207,8 @@ def test_a_wrong_board_size_finds_no_boards_and_says_to_check_board_size(
     sample_photos: list[np.ndarray],
 ) -> None:
     result = calibrate_from_images(sample_photos[:3], (8, 8), 0.025)
-    assert isinstance(result, Failure) and "board_size" in result.message
+    assert isinstance(result, Failure)
+    assert "board_size" in result.message
 
 
 @pytest.mark.parametrize(
@@ -233,7 +240,8 @@ def test_bad_calibration_input_returns_a_failure(
 def test_loading_the_published_yaml_gives_its_camera_matrix_and_image_size() -> None:
     cam = load_intrinsics(PUBLISHED)
     assert isinstance(cam, CameraModel)
-    assert cam.kind == "pinhole" and cam.image_size == (640, 480)
+    assert cam.kind == "pinhole"
+    assert cam.image_size == (640, 480)
     assert cam.fx == pytest.approx(535.91573396163199)
     assert cam.principal_point == pytest.approx((342.28315473308373, 235.57082909788173))
     assert cam.dist[0] == pytest.approx(-0.26637260909660682)
@@ -243,7 +251,8 @@ def test_loading_the_published_yaml_gives_its_camera_matrix_and_image_size() -> 
 def test_a_stereo_file_without_camera_matrix_keys_lists_the_keys_it_found() -> None:
     result = load_intrinsics(DATA / "intrinsics.yml")
     assert isinstance(result, Failure)
-    assert "camera matrix" in result.message and "M1" in result.message
+    assert "camera matrix" in result.message
+    assert "M1" in result.message
 
 
 def write_filestorage(path: Path, entries: dict[str, Any]) -> Path:
@@ -268,7 +277,8 @@ def test_filestorage_files_with_a_fisheye_model_load(tmp_path: Path, suffix: str
     )
     cam = load_intrinsics(path)
     assert isinstance(cam, CameraModel), cam
-    assert cam.kind == "fisheye" and cam.image_size == SIZE
+    assert cam.kind == "fisheye"
+    assert cam.image_size == SIZE
     np.testing.assert_allclose(cam.K, K_FISHEYE)
     np.testing.assert_allclose(cam.dist, DIST_FISHEYE)
 
@@ -290,9 +300,11 @@ def test_a_rational_model_file_with_zero_extra_terms_loads_as_five_coefficients(
 def test_a_file_without_image_size_needs_it_passed_in(tmp_path: Path) -> None:
     path = write_filestorage(tmp_path / "cam.yml", {"K": K_TRUE, "D": DIST_PINHOLE[:4]})
     missing = load_intrinsics(path)
-    assert isinstance(missing, Failure) and "image_size" in missing.message
+    assert isinstance(missing, Failure)
+    assert "image_size" in missing.message
     cam = load_intrinsics(path, image_size=SIZE)
-    assert isinstance(cam, CameraModel) and cam.image_size == SIZE
+    assert isinstance(cam, CameraModel)
+    assert cam.image_size == SIZE
 
 
 def test_json_intrinsics_round_trip_through_to_dict(tmp_path: Path) -> None:
@@ -302,7 +314,8 @@ def test_json_intrinsics_round_trip_through_to_dict(tmp_path: Path) -> None:
     path.write_text(json.dumps(original.to_dict()))
     cam = load_intrinsics(path)
     assert isinstance(cam, CameraModel)
-    assert cam.kind == "fisheye" and cam.image_size == SIZE
+    assert cam.kind == "fisheye"
+    assert cam.image_size == SIZE
     np.testing.assert_array_equal(cam.K, original.K)
     np.testing.assert_array_equal(cam.dist, original.dist)
 
@@ -370,4 +383,5 @@ def test_unparseable_files_return_a_failure(tmp_path: Path, name: str, text: str
 
 def test_a_missing_file_returns_a_failure(tmp_path: Path) -> None:
     result = load_intrinsics(tmp_path / "nope.yml")
-    assert isinstance(result, Failure) and "does not exist" in result.message
+    assert isinstance(result, Failure)
+    assert "does not exist" in result.message

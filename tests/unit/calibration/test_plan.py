@@ -46,7 +46,9 @@ def test_an_unusable_scale_is_a_failure_with_advice(
     p1: list[float], p2: list[float], distance: float, code: str
 ) -> None:
     result = pixel_to_plan_from_distance(p1, p2, distance_m=distance, image_height_px=400)
-    assert isinstance(result, Failure) and result.code == code and result.message
+    assert isinstance(result, Failure)
+    assert result.code == code
+    assert result.message
 
 
 def test_a_degree_of_latitude_is_about_111_km() -> None:
@@ -67,4 +69,5 @@ def test_latlon_points_give_rotation_and_scale_of_a_rotated_plan() -> None:
 
 def test_latlon_outside_the_globe_is_refused() -> None:
     result = pixel_to_plan_from_latlon([0, 0], [100, 0], (95.0, 0.0), (48.0, 11.0))
-    assert isinstance(result, Failure) and result.code == "bad_latlon"
+    assert isinstance(result, Failure)
+    assert result.code == "bad_latlon"

@@ -87,11 +87,15 @@ def test_pinhole_traces_give_an_undistortion_within_about_a_pixel_across_the_ima
     grid = image_grid()
     err = undistortion_error(PINHOLE, result.camera, grid)
     central = np.linalg.norm(grid - CENTRE, axis=1) < 360
-    assert np.percentile(err, 95) <= 1.0 and err.max() <= 1.5
+    assert np.percentile(err, 95) <= 1.0
+    assert err.max() <= 1.5
     assert err[central].max() <= 0.3
-    assert result.rms_before_px > 5.0 and result.rms_after_px < 0.6  # noise is 0.5 px
-    assert result.camera.kind == "pinhole" and result.camera.dist.shape == (4,)
-    assert result.focal_source == "fov_prior" and result.camera.fx == pytest.approx(640.0)
+    assert result.rms_before_px > 5.0
+    assert result.rms_after_px < 0.6  # noise is 0.5 px
+    assert result.camera.kind == "pinhole"
+    assert result.camera.dist.shape == (4,)
+    assert result.focal_source == "fov_prior"
+    assert result.camera.fx == pytest.approx(640.0)
 
 
 def test_fisheye_traces_give_rays_within_about_a_pixel_across_the_image() -> None:
@@ -100,8 +104,10 @@ def test_fisheye_traces_give_rays_within_about_a_pixel_across_the_image() -> Non
     assert ray_error(FISHEYE, result.camera, grid).max() <= 1.5
     central = np.linalg.norm(grid - CENTRE, axis=1) < 360  # within about 43 degrees off-axis
     assert undistortion_error(FISHEYE, result.camera, grid[central]).max() <= 1.0
-    assert result.rms_before_px > 15.0 and result.rms_after_px < 0.6
-    assert result.camera.dist.shape == (4,) and result.parameter_names == ("k1", "k2")
+    assert result.rms_before_px > 15.0
+    assert result.rms_after_px < 0.6
+    assert result.camera.dist.shape == (4,)
+    assert result.parameter_names == ("k1", "k2")
 
 
 @pytest.mark.parametrize("camera", [pytest.param(PINHOLE, id="pinhole"), pytest.param(FISHEYE, id="fisheye")])
@@ -120,7 +126,8 @@ def test_noise_free_pinhole_traces_are_fitted_exactly() -> None:
     result = fit(traces(PINHOLE, noise=0.0), focal_px=800.0)
     assert undistortion_error(PINHOLE, result.camera, image_grid()).max() < 0.01
     np.testing.assert_allclose(result.camera.dist, PINHOLE.dist, atol=1e-4)
-    assert result.rms_after_px < 0.01 and result.focal_source == "given"
+    assert result.rms_after_px < 0.01
+    assert result.focal_source == "given"
 
 
 def test_the_pinhole_focal_length_changes_the_coefficients_but_not_the_pixel_map() -> None:
@@ -137,7 +144,8 @@ def test_refining_the_fisheye_focal_length_forgets_the_prior_but_only_roughly_fi
     lines = traces(FISHEYE, n=16, seed=1)
     wide, narrow = (fit(lines, "fisheye", hfov_deg=h, fit_focal=True) for h in (160.0, 140.0))
     assert focal_from_hfov("fisheye", W, 160.0) == pytest.approx(458.4, abs=0.1)
-    assert wide.focal_source == "fitted" and wide.parameter_names == ("k1", "k2", "f")
+    assert wide.focal_source == "fitted"
+    assert wide.parameter_names == ("k1", "k2", "f")
     assert wide.camera.fx == pytest.approx(narrow.camera.fx, rel=0.01)
     assert wide.camera.fx == pytest.approx(500.0, rel=0.12)
     assert 0 < wide.parameter_std[-1] < 50.0
@@ -151,7 +159,8 @@ def test_tangential_terms_are_fitted_when_asked() -> None:
     grid = image_grid()
     assert np.percentile(undistortion_error(true, radial.camera, grid), 95) > 10.0
     assert np.percentile(undistortion_error(true, full.camera, grid), 95) < 3.0
-    assert full.parameter_names == ("k1", "k2", "p1", "p2") and full.rms_after_px < radial.rms_after_px
+    assert full.parameter_names == ("k1", "k2", "p1", "p2")
+    assert full.rms_after_px < radial.rms_after_px
 
 
 def test_one_badly_clicked_point_barely_moves_the_fit() -> None:
@@ -175,7 +184,8 @@ def test_a_given_principal_point_is_used_and_a_wrong_one_leaves_the_lines_bent()
 
 def test_three_radial_terms_give_a_five_coefficient_pinhole() -> None:
     result = fit(traces(PINHOLE), n_radial=3)
-    assert result.parameter_names == ("k1", "k2", "k3") and result.camera.dist.shape == (5,)
+    assert result.parameter_names == ("k1", "k2", "k3")
+    assert result.camera.dist.shape == (5,)
     assert result.camera.dist[2] == result.camera.dist[3] == 0.0
 
 
@@ -197,8 +207,10 @@ def test_a_fisheye_whose_corners_are_beyond_ninety_degrees_warns() -> None:
 def test_the_report_has_one_residual_and_sensitivity_per_line() -> None:
     result = fit(traces(PINHOLE, n=7))
     for arr in (result.line_rms_before_px, result.line_rms_after_px, result.line_sensitivity_px):
-        assert arr.shape == (7,) and np.all(np.isfinite(arr))
-    assert result.parameter_std.shape == (2,) and np.all(result.parameter_std > 0)
+        assert arr.shape == (7,)
+        assert np.all(np.isfinite(arr))
+    assert result.parameter_std.shape == (2,)
+    assert np.all(result.parameter_std > 0)
     assert 0.9 < result.coverage <= 1.0
     weak = np.nonzero(result.line_sensitivity_px < plumb_line_module.MIN_LINE_SENSITIVITY_PX)[0].tolist()
     expected = (f"Lines {weak} hardly constrain the distortion (too short or too central).",) if weak else ()
@@ -214,7 +226,8 @@ def test_traces_that_miss_the_corners_warn_that_the_corners_are_extrapolated() -
         ends = [CENTRE + 450 * np.array([np.cos(t), np.sin(t) * 0.75]) for t in (a, b)]
         lines.append(chord(PINHOLE, *ends) + rng.normal(0, 0.3, (30, 2)))
     result = fit(lines)
-    assert result.coverage < 0.8 and any("extrapolated" in w for w in result.warnings)
+    assert result.coverage < 0.8
+    assert any("extrapolated" in w for w in result.warnings)
 
 
 # --------------------------------------------------------------------------------------------
@@ -250,7 +263,8 @@ def test_bad_input_returns_a_failure_that_says_what_to_do(
 ) -> None:
     kind = kwargs.pop("kind", "pinhole")
     result = fit_plumb_line(lines, (W, H), kind, **kwargs)
-    assert isinstance(result, Failure) and result.code == code, result
+    assert isinstance(result, Failure), result
+    assert result.code == code, result
     for word in words:
         assert word in result.message
 
@@ -259,14 +273,16 @@ def test_lines_through_the_centre_cannot_constrain_the_distortion() -> None:
     # Radial distortion leaves lines through the principal point straight, whatever the lens.
     diagonals = [np.linspace(CENTRE - d, CENTRE + d, 20) for d in ([600, 300], [-600, 300], [0, 350], [600, 0])]
     result = fit_plumb_line(diagonals, (W, H))
-    assert isinstance(result, Failure) and result.code == "uninformative_lines"
+    assert isinstance(result, Failure)
+    assert result.code == "uninformative_lines"
     assert "centre" in result.message
 
 
 def test_short_lines_near_the_centre_cannot_constrain_the_distortion() -> None:
     short = [CENTRE + np.linspace([-40, dy], [40, dy], 10) for dy in (-30, 0, 30)]
     result = fit_plumb_line(short, (W, H))
-    assert isinstance(result, Failure) and result.code == "uninformative_lines"
+    assert isinstance(result, Failure)
+    assert result.code == "uninformative_lines"
 
 
 def test_a_lens_that_folds_inside_the_frame_is_rejected_as_non_monotonic() -> None:
@@ -280,8 +296,10 @@ def test_a_lens_that_folds_inside_the_frame_is_rejected_as_non_monotonic() -> No
         ends = [CENTRE + 300 * np.array([np.cos(t), np.sin(t)]) for t in (a, b)]
         lines.append(chord(folding, *ends) + rng.normal(0, 0.3, (30, 2)))
     result = fit_plumb_line(lines, (W, H), focal_px=640.0, n_radial=1)
-    assert isinstance(result, Failure) and result.code == "non_monotonic"
-    assert "not monotonic" in result.message and "318 px" in result.message
+    assert isinstance(result, Failure)
+    assert result.code == "non_monotonic"
+    assert "not monotonic" in result.message
+    assert "318 px" in result.message
 
 
 def test_a_fit_that_does_not_converge_is_reported(monkeypatch: pytest.MonkeyPatch) -> None:
@@ -291,7 +309,8 @@ def test_a_fit_that_does_not_converge_is_reported(monkeypatch: pytest.MonkeyPatc
 
     monkeypatch.setattr(plumb_line_module, "least_squares", stalled)
     result = fit_plumb_line(GOOD, (W, H))
-    assert isinstance(result, Failure) and result.code == "not_converged"
+    assert isinstance(result, Failure)
+    assert result.code == "not_converged"
     assert "maximum number" in result.message
 
 
@@ -321,7 +340,8 @@ def test_the_radial_fold_check_finds_folds_inside_the_radius_only(
 
 def test_straightness_of_no_lines_is_an_empty_array() -> None:
     out = straightness_px([])
-    assert out.shape == (0,) and out.dtype == np.float64
+    assert out.shape == (0,)
+    assert out.dtype == np.float64
 
 
 def test_straightness_is_the_rms_distance_to_the_best_fit_line() -> None:

@@ -34,7 +34,9 @@ def test_exact_pairs_give_the_true_pose(camera: CameraModel) -> None:
     np.testing.assert_allclose(fit.R, view.R, atol=1e-9)
     np.testing.assert_allclose(fit.centre_m, POLE, atol=1e-7)
     np.testing.assert_allclose(fit.H, ground_homography(view), atol=1e-9)
-    assert fit.rms_px < 1e-6 and fit.rms_m < 1e-6 and fit.inlier_mask.all()
+    assert fit.rms_px < 1e-6
+    assert fit.rms_m < 1e-6
+    assert fit.inlier_mask.all()
 
 
 def test_the_pose_homography_is_the_exact_ground_homography() -> None:
@@ -87,20 +89,26 @@ def test_rays_that_never_reach_the_height_are_nan() -> None:
 )
 def test_degenerate_input_is_a_clear_failure(image, plan, camera, code: str) -> None:  # type: ignore[no-untyped-def]
     fit = fit_pose(image, plan, camera)
-    assert isinstance(fit, Failure) and fit.code == code and len(fit.message) > 20
+    assert isinstance(fit, Failure)
+    assert fit.code == code
+    assert len(fit.message) > 20
 
 
 def test_a_mirrored_plan_has_no_pose_above_the_ground() -> None:
     view = _view(PINHOLE)
     fit = fit_pose(project_ground(view, GRID), GRID[:, ::-1], PINHOLE)  # x and y swapped
-    assert isinstance(fit, Failure) and fit.code == "below_ground" and "mirrored" in fit.message
+    assert isinstance(fit, Failure)
+    assert fit.code == "below_ground"
+    assert "mirrored" in fit.message
 
 
 def test_with_the_right_intrinsics_the_pose_is_chosen() -> None:
     view = _view(PINHOLE)
     px = project_ground(view, GRID) + np.random.default_rng(4).normal(0, 1.0, (len(GRID), 2))
     fit = fit_ground_model(px, GRID, PINHOLE)
-    assert fit.model == "pose" and isinstance(fit.pose, PoseFit) and fit.H is fit.pose.H
+    assert fit.model == "pose"
+    assert isinstance(fit.pose, PoseFit)
+    assert fit.H is fit.pose.H
     assert 0.5 < fit.pose.rms_px < 1.5
 
 
@@ -110,8 +118,10 @@ def test_with_a_wrong_focal_length_the_homography_is_chosen() -> None:
     wrong = CameraModel.create("pinhole", [[1150, 0, W / 2], [0, 1150, H / 2], [0, 0, 1]], PINHOLE.dist, (W, H))
     assert isinstance(wrong, CameraModel)
     fit = fit_ground_model(px, GRID, wrong)
-    assert fit.model == "homography" and "significantly better" in fit.reason
-    assert fit.H is not None and fit.rms_m == fit.homography.rms_m  # type: ignore[union-attr]
+    assert fit.model == "homography"
+    assert "significantly better" in fit.reason
+    assert fit.H is not None
+    assert fit.rms_m == fit.homography.rms_m  # type: ignore[union-attr]
 
 
 def test_four_pairs_keep_the_pose_only_if_it_reprojects_well() -> None:
@@ -121,13 +131,16 @@ def test_four_pairs_keep_the_pose_only_if_it_reprojects_well() -> None:
     assert fit_ground_model(px, corners, PINHOLE).model == "pose"
     bent = px + np.array([[0, 0], [0, 0], [3 * FOUR_PAIR_MAX_RMS_PX, 0], [0, 0]])
     fit = fit_ground_model(bent, corners, PINHOLE)
-    assert fit.model == "homography" and "4 pairs" in fit.reason
+    assert fit.model == "homography"
+    assert "4 pairs" in fit.reason
 
 
 def test_without_intrinsics_the_homography_is_used() -> None:
     view = _view(PINHOLE)
     fit = fit_ground_model(project_ground(view, GRID), GRID, None)
-    assert fit.model == "homography" and fit.pose is None and "no lens intrinsics" in fit.reason
+    assert fit.model == "homography"
+    assert fit.pose is None
+    assert "no lens intrinsics" in fit.reason
 
 
 @pytest.mark.parametrize("camera", CAMERAS)
@@ -135,5 +148,7 @@ def test_the_pose_is_at_least_as_accurate_as_the_homography_over_the_area(camera
     result = compare_ground_models(_view(camera), GRID, noise_px=1.0, n_trials=6, seed=0, spacing_m=0.5)
     assert not isinstance(result, Failure)
     hom, pose = result.maps["homography"], result.maps["pose"]
-    assert pose.rms_m < hom.rms_m and pose.p95_m < hom.p95_m * 1.02 and pose.max_m < 0.1
+    assert pose.rms_m < hom.rms_m
+    assert pose.p95_m < hom.p95_m * 1.02
+    assert pose.max_m < 0.1
     assert result.pose_chosen >= 5

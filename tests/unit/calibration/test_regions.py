@@ -51,23 +51,30 @@ def test_each_region_is_fitted_on_its_own_pairs_exactly() -> None:
     plan = np.vstack([apply_homography(H_A, left), apply_homography(H_B, right)])
     fits = fit_regions(image, plan, None, [("west", LEFT), ("east", RIGHT), ("empty", [[0, 0], [3, 0], [0, 3]])])
     west, east, empty = fits
-    assert west.members == tuple(range(9)) and east.members == tuple(range(9, 18))
-    assert isinstance(west.fit, HomographyFit) and west.fit.rms_m < 1e-9
-    assert isinstance(east.fit, HomographyFit) and east.fit.rms_m < 1e-9
-    assert not isinstance(empty.fit, HomographyFit) and "add 4 more" in empty.fit.message
-    assert set(west.residuals_m) == set(range(9)) and empty.residuals_m == {}
+    assert west.members == tuple(range(9))
+    assert east.members == tuple(range(9, 18))
+    assert isinstance(west.fit, HomographyFit)
+    assert west.fit.rms_m < 1e-9
+    assert isinstance(east.fit, HomographyFit)
+    assert east.fit.rms_m < 1e-9
+    assert not isinstance(empty.fit, HomographyFit)
+    assert "add 4 more" in empty.fit.message
+    assert set(west.residuals_m) == set(range(9))
+    assert empty.residuals_m == {}
 
 
 def test_a_degenerate_region_names_itself() -> None:
     line = np.array([[10.0, y] for y in (10, 30, 50, 70)])
     (fit,) = fit_regions(line, apply_homography(H_A, line), None, [("kerb", LEFT)])
-    assert not isinstance(fit.fit, HomographyFit) and fit.fit.message.startswith("Region 'kerb':")
+    assert not isinstance(fit.fit, HomographyFit)
+    assert fit.fit.message.startswith("Region 'kerb':")
 
 
 def test_points_use_the_first_region_containing_them_then_the_fallback_or_nan() -> None:
     a = RegionHomography.create("a", LEFT, H_A)
     b = RegionHomography.create("b", [[40, 0], [100, 0], [100, 100], [40, 100]], H_B)
-    assert isinstance(a, RegionHomography) and isinstance(b, RegionHomography)
+    assert isinstance(a, RegionHomography)
+    assert isinstance(b, RegionHomography)
     fallback = np.array([[0.2, 0.0, 0.0], [0.0, 0.2, 0.0], [0.0, 0.0, 1.0]])
     pts = np.array([[45.0, 50.0], [70.0, 50.0], [150.0, 50.0]])  # in a and b; in b only; in neither
     out = image_to_plan_with_regions(None, [a, b], fallback, pts)

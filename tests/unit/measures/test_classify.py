@@ -55,7 +55,8 @@ def test_the_pet_window_only_blanks_pets_above_it() -> None:
     pets = table.conflicts["pet"]
     assert pets.notna().all()
     narrow = table.reclassify(pet_window_s=float(pets.min()) + 1e-6)
-    assert narrow.conflicts["pet"].notna().sum() == 1 and len(narrow) == len(table)
+    assert narrow.conflicts["pet"].notna().sum() == 1
+    assert len(narrow) == len(table)
 
 
 def test_reclassifying_with_a_changed_compute_setting_is_refused() -> None:

@@ -53,7 +53,8 @@ def test_the_conflicts_file_starts_with_the_contract_columns_in_the_contract_ord
     buf = io.StringIO()
     write_conflicts(find_conflicts(three_rear_ends()).conflicts, buf)
     header = buf.getvalue().splitlines()[0].split(",")
-    assert header[: len(CONTRACT)] == CONTRACT and header == list(ALL_COLUMNS)
+    assert header[: len(CONTRACT)] == CONTRACT
+    assert header == list(ALL_COLUMNS)
 
 
 def test_the_conflicts_file_round_trips() -> None:

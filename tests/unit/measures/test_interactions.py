@@ -142,4 +142,5 @@ def test_long_tracks_are_cut_into_pieces_and_chunks_without_losing_ticks(monkeyp
     monkeypatch.setattr(module, "CHUNK_PAIR_STEPS", 97)  # many chunks, boundaries inside the run
     found = find_interactions(traj)
     assert CHUNK_PAIR_STEPS > 97
-    assert len(found) == 1 and found.n_steps[0] == len(t)
+    assert len(found) == 1
+    assert found.n_steps[0] == len(t)

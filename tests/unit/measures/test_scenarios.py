@@ -56,7 +56,8 @@ def test_cars_crossing_at_right_angles_have_the_hand_computed_min_ttc_and_are_a_
     # Predicted contact at τ = 1.3: A at (-1, 0) spans y >= -1, B at (0, -3) spans y <= -1, both
     # span x in [-1, 1] there: they would meet along y = -1, around (0, -1).
     assert (row["x"], row["y"]) == pytest.approx((0.0, -1.0), abs=0.011)
-    assert row["conflict_type"] == "crossing" and row["severity"] == "conflict"
+    assert row["conflict_type"] == "crossing"
+    assert row["severity"] == "conflict"
     assert row["conflict_angle"] == pytest.approx(90.0)
     # A reaches the crossing of the centre lines first (14 / 10 = 1.4 s vs 16 / 10 = 1.6 s).
     assert (row["first_id"], row["second_id"]) == (1, 2)
@@ -64,7 +65,8 @@ def test_cars_crossing_at_right_angles_have_the_hand_computed_min_ttc_and_are_a_
     assert math.isnan(row["pet"])
     # DeltaS: |(10, 0) - (0, 10)| = 10 sqrt 2.
     assert row["delta_s"] == pytest.approx(10 * math.sqrt(2))
-    assert row["first_movement"] == "EB through" and row["second_movement"] == "NB through"
+    assert row["first_movement"] == "EB through"
+    assert row["second_movement"] == "NB through"
 
 
 def test_pet_of_cars_crossing_one_after_the_other_is_the_gap_between_leaving_and_entering_the_square() -> None:
@@ -97,7 +99,8 @@ def test_pet_of_a_pedestrian_crossing_behind_a_car_is_minimised_over_the_conflic
     expected = 7 + (-1 - math.sqrt(0.09 - qx**2)) / 1.5 - (5 + (qx + 2) / 10)  # = 0.9311 s
     ind = interaction_indicators(traj, 0, 1, 0, 150, settings=ConflictSettings())
     assert ind.pet.pet == pytest.approx(expected, abs=DT / 8)
-    assert ind.first.cls == "car" and ind.second.cls == "person"
+    assert ind.first.cls == "car"
+    assert ind.second.cls == "person"
 
 
 def test_a_rear_end_approach_has_the_hand_computed_ttc_pet_drac_dr_and_max_d() -> None:
@@ -119,19 +122,25 @@ def test_a_rear_end_approach_has_the_hand_computed_ttc_pet_drac_dr_and_max_d() -
     row = only_conflict(find_conflicts(scene(lead, follow)))
     # Gap F front -> L rear at t: (29.2 - 2) - (14 t + 2) + 8 t = 25.2 - 6 t, closing at 6 m/s:
     # TTC(t) = 4.2 - t. The minimum is at the last tick before F slows: TTC(3) = 1.2 s.
-    assert row["ttc"] == pytest.approx(1.2, abs=1e-9) and row["t_min_ttc"] == pytest.approx(3.0)
-    assert row["conflict_type"] == "rear_end" and row["severity"] == "conflict"
+    assert row["ttc"] == pytest.approx(1.2, abs=1e-9)
+    assert row["t_min_ttc"] == pytest.approx(3.0)
+    assert row["conflict_type"] == "rear_end"
+    assert row["severity"] == "conflict"
     assert (row["first_id"], row["second_id"]) == (1, 2)  # the leader passes every point first
     # After t = 3 the gap is 25.2 - 18 - (14 - 8) / 15 = 6.8 m at 8 m/s for both: PET = 6.8 / 8.
     assert row["pet"] == pytest.approx(6.8 / 8, abs=DT / 8)
     # DRAC = closing speed / (2 TTC) = 6 / (2 x 1.2) = 2.5 m/s², largest at the minimum TTC.
     assert row["drac"] == pytest.approx(2.5)
-    assert row["delta_s"] == pytest.approx(6.0) and row["first_speed"] == 8 and row["second_speed"] == 14
+    assert row["delta_s"] == pytest.approx(6.0)
+    assert row["first_speed"] == 8
+    assert row["second_speed"] == 14
     # Conflict period: TTC <= 1.5 from t >= 2.7, i.e. ticks 41/15 .. 45/15.
-    assert row["t_start"] == pytest.approx(41 / 15) and row["t_end"] == pytest.approx(3.0)
+    assert row["t_start"] == pytest.approx(41 / 15)
+    assert row["t_end"] == pytest.approx(3.0)
     assert row["max_s"] == pytest.approx(14.0)
     # DR: F's first acceleration <= -0.5 in the period (tick 42: -2.0); MaxD: its lowest (-6.0).
-    assert row["dr"] == pytest.approx(-2.0) and row["max_d"] == pytest.approx(-6.0)
+    assert row["dr"] == pytest.approx(-2.0)
+    assert row["max_d"] == pytest.approx(-6.0)
     # CSP / CEP of F: x = 14 t at t = 41/15 and t = 3.
     assert (row["second_csp_x"], row["second_cep_x"]) == pytest.approx((14 * 41 / 15, 42.0))
     assert (row["first_csp_x"], row["first_cep_x"]) == pytest.approx((29.2 + 8 * 41 / 15, 29.2 + 24))
@@ -158,7 +167,8 @@ def test_a_head_on_approach_stopped_in_time_is_a_serious_head_on_conflict() -> N
     # Fronts 100 - 4 = 96 m apart at t = 0, closing at 20 m/s (lanes overlap: |0.5| < 1 + 1):
     # TTC(t) = 4.8 - t; at the last moving tick 58/15: 4.8 - 3.8667 = 0.9333 s.
     assert row["ttc"] == pytest.approx(4.8 - stop, abs=1e-9)
-    assert row["conflict_type"] == "head_on" and row["severity"] == "serious"
+    assert row["conflict_type"] == "head_on"
+    assert row["severity"] == "serious"
     assert abs(row["conflict_angle"]) == pytest.approx(180.0)
 
 
@@ -200,14 +210,17 @@ def test_a_pedestrian_stepping_out_in_front_of_a_right_turning_car_is_typed_by_m
     assert row["ttc"] == pytest.approx(0.94, abs=1e-6)
     assert row["t_min_ttc"] == pytest.approx(3.0)
     assert (row["x"], row["y"]) == pytest.approx((0.09, -6.7), abs=1e-6)
-    assert row["conflict_type"] == "pedestrian" and row["severity"] == "serious"
+    assert row["conflict_type"] == "pedestrian"
+    assert row["severity"] == "serious"
     assert row["zone"] == "Crosswalk S"
     # The pedestrian reaches the crossing of the two paths first (1.5 / 1.5 = 1 s vs 7 / 5 = 1.4 s).
     assert (row["first_class"], row["second_class"]) == ("person", "car")
-    assert row["second_movement"] == "EB right" and row["first_movement"] == "walk WB"
+    assert row["second_movement"] == "EB right"
+    assert row["first_movement"] == "walk WB"
     # The car braked at 8 m/s² from the tick after t = 3: DR and MaxD are -8; it stopped 1.56 m on,
     # its front at -3.56 m, short of the pedestrian's path: no shared position, no PET.
-    assert row["dr"] == pytest.approx(-8.0) and row["max_d"] == pytest.approx(-8.0)
+    assert row["dr"] == pytest.approx(-8.0)
+    assert row["max_d"] == pytest.approx(-8.0)
     assert math.isnan(row["pet"])
 
 
@@ -277,7 +290,8 @@ def test_a_road_user_tracked_for_less_than_a_second_is_left_out_with_a_warning_t
     short = find_conflicts(_crossing_with_a_car_tracked_for(0.8))
     assert len(short.conflicts) == 0
     (warning,) = [w for w in short.warnings if w.code == "short_tracks"]
-    assert warning.tracks == ("2",) and "1 of 2 tracks last less than 1 s" in warning.message
+    assert warning.tracks == ("2",)
+    assert "1 of 2 tracks last less than 1 s" in warning.message
     # The same car tracked for 1.2 s, or for 0.8 s with min_track_duration_s = 0, is analysed; its TTC falls from
     # 1.0 s at t = 4 by a second per second until its track ends, at 4 + seconds / 2.
     for seconds, settings in ((1.2, ConflictSettings()), (0.8, ConflictSettings(min_track_duration_s=0.0))):
@@ -300,7 +314,8 @@ def test_a_near_miss_that_never_touches_has_no_ttc_with_extents_but_a_point_ttc_
     # car's front reaches x = -0.3 at t = 5.77: at constant velocity they never touch.
     assert np.isinf(ind.ttc).all()
     # The reference points do close in, so the point-based TTC is finite.
-    assert np.isfinite(ind.min_ttc_point) and ind.min_ttc_point > 0
+    assert np.isfinite(ind.min_ttc_point)
+    assert ind.min_ttc_point > 0
     # PET: the disc last covers q = (qx, 1) at t = 4.5 + (1 + sqrt(0.09 - qx²)) / 1.5, the front
     # arrives at t = (qx + 58) / 10; the minimum is at qx = -0.045 / sqrt(1.0225).
     qx = -0.045 / math.sqrt(1.0225)
@@ -314,7 +329,8 @@ def test_no_trajectories_give_an_empty_conflicts_table_with_every_column() -> No
 
     table = find_conflicts(Trajectories.empty())
     assert list(table.conflicts.columns) == list(ALL_COLUMNS)
-    assert len(table.conflicts) == 0 and len(table.interactions) == 0
+    assert len(table.conflicts) == 0
+    assert len(table.interactions) == 0
     header = pd.DataFrame(columns=["track_id", "class", "t", "x", "y"])
     assert find_conflicts(trajectories_from_frame(header)).conflicts.empty
 

@@ -61,16 +61,19 @@ def test_nans_are_refused_naming_the_column_and_csv_lines() -> None:
     df.loc[[5, 17], "vx"] = np.nan
     err = read_error(df)
     (problem,) = err.problems
-    assert problem.code == "nan" and "vx" in problem.message
+    assert problem.code == "nan"
+    assert "vx" in problem.message
     # Data row 5 is CSV line 7 (the header is line 1).
-    assert problem.lines == (7, 19) and "lines 7, 19" in problem.message
+    assert problem.lines == (7, 19)
+    assert "lines 7, 19" in problem.message
 
 
 def test_text_where_a_number_belongs_is_refused_naming_the_line() -> None:
     df = walkers().astype({"y": object})
     df.loc[3, "y"] = "12,5"
     (problem,) = read_error(df).problems
-    assert problem.code == "non_numeric" and problem.lines == (5,)
+    assert problem.code == "non_numeric"
+    assert problem.lines == (5,)
 
 
 def test_time_going_backwards_within_a_track_is_refused_naming_the_rows() -> None:
@@ -78,7 +81,8 @@ def test_time_going_backwards_within_a_track_is_refused_naming_the_rows() -> Non
     df.loc[10, "t"] = df.loc[8, "t"] - 0.01
     problems = read_error(df).problems
     assert codes(problems) == {"time_backwards"}
-    assert problems[0].lines == (12,) and "track(s) 1" in problems[0].message
+    assert problems[0].lines == (12,)
+    assert "track(s) 1" in problems[0].message
 
 
 def test_a_repeated_time_within_a_track_is_refused() -> None:
@@ -90,14 +94,17 @@ def test_a_repeated_time_within_a_track_is_refused() -> None:
 def test_rows_of_different_tracks_may_interleave_in_time_order() -> None:
     df = walkers(3).sort_values(["t", "track_id"], kind="stable")
     traj = read_trajectories(as_csv(df))
-    assert traj.n_tracks == 3 and not traj.warnings
+    assert traj.n_tracks == 3
+    assert not traj.warnings
 
 
 def test_a_track_with_one_point_is_left_out_with_a_warning_naming_it() -> None:
     df = pd.concat([walkers(2), walkers(1).iloc[[0]].assign(track_id=77, y=50.0)], ignore_index=True)
     traj = read_trajectories(as_csv(df))
     (warning,) = traj.warnings
-    assert warning.code == "single_point" and "77" in warning.message and warning.lines == (len(df) + 1,)
+    assert warning.code == "single_point"
+    assert "77" in warning.message
+    assert warning.lines == (len(df) + 1,)
     assert 77 not in traj.track_ids
 
 
@@ -108,13 +115,15 @@ def test_pedestrian_speeds_in_feet_per_second_are_refused_as_a_unit_error() -> N
         df[col] *= feet
     problems = read_error(df).problems
     assert codes(problems) == {"implausible_speed"}
-    assert "feet" in problems[0].message and "4 of 4 pedestrian tracks" in problems[0].message
+    assert "feet" in problems[0].message
+    assert "4 of 4 pedestrian tracks" in problems[0].message
 
 
 def test_vehicle_speeds_in_pixels_are_refused_as_a_unit_error() -> None:
     df = cars(speed=180.0)  # 180 "m/s": pixels per second
     problems = read_error(df).problems
-    assert codes(problems) == {"implausible_speed"} and "pixels" in problems[0].message
+    assert codes(problems) == {"implausible_speed"}
+    assert "pixels" in problems[0].message
 
 
 def test_one_fast_jogger_among_walkers_is_a_warning_not_an_error() -> None:
@@ -134,7 +143,8 @@ def test_velocities_in_other_units_than_the_positions_are_refused() -> None:
     df = cars()
     df[["vx", "vy", "speed"]] *= 3.6  # km/h with positions in metres
     problems = read_error(df).problems
-    assert codes(problems) == {"velocity_mismatch"} and "3.6" in problems[0].message
+    assert codes(problems) == {"velocity_mismatch"}
+    assert "3.6" in problems[0].message
 
 
 def test_compass_bearings_in_heading_deg_are_refused() -> None:
@@ -147,7 +157,9 @@ def test_an_unknown_class_is_refused_naming_it() -> None:
     df = walkers()
     df.loc[0:2, "class"] = "tram"
     (problem,) = read_error(df).problems
-    assert problem.code == "unknown_class" and "tram" in problem.message and problem.lines == (2, 3, 4)
+    assert problem.code == "unknown_class"
+    assert "tram" in problem.message
+    assert problem.lines == (2, 3, 4)
 
 
 def test_a_negative_size_is_refused() -> None:

@@ -75,9 +75,12 @@ def test_conflict_kinds_follow_the_classes(a: str, b: str, kind: str) -> None:
 
 def test_error_statistics_ignore_undefined_values_and_the_empty_case_is_nan() -> None:
     st = ErrorStats.of(np.array([0.1, -0.3, np.nan]))
-    assert st.n == 2 and st.mae == pytest.approx(0.2) and st.max_abs == pytest.approx(0.3)
+    assert st.n == 2
+    assert st.mae == pytest.approx(0.2)
+    assert st.max_abs == pytest.approx(0.3)
     assert st.bias == pytest.approx(-0.1)
-    assert ErrorStats.of(np.zeros(0)).n == 0 and np.isnan(ErrorStats.of(np.zeros(0)).mae)
+    assert ErrorStats.of(np.zeros(0)).n == 0
+    assert np.isnan(ErrorStats.of(np.zeros(0)).mae)
 
 
 def test_pedestrians_walking_along_a_road_are_kept_on_the_kerb_and_crossing_ones_are_not() -> None:
@@ -160,11 +163,13 @@ def test_conflicts_found_on_tracks_match_the_true_ones_within_bounds(scene: Scen
     )
     res = run(table, mappings_from_site(scene.site))
     rep = evaluate_conflicts(scene.truth, res.trajectories, scene.site, scene.layout.study_area, staged=scene.staged)
-    assert rep.n_true >= 3 and rep.n_found >= 1
+    assert rep.n_true >= 3
+    assert rep.n_found >= 1
     assert rep.recall >= 0.6
     assert rep.precision >= 0.1  # low: standing vehicles' headings (docs/measures.md, "Against staged conflicts")
     ped = rep.ttc_error["pedestrian"]
-    assert ped.n >= 2 and ped.mae <= 0.3
+    assert ped.n >= 2
+    assert ped.mae <= 0.3
     assert int(rep.severity.to_numpy().sum()) >= rep.n_true  # every true conflict is in the confusion table
     assert set(rep.staged["kind"]) >= {"pedestrian"}
     assert zones_from_site(scene.site)  # the site carries the zones the conflicts were typed with

@@ -80,14 +80,16 @@ def test_the_fisheye_view_is_really_distorted() -> None:
     assert _bow_px(FISHEYE, line) > 15.0, "the fisheye images a straight ground line as a curve"
     assert _bow_px(PINHOLE, line) < 3.0, "the pinhole (mild barrel distortion) nearly straight"
     image = render_background(FISHEYE, _plan_with_square((0.0, 0.0)), supersample=1)
-    assert image[0, 0].max() == 0 and image[-1, -1].max() == 0, "corners beyond the image circle are black"
+    assert image[0, 0].max() == 0, "corners beyond the image circle are black"
+    assert image[-1, -1].max() == 0, "corners beyond the image circle are black"
     # The rendered square follows the lens: where the fisheye model puts it, not where a pinhole would.
     (u, v), _ = FISHEYE.project([-12.0, -8.0, 0.0])
     square = render_background(FISHEYE, _plan_with_square((-12.0, -8.0)), supersample=1)
     k = FISHEYE.model.K
     xc = FISHEYE.R @ (np.array([-12.0, -8.0, 0.0]) - FISHEYE.centre)
     u_pin, v_pin = k[0, 0] * xc[0] / xc[2] + k[0, 2], k[1, 1] * xc[1] / xc[2] + k[1, 2]
-    assert square[int(v), int(u)].min() > 200 and np.hypot(u - u_pin, v - v_pin) > 20.0
+    assert square[int(v), int(u)].min() > 200
+    assert np.hypot(u - u_pin, v - v_pin) > 20.0
 
 
 def test_the_plan_painter_follows_the_layout() -> None:
@@ -98,7 +100,8 @@ def test_the_plan_painter_follows_the_layout() -> None:
         return plan.image[r, c].astype(float)
 
     stripe, gap = colour(-12.0, -5.75), colour(-12.0, -6.25)
-    assert stripe.mean() > gap.mean() + 50 and np.abs(stripe - PAINT).max() < 100, "zebra stripes of the west crosswalk"
+    assert stripe.mean() > gap.mean() + 50, "zebra stripes of the west crosswalk"
+    assert np.abs(stripe - PAINT).max() < 100, "zebra stripes of the west crosswalk"
     assert colour(0.0, 0.0).mean() < 110, "asphalt in the middle"
     assert colour(15.0, 15.0)[1] > colour(15.0, 15.0)[0] + 20, "grass beyond the sidewalks is green"
     assert 110 < colour(9.0, 20.0).mean() < 200, "concrete sidewalk"
@@ -117,7 +120,8 @@ def test_a_sprite_is_warped_between_the_foot_and_head_points() -> None:
     composite(frame, _block(40, 10), person_affine(_block(40, 10), foot, head, mirror=False))
     ys, xs = np.nonzero(frame[..., 2] > 128)
     bottom = ys.max() + 1
-    assert abs(bottom - foot[1]) <= 1.5 and abs(ys.min() - head[1]) <= 1.5
+    assert abs(bottom - foot[1]) <= 1.5
+    assert abs(ys.min() - head[1]) <= 1.5
     assert abs(xs[ys == ys.max()].mean() + 0.5 - foot[0]) <= 2.0
 
 
@@ -139,10 +143,13 @@ def test_a_rendered_pedestrian_stands_on_its_projected_foot_point(rig) -> None:
     frame = render_frame(rig, background, bank, pop, States.of(pop), (), 0.05, np.random.default_rng(0), NO_EFFECTS)
     ys, xs = np.nonzero(frame[..., 2] > 128)
     (fu, fv), (_hu, hv) = rig.project([[2.0, -3.0, 0.0], [2.0, -3.0, 1.75]])[0]
-    assert abs(ys.max() + 1 - fv) <= 2.0 and abs(ys.min() - hv) <= 2.0
+    assert abs(ys.max() + 1 - fv) <= 2.0
+    assert abs(ys.min() - hv) <= 2.0
     assert abs(np.median(xs[ys >= ys.max() - 1]) - fu) <= 3.0
     boxes, groups = true_boxes(rig, pop, States.of(pop), 0.05)
-    assert groups.tolist() == [0] and boxes[0, 1] <= ys.min() + 2 and boxes[0, 3] >= ys.max() - 2
+    assert groups.tolist() == [0]
+    assert boxes[0, 1] <= ys.min() + 2
+    assert boxes[0, 3] >= ys.max() - 2
 
 
 def test_recall_counts_a_matching_detection_and_ignores_tiny_road_users() -> None:
@@ -170,13 +177,16 @@ def test_recall_counts_a_matching_detection_and_ignores_tiny_road_users() -> Non
     box, _ = true_boxes(rig, pop, States.of(pop), 0.0)
     records = [{"frame": 0, "objects": [{"class": "car", "box": box[0].tolist()}]}, {"frame": 1, "objects": []}]
     r = camera_recall(rig, pop, States.of(pop), records)
-    assert sum(r.in_view["vehicle"]) == 2 and sum(r.found["vehicle"]) == 1 and r.rate("vehicle") == 0.5
+    assert sum(r.in_view["vehicle"]) == 2
+    assert sum(r.found["vehicle"]) == 1
+    assert r.rate("vehicle") == 0.5
     assert camera_recall(rig, pop, States.of(pop), records, min_height_px=(20.0, 500.0)).in_view["vehicle"] == [0, 0, 0]
 
 
 def test_the_committed_sprites_are_real_cut_outs_with_alpha() -> None:
     bank = load_bank()
-    assert len(bank.people) >= 5 and all(len(p.frames) >= 8 for p in bank.people)
+    assert len(bank.people) >= 5
+    assert all(len(p.frames) >= 8 for p in bank.people)
     assert {v.view for v in bank.vehicles} == {"front", "rear", "side"}
     for sprite in [*bank.people[0].frames, *(v.image for v in bank.vehicles)]:
         alpha = sprite[..., 3]

@@ -67,10 +67,12 @@ def test_fusion_beats_the_best_single_camera_and_meets_the_accuracy_targets(scen
     assert rep.level("fused").f1 >= best_camera + 0.12
     tracks = rep.level("tracks")
     assert tracks.f1 >= 0.95
-    assert tracks.rmse_person_m <= 0.25 and tracks.rmse_vehicle_m <= 0.6
+    assert tracks.rmse_person_m <= 0.25
+    assert tracks.rmse_vehicle_m <= 0.6
     assert rep.tracking["speed RMSE (m/s)"] <= 0.3
     assert rep.tracking["id switches per 10 true tracks"] <= 1.0
-    assert rep.tracking["MOTA"] >= 0.9 and rep.tracking["mean vehicle footprint IoU"] >= 0.7
+    assert rep.tracking["MOTA"] >= 0.9
+    assert rep.tracking["mean vehicle footprint IoU"] >= 0.7
     assert set(res.summary["cameras"]) <= {",".join(c) for n in (1, 2, 3) for c in _subsets(n)}
 
 
@@ -83,7 +85,8 @@ def _subsets(n: int) -> list[tuple[str, ...]]:
 def test_chunked_processing_with_overlap_gives_the_same_quality(scene: Scene, table) -> None:  # type: ignore[no-untyped-def]
     df, summary, _ = run_chunked(table, mappings_from_site(scene.site), chunk_s=8.0, overlap_s=3.0)
     rep = evaluate(scene.truth, table, None, None, df, scene.layout.study_area)
-    assert rep.level("tracks").f1 >= 0.95 and rep.tracking["id switches per 10 true tracks"] <= 1.0
+    assert rep.level("tracks").f1 >= 0.95
+    assert rep.tracking["id switches per 10 true tracks"] <= 1.0
     assert len(summary) == df["track_id"].nunique()
 
 

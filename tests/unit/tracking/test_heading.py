@@ -69,7 +69,8 @@ def test_tracks_are_smoothed_independently() -> None:
     tr = np.repeat([0, 1], t.size // 2)
     v = np.where(tr[:, None] == 0, [[5.0, 0.0]], [[0.0, -5.0]])
     h = smooth_headings(tr, t, v)
-    assert np.all(_angle_deg(h[tr == 0], 0.0) < 0.5) and np.all(_angle_deg(h[tr == 1], -90.0) < 0.5)
+    assert np.all(_angle_deg(h[tr == 0], 0.0) < 0.5)
+    assert np.all(_angle_deg(h[tr == 1], -90.0) < 0.5)
 
 
 def test_an_axis_is_oriented_along_the_motion() -> None:
@@ -124,7 +125,8 @@ def test_two_standing_vehicles_on_one_spot_are_one_and_a_queue_is_not() -> None:
     slot = np.r_[k, k, k].astype(np.int64)
     state = np.vstack([still, still + np.array([0.5, 0.3, 0, 0]), still + np.array([0.0, 6.5, 0, 0])])
     ids = duplicate_tracks(track, slot, state, np.full(3, CAR, np.int64))
-    assert ids[0] == ids[1] and ids[2] != ids[0]
+    assert ids[0] == ids[1]
+    assert ids[2] != ids[0]
 
 
 def _standing_car_records(heading_deg: float, seconds: float = 3.0) -> tuple[object, dict[str, object]]:

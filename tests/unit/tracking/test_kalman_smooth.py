@@ -25,7 +25,8 @@ def test_an_update_pulls_the_state_to_the_measurement_and_shrinks_the_covariance
     x, p = kalman.initial_state(np.zeros((1, 2)), np.eye(2)[None], np.array([1.0]))
     xn, pn, nis = kalman.update(x, p, np.array([[1.0, 0.0]]), np.eye(2)[None])
     np.testing.assert_allclose(xn[0, :2], [0.5, 0.0])
-    assert pn[0, 0, 0] == pytest.approx(0.5) and nis[0] == pytest.approx(0.5)
+    assert pn[0, 0, 0] == pytest.approx(0.5)
+    assert nis[0] == pytest.approx(0.5)
 
 
 def test_the_filter_on_a_straight_line_learns_the_known_velocity() -> None:
@@ -100,7 +101,9 @@ def test_resampling_on_the_slot_grid_is_exact_for_straight_motion_across_a_gap()
         np.zeros(t.size, np.int64), t, z, np.tile(np.eye(2) * 1e-6, (t.size, 1, 1)), np.array([0.1]), np.array([5.0])
     )
     _, slot, tau, state = resample(sm, 15.0, 0.0)
-    assert slot[0] == 1 and slot[-1] == 29 and np.all(np.diff(slot) == 1)
+    assert slot[0] == 1
+    assert slot[-1] == 29
+    assert np.all(np.diff(slot) == 1)
     np.testing.assert_allclose(state[:, :2], np.column_stack([3.0 * tau, 1.0 - tau]), atol=2e-3)
     np.testing.assert_allclose(state[:, 2:], np.tile([3.0, -1.0], (tau.size, 1)), atol=2e-2)
 

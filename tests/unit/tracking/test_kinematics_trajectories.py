@@ -77,7 +77,8 @@ def _frame() -> pd.DataFrame:
 
 def test_the_trajectories_table_has_exactly_the_design_columns() -> None:
     assert tuple(_frame().columns) == TRAJECTORY_COLUMNS
-    assert tuple(empty_trajectories().columns) == TRAJECTORY_COLUMNS and len(empty_trajectories()) == 0
+    assert tuple(empty_trajectories().columns) == TRAJECTORY_COLUMNS
+    assert len(empty_trajectories()) == 0
 
 
 def test_the_csv_round_trips(tmp_path: Path) -> None:
@@ -152,7 +153,11 @@ def test_summary_rows_give_class_times_length_speed_and_cameras() -> None:
     s = summarise(_frame(), {0: ["cam1", "cam3"]})
     assert tuple(s.columns) == SUMMARY_COLUMNS
     row = s.iloc[0]
-    assert row["class"] == "person" and row["n_steps"] == 4 and row["cameras"] == "cam1,cam3"
-    assert row["length_travelled_m"] == pytest.approx(0.3) and row["mean_speed_mps"] == pytest.approx(1.5)
-    assert row["first_t"] == 0.0 and row["last_t"] == pytest.approx(0.2)
+    assert row["class"] == "person"
+    assert row["n_steps"] == 4
+    assert row["cameras"] == "cam1,cam3"
+    assert row["length_travelled_m"] == pytest.approx(0.3)
+    assert row["mean_speed_mps"] == pytest.approx(1.5)
+    assert row["first_t"] == 0.0
+    assert row["last_t"] == pytest.approx(0.2)
     assert len(summarise(empty_trajectories())) == 0

@@ -28,7 +28,8 @@ def test_the_assignment_equals_scipys_also_on_ties(shape: tuple[int, int]) -> No
         cost[rng.random(shape) < 0.2] = 1e6
         r, c = linear_sum_assignment(cost)
         got_r, got_c = loop_jit.lsap(cost)
-        assert np.array_equal(got_r, r) and np.array_equal(got_c, c), (trial, cost)
+        assert np.array_equal(got_r, r), (trial, cost)
+        assert np.array_equal(got_c, c), (trial, cost)
 
 
 def test_the_banded_solve_equals_lapacks() -> None:
@@ -55,14 +56,16 @@ def test_the_compiled_tracker_gives_the_numpy_trackers_tracks() -> None:
     ref = track_detections(*args, jit=False)
     got = track_detections(*args, jit=True)
     assert ref.n_tracks > 20
-    assert ref.detection_track is not None and got.detection_track is not None
+    assert ref.detection_track is not None
+    assert got.detection_track is not None
     assert np.array_equal(got.detection_track, ref.detection_track)
     assert np.array_equal(got.cluster_track, ref.cluster_track)
     assert np.array_equal(got.track_class, ref.track_class)
     assert np.array_equal(got.track_group, ref.track_group)
     # On fused observations (no camera origins) too.
     a, b = track_observations(fused, cfg.tracker, jit=False), track_observations(fused, cfg.tracker, jit=True)
-    assert np.array_equal(a.cluster_track, b.cluster_track) and np.array_equal(a.track_class, b.track_class)
+    assert np.array_equal(a.cluster_track, b.cluster_track)
+    assert np.array_equal(a.track_class, b.track_class)
 
 
 def test_a_custom_transform_is_refused_by_the_compiled_loop() -> None:

@@ -27,7 +27,8 @@ def test_perfect_tracking_scores_one_everywhere() -> None:
     s = detection_scores(frames)
     m = clear_mot(frames)
     assert (s.precision, s.recall, s.f1) == (1.0, 1.0, 1.0)
-    assert m.mota == 1.0 and m.id_switches == 0
+    assert m.mota == 1.0
+    assert m.id_switches == 0
     assert idf1(frames) == pytest.approx(1.0)
     exact = [frame([(1, 0.0 + k), (2, 5.0)], [(10, 0.0 + k), (20, 5.0)]) for k in range(5)]
     assert hota(exact)["HOTA"] == pytest.approx(1.0)
@@ -36,7 +37,9 @@ def test_perfect_tracking_scores_one_everywhere() -> None:
 
 
 def test_no_frames_score_zero_without_errors() -> None:
-    assert detection_scores([]).f1 == 0.0 and clear_mot([]).mota == 1.0 and idf1([]) == 0.0
+    assert detection_scores([]).f1 == 0.0
+    assert clear_mot([]).mota == 1.0
+    assert idf1([]) == 0.0
 
 
 def test_counts_of_a_hand_made_sequence() -> None:

@@ -56,7 +56,8 @@ def test_stitching_two_overlapping_chunks_yields_one_id_per_road_user() -> None:
 def test_chunks_with_no_tracks_stitch_to_an_empty_table() -> None:
     empty = _walk(0, np.zeros(0), 0.0, 1.0, 0.0)
     df, cams = stitch_chunks([empty, empty], [(0.0, 12.0), (10.0, 20.0)])
-    assert len(df) == 0 and cams == {}
+    assert len(df) == 0
+    assert cams == {}
 
 
 def test_a_track_that_reappears_where_its_motion_predicts_is_linked() -> None:

@@ -41,7 +41,8 @@ def walker(
 
 def test_no_observations_give_no_tracks() -> None:
     out = track_observations(observations([]))
-    assert out.n_tracks == 0 and out.cluster_track.size == 0
+    assert out.n_tracks == 0
+    assert out.cluster_track.size == 0
 
 
 def test_a_track_is_born_only_after_enough_hits() -> None:
@@ -85,7 +86,8 @@ def test_the_class_is_the_vote_over_the_track() -> None:
     rows = walker(0, 0, 8.0, 0, range(0, 20), CAR)
     rows[3] = (rows[3][0], rows[3][1], rows[3][2], TRUCK)  # one frame says truck
     out = track_observations(observations(rows, sigma=0.3))
-    assert out.n_tracks == 1 and out.track_class.tolist() == [CAR]
+    assert out.n_tracks == 1
+    assert out.track_class.tolist() == [CAR]
 
 
 def test_a_person_and_a_car_on_the_same_spot_are_different_tracks() -> None:
@@ -152,7 +154,8 @@ def test_a_half_hidden_persons_vague_detection_merged_into_the_neighbours_cluste
             cluster += 1
     fo, a = detections(rows)
     out = track_detections(fo, **a)
-    assert out.n_tracks == 2 and out.detection_track is not None
+    assert out.n_tracks == 2
+    assert out.detection_track is not None
     person_a = a["xy"][:, 1] > 0.4
     assert len(set(out.detection_track[person_a].tolist())) == 1
     assert len(set(out.detection_track[~person_a].tolist())) == 1
@@ -168,7 +171,8 @@ def test_a_track_takes_at_most_one_detection_per_camera_in_a_slot() -> None:
         cluster += 2
     fo, a = detections(rows)
     out = track_detections(fo, **a)
-    assert out.detection_track is not None and out.n_tracks == 2
+    assert out.detection_track is not None
+    assert out.n_tracks == 2
     slot = np.rint(a["t"] * 15).astype(int)
     for k in range(3, 30):
         assert len(set(out.detection_track[slot == k].tolist())) == 2
@@ -191,7 +195,10 @@ def test_a_car_detection_called_truck_feeds_the_cars_track_at_the_car_height() -
     fo = FusedObservations(**{**fo.__dict__, "cls": a["cls"], "group": CLASS_GROUP[a["cls"]].astype(np.int64)})
     origin = np.tile([0.0, 0.0, 10.0], (len(rows), 1))
     with_origin = track_detections(fo, **a, origin=origin)
-    assert with_origin.n_tracks == 1 and with_origin.track_class[0] == CAR
-    assert with_origin.detection_track is not None and np.all(with_origin.detection_track[3:] == 0)
+    assert with_origin.n_tracks == 1
+    assert with_origin.track_class[0] == CAR
+    assert with_origin.detection_track is not None
+    assert np.all(with_origin.detection_track[3:] == 0)
     without = track_detections(fo, **a)
-    assert without.detection_track is not None and np.any(without.detection_track[3:] != 0)
+    assert without.detection_track is not None
+    assert np.any(without.detection_track[3:] != 0)
