@@ -7,20 +7,16 @@ import uuid
 from collections.abc import Callable
 from dataclasses import dataclass
 from datetime import timedelta
-from typing import TYPE_CHECKING
 
 from django.conf import settings
 from django.contrib.auth.models import User
 from django.core.exceptions import ValidationError
-from django.db import transaction
+from django.db import models, transaction
 from django.utils import timezone
 
 from calibration.models import Site
 from config.celery import app as celery_app
 from jobs.models import Job
-
-if TYPE_CHECKING:
-    from video_ingest.models import Clip, Study
 
 #: Celery task name for each job kind (names, not imports, so apps don't import each other's tasks).
 TASK_FOR_KIND = {
@@ -43,8 +39,9 @@ def job_create(
     kind: str,
     site: Site,
     subject: str,
-    study: Study | None = None,
-    clip: Clip | None = None,
+    # Typed as rows, not as video_ingest's classes: that app sits above this one and is not imported here.
+    study: models.Model | None = None,
+    clip: models.Model | None = None,
     created_by: User | None = None,
     queue: str = "celery",
     parent: Job | None = None,
@@ -59,8 +56,8 @@ def job_create(
     return Job.objects.create(
         kind=kind,
         site=site,
-        study=study,
-        clip=clip,
+        study_id=study.pk if study is not None else None,
+        clip_id=clip.pk if clip is not None else None,
         subject=subject,
         created_by=created_by,
         queue=queue,
