@@ -8,9 +8,12 @@ TTC curves, the time steps of the trajectories file).
 conflict_type, first_id, second_id, ttc, pet, max_s, delta_s, dr, max_d``, then ``conflict_id,
 first_class, second_class, first_movement, second_movement, severity, zone, cameras,
 review_status`` — then the conflicts file's extra columns (frame, conflict period, angle, DRAC,
-speeds, …; empty when the analysis did not write them), then ``date_time`` (local clock),
+speeds, …) and its evidence columns (seen gaps, track ages, largest acceleration and yaw rate, time under
+the threshold; empty when the analysis did not write them), then ``date_time`` (local clock),
 ``reviewed_by``, ``reviewed_at`` (the latest decision) and ``review_notes`` (all notes, oldest
-first, `` | ``-separated). Floats with 4 decimals; an empty cell is a missing value.
+first, `` | ``-separated). Floats with 4 decimals; an empty cell is a missing value. The conflict table
+only: the flags that need a look and the overlaps (TTC 0) are two other downloads of the same columns
+with ``reason`` after the conflicts file's (``?listing=needs_look`` / ``?listing=overlap``).
 
 **Traffic Intelligence SQLite** (the schema of Traffic Intelligence's ``storage.py``, so its
 ``loadTrajectoriesFromSqlite(..., 'object')`` and ``loadInteractions`` read it):
@@ -101,9 +104,12 @@ def _reviews(conflicts: QuerySet[Conflict]) -> dict[int, dict[str, str]]:
     return found
 
 
-def conflicts_table(*, study: Study, conflicts: QuerySet[Conflict], results: StudyResults | None) -> pd.DataFrame:
-    """The rows of the conflicts CSV (see the module docstring), in the queryset's order."""
-    rows = list(conflicts.values("pk", *CONFLICT_COLUMNS))
+def conflicts_table(
+    *, study: Study, conflicts: QuerySet[Conflict], results: StudyResults | None, with_reason: bool = False
+) -> pd.DataFrame:
+    """The rows of the conflicts CSV (see the module docstring), in the queryset's order; ``with_reason``
+    (the needs-a-look and overlap lists) adds ``reason`` after the conflicts file's columns."""
+    rows = list(conflicts.values("pk", "reason", *CONFLICT_COLUMNS))
     extras = conflict_extras(results=results)
     reviews = _reviews(conflicts)
     start = study_start(study)
@@ -111,14 +117,20 @@ def conflicts_table(*, study: Study, conflicts: QuerySet[Conflict], results: Stu
         row.update(extras.get(str(row["conflict_id"]), {}))
         row.update(reviews.get(row["pk"], {}))
         row["date_time"] = (start + dt.timedelta(seconds=float(row["t_min_ttc"]))).isoformat(timespec="milliseconds")
-    return pd.DataFrame(rows, columns=["pk", *EXPORT_COLUMNS]).drop(columns="pk")
+    columns = (*ALL_COLUMNS, "reason", *REVIEW_COLUMNS) if with_reason else EXPORT_COLUMNS
+    return pd.DataFrame(rows, columns=["pk", *columns]).drop(columns="pk")
 
 
 def write_conflicts_csv(
-    *, study: Study, conflicts: QuerySet[Conflict], results: StudyResults | None, target: IO[str]
+    *,
+    study: Study,
+    conflicts: QuerySet[Conflict],
+    results: StudyResults | None,
+    target: IO[str],
+    with_reason: bool = False,
 ) -> int:
-    """Write the conflicts CSV; returns the number of rows."""
-    table = conflicts_table(study=study, conflicts=conflicts, results=results)
+    """Write the conflicts CSV (``with_reason``: a needs-a-look or overlaps list); returns the number of rows."""
+    table = conflicts_table(study=study, conflicts=conflicts, results=results, with_reason=with_reason)
     target.write(table.to_csv(index=False, float_format="%.4f", lineterminator="\n"))
     return len(table)
 

@@ -47,6 +47,13 @@ class Conflict(models.Model):
         CONFIRMED = "confirmed", "Confirmed"
         REJECTED = "rejected", "Rejected"
 
+    class Listing(models.TextChoices):
+        """Which list the analysis put the flag on (``core.measures.support``); only conflicts count in rates."""
+
+        CONFLICT = "conflict", "Conflict"
+        NEEDS_LOOK = "needs_look", "Needs a look"
+        OVERLAP = "overlap", "Overlap (collision or tracking error)"
+
     study = models.ForeignKey(Study, on_delete=models.CASCADE, related_name="conflicts")
     conflict_id = models.CharField(max_length=100)  # "<first_id>-<second_id>-<frame>" from the measures
     t_min_ttc = models.FloatField(help_text="study clock, s")
@@ -69,6 +76,8 @@ class Conflict(models.Model):
     zone = models.CharField(max_length=100, blank=True)
     cameras = models.CharField(max_length=300, blank=True)
     review_status = models.CharField(max_length=12, choices=Review.choices, default=Review.UNREVIEWED)
+    listing = models.CharField(max_length=12, choices=Listing.choices, default=Listing.CONFLICT)
+    reason = models.TextField(blank=True, help_text="why a flag is not in the conflict table (empty for conflicts)")
 
     class Meta:
         ordering = ["study", "t_min_ttc"]
@@ -77,10 +86,26 @@ class Conflict(models.Model):
             models.Index(fields=["study", "severity"]),
             models.Index(fields=["study", "conflict_type"]),
             models.Index(fields=["study", "review_status"]),
+            models.Index(fields=["study", "listing"]),
         ]
+
+    #: The measures' conflict types as an engineer says them.
+    TYPE_WORDS = {
+        "rear_end": "rear-end",
+        "crossing": "crossing",
+        "lane_change": "lane change",
+        "head_on": "head-on",
+        "pedestrian": "vehicle–pedestrian",
+        "unclassified": "unclassified",
+    }
 
     def __str__(self) -> str:
         return f"{self.conflict_type} {self.first_class}–{self.second_class} at {self.t_min_ttc:.1f} s"
+
+    @property
+    def type_in_words(self) -> str:
+        """``rear-end``, ``vehicle–pedestrian``, …; a reviewer's own type as it was typed."""
+        return self.TYPE_WORDS.get(self.conflict_type, self.conflict_type.replace("_", " "))
 
 
 class ReviewDecision(models.Model):
@@ -117,16 +142,21 @@ class StudyResults(models.Model):
     """The files of a study's latest analysis (each written whole, then swapped in).
 
     * ``trajectories``: the trajectories CSV of design.md (one row per track per time step).
-    * ``conflicts_csv``: the conflicts CSV (SSAM columns first), as computed (reviews are in the DB).
+    * ``conflicts_csv``: the conflicts CSV (SSAM columns first), as computed (reviews are in the DB): the
+      conflict table only.
+    * ``needs_look_csv``, ``overlaps_csv``: the flags that are not conflicts (a bridged gap or implausible
+      kinematics; TTC 0), the same columns plus ``reason`` (``core.measures.support``).
     * ``summary_csv``: counts by type, severity and period.
     * ``curves``: JSON ``{"conflicts": {"<conflict_id>": {"t": [s...], "ttc": [s or null...],
       "first_speed": [m/s...], "second_speed": [m/s...]}}}``, the TTC curve and speed profiles
-      around each conflict, for the conflict pages.
+      around each flag (every list), for the conflict pages.
     """
 
     study = models.OneToOneField(Study, on_delete=models.CASCADE, related_name="results")
     trajectories = models.FileField(upload_to=results_path, max_length=500, blank=True)
     conflicts_csv = models.FileField(upload_to=results_path, max_length=500, blank=True)
+    needs_look_csv = models.FileField(upload_to=results_path, max_length=500, blank=True)
+    overlaps_csv = models.FileField(upload_to=results_path, max_length=500, blank=True)
     summary_csv = models.FileField(upload_to=results_path, max_length=500, blank=True)
     curves = models.FileField(upload_to=results_path, max_length=500, blank=True)
     tracking_fingerprint = models.CharField(max_length=64, blank=True)

@@ -10,11 +10,12 @@ analysis warms it (the tracking stage does).
 
 Each file is parsed by its format's one reader and its columns are the format's:
 :func:`core.tracking.trajectories.read_trajectories_table` (``TRAJECTORY_COLUMNS``, ``NUMERIC_COLUMNS``)
-and :func:`core.measures.read_conflicts_table` (``EXTRA_COLUMNS``).
+and :func:`core.measures.read_conflicts_table` (``EXTRA_COLUMNS``, ``EVIDENCE_COLUMNS``).
 """
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import logging
@@ -36,6 +37,7 @@ from django.conf import settings
 from conflicts.models import StudyResults
 from conflicts.plots import downsample_tracks
 from core.measures import (
+    EVIDENCE_COLUMNS,
     EXTRA_COLUMNS,
     TrajectoryError,
     read_conflicts_table,
@@ -90,28 +92,37 @@ def conflict_curves(*, results: StudyResults | None) -> dict[str, dict[str, list
     return _memo(_file_key(results, "curves"), load)
 
 
+#: The results' flag files (the conflict table and the two other lists) and what a page calls each.
+FLAG_FILES = {"conflicts_csv": "conflicts", "needs_look_csv": "needs-a-look", "overlaps_csv": "overlaps"}
+
+
 def conflict_extras(*, results: StudyResults | None) -> dict[str, dict[str, float | None]]:
-    """The conflicts file's extra columns (speeds, DRAC, angle, …) by conflict id; {} without one."""
-    if results is None or not results.conflicts_csv:
+    """The flag files' extra and evidence columns (speeds, DRAC, angle, seen gaps, …) by conflict id, over
+    the three lists; {} without files."""
+    if results is None:
         return {}
+    out: dict[str, dict[str, float | None]] = {}
+    for field, label in FLAG_FILES.items():
+        if getattr(results, field):
+            out |= _memo(_file_key(results, field), functools.partial(_extras_of, results, field, label))
+    return out
 
-    def load() -> dict[str, dict[str, float | None]]:
-        try:
-            with results.conflicts_csv.open("rb") as handle:
-                df = read_conflicts_table(handle)
-        except (OSError, ValueError) as exc:
-            raise ResultsFileError(f"The conflicts file cannot be read: {exc}") from exc
-        columns = [c for c in EXTRA_COLUMNS if c in df.columns]
-        if "conflict_id" not in df.columns or not columns:
-            return {}
-        numbers = df[columns].apply(pd.to_numeric, errors="coerce").astype(float)
-        values = numbers.astype(object).where(np.isfinite(numbers), None)
-        return {
-            str(cid): dict(zip(columns, row, strict=True))
-            for cid, row in zip(df["conflict_id"], values.itertuples(index=False, name=None), strict=True)
-        }
 
-    return _memo(_file_key(results, "conflicts_csv"), load)
+def _extras_of(results: StudyResults, field: str, label: str) -> dict[str, dict[str, float | None]]:
+    try:
+        with getattr(results, field).open("rb") as handle:
+            df = read_conflicts_table(handle)
+    except (OSError, ValueError) as exc:
+        raise ResultsFileError(f"The {label} file cannot be read: {exc}") from exc
+    columns = [c for c in (*EXTRA_COLUMNS, *EVIDENCE_COLUMNS) if c in df.columns]
+    if "conflict_id" not in df.columns or not columns:
+        return {}
+    numbers = df[columns].apply(pd.to_numeric, errors="coerce").astype(float)
+    values = numbers.astype(object).where(np.isfinite(numbers), None)
+    return {
+        str(cid): dict(zip(columns, row, strict=True))
+        for cid, row in zip(df["conflict_id"], values.itertuples(index=False, name=None), strict=True)
+    }
 
 
 # --- The trajectories file, cached in columns ------------------------------------------------

@@ -150,6 +150,7 @@ class ConflictQuery:
     time_to: dt.time | None = None
     sort: str = "time"
     descending: bool = False
+    listing: str = Conflict.Listing.CONFLICT
 
 
 def _seconds(when: dt.time) -> int:
@@ -197,8 +198,8 @@ def _clock_filter(study: Study, query: ConflictQuery) -> Q | None:
 
 
 def conflicts_matching(*, study: Study, query: ConflictQuery) -> QuerySet[Conflict]:
-    """The study's conflicts that pass the filters, in the query's order (ties by time and id)."""
-    conflicts = Conflict.objects.filter(study=study)
+    """The study's flags on the query's list that pass its filters, in its order (ties by time and id)."""
+    conflicts = Conflict.objects.filter(study=study, listing=query.listing)
     exact = {
         "conflict_type": query.conflict_type,
         "severity": query.severity,
@@ -219,6 +220,12 @@ def conflicts_matching(*, study: Study, query: ConflictQuery) -> QuerySet[Confli
     return conflicts.annotate(severity_rank=rank).order_by(key, "t_min_ttc", "conflict_id")
 
 
+def listing_counts(*, study: Study) -> dict[str, int]:
+    """How many flags each list holds (every list named, 0 when empty)."""
+    counts = dict(Conflict.objects.filter(study=study).values_list("listing").annotate(n=Count("pk")))
+    return {value: int(counts.get(value, 0)) for value in Conflict.Listing.values}
+
+
 def conflict_filter_choices(*, study: Study) -> dict[str, list[str]]:
     conflicts = Conflict.objects.filter(study=study)
     types = sorted({*conflicts.values_list("conflict_type", flat=True).distinct()})
@@ -228,10 +235,14 @@ def conflict_filter_choices(*, study: Study) -> dict[str, list[str]]:
 
 @dataclass(frozen=True)
 class ConflictRow:
+    """A row of the conflict table: the conflict, its clock time, and the flag files' numbers for it
+    (``extra``: speeds, evidence; a missing value is None)."""
+
     conflict: Conflict
     clock: str
     first_speed: float | None
     second_speed: float | None
+    extra: dict[str, float | None]
 
 
 def conflict_rows(*, study: Study, conflicts: Iterable[Conflict], results: StudyResults | None) -> list[ConflictRow]:
@@ -244,7 +255,7 @@ def conflict_rows(*, study: Study, conflicts: Iterable[Conflict], results: Study
     for c in conflicts:
         extra = extras.get(str(c.conflict_id), {})
         speeds = extra.get("first_speed"), extra.get("second_speed")
-        rows.append(ConflictRow(c, clock_label(study, c.t_min_ttc), *speeds))
+        rows.append(ConflictRow(c, clock_label(study, c.t_min_ttc), *speeds, extra))
     return rows
 
 
@@ -256,11 +267,12 @@ def conflict_history(*, conflict: Conflict) -> QuerySet[ReviewDecision]:
 
 
 def conflict_neighbours(*, conflict: Conflict) -> dict[str, int | None]:
-    """Primary keys of the previous and next conflicts in time, and of the next one not reviewed."""
-    later = Conflict.objects.filter(study_id=conflict.study_id).filter(
+    """Primary keys of the previous and next flags in time on the same list, and of the next one not reviewed."""
+    same_list = Conflict.objects.filter(study_id=conflict.study_id, listing=conflict.listing)
+    later = same_list.filter(
         Q(t_min_ttc__gt=conflict.t_min_ttc) | Q(t_min_ttc=conflict.t_min_ttc, conflict_id__gt=conflict.conflict_id)
     )
-    earlier = Conflict.objects.filter(study_id=conflict.study_id).filter(
+    earlier = same_list.filter(
         Q(t_min_ttc__lt=conflict.t_min_ttc) | Q(t_min_ttc=conflict.t_min_ttc, conflict_id__lt=conflict.conflict_id)
     )
     pending = later.filter(review_status=Conflict.Review.UNREVIEWED).order_by("t_min_ttc", "conflict_id")
@@ -319,7 +331,8 @@ def evidence_jobs(*, conflict: Conflict) -> list[Job]:
 
 
 def conflicts_in_scope(*, study: Study, scope: str) -> QuerySet[Conflict]:
-    conflicts = Conflict.objects.filter(study=study)
+    """The conflict table's rows (never the needs-a-look or overlap lists: they count in no rate) in a scope."""
+    conflicts = Conflict.objects.filter(study=study, listing=Conflict.Listing.CONFLICT)
     if scope == "confirmed":
         return conflicts.filter(review_status=Conflict.Review.CONFIRMED)
     if scope == "not_rejected":

@@ -42,6 +42,8 @@ CONFLICT_FIELDS = [
     "severity",
     "zone",
     "cameras",
+    "listing",
+    "reason",
 ]
 OPTIONAL_FLOATS = {"ttc", "pet", "max_s", "delta_s", "dr", "max_d"}
 
@@ -92,7 +94,11 @@ def tracks_store(*, study: Study, tracks: Iterable[Mapping[str, Any]]) -> int:
 
 @transaction.atomic
 def conflicts_store(*, study: Study, conflicts: Iterable[Mapping[str, Any]]) -> int:
-    """Replace the study's conflicts; review decisions are kept and re-attached to the new rows."""
+    """Replace the study's flags (every list: conflicts, needs a look, overlaps; a row without ``listing``
+    is a conflict); review decisions are kept and re-attached to the new rows.
+
+    Returns the number of rows in the conflict table (the ``conflict`` list).
+    """
     Conflict.objects.filter(study=study).delete()  # decisions stay (SET_NULL) and are re-attached below
     new = [
         Conflict(study=study, **{name: _value(c, name) for name in CONFLICT_FIELDS})
@@ -100,11 +106,14 @@ def conflicts_store(*, study: Study, conflicts: Iterable[Mapping[str, Any]]) -> 
         if c.get("severity")  # rows below the conflict threshold are interactions, not conflicts
     ]
     for conflict in new:
+        conflict.listing = conflict.listing or Conflict.Listing.CONFLICT
         if conflict.severity not in Conflict.Severity.values:
             raise ValidationError(f"Conflict {conflict.conflict_id} has an unknown severity {conflict.severity!r}.")
+        if conflict.listing not in Conflict.Listing.values:
+            raise ValidationError(f"Conflict {conflict.conflict_id} has an unknown list {conflict.listing!r}.")
     Conflict.objects.bulk_create(new, batch_size=2000)
     _reattach_decisions(study)
-    return Conflict.objects.filter(study=study).count()
+    return Conflict.objects.filter(study=study, listing=Conflict.Listing.CONFLICT).count()
 
 
 def _reattach_decisions(study: Study) -> None:

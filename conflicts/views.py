@@ -112,7 +112,7 @@ def study_results(request: HttpRequest, study_id: int) -> HttpResponseBase:
             results,
             counts=counts,
             n_tracks=sum(c["n"] for c in counts),
-            n_conflicts=study.conflicts.count(),
+            lists=sel.listing_counts(study=study),
             plan=sel.plan_backdrop(site=study.site),
             heatmap=_heatmap(study, sel.conflicts_in_scope(study=study, scope="not_rejected")),
         ),
@@ -216,6 +216,16 @@ def _query_with(params: QueryDict, **changes: Any) -> str:
     return "?" + urlencode(sorted((k, v) for k, v in query.items() if v != ""))
 
 
+#: The conflict page's three lists, in ``Conflict.Listing`` order, as its tabs name them.
+LIST_TABS = (("conflict", "Conflicts"), ("needs_look", "Needs a look"), ("overlap", "Overlaps"))
+
+
+def _listing(request: HttpRequest) -> str:
+    """The list asked for (``?listing=``): conflict (the default), needs_look or overlap."""
+    value = request.GET.get("listing", Conflict.Listing.CONFLICT)
+    return value if value in Conflict.Listing.values else Conflict.Listing.CONFLICT
+
+
 def conflict_table(request: HttpRequest, study_id: int) -> HttpResponseBase:
     study = study_get(user=request.user, study_id=study_id)
     results = sel.results_of(study=study)
@@ -224,7 +234,9 @@ def conflict_table(request: HttpRequest, study_id: int) -> HttpResponseBase:
     form = ConflictFilterForm(request.GET, **sel.conflict_filter_choices(study=study))
     sort = request.GET.get("sort", "time")
     sort = sort if sort.lstrip("-") in sel.SORTS else "time"
-    conflicts = sel.conflicts_matching(study=study, query=form.query(sort))
+    listing = _listing(request)
+    conflicts = sel.conflicts_matching(study=study, query=dataclasses.replace(form.query(sort), listing=listing))
+    counts = sel.listing_counts(study=study)
     per_page = form.cleaned_data.get("per_page") or 50
     page = Paginator(conflicts, per_page).get_page(request.GET.get("page"))
     headers = [
@@ -256,7 +268,12 @@ def conflict_table(request: HttpRequest, study_id: int) -> HttpResponseBase:
             form=form,
             page=page,
             headers=headers,
-            total=study.conflicts.count(),
+            listing=listing,
+            lists=[
+                (value, label, counts[value], _query_with(request.GET, listing=value, page=None))
+                for value, label in LIST_TABS
+            ],
+            total=counts[listing],
             rows=sel.conflict_rows(study=study, conflicts=page.object_list, results=results),
             page_links={
                 "first": _query_with(request.GET, page=1),
@@ -500,16 +517,25 @@ def _filename(study: Study, what: str) -> str:
 
 
 def export_conflicts_csv(request: HttpRequest, study_id: int) -> HttpResponse:
-    """All conflicts, confirmed ones (``scope=confirmed``), or the table's filters (same query string)."""
+    """The conflict table, confirmed ones (``scope=confirmed``), or the table's filters (same query string);
+    ``listing=needs_look`` / ``overlap``: that list instead, with its ``reason`` column."""
     study = study_get(user=request.user, study_id=study_id)
     form = ConflictFilterForm(request.GET, **sel.conflict_filter_choices(study=study))
-    query = form.query("time")
+    listing = _listing(request)
+    query = dataclasses.replace(form.query("time"), listing=listing)
     if request.GET.get("scope") == "confirmed":
         query = dataclasses.replace(query, review_status=Conflict.Review.CONFIRMED)
     conflicts = sel.conflicts_matching(study=study, query=query)
     buffer = io.StringIO()
-    write_conflicts_csv(study=study, conflicts=conflicts, results=sel.results_of(study=study), target=buffer)
-    name = _filename(study, "confirmed-conflicts.csv" if request.GET.get("scope") == "confirmed" else "conflicts.csv")
+    write_conflicts_csv(
+        study=study,
+        conflicts=conflicts,
+        results=sel.results_of(study=study),
+        target=buffer,
+        with_reason=listing != Conflict.Listing.CONFLICT,
+    )
+    what = {"needs_look": "needs_look.csv", "overlap": "overlaps.csv"}.get(listing, "conflicts.csv")
+    name = _filename(study, ("confirmed-" if request.GET.get("scope") == "confirmed" else "") + what)
     response = HttpResponse(buffer.getvalue(), content_type="text/csv; charset=utf-8")
     response["Content-Disposition"] = f'attachment; filename="{name}"'
     return response

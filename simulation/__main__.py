@@ -15,9 +15,12 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import json
 import sys
 import time
 from pathlib import Path
+
+import numpy as np
 
 from core.fusion.detections import concat_tables, table_from_records
 from core.fusion.mapping import mappings_from_site
@@ -64,7 +67,9 @@ def conflicts_main(argv: list[str]) -> None:
         write_trajectories(res.trajectories, out / "trajectories.csv")
         rep.staged.to_csv(out / "staged.csv", index=False, float_format="%.3f")
         rep.matched.to_csv(out / "matched.csv", index=False, float_format="%.3f")
-        print(f"wrote truth.csv, trajectories.csv, staged.csv and matched.csv to {out}")
+        (out / "site.json").write_text(json.dumps(scene.site))
+        (out / "study_area.json").write_text(json.dumps(np.asarray(scene.layout.study_area).tolist()))
+        print(f"wrote truth.csv, trajectories.csv, staged.csv, matched.csv, site.json and study_area.json to {out}")
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -166,6 +166,8 @@ class ConflictReport:
     candidate_ttc_error: dict[str, ErrorStats]
     staged: pd.DataFrame
     matched: pd.DataFrame = field(default_factory=pd.DataFrame)
+    lists: pd.DataFrame = field(default_factory=pd.DataFrame)
+    near_threshold: dict[str, int] = field(default_factory=dict)
 
     @property
     def precision(self) -> float:
@@ -188,6 +190,27 @@ class ConflictReport:
         ]
         for name, row in self.severity.iterrows():
             out.append(f"| {name} | " + " | ".join(str(int(v)) for v in row.to_numpy()) + " |")
+        if self.near_threshold:
+            nt = self.near_threshold
+            out += [
+                "",
+                f"near the threshold (within {NEAR_THRESHOLD_S:g} s above it on the other side): "
+                f"{nt['false_alarms_near']} of {nt['false_alarms']} found conflicts with no true one are pairs whose "
+                f"true min TTC is just above the threshold; {nt['misses_near']} of {nt['misses']} missed true "
+                "conflicts were found just above it",
+            ]
+        if len(self.lists):
+            out += [
+                "",
+                "| list (found, in the study area) | n | true conflict | true overlap | true needs a look "
+                "| no true flag |",
+                "|---|---|---|---|---|---|",
+            ]
+            for r in self.lists.itertuples(index=False):
+                out.append(
+                    f"| {r.listing} | {r.n} | {r.true_conflict} | {r.true_overlap} | {r.true_needs_look} | "
+                    f"{r.no_true_flag} |"
+                )
         out += ["", "| error (found - true), s | n | mean abs | max abs | mean |", "|---|---|---|---|---|"]
         for label, table in (
             ("min TTC", self.ttc_error),
@@ -324,6 +347,9 @@ def evaluate_conflicts(
         ]
     )
     staged_cmp = staged_versus_truth(staged, cand_t) if staged is not None and len(staged) else pd.DataFrame()
+    near = _near_threshold(
+        found_c, true_c, (matches, cm), (cand_f, cand_t), (f_in, t_in), found_table.settings.ttc_conflict_s
+    )
     return ConflictReport(
         n_true=int(np.count_nonzero(t_in)),
         n_found=len(counted_f),
@@ -334,4 +360,81 @@ def evaluate_conflicts(
         candidate_ttc_error=_errors(cand_f, cand_t, cm, "ttc"),
         staged=staged_cmp,
         matched=matched_rows,
+        lists=_lists(found_table, true_table, ident, area, time_tol_s),
+        near_threshold=near,
     )
+
+
+#: A false alarm (a miss) is "near the threshold" when the same pair's other min TTC is at most this much above it.
+NEAR_THRESHOLD_S = 0.3
+
+
+def _near_threshold(
+    found_c: pd.DataFrame,
+    true_c: pd.DataFrame,
+    matchings: tuple[list[tuple[int, int]], list[tuple[int, int]]],
+    candidates: tuple[pd.DataFrame, pd.DataFrame],
+    inside: tuple[npt.NDArray[np.bool_], npt.NDArray[np.bool_]],
+    threshold_s: float,
+) -> dict[str, int]:
+    """How many false alarms and misses sit just across the threshold from their counterpart.
+
+    A found conflict with no true conflict whose pair matches a true *candidate* (TTC <= 3 s) with min TTC in
+    ``(threshold, threshold + NEAR_THRESHOLD_S]``, and a missed true conflict whose found candidate lies there:
+    errors of the min TTC at the threshold (the TTC error figures measure them), not artefacts.
+    """
+    (matches, cand_matches), (cand_f, cand_t), (f_in, t_in) = matchings, candidates, inside
+    f_row = {cid: i for i, cid in enumerate(cand_f["conflict_id"])}
+    t_row = {cid: j for j, cid in enumerate(cand_t["conflict_id"])}
+    f_to_t, t_to_f = dict(cand_matches), {j: i for i, j in cand_matches}
+    matched_f, matched_t = {i for i, _ in matches}, {j for _, j in matches}
+
+    def just_above(value: float) -> bool:
+        return threshold_s < value <= threshold_s + NEAR_THRESHOLD_S
+
+    false_alarms = [i for i in range(len(found_c)) if f_in[i] and i not in matched_f]
+    misses = [j for j in range(len(true_c)) if t_in[j] and j not in matched_t]
+    near_fa = sum(
+        1
+        for i in false_alarms
+        if (k := f_row.get(found_c["conflict_id"].iloc[i])) in f_to_t
+        and just_above(float(cand_t["ttc"].iloc[f_to_t[k]]))
+    )
+    near_miss = sum(
+        1
+        for j in misses
+        if (k := t_row.get(true_c["conflict_id"].iloc[j])) in t_to_f
+        and just_above(float(cand_f["ttc"].iloc[t_to_f[k]]))
+    )
+    return {
+        "false_alarms": len(false_alarms),
+        "false_alarms_near": near_fa,
+        "misses": len(misses),
+        "misses_near": near_miss,
+    }
+
+
+def _lists(
+    found_table: ConflictTable, true_table: ConflictTable, ident: pd.DataFrame, area: FloatArray, time_tol_s: float
+) -> pd.DataFrame:
+    """Per found list (needs a look, overlaps; in the study area): how many, and what their true counterpart
+    is (a true conflict, a true overlap, a true needs-a-look flag, or none)."""
+    truth = _as_int_ids(true_table.flags).reset_index(drop=True)
+    rows = []
+    for listing in ("needs_look", "overlap"):
+        found = found_table.flags[found_table.flags["listing"] == listing].reset_index(drop=True)
+        matches, _ = match_conflicts(found, truth, ident, time_tol_s)
+        inside = _inside(found, area)
+        kinds = [str(truth["listing"].iloc[j]) for i, j in matches if inside[i]]
+        n = int(np.count_nonzero(inside))
+        rows.append(
+            {
+                "listing": listing,
+                "n": n,
+                "true_conflict": kinds.count("conflict"),
+                "true_overlap": kinds.count("overlap"),
+                "true_needs_look": kinds.count("needs_look"),
+                "no_true_flag": n - len(kinds),
+            }
+        )
+    return pd.DataFrame(rows)

@@ -88,8 +88,18 @@ def plan_png() -> bytes:
     return cv2.imencode(".png", image)[1].tobytes()
 
 
-def build_results(study, *, curves: bool = True, cameras: bool = True, extra_conflicts: int = 0) -> StudyResults:
-    """Store the scene's tracks, conflicts and files for ``study`` (see the module docstring)."""
+#: With ``other_lists``: one flag that needs a look and one overlap, beside the three conflicts.
+OTHER_LISTS = [
+    ("1-2-80", 8.0, "needs_look", 0.6, "no camera saw the first road user (person 1) within 0.5 s of the minimum"),
+    ("3-4-54090", 5409.0, "overlap", 0.0, "the footprints overlap (TTC 0): a collision or a tracking error"),
+]
+
+
+def build_results(
+    study, *, curves: bool = True, cameras: bool = True, extra_conflicts: int = 0, other_lists: bool = False
+) -> StudyResults:
+    """Store the scene's tracks, conflicts and files for ``study`` (see the module docstring); ``other_lists``
+    adds the flags of :data:`OTHER_LISTS` (on the needs-a-look and overlap lists, with their reasons)."""
     site = study.site
     site.plan_image.save("plan.png", ContentFile(plan_png()), save=False)
     site.plan_pixel_to_plan = PIXEL_TO_PLAN
@@ -144,7 +154,19 @@ def build_results(study, *, curves: bool = True, cameras: bool = True, extra_con
         }
         for k in range(extra_conflicts)
     ]
-    results_store(study=study, tracks=tracks, conflicts=rows)
+    listed = [
+        {
+            **rows[0 if listing == "needs_look" else 1],
+            "conflict_id": cid,
+            "t_min_ttc": t,
+            "ttc": ttc,
+            "severity": "serious",
+            "listing": listing,
+            "reason": reason,
+        }
+        for cid, t, listing, ttc, reason in (OTHER_LISTS if other_lists else [])
+    ]
+    results_store(study=study, tracks=tracks, conflicts=rows + listed)
     extras = pd.DataFrame(rows)[list(CONFLICT_COLUMNS[:-1])].assign(
         review_status="unreviewed",
         frame=[int(r["t_min_ttc"] * HZ) for r in rows],

@@ -4,7 +4,8 @@ Typical use::
 
     traj = read_trajectories("tracks.csv")          # TrajectoryError names bad rows
     table = find_conflicts(traj, settings=ConflictSettings(), zones=zones_from_site(site_json))
-    write_conflicts(table.conflicts, "conflicts.csv")
+    write_conflicts(table.conflicts, "conflicts.csv")  # the supported conflicts only
+    write_conflict_lists(table, "out/conflicts.csv")  # and needs_look.csv, overlaps.csv beside it
     stricter = table.reclassify(ttc_conflict_s=1.0, ttc_serious_s=0.5)   # no recomputation
     write_summary(summarize(table.conflicts, start=study_start, span_s=table.span_s), "summary.csv")
 
@@ -18,21 +19,26 @@ from .conflicts_file import (
     ALL_COLUMNS,
     CONFLICT_COLUMNS,
     DEFAULT_PERIODS,
+    EVIDENCE_COLUMNS,
     EXTRA_COLUMNS,
+    FLAG_COLUMNS,
+    LIST_COLUMNS,
     Period,
     period_of,
     read_conflicts,
     read_conflicts_table,
     summarize,
     write_conflicts,
+    write_flag_list,
     write_summary,
 )
 from .indicators import InteractionIndicators, RoadUserSeries, interaction_indicators
 from .interactions import Interactions, find_interactions, pair_ttc
 from .pet import PetResult, post_encroachment_time
-from .pipeline import ConflictTable, find_conflicts
+from .pipeline import LIST_FILES, ConflictTable, find_conflicts, write_conflict_lists
 from .problems import Problem, TrajectoryError
 from .settings import ConflictSettings
+from .support import KINEMATIC_BOUNDS, LISTINGS, KinematicBounds, flag_support
 from .trajectories import (
     COLUMNS,
     REQUIRED_COLUMNS,
@@ -53,7 +59,13 @@ __all__ = [
     "CONFLICT_TYPES",
     "CYCLIST",
     "DEFAULT_PERIODS",
+    "EVIDENCE_COLUMNS",
     "EXTRA_COLUMNS",
+    "FLAG_COLUMNS",
+    "KINEMATIC_BOUNDS",
+    "LISTINGS",
+    "LIST_COLUMNS",
+    "LIST_FILES",
     "PEDESTRIAN",
     "REQUIRED_COLUMNS",
     "SEVERITIES",
@@ -63,6 +75,7 @@ __all__ = [
     "Footprints",
     "InteractionIndicators",
     "Interactions",
+    "KinematicBounds",
     "Movement",
     "Period",
     "PetResult",
@@ -77,6 +90,7 @@ __all__ = [
     "contact_point",
     "find_conflicts",
     "find_interactions",
+    "flag_support",
     "interaction_indicators",
     "movement_label",
     "overlapping",
@@ -96,7 +110,9 @@ __all__ = [
     "ttc_disc_rect",
     "ttc_point",
     "ttc_rect_rect",
+    "write_conflict_lists",
     "write_conflicts",
+    "write_flag_list",
     "write_summary",
     "write_trajectories",
     "zone_at",

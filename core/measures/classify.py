@@ -34,9 +34,10 @@ import numpy as np
 import pandas as pd
 
 from ._types import PEDESTRIAN
-from .conflicts_file import ALL_COLUMNS
+from .conflicts_file import FLAG_COLUMNS
 from .indicators import InteractionIndicators, RoadUserSeries
 from .settings import ConflictSettings
+from .support import flag_support
 from .zones import Zone, movement_label, zone_at
 
 CONFLICT_TYPES = ("rear_end", "crossing", "lane_change", "head_on", "pedestrian")
@@ -87,7 +88,8 @@ def _cameras(users: Sequence[RoadUserSeries], sl: slice) -> str:
 def conflict_row(
     ind: InteractionIndicators, settings: ConflictSettings, zones: Sequence[Zone]
 ) -> dict[str, Any] | None:
-    """The conflicts-file row of an interaction under ``settings``, or None if it is no conflict."""
+    """The row of a flagged interaction under ``settings`` (:data:`~.conflicts_file.FLAG_COLUMNS`: the conflicts
+    file's columns, its evidence, ``listing`` and ``reason`` of :mod:`.support`), or None if it is no flag."""
     level = severity(ind.min_ttc, settings)
     period = ind.conflict_period(settings.ttc_conflict_s)
     if not level or period is None:
@@ -140,13 +142,13 @@ def conflict_row(
         "second_csp_y": float(second.y[period[0]]),
         "second_cep_x": float(second.x[period[1]]),
         "second_cep_y": float(second.y[period[1]]),
-    }
+    } | flag_support(ind, period, settings)
 
 
 def classify(
     indicators: Sequence[InteractionIndicators], settings: ConflictSettings, zones: Sequence[Zone] = ()
 ) -> pd.DataFrame:
-    """The conflicts table (columns :data:`~.conflicts_file.ALL_COLUMNS`), ordered by time."""
+    """Every flag (columns :data:`~.conflicts_file.FLAG_COLUMNS`), ordered by time; ``listing`` says which list."""
     rows = [row for ind in indicators if (row := conflict_row(ind, settings, zones)) is not None]
-    df = pd.DataFrame(rows, columns=list(ALL_COLUMNS))
+    df = pd.DataFrame(rows, columns=list(FLAG_COLUMNS))
     return df.sort_values(["t_min_ttc", "conflict_id"], kind="stable").reset_index(drop=True)

@@ -4,9 +4,12 @@ Conflicts file (CSV, one row per conflict): the contract's columns in the contra
 :data:`CONFLICT_COLUMNS` — SSAM's ``t_min_ttc, x, y, conflict_type, first_id, second_id, ttc,
 pet, max_s, delta_s, dr, max_d`` then ``conflict_id, first_class, second_class, first_movement,
 second_movement, severity, zone, cameras, review_status`` — followed by :data:`EXTRA_COLUMNS`
-(frame, conflict period, angle, DRAC, speeds, point TTC, CSP/CEP), which readers that only know
-the contract can ignore. Units: seconds, metres, m/s, m/s² (signed, negative = braking),
-degrees. An empty ``pet`` means no encroachment within the PET window.
+(frame, conflict period, angle, DRAC, speeds, point TTC, CSP/CEP) and :data:`EVIDENCE_COLUMNS` (how
+well the flag is supported, ``support.py``), which readers that only know the contract can ignore.
+The flags that are not conflicts are written beside it in the same columns plus ``reason``
+(:data:`LIST_COLUMNS`): ``needs_look.csv`` (a bridged gap or implausible kinematics) and
+``overlaps.csv`` (TTC 0: a collision or a tracking error). Units: seconds, metres, m/s, m/s² (signed,
+negative = braking), degrees. An empty ``pet`` means no encroachment within the PET window.
 
 Summary (like Tables 1 and 2 of Mohamed & Ahmed 2025): conflict counts by day type (weekday
 Mon–Fri, weekend Sat–Sun) and period, with a column per type and per severity, plus the hours
@@ -69,7 +72,26 @@ EXTRA_COLUMNS = (
     "second_cep_x",
     "second_cep_y",
 )
-ALL_COLUMNS = CONFLICT_COLUMNS + EXTRA_COLUMNS
+#: How well each flag is supported (:mod:`.support`): per road user the seconds from the minimum to the
+#: nearest camera sighting, the track's age, the largest |acceleration| (m/s²) and yaw rate (deg/s) near
+#: the conflict; for the pair the seconds the TTC stayed under the threshold.
+EVIDENCE_COLUMNS = (
+    "first_seen_gap_s",
+    "second_seen_gap_s",
+    "first_age_s",
+    "second_age_s",
+    "first_max_accel",
+    "second_max_accel",
+    "first_max_yaw_rate",
+    "second_max_yaw_rate",
+    "under_threshold_s",
+)
+#: The conflicts file's columns: the contract's, the extras, the evidence.
+ALL_COLUMNS = CONFLICT_COLUMNS + EXTRA_COLUMNS + EVIDENCE_COLUMNS
+#: The "needs a look" and "overlaps" files (``needs_look.csv``, ``overlaps.csv``): the same columns plus why.
+LIST_COLUMNS = (*ALL_COLUMNS, "reason")
+#: In memory, every flag of an analysis: the list it is on (``listing``: conflict, needs_look, overlap) too.
+FLAG_COLUMNS = (*LIST_COLUMNS, "listing")
 #: The columns that hold text (ids and labels); every other column is a number.
 TEXT_COLUMNS = (
     "conflict_type",
@@ -84,6 +106,8 @@ TEXT_COLUMNS = (
     "zone",
     "cameras",
     "review_status",
+    "reason",
+    "listing",
 )
 _TYPES = ("pedestrian", "rear_end", "crossing", "lane_change", "head_on", "unclassified")
 
@@ -107,9 +131,12 @@ DEFAULT_PERIODS = (
 OFF_PEAK = "off-peak"
 
 
-def write_conflicts(conflicts: pd.DataFrame, target: str | PathLike[str] | IO[str]) -> None:
-    """Write the conflicts CSV (columns in :data:`ALL_COLUMNS` order, 4 decimals)."""
-    df = conflicts.reindex(columns=list(ALL_COLUMNS))
+def write_conflicts(
+    conflicts: pd.DataFrame, target: str | PathLike[str] | IO[str], columns: Sequence[str] = ALL_COLUMNS
+) -> None:
+    """Write the conflicts CSV (columns in :data:`ALL_COLUMNS` order, 4 decimals); ``columns``
+    :data:`LIST_COLUMNS` writes a "needs a look" or "overlaps" file (:func:`write_flag_list`)."""
+    df = conflicts.reindex(columns=list(columns))
     buf = io.StringIO()
     df.to_csv(buf, index=False, float_format="%.4f", lineterminator="\n")
     if hasattr(target, "write"):
@@ -117,6 +144,11 @@ def write_conflicts(conflicts: pd.DataFrame, target: str | PathLike[str] | IO[st
     else:
         with open(target, "w", encoding="utf-8", newline="") as fh:
             fh.write(buf.getvalue())
+
+
+def write_flag_list(flags: pd.DataFrame, target: str | PathLike[str] | IO[str]) -> None:
+    """Write ``needs_look.csv`` or ``overlaps.csv``: the conflicts file's columns, then ``reason``."""
+    write_conflicts(flags, target, LIST_COLUMNS)
 
 
 def read_conflicts_table(source: str | PathLike[str] | IO[str] | IO[bytes]) -> pd.DataFrame:

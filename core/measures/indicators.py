@@ -71,6 +71,7 @@ class RoadUserSeries:
         direction_deg: (n,) direction of travel (see the module docstring).
         footprint: n footprints (orientation from the file's heading).
         cameras: (n,) camera names per tick (``"cam1;cam2"``) or None.
+        track_start_s: time of its track's first row (s), for the track's age.
     """
 
     track: int
@@ -87,6 +88,7 @@ class RoadUserSeries:
     direction_deg: FloatArray
     footprint: Footprints
     cameras: AnyArray | None
+    track_start_s: float = np.nan
 
     @property
     def pos(self) -> FloatArray:
@@ -200,6 +202,7 @@ def _series(traj: Trajectories, cache: TrackCache, k: int, rows: IntArray) -> Ro
         direction_deg=direction,
         footprint=footprints_of(traj, rows),
         cameras=traj.cameras[rows] if traj.cameras is not None else None,
+        track_start_s=float(traj.t[traj.starts[k]]),
     )
 
 

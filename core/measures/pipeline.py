@@ -4,7 +4,9 @@
    screened minimum TTC (exact where <= ``candidate_ttc_s``).
 2. :func:`~.indicators.interaction_indicators` for each interaction with a screened minimum TTC
    <= ``candidate_ttc_s`` (the *candidates*): TTC curve, PET, DRAC, speeds, angle, order.
-3. :func:`~.classify.classify` with the thresholds: conflicts, severity, type, movements, zone.
+3. :func:`~.classify.classify` with the thresholds: flags, severity, type, movements, zone, and the
+   evidence of each flag with the list it goes on (:mod:`.support`): the conflict table, "needs a look"
+   or overlaps.
 
 Step 3 alone re-runs on new thresholds (:meth:`ConflictTable.reclassify`).
 """
@@ -13,16 +15,20 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from os import PathLike
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pandas as pd
 
 from .classify import classify
+from .conflicts_file import ALL_COLUMNS, LIST_COLUMNS, write_conflicts, write_flag_list
 from .indicators import InteractionIndicators, TrackCache, compute_indicators
 from .interactions import Interactions, find_interactions, short_tracks
 from .problems import Problem, listing
 from .settings import ConflictSettings
+from .support import LISTINGS
 from .trajectories import Trajectories
 from .zones import Zone
 
@@ -35,7 +41,9 @@ class ConflictTable:
     """The result of a conflict analysis.
 
     Attributes:
-        conflicts: one row per conflict, columns :data:`~.conflicts_file.ALL_COLUMNS`.
+        flags: one row per flagged interaction (min TTC at or below the conflict threshold), columns
+            :data:`~.conflicts_file.FLAG_COLUMNS`; ``listing`` puts it in :attr:`conflicts`,
+            :attr:`needs_look` or :attr:`overlaps`.
         indicators: the candidates' threshold-free indicators (what re-classification uses).
         interactions: every interaction found (for exposure counts), with screened min TTC.
         settings: the settings ``conflicts`` was classified with.
@@ -44,7 +52,7 @@ class ConflictTable:
         span_s: ``(t_first, t_last)`` of the trajectories, seconds on the study clock.
     """
 
-    conflicts: pd.DataFrame
+    flags: pd.DataFrame
     indicators: tuple[InteractionIndicators, ...]
     interactions: Interactions
     settings: ConflictSettings
@@ -54,6 +62,29 @@ class ConflictTable:
 
     def __len__(self) -> int:
         return len(self.conflicts)
+
+    def listed(self, listing: str) -> pd.DataFrame:
+        """The flags on one list (``conflict``, ``needs_look``, ``overlap``), renumbered from 0: the conflicts
+        file's columns (:data:`~.conflicts_file.ALL_COLUMNS`), and ``reason`` for the two other lists."""
+        if listing not in LISTINGS:
+            raise ValueError(f"no list {listing!r}; the lists are {', '.join(LISTINGS)}")
+        columns = ALL_COLUMNS if listing == "conflict" else LIST_COLUMNS
+        return self.flags.loc[self.flags["listing"] == listing, list(columns)].reset_index(drop=True)
+
+    @property
+    def conflicts(self) -> pd.DataFrame:
+        """The conflict table: the flags that are supported (seen, plausible, no overlap)."""
+        return self.listed("conflict")
+
+    @property
+    def needs_look(self) -> pd.DataFrame:
+        """The flags resting on a bridged gap or on implausible kinematics, with ``reason``."""
+        return self.listed("needs_look")
+
+    @property
+    def overlaps(self) -> pd.DataFrame:
+        """The flags with TTC 0 (overlapping footprints: a collision or a tracking error), with ``reason``."""
+        return self.listed("overlap")
 
     def reclassify(self, settings: ConflictSettings | None = None, **changes: Any) -> ConflictTable:
         """The same indicators classified with new thresholds (``settings`` and/or ``changes``).
@@ -77,8 +108,8 @@ class ConflictTable:
         )
 
     def indicators_of(self, conflict_id: str) -> InteractionIndicators:
-        """The indicators (TTC curve, series) behind one conflict row."""
-        row = self.conflicts.loc[self.conflicts["conflict_id"] == conflict_id].iloc[0]
+        """The indicators (TTC curve, series) behind one flag (a row of any list)."""
+        row = self.flags.loc[self.flags["conflict_id"] == conflict_id].iloc[0]
         for ind in self.indicators:
             if (
                 (str(ind.first.track_id), str(ind.second.track_id)) == (str(row["first_id"]), str(row["second_id"]))
@@ -87,6 +118,25 @@ class ConflictTable:
             ):
                 return ind
         raise KeyError(conflict_id)
+
+
+#: The file names of the two other lists, written beside the conflicts file.
+LIST_FILES: dict[str, str] = {"needs_look": "needs_look.csv", "overlap": "overlaps.csv"}
+
+
+def write_conflict_lists(table: ConflictTable, conflicts_path: str | PathLike[str]) -> list[Path]:
+    """Write the conflict table to ``conflicts_path`` and the two other lists beside it.
+
+    ``needs_look.csv`` and ``overlaps.csv`` (:data:`LIST_FILES`) go in the same folder, in the conflicts
+    file's columns plus ``reason`` (:data:`~.conflicts_file.LIST_COLUMNS`). Returns the three paths.
+    """
+    path = Path(conflicts_path)
+    write_conflicts(table.conflicts, path)
+    paths = [path]
+    for list_name, file_name in LIST_FILES.items():
+        paths.append(path.with_name(file_name))
+        write_flag_list(table.listed(list_name), paths[-1])
+    return paths
 
 
 def find_conflicts(

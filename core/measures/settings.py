@@ -65,6 +65,8 @@ class ConflictSettings:
             a U-turn (135°).
         braking_threshold_mps2: DR is the second road user's first acceleration at or below
             minus this during the conflict (the first braking, not jitter).
+        seen_window_s: a flag goes on "needs a look" unless a camera saw both road users within
+            this many seconds of its minimum TTC (:mod:`.support`); 0.5 s, as in issue 14.
     """
 
     max_distance_m: float = 50.0
@@ -87,6 +89,7 @@ class ConflictSettings:
     turn_min_deg: float = 45.0
     u_turn_min_deg: float = 135.0
     braking_threshold_mps2: float = 0.5
+    seen_window_s: float = 0.5
 
     COMPUTE_FIELDS: ClassVar[tuple[str, ...]] = (
         "max_distance_m",

@@ -42,7 +42,7 @@ from .kinematics import kinematics
 from .smooth import IntArray, Smoothed, resample, smooth_batch
 from .stitch import LinkConfig, StitchConfig, chunk_bounds, link_tracklets, stitch_chunks, track_ends_of
 from .tracker import PointTransform, TrackAssignment, TrackerConfig, track_detections
-from .trajectories import empty_trajectories, summarise, trajectories_frame
+from .trajectories import empty_trajectories, step_cameras, summarise, trajectories_frame
 from .vehicles import refit_boxes, track_headings
 
 
@@ -224,6 +224,9 @@ def run(
         heading_deg[veh] = np.degrees(own) % 360.0
     dims = DIMENSIONS[cls]
     df = trajectories_frame(tr, cls, slot, t, state, kin.speed, kin.accel, heading_deg, dims)
+    df["cameras"] = step_cameras(
+        tr, slot, track, table.t[rows], table.camera[rows], table.cameras, fused.rate_hz, fused.origin_s
+    )
     cams: dict[int, set[str]] = {}
     cam_bits = np.zeros(n_tracks, np.int64)
     np.bitwise_or.at(cam_bits, track, np.left_shift(1, table.camera[rows]).astype(np.int64))

@@ -27,7 +27,7 @@ from .heading import HeadingConfig, smooth_headings
 from .kalman import FloatArray
 from .kinematics import kinematics
 from .smooth import IntArray, Smoothed, track_ends
-from .trajectories import TRAJECTORY_COLUMNS
+from .trajectories import TRAJECTORY_COLUMNS, file_columns
 
 
 @dataclass(frozen=True)
@@ -295,5 +295,5 @@ def _joined_trajectories(out_parts: list[pd.DataFrame], heading: HeadingConfig |
         chunk_rad = np.radians(all_df["heading_deg"].to_numpy(np.float64)[veh])
         heading_deg[veh] = np.degrees(smooth_headings(track_id[veh], t[veh], v[veh], chunk_rad, heading)) % 360.0
     all_df["speed"], all_df["accel"], all_df["heading_deg"] = kin.speed, kin.accel, heading_deg
-    out: pd.DataFrame = all_df[list(TRAJECTORY_COLUMNS)]
+    out: pd.DataFrame = all_df[list(file_columns(all_df))]
     return out

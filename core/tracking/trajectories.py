@@ -136,6 +136,50 @@ def trajectories_frame(
     )
 
 
+def step_cameras(
+    step_track: IntArray,
+    step_slot: IntArray,
+    seen_track: IntArray,
+    seen_t: FloatArray,
+    seen_camera: IntArray,
+    camera_names: Sequence[str],
+    rate_hz: float,
+    origin_s: float,
+) -> npt.NDArray[np.object_]:
+    """The ``cameras`` column: per output step, the cameras whose detections the track used at that step.
+
+    A detection belongs to the slot nearest its capture time (``origin_s + slot / rate_hz``, seconds;
+    cameras' clocks differ by less than half a slot). A step no detection supports (a gap the smoother
+    bridged, a coasted end) gets ``""``: the evidence of a conflict asks whether both road users were
+    *seen* near its minimum, not interpolated.
+
+    Args:
+        step_track, step_slot: (K,) track id and slot of each output step.
+        seen_track, seen_t, seen_camera: (M,) track id, capture time (s) and camera index of each
+            detection the tracks used.
+        camera_names: name of each camera index (fewer than 63).
+
+    Returns:
+        (K,) object array of ``"cam1;cam2"`` strings (names in camera-index order).
+    """
+    out = np.full(step_track.shape[0], "", dtype=object)
+    if not len(seen_track) or not len(step_track):
+        return out
+    seen_slot = np.rint((np.asarray(seen_t) - origin_s) * rate_hz).astype(np.int64)
+    stride = int(max(step_slot.max(initial=0), seen_slot.max(initial=0))) + 2
+    base = -min(int(step_slot.min(initial=0)), int(seen_slot.min(initial=0)), 0)
+    seen_key = seen_track.astype(np.int64) * (stride + base) + seen_slot + base
+    keys, inverse = np.unique(seen_key, return_inverse=True)
+    bits = np.zeros(keys.size, np.int64)
+    np.bitwise_or.at(bits, inverse, np.left_shift(np.int64(1), seen_camera.astype(np.int64)))
+    step_key = step_track.astype(np.int64) * (stride + base) + step_slot.astype(np.int64) + base
+    at = np.clip(np.searchsorted(keys, step_key), 0, keys.size - 1)
+    hit = keys[at] == step_key
+    labels = {int(b): ";".join(n for ci, n in enumerate(camera_names) if b >> ci & 1) for b in np.unique(bits)}
+    out[hit] = [labels[int(b)] for b in bits[at[hit]]]
+    return out
+
+
 def file_columns(df: pd.DataFrame) -> tuple[str, ...]:
     """The columns a file of ``df`` has, in order: the contract's, then the optional ones ``df`` has."""
     return TRAJECTORY_COLUMNS + tuple(c for c in OPTIONAL_COLUMNS if c in df.columns)

@@ -45,7 +45,7 @@ def _conflicts(trajectories: Any, site: dict[str, Any]) -> Any:
     from core.measures import find_conflicts, trajectories_from_frame, zones_from_site
 
     frame = trajectories.assign(heading_deg=trajectories["heading_deg"].fillna(0.0))
-    return find_conflicts(trajectories_from_frame(frame), zones=zones_from_site(site)).conflicts
+    return find_conflicts(trajectories_from_frame(frame), zones=zones_from_site(site))
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -107,12 +107,16 @@ def main(argv: list[str] | None = None) -> None:
     )
     print(rep.markdown())
     for name, frame in (("tracks", res.trajectories), ("truth", truth)):
-        found = _conflicts(frame, scene.site)
-        rows = [
-            f"t={r.t_min_ttc:.1f} s {r.first_class}/{r.second_class} TTC {r.ttc:.2f} s ({r.severity})"
-            for r in found.itertuples()
-        ]
-        print(f"\nconflicts in the {name}: {len(found)}" + ("; " + "; ".join(rows) if rows else ""))
+        table = _conflicts(frame, scene.site)
+        for listing, label in (("conflict", "conflicts"), ("needs_look", "needs a look"), ("overlap", "overlaps")):
+            found = table.listed(listing)
+            rows = [
+                f"t={r.t_min_ttc:.1f} s {r.first_class} {r.first_id}/{r.second_class} {r.second_id} TTC {r.ttc:.2f} s"
+                f" ({r.severity}{', cameras ' + r.cameras if r.cameras else ''})"
+                + (f" [{r.reason}]" if listing != "conflict" else "")
+                for r in found.itertuples()
+            ]
+            print(f"\n{label} in the {name}: {len(found)}" + ("\n  " + "\n  ".join(rows) if rows else ""))
 
 
 if __name__ == "__main__":

@@ -61,6 +61,20 @@ def test_the_demo_user_watches_the_analysis_and_reviews_a_conflict_with_its_evid
         Job.Kind.EVIDENCE_STUDY,
     }
     assert set(stages.values()) == {Job.State.SUCCEEDED}
+    # The conflict table holds no overlap (TTC 0) and names the cameras of every row; the two other lists
+    # say why each of their rows is not a conflict.
+    page.goto(f"/studies/{study.pk}/conflicts/?sort=ttc")
+    ttcs = [float(t) for t in page.locator("#conflict-table td.conflict-ttc").all_inner_texts()]
+    assert ttcs, "the demo's true conflict is not in the table"
+    assert min(ttcs) > 0.0
+    assert all(
+        c.strip() not in ("", "–") for c in page.locator("#conflict-table td.conflict-cameras").all_inner_texts()
+    )
+    for listing in ("needs_look", "overlap"):
+        page.click(f"#list-{listing}")
+        page.wait_for_url(f"**listing={listing}**")
+        reasons = page.locator("#conflict-table td.conflict-reason").all_inner_texts()
+        assert all(r.strip() for r in reasons), f"a row of the {listing} list does not say why"
     page.goto(f"/studies/{study.pk}/conflicts/?sort=ttc")
     first = page.locator("#conflict-table tr.conflict-row a").first
     first.click()

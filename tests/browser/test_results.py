@@ -88,6 +88,29 @@ def test_filters_and_sorting_change_the_rows(page, owner, analysed, errors) -> N
     assert not errors
 
 
+def test_the_flags_that_are_not_conflicts_have_their_own_lists_with_reasons(
+    page, owner, study, north_team, errors
+) -> None:
+    build_results(study, other_lists=True)
+    log_in(page, owner.username)
+    page.goto(f"/studies/{study.pk}/results/")
+    assert page.locator("#conflict-total").inner_text() == "3"
+    page.click("#needs-look-total")
+    page.wait_for_url("**listing=needs_look**")
+    rows = page.locator("#conflict-table tr.conflict-row")
+    assert rows.count() == 1
+    assert "no camera saw the first road user (person 1)" in rows.first.locator("td.conflict-reason").inner_text()
+    assert page.locator("#list-needs_look").get_attribute("aria-current") == "page"
+    page.click("#list-overlap")
+    page.wait_for_url("**listing=overlap**")
+    assert rows.count() == 1
+    assert rows.first.get_attribute("data-conflict-id") == "3-4-54090"
+    rows.first.locator("a").first.click()
+    page.wait_for_url("**/conflicts/*/")
+    assert "collision or a tracking error" in page.locator("#listing-reason").inner_text()
+    assert not errors
+
+
 def test_a_review_decision_survives_a_reload(page, owner, analysed, errors) -> None:
     log_in(page, owner.username)
     page.goto(f"/conflicts/{_pk(analysed, 2)}/")

@@ -64,6 +64,28 @@ def test_the_stage_stores_conflicts_and_writes_the_csv_summary_and_curves(study,
     assert len(curves["t"]) == len(curves["ttc"]) == len(curves["first_speed"]) > 10
     assert min(v for v in curves["ttc"] if v is not None) == pytest.approx(conflict.ttc, abs=1e-3)
     assert "pedestrian" in results.summary_csv.read().decode()
+    # The two other lists are files of their own (empty here: no camera column, no overlap).
+    assert pd.read_csv(results.needs_look_csv.path).empty
+    assert pd.read_csv(results.overlaps_csv.path).columns[-1] == "reason"
+
+
+def test_an_overlap_is_stored_apart_and_counts_in_no_rate(study) -> None:
+    t = ticks(0.0, 6.0)
+    lead = straight(1, "car", at=(20.0, 0.0), velocity=(5.0, 0.0), t=t, size=(4.5, 1.8))
+    follow = straight(2, "car", at=(0.0, 0.0), velocity=(10.0, 0.0), t=t, size=(4.5, 1.8))  # drives into it
+    results = StudyResults.objects.create(study=study, tracking_fingerprint="tracks-v1")
+    csv = pd.concat([lead, follow], ignore_index=True).to_csv(index=False).encode()
+    results.trajectories.save("trajectories.csv", ContentFile(csv), save=True)
+    job = _run(study)
+    assert job.state == Job.State.SUCCEEDED, job.error
+    assert "0 conflicts (0 more need a look, 1 overlaps)" in job.stage
+    flag = Conflict.objects.get(study=study)
+    assert flag.listing == Conflict.Listing.OVERLAP
+    assert "collision or a tracking error" in flag.reason
+    results.refresh_from_db()
+    assert pd.read_csv(results.conflicts_csv.path).empty
+    assert list(pd.read_csv(results.overlaps_csv.path)["conflict_id"]) == [flag.conflict_id]
+    assert "0," in results.summary_csv.read().decode().splitlines()[-1]  # the "all" row counts no conflict
 
 
 def test_an_unchanged_run_keeps_its_conflicts_and_a_new_threshold_reclassifies(study, results) -> None:

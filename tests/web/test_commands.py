@@ -81,14 +81,21 @@ def test_fit_homography_prints_the_fit_and_each_pairs_error(tmp_path: Path) -> N
 
 
 def _crossing_csv(path: Path) -> None:
-    """A car at 10 m/s and a pedestrian crossing its lane, on a collision course at the origin at t = 4 s."""
+    """A car at 10 m/s brakes hard (7 m/s² from t = 2.4 s) and stops short of a pedestrian crossing its lane
+    (min TTC about 0.6 s: a serious near miss; a course that ends in contact is an overlap, not a conflict)."""
+    import numpy as np
     import pandas as pd
 
-    from tests.unit.measures.scenes import straight, ticks
+    from tests.unit.measures.scenes import piecewise, straight, ticks
 
-    t = ticks(0.0, 6.0)
-    car = straight(1, "car", at=(0.0, 0.0), velocity=(10.0, 0.0), t=t, t_ref=4.0, size=(4.5, 1.8))
-    person = straight(2, "person", at=(0.0, 0.0), velocity=(0.0, 1.4), t=t, t_ref=4.0, size=(0.6, 0.6))
+    t = ticks(0.0, 8.0)
+
+    def braking(tt: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return np.where(tt < 2.4, 10.0, np.maximum(0.0, 10.0 - 7.0 * (tt - 2.4))), np.zeros_like(tt)
+
+    accel = np.where((t >= 2.4) & (t < 2.4 + 10.0 / 7.0), -7.0, 0.0)
+    car = piecewise(1, "car", t=t, start=(-34.0, 0.0), velocity=braking, size=(4.5, 1.8), accel=accel)
+    person = straight(2, "person", at=(0.0, 0.0), velocity=(0.0, 1.4), t=t, t_ref=2.5, size=(0.6, 0.6))
     pd.concat([car, person], ignore_index=True).to_csv(path, index=False)
 
 
@@ -122,6 +129,13 @@ def test_the_conflicts_command_finds_a_pedestrian_conflict_in_a_trajectories_fil
     ]
     assert summary.exists()
     assert "1 conflicts (1 serious)" in stdout.getvalue()
+    # The two other lists are written beside it, empty here, in the same columns plus the reason.
+    for name in ("needs_look.csv", "overlaps.csv"):
+        listed = pd.read_csv(tmp_path / name)
+        assert listed.empty
+        assert list(listed.columns[: len(conflicts.columns)]) == list(conflicts.columns)
+        assert listed.columns[len(conflicts.columns)] == "reason"
+    assert "0 that need a look" in stdout.getvalue()
 
 
 def test_the_conflicts_command_warns_of_short_tracks_and_analyses_them_with_min_track_0(tmp_path: Path) -> None:
@@ -130,7 +144,7 @@ def test_the_conflicts_command_warns_of_short_tracks_and_analyses_them_with_min_
     tracks, out = tmp_path / "tracks.csv", tmp_path / "conflicts.csv"
     _crossing_csv(tracks)
     df = pd.read_csv(tracks)
-    df = df[(df["track_id"] == 2) | df["t"].between(3.2, 3.8)]  # the car tracked for 0.6 s only
+    df = df[(df["track_id"] == 2) | df["t"].between(2.4, 3.0)]  # the car tracked for 0.6 s only
     df.to_csv(tracks, index=False)
     stdout, stderr = StringIO(), StringIO()
     call_command("conflicts", "--trajectories", str(tracks), "--out", str(out), stdout=stdout, stderr=stderr)
@@ -168,8 +182,10 @@ def test_analyze_turns_a_scenes_detections_and_site_file_into_trajectories_and_c
     trajectories = pd.read_csv(tmp_path / "out" / "trajectories.csv")
     assert trajectories["track_id"].nunique() > 10
     assert not trajectories["heading_deg"].isna().any()
-    assert (tmp_path / "out" / "conflicts.csv").exists()
-    assert (tmp_path / "out" / "summary.csv").exists()
+    for name in ("conflicts.csv", "needs_look.csv", "overlaps.csv", "summary.csv"):
+        assert (tmp_path / "out" / name).exists(), name
+    # The tracker says which cameras saw each road user at each step; the conflicts name them.
+    assert trajectories["cameras"].notna().mean() > 0.8
     assert "road users" in stdout.getvalue()
     with pytest.raises(CommandError, match="no camera nope"):
         call_command(

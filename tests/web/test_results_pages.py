@@ -19,6 +19,7 @@ from django.test import Client
 
 from conflicts import plots
 from conflicts.models import Conflict, ReviewDecision
+from core.measures import ALL_COLUMNS
 from tests.results_factory import CID, NUMBER, build_results, trajectories_frame
 
 pytestmark = pytest.mark.django_db
@@ -166,6 +167,37 @@ def test_the_conflict_table_filters_from_the_query_string(client_of, study, resu
     assert html.index("5-6-342050") < html.index("1-2-70")
 
 
+def test_flags_that_need_a_look_and_overlaps_are_listed_apart_with_their_reasons(client_of, study) -> None:
+    build_results(study, other_lists=True)
+    url = f"/studies/{study.pk}/conflicts/"
+    table = client_of.get(url)
+    assert _numbers(table) == [1, 2, 3]  # the conflict table holds the conflicts only
+    assert [(v, n) for v, _label, n, _link in table.context["lists"]] == [
+        ("conflict", 3),
+        ("needs_look", 1),
+        ("overlap", 1),
+    ]
+    needs = client_of.get(url, {"listing": "needs_look"})
+    assert [row.conflict.conflict_id for row in needs.context["rows"]] == ["1-2-80"]
+    assert "no camera saw the first road user (person 1)" in needs.content.decode()
+    overlaps = client_of.get(url, {"listing": "overlap"})
+    assert [row.conflict.conflict_id for row in overlaps.context["rows"]] == ["3-4-54090"]
+    assert "collision or a tracking error" in overlaps.content.decode()
+    assert _numbers(client_of.get(url, {"listing": "nonsense"})) == [1, 2, 3]
+    overview = client_of.get(f"/studies/{study.pk}/results/")
+    assert overview.context["lists"] == {"conflict": 3, "needs_look": 1, "overlap": 1}
+    summary = client_of.get(f"/studies/{study.pk}/summary/")
+    assert summary.context["summary"].total == 3  # neither list counts in any rate
+    csv = client_of.get(f"/studies/{study.pk}/conflicts.csv", {"listing": "needs_look"})
+    assert "needs_look.csv" in csv["Content-Disposition"]
+    listed = pd.read_csv(io.StringIO(csv.content.decode()))
+    assert list(listed["conflict_id"]) == ["1-2-80"]
+    assert listed.columns.get_loc("reason") == len(ALL_COLUMNS)
+    everything = pd.read_csv(io.StringIO(client_of.get(f"/studies/{study.pk}/conflicts.csv").content.decode()))
+    assert "reason" not in everything.columns
+    assert len(everything) == 3
+
+
 def test_a_bad_filter_value_is_reported_and_ignored(client_of, study, results) -> None:
     response = client_of.get(f"/studies/{study.pk}/conflicts/", {"severity": "dreadful", "zone": "Crosswalk S"})
     assert _numbers(response) == [3]
@@ -256,6 +288,18 @@ def test_without_a_curve_the_speeds_come_from_the_trajectories_file(client_of, s
     assert speeds[0]["y"][0] == pytest.approx(3.0)
     assert speeds[1]["y"][0] == pytest.approx(2.5)
     assert len(figures["ttc"]["data"]) == 1, "only the minimum, marked"
+
+
+def test_a_flag_that_needs_a_look_says_why_on_its_page_and_steps_within_its_list(client_of, study) -> None:
+    build_results(study, other_lists=True)
+    flag = Conflict.objects.get(study=study, conflict_id="1-2-80")
+    html = client_of.get(f"/conflicts/{flag.pk}/").content.decode()
+    assert "Flag that needs a look" in html
+    assert "Not in the conflict table" in html
+    assert "no camera saw the first road user (person 1)" in html
+    neighbours = client_of.get(f"/conflicts/{flag.pk}/").context["neighbours"]
+    assert neighbours["previous"] is None  # the conflict at 7 s is on another list
+    assert neighbours["next"] is None
 
 
 def test_the_conflict_page_survives_a_missing_trajectories_file(client_of, study, results) -> None:

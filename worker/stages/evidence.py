@@ -66,7 +66,14 @@ def conflicts_for(job: Job, study: Study) -> list[Conflict] | str:
             f"Conflict {job.conflict_key} is no longer in the study (the analysis ran again); "
             "open the conflict table and choose the conflict there."
         )
-    rank = Case(When(severity=Conflict.Severity.SERIOUS, then=Value(0)), default=Value(1), output_field=IntegerField())
+    # The conflict table first (serious first), then the flags that need a look, then the overlaps.
+    rank = Case(
+        When(listing=Conflict.Listing.CONFLICT, severity=Conflict.Severity.SERIOUS, then=Value(0)),
+        When(listing=Conflict.Listing.CONFLICT, then=Value(1)),
+        When(listing=Conflict.Listing.NEEDS_LOOK, then=Value(2)),
+        default=Value(3),
+        output_field=IntegerField(),
+    )
     return list(conflicts.annotate(rank=rank).order_by("rank", "ttc", "t_min_ttc")[: settings.EVIDENCE_AUTO_CONFLICTS])
 
 

@@ -30,6 +30,7 @@ from core.measures import (
     read_trajectories,
     summarize,
     write_conflicts,
+    write_flag_list,
     write_summary,
     zones_from_site,
 )
@@ -57,9 +58,9 @@ def _finite(values: np.ndarray) -> list[float | None]:
 
 
 def conflict_curves(table: ConflictTable) -> dict[str, Any]:
-    """The curves JSON of StudyResults: TTC and both speeds within ±3 s of each minimum."""
+    """The curves JSON of StudyResults: TTC and both speeds within ±3 s of each flag's minimum (every list)."""
     curves = {}
-    for conflict_id in table.conflicts["conflict_id"]:
+    for conflict_id in table.flags["conflict_id"]:
         ind = table.indicators_of(conflict_id)
         near = np.abs(ind.t - ind.t_min_ttc) <= AROUND_MIN_TTC_S
         curves[str(conflict_id)] = {
@@ -94,14 +95,19 @@ def study_conflicts(*, job: Job, make_reporter: Callable[[dict[str, tuple[int, i
     table = find_conflicts(trajectories, settings=settings, zones=zones_from_site({"zones": zones}))
     report("Saving conflicts", 0.0)
     start = dt.datetime.combine(study.recorded_on, study.start_time)
-    conflicts_buffer, summary_buffer = io.StringIO(), io.StringIO()
-    write_conflicts(table.conflicts, conflicts_buffer)
-    write_summary(summarize(table.conflicts, start=start, span_s=table.span_s), summary_buffer)
+    buffers = {name: io.StringIO() for name in ("conflicts", "needs_look", "overlaps", "summary")}
+    write_conflicts(table.conflicts, buffers["conflicts"])
+    write_flag_list(table.needs_look, buffers["needs_look"])
+    write_flag_list(table.overlaps, buffers["overlaps"])
+    # Only the conflict table counts in the rates: needs-a-look flags and overlaps are not conflicts.
+    write_summary(summarize(table.conflicts, start=start, span_s=table.span_s), buffers["summary"])
     curves = json.dumps(conflict_curves(table), allow_nan=False)
-    stored = conflicts_store(study=study, conflicts=table.conflicts.to_dict("records"))
+    stored = conflicts_store(study=study, conflicts=table.flags.to_dict("records"))
     for field, name, text in [
-        ("conflicts_csv", "conflicts.csv", conflicts_buffer.getvalue()),
-        ("summary_csv", "summary.csv", summary_buffer.getvalue()),
+        ("conflicts_csv", "conflicts.csv", buffers["conflicts"].getvalue()),
+        ("needs_look_csv", "needs_look.csv", buffers["needs_look"].getvalue()),
+        ("overlaps_csv", "overlaps.csv", buffers["overlaps"].getvalue()),
+        ("summary_csv", "summary.csv", buffers["summary"].getvalue()),
         ("curves", "conflict-curves.json", curves),
     ]:
         old = getattr(results, field)
@@ -115,4 +121,5 @@ def study_conflicts(*, job: Job, make_reporter: Callable[[dict[str, tuple[int, i
         if (table.warnings)
         else ""
     )
-    return JobOutcome(Job.State.SUCCEEDED, stage=f"{stored} conflicts{warnings}")
+    lists = f" ({len(table.needs_look)} more need a look, {len(table.overlaps)} overlaps)"
+    return JobOutcome(Job.State.SUCCEEDED, stage=f"{stored} conflicts{lists}{warnings}")

@@ -15,7 +15,7 @@ from core.measures import (
     find_conflicts,
     read_trajectories,
     summarize,
-    write_conflicts,
+    write_conflict_lists,
     write_summary,
     zones_from_site,
 )
@@ -24,7 +24,8 @@ from core.measures import (
 class Command(BaseCommand):
     help = (
         "Compute conflicts (TTC with extents, PET, DRAC, MaxS, DeltaS, DR, MaxD; typed and graded) from a "
-        "trajectories CSV (design.md columns) and write the conflicts CSV (SSAM column names)."
+        "trajectories CSV (design.md columns) and write the conflicts CSV (SSAM column names), with the flags "
+        "that need a look (bridged gaps, implausible kinematics) and the overlaps (TTC 0) in two files beside it."
     )
 
     def add_arguments(self, parser: CommandParser) -> None:
@@ -37,7 +38,10 @@ class Command(BaseCommand):
             "--min-track", type=float, default=1.0,
             help="Leave out road users tracked for less than this, s (default 1; 0 analyses every track).",
         )  # fmt: skip
-        parser.add_argument("--out", type=Path, required=True, help="Conflicts CSV to write.")
+        parser.add_argument(
+            "--out", type=Path, required=True,
+            help="Conflicts CSV to write; needs_look.csv and overlaps.csv are written beside it.",
+        )  # fmt: skip
         parser.add_argument("--summary", type=Path, help="Also write the summary CSV (by type, severity, period).")
 
     def handle(self, *args: Any, **options: Any) -> None:
@@ -65,10 +69,15 @@ class Command(BaseCommand):
         table = find_conflicts(trajectories, settings=settings, zones=zones)
         for warning in table.warnings:
             self.stderr.write(f"warning: {warning.message}")
-        write_conflicts(table.conflicts, options["out"])
-        if options["summary"]:
-            write_summary(summarize(table.conflicts, start=None, span_s=table.span_s), options["summary"])
+        try:
+            written = write_conflict_lists(table, options["out"])
+            if options["summary"]:
+                write_summary(summarize(table.conflicts, start=None, span_s=table.span_s), options["summary"])
+        except OSError as exc:
+            raise CommandError(f"Cannot write {exc.filename}: {exc.strerror}") from exc
         counts = table.conflicts["severity"].value_counts().to_dict() if len(table.conflicts) else {}
         self.stdout.write(
-            f"{len(table.conflicts)} conflicts ({counts.get('serious', 0)} serious) written to {options['out']}"
+            f"{len(table.conflicts)} conflicts ({counts.get('serious', 0)} serious) written to {written[0]}; "
+            f"{len(table.needs_look)} that need a look to {written[1]}, {len(table.overlaps)} overlaps "
+            f"(TTC 0: collision or tracking error) to {written[2]}"
         )

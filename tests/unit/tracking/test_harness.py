@@ -74,6 +74,13 @@ def test_fusion_beats_the_best_single_camera_and_meets_the_accuracy_targets(scen
     assert rep.tracking["MOTA"] >= 0.9
     assert rep.tracking["mean vehicle footprint IoU"] >= 0.7
     assert set(res.summary["cameras"]) <= {",".join(c) for n in (1, 2, 3) for c in _subsets(n)}
+    # Each time step names the cameras that saw the road user then; together they are the track's cameras.
+    steps = res.trajectories
+    seen = steps["cameras"] != ""
+    assert 0.8 <= seen.mean() < 1.0  # most steps are seen; gaps the tracker bridged are not
+    union = steps[seen].groupby("track_id")["cameras"].agg(lambda c: ",".join(sorted(set(";".join(c).split(";")))))
+    by_track = res.summary.set_index("track_id")["cameras"]
+    assert union.to_dict() == by_track[union.index].to_dict()
 
 
 def _subsets(n: int) -> list[tuple[str, ...]]:
@@ -84,6 +91,7 @@ def _subsets(n: int) -> list[tuple[str, ...]]:
 
 def test_chunked_processing_with_overlap_gives_the_same_quality(scene: Scene, table) -> None:  # type: ignore[no-untyped-def]
     df, summary, _ = run_chunked(table, mappings_from_site(scene.site), chunk_s=8.0, overlap_s=3.0)
+    assert (df["cameras"] != "").mean() >= 0.8  # the cameras of each step survive the stitching
     rep = evaluate(scene.truth, table, None, None, df, scene.layout.study_area)
     assert rep.level("tracks").f1 >= 0.95
     assert rep.tracking["id switches per 10 true tracks"] <= 1.0

@@ -161,3 +161,25 @@ def test_summary_rows_give_class_times_length_speed_and_cameras() -> None:
     assert row["first_t"] == 0.0
     assert row["last_t"] == pytest.approx(0.2)
     assert len(summarise(empty_trajectories())) == 0
+
+
+def test_each_step_names_the_cameras_whose_detections_it_used_and_a_bridged_step_none() -> None:
+    from core.tracking.trajectories import step_cameras
+
+    # Track 0 at slots 3, 4, 5 (10 Hz): seen by both cameras at slot 3 (capture times 0.31 s and 0.29 s: a
+    # sync offset), by nobody at 4 (bridged), by cam b at 5. Track 1 at slot 3: seen by nobody.
+    out = step_cameras(
+        np.array([0, 0, 0, 1]),
+        np.array([3, 4, 5, 3]),
+        np.array([0, 0, 0]),
+        np.array([0.31, 0.29, 0.52]),
+        np.array([0, 1, 1]),
+        ["a", "b"],
+        10.0,
+        0.0,
+    )
+    assert out.tolist() == ["a;b", "", "b", ""]
+    empty = step_cameras(
+        np.array([0]), np.array([0]), np.zeros(0, np.int64), np.zeros(0), np.zeros(0, np.int64), ["a"], 10.0, 0.0
+    )
+    assert empty.tolist() == [""]

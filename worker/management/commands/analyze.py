@@ -24,7 +24,7 @@ from core.measures import (
     find_conflicts,
     summarize,
     trajectories_from_frame,
-    write_conflicts,
+    write_conflict_lists,
     write_summary,
     zones_from_site,
 )
@@ -104,9 +104,10 @@ class Command(BaseCommand):
             table = find_conflicts(trajectories_from_frame(trajectories), zones=zones_from_site(site))
         except TrajectoryError as exc:
             raise CommandError(str(exc)) from exc
-        write_conflicts(table.conflicts, out / "conflicts.csv")
+        write_conflict_lists(table, out / "conflicts.csv")
         write_summary(summarize(table.conflicts, start=None, span_s=table.span_s), out / "summary.csv")
         self.stdout.write(
-            f"{len(summary)} road users, {len(table.conflicts)} conflicts: wrote trajectories.csv, tracks.csv, "
-            f"conflicts.csv and summary.csv to {out}"
+            f"{len(summary)} road users, {len(table.conflicts)} conflicts ({len(table.needs_look)} more need a look, "
+            f"{len(table.overlaps)} overlaps): wrote trajectories.csv, tracks.csv, conflicts.csv, needs_look.csv, "
+            f"overlaps.csv and summary.csv to {out}"
         )

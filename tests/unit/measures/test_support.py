@@ -1,0 +1,179 @@
+"""The evidence of each flag and the list it goes on: conflicts, "needs a look", overlaps."""
+
+from __future__ import annotations
+
+import io
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from core.measures import (
+    ALL_COLUMNS,
+    KINEMATIC_BOUNDS,
+    LIST_COLUMNS,
+    VEHICLE,
+    find_conflicts,
+    read_conflicts,
+    write_conflict_lists,
+)
+from core.measures.support import seen_gap_s, yaw_rate_deg_s
+
+from .scenes import CAR, piecewise, rear_end, scene, straight, ticks
+
+
+def _seen(df: pd.DataFrame, unseen: tuple[float, float] | None = None) -> pd.DataFrame:
+    """The rows with a ``cameras`` column: ``cam1`` everywhere but in ``unseen`` (t0, t1), where it is empty."""
+    cams = np.full(len(df), "cam1", dtype=object)
+    if unseen is not None:
+        cams[(df["t"] >= unseen[0]) & (df["t"] <= unseen[1])] = ""
+    return df.assign(cameras=cams)
+
+
+def test_a_turn_at_a_steady_rate_has_that_yaw_rate_and_none_where_the_second_is_cut() -> None:
+    t = np.arange(0, 31) / 10.0  # 3 s at 10 Hz
+    direction = (170.0 + 30.0 * t + 180.0) % 360.0 - 180.0  # 30 deg/s, wrapping past 180 at t = 1/3 s
+    rate = yaw_rate_deg_s(t, direction)
+    np.testing.assert_allclose(rate[5:-5], 30.0, atol=1e-9)
+    assert np.isnan(rate[:3]).all()
+    assert np.isnan(rate[-3:]).all()
+
+
+def test_the_yaw_bound_is_the_tighter_of_the_turning_circle_and_one_g_across() -> None:
+    bound = KINEMATIC_BOUNDS[VEHICLE].max_yaw_rate_deg_s(np.array([3.0, 10.0]))
+    # 3 m/s: v / 4.4 m = 0.68 rad/s (the turning circle binds); 10 m/s: 9.81 / v = 0.98 rad/s (grip binds).
+    np.testing.assert_allclose(bound, np.degrees([3.0 / 4.4, 9.81 / 10.0]))
+
+
+def test_the_seen_gap_is_the_time_to_the_nearest_sighting() -> None:
+    from core.measures.indicators import RoadUserSeries
+
+    t = np.arange(0, 11) / 10.0
+    cams = np.array(["cam1", "cam1", "", "", "", "", "", "", "", "", "cam2"], dtype=object)
+
+    def user(cameras: np.ndarray | None) -> RoadUserSeries:
+        z = np.zeros(11)
+        return RoadUserSeries(0, 0, "car", VEHICLE, None, z, z, z, z, z, z, z, None, cameras)  # type: ignore[arg-type]
+
+    assert seen_gap_s(user(cams), t, 5) == pytest.approx(0.4)
+    assert seen_gap_s(user(cams), t, 0) == 0.0
+    assert seen_gap_s(user(np.full(11, "", dtype=object)), t, 5) == math.inf
+    assert math.isnan(seen_gap_s(user(None), t, 5))
+
+
+def test_a_rear_end_both_cameras_saw_is_a_conflict_with_its_evidence() -> None:
+    lead, follow = rear_end(1, 0.0, 0.8)
+    table = find_conflicts(scene(_seen(lead), _seen(follow)))
+    assert len(table.conflicts) == 1
+    row = table.conflicts.iloc[0]
+    assert row["cameras"] == "cam1"
+    assert row["first_seen_gap_s"] == 0.0
+    assert row["second_seen_gap_s"] == 0.0
+    assert row["second_age_s"] == pytest.approx(3.0)  # the minimum is at t = 3 s, the track starts at 0
+    assert row["under_threshold_s"] > 0.0
+    assert table.needs_look.empty
+    assert table.overlaps.empty
+
+
+def test_a_flag_that_rests_on_a_bridged_gap_needs_a_look_and_says_why() -> None:
+    lead, follow = rear_end(1, 0.0, 0.8)
+    table = find_conflicts(scene(_seen(lead), _seen(follow, unseen=(2.0, 4.0))))
+    assert table.conflicts.empty
+    assert len(table.needs_look) == 1
+    row = table.needs_look.iloc[0]
+    assert row["second_seen_gap_s"] == pytest.approx(1.0 + 1 / 15, abs=1e-6)  # last seen at 1.933 s, minimum at 3 s
+    assert "no camera saw the second road user (car 2) within 0.5 s" in row["reason"]
+    assert "bridges a gap" in row["reason"]
+
+
+def test_a_gap_shorter_than_the_window_keeps_the_conflict() -> None:
+    lead, follow = rear_end(1, 0.0, 0.8)
+    table = find_conflicts(scene(_seen(lead), _seen(follow, unseen=(2.7, 3.3))))
+    assert len(table.conflicts) == 1
+    assert table.conflicts.iloc[0]["second_seen_gap_s"] == pytest.approx(0.3333, abs=1e-3)
+
+
+def test_trajectories_that_do_not_say_who_was_seen_keep_their_conflicts() -> None:
+    table = find_conflicts(scene(*rear_end(1, 0.0, 0.8)))
+    assert len(table.conflicts) == 1
+    assert math.isnan(table.conflicts.iloc[0]["second_seen_gap_s"])
+
+
+def test_an_acceleration_no_vehicle_can_make_needs_a_look() -> None:
+    lead, follow = rear_end(1, 0.0, 0.8)
+    follow = follow.assign(accel=np.where((follow["t"] > 2.9) & (follow["t"] < 3.1), -12.0, 0.0))
+    table = find_conflicts(scene(lead, follow))
+    assert table.conflicts.empty
+    assert "changes speed at 12.0 m/s² (the bound is 9.81 m/s²)" in table.needs_look.iloc[0]["reason"]
+
+
+def test_a_vehicle_turning_tighter_than_any_car_can_needs_a_look() -> None:
+    t = ticks(0, 5)
+
+    def turn(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        # 8 m/s east, then a quarter turn to the north within 0.5 s (180 deg/s; at 8 m/s a car manages 70);
+        # then it slows to the speed of the car ahead at 2.8 s, 4.2 m short of it (TTC 0.7 s, no contact).
+        heading = np.radians(90.0 * np.clip((t - 2.0) / 0.5, 0.0, 1.0))
+        speed = np.where(t <= 2.8 + 1e-9, 8.0, 2.0)
+        return speed * np.cos(heading), speed * np.sin(heading)
+
+    follow = piecewise(2, "car", t=t, start=(0.0, 0.0), velocity=turn, size=CAR)
+    after = follow[follow["t"] >= 2.5].iloc[0]
+    # A car ahead on the new path, 10 m ahead at the end of the turn, driving north at 2 m/s: TTC ~1 s.
+    lead = straight(1, "car", at=(after["x"], after["y"] + 10.0), velocity=(0.0, 2.0), t=t, size=CAR, t_ref=2.5)
+    table = find_conflicts(scene(lead, follow))
+    assert table.conflicts.empty
+    assert len(table.needs_look) == 1
+    reason = table.needs_look.iloc[0]["reason"]
+    assert "the second road user (car 2) turns at" in reason
+    assert (
+        table.needs_look.iloc[0]["second_max_yaw_rate"]
+        > KINEMATIC_BOUNDS[VEHICLE].max_yaw_rate_deg_s(np.array([8.0]))[0]
+    )
+
+
+def test_footprints_that_overlap_are_listed_apart_not_as_conflicts() -> None:
+    t = ticks(0, 6)
+    lead = straight(1, "car", at=(20.0, 0.0), velocity=(5.0, 0.0), t=t, size=CAR)
+    follow = straight(2, "car", at=(0.0, 0.0), velocity=(10.0, 0.0), t=t, size=CAR)  # never brakes: touches
+    table = find_conflicts(scene(_seen(lead), _seen(follow)))
+    assert table.conflicts.empty
+    assert len(table.overlaps) == 1
+    assert table.overlaps.iloc[0]["ttc"] == 0.0
+    assert "collision or a tracking error" in table.overlaps.iloc[0]["reason"]
+
+
+def test_the_lists_partition_the_flags_and_survive_a_reclassification() -> None:
+    lead, follow = rear_end(1, 0.0, 0.8)
+    other_lead, other_follow = rear_end(3, 10.0, 1.25)
+    table = find_conflicts(scene(_seen(lead), _seen(follow, unseen=(2.0, 4.0)), _seen(other_lead), _seen(other_follow)))
+    assert len(table.flags) == len(table.conflicts) + len(table.needs_look) + len(table.overlaps) == 2
+    assert list(table.conflicts.columns) == list(ALL_COLUMNS)
+    assert list(table.needs_look.columns) == list(LIST_COLUMNS)
+    stricter = table.reclassify(ttc_conflict_s=1.0)
+    assert stricter.conflicts.empty  # the 1.25 s one is no flag any more
+    assert len(stricter.needs_look) == 1
+    wider = table.reclassify(seen_window_s=1.5)
+    assert len(wider.conflicts) == 2
+
+
+def test_the_three_lists_are_written_side_by_side_and_read_back(tmp_path) -> None:
+    lead, follow = rear_end(1, 0.0, 0.8)
+    table = find_conflicts(scene(_seen(lead), _seen(follow, unseen=(2.0, 4.0))))
+    paths = write_conflict_lists(table, tmp_path / "conflicts.csv")
+    assert [p.name for p in paths] == ["conflicts.csv", "needs_look.csv", "overlaps.csv"]
+    assert read_conflicts(paths[0]).empty
+    needs = read_conflicts(paths[1])
+    assert needs.columns[: len(LIST_COLUMNS)].tolist() == list(LIST_COLUMNS)
+    assert needs.loc[0, "reason"] == table.needs_look.loc[0, "reason"]
+    assert read_conflicts(io.StringIO(paths[2].read_text())).empty
+
+
+def test_no_trajectories_give_three_empty_lists() -> None:
+    from core.measures import Trajectories
+
+    table = find_conflicts(Trajectories.empty())
+    assert table.conflicts.empty
+    assert table.needs_look.empty
+    assert table.overlaps.empty
