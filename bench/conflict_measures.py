@@ -15,6 +15,9 @@ threads then share it), best of ``--repeat``: reading the CSV (with validation),
 
     OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 .venv/bin/python bench/conflict_measures.py [--hours 1]
         [--repeat 3] [--seed 1] [--keep DIR]
+
+``find_conflicts`` is timed with the default prediction along the site's movements (learned once,
+timed on its own) and with straight lines (``prediction="constant_velocity"``), in the same run.
 """
 
 from __future__ import annotations
@@ -35,6 +38,7 @@ import pandas as pd
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 from core.measures import (
+    ConflictSettings,
     find_conflicts,
     read_trajectories,
     summarize,
@@ -43,6 +47,7 @@ from core.measures import (
     write_summary,
     write_trajectories,
 )
+from core.measures.movements import learn_movements
 
 T = TypeVar("T")
 HZ = 15.0
@@ -318,7 +323,12 @@ def main() -> None:
     csv = folder / "trajectories.csv"
     write_trajectories(trajectories_from_frame(df), csv)
     read_s, traj = best_of(args.repeat, lambda: read_trajectories(csv))
-    find_s, table = best_of(args.repeat, lambda: find_conflicts(traj))
+    # Both predictions in the same run, interleaved, so that their ratio is fair on a shared machine.
+    straight_s, straight = best_of(
+        args.repeat, lambda: find_conflicts(traj, settings=ConflictSettings(prediction="constant_velocity"))
+    )
+    learn_s, movements = best_of(args.repeat, lambda: learn_movements(traj))
+    find_s, table = best_of(args.repeat, lambda: find_conflicts(traj, movements=movements))
     counts = table.conflicts.groupby(["conflict_type", "severity"]).size()
     print(
         f"synthetic: {args.hours:g} h, {len(df):,} rows, {df['track_id'].nunique():,} tracks, "
@@ -330,8 +340,14 @@ def main() -> None:
     )
     print(counts.to_string())
     print(
-        f"read + validate CSV: {read_s:.2f} s; find_conflicts: {find_s:.2f} s; "
-        f"total {read_s + find_s:.2f} s (one core, best of {args.repeat})"
+        f"movements learned: {len(movements.paths)} ({', '.join(p.name for p in movements.paths)}); "
+        f"{int((movements.track_path >= 0).sum()):,} of {int((traj.track_category != 0).sum()):,} vehicle and "
+        f"cyclist tracks on one; straight-line prediction: {len(straight.conflicts):,} conflicts"
+    )
+    print(
+        f"read + validate CSV: {read_s:.2f} s; learn movements: {learn_s:.2f} s; find_conflicts along the "
+        f"movements: {find_s:.2f} s (straight lines: {straight_s:.2f} s, ratio {find_s / straight_s:.2f}); "
+        f"total {read_s + learn_s + find_s:.2f} s (one core, best of {args.repeat})"
     )
     if args.keep:
         write_conflicts(table.conflicts, folder / "conflicts.csv")

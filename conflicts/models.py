@@ -95,6 +95,7 @@ class Conflict(models.Model):
         "crossing": "crossing",
         "lane_change": "lane change",
         "head_on": "head-on",
+        "left_turn": "left turn vs opposing",
         "pedestrian": "vehicle–pedestrian",
         "unclassified": "unclassified",
     }

@@ -17,10 +17,17 @@ it). On it:
 
 PET is reported when at most ``pet_window_s`` (5 s) and empty otherwise.
 
-Type: ``pedestrian`` when a pedestrian is involved; otherwise by the absolute conflict angle
-``|a|``: ``head_on`` when ``|a| >= head_on_min_deg`` (150°, opposing directions), ``crossing``
-when ``|a| > crossing_min_deg`` (85°), ``rear_end`` when ``|a| < rear_end_max_deg`` (30°),
-``lane_change`` in between (SSAM's angles, plus head-on). Movements: :func:`~.zones.movement_label`.
+Type: ``pedestrian`` when a pedestrian is involved. Two vehicles (or cyclists) that both follow learned
+movements (:mod:`.movements`) are typed from their movements (:func:`movement_conflict_type`): by how
+their entry directions relate — the same approach (within 45°): ``rear_end`` when, at the minimum, the
+second is within half a lane (:data:`SAME_LANE_M`) of the first's line of travel, else ``lane_change``;
+opposite approaches (over 135° apart): ``left_turn`` when either turns left (left turn against opposing
+traffic), else ``head_on``; crossing approaches: ``crossing``, unless at the minimum they travel within
+``rear_end_max_deg`` of each other (one has turned into the other's street: ``rear_end`` or
+``lane_change`` as for one approach). Otherwise (a road user on no movement, or straight-line prediction)
+SSAM's angle rule: by the absolute conflict angle ``|a|``, ``head_on`` when ``|a| >= head_on_min_deg``
+(150°, opposing directions), ``crossing`` when ``|a| > crossing_min_deg`` (85°), ``rear_end`` when
+``|a| < rear_end_max_deg`` (30°), ``lane_change`` in between. Movements: :func:`~.zones.movement_label`.
 Zone: the zone containing the conflict point (:func:`~.zones.zone_at`); for pedestrian conflicts
 outside every zone, the zone containing the pedestrian at the min-TTC tick.
 """
@@ -36,11 +43,14 @@ import pandas as pd
 from ._types import PEDESTRIAN
 from .conflicts_file import FLAG_COLUMNS
 from .indicators import InteractionIndicators, RoadUserSeries
+from .kinematics import wrap_deg
 from .settings import ConflictSettings
 from .support import flag_support
 from .zones import Zone, movement_label, zone_at
 
-CONFLICT_TYPES = ("rear_end", "crossing", "lane_change", "head_on", "pedestrian")
+CONFLICT_TYPES = ("rear_end", "crossing", "lane_change", "head_on", "left_turn", "pedestrian")
+#: Half a lane (m): a road user this close to another's line of travel is in its lane.
+SAME_LANE_M = 1.75
 SEVERITIES = ("serious", "conflict")
 
 
@@ -67,6 +77,25 @@ def conflict_type(angle_deg: float, first_category: int, second_category: int, s
     if a < settings.rear_end_max_deg:
         return "rear_end"
     return "lane_change"
+
+
+def movement_conflict_type(ind: InteractionIndicators, settings: ConflictSettings) -> str | None:
+    """The type of a vehicle pair from the movements both follow (module docstring); None when either
+    follows none (the angle rule applies) or the pair has no minimum."""
+    first, second = ind.first, ind.second
+    if first.path < 0 or second.path < 0 or ind.i_min < 0:
+        return None
+    entries = abs(float(wrap_deg(second.movement.entry_heading_deg - first.movement.entry_heading_deg)))
+    if entries > 135.0:
+        turns_left = max(first.movement.turn_deg, second.movement.turn_deg) >= settings.turn_min_deg
+        return "left_turn" if turns_left else "head_on"
+    if entries >= 45.0 and abs(ind.conflict_angle_deg) >= settings.rear_end_max_deg:
+        return "crossing"
+    i = ind.i_min
+    heading = np.radians(first.direction_deg[i])
+    dx, dy = second.x[i] - first.x[i], second.y[i] - first.y[i]
+    lateral = abs(np.cos(heading) * dy - np.sin(heading) * dx)
+    return "rear_end" if lateral <= SAME_LANE_M else "lane_change"
 
 
 def _label(user: RoadUserSeries, settings: ConflictSettings) -> str:
@@ -108,7 +137,9 @@ def conflict_row(
         "t_min_ttc": ind.t_min_ttc,
         "x": ind.x,
         "y": ind.y,
-        "conflict_type": conflict_type(ind.conflict_angle_deg, first.category, second.category, settings),
+        "conflict_type": ("pedestrian" if PEDESTRIAN in (first.category, second.category) else None)
+        or movement_conflict_type(ind, settings)
+        or conflict_type(ind.conflict_angle_deg, first.category, second.category, settings),
         "first_id": first.track_id,
         "second_id": second.track_id,
         "ttc": ind.min_ttc,

@@ -73,11 +73,13 @@ EXTRA_COLUMNS = (
     "second_cep_y",
 )
 #: How well each flag is supported (:mod:`.support`): per road user the seconds from the minimum to the
-#: nearest camera sighting, the track's age, the largest |acceleration| (m/s²) and yaw rate (deg/s) near
-#: the conflict; for the pair the seconds the TTC stayed under the threshold.
+#: nearest camera sighting, the share of its track a camera saw, the track's age, the largest |acceleration|
+#: (m/s²) and yaw rate (deg/s) near the conflict; for the pair the seconds the TTC stayed under the threshold.
 EVIDENCE_COLUMNS = (
     "first_seen_gap_s",
     "second_seen_gap_s",
+    "first_seen_share",
+    "second_seen_share",
     "first_age_s",
     "second_age_s",
     "first_max_accel",
@@ -109,7 +111,7 @@ TEXT_COLUMNS = (
     "reason",
     "listing",
 )
-_TYPES = ("pedestrian", "rear_end", "crossing", "lane_change", "head_on", "unclassified")
+_TYPES = ("pedestrian", "rear_end", "crossing", "lane_change", "head_on", "left_turn", "unclassified")
 
 
 @dataclass(frozen=True)

@@ -50,6 +50,8 @@ from .interactions import (
     ttc_gate,
 )
 from .kinematics import HEADING_MIN_SPEED, hold_heading, wrap_deg
+from .movements import SiteMovements
+from .path_ttc import Motion, motion_of, predicted_placements, predicted_ttc
 from .pet import PetInput, PetResult, pet_batch
 from .settings import ConflictSettings
 from .trajectories import Trajectories
@@ -72,6 +74,8 @@ class RoadUserSeries:
         footprint: n footprints (orientation from the file's heading).
         cameras: (n,) camera names per tick (``"cam1;cam2"``) or None.
         track_start_s: time of its track's first row (s), for the track's age.
+        track_seen_share: share of its track's rows at which a camera saw it (NaN: not known).
+        path: index of the learned movement path its track follows (-1: none, or no movements).
     """
 
     track: int
@@ -89,6 +93,8 @@ class RoadUserSeries:
     footprint: Footprints
     cameras: AnyArray | None
     track_start_s: float = np.nan
+    track_seen_share: float = np.nan
+    path: int = -1
 
     @property
     def pos(self) -> FloatArray:
@@ -149,13 +155,30 @@ class InteractionIndicators:
 
 
 class TrackCache:
-    """Per-track quantities reused by every interaction of a track."""
+    """Per-track quantities reused by every interaction of a track; ``movements``: the site's learned
+    movements when the TTC is predicted along them (:mod:`.path_ttc`), None for straight lines."""
 
-    def __init__(self, traj: Trajectories, zones: Sequence[Zone]) -> None:
-        self.traj, self.zones = traj, zones
+    def __init__(self, traj: Trajectories, zones: Sequence[Zone], movements: SiteMovements | None = None) -> None:
+        self.traj, self.zones, self.movements = traj, zones, movements
         self._direction: dict[int, FloatArray] = {}
         self._movement: dict[int, Movement] = {}
         self._index: StepIndex | None = None
+        self._row_direction: FloatArray | None = None
+
+    def seen_share(self, k: int) -> float:
+        """Share of track ``k``'s rows with a camera in the ``cameras`` column (NaN without the column)."""
+        if self.traj.cameras is None:
+            return float("nan")
+        cells = self.traj.cameras[self.traj.rows(k)]
+        return float(np.mean([isinstance(c, str) and c.strip() != "" for c in cells])) if len(cells) else float("nan")
+
+    @property
+    def row_direction(self) -> FloatArray:
+        """(N,) direction of travel of every row, radians (held while slow, as :meth:`direction_deg`)."""
+        if self._row_direction is None:
+            t = self.traj
+            self._row_direction = hold_heading(t.vx, t.vy, t.starts, fallback=t.heading_rad)
+        return self._row_direction
 
     @property
     def step_index(self) -> StepIndex:
@@ -203,6 +226,8 @@ def _series(traj: Trajectories, cache: TrackCache, k: int, rows: IntArray) -> Ro
         footprint=footprints_of(traj, rows),
         cameras=traj.cameras[rows] if traj.cameras is not None else None,
         track_start_s=float(traj.t[traj.starts[k]]),
+        track_seen_share=cache.seen_share(k),
+        path=int(cache.movements.track_path[k]) if cache.movements is not None else -1,
     )
 
 
@@ -257,6 +282,9 @@ def compute_indicators(
     rel = relative_speed(traj, ra, rb, new_run, relative_speed_half_window(traj, settings))
     tau_all = pair_ttc(traj, ra, rb, settings, rel_speed=rel)
     gate = ttc_gate(traj, ra, rb, settings, rel_speed=rel)
+    motions = None
+    if cache.movements is not None and cache.movements.paths:
+        tau_all, motions = _along_movements(traj, cache, ra, rb, gate, tau_all, settings)
     rel_p = np.column_stack([traj.x[rb] - traj.x[ra], traj.y[rb] - traj.y[ra]])
     rel_v = np.column_stack([traj.vx[rb] - traj.vx[ra], traj.vy[rb] - traj.vy[ra]])
     point_all = np.where(gate, ttc_point(rel_p, rel_v), np.inf)
@@ -282,10 +310,40 @@ def compute_indicators(
     out = []
     for e in range(len(which)):
         sl = slice(int(bounds[e]), int(bounds[e + 1]))
-        out.append(
-            _one(traj, int(ta[e]), int(tb[e]), ra[sl], rb[sl], tau_all[sl], point_all[sl], pets[e], settings, cache)
+        ticks = np.arange(sl.start, sl.stop)
+        along = None if motions is None else (motions[0].take(ticks), motions[1].take(ticks), motions[2][sl])
+        one = _one(
+            traj, int(ta[e]), int(tb[e]), ra[sl], rb[sl], tau_all[sl], point_all[sl], pets[e], settings, cache, along
         )
+        out.append(one)
     return out
+
+
+def _along_movements(
+    traj: Trajectories,
+    cache: TrackCache,
+    ra: IntArray,
+    rb: IntArray,
+    gate: BoolArray,
+    tau: FloatArray,
+    settings: ConflictSettings,
+) -> tuple[FloatArray, tuple[Motion, Motion, BoolArray]]:
+    """The TTC of row pairs with prediction along the movements (:mod:`.path_ttc`) where either road user is
+    on its movement path; the others keep ``tau``. Returns the TTCs and ``(motion a, motion b, used)``."""
+    assert cache.movements is not None
+    direction = cache.row_direction
+
+    def motion(rows: IntArray) -> Motion:
+        pos = np.column_stack([traj.x[rows], traj.y[rows]])
+        vel = np.column_stack([traj.vx[rows], traj.vy[rows]])
+        return motion_of(cache.movements, traj.track[rows], pos, vel, direction[rows], footprints_of(traj, rows))  # type: ignore[arg-type]
+
+    ma, mb = motion(ra), motion(rb)
+    used = gate & ((ma.path >= 0) | (mb.path >= 0))
+    idx = np.flatnonzero(used)
+    out = tau.copy()
+    out[idx] = predicted_ttc(ma.take(idx), mb.take(idx), settings.candidate_ttc_s)
+    return out, (ma, mb, used)
 
 
 def interaction_indicators(
@@ -323,8 +381,10 @@ def _one(
     pet: PetResult,
     settings: ConflictSettings,
     cache: TrackCache,
+    along: tuple[Motion, Motion, BoolArray] | None = None,
 ) -> InteractionIndicators:
-    """Assemble one interaction's indicators from its ticks' TTCs and its PET."""
+    """Assemble one interaction's indicators from its ticks' TTCs and its PET (``along``: the ticks'
+    predicted motions and where they were used, when the TTC follows the movements)."""
     suspect = suspect_overlaps(tau, traj.step[ra], settings.overlap_entry_ttc_s)
     valid = np.isfinite(tau) & ~suspect
     a, b = _series(traj, cache, track_a, ra), _series(traj, cache, track_b, rb)
@@ -349,8 +409,11 @@ def _one(
     nan = float("nan")
     if i_min >= 0:
         m = float(tau[i_min])
-        at_a = placed(a.pos + a.vel * m, a.footprint, i_min)
-        at_b = placed(b.pos + b.vel * m, b.footprint, i_min)
+        if along is not None and along[2][i_min]:
+            at_a, at_b = predicted_placements(along[0], along[1], i_min, m)
+        else:
+            at_a = placed(a.pos + a.vel * m, a.footprint, i_min)
+            at_b = placed(b.pos + b.vel * m, b.footprint, i_min)
         x, y = contact_point(at_a, at_b)
         v1, v2 = first.vel[i_min], second.vel[i_min]
         speeds = (float(first.speed[i_min]), float(second.speed[i_min]))

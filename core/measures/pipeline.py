@@ -26,6 +26,7 @@ from .classify import classify
 from .conflicts_file import ALL_COLUMNS, LIST_COLUMNS, write_conflicts, write_flag_list
 from .indicators import InteractionIndicators, TrackCache, compute_indicators
 from .interactions import Interactions, find_interactions, short_tracks
+from .movements import SiteMovements, learn_movements
 from .problems import Problem, listing
 from .settings import ConflictSettings
 from .support import LISTINGS
@@ -50,6 +51,7 @@ class ConflictTable:
         zones: the site zones used.
         warnings: the trajectories' warnings (derived columns, dropped tracks, …).
         span_s: ``(t_first, t_last)`` of the trajectories, seconds on the study clock.
+        movements: the movements the TTC was predicted along (None: straight lines).
     """
 
     flags: pd.DataFrame
@@ -59,6 +61,7 @@ class ConflictTable:
     zones: tuple[Zone, ...] = ()
     warnings: tuple[Problem, ...] = field(default=())
     span_s: tuple[float, float] | None = None
+    movements: SiteMovements | None = None
 
     def __len__(self) -> int:
         return len(self.conflicts)
@@ -105,6 +108,7 @@ class ConflictTable:
             self.zones,
             self.warnings,
             self.span_s,
+            self.movements,
         )
 
     def indicators_of(self, conflict_id: str) -> InteractionIndicators:
@@ -140,7 +144,11 @@ def write_conflict_lists(table: ConflictTable, conflicts_path: str | PathLike[st
 
 
 def find_conflicts(
-    trajectories: Trajectories, *, settings: ConflictSettings | None = None, zones: Sequence[Zone] = ()
+    trajectories: Trajectories,
+    *,
+    settings: ConflictSettings | None = None,
+    zones: Sequence[Zone] = (),
+    movements: SiteMovements | None = None,
 ) -> ConflictTable:
     """Conflicts of validated trajectories (see the module docstring).
 
@@ -149,6 +157,9 @@ def find_conflicts(
             :func:`~.trajectories.trajectories_from_frame`.
         settings: study settings; defaults are SSAM's thresholds.
         zones: site zones (approaches for movements, crosswalks for the conflict zone).
+        movements: the site's movements for the prediction along them (one per track of ``trajectories``);
+            None: learned from ``trajectories`` (:func:`~.movements.learn_movements`) when
+            ``settings.prediction`` is ``"movement"``.
 
     Returns:
         The :class:`ConflictTable`; empty tables (no rows) when there is nothing to analyse.
@@ -156,7 +167,9 @@ def find_conflicts(
     settings = settings or ConflictSettings()
     zones = tuple(zones)
     interactions = find_interactions(trajectories, settings)
-    cache = TrackCache(trajectories, zones)
+    if movements is None and settings.prediction == "movement":
+        movements = learn_movements(trajectories, zones, settings)
+    cache = TrackCache(trajectories, zones, movements if settings.prediction == "movement" else None)
     candidates = np.flatnonzero(interactions.screen_ttc <= settings.candidate_ttc_s)
     indicators: list[InteractionIndicators] = []
     # Batches bound memory: a candidate's PET window can hold thousands of sample pairs.
@@ -166,8 +179,9 @@ def find_conflicts(
     span = (float(trajectories.t.min()), float(trajectories.t.max())) if trajectories.n_rows else None
     warnings = trajectories.warnings + short_track_warnings(trajectories, settings)
     return ConflictTable(
-        classify(indicators, settings, zones), tuple(indicators), interactions, settings, zones, warnings, span
-    )
+        classify(indicators, settings, zones), tuple(indicators), interactions, settings, zones, warnings, span,
+        movements,
+    )  # fmt: skip
 
 
 def short_track_warnings(trajectories: Trajectories, settings: ConflictSettings) -> tuple[Problem, ...]:

@@ -15,6 +15,8 @@ from typing import Any, ClassVar
 
 from ._types import CATEGORY_NAMES
 
+#: The TTC's predictions (see ``prediction`` below).
+PREDICTIONS: tuple[str, ...] = ("movement", "constant_velocity")
 DEFAULT_PAIR_KINDS: tuple[tuple[str, str], ...] = (
     ("pedestrian", "vehicle"),
     ("cyclist", "vehicle"),
@@ -53,6 +55,10 @@ class ConflictSettings:
             their indicators are computed; the ``ttc_conflict_s`` threshold cannot exceed it.
         pet_search_s: how far apart in time the two road users' passages through a common point
             are searched for PET; ``pet_window_s`` cannot exceed it.
+        prediction: how the TTC predicts a road user: ``"movement"`` (default) along its learned
+            movement path where it is on one (:mod:`.movements`, :mod:`.path_ttc`), in a straight line
+            otherwise; ``"constant_velocity"``: everyone in a straight line (SSAM's definition, for
+            comparison with SSAM and other tools). The screening of candidates is straight-line in both.
 
     Thresholds (re-classification without recomputing):
         ttc_conflict_s: minimum TTC at or below which an interaction is a conflict (SSAM 1.5 s).
@@ -79,6 +85,7 @@ class ConflictSettings:
     max_gap_s: float = 1.0
     candidate_ttc_s: float = 3.0
     pet_search_s: float = 10.0
+    prediction: str = "movement"
 
     ttc_conflict_s: float = 1.5
     ttc_serious_s: float = 1.0
@@ -102,11 +109,14 @@ class ConflictSettings:
         "max_gap_s",
         "candidate_ttc_s",
         "pet_search_s",
+        "prediction",
     )
 
     def __post_init__(self) -> None:
         """Check every setting; raises ValueError listing all the problems found."""
         problems = self._negative_numbers() + self._order_problems() + self._pair_kind_problems()
+        if self.prediction not in PREDICTIONS:
+            problems.append(f"prediction must be one of {', '.join(PREDICTIONS)}, not {self.prediction!r}")
         if problems:
             raise ValueError("Invalid conflict settings: " + "; ".join(problems) + ".")
 

@@ -21,6 +21,10 @@ The evidence, per road user (``first_`` / ``second_``):
   (the trajectories' ``cameras`` column is not empty there); 0 = seen at the minimum. Empty (NaN)
   when the trajectories do not say who was seen (a file without ``cameras``: imported trajectories);
   such flags are not put on "needs a look" for it, as nothing is known either way.
+* ``seen_share``: the share of the road user's whole track at which a camera saw it. A track seen at
+  less than :data:`MIN_SEEN_SHARE` of its steps is more interpolated than observed — on real and
+  simulated footage alike that is a ghost (a few stray detections the tracker joined and bridged) or a
+  track passed between road users — and its flags go on "needs a look".
 * ``age_s``: how long the track had existed at the min-TTC tick (a track a few ticks old has no
   settled velocity).
 * ``max_accel``: the largest |acceleration| (m/s²) over the conflict period ± ``seen_window_s``.
@@ -47,6 +51,8 @@ from ._types import CATEGORY_NAMES, CYCLIST, PEDESTRIAN, VEHICLE, FloatArray
 from .indicators import InteractionIndicators, RoadUserSeries
 from .settings import ConflictSettings
 
+#: A track seen by a camera at fewer than this share of its steps is more bridged than seen.
+MIN_SEEN_SHARE: Final[float] = 0.5
 #: The three lists, in the order pages show them.
 LISTINGS: Final[tuple[str, ...]] = ("conflict", "needs_look", "overlap")
 #: Below this speed (m/s) a direction of travel is held, not measured: no yaw rate there.
@@ -195,6 +201,7 @@ def flag_support(ind: InteractionIndicators, period: tuple[int, int], settings: 
     row: dict[str, Any] = {}
     for role, user in (("first", ind.first), ("second", ind.second)):
         gap, age, accel, yaw = _user_evidence(user, ind, span)
+        row[f"{role}_seen_share"] = user.track_seen_share
         row |= {
             f"{role}_seen_gap_s": gap,
             f"{role}_age_s": age,
@@ -216,6 +223,13 @@ def flag_support(ind: InteractionIndicators, period: tuple[int, int], settings: 
             )
             reasons.append(
                 f"no camera saw the {role} road user ({user.cls} {user.track_id}) {when}: the track bridges a gap there"
+            )
+        share = user.track_seen_share
+        if share < MIN_SEEN_SHARE:
+            reasons.append(
+                f"the track of the {role} road user ({user.cls} {user.track_id}) was seen by a camera at "
+                f"only {share:.0%} of its steps (the rest bridged): likely a ghost or a track passed "
+                "between road users"
             )
         reasons += _implausible(user, span, ind, role)
     listing = "overlap" if ind.min_ttc <= 0.0 else ("needs_look" if reasons else "conflict")

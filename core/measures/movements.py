@@ -1,0 +1,345 @@
+"""The site's movements, learned from its trajectories: one path per lane of each approach × turn.
+
+After the lane-identification method of the seed paper (roadside LiDAR: aggregate many trajectories,
+drop the background by density, cluster the rest into lanes with DBSCAN), here on plan-view tracks:
+
+1. **Paths.** Every vehicle or cyclist track that travels at least :data:`MIN_PATH_M` at >= 1 m/s gives
+   its path: its moving positions resampled every :data:`STEP_M` metres of arc length.
+2. **Groups.** Paths are grouped by movement label (:func:`~.zones.movement_label`: the approach zone, or
+   compass direction, of entry and the net turn: ``"EB right"``, ``"NB through"``, …).
+3. **Lanes.** Within a group, DBSCAN on a path-to-path distance — the smaller of the two medians of the
+   distances from one path's points to the other's (so a track seen over part of its movement is close to
+   a whole one of the same lane, and a track of the next lane, ~3.5 m over, is not) — with ``eps``
+   :data:`LANE_EPS_M` (under half a lane) and ``min_samples`` :data:`MIN_TRACKS` (at most
+   :data:`MAX_CLUSTERED` tracks per group: an even sample of a busy one). Each cluster is one
+   movement path; paths in no cluster (ghost tracks, rare manoeuvres) are noise, not movements.
+4. **Centreline and width.** The centreline follows the cluster's longest path, each point moved to the
+   mean of the members' points within :data:`CENTRE_RADIUS_M` and smoothed over 5 m; the width is twice
+   the 90th percentile of the members' distances from it (metres).
+5. **Assignment.** A track is on the movement of its cluster; a track in no cluster (noise, too short, a
+   group too small) is on the movement path that 80 % of its moving positions lie within
+   ``width / 2 + 1 m`` of, travelling within 45° of the path's direction (the closest if several; only
+   paths of its own movement label are tried when it has one), else on none. Pedestrians are on none.
+
+The result is a :class:`SiteMovements`: the paths and, per track of the trajectories it was learned
+from, the path it follows (-1: none). Prediction along these paths is :mod:`.path_ttc`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Final
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from ._types import PEDESTRIAN, FloatArray, IntArray
+from .kinematics import hold_heading
+from .settings import ConflictSettings
+from .trajectories import Trajectories
+from .zones import Zone, movement_label, track_movement
+
+#: A track gives a path when it travels at least this far (m) at >= :data:`MOVING_MPS`.
+MIN_PATH_M: Final[float] = 15.0
+MOVING_MPS: Final[float] = 1.0
+#: Arc-length spacing of paths and centrelines, metres.
+STEP_M: Final[float] = 1.0
+#: DBSCAN radius of the path distance (m): well under half a lane (3–3.7 m).
+LANE_EPS_M: Final[float] = 1.2
+#: DBSCAN ``min_samples``: a movement needs this many tracks (counting the core track).
+MIN_TRACKS: Final[int] = 3
+#: At most this many tracks of one movement label are clustered (an even sample of them); the rest are assigned.
+MAX_CLUSTERED: Final[int] = 40
+#: :func:`path_distance` queries every this-many points of each path (3 m apart).
+DISTANCE_STRIDE: Final[int] = 3
+#: Members' points within this distance (m) of a reference point pull it to their mean.
+CENTRE_RADIUS_M: Final[float] = 2.5
+#: Assignment of a track in no cluster: share of its moving points near the path, margin (m), angle (deg).
+ASSIGN_SHARE: Final[float] = 0.8
+ASSIGN_MARGIN_M: Final[float] = 1.0
+ASSIGN_MAX_ANGLE_DEG: Final[float] = 45.0
+
+
+@dataclass(frozen=True, eq=False)
+class MovementPath:
+    """One movement (one lane of an approach × turn).
+
+    Attributes:
+        name: ``"EB right"``, or ``"EB through, lane 2"`` when the movement has several lanes (numbered
+            from the right of the direction of travel).
+        label: the movement label its tracks share (``"EB through"``).
+        centreline: (M, 2) plan metres in the direction of travel, :data:`STEP_M` apart, M >= 2.
+        width_m: twice the 90th percentile of its tracks' distances from the centreline, metres.
+        n_tracks: tracks it was learned from.
+    """
+
+    name: str
+    label: str
+    centreline: FloatArray
+    width_m: float
+    n_tracks: int
+    arc: FloatArray = field(init=False, repr=False)
+    tangent: FloatArray = field(init=False, repr=False)
+    _tree: cKDTree = field(init=False, repr=False)
+    _unit: FloatArray = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        c = np.asarray(self.centreline, dtype=np.float64)
+        if c.ndim != 2 or c.shape[1] != 2 or len(c) < 2:
+            raise ValueError("a movement's centreline needs at least two (x, y) points")
+        seg = np.diff(c, axis=0)
+        length = np.hypot(seg[:, 0], seg[:, 1])
+        if not np.all(length > 0):
+            raise ValueError("a movement's centreline has repeated points")
+        object.__setattr__(self, "centreline", c)
+        object.__setattr__(self, "arc", np.concatenate([[0.0], np.cumsum(length)]))
+        # (M - 1,) direction of each segment, radians, unwrapped along the path.
+        object.__setattr__(self, "tangent", np.unwrap(np.arctan2(seg[:, 1], seg[:, 0])))
+        object.__setattr__(self, "_tree", cKDTree(c))
+        object.__setattr__(self, "_unit", seg / length[:, None])
+
+    @property
+    def length_m(self) -> float:
+        return float(self.arc[-1])
+
+    def project(self, points: FloatArray) -> tuple[FloatArray, FloatArray, IntArray]:
+        """Closest point of the centreline to each of ``points`` (N, 2).
+
+        Returns:
+            ``(s, offset, segment)``: (N,) arc length of the closest point (m, clipped to the path),
+            (N,) signed distance from it (m, positive to the left of the direction of travel), (N,) its segment.
+        """
+        p = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+        n_seg = len(self.tangent)
+        # The closest point lies on a segment next to the nearest few vertices (points are STEP_M apart and
+        # the centreline bends gently); the k nearest vertices' segments on either side are the candidates.
+        k = min(4, len(self.centreline))
+        _, near = self._tree.query(p, k=k)
+        near = np.asarray(near).reshape(len(p), k)
+        cand = np.clip(np.concatenate([near - 1, near], axis=1), 0, n_seg - 1)  # (N, 2k) segment indices
+        a = self.centreline[cand]
+        ab = self.centreline[cand + 1] - a
+        seg_len2 = np.sum(ab * ab, axis=2)
+        rel = p[:, None, :] - a
+        u = np.clip(np.sum(rel * ab, axis=2) / seg_len2, 0.0, 1.0)
+        d2 = np.sum((rel - u[..., None] * ab) ** 2, axis=2)
+        best = np.argmin(d2, axis=1)
+        rows = np.arange(len(p))
+        seg = cand[rows, best]
+        s = self.arc[seg] + u[rows, best] * np.sqrt(seg_len2[rows, best])
+        ab_b, rel_b = ab[rows, best], rel[rows, best]
+        cross = ab_b[:, 0] * rel_b[:, 1] - ab_b[:, 1] * rel_b[:, 0]
+        offset = np.sign(cross) * np.sqrt(d2[rows, best])
+        return s, offset, seg.astype(np.int64)
+
+    def at(self, s: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """Points (…, 2) and directions (…, radians) of the centreline at arc lengths ``s`` (m).
+
+        Beyond either end the path goes on straight along its end segment.
+        """
+        s = np.asarray(s, dtype=np.float64)
+        seg = np.clip(np.searchsorted(self.arc, s, side="right") - 1, 0, len(self.tangent) - 1)
+        along = s - self.arc[seg]
+        xy = self.centreline[seg] + along[..., None] * self._unit[seg]
+        return xy, self.tangent[seg]
+
+
+@dataclass(frozen=True, eq=False)
+class SiteMovements:
+    """The movements of a site and which one each track follows.
+
+    Attributes:
+        paths: the movement paths.
+        track_path: (K,) index into ``paths`` per track of the trajectories (-1: on none).
+    """
+
+    paths: tuple[MovementPath, ...]
+    track_path: IntArray
+
+    @classmethod
+    def none(cls, n_tracks: int) -> SiteMovements:
+        return cls((), np.full(n_tracks, -1, np.int64))
+
+    def path_of(self, k: int) -> MovementPath | None:
+        """The movement path track ``k`` follows, or None."""
+        i = int(self.track_path[k]) if 0 <= k < len(self.track_path) else -1
+        return self.paths[i] if i >= 0 else None
+
+
+def track_path(traj: Trajectories, k: int) -> FloatArray:
+    """(P, 2) the positions of track ``k`` moving at >= :data:`MOVING_MPS`, resampled every :data:`STEP_M`
+    of arc length (P = 0 when it travels less than :data:`MIN_PATH_M`)."""
+    rows = traj.rows(k)
+    moving = traj.speed[rows] >= MOVING_MPS
+    xy = np.column_stack([traj.x[rows], traj.y[rows]])[moving]
+    if len(xy) < 2:
+        return np.zeros((0, 2))
+    step = np.hypot(*np.diff(xy, axis=0).T)
+    arc = np.concatenate([[0.0], np.cumsum(step)])
+    if arc[-1] < MIN_PATH_M:
+        return np.zeros((0, 2))
+    keep = np.concatenate([[True], step > 1e-9])
+    arc, xy = arc[keep], xy[keep]
+    s = np.arange(0.0, arc[-1] + 1e-9, STEP_M)
+    return np.column_stack([np.interp(s, arc, xy[:, 0]), np.interp(s, arc, xy[:, 1])])
+
+
+def path_distance(a: FloatArray, b: FloatArray, tree_a: cKDTree | None = None, tree_b: cKDTree | None = None) -> float:
+    """The smaller of the medians of the distances from each path's points (P, 2) to the other's (metres);
+    ``tree_a``, ``tree_b``: the paths' KD-trees when already built. Every :data:`DISTANCE_STRIDE`-th point is
+    queried (the median of a path's distances hardly moves; the query is the cost of learning)."""
+    d_ab = (tree_b or cKDTree(b)).query(a[::DISTANCE_STRIDE])[0]
+    d_ba = (tree_a or cKDTree(a)).query(b[::DISTANCE_STRIDE])[0]
+    return float(min(np.median(d_ab), np.median(d_ba)))
+
+
+def dbscan(distance: FloatArray, eps: float, min_samples: int) -> IntArray:
+    """DBSCAN on a precomputed (n, n) distance matrix: (n,) cluster label 0.., -1 for noise.
+
+    A point with at least ``min_samples`` points (itself included) within ``eps`` is a core point; clusters
+    are the core points connected through such neighbourhoods plus the border points they reach.
+    """
+    n = len(distance)
+    labels = np.full(n, -1, np.int64)
+    near = distance <= eps
+    core = near.sum(axis=1) >= min_samples
+    cluster = 0
+    for seed in range(n):
+        if not core[seed] or labels[seed] >= 0:
+            continue
+        labels[seed] = cluster
+        frontier = [seed]
+        while frontier:
+            i = frontier.pop()
+            for j in np.flatnonzero(near[i]):
+                if labels[j] < 0:
+                    labels[j] = cluster
+                    if core[j]:
+                        frontier.append(int(j))
+        cluster += 1
+    return labels
+
+
+def centreline_of(paths: Sequence[FloatArray]) -> tuple[FloatArray, float]:
+    """``(centreline (M, 2), width_m)`` of a cluster of paths (see the module docstring, step 4)."""
+    reference = max(paths, key=len)
+    points = np.vstack(paths)
+    tree = cKDTree(points)
+    centre = np.array([points[idx].mean(axis=0) for idx in tree.query_ball_point(reference, CENTRE_RADIUS_M)])
+    kernel = np.ones(5) / 5.0
+    if len(centre) >= 5:
+        padded = np.pad(centre, ((2, 2), (0, 0)), mode="edge")
+        centre = np.column_stack([np.convolve(padded[:, i], kernel, mode="valid") for i in range(2)])
+    keep = np.concatenate([[True], np.hypot(*np.diff(centre, axis=0).T) > 1e-6])
+    centre = centre[keep]
+    distance = cKDTree(centre).query(points)[0]
+    return centre, float(2.0 * np.percentile(distance, 90))
+
+
+def _lane_names(label: str, members: list[tuple[FloatArray, float, IntArray]]) -> list[str]:
+    """Names of one group's lanes, numbered from the right of the direction of travel."""
+    if len(members) <= 1:
+        return [label] * len(members)
+    # Order by the mean signed offset from the first lane's centreline (left positive).
+    base = MovementPath("", label, members[0][0], 1.0, 0)
+    offsets = [float(np.median(base.project(c)[1])) for c, _, _ in members]
+    order = np.argsort(offsets)
+    names = [""] * len(members)
+    for rank, i in enumerate(order):
+        names[int(i)] = f"{label}, lane {rank + 1}"
+    return names
+
+
+def learn_movements(
+    traj: Trajectories, zones: Sequence[Zone] = (), settings: ConflictSettings | None = None
+) -> SiteMovements:
+    """The movements of the trajectories' site and each track's (see the module docstring)."""
+    settings = settings or ConflictSettings()
+    paths, labels = _paths_by_label(traj, zones, settings)
+    found: list[MovementPath] = []
+    track_of = np.full(traj.n_tracks, -1, np.int64)
+    for label in sorted(labels):
+        for lane in _lanes(label, labels[label], paths):
+            track_of[lane[1]] = len(found)
+            found.append(lane[0])
+    _assign_rest(traj, found, track_of, {k: label for label, ks in labels.items() for k in ks})
+    return SiteMovements(tuple(found), track_of)
+
+
+def _paths_by_label(
+    traj: Trajectories, zones: Sequence[Zone], settings: ConflictSettings
+) -> tuple[dict[int, FloatArray], dict[str, list[int]]]:
+    """Steps 1–2: each vehicle or cyclist track's path (by track) and the tracks of each movement label."""
+    labels: dict[str, list[int]] = {}
+    paths: dict[int, FloatArray] = {}
+    for k in range(traj.n_tracks):
+        if int(traj.track_category[k]) == PEDESTRIAN:
+            continue
+        path = track_path(traj, k)
+        if not len(path):
+            continue
+        paths[k] = path
+        movement = track_movement(traj, k, zones)
+        label = movement_label(
+            movement, int(traj.track_category[k]), turn_min_deg=settings.turn_min_deg,
+            u_turn_min_deg=settings.u_turn_min_deg,
+        )  # fmt: skip
+        labels.setdefault(label, []).append(k)
+    return paths, labels
+
+
+def _lanes(label: str, tracks: list[int], paths: dict[int, FloatArray]) -> list[tuple[MovementPath, IntArray]]:
+    """Steps 3–4 for one movement label: its lanes as movement paths, each with its member tracks."""
+    if len(tracks) < MIN_TRACKS:
+        return []
+    if len(tracks) > MAX_CLUSTERED:
+        # The distances are all pairs: cluster an even sample; the others are assigned in step 5.
+        tracks = [tracks[i] for i in np.linspace(0, len(tracks) - 1, MAX_CLUSTERED).round().astype(int)]
+    trees = {k: cKDTree(paths[k]) for k in tracks}
+    dist = np.zeros((len(tracks), len(tracks)))
+    for i, j in zip(*np.triu_indices(len(tracks), 1), strict=True):
+        a, b = tracks[i], tracks[j]
+        dist[i, j] = dist[j, i] = path_distance(paths[a], paths[b], trees[a], trees[b])
+    clusters = dbscan(dist, LANE_EPS_M, MIN_TRACKS)
+    members = []
+    for c in range(int(clusters.max(initial=-1)) + 1):
+        in_c = np.array([tracks[i] for i in np.flatnonzero(clusters == c)], dtype=np.int64)
+        centre, width = centreline_of([paths[int(k)] for k in in_c])
+        if len(centre) >= 2:
+            members.append((centre, width, in_c))
+    names = _lane_names(label, members)
+    return [
+        (MovementPath(name, label, centre, width, len(in_c)), in_c)
+        for name, (centre, width, in_c) in zip(names, members, strict=True)
+    ]
+
+
+def _assign_rest(
+    traj: Trajectories, found: Sequence[MovementPath], track_of: IntArray, label_of: dict[int, str]
+) -> None:
+    """Put each vehicle track in no cluster on the path it follows, if one (module docstring, step 5): a path
+    of its own movement label (``label_of``: track -> label; tracks too short for a path have none and are
+    tried on every path)."""
+    if not found:
+        return
+    for k in np.flatnonzero(track_of < 0):
+        if int(traj.track_category[k]) == PEDESTRIAN:
+            continue
+        label = label_of.get(int(k))
+        candidates = [i for i, p in enumerate(found) if label is None or p.label == label]
+        rows = traj.rows(int(k))
+        moving = traj.speed[rows] >= MOVING_MPS
+        if moving.sum() < 2:
+            continue
+        xy = np.column_stack([traj.x[rows], traj.y[rows]])[moving]
+        heading = hold_heading(traj.vx[rows], traj.vy[rows], np.array([0, rows.stop - rows.start]))[moving]
+        best, best_distance = -1, np.inf
+        for i in candidates:
+            path = found[i]
+            _, offset, seg = path.project(xy)
+            angle = np.abs((heading - path.tangent[seg] + np.pi) % (2 * np.pi) - np.pi)
+            ok = (np.abs(offset) <= path.width_m / 2 + ASSIGN_MARGIN_M) & (angle <= np.radians(ASSIGN_MAX_ANGLE_DEG))
+            if ok.mean() >= ASSIGN_SHARE and np.mean(np.abs(offset)) < best_distance:
+                best, best_distance = i, float(np.mean(np.abs(offset)))
+        track_of[k] = best
