@@ -135,8 +135,10 @@ def test_courteous_background_has_far_fewer_collisions_than_the_plain_simulation
             group_mean=2.0,
             staging=staging,
         )
-        c = find_conflicts(trajectories_from_frame(truth_frame(pop))).conflicts
-        return int((c["ttc"] == 0.0).sum())
+        # Collisions (TTC 0) are overlaps, listed apart from the conflicts.
+        overlaps = find_conflicts(trajectories_from_frame(truth_frame(pop))).overlaps
+        assert (overlaps["ttc"] == 0.0).all()
+        return len(overlaps)
 
     plain = collisions(None)
     assert plain >= 5  # the plain generator drives through people and through left-turners
