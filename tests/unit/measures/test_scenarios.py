@@ -240,7 +240,7 @@ def test_road_users_side_by_side_at_the_same_speed_are_no_conflict_even_with_jit
         df["vy"] += rng.normal(0, 0.25, len(df))
     traj = scene(a, b, bike)
     table = find_conflicts(traj)
-    assert len(table.conflicts) == 0
+    assert table.flags.empty  # on no list at all, not only off the conflict table
     assert len(table.interactions) == 3  # they do interact (within 50 m), they just never close in
     # The instantaneous relative speed would let single noisy ticks through as conflicts.
     assert len(find_conflicts(traj, settings=ConflictSettings(relative_speed_window_s=0)).conflicts) > 0
@@ -259,7 +259,7 @@ def test_stopped_and_queued_vehicles_with_overlapping_boxes_are_no_conflict() ->
     # A pedestrian walks past the queue's head 0.1 m from its front bumper.
     ped = straight(9, "person", at=(2.4, -20), velocity=(0, 1.4), t=t, size=PED)
     table = find_conflicts(scene(*queue, ped))
-    assert len(table.conflicts) == 0
+    assert table.flags.empty  # on no list at all, not only off the conflict table
 
 
 def test_an_overlap_that_appears_from_nowhere_is_a_tracking_artefact_not_a_ttc_of_zero() -> None:
@@ -271,7 +271,7 @@ def test_an_overlap_that_appears_from_nowhere_is_a_tracking_artefact_not_a_ttc_o
     b.loc[glitch, "y"] = 0.8
     b.loc[glitch, "vy"] = -1.0  # a smoother would show some lateral speed
     table = find_conflicts(scene(a, b))
-    assert len(table.conflicts) == 0
+    assert table.flags.empty  # on no list at all, not only off the conflict table
     assert sum(ind.suspect_overlap_steps for ind in table.indicators) > 0
 
 
@@ -308,7 +308,7 @@ def test_a_near_miss_that_never_touches_has_no_ttc_with_extents_but_a_point_ttc_
     car = straight(2, "car", at=(-60, 0), velocity=(10, 0), t=t, size=CAR)  # front at -58 + 10 t
     traj = scene(ped, car)
     table = find_conflicts(traj)
-    assert len(table.conflicts) == 0
+    assert table.flags.empty  # on no list at all, not only off the conflict table
     ind = interaction_indicators(traj, 0, 1, 0, 150, settings=ConflictSettings())
     # The pedestrian is out of the car's lane (y > 1 + 0.3) at t = 4.5 + 1.3 / 1.5 = 5.37, before the
     # car's front reaches x = -0.3 at t = 5.77: at constant velocity they never touch.
@@ -329,7 +329,7 @@ def test_no_trajectories_give_an_empty_conflicts_table_with_every_column() -> No
 
     table = find_conflicts(Trajectories.empty())
     assert list(table.conflicts.columns) == list(ALL_COLUMNS)
-    assert len(table.conflicts) == 0
+    assert table.flags.empty  # on no list at all, not only off the conflict table
     assert len(table.interactions) == 0
     header = pd.DataFrame(columns=["track_id", "class", "t", "x", "y"])
     assert find_conflicts(trajectories_from_frame(header)).conflicts.empty
