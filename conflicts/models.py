@@ -148,6 +148,8 @@ class StudyResults(models.Model):
     * ``needs_look_csv``, ``overlaps_csv``: the flags that are not conflicts (a bridged gap or implausible
       kinematics; TTC 0), the same columns plus ``reason`` (``core.measures.support``).
     * ``summary_csv``: counts by type, severity and period.
+    * ``movements``: the movements learned from the trajectories (``core.measures.movements_to_json``): each
+      lane of each approach × turn with its centreline, width and tracks; drawn on the overview's plan.
     * ``curves``: JSON ``{"conflicts": {"<conflict_id>": {"t": [s...], "ttc": [s or null...],
       "first_speed": [m/s...], "second_speed": [m/s...]}}}``, the TTC curve and speed profiles
       around each flag (every list), for the conflict pages.
@@ -159,6 +161,7 @@ class StudyResults(models.Model):
     needs_look_csv = models.FileField(upload_to=results_path, max_length=500, blank=True)
     overlaps_csv = models.FileField(upload_to=results_path, max_length=500, blank=True)
     summary_csv = models.FileField(upload_to=results_path, max_length=500, blank=True)
+    movements = models.FileField(upload_to=results_path, max_length=500, blank=True)
     curves = models.FileField(upload_to=results_path, max_length=500, blank=True)
     tracking_fingerprint = models.CharField(max_length=64, blank=True)
     conflicts_fingerprint = models.CharField(max_length=64, blank=True)

@@ -230,8 +230,10 @@ def overview_figure(
     x: FloatArray,
     y: FloatArray,
     speed: FloatArray,
+    movements: Sequence[Any] = (),
 ) -> Figure:
-    """All trajectories on the plan: one SVG line trace per class (``meta.role == "paths"``).
+    """All trajectories on the plan: one SVG line trace per class (``meta.role == "paths"``), and the
+    learned movements on top (:func:`movement_traces`).
 
     ``track`` (N,) indexes ``track_ids``/``track_class`` (K,); rows are sorted by track then time.
     ``customdata`` is (track id or index, speed, t) per point, so the page's time slider can place
@@ -267,8 +269,27 @@ def overview_figure(
             trace["text"] = [str(track_ids[int(k)]) if math.isfinite(k) else "" for k in ii]
             trace["hovertemplate"] = trace["hovertemplate"].replace("%{customdata[0]}", "%{text}")
         data.append(trace)
+    data += movement_traces(frame, movements)
     bounds = None if frame.backdrop else data_bounds(ax, ay, margin=2.0)
     return {"data": data, "layout": frame.layout(bounds=bounds, height=620)}
+
+
+def movement_traces(frame: PlotFrame, movements: Sequence[Any]) -> list[dict[str, Any]]:
+    """One dashed line per learned movement (``core.measures.MovementPath``: centreline (M, 2) plan metres),
+    named at its far end, under the trajectories' legend group "movements" (``meta.role == "movements"``)."""
+    traces: list[dict[str, Any]] = []
+    for k, path in enumerate(movements):
+        px, py = frame.xy(path.centreline[:, 0], path.centreline[:, 1])
+        label = f"{path.name} ({path.n_tracks} tracks, {path.width_m:.1f} m wide)"
+        traces.append({
+            "type": "scatter", "mode": "lines+text", "name": "movements", "legendgroup": "movements",
+            "showlegend": k == 0, "x": plain(px, 2), "y": plain(py, 2),
+            "text": [""] * (len(px) - 1) + [path.name], "textposition": "top center",
+            "textfont": {"size": 10, "color": "#555"},
+            "line": {"width": 2, "color": "#555", "dash": "dash"}, "opacity": 0.8,
+            "meta": {"role": "movements", "name": path.name}, "hovertemplate": f"{label}<extra></extra>",
+        })  # fmt: skip
+    return traces
 
 
 # --- Conflict locations ------------------------------------------------------------------------

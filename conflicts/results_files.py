@@ -39,7 +39,9 @@ from conflicts.plots import downsample_tracks
 from core.measures import (
     EVIDENCE_COLUMNS,
     EXTRA_COLUMNS,
+    MovementPath,
     TrajectoryError,
+    movements_from_json,
     read_conflicts_table,
     trajectories_from_frame,
     trajectories_to_frame,
@@ -90,6 +92,21 @@ def conflict_curves(*, results: StudyResults | None) -> dict[str, dict[str, list
             raise ResultsFileError(f"The TTC curves file cannot be read: {exc}") from exc
 
     return _memo(_file_key(results, "curves"), load)
+
+
+def movement_paths(*, results: StudyResults | None) -> tuple[MovementPath, ...]:
+    """The movements learned by the analysis (its movements file); () without one."""
+    if results is None or not results.movements:
+        return ()
+
+    def load() -> tuple[MovementPath, ...]:
+        try:
+            with results.movements.open("rb") as handle:
+                return movements_from_json(json.load(handle))[0]
+        except (OSError, ValueError) as exc:
+            raise ResultsFileError(f"The movements file cannot be read: {exc}") from exc
+
+    return _memo(_file_key(results, "movements"), load)
 
 
 #: The results' flag files (the conflict table and the two other lists) and what a page calls each.

@@ -32,6 +32,7 @@ from conflicts.results_files import (  # noqa: F401 - the views use them through
     _memo,
     conflict_curves,
     conflict_extras,
+    movement_paths,
     trajectory_store,
     trajectory_store_warm,
 )

@@ -141,7 +141,12 @@ def study_results_data(request: HttpRequest, study_id: int) -> HttpResponse:
     if store is None or not len(store.overview["t"]):
         return JsonResponse({"figure": None, "message": "This study has no trajectories file yet."})
     ov = store.overview
+    try:
+        movements = sel.movement_paths(results=sel.results_of(study=study))
+    except sel.ResultsFileError:
+        movements = ()  # the trajectories are still worth drawing
     figure = plots.overview_figure(
+        movements=movements,
         frame=_frame(study),
         track=ov["track"],
         track_ids=store.track_ids,

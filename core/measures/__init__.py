@@ -34,6 +34,7 @@ from .conflicts_file import (
 )
 from .indicators import InteractionIndicators, RoadUserSeries, interaction_indicators
 from .interactions import Interactions, find_interactions, pair_ttc
+from .movements import MovementPath, SiteMovements, learn_movements, movements_from_json, movements_to_json
 from .pet import PetResult, post_encroachment_time
 from .pipeline import LIST_FILES, ConflictTable, find_conflicts, write_conflict_lists
 from .problems import Problem, TrajectoryError
@@ -77,10 +78,12 @@ __all__ = [
     "Interactions",
     "KinematicBounds",
     "Movement",
+    "MovementPath",
     "Period",
     "PetResult",
     "Problem",
     "RoadUserSeries",
+    "SiteMovements",
     "Trajectories",
     "TrajectoryChecks",
     "TrajectoryError",
@@ -92,7 +95,10 @@ __all__ = [
     "find_interactions",
     "flag_support",
     "interaction_indicators",
+    "learn_movements",
     "movement_label",
+    "movements_from_json",
+    "movements_to_json",
     "overlapping",
     "pair_ttc",
     "period_of",

@@ -27,9 +27,9 @@ from, the path it follows (-1: none). Prediction along these paths is :mod:`.pat
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Final
+from typing import Any, Final
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -343,3 +343,46 @@ def _assign_rest(
             if ok.mean() >= ASSIGN_SHARE and np.mean(np.abs(offset)) < best_distance:
                 best, best_distance = i, float(np.mean(np.abs(offset)))
         track_of[k] = best
+
+
+#: Version of the movements file (``movements.json``: :func:`movements_to_json`).
+MOVEMENTS_FILE_VERSION: Final[int] = 1
+
+
+def movements_to_json(movements: SiteMovements, track_ids: Sequence[object]) -> dict[str, Any]:
+    """The movements file: ``{"version": 1, "movements": [{"name", "label", "centreline": [[x, y], ...] (m),
+    "width_m", "n_tracks"}, ...], "tracks": {track id: movement name}}`` (tracks on no movement left out)."""
+    return {
+        "version": MOVEMENTS_FILE_VERSION,
+        "movements": [
+            {
+                "name": p.name,
+                "label": p.label,
+                "centreline": np.round(p.centreline, 2).tolist(),
+                "width_m": round(p.width_m, 2),
+                "n_tracks": p.n_tracks,
+            }
+            for p in movements.paths
+        ],
+        "tracks": {
+            str(track_ids[k]): movements.paths[int(i)].name for k, i in enumerate(movements.track_path) if i >= 0
+        },
+    }
+
+
+def movements_from_json(data: Mapping[str, Any]) -> tuple[tuple[MovementPath, ...], dict[str, str]]:
+    """The paths and the track -> movement name mapping of a movements file.
+
+    Raises:
+        ValueError: not a movements file of this version, or a movement without a usable centreline.
+    """
+    if not isinstance(data, Mapping) or data.get("version") != MOVEMENTS_FILE_VERSION:
+        raise ValueError(f"not a movements file of version {MOVEMENTS_FILE_VERSION}")
+    paths = []
+    for k, m in enumerate(data.get("movements", [])):
+        try:
+            paths.append(MovementPath(str(m["name"]), str(m["label"]), np.asarray(m["centreline"], dtype=np.float64),
+                                      float(m["width_m"]), int(m["n_tracks"])))  # fmt: skip
+        except (KeyError, TypeError, ValueError) as exc:
+            raise ValueError(f"movement {k + 1} of the movements file: {exc}") from exc
+    return tuple(paths), {str(k): str(v) for k, v in dict(data.get("tracks", {})).items()}

@@ -108,3 +108,28 @@ def test_a_trajectories_file_with_bad_rows_is_rejected_with_its_lines(study, res
     assert job.state == Job.State.REJECTED
     assert "line 4" in job.error
     assert not Conflict.objects.filter(study=study).exists()
+
+
+def test_the_stage_writes_the_movements_it_learned_and_the_overview_draws_them(study, owner, north_team) -> None:
+    from django.test import Client
+
+    t = ticks(0.0, 6.0)
+    # Four cars in one eastbound lane, 15 m apart: one movement; a pedestrian far away follows none.
+    cars = [
+        straight(k + 1, "car", at=(-40.0 - 15 * k, 0.0), velocity=(10.0, 0.0), t=t, size=(4.5, 1.8)) for k in range(4)
+    ]
+    person = straight(9, "person", at=(0.0, 30.0), velocity=(0.0, 1.4), t=t, size=(0.6, 0.6))
+    results = StudyResults.objects.create(study=study, tracking_fingerprint="tracks-v1")
+    csv = pd.concat([*cars, person], ignore_index=True).to_csv(index=False).encode()
+    results.trajectories.save("trajectories.csv", ContentFile(csv), save=True)
+    job = _run(study)
+    assert job.state == Job.State.SUCCEEDED, job.error
+    results.refresh_from_db()
+    data = json.loads(results.movements.read())
+    assert [m["name"] for m in data["movements"]] == ["EB through"]
+    assert data["tracks"] == {"1": "EB through", "2": "EB through", "3": "EB through", "4": "EB through"}
+    client = Client()
+    client.force_login(owner)
+    figure = client.get(f"/studies/{study.pk}/results/overview.json").json()["figure"]
+    drawn = [trace["meta"]["name"] for trace in figure["data"] if trace["meta"]["role"] == "movements"]
+    assert drawn == ["EB through"]

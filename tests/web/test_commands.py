@@ -184,6 +184,8 @@ def test_analyze_turns_a_scenes_detections_and_site_file_into_trajectories_and_c
     assert not trajectories["heading_deg"].isna().any()
     for name in ("conflicts.csv", "needs_look.csv", "overlaps.csv", "summary.csv"):
         assert (tmp_path / "out" / name).exists(), name
+    movements = json.loads((tmp_path / "out" / "movements.json").read_text())
+    assert movements["version"] == 1
     # The tracker says which cameras saw each road user at each step; the conflicts name them.
     assert trajectories["cameras"].notna().mean() > 0.8
     assert "road users" in stdout.getvalue()

@@ -25,8 +25,11 @@ from core.fingerprint import fingerprint_of
 from core.measures import (
     ConflictSettings,
     ConflictTable,
+    SiteMovements,
+    Trajectories,
     TrajectoryError,
     find_conflicts,
+    movements_to_json,
     read_trajectories,
     summarize,
     write_conflicts,
@@ -72,6 +75,12 @@ def conflict_curves(table: ConflictTable) -> dict[str, Any]:
     return {"conflicts": curves}
 
 
+def movements_file(table: ConflictTable, trajectories: Trajectories) -> dict[str, Any]:
+    """The movements file of an analysis (none learned: an empty list)."""
+    movements = table.movements or SiteMovements.none(trajectories.n_tracks)
+    return movements_to_json(movements, [str(i) for i in trajectories.track_ids])
+
+
 def study_conflicts(*, job: Job, make_reporter: Callable[[dict[str, tuple[int, int]]], ProgressReporter]) -> JobOutcome:
     report = make_reporter(CONFLICT_STAGES)
     if job.study_id is None:
@@ -109,6 +118,7 @@ def study_conflicts(*, job: Job, make_reporter: Callable[[dict[str, tuple[int, i
         ("overlaps_csv", "overlaps.csv", buffers["overlaps"].getvalue()),
         ("summary_csv", "summary.csv", buffers["summary"].getvalue()),
         ("curves", "conflict-curves.json", curves),
+        ("movements", "movements.json", json.dumps(movements_file(table, trajectories))),
     ]:
         old = getattr(results, field)
         if old:

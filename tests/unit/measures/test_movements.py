@@ -155,3 +155,19 @@ def test_two_cars_in_one_lane_on_one_movement_are_a_rear_end() -> None:
     lane = MovementPath("EB through", "EB through", np.column_stack([np.arange(-10.0, 200.0), np.zeros(210)]), 1.0, 5)
     along = find_conflicts(scene(lead, follow), movements=SiteMovements((lane,), np.array([0, 0])))
     assert along.conflicts["conflict_type"].tolist() == ["rear_end"]
+
+
+def test_the_movements_file_round_trips_and_a_bad_one_is_refused() -> None:
+    from core.measures import movements_from_json, movements_to_json
+
+    movements = SiteMovements((_arc_path(),), np.array([0, -1]))
+    data = movements_to_json(movements, ["7", "8"])
+    paths, tracks = movements_from_json(data)
+    assert [p.name for p in paths] == ["EB left"]
+    np.testing.assert_allclose(paths[0].centreline, _arc_path().centreline, atol=0.005)
+    assert tracks == {"7": "EB left"}  # track 8 follows no movement
+    with pytest.raises(ValueError, match="not a movements file"):
+        movements_from_json({"movements": []})
+    data["movements"][0]["centreline"] = [[0.0, 0.0]]
+    with pytest.raises(ValueError, match=r"movement 1 of the movements file: .*at least two"):
+        movements_from_json(data)

@@ -32,6 +32,7 @@ from core.perception import PerceptionError, detect_clip, read_detections, write
 from core.tracking.pipeline import run_chunked
 from core.tracking.trajectories import write_trajectories
 from worker.stages.detect import perception_config
+from worker.stages.measures import movements_file
 from worker.stages.track import with_nominal_lens
 
 
@@ -101,13 +102,15 @@ class Command(BaseCommand):
         write_trajectories(trajectories, out / "trajectories.csv")
         summary.to_csv(out / "tracks.csv", index=False, float_format="%.3f")
         try:
-            table = find_conflicts(trajectories_from_frame(trajectories), zones=zones_from_site(site))
+            table_trajectories = trajectories_from_frame(trajectories)
+            table = find_conflicts(table_trajectories, zones=zones_from_site(site))
         except TrajectoryError as exc:
             raise CommandError(str(exc)) from exc
         write_conflict_lists(table, out / "conflicts.csv")
+        (out / "movements.json").write_text(json.dumps(movements_file(table, table_trajectories)))
         write_summary(summarize(table.conflicts, start=None, span_s=table.span_s), out / "summary.csv")
         self.stdout.write(
             f"{len(summary)} road users, {len(table.conflicts)} conflicts ({len(table.needs_look)} more need a look, "
             f"{len(table.overlaps)} overlaps): wrote trajectories.csv, tracks.csv, conflicts.csv, needs_look.csv, "
-            f"overlaps.csv and summary.csv to {out}"
+            f"overlaps.csv, movements.json and summary.csv to {out}"
         )
