@@ -55,6 +55,10 @@ class PipelineConfig:
         link: settings of gap bridging; None to skip it.
         heading: settings of the vehicle heading smoother (:mod:`.heading`).
         duplicates: settings of merging duplicate vehicle tracks (:mod:`.duplicates`); None to skip.
+        velocity_along_heading: a vehicle's velocity in the trajectories is its speed along its smoothed
+            heading (:mod:`.heading`): a vehicle does not slide sideways, so the few tenths of a m/s of
+            sideways velocity a smoother leaves (a queued car's jitter, a passing car whose box the queue
+            cuts) do not send its straight-line prediction onto the kerb. Positions are unchanged.
     """
 
     projection: ProjectionConfig = field(default_factory=ProjectionConfig)
@@ -64,6 +68,7 @@ class PipelineConfig:
     stitch: StitchConfig = field(default_factory=StitchConfig)
     refine_vehicles: bool = True
     heading: HeadingConfig = field(default_factory=HeadingConfig)
+    velocity_along_heading: bool = True
     duplicates: DuplicateConfig | None = field(default_factory=DuplicateConfig)
 
 
@@ -222,6 +227,13 @@ def run(
         own = smooth_headings(tr[veh], t[veh], state[veh, 2:], prior[tr[veh]], cfg.heading)
         heading_deg = heading_deg.copy()
         heading_deg[veh] = np.degrees(own) % 360.0
+        if cfg.velocity_along_heading:
+            # A vehicle does not slide sideways: its velocity is its speed along its heading.
+            known = np.isfinite(own)
+            steps = np.flatnonzero(veh)[known]
+            state = state.copy()
+            state[steps, 2] = kin.speed[steps] * np.cos(own[known])
+            state[steps, 3] = kin.speed[steps] * np.sin(own[known])
     dims = DIMENSIONS[cls]
     df = trajectories_frame(tr, cls, slot, t, state, kin.speed, kin.accel, heading_deg, dims)
     df["cameras"] = step_cameras(
