@@ -63,7 +63,14 @@ def test_a_real_clip_uploads_validates_and_shows_its_rate_and_size(
     assert clip.locator(".clip-size").inner_text() == "768×576"
     assert clip.locator(".clip-status").inner_text() == "Valid"
     # The thumbnail decoded by the worker is served to the page.
-    assert clip.locator("img.thumb").evaluate("img => img.complete && img.naturalWidth") > 0
+    # The image loads asynchronously after the row is re-rendered: wait for it, then check it decoded.
+    thumb = clip.locator("img.thumb")
+    thumb.wait_for(timeout=30_000)
+    page.wait_for_function(
+        "() => { const i = document.querySelector('#clip-table tr.clip img.thumb'); return i && i.complete; }",
+        timeout=30_000,
+    )
+    assert thumb.evaluate("img => img.naturalWidth") > 0
     page.reload()  # and it is all still there after a reload
     assert page.locator("#clip-table tr.clip .clip-size").first.inner_text() == "768×576"
 
