@@ -156,10 +156,17 @@ class InteractionIndicators:
 
 class TrackCache:
     """Per-track quantities reused by every interaction of a track; ``movements``: the site's learned
-    movements when the TTC is predicted along them (:mod:`.path_ttc`), None for straight lines."""
+    movements (the types use them), ``predict_along``: the TTC follows them (:mod:`.path_ttc`)."""
 
-    def __init__(self, traj: Trajectories, zones: Sequence[Zone], movements: SiteMovements | None = None) -> None:
-        self.traj, self.zones, self.movements = traj, zones, movements
+    def __init__(
+        self,
+        traj: Trajectories,
+        zones: Sequence[Zone],
+        movements: SiteMovements | None = None,
+        *,
+        predict_along: bool = False,
+    ) -> None:
+        self.traj, self.zones, self.movements, self.predict_along = traj, zones, movements, predict_along
         self._direction: dict[int, FloatArray] = {}
         self._movement: dict[int, Movement] = {}
         self._index: StepIndex | None = None
@@ -283,7 +290,7 @@ def compute_indicators(
     tau_all = pair_ttc(traj, ra, rb, settings, rel_speed=rel)
     gate = ttc_gate(traj, ra, rb, settings, rel_speed=rel)
     motions = None
-    if cache.movements is not None and cache.movements.paths:
+    if cache.predict_along and cache.movements is not None and cache.movements.paths:
         tau_all, motions = _along_movements(traj, cache, ra, rb, gate, tau_all, settings)
     rel_p = np.column_stack([traj.x[rb] - traj.x[ra], traj.y[rb] - traj.y[ra]])
     rel_v = np.column_stack([traj.vx[rb] - traj.vx[ra], traj.vy[rb] - traj.vy[ra]])

@@ -14,8 +14,9 @@ drop the background by density, cluster the rest into lanes with DBSCAN), here o
    :data:`MAX_CLUSTERED` tracks per group: an even sample of a busy one). Each cluster is one
    movement path; paths in no cluster (ghost tracks, rare manoeuvres) are noise, not movements.
 4. **Centreline and width.** The centreline follows the cluster's longest path, each point moved to the
-   mean of the members' points within :data:`CENTRE_RADIUS_M` and smoothed over 5 m; the width is twice
-   the 90th percentile of the members' distances from it (metres).
+   median of the members' points within :data:`CENTRE_RADIUS_M`, smoothed over 5 m and kept only where it
+   advances along the reference path; the width is twice
+   the 90th percentile of the distances from it of the members' points alongside it (metres).
 5. **Assignment.** A track is on the movement of its cluster; a track in no cluster (noise, too short, a
    group too small) is on the movement path that 80 % of its moving positions lie within
    ``width / 2 + 1 m`` of, travelling within 45° of the path's direction (the closest if several; only
@@ -49,6 +50,12 @@ STEP_M: Final[float] = 1.0
 LANE_EPS_M: Final[float] = 1.2
 #: DBSCAN ``min_samples``: a movement needs this many tracks (counting the core track).
 MIN_TRACKS: Final[int] = 3
+#: A movement path wider than this (m; twice the 90th percentile of its tracks' distances from the centreline)
+#: holds more than one lane.
+MAX_LANE_WIDTH_M: Final[float] = 4.0
+#: A centreline turning by more than this between two of its 1-m steps is no drivable path: the tightest
+#: vehicle turn (4.4 m radius) is 13 deg per metre; the margin is for the centreline's noise.
+MAX_BEND_DEG: Final[float] = 20.0
 #: At most this many tracks of one movement label are clustered (an even sample of them); the rest are assigned.
 MAX_CLUSTERED: Final[int] = 40
 #: :func:`path_distance` queries every this-many points of each path (3 m apart).
@@ -226,15 +233,58 @@ def centreline_of(paths: Sequence[FloatArray]) -> tuple[FloatArray, float]:
     reference = max(paths, key=len)
     points = np.vstack(paths)
     tree = cKDTree(points)
-    centre = np.array([points[idx].mean(axis=0) for idx in tree.query_ball_point(reference, CENTRE_RADIUS_M)])
+    centre = np.array([np.median(points[idx], axis=0) for idx in tree.query_ball_point(reference, CENTRE_RADIUS_M)])
     kernel = np.ones(5) / 5.0
     if len(centre) >= 5:
         padded = np.pad(centre, ((2, 2), (0, 0)), mode="edge")
         centre = np.column_stack([np.convolve(padded[:, i], kernel, mode="valid") for i in range(2)])
-    keep = np.concatenate([[True], np.hypot(*np.diff(centre, axis=0).T) > 1e-6])
-    centre = centre[keep]
-    distance = cKDTree(centre).query(points)[0]
-    return centre, float(2.0 * np.percentile(distance, 90))
+    centre = _forward_only(centre, reference)
+    if len(centre) < 2:
+        return centre, 0.0
+    # The spread across the centreline of the members' points alongside it (not of those beyond its ends).
+    s, offset, _ = MovementPath("", "", centre, 1.0, 0).project(points)
+    beside = (s > 0.0) & (s < float(np.hypot(*np.diff(centre, axis=0).T).sum()))
+    return centre, float(2.0 * np.percentile(np.abs(offset[beside]), 90)) if beside.any() else 0.0
+
+
+def _drivable(centre: FloatArray) -> bool:
+    """Whether no step of the centreline (M, 2) turns by more than :data:`MAX_BEND_DEG` (a sharper bend is a
+    centreline built from tracks of different lanes or directions, not a path a vehicle can drive)."""
+    step = np.diff(centre, axis=0)
+    direction = np.unwrap(np.arctan2(step[:, 1], step[:, 0]))
+    return bool(len(direction) < 2 or np.degrees(np.abs(np.diff(direction))).max() <= MAX_BEND_DEG)
+
+
+def _forward_only(centre: FloatArray, reference: FloatArray) -> FloatArray:
+    """The centre points (M, 2) that each advance at least half a step along the reference path's direction
+    from the last one kept (a mean of nearby points can fall back where the members spread)."""
+    direction = np.gradient(reference, axis=0) if len(reference) >= 2 else np.zeros_like(reference)
+    keep = [0] if len(centre) else []
+    for i in range(1, len(centre)):
+        d = direction[min(i, len(direction) - 1)]
+        if float(np.dot(centre[i] - centre[keep[-1]], d)) / max(float(np.hypot(*d)), 1e-9) >= STEP_M / 2:
+            keep.append(i)
+    return centre[keep]
+
+
+def _clusters(
+    tracks: list[int], dist: FloatArray, paths: dict[int, FloatArray], eps: float, depth: int = 0
+) -> list[tuple[FloatArray, float, IntArray]]:
+    """DBSCAN of ``tracks`` (distances ``dist``) into ``(centreline, width, members)``. A cluster wider than a
+    lane (:data:`MAX_LANE_WIDTH_M`: two lanes chained by a few tracks between them — lane changers, tracks
+    passed between neighbours) is clustered again at half the radius, once; still too wide, it is dropped
+    (its tracks then follow no movement: straight-line prediction)."""
+    labels = dbscan(dist, eps, MIN_TRACKS)
+    out = []
+    for c in range(int(labels.max(initial=-1)) + 1):
+        rows = np.flatnonzero(labels == c)
+        in_c = np.array([tracks[i] for i in rows], dtype=np.int64)
+        centre, width = centreline_of([paths[int(k)] for k in in_c])
+        if width > MAX_LANE_WIDTH_M and depth == 0:
+            out += _clusters([tracks[i] for i in rows], dist[np.ix_(rows, rows)], paths, eps / 2, depth + 1)
+        elif len(centre) >= 2 and width <= MAX_LANE_WIDTH_M and _drivable(centre):
+            out.append((centre, width, in_c))
+    return out
 
 
 def _lane_names(label: str, members: list[tuple[FloatArray, float, IntArray]]) -> list[str]:
@@ -301,13 +351,7 @@ def _lanes(label: str, tracks: list[int], paths: dict[int, FloatArray]) -> list[
     for i, j in zip(*np.triu_indices(len(tracks), 1), strict=True):
         a, b = tracks[i], tracks[j]
         dist[i, j] = dist[j, i] = path_distance(paths[a], paths[b], trees[a], trees[b])
-    clusters = dbscan(dist, LANE_EPS_M, MIN_TRACKS)
-    members = []
-    for c in range(int(clusters.max(initial=-1)) + 1):
-        in_c = np.array([tracks[i] for i in np.flatnonzero(clusters == c)], dtype=np.int64)
-        centre, width = centreline_of([paths[int(k)] for k in in_c])
-        if len(centre) >= 2:
-            members.append((centre, width, in_c))
+    members = _clusters(tracks, dist, paths, LANE_EPS_M)
     names = _lane_names(label, members)
     return [
         (MovementPath(name, label, centre, width, len(in_c)), in_c)

@@ -51,7 +51,7 @@ class ConflictTable:
         zones: the site zones used.
         warnings: the trajectories' warnings (derived columns, dropped tracks, …).
         span_s: ``(t_first, t_last)`` of the trajectories, seconds on the study clock.
-        movements: the movements the TTC was predicted along (None: straight lines).
+        movements: the movements learned from (or given with) the trajectories.
     """
 
     flags: pd.DataFrame
@@ -157,9 +157,9 @@ def find_conflicts(
             :func:`~.trajectories.trajectories_from_frame`.
         settings: study settings; defaults are SSAM's thresholds.
         zones: site zones (approaches for movements, crosswalks for the conflict zone).
-        movements: the site's movements for the prediction along them (one per track of ``trajectories``);
-            None: learned from ``trajectories`` (:func:`~.movements.learn_movements`) when
-            ``settings.prediction`` is ``"movement"``.
+        movements: the site's movements (one per track of ``trajectories``): they type vehicle pairs, and
+            the TTC follows them when ``settings.prediction`` is ``"movement"``; None: learned from
+            ``trajectories`` (:func:`~.movements.learn_movements`).
 
     Returns:
         The :class:`ConflictTable`; empty tables (no rows) when there is nothing to analyse.
@@ -167,9 +167,9 @@ def find_conflicts(
     settings = settings or ConflictSettings()
     zones = tuple(zones)
     interactions = find_interactions(trajectories, settings)
-    if movements is None and settings.prediction == "movement":
+    if movements is None:
         movements = learn_movements(trajectories, zones, settings)
-    cache = TrackCache(trajectories, zones, movements if settings.prediction == "movement" else None)
+    cache = TrackCache(trajectories, zones, movements, predict_along=settings.prediction == "movement")
     candidates = np.flatnonzero(interactions.screen_ttc <= settings.candidate_ttc_s)
     indicators: list[InteractionIndicators] = []
     # Batches bound memory: a candidate's PET window can hold thousands of sample pairs.

@@ -55,10 +55,12 @@ class ConflictSettings:
             their indicators are computed; the ``ttc_conflict_s`` threshold cannot exceed it.
         pet_search_s: how far apart in time the two road users' passages through a common point
             are searched for PET; ``pet_window_s`` cannot exceed it.
-        prediction: how the TTC predicts a road user: ``"movement"`` (default) along its learned
-            movement path where it is on one (:mod:`.movements`, :mod:`.path_ttc`), in a straight line
-            otherwise; ``"constant_velocity"``: everyone in a straight line (SSAM's definition, for
-            comparison with SSAM and other tools). The screening of candidates is straight-line in both.
+        prediction: how the TTC predicts a road user: ``"constant_velocity"`` (default): everyone in a
+            straight line (SSAM's definition); ``"movement"``: along its learned movement path where it is
+            on one (:mod:`.movements`, :mod:`.path_ttc`), in a straight line otherwise. The default stays the
+            straight line until the movements learned from tracked (not true) trajectories are as good as
+            the straight line on the ground-truth harness (docs/measures.md, *Prediction along the movement*).
+            The screening of candidates is straight-line in both; the movements type vehicle pairs in both.
 
     Thresholds (re-classification without recomputing):
         ttc_conflict_s: minimum TTC at or below which an interaction is a conflict (SSAM 1.5 s).
@@ -85,7 +87,7 @@ class ConflictSettings:
     max_gap_s: float = 1.0
     candidate_ttc_s: float = 3.0
     pet_search_s: float = 10.0
-    prediction: str = "movement"
+    prediction: str = "constant_velocity"
 
     ttc_conflict_s: float = 1.5
     ttc_serious_s: float = 1.0

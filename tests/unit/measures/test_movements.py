@@ -14,6 +14,9 @@ from core.measures.path_ttc import STEP_S
 
 from .scenes import CAR, PED, piecewise, rear_end, rows, scene, straight, ticks
 
+#: Prediction along the movements (the default is SSAM's straight line).
+ALONG = ConflictSettings(prediction="movement")
+
 
 def _arc_track(track_id: int, t0: float, speed: float = 5.0, radius: float = 10.0) -> pd.DataFrame:
     """A car turning left on a quarter circle of ``radius`` about (0, radius): east at (0, 0) to north at
@@ -88,7 +91,7 @@ def test_a_left_turner_is_predicted_along_its_turn_not_off_its_tangent() -> None
                   np.zeros(len(t)), np.zeros(len(t)), size=PED)  # fmt: skip
     traj = scene(car, person)
     path = SiteMovements((_arc_path(),), np.array([0, -1]))
-    along = find_conflicts(traj, movements=path)
+    along = find_conflicts(traj, movements=path, settings=ALONG)
     straight_line = find_conflicts(traj, settings=ConflictSettings(prediction="constant_velocity"))
     ind = next(i for i in along.indicators if i.first.track_id == 1 or i.second.track_id == 1)
     start = int(np.searchsorted(ind.t, 2.0))  # the turn begins at t = 2 s
@@ -113,7 +116,7 @@ def test_a_car_whose_heading_swings_is_not_predicted_onto_the_kerb() -> None:
                 size=PED)  # fmt: skip
     lane = MovementPath("EB through", "EB through", np.column_stack([np.arange(-40.0, 41.0), np.zeros(81)]), 1.0, 5)
     straight_line = find_conflicts(scene(car, kerb), settings=ConflictSettings(prediction="constant_velocity"))
-    along = find_conflicts(scene(car, kerb), movements=SiteMovements((lane,), np.array([0, -1])))
+    along = find_conflicts(scene(car, kerb), movements=SiteMovements((lane,), np.array([0, -1])), settings=ALONG)
     assert len(straight_line.flags) == 1  # the swing "hits" the pedestrian waiting on the kerb
     assert along.flags.empty
 
@@ -121,7 +124,7 @@ def test_a_car_whose_heading_swings_is_not_predicted_onto_the_kerb() -> None:
 def test_on_a_straight_path_the_prediction_is_the_straight_line_ttc() -> None:
     lead, follow = rear_end(1, 0.0, 0.8)
     lane = MovementPath("EB through", "EB through", np.column_stack([np.arange(-10.0, 200.0), np.zeros(210)]), 1.0, 5)
-    along = find_conflicts(scene(lead, follow), movements=SiteMovements((lane,), np.array([0, 0])))
+    along = find_conflicts(scene(lead, follow), movements=SiteMovements((lane,), np.array([0, 0])), settings=ALONG)
     straight_line = find_conflicts(scene(lead, follow), settings=ConflictSettings(prediction="constant_velocity"))
     assert along.conflicts["ttc"].tolist() == pytest.approx(straight_line.conflicts["ttc"].tolist(), abs=STEP_S / 100)
 
@@ -142,7 +145,7 @@ def test_a_left_turn_across_opposing_traffic_is_typed_as_one_not_head_on() -> No
     lane = MovementPath("WB through", "WB through", np.column_stack([np.arange(60.0, -61.0, -1.0), np.full(121, 3.5)]),
                         1.0, 5)  # fmt: skip
     movements = SiteMovements((_arc_path(), lane), np.array([0, 1]))
-    along = find_conflicts(scene(turner, opposing), movements=movements)
+    along = find_conflicts(scene(turner, opposing), movements=movements, settings=ALONG)
     assert len(along.conflicts) == 1
     assert along.conflicts.loc[0, "conflict_type"] == "left_turn"
     assert 0.0 < along.conflicts.loc[0, "ttc"] < 0.2
@@ -153,7 +156,7 @@ def test_a_left_turn_across_opposing_traffic_is_typed_as_one_not_head_on() -> No
 def test_two_cars_in_one_lane_on_one_movement_are_a_rear_end() -> None:
     lead, follow = rear_end(1, 0.0, 0.8)
     lane = MovementPath("EB through", "EB through", np.column_stack([np.arange(-10.0, 200.0), np.zeros(210)]), 1.0, 5)
-    along = find_conflicts(scene(lead, follow), movements=SiteMovements((lane,), np.array([0, 0])))
+    along = find_conflicts(scene(lead, follow), movements=SiteMovements((lane,), np.array([0, 0])), settings=ALONG)
     assert along.conflicts["conflict_type"].tolist() == ["rear_end"]
 
 
@@ -171,3 +174,16 @@ def test_the_movements_file_round_trips_and_a_bad_one_is_refused() -> None:
     data["movements"][0]["centreline"] = [[0.0, 0.0]]
     with pytest.raises(ValueError, match=r"movement 1 of the movements file: .*at least two"):
         movements_from_json(data)
+
+
+def test_the_default_is_the_straight_line_and_the_movements_still_type_the_pair() -> None:
+    assert ConflictSettings().prediction == "constant_velocity"
+    turner = _arc_track(1, t0=0.0)
+    t = turner["t"].to_numpy()
+    opposing = straight(2, "car", at=(10 * math.sin(math.acos(0.65)), 3.5), velocity=(-10.0, 0.0), t=t, size=CAR,
+                        t_ref=2.0 + 10 * math.acos(0.65) / 5.0 + 1.1)  # fmt: skip
+    lane = MovementPath("WB through", "WB through", np.column_stack([np.arange(60.0, -61.0, -1.0), np.full(121, 3.5)]),
+                        1.0, 5)  # fmt: skip
+    table = find_conflicts(scene(turner, opposing), movements=SiteMovements((_arc_path(), lane), np.array([0, 1])))
+    assert len(table.flags) >= 1
+    assert set(table.flags["conflict_type"]) == {"left_turn"}  # typed from the movements, never head-on
