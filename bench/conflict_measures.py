@@ -16,8 +16,9 @@ threads then share it), best of ``--repeat``: reading the CSV (with validation),
     OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 .venv/bin/python bench/conflict_measures.py [--hours 1]
         [--repeat 3] [--seed 1] [--keep DIR]
 
-``find_conflicts`` is timed with the default prediction along the site's movements (learned once,
-timed on its own) and with straight lines (``prediction="constant_velocity"``), in the same run.
+``find_conflicts`` is timed with the default straight-line prediction and along the site's movements
+(``prediction="movement"``), in the same run; the movements (which type the conflicts in both) are learned
+once and timed on their own.
 """
 
 from __future__ import annotations
@@ -323,12 +324,13 @@ def main() -> None:
     csv = folder / "trajectories.csv"
     write_trajectories(trajectories_from_frame(df), csv)
     read_s, traj = best_of(args.repeat, lambda: read_trajectories(csv))
-    # Both predictions in the same run, interleaved, so that their ratio is fair on a shared machine.
-    straight_s, straight = best_of(
-        args.repeat, lambda: find_conflicts(traj, settings=ConflictSettings(prediction="constant_velocity"))
-    )
+    # The movements are learned once (find_conflicts learns them itself when not given); both predictions are
+    # timed in the same run, so that their ratio is fair on a shared machine.
     learn_s, movements = best_of(args.repeat, lambda: learn_movements(traj))
     find_s, table = best_of(args.repeat, lambda: find_conflicts(traj, movements=movements))
+    along_s, along = best_of(
+        args.repeat, lambda: find_conflicts(traj, movements=movements, settings=ConflictSettings(prediction="movement"))
+    )
     counts = table.conflicts.groupby(["conflict_type", "severity"]).size()
     print(
         f"synthetic: {args.hours:g} h, {len(df):,} rows, {df['track_id'].nunique():,} tracks, "
@@ -342,12 +344,12 @@ def main() -> None:
     print(
         f"movements learned: {len(movements.paths)} ({', '.join(p.name for p in movements.paths)}); "
         f"{int((movements.track_path >= 0).sum()):,} of {int((traj.track_category != 0).sum()):,} vehicle and "
-        f"cyclist tracks on one; straight-line prediction: {len(straight.conflicts):,} conflicts"
+        f"cyclist tracks on one; prediction along them: {len(along.conflicts):,} conflicts"
     )
     print(
-        f"read + validate CSV: {read_s:.2f} s; learn movements: {learn_s:.2f} s; find_conflicts along the "
-        f"movements: {find_s:.2f} s (straight lines: {straight_s:.2f} s, ratio {find_s / straight_s:.2f}); "
-        f"total {read_s + learn_s + find_s:.2f} s (one core, best of {args.repeat})"
+        f"read + validate CSV: {read_s:.2f} s; learn movements: {learn_s:.2f} s; find_conflicts (straight "
+        f"lines, the default): {find_s:.2f} s; along the movements: {along_s:.2f} s (ratio {along_s / find_s:.2f}); "
+        f"total, default: {read_s + learn_s + find_s:.2f} s (one core, best of {args.repeat})"
     )
     if args.keep:
         write_conflicts(table.conflicts, folder / "conflicts.csv")
