@@ -21,6 +21,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 
 import numpy as np
+import numpy.typing as npt
 import pandas as pd
 
 from ..classes import DIMENSIONS, PERSON, per_class
@@ -221,19 +222,7 @@ def run(
     tr, slot, t, state = resample(sm, fused.rate_hz, fused.origin_s)
     kin = kinematics(tr, t, state[:, 2:])
     cls = track_class[tr]
-    heading_deg = kin.heading_deg
-    veh = cls != PERSON
-    if veh.any():
-        own = smooth_headings(tr[veh], t[veh], state[veh, 2:], prior[tr[veh]], cfg.heading)
-        heading_deg = heading_deg.copy()
-        heading_deg[veh] = np.degrees(own) % 360.0
-        if cfg.velocity_along_heading:
-            # A vehicle does not slide sideways: its velocity is its speed along its heading.
-            known = np.isfinite(own)
-            steps = np.flatnonzero(veh)[known]
-            state = state.copy()
-            state[steps, 2] = kin.speed[steps] * np.cos(own[known])
-            state[steps, 3] = kin.speed[steps] * np.sin(own[known])
+    heading_deg, state = _vehicle_headings(tr, t, state, cls, prior, kin.heading_deg, kin.speed, cfg)
     dims = DIMENSIONS[cls]
     df = trajectories_frame(tr, cls, slot, t, state, kin.speed, kin.accel, heading_deg, dims)
     df["cameras"] = step_cameras(
@@ -247,6 +236,41 @@ def run(
     summary = summarise(df, {k: sorted(v) for k, v in cams.items()})
     clock.lap("output")
     return PipelineResult(df, summary, cams, plan, fused, assign, clock.laps)
+
+
+def _vehicle_headings(
+    tr: IntArray,
+    t: FloatArray,
+    state: FloatArray,
+    cls: IntArray,
+    prior: FloatArray,
+    heading_deg: FloatArray,
+    speed: FloatArray,
+    cfg: PipelineConfig,
+) -> tuple[FloatArray, FloatArray]:
+    """Vehicles' headings from the speed-weighted smoother (:mod:`.heading`; ``prior`` per track), and with
+    ``cfg.velocity_along_heading`` their velocities turned onto them. Returns ``(heading_deg (K,), state (K, 4))``."""
+    veh = cls != PERSON
+    if not veh.any():
+        return heading_deg, state
+    own = smooth_headings(tr[veh], t[veh], state[veh, 2:], prior[tr[veh]], cfg.heading)
+    heading_deg = heading_deg.copy()
+    heading_deg[veh] = np.degrees(own) % 360.0
+    return heading_deg, along_heading(state, speed, veh, own) if cfg.velocity_along_heading else state
+
+
+def along_heading(
+    state: FloatArray, speed: FloatArray, vehicle: npt.NDArray[np.bool_], heading: FloatArray
+) -> FloatArray:
+    """``state`` (K, 4) with each vehicle step's velocity turned onto its heading: speed (K,) m/s along
+    ``heading`` (V,) radians of the V vehicle steps (``vehicle`` (K,) marks them; NaN: left as it is).
+    A vehicle does not slide sideways."""
+    known = np.isfinite(heading)
+    steps = np.flatnonzero(vehicle)[known]
+    out = state.copy()
+    out[steps, 2] = speed[steps] * np.cos(heading[known])
+    out[steps, 3] = speed[steps] * np.sin(heading[known])
+    return out
 
 
 class _Clock:
