@@ -24,10 +24,11 @@ second is within half a lane (:data:`SAME_LANE_M`) of the first's line of travel
 opposite approaches (over 135° apart): ``left_turn`` when either turns left (left turn against opposing
 traffic), else ``head_on``; crossing approaches: ``crossing``, unless at the minimum they travel within
 ``rear_end_max_deg`` of each other (one has turned into the other's street: ``rear_end`` or
-``lane_change`` as for one approach). The movements type the pair whatever the TTC's prediction. Otherwise
-(a road user on no movement) SSAM's angle rule: by the absolute conflict angle ``|a|``, ``head_on`` when ``|a| >= head_on_min_deg``
-(150°, opposing directions), ``crossing`` when ``|a| > crossing_min_deg`` (85°), ``rear_end`` when
-``|a| < rear_end_max_deg`` (30°), ``lane_change`` in between. Movements: :func:`~.zones.movement_label`.
+``lane_change`` as for one approach). The movements type the pair whatever the TTC's prediction.
+Otherwise (a road user on no movement) SSAM's angle rule: by the absolute conflict angle ``|a|``,
+``head_on`` when ``|a| >= head_on_min_deg`` (150°, opposing directions), ``crossing`` when
+``|a| > crossing_min_deg`` (85°), ``rear_end`` when ``|a| < rear_end_max_deg`` (30°), ``lane_change``
+in between. Movements: :func:`~.zones.movement_label`.
 Zone: the zone containing the conflict point (:func:`~.zones.zone_at`); for pedestrian conflicts
 outside every zone, the zone containing the pedestrian at the min-TTC tick.
 """
