@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 
-import numpy as np
 import pandas as pd
 import pytest
 from django.core.files.base import ContentFile
@@ -13,26 +12,16 @@ from conflicts.models import Conflict, StudyResults
 from jobs.models import Job
 from jobs.runner import run_job
 from jobs.services import job_create
-from tests.unit.measures.scenes import piecewise, straight, ticks
+from tests.unit.measures.scenes import braking_near_miss, straight, ticks
 from worker.stages.measures import study_conflicts
 
 pytestmark = pytest.mark.django_db
 
 
 def _near_miss_csv() -> bytes:
-    """A car at 10 m/s brakes at 6 m/s² from t = 2 s and stops short of a pedestrian crossing its lane.
-
-    Its minimum TTC is about 1.1 s: a conflict, not a serious one, and no contact.
-    """
-    t = ticks(0.0, 8.0)
-
-    def braking(tt: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        return np.where(tt < 2.0, 10.0, np.maximum(0.0, 10.0 - 6.0 * (tt - 2.0))), np.zeros_like(tt)
-
-    accel = np.where((t >= 2.0) & (t < 2.0 + 10.0 / 6.0), -6.0, 0.0)
-    car = piecewise(1, "car", t=t, start=(-34.0, 0.0), velocity=braking, size=(4.5, 1.8), accel=accel)
-    person = straight(2, "person", at=(0.0, 0.0), velocity=(0.0, 1.4), t=t, t_ref=2.5, size=(0.6, 0.6))
-    return pd.concat([car, person], ignore_index=True).to_csv(index=False).encode()
+    """A car brakes at 6 m/s² from t = 2 s and stops short of a crossing pedestrian: min TTC about 1.1 s, a
+    conflict, not a serious one, and no contact."""
+    return braking_near_miss(2.0, 6.0).to_csv(index=False).encode()
 
 
 @pytest.fixture

@@ -81,22 +81,11 @@ def test_fit_homography_prints_the_fit_and_each_pairs_error(tmp_path: Path) -> N
 
 
 def _crossing_csv(path: Path) -> None:
-    """A car at 10 m/s brakes hard (7 m/s² from t = 2.4 s) and stops short of a pedestrian crossing its lane
-    (min TTC about 0.6 s: a serious near miss; a course that ends in contact is an overlap, not a conflict)."""
-    import numpy as np
-    import pandas as pd
+    """A car brakes hard (7 m/s² from t = 2.4 s) and stops short of a pedestrian crossing its lane (min TTC
+    about 0.6 s: a serious near miss; a course that ends in contact is an overlap, not a conflict)."""
+    from tests.unit.measures.scenes import braking_near_miss
 
-    from tests.unit.measures.scenes import piecewise, straight, ticks
-
-    t = ticks(0.0, 8.0)
-
-    def braking(tt: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        return np.where(tt < 2.4, 10.0, np.maximum(0.0, 10.0 - 7.0 * (tt - 2.4))), np.zeros_like(tt)
-
-    accel = np.where((t >= 2.4) & (t < 2.4 + 10.0 / 7.0), -7.0, 0.0)
-    car = piecewise(1, "car", t=t, start=(-34.0, 0.0), velocity=braking, size=(4.5, 1.8), accel=accel)
-    person = straight(2, "person", at=(0.0, 0.0), velocity=(0.0, 1.4), t=t, t_ref=2.5, size=(0.6, 0.6))
-    pd.concat([car, person], ignore_index=True).to_csv(path, index=False)
+    braking_near_miss(2.4, 7.0).to_csv(path, index=False)
 
 
 def test_the_conflicts_command_finds_a_pedestrian_conflict_in_a_trajectories_file(tmp_path: Path) -> None:

@@ -138,3 +138,21 @@ def rear_end(leader_id: int, lane_y: float, min_ttc: float, t_switch: float = 3.
 def three_rear_ends():
     # Lanes 10 m apart: the cars of different lanes pass each other side by side (no TTC).
     return scene(*rear_end(1, 0.0, 0.8), *rear_end(3, 10.0, 1.25), *rear_end(5, 20.0, 2.0))
+
+
+def braking_near_miss(brake_at_s: float, decel_mps2: float) -> pd.DataFrame:
+    """A car at 10 m/s, 34 m west of a pedestrian crossing its lane northwards (at the origin at 2.5 s), brakes
+    at ``decel_mps2`` from ``brake_at_s`` and stops short of the pedestrian's path (rows of both, 0–8 s).
+
+    Brake at 2.0 s with 6 m/s²: min TTC about 1.1 s (a conflict); at 2.4 s with 7 m/s²: about 0.6 s (serious).
+    """
+    t = ticks(0.0, 8.0)
+
+    def braking(tt: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        speed = np.where(tt < brake_at_s, 10.0, np.maximum(0.0, 10.0 - decel_mps2 * (tt - brake_at_s)))
+        return speed, np.zeros_like(tt)
+
+    accel = np.where((t >= brake_at_s) & (t < brake_at_s + 10.0 / decel_mps2), -decel_mps2, 0.0)
+    car = piecewise(1, "car", t=t, start=(-34.0, 0.0), velocity=braking, size=(4.5, 1.8), accel=accel)
+    person = straight(2, "person", at=(0.0, 0.0), velocity=(0.0, 1.4), t=t, t_ref=2.5, size=(0.6, 0.6))
+    return pd.concat([car, person], ignore_index=True)
