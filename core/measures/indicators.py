@@ -171,13 +171,16 @@ class TrackCache:
         self._movement: dict[int, Movement] = {}
         self._index: StepIndex | None = None
         self._row_direction: FloatArray | None = None
+        self._row_seen: BoolArray | None = None
 
     def seen_share(self, k: int) -> float:
         """Share of track ``k``'s rows with a camera in the ``cameras`` column (NaN without the column)."""
         if self.traj.cameras is None:
             return float("nan")
-        cells = self.traj.cameras[self.traj.rows(k)]
-        return float(np.mean([isinstance(c, str) and c.strip() != "" for c in cells])) if len(cells) else float("nan")
+        if self._row_seen is None:  # once for all rows: every interaction of a track asks again
+            self._row_seen = np.array([isinstance(c, str) and c.strip() != "" for c in self.traj.cameras], dtype=bool)
+        seen = self._row_seen[self.traj.rows(k)]
+        return float(seen.mean()) if len(seen) else float("nan")
 
     @property
     def row_direction(self) -> FloatArray:

@@ -144,22 +144,27 @@ def _span(ind: InteractionIndicators, period: tuple[int, int], margin_s: float) 
     return slice(lo, hi)
 
 
-def _user_evidence(user: RoadUserSeries, ind: InteractionIndicators, span: slice) -> tuple[float, float, float, float]:
+def _measured_yaw(user: RoadUserSeries, t: FloatArray) -> FloatArray:
+    """(n,) yaw rate (deg/s) over 1 s, NaN where the road user is slower than :data:`YAW_MIN_SPEED_MPS`."""
+    return np.where(user.speed >= YAW_MIN_SPEED_MPS, yaw_rate_deg_s(t, user.direction_deg), np.nan)
+
+
+def _user_evidence(
+    user: RoadUserSeries, ind: InteractionIndicators, span: slice, yaw: FloatArray
+) -> tuple[float, float, float, float]:
     """``(seen_gap_s, age_s, max_accel, max_yaw_rate)`` of one road user (see the module docstring)."""
-    t = ind.t
     accel = np.abs(user.accel[span])
-    moving = user.speed >= YAW_MIN_SPEED_MPS
-    yaw = np.where(moving, yaw_rate_deg_s(t, user.direction_deg), np.nan)[span]
+    yaw = yaw[span]
     return (
-        seen_gap_s(user, t, ind.i_min),
-        float(t[ind.i_min] - user.track_start_s),
+        seen_gap_s(user, ind.t, ind.i_min),
+        float(ind.t[ind.i_min] - user.track_start_s),
         float(np.nanmax(accel)) if np.isfinite(accel).any() else float("nan"),
         float(np.nanmax(yaw)) if np.isfinite(yaw).any() else float("nan"),
     )
 
 
-def _implausible(user: RoadUserSeries, span: slice, ind: InteractionIndicators, role: str) -> list[str]:
-    """Sentences for each bound ``user`` breaks over ``span`` (empty: plausible)."""
+def _implausible(user: RoadUserSeries, span: slice, yaw: FloatArray, role: str) -> list[str]:
+    """Sentences for each bound ``user`` breaks over ``span`` (empty: plausible); ``yaw`` (n,) deg/s."""
     bounds = KINEMATIC_BOUNDS[user.category]
     name = f"the {role} road user ({user.cls} {user.track_id})"
     out = []
@@ -172,16 +177,32 @@ def _implausible(user: RoadUserSeries, span: slice, ind: InteractionIndicators, 
     accel = np.abs(user.accel[span])
     if np.nanmax(accel, initial=0.0) > bounds.max_accel_mps2:
         out.append(f"{name} changes speed at {np.nanmax(accel):.1f} m/s² (the bound is {bounds.max_accel_mps2:g} m/s²)")
-    moving = user.speed >= YAW_MIN_SPEED_MPS
-    yaw = np.where(moving, yaw_rate_deg_s(ind.t, user.direction_deg), np.nan)
-    excess = yaw - bounds.max_yaw_rate_deg_s(user.speed)
-    excess = excess[span]
+    excess = (yaw - bounds.max_yaw_rate_deg_s(user.speed))[span]
     if np.isfinite(excess).any() and np.nanmax(excess) > 0:
         i = span.start + int(np.nanargmax(excess))
         out.append(
             f"{name} turns at {yaw[i]:.0f}°/s at {user.speed[i]:.1f} m/s (a "
             f"{CATEGORY_NAMES[user.category]} can turn at most "
             f"{bounds.max_yaw_rate_deg_s(user.speed[i : i + 1])[0]:.0f}°/s at that speed)"
+        )
+    return out
+
+
+def _unsupported(user: RoadUserSeries, role: str, gap: float, window: float) -> list[str]:
+    """Sentences for a road user not seen near the minimum, or on a track more bridged than seen."""
+    out = []
+    who = f"the {role} road user ({user.cls} {user.track_id})"
+    if gap > window:
+        when = (
+            "at any time in the interaction"
+            if not np.isfinite(gap)
+            else f"within {window:g} s of the minimum (nearest {gap:.1f} s away)"
+        )
+        out.append(f"no camera saw {who} {when}: the track bridges a gap there")
+    if user.track_seen_share < MIN_SEEN_SHARE:
+        out.append(
+            f"the track of {who} was seen by a camera at only {user.track_seen_share:.0%} of its steps (the rest "
+            "bridged): likely a ghost or a track passed between road users"
         )
     return out
 
@@ -199,39 +220,22 @@ def flag_support(ind: InteractionIndicators, period: tuple[int, int], settings: 
     window = settings.seen_window_s
     span = _span(ind, period, window)
     row: dict[str, Any] = {}
-    for role, user in (("first", ind.first), ("second", ind.second)):
-        gap, age, accel, yaw = _user_evidence(user, ind, span)
-        row[f"{role}_seen_share"] = user.track_seen_share
-        row |= {
-            f"{role}_seen_gap_s": gap,
-            f"{role}_age_s": age,
-            f"{role}_max_accel": accel,
-            f"{role}_max_yaw_rate": yaw,
-        }
-    tick = float(np.median(np.diff(ind.t))) if len(ind.t) > 1 else 0.0
-    row["under_threshold_s"] = float(ind.t[period[1]] - ind.t[period[0]]) + tick
     reasons = []
     if ind.min_ttc <= 0.0:
         reasons.append("the footprints overlap (TTC 0): a collision or a tracking error, see the video")
     for role, user in (("first", ind.first), ("second", ind.second)):
-        gap = row[f"{role}_seen_gap_s"]
-        if gap > window:
-            when = (
-                "at any time in the interaction"
-                if not np.isfinite(gap)
-                else f"within {window:g} s of the minimum (nearest {gap:.1f} s away)"
-            )
-            reasons.append(
-                f"no camera saw the {role} road user ({user.cls} {user.track_id}) {when}: the track bridges a gap there"
-            )
-        share = user.track_seen_share
-        if share < MIN_SEEN_SHARE:
-            reasons.append(
-                f"the track of the {role} road user ({user.cls} {user.track_id}) was seen by a camera at "
-                f"only {share:.0%} of its steps (the rest bridged): likely a ghost or a track passed "
-                "between road users"
-            )
-        reasons += _implausible(user, span, ind, role)
+        yaw = _measured_yaw(user, ind.t)
+        gap, age, accel, max_yaw = _user_evidence(user, ind, span, yaw)
+        row |= {
+            f"{role}_seen_share": user.track_seen_share,
+            f"{role}_seen_gap_s": gap,
+            f"{role}_age_s": age,
+            f"{role}_max_accel": accel,
+            f"{role}_max_yaw_rate": max_yaw,
+        }
+        reasons += _unsupported(user, role, gap, window) + _implausible(user, span, yaw, role)
+    tick = float(np.median(np.diff(ind.t))) if len(ind.t) > 1 else 0.0
+    row["under_threshold_s"] = float(ind.t[period[1]] - ind.t[period[0]]) + tick
     listing = "overlap" if ind.min_ttc <= 0.0 else ("needs_look" if reasons else "conflict")
     row["listing"], row["reason"] = listing, "; ".join(reasons)
     return row
