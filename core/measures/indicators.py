@@ -340,13 +340,14 @@ def _along_movements(
 ) -> tuple[FloatArray, tuple[Motion, Motion, BoolArray]]:
     """The TTC of row pairs with prediction along the movements (:mod:`.path_ttc`) where either road user is
     on its movement path; the others keep ``tau``. Returns the TTCs and ``(motion a, motion b, used)``."""
-    assert cache.movements is not None
+    movements = cache.movements
+    assert movements is not None
     direction = cache.row_direction
 
     def motion(rows: IntArray) -> Motion:
         pos = np.column_stack([traj.x[rows], traj.y[rows]])
         vel = np.column_stack([traj.vx[rows], traj.vy[rows]])
-        return motion_of(cache.movements, traj.track[rows], pos, vel, direction[rows], footprints_of(traj, rows))  # type: ignore[arg-type]
+        return motion_of(movements, traj.track[rows], pos, vel, direction[rows], footprints_of(traj, rows))
 
     ma, mb = motion(ra), motion(rb)
     used = gate & ((ma.path >= 0) | (mb.path >= 0))
