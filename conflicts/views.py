@@ -36,6 +36,7 @@ from conflicts import selectors as sel
 from conflicts.exports import write_conflicts_csv, write_summary_csv, write_traffic_intelligence
 from conflicts.models import Conflict, StudyResults
 from conflicts.services import conflict_review
+from core.measures import LIST_FILES
 from video_ingest.models import Study
 from video_ingest.selectors import study_get
 
@@ -539,7 +540,7 @@ def export_conflicts_csv(request: HttpRequest, study_id: int) -> HttpResponse:
         target=buffer,
         with_reason=listing != Conflict.Listing.CONFLICT,
     )
-    what = {"needs_look": "needs_look.csv", "overlap": "overlaps.csv"}.get(listing, "conflicts.csv")
+    what = LIST_FILES.get(listing, "conflicts.csv")
     name = _filename(study, ("confirmed-" if request.GET.get("scope") == "confirmed" else "") + what)
     response = HttpResponse(buffer.getvalue(), content_type="text/csv; charset=utf-8")
     response["Content-Disposition"] = f'attachment; filename="{name}"'

@@ -23,6 +23,7 @@ from conflicts.models import StudyResults
 from conflicts.services import conflicts_store
 from core.fingerprint import fingerprint_of
 from core.measures import (
+    LIST_FILES,
     ConflictSettings,
     ConflictTable,
     SiteMovements,
@@ -114,8 +115,8 @@ def study_conflicts(*, job: Job, make_reporter: Callable[[dict[str, tuple[int, i
     stored = conflicts_store(study=study, conflicts=table.flags.to_dict("records"))
     for field, name, text in [
         ("conflicts_csv", "conflicts.csv", buffers["conflicts"].getvalue()),
-        ("needs_look_csv", "needs_look.csv", buffers["needs_look"].getvalue()),
-        ("overlaps_csv", "overlaps.csv", buffers["overlaps"].getvalue()),
+        ("needs_look_csv", LIST_FILES["needs_look"], buffers["needs_look"].getvalue()),
+        ("overlaps_csv", LIST_FILES["overlap"], buffers["overlaps"].getvalue()),
         ("summary_csv", "summary.csv", buffers["summary"].getvalue()),
         ("curves", "conflict-curves.json", curves),
         ("movements", "movements.json", json.dumps(movements_file(table, trajectories))),
