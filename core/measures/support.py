@@ -57,6 +57,8 @@ MIN_SEEN_SHARE: Final[float] = 0.5
 LISTINGS: Final[tuple[str, ...]] = ("conflict", "needs_look", "overlap")
 #: Below this speed (m/s) a direction of travel is held, not measured: no yaw rate there.
 YAW_MIN_SPEED_MPS: Final[float] = 3.0
+#: Below this speed (m/s) the direction of travel is too noisy to compare with the footprint's heading.
+SLIP_MIN_SPEED_MPS: Final[float] = 2.0
 #: The yaw rate is the change of direction across this many seconds, divided by it.
 YAW_BASELINE_S: Final[float] = 1.0
 #: Acceleration due to gravity (m/s²): with a tyre–road friction coefficient of at most 1 (dry
@@ -73,12 +75,15 @@ class KinematicBounds:
         max_accel_mps2: |acceleration| along the path (braking or accelerating), m/s².
         min_turn_radius_m: radius of the tightest turn (vehicle centre), m; None: no yaw bound.
         max_lateral_mps2: lateral acceleration in a turn (``v * yaw_rate``), m/s².
+        max_slip_deg: the largest angle between the direction of travel and the footprint's heading at
+            :data:`SLIP_MIN_SPEED_MPS` or more, degrees; None: no bound (a pedestrian walks any way).
     """
 
     max_speed_mps: float
     max_accel_mps2: float
     min_turn_radius_m: float | None = None
     max_lateral_mps2: float = G_MPS2
+    max_slip_deg: float | None = None
 
     def max_yaw_rate_deg_s(self, speed_mps: FloatArray) -> FloatArray:
         """(n,) the largest yaw rate (deg/s) at each speed: ``min(v / R_min, a_lat / v)``; inf without a bound."""
@@ -98,10 +103,15 @@ class KinematicBounds:
 #:   1 g along the path and across it (friction ≤ 1, above); the tightest turn is the AASHTO passenger
 #:   car's minimum inside radius, 4.4 m (Green Book, Table 2-2; buses and trucks turn wider, so the
 #:   bound is generous for them).
+#: * sideways motion (vehicles and cyclists): a car's body slip angle stays within a few degrees in
+#:   ordinary driving and passes 10–15° only at the limit of grip, short of a spin; a bicycle's wheels
+#:   follow its frame. 30° leaves room for the error of a tracked heading; a track that moves at a larger
+#:   angle to its own footprint is two road users (a standing car's track that a passing car took over
+#:   keeps the standing car's heading: the pipeline leaves such steps' velocity as the positions move).
 KINEMATIC_BOUNDS: Final[dict[int, KinematicBounds]] = {
     PEDESTRIAN: KinematicBounds(max_speed_mps=7.0, max_accel_mps2=6.0),
-    CYCLIST: KinematicBounds(max_speed_mps=15.0, max_accel_mps2=6.0, min_turn_radius_m=2.0),
-    VEHICLE: KinematicBounds(max_speed_mps=40.0, max_accel_mps2=G_MPS2, min_turn_radius_m=4.4),
+    CYCLIST: KinematicBounds(max_speed_mps=15.0, max_accel_mps2=6.0, min_turn_radius_m=2.0, max_slip_deg=30.0),
+    VEHICLE: KinematicBounds(max_speed_mps=40.0, max_accel_mps2=G_MPS2, min_turn_radius_m=4.4, max_slip_deg=30.0),
 }
 
 
@@ -185,7 +195,24 @@ def _implausible(user: RoadUserSeries, span: slice, yaw: FloatArray, role: str) 
             f"{CATEGORY_NAMES[user.category]} can turn at most "
             f"{bounds.max_yaw_rate_deg_s(user.speed[i : i + 1])[0]:.0f}°/s at that speed)"
         )
+    slip = _slip_deg(user)[span]
+    if bounds.max_slip_deg is not None and np.isfinite(slip).any() and np.nanmax(slip) > bounds.max_slip_deg:
+        i = span.start + int(np.nanargmax(slip))
+        out.append(
+            f"{name} moves sideways: at {user.speed[i]:.1f} m/s it travels {slip[i - span.start]:.0f}° off its "
+            f"footprint's heading (the bound is {bounds.max_slip_deg:g}°): likely a track that passed from one "
+            "road user to another"
+        )
     return out
+
+
+def _slip_deg(user: RoadUserSeries) -> FloatArray:
+    """(n,) degrees between the direction of travel and the footprint's heading at each tick, NaN below
+    :data:`SLIP_MIN_SPEED_MPS` or without a heading."""
+    if user.footprint is None:
+        return np.full(len(user.speed), np.nan)
+    off = np.abs((user.direction_deg - np.degrees(user.footprint.heading) + 180.0) % 360.0 - 180.0)
+    return np.where(user.speed >= SLIP_MIN_SPEED_MPS, off, np.nan)
 
 
 def _unsupported(user: RoadUserSeries, role: str, gap: float, window: float) -> list[str]:

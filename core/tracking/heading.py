@@ -18,14 +18,27 @@ that stands and then pulls away gets the heading it pulls away with, and a turni
 follows its turn. A track that never moved far enough at a usable speed has no heading of its
 own: it takes ``prior`` (in the pipeline: the axis of its image boxes,
 :func:`.vehicles.box_axes`), or NaN.
+
+The curvature term is a prior, not a bound: where the smoothed velocity swings (a bus whose ground
+point moves when a second camera starts to see it, a box cut by a queued car), the minimiser may
+still turn faster than the vehicle can. With ``cls`` given, the heading change of every step is then
+held within what the class can do, ``|dtheta_k| <= min(ds_k / R_min, a_lat dt_k / v_k) + spin dt_k``
+(:attr:`HeadingConfig.min_turn_radius_m`, :attr:`HeadingConfig.max_lateral_mps2`): the links that
+break it are stiffened and the system solved again (a few rounds), and what is left over is taken
+off exactly by the mean of a forward and a backward rate limiter (each keeps every step within its
+bound, so their mean does too, without the lag of one direction). The bounds sit a little inside
+the plausibility bounds of :mod:`core.measures.support`, so a tracked vehicle never "turns faster
+than it can": the turn it makes is spread over the time the vehicle needs for it.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import numpy.typing as npt
+
+from ..classes import per_class
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
@@ -44,6 +57,13 @@ class HeadingConfig:
         moved_m: a track has a heading of its own when it travelled at least this far at
             ``moving_mps`` or more, metres.
         moving_mps: see ``moved_m``, m/s.
+        min_turn_radius_m: per class, the tightest turn the class makes (radius of its centre's path),
+            m: the hard bound on the heading change per metre (used when the classes are given).
+            Motor vehicles 5 m (inside the 4.4 m minimum inside radius of a passenger car, AASHTO
+            Green Book Table 2-2, measured at the centre; buses and trucks turn wider, so this is
+            permissive for them), bicycles 2.5 m.
+        max_lateral_mps2: the largest lateral acceleration ``v * yaw_rate`` in a turn, m/s² (0.8 g:
+            inside the 1 g of :mod:`core.measures.support`).
     """
 
     speed_sigma_mps: float = 0.25
@@ -51,6 +71,10 @@ class HeadingConfig:
     spin_rad_s: float = 0.005
     moved_m: float = 2.0
     moving_mps: float = 0.7
+    min_turn_radius_m: dict[str, float] = field(
+        default_factory=lambda: {"person": 0.5, "bicycle": 2.5, "motorcycle": 4.0, "car": 5.0, "bus": 5.0, "truck": 5.0}
+    )
+    max_lateral_mps2: float = 0.8 * 9.81
 
 
 def _bounds(track: IntArray) -> tuple[IntArray, IntArray]:
@@ -66,6 +90,7 @@ def smooth_headings(
     velocity: FloatArray,
     prior: FloatArray | None = None,
     config: HeadingConfig | None = None,
+    cls: IntArray | None = None,
 ) -> FloatArray:
     """Smoothed heading of every row (see the module docstring).
 
@@ -75,12 +100,12 @@ def smooth_headings(
         prior: (K,) heading in radians to use for rows of tracks that never moved (NaN: none);
             None for no priors.
         config: :class:`HeadingConfig`.
+        cls: (K,) class index of each row (:data:`core.classes.CLASSES`): hold every step's heading
+            change within the class's turn (module docstring); None: the prior only.
 
     Returns:
         (K,) radians in (-pi, pi]; NaN for rows of tracks that never moved and have no prior.
     """
-    from scipy.linalg import solveh_banded
-
     cfg = config or HeadingConfig()
     n = int(track.shape[0])
     if n == 0:
@@ -97,6 +122,27 @@ def smooth_headings(
     ds = 0.5 * (moving[1:] + moving[:-1]) * dt
     var = (cfg.curvature_per_m * ds) ** 2 + (cfg.spin_rad_s * dt) ** 2
     p = np.where(same, 1.0 / np.maximum(var, 1e-12), 0.0)
+    rhs = velocity * (w / np.maximum(speed, 1e-12))[:, None]  # w_k v_k / |v_k|
+    heading = _solve(w, p, rhs)
+    if cls is not None:
+        step_bound = _step_bounds(cls, speed, dt, same, cfg)
+        heading = _held_within(heading, w, p, rhs, same, step_bound)
+    starts, gid = _bounds(track)
+    travelled = np.r_[np.where(same, 0.5 * (speed[1:] + speed[:-1]) * dt, 0.0), 0.0] * (speed >= cfg.moving_mps)
+    moved = np.bincount(gid, travelled, starts.size)[gid] >= cfg.moved_m
+    out = np.where(moved, heading, np.nan)
+    if prior is not None:
+        use = ~moved & np.isfinite(prior)
+        out[use] = np.angle(np.exp(1j * prior[use]))
+    return out
+
+
+def _solve(w: FloatArray, p: FloatArray, rhs: FloatArray) -> FloatArray:
+    """Headings (K,) radians minimising ``sum w_k |u_k - d_k|^2 + sum p_k |u_{k+1} - u_k|^2`` (``rhs`` (K, 2) =
+    ``w_k d_k``; ``p`` (K-1,), 0 between tracks): one tridiagonal solve."""
+    from scipy.linalg import solveh_banded
+
+    n = w.shape[0]
     p = np.minimum(p, 1e9)
     # Banded (lower) form of the symmetric tridiagonal matrix, one column per row.
     ab = np.zeros((2, n))
@@ -108,17 +154,74 @@ def smooth_headings(
     # 1e9, a standing vehicle with w = 0) otherwise loses its Cholesky pivots to round-off
     # (LinAlgError on an hour of the congested scene); the headings move by ~1e-10 rad.
     ab[0] *= 1.0 + 1e-10
-    rhs = velocity * (w / np.maximum(speed, 1e-12))[:, None]  # w_k v_k / |v_k|
     u = solveh_banded(ab, rhs, lower=True, check_finite=False)
-    heading = np.arctan2(u[:, 1], u[:, 0])
-    starts, gid = _bounds(track)
-    travelled = np.r_[np.where(same, 0.5 * (speed[1:] + speed[:-1]) * dt, 0.0), 0.0] * (speed >= cfg.moving_mps)
-    moved = np.bincount(gid, travelled, starts.size)[gid] >= cfg.moved_m
-    out = np.where(moved, heading, np.nan)
-    if prior is not None:
-        use = ~moved & np.isfinite(prior)
-        out[use] = np.angle(np.exp(1j * prior[use]))
+    out: FloatArray = np.arctan2(u[:, 1], u[:, 0])
     return out
+
+
+def _step_bounds(
+    cls: IntArray, speed: FloatArray, dt: FloatArray, same: npt.NDArray[np.bool_], cfg: HeadingConfig
+) -> FloatArray:
+    """(K-1,) the largest heading change (rad) from each row to the next of its track: the class's tightest
+    turn over the distance travelled, no more lateral acceleration than ``max_lateral_mps2``, plus the
+    standing spin; inf between tracks."""
+    radius = per_class(cfg.min_turn_radius_m, default=5.0)[cls[:-1]]
+    v = 0.5 * (speed[1:] + speed[:-1])
+    turn = np.minimum(v / radius, cfg.max_lateral_mps2 / np.maximum(v, 1e-6)) * dt
+    return np.where(same, turn + cfg.spin_rad_s * dt, np.inf)
+
+
+#: Rounds of stiffening the links that turn too fast before the exact limiter takes the rest.
+_STIFFEN_ROUNDS = 6
+
+
+def _held_within(
+    heading: FloatArray,
+    w: FloatArray,
+    p: FloatArray,
+    rhs: FloatArray,
+    same: npt.NDArray[np.bool_],
+    step_bound: FloatArray,
+) -> FloatArray:
+    """``heading`` (K,) rad with every step's change within ``step_bound`` (K-1,) rad (module docstring)."""
+    p = p.copy()
+    for _ in range(_STIFFEN_ROUNDS):
+        over = np.abs(_wrap(np.diff(heading))) / step_bound
+        bad = same & (over > 1.0)
+        if not bad.any():
+            return heading
+        # Stiffer in proportion to the excess squared (the prior's variance shrinks to the bound's).
+        p[bad] *= 4.0 * over[bad] ** 2
+        heading = _solve(w, p, rhs)
+    return _rate_limited(heading, same, step_bound)
+
+
+def _wrap(a: FloatArray) -> FloatArray:
+    """Angles (any shape) wrapped to [-pi, pi)."""
+    out: FloatArray = (a + np.pi) % (2.0 * np.pi) - np.pi
+    return out
+
+
+def _rate_limited(heading: FloatArray, same: npt.NDArray[np.bool_], step_bound: FloatArray) -> FloatArray:
+    """The mean of a forward and a backward rate limiter over each track that still turns too fast somewhere;
+    (K,) rad. Each limiter's sequence keeps every step within ``step_bound``, so does their mean (the
+    set of such sequences is convex)."""
+    out = heading.copy()
+    bad = same & (np.abs(_wrap(np.diff(heading))) > step_bound)
+    starts = np.r_[0, np.flatnonzero(~same) + 1]
+    ends = np.r_[starts[1:], heading.shape[0]]
+    for a, b in zip(starts, ends, strict=True):
+        if b - a < 2 or not bad[a : b - 1].any():
+            continue
+        h = np.unwrap(heading[a:b])
+        bound = step_bound[a : b - 1]
+        fwd, bwd = h.copy(), h.copy()
+        for i in range(1, b - a):
+            fwd[i] = min(max(fwd[i], fwd[i - 1] - bound[i - 1]), fwd[i - 1] + bound[i - 1])
+        for i in range(b - a - 2, -1, -1):
+            bwd[i] = min(max(bwd[i], bwd[i + 1] - bound[i]), bwd[i + 1] + bound[i])
+        out[a:b] = 0.5 * (fwd + bwd)
+    return np.arctan2(np.sin(out), np.cos(out))
 
 
 def axis_to_motion(axis: FloatArray, velocity: FloatArray) -> FloatArray:

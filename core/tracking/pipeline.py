@@ -60,6 +60,13 @@ class PipelineConfig:
             heading (:mod:`.heading`): a vehicle does not slide sideways, so the few tenths of a m/s of
             sideways velocity a smoother leaves (a queued car's jitter, a passing car whose box the queue
             cuts) do not send its straight-line prediction onto the kerb. Positions are unchanged.
+        max_slip_deg: ... except where the velocity (of the smoothed positions) and the heading disagree by
+            more than this at 1 m/s or more: no vehicle slides sideways at that angle (a car's body slip
+            stays within a few degrees short of a skid), so one of the two is wrong, and it is the heading,
+            which is inferred and held within the class's turn (:mod:`.heading`), not the positions, which
+            are measured. Such a step is a track that took over another vehicle (a standing car's track
+            that a passing car captures keeps the standing car's heading): its velocity stays the motion of
+            its positions, and its turn is left for the conflicts' plausibility check to see.
     """
 
     projection: ProjectionConfig = field(default_factory=ProjectionConfig)
@@ -70,6 +77,7 @@ class PipelineConfig:
     refine_vehicles: bool = True
     heading: HeadingConfig = field(default_factory=HeadingConfig)
     velocity_along_heading: bool = True
+    max_slip_deg: float = 20.0
     duplicates: DuplicateConfig | None = field(default_factory=DuplicateConfig)
 
 
@@ -253,20 +261,33 @@ def _vehicle_headings(
     veh = cls != PERSON
     if not veh.any():
         return heading_deg, state
-    own = smooth_headings(tr[veh], t[veh], state[veh, 2:], prior[tr[veh]], cfg.heading)
+    own = smooth_headings(tr[veh], t[veh], state[veh, 2:], prior[tr[veh]], cfg.heading, cls[veh])
     heading_deg = heading_deg.copy()
     heading_deg[veh] = np.degrees(own) % 360.0
-    return heading_deg, along_heading(state, speed, veh, own) if cfg.velocity_along_heading else state
+    if not cfg.velocity_along_heading:
+        return heading_deg, state
+    return heading_deg, along_heading(state, speed, veh, own, np.radians(cfg.max_slip_deg))
+
+
+#: Below this speed (m/s) the velocity's direction is too noisy to overrule the heading.
+SLIP_MIN_SPEED_MPS = 1.0
 
 
 def along_heading(
-    state: FloatArray, speed: FloatArray, vehicle: npt.NDArray[np.bool_], heading: FloatArray
+    state: FloatArray,
+    speed: FloatArray,
+    vehicle: npt.NDArray[np.bool_],
+    heading: FloatArray,
+    max_slip_rad: float = np.pi,
 ) -> FloatArray:
     """``state`` (K, 4) with each vehicle step's velocity turned onto its heading: speed (K,) m/s along
     ``heading`` (V,) radians of the V vehicle steps (``vehicle`` (K,) marks them; NaN: left as it is).
-    A vehicle does not slide sideways."""
-    known = np.isfinite(heading)
-    steps = np.flatnonzero(vehicle)[known]
+    A vehicle does not slide sideways; a step whose velocity (at :data:`SLIP_MIN_SPEED_MPS` or more) is
+    more than ``max_slip_rad`` off its heading keeps its velocity (see ``PipelineConfig.max_slip_deg``)."""
+    rows = np.flatnonzero(vehicle)
+    slip = np.abs(np.angle(np.exp(1j * (np.arctan2(state[rows, 3], state[rows, 2]) - heading))))
+    known = np.isfinite(heading) & ~((speed[rows] >= SLIP_MIN_SPEED_MPS) & (slip > max_slip_rad))
+    steps = rows[known]
     out = state.copy()
     out[steps, 2] = speed[steps] * np.cos(heading[known])
     out[steps, 3] = speed[steps] * np.sin(heading[known])

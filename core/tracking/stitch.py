@@ -293,7 +293,9 @@ def _joined_trajectories(out_parts: list[pd.DataFrame], heading: HeadingConfig |
         # Vehicles: the speed-weighted heading of :mod:`.heading` across the seams; a joined track
         # that never moved keeps its chunks' (box-axis) heading.
         chunk_rad = np.radians(all_df["heading_deg"].to_numpy(np.float64)[veh])
-        heading_deg[veh] = np.degrees(smooth_headings(track_id[veh], t[veh], v[veh], chunk_rad, heading)) % 360.0
+        veh_cls = all_df["class"][veh].map(CLASS_INDEX).to_numpy(np.int64)
+        own = smooth_headings(track_id[veh], t[veh], v[veh], chunk_rad, heading, veh_cls)
+        heading_deg[veh] = np.degrees(own) % 360.0
     all_df["speed"], all_df["accel"], all_df["heading_deg"] = kin.speed, kin.accel, heading_deg
     out: pd.DataFrame = all_df[list(file_columns(all_df))]
     return out

@@ -141,7 +141,7 @@ def track_headings(
     if not vehicle_row.any():
         return heading, prior
     vr = np.nonzero(vehicle_row)[0]
-    own = smooth_headings(sm.track[vr], sm.t[vr], sm.x[vr, 2:4], None, cfg)
+    own = smooth_headings(sm.track[vr], sm.t[vr], sm.x[vr, 2:4], None, cfg, piece_class[sm.track[vr]])
     heading[vr] = own
     # Linked tracks none of whose pieces moved: their heading comes from their boxes.
     moved = np.zeros(n_tracks, bool)

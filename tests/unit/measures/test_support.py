@@ -133,6 +133,21 @@ def test_a_vehicle_turning_tighter_than_any_car_can_needs_a_look() -> None:
     )
 
 
+def test_a_vehicle_that_moves_sideways_to_its_footprint_needs_a_look_and_one_a_few_degrees_off_does_not() -> None:
+    lead, follow = rear_end(1, 0.0, 0.8)  # both drive east
+    # The follower's footprint turned 50 degrees off its motion around the minimum (a track a passing car
+    # took over keeps the standing car's heading); 10 degrees is within what a tracked heading is off by.
+    turned = ((follow["t"] >= 2.8) & (follow["t"] <= 3.2)).to_numpy()
+    sideways = find_conflicts(scene(lead, follow.assign(heading_deg=np.where(turned, 50.0, 0.0))))
+    assert sideways.conflicts.empty
+    reason = sideways.needs_look.iloc[0]["reason"]
+    assert (
+        "the second road user (car 2) moves sideways" in reason and "travels 50° off its footprint's heading" in reason
+    )
+    slight = find_conflicts(scene(lead, follow.assign(heading_deg=np.where(turned, 10.0, 0.0))))
+    assert len(slight.conflicts) == 1
+
+
 def test_footprints_that_overlap_are_listed_apart_not_as_conflicts() -> None:
     t = ticks(0, 6)
     lead = straight(1, "car", at=(20.0, 0.0), velocity=(5.0, 0.0), t=t, size=CAR)

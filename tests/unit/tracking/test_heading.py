@@ -55,6 +55,68 @@ def test_a_turning_vehicle_follows_its_turn() -> None:
     assert np.max(np.abs(np.angle(np.exp(1j * (h - theta))))) < np.radians(2.0)
 
 
+def _yaw_rate(h: np.ndarray, t: np.ndarray) -> np.ndarray:
+    return np.abs(np.angle(np.exp(1j * np.diff(h)))) / np.diff(t)
+
+
+def test_a_velocity_that_snaps_round_turns_the_heading_no_faster_than_the_class_can() -> None:
+    # A bus at 3 m/s whose smoothed velocity swings 60 degrees within 0.2 s (its ground point moved when
+    # a second camera started to see it), then runs on in the new direction.
+    t = np.arange(0, 8, 1 / RATE)
+    theta = np.radians(np.where(t < 4.0, 0.0, np.where(t < 4.2, -60.0 * (t - 4.0) / 0.2, -60.0)))
+    v = 3.0 * np.column_stack([np.cos(theta), np.sin(theta)])
+    tr = np.zeros(t.size, np.int64)
+    bus = np.full(t.size, CLASS_INDEX["bus"])
+    free = smooth_headings(tr, t, v)
+    held = smooth_headings(tr, t, v, cls=bus)
+    bound = min(3.0 / 5.0, 0.8 * 9.81 / 3.0)  # rad/s: the 5 m radius at 3 m/s
+    assert np.max(_yaw_rate(free, t)) > 1.5 * bound  # the prior alone follows the snap
+    assert np.max(_yaw_rate(held, t)) <= bound * (1.0 + 1e-6) + 0.005
+    # The turn is made, spread over the time a bus needs for it, centred on the snap.
+    assert _angle_deg(held[:1], 0.0)[0] < 1.0 and _angle_deg(held[-1:], -60.0)[0] < 1.0
+    assert _angle_deg(held[np.searchsorted(t, 4.1) : np.searchsorted(t, 4.1) + 1], -30.0)[0] < 10.0
+
+
+def test_a_turn_within_the_bound_is_not_changed_by_it() -> None:
+    # The right turn on a 9 m radius at 5 m/s (0.56 rad/s, inside the car's bound of 1 rad/s).
+    t = np.arange(0, 2.8, 1 / RATE)
+    theta = np.pi / 2 - 5.0 / 9.0 * t
+    v = 5.0 * np.column_stack([np.cos(theta), np.sin(theta)])
+    tr = np.zeros(t.size, np.int64)
+    np.testing.assert_allclose(smooth_headings(tr, t, v, cls=np.full(t.size, CAR)), smooth_headings(tr, t, v))
+
+
+def test_the_bound_is_per_track_and_per_class() -> None:
+    # Two tracks with the same 90-degree snap at 4 m/s: a bicycle (2.5 m radius) turns faster than a car (5 m).
+    t1 = np.arange(0, 6, 1 / RATE)
+    theta = np.radians(np.where(t1 < 3.0, 0.0, 90.0))
+    v1 = 4.0 * np.column_stack([np.cos(theta), np.sin(theta)])
+    t, v = np.r_[t1, t1], np.r_[v1, v1]
+    tr = np.repeat([0, 1], t1.size)
+    cls = np.where(tr == 0, CLASS_INDEX["bicycle"], CAR)
+    h = smooth_headings(tr, t, v, cls=cls)
+    bike, car = _yaw_rate(h[tr == 0], t1).max(), _yaw_rate(h[tr == 1], t1).max()
+    assert car <= 4.0 / 5.0 + 0.01 and bike <= 4.0 / 2.5 + 0.01 and bike > 1.5 * car
+    assert np.all(_angle_deg(h[[t1.size - 1, -1]], 90.0) < 1.0)  # both finish the turn
+
+
+def test_a_vehicle_velocity_goes_onto_its_heading_unless_it_is_far_off_it() -> None:
+    from core.tracking.pipeline import along_heading
+
+    # Three vehicle steps at 5 m/s heading east: 10 degrees off (turned onto the heading), 60 degrees off
+    # (kept: no vehicle slides so; its heading is what is wrong), 60 degrees off at 0.5 m/s (too slow to
+    # overrule the heading: turned); a pedestrian step is left alone.
+    ang = np.radians([10.0, 60.0, 60.0, 60.0])
+    speed = np.array([5.0, 5.0, 0.5, 5.0])
+    state = np.column_stack([np.zeros(4), np.zeros(4), speed * np.cos(ang), speed * np.sin(ang)])
+    vehicle = np.array([True, True, True, False])
+    out = along_heading(state, speed, vehicle, np.zeros(3), np.radians(20.0))
+    np.testing.assert_allclose(out[[0, 2], 2:], [[5.0, 0.0], [0.5, 0.0]], atol=1e-12)
+    np.testing.assert_array_equal(out[[1, 3]], state[[1, 3]])
+    # Without a slip bound every vehicle step is turned.
+    np.testing.assert_allclose(along_heading(state, speed, vehicle, np.zeros(3))[1, 2:], [5.0, 0.0], atol=1e-12)
+
+
 def test_a_track_that_never_moved_has_no_heading_unless_given_a_prior() -> None:
     t = np.arange(0, 10, 1 / RATE)
     v = _noise(t.size, 0.2, seed=2)
