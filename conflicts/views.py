@@ -31,7 +31,7 @@ from django.utils.text import slugify
 from django.views.decorators.http import require_GET, require_POST
 
 from accounts.selectors import signed_in_user
-from conflicts import plots
+from conflicts import conflict_plots, plots
 from conflicts import selectors as sel
 from conflicts.exports import write_conflicts_csv, write_summary_csv, write_traffic_intelligence
 from conflicts.models import Conflict, StudyResults
@@ -295,10 +295,10 @@ def conflict_table(request: HttpRequest, study_id: int) -> HttpResponseBase:
 # --- 3. One conflict ---------------------------------------------------------------------------
 
 
-def _window(series: sel.TrackSeries | None, label: str) -> plots.RoadUserWindow | None:
+def _window(series: sel.TrackSeries | None, label: str) -> conflict_plots.RoadUserWindow | None:
     if series is None or not len(series):
         return None
-    return plots.RoadUserWindow(
+    return conflict_plots.RoadUserWindow(
         label, series.road_user_class, series.t, series.x, series.y, series.heading_deg, series.length, series.width
     )
 
@@ -325,7 +325,7 @@ def _conflict_figures(conflict: Conflict, results: StudyResults | None, window_s
     curve_ttc = np.asarray([np.nan if v is None else v for v in curve.get("ttc") or []], dtype=float)
     if len(curve_t) != len(curve_ttc):
         curve_t = curve_ttc = np.zeros(0)
-    found["ttc"] = plots.ttc_figure(
+    found["ttc"] = conflict_plots.ttc_figure(
         t=curve_t,
         ttc=curve_ttc,
         t_min=t,
@@ -342,10 +342,12 @@ def _conflict_figures(conflict: Conflict, results: StudyResults | None, window_s
         elif series is not None and len(series):
             speeds.append((label, series.t, series.speed))
             found.setdefault("speed_source", "the trajectories file")
-    found["speeds"] = plots.speed_profiles_figure(series=speeds, t_min=t) if speeds else None
+    found["speeds"] = conflict_plots.speed_profiles_figure(series=speeds, t_min=t) if speeds else None
     a, b = _window(first, labels[0]), _window(second, labels[1])
     found["replay"] = (
-        plots.conflict_replay_figure(frame=_frame(study), first=a, second=b, t_min=t, point=(conflict.x, conflict.y))
+        conflict_plots.conflict_replay_figure(
+            frame=_frame(study), first=a, second=b, t_min=t, point=(conflict.x, conflict.y)
+        )
         if a and b
         else None
     )

@@ -17,7 +17,7 @@ import pandas as pd
 import pytest
 from django.test import Client
 
-from conflicts import plots
+from conflicts import conflict_plots, plots
 from conflicts.models import Conflict, ReviewDecision
 from core.measures import ALL_COLUMNS
 from tests.results_factory import CID, NUMBER, build_results, trajectories_frame
@@ -399,11 +399,11 @@ def test_downsampling_keeps_the_rate_and_the_total_within_limits(tracks, hz, max
 
 
 def test_a_vehicle_footprint_is_a_rectangle_along_its_heading_and_a_pedestrian_a_disc() -> None:
-    car = plots.footprint(10.0, 5.0, 90.0, 4.0, 2.0, disc=False)
+    car = conflict_plots.footprint(10.0, 5.0, 90.0, 4.0, 2.0, disc=False)
     assert car[:, 0].max() - car[:, 0].min() == pytest.approx(2.0)  # heading north: width across x
     assert car[:, 1].max() - car[:, 1].min() == pytest.approx(4.0)
     assert car[0].tolist() == pytest.approx(car[-1].tolist()), "closed"
-    person = plots.footprint(0.0, 0.0, 0.0, 0.6, 0.6, disc=True)
+    person = conflict_plots.footprint(0.0, 0.0, 0.0, 0.6, 0.6, disc=True)
     assert np.hypot(person[:, 0], person[:, 1]) == pytest.approx(np.full(len(person), 0.3))
 
 

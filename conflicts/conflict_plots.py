@@ -1,0 +1,289 @@
+"""Plotly figures of one conflict's page: its TTC curve, the two speed profiles, the replay on the plan.
+
+Pure (numpy only, no Django), in the conventions of :mod:`conflicts.plots` (plain dicts for plotly.js,
+typed arrays for long series, plan metres).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from conflicts.plots import FIRST_COLOUR, OTHER_COLOUR, SECOND_COLOUR, Figure, FloatArray, PlotFrame, data_bounds, plain
+
+# --- One conflict ----------------------------------------------------------------------------
+
+
+def ttc_figure(
+    *,
+    t: FloatArray,
+    ttc: FloatArray,
+    t_min: float,
+    ttc_min: float | None,
+    conflict_s: float,
+    serious_s: float,
+) -> Figure:
+    """TTC over time (seconds from the minimum), the minimum marked, the SSAM thresholds as lines."""
+    rel = np.asarray(t, dtype=np.float64) - t_min
+    data: list[dict[str, Any]] = []
+    if len(rel):
+        data.append(
+            {
+                "type": "scatter",
+                "mode": "lines",
+                "x": plain(rel, 3),
+                "y": plain(ttc, 3),
+                "name": "TTC",
+                "line": {"color": "#1f77b4", "width": 2},
+                "hovertemplate": "%{x:+.1f} s: TTC %{y:.2f} s<extra></extra>",
+            }
+        )
+    if ttc_min is not None:
+        data.append(
+            {
+                "type": "scatter",
+                "mode": "markers+text",
+                "x": [0.0],
+                "y": [round(ttc_min, 3)],
+                "name": "minimum",
+                "text": [f"min TTC {ttc_min:.2f} s"],
+                "textposition": "bottom right",
+                "marker": {"size": 11, "color": "#d62728", "symbol": "diamond"},
+            }
+        )
+    top = max([conflict_s * 2, *(v for v in plain(ttc) if v is not None)], default=conflict_s * 2)
+    layout: dict[str, Any] = {
+        "height": 300,
+        "margin": {"l": 50, "r": 10, "t": 10, "b": 40},
+        "showlegend": False,
+        "xaxis": {"title": {"text": "time from minimum TTC (s)"}, "zeroline": True},
+        "yaxis": {"title": {"text": "TTC (s)"}, "rangemode": "tozero", "range": [0, min(top, 10.0) * 1.05]},
+        "shapes": [
+            {
+                "type": "line",
+                "xref": "paper",
+                "x0": 0,
+                "x1": 1,
+                "y0": level,
+                "y1": level,
+                "line": {"dash": "dot", "color": colour, "width": 1},
+            }
+            for level, colour in ((conflict_s, "#ff7f0e"), (serious_s, "#d62728"))
+        ],
+        "annotations": [
+            {
+                "xref": "paper",
+                "x": 1,
+                "y": level,
+                "text": label,
+                "showarrow": False,
+                "xanchor": "right",
+                "yanchor": "bottom",
+                "font": {"size": 10, "color": colour},
+            }
+            for level, label, colour in (
+                (conflict_s, f"conflict ≤ {conflict_s:g} s", "#ff7f0e"),
+                (serious_s, f"serious ≤ {serious_s:g} s", "#d62728"),
+            )
+        ],
+    }
+    if not len(rel):
+        layout["annotations"].append(
+            {
+                "xref": "paper",
+                "yref": "paper",
+                "x": 0.5,
+                "y": 0.9,
+                "showarrow": False,
+                "text": "No TTC curve stored for this conflict: only its minimum.",
+            }
+        )
+        layout["xaxis"]["range"] = [-3, 3]
+    return {"data": data, "layout": layout}
+
+
+def speed_profiles_figure(*, series: Sequence[tuple[str, FloatArray, FloatArray]], t_min: float) -> Figure:
+    """Speed over time (seconds from the minimum TTC) of each ``(label, t, speed)``."""
+    colours = [FIRST_COLOUR, SECOND_COLOUR, OTHER_COLOUR]
+    data = [
+        {
+            "type": "scatter",
+            "mode": "lines",
+            "x": plain(np.asarray(t) - t_min, 3),
+            "y": plain(speed, 3),
+            "name": label,
+            "line": {"color": colours[min(k, 2)], "width": 2},
+            "hovertemplate": "%{x:+.1f} s: %{y:.2f} m/s",
+        }
+        for k, (label, t, speed) in enumerate(series)
+    ]
+    return {
+        "data": data,
+        "layout": {
+            "height": 300,
+            "margin": {"l": 50, "r": 10, "t": 10, "b": 40},
+            "legend": {"orientation": "h", "y": 1.12},
+            "xaxis": {"title": {"text": "time from minimum TTC (s)"}},
+            "yaxis": {"title": {"text": "speed (m/s)"}, "rangemode": "tozero"},
+            "shapes": [
+                {
+                    "type": "line",
+                    "yref": "paper",
+                    "x0": 0,
+                    "x1": 0,
+                    "y0": 0,
+                    "y1": 1,
+                    "line": {"dash": "dot", "color": "#888", "width": 1},
+                }
+            ],
+        },
+    }
+
+
+@dataclass(frozen=True)
+class RoadUserWindow:
+    """One road user's samples around a moment: (N,) arrays on the study clock, plan metres."""
+
+    label: str
+    road_user_class: str
+    t: FloatArray
+    x: FloatArray
+    y: FloatArray
+    heading_deg: FloatArray
+    length: FloatArray
+    width: FloatArray
+
+
+def footprint(x: float, y: float, heading_deg: float, length: float, width: float, *, disc: bool) -> FloatArray:
+    """(M, 2) closed outline: a disc of diameter ``length`` (pedestrians) or a heading-aligned rectangle."""
+    if disc:
+        radius = (max(length, width) if max(length, width) > 0 else 0.6) / 2
+        angles = np.linspace(0.0, 2 * np.pi, 17)
+        return np.column_stack([x + radius * np.cos(angles), y + radius * np.sin(angles)])
+    h = math.radians(heading_deg if math.isfinite(heading_deg) else 0.0)
+    local = np.array([[1, 1], [-1, 1], [-1, -1], [1, -1], [1, 1]], dtype=np.float64) * [length / 2, width / 2]
+    rotation = np.array([[math.cos(h), -math.sin(h)], [math.sin(h), math.cos(h)]])
+    return local @ rotation.T + [x, y]
+
+
+def _outline_at(frame: PlotFrame, user: RoadUserWindow, when: float, tolerance: float) -> tuple[list, list]:
+    if not len(user.t):
+        return [], []
+    k = int(np.argmin(np.abs(user.t - when)))
+    if abs(user.t[k] - when) > tolerance:
+        return [], []
+    shape = footprint(
+        user.x[k], user.y[k], user.heading_deg[k], user.length[k], user.width[k], disc=user.road_user_class == "person"
+    )
+    px, py = frame.xy(shape[:, 0], shape[:, 1])
+    return plain(px, 3), plain(py, 3)
+
+
+def conflict_replay_figure(
+    *,
+    frame: PlotFrame,
+    first: RoadUserWindow,
+    second: RoadUserWindow,
+    t_min: float,
+    point: tuple[float, float],
+    max_frames: int = 121,
+) -> Figure:
+    """The two road users' paths, their footprints replayed with a slider, and the min-TTC point."""
+    times = np.unique(np.round(np.concatenate([first.t, second.t]), 3))
+    if len(times) > max_frames:
+        times = times[np.linspace(0, len(times) - 1, max_frames).astype(np.int64)]
+    steps = np.diff(times)
+    tolerance = 1.5 * float(np.median(steps)) if len(steps) else 0.5
+    colours = (FIRST_COLOUR, SECOND_COLOUR)
+    data: list[dict[str, Any]] = []
+    for user, colour in zip((first, second), colours, strict=True):
+        px, py = frame.xy(user.x, user.y)
+        data.append(
+            {
+                "type": "scatter",
+                "mode": "lines",
+                "x": plain(px, 3),
+                "y": plain(py, 3),
+                "name": user.label,
+                "line": {"color": colour, "width": 2, "dash": "dot"},
+                "text": plain(user.t - t_min, 2),
+                "hovertemplate": "%{text:+.1f} s<extra>" + user.label + "</extra>",
+            }
+        )
+    start = float(times[int(np.argmin(np.abs(times - t_min)))]) if len(times) else t_min
+    for user, colour in zip((first, second), colours, strict=True):
+        ox, oy = _outline_at(frame, user, start, tolerance)
+        data.append(
+            {
+                "type": "scatter",
+                "mode": "lines",
+                "fill": "toself",
+                "x": ox,
+                "y": oy,
+                "showlegend": False,
+                "name": f"{user.label} footprint",
+                "line": {"color": colour, "width": 2},
+                "hoverinfo": "name",
+                "fillcolor": colour + "66",
+            }
+        )
+    cx, cy = frame.xy([point[0]], [point[1]])
+    data.append(
+        {
+            "type": "scatter",
+            "mode": "markers",
+            "x": plain(cx),
+            "y": plain(cy),
+            "name": "min TTC point",
+            "marker": {"symbol": "x", "size": 12, "color": "#000"},
+        }
+    )
+    frames = []
+    for k, when in enumerate(times):
+        outlines = [_outline_at(frame, user, float(when), tolerance) for user in (first, second)]
+        frames.append({"name": str(k), "traces": [2, 3], "data": [{"x": o[0], "y": o[1]} for o in outlines]})
+    all_x = np.concatenate([frame.xy(u.x, u.y)[0] for u in (first, second)] + [cx])
+    all_y = np.concatenate([frame.xy(u.x, u.y)[1] for u in (first, second)] + [cy])
+    bounds = data_bounds(all_x, all_y, margin=4.0 * frame.units_per_metre, minimum=15.0 * frame.units_per_metre)
+    layout = frame.layout(bounds=bounds, height=480)
+    animate = {"mode": "immediate", "frame": {"duration": 0, "redraw": False}, "transition": {"duration": 0}}
+    layout["legend"] = {"orientation": "h", "x": 0, "y": 1.02, "yanchor": "bottom"}
+    layout["margin"] = {"l": 50, "r": 10, "t": 30, "b": 40}
+    layout["sliders"] = [
+        {
+            "active": int(np.argmin(np.abs(times - t_min))) if len(times) else 0,
+            "x": 0.1,
+            "len": 0.9,
+            "currentvalue": {"prefix": "t − t(min TTC) = ", "suffix": " s"},
+            "pad": {"t": 50},
+            "steps": [
+                {"method": "animate", "label": f"{when - t_min:+.1f}", "args": [[str(k)], animate]}
+                for k, when in enumerate(times)
+            ],
+        }
+    ]
+    layout["updatemenus"] = [
+        {
+            "type": "buttons",
+            "showactive": False,
+            "x": 0.1,
+            "y": 0,
+            "xanchor": "right",
+            "yanchor": "top",
+            "direction": "left",
+            "pad": {"t": 87, "r": 10},
+            "buttons": [
+                {
+                    "label": "▶",
+                    "method": "animate",
+                    "args": [None, {**animate, "frame": {"duration": 100, "redraw": False}, "fromcurrent": True}],
+                },
+                {"label": "❚❚", "method": "animate", "args": [[None], animate]},
+            ],
+        }
+    ]
+    return {"data": data, "layout": layout, "frames": frames}
