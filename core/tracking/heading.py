@@ -183,17 +183,33 @@ def _held_within(
     same: npt.NDArray[np.bool_],
     step_bound: FloatArray,
 ) -> FloatArray:
-    """``heading`` (K,) rad with every step's change within ``step_bound`` (K-1,) rad (module docstring)."""
-    p = p.copy()
+    """``heading`` (K,) rad with every step's change within ``step_bound`` (K-1,) rad (module docstring).
+
+    Only the tracks that break the bound somewhere are solved again (their rows, as one smaller system).
+    """
+    bad = same & (np.abs(_wrap(np.diff(heading))) > step_bound)
+    if not bad.any():
+        return heading
+    track = np.r_[0, np.cumsum(~same)]  # (K,) a running track number
+    rows = np.flatnonzero(np.isin(track, track[:-1][bad]))
+    # Links inside the subset: consecutive rows of one track (the subset holds whole tracks).
+    link = rows[:-1][(np.diff(rows) == 1) & same[rows[:-1]]]
+    inside = np.zeros(rows.size - 1, bool)
+    inside[np.searchsorted(rows, link)] = True
+    sub_p = np.where(inside, p[np.minimum(rows[:-1], p.size - 1)], 0.0)
+    sub_bound = np.where(inside, step_bound[np.minimum(rows[:-1], p.size - 1)], np.inf)
+    sub_w, sub_rhs, sub = w[rows], rhs[rows], heading[rows]
     for _ in range(_STIFFEN_ROUNDS):
-        over = np.abs(_wrap(np.diff(heading))) / step_bound
-        bad = same & (over > 1.0)
-        if not bad.any():
-            return heading
+        over = np.abs(_wrap(np.diff(sub))) / sub_bound
+        bad_sub = inside & (over > 1.0)
+        if not bad_sub.any():
+            break
         # Stiffer in proportion to the excess squared (the prior's variance shrinks to the bound's).
-        p[bad] *= 4.0 * over[bad] ** 2
-        heading = _solve(w, p, rhs)
-    return _rate_limited(heading, same, step_bound)
+        sub_p[bad_sub] *= 4.0 * over[bad_sub] ** 2
+        sub = _solve(sub_w, sub_p, sub_rhs)
+    out = heading.copy()
+    out[rows] = _rate_limited(sub, inside, sub_bound)
+    return out
 
 
 def _wrap(a: FloatArray) -> FloatArray:
