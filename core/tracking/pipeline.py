@@ -36,7 +36,6 @@ from ..fusion.projection import (
     check_calibrated,
     project_detections,
 )
-from .camera_offsets import OffsetConfig, camera_offsets
 from .duplicates import DuplicateConfig, duplicate_tracks
 from .heading import HeadingConfig, smooth_headings
 from .kalman import FloatArray
@@ -57,8 +56,6 @@ class PipelineConfig:
         link: settings of gap bridging; None to skip it.
         heading: settings of the vehicle heading smoother (:mod:`.heading`).
         duplicates: settings of merging duplicate vehicle tracks (:mod:`.duplicates`); None to skip.
-        camera_offsets: settings of making the cameras agree on a vehicle's ground point before the last
-            smoothing (:mod:`.camera_offsets`); None to skip.
         velocity_along_heading: a vehicle's velocity in the trajectories is its speed along its smoothed
             heading (:mod:`.heading`): a vehicle does not slide sideways, so the few tenths of a m/s of
             sideways velocity a smoother leaves (a queued car's jitter, a passing car whose box the queue
@@ -82,7 +79,6 @@ class PipelineConfig:
     velocity_along_heading: bool = True
     max_slip_deg: float = 20.0
     duplicates: DuplicateConfig | None = field(default_factory=DuplicateConfig)
-    camera_offsets: OffsetConfig | None = field(default_factory=OffsetConfig)
 
 
 @dataclass(frozen=True, eq=False)
@@ -228,13 +224,6 @@ def run(
         # ``sm`` still has the pieces before bridging: their states and headings are as good.
         refit_boxes(table, mappings, rows, track, track_class, sm, heading_rows, z, R, cfg.projection.border_margin_px)
         clock.lap("vehicle refit")
-    if cfg.camera_offsets is not None and np.any(track_class != PERSON):
-        # Cameras that disagree on a vehicle's ground point made to agree (a hand-over does not move it).
-        vehicle = track_class[track] != PERSON
-        slot = fused.slot[fused.member_cluster[rows]]
-        residual = z[rows] - sm.x[sm.order, :2]
-        z[rows] -= camera_offsets(track, slot, table.camera[rows], table.t[rows], residual, vehicle, cfg.camera_offsets)
-        clock.lap("camera offsets")
     # The outlier weights of this pass come from the first pass's residuals (one solve fewer).
     sm = _smooth(rows, track, n_tracks, z, R, table.t, track_class, cfg.tracker, x_init=sm.x[sm.order, :2])
     clock.lap("smoothing")
