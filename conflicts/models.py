@@ -96,6 +96,7 @@ class Conflict(models.Model):
         "lane_change": "lane change",
         "head_on": "head-on",
         "left_turn": "left turn vs opposing",
+        "sideswipe_opposite": "opposite-direction sideswipe",
         "pedestrian": "vehicle–pedestrian",
         "unclassified": "unclassified",
     }

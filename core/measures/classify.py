@@ -22,7 +22,10 @@ movements (:mod:`.movements`) are typed from their movements (:func:`movement_co
 their entry directions relate — the same approach (within 45°): ``rear_end`` when, at the minimum, the
 second is within half a lane (:data:`SAME_LANE_M`) of the first's line of travel, else ``lane_change``;
 opposite approaches (over 135° apart): ``left_turn`` when either turns left (left turn against opposing
-traffic), else ``head_on``; crossing approaches: ``crossing``, unless at the minimum they travel within
+traffic), else ``head_on`` when, at the minimum, the second is within half a lane of the first's line of
+entry (one of them is in the other's lane), else ``sideswipe_opposite`` (each in its own lane: the
+straight-line paths meet only where a velocity swung across the centre line; MMUCC's "sideswipe, opposite
+direction"); crossing approaches: ``crossing``, unless at the minimum they travel within
 ``rear_end_max_deg`` of each other (one has turned into the other's street: ``rear_end`` or
 ``lane_change`` as for one approach). The movements type the pair whatever the TTC's prediction.
 Otherwise (a road user on no movement) SSAM's angle rule: by the absolute conflict angle ``|a|``,
@@ -49,7 +52,7 @@ from .settings import ConflictSettings
 from .support import flag_support
 from .zones import Zone, movement_label, zone_at
 
-CONFLICT_TYPES = ("rear_end", "crossing", "lane_change", "head_on", "left_turn", "pedestrian")
+CONFLICT_TYPES = ("rear_end", "crossing", "lane_change", "head_on", "left_turn", "sideswipe_opposite", "pedestrian")
 #: Half a lane (m): a road user this close to another's line of travel is in its lane.
 SAME_LANE_M = 1.75
 SEVERITIES = ("serious", "conflict")
@@ -88,15 +91,22 @@ def movement_conflict_type(ind: InteractionIndicators, settings: ConflictSetting
         return None
     entries = abs(float(wrap_deg(second.movement.entry_heading_deg - first.movement.entry_heading_deg)))
     if entries > 135.0:
-        turns_left = max(first.movement.turn_deg, second.movement.turn_deg) >= settings.turn_min_deg
-        return "left_turn" if turns_left else "head_on"
+        if max(first.movement.turn_deg, second.movement.turn_deg) >= settings.turn_min_deg:
+            return "left_turn"
+        # Across the first's direction of entry, not of travel: a swung velocity is what brought them together.
+        lateral = _lateral_m(ind, np.radians(first.movement.entry_heading_deg))
+        return "head_on" if lateral <= SAME_LANE_M else "sideswipe_opposite"
     if entries >= 45.0 and abs(ind.conflict_angle_deg) >= settings.rear_end_max_deg:
         return "crossing"
-    i = ind.i_min
-    heading = np.radians(first.direction_deg[i])
-    dx, dy = second.x[i] - first.x[i], second.y[i] - first.y[i]
-    lateral = abs(np.cos(heading) * dy - np.sin(heading) * dx)
+    lateral = _lateral_m(ind, np.radians(first.direction_deg[ind.i_min]))
     return "rear_end" if lateral <= SAME_LANE_M else "lane_change"
+
+
+def _lateral_m(ind: InteractionIndicators, heading_rad: float) -> float:
+    """How far (m) the second road user is from the first's line along ``heading_rad``, at the minimum."""
+    i = ind.i_min
+    dx, dy = ind.second.x[i] - ind.first.x[i], ind.second.y[i] - ind.first.y[i]
+    return float(abs(np.cos(heading_rad) * dy - np.sin(heading_rad) * dx))
 
 
 def _label(user: RoadUserSeries, settings: ConflictSettings) -> str:

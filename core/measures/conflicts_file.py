@@ -111,7 +111,16 @@ TEXT_COLUMNS = (
     "reason",
     "listing",
 )
-_TYPES = ("pedestrian", "rear_end", "crossing", "lane_change", "head_on", "left_turn", "unclassified")
+_TYPES = (
+    "pedestrian",
+    "rear_end",
+    "crossing",
+    "lane_change",
+    "head_on",
+    "left_turn",
+    "sideswipe_opposite",
+    "unclassified",
+)
 
 
 @dataclass(frozen=True)

@@ -153,6 +153,36 @@ def test_a_left_turn_across_opposing_traffic_is_typed_as_one_not_head_on() -> No
     assert "left_turn" not in set(straight_line.flags["conflict_type"])  # the angle rule knows no movements
 
 
+def _opposing_pair(wb_lane_y: float) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """An eastbound car on y = 0 whose tracked velocity swings 17° north for 0.3 s around t = 1.2 s (its positions
+    stay in its lane), and a westbound car on ``wb_lane_y``; they pass each other at t = 2 s."""
+    t = ticks(0, 4)
+    swing = np.abs(t - 1.2) <= 0.15
+    n = len(t)
+    eb = rows(1, "car", t, -20.0 + 10.0 * t, np.zeros(n), np.full(n, 10.0), np.where(swing, 3.0, 0.0), size=CAR)
+    wb = rows(2, "car", t, 20.0 - 10.0 * t, np.full(n, wb_lane_y), np.full(n, -10.0), np.zeros(n), size=CAR)
+    return eb, wb
+
+
+def _lanes(wb_lane_y: float) -> SiteMovements:
+    eb = MovementPath("EB through", "EB through", np.column_stack([np.arange(-40.0, 41.0), np.zeros(81)]), 1.0, 5)
+    wb_line = np.column_stack([np.arange(40.0, -41.0, -1.0), np.full(81, wb_lane_y)])
+    return SiteMovements((eb, MovementPath("WB through", "WB through", wb_line, 1.0, 5)), np.array([0, 1]))
+
+
+def test_opposing_cars_in_their_own_lanes_are_a_sideswipe_and_in_one_lane_head_on() -> None:
+    straight_line = ConflictSettings(prediction="constant_velocity")  # the swing is what makes the flag
+    own = find_conflicts(scene(*_opposing_pair(3.5)), movements=_lanes(3.5), settings=straight_line)
+    assert own.flags["conflict_type"].tolist() == ["sideswipe_opposite"]
+    # The same swing with the westbound car in the eastbound car's lane (a car on the wrong side): head-on.
+    one = find_conflicts(scene(*_opposing_pair(0.5)), movements=_lanes(0.5), settings=straight_line)
+    assert set(one.flags["conflict_type"]) == {"head_on"}
+    # Without movements the angle rule calls both head-on (opposing directions).
+    assert set(find_conflicts(scene(*_opposing_pair(3.5)), settings=straight_line).flags["conflict_type"]) == {
+        "head_on"
+    }
+
+
 def test_two_cars_in_one_lane_on_one_movement_are_a_rear_end() -> None:
     lead, follow = rear_end(1, 0.0, 0.8)
     lane = MovementPath("EB through", "EB through", np.column_stack([np.arange(-10.0, 200.0), np.zeros(210)]), 1.0, 5)
