@@ -10,6 +10,14 @@ they move together, for a sustained share of the time both exist, and gives each
 id. Crossing vehicles that really do meet (a collision) differ in velocity and are kept apart;
 neighbours in adjacent lanes (3.5 m apart) or in one queue (a gap of a metre or more) do not
 overlap.
+
+A long vehicle is also seen as two: on real pixels a truck's front and rear boxes (the detector calls one
+of them "car") start two tracks a few metres apart whose speeds differ by up to 2 m/s while the rear one
+catches up, and the share rule above does not join them. No car drives inside a truck, so a track whose
+centre stays inside the footprint of a longer class's track (``inside_slots``, about half a second) while
+both move is part of it. Both must move: a standing truck's track a metre off does not swallow a car that
+creeps past it. After the join, one camera may see the vehicle twice in a slot (both boxes): the pipeline
+keeps the box of the track's class (:func:`.pipeline.repeated_sightings`).
 """
 
 from __future__ import annotations
@@ -37,6 +45,11 @@ class DuplicateConfig:
         max_dv_mps: largest velocity difference of tracks that move together, m/s.
         min_share: overlapping slots / slots both tracks exist, at least.
         min_slots: overlapping slots, at least.
+        inside_slots: a smaller vehicle's track whose centre stays inside a longer vehicle's footprint (a car
+            track inside a truck's) for at least this many slots, moving with it within ``inside_dv_mps``,
+            is part of it whatever the share: no car drives inside a truck; a truck's front and rear seen as
+            two vehicles do. 0: off.
+        inside_dv_mps: see ``inside_slots``, m/s.
     """
 
     along_share: float = 0.6
@@ -46,6 +59,8 @@ class DuplicateConfig:
     max_dv_mps: float = 1.5
     min_share: float = 0.3
     min_slots: int = 5
+    inside_slots: int = 8
+    inside_dv_mps: float = 2.5
 
 
 def _find(parent: IntArray, i: int) -> int:
@@ -79,12 +94,14 @@ def duplicate_tracks(
     parent = np.arange(n_tracks)
     veh = np.nonzero(track_class[track] != PERSON)[0]
     if veh.size > 1:
-        pairs = _overlapping_pairs(track[veh], slot[veh], state[veh], track_class, cfg)
+        pairs, together, inside = _overlapping_pairs(track[veh], slot[veh], state[veh], track_class, cfg)
         if pairs.shape[0]:
             a, b = track[veh][pairs[:, 0]], track[veh][pairs[:, 1]]
             lo, hi = np.minimum(a, b), np.maximum(a, b)
             key = lo * n_tracks + hi
-            uk, n_ov = np.unique(key, return_counts=True)
+            uk, inv = np.unique(key, return_inverse=True)
+            n_ov = np.bincount(inv.ravel(), together.astype(np.float64), uk.size)
+            n_inside = np.bincount(inv.ravel(), inside.astype(np.float64), uk.size)
             # Slots where both tracks exist (tracks are contiguous runs of slots).
             first = np.full(n_tracks, np.iinfo(np.int64).max)
             last = np.full(n_tracks, -1)
@@ -93,6 +110,7 @@ def duplicate_tracks(
             ta, tb = uk // n_tracks, uk % n_tracks
             both = np.minimum(last[ta], last[tb]) - np.maximum(first[ta], first[tb]) + 1
             same = (n_ov >= cfg.min_slots) & (n_ov >= cfg.min_share * np.maximum(both, 1))
+            same |= (cfg.inside_slots > 0) & (n_inside >= cfg.inside_slots)
             for x, y in zip(ta[same].tolist(), tb[same].tolist(), strict=True):
                 rx, ry = _find(parent, x), _find(parent, y)
                 if rx != ry:
@@ -105,20 +123,23 @@ def duplicate_tracks(
 
 def _overlapping_pairs(
     track: IntArray, slot: IntArray, state: FloatArray, track_class: IntArray, cfg: DuplicateConfig
-) -> IntArray:
-    """(P, 2) row pairs (same slot, different tracks of one class group) whose footprints
-    overlap while the two move together."""
+) -> tuple[IntArray, np.ndarray, np.ndarray]:
+    """(P, 2) row pairs (same slot, different tracks of one class group) that overlap, and per pair (P,)
+    whether their footprints overlap while the two move together, and whether the shorter one's centre is
+    inside the longer one's footprint (of a class longer by a metre or more) while they move within
+    ``inside_dv_mps``."""
     cls = track_class[track]
     reach = float(DIMENSIONS[:, 0].max()) * cfg.along_share
     # Same-slot neighbours: slots far apart in a third coordinate.
     pts = np.column_stack([state[:, 0], state[:, 1], slot.astype(np.float64) * (4.0 * reach + 10.0)])
     ok = np.all(np.isfinite(pts), axis=1)
     idx = np.nonzero(ok)[0]
+    none = np.zeros((0, 2), np.int64), np.zeros(0, bool), np.zeros(0, bool)
     if idx.size < 2:
-        return np.zeros((0, 2), np.int64)
+        return none
     raw = cKDTree(pts[idx]).query_pairs(reach, output_type="ndarray")
     if raw.shape[0] == 0:
-        return np.zeros((0, 2), np.int64)
+        return none
     i, j = idx[raw[:, 0]], idx[raw[:, 1]]
     keep = (track[i] != track[j]) & (slot[i] == slot[j]) & (CLASS_GROUP[cls[i]] == CLASS_GROUP[cls[j]])
     i, j = i[keep], j[keep]
@@ -138,6 +159,18 @@ def _overlapping_pairs(
         (along < cfg.along_share * length) & (across < cfg.across_share * width),
         np.hypot(d[:, 0], d[:, 1]) < cfg.standing_m,
     )
-    sel = overlap & (dv <= cfg.max_dv_mps)
+    # The shorter one's centre inside the longer one's footprint (along the longer one's direction of travel).
+    big = np.where(DIMENSIONS[cls[i], 0] >= DIMENSIONS[cls[j], 0], i, j)
+    longer = np.abs(DIMENSIONS[cls[i], 0] - DIMENSIONS[cls[j], 0]) > 1.0
+    slower = np.minimum(np.hypot(state[i, 2], state[i, 3]), np.hypot(state[j, 2], state[j, 3]))
+    inside = (
+        longer
+        & (slower >= cfg.moving_mps)  # both move: a standing truck's track misplaced by a metre keeps its own
+        & (along < 0.5 * DIMENSIONS[cls[big], 0])
+        & (across < 0.5 * DIMENSIONS[cls[big], 1])
+        & (dv <= cfg.inside_dv_mps)
+    )
+    together = overlap & (dv <= cfg.max_dv_mps)
+    sel = together | inside
     out: IntArray = np.column_stack([i[sel], j[sel]]).astype(np.int64)
-    return out
+    return out, together[sel], inside[sel]

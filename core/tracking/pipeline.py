@@ -190,6 +190,7 @@ def run(
     sm = _smooth(rows, track, n_tracks, z, R, table.t, track_class, cfg.tracker, robust=False)
     clock.lap("smoothing")
     piece_class, link_id = track_class, np.arange(n_tracks)
+    merged = False
     if cfg.link is not None:
         q = per_class(cfg.tracker.process_noise, default=1.0)[track_class]
         v0 = per_class(cfg.tracker.speed_sigma, default=5.0)[track_class]
@@ -206,6 +207,7 @@ def run(
         if new_id.max(initial=-1) + 1 < n_tracks:
             track, track_class, n_tracks = _relabel(new_id, track, track_class, n_tracks)
             link_id = new_id[link_id]
+            merged = True
         clock.lap("duplicates")
     heading_rows, prior = track_headings(
         sm,
@@ -224,6 +226,12 @@ def run(
         # ``sm`` still has the pieces before bridging: their states and headings are as good.
         refit_boxes(table, mappings, rows, track, track_class, sm, heading_rows, z, R, cfg.projection.border_margin_px)
         clock.lap("vehicle refit")
+    if merged:
+        # A merged vehicle seen twice by one camera at once (a truck's front and rear boxes): the box of the
+        # track's class counts, the other is left out of the last smoothing (its centre is a metre or more off).
+        extra = repeated_sightings(track, fused.slot[fused.member_cluster[rows]], table.camera[rows],
+                                   table.cls[rows] == track_class[track], table.score[rows])  # fmt: skip
+        R[rows[extra]] *= _LEFT_OUT
     # The outlier weights of this pass come from the first pass's residuals (one solve fewer).
     sm = _smooth(rows, track, n_tracks, z, R, table.t, track_class, cfg.tracker, x_init=sm.x[sm.order, :2])
     clock.lap("smoothing")
@@ -291,6 +299,23 @@ def along_heading(
     out = state.copy()
     out[steps, 2] = speed[steps] * np.cos(heading[known])
     out[steps, 3] = speed[steps] * np.sin(heading[known])
+    return out
+
+
+#: Variance factor of a measurement left out of a smoothing (its weight becomes negligible, its row stays).
+_LEFT_OUT = 1e8
+
+
+def repeated_sightings(
+    track: IntArray, slot: IntArray, camera: IntArray, own_class: npt.NDArray[np.bool_], score: FloatArray
+) -> IntArray:
+    """Indices of the measurements (of M) that repeat a (track, slot, camera) sighting: of each such group the
+    one of the track's class (``own_class`` (M,)) with the best ``score`` (M,) stays, the others are returned.
+    ``track``, ``slot``, ``camera``: (M,) int."""
+    order = np.lexsort((-score, ~own_class, camera, slot, track))
+    key = np.column_stack([track[order], slot[order], camera[order]])
+    repeat = np.r_[False, np.all(key[1:] == key[:-1], axis=1)]
+    out: IntArray = np.sort(order[repeat])
     return out
 
 

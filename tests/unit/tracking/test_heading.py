@@ -191,6 +191,57 @@ def test_two_standing_vehicles_on_one_spot_are_one_and_a_queue_is_not() -> None:
     assert ids[2] != ids[0]
 
 
+def _truck_and_car(
+    car_offset: tuple[float, float], truck_speed: float, car_speed: float, n: int
+) -> tuple[np.ndarray, ...]:
+    """A truck track east along y = 0 from the origin and a car track ``car_offset`` from it (at the car track's
+    middle slot), on slots 0..59; the car track exists for the last ``n`` slots only."""
+    k = np.arange(60)
+    truck = np.column_stack([truck_speed * k / RATE, np.zeros(60), np.full(60, truck_speed), np.zeros(60)])
+    kc = k[60 - n :]
+    # Offset from the truck at the car track's middle slot, drifting at the speed difference.
+    drift = (car_speed - truck_speed) * (kc - kc.mean()) / RATE
+    car_x = truck_speed * kc / RATE + car_offset[0] + drift
+    car = np.column_stack([car_x, np.full(n, car_offset[1]), np.full(n, car_speed), np.zeros(n)])
+    return (
+        np.r_[np.zeros(60), np.ones(n)].astype(np.int64),
+        np.r_[k, kc].astype(np.int64),
+        np.vstack([truck, car]),
+        np.array([CLASS_INDEX["truck"], CAR], np.int64),
+    )
+
+
+@pytest.mark.parametrize(
+    ("car_offset", "truck_speed", "car_speed", "same"),
+    [
+        # The truck's rear half tracked as a car for 0.8 s, 2.5 m behind the centre, its speed 2 m/s off
+        # (the old rule's 1.5 m/s and 30 % of the truck's life are not met): part of the truck.
+        ((-2.5, 0.4), 4.0, 6.0, True),
+        ((-2.5, 3.5), 4.0, 6.0, False),  # a car in the adjacent lane beside the truck
+        ((-7.0, 0.0), 4.0, 4.0, False),  # the car queued behind it
+        ((-2.5, 0.4), 0.0, 2.0, False),  # a standing truck's track a car creeps through: both must move
+    ],
+)
+def test_a_car_track_inside_a_moving_truck_is_part_of_it(
+    car_offset: tuple[float, float], truck_speed: float, car_speed: float, same: bool
+) -> None:
+    track, slot, state, cls = _truck_and_car(car_offset, truck_speed, car_speed, n=12)
+    ids = duplicate_tracks(track, slot, state, cls)
+    assert bool(ids[0] == ids[1]) == same
+
+
+def test_one_camera_seeing_a_merged_vehicle_twice_at_once_keeps_the_box_of_its_class() -> None:
+    from core.tracking.pipeline import repeated_sightings
+
+    # Track 0, slot 5: camera 1 saw a truck box (score 0.6) and a car box (0.9); camera 2 one box.
+    track = np.array([0, 0, 0, 0, 1])
+    slot = np.array([5, 5, 5, 6, 5])
+    camera = np.array([1, 1, 2, 1, 1])
+    own_class = np.array([True, False, False, True, True])
+    score = np.array([0.6, 0.9, 0.8, 0.7, 0.5])
+    assert repeated_sightings(track, slot, camera, own_class, score).tolist() == [1]
+
+
 def _standing_car_records(heading_deg: float, seconds: float = 3.0) -> tuple[object, dict[str, object]]:
     """Detections-file records of one car standing at (-1.75, -12) (the southern approach), boxes
     exactly as its class-sized cuboid projects in each of the harness's three cameras, 10 fps."""
