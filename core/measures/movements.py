@@ -90,6 +90,8 @@ class MovementPath:
     tangent: FloatArray = field(init=False, repr=False)
     _tree: cKDTree = field(init=False, repr=False)
     _unit: FloatArray = field(init=False, repr=False)
+    _seg: FloatArray = field(init=False, repr=False)
+    _len2: FloatArray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         c = np.asarray(self.centreline, dtype=np.float64)
@@ -105,6 +107,8 @@ class MovementPath:
         object.__setattr__(self, "tangent", np.unwrap(np.arctan2(seg[:, 1], seg[:, 0])))
         object.__setattr__(self, "_tree", cKDTree(c))
         object.__setattr__(self, "_unit", seg / length[:, None])
+        object.__setattr__(self, "_seg", seg)
+        object.__setattr__(self, "_len2", seg[:, 0] * seg[:, 0] + seg[:, 1] * seg[:, 1])
 
     @property
     def length_m(self) -> float:
@@ -125,18 +129,18 @@ class MovementPath:
         _, near = self._tree.query(p, k=k)
         near = np.asarray(near).reshape(len(p), k)
         cand = np.clip(np.concatenate([near - 1, near], axis=1), 0, n_seg - 1)  # (N, 2k) segment indices
-        a = self.centreline[cand]
-        ab = self.centreline[cand + 1] - a
-        seg_len2 = np.sum(ab * ab, axis=2)
-        rel = p[:, None, :] - a
-        u = np.clip(np.sum(rel * ab, axis=2) / seg_len2, 0.0, 1.0)
-        d2 = np.sum((rel - u[..., None] * ab) ** 2, axis=2)
+        # Per coordinate (no (N, 2k, 2) temporaries): this is the cost of assigning tracks to movements.
+        ab_x, ab_y = self._seg[cand, 0], self._seg[cand, 1]
+        rel_x = p[:, 0, None] - self.centreline[cand, 0]
+        rel_y = p[:, 1, None] - self.centreline[cand, 1]
+        seg_len2 = self._len2[cand]
+        u = np.clip((rel_x * ab_x + rel_y * ab_y) / seg_len2, 0.0, 1.0)
+        d2 = (rel_x - u * ab_x) ** 2 + (rel_y - u * ab_y) ** 2
         best = np.argmin(d2, axis=1)
         rows = np.arange(len(p))
         seg = cand[rows, best]
         s = self.arc[seg] + u[rows, best] * np.sqrt(seg_len2[rows, best])
-        ab_b, rel_b = ab[rows, best], rel[rows, best]
-        cross = ab_b[:, 0] * rel_b[:, 1] - ab_b[:, 1] * rel_b[:, 0]
+        cross = ab_x[rows, best] * rel_y[rows, best] - ab_y[rows, best] * rel_x[rows, best]
         offset = np.sign(cross) * np.sqrt(d2[rows, best])
         return s, offset, seg.astype(np.int64)
 
@@ -199,6 +203,27 @@ def path_distance(a: FloatArray, b: FloatArray, tree_a: cKDTree | None = None, t
     d_ab = (tree_b or cKDTree(b)).query(a[::DISTANCE_STRIDE])[0]
     d_ba = (tree_a or cKDTree(a)).query(b[::DISTANCE_STRIDE])[0]
     return float(min(np.median(d_ab), np.median(d_ba)))
+
+
+def path_distances(paths: Sequence[FloatArray]) -> FloatArray:
+    """(n, n) :func:`path_distance` of every pair of the ``paths`` (each (P, 2)), 0 on the diagonal: one KD-tree
+    query per path for every other path's points at once, and the medians per path by one sort (the same
+    numbers as pair by pair, at a fraction of the calls)."""
+    n = len(paths)
+    sampled = [p[::DISTANCE_STRIDE] for p in paths]
+    counts = np.array([len(p) for p in sampled], np.int64)
+    points = np.concatenate(sampled) if n else np.zeros((0, 2))
+    owner = np.repeat(np.arange(n), counts)
+    starts = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.int64)
+    lo, hi = starts + (counts - 1) // 2, starts + counts // 2  # the middle one or two of each path's points
+    median = np.zeros((n, n))  # median[i, j]: from path i's points to path j
+    for j, path in enumerate(paths):
+        d = cKDTree(path).query(points)[0]
+        d_sorted = d[np.lexsort((d, owner))]
+        median[:, j] = 0.5 * (d_sorted[lo] + d_sorted[hi])
+    out: FloatArray = np.minimum(median, median.T)
+    np.fill_diagonal(out, 0.0)
+    return out
 
 
 def dbscan(distance: FloatArray, eps: float, min_samples: int) -> IntArray:
@@ -346,12 +371,7 @@ def _lanes(label: str, tracks: list[int], paths: dict[int, FloatArray]) -> list[
     if len(tracks) > MAX_CLUSTERED:
         # The distances are all pairs: cluster an even sample; the others are assigned in step 5.
         tracks = [tracks[i] for i in np.linspace(0, len(tracks) - 1, MAX_CLUSTERED).round().astype(int)]
-    trees = {k: cKDTree(paths[k]) for k in tracks}
-    dist = np.zeros((len(tracks), len(tracks)))
-    for i, j in zip(*np.triu_indices(len(tracks), 1), strict=True):
-        a, b = tracks[i], tracks[j]
-        dist[i, j] = dist[j, i] = path_distance(paths[a], paths[b], trees[a], trees[b])
-    members = _clusters(tracks, dist, paths, LANE_EPS_M)
+    members = _clusters(tracks, path_distances([paths[k] for k in tracks]), paths, LANE_EPS_M)
     names = _lane_names(label, members)
     return [
         (MovementPath(name, label, centre, width, len(in_c)), in_c)

@@ -9,7 +9,7 @@ import pandas as pd
 import pytest
 
 from core.measures import ConflictSettings, find_conflicts
-from core.measures.movements import MovementPath, SiteMovements, dbscan, learn_movements
+from core.measures.movements import MovementPath, SiteMovements, dbscan, learn_movements, path_distance, path_distances
 from core.measures.path_ttc import STEP_S
 
 from .scenes import CAR, PED, piecewise, rear_end, rows, scene, straight, ticks
@@ -132,6 +132,17 @@ def test_on_a_straight_path_the_prediction_is_the_straight_line_ttc() -> None:
 def test_an_unknown_prediction_is_refused() -> None:
     with pytest.raises(ValueError, match="prediction must be one of movement, constant_velocity"):
         ConflictSettings(prediction="psychic")
+
+
+def test_all_pairs_path_distances_are_the_pair_by_pair_ones() -> None:
+    rng = np.random.default_rng(3)
+    # Paths of different lengths (odd and even numbers of sampled points: both kinds of median).
+    paths = [np.cumsum(rng.normal(0.0, 1.0, (n, 2)), axis=0) + rng.normal(0.0, 3.0, 2) for n in (7, 10, 12, 31, 2)]
+    got = path_distances(paths)
+    for i, a in enumerate(paths):
+        for j, b in enumerate(paths):
+            assert got[i, j] == (0.0 if i == j else path_distance(a, b))
+    assert path_distances([]).shape == (0, 0)
 
 
 def test_a_left_turn_across_opposing_traffic_is_typed_as_one_not_head_on() -> None:
