@@ -25,24 +25,16 @@ from .trajectories import (
 if TYPE_CHECKING:
     from .pipeline import PipelineConfig, PipelineResult, run, run_chunked, select_time
     from .stitch import LinkConfig, StitchConfig, chunk_bounds, link_tracklets, stitch_chunks
-    from .tracker import (
-        AffineTransform,
-        TrackAssignment,
-        Tracker,
-        TrackerConfig,
-        track_detections,
-        track_observations,
-    )
+    from .tracker import Tracker, track_detections, track_observations
+    from .tracker_config import AffineTransform, TrackAssignment, TrackerConfig
 
 #: Imported on first use (PEP 562): the pipeline pulls in the compiled kernels (numba, seconds to load), which a
 #: web process that only reads and writes the trajectories file does not need.
 _LAZY = {
     **dict.fromkeys(("PipelineConfig", "PipelineResult", "run", "run_chunked", "select_time"), ".pipeline"),
     **dict.fromkeys(("LinkConfig", "StitchConfig", "chunk_bounds", "link_tracklets", "stitch_chunks"), ".stitch"),
-    **dict.fromkeys(
-        ("AffineTransform", "TrackAssignment", "Tracker", "TrackerConfig", "track_detections", "track_observations"),
-        ".tracker",
-    ),
+    **dict.fromkeys(("Tracker", "track_detections", "track_observations"), ".tracker"),
+    **dict.fromkeys(("AffineTransform", "TrackAssignment", "TrackerConfig"), ".tracker_config"),
 }
 
 

@@ -42,7 +42,8 @@ from .kalman import FloatArray
 from .kinematics import kinematics
 from .smooth import IntArray, Smoothed, resample, smooth_batch
 from .stitch import LinkConfig, StitchConfig, chunk_bounds, link_tracklets, stitch_chunks, track_ends_of
-from .tracker import PointTransform, TrackAssignment, TrackerConfig, track_detections
+from .tracker import track_detections
+from .tracker_config import PointTransform, TrackAssignment, TrackerConfig
 from .trajectories import empty_trajectories, step_cameras, summarise, trajectories_frame
 from .vehicles import refit_boxes, track_headings
 

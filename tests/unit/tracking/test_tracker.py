@@ -6,7 +6,8 @@ import numpy as np
 
 from core.classes import CLASS_GROUP, CLASS_INDEX, PERSON
 from core.fusion.associate import FusedObservations
-from core.tracking.tracker import AffineTransform, TrackerConfig, track_detections, track_observations
+from core.tracking.tracker import track_detections, track_observations
+from core.tracking.tracker_config import AffineTransform, TrackerConfig
 
 CAR, TRUCK = CLASS_INDEX["car"], CLASS_INDEX["truck"]
 
