@@ -193,11 +193,9 @@ def _held_within(
     track = np.r_[0, np.cumsum(~same)]  # (K,) a running track number
     rows = np.flatnonzero(np.isin(track, track[:-1][bad]))
     # Links inside the subset: consecutive rows of one track (the subset holds whole tracks).
-    link = rows[:-1][(np.diff(rows) == 1) & same[rows[:-1]]]
-    inside = np.zeros(rows.size - 1, bool)
-    inside[np.searchsorted(rows, link)] = True
-    sub_p = np.where(inside, p[np.minimum(rows[:-1], p.size - 1)], 0.0)
-    sub_bound = np.where(inside, step_bound[np.minimum(rows[:-1], p.size - 1)], np.inf)
+    inside = (np.diff(rows) == 1) & same[rows[:-1]]
+    sub_p = np.where(inside, p[rows[:-1]], 0.0)
+    sub_bound = np.where(inside, step_bound[rows[:-1]], np.inf)
     sub_w, sub_rhs, sub = w[rows], rhs[rows], heading[rows]
     for _ in range(_STIFFEN_ROUNDS):
         over = np.abs(_wrap(np.diff(sub))) / sub_bound
