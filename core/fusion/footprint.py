@@ -247,19 +247,56 @@ def heading_costs(
     n, m = box.shape[0], candidates.shape[0]
     if n == 0 or m == 0:
         return np.zeros((n, m))
-    rep_box = np.repeat(box, m, axis=0)
-    rep_c = np.repeat(centre0, m, axis=0)
-    rep_h = np.tile(candidates, n)
-    rep_d = np.repeat(dims, m, axis=0)
-    centre, _, ok = refine_centres(
-        project, rep_box, rep_c, rep_h, rep_d, image_size, iterations=2, border_margin_px=border_margin_px
+    cost = box_costs(
+        project,
+        np.repeat(box, m, axis=0),
+        np.repeat(centre0, m, axis=0),
+        np.tile(candidates, n),
+        np.repeat(dims, m, axis=0),
+        image_size,
+        border_margin_px=border_margin_px,
+        edge_cap=edge_cap,
     )
-    weight, _ = _edge_weights(rep_box, image_size, border_margin_px)
-    r = _predicted_boxes(project, centre, rep_h, rep_d) - rep_box
-    term = np.minimum(np.where(np.isfinite(r), weight * r * r, edge_cap), edge_cap)
-    cost = np.where(ok, term.sum(axis=1), 4.0 * edge_cap)
     out: FloatArray = cost.reshape(n, m)
     return out
+
+
+def box_costs(
+    project: Callable[[FloatArray], FloatArray],
+    box: FloatArray,
+    centre0: FloatArray,
+    heading: FloatArray,
+    dims: FloatArray,
+    image_size: tuple[int, int],
+    *,
+    border_margin_px: float = 2.0,
+    edge_cap: float = 9.0,
+) -> FloatArray:
+    """How badly a cuboid of ``dims`` at ``heading`` explains each detected box (one camera).
+
+    The footprint centre is refitted first (:func:`refine_centres`, two Gauss-Newton steps from
+    ``centre0``); the cost is the sum of the squared edge residuals in units of their noise, each
+    capped at ``edge_cap`` (an occluded edge costs at most that; edges cut by the image border are
+    left out).
+
+    Args:
+        project: world points (M, 3) metres -> raw pixels (M, 2) of this camera.
+        box: (N, 4) detected boxes, raw pixels. centre0: (N, 2) plan metres. heading: (N,) radians.
+        dims: (N, 3) length, width, height, metres. image_size: ``(width, height)`` pixels.
+
+    Returns:
+        (N,) cost (dimensionless); ``4 * edge_cap`` where the refit failed.
+    """
+    if box.shape[0] == 0:
+        return np.zeros(0)
+    centre, _, ok = refine_centres(
+        project, box, centre0, heading, dims, image_size, iterations=2, border_margin_px=border_margin_px
+    )
+    weight, _ = _edge_weights(box, image_size, border_margin_px)
+    r = _predicted_boxes(project, centre, heading, dims) - box
+    term = np.minimum(np.where(np.isfinite(r), weight * r * r, edge_cap), edge_cap)
+    cost: FloatArray = np.where(ok, term.sum(axis=1), 4.0 * edge_cap)
+    return cost
 
 
 def refine_centres(

@@ -45,7 +45,9 @@ from .stitch import LinkConfig, StitchConfig, chunk_bounds, link_tracklets, stit
 from .tracker import track_detections
 from .tracker_config import PointTransform, TrackAssignment, TrackerConfig
 from .trajectories import empty_trajectories, step_cameras, summarise, trajectories_frame
-from .vehicles import refit_boxes, track_headings
+from .vehicles import SIZE_CLASSES, box_size_costs, refit_boxes, track_headings
+
+BoolArray = npt.NDArray[np.bool_]
 
 
 @dataclass(frozen=True)
@@ -68,6 +70,11 @@ class PipelineConfig:
             are measured. Such a step is a track that took over another vehicle (a standing car's track
             that a passing car captures keeps the standing car's heading): its velocity stays the motion of
             its positions, and its turn is left for the conflicts' plausibility check to see.
+        class_by_size: a car, truck or bus track takes the class whose cuboid best explains its boxes
+            (:func:`.vehicles.box_size_costs`, summed over its life; at least ``min_size_boxes`` boxes with a
+            heading) instead of the detector's vote. The detector tells a vehicle from a person well but a
+            car from a truck poorly (a pickup, a van or a car seen from behind is often a "truck"), and the
+            class sets the footprint the conflicts measure: a car typed "truck" is 4.6 m too long.
     """
 
     projection: ProjectionConfig = field(default_factory=ProjectionConfig)
@@ -80,6 +87,8 @@ class PipelineConfig:
     velocity_along_heading: bool = True
     max_slip_deg: float = 20.0
     duplicates: DuplicateConfig | None = field(default_factory=DuplicateConfig)
+    class_by_size: bool = True
+    min_size_boxes: int = 5
 
 
 @dataclass(frozen=True, eq=False)
@@ -135,16 +144,29 @@ def _smooth(
     )
 
 
-def _relabel(new_id: IntArray, track: IntArray, track_class: IntArray, n_tracks: int) -> tuple[IntArray, IntArray, int]:
-    """Tracks joined by ``new_id`` (T,): new ``track`` of each measurement (M,), ``track_class``
-    (T',) of the joined tracks (the class of the piece with most measurements) and T'."""
+def _relabel(new_id: IntArray, track: IntArray, votes: FloatArray) -> tuple[IntArray, IntArray, int]:
+    """Tracks joined by ``new_id`` (T,): new ``track`` of each measurement (M,), the class of each joined
+    track (T',) by the vote of all its measurements (``votes`` (M, n_classes): a measurement's detection
+    score in the column of its detected class; a class flip in one piece neither splits nor retypes the
+    whole), and T'."""
     n_new = int(new_id.max()) + 1
-    length = np.bincount(track, minlength=n_tracks)
-    best = np.full(n_new, -1)
-    for old in np.argsort(-length, kind="stable"):
-        if best[new_id[old]] < 0:
-            best[new_id[old]] = old
-    return new_id[track], track_class[best], n_new
+    joined = new_id[track]
+    return joined, _vote(joined, votes, n_new), n_new
+
+
+def _vote(track: IntArray, votes: FloatArray, n_tracks: int) -> IntArray:
+    """(T,) score-weighted class vote of each track's measurements (``votes`` (M, n_classes))."""
+    total = np.zeros((n_tracks, votes.shape[1]))
+    np.add.at(total, track, votes)
+    out: IntArray = np.argmax(total, axis=1).astype(np.int64)
+    return out
+
+
+def _class_votes(cls: IntArray, score: FloatArray) -> FloatArray:
+    """(M, n_classes): each measurement's score in the column of its class."""
+    out = np.zeros((cls.shape[0], len(DIMENSIONS)))
+    out[np.arange(cls.shape[0]), cls] = score
+    return out
 
 
 def run(
@@ -190,14 +212,17 @@ def run(
     # First pass (no outlier re-weighting): ends for gap bridging, headings for the vehicle refit.
     sm = _smooth(rows, track, n_tracks, z, R, table.t, track_class, cfg.tracker, robust=False)
     clock.lap("smoothing")
+    track_class, vote_class, sm = _sized(table, mappings, rows, track, track_class, sm, z, R, origin, cfg)
+    clock.lap("class by size")
     piece_class, link_id = track_class, np.arange(n_tracks)
+    votes = _class_votes(vote_class, table.score[rows])
     merged = False
     if cfg.link is not None:
         q = per_class(cfg.tracker.process_noise, default=1.0)[track_class]
         v0 = per_class(cfg.tracker.speed_sigma, default=5.0)[track_class]
         new_id = link_tracklets(track_ends_of(sm, q, v0), track_class, q, cfg.link)
         if new_id.max(initial=-1) + 1 < n_tracks:
-            track, track_class, n_tracks = _relabel(new_id, track, track_class, n_tracks)
+            track, track_class, n_tracks = _relabel(new_id, track, votes)
             link_id = new_id
         clock.lap("gap bridging")
     if cfg.duplicates is not None and np.any(track_class != PERSON):
@@ -206,7 +231,7 @@ def run(
         p_tr, p_slot, _, p_state = resample(sm, fused.rate_hz, fused.origin_s)
         new_id = duplicate_tracks(link_id[p_tr], p_slot, p_state, track_class, cfg.duplicates)
         if new_id.max(initial=-1) + 1 < n_tracks:
-            track, track_class, n_tracks = _relabel(new_id, track, track_class, n_tracks)
+            track, track_class, n_tracks = _relabel(new_id, track, votes)
             link_id = new_id[link_id]
             merged = True
         clock.lap("duplicates")
@@ -253,6 +278,67 @@ def run(
     summary = summarise(df, {k: sorted(v) for k, v in cams.items()})
     clock.lap("output")
     return PipelineResult(df, summary, cams, plan, fused, assign, clock.laps)
+
+
+def _sized(
+    table: DetectionTable,
+    mappings: Mapping[str, GroundMapping],
+    rows: IntArray,
+    track: IntArray,
+    track_class: IntArray,
+    sm: Smoothed,
+    z: FloatArray,
+    R: FloatArray,
+    origin: FloatArray | None,
+    cfg: PipelineConfig,
+) -> tuple[IntArray, IntArray, Smoothed]:
+    """The pieces' classes by their boxes (:func:`_classes_by_size`); returns ``(track_class (T,), vote_class
+    (M,), sm)``: each measurement votes for its piece's class where the boxes decided it, else for its
+    detected class; ``sm`` smoothed again (and ``z``, ``R`` moved in place) where a class changed."""
+    if not (cfg.class_by_size and np.any(np.isin(track_class, SIZE_CLASSES))):
+        return track_class, table.cls[rows].astype(np.int64), sm
+    new_class, sized = _classes_by_size(table, mappings, rows, track, track_class, sm, cfg)
+    vote_class = np.where(sized[track], new_class[track], table.cls[rows].astype(np.int64))
+    moved = np.nonzero(new_class[track] != track_class[track])[0]
+    if moved.size == 0:
+        return track_class, vote_class, sm
+    if origin is not None:
+        # The detections slide along their camera rays to half the new class's height (as in step 3).
+        at = rows[moved]
+        z[at], R[at] = at_class_height(z[at], R[at], origin[at], track_class[track[moved]], new_class[track[moved]])
+    sm = _smooth(rows, track, track_class.shape[0], z, R, table.t, new_class, cfg.tracker, robust=False)
+    return new_class, vote_class, sm
+
+
+def _classes_by_size(
+    table: DetectionTable,
+    mappings: Mapping[str, GroundMapping],
+    rows: IntArray,
+    track: IntArray,
+    track_class: IntArray,
+    sm: Smoothed,
+    cfg: PipelineConfig,
+) -> tuple[IntArray, BoolArray]:
+    """(T,) each track's class, a car/truck/bus track's by its boxes (``PipelineConfig.class_by_size``), at
+    the headings of its first-pass smoothing ``sm``; and (T,) whether its boxes decided it."""
+    vehicle = np.isin(track_class[sm.track], SIZE_CLASSES)
+    heading = np.full(sm.t.shape[0], np.nan)
+    heading[vehicle] = smooth_headings(
+        sm.track[vehicle], sm.t[vehicle], sm.x[vehicle, 2:4], None, cfg.heading, track_class[sm.track[vehicle]]
+    )
+    cost, best = box_size_costs(table, mappings, rows, track, track_class, sm, heading, cfg.projection.border_margin_px)
+    sized = best.sum(axis=1) >= cfg.min_size_boxes
+    # The boxes tell a car from a large vehicle (the cuboids differ by 4.6 m or more in length); which large
+    # vehicle stays the detector's call (a truck and a bus differ by 3 m, and a turning vehicle's boxes
+    # hardly tell them apart, while the detector seldom confuses the two).
+    car, truck, bus = SIZE_CLASSES
+    detected = np.zeros((track_class.shape[0], len(DIMENSIONS)))
+    np.add.at(detected, (track, table.cls[rows]), table.score[rows])
+    large = np.where(detected[:, bus] > detected[:, truck], bus, truck)
+    by_size = np.where(cost[:, 0] <= np.minimum(cost[:, 1], cost[:, 2]), car, large)
+    out = track_class.copy()
+    out[sized] = by_size[sized]
+    return out, sized
 
 
 def _vehicle_headings(

@@ -13,9 +13,9 @@ from collections.abc import Callable, Mapping
 
 import numpy as np
 
-from ..classes import DIMENSIONS, HEIGHTS, PERSON
+from ..classes import CLASS_INDEX, DIMENSIONS, HEIGHTS, PERSON
 from ..fusion.detections import DetectionTable
-from ..fusion.footprint import heading_costs, refine_centres
+from ..fusion.footprint import box_costs, heading_costs, refine_centres
 from ..fusion.mapping import GroundMapping
 from .heading import HeadingConfig, axis_to_motion, smooth_headings
 from .kalman import FloatArray
@@ -205,3 +205,62 @@ def refit_boxes(
         )
         z[rows[sel[ok]]] = centre[ok]
         R[rows[sel[ok]]] = cov[ok]
+
+
+#: The motor-vehicle classes a track's boxes choose between: the detector confuses them (a pickup or a van
+#: is often a "truck"), and what they differ in is size.
+SIZE_CLASSES: tuple[int, ...] = tuple(CLASS_INDEX[name] for name in ("car", "truck", "bus"))
+
+
+def box_size_costs(
+    table: DetectionTable,
+    mappings: Mapping[str, GroundMapping],
+    rows: IntArray,
+    track: IntArray,
+    track_class: IntArray,
+    sm: Smoothed,
+    heading_rows: FloatArray,
+    border_margin_px: float,
+) -> tuple[FloatArray, FloatArray]:
+    """How well each size class's cuboid explains each motor-vehicle track's boxes.
+
+    Every box of a track of :data:`SIZE_CLASSES` whose row has a heading is refitted with the cuboid of each
+    class at the track's state and heading (:func:`..fusion.footprint.box_costs`).
+
+    Args:
+        rows: (M,) measurement rows; track: (M,) their track; track_class: (T,).
+        sm: first-pass smoothing (its rows in ``sm.order`` follow ``rows``); heading_rows: radians per
+            smoothed row.
+
+    Returns:
+        ``(cost (T, K) summed box cost, best (T, K) how many boxes each class explains best)``, K =
+        ``len(SIZE_CLASSES)``; zero rows for other tracks and for tracks with no usable box.
+    """
+    n_tracks, k = int(track_class.shape[0]), len(SIZE_CLASSES)
+    cost, best = np.zeros((n_tracks, k)), np.zeros((n_tracks, k))
+    state = sm.x[sm.order]
+    held = heading_rows[sm.order]
+    use = np.isin(track_class[track], SIZE_CLASSES) & np.isin(table.cls[rows], SIZE_CLASSES) & np.isfinite(held)
+    for ci, name in enumerate(table.cameras):
+        project = _projector(mappings[name])
+        sel = np.nonzero(use & (table.camera[rows] == ci))[0]
+        if project is None or sel.size == 0:
+            continue
+        per_class = np.column_stack(
+            [
+                box_costs(
+                    project,
+                    table.box[rows[sel]],
+                    state[sel, :2],
+                    held[sel],
+                    np.tile(np.append(DIMENSIONS[c], HEIGHTS[c]), (sel.size, 1)),
+                    mappings[name].image_size,
+                    border_margin_px=border_margin_px,
+                )
+                for c in SIZE_CLASSES
+            ]
+        )
+        for j in range(k):
+            np.add.at(cost[:, j], track[sel], per_class[:, j])
+        np.add.at(best, (track[sel], np.argmin(per_class, axis=1)), 1.0)
+    return cost, best
