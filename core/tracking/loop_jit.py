@@ -16,253 +16,43 @@ tracker. Compiled code is cached on disk (``cache=True``): the first call in a f
 compiles for ~15 s, later processes load it in ~0.3 s.
 
 :func:`run_slots` is written as one helper per step of a slot (expiry, prediction, gates, update,
-births, end of slot), its state in a few tuples of arrays (:data:`Tracks`, :data:`Registers`,
-:data:`Candidates`). The helpers are inlined into it by numba (``inline="always"``): compiled as
+births, end of slot), its state in a few tuples of arrays (:data:`.jit_tables.Tracks`, ``Registers``,
+``Candidates``). The helpers are inlined into it by numba (``inline="always"``): compiled as
 separate functions they made the loop 4-7 % slower (each call passes some 30 arrays, and LLVM probably loses
 the knowledge that the tables are distinct allocations); inlined, it is as fast as the one-function
-loop it replaced. :func:`lsap` stays one function (see its docstring).
+loop it replaced. So this module holds :func:`run_slots` and all its step helpers, and two others hold what
+those call as functions of their own: :mod:`.jit_tables` the state tuples (allocation, growth, compaction),
+:mod:`.jit_kernels` the numerics (the assignment with :func:`lsap`, which stays one function, see its
+docstring; the pairwise mean; fusion; the Kalman update). numba's disk cache checks only the file of the
+function it caches: after editing either of those, delete ``core/tracking/__pycache__/*.nb[ic]`` (or touch
+this file), or later processes load the old :func:`run_slots` from the cache.
 """
 
 from __future__ import annotations
 
-from typing import TypeAlias
-
 import numpy as np
 
 from ..fusion.jit import AVAILABLE, njit
+from .jit_kernels import choose, fuse, kalman_update, lsap, pairwise_mean
+from .jit_tables import (
+    Candidates,
+    GateSettings,
+    IntArray,
+    Measurement,
+    Measurements,
+    PerClass,
+    Registers,
+    Tracks,
+    grow_candidates,
+    grow_registers,
+    grow_tracks,
+    move_slot,
+    new_candidates,
+    new_tracks,
+)
 from .kalman import FloatArray
 
-IntArray = np.ndarray
-
 __all__ = ["AVAILABLE", "lsap", "run_slots"]
-
-_INF = np.inf
-
-
-@njit(cache=True)
-def _mean(a: FloatArray) -> float:  # pragma: no cover - compiled
-    """``np.mean`` of a contiguous 1-D array, with numpy's pairwise summation (bit for bit)."""
-    return float(_pairwise(a, 0, a.shape[0]) / a.shape[0])
-
-
-@njit(cache=True)
-def _block(a: FloatArray, lo: int, n: int) -> float:  # pragma: no cover - compiled
-    """numpy's pairwise-sum leaf (n <= 128): eight running sums, then the remainder."""
-    if n < 8:
-        res = 0.0
-        for i in range(n):
-            res += a[lo + i]
-        return res
-    r0, r1, r2, r3 = a[lo], a[lo + 1], a[lo + 2], a[lo + 3]
-    r4, r5, r6, r7 = a[lo + 4], a[lo + 5], a[lo + 6], a[lo + 7]
-    i = 8
-    while i < n - n % 8:
-        r0 += a[lo + i]
-        r1 += a[lo + i + 1]
-        r2 += a[lo + i + 2]
-        r3 += a[lo + i + 3]
-        r4 += a[lo + i + 4]
-        r5 += a[lo + i + 5]
-        r6 += a[lo + i + 6]
-        r7 += a[lo + i + 7]
-        i += 8
-    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
-    while i < n:
-        res += a[lo + i]
-        i += 1
-    return float(res)
-
-
-@njit(cache=True)
-def _pairwise(a: FloatArray, lo: int, n: int) -> float:  # pragma: no cover - compiled
-    """numpy's pairwise summation of ``a[lo:lo + n]``; its recursion written with an explicit
-    stack (numba's cached code does not take recursive functions reliably)."""
-    if n <= 128:
-        return _block(a, lo, n)
-    s_lo = np.empty(64, np.int64)
-    s_n = np.empty(64, np.int64)
-    s_st = np.empty(64, np.int64)
-    vals = np.empty(64)
-    top, nv = 0, 0
-    s_lo[0], s_n[0], s_st[0] = lo, n, 0
-    while top >= 0:
-        cl, cn = s_lo[top], s_n[top]
-        half = cn // 2
-        half -= half % 8
-        if cn <= 128:
-            vals[nv] = _block(a, cl, cn)
-            nv += 1
-            top -= 1
-        elif s_st[top] == 0:
-            s_st[top] = 1
-            top += 1
-            s_lo[top], s_n[top], s_st[top] = cl, half, 0
-        elif s_st[top] == 1:
-            s_st[top] = 2
-            top += 1
-            s_lo[top], s_n[top], s_st[top] = cl + half, cn - half, 0
-        else:
-            vals[nv - 2] = vals[nv - 2] + vals[nv - 1]
-            nv -= 1
-            top -= 1
-    return float(vals[0])
-
-
-@njit(cache=True)
-def lsap(cost: FloatArray) -> tuple[IntArray, IntArray]:  # noqa: C901  # pragma: no cover - compiled; kept whole for speed
-    """Minimum-cost assignment of a dense (nr, nc) cost matrix: ``(rows, cols)`` sorted by row,
-    as :func:`scipy.optimize.linear_sum_assignment` (same algorithm, same tie-breaking).
-
-    Returns two (min(nr, nc),) int64 arrays. One function on purpose (an exception to the
-    complexity limit, listed in the ruff configuration): the tracker solves one assignment of some
-    80 x 70 per slot, so this loop is most of :func:`run_slots`' time, and every split of it
-    measured slower. With the shortest augmenting path (per row) and its column scan (per step) as
-    separate compiled functions it ran 15-50 % slower (each call passes the scratch arrays, and
-    LLVM probably no longer knows that ``u``, ``v``, ``spc`` and ``c`` are distinct allocations);
-    inlined by numba (``inline="always"``), still 2-6 % slower. It reads as the algorithm it ports:
-    for each row, Dijkstra on the reduced costs to the nearest free column (the ``while sink == -1``
-    loop), then the dual update and the flip of the augmenting path.
-    """
-    nr0, nc0 = cost.shape
-    transpose = nc0 < nr0
-    c = cost.T.copy() if transpose else cost.copy()
-    nr, nc = c.shape
-    u = np.zeros(nr)
-    v = np.zeros(nc)
-    spc = np.empty(nc)
-    path = np.full(nc, -1, np.int64)
-    col4row = np.full(nr, -1, np.int64)
-    row4col = np.full(nc, -1, np.int64)
-    sr = np.zeros(nr, np.bool_)
-    sc = np.zeros(nc, np.bool_)
-    remaining = np.empty(nc, np.int64)
-    for cur in range(nr):
-        min_val = 0.0
-        num_rem = nc
-        for it in range(nc):
-            remaining[it] = nc - it - 1
-        sr[:] = False
-        sc[:] = False
-        spc[:] = _INF
-        sink = -1
-        i = cur
-        while sink == -1:
-            index = -1
-            lowest = _INF
-            sr[i] = True
-            for it in range(num_rem):
-                j = remaining[it]
-                r = min_val + c[i, j] - u[i] - v[j]
-                if r < spc[j]:
-                    path[j] = i
-                    spc[j] = r
-                if spc[j] < lowest or (spc[j] == lowest and row4col[j] == -1):
-                    lowest = spc[j]
-                    index = it
-            min_val = lowest
-            if min_val == _INF:
-                raise ValueError("infeasible cost matrix")
-            j = remaining[index]
-            if row4col[j] == -1:
-                sink = j
-            else:
-                i = row4col[j]
-            sc[j] = True
-            num_rem -= 1
-            remaining[index] = remaining[num_rem]
-        u[cur] += min_val
-        for i in range(nr):
-            if sr[i] and i != cur:
-                u[i] += min_val - spc[col4row[i]]
-        for j in range(nc):
-            if sc[j]:
-                v[j] -= min_val - spc[j]
-        j = sink
-        while True:
-            i = path[j]
-            row4col[j] = i
-            j, col4row[i] = col4row[i], j
-            if i == cur:
-                break
-    if transpose:
-        order = np.argsort(col4row, kind="mergesort")
-        return col4row[order], order.astype(np.int64)
-    return np.arange(nr, dtype=np.int64), col4row
-
-
-@njit(cache=True)
-def _inv2(m00: float, m01: float, m10: float, m11: float) -> tuple[float, float, float, float]:  # pragma: no cover
-    det = m00 * m11 - m01 * m10
-    return m11 / det, -m01 / det, -m10 / det, m00 / det
-
-
-@njit(cache=True)
-def _fuse(  # pragma: no cover - compiled
-    rows: IntArray, R: FloatArray, Z: FloatArray
-) -> tuple[float, float, float, float, float, float]:
-    """Information-weighted mean of measurements ``Z[rows]`` (K, 2) with covariances ``R[rows]`` (K, 2, 2):
-    ``(z0, z1, r00, r01, r10, r11)``, summed in the order of ``rows`` (as the numpy reference does)."""
-    i00 = i01 = i10 = i11 = 0.0
-    v0 = v1 = 0.0
-    for p in rows:
-        w00, w01, w10, w11 = _inv2(R[p, 0, 0], R[p, 0, 1], R[p, 1, 0], R[p, 1, 1])
-        i00 += w00
-        i01 += w01
-        i10 += w10
-        i11 += w11
-        v0 += w00 * Z[p, 0] + w01 * Z[p, 1]
-        v1 += w10 * Z[p, 0] + w11 * Z[p, 1]
-    r00, r01, r10, r11 = _inv2(i00, i01, i10, i11)
-    return r00 * v0 + r01 * v1, r10 * v0 + r11 * v1, r00, r01, r10, r11
-
-
-#: The live tracks, rows ``0..n-1`` of (``cap`` rows allocated): ``x`` (cap, 4) state (m, m/s), ``P``
-#: (cap, 4, 4) its covariance, ``tt`` (cap,) time of the state (s), ``last`` (cap,) time of the last update
-#: (s), ``ids`` (cap,) provisional id, ``tgroup`` (cap,) class group, ``tcls`` (cap,) class, ``hits``,
-#: ``misses`` (cap,) counts, ``conf`` (cap,) bool, confirmed.
-Tracks: TypeAlias = tuple[
-    FloatArray, FloatArray, FloatArray, FloatArray, IntArray, IntArray, IntArray, IntArray, IntArray, np.ndarray
-]
-#: The registers of every provisional id ``0..n_ids-1``: ``votes`` (rcap, n_classes) score-weighted class
-#: votes, ``reg_group`` (rcap,) class group, ``reg_conf`` (rcap,) bool, confirmed.
-Registers: TypeAlias = tuple[FloatArray, IntArray, np.ndarray]
-#: The gated (track, measurement) candidates of a slot, rows ``0..n_c-1`` (``ccap`` allocated): ``c_i``
-#: (ccap,) track row, ``c_j`` (ccap,) measurement within the slot, ``c_z`` (ccap, 2) m and ``c_r``
-#: (ccap, 2, 2) m^2 the measurement at the track's class height, ``c_v`` (ccap,) cost, ``c_ok`` (ccap,) chosen.
-Candidates: TypeAlias = tuple[IntArray, IntArray, FloatArray, FloatArray, FloatArray, np.ndarray]
-#: The measurements, (M, ...) sorted by slot: ``t`` s, ``xy`` m, ``cov`` m^2, ``cls``, ``group``, ``camera``,
-#: ``score``, ``birth``, ``origin`` (M, 3) m (as the arguments of :func:`run_slots`).
-Measurements: TypeAlias = tuple[
-    FloatArray, FloatArray, FloatArray, IntArray, IntArray, IntArray, FloatArray, IntArray, FloatArray
-]
-#: Per class: ``q_c``, ``v0_c``, ``gate_c``, ``coast_c``, ``man_c``, ``half_h`` (see :func:`run_slots`).
-PerClass: TypeAlias = tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]
-#: ``(person, gate_growth, mahalanobis_gate, tentative_penalty, slack_m)`` (see :func:`run_slots`).
-GateSettings: TypeAlias = tuple[int, float, float, float, float]
-#: A measurement and its covariance: ``(z0, z1, r00, r01, r10, r11)``, m and m^2.
-Measurement: TypeAlias = tuple[float, float, float, float, float, float]
-
-
-@njit(cache=True)
-def _move_slot(  # pragma: no cover - compiled
-    w: int,
-    i: int,
-    x: FloatArray,
-    P: FloatArray,
-    tt: FloatArray,
-    last: FloatArray,
-    ids: IntArray,
-    tgroup: IntArray,
-    tcls: IntArray,
-    hits: IntArray,
-    misses: IntArray,
-    conf: np.ndarray,
-) -> None:
-    """Slot ``i``'s live track into slot ``w`` (``w < i``): how the slot table closes the gaps of dropped tracks."""
-    x[w] = x[i]
-    P[w] = P[i]
-    tt[w], last[w], ids[w], tgroup[w] = tt[i], last[i], ids[i], tgroup[i]
-    tcls[w], hits[w], misses[w], conf[w] = tcls[i], hits[i], misses[i], conf[i]
 
 
 @njit(cache=True)
@@ -315,11 +105,11 @@ def run_slots(
         ``(prov (M,), votes (n_ids, n_classes), reg_group (n_ids,), reg_conf (n_ids,), n_ids)``.
     """
     prov = np.full(t.shape[0], -1, np.int64)
-    tracks = _new_tracks(64)
+    tracks = new_tracks(64)
     n = 0
     regs = (np.zeros((64, n_classes)), np.zeros(64, np.int64), np.zeros(64, np.bool_))
     n_ids = 0
-    cand = _new_candidates(64)  # per-slot scratch (grown on demand)
+    cand = new_candidates(64)  # per-slot scratch (grown on demand)
     meas = (t, xy, cov, cls, group, camera, score, birth, origin)
     per_class = (q_c, v0_c, gate_c, coast_c, man_c, half_h)
     gates = (person, gate_growth, mahalanobis_gate, tentative_penalty, slack_m)
@@ -328,7 +118,7 @@ def run_slots(
         k = bounds[s + 1] - a0
         if k == 0:
             continue
-        t_s = _mean(t[a0 : a0 + k])
+        t_s = pairwise_mean(t[a0 : a0 + k])
         n = _expire(tracks, n, t_s, coast_c)
         got = np.full(k, -1, np.int64)  # live-track row that took each measurement
         if n:
@@ -345,36 +135,6 @@ def run_slots(
     return prov, votes[:n_ids].copy(), reg_group[:n_ids].copy(), reg_conf[:n_ids].copy(), n_ids
 
 
-@njit(cache=True)
-def _new_tracks(cap: int) -> Tracks:  # pragma: no cover - compiled
-    """An empty :data:`Tracks` table of ``cap`` rows."""
-    return (
-        np.zeros((cap, 4)),
-        np.zeros((cap, 4, 4)),
-        np.zeros(cap),
-        np.zeros(cap),
-        np.zeros(cap, np.int64),
-        np.zeros(cap, np.int64),
-        np.zeros(cap, np.int64),
-        np.zeros(cap, np.int64),
-        np.zeros(cap, np.int64),
-        np.zeros(cap, np.bool_),
-    )
-
-
-@njit(cache=True)
-def _new_candidates(cap: int) -> Candidates:  # pragma: no cover - compiled
-    """:data:`Candidates` scratch of ``cap`` rows (uninitialised)."""
-    return (
-        np.empty(cap, np.int64),
-        np.empty(cap, np.int64),
-        np.empty((cap, 2)),
-        np.empty((cap, 2, 2)),
-        np.empty(cap),
-        np.empty(cap, np.bool_),
-    )
-
-
 @njit(cache=True, inline="always")
 def _expire(tracks: Tracks, n: int, t_s: float, coast_c: FloatArray) -> int:  # pragma: no cover - compiled
     """Drop the confirmed tracks past their coasting budget ``coast_c`` (per class, s) at the slot time
@@ -384,7 +144,7 @@ def _expire(tracks: Tracks, n: int, t_s: float, coast_c: FloatArray) -> int:  # 
     for i in range(n):
         if not (conf[i] and t_s - last[i] > coast_c[tcls[i]]):
             if w != i:
-                _move_slot(w, i, x, P, tt, last, ids, tgroup, tcls, hits, misses, conf)
+                move_slot(w, i, x, P, tt, last, ids, tgroup, tcls, hits, misses, conf)
             w += 1
     return w
 
@@ -417,7 +177,7 @@ def _match_and_update(  # pragma: no cover - compiled
     n_c, cand = _candidates(tracks, n, t_s, a0, k, meas, reclass, cand, per_class, gates)
     if n_c:
         c_i, c_j, _c_z, _c_r, c_v, c_ok = cand
-        used_lsap = _choose(c_i, c_j, c_v, c_ok, n_c, camera[a0 : a0 + k], k, no_match)
+        used_lsap = choose(c_i, c_j, c_v, c_ok, n_c, camera[a0 : a0 + k], k, no_match)
         ch = _chosen_in_order(cand, n_c, used_lsap, camera, a0)
         _update_chosen(tracks, ch, cand, t_s, a0, meas, votes, got)
     return cand
@@ -532,7 +292,7 @@ def _candidates(  # pragma: no cover - compiled
             if not ok:
                 continue
             if n_c == c_i.shape[0]:
-                c_i, c_j, c_z, c_r, c_v, c_ok = _grow_candidates((c_i, c_j, c_z, c_r, c_v, c_ok))
+                c_i, c_j, c_z, c_r, c_v, c_ok = grow_candidates((c_i, c_j, c_z, c_r, c_v, c_ok))
             c_i[n_c], c_j[n_c], c_v[n_c] = i, jl, value
             c_z[n_c, 0], c_z[n_c, 1] = z[0], z[1]
             c_r[n_c, 0, 0], c_r[n_c, 0, 1], c_r[n_c, 1, 0], c_r[n_c, 1, 1] = z[2], z[3], z[4], z[5]
@@ -586,21 +346,6 @@ def _gated_cost(  # pragma: no cover - compiled
     if not confirmed:
         value += tentative_penalty
     return True, value
-
-
-@njit(cache=True)
-def _grow_candidates(cand: Candidates) -> Candidates:  # pragma: no cover - compiled
-    """The candidate scratch with twice the rows (the rows so far kept; ``c_ok`` fresh, it is set later)."""
-    c_i, c_j, c_z, c_r, c_v, _c_ok = cand
-    ccap = 2 * c_i.shape[0]
-    return (
-        _grow_i(c_i, ccap),
-        _grow_i(c_j, ccap),
-        _grow_f2(c_z, ccap),
-        _grow_f22(c_r, ccap),
-        _grow_f(c_v, ccap),
-        np.zeros(ccap, np.bool_),
-    )
 
 
 @njit(cache=True, inline="always")
@@ -658,8 +403,8 @@ def _update_chosen(  # pragma: no cover - compiled
     """Kalman update of each track with its chosen candidates ``ch`` (sorted by track), in place, and their
     class votes; ``got`` (k,) gets the track row of each measurement taken.
 
-    Several cameras' detections of one track are one information-weighted measurement (:func:`_fuse`); as in
-    the reference, every track of the slot goes through it once one track has several.
+    Several cameras' detections of one track are one information-weighted measurement (:func:`.jit_kernels.fuse`);
+    as in the reference, every track of the slot goes through it once one track has several.
     """
     x, P, _tt, last, ids, _tgroup, _tcls, hits, misses, _conf = tracks
     c_i, c_j, c_z, c_r, _c_v, _c_ok = cand
@@ -675,8 +420,8 @@ def _update_chosen(  # pragma: no cover - compiled
             z0, z1 = c_z[p, 0], c_z[p, 1]
             r00, r01, r10, r11 = c_r[p, 0, 0], c_r[p, 0, 1], c_r[p, 1, 0], c_r[p, 1, 1]
         else:
-            z0, z1, r00, r01, r10, r11 = _fuse(ch[q:e], c_r, c_z)
-        _kalman_update(x, P, i, z0, z1, r00, r01, r10, r11)
+            z0, z1, r00, r01, r10, r11 = fuse(ch[q:e], c_r, c_z)
+        kalman_update(x, P, i, z0, z1, r00, r01, r10, r11)
         last[i] = t_s
         hits[i] += 1
         misses[i] = -1
@@ -717,10 +462,10 @@ def _births(  # pragma: no cover - compiled
             j = rows[0]
             z = (xy[j, 0], xy[j, 1], cov[j, 0, 0], cov[j, 0, 1], cov[j, 1, 0], cov[j, 1, 1])
         else:
-            z = _fuse(rows, cov, xy)
+            z = fuse(rows, cov, xy)
         regs = _register(regs, n_ids, rows, meas, prov)
         if n == tracks[0].shape[0]:
-            tracks = _grow_tracks(tracks, 2 * n)
+            tracks = grow_tracks(tracks, 2 * n)
         _start_track(tracks, n, n_ids, z, rows[0], meas, regs[0], v0_c)
         n_ids += 1
         n += 1
@@ -735,13 +480,9 @@ def _register(  # pragma: no cover - compiled
     """Register the provisional id ``nid`` for the measurements ``rows`` (their class votes, the first one's
     group) and set their ``prov``; returns the registers, doubled if they were full."""
     _t, _xy, _cov, cls, group, _camera, score, _birth, _origin = meas
+    if nid == regs[0].shape[0]:
+        regs = grow_registers(regs, 2 * nid)
     votes, reg_group, reg_conf = regs
-    rcap = votes.shape[0]
-    if nid == rcap:
-        rcap *= 2
-        votes = _grow_f2(votes, rcap)
-        reg_group = _grow_i(reg_group, rcap)
-        reg_conf = _grow_b(reg_conf, rcap)
     for j in rows:
         votes[nid, cls[j]] += score[j]
         prov[j] = nid
@@ -778,24 +519,6 @@ def _start_track(  # pragma: no cover - compiled
     hits[n], misses[n], conf[n] = 1, -1, False
 
 
-@njit(cache=True)
-def _grow_tracks(tracks: Tracks, cap: int) -> Tracks:  # pragma: no cover - compiled
-    """The :data:`Tracks` table with ``cap`` rows, the rows so far kept."""
-    x, P, tt, last, ids, tgroup, tcls, hits, misses, conf = tracks
-    return (
-        _grow_f2(x, cap),
-        _grow_f22(P, cap),
-        _grow_f(tt, cap),
-        _grow_f(last, cap),
-        _grow_i(ids, cap),
-        _grow_i(tgroup, cap),
-        _grow_i(tcls, cap),
-        _grow_i(hits, cap),
-        _grow_i(misses, cap),
-        _grow_b(conf, cap),
-    )
-
-
 @njit(cache=True, inline="always")
 def _end_slot(  # pragma: no cover - compiled
     tracks: Tracks, n: int, t_s: float, regs: Registers, coast_c: FloatArray, min_hits: int, tentative_max_misses: int
@@ -815,137 +538,6 @@ def _end_slot(  # pragma: no cover - compiled
         drop = (not conf[i] and misses[i] > tentative_max_misses) or (conf[i] and t_s - last[i] > coast_c[tcls[i]])
         if not drop:
             if w != i:
-                _move_slot(w, i, x, P, tt, last, ids, tgroup, tcls, hits, misses, conf)
+                move_slot(w, i, x, P, tt, last, ids, tgroup, tcls, hits, misses, conf)
             w += 1
     return w
-
-
-@njit(cache=True)
-def _choose(
-    c_i: IntArray, c_j: IntArray, c_v: FloatArray, c_ok: np.ndarray, n_c: int, camera: IntArray, k: int, no_match: float
-) -> bool:  # pragma: no cover - compiled
-    """Mark in ``c_ok`` the candidates of the optimal assignment (rows: (track, camera), columns:
-    measurements); candidates are sorted by track, as from ``np.nonzero``. True when the solver ran
-    (False: no two candidates share a row or a column, and all are chosen).
-
-    Args:
-        c_i, c_j: (n_c,) track row and measurement within the slot of each candidate. c_v: (n_c,) costs.
-        c_ok: (n_c,) bool, set here. camera: (k,) camera of each measurement of the slot.
-        no_match: the cost of a pair that is not a candidate (never chosen).
-    """
-    col_cnt = np.zeros(k, np.int64)
-    if not _clash(c_i, c_j, n_c, camera, col_cnt):
-        c_ok[:n_c] = True
-        return False
-    key = np.empty(n_c, np.int64)
-    for p in range(n_c):
-        key[p] = c_i[p] * 64 + camera[c_j[p]]
-    r_inv, n_r = _dense_rank(key)
-    c_map = np.full(k, -1, np.int64)
-    n_col = 0
-    for jl in range(k):
-        if col_cnt[jl]:
-            c_map[jl] = n_col
-            n_col += 1
-    cost = np.full((n_r, n_col), no_match)
-    cand = np.full((n_r, n_col), -1, np.int64)
-    for p in range(n_c):
-        cost[r_inv[p], c_map[c_j[p]]] = c_v[p]
-        cand[r_inv[p], c_map[c_j[p]]] = p
-    rr, cc = lsap(cost)
-    c_ok[:n_c] = False
-    for q in range(rr.shape[0]):
-        if cost[rr[q], cc[q]] < no_match:
-            c_ok[cand[rr[q], cc[q]]] = True
-    return True
-
-
-@njit(cache=True, inline="always")
-def _clash(c_i: IntArray, c_j: IntArray, n_c: int, camera: IntArray, col_cnt: IntArray) -> bool:  # pragma: no cover
-    """Whether two of the ``n_c`` candidates share a measurement, or a track and a camera (then the
-    assignment needs the solver); counts each measurement's candidates into ``col_cnt`` (k,)."""
-    clash = False
-    for p in range(n_c):
-        col_cnt[c_j[p]] += 1
-        if col_cnt[c_j[p]] > 1:
-            clash = True
-        if not clash and p and c_i[p] == c_i[p - 1]:
-            for g in range(p - 1, -1, -1):
-                if c_i[g] != c_i[p]:
-                    break
-                if camera[c_j[g]] == camera[c_j[p]]:
-                    clash = True
-                    break
-    return clash
-
-
-@njit(cache=True, inline="always")
-def _dense_rank(key: IntArray) -> tuple[IntArray, int]:  # pragma: no cover - compiled
-    """``(rank, n)``: each key's rank (n,) among the ``n`` distinct values of ``key`` (n,), as
-    ``np.unique(key, return_inverse=True)``."""
-    r_ord = np.argsort(key, kind="mergesort")
-    r_inv = np.empty(key.shape[0], np.int64)
-    n_r = 0
-    for q in range(key.shape[0]):
-        p = r_ord[q]
-        if q and key[p] != key[r_ord[q - 1]]:
-            n_r += 1
-        r_inv[p] = n_r
-    return r_inv, n_r + 1
-
-
-@njit(cache=True)
-def _kalman_update(
-    x: FloatArray, P: FloatArray, i: int, z0: float, z1: float, r00: float, r01: float, r10: float, r11: float
-) -> None:  # pragma: no cover - compiled
-    """:func:`.kalman.update` of track row ``i`` in place."""
-    y0, y1 = z0 - x[i, 0], z1 - x[i, 1]
-    s00, s01, s10, s11 = _inv2(P[i, 0, 0] + r00, P[i, 0, 1] + r01, P[i, 1, 0] + r10, P[i, 1, 1] + r11)
-    g = np.empty((4, 2))
-    for a in range(4):
-        g[a, 0] = P[i, a, 0] * s00 + P[i, a, 1] * s10
-        g[a, 1] = P[i, a, 0] * s01 + P[i, a, 1] * s11
-    pn = np.empty((4, 4))
-    for a in range(4):
-        for b in range(4):
-            pn[a, b] = P[i, a, b] - (g[a, 0] * P[i, 0, b] + g[a, 1] * P[i, 1, b])
-    for a in range(4):
-        x[i, a] = x[i, a] + (g[a, 0] * y0 + g[a, 1] * y1)
-    for a in range(4):
-        for b in range(4):
-            P[i, a, b] = 0.5 * (pn[a, b] + pn[b, a])
-
-
-@njit(cache=True)
-def _grow_f(a: FloatArray, cap: int) -> FloatArray:  # pragma: no cover - compiled
-    out = np.zeros(cap)
-    out[: a.shape[0]] = a
-    return out
-
-
-@njit(cache=True)
-def _grow_i(a: IntArray, cap: int) -> IntArray:  # pragma: no cover - compiled
-    out = np.zeros(cap, np.int64)
-    out[: a.shape[0]] = a
-    return out
-
-
-@njit(cache=True)
-def _grow_b(a: np.ndarray, cap: int) -> np.ndarray:  # pragma: no cover - compiled
-    out = np.zeros(cap, np.bool_)
-    out[: a.shape[0]] = a
-    return out
-
-
-@njit(cache=True)
-def _grow_f2(a: FloatArray, cap: int) -> FloatArray:  # pragma: no cover - compiled
-    out = np.zeros((cap, a.shape[1]))
-    out[: a.shape[0]] = a
-    return out
-
-
-@njit(cache=True)
-def _grow_f22(a: FloatArray, cap: int) -> FloatArray:  # pragma: no cover - compiled
-    out = np.zeros((cap, 2, 2)) if a.shape[1] == 2 else np.zeros((cap, 4, 4))
-    out[: a.shape[0]] = a
-    return out
