@@ -4,14 +4,14 @@ who walk the sidewalks, wait at the kerb and cross.
 Vehicles follow the Intelligent Driver Model along their lane's path (a leader in the same
 lane, a virtual stopped leader at the stop line when the signal says stop); cyclists are slow
 vehicles in the kerb lane. Pedestrians walk at their own speed along a route of sidewalk and
-crosswalk segments and wait at the kerb until the walk signal of their crosswalk.
+crosswalk segments and wait at the kerb until the walk signal of their crosswalk; they are
+simulated in :mod:`.pedestrians`. :func:`simulate` runs both and gathers them in a :class:`Population`.
 
 Everything is driven by one ``numpy.random.Generator``, so a seed fixes the scene.
 """
 
 from __future__ import annotations
 
-import itertools
 from dataclasses import dataclass
 from functools import cache
 from typing import Protocol
@@ -21,16 +21,8 @@ import numpy.typing as npt
 
 from core.classes import CLASS_INDEX, DIMENSIONS, HEIGHTS, PERSON
 
-from .layout import (
-    SIDEWALK,
-    Path,
-    crosswalk_ends,
-    crosswalk_walk_approach,
-    rot90,
-    signal_green,
-    signal_stop,
-    vehicle_path,
-)
+from .layout import Path, signal_stop, vehicle_path
+from .pedestrians import Walk, separate_pedestrians, simulate_pedestrians
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
@@ -96,7 +88,6 @@ class VehicleBehaviour(Protocol):
         the IDM's ``gap, dv`` (leader or stop line) and its lane leader (-1: none)."""
 
 
-Walk = tuple[IntArray, FloatArray, FloatArray, FloatArray]
 StagedUser = tuple[int, FloatArray, IntArray, FloatArray, FloatArray, FloatArray]
 
 
@@ -284,236 +275,6 @@ class _Traffic:
         if self.behaviour is not None:
             a = self.behaviour.accel(i, a, v_des, gap, dv, lead if lead >= 0 and lead in self.active else -1)
         return a
-
-
-def _corner(leg: int, end: int) -> FloatArray:
-    """Sidewalk corner next to end ``end`` (0 or 1) of the crosswalk across ``leg``."""
-    mid = (SIDEWALK[0] + SIDEWALK[1]) / 2
-    return rot90(np.array([-mid, mid if end else -mid]), leg)
-
-
-def pedestrian_route(rng: np.random.Generator, far: float = 45.0) -> tuple[FloatArray, int, int, int]:
-    """A random route: arrive along a sidewalk arm, cross one crosswalk, leave along another arm.
-
-    Returns ``(waypoints (K, 2), index of the kerb waypoint, crosswalk leg, crosswalk end)``.
-    About one route in six turns the corner without crossing (kerb index -1).
-    """
-    leg = int(rng.integers(4))
-    ends = crosswalk_ends(leg)
-    d = int(rng.integers(2))
-    start, finish = ends[d], ends[1 - d]
-    c_in, c_out = _corner(leg, d), _corner(leg, 1 - d)
-
-    def arm(corner: FloatArray, axis: int) -> FloatArray:
-        # Leave the corner along one of its two sidewalk arms, straight out to ``far``.
-        out = corner.copy()
-        out[axis] = np.sign(corner[axis]) * far
-        return out
-
-    if rng.random() < 1 / 6:
-        axis = int(rng.integers(2))
-        pts = np.array([arm(c_in, axis), c_in, arm(c_in, 1 - axis)])
-        return keep_right(pts, rng.uniform(0.25, 1.2)), -1, leg, d
-    pts = np.array([arm(c_in, int(rng.integers(2))), c_in, start, finish, c_out, arm(c_out, int(rng.integers(2)))])
-    # Walk on the right of the walkway, so that opposite flows (and the crowd waiting at the far
-    # kerb) are side by side rather than through each other.
-    return keep_right(pts, rng.uniform(0.25, 1.2)), 2, leg, d
-
-
-def keep_right(points: FloatArray, offset: float) -> FloatArray:
-    """The polyline (K, 2) moved ``offset`` metres to the right of its direction of travel
-    (mitred corners)."""
-    d = np.diff(points, axis=0)
-    d /= np.linalg.norm(d, axis=1, keepdims=True)
-    right = np.column_stack([d[:, 1], -d[:, 0]])
-    out = points.copy()
-    out[0] += offset * right[0]
-    out[-1] += offset * right[-1]
-    for i in range(1, len(points) - 1):
-        a, b = right[i - 1], right[i]
-        denom = 1.0 + float(a @ b)
-        out[i] += offset * (a + b) / denom if denom > 1e-6 else offset * b
-    return out
-
-
-def _formation(n: int, direction: FloatArray, spacing: float = 0.75) -> FloatArray:
-    """(n, 2) offsets of a group walking together: rows of up to three abreast (``spacing``
-    apart, extending to the right of the direction of travel), rows 0.8 m apart."""
-    fwd = direction / max(float(np.linalg.norm(direction)), 1e-9)
-    left = np.array([-fwd[1], fwd[0]])
-    out = np.zeros((n, 2))
-    for k in range(n):
-        row, col = divmod(k, 3)
-        # Abreast towards the right-hand edge of the walkway (the route keeps right already).
-        out[k] = -col * spacing * left - row * 0.8 * fwd
-    return out
-
-
-def _walk(
-    pts: FloatArray, v: float, t_begin: float, wait_at: int, t_walk: float, fps: float, t_start: float, t_end: float
-) -> tuple[IntArray, FloatArray, FloatArray, FloatArray] | None:
-    """Steps, positions, headings and speeds of one pedestrian walking ``pts`` at ``v`` m/s from
-    ``t_begin``, waiting at waypoint ``wait_at`` (-1: never) until ``t_walk``.
-
-    Corners other than the waiting spot are cut (chamfered 0.6 m each way): people round corners.
-    """
-    keep = []
-    for i in range(len(pts)):
-        if 0 < i < len(pts) - 1 and i != wait_at:
-            d_in = pts[i] - pts[i - 1]
-            d_out = pts[i + 1] - pts[i]
-            c_in = min(0.6, 0.4 * float(np.linalg.norm(d_in)))
-            c_out = min(0.6, 0.4 * float(np.linalg.norm(d_out)))
-            keep.append(pts[i] - c_in * d_in / max(float(np.linalg.norm(d_in)), 1e-9))
-            keep.append(pts[i] + c_out * d_out / max(float(np.linalg.norm(d_out)), 1e-9))
-        else:
-            keep.append(pts[i])
-    if wait_at >= 0:
-        wait_at = 2 * wait_at - 1  # every interior point before it became two
-    pts = np.array(keep)
-    seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
-    cum = np.concatenate([[0.0], np.cumsum(seg)])
-    wait, t_wait0 = 0.0, np.inf
-    if wait_at >= 0:
-        t_wait0 = cum[wait_at] / v
-        wait = max(t_walk - (t_begin + t_wait0), 0.0)
-    total = cum[-1] / v + wait
-    k0 = max(int(np.ceil(t_begin * fps)), int(np.ceil(t_start * fps)))
-    k1 = min(int(np.floor((t_begin + total) * fps)), int(np.floor(t_end * fps)) - 1)
-    if k1 <= k0:
-        return None
-    steps = np.arange(k0, k1 + 1)
-    tau = steps / fps - t_begin
-    moving = (tau < t_wait0) | (tau >= t_wait0 + wait)
-    # People do not start or stop instantly: a 1.2 s moving average of the speed (about
-    # 1.2 m/s^2), integrated again, keeps the route and the stopping point.
-    speed = np.where(moving, v, 0.0)
-    width = round(1.2 * fps)
-    padded = np.concatenate([np.full(width, speed[0]), speed, np.full(width, speed[-1])])
-    smooth = np.convolve(padded, np.ones(width) / width, mode="same")[width:-width]
-    s0 = min(tau[0], t_wait0) * v + max(tau[0] - t_wait0 - wait, 0.0) * v
-    s = s0 + np.concatenate([[0.0], np.cumsum(0.5 * (smooth[1:] + smooth[:-1])) / fps])
-    s = np.clip(s, 0.0, cum[-1])
-    xy = np.column_stack([np.interp(s, cum, pts[:, 0]), np.interp(s, cum, pts[:, 1])])
-    segi = np.clip(np.searchsorted(cum, s, side="right") - 1, 0, len(seg) - 1)
-    dirs = np.diff(pts, axis=0)
-    heading = np.arctan2(dirs[segi, 1], dirs[segi, 0])
-    return steps.astype(np.int64), xy, heading, np.where(smooth > 0.05, smooth, 0.0)
-
-
-def simulate_pedestrians(
-    rng: np.random.Generator, *, t_start: float, t_end: float, fps: float, rate: float, group_mean: float
-) -> tuple[list[float], list[tuple[IntArray, FloatArray, FloatArray, FloatArray]]]:
-    """Kinematic pedestrians; returns statures and per pedestrian ``(steps, xy, heading, speed)``.
-
-    Groups walk abreast (0.75 m apart, so nobody overlaps), on the right of the walkway. People
-    who must wait for the walk signal take their own spot at the kerb: a grid 0.75 m along the
-    kerb (to the right of their crossing direction, so the two crowds of a crosswalk stand apart)
-    and 0.9 m deep, filled in order of arrival; they then cross straight ahead as a wide front.
-    """
-    statures: list[float] = []
-    out: list[tuple[IntArray, FloatArray, FloatArray, FloatArray]] = []
-    n_groups = rng.poisson(rate / group_mean * (t_end - t_start))
-    slots: dict[tuple[int, int, int], int] = {}
-    for t0 in np.sort(rng.uniform(t_start, t_end, n_groups)):
-        route, kerb, leg, end = pedestrian_route(rng)
-        size = 1 + int(rng.poisson(group_mean - 1))
-        v = float(rng.uniform(1.1, 1.6))
-        members: list[tuple[FloatArray, int, float]] = []
-        t_walk = -np.inf
-        if kerb >= 0:
-            seg = np.linalg.norm(np.diff(route, axis=0), axis=1)
-            t_kerb = t0 + float(seg[:kerb].sum()) / v
-            grid = t_kerb + np.arange(0.0, 60.0, 0.1)
-            ok = np.nonzero(signal_green(crosswalk_walk_approach(leg), grid, walk=True))[0]
-            t_walk = float(grid[ok[0]]) if ok.size else t_kerb
-        if kerb >= 0 and t_walk > t_kerb + 0.5:
-            ends = crosswalk_ends(leg)
-            start, finish = ends[end], ends[1 - end]
-            across = (finish - start) / np.linalg.norm(finish - start)
-            right = np.array([across[1], -across[0]])
-            key = (leg, end, round(t_walk))
-            first = slots.get(key, 0)
-            slots[key] = first + size
-            offsets = _formation(size, route[1] - route[0])
-            for m in range(size):
-                col, row = divmod(first + m, 2)
-                spot = start + right * (0.375 + 0.75 * col) - across * (0.9 * row)
-                far_side = spot + (finish - start) + across * 0.9 * row
-                off = offsets[m]
-                pts = np.array([route[0] + off, route[1] + off, spot, far_side, route[4] + off, route[5] + off])
-                members.append((pts, 2, t_walk + float(rng.uniform(0.2, 1.5))))
-        else:
-            offsets = _formation(size, route[1] - route[0])
-            members = [(route + offsets[m], -1, -np.inf) for m in range(size)]
-        for pts, wait_at, t_go in members:
-            walked = _walk(pts, v * float(rng.uniform(0.97, 1.03)), float(t0), wait_at, t_go, fps, t_start, t_end)
-            if walked is None:
-                continue
-            statures.append(float(rng.normal(1.7, 0.08)))
-            out.append(walked)
-    return statures, out
-
-
-def separate_pedestrians(
-    walks: list[tuple[IntArray, FloatArray, FloatArray, FloatArray]], fps: float, min_gap: float = 0.6
-) -> list[tuple[IntArray, FloatArray, FloatArray, FloatArray]]:
-    """Keep pedestrians at least ``min_gap`` metres apart, as people do.
-
-    Planned routes cross at corners and crowds; each step, pairs closer than ``min_gap`` are
-    pushed apart (half the overlap each) and the push is added to a per-person offset that decays
-    by 15 % a step, so people drift back onto their route; the offsets are then averaged over a
-    second, so people sidestep smoothly (the gap can dip a little below ``min_gap``). Speeds and
-    headings are recomputed from the moved positions (headings held while standing).
-    """
-    if not walks:
-        return walks
-    from scipy.spatial import cKDTree
-
-    who = np.concatenate([np.full(w[0].size, i) for i, w in enumerate(walks)])
-    step = np.concatenate([w[0] for w in walks])
-    planned = np.vstack([w[1] for w in walks])
-    order = np.argsort(step, kind="stable")
-    bounds = np.r_[0, np.nonzero(np.diff(step[order]))[0] + 1, order.size]
-    offset = np.zeros((len(walks), 2))
-    moved = planned.copy()
-    for a, b in itertools.pairwise(bounds):
-        rows = order[a:b]
-        ids = who[rows]
-        offset[ids] *= 0.85
-        pos = planned[rows] + offset[ids]
-        for _ in range(2):
-            pairs = cKDTree(pos).query_pairs(min_gap, output_type="ndarray") if rows.size > 1 else np.zeros((0, 2), int)
-            if pairs.size == 0:
-                break
-            d = pos[pairs[:, 1]] - pos[pairs[:, 0]]
-            dist = np.maximum(np.hypot(d[:, 0], d[:, 1]), 1e-6)
-            push = (0.5 * (min_gap - dist) / dist)[:, None] * d
-            delta = np.zeros_like(pos)
-            np.add.at(delta, pairs[:, 1], push)
-            np.add.at(delta, pairs[:, 0], -push)
-            pos += delta
-        offset[ids] = pos - planned[rows]
-        moved[rows] = pos
-    out = []
-    width = max(round(1.0 * fps), 1)
-    for i, (steps, _, heading, speed) in enumerate(walks):
-        mine = who == i
-        # Sidesteps are smoothed over a second: people steer, they are not shoved.
-        off = moved[mine] - planned[mine]
-        if off.shape[0] > width:
-            pad = np.concatenate([np.repeat(off[:1], width, 0), off, np.repeat(off[-1:], width, 0)])
-            kernel = np.ones(width) / width
-            off = np.column_stack([np.convolve(pad[:, k], kernel, mode="same")[width:-width] for k in (0, 1)])
-        xy = planned[mine] + off
-        if steps.size > 2:
-            vel = np.gradient(xy, 1.0 / fps, axis=0)
-            sp = np.hypot(vel[:, 0], vel[:, 1])
-            hd = np.where(sp > 0.2, np.arctan2(vel[:, 1], vel[:, 0]), heading)
-        else:
-            sp, hd = speed, heading
-        out.append((steps, xy, hd, sp))
-    return out
 
 
 def simulate(

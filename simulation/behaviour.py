@@ -36,8 +36,9 @@ from functools import cache
 import numpy as np
 import numpy.typing as npt
 
-from .agents import Walk, idm_accel
+from .agents import idm_accel
 from .layout import CROSSWALK, ENTRY, ROAD_HALF, Path, rot90, vehicle_path
+from .pedestrians import Walk
 
 FloatArray = npt.NDArray[np.float64]
 

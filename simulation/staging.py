@@ -30,9 +30,10 @@ import pandas as pd
 from core.classes import CLASS_INDEX, DIMENSIONS, PERSON
 from core.measures import Footprints, ttc
 
-from .agents import IntArray, StagedUser, Walk
+from .agents import IntArray, StagedUser
 from .behaviour import CourteousDriving, StagedEvent, crosswalk_intervals
 from .layout import CROSSWALK, ROAD_HALF, SIDEWALK, Path, rot90
+from .pedestrians import Walk
 
 FloatArray = npt.NDArray[np.float64]
 
