@@ -35,6 +35,7 @@ import numpy.typing as npt
 
 from ..classes import CLASS_INDEX, CLASSES, PERSON
 from ..perception.io import CheckedRecord, check_record
+from ..problems import CoreError, Problem
 
 FloatArray: TypeAlias = npt.NDArray[np.float64]
 IntArray: TypeAlias = npt.NDArray[np.int64]
@@ -47,8 +48,8 @@ N_KEYPOINTS = 17
 ANKLE_MIN_SCORE = 0.3
 
 
-class DetectionsError(ValueError):
-    """Bad detections input; the message names source, line, camera and frame."""
+class DetectionsError(CoreError):
+    """Bad detections input; the message names source, line, camera and frame (one problem, code ``"detections"``)."""
 
     def __init__(
         self,
@@ -65,7 +66,7 @@ class DetectionsError(ValueError):
             what += f" camera {camera!r}"
         if frame is not None:
             what += f" frame {frame}"
-        super().__init__(f"{where}:{what}: {problem}" if what else f"{where}: {problem}")
+        super().__init__([Problem("detections", f"{where}:{what}: {problem}" if what else f"{where}: {problem}")])
         self.problem = problem
         self.source = source
         self.line = line

@@ -41,14 +41,15 @@ from core.geometry import (
     undistort_points,
 )
 
+from ..problems import CoreError, Problem
 from .detections import BoolArray, FloatArray
 
 
-class CalibrationError(ValueError):
-    """A camera has no usable calibration; the message names the camera."""
+class CalibrationError(CoreError):
+    """A camera has no usable calibration; the message names the camera (one problem, code ``"calibration"``)."""
 
     def __init__(self, camera: str, problem: str) -> None:
-        super().__init__(f"camera {camera!r}: {problem}")
+        super().__init__([Problem("calibration", f"camera {camera!r}: {problem}")])
         self.camera = camera
         self.problem = problem
 

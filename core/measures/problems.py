@@ -1,40 +1,28 @@
-"""Problems found in input files: what is wrong, and in which rows."""
+"""Problems found in input files: what is wrong, and in which rows.
+
+:class:`~core.problems.Problem` and :class:`~core.problems.CoreError` live in :mod:`core.problems` (the
+core's one failure convention); they are re-exported here with the trajectories' own error.
+"""
 
 from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass
 
 import numpy as np
+
+from core.problems import CoreError, Problem
+
+__all__ = ["MAX_LISTED", "CoreError", "Problem", "TrajectoryError", "listing", "where"]
 
 #: How many line numbers a message lists before it says "and N more".
 MAX_LISTED = 10
 
 
-@dataclass(frozen=True)
-class Problem:
-    """One problem with an input file.
-
-    Attributes:
-        code: stable machine-readable kind, e.g. ``"nan"``, ``"time_backwards"``.
-        message: a sentence for the user that names the column(s), track(s) and rows.
-        lines: the rows concerned: CSV line numbers (the header is line 1) when read from a
-            file, else 0-based row positions of the DataFrame.
-        tracks: the track ids concerned, as text.
-    """
-
-    code: str
-    message: str
-    lines: tuple[int, ...] = ()
-    tracks: tuple[str, ...] = ()
-
-
-class TrajectoryError(ValueError):
+class TrajectoryError(CoreError):
     """The trajectories cannot be analysed; ``problems`` lists every reason found."""
 
     def __init__(self, problems: Sequence[Problem]) -> None:
-        self.problems = tuple(problems)
-        super().__init__("\n".join(p.message for p in self.problems))
+        super().__init__(problems)
 
 
 def listing(values: Iterable[object], *, limit: int = MAX_LISTED) -> str:
