@@ -22,7 +22,14 @@ import cv2
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
-from core.geometry import CameraModel, calibrate_from_images, distort_points, load_intrinsics, undistort_points
+from core.geometry import (
+    CameraModel,
+    GeometryError,
+    calibrate_from_images,
+    distort_points,
+    load_intrinsics,
+    undistort_points,
+)
 from core.geometry.accuracy import ErrorMap, compare_ground_models, render_error_map_png, view_of_area
 from core.geometry.plumb_line import fit_plumb_line
 
@@ -35,7 +42,7 @@ DATA = Path("/usr/share/doc/opencv-doc/examples/data")
 
 def cameras() -> dict[str, CameraModel]:
     f_fisheye = float(np.hypot(W, H) / 2 / np.radians(85.0))  # corners 85 degrees off-axis
-    out = {
+    return {
         "pinhole": CameraModel.create(
             "pinhole", [[960, 0, W / 2], [0, 960, H / 2], [0, 0, 1]], [-0.3, 0.1, 0, 0, 0], (W, H)
         ),
@@ -43,7 +50,6 @@ def cameras() -> dict[str, CameraModel]:
             "fisheye", [[f_fisheye, 0, W / 2], [0, f_fisheye, H / 2], [0, 0, 1]], [0.02, -0.01, 0.002, -0.0005], (W, H)
         ),
     }
-    return {k: v for k, v in out.items() if isinstance(v, CameraModel)}
 
 
 def layouts(size: float) -> dict[str, np.ndarray]:
@@ -85,9 +91,10 @@ def homography_table(trials: int, png: bool) -> None:
             view = view_of_area(cam, POLE_M, area)
             for label, pairs in layouts(size).items():
                 for noise in (1.0, 0.5):
-                    r = compare_ground_models(view, pairs, noise, trials, seed=0, spacing_m=0.25)
-                    if not hasattr(r, "maps"):
-                        print(f"| {name} | {size:.0f}×{size:.0f} m | {label} | {noise} | {r} |")
+                    try:
+                        r = compare_ground_models(view, pairs, noise, trials, seed=0, spacing_m=0.25)
+                    except GeometryError as exc:
+                        print(f"| {name} | {size:.0f}×{size:.0f} m | {label} | {noise} | {exc} |")
                         continue
                     h, pose, chosen = r.maps["homography"], r.maps["pose"], r.maps["chosen"]
                     print(
@@ -169,8 +176,9 @@ def plumb_line_table(trials: int) -> None:
         for n in (8, 12, 16):
             rows: list[tuple[float, ...]] = []
             for seed in range(trials):
-                fit = fit_plumb_line(traces(cam, n, seed), (w, h), cam.kind)
-                if not hasattr(fit, "camera"):
+                try:
+                    fit = fit_plumb_line(traces(cam, n, seed), (w, h), cam.kind)
+                except GeometryError:
                     continue
                 est = undistort_points(fit.camera, grid)
                 und = np.linalg.norm(est - undistort_points(cam, grid), axis=1)
@@ -186,13 +194,17 @@ def plumb_line_table(trials: int) -> None:
 
 def chessboard() -> None:
     files = sorted(DATA.glob("left[0-9][0-9].jpg"))
-    published = load_intrinsics(DATA / "left_intrinsics.yml")
-    if not files or not isinstance(published, CameraModel):
+    try:
+        published = load_intrinsics(DATA / "left_intrinsics.yml")
+    except GeometryError:
+        published = None
+    if not files or published is None:
         print("opencv-doc sample photos not installed; skipping the chessboard check")
         return
-    report = calibrate_from_images([cv2.imread(str(f)) for f in files], (9, 6), 0.025)
-    if not hasattr(report, "camera"):
-        print(f"chessboard calibration failed: {report}")
+    try:
+        report = calibrate_from_images([cv2.imread(str(f)) for f in files], (9, 6), 0.025)
+    except GeometryError as exc:
+        print(f"chessboard calibration failed: {exc}")
         return
     ours = report.camera
     print(f"## Chessboard: {len(files)} photos, {len(report.used_views)} used, RMS {report.rms_px:.3f} px\n")

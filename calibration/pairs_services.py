@@ -11,6 +11,7 @@ outcome says why there is no fit.
 
 from __future__ import annotations
 
+import contextlib
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -20,10 +21,11 @@ from django.db import transaction
 
 from calibration.models import Camera
 from calibration.services import camera_image_size, camera_model_of
-from core.geometry.camera import Failure
+from core.geometry.camera import GeometryError
 from core.geometry.homography import HomographyFit, RegionHomography, assign_regions
 from core.geometry.pose import GroundModelFit, PoseFit, fit_ground_model
 from core.geometry.regions import RegionFit, check_region, fit_regions
+from core.problems import Problem
 
 
 def _num(value: float) -> float | None:
@@ -105,21 +107,20 @@ def _clean_regions(camera: Camera, regions: Any) -> list[dict[str, Any]]:
             polygon = np.asarray(region.get("polygon"), dtype=np.float64)
         except (TypeError, ValueError) as exc:
             raise ValidationError(f"Region {index + 1}: the polygon must be [u, v] points.") from exc
-        problem = (
+        if polygon.ndim != 2 or polygon.shape[-1] != 2:
+            raise ValidationError(f"Region {index + 1}: the polygon must be [u, v] points.")
+        try:
             check_region(name or "", polygon, size)
-            if polygon.ndim == 2 and polygon.shape[-1] == 2
-            else Failure("bad_polygon", f"Region {index + 1}: the polygon must be [u, v] points.")
-        )
-        if problem is not None:
-            raise ValidationError(problem.message)
+        except GeometryError as exc:
+            raise ValidationError(exc.message) from exc
         if any(r["name"] == name for r in cleaned):
             raise ValidationError(f"Two regions are called {name!r}; give each its own name.")
         cleaned.append({"name": name, "polygon": polygon.tolist(), "H": None})
     return cleaned
 
 
-def _too_few(n: int) -> Failure:
-    return Failure(
+def _too_few(n: int) -> Problem:
+    return Problem(
         "too_few_points",
         f"{n} pair(s) so far: add {4 - n} more (4 at least, 8 or more spread over the area you analyse is better).",
     )
@@ -127,7 +128,7 @@ def _too_few(n: int) -> Failure:
 
 def _evaluate(
     camera: Camera, pairs: list[dict[str, list[float]]], regions: list[dict[str, Any]]
-) -> tuple[GroundModelFit | Failure, list[RegionFit]]:
+) -> tuple[GroundModelFit | Problem, list[RegionFit]]:
     model = camera_model_of(camera)
     image = [p["image"] for p in pairs]
     plan = [p["plan"] for p in pairs]
@@ -142,7 +143,7 @@ def _evaluate(
 
 
 def _outcome(
-    pairs: list[dict[str, list[float]]], whole: GroundModelFit | Failure, parts: list[RegionFit]
+    pairs: list[dict[str, list[float]]], whole: GroundModelFit | Problem, parts: list[RegionFit]
 ) -> PairsOutcome:
     n = len(pairs)
     regions, used = [], []
@@ -155,22 +156,21 @@ def _outcome(
                 "members": list(part.members),
                 "fitted": fitted,
                 "rms_m": part.fit.rms_m if isinstance(part.fit, HomographyFit) else None,
-                "message": part.fit.message if isinstance(part.fit, Failure) else "",
+                "message": part.fit.message if isinstance(part.fit, Problem) else "",
                 "warnings": list(part.fit.warnings) if isinstance(part.fit, HomographyFit) else [],
             }
         )
         if isinstance(part.fit, HomographyFit):
-            region = RegionHomography.create(part.name, part.polygon_px, part.fit.H)
-            if isinstance(region, RegionHomography):
-                used.append((part, region))
+            with contextlib.suppress(GeometryError):  # a region that cannot be built maps no pair
+                used.append((part, RegionHomography.create(part.name, part.polygon_px, part.fit.H)))
     index = assign_regions([r for _, r in used], np.asarray([p["image"] for p in pairs]).reshape(-1, 2))
     region_of = [used[k][0].name if k >= 0 else None for k in index]
     region_errors: list[float | None] = [
         _num(used[k][0].residuals_m[i]) if k >= 0 else None for i, k in enumerate(index)
     ]
     common = {"regions": regions, "region_of": region_of, "region_errors_m": region_errors}
-    if isinstance(whole, Failure) or not isinstance(whole.homography, HomographyFit):
-        message = whole.message if isinstance(whole, Failure) else whole.reason
+    if isinstance(whole, Problem) or not isinstance(whole.homography, HomographyFit):
+        message = whole.message if isinstance(whole, Problem) else whole.reason
         return PairsOutcome(pairs, [None] * n, [True] * n, None, message, **common)  # type: ignore[arg-type]
     hfit = whole.homography
     pose: dict[str, Any] | None = None
@@ -181,7 +181,7 @@ def _outcome(
             "height_m": float(whole.pose.centre_m[2]),
             "errors_m": [_num(e) for e in whole.pose.residuals_m],
         }
-    elif isinstance(whole.pose, Failure):
+    elif isinstance(whole.pose, Problem):
         pose = {"message": whole.pose.message}
     chosen = whole.pose if whole.model == "pose" and isinstance(whole.pose, PoseFit) else hfit
     return PairsOutcome(

@@ -25,7 +25,7 @@ from calibration.site_file import (
     parse_site_file,
     site_file_dict,
 )
-from core.geometry.camera import CameraModel, Failure
+from core.geometry.camera import CameraModel, GeometryError
 from core.geometry.plan import metres_per_pixel, pixel_to_plan_from_distance, pixel_to_plan_from_latlon
 
 
@@ -80,8 +80,10 @@ def camera_model_of(camera: Camera) -> CameraModel | None:
     """The camera's lens model, or None when it has no intrinsics (an ideal pinhole)."""
     if camera.K is None or not camera.image_width or not camera.image_height:
         return None
-    model = CameraModel.create(camera.lens, camera.K, camera.dist or [], (camera.image_width, camera.image_height))
-    return model if isinstance(model, CameraModel) else None
+    try:
+        return CameraModel.create(camera.lens, camera.K, camera.dist or [], (camera.image_width, camera.image_height))
+    except GeometryError:
+        return None
 
 
 def site_plan_scale_set(
@@ -96,17 +98,18 @@ def site_plan_scale_set(
     """Give the plan image its scale: two points and their distance, or two points with lat/lon."""
     if not site.plan_image:
         raise ValidationError("Upload the plan image before giving its scale.")
-    if latlon1 is not None and latlon2 is not None:
-        matrix = pixel_to_plan_from_latlon(p1_px, p2_px, latlon1, latlon2)
-        note = f"two points at {latlon1[0]:.6f}, {latlon1[1]:.6f} and {latlon2[0]:.6f}, {latlon2[1]:.6f}"
-    elif distance_m is not None:
-        height = plan_image_size(site)[1]
-        matrix = pixel_to_plan_from_distance(p1_px, p2_px, distance_m, height)
-        note = f"two points {distance_m:g} m apart, north up"
-    else:
-        raise ValidationError("Give the distance between the two points, or the latitude/longitude of both.")
-    if isinstance(matrix, Failure):
-        raise ValidationError(matrix.message)
+    try:
+        if latlon1 is not None and latlon2 is not None:
+            matrix = pixel_to_plan_from_latlon(p1_px, p2_px, latlon1, latlon2)
+            note = f"two points at {latlon1[0]:.6f}, {latlon1[1]:.6f} and {latlon2[0]:.6f}, {latlon2[1]:.6f}"
+        elif distance_m is not None:
+            height = plan_image_size(site)[1]
+            matrix = pixel_to_plan_from_distance(p1_px, p2_px, distance_m, height)
+            note = f"two points {distance_m:g} m apart, north up"
+        else:
+            raise ValidationError("Give the distance between the two points, or the latitude/longitude of both.")
+    except GeometryError as exc:
+        raise ValidationError(exc.message) from exc
     site.plan_pixel_to_plan = matrix.tolist()
     site.plan_scale_note = f"{note}; {metres_per_pixel(matrix) * 100:.2f} cm per pixel"
     site.save(update_fields=["plan_pixel_to_plan", "plan_scale_note"])

@@ -19,8 +19,8 @@ from typing import Any
 
 import numpy as np
 
-from core.geometry.camera import CameraModel, Failure
-from core.geometry.homography import HomographyFit, fit_homography
+from core.geometry.camera import CameraModel, GeometryError
+from core.geometry.homography import fit_homography
 from core.geometry.pose import fit_ground_model
 from core.geometry.regions import check_region, region_members
 
@@ -124,8 +124,7 @@ def _parse_camera(index: int, data: Any, problems: list[str]) -> CameraSpec | No
     ground_model = _parse_ground_model(where, data, K, problems)
     if len(problems) > start:
         return None
-    created = CameraModel.create(model, K, dist, image_size) if K is not None and image_size else None
-    camera = created if isinstance(created, CameraModel) else None
+    camera = _lens(model, K, dist, image_size)
     if H is None and len(pairs) >= 4:
         fit = fit_ground_model([p.image for p in pairs], [p.plan for p in pairs], camera)
         if fit.H is None:
@@ -136,6 +135,18 @@ def _parse_camera(index: int, data: Any, problems: list[str]) -> CameraSpec | No
     if regions is None:
         return None
     return CameraSpec(data["name"].strip(), model, image_size, K, dist, pairs, H, rois, ground_model, regions)
+
+
+def _lens(
+    model: Any, K: list[list[float]] | None, dist: list[float], image_size: tuple[int, int] | None
+) -> CameraModel | None:
+    """The lens of a camera entry without problems; None without K and image size (an ideal camera)."""
+    if K is None or not image_size:
+        return None
+    try:
+        return CameraModel.create(model, K, dist, image_size)
+    except GeometryError:
+        return None
 
 
 def _parse_image_size(where: str, size: Any, problems: list[str]) -> tuple[int, int] | None:
@@ -161,9 +172,10 @@ def _parse_intrinsics(
     elif image_size is None:
         problems.append(f"{where}.image_size: needed with K (the intrinsics are in pixels of that size)")
     elif model in CAMERA_MODELS:
-        checked = CameraModel.create(model, K, data.get("dist", []), image_size)
-        if isinstance(checked, Failure):
-            problems.append(f"{where}: {checked.message}")
+        try:
+            CameraModel.create(model, K, data.get("dist", []), image_size)
+        except GeometryError as exc:
+            problems.append(f"{where}: {exc.message}")
     return K
 
 
@@ -263,9 +275,10 @@ def _parse_region(
         problems.append(f'{label}: needs a "name" and a "polygon" of [u, v] points')
         return None
     name = name.strip()
-    failure = check_region(name, polygon, image_size)
-    if failure is not None:
-        problems.append(f"{label}: {failure.message}")
+    try:
+        check_region(name, polygon, image_size)
+    except GeometryError as exc:
+        problems.append(f"{label}: {exc.message}")
         return None
     if name in names:
         problems.append(f"{label}: the region name {name!r} is used twice")
@@ -279,9 +292,10 @@ def _parse_region(
     members = region_members(polygon, [p.image for p in pairs]) if pairs else ()
     if len(members) < 4:
         return RegionSpec(name, polygon, None)
-    fit = fit_homography([pairs[i].image for i in members], [pairs[i].plan for i in members], camera)
-    if not isinstance(fit, HomographyFit):
-        problems.append(f"{label} ({name}): {fit.message}")
+    try:
+        fit = fit_homography([pairs[i].image for i in members], [pairs[i].plan for i in members], camera)
+    except GeometryError as exc:
+        problems.append(f"{label} ({name}): {exc.message}")
         return None
     return RegionSpec(name, polygon, _rows(fit.H))
 

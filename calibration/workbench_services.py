@@ -22,7 +22,7 @@ from calibration.pairs_services import camera_pairs_update
 from calibration.pairs_services import camera_regions_set as camera_regions_set
 from calibration.services import camera_image_size, camera_model_of
 from config.storage import local_path
-from core.geometry.camera import CameraModel, Failure
+from core.geometry.camera import CameraModel, GeometryError
 from core.geometry.homography import plan_to_image
 from core.geometry.intrinsics import (
     CalibrationReport,
@@ -37,10 +37,8 @@ from core.geometry.plumb_line import PlumbLineFit, fit_plumb_line
 ZONE_EDGE_STEP_M = 0.5
 
 
-def camera_intrinsics_set(*, camera: Camera, model: CameraModel | Failure, source: str, rms_px: float | None) -> Camera:
+def camera_intrinsics_set(*, camera: Camera, model: CameraModel, source: str, rms_px: float | None) -> Camera:
     """Store validated intrinsics and refit the homography (it maps *undistorted* pixels)."""
-    if isinstance(model, Failure):
-        raise ValidationError(model.message)
     size = camera_image_size(camera)
     if size is not None and tuple(model.image_size) != size:
         raise ValidationError(
@@ -70,12 +68,11 @@ def camera_intrinsics_from_values(*, camera: Camera, K: Any, dist: Any, kind: st
     size = camera_image_size(camera)
     if size is None:
         raise ValidationError("Validate a clip of this camera first: the intrinsics are in pixels of its frames.")
-    return camera_intrinsics_set(
-        camera=camera,
-        model=CameraModel.create(kind, K, dist, size),
-        source="entered by hand",
-        rms_px=None,  # type: ignore[arg-type]
-    )
+    try:
+        model = CameraModel.create(kind, K, dist, size)
+    except GeometryError as exc:
+        raise ValidationError(exc.message) from exc
+    return camera_intrinsics_set(camera=camera, model=model, source="entered by hand", rms_px=None)
 
 
 def camera_intrinsics_from_file(*, camera: Camera, upload: UploadedFile) -> Camera:
@@ -87,7 +84,10 @@ def camera_intrinsics_from_file(*, camera: Camera, upload: UploadedFile) -> Came
         for chunk in upload.chunks():
             tmp.write(chunk)
         tmp.flush()
-        model = load_intrinsics(tmp.name, camera_image_size(camera))
+        try:
+            model = load_intrinsics(tmp.name, camera_image_size(camera))
+        except GeometryError as exc:
+            raise ValidationError(exc.message) from exc
     return camera_intrinsics_set(camera=camera, model=model, source=f"imported from {upload.name}", rms_px=None)
 
 
@@ -107,16 +107,19 @@ def camera_intrinsics_from_checkerboard(
         with tempfile.NamedTemporaryFile(suffix=Path(upload.name or "clip").suffix) as tmp:
             tmp.write(data)
             tmp.flush()
-            frames = frames_from_video(tmp.name)
-        if isinstance(frames, Failure):
-            raise ValidationError(
-                f"{upload.name} is neither a photo nor a video of the board; upload JPEG/PNG photos or a short clip."
-            )
+            try:
+                frames = frames_from_video(tmp.name)
+            except GeometryError as exc:
+                raise ValidationError(
+                    f"{upload.name} is neither a photo nor a video of the board; "
+                    "upload JPEG/PNG photos or a short clip."
+                ) from exc
         decoded.extend(frames)
         labels.extend(f"{upload.name} frame {i + 1}" for i in range(len(frames)))
-    report = calibrate_from_images(decoded, board, square_m, "fisheye" if fisheye else "pinhole")
-    if isinstance(report, Failure):
-        raise ValidationError(report.message)
+    try:
+        report = calibrate_from_images(decoded, board, square_m, "fisheye" if fisheye else "pinhole")
+    except GeometryError as exc:
+        raise ValidationError(exc.message) from exc
     names = ", ".join(labels[v.index] for v in report.dropped_views)
     source = f"checkerboard {board[0]}×{board[1]}, {len(report.used_views)} views"
     if names:
@@ -134,9 +137,10 @@ def camera_intrinsics_from_plumb_lines(*, camera: Camera, lines: Any, hfov_deg: 
         traced = [np.asarray(line, dtype=np.float64).reshape(-1, 2) for line in lines]
     except (TypeError, ValueError) as exc:
         raise ValidationError("Each traced line is a list of [u, v] points.") from exc
-    fit = fit_plumb_line(traced, size, "fisheye" if camera.lens == "fisheye" else "pinhole", hfov_deg=hfov_deg)
-    if isinstance(fit, Failure):
-        raise ValidationError(fit.message)
+    try:
+        fit = fit_plumb_line(traced, size, "fisheye" if camera.lens == "fisheye" else "pinhole", hfov_deg=hfov_deg)
+    except GeometryError as exc:
+        raise ValidationError(exc.message) from exc
     source = (
         f"straight lines ({len(traced)} traced): {fit.rms_before_px:.1f} px → {fit.rms_after_px:.2f} px "
         f"from straight; focal length {fit.focal_source.replace('_', ' ')}"

@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from core.geometry import CameraModel, Failure, distort_points
+from core.geometry import CameraModel, GeometryError, distort_points
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
@@ -146,9 +146,10 @@ def make_rig(
     """A :class:`CameraRig` from a few numbers (principal point at the image centre)."""
     w, h = image_size
     k = np.array([[focal_px, 0.0, w / 2.0], [0.0, focal_px, h / 2.0], [0.0, 0.0, 1.0]])
-    model = CameraModel.create(kind, k, dist, image_size)
-    if isinstance(model, Failure):
-        raise ValueError(f"camera {name!r}: {model.message}")
+    try:
+        model = CameraModel.create(kind, k, dist, image_size)
+    except GeometryError as exc:
+        raise ValueError(f"camera {name!r}: {exc.message}") from exc
     c = np.asarray(centre, np.float64)
     return CameraRig(
         name=name, model=model, R=look_at(c, target), centre=c, fps=fps, start_s=start_s, clock_error_s=clock_error_s

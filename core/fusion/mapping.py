@@ -25,8 +25,7 @@ import numpy.typing as npt
 
 from core.geometry import (
     CameraModel,
-    Failure,
-    HomographyFit,
+    GeometryError,
     RegionHomography,
     apply_homography,
     assign_regions,
@@ -272,7 +271,7 @@ class CameraPose:
     centre: FloatArray
 
 
-def camera_pose(K: npt.ArrayLike, H: npt.ArrayLike) -> CameraPose | Failure:
+def camera_pose(K: npt.ArrayLike, H: npt.ArrayLike) -> CameraPose:
     """Recover the camera pose from its intrinsics and ground homography (Zhang's decomposition).
 
     ``inv(H)`` maps plan ``(x, y, 1)`` to undistorted pixels and equals ``s K [r1 r2 t]``; with the
@@ -283,25 +282,28 @@ def camera_pose(K: npt.ArrayLike, H: npt.ArrayLike) -> CameraPose | Failure:
         H: (3, 3) undistorted pixels -> plan metres.
 
     Returns:
-        :class:`CameraPose`, or a :class:`Failure` when H is singular or puts the camera at or
-        below the ground (a mirrored plan, or an H that does not belong to this K).
+        :class:`CameraPose`.
+
+    Raises:
+        GeometryError: ``singular``, ``mirrored`` or ``below_ground`` when H is singular or puts the
+            camera at or below the ground (a mirrored plan, or an H that does not belong to this K).
     """
     k = np.asarray(K, np.float64).reshape(3, 3)
     h = np.asarray(H, np.float64).reshape(3, 3)
     try:
         m = np.linalg.solve(k, np.linalg.inv(h))
-    except np.linalg.LinAlgError:
-        return Failure("singular", "The homography or camera matrix is singular.")
+    except np.linalg.LinAlgError as exc:
+        raise GeometryError("singular", "The homography or camera matrix is singular.") from exc
     scale = 2.0 / (np.linalg.norm(m[:, 0]) + np.linalg.norm(m[:, 1]))
     r1, r2, t = m[:, 0] * scale, m[:, 1] * scale, m[:, 2] * scale
     # Nearest rotation to [r1 r2 r1 x r2] (the columns are only nearly orthonormal for a fitted H).
     u, _, vt = np.linalg.svd(np.column_stack([r1, r2, np.cross(r1, r2)]))
     rot = u @ vt
     if np.linalg.det(rot) < 0:
-        return Failure("mirrored", "The homography mirrors the plan; check that plan x is east and y north.")
+        raise GeometryError("mirrored", "The homography mirrors the plan; check that plan x is east and y north.")
     centre = -rot.T @ t
     if not np.all(np.isfinite(centre)) or centre[2] <= 0:
-        return Failure("below_ground", "The homography puts the camera at or below the ground.")
+        raise GeometryError("below_ground", "The homography puts the camera at or below the ground.")
     return CameraPose(R=rot, centre=centre)
 
 
@@ -311,9 +313,10 @@ def _lens(name: str, cam: Mapping[str, Any]) -> tuple[CameraModel, tuple[int, in
         raise CalibrationError(name, "no image_size; give [width, height] in pixels")
     if cam.get("K") is None:
         raise CalibrationError(name, "no calibration: the camera matrix K is missing")
-    model = CameraModel.create(str(cam.get("model", "pinhole")), cam["K"], cam.get("dist", [0, 0, 0, 0]), size)
-    if isinstance(model, Failure):
-        raise CalibrationError(name, f"no usable lens calibration: {model.message}")
+    try:
+        model = CameraModel.create(str(cam.get("model", "pinhole")), cam["K"], cam.get("dist", [0, 0, 0, 0]), size)
+    except GeometryError as exc:
+        raise CalibrationError(name, f"no usable lens calibration: {exc.message}") from exc
     return model, (int(size[0]), int(size[1]))
 
 
@@ -328,10 +331,10 @@ def _whole_image_h(name: str, cam: Mapping[str, Any], model: CameraModel) -> Flo
         raise CalibrationError(name, "no calibration: give H or at least 4 point_pairs")
     image, plan = [p["image"] for p in pairs], [p["plan"] for p in pairs]
     if cam.get("nominal_lens"):  # a guessed K: a pose from it would be wrong, the homography is not
-        fit = fit_homography(image, plan, model)
-        if not isinstance(fit, HomographyFit):
-            raise CalibrationError(name, f"the homography could not be fitted: {fit.message}")
-        return fit.H
+        try:
+            return fit_homography(image, plan, model).H
+        except GeometryError as exc:
+            raise CalibrationError(name, f"the homography could not be fitted: {exc.message}") from exc
     chosen = fit_ground_model(image, plan, model)
     if chosen.H is None:
         raise CalibrationError(name, f"the homography could not be fitted: {chosen.reason}")
@@ -360,9 +363,8 @@ def mapping_from_site_camera(cam: Mapping[str, Any]) -> HomographyMapping | Regi
         if not regions:
             raise
         h = None  # regions alone: NaN outside them
-    pose = camera_pose(model.K, h) if h is not None else None
+    found = _pose_or_none(model, h)
     roi = cam.get("roi")
-    found = pose if isinstance(pose, CameraPose) else None
     roi_px = np.asarray(roi, np.float64).reshape(-1, 2) if roi else None
     if regions:
         return RegionMapping(
@@ -386,6 +388,17 @@ def mapping_from_site_camera(cam: Mapping[str, Any]) -> HomographyMapping | Regi
     )
 
 
+def _pose_or_none(model: CameraModel, h: FloatArray | None) -> CameraPose | None:
+    """The pose of the lens ``model`` with the (3, 3) ground homography ``h``; None without ``h`` or when the
+    decomposition fails (see :func:`camera_pose`)."""
+    if h is None:
+        return None
+    try:
+        return camera_pose(model.K, h)
+    except GeometryError:
+        return None
+
+
 def _region(name: str, cam: Mapping[str, Any], model: CameraModel, entry: Mapping[str, Any]) -> RegionHomography:
     label = str(entry.get("name", "?"))
     polygon = entry.get("polygon")
@@ -399,14 +412,14 @@ def _region(name: str, cam: Mapping[str, Any], model: CameraModel, entry: Mappin
             raise CalibrationError(
                 name, f"region {label!r} has no homography and {len(inside)} point pair(s) inside (4 needed)"
             )
-        fit = fit_homography([pairs[i]["image"] for i in inside], [pairs[i]["plan"] for i in inside], model)
-        if not isinstance(fit, HomographyFit):
-            raise CalibrationError(name, f"region {label!r}: {fit.message}")
-        h = fit.H
-    region = RegionHomography.create(label, polygon, h)
-    if isinstance(region, Failure):
-        raise CalibrationError(name, region.message)
-    return region
+        try:
+            h = fit_homography([pairs[i]["image"] for i in inside], [pairs[i]["plan"] for i in inside], model).H
+        except GeometryError as exc:
+            raise CalibrationError(name, f"region {label!r}: {exc.message}") from exc
+    try:
+        return RegionHomography.create(label, polygon, h)
+    except GeometryError as exc:
+        raise CalibrationError(name, exc.message) from exc
 
 
 def mappings_from_site(site: Mapping[str, Any]) -> dict[str, HomographyMapping | RegionMapping]:

@@ -2,7 +2,9 @@
 
 Image coordinates are raw-frame pixels (x right, y down, origin at the top-left pixel corner);
 plan coordinates are metres (x east, y north). Homographies map *undistorted* pixels to plan
-metres. Expected numerical failures are returned as :class:`Failure` values.
+metres. Expected failures (bad parameters, degenerate points, a fit that fails) raise a
+:class:`GeometryError`, the geometry's :class:`core.problems.CoreError`; points that cannot be
+mapped are NaN rows.
 """
 
 from .accuracy import (
@@ -22,8 +24,7 @@ from .accuracy import (
 from .camera import (
     CameraKind,
     CameraModel,
-    CameraResult,
-    Failure,
+    GeometryError,
     as_points,
     distort_points,
     undistort_points,
@@ -31,7 +32,6 @@ from .camera import (
 )
 from .homography import (
     HomographyFit,
-    HomographyResult,
     RegionHomographies,
     RegionHomography,
     apply_homography,
@@ -71,15 +71,13 @@ __all__ = [
     "CalibrationReport",
     "CameraKind",
     "CameraModel",
-    "CameraResult",
     "DroppedView",
     "ErrorMap",
-    "Failure",
+    "GeometryError",
     "GroundModel",
     "GroundModelFit",
     "GroundView",
     "HomographyFit",
-    "HomographyResult",
     "ModelComparison",
     "PlumbLineFit",
     "PoseFit",

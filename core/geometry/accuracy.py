@@ -20,9 +20,10 @@ import cv2
 import numpy as np
 import numpy.typing as npt
 
-from .camera import BoolArray, CameraModel, Failure, FloatArray, as_points, denormalize_points, distort_points
+from ..problems import Problem
+from .camera import BoolArray, CameraModel, FloatArray, GeometryError, as_points, denormalize_points, distort_points
 from .homography import HomographyFit, fit_homography, image_to_plan, points_in_polygon
-from .pose import fit_ground_model
+from .pose import PoseFit, fit_ground_model
 
 #: Ground points closer to the camera's image plane than this (metres, along z) are "behind".
 _MIN_DEPTH_M = 1e-6
@@ -218,7 +219,7 @@ def simulate_calibration(
     seed: int = 0,
     spacing_m: float = 0.25,
     ransac_threshold_m: float = 0.5,
-) -> ErrorMap | Failure:
+) -> ErrorMap:
     """Click the pairs with pixel noise, fit a homography, and map its error.
 
     Args:
@@ -230,18 +231,18 @@ def simulate_calibration(
         ransac_threshold_m: passed to :func:`~.homography.fit_homography`.
 
     Returns:
-        :class:`ErrorMap` (with ``fit``), or the fit's :class:`Failure`; also a Failure when a
-        pair is not visible in the image.
+        :class:`ErrorMap` (with ``fit``).
+
+    Raises:
+        GeometryError: the fit's; also ``outside_image`` when a pair is not visible in the image.
     """
     plan = as_points(pairs_plan_m, "pairs_plan_m")
     px = project_ground(view, plan)
     hidden = np.nonzero(~in_image(view.camera, px))[0]
     if hidden.size:
-        return Failure("outside_image", f"Pairs {hidden.tolist()} are not visible in the image.")
+        raise GeometryError("outside_image", f"Pairs {hidden.tolist()} are not visible in the image.")
     noisy = px + np.random.default_rng(seed).normal(0.0, noise_px, px.shape)
     fit = fit_homography(noisy, plan, view.camera, ransac_threshold_m=ransac_threshold_m)
-    if isinstance(fit, Failure):
-        return fit
     return evaluate_error_map(view, view.camera, fit.H, plan, spacing_m, fit)
 
 
@@ -252,23 +253,22 @@ def monte_carlo_error_map(
     n_trials: int = 20,
     seed: int = 0,
     spacing_m: float = 0.25,
-) -> ErrorMap | Failure:
+) -> ErrorMap:
     """Per-cell RMS over ``n_trials`` noise draws of :func:`simulate_calibration`'s error.
 
     The result's ``error_m`` (ny, nx) is the root-mean-square plan error at each cell, metres:
     the typical error a user clicking with ``noise_px`` pixels of noise should expect there.
-    ``fit`` is None. Returns the first :class:`Failure` if any trial fails.
+    ``fit`` is None. Raises the first trial's :class:`GeometryError` if any trial fails, and
+    ``no_trials`` when ``n_trials < 1``.
     """
     maps: list[FloatArray] = []
     first: ErrorMap | None = None
     for trial in range(n_trials):
         one = simulate_calibration(view, pairs_plan_m, noise_px, seed + trial, spacing_m)
-        if isinstance(one, Failure):
-            return one
         first = one if first is None else first
         maps.append(one.error_m)
     if first is None:
-        return Failure("no_trials", "n_trials must be at least 1.")
+        raise GeometryError("no_trials", "n_trials must be at least 1.")
     rms = np.sqrt(np.mean(np.stack(maps) ** 2, axis=0))
     return ErrorMap(x_m=first.x_m, y_m=first.y_m, error_m=rms, hull_m=first.hull_m, pairs_plan_m=first.pairs_plan_m)
 
@@ -297,31 +297,32 @@ def compare_ground_models(
     n_trials: int = 20,
     seed: int = 0,
     spacing_m: float = 0.25,
-) -> ModelComparison | Failure:
+) -> ModelComparison:
     """Homography vs camera pose from the same noisy clicks (:func:`~.pose.fit_ground_model`).
 
     Each trial clicks ``pairs_plan_m`` (N, 2) with ``noise_px`` pixels of Gaussian noise per axis
     (seed ``seed + trial``), fits both models with the known intrinsics, and maps the error of
-    each over the calibrated area; returns the per-cell RMS maps. A Failure when a pair is not
-    visible, a fit fails, or ``n_trials < 1``.
+    each over the calibrated area; returns the per-cell RMS maps. Raises a :class:`GeometryError`
+    when a pair is not visible, a fit fails, or ``n_trials < 1``.
     """
     plan = as_points(pairs_plan_m, "pairs_plan_m")
     px = project_ground(view, plan)
     hidden = np.nonzero(~in_image(view.camera, px))[0]
     if hidden.size:
-        return Failure("outside_image", f"Pairs {hidden.tolist()} are not visible in the image.")
+        raise GeometryError("outside_image", f"Pairs {hidden.tolist()} are not visible in the image.")
     if n_trials < 1:
-        return Failure("no_trials", "n_trials must be at least 1.")
+        raise GeometryError("no_trials", "n_trials must be at least 1.")
     stacks: dict[str, list[FloatArray]] = {"homography": [], "pose": [], "chosen": []}
     first: ErrorMap | None = None
     chosen = 0
     for trial in range(n_trials):
         noisy = px + np.random.default_rng(seed + trial).normal(0.0, noise_px, px.shape)
         fit = fit_ground_model(noisy, plan, view.camera)
-        if isinstance(fit.homography, Failure):
-            return fit.homography
-        if isinstance(fit.pose, Failure) or fit.pose is None:
-            return fit.pose or Failure("no_pose", "No camera pose was fitted.")
+        if not isinstance(fit.homography, HomographyFit):
+            raise GeometryError(fit.homography.code, fit.homography.message)
+        if not isinstance(fit.pose, PoseFit):
+            problem = fit.pose or Problem("no_pose", "No camera pose was fitted.")
+            raise GeometryError(problem.code, problem.message)
         chosen_h = fit.pose.H if fit.model == "pose" else fit.homography.H
         for key, h in (("homography", fit.homography.H), ("pose", fit.pose.H), ("chosen", chosen_h)):
             one = evaluate_error_map(view, view.camera, h, plan, spacing_m)

@@ -9,9 +9,10 @@ Conventions
 * ``kind == "pinhole"``: ``dist = (k1, k2, p1, p2[, k3])`` (OpenCV standard model).
 * ``kind == "fisheye"``: ``dist = (k1, k2, k3, k4)`` (OpenCV fisheye / equidistant model).
 
-Expected numerical failures (bad parameters, points that cannot be undistorted) are reported as
-values: a :class:`Failure`, or NaN rows in point arrays. Exceptions are reserved for programming
-errors such as passing an array of the wrong shape.
+Expected failures (bad parameters, degenerate points, a fit that fails) raise a
+:class:`GeometryError` (a :class:`core.problems.CoreError`: a code and a message for the user);
+points that cannot be undistorted are NaN rows in point arrays. Programming errors, such as
+passing an array of the wrong shape, raise ``ValueError`` as usual.
 """
 
 from __future__ import annotations
@@ -22,6 +23,8 @@ from typing import Any, Literal, TypeAlias
 import cv2
 import numpy as np
 import numpy.typing as npt
+
+from ..problems import CoreError, Problem
 
 FloatArray: TypeAlias = npt.NDArray[np.float64]
 BoolArray: TypeAlias = npt.NDArray[np.bool_]
@@ -39,28 +42,23 @@ UNDISTORT_TOLERANCE_PX = 1e-2
 _UNDISTORT_CRITERIA = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 200, 1e-12)
 
 
-@dataclass(frozen=True)
-class Failure:
-    """An expected, recoverable failure.
+class GeometryError(CoreError):
+    """An expected, recoverable failure of the geometry: one problem.
 
-    Attributes:
-        code: short machine-readable identifier, e.g. ``"non_finite"``.
-        message: human-readable sentence saying what is wrong and what to do about it.
+    ``code`` is a short machine-readable identifier, e.g. ``"non_finite"``; ``message`` a sentence
+    saying what is wrong and what to do about it (also ``str(error)``).
     """
 
-    code: str
-    message: str
-
-    def __str__(self) -> str:
-        return self.message
+    def __init__(self, code: str, message: str) -> None:
+        super().__init__([Problem(code, message)])
 
 
 @dataclass(frozen=True, eq=False)
 class CameraModel:
     """Intrinsic camera model.
 
-    Build instances with :meth:`CameraModel.create`, which validates the parameters and returns a
-    :class:`Failure` instead of raising. Arrays are stored as read-only float64 copies.
+    Build instances with :meth:`CameraModel.create`, which validates the parameters and raises a
+    :class:`GeometryError` saying what is wrong. Arrays are stored as read-only float64 copies.
 
     Attributes:
         kind: ``"pinhole"`` or ``"fisheye"``.
@@ -81,8 +79,8 @@ class CameraModel:
         K: npt.ArrayLike,
         dist: npt.ArrayLike,
         image_size: tuple[int, int] | Any,
-    ) -> CameraModel | Failure:
-        """Validate parameters and build a camera, or return a :class:`Failure` saying why not.
+    ) -> CameraModel:
+        """Validate parameters and build a camera.
 
         Args:
             kind: ``"pinhole"`` or ``"fisheye"``.
@@ -90,10 +88,11 @@ class CameraModel:
             dist: distortion coefficients, any shape that flattens to (4,)/(5,) for pinhole or
                 (4,) for fisheye.
             image_size: ``(width, height)`` in pixels.
+
+        Raises:
+            GeometryError: the first problem with the parameters (see :func:`validate_camera`).
         """
-        failure = _check_parameters(kind, K, dist, image_size)
-        if failure is not None:
-            return failure
+        _check_parameters(kind, K, dist, image_size)
         k_arr = _readonly(np.asarray(K, dtype=np.float64).reshape(3, 3))
         d_arr = _readonly(np.asarray(dist, dtype=np.float64).reshape(-1))
         width, height = (int(v) for v in image_size)
@@ -125,12 +124,15 @@ class CameraModel:
         }
 
 
-CameraResult: TypeAlias = CameraModel | Failure
+def validate_camera(camera: CameraModel) -> None:
+    """Re-check a camera (e.g. one constructed directly); returns if it is valid.
 
-
-def validate_camera(camera: CameraModel) -> Failure | None:
-    """Re-check a camera (e.g. one constructed directly); ``None`` means it is valid."""
-    return _check_parameters(camera.kind, camera.K, camera.dist, camera.image_size)
+    Raises:
+        GeometryError: the first problem, checked in a fixed order: ``bad_kind``, ``bad_shape``,
+            ``non_finite``, ``bad_dist_length``, ``bad_matrix``, ``bad_focal_length``,
+            ``bad_image_size``, ``principal_point_outside``.
+    """
+    _check_parameters(camera.kind, camera.K, camera.dist, camera.image_size)
 
 
 def _readonly(arr: FloatArray) -> FloatArray:
@@ -139,8 +141,8 @@ def _readonly(arr: FloatArray) -> FloatArray:
     return out
 
 
-def _check_parameters(kind: str, K: npt.ArrayLike, dist: npt.ArrayLike, image_size: Any) -> Failure | None:
-    """The first problem with a camera's parameters, checked in a fixed order, or ``None``.
+def _check_parameters(kind: str, K: npt.ArrayLike, dist: npt.ArrayLike, image_size: Any) -> None:
+    """Raise a :class:`GeometryError` for the first problem with a camera's parameters, checked in a fixed order.
 
     Args:
         kind: model name; must be one of :data:`CAMERA_KINDS`.
@@ -149,102 +151,93 @@ def _check_parameters(kind: str, K: npt.ArrayLike, dist: npt.ArrayLike, image_si
         image_size: ``(width, height)`` of the raw frame in pixels.
     """
     if kind not in CAMERA_KINDS:
-        return Failure("bad_kind", f"Unknown camera model {kind!r}; use 'pinhole' or 'fisheye'.")
-    arrays = _numeric_arrays(K, dist)
-    if isinstance(arrays, Failure):
-        return arrays
-    k_arr, d_arr = arrays
-    failure = _check_dist_length(kind, d_arr) or _check_matrix_form(k_arr)
-    if failure is not None:
-        return failure
+        raise GeometryError("bad_kind", f"Unknown camera model {kind!r}; use 'pinhole' or 'fisheye'.")
+    k_arr, d_arr = _numeric_arrays(K, dist)
+    _check_dist_length(kind, d_arr)
+    _check_matrix_form(k_arr)
     size = _check_image_size(image_size)
-    if isinstance(size, Failure):
-        return size
-    return _check_principal_point(k_arr, *size)
+    _check_principal_point(k_arr, *size)
 
 
-def _numeric_arrays(K: npt.ArrayLike, dist: npt.ArrayLike) -> tuple[FloatArray, FloatArray] | Failure:
-    """``(K, dist)`` as float64 arrays of shape (3, 3) and (n,), all finite, or the :class:`Failure`."""
+def _numeric_arrays(K: npt.ArrayLike, dist: npt.ArrayLike) -> tuple[FloatArray, FloatArray]:
+    """``(K, dist)`` as float64 arrays of shape (3, 3) and (n,), all finite; else a :class:`GeometryError`."""
     try:
         k_arr = np.asarray(K, dtype=np.float64)
         d_arr = np.asarray(dist, dtype=np.float64).reshape(-1)
     except (TypeError, ValueError):
-        return Failure("bad_shape", "K and dist must be numeric arrays.")
+        raise GeometryError("bad_shape", "K and dist must be numeric arrays.") from None
     if k_arr.size != 9:
-        return Failure("bad_shape", f"Camera matrix K must be 3x3, got shape {k_arr.shape}; re-enter K.")
+        raise GeometryError("bad_shape", f"Camera matrix K must be 3x3, got shape {k_arr.shape}; re-enter K.")
     k_arr = k_arr.reshape(3, 3)
     if not np.all(np.isfinite(k_arr)):
-        return Failure(
+        raise GeometryError(
             "non_finite",
             "Camera matrix K contains NaN or infinite values; recalibrate or re-import K.",
         )
     if not np.all(np.isfinite(d_arr)):
-        return Failure(
+        raise GeometryError(
             "non_finite",
             "Distortion coefficients contain NaN or infinite values; recalibrate or re-import.",
         )
     return k_arr, d_arr
 
 
-def _check_dist_length(kind: str, d_arr: FloatArray) -> Failure | None:
-    """Whether the (n,) distortion coefficients have the length the model ``kind`` needs."""
+def _check_dist_length(kind: str, d_arr: FloatArray) -> None:
+    """Check that the (n,) distortion coefficients have the length the model ``kind`` needs."""
     if kind == "pinhole" and d_arr.size not in PINHOLE_DIST_LENGTHS:
-        return Failure(
+        raise GeometryError(
             "bad_dist_length",
             f"A pinhole camera needs 4 or 5 distortion coefficients (k1 k2 p1 p2 [k3]), got "
             f"{d_arr.size}; supply k1 k2 p1 p2 [k3] or choose the fisheye model.",
         )
     if kind == "fisheye" and d_arr.size != FISHEYE_DIST_LENGTH:
-        return Failure(
+        raise GeometryError(
             "bad_dist_length",
             f"A fisheye camera needs exactly 4 distortion coefficients (k1 k2 k3 k4), got "
             f"{d_arr.size}; supply k1..k4 or choose the pinhole model.",
         )
-    return None
 
 
-def _check_matrix_form(k_arr: FloatArray) -> Failure | None:
-    """Whether the (3, 3) K (pixels) is upper triangular with last row (0, 0, 1) and positive focal lengths."""
+def _check_matrix_form(k_arr: FloatArray) -> None:
+    """Check that the (3, 3) K (pixels) is upper triangular with last row (0, 0, 1) and positive focal lengths."""
     if not np.allclose(k_arr[2], [0.0, 0.0, 1.0]) or k_arr[1, 0] != 0.0:
-        return Failure(
+        raise GeometryError(
             "bad_matrix",
             "Camera matrix K must have the form [[fx, s, cx], [0, fy, cy], [0, 0, 1]]; "
             "check that K was not transposed or scaled.",
         )
     if k_arr[0, 0] <= 0.0 or k_arr[1, 1] <= 0.0:
-        return Failure(
+        raise GeometryError(
             "bad_focal_length",
             f"Focal lengths must be positive, got fx={k_arr[0, 0]:g}, fy={k_arr[1, 1]:g}; recalibrate the camera.",
         )
-    return None
 
 
-def _check_image_size(image_size: Any) -> tuple[float, float] | Failure:
-    """``(width, height)`` in pixels as floats if they are positive whole numbers, else the :class:`Failure`."""
+def _check_image_size(image_size: Any) -> tuple[float, float]:
+    """``(width, height)`` in pixels as floats if they are positive whole numbers, else a :class:`GeometryError`."""
     try:
         width, height = (float(v) for v in image_size)
     except (TypeError, ValueError):
-        return Failure("bad_image_size", "image_size must be a (width, height) pair of pixels.")
+        raise GeometryError("bad_image_size", "image_size must be a (width, height) pair of pixels.") from None
     if not (np.isfinite(width) and np.isfinite(height)) or width <= 0 or height <= 0:
-        return Failure(
+        raise GeometryError(
             "bad_image_size",
             f"image_size must be positive (width, height) pixels, got {tuple(image_size)}.",
         )
     if width != int(width) or height != int(height):
-        return Failure("bad_image_size", "image_size must be whole pixels.")
+        raise GeometryError("bad_image_size", "image_size must be whole pixels.")
     return width, height
 
 
-def _check_principal_point(k_arr: FloatArray, width: float, height: float) -> Failure | None:
-    """Whether K's principal point ``(cx, cy)`` (pixels) lies inside the ``width`` x ``height`` image."""
+def _check_principal_point(k_arr: FloatArray, width: float, height: float) -> None:
+    """Check that K's principal point ``(cx, cy)`` (pixels) lies inside the ``width`` x ``height`` image."""
     cx, cy = float(k_arr[0, 2]), float(k_arr[1, 2])
     if not (0.0 <= cx <= width and 0.0 <= cy <= height):
-        return Failure(
+        raise GeometryError(
             "principal_point_outside",
             f"Principal point ({cx:g}, {cy:g}) lies outside the {int(width)}x{int(height)} "
             "image; check image_size matches the calibration resolution, or recalibrate.",
         )
-    return None
 
 
 def as_points(pts: npt.ArrayLike, name: str = "points") -> FloatArray:

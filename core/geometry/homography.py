@@ -22,8 +22,8 @@ import numpy.typing as npt
 from .camera import (
     BoolArray,
     CameraModel,
-    Failure,
     FloatArray,
+    GeometryError,
     as_points,
     distort_points,
     undistort_points,
@@ -81,9 +81,6 @@ class HomographyFit:
     def n_inliers(self) -> int:
         """Number of inlier pairs."""
         return int(np.count_nonzero(self.inlier_mask))
-
-
-HomographyResult = HomographyFit | Failure
 
 
 def apply_homography(H: npt.ArrayLike, pts: npt.ArrayLike) -> FloatArray:
@@ -168,23 +165,26 @@ def _collinear_subset(pts: FloatArray, tol: float = COLLINEAR_TOL) -> list[int] 
     return None
 
 
-def _check_collinear(image_px: FloatArray, plan_m: FloatArray, index: Sequence[int] | None = None) -> Failure | None:
-    """``index`` maps row numbers back to pair numbers (default: identity)."""
+def _check_collinear(image_px: FloatArray, plan_m: FloatArray, index: Sequence[int] | None = None) -> None:
+    """Raise ``collinear_points`` if the image or plan points leave the homography undetermined.
+
+    ``index`` maps row numbers back to pair numbers (default: identity).
+    """
     for name, pts in (("image", image_px), ("plan", plan_m)):
         subset = _collinear_subset(pts)
         if subset is not None:
             pairs = [int(index[i]) if index is not None else i for i in subset]
             which = "all pairs" if len(subset) == pts.shape[0] else f"pairs {pairs}"
-            return Failure(
+            raise GeometryError(
                 "collinear_points",
                 f"The {name} points of {which} lie (nearly) on one line, so the homography is "
                 "not determined (it needs 4 points with no three collinear). Move points off "
                 "the line or add pairs spread over the area.",
             )
-    return None
 
 
-def _check_duplicates(image_px: FloatArray, plan_m: FloatArray) -> Failure | None:
+def _check_duplicates(image_px: FloatArray, plan_m: FloatArray) -> None:
+    """Raise ``duplicate_points`` for the first two pairs with (nearly) the same image or plan point."""
     for name, pts, tol, unit in (
         ("image", image_px, DUPLICATE_IMAGE_TOL_PX, "px"),
         ("plan", plan_m, DUPLICATE_PLAN_TOL_M, "m"),
@@ -192,12 +192,11 @@ def _check_duplicates(image_px: FloatArray, plan_m: FloatArray) -> Failure | Non
         dist = np.linalg.norm(pts[:, None, :] - pts[None, :, :], axis=2)
         i, j = np.nonzero(np.triu(dist <= tol, k=1))
         if i.size:
-            return Failure(
+            raise GeometryError(
                 "duplicate_points",
                 f"Pairs {i[0]} and {j[0]} have duplicate {name} points (closer than "
                 f"{tol:g} {unit}); remove one of them or pick a distinct landmark.",
             )
-    return None
 
 
 # --------------------------------------------------------------------------------------------
@@ -258,7 +257,7 @@ def fit_homography(
     plan_m: npt.ArrayLike,
     camera: CameraModel | None,
     ransac_threshold_m: float = 0.5,
-) -> HomographyFit | Failure:
+) -> HomographyFit:
     """Fit a plan-view homography from clicked point pairs.
 
     Args:
@@ -268,41 +267,30 @@ def fit_homography(
         ransac_threshold_m: RANSAC inlier threshold in plan metres (N > 4 only).
 
     Returns:
-        :class:`HomographyFit`, or :class:`Failure` for degenerate input: fewer than 4 pairs,
-        NaN/inf, duplicates, collinear points, points that cannot be undistorted, too few
-        inliers, a fit that folds the plane (the horizon passes through the points) or an
-        ill-conditioned matrix.
+        :class:`HomographyFit`.
+
+    Raises:
+        GeometryError: for degenerate input: fewer than 4 pairs, NaN/inf, duplicates, collinear
+            points, points that cannot be undistorted, too few inliers, a fit that folds the plane
+            (the horizon passes through the points) or an ill-conditioned matrix.
     """
-    pairs = _read_pairs(image_px, plan_m, ransac_threshold_m)
-    if isinstance(pairs, Failure):
-        return pairs
-    img, plan = pairs
+    img, plan = _read_pairs(image_px, plan_m, ransac_threshold_m)
     und = _undistort_pairs(camera, img, plan)
-    if isinstance(und, Failure):
-        return und
     # Work with the plan translated to its centroid: plan coordinates may be large projected
     # values (e.g. UTM). No scaling, so the threshold stays in metres.
     centroid = plan.mean(axis=0)
-    refit = _fit_on_inliers(und, plan, centroid, ransac_threshold_m)
-    if isinstance(refit, Failure):
-        return refit
-    h_c, inliers = refit
+    h_c, inliers = _fit_on_inliers(und, plan, centroid, ransac_threshold_m)
     shift = np.array([[1.0, 0.0, centroid[0]], [0.0, 1.0, centroid[1]], [0.0, 0.0, 1.0]])
     h = shift @ h_c
     cond = _condition_number(h, und[inliers], plan[inliers])
-    if isinstance(cond, Failure):
-        return cond
-    oriented = _orient_unfolded(h / np.linalg.norm(h), und[inliers])
-    if isinstance(oriented, Failure):
-        return oriented
-    h, det_j = oriented
+    h, det_j = _orient_unfolded(h / np.linalg.norm(h), und[inliers])
     return _homography_fit(h, und, plan, inliers, cond, mirrored=bool(det_j[0] > 0))
 
 
 def _read_pairs(
     image_px: npt.ArrayLike, plan_m: npt.ArrayLike, ransac_threshold_m: float
-) -> tuple[FloatArray, FloatArray] | Failure:
-    """The pairs as two finite (N, 2) float64 arrays (raw pixels, plan metres), N >= 4, or the :class:`Failure`.
+) -> tuple[FloatArray, FloatArray]:
+    """The pairs as two finite (N, 2) float64 arrays (raw pixels, plan metres), N >= 4; else a :class:`GeometryError`.
 
     Also checks that ``ransac_threshold_m`` (metres) is positive and finite.
     """
@@ -310,46 +298,45 @@ def _read_pairs(
         img = as_points(image_px, "image_px")
         plan = as_points(plan_m, "plan_m")
     except ValueError as exc:
-        return Failure("bad_shape", f"{exc}; pass arrays of (x, y) rows.")
+        raise GeometryError("bad_shape", f"{exc}; pass arrays of (x, y) rows.") from exc
     n = img.shape[0]
     if plan.shape[0] != n:
-        return Failure(
+        raise GeometryError(
             "mismatched_pairs",
             f"Got {n} image points but {plan.shape[0]} plan points; every image point needs exactly one plan point.",
         )
     if n < 4:
-        return Failure("too_few_points", f"At least 4 point pairs are needed to fit a homography, got {n}.")
+        raise GeometryError("too_few_points", f"At least 4 point pairs are needed to fit a homography, got {n}.")
     if not (np.isfinite(ransac_threshold_m) and ransac_threshold_m > 0):
-        return Failure("bad_threshold", "ransac_threshold_m must be a positive number of metres.")
+        raise GeometryError("bad_threshold", "ransac_threshold_m must be a positive number of metres.")
     bad = np.nonzero(~np.all(np.isfinite(img), axis=1) | ~np.all(np.isfinite(plan), axis=1))[0]
     if bad.size:
-        return Failure(
+        raise GeometryError(
             "non_finite",
             f"Pairs {bad.tolist()} contain NaN or infinite coordinates; re-enter or remove them.",
         )
     return img, plan
 
 
-def _undistort_pairs(camera: CameraModel | None, img: FloatArray, plan: FloatArray) -> FloatArray | Failure:
-    """(N, 2) undistorted pixels of the raw pixels ``img`` (N, 2), or the :class:`Failure` if some cannot be
+def _undistort_pairs(camera: CameraModel | None, img: FloatArray, plan: FloatArray) -> FloatArray:
+    """(N, 2) undistorted pixels of the raw pixels ``img`` (N, 2); a :class:`GeometryError` if some cannot be
     undistorted or the pairs (with ``plan``, (N, 2) metres) are duplicated or collinear."""
     und = undistort_points(camera, img)
     bad = np.nonzero(~np.all(np.isfinite(und), axis=1))[0]
     if bad.size:
-        return Failure(
+        raise GeometryError(
             "undistort_failed",
             f"Image points of pairs {bad.tolist()} cannot be undistorted with this camera model "
             "(outside its valid field of view); check the intrinsics or remove those points.",
         )
-    failure = _check_duplicates(img, plan) or _check_collinear(und, plan)
-    if failure is not None:
-        return failure
+    _check_duplicates(img, plan)
+    _check_collinear(und, plan)
     return und
 
 
 def _fit_on_inliers(
     und: FloatArray, plan: FloatArray, centroid: FloatArray, ransac_threshold_m: float
-) -> tuple[FloatArray, BoolArray] | Failure:
+) -> tuple[FloatArray, BoolArray]:
     """RANSAC (N > 4), then up to 3 DLT refits on the inliers until the inlier set is stable.
 
     Args:
@@ -360,62 +347,63 @@ def _fit_on_inliers(
 
     Returns:
         ``(H, inliers)``: (3, 3) undistorted pixels -> centred plan metres (not normalised) and the
-        (N,) bool inlier mask of its residuals, or the :class:`Failure`.
+        (N,) bool inlier mask of its residuals.
+
+    Raises:
+        GeometryError: ``fit_failed``, or why the inliers cannot determine a homography.
     """
     n = und.shape[0]
     plan_c = plan - centroid
-    fit_failed = Failure(
+    fit_failed = GeometryError(
         "fit_failed",
         "Could not fit a homography; check that at least 4 pairs are in general position (no "
         "three on a line) and that image and plan points are matched correctly.",
     )
     inliers = np.ones(n, dtype=bool) if n == 4 else _ransac_inliers(und, plan_c, ransac_threshold_m)
     if inliers is None:
-        return fit_failed
+        raise fit_failed
     h: FloatArray | None = None
     for _ in range(3):  # refit on the inliers until the inlier set is stable
-        failure = _check_inliers(und, plan, inliers, ransac_threshold_m)
-        if failure is not None:
-            return failure
+        _check_inliers(und, plan, inliers, ransac_threshold_m)
         h = _dlt(und[inliers], plan_c[inliers])
         if h is None:
-            return fit_failed
+            raise fit_failed
         new_inliers = _residuals(h, und, plan_c) <= ransac_threshold_m
         if np.array_equal(new_inliers, inliers):
             break
         inliers = new_inliers
     if h is None or int(np.count_nonzero(inliers)) < 4:
-        return fit_failed
+        raise fit_failed
     return h, inliers
 
 
-def _check_inliers(und: FloatArray, plan: FloatArray, inliers: BoolArray, ransac_threshold_m: float) -> Failure | None:
-    """Whether the (N,) bool ``inliers`` of the pairs (``und`` (N, 2) pixels, ``plan`` (N, 2) metres) are at
+def _check_inliers(und: FloatArray, plan: FloatArray, inliers: BoolArray, ransac_threshold_m: float) -> None:
+    """Check that the (N,) bool ``inliers`` of the pairs (``und`` (N, 2) pixels, ``plan`` (N, 2) metres) are at
     least 4 and, if a proper subset, not collinear."""
     n = inliers.shape[0]
     n_in = int(np.count_nonzero(inliers))
     if n_in < 4:
-        return Failure(
+        raise GeometryError(
             "too_few_inliers",
             f"Only {n_in} of {n} pairs agree within {ransac_threshold_m:g} m; check the "
             "pairs are matched correctly, or raise ransac_threshold_m.",
         )
     if n_in < n:
         index = np.nonzero(inliers)[0].tolist()
-        failure = _check_collinear(und[inliers], plan[inliers], index)
-        if failure is not None:
-            return Failure(failure.code, f"Among the inliers: {failure.message}")
-    return None
+        try:
+            _check_collinear(und[inliers], plan[inliers], index)
+        except GeometryError as exc:
+            raise GeometryError(exc.code, f"Among the inliers: {exc.message}") from exc
 
 
-def _condition_number(h: FloatArray, und_in: FloatArray, plan_in: FloatArray) -> float | Failure:
+def _condition_number(h: FloatArray, und_in: FloatArray, plan_in: FloatArray) -> float:
     """Condition number of the Hartley-normalised (3, 3) ``h`` (pixels -> metres), normalised on the inlier
-    pairs ``und_in`` (M, 2) pixels and ``plan_in`` (M, 2) metres, or the :class:`Failure` if it is too large."""
+    pairs ``und_in`` (M, 2) pixels and ``plan_in`` (M, 2) metres; a :class:`GeometryError` if it is too large."""
     t_img, t_plan = _hartley(und_in), _hartley(plan_in)
     h_norm = t_plan @ h @ np.linalg.inv(t_img)
     cond = float(np.linalg.cond(h_norm))
     if not np.isfinite(cond) or cond > MAX_CONDITION:
-        return Failure(
+        raise GeometryError(
             "ill_conditioned",
             f"The fitted homography is ill-conditioned (condition number {cond:.3g}); the "
             "points are probably nearly collinear or mismatched. Add well-spread pairs.",
@@ -423,9 +411,9 @@ def _condition_number(h: FloatArray, und_in: FloatArray, plan_in: FloatArray) ->
     return cond
 
 
-def _orient_unfolded(h: FloatArray, und_in: FloatArray) -> tuple[FloatArray, FloatArray] | Failure:
+def _orient_unfolded(h: FloatArray, und_in: FloatArray) -> tuple[FloatArray, FloatArray]:
     """``(H, det_j)``: the unit-norm (3, 3) ``h`` signed so that ``w > 0`` at the inlier pixels ``und_in``
-    (M, 2), and its (M,) Jacobian determinants (m² per px²) there; a :class:`Failure` if it folds the plane."""
+    (M, 2), and its (M,) Jacobian determinants (m² per px²) there; a :class:`GeometryError` if it folds the plane."""
     # No fold: w = H[2] @ [u, v, 1] (affine in u, v) must keep one sign over the inliers, and
     # so must the Jacobian determinant det(H) / w**3 of the map.
     w = np.column_stack([und_in, np.ones(und_in.shape[0])]) @ h[2]
@@ -433,7 +421,7 @@ def _orient_unfolded(h: FloatArray, und_in: FloatArray) -> tuple[FloatArray, Flo
         h, w = -h, -w
     det_j = np.linalg.det(h) / w**3
     if not (np.all(w > 0) and (np.all(det_j > 0) or np.all(det_j < 0))):
-        return Failure(
+        raise GeometryError(
             "folded",
             "The fitted homography folds the plane: its horizon passes between the points, so "
             "some points would map behind the camera. Check the pairs are matched correctly.",
@@ -495,20 +483,20 @@ class RegionHomography:
     H: FloatArray
 
     @classmethod
-    def create(cls, name: str, polygon_px: npt.ArrayLike, H: npt.ArrayLike) -> RegionHomography | Failure:
-        """Validate and build a region; returns a :class:`Failure` for a bad polygon or H."""
+    def create(cls, name: str, polygon_px: npt.ArrayLike, H: npt.ArrayLike) -> RegionHomography:
+        """Validate and build a region; raises a :class:`GeometryError` for a bad polygon or H."""
         try:
             poly = as_points(polygon_px, "polygon_px")
         except ValueError as exc:
-            return Failure("bad_shape", str(exc))
+            raise GeometryError("bad_shape", str(exc)) from exc
         h = np.asarray(H, dtype=np.float64)
         if poly.shape[0] < 3 or not np.all(np.isfinite(poly)):
-            return Failure("bad_polygon", f"Region {name!r} needs at least 3 finite vertices.")
+            raise GeometryError("bad_polygon", f"Region {name!r} needs at least 3 finite vertices.")
         x, y = poly[:, 0], poly[:, 1]
         if abs(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1))) <= 1e-9:
-            return Failure("bad_polygon", f"Region {name!r} polygon has zero area.")
+            raise GeometryError("bad_polygon", f"Region {name!r} polygon has zero area.")
         if h.shape != (3, 3) or not np.all(np.isfinite(h)) or abs(np.linalg.det(h)) < 1e-300:
-            return Failure("bad_homography", f"Region {name!r} needs a finite, invertible 3x3 homography.")
+            raise GeometryError("bad_homography", f"Region {name!r} needs a finite, invertible 3x3 homography.")
         poly.setflags(write=False)
         h = h.copy()
         h.setflags(write=False)

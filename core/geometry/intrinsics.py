@@ -6,6 +6,9 @@
 * :func:`calibrate_from_corners` does the same from already detected corners.
 * :func:`load_intrinsics` reads OpenCV FileStorage YAML/XML or a JSON
   ``{"model", "K", "dist", "image_size"}`` file.
+
+Input that cannot give a camera (too few views, an unreadable file...) raises a
+:class:`~.camera.GeometryError` saying what to do.
 """
 
 from __future__ import annotations
@@ -20,7 +23,7 @@ import cv2
 import numpy as np
 import numpy.typing as npt
 
-from .camera import CameraKind, CameraModel, Failure, FloatArray
+from .camera import CameraKind, CameraModel, FloatArray, GeometryError
 
 _SUBPIX_CRITERIA = (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_MAX_ITER, 30, 1e-3)
 _CALIB_CRITERIA = (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_MAX_ITER, 100, 1e-9)
@@ -107,8 +110,8 @@ def detect_corners(gray: npt.NDArray[np.uint8], board_size: tuple[int, int]) -> 
 
 def _calibrate_once(
     obj: Sequence[FloatArray], img: Sequence[FloatArray], size: tuple[int, int], kind: CameraKind
-) -> tuple[FloatArray, FloatArray, FloatArray] | Failure:
-    """Returns (K, dist, per-view RMS errors) or a Failure."""
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Returns (K, dist, per-view RMS errors); raises ``calibration_failed`` when OpenCV fails."""
     try:
         if kind == "pinhole":
             _, k, d, rvecs, tvecs = cv2.calibrateCamera(
@@ -131,11 +134,11 @@ def _calibrate_once(
                 criteria=_CALIB_CRITERIA,
             )
     except cv2.error as exc:
-        return Failure(
+        raise GeometryError(
             "calibration_failed",
             f"OpenCV calibration failed ({str(exc).strip().splitlines()[-1]}); use more views "
             "with the board tilted and covering different parts of the image.",
-        )
+        ) from exc
     k_out: FloatArray = np.asarray(k, dtype=np.float64)
     d_out: FloatArray = np.asarray(d, dtype=np.float64).reshape(-1)
     errors: FloatArray = np.empty(len(obj), dtype=np.float64)
@@ -157,7 +160,7 @@ def calibrate_from_corners(
     *,
     outlier_factor: float = 3.0,
     min_outlier_error_px: float = 0.5,
-) -> CalibrationReport | Failure:
+) -> CalibrationReport:
     """Calibrate from detected corners.
 
     Args:
@@ -168,39 +171,38 @@ def calibrate_from_corners(
         outlier_factor: views with RMS error above this times the median (and above
             ``min_outlier_error_px``) are dropped and the camera recalibrated without them.
         min_outlier_error_px: views at or below this error are never dropped as outliers.
+
+    Raises:
+        GeometryError: ``bad_kind``, ``mismatched_views``, ``too_few_views``, ``calibration_failed``, or the
+            calibrated camera's problem.
     """
     if kind not in ("pinhole", "fisheye"):
-        return Failure("bad_kind", f"Unknown camera model {kind!r}; use 'pinhole' or 'fisheye'.")
+        raise GeometryError("bad_kind", f"Unknown camera model {kind!r}; use 'pinhole' or 'fisheye'.")
     if len(object_points) != len(image_points):
-        return Failure("mismatched_views", "object_points and image_points differ in length.")
+        raise GeometryError("mismatched_views", "object_points and image_points differ in length.")
     dropped = [DroppedView(v, "no_corners") for v, pts in enumerate(image_points) if pts is None]
     views = [v for v, pts in enumerate(image_points) if pts is not None]
     obj = [np.asarray(object_points[v], dtype=np.float64).reshape(-1, 3) for v in views]
     img = [np.asarray(image_points[v], dtype=np.float64).reshape(-1, 2) for v in views]
     if len(views) < MIN_VIEWS:
-        return Failure(
+        raise GeometryError(
             "too_few_views",
             f"The board was found in only {len(views)} of {len(image_points)} views; at least "
             f"{MIN_VIEWS} are needed. Check board_size counts inner corners (cols, rows) and "
             "that the whole board is visible and sharp.",
         )
-    first = _calibrate_once(obj, img, image_size, kind)
-    if isinstance(first, Failure):
-        return first
-    k, d, errors = first
+    k, d, errors = _calibrate_once(obj, img, image_size, kind)
     bad = set(find_outlier_views(errors, outlier_factor, min_outlier_error_px))
     if bad and len(views) - len(bad) >= MIN_VIEWS:
         dropped += [DroppedView(views[j], "high_error", float(errors[j])) for j in sorted(bad)]
         keep = [j for j in range(len(views)) if j not in bad]
         views = [views[j] for j in keep]
         obj, img = [obj[j] for j in keep], [img[j] for j in keep]
-        second = _calibrate_once(obj, img, image_size, kind)
-        if isinstance(second, Failure):
-            return second
-        k, d, errors = second
-    camera = CameraModel.create(kind, k, d, image_size)
-    if isinstance(camera, Failure):
-        return Failure(camera.code, f"Calibration produced an invalid camera: {camera.message}")
+        k, d, errors = _calibrate_once(obj, img, image_size, kind)
+    try:
+        camera = CameraModel.create(kind, k, d, image_size)
+    except GeometryError as exc:
+        raise GeometryError(exc.code, f"Calibration produced an invalid camera: {exc.message}") from exc
     n_pts = np.array([len(img_v) for img_v in img], dtype=np.float64)
     rms = float(np.sqrt(np.sum(errors**2 * n_pts) / np.sum(n_pts)))
     return CalibrationReport(
@@ -220,7 +222,7 @@ def calibrate_from_images(
     *,
     outlier_factor: float = 3.0,
     min_outlier_error_px: float = 0.5,
-) -> CalibrationReport | Failure:
+) -> CalibrationReport:
     """Calibrate a camera from checkerboard photos.
 
     Args:
@@ -231,28 +233,30 @@ def calibrate_from_images(
         outlier_factor, min_outlier_error_px: see :func:`calibrate_from_corners`.
 
     Returns:
-        :class:`CalibrationReport` (dropped views list blank/undetected and outlier views), or
-        :class:`Failure`.
+        :class:`CalibrationReport` (dropped views list blank/undetected and outlier views).
+
+    Raises:
+        GeometryError: no images, a bad board or image, mixed sizes, or any of :func:`calibrate_from_corners`.
     """
     if len(images) == 0:
-        return Failure("no_images", "No images given; supply photos of the checkerboard.")
+        raise GeometryError("no_images", "No images given; supply photos of the checkerboard.")
     if kind not in ("pinhole", "fisheye"):
-        return Failure("bad_kind", f"Unknown camera model {kind!r}; use 'pinhole' or 'fisheye'.")
+        raise GeometryError("bad_kind", f"Unknown camera model {kind!r}; use 'pinhole' or 'fisheye'.")
     cols, rows = board_size
     if cols < 2 or rows < 2:
-        return Failure("bad_board", "board_size counts inner corners and must be at least (2, 2).")
+        raise GeometryError("bad_board", "board_size counts inner corners and must be at least (2, 2).")
     if not (np.isfinite(square_size_m) and square_size_m > 0):
-        return Failure("bad_board", "square_size_m must be a positive number of metres.")
+        raise GeometryError("bad_board", "square_size_m must be a positive number of metres.")
     grays = [_to_gray(im) for im in images]
     bad = [i for i, g in enumerate(grays) if g is None]
     if bad:
-        return Failure(
+        raise GeometryError(
             "bad_image",
             f"Images {bad} are not 8-bit grayscale or BGR images; convert them to uint8.",
         )
     sizes = {(g.shape[1], g.shape[0]) for g in grays if g is not None}
     if len(sizes) != 1:
-        return Failure(
+        raise GeometryError(
             "mixed_sizes",
             f"Images have different sizes {sorted(sizes)}; all must come from the same camera at the same resolution.",
         )
@@ -293,14 +297,16 @@ def _node_value(node: Any) -> Any:
     return node.real()
 
 
-def _read_filestorage(path: Path) -> dict[str, Any] | Failure:
+def _read_filestorage(path: Path) -> dict[str, Any]:
     try:
         fs = cv2.FileStorage(str(path), cv2.FILE_STORAGE_READ)
     except (cv2.error, SystemError) as exc:
-        return Failure("parse_error", f"Could not parse {path.name} as OpenCV YAML/XML: {exc.__cause__ or exc}")
+        raise GeometryError(
+            "parse_error", f"Could not parse {path.name} as OpenCV YAML/XML: {exc.__cause__ or exc}"
+        ) from exc
     try:
         if not fs.isOpened():
-            return Failure("parse_error", f"Could not open {path.name} as OpenCV YAML/XML.")
+            raise GeometryError("parse_error", f"Could not open {path.name} as OpenCV YAML/XML.")
         root = fs.root()
         out: dict[str, Any] = {}
         for key in root.keys():  # noqa: SIM118 (FileNode is not a dict)
@@ -320,10 +326,8 @@ def _pick(data: dict[str, Any], keys: Sequence[str]) -> Any:
     return None
 
 
-def _intrinsics_from_mapping(
-    data: dict[str, Any], name: str, image_size: tuple[int, int] | None
-) -> CameraModel | Failure:
-    """The camera described by the keys of an intrinsics file, or the :class:`Failure` naming the file ``name``.
+def _intrinsics_from_mapping(data: dict[str, Any], name: str, image_size: tuple[int, int] | None) -> CameraModel:
+    """The camera described by the keys of an intrinsics file; a :class:`GeometryError` naming the file ``name``.
 
     Args:
         data: the file's top-level keys; K (3, 3) in pixels, dist (n,), the size in pixels.
@@ -334,31 +338,28 @@ def _intrinsics_from_mapping(
     dist = _pick(data, _DIST_KEYS)
     present = ", ".join(sorted(data)) or "none"
     if k is None:
-        return Failure(
+        raise GeometryError(
             "missing_key",
             f"{name} has no camera matrix (expected one of {', '.join(_K_KEYS)}; found keys: {present}).",
         )
     if dist is None:
-        return Failure(
+        raise GeometryError(
             "missing_key",
             f"{name} has no distortion coefficients (expected one of {', '.join(_DIST_KEYS)}; found keys: {present}).",
         )
     model = _model_name(data)
     size = image_size if image_size is not None else _file_image_size(data)
     if size is None:
-        return Failure(
+        raise GeometryError(
             "missing_key",
             f"{name} has no image size (image_width/image_height or image_size); pass "
             "image_size=(width, height) of the calibration resolution.",
         )
-    arrays = _numeric_intrinsics(k, dist, size, model, name)
-    if isinstance(arrays, Failure):
-        return arrays
-    k_arr, d_arr, size_arr = arrays
-    cam = CameraModel.create(model, k_arr, d_arr, (size_arr[0], size_arr[1]))
-    if isinstance(cam, Failure):
-        return Failure(cam.code, f"{name}: {cam.message}")
-    return cam
+    k_arr, d_arr, size_arr = _numeric_intrinsics(k, dist, size, model, name)
+    try:
+        return CameraModel.create(model, k_arr, d_arr, (size_arr[0], size_arr[1]))
+    except GeometryError as exc:
+        raise GeometryError(exc.code, f"{name}: {exc.message}") from exc
 
 
 def _model_name(data: dict[str, Any]) -> str:
@@ -385,27 +386,27 @@ def _file_image_size(data: dict[str, Any]) -> Any:
 
 def _numeric_intrinsics(
     k: Any, dist: Any, size: Any, model: str, name: str
-) -> tuple[FloatArray, FloatArray, FloatArray] | Failure:
+) -> tuple[FloatArray, FloatArray, FloatArray]:
     """``(K, dist, size)`` as float64 arrays: K as given (reshaped later), dist (n,), size (2,) pixels.
 
     A pinhole file's rational/thin-prism coefficients (8, 12, 14 of them) are cut to 5 if the
-    extra terms are 0. Returns a :class:`Failure` for values that are not numeric or a bad size.
+    extra terms are 0. Raises a :class:`GeometryError` for values that are not numeric or a bad size.
     """
     try:
         k_arr = np.asarray(k, dtype=np.float64)
         d_arr = np.asarray(dist, dtype=np.float64).reshape(-1)
         size_arr = np.asarray(size, dtype=np.float64).reshape(-1)
     except (TypeError, ValueError):
-        return Failure("bad_value", f"{name}: K, dist and image_size must be numeric.")
+        raise GeometryError("bad_value", f"{name}: K, dist and image_size must be numeric.") from None
     if size_arr.size != 2 or not np.all(np.isfinite(size_arr)):
-        return Failure("bad_value", f"{name}: image_size must be two numbers (width, height).")
+        raise GeometryError("bad_value", f"{name}: image_size must be two numbers (width, height).")
     # Rational/thin-prism files (8, 12, 14 coefficients) are accepted if the extra terms are 0.
     if model == "pinhole" and d_arr.size > 5 and not np.any(d_arr[5:]):
         d_arr = d_arr[:5]
     return k_arr, d_arr, size_arr
 
 
-def load_intrinsics(path: str | Path, image_size: tuple[int, int] | None = None) -> CameraModel | Failure:
+def load_intrinsics(path: str | Path, image_size: tuple[int, int] | None = None) -> CameraModel:
     """Read intrinsics from an OpenCV FileStorage (.yml/.yaml/.xml) or JSON (.json) file.
 
     FileStorage keys: ``camera_matrix`` (or cameraMatrix, K), ``distortion_coefficients`` (or
@@ -416,30 +417,34 @@ def load_intrinsics(path: str | Path, image_size: tuple[int, int] | None = None)
     Args:
         path: file to read.
         image_size: ``(width, height)``; overrides/supplies the size when the file has none.
+
+    Raises:
+        GeometryError: the file is missing or cannot be parsed, lacks a key, or describes an invalid camera.
     """
     p = Path(path)
     if not p.is_file():
-        return Failure("not_found", f"Intrinsics file {str(p)!r} does not exist.")
+        raise GeometryError("not_found", f"Intrinsics file {str(p)!r} does not exist.")
     if p.suffix.lower() == ".json":
         try:
             data = json.loads(p.read_text(encoding="utf-8"))
         except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-            return Failure("parse_error", f"Could not parse {p.name} as JSON: {exc}")
+            raise GeometryError("parse_error", f"Could not parse {p.name} as JSON: {exc}") from exc
         if not isinstance(data, dict):
-            return Failure("parse_error", f"{p.name} must contain a JSON object.")
+            raise GeometryError("parse_error", f"{p.name} must contain a JSON object.")
         return _intrinsics_from_mapping(data, p.name, image_size)
-    fs_data = _read_filestorage(p)
-    if isinstance(fs_data, Failure):
-        return fs_data
-    return _intrinsics_from_mapping(fs_data, p.name, image_size)
+    return _intrinsics_from_mapping(_read_filestorage(p), p.name, image_size)
 
 
-def frames_from_video(path: str | Path, count: int = 30) -> list[npt.NDArray[np.uint8]] | Failure:
-    """Up to ``count`` grey frames spread evenly over a short clip of a checkerboard being moved."""
+def frames_from_video(path: str | Path, count: int = 30) -> list[npt.NDArray[np.uint8]]:
+    """Up to ``count`` grey frames spread evenly over a short clip of a checkerboard being moved.
+
+    Raises:
+        GeometryError: ``not_video`` (the file cannot be opened as a video) or ``no_frames``.
+    """
     capture = cv2.VideoCapture(str(path))
     try:
         if not capture.isOpened():
-            return Failure("not_video", f"{Path(path).name} is neither an image nor a video this system can read.")
+            raise GeometryError("not_video", f"{Path(path).name} is neither an image nor a video this system can read.")
         total = int(capture.get(cv2.CAP_PROP_FRAME_COUNT))
         wanted = set(np.linspace(0, max(total - 1, 0), num=min(count, max(total, 1))).round().astype(int).tolist())
         frames: list[npt.NDArray[np.uint8]] = []
@@ -454,5 +459,5 @@ def frames_from_video(path: str | Path, count: int = 30) -> list[npt.NDArray[np.
     finally:
         capture.release()
     if not frames:
-        return Failure("no_frames", f"No frame of {Path(path).name} could be decoded.")
+        raise GeometryError("no_frames", f"No frame of {Path(path).name} could be decoded.")
     return frames

@@ -9,6 +9,9 @@ set by the user in one of two ways:
 * two points with their latitude/longitude: local east-north metres about the first point
   (equirectangular approximation: under 1 mm of error across a 1 km site), which also gives the
   image's rotation.
+
+Points, distances or coordinates that cannot give a transform raise a
+:class:`~core.geometry.camera.GeometryError` saying which.
 """
 
 from __future__ import annotations
@@ -18,19 +21,19 @@ import math
 import numpy as np
 import numpy.typing as npt
 
-from core.geometry.camera import Failure, FloatArray, as_points
+from core.geometry.camera import FloatArray, GeometryError, as_points
 
 EARTH_RADIUS_M = 6_371_008.8  # mean Earth radius (IUGG)
 MIN_POINT_SEPARATION_PX = 10.0
 
 
-def _two_points(p1_px: npt.ArrayLike, p2_px: npt.ArrayLike) -> tuple[FloatArray, FloatArray] | Failure:
+def _two_points(p1_px: npt.ArrayLike, p2_px: npt.ArrayLike) -> tuple[FloatArray, FloatArray]:
     a = np.asarray(p1_px, dtype=np.float64).reshape(-1)
     b = np.asarray(p2_px, dtype=np.float64).reshape(-1)
     if a.shape != (2,) or b.shape != (2,) or not (np.all(np.isfinite(a)) and np.all(np.isfinite(b))):
-        return Failure("bad_points", "Click two points on the plan image (each an x, y pixel position).")
+        raise GeometryError("bad_points", "Click two points on the plan image (each an x, y pixel position).")
     if float(np.hypot(*(b - a))) < MIN_POINT_SEPARATION_PX:
-        return Failure(
+        raise GeometryError(
             "points_too_close",
             f"The two scale points are less than {MIN_POINT_SEPARATION_PX:g} px apart; pick two points "
             "far apart (e.g. the ends of a long kerb or stop line).",
@@ -40,15 +43,13 @@ def _two_points(p1_px: npt.ArrayLike, p2_px: npt.ArrayLike) -> tuple[FloatArray,
 
 def pixel_to_plan_from_distance(
     p1_px: npt.ArrayLike, p2_px: npt.ArrayLike, distance_m: float, image_height_px: int
-) -> FloatArray | Failure:
+) -> FloatArray:
     """Scale from two plan-image points ``distance_m`` metres apart; north-up, origin bottom-left."""
     points = _two_points(p1_px, p2_px)
-    if isinstance(points, Failure):
-        return points
     if not (math.isfinite(distance_m) and distance_m > 0):
-        return Failure("bad_distance", "Give the distance between the two points as a positive number of metres.")
+        raise GeometryError("bad_distance", "Give the distance between the two points as a positive number of metres.")
     if image_height_px <= 0:
-        return Failure("bad_image", "The plan image has no height; upload it again.")
+        raise GeometryError("bad_image", "The plan image has no height; upload it again.")
     a, b = points
     scale = distance_m / float(np.hypot(*(b - a)))
     return np.array([[scale, 0.0, 0.0], [0.0, -scale, scale * image_height_px], [0.0, 0.0, 1.0]])
@@ -69,22 +70,22 @@ def pixel_to_plan_from_latlon(
     p2_px: npt.ArrayLike,
     latlon1: tuple[float, float],
     latlon2: tuple[float, float],
-) -> FloatArray | Failure:
+) -> FloatArray:
     """Similarity (scale, rotation, translation) from two points with known (lat, lon) in degrees.
 
     The plan origin is the first point; x east, y north in metres.
     """
     points = _two_points(p1_px, p2_px)
-    if isinstance(points, Failure):
-        return points
     for lat, lon in (latlon1, latlon2):
         if not (math.isfinite(lat) and math.isfinite(lon) and -90 < lat < 90 and -180 <= lon <= 180):
-            return Failure("bad_latlon", "Give latitude between -90 and 90 and longitude between -180 and 180 degrees.")
+            raise GeometryError(
+                "bad_latlon", "Give latitude between -90 and 90 and longitude between -180 and 180 degrees."
+            )
     a, b = points
     target = latlon_to_local_m([latlon1[0], latlon2[0]], [latlon1[1], latlon2[1]], *latlon1)
     ground = float(np.hypot(*(target[1] - target[0])))
     if ground < 1.0:
-        return Failure(
+        raise GeometryError(
             "latlon_too_close", "The two points are less than 1 m apart on the ground; pick points farther apart."
         )
     # Image (u, v) with v down becomes a right-handed (u, -v); then a complex-number similarity

@@ -40,7 +40,7 @@ import numpy as np
 import numpy.typing as npt
 from scipy.optimize import least_squares
 
-from .camera import BoolArray, CameraKind, CameraModel, Failure, FloatArray, as_points
+from .camera import BoolArray, CameraKind, CameraModel, FloatArray, GeometryError, as_points
 
 IndexArray = npt.NDArray[np.intp]
 FocalSource = Literal["given", "fov_prior", "fitted"]
@@ -282,31 +282,30 @@ def _solve(
     return np.asarray(sol.x, dtype=np.float64), np.asarray(sol.jac, dtype=np.float64)
 
 
-def _check_options(kind: str, n_rad: int, tangential: bool, fit_focal: bool, noise_px: float) -> Failure | None:
+def _check_options(kind: str, n_rad: int, tangential: bool, fit_focal: bool, noise_px: float) -> None:
     if kind not in ("pinhole", "fisheye"):
-        return Failure("bad_kind", f"Unknown camera model {kind!r}; use 'pinhole' or 'fisheye'.")
+        raise GeometryError("bad_kind", f"Unknown camera model {kind!r}; use 'pinhole' or 'fisheye'.")
     most = MAX_N_RADIAL["pinhole" if kind == "pinhole" else "fisheye"]
     if not 1 <= n_rad <= most:
-        return Failure("bad_option", f"n_radial must be 1..{most} for a {kind} camera.")
+        raise GeometryError("bad_option", f"n_radial must be 1..{most} for a {kind} camera.")
     if kind == "fisheye" and tangential:
-        return Failure("bad_option", "The fisheye model has no tangential terms; use tangential=False.")
+        raise GeometryError("bad_option", "The fisheye model has no tangential terms; use tangential=False.")
     if kind == "pinhole" and fit_focal:
-        return Failure(
+        raise GeometryError(
             "not_identifiable",
             "A pinhole focal length cannot be fitted from straight lines (it trades off exactly with "
             "k1, k2); give focal_px or hfov_deg instead.",
         )
     if not (np.isfinite(noise_px) and noise_px > 0):
-        return Failure("bad_option", "noise_px must be a positive number of pixels.")
-    return None
+        raise GeometryError("bad_option", "noise_px must be a positive number of pixels.")
 
 
 def _initial_focal(
     kind: CameraKind, focal_px: float | None, hfov_deg: float | None, width: int, r_max: float
-) -> tuple[float, FocalSource] | Failure:
+) -> tuple[float, FocalSource]:
     if focal_px is not None:
         if not (np.isfinite(focal_px) and focal_px > 0):
-            return Failure("bad_focal_length", f"focal_px must be a positive number of pixels, got {focal_px!r}.")
+            raise GeometryError("bad_focal_length", f"focal_px must be a positive number of pixels, got {focal_px!r}.")
         return float(focal_px), "given"
     if hfov_deg is None:
         if kind == "pinhole":
@@ -314,13 +313,13 @@ def _initial_focal(
         return r_max / np.radians(DEFAULT_FISHEYE_CORNER_DEG), "fov_prior"
     limit = 180.0 if kind == "pinhole" else 360.0
     if not (np.isfinite(hfov_deg) and 0.0 < hfov_deg < limit):
-        return Failure("bad_fov", f"hfov_deg must be in (0, {limit:g}) degrees for a {kind} camera.")
+        raise GeometryError("bad_fov", f"hfov_deg must be in (0, {limit:g}) degrees for a {kind} camera.")
     return focal_from_hfov(kind, width, hfov_deg), "fov_prior"
 
 
-def _check_lines(lines: Sequence[npt.ArrayLike], width: int, height: int) -> list[FloatArray] | Failure:
+def _check_lines(lines: Sequence[npt.ArrayLike], width: int, height: int) -> list[FloatArray]:
     if len(lines) < MIN_LINES:
-        return Failure(
+        raise GeometryError(
             "too_few_lines",
             f"At least {MIN_LINES} traced lines are needed, got {len(lines)}; trace curbs, lane lines "
             "or poles, preferably long ones near the image edges.",
@@ -328,20 +327,20 @@ def _check_lines(lines: Sequence[npt.ArrayLike], width: int, height: int) -> lis
     try:
         pts = [as_points(line, f"line {i}") for i, line in enumerate(lines)]
     except ValueError as exc:
-        return Failure("bad_shape", f"{exc}; pass each line as (x, y) rows.")
+        raise GeometryError("bad_shape", f"{exc}; pass each line as (x, y) rows.") from exc
     for i, p in enumerate(pts):
         if p.shape[0] < MIN_POINTS_PER_LINE:
-            return Failure(
+            raise GeometryError(
                 "too_few_points",
                 f"Line {i} has {p.shape[0]} points; each line needs at least {MIN_POINTS_PER_LINE} "
                 "(click along the whole feature, not only its ends).",
             )
         if not np.all(np.isfinite(p)):
-            return Failure("non_finite", f"Line {i} contains NaN or infinite coordinates; re-trace it.")
+            raise GeometryError("non_finite", f"Line {i} contains NaN or infinite coordinates; re-trace it.")
         if np.any(p < -0.5) or np.any(p[:, 0] > width + 0.5) or np.any(p[:, 1] > height + 0.5):
-            return Failure("outside_image", f"Line {i} has points outside the {width}x{height} image.")
+            raise GeometryError("outside_image", f"Line {i} has points outside the {width}x{height} image.")
         if float(np.max(np.linalg.norm(p - p[0], axis=1))) < MIN_LINE_LENGTH_PX:
-            return Failure("degenerate_line", f"Line {i} is shorter than {MIN_LINE_LENGTH_PX:g} pixels.")
+            raise GeometryError("degenerate_line", f"Line {i} is shorter than {MIN_LINE_LENGTH_PX:g} pixels.")
     return pts
 
 
@@ -409,7 +408,7 @@ def fit_plumb_line(
     tangential: bool = False,
     fit_focal: bool = False,
     noise_px: float = 1.0,
-) -> PlumbLineFit | Failure:
+) -> PlumbLineFit:
     """Fit lens distortion so that traced world-straight lines become straight.
 
     Args:
@@ -425,87 +424,72 @@ def fit_plumb_line(
         noise_px: expected clicking noise, pixels: the scale of the soft-L1 loss.
 
     Returns:
-        :class:`PlumbLineFit`, or :class:`Failure`: bad options, fewer than 2 lines or 3 points
-        per line, NaN, points outside the image, traces too short or central to constrain the
-        distortion, no convergence, or a radial map that is not monotonic over the image.
+        :class:`PlumbLineFit`.
+
+    Raises:
+        GeometryError: bad options, fewer than 2 lines or 3 points per line, NaN, points outside
+            the image, traces too short or central to constrain the distortion, no convergence,
+            or a radial map that is not monotonic over the image.
     """
     n_rad = DEFAULT_N_RADIAL.get(kind, 2) if n_radial is None else int(n_radial)
-    failure = _check_options(kind, n_rad, tangential, fit_focal, noise_px)
-    if failure is not None:
-        return failure
-    frame = _frame(image_size, principal_point)
-    if isinstance(frame, Failure):
-        return frame
-    width, height, centre = frame
+    _check_options(kind, n_rad, tangential, fit_focal, noise_px)
+    width, height, centre = _frame(image_size, principal_point)
     corners = np.array([[0, 0], [width, 0], [0, height], [width, height]], dtype=np.float64)
     r_max = float(np.max(np.linalg.norm(corners - centre, axis=1)))
-    focal = _initial_focal(kind, focal_px, hfov_deg, width, r_max)
-    if isinstance(focal, Failure):
-        return focal
-    f0, source = focal
-    checked = _check_lines(lines, width, height)
-    if isinstance(checked, Failure):
-        return checked
-    raw, starts = _stack(checked)
+    f0, source = _initial_focal(kind, focal_px, hfov_deg, width, r_max)
+    raw, starts = _stack(_check_lines(lines, width, height))
     traces = _Traces(kind, n_rad, tangential, fit_focal, f0, raw, starts, centre)
     names = [f"k{i + 1}" for i in range(n_rad)] + ["p1", "p2"] * tangential + ["f"] * fit_focal
     sensitivity = _sensitivity(raw, starts, centre, r_max)
-    failure = _check_constraining(traces, sensitivity, len(names))
-    if failure is not None:
-        return failure
+    _check_constraining(traces, sensitivity, len(names))
     solved = _solve_two_stage(traces, len(names), r_max, noise_px)
     if isinstance(solved, str):
-        return Failure("not_converged", f"The distortion fit did not converge ({solved}); trace more lines.")
+        raise GeometryError("not_converged", f"The distortion fit did not converge ({solved}); trace more lines.")
     camera = _fitted_camera(traces, solved[0], r_max, (width, height))
-    if isinstance(camera, Failure):
-        return camera
     return _plumb_line_fit(traces, camera, solved, tuple(names), sensitivity, r_max, source)
 
 
-def _frame(
-    image_size: tuple[int, int], principal_point: tuple[float, float] | None
-) -> tuple[int, int, FloatArray] | Failure:
+def _frame(image_size: tuple[int, int], principal_point: tuple[float, float] | None) -> tuple[int, int, FloatArray]:
     """``(width, height, centre)``: the image size in pixels and the (2,) principal point in pixels (default
-    the image centre), or the :class:`Failure` if either is invalid or the point lies outside the image."""
+    the image centre); a :class:`GeometryError` if either is invalid or the point lies outside the image."""
     try:
         width, height = (int(v) for v in image_size)
     except (TypeError, ValueError):
-        return Failure("bad_image_size", "image_size must be a (width, height) pair of pixels.")
+        raise GeometryError("bad_image_size", "image_size must be a (width, height) pair of pixels.") from None
     if width <= 0 or height <= 0:
-        return Failure("bad_image_size", f"image_size must be positive, got {tuple(image_size)}.")
+        raise GeometryError("bad_image_size", f"image_size must be positive, got {tuple(image_size)}.")
     centre = np.asarray(principal_point if principal_point is not None else (width / 2, height / 2), dtype=float)
     if centre.shape != (2,) or not np.all(np.isfinite(centre)):
-        return Failure("bad_principal_point", "principal_point must be two finite pixel values.")
+        raise GeometryError("bad_principal_point", "principal_point must be two finite pixel values.")
     if not (0 <= centre[0] <= width and 0 <= centre[1] <= height):
-        return Failure("principal_point_outside", f"Principal point {tuple(centre)} lies outside the image.")
+        raise GeometryError("principal_point_outside", f"Principal point {tuple(centre)} lies outside the image.")
     return width, height, centre
 
 
-def _check_constraining(traces: _Traces, sensitivity: FloatArray, n_params: int) -> Failure | None:
-    """Whether the traces can determine ``n_params`` parameters: at least :data:`MIN_LINES` with a
+def _check_constraining(traces: _Traces, sensitivity: FloatArray, n_params: int) -> None:
+    """Check that the traces can determine ``n_params`` parameters: at least :data:`MIN_LINES` with a
     ``sensitivity`` (L,) (pixels) of :data:`MIN_LINE_SENSITIVITY_PX`, more points than parameters, and (for a
     fisheye) every point less than 90 degrees off-axis with the focal length ``traces.f0``."""
     raw, starts = traces.raw, traces.starts
     weak = np.nonzero(sensitivity < MIN_LINE_SENSITIVITY_PX)[0]
     if starts.size - weak.size < MIN_LINES:
-        return Failure(
+        raise GeometryError(
             "uninformative_lines",
             f"Lines {weak.tolist()} are too short, or run too close to the image centre, to constrain the "
             "distortion (a line through the centre stays straight under any lens). Trace long features "
             "near the image edges.",
         )
     if raw.shape[0] - 2 * starts.size <= n_params:
-        return Failure("too_few_points", "Too few points for the parameters fitted; click more points per line.")
+        raise GeometryError("too_few_points", "Too few points for the parameters fitted; click more points per line.")
     f0 = traces.f0
     if traces.kind == "fisheye" and not np.all(
         _undistort_normalized(traces.kind, np.zeros(4), (raw - traces.centre) / f0)[1]
     ):
-        return Failure(
+        raise GeometryError(
             "bad_fov",
             f"With the focal length {f0:.0f} px some traced points are 90 degrees or more off-axis; give a "
             "larger focal_px or a smaller hfov_deg.",
         )
-    return None
 
 
 def _solve_two_stage(
@@ -532,23 +516,21 @@ def _solve_two_stage(
     return _solve(traces.opencv_residuals, x0, noise_px)
 
 
-def _fitted_camera(
-    traces: _Traces, params: FloatArray, r_max: float, image_size: tuple[int, int]
-) -> CameraModel | Failure:
-    """The camera of the fitted parameters ``params`` (P,), or a :class:`Failure` if it cannot undistort every
+def _fitted_camera(traces: _Traces, params: FloatArray, r_max: float, image_size: tuple[int, int]) -> CameraModel:
+    """The camera of the fitted parameters ``params`` (P,); a :class:`GeometryError` if it cannot undistort every
     traced point or its radial map folds within ``r_max`` pixels of the principal point."""
     kind = traces.kind
     f, coeffs = traces.unpack(params)
     ok = _undistort_normalized(kind, coeffs, (traces.raw - traces.centre) / f)[1]
     if not np.all(ok):
-        return Failure(
+        raise GeometryError(
             "not_converged",
             f"The fitted model cannot undistort {int(np.count_nonzero(~ok))} traced points; check that the "
             "traces follow straight features, fit more coefficients (n_radial), or try the other camera model.",
         )
     fold = _radial_fold(kind, coeffs, r_max / f)
     if fold is not None:
-        return Failure(
+        raise GeometryError(
             "non_monotonic",
             f"The fitted distortion is not monotonic over the image (it folds about {fold * f:.0f} px from the "
             "principal point), so some pixels would have two undistorted positions. Trace lines nearer the "
@@ -556,10 +538,10 @@ def _fitted_camera(
         )
     centre = traces.centre
     k = np.array([[f, 0.0, centre[0]], [0.0, f, centre[1]], [0.0, 0.0, 1.0]])
-    camera = CameraModel.create(kind, k, coeffs if kind == "fisheye" or traces.n_rad == 3 else coeffs[:4], image_size)
-    if isinstance(camera, Failure):
-        return Failure(camera.code, f"The fit produced an invalid camera: {camera.message}")
-    return camera
+    try:
+        return CameraModel.create(kind, k, coeffs if kind == "fisheye" or traces.n_rad == 3 else coeffs[:4], image_size)
+    except GeometryError as exc:
+        raise GeometryError(exc.code, f"The fit produced an invalid camera: {exc.message}") from exc
 
 
 def _plumb_line_fit(

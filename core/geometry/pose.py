@@ -28,7 +28,8 @@ import numpy as np
 import numpy.typing as npt
 from scipy import optimize, stats
 
-from .camera import BoolArray, CameraModel, Failure, FloatArray, as_points, distort_points, undistort_points
+from ..problems import Problem
+from .camera import BoolArray, CameraModel, FloatArray, GeometryError, as_points, distort_points, undistort_points
 from .homography import HomographyFit, _dlt, apply_homography, fit_homography
 
 GroundModel = Literal["homography", "pose"]
@@ -158,7 +159,7 @@ def fit_pose(
     camera: CameraModel | None,
     ransac_threshold_m: float = 0.5,
     homography: HomographyFit | None = None,
-) -> PoseFit | Failure:
+) -> PoseFit:
     """Fit the camera pose from clicked point pairs, with the intrinsics known.
 
     Args:
@@ -170,16 +171,17 @@ def fit_pose(
             made (its checks and inliers are reused).
 
     Returns:
-        :class:`PoseFit`, or :class:`Failure`: every failure of the homography (too few pairs,
-        NaN, duplicates, collinear points, folds...), ``no_intrinsics``, ``below_ground`` (no pose
-        puts the camera above the plan: a mirrored plan, or intrinsics that do not belong to the
-        image), ``not_converged``.
+        :class:`PoseFit`.
+
+    Raises:
+        GeometryError: every failure of the homography (too few pairs, NaN, duplicates, collinear
+            points, folds...), ``no_intrinsics``, ``below_ground`` (no pose puts the camera above the
+            plan: a mirrored plan, or intrinsics that do not belong to the image), ``not_converged``,
+            ``behind_camera``.
     """
     if camera is None:
-        return Failure("no_intrinsics", "A camera pose needs the lens intrinsics (K); calibrate the lens first.")
+        raise GeometryError("no_intrinsics", "A camera pose needs the lens intrinsics (K); calibrate the lens first.")
     hfit = homography if homography is not None else fit_homography(image_px, plan_m, camera, ransac_threshold_m)
-    if isinstance(hfit, Failure):
-        return hfit
     img, plan = as_points(image_px, "image_px"), as_points(plan_m, "plan_m")
     inl = hfit.inlier_mask
     und = hfit.undistorted_px
@@ -187,7 +189,7 @@ def fit_pose(
     plan_c = plan - centroid
     start = _initial_pose(und[inl], plan_c[inl], camera.K)
     if start is None:
-        return Failure(
+        raise GeometryError(
             "below_ground",
             "No camera pose puts the camera above the ground in front of these points: the plan may be "
             "mirrored (x east and y north swapped), or the intrinsics do not belong to this image.",
@@ -205,14 +207,14 @@ def fit_pose(
     except (ValueError, np.linalg.LinAlgError):
         sol = None
     if sol is None or not sol.success or not np.all(np.isfinite(sol.x)):
-        return Failure("not_converged", "The camera pose did not converge; check the pairs and the intrinsics.")
+        raise GeometryError("not_converged", "The camera pose did not converge; check the pairs and the intrinsics.")
     rot, t_c = _rotation(sol.x[:3]), np.asarray(sol.x[3:], np.float64)
     # Undo the centring: X_cam = R (X - c) + t_c = R X + (t_c - R c).
     c3 = np.array([centroid[0], centroid[1], 0.0])
     t = t_c - rot @ c3
     centre = -rot.T @ t
     if centre[2] <= 0:
-        return Failure("below_ground", "The fitted pose puts the camera below the ground; check the pairs.")
+        raise GeometryError("below_ground", "The fitted pose puts the camera below the ground; check the pairs.")
     reproj = np.linalg.norm(pose_plan_to_image(camera, rot, t, plan) - img, axis=1)
     ground = pose_image_to_plan(camera, rot, t, img)
     with np.errstate(invalid="ignore"):
@@ -220,7 +222,7 @@ def fit_pose(
     res_m = np.where(np.isfinite(res_m), res_m, np.inf)
     reproj = np.where(np.isfinite(reproj), reproj, np.inf)
     if not (np.all(np.isfinite(res_m[inl])) and np.all(np.isfinite(reproj[inl]))):
-        return Failure("behind_camera", "The fitted pose puts some pairs behind the camera; check the pairs.")
+        raise GeometryError("behind_camera", "The fitted pose puts some pairs behind the camera; check the pairs.")
     warnings = [w for w in hfit.warnings if not w.startswith("Only 4 pairs")]
     if int(np.count_nonzero(inl)) == 4:
         warnings.append("Only 4 pairs: add more to check the pose.")
@@ -242,15 +244,18 @@ def fit_pose(
 class GroundModelFit:
     """Both fits of one camera's pairs and the choice between them (:func:`fit_ground_model`).
 
+    A fit that failed is kept as the :class:`~core.problems.Problem` of its :class:`GeometryError` (its code
+    and message), so that the outcome of both fits can be shown.
+
     Attributes:
-        homography: the 8-DOF homography fit (or its Failure: then nothing can be used).
-        pose: the 6-DOF pose fit, a Failure, or None without intrinsics.
+        homography: the 8-DOF homography fit (or the Problem saying why it failed: then nothing can be used).
+        pose: the 6-DOF pose fit, the Problem saying why it failed, or None without intrinsics.
         model: ``"pose"`` or ``"homography"``: the one to use.
         reason: one sentence saying why.
     """
 
-    homography: HomographyFit | Failure
-    pose: PoseFit | Failure | None
+    homography: HomographyFit | Problem
+    pose: PoseFit | Problem | None
     model: GroundModel
     reason: str
 
@@ -300,7 +305,7 @@ def choose_ground_model(
     plan_m: npt.ArrayLike,
     camera: CameraModel | None,
     homography: HomographyFit,
-    pose: PoseFit | Failure | None,
+    pose: PoseFit | Problem | None,
 ) -> tuple[GroundModel, str]:
     """``("pose" | "homography", reason)``: the pose unless the homography fits significantly better.
 
@@ -343,11 +348,21 @@ def choose_ground_model(
 def fit_ground_model(
     image_px: npt.ArrayLike, plan_m: npt.ArrayLike, camera: CameraModel | None, ransac_threshold_m: float = 0.5
 ) -> GroundModelFit:
-    """Fit the homography and, with intrinsics, the camera pose; choose with :func:`choose_ground_model`."""
-    hfit = fit_homography(image_px, plan_m, camera, ransac_threshold_m)
-    if isinstance(hfit, Failure):
-        return GroundModelFit(hfit, None, "homography", hfit.message)
-    pose = fit_pose(image_px, plan_m, camera, ransac_threshold_m, homography=hfit) if camera is not None else None
+    """Fit the homography and, with intrinsics, the camera pose; choose with :func:`choose_ground_model`.
+
+    Does not raise for pairs that cannot be fitted: a failed fit is kept as its :class:`~core.problems.Problem`
+    (without a homography, the reason is its message).
+    """
+    try:
+        hfit = fit_homography(image_px, plan_m, camera, ransac_threshold_m)
+    except GeometryError as exc:
+        return GroundModelFit(exc.problems[0], None, "homography", exc.message)
+    pose: PoseFit | Problem | None = None
+    if camera is not None:
+        try:
+            pose = fit_pose(image_px, plan_m, camera, ransac_threshold_m, homography=hfit)
+        except GeometryError as exc:
+            pose = exc.problems[0]
     model, reason = choose_ground_model(image_px, plan_m, camera, hfit, pose)
     return GroundModelFit(hfit, pose, model, reason)
 

@@ -17,7 +17,8 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from .camera import CameraModel, Failure, FloatArray, as_points, undistort_points
+from ..problems import Problem
+from .camera import CameraModel, FloatArray, GeometryError, as_points, undistort_points
 from .homography import (
     HomographyFit,
     RegionHomography,
@@ -31,36 +32,38 @@ from .homography import (
 MAX_REGION_NAME = 60
 
 
-def check_region(name: str, polygon_px: npt.ArrayLike, image_size: tuple[int, int] | None) -> Failure | None:
-    """Why a region cannot be used, or None: a name, >= 3 finite vertices, an area, inside the frame.
+def check_region(name: str, polygon_px: npt.ArrayLike, image_size: tuple[int, int] | None) -> None:
+    """Check that a region can be used: a name, >= 3 finite vertices, an area, inside the frame.
 
     Args:
         name: the region's label (non-empty, at most :data:`MAX_REGION_NAME` characters).
         polygon_px: (M, 2) vertices in raw image pixels.
         image_size: ``(width, height)`` of the frame, or None when unknown (not checked).
+
+    Raises:
+        GeometryError: ``bad_name``, ``bad_polygon`` or ``outside_image``, saying why not.
     """
     if not name.strip():
-        return Failure("bad_name", "Give the region a name, e.g. 'north approach'.")
+        raise GeometryError("bad_name", "Give the region a name, e.g. 'north approach'.")
     if len(name) > MAX_REGION_NAME:
-        return Failure("bad_name", f"Region names are at most {MAX_REGION_NAME} characters.")
+        raise GeometryError("bad_name", f"Region names are at most {MAX_REGION_NAME} characters.")
     try:
         poly = as_points(polygon_px, "polygon_px")
     except ValueError:
-        return Failure("bad_polygon", f"Region {name!r} must be a polygon of [u, v] points.")
+        raise GeometryError("bad_polygon", f"Region {name!r} must be a polygon of [u, v] points.") from None
     if poly.shape[0] < 3 or not np.all(np.isfinite(poly)):
-        return Failure("bad_polygon", f"Region {name!r} needs at least 3 points with finite coordinates.")
+        raise GeometryError("bad_polygon", f"Region {name!r} needs at least 3 points with finite coordinates.")
     x, y = poly[:, 0], poly[:, 1]
     area = 0.5 * abs(float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1))))
     if area < 1.0:
-        return Failure("bad_polygon", f"Region {name!r} has no area (its points lie on a line).")
+        raise GeometryError("bad_polygon", f"Region {name!r} has no area (its points lie on a line).")
     if image_size is not None and (
         poly.min() < 0 or poly[:, 0].max() > image_size[0] or poly[:, 1].max() > image_size[1]
     ):
-        return Failure(
+        raise GeometryError(
             "outside_image",
             f"Region {name!r} reaches outside the {image_size[0]}×{image_size[1]} frame; draw it inside the frame.",
         )
-    return None
 
 
 @dataclass(frozen=True, eq=False)
@@ -71,14 +74,14 @@ class RegionFit:
         name: the region's label.
         polygon_px: (M, 2) raw-pixel vertices.
         members: indices (into the camera's pairs) of the pairs whose image point is inside.
-        fit: the homography fitted on those pairs, or the Failure saying why there is none
-            (fewer than 4 pairs inside, collinear, ...).
+        fit: the homography fitted on those pairs, or the :class:`~core.problems.Problem` saying why
+            there is none (fewer than 4 pairs inside, collinear, ...).
     """
 
     name: str
     polygon_px: FloatArray
     members: tuple[int, ...]
-    fit: HomographyFit | Failure
+    fit: HomographyFit | Problem
 
     @property
     def residuals_m(self) -> dict[int, float]:
@@ -110,7 +113,8 @@ def fit_regions(
         ransac_threshold_m: as for :func:`~.homography.fit_homography`.
 
     Returns:
-        One :class:`RegionFit` per region, in the same order.
+        One :class:`RegionFit` per region, in the same order; a region that cannot be fitted has the
+        problem saying why (this does not raise for it).
     """
     img = as_points(image_px, "image_px")
     plan = as_points(plan_m, "plan_m")
@@ -118,17 +122,19 @@ def fit_regions(
     for name, polygon in regions:
         poly = as_points(polygon, "polygon_px")
         members = region_members(poly, img) if img.shape[0] else ()
+        fit: HomographyFit | Problem
         if len(members) < 4:
-            fit: HomographyFit | Failure = Failure(
+            fit = Problem(
                 "too_few_points",
                 f"Region {name!r} has {len(members)} pair(s) inside: add {4 - len(members)} more in it "
                 "(4 at least, spread over the region).",
             )
         else:
             idx = list(members)
-            fit = fit_homography(img[idx], plan[idx], camera, ransac_threshold_m)
-            if isinstance(fit, Failure):
-                fit = Failure(fit.code, f"Region {name!r}: {fit.message} (pair numbers count within the region)")
+            try:
+                fit = fit_homography(img[idx], plan[idx], camera, ransac_threshold_m)
+            except GeometryError as exc:
+                fit = Problem(exc.code, f"Region {name!r}: {exc.message} (pair numbers count within the region)")
         out.append(RegionFit(name=name, polygon_px=poly, members=members, fit=fit))
     return out
 

@@ -11,7 +11,7 @@ import cv2
 import numpy as np
 from django.core.management.base import BaseCommand, CommandError, CommandParser
 
-from core.geometry.camera import Failure
+from core.geometry.camera import GeometryError
 from core.geometry.intrinsics import calibrate_from_images
 
 
@@ -46,11 +46,13 @@ class Command(BaseCommand):
             if image is None:
                 raise CommandError(f"{path} is not an image this system can read.")
             images.append(image)
-        report = calibrate_from_images(
-            images, parse_board(options["board"]), options["square"], "fisheye" if options["fisheye"] else "pinhole"
-        )
-        if isinstance(report, Failure):
-            raise CommandError(report.message)
+        board = parse_board(options["board"])
+        try:
+            report = calibrate_from_images(
+                images, board, options["square"], "fisheye" if options["fisheye"] else "pinhole"
+            )
+        except GeometryError as exc:
+            raise CommandError(exc.message) from exc
         K = np.asarray(report.camera.K)
         result = {
             "fx": K[0, 0],

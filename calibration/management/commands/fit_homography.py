@@ -15,11 +15,12 @@ from typing import Any
 import numpy as np
 from django.core.management.base import BaseCommand, CommandError, CommandParser
 
-from calibration.site_file import SiteFileProblems, parse_site_file
-from core.geometry.camera import CameraModel, Failure
+from calibration.site_file import CameraSpec, SiteFileProblems, parse_site_file
+from core.geometry.camera import CameraModel, GeometryError
 from core.geometry.homography import HomographyFit
 from core.geometry.pose import PoseFit, fit_ground_model
 from core.geometry.regions import fit_regions
+from core.problems import Problem
 
 
 def _unfitted(camera: Any) -> Any:
@@ -57,19 +58,14 @@ class Command(BaseCommand):
         if camera is None:
             names = ", ".join(c.name for c in spec.cameras) or "none"
             raise CommandError(f"No camera {options['camera']!r} in {options['site']} (it has: {names}).")
-        created = (
-            CameraModel.create(camera.model, camera.K, camera.dist, camera.image_size)  # type: ignore[arg-type]
-            if camera.K is not None and camera.image_size
-            else None
-        )
-        model = created if isinstance(created, CameraModel) else None
+        model = _lens(camera)
         image = [p.image for p in camera.point_pairs]
         plan = [p.plan for p in camera.point_pairs]
         if len(image) < 4:
             raise CommandError(f"Camera {camera.name!r} has {len(image)} point pair(s); at least 4 are needed.")
         whole = fit_ground_model(image, plan, model, ransac_threshold_m=options["threshold"])
         fit = whole.homography
-        if isinstance(fit, Failure):
+        if isinstance(fit, Problem):
             raise CommandError(fit.message)
         report: dict[str, Any] = {
             "camera": camera.name,
@@ -92,7 +88,7 @@ class Command(BaseCommand):
                     "errors_m": [float(e) for e in part.fit.residuals_m]
                     if isinstance(part.fit, HomographyFit)
                     else None,
-                    "message": part.fit.message if isinstance(part.fit, Failure) else "",
+                    "message": part.fit.message if isinstance(part.fit, Problem) else "",
                 }
                 for part in fit_regions(
                     np.asarray(image),
@@ -106,10 +102,20 @@ class Command(BaseCommand):
         self.stdout.write(json.dumps(report, indent=2))
 
 
-def _pose_report(pose: PoseFit | Failure | None) -> dict[str, Any] | None:
+def _lens(camera: CameraSpec) -> CameraModel | None:
+    """The camera's lens model, or None without intrinsics (an ideal camera)."""
+    if camera.K is None or not camera.image_size:
+        return None
+    try:
+        return CameraModel.create(camera.model, camera.K, camera.dist, camera.image_size)
+    except GeometryError:
+        return None
+
+
+def _pose_report(pose: PoseFit | Problem | None) -> dict[str, Any] | None:
     if pose is None:
         return None
-    if isinstance(pose, Failure):
+    if isinstance(pose, Problem):
         return {"message": pose.message}
     return {
         "R": pose.R.tolist(),

@@ -8,7 +8,7 @@ import cv2
 import numpy as np
 import pytest
 
-from core.geometry import CameraModel, Failure, fit_homography, image_to_plan, undistort_points
+from core.geometry import CameraModel, GeometryError, fit_homography, image_to_plan, undistort_points
 from core.geometry.accuracy import (
     ErrorMap,
     GroundView,
@@ -138,7 +138,6 @@ def test_ignoring_the_lens_distortion_shows_up_in_the_error_map() -> None:
     v = view(PINHOLE)
     px = project_ground(v, pairs(20.0))
     fit = fit_homography(px, pairs(20.0), None, ransac_threshold_m=5.0)
-    assert not isinstance(fit, Failure)
     result = evaluate_error_map(v, None, fit.H, pairs(20.0), spacing_m=0.5)
     assert result.max_m > 0.3
 
@@ -156,17 +155,17 @@ def test_cells_outside_the_convex_hull_of_the_pairs_are_nan() -> None:
     assert result.max_m < 1e-6
 
 
-def test_a_pair_outside_the_image_is_a_failure() -> None:
-    result = simulate_calibration(view(PINHOLE), np.vstack([pairs(20.0), [[-40.0, -40.0]]]))
-    assert isinstance(result, Failure)
-    assert result.code == "outside_image"
-    assert "20" in result.message
+def test_a_pair_outside_the_image_raises_a_geometry_error() -> None:
+    with pytest.raises(GeometryError) as raised:
+        simulate_calibration(view(PINHOLE), np.vstack([pairs(20.0), [[-40.0, -40.0]]]))
+    assert raised.value.code == "outside_image"
+    assert "20" in raised.value.message
 
 
-def test_too_few_pairs_return_the_homography_fit_failure() -> None:
-    result = monte_carlo_error_map(view(PINHOLE), pairs(20.0)[:3], n_trials=3)
-    assert isinstance(result, Failure)
-    assert result.code == "too_few_points"
+def test_too_few_pairs_raise_the_homography_fit_error() -> None:
+    with pytest.raises(GeometryError) as raised:
+        monte_carlo_error_map(view(PINHOLE), pairs(20.0)[:3], n_trials=3)
+    assert raised.value.code == "too_few_points"
 
 
 def test_a_homography_that_sends_the_area_beyond_its_horizon_gives_infinite_errors() -> None:
@@ -178,13 +177,13 @@ def test_a_homography_that_sends_the_area_beyond_its_horizon_gives_infinite_erro
     assert result.max_m == np.inf
 
 
-def test_no_pairs_give_an_empty_map_and_no_trials_a_failure() -> None:
+def test_no_pairs_give_an_empty_map_and_no_trials_a_geometry_error() -> None:
     empty = evaluate_error_map(view(PINHOLE), PINHOLE, np.eye(3), np.zeros((0, 2)))
     assert empty.error_m.shape == (0, 0)
     assert np.isnan(empty.max_m)
-    result = monte_carlo_error_map(view(PINHOLE), pairs(20.0), n_trials=0)
-    assert isinstance(result, Failure)
-    assert result.code == "no_trials"
+    with pytest.raises(GeometryError) as raised:
+        monte_carlo_error_map(view(PINHOLE), pairs(20.0), n_trials=0)
+    assert raised.value.code == "no_trials"
 
 
 def test_an_empty_error_map_has_nan_statistics() -> None:

@@ -10,7 +10,7 @@ import pytest
 
 from core.geometry import (
     CameraModel,
-    Failure,
+    GeometryError,
     distort_points,
     undistort_points,
     validate_camera,
@@ -73,42 +73,43 @@ def test_valid_parameters_build_a_camera_with_read_only_float_arrays(kind: str, 
 
 
 @pytest.mark.parametrize(
-    ("kind", "K", "dist", "size", "words"),
+    ("kind", "K", "dist", "size", "words", "code"),
     [
-        ("pinhole", with_k(fx=np.nan), DIST_PINHOLE, (W, H), ["K", "NaN"]),
-        ("pinhole", with_k(cy=np.inf), DIST_PINHOLE, (W, H), ["K", "infinite"]),
-        ("pinhole", K_PINHOLE, [np.nan, 0, 0, 0], (W, H), ["Distortion", "NaN"]),
-        ("fisheye", K_PINHOLE, [0, 0, np.inf, 0], (W, H), ["Distortion", "infinite"]),
-        ("pinhole", K_PINHOLE, [0.1, 0.0, 0.0], (W, H), ["4 or 5", "got 3"]),
-        ("pinhole", K_PINHOLE, [0.0] * 8, (W, H), ["4 or 5", "got 8"]),
-        ("fisheye", K_PINHOLE, DIST_PINHOLE, (W, H), ["exactly 4", "got 5"]),
-        ("pinhole", with_k(fx=0.0), DIST_PINHOLE, (W, H), ["Focal", "positive"]),
-        ("pinhole", with_k(fy=-800.0), DIST_PINHOLE, (W, H), ["Focal", "positive"]),
-        ("pinhole", with_k(cx=1500.0), DIST_PINHOLE, (W, H), ["Principal point", "outside"]),
-        ("pinhole", with_k(cy=-1.0), DIST_PINHOLE, (W, H), ["Principal point", "outside"]),
-        ("pinhole", with_k(k22=2.0), DIST_PINHOLE, (W, H), ["form"]),
-        ("pinhole", with_k(k10=1.0), DIST_PINHOLE, (W, H), ["form"]),
-        ("pinhole", np.eye(2), DIST_PINHOLE, (W, H), ["3x3"]),
-        ("pinhole", K_PINHOLE, DIST_PINHOLE, (0, H), ["image_size", "positive"]),
-        ("pinhole", K_PINHOLE, DIST_PINHOLE, (W,), ["image_size"]),
-        ("omnidir", K_PINHOLE, DIST_PINHOLE, (W, H), ["Unknown camera model"]),
+        ("pinhole", with_k(fx=np.nan), DIST_PINHOLE, (W, H), ["K", "NaN"], "non_finite"),
+        ("pinhole", with_k(cy=np.inf), DIST_PINHOLE, (W, H), ["K", "infinite"], "non_finite"),
+        ("pinhole", K_PINHOLE, [np.nan, 0, 0, 0], (W, H), ["Distortion", "NaN"], "non_finite"),
+        ("fisheye", K_PINHOLE, [0, 0, np.inf, 0], (W, H), ["Distortion", "infinite"], "non_finite"),
+        ("pinhole", K_PINHOLE, [0.1, 0.0, 0.0], (W, H), ["4 or 5", "got 3"], "bad_dist_length"),
+        ("pinhole", K_PINHOLE, [0.0] * 8, (W, H), ["4 or 5", "got 8"], "bad_dist_length"),
+        ("fisheye", K_PINHOLE, DIST_PINHOLE, (W, H), ["exactly 4", "got 5"], "bad_dist_length"),
+        ("pinhole", with_k(fx=0.0), DIST_PINHOLE, (W, H), ["Focal", "positive"], "bad_focal_length"),
+        ("pinhole", with_k(fy=-800.0), DIST_PINHOLE, (W, H), ["Focal", "positive"], "bad_focal_length"),
+        ("pinhole", with_k(cx=1500.0), DIST_PINHOLE, (W, H), ["Principal point", "outside"], "principal_point_outside"),
+        ("pinhole", with_k(cy=-1.0), DIST_PINHOLE, (W, H), ["Principal point", "outside"], "principal_point_outside"),
+        ("pinhole", with_k(k22=2.0), DIST_PINHOLE, (W, H), ["form"], "bad_matrix"),
+        ("pinhole", with_k(k10=1.0), DIST_PINHOLE, (W, H), ["form"], "bad_matrix"),
+        ("pinhole", np.eye(2), DIST_PINHOLE, (W, H), ["3x3"], "bad_shape"),
+        ("pinhole", K_PINHOLE, DIST_PINHOLE, (0, H), ["image_size", "positive"], "bad_image_size"),
+        ("pinhole", K_PINHOLE, DIST_PINHOLE, (W,), ["image_size"], "bad_image_size"),
+        ("omnidir", K_PINHOLE, DIST_PINHOLE, (W, H), ["Unknown camera model"], "bad_kind"),
     ],
 )
-def test_invalid_parameters_return_a_failure_that_says_what_is_wrong(
-    kind: str, K: Any, dist: Any, size: Any, words: list[str]
+def test_invalid_parameters_raise_a_geometry_error_that_says_what_is_wrong(
+    kind: str, K: Any, dist: Any, size: Any, words: list[str], code: str
 ) -> None:
-    result = CameraModel.create(kind, K, dist, size)
-    assert isinstance(result, Failure)
+    with pytest.raises(GeometryError) as raised:
+        CameraModel.create(kind, K, dist, size)
+    assert raised.value.code == code
     for word in words:
-        assert word in result.message
-    assert str(result) == result.message
+        assert word in raised.value.message
+    assert str(raised.value) == raised.value.message
 
 
 def test_validate_camera_catches_a_directly_constructed_invalid_camera() -> None:
     bad = CameraModel(kind="pinhole", K=with_k(fx=np.nan), dist=np.zeros(5), image_size=(W, H))
-    failure = validate_camera(bad)
-    assert isinstance(failure, Failure)
-    assert failure.code == "non_finite"
+    with pytest.raises(GeometryError) as raised:
+        validate_camera(bad)
+    assert raised.value.code == "non_finite"
 
 
 def test_to_dict_round_trips_through_create() -> None:

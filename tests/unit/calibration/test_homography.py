@@ -10,7 +10,7 @@ import pytest
 
 from core.geometry import (
     CameraModel,
-    Failure,
+    GeometryError,
     HomographyFit,
     RegionHomography,
     apply_homography,
@@ -237,33 +237,36 @@ FOLD_PX = np.array([[100.0, 100], [300, 600], [800, 100], [900, 700]])
 
 
 @pytest.mark.parametrize(
-    ("image", "plan", "words"),
+    ("image", "plan", "words", "code"),
     [
-        (np.zeros((0, 2)), np.zeros((0, 2)), ["At least 4", "got 0"]),
-        (SQUARE_PX[:3], GOOD_PLAN[:3], ["At least 4", "got 3"]),
-        (SQUARE_PX, GOOD_PLAN[:3], ["4 image points", "3 plan points"]),
-        (np.ones((4, 3)), GOOD_PLAN, ["shape"]),
-        (replace(SQUARE_PX, 2, [np.nan, 5.0]), GOOD_PLAN, ["Pairs [2]", "NaN"]),
-        (SQUARE_PX, replace(GOOD_PLAN, 1, [np.inf, 0.0]), ["Pairs [1]", "infinite"]),
-        (replace(SQUARE_PX, 3, SQUARE_PX[0] + 0.3), GOOD_PLAN, ["0 and 3", "duplicate image"]),
-        (SQUARE_PX, replace(GOOD_PLAN, 2, GOOD_PLAN[1]), ["1 and 2", "duplicate plan"]),
+        (np.zeros((0, 2)), np.zeros((0, 2)), ["At least 4", "got 0"], "too_few_points"),
+        (SQUARE_PX[:3], GOOD_PLAN[:3], ["At least 4", "got 3"], "too_few_points"),
+        (SQUARE_PX, GOOD_PLAN[:3], ["4 image points", "3 plan points"], "mismatched_pairs"),
+        (np.ones((4, 3)), GOOD_PLAN, ["shape"], "bad_shape"),
+        (replace(SQUARE_PX, 2, [np.nan, 5.0]), GOOD_PLAN, ["Pairs [2]", "NaN"], "non_finite"),
+        (SQUARE_PX, replace(GOOD_PLAN, 1, [np.inf, 0.0]), ["Pairs [1]", "infinite"], "non_finite"),
+        (replace(SQUARE_PX, 3, SQUARE_PX[0] + 0.3), GOOD_PLAN, ["0 and 3", "duplicate image"], "duplicate_points"),
+        (SQUARE_PX, replace(GOOD_PLAN, 2, GOOD_PLAN[1]), ["1 and 2", "duplicate plan"], "duplicate_points"),
         (
             replace(SQUARE_PX, 2, (SQUARE_PX[1] + SQUARE_PX[3]) / 2),
             GOOD_PLAN,
             ["image points", "[1, 2, 3]", "one line"],
+            "collinear_points",
         ),
         (
             SQUARE_PX,
             replace(GOOD_PLAN, 0, (GOOD_PLAN[1] + GOOD_PLAN[2]) / 2 + 0.01),
             ["plan points", "[0, 1, 2]", "one line"],
+            "collinear_points",
         ),
-        (line_px(8), apply_homography(H_SCALE, line_px(8)), ["all pairs", "one line"]),
+        (line_px(8), apply_homography(H_SCALE, line_px(8)), ["all pairs", "one line"], "collinear_points"),
         (
             np.vstack([line_px(6), [[400.0, 900.0]]]),
             apply_homography(H_SCALE, np.vstack([line_px(6), [[400.0, 900.0]]])),
             ["pairs [0, 1, 2, 3, 4, 5]", "one line"],
+            "collinear_points",
         ),
-        (FOLD_PX, apply_homography(FOLD_H, FOLD_PX), ["folds", "horizon"]),
+        (FOLD_PX, apply_homography(FOLD_H, FOLD_PX), ["folds", "horizon"], "folded"),
     ],
     ids=[
         "no pairs",
@@ -281,52 +284,59 @@ FOLD_PX = np.array([[100.0, 100], [300, 600], [800, 100], [900, 700]])
         "horizon between the points",
     ],
 )
-def test_degenerate_input_returns_a_failure_with_a_clear_message(
-    image: np.ndarray, plan: np.ndarray, words: list[str]
+def test_degenerate_input_raises_a_geometry_error_with_a_clear_message(
+    image: np.ndarray, plan: np.ndarray, words: list[str], code: str
 ) -> None:
-    result = fit_homography(image, plan, None)
-    assert isinstance(result, Failure), result
+    with pytest.raises(GeometryError) as raised:
+        fit_homography(image, plan, None)
+    assert raised.value.code == code
     for word in words:
-        assert word in result.message
+        assert word in raised.value.message
 
 
 @pytest.mark.parametrize("threshold", [0.0, -1.0, float("nan")])
-def test_a_non_positive_ransac_threshold_returns_a_failure(threshold: float) -> None:
-    result = fit_homography(GRID_PX, GRID_PLAN, None, ransac_threshold_m=threshold)
-    assert isinstance(result, Failure)
-    assert "ransac_threshold_m" in result.message
+def test_a_non_positive_ransac_threshold_raises_a_geometry_error(threshold: float) -> None:
+    with pytest.raises(GeometryError) as raised:
+        fit_homography(GRID_PX, GRID_PLAN, None, ransac_threshold_m=threshold)
+    assert raised.value.code == "bad_threshold"
+    assert "ransac_threshold_m" in raised.value.message
 
 
-def test_image_points_outside_the_lens_model_return_a_failure() -> None:
+def test_image_points_outside_the_lens_model_raise_a_geometry_error() -> None:
     k_wide = np.array([[300.0, 0, 960], [0, 300.0, 540], [0, 0, 1]])
     wide = CameraModel.create("fisheye", k_wide, [0.05, -0.01, 0.002, 0.0], (W, H))
     assert isinstance(wide, CameraModel)
     image = replace(SQUARE_PX, 0, [0.0, 0.0])
-    result = fit_homography(image, GOOD_PLAN, wide)
-    assert isinstance(result, Failure)
-    assert "cannot be undistorted" in result.message
+    with pytest.raises(GeometryError) as raised:
+        fit_homography(image, GOOD_PLAN, wide)
+    assert raised.value.code == "undistort_failed"
+    assert "cannot be undistorted" in raised.value.message
 
 
-def test_a_none_matrix_from_opencv_returns_a_failure(monkeypatch: pytest.MonkeyPatch) -> None:
+def test_a_none_matrix_from_opencv_raises_a_geometry_error(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setattr(cv2, "findHomography", lambda *a, **k: (None, None))
-    result = fit_homography(GRID_PX, GRID_PLAN, None)
-    assert isinstance(result, Failure)
-    assert "Could not fit" in result.message
+    with pytest.raises(GeometryError) as raised:
+        fit_homography(GRID_PX, GRID_PLAN, None)
+    assert raised.value.code == "fit_failed"
+    assert "Could not fit" in raised.value.message
 
 
-def test_an_opencv_error_returns_a_failure(monkeypatch: pytest.MonkeyPatch) -> None:
+def test_an_opencv_error_raises_a_geometry_error(monkeypatch: pytest.MonkeyPatch) -> None:
     def boom(*args: Any, **kwargs: Any) -> None:
         raise cv2.error("synthetic")
 
     monkeypatch.setattr(cv2, "findHomography", boom)
-    assert isinstance(fit_homography(GRID_PX, GRID_PLAN, None), Failure)
+    with pytest.raises(GeometryError) as raised:
+        fit_homography(GRID_PX, GRID_PLAN, None)
+    assert raised.value.code == "fit_failed"
 
 
-def test_an_ill_conditioned_fit_returns_a_failure(monkeypatch: pytest.MonkeyPatch) -> None:
+def test_an_ill_conditioned_fit_raises_a_geometry_error(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setattr(homography_module, "MAX_CONDITION", 1.0)
-    result = fit_homography(GRID_PX, GRID_PLAN, None)
-    assert isinstance(result, Failure)
-    assert "ill-conditioned" in result.message
+    with pytest.raises(GeometryError) as raised:
+        fit_homography(GRID_PX, GRID_PLAN, None)
+    assert raised.value.code == "ill_conditioned"
+    assert "ill-conditioned" in raised.value.message
 
 
 # --------------------------------------------------------------------------------------------
@@ -387,17 +397,18 @@ def test_image_to_plan_by_region_undistorts_raw_pixels_first() -> None:
 
 
 @pytest.mark.parametrize(
-    ("polygon", "h", "words"),
+    ("polygon", "h", "words", "code"),
     [
-        ([[0, 0], [1, 1]], np.eye(3), ["at least 3"]),
-        ([[0, 0], [1, 1], [2, 2]], np.eye(3), ["zero area"]),
-        ([[0, 0], [1, np.nan], [2, 0]], np.eye(3), ["finite"]),
-        (UNIT_SQUARE, np.zeros((3, 3)), ["invertible"]),
-        (UNIT_SQUARE, np.eye(2), ["3x3"]),
+        ([[0, 0], [1, 1]], np.eye(3), ["at least 3"], "bad_polygon"),
+        ([[0, 0], [1, 1], [2, 2]], np.eye(3), ["zero area"], "bad_polygon"),
+        ([[0, 0], [1, np.nan], [2, 0]], np.eye(3), ["finite"], "bad_polygon"),
+        (UNIT_SQUARE, np.zeros((3, 3)), ["invertible"], "bad_homography"),
+        (UNIT_SQUARE, np.eye(2), ["3x3"], "bad_homography"),
     ],
 )
-def test_invalid_regions_return_a_failure(polygon: Any, h: np.ndarray, words: list[str]) -> None:
-    result = RegionHomography.create("r", polygon, h)
-    assert isinstance(result, Failure)
+def test_invalid_regions_raise_a_geometry_error(polygon: Any, h: np.ndarray, words: list[str], code: str) -> None:
+    with pytest.raises(GeometryError) as raised:
+        RegionHomography.create("r", polygon, h)
+    assert raised.value.code == code
     for word in words:
-        assert word in result.message
+        assert word in raised.value.message

@@ -13,7 +13,7 @@ import pytest
 from core.geometry import (
     CalibrationReport,
     CameraModel,
-    Failure,
+    GeometryError,
     board_object_points,
     calibrate_from_corners,
     calibrate_from_images,
@@ -116,13 +116,14 @@ def test_views_without_corners_are_reported_as_dropped() -> None:
     assert report.used_views == (0, 1, 3, 4, 5, 6)
 
 
-def test_too_few_views_with_corners_return_a_failure() -> None:
+def test_too_few_views_with_corners_raise_a_geometry_error() -> None:
     views: list[np.ndarray | None] = [*synthetic_views("pinhole", 2), None]
     obj = board_object_points(BOARD, 0.03)
-    result = calibrate_from_corners([obj] * 3, views, SIZE)
-    assert isinstance(result, Failure)
-    assert "only 2 of 3" in result.message
-    assert "board_size" in result.message
+    with pytest.raises(GeometryError) as raised:
+        calibrate_from_corners([obj] * 3, views, SIZE)
+    assert raised.value.code == "too_few_views"
+    assert "only 2 of 3" in raised.value.message
+    assert "board_size" in raised.value.message
 
 
 @pytest.mark.parametrize(
@@ -206,29 +207,31 @@ def test_the_sample_photos_also_calibrate_as_a_fisheye(sample_photos: list[np.nd
 def test_a_wrong_board_size_finds_no_boards_and_says_to_check_board_size(
     sample_photos: list[np.ndarray],
 ) -> None:
-    result = calibrate_from_images(sample_photos[:3], (8, 8), 0.025)
-    assert isinstance(result, Failure)
-    assert "board_size" in result.message
+    with pytest.raises(GeometryError) as raised:
+        calibrate_from_images(sample_photos[:3], (8, 8), 0.025)
+    assert raised.value.code == "too_few_views"
+    assert "board_size" in raised.value.message
 
 
 @pytest.mark.parametrize(
-    ("images", "kwargs", "words"),
+    ("images", "kwargs", "words", "code"),
     [
-        ([], {}, ["No images"]),
-        ([np.zeros((480, 640)), np.zeros((480, 640))], {}, ["8-bit"]),
-        ([np.zeros((480, 640), np.uint8), np.zeros((240, 320), np.uint8)], {}, ["sizes"]),
-        ([np.zeros((480, 640), np.uint8)], {"board_size": (1, 6)}, ["inner corners"]),
-        ([np.zeros((480, 640), np.uint8)], {"square_size_m": 0.0}, ["square_size_m"]),
-        ([np.zeros((480, 640), np.uint8)], {"kind": "omnidir"}, ["Unknown camera model"]),
+        ([], {}, ["No images"], "no_images"),
+        ([np.zeros((480, 640)), np.zeros((480, 640))], {}, ["8-bit"], "bad_image"),
+        ([np.zeros((480, 640), np.uint8), np.zeros((240, 320), np.uint8)], {}, ["sizes"], "mixed_sizes"),
+        ([np.zeros((480, 640), np.uint8)], {"board_size": (1, 6)}, ["inner corners"], "bad_board"),
+        ([np.zeros((480, 640), np.uint8)], {"square_size_m": 0.0}, ["square_size_m"], "bad_board"),
+        ([np.zeros((480, 640), np.uint8)], {"kind": "omnidir"}, ["Unknown camera model"], "bad_kind"),
     ],
 )
-def test_bad_calibration_input_returns_a_failure(
-    images: list[np.ndarray], kwargs: dict[str, Any], words: list[str]
+def test_bad_calibration_input_raises_a_geometry_error(
+    images: list[np.ndarray], kwargs: dict[str, Any], words: list[str], code: str
 ) -> None:
-    result = calibrate_from_images(images, **kwargs)
-    assert isinstance(result, Failure)
+    with pytest.raises(GeometryError) as raised:
+        calibrate_from_images(images, **kwargs)
+    assert raised.value.code == code
     for word in words:
-        assert word in result.message
+        assert word in raised.value.message
 
 
 # --------------------------------------------------------------------------------------------
@@ -249,10 +252,11 @@ def test_loading_the_published_yaml_gives_its_camera_matrix_and_image_size() -> 
 
 @needs_opencv_samples
 def test_a_stereo_file_without_camera_matrix_keys_lists_the_keys_it_found() -> None:
-    result = load_intrinsics(DATA / "intrinsics.yml")
-    assert isinstance(result, Failure)
-    assert "camera matrix" in result.message
-    assert "M1" in result.message
+    with pytest.raises(GeometryError) as raised:
+        load_intrinsics(DATA / "intrinsics.yml")
+    assert raised.value.code == "missing_key"
+    assert "camera matrix" in raised.value.message
+    assert "M1" in raised.value.message
 
 
 def write_filestorage(path: Path, entries: dict[str, Any]) -> Path:
@@ -299,9 +303,10 @@ def test_a_rational_model_file_with_zero_extra_terms_loads_as_five_coefficients(
 
 def test_a_file_without_image_size_needs_it_passed_in(tmp_path: Path) -> None:
     path = write_filestorage(tmp_path / "cam.yml", {"K": K_TRUE, "D": DIST_PINHOLE[:4]})
-    missing = load_intrinsics(path)
-    assert isinstance(missing, Failure)
-    assert "image_size" in missing.message
+    with pytest.raises(GeometryError) as missing:
+        load_intrinsics(path)
+    assert missing.value.code == "missing_key"
+    assert "image_size" in missing.value.message
     cam = load_intrinsics(path, image_size=SIZE)
     assert isinstance(cam, CameraModel)
     assert cam.image_size == SIZE
@@ -343,45 +348,50 @@ GOOD_JSON = {
 
 
 @pytest.mark.parametrize(
-    ("content", "words"),
+    ("content", "words", "code"),
     [
-        ({**GOOD_JSON, "K": None}, ["no camera matrix", "found keys"]),
-        ({k: v for k, v in GOOD_JSON.items() if k != "dist"}, ["no distortion"]),
-        ({**GOOD_JSON, "dist": [float("nan"), 0, 0, 0]}, ["NaN"]),
-        ({**GOOD_JSON, "K": [[float("nan")] * 3] * 3}, ["K", "NaN"]),
-        ({**GOOD_JSON, "model": "fisheye", "dist": [0.1, 0, 0, 0, 0]}, ["exactly 4"]),
-        ({**GOOD_JSON, "image_size": [640]}, ["image_size"]),
-        ({**GOOD_JSON, "image_size": [100, 100]}, ["Principal point", "outside"]),
-        ({**GOOD_JSON, "K": "abc"}, ["numeric"]),
-        ([1, 2, 3], ["JSON object"]),
+        ({**GOOD_JSON, "K": None}, ["no camera matrix", "found keys"], "missing_key"),
+        ({k: v for k, v in GOOD_JSON.items() if k != "dist"}, ["no distortion"], "missing_key"),
+        ({**GOOD_JSON, "dist": [float("nan"), 0, 0, 0]}, ["NaN"], "non_finite"),
+        ({**GOOD_JSON, "K": [[float("nan")] * 3] * 3}, ["K", "NaN"], "non_finite"),
+        ({**GOOD_JSON, "model": "fisheye", "dist": [0.1, 0, 0, 0, 0]}, ["exactly 4"], "bad_dist_length"),
+        ({**GOOD_JSON, "image_size": [640]}, ["image_size"], "bad_value"),
+        ({**GOOD_JSON, "image_size": [100, 100]}, ["Principal point", "outside"], "principal_point_outside"),
+        ({**GOOD_JSON, "K": "abc"}, ["numeric"], "bad_value"),
+        ([1, 2, 3], ["JSON object"], "parse_error"),
     ],
 )
-def test_bad_json_intrinsics_return_a_failure(tmp_path: Path, content: Any, words: list[str]) -> None:
+def test_bad_json_intrinsics_raise_a_geometry_error(tmp_path: Path, content: Any, words: list[str], code: str) -> None:
     path = tmp_path / "cam.json"
     path.write_text(json.dumps(content))
-    result = load_intrinsics(path)
-    assert isinstance(result, Failure), result
+    with pytest.raises(GeometryError) as raised:
+        load_intrinsics(path)
+    assert raised.value.code == code
     for word in words:
-        assert word in result.message
+        assert word in raised.value.message
 
 
 @pytest.mark.parametrize(
-    ("name", "text", "words"),
+    ("name", "text", "words", "code"),
     [
-        ("cam.json", "{not json", ["Could not parse", "JSON"]),
-        ("cam.yml", "%YAML:1.0\n---\nK: [1, 2,\n", ["Could not parse"]),
+        ("cam.json", "{not json", ["Could not parse", "JSON"], "parse_error"),
+        ("cam.yml", "%YAML:1.0\n---\nK: [1, 2,\n", ["Could not parse"], "parse_error"),
     ],
 )
-def test_unparseable_files_return_a_failure(tmp_path: Path, name: str, text: str, words: list[str]) -> None:
+def test_unparseable_files_raise_a_geometry_error(
+    tmp_path: Path, name: str, text: str, words: list[str], code: str
+) -> None:
     path = tmp_path / name
     path.write_text(text)
-    result = load_intrinsics(path)
-    assert isinstance(result, Failure)
+    with pytest.raises(GeometryError) as raised:
+        load_intrinsics(path)
+    assert raised.value.code == code
     for word in words:
-        assert word in result.message
+        assert word in raised.value.message
 
 
-def test_a_missing_file_returns_a_failure(tmp_path: Path) -> None:
-    result = load_intrinsics(tmp_path / "nope.yml")
-    assert isinstance(result, Failure)
-    assert "does not exist" in result.message
+def test_a_missing_file_raises_a_geometry_error(tmp_path: Path) -> None:
+    with pytest.raises(GeometryError) as raised:
+        load_intrinsics(tmp_path / "nope.yml")
+    assert raised.value.code == "not_found"
+    assert "does not exist" in raised.value.message

@@ -9,7 +9,7 @@ import cv2
 import numpy as np
 import pytest
 
-from core.geometry import CameraModel, Failure, distort_points, undistort_points
+from core.geometry import CameraModel, GeometryError, distort_points, undistort_points
 from core.geometry import plumb_line as plumb_line_module
 from core.geometry.plumb_line import PlumbLineFit, fit_plumb_line, focal_from_hfov, straightness_px
 
@@ -231,7 +231,7 @@ def test_traces_that_miss_the_corners_warn_that_the_corners_are_extrapolated() -
 
 
 # --------------------------------------------------------------------------------------------
-# Failures
+# Geometry errors
 # --------------------------------------------------------------------------------------------
 
 GOOD = traces(PINHOLE, n=4)
@@ -258,31 +258,31 @@ GOOD = traces(PINHOLE, n=4)
         (GOOD, {"kind": "fisheye", "focal_px": 300.0}, "bad_fov", ["90 degrees"]),
     ],
 )
-def test_bad_input_returns_a_failure_that_says_what_to_do(
+def test_bad_input_raises_a_geometry_error_that_says_what_to_do(
     lines: list[np.ndarray], kwargs: dict[str, Any], code: str, words: list[str]
 ) -> None:
     kind = kwargs.pop("kind", "pinhole")
-    result = fit_plumb_line(lines, (W, H), kind, **kwargs)
-    assert isinstance(result, Failure), result
-    assert result.code == code, result
+    with pytest.raises(GeometryError) as raised:
+        fit_plumb_line(lines, (W, H), kind, **kwargs)
+    assert raised.value.code == code, raised.value
     for word in words:
-        assert word in result.message
+        assert word in raised.value.message
 
 
 def test_lines_through_the_centre_cannot_constrain_the_distortion() -> None:
     # Radial distortion leaves lines through the principal point straight, whatever the lens.
     diagonals = [np.linspace(CENTRE - d, CENTRE + d, 20) for d in ([600, 300], [-600, 300], [0, 350], [600, 0])]
-    result = fit_plumb_line(diagonals, (W, H))
-    assert isinstance(result, Failure)
-    assert result.code == "uninformative_lines"
-    assert "centre" in result.message
+    with pytest.raises(GeometryError) as raised:
+        fit_plumb_line(diagonals, (W, H))
+    assert raised.value.code == "uninformative_lines"
+    assert "centre" in raised.value.message
 
 
 def test_short_lines_near_the_centre_cannot_constrain_the_distortion() -> None:
     short = [CENTRE + np.linspace([-40, dy], [40, dy], 10) for dy in (-30, 0, 30)]
-    result = fit_plumb_line(short, (W, H))
-    assert isinstance(result, Failure)
-    assert result.code == "uninformative_lines"
+    with pytest.raises(GeometryError) as raised:
+        fit_plumb_line(short, (W, H))
+    assert raised.value.code == "uninformative_lines"
 
 
 def test_a_lens_that_folds_inside_the_frame_is_rejected_as_non_monotonic() -> None:
@@ -295,11 +295,11 @@ def test_a_lens_that_folds_inside_the_frame_is_rejected_as_non_monotonic() -> No
         b = a + rng.uniform(1.0, 2.5)
         ends = [CENTRE + 300 * np.array([np.cos(t), np.sin(t)]) for t in (a, b)]
         lines.append(chord(folding, *ends) + rng.normal(0, 0.3, (30, 2)))
-    result = fit_plumb_line(lines, (W, H), focal_px=640.0, n_radial=1)
-    assert isinstance(result, Failure)
-    assert result.code == "non_monotonic"
-    assert "not monotonic" in result.message
-    assert "318 px" in result.message
+    with pytest.raises(GeometryError) as raised:
+        fit_plumb_line(lines, (W, H), focal_px=640.0, n_radial=1)
+    assert raised.value.code == "non_monotonic"
+    assert "not monotonic" in raised.value.message
+    assert "318 px" in raised.value.message
 
 
 def test_a_fit_that_does_not_converge_is_reported(monkeypatch: pytest.MonkeyPatch) -> None:
@@ -308,10 +308,10 @@ def test_a_fit_that_does_not_converge_is_reported(monkeypatch: pytest.MonkeyPatc
         return SimpleNamespace(success=False, x=x0, jac=None, message=message)
 
     monkeypatch.setattr(plumb_line_module, "least_squares", stalled)
-    result = fit_plumb_line(GOOD, (W, H))
-    assert isinstance(result, Failure)
-    assert result.code == "not_converged"
-    assert "maximum number" in result.message
+    with pytest.raises(GeometryError) as raised:
+        fit_plumb_line(GOOD, (W, H))
+    assert raised.value.code == "not_converged"
+    assert "maximum number" in raised.value.message
 
 
 @pytest.mark.parametrize(

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from core.geometry import CameraModel, Failure
+from core.geometry import CameraModel, GeometryError
 from core.geometry.accuracy import compare_ground_models, ground_homography, project_ground, view_of_area
 from core.geometry.pose import (
     FOUR_PAIR_MAX_RMS_PX,
@@ -87,19 +87,19 @@ def test_rays_that_never_reach_the_height_are_nan() -> None:
         ),
     ],
 )
-def test_degenerate_input_is_a_clear_failure(image, plan, camera, code: str) -> None:  # type: ignore[no-untyped-def]
-    fit = fit_pose(image, plan, camera)
-    assert isinstance(fit, Failure)
-    assert fit.code == code
-    assert len(fit.message) > 20
+def test_degenerate_input_is_a_clear_geometry_error(image, plan, camera, code: str) -> None:  # type: ignore[no-untyped-def]
+    with pytest.raises(GeometryError) as raised:
+        fit_pose(image, plan, camera)
+    assert raised.value.code == code
+    assert len(raised.value.message) > 20
 
 
 def test_a_mirrored_plan_has_no_pose_above_the_ground() -> None:
     view = _view(PINHOLE)
-    fit = fit_pose(project_ground(view, GRID), GRID[:, ::-1], PINHOLE)  # x and y swapped
-    assert isinstance(fit, Failure)
-    assert fit.code == "below_ground"
-    assert "mirrored" in fit.message
+    with pytest.raises(GeometryError) as raised:
+        fit_pose(project_ground(view, GRID), GRID[:, ::-1], PINHOLE)  # x and y swapped
+    assert raised.value.code == "below_ground"
+    assert "mirrored" in raised.value.message
 
 
 def test_with_the_right_intrinsics_the_pose_is_chosen() -> None:
@@ -146,7 +146,6 @@ def test_without_intrinsics_the_homography_is_used() -> None:
 @pytest.mark.parametrize("camera", CAMERAS)
 def test_the_pose_is_at_least_as_accurate_as_the_homography_over_the_area(camera: CameraModel) -> None:
     result = compare_ground_models(_view(camera), GRID, noise_px=1.0, n_trials=6, seed=0, spacing_m=0.5)
-    assert not isinstance(result, Failure)
     hom, pose = result.maps["homography"], result.maps["pose"]
     assert pose.rms_m < hom.rms_m
     assert pose.p95_m < hom.p95_m * 1.02

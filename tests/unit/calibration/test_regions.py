@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from core.geometry import CameraModel, HomographyFit, RegionHomography, apply_homography
+from core.geometry import CameraModel, GeometryError, HomographyFit, RegionHomography, apply_homography
 from core.geometry.regions import check_region, fit_regions, image_to_plan_with_regions, region_members
 
 LEFT = [[0, 0], [50, 0], [50, 100], [0, 100]]
@@ -21,21 +21,31 @@ def _grid(x0: float, x1: float) -> np.ndarray:
 
 
 @pytest.mark.parametrize(
+    ("name", "polygon", "size"),
+    [
+        ("a", LEFT, (100, 100)),
+        ("a", [[0, 0], [120, 0], [0, 50]], None),
+    ],
+)
+def test_check_region_accepts_a_usable_region(name: str, polygon, size) -> None:  # type: ignore[no-untyped-def]
+    check_region(name, polygon, size)  # does not raise
+
+
+@pytest.mark.parametrize(
     ("name", "polygon", "size", "code"),
     [
-        ("a", LEFT, (100, 100), None),
         ("", LEFT, None, "bad_name"),
         ("x" * 61, LEFT, None, "bad_name"),
         ("a", [[0, 0], [1, 1]], None, "bad_polygon"),
         ("a", [[0, 0], [1, 1], [2, 2]], None, "bad_polygon"),
         ("a", [[0, 0], [np.inf, 1], [2, 5]], None, "bad_polygon"),
         ("a", [[0, 0], [120, 0], [0, 50]], (100, 100), "outside_image"),
-        ("a", [[0, 0], [120, 0], [0, 50]], None, None),
     ],
 )
-def test_check_region(name: str, polygon, size, code) -> None:  # type: ignore[no-untyped-def]
-    failure = check_region(name, polygon, size)
-    assert (failure.code if failure else None) == code
+def test_check_region_raises_for_an_unusable_region(name: str, polygon, size, code) -> None:  # type: ignore[no-untyped-def]
+    with pytest.raises(GeometryError) as raised:
+        check_region(name, polygon, size)
+    assert raised.value.code == code
 
 
 def test_a_pair_on_the_shared_edge_belongs_to_both_regions_and_none_to_neither() -> None:

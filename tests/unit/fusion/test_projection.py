@@ -20,7 +20,7 @@ from core.fusion.mapping import (
     project_points,
 )
 from core.fusion.projection import ProjectionConfig, project_detections
-from core.geometry import distort_points
+from core.geometry import GeometryError, distort_points
 from simulation.cameras import default_rigs, make_rig
 from simulation.generate import site_dict
 from simulation.layout import default_layout
@@ -44,10 +44,12 @@ def test_the_camera_pose_is_recovered_from_its_intrinsics_and_homography(rigs) -
         np.testing.assert_allclose(pose.R, rig.R, atol=1e-8)
 
 
-def test_a_mirrored_homography_is_a_failure_not_an_exception(rigs) -> None:  # type: ignore[no-untyped-def]
+def test_a_mirrored_homography_raises_a_geometry_error(rigs) -> None:  # type: ignore[no-untyped-def]
     rig = rigs[0]
     flip = np.diag([1.0, -1.0, 1.0])
-    assert not isinstance(camera_pose(rig.model.K, flip @ rig.homography()), CameraPose)
+    with pytest.raises(GeometryError) as raised:
+        camera_pose(rig.model.K, flip @ rig.homography())
+    assert raised.value.code == "below_ground"  # flipping y mirrors the plan: the pose puts the camera underground
 
 
 def test_3d_points_project_exactly_like_calibration_geometry(rigs, site) -> None:  # type: ignore[no-untyped-def]
