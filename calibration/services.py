@@ -19,7 +19,7 @@ from calibration.site_file import (
     CameraSpec,
     PointPair,
     RegionSpec,
-    SiteFileProblems,
+    SiteFileError,
     SiteSpec,
     ZoneSpec,
     parse_site_file,
@@ -202,9 +202,10 @@ def site_import(
     name: str | None = None,
 ) -> Site:
     """Create a site from a site file (and its plan image); all or nothing."""
-    spec = parse_site_file(data)
-    if isinstance(spec, SiteFileProblems):
-        raise ValidationError(spec.message)
+    try:
+        spec = parse_site_file(data)
+    except SiteFileError as exc:
+        raise ValidationError(exc.message) from exc
     site = site_create(team=team, name=name or spec.name, plan_image=plan_image, created_by=created_by)
     site.plan_pixel_to_plan = spec.pixel_to_plan
     site.plan_scale_note = ""

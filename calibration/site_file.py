@@ -1,7 +1,8 @@
 """The site file (design.md): a whole site's calibration as JSON, parsed and built (pure).
 
 Parsing checks everything a later stage relies on and collects every problem with its place in
-the file (``cameras[1].K``), so a user fixes the file in one go. ``H`` may be omitted when at
+the file (``cameras[1].K``), so a user fixes the file in one go: :func:`parse_site_file` raises a
+:class:`SiteFileError` (a :class:`core.problems.CoreError`) listing them all. ``H`` may be omitted when at
 least four ``point_pairs`` are given: it is then fitted (the fit's failure is reported as a
 problem of that camera); with intrinsics, the camera pose is fitted too and used when it is as good
 (``"ground_model": "pose"``, see docs/calibration.md).
@@ -14,6 +15,7 @@ Optional keys beyond design.md (a file without them is read, and written, exactl
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -23,6 +25,7 @@ from core.geometry.camera import CameraModel, GeometryError
 from core.geometry.homography import fit_homography
 from core.geometry.pose import fit_ground_model
 from core.geometry.regions import check_region, region_members
+from core.problems import CoreError, Problem
 
 ZONE_KINDS = ("crosswalk", "sidewalk", "roadway", "approach")
 CAMERA_MODELS = ("pinhole", "fisheye")
@@ -72,15 +75,17 @@ class SiteSpec:
     zones: list[ZoneSpec]
 
 
-@dataclass(frozen=True)
-class SiteFileProblems:
-    """Everything wrong with a site file; each entry names where (``cameras[0].K: ...``)."""
+class SiteFileError(CoreError):
+    """Everything wrong with a site file: one problem (code ``"site_file"``) each, whose message names where
+    (``cameras[0].K: ...``); ``str()`` lists them one per line."""
 
-    problems: list[str]
+    def __init__(self, problems: Sequence[str]) -> None:
+        super().__init__([Problem("site_file", problem) for problem in problems])
 
     @property
     def message(self) -> str:
-        return "The site file has problems: " + "; ".join(self.problems)
+        """One sentence with every problem, as the pages and the commands show it."""
+        return "The site file has problems: " + "; ".join(p.message for p in self.problems)
 
 
 def _matrix(value: Any, shape: tuple[int, int]) -> list[list[float]] | None:
@@ -309,11 +314,15 @@ def _roi_list(data: dict[str, Any]) -> list[Any]:
     return []
 
 
-def parse_site_file(data: Any) -> SiteSpec | SiteFileProblems:
-    """Validate a parsed site-file JSON object."""
+def parse_site_file(data: Any) -> SiteSpec:
+    """Validate a parsed site-file JSON object.
+
+    Raises:
+        SiteFileError: listing every problem found, each with its place in the file.
+    """
     problems: list[str] = []
     if not isinstance(data, dict):
-        return SiteFileProblems(['the file must hold one JSON object {"name": ..., "cameras": [...]}'])
+        raise SiteFileError(['the file must hold one JSON object {"name": ..., "cameras": [...]}'])
     name = data.get("name")
     if not isinstance(name, str) or not name.strip():
         problems.append("name: the site needs a name")
@@ -325,7 +334,7 @@ def parse_site_file(data: Any) -> SiteSpec | SiteFileProblems:
         problems.append(f"cameras: the name {duplicate!r} is used twice")
     zones = _parse_zones(data.get("zones") or [], problems)
     if problems:
-        return SiteFileProblems(problems)
+        raise SiteFileError(problems)
     return SiteSpec(
         name=str(name).strip(),
         plan_image=str(plan.get("image") or ""),

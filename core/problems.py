@@ -54,5 +54,8 @@ class CoreError(ValueError):
 
     @property
     def message(self) -> str:
-        """The sentence(s) for the user: the problems' messages, one per line (the same as ``str()``)."""
+        """What the user is shown: the problems' messages, one per line (the same as ``str()``).
+
+        A subclass may word them as one sentence instead (``calibration.site_file.SiteFileError``).
+        """
         return "\n".join(p.message for p in self.problems)

@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
+from calibration.site_file import SiteFileError, parse_site_file
 from core.fusion.detections import DetectionsError
 from core.fusion.mapping import CalibrationError
+from core.geometry import GeometryError, fit_homography
 from core.measures.problems import TrajectoryError
 from core.perception.errors import ClipError, DetectionsFileError, ModelFileError, PerceptionError, RoiError
 from core.problems import CoreError, Problem
@@ -19,6 +22,8 @@ ERRORS = [
     ClipError("clip.mp4: no such clip; upload it again"),
     RoiError("the region of interest lies outside the frame"),
     DetectionsFileError("cam1.jsonl", 12, "not JSON"),
+    GeometryError("collinear_points", "The image points of all pairs lie (nearly) on one line."),
+    SiteFileError(["name: the site needs a name", "zones[0] (z).kind: use one of crosswalk, sidewalk"]),
 ]
 
 
@@ -29,7 +34,8 @@ def test_every_expected_failure_of_the_core_is_a_core_error_and_a_value_error(er
     assert error.problems
     assert all(isinstance(p, Problem) for p in error.problems)
     assert error.code == error.problems[0].code
-    assert error.message == str(error) == "\n".join(p.message for p in error.problems)
+    assert str(error) == "\n".join(p.message for p in error.problems)
+    assert all(p.message in error.message for p in error.problems)
 
 
 def test_a_core_error_says_every_problem_one_per_line_and_its_code_is_the_first() -> None:
@@ -71,3 +77,64 @@ def test_the_existing_errors_keep_their_constructors_and_their_text() -> None:
     assert isinstance(ModelFileError("m", "p"), PerceptionError)
     trajectories = TrajectoryError([Problem("nan", "a"), Problem("no_tracks", "b")])
     assert (str(trajectories), trajectories.code) == ("a\nb", "nan")
+
+
+def test_a_geometry_error_is_built_from_a_code_and_a_message() -> None:
+    error = GeometryError("too_few_points", "At least 4 point pairs are needed to fit a homography, got 3.")
+    assert error.problems == (
+        Problem("too_few_points", "At least 4 point pairs are needed to fit a homography, got 3."),
+    )
+    assert error.code == "too_few_points"
+    assert error.message == str(error) == "At least 4 point pairs are needed to fit a homography, got 3."
+
+
+def test_a_homography_from_collinear_points_raises_the_code_it_used_to_return() -> None:
+    image = np.column_stack([np.linspace(100.0, 1000.0, 6), np.linspace(200.0, 600.0, 6)])
+    plan = image * 0.01
+    with pytest.raises(GeometryError) as raised:
+        fit_homography(image, plan, None)
+    assert raised.value.code == "collinear_points"
+    assert raised.value.message == (
+        "The image points of all pairs lie (nearly) on one line, so the homography is not determined (it needs 4 "
+        "points with no three collinear). Move points off the line or add pairs spread over the area."
+    )
+    assert isinstance(raised.value, CoreError)
+
+
+def test_a_bad_site_file_raises_a_site_file_error_listing_every_problem() -> None:
+    data = {
+        "name": "",
+        "cameras": [
+            {"name": "cam1", "model": "omni", "image_size": [640, 480], "K": [[1, 0], [0, 1]]},
+            {
+                "name": "cam2",
+                "image_size": [640, 480],
+                "K": [[500, 0, 320], [0, 500, 240], [0, 0, 1]],
+                "dist": [0, 0, 0],
+            },
+        ],
+        "zones": [{"name": "z", "kind": "lake", "polygon": [[0, 0], [1, 0], [0, 1]]}],
+    }
+    with pytest.raises(SiteFileError) as raised:
+        parse_site_file(data)
+    problems = [
+        "name: the site needs a name",
+        "cameras[0] (cam1).model: 'omni' is not one of pinhole, fisheye",
+        "cameras[0] (cam1).K: must be a 3×3 matrix of finite numbers",
+        "cameras[1] (cam2): A pinhole camera needs 4 or 5 distortion coefficients (k1 k2 p1 p2 [k3]), got 3; "
+        "supply k1 k2 p1 p2 [k3] or choose the fisheye model.",
+        "zones[0] (z).kind: use one of crosswalk, sidewalk, roadway, approach",
+    ]
+    assert raised.value.problems == tuple(Problem("site_file", p) for p in problems)
+    assert raised.value.code == "site_file"
+    assert raised.value.message == "The site file has problems: " + "; ".join(problems)
+    assert str(raised.value) == "\n".join(problems)
+
+
+def test_a_site_file_that_is_not_an_object_is_one_problem() -> None:
+    with pytest.raises(SiteFileError) as raised:
+        parse_site_file([1, 2])
+    assert len(raised.value.problems) == 1
+    assert raised.value.message == (
+        'The site file has problems: the file must hold one JSON object {"name": ..., "cameras": [...]}'
+    )

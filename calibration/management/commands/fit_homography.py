@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 from django.core.management.base import BaseCommand, CommandError, CommandParser
 
-from calibration.site_file import CameraSpec, SiteFileProblems, parse_site_file
+from calibration.site_file import CameraSpec, SiteFileError, parse_site_file
 from core.geometry.camera import CameraModel, GeometryError
 from core.geometry.homography import HomographyFit
 from core.geometry.pose import PoseFit, fit_ground_model
@@ -51,9 +51,10 @@ class Command(BaseCommand):
             raise CommandError(f'{options["site"]} must hold one JSON object with "cameras".')
         cameras = data.get("cameras")
         data = {**data, "cameras": [_unfitted(c) for c in cameras] if isinstance(cameras, list) else cameras}
-        spec = parse_site_file(data)
-        if isinstance(spec, SiteFileProblems):
-            raise CommandError(spec.message)
+        try:
+            spec = parse_site_file(data)
+        except SiteFileError as exc:
+            raise CommandError(exc.message) from exc
         camera = next((c for c in spec.cameras if c.name == options["camera"]), None)
         if camera is None:
             names = ", ".join(c.name for c in spec.cameras) or "none"

@@ -16,7 +16,7 @@ from typing import Any, cast
 from django.conf import settings
 from django.core.management.base import BaseCommand, CommandError, CommandParser
 
-from calibration.site_file import SiteFileProblems, parse_site_file, site_file_dict
+from calibration.site_file import SiteFileError, parse_site_file, site_file_dict
 from core.fusion.detections import DetectionsError, concat_tables, table_from_records
 from core.fusion.mapping import CalibrationError, GroundMapping, mappings_from_site
 from core.measures import (
@@ -63,8 +63,8 @@ class Command(BaseCommand):
             spec = parse_site_file(json.loads(options["site"].read_text()))
         except (OSError, json.JSONDecodeError) as exc:
             raise CommandError(f"Cannot read the site file {options['site']}: {exc}") from exc
-        if isinstance(spec, SiteFileProblems):
-            raise CommandError(spec.message)
+        except SiteFileError as exc:
+            raise CommandError(exc.message) from exc
         site = site_file_dict(spec)
         detections = named_paths(options["detections"], "--detections")
         for camera, video in named_paths(options["video"], "--video").items():
