@@ -3,8 +3,9 @@
 The checks are the ones that matter for later stages: the file must decode, its frame rate and
 size must be known, and frames from the start to the end must be readable (a file copied off a
 recorder that was cut short decodes its first half and then fails; we find that here rather than
-an hour into perception). Expected failures are returned as ``ProbeFailure`` values carrying a
-message for the user that says what is wrong and what to do.
+an hour into perception). A clip that cannot be used raises a :class:`ProbeError` (a
+:class:`core.problems.CoreError`) whose code says why and whose message says what is wrong and what
+to do.
 """
 
 from __future__ import annotations
@@ -18,6 +19,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 from numpy.typing import NDArray
+
+from core.problems import CoreError, Problem
 
 ProgressCallback = Callable[[float], None]
 """Called with the fraction done, 0.0–1.0."""
@@ -46,12 +49,15 @@ class VideoProbe:
         return self.frame_count / self.fps
 
 
-@dataclass(frozen=True)
-class ProbeFailure:
-    """A clip that cannot be used, with a message for the person who uploaded it."""
+class ProbeError(CoreError):
+    """A clip that cannot be used, with a message for the person who uploaded it.
 
-    reason: str  # short machine-readable code: empty, not_video, no_frames, bad_fps, truncated, ...
-    message: str
+    ``code`` is short and machine-readable: missing, empty, not_video, bad_fps, no_size, no_frames,
+    size_changes, corrupt, truncated.
+    """
+
+    def __init__(self, code: str, message: str) -> None:
+        super().__init__([Problem(code, message)])
 
 
 def _fourcc_text(value: float) -> str:
@@ -164,21 +170,22 @@ def probe_video(
     samples: int = 12,
     full_decode_frames: int = FULL_DECODE_FRAMES,
     on_progress: ProgressCallback | None = None,
-) -> VideoProbe | ProbeFailure:
+) -> VideoProbe:
     """Measure the clip at ``path`` and check that it decodes from its first to its last frame.
 
     Clips of up to ``full_decode_frames`` frames are decoded completely (cheaper than seeking
     in codecs with sparse key frames); longer ones by seeking to ``samples`` frames spread over
     their length, so an hours-long clip is checked in seconds (see bench/validate_clip.py).
+
+    Raises:
+        ProbeError: the clip cannot be used (see its codes).
     """
     name = Path(path).name
-    failure = _file_failure(path, name)
-    if failure is not None:
-        return failure
+    _check_file(path, name)
     capture = cv2.VideoCapture(os.fspath(path))
     try:
         if not capture.isOpened():
-            return ProbeFailure(
+            raise ProbeError(
                 "not_video",
                 f"{name} is not a video this system can decode. Upload the camera's video file "
                 "(for example .mp4, .avi, .mkv); if it is one, re-export it with H.264 or MJPEG.",
@@ -188,9 +195,7 @@ def probe_video(
         width = int(capture.get(cv2.CAP_PROP_FRAME_WIDTH))
         height = int(capture.get(cv2.CAP_PROP_FRAME_HEIGHT))
         codec = _fourcc_text(capture.get(cv2.CAP_PROP_FOURCC))
-        failure = _header_failure(name, fps, (width, height), declared)
-        if failure is not None:
-            return failure
+        _check_header(name, fps, (width, height), declared)
         if declared <= full_decode_frames:
             scan = _scan_every_frame(capture, declared, (width, height), on_progress)
         else:
@@ -200,54 +205,51 @@ def probe_video(
     return _scanned_probe(name, scan, fps, (width, height), declared, codec)
 
 
-def _file_failure(path: str | os.PathLike[str], name: str) -> ProbeFailure | None:
-    """Why the file cannot be a clip before it is opened (missing, empty), or None."""
+def _check_file(path: str | os.PathLike[str], name: str) -> None:
+    """Raise a :class:`ProbeError` if the file cannot be a clip before it is opened (missing, empty)."""
     try:
         file_size = os.path.getsize(path)
     except OSError as exc:
-        return ProbeFailure("missing", f"{name} could not be read ({exc.strerror}); upload it again.")
+        raise ProbeError("missing", f"{name} could not be read ({exc.strerror}); upload it again.") from exc
     if file_size == 0:
-        return ProbeFailure("empty", f"{name} is empty (0 bytes); copy the clip again from the recorder.")
-    return None
+        raise ProbeError("empty", f"{name} is empty (0 bytes); copy the clip again from the recorder.")
 
 
-def _header_failure(name: str, fps: float, size: tuple[int, int], declared: int) -> ProbeFailure | None:
-    """What is wrong with what the opened clip declares (frame rate, frame size, frame count), or None."""
+def _check_header(name: str, fps: float, size: tuple[int, int], declared: int) -> None:
+    """Raise a :class:`ProbeError` if what the opened clip declares (frame rate, frame size, frame count) is
+    unusable."""
     if not np.isfinite(fps) or fps <= 0 or fps > 1000:
-        return ProbeFailure(
+        raise ProbeError(
             "bad_fps",
             f"{name} does not state a usable frame rate ({fps:g} fps). Re-export it with a constant frame rate.",
         )
     if size[0] <= 0 or size[1] <= 0:
-        return ProbeFailure("no_size", f"{name} has no frame size; re-export the clip.")
+        raise ProbeError("no_size", f"{name} has no frame size; re-export the clip.")
     if declared <= 0:
-        return ProbeFailure(
+        raise ProbeError(
             "no_frames",
             f"{name} contains no video frames (zero-length clip). Check the export settings "
             "of the recorder and upload the clip again.",
         )
-    return None
 
 
-def _scanned_probe(
-    name: str, scan: _Scan, fps: float, size: tuple[int, int], declared: int, codec: str
-) -> VideoProbe | ProbeFailure:
-    """The clip's measurements, or what decoding found wrong (a frame of another size, nothing decodes, frames
-    missing at the end)."""
+def _scanned_probe(name: str, scan: _Scan, fps: float, size: tuple[int, int], declared: int, codec: str) -> VideoProbe:
+    """The clip's measurements; a :class:`ProbeError` for what decoding found wrong (a frame of another size,
+    nothing decodes, frames missing at the end)."""
     if scan.odd_size is not None:
         index, odd_width, odd_height = scan.odd_size
-        return ProbeFailure(
+        raise ProbeError(
             "size_changes",
             f"{name} changes frame size mid-clip ({size[0]}×{size[1]} declared, "
             f"{odd_width}×{odd_height} at frame {index}); re-export it at one size.",
         )
     if scan.decodable == 0 or scan.thumbnail is None:
-        return ProbeFailure(
+        raise ProbeError(
             "corrupt",
             f"{name} opens but no frame decodes: the file is corrupt. Copy it again from the recorder.",
         )
     if declared - scan.decodable > END_SLACK_FRAMES:
-        return ProbeFailure(
+        raise ProbeError(
             "truncated",
             f"{name} is truncated or corrupt: frames decode only up to {_clock(scan.decodable, fps)} "
             f"(frame {scan.decodable} of {declared}, {_clock(declared, fps)} declared). Copy the "

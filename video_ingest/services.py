@@ -19,7 +19,7 @@ from jobs.runner import JobOutcome
 from jobs.services import ProgressReporter
 from video_ingest.models import Clip, Study, Upload
 from video_ingest.probe import (
-    ProbeFailure,
+    ProbeError,
     VideoProbe,
     encode_thumbnail,
     fps_mismatch,
@@ -84,9 +84,14 @@ def clip_validate(*, job: Job, make_reporter: Callable[[dict[str, tuple[int, int
         if not path.exists():
             return _reject(clip, label, "Its file is missing from storage; upload it again.")
         checksum = sha256_file(path, on_progress=report.stage("Computing checksum"))
-        probe = probe_video(path, on_progress=report.stage("Decoding sample frames"))
-    if isinstance(probe, ProbeFailure):
-        return _reject(clip, label, probe.message)
+        try:
+            probe = probe_video(path, on_progress=report.stage("Decoding sample frames"))
+        except ProbeError as exc:
+            refused: ProbeError | None = exc
+        else:
+            refused = None
+    if refused is not None:
+        return _reject(clip, label, refused.message)
     problem = _disagreement(clip, probe.fps, probe.width, probe.height)
     if problem is not None:
         return _reject(clip, label, problem)

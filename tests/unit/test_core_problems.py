@@ -12,6 +12,7 @@ from core.geometry import GeometryError, fit_homography
 from core.measures.problems import TrajectoryError
 from core.perception.errors import ClipError, DetectionsFileError, ModelFileError, PerceptionError, RoiError
 from core.problems import CoreError, Problem
+from video_ingest.probe import ProbeError
 
 ERRORS = [
     TrajectoryError([Problem("nan", "Column x is NaN at line 4."), Problem("time_backwards", "Time goes back.")]),
@@ -24,6 +25,7 @@ ERRORS = [
     DetectionsFileError("cam1.jsonl", 12, "not JSON"),
     GeometryError("collinear_points", "The image points of all pairs lie (nearly) on one line."),
     SiteFileError(["name: the site needs a name", "zones[0] (z).kind: use one of crosswalk, sidewalk"]),
+    ProbeError("empty", "clip.mp4 is empty (0 bytes); copy the clip again from the recorder."),
 ]
 
 

@@ -11,7 +11,7 @@ import pytest
 
 from tests.video_factory import write_clip
 from video_ingest.probe import (
-    ProbeFailure,
+    ProbeError,
     VideoProbe,
     encode_thumbnail,
     fps_mismatch,
@@ -45,43 +45,45 @@ def test_the_full_opencv_sample_decodes_to_its_last_frame(vtest_avi: Path) -> No
 
 @BOTH_STRATEGIES
 def test_a_truncated_file_is_refused_and_says_how_far_it_decodes(truncated_clip: Path, full_decode_frames: int) -> None:
-    probe = probe_video(truncated_clip, full_decode_frames=full_decode_frames)
-    assert isinstance(probe, ProbeFailure)
-    assert probe.reason == "truncated"
-    assert "of 300" in probe.message
-    assert "Copy the complete file again" in probe.message
+    with pytest.raises(ProbeError) as raised:
+        probe_video(truncated_clip, full_decode_frames=full_decode_frames)
+    assert raised.value.code == "truncated"
+    assert "of 300" in raised.value.message
+    assert "Copy the complete file again" in raised.value.message
     # Both strategies find the same last decodable frame: about half of the bytes, half the frames.
-    decodable = int(probe.message.split("(frame ")[1].split(" ")[0])
+    decodable = int(raised.value.message.split("(frame ")[1].split(" ")[0])
     assert 100 < decodable < 200
 
 
 def test_a_text_file_renamed_mp4_is_not_a_video(text_as_mp4: Path) -> None:
-    probe = probe_video(text_as_mp4)
-    assert isinstance(probe, ProbeFailure)
-    assert probe.reason == "not_video"
-    assert "notes.mp4 is not a video" in probe.message
+    with pytest.raises(ProbeError) as raised:
+        probe_video(text_as_mp4)
+    assert raised.value.code == "not_video"
+    assert "notes.mp4 is not a video" in raised.value.message
 
 
 def test_an_empty_file_is_refused_before_decoding(tmp_path: Path) -> None:
     path = tmp_path / "empty.mp4"
     path.write_bytes(b"")
-    probe = probe_video(path)
-    assert isinstance(probe, ProbeFailure)
-    assert probe.reason == "empty"
+    with pytest.raises(ProbeError) as raised:
+        probe_video(path)
+    assert raised.value.code == "empty"
+    assert "empty (0 bytes)" in raised.value.message
 
 
 def test_a_container_without_frames_is_a_zero_length_clip(tmp_path: Path) -> None:
     path = write_clip(tmp_path / "zero.avi", frames=0)
-    probe = probe_video(path)
-    assert isinstance(probe, ProbeFailure)
-    assert probe.reason == "no_frames"
-    assert "zero-length" in probe.message
+    with pytest.raises(ProbeError) as raised:
+        probe_video(path)
+    assert raised.value.code == "no_frames"
+    assert "zero-length" in raised.value.message
 
 
-def test_a_missing_file_is_a_failure_value_not_an_exception(tmp_path: Path) -> None:
-    probe = probe_video(tmp_path / "gone.avi")
-    assert isinstance(probe, ProbeFailure)
-    assert probe.reason == "missing"
+def test_a_missing_file_raises_a_probe_error_not_an_os_error(tmp_path: Path) -> None:
+    with pytest.raises(ProbeError) as raised:
+        probe_video(tmp_path / "gone.avi")
+    assert raised.value.code == "missing"
+    assert "gone.avi could not be read" in raised.value.message
 
 
 @BOTH_STRATEGIES
@@ -154,23 +156,27 @@ def test_a_thumbnail_is_a_jpeg_no_wider_than_asked() -> None:
     ],
 )
 def test_what_a_clip_declares_is_checked_before_it_is_decoded(fps, size, declared, kind) -> None:
-    from video_ingest.probe import _header_failure
+    from video_ingest.probe import _check_header
 
-    failure = _header_failure("c.avi", fps, size, declared)
-    assert (failure.reason if failure is not None else None) == kind
+    if kind is None:
+        _check_header("c.avi", fps, size, declared)  # does not raise
+        return
+    with pytest.raises(ProbeError) as raised:
+        _check_header("c.avi", fps, size, declared)
+    assert raised.value.code == kind
 
 
 def test_what_decoding_finds_is_told_with_the_frames_involved() -> None:
     from video_ingest.probe import _Scan, _scanned_probe
 
     frame = np.zeros((240, 320, 3), np.uint8)
-    odd = _scanned_probe("c.avi", _Scan(5, frame, (5, 640, 480)), 25.0, (320, 240), 30, "MJPG")
-    assert isinstance(odd, ProbeFailure)
-    assert odd.reason == "size_changes"
-    assert "(320×240 declared, 640×480 at frame 5)" in odd.message
-    nothing = _scanned_probe("c.avi", _Scan(0, None), 25.0, (320, 240), 30, "MJPG")
-    assert isinstance(nothing, ProbeFailure)
-    assert nothing.reason == "corrupt"
+    with pytest.raises(ProbeError) as odd:
+        _scanned_probe("c.avi", _Scan(5, frame, (5, 640, 480)), 25.0, (320, 240), 30, "MJPG")
+    assert odd.value.code == "size_changes"
+    assert "(320×240 declared, 640×480 at frame 5)" in odd.value.message
+    with pytest.raises(ProbeError) as nothing:
+        _scanned_probe("c.avi", _Scan(0, None), 25.0, (320, 240), 30, "MJPG")
+    assert nothing.value.code == "corrupt"
     probe = _scanned_probe("c.avi", _Scan(29, frame), 25.0, (320, 240), 30, "MJPG")
     assert isinstance(probe, VideoProbe)
     assert (probe.frame_count, probe.width, probe.height, probe.codec) == (29, 320, 240, "MJPG")
