@@ -27,7 +27,9 @@ squares line, divided by the undistortion's magnification across the line at tha
 they are in raw pixels (else the fit would favour shrinking the image edges), under a soft-L1
 loss. The fit runs in two stages: an explicit undistortion polynomial (smooth everywhere), then
 the OpenCV model started from its conversion (started from zero, the OpenCV model can step
-past a fold of its radial map, where points cannot be undistorted, and stall there).
+past a fold of its radial map, where points cannot be undistorted, and stall there). The lens
+maths of both stages (the models inverted, their magnifications, the conversion) is in
+:mod:`.lens_maths`.
 """
 
 from __future__ import annotations
@@ -40,12 +42,11 @@ import numpy as np
 import numpy.typing as npt
 from scipy.optimize import least_squares
 
-from .camera import BoolArray, CameraKind, CameraModel, FloatArray, GeometryError, as_points
+from .camera import CameraKind, CameraModel, FloatArray, GeometryError, as_points
+from .lens_maths import LensOutput, explicit_to_opencv, radial_fold, undistort_explicit, undistort_normalized
 
 IndexArray = npt.NDArray[np.intp]
 FocalSource = Literal["given", "fov_prior", "fitted"]
-#: (undistorted (N, 2), valid (N,), radial magnification (N,), tangential magnification (N,))
-LensOutput = tuple[FloatArray, BoolArray, FloatArray, FloatArray]
 
 MIN_LINES = 2
 MIN_POINTS_PER_LINE = 3
@@ -63,8 +64,6 @@ DEFAULT_FISHEYE_CORNER_DEG = 85.0
 DEFAULT_N_RADIAL: dict[CameraKind, int] = {"pinhole": 2, "fisheye": 2}
 MAX_N_RADIAL: dict[CameraKind, int] = {"pinhole": 3, "fisheye": 4}
 _PENALTY_PX = 100.0  # residual of a point a trial model cannot undistort
-_NEWTON_ITERATIONS = 40
-_MAX_THETA = 0.5 * np.pi - 1e-6
 
 
 @dataclass(frozen=True, eq=False)
@@ -107,107 +106,6 @@ def focal_from_hfov(kind: CameraKind, width_px: float, hfov_deg: float) -> float
     """
     half = np.radians(hfov_deg) / 2.0
     return float(width_px / 2.0 / (np.tan(half) if kind == "pinhole" else half))
-
-
-def _fisheye_poly(k: FloatArray, theta: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """theta_d(theta) and its derivative for the OpenCV fisheye model, (N,) each."""
-    t2 = theta * theta
-    poly = 1.0 + t2 * (k[0] + t2 * (k[1] + t2 * (k[2] + t2 * k[3])))
-    dpoly = 1.0 + t2 * (3 * k[0] + t2 * (5 * k[1] + t2 * (7 * k[2] + t2 * 9 * k[3])))
-    return theta * poly, dpoly
-
-
-def _pinhole_map(d: FloatArray, x: FloatArray, y: FloatArray) -> tuple[FloatArray, ...]:
-    """Distorted (xd, yd), its Jacobian entries (a, b; b, c) and d r_d / d r_u, all (N,)."""
-    k1, k2, p1, p2, k3 = d
-    r2 = x * x + y * y
-    rad = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3))
-    drad = k1 + r2 * (2 * k2 + 3 * k3 * r2)
-    xd = x * rad + 2 * p1 * x * y + p2 * (r2 + 2 * x * x)
-    yd = y * rad + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y
-    a = rad + 2 * x * x * drad + 2 * p1 * y + 6 * p2 * x
-    b = 2 * x * y * drad + 2 * p1 * x + 2 * p2 * y
-    c = rad + 2 * y * y * drad + 6 * p1 * y + 2 * p2 * x
-    return xd, yd, a, b, c, rad + 2 * r2 * drad
-
-
-def _undistort_normalized(kind: CameraKind, dist: FloatArray, xd: FloatArray) -> LensOutput:
-    """Invert the OpenCV model by Newton on normalised distorted points ``xd`` (N, 2).
-
-    Invalid points: Newton did not converge, the radial map is decreasing there (past a fold)
-    or, for a fisheye, 90 degrees or more off-axis. Magnifications: ``m_r = d r_u / d r_d`` and
-    ``m_t = r_u / r_d`` (radial terms only; p1 p2 are small).
-    """
-    r_d = np.hypot(xd[:, 0], xd[:, 1])
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        if kind == "fisheye":
-            theta = np.minimum(r_d, _MAX_THETA)
-            for _ in range(_NEWTON_ITERATIONS):
-                value, slope = _fisheye_poly(dist, theta)
-                theta = np.clip(theta - (value - r_d) / slope, 0.0, _MAX_THETA)
-            value, slope = _fisheye_poly(dist, theta)
-            m_t = np.where(r_d > 0, np.tan(theta) / np.where(r_d > 0, r_d, 1.0), 1.0)
-            ok = (np.abs(value - r_d) < 1e-9) & (slope > 0) & (theta < _MAX_THETA) & np.isfinite(m_t)
-            return xd * m_t[:, None], ok, 1.0 / (np.cos(theta) ** 2 * slope), m_t
-        d = np.zeros(5)
-        d[: dist.size] = dist
-        x, y = xd[:, 0].copy(), xd[:, 1].copy()
-        for _ in range(_NEWTON_ITERATIONS):
-            fx, fy, a, b, c, _ = _pinhole_map(d, x, y)
-            fx, fy, det = fx - xd[:, 0], fy - xd[:, 1], a * c - b * b
-            x, y = x - (c * fx - b * fy) / det, y - (a * fy - b * fx) / det
-        fx, fy, _, _, _, slope = _pinhole_map(d, x, y)
-        ok = (np.hypot(fx - xd[:, 0], fy - xd[:, 1]) < 1e-9) & (slope > 0) & np.isfinite(x) & np.isfinite(y)
-        m_t = np.where(r_d > 0, np.hypot(x, y) / np.where(r_d > 0, r_d, 1.0), 1.0)
-        return np.stack([x, y], axis=1), ok, 1.0 / slope, m_t
-
-
-def _undistort_explicit(kind: CameraKind, a: FloatArray, xd: FloatArray) -> LensOutput:
-    """Explicit undistortion polynomial on normalised points ``xd`` (N, 2), stage 1 of the fit.
-
-    Pinhole ``r_u = r_d (1 + a1 r_d^2 + ...)``; fisheye ``theta = r_d (1 + a1 r_d^2 + ...)``.
-    """
-    r_d = np.hypot(xd[:, 0], xd[:, 1])
-    powers = r_d[:, None] ** (2 * np.arange(1, a.size + 1))
-    scale = 1.0 + powers @ a
-    slope = 1.0 + powers @ (a * (2 * np.arange(1, a.size + 1) + 1))
-    if kind == "pinhole":
-        return xd * scale[:, None], slope > 0, slope, scale
-    theta = r_d * scale
-    ok = (slope > 0) & (theta >= 0) & (theta < _MAX_THETA)
-    theta = np.clip(theta, 0.0, _MAX_THETA)
-    m_t = np.where(r_d > 0, np.tan(theta) / np.where(r_d > 0, r_d, 1.0), 1.0)
-    return xd * m_t[:, None], ok, slope / np.cos(theta) ** 2, m_t
-
-
-def _explicit_to_opencv(a: FloatArray, rd_max: float) -> FloatArray:
-    """OpenCV radial coefficients (n,) fitted by linear least squares to the explicit map.
-
-    Pinhole: ``r_d / r_u - 1 = sum k_i r_u^(2i)``; fisheye the same with ``theta`` for ``r_u``.
-    """
-    r_d = np.linspace(0.0, rd_max, 201)[1:]
-    r_u = r_d * (1.0 + (r_d[:, None] ** (2 * np.arange(1, a.size + 1))) @ a)
-    design = r_u[:, None] ** (2 * np.arange(1, a.size + 1))
-    return np.asarray(np.linalg.lstsq(design, r_d / r_u - 1.0, rcond=None)[0], dtype=np.float64)
-
-
-def _radial_fold(kind: CameraKind, dist: FloatArray, rd_max: float) -> float | None:
-    """Normalised distorted radius where the radial map stops increasing before ``rd_max``.
-
-    ``None`` if it increases until it reaches ``rd_max`` (a pinhole must get there within
-    undistorted radius 20, i.e. 87 degrees off-axis; a fisheye within 180 degrees).
-    """
-    if kind == "fisheye":
-        rd = _fisheye_poly(dist, np.linspace(0.0, np.pi, 20001))[0]
-    else:
-        r = np.linspace(0.0, 20.0, 40001)
-        k3 = dist[4] if dist.size > 4 else 0.0
-        rd = r * (1.0 + r * r * (dist[0] + r * r * (dist[1] + r * r * k3)))
-    reach = np.nonzero(rd >= rd_max)[0]
-    falling = np.nonzero(np.diff(rd[: (int(reach[0]) if reach.size else rd.size - 1) + 1]) <= 0)[0]
-    if falling.size:
-        return float(rd[falling[0]])
-    return None if reach.size else float(rd.max())
 
 
 def _line_fit(pts: FloatArray, starts: IndexArray) -> tuple[FloatArray, FloatArray]:
@@ -386,13 +284,13 @@ class _Traces:
     def opencv_residuals(self, p: FloatArray) -> FloatArray:
         """(N,) residuals (raw pixels) of the OpenCV model with parameters ``p`` (P,): stage 2."""
         f, coeffs = self.unpack(p)
-        lens = _undistort_normalized(self.kind, coeffs, (self.raw - self.centre) / f)
+        lens = undistort_normalized(self.kind, coeffs, (self.raw - self.centre) / f)
         return _residuals(lens, f, self.raw, self.starts, self.centre)
 
     def explicit_residuals(self, q: FloatArray) -> FloatArray:
         """(N,) residuals (raw pixels) of the explicit polynomial with parameters ``q`` (n_rad [+ 1],): stage 1."""
         f = self.focal(q)
-        lens = _undistort_explicit(self.kind, q[: self.n_rad], (self.raw - self.centre) / f)
+        lens = undistort_explicit(self.kind, q[: self.n_rad], (self.raw - self.centre) / f)
         return _residuals(lens, f, self.raw, self.starts, self.centre)
 
 
@@ -483,7 +381,7 @@ def _check_constraining(traces: _Traces, sensitivity: FloatArray, n_params: int)
         raise GeometryError("too_few_points", "Too few points for the parameters fitted; click more points per line.")
     f0 = traces.f0
     if traces.kind == "fisheye" and not np.all(
-        _undistort_normalized(traces.kind, np.zeros(4), (raw - traces.centre) / f0)[1]
+        undistort_normalized(traces.kind, np.zeros(4), (raw - traces.centre) / f0)[1]
     ):
         raise GeometryError(
             "bad_fov",
@@ -512,7 +410,7 @@ def _solve_two_stage(
         return solved
     x0 = np.zeros(n_params)
     x0[-1] = solved[0][-1] if traces.fit_focal else 0.0
-    x0[:n_rad] = _explicit_to_opencv(solved[0][:n_rad], r_max / traces.unpack(x0)[0])
+    x0[:n_rad] = explicit_to_opencv(solved[0][:n_rad], r_max / traces.unpack(x0)[0])
     return _solve(traces.opencv_residuals, x0, noise_px)
 
 
@@ -521,14 +419,14 @@ def _fitted_camera(traces: _Traces, params: FloatArray, r_max: float, image_size
     traced point or its radial map folds within ``r_max`` pixels of the principal point."""
     kind = traces.kind
     f, coeffs = traces.unpack(params)
-    ok = _undistort_normalized(kind, coeffs, (traces.raw - traces.centre) / f)[1]
+    ok = undistort_normalized(kind, coeffs, (traces.raw - traces.centre) / f)[1]
     if not np.all(ok):
         raise GeometryError(
             "not_converged",
             f"The fitted model cannot undistort {int(np.count_nonzero(~ok))} traced points; check that the "
             "traces follow straight features, fit more coefficients (n_radial), or try the other camera model.",
         )
-    fold = _radial_fold(kind, coeffs, r_max / f)
+    fold = radial_fold(kind, coeffs, r_max / f)
     if fold is not None:
         raise GeometryError(
             "non_monotonic",
@@ -603,7 +501,7 @@ def _fit_warnings(
     width, height = image_size
     corners = np.array([[0, 0], [width, 0], [0, height], [width, height]], dtype=np.float64)
     if traces.kind == "fisheye" and not np.all(
-        _undistort_normalized(traces.kind, coeffs, (corners - traces.centre) / f)[1]
+        undistort_normalized(traces.kind, coeffs, (corners - traces.centre) / f)[1]
     ):
         warnings.append("The image corners are 90 degrees or more off-axis and cannot be mapped to the ground.")
     return tuple(warnings)

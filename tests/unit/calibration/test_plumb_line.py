@@ -11,6 +11,7 @@ import pytest
 
 from core.geometry import CameraModel, GeometryError, distort_points, undistort_points
 from core.geometry import plumb_line as plumb_line_module
+from core.geometry.lens_maths import radial_fold
 from core.geometry.plumb_line import PlumbLineFit, fit_plumb_line, focal_from_hfov, straightness_px
 
 W, H = 1280, 720
@@ -327,7 +328,7 @@ def test_a_fit_that_does_not_converge_is_reported(monkeypatch: pytest.MonkeyPatc
 def test_the_radial_fold_check_finds_folds_inside_the_radius_only(
     kind: str, dist: list[float], rd_max: float, folds: bool
 ) -> None:
-    fold = plumb_line_module._radial_fold(kind, np.array(dist), rd_max)  # type: ignore[arg-type]
+    fold = radial_fold(kind, np.array(dist), rd_max)  # type: ignore[arg-type]
     assert (fold is not None) == folds
     if fold is not None:
         assert 0 < fold < rd_max
