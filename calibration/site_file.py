@@ -1,7 +1,8 @@
 """The site file (design.md): a whole site's calibration as JSON, parsed and built (pure).
 
 Parsing checks everything a later stage relies on and collects every problem with its place in
-the file (``cameras[1].K``), so a user fixes the file in one go. ``H`` may be omitted when at
+the file (``cameras[1].K``), so a user fixes the file in one go: :func:`parse_site_file` raises a
+:class:`SiteFileError` (a :class:`core.problems.CoreError`) listing them all. ``H`` may be omitted when at
 least four ``point_pairs`` are given: it is then fitted (the fit's failure is reported as a
 problem of that camera); with intrinsics, the camera pose is fitted too and used when it is as good
 (``"ground_model": "pose"``, see docs/calibration.md).
@@ -14,15 +15,17 @@ Optional keys beyond design.md (a file without them is read, and written, exactl
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
-from core.geometry.camera import CameraModel, Failure
-from core.geometry.homography import HomographyFit, fit_homography
+from core.geometry.camera import CameraModel, GeometryError
+from core.geometry.homography import fit_homography
 from core.geometry.pose import fit_ground_model
 from core.geometry.regions import check_region, region_members
+from core.problems import CoreError, Problem
 
 ZONE_KINDS = ("crosswalk", "sidewalk", "roadway", "approach")
 CAMERA_MODELS = ("pinhole", "fisheye")
@@ -72,15 +75,17 @@ class SiteSpec:
     zones: list[ZoneSpec]
 
 
-@dataclass(frozen=True)
-class SiteFileProblems:
-    """Everything wrong with a site file; each entry names where (``cameras[0].K: ...``)."""
+class SiteFileError(CoreError):
+    """Everything wrong with a site file: one problem (code ``"site_file"``) each, whose message names where
+    (``cameras[0].K: ...``); ``str()`` lists them one per line."""
 
-    problems: list[str]
+    def __init__(self, problems: Sequence[str]) -> None:
+        super().__init__([Problem("site_file", problem) for problem in problems])
 
     @property
     def message(self) -> str:
-        return "The site file has problems: " + "; ".join(self.problems)
+        """One sentence with every problem, as the pages and the commands show it."""
+        return "The site file has problems: " + "; ".join(p.message for p in self.problems)
 
 
 def _matrix(value: Any, shape: tuple[int, int]) -> list[list[float]] | None:
@@ -124,8 +129,7 @@ def _parse_camera(index: int, data: Any, problems: list[str]) -> CameraSpec | No
     ground_model = _parse_ground_model(where, data, K, problems)
     if len(problems) > start:
         return None
-    created = CameraModel.create(model, K, dist, image_size) if K is not None and image_size else None
-    camera = created if isinstance(created, CameraModel) else None
+    camera = _lens(model, K, dist, image_size)
     if H is None and len(pairs) >= 4:
         fit = fit_ground_model([p.image for p in pairs], [p.plan for p in pairs], camera)
         if fit.H is None:
@@ -136,6 +140,18 @@ def _parse_camera(index: int, data: Any, problems: list[str]) -> CameraSpec | No
     if regions is None:
         return None
     return CameraSpec(data["name"].strip(), model, image_size, K, dist, pairs, H, rois, ground_model, regions)
+
+
+def _lens(
+    model: Any, K: list[list[float]] | None, dist: list[float], image_size: tuple[int, int] | None
+) -> CameraModel | None:
+    """The lens of a camera entry without problems; None without K and image size (an ideal camera)."""
+    if K is None or not image_size:
+        return None
+    try:
+        return CameraModel.create(model, K, dist, image_size)
+    except GeometryError:
+        return None
 
 
 def _parse_image_size(where: str, size: Any, problems: list[str]) -> tuple[int, int] | None:
@@ -161,9 +177,10 @@ def _parse_intrinsics(
     elif image_size is None:
         problems.append(f"{where}.image_size: needed with K (the intrinsics are in pixels of that size)")
     elif model in CAMERA_MODELS:
-        checked = CameraModel.create(model, K, data.get("dist", []), image_size)
-        if isinstance(checked, Failure):
-            problems.append(f"{where}: {checked.message}")
+        try:
+            CameraModel.create(model, K, data.get("dist", []), image_size)
+        except GeometryError as exc:
+            problems.append(f"{where}: {exc.message}")
     return K
 
 
@@ -263,9 +280,10 @@ def _parse_region(
         problems.append(f'{label}: needs a "name" and a "polygon" of [u, v] points')
         return None
     name = name.strip()
-    failure = check_region(name, polygon, image_size)
-    if failure is not None:
-        problems.append(f"{label}: {failure.message}")
+    try:
+        check_region(name, polygon, image_size)
+    except GeometryError as exc:
+        problems.append(f"{label}: {exc.message}")
         return None
     if name in names:
         problems.append(f"{label}: the region name {name!r} is used twice")
@@ -279,9 +297,10 @@ def _parse_region(
     members = region_members(polygon, [p.image for p in pairs]) if pairs else ()
     if len(members) < 4:
         return RegionSpec(name, polygon, None)
-    fit = fit_homography([pairs[i].image for i in members], [pairs[i].plan for i in members], camera)
-    if not isinstance(fit, HomographyFit):
-        problems.append(f"{label} ({name}): {fit.message}")
+    try:
+        fit = fit_homography([pairs[i].image for i in members], [pairs[i].plan for i in members], camera)
+    except GeometryError as exc:
+        problems.append(f"{label} ({name}): {exc.message}")
         return None
     return RegionSpec(name, polygon, _rows(fit.H))
 
@@ -295,11 +314,15 @@ def _roi_list(data: dict[str, Any]) -> list[Any]:
     return []
 
 
-def parse_site_file(data: Any) -> SiteSpec | SiteFileProblems:
-    """Validate a parsed site-file JSON object."""
+def parse_site_file(data: Any) -> SiteSpec:
+    """Validate a parsed site-file JSON object.
+
+    Raises:
+        SiteFileError: listing every problem found, each with its place in the file.
+    """
     problems: list[str] = []
     if not isinstance(data, dict):
-        return SiteFileProblems(['the file must hold one JSON object {"name": ..., "cameras": [...]}'])
+        raise SiteFileError(['the file must hold one JSON object {"name": ..., "cameras": [...]}'])
     name = data.get("name")
     if not isinstance(name, str) or not name.strip():
         problems.append("name: the site needs a name")
@@ -311,7 +334,7 @@ def parse_site_file(data: Any) -> SiteSpec | SiteFileProblems:
         problems.append(f"cameras: the name {duplicate!r} is used twice")
     zones = _parse_zones(data.get("zones") or [], problems)
     if problems:
-        return SiteFileProblems(problems)
+        raise SiteFileError(problems)
     return SiteSpec(
         name=str(name).strip(),
         plan_image=str(plan.get("image") or ""),

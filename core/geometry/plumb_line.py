@@ -27,7 +27,9 @@ squares line, divided by the undistortion's magnification across the line at tha
 they are in raw pixels (else the fit would favour shrinking the image edges), under a soft-L1
 loss. The fit runs in two stages: an explicit undistortion polynomial (smooth everywhere), then
 the OpenCV model started from its conversion (started from zero, the OpenCV model can step
-past a fold of its radial map, where points cannot be undistorted, and stall there).
+past a fold of its radial map, where points cannot be undistorted, and stall there). The lens
+maths of both stages (the models inverted, their magnifications, the conversion) is in
+:mod:`.lens_maths`.
 """
 
 from __future__ import annotations
@@ -40,12 +42,11 @@ import numpy as np
 import numpy.typing as npt
 from scipy.optimize import least_squares
 
-from .camera import BoolArray, CameraKind, CameraModel, Failure, FloatArray, as_points
+from .camera import CameraKind, CameraModel, FloatArray, GeometryError, as_points
+from .lens_maths import LensOutput, explicit_to_opencv, radial_fold, undistort_explicit, undistort_normalized
 
 IndexArray = npt.NDArray[np.intp]
 FocalSource = Literal["given", "fov_prior", "fitted"]
-#: (undistorted (N, 2), valid (N,), radial magnification (N,), tangential magnification (N,))
-LensOutput = tuple[FloatArray, BoolArray, FloatArray, FloatArray]
 
 MIN_LINES = 2
 MIN_POINTS_PER_LINE = 3
@@ -63,8 +64,6 @@ DEFAULT_FISHEYE_CORNER_DEG = 85.0
 DEFAULT_N_RADIAL: dict[CameraKind, int] = {"pinhole": 2, "fisheye": 2}
 MAX_N_RADIAL: dict[CameraKind, int] = {"pinhole": 3, "fisheye": 4}
 _PENALTY_PX = 100.0  # residual of a point a trial model cannot undistort
-_NEWTON_ITERATIONS = 40
-_MAX_THETA = 0.5 * np.pi - 1e-6
 
 
 @dataclass(frozen=True, eq=False)
@@ -107,107 +106,6 @@ def focal_from_hfov(kind: CameraKind, width_px: float, hfov_deg: float) -> float
     """
     half = np.radians(hfov_deg) / 2.0
     return float(width_px / 2.0 / (np.tan(half) if kind == "pinhole" else half))
-
-
-def _fisheye_poly(k: FloatArray, theta: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """theta_d(theta) and its derivative for the OpenCV fisheye model, (N,) each."""
-    t2 = theta * theta
-    poly = 1.0 + t2 * (k[0] + t2 * (k[1] + t2 * (k[2] + t2 * k[3])))
-    dpoly = 1.0 + t2 * (3 * k[0] + t2 * (5 * k[1] + t2 * (7 * k[2] + t2 * 9 * k[3])))
-    return theta * poly, dpoly
-
-
-def _pinhole_map(d: FloatArray, x: FloatArray, y: FloatArray) -> tuple[FloatArray, ...]:
-    """Distorted (xd, yd), its Jacobian entries (a, b; b, c) and d r_d / d r_u, all (N,)."""
-    k1, k2, p1, p2, k3 = d
-    r2 = x * x + y * y
-    rad = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3))
-    drad = k1 + r2 * (2 * k2 + 3 * k3 * r2)
-    xd = x * rad + 2 * p1 * x * y + p2 * (r2 + 2 * x * x)
-    yd = y * rad + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y
-    a = rad + 2 * x * x * drad + 2 * p1 * y + 6 * p2 * x
-    b = 2 * x * y * drad + 2 * p1 * x + 2 * p2 * y
-    c = rad + 2 * y * y * drad + 6 * p1 * y + 2 * p2 * x
-    return xd, yd, a, b, c, rad + 2 * r2 * drad
-
-
-def _undistort_normalized(kind: CameraKind, dist: FloatArray, xd: FloatArray) -> LensOutput:
-    """Invert the OpenCV model by Newton on normalised distorted points ``xd`` (N, 2).
-
-    Invalid points: Newton did not converge, the radial map is decreasing there (past a fold)
-    or, for a fisheye, 90 degrees or more off-axis. Magnifications: ``m_r = d r_u / d r_d`` and
-    ``m_t = r_u / r_d`` (radial terms only; p1 p2 are small).
-    """
-    r_d = np.hypot(xd[:, 0], xd[:, 1])
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        if kind == "fisheye":
-            theta = np.minimum(r_d, _MAX_THETA)
-            for _ in range(_NEWTON_ITERATIONS):
-                value, slope = _fisheye_poly(dist, theta)
-                theta = np.clip(theta - (value - r_d) / slope, 0.0, _MAX_THETA)
-            value, slope = _fisheye_poly(dist, theta)
-            m_t = np.where(r_d > 0, np.tan(theta) / np.where(r_d > 0, r_d, 1.0), 1.0)
-            ok = (np.abs(value - r_d) < 1e-9) & (slope > 0) & (theta < _MAX_THETA) & np.isfinite(m_t)
-            return xd * m_t[:, None], ok, 1.0 / (np.cos(theta) ** 2 * slope), m_t
-        d = np.zeros(5)
-        d[: dist.size] = dist
-        x, y = xd[:, 0].copy(), xd[:, 1].copy()
-        for _ in range(_NEWTON_ITERATIONS):
-            fx, fy, a, b, c, _ = _pinhole_map(d, x, y)
-            fx, fy, det = fx - xd[:, 0], fy - xd[:, 1], a * c - b * b
-            x, y = x - (c * fx - b * fy) / det, y - (a * fy - b * fx) / det
-        fx, fy, _, _, _, slope = _pinhole_map(d, x, y)
-        ok = (np.hypot(fx - xd[:, 0], fy - xd[:, 1]) < 1e-9) & (slope > 0) & np.isfinite(x) & np.isfinite(y)
-        m_t = np.where(r_d > 0, np.hypot(x, y) / np.where(r_d > 0, r_d, 1.0), 1.0)
-        return np.stack([x, y], axis=1), ok, 1.0 / slope, m_t
-
-
-def _undistort_explicit(kind: CameraKind, a: FloatArray, xd: FloatArray) -> LensOutput:
-    """Explicit undistortion polynomial on normalised points ``xd`` (N, 2), stage 1 of the fit.
-
-    Pinhole ``r_u = r_d (1 + a1 r_d^2 + ...)``; fisheye ``theta = r_d (1 + a1 r_d^2 + ...)``.
-    """
-    r_d = np.hypot(xd[:, 0], xd[:, 1])
-    powers = r_d[:, None] ** (2 * np.arange(1, a.size + 1))
-    scale = 1.0 + powers @ a
-    slope = 1.0 + powers @ (a * (2 * np.arange(1, a.size + 1) + 1))
-    if kind == "pinhole":
-        return xd * scale[:, None], slope > 0, slope, scale
-    theta = r_d * scale
-    ok = (slope > 0) & (theta >= 0) & (theta < _MAX_THETA)
-    theta = np.clip(theta, 0.0, _MAX_THETA)
-    m_t = np.where(r_d > 0, np.tan(theta) / np.where(r_d > 0, r_d, 1.0), 1.0)
-    return xd * m_t[:, None], ok, slope / np.cos(theta) ** 2, m_t
-
-
-def _explicit_to_opencv(a: FloatArray, rd_max: float) -> FloatArray:
-    """OpenCV radial coefficients (n,) fitted by linear least squares to the explicit map.
-
-    Pinhole: ``r_d / r_u - 1 = sum k_i r_u^(2i)``; fisheye the same with ``theta`` for ``r_u``.
-    """
-    r_d = np.linspace(0.0, rd_max, 201)[1:]
-    r_u = r_d * (1.0 + (r_d[:, None] ** (2 * np.arange(1, a.size + 1))) @ a)
-    design = r_u[:, None] ** (2 * np.arange(1, a.size + 1))
-    return np.asarray(np.linalg.lstsq(design, r_d / r_u - 1.0, rcond=None)[0], dtype=np.float64)
-
-
-def _radial_fold(kind: CameraKind, dist: FloatArray, rd_max: float) -> float | None:
-    """Normalised distorted radius where the radial map stops increasing before ``rd_max``.
-
-    ``None`` if it increases until it reaches ``rd_max`` (a pinhole must get there within
-    undistorted radius 20, i.e. 87 degrees off-axis; a fisheye within 180 degrees).
-    """
-    if kind == "fisheye":
-        rd = _fisheye_poly(dist, np.linspace(0.0, np.pi, 20001))[0]
-    else:
-        r = np.linspace(0.0, 20.0, 40001)
-        k3 = dist[4] if dist.size > 4 else 0.0
-        rd = r * (1.0 + r * r * (dist[0] + r * r * (dist[1] + r * r * k3)))
-    reach = np.nonzero(rd >= rd_max)[0]
-    falling = np.nonzero(np.diff(rd[: (int(reach[0]) if reach.size else rd.size - 1) + 1]) <= 0)[0]
-    if falling.size:
-        return float(rd[falling[0]])
-    return None if reach.size else float(rd.max())
 
 
 def _line_fit(pts: FloatArray, starts: IndexArray) -> tuple[FloatArray, FloatArray]:
@@ -282,31 +180,30 @@ def _solve(
     return np.asarray(sol.x, dtype=np.float64), np.asarray(sol.jac, dtype=np.float64)
 
 
-def _check_options(kind: str, n_rad: int, tangential: bool, fit_focal: bool, noise_px: float) -> Failure | None:
+def _check_options(kind: str, n_rad: int, tangential: bool, fit_focal: bool, noise_px: float) -> None:
     if kind not in ("pinhole", "fisheye"):
-        return Failure("bad_kind", f"Unknown camera model {kind!r}; use 'pinhole' or 'fisheye'.")
+        raise GeometryError("bad_kind", f"Unknown camera model {kind!r}; use 'pinhole' or 'fisheye'.")
     most = MAX_N_RADIAL["pinhole" if kind == "pinhole" else "fisheye"]
     if not 1 <= n_rad <= most:
-        return Failure("bad_option", f"n_radial must be 1..{most} for a {kind} camera.")
+        raise GeometryError("bad_option", f"n_radial must be 1..{most} for a {kind} camera.")
     if kind == "fisheye" and tangential:
-        return Failure("bad_option", "The fisheye model has no tangential terms; use tangential=False.")
+        raise GeometryError("bad_option", "The fisheye model has no tangential terms; use tangential=False.")
     if kind == "pinhole" and fit_focal:
-        return Failure(
+        raise GeometryError(
             "not_identifiable",
             "A pinhole focal length cannot be fitted from straight lines (it trades off exactly with "
             "k1, k2); give focal_px or hfov_deg instead.",
         )
     if not (np.isfinite(noise_px) and noise_px > 0):
-        return Failure("bad_option", "noise_px must be a positive number of pixels.")
-    return None
+        raise GeometryError("bad_option", "noise_px must be a positive number of pixels.")
 
 
 def _initial_focal(
     kind: CameraKind, focal_px: float | None, hfov_deg: float | None, width: int, r_max: float
-) -> tuple[float, FocalSource] | Failure:
+) -> tuple[float, FocalSource]:
     if focal_px is not None:
         if not (np.isfinite(focal_px) and focal_px > 0):
-            return Failure("bad_focal_length", f"focal_px must be a positive number of pixels, got {focal_px!r}.")
+            raise GeometryError("bad_focal_length", f"focal_px must be a positive number of pixels, got {focal_px!r}.")
         return float(focal_px), "given"
     if hfov_deg is None:
         if kind == "pinhole":
@@ -314,13 +211,13 @@ def _initial_focal(
         return r_max / np.radians(DEFAULT_FISHEYE_CORNER_DEG), "fov_prior"
     limit = 180.0 if kind == "pinhole" else 360.0
     if not (np.isfinite(hfov_deg) and 0.0 < hfov_deg < limit):
-        return Failure("bad_fov", f"hfov_deg must be in (0, {limit:g}) degrees for a {kind} camera.")
+        raise GeometryError("bad_fov", f"hfov_deg must be in (0, {limit:g}) degrees for a {kind} camera.")
     return focal_from_hfov(kind, width, hfov_deg), "fov_prior"
 
 
-def _check_lines(lines: Sequence[npt.ArrayLike], width: int, height: int) -> list[FloatArray] | Failure:
+def _check_lines(lines: Sequence[npt.ArrayLike], width: int, height: int) -> list[FloatArray]:
     if len(lines) < MIN_LINES:
-        return Failure(
+        raise GeometryError(
             "too_few_lines",
             f"At least {MIN_LINES} traced lines are needed, got {len(lines)}; trace curbs, lane lines "
             "or poles, preferably long ones near the image edges.",
@@ -328,20 +225,20 @@ def _check_lines(lines: Sequence[npt.ArrayLike], width: int, height: int) -> lis
     try:
         pts = [as_points(line, f"line {i}") for i, line in enumerate(lines)]
     except ValueError as exc:
-        return Failure("bad_shape", f"{exc}; pass each line as (x, y) rows.")
+        raise GeometryError("bad_shape", f"{exc}; pass each line as (x, y) rows.") from exc
     for i, p in enumerate(pts):
         if p.shape[0] < MIN_POINTS_PER_LINE:
-            return Failure(
+            raise GeometryError(
                 "too_few_points",
                 f"Line {i} has {p.shape[0]} points; each line needs at least {MIN_POINTS_PER_LINE} "
                 "(click along the whole feature, not only its ends).",
             )
         if not np.all(np.isfinite(p)):
-            return Failure("non_finite", f"Line {i} contains NaN or infinite coordinates; re-trace it.")
+            raise GeometryError("non_finite", f"Line {i} contains NaN or infinite coordinates; re-trace it.")
         if np.any(p < -0.5) or np.any(p[:, 0] > width + 0.5) or np.any(p[:, 1] > height + 0.5):
-            return Failure("outside_image", f"Line {i} has points outside the {width}x{height} image.")
+            raise GeometryError("outside_image", f"Line {i} has points outside the {width}x{height} image.")
         if float(np.max(np.linalg.norm(p - p[0], axis=1))) < MIN_LINE_LENGTH_PX:
-            return Failure("degenerate_line", f"Line {i} is shorter than {MIN_LINE_LENGTH_PX:g} pixels.")
+            raise GeometryError("degenerate_line", f"Line {i} is shorter than {MIN_LINE_LENGTH_PX:g} pixels.")
     return pts
 
 
@@ -387,13 +284,13 @@ class _Traces:
     def opencv_residuals(self, p: FloatArray) -> FloatArray:
         """(N,) residuals (raw pixels) of the OpenCV model with parameters ``p`` (P,): stage 2."""
         f, coeffs = self.unpack(p)
-        lens = _undistort_normalized(self.kind, coeffs, (self.raw - self.centre) / f)
+        lens = undistort_normalized(self.kind, coeffs, (self.raw - self.centre) / f)
         return _residuals(lens, f, self.raw, self.starts, self.centre)
 
     def explicit_residuals(self, q: FloatArray) -> FloatArray:
         """(N,) residuals (raw pixels) of the explicit polynomial with parameters ``q`` (n_rad [+ 1],): stage 1."""
         f = self.focal(q)
-        lens = _undistort_explicit(self.kind, q[: self.n_rad], (self.raw - self.centre) / f)
+        lens = undistort_explicit(self.kind, q[: self.n_rad], (self.raw - self.centre) / f)
         return _residuals(lens, f, self.raw, self.starts, self.centre)
 
 
@@ -409,7 +306,7 @@ def fit_plumb_line(
     tangential: bool = False,
     fit_focal: bool = False,
     noise_px: float = 1.0,
-) -> PlumbLineFit | Failure:
+) -> PlumbLineFit:
     """Fit lens distortion so that traced world-straight lines become straight.
 
     Args:
@@ -425,87 +322,72 @@ def fit_plumb_line(
         noise_px: expected clicking noise, pixels: the scale of the soft-L1 loss.
 
     Returns:
-        :class:`PlumbLineFit`, or :class:`Failure`: bad options, fewer than 2 lines or 3 points
-        per line, NaN, points outside the image, traces too short or central to constrain the
-        distortion, no convergence, or a radial map that is not monotonic over the image.
+        :class:`PlumbLineFit`.
+
+    Raises:
+        GeometryError: bad options, fewer than 2 lines or 3 points per line, NaN, points outside
+            the image, traces too short or central to constrain the distortion, no convergence,
+            or a radial map that is not monotonic over the image.
     """
     n_rad = DEFAULT_N_RADIAL.get(kind, 2) if n_radial is None else int(n_radial)
-    failure = _check_options(kind, n_rad, tangential, fit_focal, noise_px)
-    if failure is not None:
-        return failure
-    frame = _frame(image_size, principal_point)
-    if isinstance(frame, Failure):
-        return frame
-    width, height, centre = frame
+    _check_options(kind, n_rad, tangential, fit_focal, noise_px)
+    width, height, centre = _frame(image_size, principal_point)
     corners = np.array([[0, 0], [width, 0], [0, height], [width, height]], dtype=np.float64)
     r_max = float(np.max(np.linalg.norm(corners - centre, axis=1)))
-    focal = _initial_focal(kind, focal_px, hfov_deg, width, r_max)
-    if isinstance(focal, Failure):
-        return focal
-    f0, source = focal
-    checked = _check_lines(lines, width, height)
-    if isinstance(checked, Failure):
-        return checked
-    raw, starts = _stack(checked)
+    f0, source = _initial_focal(kind, focal_px, hfov_deg, width, r_max)
+    raw, starts = _stack(_check_lines(lines, width, height))
     traces = _Traces(kind, n_rad, tangential, fit_focal, f0, raw, starts, centre)
     names = [f"k{i + 1}" for i in range(n_rad)] + ["p1", "p2"] * tangential + ["f"] * fit_focal
     sensitivity = _sensitivity(raw, starts, centre, r_max)
-    failure = _check_constraining(traces, sensitivity, len(names))
-    if failure is not None:
-        return failure
+    _check_constraining(traces, sensitivity, len(names))
     solved = _solve_two_stage(traces, len(names), r_max, noise_px)
     if isinstance(solved, str):
-        return Failure("not_converged", f"The distortion fit did not converge ({solved}); trace more lines.")
+        raise GeometryError("not_converged", f"The distortion fit did not converge ({solved}); trace more lines.")
     camera = _fitted_camera(traces, solved[0], r_max, (width, height))
-    if isinstance(camera, Failure):
-        return camera
     return _plumb_line_fit(traces, camera, solved, tuple(names), sensitivity, r_max, source)
 
 
-def _frame(
-    image_size: tuple[int, int], principal_point: tuple[float, float] | None
-) -> tuple[int, int, FloatArray] | Failure:
+def _frame(image_size: tuple[int, int], principal_point: tuple[float, float] | None) -> tuple[int, int, FloatArray]:
     """``(width, height, centre)``: the image size in pixels and the (2,) principal point in pixels (default
-    the image centre), or the :class:`Failure` if either is invalid or the point lies outside the image."""
+    the image centre); a :class:`GeometryError` if either is invalid or the point lies outside the image."""
     try:
         width, height = (int(v) for v in image_size)
     except (TypeError, ValueError):
-        return Failure("bad_image_size", "image_size must be a (width, height) pair of pixels.")
+        raise GeometryError("bad_image_size", "image_size must be a (width, height) pair of pixels.") from None
     if width <= 0 or height <= 0:
-        return Failure("bad_image_size", f"image_size must be positive, got {tuple(image_size)}.")
+        raise GeometryError("bad_image_size", f"image_size must be positive, got {tuple(image_size)}.")
     centre = np.asarray(principal_point if principal_point is not None else (width / 2, height / 2), dtype=float)
     if centre.shape != (2,) or not np.all(np.isfinite(centre)):
-        return Failure("bad_principal_point", "principal_point must be two finite pixel values.")
+        raise GeometryError("bad_principal_point", "principal_point must be two finite pixel values.")
     if not (0 <= centre[0] <= width and 0 <= centre[1] <= height):
-        return Failure("principal_point_outside", f"Principal point {tuple(centre)} lies outside the image.")
+        raise GeometryError("principal_point_outside", f"Principal point {tuple(centre)} lies outside the image.")
     return width, height, centre
 
 
-def _check_constraining(traces: _Traces, sensitivity: FloatArray, n_params: int) -> Failure | None:
-    """Whether the traces can determine ``n_params`` parameters: at least :data:`MIN_LINES` with a
+def _check_constraining(traces: _Traces, sensitivity: FloatArray, n_params: int) -> None:
+    """Check that the traces can determine ``n_params`` parameters: at least :data:`MIN_LINES` with a
     ``sensitivity`` (L,) (pixels) of :data:`MIN_LINE_SENSITIVITY_PX`, more points than parameters, and (for a
     fisheye) every point less than 90 degrees off-axis with the focal length ``traces.f0``."""
     raw, starts = traces.raw, traces.starts
     weak = np.nonzero(sensitivity < MIN_LINE_SENSITIVITY_PX)[0]
     if starts.size - weak.size < MIN_LINES:
-        return Failure(
+        raise GeometryError(
             "uninformative_lines",
             f"Lines {weak.tolist()} are too short, or run too close to the image centre, to constrain the "
             "distortion (a line through the centre stays straight under any lens). Trace long features "
             "near the image edges.",
         )
     if raw.shape[0] - 2 * starts.size <= n_params:
-        return Failure("too_few_points", "Too few points for the parameters fitted; click more points per line.")
+        raise GeometryError("too_few_points", "Too few points for the parameters fitted; click more points per line.")
     f0 = traces.f0
     if traces.kind == "fisheye" and not np.all(
-        _undistort_normalized(traces.kind, np.zeros(4), (raw - traces.centre) / f0)[1]
+        undistort_normalized(traces.kind, np.zeros(4), (raw - traces.centre) / f0)[1]
     ):
-        return Failure(
+        raise GeometryError(
             "bad_fov",
             f"With the focal length {f0:.0f} px some traced points are 90 degrees or more off-axis; give a "
             "larger focal_px or a smaller hfov_deg.",
         )
-    return None
 
 
 def _solve_two_stage(
@@ -528,27 +410,25 @@ def _solve_two_stage(
         return solved
     x0 = np.zeros(n_params)
     x0[-1] = solved[0][-1] if traces.fit_focal else 0.0
-    x0[:n_rad] = _explicit_to_opencv(solved[0][:n_rad], r_max / traces.unpack(x0)[0])
+    x0[:n_rad] = explicit_to_opencv(solved[0][:n_rad], r_max / traces.unpack(x0)[0])
     return _solve(traces.opencv_residuals, x0, noise_px)
 
 
-def _fitted_camera(
-    traces: _Traces, params: FloatArray, r_max: float, image_size: tuple[int, int]
-) -> CameraModel | Failure:
-    """The camera of the fitted parameters ``params`` (P,), or a :class:`Failure` if it cannot undistort every
+def _fitted_camera(traces: _Traces, params: FloatArray, r_max: float, image_size: tuple[int, int]) -> CameraModel:
+    """The camera of the fitted parameters ``params`` (P,); a :class:`GeometryError` if it cannot undistort every
     traced point or its radial map folds within ``r_max`` pixels of the principal point."""
     kind = traces.kind
     f, coeffs = traces.unpack(params)
-    ok = _undistort_normalized(kind, coeffs, (traces.raw - traces.centre) / f)[1]
+    ok = undistort_normalized(kind, coeffs, (traces.raw - traces.centre) / f)[1]
     if not np.all(ok):
-        return Failure(
+        raise GeometryError(
             "not_converged",
             f"The fitted model cannot undistort {int(np.count_nonzero(~ok))} traced points; check that the "
             "traces follow straight features, fit more coefficients (n_radial), or try the other camera model.",
         )
-    fold = _radial_fold(kind, coeffs, r_max / f)
+    fold = radial_fold(kind, coeffs, r_max / f)
     if fold is not None:
-        return Failure(
+        raise GeometryError(
             "non_monotonic",
             f"The fitted distortion is not monotonic over the image (it folds about {fold * f:.0f} px from the "
             "principal point), so some pixels would have two undistorted positions. Trace lines nearer the "
@@ -556,10 +436,10 @@ def _fitted_camera(
         )
     centre = traces.centre
     k = np.array([[f, 0.0, centre[0]], [0.0, f, centre[1]], [0.0, 0.0, 1.0]])
-    camera = CameraModel.create(kind, k, coeffs if kind == "fisheye" or traces.n_rad == 3 else coeffs[:4], image_size)
-    if isinstance(camera, Failure):
-        return Failure(camera.code, f"The fit produced an invalid camera: {camera.message}")
-    return camera
+    try:
+        return CameraModel.create(kind, k, coeffs if kind == "fisheye" or traces.n_rad == 3 else coeffs[:4], image_size)
+    except GeometryError as exc:
+        raise GeometryError(exc.code, f"The fit produced an invalid camera: {exc.message}") from exc
 
 
 def _plumb_line_fit(
@@ -621,7 +501,7 @@ def _fit_warnings(
     width, height = image_size
     corners = np.array([[0, 0], [width, 0], [0, height], [width, height]], dtype=np.float64)
     if traces.kind == "fisheye" and not np.all(
-        _undistort_normalized(traces.kind, coeffs, (corners - traces.centre) / f)[1]
+        undistort_normalized(traces.kind, coeffs, (corners - traces.centre) / f)[1]
     ):
         warnings.append("The image corners are 90 degrees or more off-axis and cannot be mapped to the ground.")
     return tuple(warnings)
