@@ -208,3 +208,30 @@ class ConflictEvidence(models.Model):
 
     def __str__(self) -> str:
         return f"evidence of {self.conflict_key} from {self.camera}"
+
+
+class SiteMovement(models.Model):
+    """One movement (a lane of an approach × turn) of a site, learned from all its analysed studies.
+
+    The measures stage puts each study's tracks on the site's movements when it has any
+    (``core.measures.assign_movements``), else learns them from the study alone. The engineer may rename a
+    movement, change its width or delete it; learning again keeps the names of the paths that follow an
+    old one (``core.measures.carry_names``). ``centreline`` is ``[[x, y], ...]`` plan metres in the
+    direction of travel.
+    """
+
+    site = models.ForeignKey("calibration.Site", on_delete=models.CASCADE, related_name="movements")
+    name = models.CharField(max_length=32)  # the conflicts' first_movement / second_movement
+    label = models.CharField(max_length=32)  # approach of entry and turn: "EB left"
+    centreline = models.JSONField()
+    width_m = models.FloatField()
+    n_tracks = models.PositiveIntegerField()
+    n_studies = models.PositiveIntegerField()
+    learned_at = models.DateTimeField()
+
+    class Meta:
+        ordering = ["site", "label", "name"]
+        constraints = [models.UniqueConstraint(fields=["site", "name"], name="movement_name_unique_in_site")]
+
+    def __str__(self) -> str:
+        return f"{self.name} at {self.site}"

@@ -37,6 +37,8 @@ CLASS_COLOURS = {
 }
 OTHER_COLOUR = "#7f7f7f"
 FIRST_COLOUR, SECOND_COLOUR = "#1f77b4", "#d62728"
+#: Colours of lines that are told apart by name (plotly's default qualitative sequence).
+PALETTE = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f", "#bcbd22", "#17becf")
 CONFIG = {"responsive": True, "displaylogo": False}
 _DTYPES = {"float32": "f4", "float64": "f8", "int32": "i4", "int16": "i2", "uint8": "u1", "int8": "i1"}
 
@@ -274,19 +276,23 @@ def overview_figure(
     return {"data": data, "layout": frame.layout(bounds=bounds, height=620)}
 
 
-def movement_traces(frame: PlotFrame, movements: Sequence[Any]) -> list[dict[str, Any]]:
-    """One dashed line per learned movement (``core.measures.MovementPath``: centreline (M, 2) plan metres),
-    named at its far end, under the trajectories' legend group "movements" (``meta.role == "movements"``)."""
+def movement_traces(frame: PlotFrame, movements: Sequence[Any], *, one_each: bool = False) -> list[dict[str, Any]]:
+    """One dashed line per movement (``core.measures.MovementPath``: centreline (M, 2) plan metres), named at
+    its far end with an arrow head there, under the trajectories' legend group "movements" (``meta.role ==
+    "movements"``); ``one_each``: each its own colour and legend entry (the site's movements page)."""
     traces: list[dict[str, Any]] = []
     for k, path in enumerate(movements):
         px, py = frame.xy(path.centreline[:, 0], path.centreline[:, 1])
         label = f"{path.name} ({path.n_tracks} tracks, {path.width_m:.1f} m wide)"
+        colour = PALETTE[k % len(PALETTE)] if one_each else "#555"
         traces.append({
-            "type": "scatter", "mode": "lines+text", "name": "movements", "legendgroup": "movements",
-            "showlegend": k == 0, "x": plain(px, 2), "y": plain(py, 2),
+            "type": "scatter", "mode": "lines+markers+text", "name": path.name if one_each else "movements",
+            "legendgroup": path.name if one_each else "movements", "showlegend": one_each or k == 0,
+            "x": plain(px, 2), "y": plain(py, 2),
             "text": [""] * (len(px) - 1) + [path.name], "textposition": "top center",
-            "textfont": {"size": 10, "color": "#555"},
-            "line": {"width": 2, "color": "#555", "dash": "dash"}, "opacity": 0.8,
+            "textfont": {"size": 10, "color": colour},
+            "marker": {"size": [0] * (len(px) - 1) + [9], "symbol": "arrow", "angleref": "previous", "color": colour},
+            "line": {"width": 2, "color": colour, "dash": "dash"}, "opacity": 0.8,
             "meta": {"role": "movements", "name": path.name}, "hovertemplate": f"{label}<extra></extra>",
         })  # fmt: skip
     return traces

@@ -2,7 +2,7 @@
 
 from django.urls import path
 
-from conflicts import evidence_views, views
+from conflicts import evidence_views, movement_views, views
 
 urlpatterns = [
     path("vendor/plotly.min.js", views.plotly_js, name="vendor-plotly"),
@@ -23,5 +23,7 @@ urlpatterns = [
     path("conflicts/<int:conflict_pk>/", views.conflict_detail, name="conflict-detail"),
     path("conflicts/<int:conflict_pk>/review/", views.conflict_review_view, name="conflict-review"),
     path("conflicts/<int:conflict_pk>/evidence/", evidence_views.conflict_evidence_request, name="conflict-evidence"),
+    path("sites/<int:site_id>/movements/", movement_views.site_movements_view, name="site-movements"),
+    path("movements/<int:movement_id>/", movement_views.site_movement_edit, name="site-movement-edit"),
     path("evidence/<int:evidence_pk>/video.webm", evidence_views.evidence_file, name="evidence-file"),
 ]

@@ -7,6 +7,7 @@ with its scale; ``CID`` and ``NUMBER`` map the conflicts' numbers 1–3 to their
 
 from __future__ import annotations
 
+import datetime as dt
 import json
 
 import cv2
@@ -18,6 +19,8 @@ from calibration.services import zone_save
 from conflicts.models import StudyResults
 from conflicts.services import results_store
 from core.measures import CONFLICT_COLUMNS
+from tests.unit.measures.scenes import CAR, straight, ticks
+from video_ingest.services import study_create
 
 HZ = 10.0
 PIXEL_TO_PLAN = [[0.1, 0.0, 0.0], [0.0, -0.1, 30.0], [0.0, 0.0, 1.0]]  # 400 × 300 px = 40 × 30 m, north up
@@ -183,3 +186,27 @@ def build_results(
         results.curves.save("curves.json", ContentFile(json.dumps(payload).encode()), save=False)
     results.save()
     return results
+
+
+# --- Site movements: several analysed studies of one lane ------------------------------------------------
+
+
+def eastbound_cars(first_id: int, n: int, seed: int) -> pd.DataFrame:
+    """``n`` cars driving east in one lane (y = 0) at 10 m/s for 11 s from x = -10 m, 3 m apart, with 0.1 m
+    lateral noise: one study's tracks of one movement (a movement needs three)."""
+    rng = np.random.default_rng(seed)
+    parts = []
+    for k in range(n):
+        part = straight(first_id + k, "car", at=(-10.0 + 3 * k, 0.0), velocity=(10.0, 0.0), t=ticks(0, 11), size=CAR)
+        parts.append(part.assign(y=part["y"] + rng.normal(0, 0.1, len(part))))
+    return pd.concat(parts, ignore_index=True)
+
+
+def analysed_study(site, owner, name: str, frame: pd.DataFrame):
+    """A study of ``site`` whose stored results hold ``frame`` as its trajectories file (nothing else yet)."""
+    study = study_create(
+        site=site, name=name, recorded_on=dt.date(2026, 3, 10), start_time=dt.time(7, 30), created_by=owner
+    )
+    results = StudyResults.objects.create(study=study, tracking_fingerprint=f"tracks-{name}")
+    results.trajectories.save("trajectories.csv", ContentFile(frame.to_csv(index=False).encode()), save=True)
+    return study

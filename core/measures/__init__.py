@@ -39,6 +39,7 @@ from .pet import PetResult, post_encroachment_time
 from .pipeline import LIST_FILES, ConflictTable, find_conflicts, write_conflict_lists
 from .problems import Problem, TrajectoryError
 from .settings import ConflictSettings
+from .site_movements import assign_movements, carry_names, learn_from_studies
 from .support import KINEMATIC_BOUNDS, LISTINGS, KinematicBounds, flag_support
 from .trajectories import (
     COLUMNS,
@@ -88,6 +89,8 @@ __all__ = [
     "TrajectoryChecks",
     "TrajectoryError",
     "Zone",
+    "assign_movements",
+    "carry_names",
     "classify",
     "conflict_type",
     "contact_point",
@@ -95,6 +98,7 @@ __all__ = [
     "find_interactions",
     "flag_support",
     "interaction_indicators",
+    "learn_from_studies",
     "learn_movements",
     "movement_label",
     "movements_from_json",

@@ -110,7 +110,8 @@ def _lateral_m(ind: InteractionIndicators, heading_rad: float) -> float:
 
 
 def _label(user: RoadUserSeries, settings: ConflictSettings) -> str:
-    return movement_label(
+    """The name of the movement path the road user follows, else its movement label (entry and turn)."""
+    return user.path_name or movement_label(
         user.movement, user.category, turn_min_deg=settings.turn_min_deg, u_turn_min_deg=settings.u_turn_min_deg
     )
 

@@ -76,6 +76,7 @@ class RoadUserSeries:
         track_start_s: time of its track's first row (s), for the track's age.
         track_seen_share: share of its track's rows at which a camera saw it (NaN: not known).
         path: index of the learned movement path its track follows (-1: none, or no movements).
+        path_name: that path's name (``"EB through, lane 2"``, or the engineer's name of a site movement); "".
     """
 
     track: int
@@ -95,6 +96,7 @@ class RoadUserSeries:
     track_start_s: float = np.nan
     track_seen_share: float = np.nan
     path: int = -1
+    path_name: str = ""
 
     @property
     def pos(self) -> FloatArray:
@@ -238,6 +240,7 @@ def _series(traj: Trajectories, cache: TrackCache, k: int, rows: IntArray) -> Ro
         track_start_s=float(traj.t[traj.starts[k]]),
         track_seen_share=cache.seen_share(k),
         path=int(cache.movements.track_path[k]) if cache.movements is not None else -1,
+        path_name=path.name if cache.movements is not None and (path := cache.movements.path_of(k)) else "",
     )
 
 

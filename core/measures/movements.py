@@ -331,18 +331,18 @@ def learn_movements(
 ) -> SiteMovements:
     """The movements of the trajectories' site and each track's (see the module docstring)."""
     settings = settings or ConflictSettings()
-    paths, labels = _paths_by_label(traj, zones, settings)
+    paths, labels = paths_by_label(traj, zones, settings)
     found: list[MovementPath] = []
     track_of = np.full(traj.n_tracks, -1, np.int64)
     for label in sorted(labels):
         for lane in _lanes(label, labels[label], paths):
             track_of[lane[1]] = len(found)
             found.append(lane[0])
-    _assign_rest(traj, found, track_of, {k: label for label, ks in labels.items() for k in ks})
+    assign_rest(traj, found, track_of, {k: label for label, ks in labels.items() for k in ks})
     return SiteMovements(tuple(found), track_of)
 
 
-def _paths_by_label(
+def paths_by_label(
     traj: Trajectories, zones: Sequence[Zone], settings: ConflictSettings
 ) -> tuple[dict[int, FloatArray], dict[str, list[int]]]:
     """Steps 1–2: each vehicle or cyclist track's path (by track) and the tracks of each movement label."""
@@ -379,7 +379,7 @@ def _lanes(label: str, tracks: list[int], paths: dict[int, FloatArray]) -> list[
     ]
 
 
-def _assign_rest(
+def assign_rest(
     traj: Trajectories, found: Sequence[MovementPath], track_of: IntArray, label_of: dict[int, str]
 ) -> None:
     """Put each vehicle track in no cluster on the path it follows, if one (module docstring, step 5): a path

@@ -86,7 +86,7 @@ def test_the_conflicts_fingerprint_is_unchanged() -> None:
     results = StudyResults(tracking_fingerprint="tracking-fp")
     zones = [{"name": "crosswalk", "kind": "crosswalk", "polygon": [[0.0, 0.0], [5.0, 0.0], [5.0, 3.0]]}]
     conflict_settings = cast(measures.ConflictSettings, _FixedRepr("ConflictSettings(ttc_conflict_s=1.5)"))
-    assert measures._fingerprint(results, conflict_settings, zones) == PINNED["conflicts"]
+    assert measures._fingerprint(results, conflict_settings, zones, []) == PINNED["conflicts"]
 
 
 def test_the_evidence_fingerprint_is_unchanged() -> None:

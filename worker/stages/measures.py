@@ -20,6 +20,7 @@ from calibration.services import site_export
 from config.storage import local_path
 from conflicts.evidence import AROUND_MIN_TTC_S
 from conflicts.models import StudyResults
+from conflicts.movement_services import movements_fingerprint_payload, site_movement_paths
 from conflicts.services import conflicts_store
 from core.fingerprint import fingerprint_of
 from core.measures import (
@@ -29,6 +30,7 @@ from core.measures import (
     SiteMovements,
     Trajectories,
     TrajectoryError,
+    assign_movements,
     find_conflicts,
     movements_to_json,
     read_trajectories,
@@ -52,8 +54,12 @@ def study_conflict_settings(study: Study) -> ConflictSettings:
     )
 
 
-def _fingerprint(results: StudyResults, settings: ConflictSettings, zones: list[dict[str, Any]]) -> str:
+def _fingerprint(
+    results: StudyResults, settings: ConflictSettings, zones: list[dict[str, Any]], movements: list[dict[str, Any]]
+) -> str:
     payload = {"tracking": results.tracking_fingerprint, "settings": repr(settings), "zones": zones}
+    if movements:  # without site movements the fingerprint stays what it was (no needless re-run)
+        payload["movements"] = movements
     return fingerprint_of(payload)
 
 
@@ -92,7 +98,7 @@ def study_conflicts(*, job: Job, make_reporter: Callable[[dict[str, tuple[int, i
         return JobOutcome(Job.State.REJECTED, "There are no trajectories yet: run the tracking stage first.")
     settings = study_conflict_settings(study)
     zones = site_export(site=study.site)["zones"]
-    fingerprint = _fingerprint(results, settings, zones)
+    fingerprint = _fingerprint(results, settings, zones, movements_fingerprint_payload(site=study.site))
     if fingerprint == results.conflicts_fingerprint and results.conflicts_csv:
         return JobOutcome(Job.State.SUCCEEDED, stage="Nothing changed since the last run: conflicts kept")
     report("Reading trajectories", 0.0)
@@ -102,7 +108,12 @@ def study_conflicts(*, job: Job, make_reporter: Callable[[dict[str, tuple[int, i
     except TrajectoryError as problem:
         return JobOutcome(Job.State.REJECTED, f"The trajectories file cannot be analysed: {problem}")
     report("Computing measures", 0.0)
-    table = find_conflicts(trajectories, settings=settings, zones=zones_from_site({"zones": zones}))
+    site_zones = zones_from_site({"zones": zones})
+    # The site's movements (learned from all its studies, named by the engineer) when it has any; else the
+    # study's own are learned inside find_conflicts.
+    paths = site_movement_paths(site=study.site)
+    movements = assign_movements(trajectories, paths, site_zones, settings) if paths else None
+    table = find_conflicts(trajectories, settings=settings, zones=site_zones, movements=movements)
     report("Saving conflicts", 0.0)
     start = dt.datetime.combine(study.recorded_on, study.start_time)
     buffers = {name: io.StringIO() for name in ("conflicts", "needs_look", "overlaps", "summary")}
