@@ -28,10 +28,12 @@ straight-line paths meet only where a velocity swung across the centre line; MMU
 direction"); crossing approaches: ``crossing``, unless at the minimum they travel within
 ``rear_end_max_deg`` of each other (one has turned into the other's street: ``rear_end`` or
 ``lane_change`` as for one approach). The movements type the pair whatever the TTC's prediction.
-Otherwise (a road user on no movement) SSAM's angle rule: by the absolute conflict angle ``|a|``,
-``head_on`` when ``|a| >= head_on_min_deg`` (150°, opposing directions), ``crossing`` when
-``|a| > crossing_min_deg`` (85°), ``rear_end`` when ``|a| < rear_end_max_deg`` (30°), ``lane_change``
-in between. Movements: :func:`~.zones.movement_label`.
+Otherwise (a road user on no movement) SSAM's angle rule (:func:`angle_conflict_type`): by the absolute
+conflict angle ``|a|``, opposing directions when ``|a| >= head_on_min_deg`` (150°: ``head_on`` when, at the
+minimum, the second is within half a lane of the first's line of entry, else ``sideswipe_opposite``, as for the
+movements; SSAM itself calls every such pair head-on), ``crossing`` when ``|a| > crossing_min_deg`` (85°),
+``rear_end`` when ``|a| < rear_end_max_deg`` (30°), ``lane_change`` in between.
+Movements: :func:`~.zones.movement_label`.
 Zone: the zone containing the conflict point (:func:`~.zones.zone_at`); for pedestrian conflicts
 outside every zone, the zone containing the pedestrian at the min-TTC tick.
 """
@@ -102,6 +104,17 @@ def movement_conflict_type(ind: InteractionIndicators, settings: ConflictSetting
     return "rear_end" if lateral <= SAME_LANE_M else "lane_change"
 
 
+def angle_conflict_type(ind: InteractionIndicators, settings: ConflictSettings) -> str:
+    """SSAM's angle rule (:func:`conflict_type`), except that an opposing pair is ``head_on`` only when, at the
+    minimum, the second is within half a lane of the first's line of entry; else ``sideswipe_opposite`` (each in
+    its own lane, as for the movements: only a swung velocity brought them together)."""
+    kind = conflict_type(ind.conflict_angle_deg, ind.first.category, ind.second.category, settings)
+    entry = ind.first.movement.entry_heading_deg
+    if kind == "head_on" and ind.i_min >= 0 and np.isfinite(entry):
+        return "head_on" if _lateral_m(ind, np.radians(entry)) <= SAME_LANE_M else "sideswipe_opposite"
+    return kind
+
+
 def _lateral_m(ind: InteractionIndicators, heading_rad: float) -> float:
     """How far (m) the second road user is from the first's line along ``heading_rad``, at the minimum."""
     i = ind.i_min
@@ -151,7 +164,7 @@ def conflict_row(
         "y": ind.y,
         "conflict_type": ("pedestrian" if PEDESTRIAN in (first.category, second.category) else None)
         or movement_conflict_type(ind, settings)
-        or conflict_type(ind.conflict_angle_deg, first.category, second.category, settings),
+        or angle_conflict_type(ind, settings),
         "first_id": first.track_id,
         "second_id": second.track_id,
         "ttc": ind.min_ttc,

@@ -335,7 +335,7 @@ def _classes_by_size(
     detected = np.zeros((track_class.shape[0], len(DIMENSIONS)))
     np.add.at(detected, (track, table.cls[rows]), table.score[rows])
     large = np.where(detected[:, bus] > detected[:, truck], bus, truck)
-    by_size = np.where(cost[:, 0] <= np.minimum(cost[:, 1], cost[:, 2]), car, large)
+    by_size = np.where(cost[:, 0] <= cost[:, 1], car, large)
     out = track_class.copy()
     out[sized] = by_size[sized]
     return out, sized

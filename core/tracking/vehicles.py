@@ -14,7 +14,7 @@ from collections.abc import Callable, Mapping
 import numpy as np
 
 from ..classes import CLASS_INDEX, DIMENSIONS, HEIGHTS, PERSON
-from ..fusion.detections import DetectionTable
+from ..fusion.detections import BoolArray, DetectionTable
 from ..fusion.footprint import box_costs, heading_costs, refine_centres
 from ..fusion.mapping import GroundMapping
 from .heading import HeadingConfig, axis_to_motion, smooth_headings
@@ -210,6 +210,12 @@ def refit_boxes(
 #: The motor-vehicle classes a track's boxes choose between: the detector confuses them (a pickup or a van
 #: is often a "truck"), and what they differ in is size.
 SIZE_CLASSES: tuple[int, ...] = tuple(CLASS_INDEX[name] for name in ("car", "truck", "bus"))
+#: The cuboids the boxes are compared with: a car's and a large vehicle's (a truck's; a bus is larger still,
+#: so its boxes too are explained better by the truck's cuboid than by the car's).
+SIZE_PROBES: tuple[int, ...] = tuple(CLASS_INDEX[name] for name in ("car", "truck"))
+#: At most this many boxes of a track are refitted (evenly spread over its life): the sum settles long before
+#: (car and truck cuboids differ by 4.6 m in length), and refitting every box cost a third of the tracking.
+MAX_SIZE_BOXES = 30
 
 
 def box_size_costs(
@@ -222,10 +228,10 @@ def box_size_costs(
     heading_rows: FloatArray,
     border_margin_px: float,
 ) -> tuple[FloatArray, FloatArray]:
-    """How well each size class's cuboid explains each motor-vehicle track's boxes.
+    """How well a car's and a large vehicle's cuboid (:data:`SIZE_PROBES`) explain each motor-vehicle track's boxes.
 
-    Every box of a track of :data:`SIZE_CLASSES` whose row has a heading is refitted with the cuboid of each
-    class at the track's state and heading (:func:`..fusion.footprint.box_costs`).
+    Up to :data:`MAX_SIZE_BOXES` boxes (evenly spread) of each track of :data:`SIZE_CLASSES` whose rows have a
+    heading are refitted with each cuboid at the track's state and heading (:func:`..fusion.footprint.box_costs`).
 
     Args:
         rows: (M,) measurement rows; track: (M,) their track; track_class: (T,).
@@ -233,14 +239,18 @@ def box_size_costs(
             smoothed row.
 
     Returns:
-        ``(cost (T, K) summed box cost, best (T, K) how many boxes each class explains best)``, K =
-        ``len(SIZE_CLASSES)``; zero rows for other tracks and for tracks with no usable box.
+        ``(cost (T, K) summed box cost, best (T, K) how many boxes each probe explains best)``, K =
+        ``len(SIZE_PROBES)``; zero rows for other tracks and for tracks with no usable box.
     """
-    n_tracks, k = int(track_class.shape[0]), len(SIZE_CLASSES)
+    n_tracks, k = int(track_class.shape[0]), len(SIZE_PROBES)
     cost, best = np.zeros((n_tracks, k)), np.zeros((n_tracks, k))
     state = sm.x[sm.order]
     held = heading_rows[sm.order]
-    use = np.isin(track_class[track], SIZE_CLASSES) & np.isin(table.cls[rows], SIZE_CLASSES) & np.isfinite(held)
+    use = _spread(
+        np.isin(track_class[track], SIZE_CLASSES) & np.isin(table.cls[rows], SIZE_CLASSES) & np.isfinite(held),
+        track,
+        n_tracks,
+    )
     for ci, name in enumerate(table.cameras):
         project = _projector(mappings[name])
         sel = np.nonzero(use & (table.camera[rows] == ci))[0]
@@ -257,10 +267,25 @@ def box_size_costs(
                     mappings[name].image_size,
                     border_margin_px=border_margin_px,
                 )
-                for c in SIZE_CLASSES
+                for c in SIZE_PROBES
             ]
         )
         for j in range(k):
             np.add.at(cost[:, j], track[sel], per_class[:, j])
         np.add.at(best, (track[sel], np.argmin(per_class, axis=1)), 1.0)
     return cost, best
+
+
+def _spread(use: BoolArray, track: IntArray, n_tracks: int) -> BoolArray:
+    """``use`` (M,) thinned to at most :data:`MAX_SIZE_BOXES` rows per track, every ``stride``-th of its rows."""
+    cand = np.flatnonzero(use)
+    if cand.size == 0:
+        return use
+    n_per = np.bincount(track[cand], minlength=n_tracks)
+    stride = np.maximum(1, -(-n_per // MAX_SIZE_BOXES))
+    order = cand[np.argsort(track[cand], kind="stable")]
+    first = np.concatenate([[0], np.cumsum(n_per)[:-1]])
+    rank = np.arange(order.size) - first[track[order]]
+    out = np.zeros_like(use)
+    out[order[rank % stride[track[order]] == 0]] = True
+    return out

@@ -181,15 +181,17 @@ def _lanes(wb_lane_y: float) -> SiteMovements:
     return SiteMovements((eb, MovementPath("WB through", "WB through", wb_line, 1.0, 5)), np.array([0, 1]))
 
 
-def test_opposing_cars_in_their_own_lanes_are_a_sideswipe_and_in_one_lane_head_on() -> None:
+def test_opposing_cars_in_their_own_lanes_are_a_sideswipe_and_in_one_lane_head_on_with_or_without_movements() -> None:
     straight_line = ConflictSettings(prediction="constant_velocity")  # the swing is what makes the flag
     own = find_conflicts(scene(*_opposing_pair(3.5)), movements=_lanes(3.5), settings=straight_line)
     assert own.flags["conflict_type"].tolist() == ["sideswipe_opposite"]
     # The same swing with the westbound car in the eastbound car's lane (a car on the wrong side): head-on.
     one = find_conflicts(scene(*_opposing_pair(0.5)), movements=_lanes(0.5), settings=straight_line)
     assert set(one.flags["conflict_type"]) == {"head_on"}
-    # Without movements the angle rule calls both head-on (opposing directions).
-    assert set(find_conflicts(scene(*_opposing_pair(3.5)), settings=straight_line).flags["conflict_type"]) == {
+    # Without movements the angle rule types them the same way, by the lane at the minimum.
+    no_paths = find_conflicts(scene(*_opposing_pair(3.5)), settings=straight_line).flags["conflict_type"]
+    assert no_paths.tolist() == ["sideswipe_opposite"]
+    assert set(find_conflicts(scene(*_opposing_pair(0.5)), settings=straight_line).flags["conflict_type"]) == {
         "head_on"
     }
 
