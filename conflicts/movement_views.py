@@ -8,14 +8,16 @@ import numpy as np
 import plotly
 from django.contrib import messages
 from django.core.exceptions import ValidationError
-from django.http import HttpRequest, HttpResponseBase
+from django.http import HttpRequest, HttpResponse, HttpResponseBase, JsonResponse
 from django.shortcuts import redirect, render
+from django.utils.text import slugify
 from django.views.decorators.http import require_POST
 
 from calibration.selectors import site_get
 from conflicts import movement_services as ms
 from conflicts import plots
 from conflicts import selectors as sel
+from core.measures import SiteMovements, movements_to_json
 
 PLOTLY_VERSION = plotly.__version__
 #: What a change of the site's movements needs before the conflict tables show it.
@@ -60,6 +62,17 @@ def site_movements_view(request: HttpRequest, site_id: int) -> HttpResponseBase:
         "plotly_version": PLOTLY_VERSION,
     }
     return render(request, "conflicts/site_movements.html", context)
+
+
+def site_movements_file(request: HttpRequest, site_id: int) -> HttpResponse:
+    """The site's movements as a movements file (``movements.json``: for ``manage.py analyze`` / ``conflicts``
+    ``--movements``)."""
+    site = site_get(user=request.user, site_id=site_id)
+    paths = ms.site_movement_paths(site=site)
+    payload = movements_to_json(SiteMovements(paths, np.zeros(0, np.int64)), [])
+    response = JsonResponse(payload, json_dumps_params={"indent": 1})
+    response["Content-Disposition"] = f'attachment; filename="{slugify(site.name) or "site"}-movements.json"'
+    return response
 
 
 @require_POST

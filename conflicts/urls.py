@@ -24,6 +24,7 @@ urlpatterns = [
     path("conflicts/<int:conflict_pk>/review/", views.conflict_review_view, name="conflict-review"),
     path("conflicts/<int:conflict_pk>/evidence/", evidence_views.conflict_evidence_request, name="conflict-evidence"),
     path("sites/<int:site_id>/movements/", movement_views.site_movements_view, name="site-movements"),
+    path("sites/<int:site_id>/movements.json", movement_views.site_movements_file, name="site-movements-file"),
     path("movements/<int:movement_id>/", movement_views.site_movement_edit, name="site-movement-edit"),
     path("evidence/<int:evidence_pk>/video.webm", evidence_views.evidence_file, name="evidence-file"),
 ]

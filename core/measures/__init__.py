@@ -39,7 +39,13 @@ from .pet import PetResult, post_encroachment_time
 from .pipeline import LIST_FILES, ConflictTable, find_conflicts, write_conflict_lists
 from .problems import Problem, TrajectoryError
 from .settings import ConflictSettings
-from .site_movements import assign_movements, carry_names, learn_from_studies
+from .site_movements import (
+    MovementsFileError,
+    assign_movements,
+    carry_names,
+    learn_from_studies,
+    read_movements_file,
+)
 from .support import KINEMATIC_BOUNDS, LISTINGS, KinematicBounds, flag_support
 from .trajectories import (
     COLUMNS,
@@ -80,6 +86,7 @@ __all__ = [
     "KinematicBounds",
     "Movement",
     "MovementPath",
+    "MovementsFileError",
     "Period",
     "PetResult",
     "Problem",
@@ -109,6 +116,7 @@ __all__ = [
     "post_encroachment_time",
     "read_conflicts",
     "read_conflicts_table",
+    "read_movements_file",
     "read_trajectories",
     "severity",
     "summarize",

@@ -12,17 +12,55 @@ movement label, :func:`.movements.path_distance` within :data:`SAME_PATH_M`) kee
 
 from __future__ import annotations
 
+import json
 from collections.abc import Sequence
 from dataclasses import replace
+from os import PathLike
+from pathlib import Path
 from typing import Final
 
 import numpy as np
 import pandas as pd
 
-from .movements import MovementPath, SiteMovements, assign_rest, learn_movements, path_distance, paths_by_label
+from ..problems import CoreError, Problem
+from .movements import (
+    MovementPath,
+    SiteMovements,
+    assign_rest,
+    learn_movements,
+    movements_from_json,
+    path_distance,
+    paths_by_label,
+)
 from .settings import ConflictSettings
 from .trajectories import Trajectories, trajectories_from_frame
 from .zones import Zone
+
+
+class MovementsFileError(CoreError):
+    """A movements file that cannot be read or is not one (code ``"movements_file"``)."""
+
+
+def read_movements_file(path: str | PathLike[str]) -> tuple[MovementPath, ...]:
+    """The movement paths of a movements file (:func:`.movements.movements_to_json`: an analysis's
+    ``movements.json`` or a site's, downloaded from its movements page).
+
+    Raises:
+        MovementsFileError: the file cannot be read, is not JSON, or is not a movements file of this version.
+    """
+    try:
+        data = json.loads(Path(path).read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise MovementsFileError([Problem("movements_file", f"Cannot read {path}: {exc.strerror}.")]) from exc
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise MovementsFileError([Problem("movements_file", f"{path} is not JSON ({exc}).")]) from exc
+    try:
+        return movements_from_json(data)[0]
+    except ValueError as exc:
+        raise MovementsFileError(
+            [Problem("movements_file", f"{path}: {exc}; give the movements.json of an analysis or of a site.")]
+        ) from exc
+
 
 #: A re-learned path within this path distance (m) of an old path of the same label is the same movement (a
 #: lane is 3–3.7 m wide; the paths of two lanes of one movement are ~3.5 m apart).

@@ -214,8 +214,9 @@ SIZE_CLASSES: tuple[int, ...] = tuple(CLASS_INDEX[name] for name in ("car", "tru
 #: so its boxes too are explained better by the truck's cuboid than by the car's).
 SIZE_PROBES: tuple[int, ...] = tuple(CLASS_INDEX[name] for name in ("car", "truck"))
 #: At most this many boxes of a track are refitted (evenly spread over its life): the sum settles long before
-#: (car and truck cuboids differ by 4.6 m in length), and refitting every box cost a third of the tracking.
-MAX_SIZE_BOXES = 30
+#: (car and truck cuboids differ by 4.6 m in length; on the demo 12 decide as every box does), and refitting
+#: every box of three cuboids cost a third of the tracking (docs/benchmarks.md).
+MAX_SIZE_BOXES = 12
 
 
 def box_size_costs(

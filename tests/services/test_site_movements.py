@@ -109,3 +109,22 @@ def test_the_measures_stage_names_a_study_s_conflicts_by_the_site_s_movements(si
     conflict = Conflict.objects.get(study=study)
     assert (conflict.first_movement, conflict.second_movement) == ("Main St EB", "Main St EB")
     assert conflict.conflict_type == "rear_end"
+
+
+def test_the_site_s_movements_download_as_a_movements_file_for_the_command_line(
+    client, site, owner, outsider, tmp_path
+) -> None:
+    from core.measures import read_movements_file
+
+    analysed_study(site, owner, "Tue", eastbound_cars(1, 4, seed=1))
+    ms.site_movements_learn(site=site)
+    client.force_login(owner)
+    response = client.get(f"/sites/{site.pk}/movements.json")
+    assert response.status_code == 200
+    assert "attachment" in response["Content-Disposition"]
+    path = tmp_path / "movements.json"
+    path.write_bytes(response.content)
+    assert [p.name for p in read_movements_file(path)] == ["EB through"]
+    client.force_login(outsider)
+    assert client.get(f"/sites/{site.pk}/movements.json").status_code == 404
+    assert client.get(f"/sites/{site.pk}/movements/").status_code == 404

@@ -249,3 +249,24 @@ def test_import_clips_with_camera_puts_every_file_on_it_and_refuses_an_unknown_o
     assert sorted(Clip.objects.filter(study=study).values_list("camera__name", flat=True)) == ["cam3", "cam3"]
     with pytest.raises(CommandError, match="There is no study 999999"):
         call_command("import_clips", str(folder), "--study", "999999")
+
+
+def test_the_conflicts_command_names_conflicts_by_a_movements_file_and_refuses_a_bad_one(tmp_path: Path) -> None:
+    import pandas as pd
+
+    from core.measures import MovementPath, SiteMovements, movements_to_json
+    from tests.unit.measures.scenes import rear_end
+
+    tracks, out, movements = tmp_path / "tracks.csv", tmp_path / "conflicts.csv", tmp_path / "movements.json"
+    pd.concat(rear_end(1, 0.0, 1.0), ignore_index=True).to_csv(tracks, index=False)
+    lane = MovementPath("Main St EB", "EB through", np.column_stack([np.arange(-10.0, 150.0), np.zeros(160)]), 1.0, 5)
+    movements.write_text(json.dumps(movements_to_json(SiteMovements((lane,), np.zeros(0, np.int64)), [])))
+    call_command("conflicts", "--trajectories", str(tracks), "--out", str(out), stdout=StringIO())
+    assert pd.read_csv(out)["first_movement"].tolist() == ["EB through"]  # the label: no movement learned
+    call_command("conflicts", "--trajectories", str(tracks), "--out", str(out), "--movements", str(movements),
+                 stdout=StringIO())  # fmt: skip
+    row = pd.read_csv(out).iloc[0]
+    assert (row["first_movement"], row["second_movement"]) == ("Main St EB", "Main St EB")
+    movements.write_text("{}")
+    with pytest.raises(CommandError, match="not a movements file"):
+        call_command("conflicts", "--trajectories", str(tracks), "--out", str(out), "--movements", str(movements))

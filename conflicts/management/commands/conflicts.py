@@ -10,9 +10,12 @@ from django.core.management.base import BaseCommand, CommandError, CommandParser
 
 from core.measures import (
     ConflictSettings,
+    MovementsFileError,
     TrajectoryError,
     Zone,
+    assign_movements,
     find_conflicts,
+    read_movements_file,
     read_trajectories,
     summarize,
     write_conflict_lists,
@@ -43,6 +46,11 @@ class Command(BaseCommand):
             help="Conflicts CSV to write; needs_look.csv and overlaps.csv are written beside it.",
         )  # fmt: skip
         parser.add_argument("--summary", type=Path, help="Also write the summary CSV (by type, severity, period).")
+        parser.add_argument(
+            "--movements", type=Path,
+            help="A movements file (a site's, from its movements page, or an analysis's movements.json): the tracks "
+            "are put on its movements instead of learning them from this file alone.",
+        )  # fmt: skip
 
     def handle(self, *args: Any, **options: Any) -> None:
         try:
@@ -66,7 +74,12 @@ class Command(BaseCommand):
             raise CommandError(str(exc)) from exc
         except OSError as exc:
             raise CommandError(f"Cannot read {options['trajectories']}: {exc.strerror}") from exc
-        table = find_conflicts(trajectories, settings=settings, zones=zones)
+        try:
+            paths = read_movements_file(options["movements"]) if options["movements"] else ()
+        except MovementsFileError as exc:
+            raise CommandError(exc.message) from exc
+        movements = assign_movements(trajectories, paths, zones, settings) if paths else None
+        table = find_conflicts(trajectories, settings=settings, zones=zones, movements=movements)
         for warning in table.warnings:
             self.stderr.write(f"warning: {warning.message}")
         try:

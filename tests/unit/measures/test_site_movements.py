@@ -72,3 +72,26 @@ def test_re_learned_paths_keep_the_engineer_s_names_and_new_ones_stay_unique() -
     assert [p.name for p in got] == ["Main St EB", "EB through, lane 2", "Main St EB (2)"]
     np.testing.assert_allclose(got[0].centreline, new[0].centreline)  # the geometry is the new one
     assert carry_names((), new) == new
+
+
+def test_a_movements_file_reads_back_its_paths_and_a_bad_one_says_what_it_is(tmp_path) -> None:
+    import json
+
+    import pytest
+
+    from core.measures import MovementsFileError, SiteMovements, movements_to_json, read_movements_file
+
+    site = (_path("Main St EB", "EB through", 0.0),)
+    good = tmp_path / "movements.json"
+    good.write_text(json.dumps(movements_to_json(SiteMovements(site, np.zeros(0, np.int64)), [])))
+    (back,) = read_movements_file(good)
+    assert back.name == "Main St EB"
+    np.testing.assert_allclose(back.centreline, site[0].centreline)
+    for text, words in (("not json", "is not JSON"), ('{"version": 9}', "not a movements file")):
+        bad = tmp_path / "bad.json"
+        bad.write_text(text)
+        with pytest.raises(MovementsFileError, match=words) as exc:
+            read_movements_file(bad)
+        assert exc.value.code == "movements_file"
+    with pytest.raises(MovementsFileError, match="Cannot read"):
+        read_movements_file(tmp_path / "missing.json")

@@ -20,8 +20,11 @@ from calibration.site_file import SiteFileError, parse_site_file, site_file_dict
 from core.fusion.detections import DetectionsError, concat_tables, table_from_records
 from core.fusion.mapping import CalibrationError, GroundMapping, mappings_from_site
 from core.measures import (
+    MovementsFileError,
     TrajectoryError,
+    assign_movements,
     find_conflicts,
+    read_movements_file,
     summarize,
     trajectories_from_frame,
     write_conflict_lists,
@@ -55,6 +58,10 @@ class Command(BaseCommand):
         parser.add_argument("--video", action="append", default=[], metavar="CAMERA=VIDEO")
         parser.add_argument("--stride", type=int, default=1, help="With --video: every n-th frame.")
         parser.add_argument("--out", type=Path, required=True)
+        parser.add_argument(
+            "--movements", type=Path,
+            help="A movements file (a site's, from its movements page): the tracks are put on its movements.",
+        )  # fmt: skip
 
     def handle(self, *args: Any, **options: Any) -> None:
         out: Path = options["out"]
@@ -66,6 +73,10 @@ class Command(BaseCommand):
         except SiteFileError as exc:
             raise CommandError(exc.message) from exc
         site = site_file_dict(spec)
+        try:
+            paths = read_movements_file(options["movements"]) if options["movements"] else ()
+        except MovementsFileError as exc:
+            raise CommandError(exc.message) from exc
         detections = named_paths(options["detections"], "--detections")
         for camera, video in named_paths(options["video"], "--video").items():
             target = out / f"{camera}.detections.jsonl"
@@ -103,7 +114,9 @@ class Command(BaseCommand):
         summary.to_csv(out / "tracks.csv", index=False, float_format="%.3f")
         try:
             table_trajectories = trajectories_from_frame(trajectories)
-            table = find_conflicts(table_trajectories, zones=zones_from_site(site))
+            zones = zones_from_site(site)
+            movements = assign_movements(table_trajectories, paths, zones) if paths else None
+            table = find_conflicts(table_trajectories, zones=zones, movements=movements)
         except TrajectoryError as exc:
             raise CommandError(str(exc)) from exc
         write_conflict_lists(table, out / "conflicts.csv")
