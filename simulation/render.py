@@ -80,6 +80,9 @@ class DetectorModel:
         class_confusion: chance a vehicle is reported with another class of its group.
         fp_rate: false positives per camera frame.
         fp_mean_frames: mean number of consecutive frames a false positive lasts.
+        visible_boxes: a partly hidden road user's box is the bounding box of its part that nearer road users
+            and obstacles leave visible (as a real detector's is: a car passing a queue has its box cut by the
+            queued cars), instead of its whole (amodal) box.
     """
 
     p_detect: float = 0.93
@@ -92,6 +95,7 @@ class DetectorModel:
     class_confusion: float = 0.04
     fp_rate: float = 0.1
     fp_mean_frames: float = 2.0
+    visible_boxes: bool = False
 
 
 @dataclass(frozen=True, eq=False)
@@ -261,12 +265,13 @@ def _render_chunk(
     full, ok, vis, height_px, min_h = _visible_boxes(rig, model, px, person, present)
     centre3 = np.concatenate([xy, (pop.dims[users, 2] / 2)[None, :, None].repeat(len(frames), 0)], -1)
     depth = np.linalg.norm(centre3 - rig.centre, axis=-1)
-    f_occ, kp_occ = _occlusion(full, ok, person, depth, px, obstacle_boxes)
+    f_occ, kp_occ, occ = _occlusion(full, ok, person, depth, px, obstacle_boxes)
     det = _detected(model, rng, users, latent, ok, f_occ, vis, height_px, min_h)
     fi, ui = np.nonzero(det)
     if fi.size == 0:
         return None
-    box, keypoints = _noisy_detections(rig, model, rng, full[fi, ui], px[fi, ui, :17], kp_occ[fi, ui])
+    seen = visible_part(full[fi, ui], occ[fi, ui]) if model.visible_boxes else full[fi, ui]
+    box, keypoints = _noisy_detections(rig, model, rng, seen, px[fi, ui, :17], kp_occ[fi, ui])
     cls = _confused_classes(model, rng, pop.cls[users[ui]].copy())
     score = rng.uniform(0.5, 0.95, fi.size) * (1 - 0.5 * f_occ[fi, ui])
     return {"frame": frames[fi], "cls": cls, "score": score, "box": box, "kp": keypoints, "user": users[ui]}
@@ -324,9 +329,10 @@ def _occlusion(
     depth: FloatArray,
     px: FloatArray,
     obstacle_boxes: tuple[FloatArray, FloatArray, BoolArray],
-) -> tuple[FloatArray, BoolArray]:
+) -> tuple[FloatArray, BoolArray, FloatArray]:
     """How much each object is hidden: ``(f_occ (F, U), the share of a 5 x 5 grid over its box covered;
-    kp_occ (F, U, 17), which key points are covered)``.
+    kp_occ (F, U, 17), which key points are covered; occ (F, U, V, 4) px its occluders' boxes, NaN rows
+    where none)``.
 
     Occluders: nearer road users (their boxes shrunk: a person's box is mostly background) and obstacles;
     ``full`` (F, U, 4) px the boxes, ``ok`` (F, U) the objects that can be seen, ``depth`` (F, U) their
@@ -356,7 +362,37 @@ def _occlusion(
     )
     f_occ = _covered(samples, occ).mean(axis=-1)
     kp_occ = _covered(px[:, :, :17], occ)
-    return f_occ, kp_occ
+    return f_occ, kp_occ, occ
+
+
+#: Cells per side of the raster over a box of which :func:`visible_part` keeps the uncovered ones.
+VISIBLE_GRID = 10
+
+
+def visible_part(full: FloatArray, occ: FloatArray) -> FloatArray:
+    """(N, 4) px the bounding box of the part of each box ``full`` (N, 4) px that its occluders ``occ``
+    (N, V, 4) px (NaN rows: none) leave visible, to a cell of a :data:`VISIBLE_GRID`-square raster; the whole
+    box where nothing is visible (the detector then hardly ever reports it, :func:`_detected`)."""
+    if full.shape[0] == 0:
+        return full.copy()
+    g = (np.arange(VISIBLE_GRID) + 0.5) / VISIBLE_GRID
+    gx, gy = (a.ravel() for a in np.meshgrid(g, g))
+    w, h = full[:, 2] - full[:, 0], full[:, 3] - full[:, 1]
+    sx = full[:, 0, None] + gx[None, :] * w[:, None]
+    sy = full[:, 1, None] + gy[None, :] * h[:, None]
+    free = ~_covered(np.stack([sx, sy], -1)[None], occ[None])[0]
+    half_w, half_h = 0.5 * w / VISIBLE_GRID, 0.5 * h / VISIBLE_GRID
+    part = np.stack(
+        [
+            np.where(free, sx, np.inf).min(axis=1) - half_w,
+            np.where(free, sy, np.inf).min(axis=1) - half_h,
+            np.where(free, sx, -np.inf).max(axis=1) + half_w,
+            np.where(free, sy, -np.inf).max(axis=1) + half_h,
+        ],
+        axis=1,
+    )
+    out: FloatArray = np.where(free.any(axis=1)[:, None], part, full)
+    return out
 
 
 def _detected(

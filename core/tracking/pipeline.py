@@ -294,7 +294,8 @@ def _sized(
 ) -> tuple[IntArray, IntArray, Smoothed]:
     """The pieces' classes by their boxes (:func:`_classes_by_size`); returns ``(track_class (T,), vote_class
     (M,), sm)``: each measurement votes for its piece's class where the boxes decided it, else for its
-    detected class; ``sm`` smoothed again (and ``z``, ``R`` moved in place) where a class changed."""
+    detected class; where a class changed, ``z``, ``R`` are moved and those pieces of ``sm`` smoothed again, in
+    place."""
     if not (cfg.class_by_size and np.any(np.isin(track_class, SIZE_CLASSES))):
         return track_class, table.cls[rows].astype(np.int64), sm
     new_class, sized = _classes_by_size(table, mappings, rows, track, track_class, sm, cfg)
@@ -306,7 +307,16 @@ def _sized(
         # The detections slide along their camera rays to half the new class's height (as in step 3).
         at = rows[moved]
         z[at], R[at] = at_class_height(z[at], R[at], origin[at], track_class[track[moved]], new_class[track[moved]])
-    sm = _smooth(rows, track, track_class.shape[0], z, R, table.t, new_class, cfg.tracker, robust=False)
+    # The pieces whose class changed are smoothed again (those only: in a busy hour some piece changes class in
+    # almost every chunk, and solving every track again cost as much as the first pass).
+    changed = np.unique(track[moved])
+    sub = np.isin(track, changed)
+    local = np.searchsorted(changed, track[sub])
+    again = _smooth(rows[sub], local, changed.size, z, R, table.t, new_class[changed], cfg.tracker, robust=False)
+    for i, k in enumerate(changed):
+        a, b = sm.starts[k], sm.starts[k + 1]
+        sm.x[a:b] = again.x[again.starts[i] : again.starts[i + 1]]
+        sm.R_meas[a:b] = again.R_meas[again.starts[i] : again.starts[i + 1]]
     return new_class, vote_class, sm
 
 
