@@ -31,6 +31,7 @@ from core.tracking.trajectories import write_trajectories
 from .conflict_eval import evaluate_conflicts
 from .evaluate import evaluate
 from .generate import conflict_scenario, congested, generate_scene, write_scene
+from .render import DetectorModel
 
 
 def conflicts_main(argv: list[str]) -> None:
@@ -43,8 +44,13 @@ def conflicts_main(argv: list[str]) -> None:
     ap.add_argument("--seconds", type=float, default=180.0)
     ap.add_argument("--staged", type=int, default=None, help="staged pedestrian near-misses (default 1 per 12 s)")
     ap.add_argument("--out", default=None, help="write truth.csv, trajectories.csv, staged.csv, matched.csv")
+    ap.add_argument(
+        "--visible-boxes", action="store_true",
+        help="a partly hidden road user's box is its visible part (DetectorModel.visible_boxes), not its whole box",
+    )  # fmt: skip
     args = ap.parse_args(argv)
-    cfg = conflict_scenario(seed=args.seed, duration_s=args.seconds, staged_conflicts=args.staged)
+    extra = {"detector": DetectorModel(visible_boxes=True)} if args.visible_boxes else {}
+    cfg = conflict_scenario(seed=args.seed, duration_s=args.seconds, staged_conflicts=args.staged, **extra)
     t0 = time.process_time()
     scene = generate_scene(cfg)
     t_gen = time.process_time() - t0
