@@ -28,10 +28,11 @@ from core.geometry import points_in_polygon
 from core.tracking.pipeline import PipelineConfig, run, run_chunked
 from core.tracking.trajectories import write_trajectories
 
-from .conflict_eval import evaluate_conflicts
+from .conflict_eval import conflict_tables, evaluate_conflicts
 from .evaluate import evaluate
 from .generate import conflict_scenario, congested, generate_scene, write_scene
 from .render import DetectorModel
+from .scripted import SCENES, scripted_scene
 
 
 def conflicts_main(argv: list[str]) -> None:
@@ -78,11 +79,55 @@ def conflicts_main(argv: list[str]) -> None:
         print(f"wrote truth.csv, trajectories.csv, staged.csv, matched.csv, site.json and study_area.json to {out}")
 
 
+def scripted_main(argv: list[str]) -> None:
+    """``python -m simulation scripted``: each scripted scene (:mod:`.scripted`), its conflicts found against
+    the truth's, and the flags of the other two lists."""
+    ap = argparse.ArgumentParser(
+        prog="python -m simulation scripted", description="Scripted scenes: conflicts found against true."
+    )
+    ap.add_argument("--seed", type=int, default=1, help="the detector's noise")
+    ap.add_argument(
+        "--visible-boxes", action="store_true", help="boxes of partly hidden road users cut (see conflicts)"
+    )
+    ap.add_argument("--only", default=None, help="one scene by name")
+    args = ap.parse_args(argv)
+    detector = DetectorModel(visible_boxes=args.visible_boxes)
+    print("| scene | designed | true conflicts | found | matched | false alarms | needs a look | overlaps |")
+    print("|---|---|---:|---:|---:|---:|---:|---:|")
+    details = []
+    for name, (_, designed) in SCENES.items():
+        if args.only and name != args.only:
+            continue
+        scene = scripted_scene(name, seed=args.seed, detector=detector)
+        table = concat_tables([
+            table_from_records(list(scene.records(r.name)), source=f"{r.name}.jsonl", camera=r.name)
+            for r in scene.rigs
+        ])  # fmt: skip
+        traj = run(table, mappings_from_site(scene.site)).trajectories
+        rep = evaluate_conflicts(scene.truth, traj, scene.site, scene.layout.study_area)
+        _, found = conflict_tables(scene.truth, traj, scene.site)
+        print(
+            f"| {name} | {'conflict' if designed else 'none'} | {rep.n_true} | {rep.n_found} | {rep.n_matched} | "
+            f"{rep.n_found - rep.n_matched} | {len(found.needs_look)} | {len(found.overlaps)} |"
+        )
+        for r in found.conflicts.itertuples(index=False):
+            details.append(
+                f"  {name}: t={r.t_min_ttc:.1f} s {r.first_class} {r.first_id}/{r.second_class} {r.second_id} "
+                f"{r.conflict_type} TTC {r.ttc:.2f} s"
+            )
+    if details:
+        print("\nconflicts found:")
+        print("\n".join(details))
+
+
 def main(argv: list[str] | None = None) -> None:
     """Command-line entry (see the module docstring)."""
     args_in = sys.argv[1:] if argv is None else argv
     if args_in[:1] == ["conflicts"]:
         conflicts_main(args_in[1:])
+        return
+    if args_in[:1] == ["scripted"]:
+        scripted_main(args_in[1:])
         return
     ap = argparse.ArgumentParser(
         prog="python -m simulation", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter

@@ -218,6 +218,18 @@ def generate_scene(config: SceneConfig | None = None, rigs: tuple[CameraRig, ...
         group_mean=cfg.group_mean,
         staging=staging,
     )
+    return film(cfg, layout, cams, pop, _in_study(staging.events(), cfg.duration_s) if staging is not None else None)
+
+
+def film(
+    cfg: SceneConfig,
+    layout: Layout,
+    cams: tuple[CameraRig, ...],
+    pop: Population,
+    staged: pd.DataFrame | None = None,
+) -> Scene:
+    """The :class:`Scene` of a simulated population ``pop``: every camera of ``cams`` films it and its
+    detector (``cfg.detector``, seeded by ``cfg.seed`` and the camera) reports it over ``cfg.duration_s``."""
     rendered = {}
     tables = []
     for k, rig in enumerate(cams):
@@ -242,7 +254,7 @@ def generate_scene(config: SceneConfig | None = None, rigs: tuple[CameraRig, ...
         site=site_dict(layout, cams),
         detections=concat_tables(tables),
         truth=truth_frame(pop),
-        **({"staged": _in_study(staging.events(), cfg.duration_s)} if staging is not None else {}),
+        **({"staged": staged} if staged is not None else {}),
     )
 
 
