@@ -18,7 +18,9 @@ it). On it:
 PET is reported when at most ``pet_window_s`` (5 s) and empty otherwise.
 
 Type: ``pedestrian`` when a pedestrian is involved. Two vehicles (or cyclists) that both follow learned
-movements (:mod:`.movements`) are typed from their movements (:func:`movement_conflict_type`): by how
+movements (:mod:`.movements`) — or, on no learned path, whose tracks both travel 15 m or more, so that their
+movements (entry and turn, :func:`~.zones.track_movement`) are known — are typed from their movements
+(:func:`movement_conflict_type`): by how
 their entry directions relate — the same approach (within 45°): ``rear_end`` when, at the minimum, the
 second is within half a lane (:data:`SAME_LANE_M`) of the first's line of travel, else ``lane_change``;
 opposite approaches (over 135° apart): ``left_turn`` when either turns left (left turn against opposing
@@ -28,7 +30,7 @@ straight-line paths meet only where a velocity swung across the centre line; MMU
 direction"); crossing approaches: ``crossing``, unless at the minimum they travel within
 ``rear_end_max_deg`` of each other (one has turned into the other's street: ``rear_end`` or
 ``lane_change`` as for one approach). The movements type the pair whatever the TTC's prediction.
-Otherwise (a road user on no movement) SSAM's angle rule (:func:`angle_conflict_type`): by the absolute
+Otherwise (a road user whose movement is not known) SSAM's angle rule (:func:`angle_conflict_type`): by the absolute
 conflict angle ``|a|``, opposing directions when ``|a| >= head_on_min_deg`` (150°: ``head_on`` when, at the
 minimum, the second is within half a lane of the first's line of entry, else ``sideswipe_opposite``, as for the
 movements; SSAM itself calls every such pair head-on), ``crossing`` when ``|a| > crossing_min_deg`` (85°),
@@ -86,10 +88,12 @@ def conflict_type(angle_deg: float, first_category: int, second_category: int, s
 
 
 def movement_conflict_type(ind: InteractionIndicators, settings: ConflictSettings) -> str | None:
-    """The type of a vehicle pair from the movements both follow (module docstring); None when either
-    follows none (the angle rule applies) or the pair has no minimum."""
+    """The type of a vehicle pair from the movements both follow (module docstring): learned movement paths, or
+    without them the movements (entry and turn) of two tracks that each travel 15 m or more; None otherwise (the
+    angle rule applies) or when the pair has no minimum."""
     first, second = ind.first, ind.second
-    if first.path < 0 or second.path < 0 or ind.i_min < 0:
+    on_paths = first.path >= 0 and second.path >= 0
+    if not (on_paths or (first.travels and second.travels)) or ind.i_min < 0:
         return None
     entries = abs(float(wrap_deg(second.movement.entry_heading_deg - first.movement.entry_heading_deg)))
     if entries > 135.0:

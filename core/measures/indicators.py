@@ -38,7 +38,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ._types import AnyArray, BoolArray, FloatArray, IntArray
+from ._types import PEDESTRIAN, AnyArray, BoolArray, FloatArray, IntArray
 from .arrays import expand_ranges
 from .interactions import (
     Interactions,
@@ -50,7 +50,7 @@ from .interactions import (
     ttc_gate,
 )
 from .kinematics import HEADING_MIN_SPEED, hold_heading, wrap_deg
-from .movements import SiteMovements
+from .movements import SiteMovements, track_path
 from .path_ttc import Motion, motion_of, predicted_placements, predicted_ttc
 from .pet import PetInput, PetResult, pet_batch
 from .settings import ConflictSettings
@@ -77,6 +77,8 @@ class RoadUserSeries:
         track_seen_share: share of its track's rows at which a camera saw it (NaN: not known).
         path: index of the learned movement path its track follows (-1: none, or no movements).
         path_name: that path's name (``"EB through, lane 2"``, or the engineer's name of a site movement); "".
+        travels: its track (a vehicle's or a cyclist's) travels at least :data:`.movements.MIN_PATH_M` at
+            1 m/s or more, so that its ``movement`` (entry and turn) is known even on no learned path.
     """
 
     track: int
@@ -97,6 +99,7 @@ class RoadUserSeries:
     track_seen_share: float = np.nan
     path: int = -1
     path_name: str = ""
+    travels: bool = False
 
     @property
     def pos(self) -> FloatArray:
@@ -171,6 +174,7 @@ class TrackCache:
         self.traj, self.zones, self.movements, self.predict_along = traj, zones, movements, predict_along
         self._direction: dict[int, FloatArray] = {}
         self._movement: dict[int, Movement] = {}
+        self._travels: dict[int, bool] = {}
         self._index: StepIndex | None = None
         self._row_direction: FloatArray | None = None
         self._row_seen: BoolArray | None = None
@@ -205,6 +209,12 @@ class TrackCache:
             held = hold_heading(vx, vy, np.array([0, len(vx)]), fallback=self.traj.heading_rad[rows])
             self._direction[k] = np.degrees(held)
         return self._direction[k]
+
+    def travels(self, k: int) -> bool:
+        """Whether track ``k`` travels far enough for its movement to be known (:func:`.movements.track_path`)."""
+        if k not in self._travels:
+            self._travels[k] = bool(len(track_path(self.traj, k)))
+        return self._travels[k]
 
     def movement(self, k: int) -> Movement:
         if k not in self._movement:
@@ -241,6 +251,7 @@ def _series(traj: Trajectories, cache: TrackCache, k: int, rows: IntArray) -> Ro
         track_seen_share=cache.seen_share(k),
         path=int(cache.movements.track_path[k]) if cache.movements is not None else -1,
         path_name=path.name if cache.movements is not None and (path := cache.movements.path_of(k)) else "",
+        travels=int(traj.track_category[k]) != PEDESTRIAN and cache.travels(k),
     )
 
 

@@ -161,7 +161,13 @@ def test_a_left_turn_across_opposing_traffic_is_typed_as_one_not_head_on() -> No
     assert along.conflicts.loc[0, "conflict_type"] == "left_turn"
     assert 0.0 < along.conflicts.loc[0, "ttc"] < 0.2
     straight_line = find_conflicts(scene(turner, opposing), settings=ConflictSettings(prediction="constant_velocity"))
-    assert "left_turn" not in set(straight_line.flags["conflict_type"])  # the angle rule knows no movements
+    # Without learned movements the tracks' own movements (each travels 15 m or more) type it the same way.
+    assert set(straight_line.flags["conflict_type"]) == {"left_turn"}
+    # A track seen over less than 15 m has no known movement: the angle rule types the pair.
+    short = opposing[opposing["x"].between(crossing_x - 1.0, crossing_x + 12.0)]
+    angle_only = find_conflicts(scene(turner, short), settings=ConflictSettings(prediction="constant_velocity"))
+    assert len(angle_only.flags) == 1
+    assert angle_only.flags["conflict_type"].iloc[0] != "left_turn"
 
 
 def _opposing_pair(wb_lane_y: float) -> tuple[pd.DataFrame, pd.DataFrame]:
