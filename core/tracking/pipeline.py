@@ -70,11 +70,13 @@ class PipelineConfig:
             are measured. Such a step is a track that took over another vehicle (a standing car's track
             that a passing car captures keeps the standing car's heading): its velocity stays the motion of
             its positions, and its turn is left for the conflicts' plausibility check to see.
-        class_by_size: a car, truck or bus track takes the class whose cuboid best explains its boxes
-            (:func:`.vehicles.box_size_costs`, summed over its life; at least ``min_size_boxes`` boxes with a
-            heading) instead of the detector's vote. The detector tells a vehicle from a person well but a
+        class_by_size: each car, truck or bus piece of the first pass is a car or a large vehicle by which
+            cuboid, a car's or a truck's, better explains its boxes (:func:`.vehicles.box_size_costs`, summed
+            over up to :data:`.vehicles.MAX_SIZE_BOXES` of them), instead of by the detector's vote; a large
+            vehicle stays a truck or a bus by the vote. The detector tells a vehicle from a person well but a
             car from a truck poorly (a pickup, a van or a car seen from behind is often a "truck"), and the
             class sets the footprint the conflicts measure: a car typed "truck" is 4.6 m too long.
+        min_size_boxes: a piece with fewer boxes that have a heading keeps the detector's vote.
     """
 
     projection: ProjectionConfig = field(default_factory=ProjectionConfig)
