@@ -65,11 +65,10 @@ def site_movement_paths(*, site: Site) -> tuple[MovementPath, ...]:
     return tuple(as_path(m) for m in site_movements(site=site))
 
 
-def movements_fingerprint_payload(*, site: Site) -> list[dict[str, Any]]:
-    """What the conflicts of a study depend on from the site's movements (for the stage's fingerprint)."""
+def movements_fingerprint_payload(paths: tuple[MovementPath, ...]) -> list[dict[str, Any]]:
+    """What the conflicts of a study depend on from the site's movements ``paths`` (the stage's fingerprint)."""
     return [
-        {"name": m.name, "label": m.label, "centreline": m.centreline, "width_m": m.width_m}
-        for m in site_movements(site=site)
+        {"name": p.name, "label": p.label, "centreline": p.centreline.tolist(), "width_m": p.width_m} for p in paths
     ]
 
 

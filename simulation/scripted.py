@@ -122,7 +122,7 @@ def queue_pass() -> Population:
 
 def kerb_turners() -> Population:
     turn = vehicle_path(EB, 1, "right")
-    cars = [_driving("car", turn, 30.0, t0, _stop_then_go(7.0, 99.0, 99.0)) for t0 in (0.0, 6.0, 12.0)]
+    cars = [_driving("car", turn, 30.0, t0, _const(7.0)) for t0 in (0.0, 6.0, 12.0)]
     corner = [_standing("person", xy, 45.0) for xy in ((-9.5, -9.0), (-8.6, -9.8), (-10.2, -8.2), (-9.0, -8.8))]
     return _population([*cars, *corner])
 

@@ -24,7 +24,7 @@ import numpy as np
 import numpy.typing as npt
 import pandas as pd
 
-from ..classes import DIMENSIONS, PERSON, per_class
+from ..classes import CLASSES, DIMENSIONS, PERSON, per_class
 from ..fusion.associate import AssociationConfig, FusedObservations, associate, infer_rate
 from ..fusion.detections import DetectionTable, table_from_arrays
 from ..fusion.mapping import GroundMapping
@@ -45,7 +45,7 @@ from .stitch import LinkConfig, StitchConfig, chunk_bounds, link_tracklets, stit
 from .tracker import track_detections
 from .tracker_config import PointTransform, TrackAssignment, TrackerConfig
 from .trajectories import empty_trajectories, step_cameras, summarise, trajectories_frame
-from .vehicles import SIZE_CLASSES, box_size_costs, refit_boxes, track_headings
+from .vehicles import SIZE_CLASSES, box_size_costs, piece_headings, refit_boxes, track_headings
 
 BoolArray = npt.NDArray[np.bool_]
 
@@ -146,29 +146,21 @@ def _smooth(
     )
 
 
-def _relabel(new_id: IntArray, track: IntArray, votes: FloatArray) -> tuple[IntArray, IntArray, int]:
+def _relabel(new_id: IntArray, track: IntArray, cls: IntArray, score: FloatArray) -> tuple[IntArray, IntArray, int]:
     """Tracks joined by ``new_id`` (T,): new ``track`` of each measurement (M,), the class of each joined
-    track (T',) by the vote of all its measurements (``votes`` (M, n_classes): a measurement's detection
-    score in the column of its detected class; a class flip in one piece neither splits nor retypes the
-    whole), and T'."""
+    track (T',) by the vote of all its measurements (``cls`` (M,) the class each votes for, ``score`` (M,) its
+    detection score: a class flip in one piece neither splits nor retypes the whole), and T'."""
     n_new = int(new_id.max()) + 1
     joined = new_id[track]
-    return joined, _vote(joined, votes, n_new), n_new
+    out: IntArray = np.argmax(class_scores(joined, cls, score, n_new), axis=1).astype(np.int64)
+    return joined, out, n_new
 
 
-def _vote(track: IntArray, votes: FloatArray, n_tracks: int) -> IntArray:
-    """(T,) score-weighted class vote of each track's measurements (``votes`` (M, n_classes))."""
-    total = np.zeros((n_tracks, votes.shape[1]))
-    np.add.at(total, track, votes)
-    out: IntArray = np.argmax(total, axis=1).astype(np.int64)
-    return out
-
-
-def _class_votes(cls: IntArray, score: FloatArray) -> FloatArray:
-    """(M, n_classes): each measurement's score in the column of its class."""
-    out = np.zeros((cls.shape[0], len(DIMENSIONS)))
-    out[np.arange(cls.shape[0]), cls] = score
-    return out
+def class_scores(track: IntArray, cls: IntArray, score: FloatArray, n_tracks: int) -> FloatArray:
+    """(T, n_classes) the summed scores of each track's measurements (``track``, ``cls``, ``score`` (M,)) by class."""
+    total = np.zeros((n_tracks, len(CLASSES)))
+    np.add.at(total, (track, cls), score)
+    return total
 
 
 def run(
@@ -214,17 +206,17 @@ def run(
     # First pass (no outlier re-weighting): ends for gap bridging, headings for the vehicle refit.
     sm = _smooth(rows, track, n_tracks, z, R, table.t, track_class, cfg.tracker, robust=False)
     clock.lap("smoothing")
-    track_class, vote_class, sm = _sized(table, mappings, rows, track, track_class, sm, z, R, origin, cfg)
+    own = piece_headings(sm, track_class, cfg.heading)
+    track_class, vote_class, sm = _sized(table, mappings, rows, track, track_class, sm, z, R, origin, cfg, own)
     clock.lap("class by size")
     piece_class, link_id = track_class, np.arange(n_tracks)
-    votes = _class_votes(vote_class, table.score[rows])
     merged = False
     if cfg.link is not None:
         q = per_class(cfg.tracker.process_noise, default=1.0)[track_class]
         v0 = per_class(cfg.tracker.speed_sigma, default=5.0)[track_class]
         new_id = link_tracklets(track_ends_of(sm, q, v0), track_class, q, cfg.link)
         if new_id.max(initial=-1) + 1 < n_tracks:
-            track, track_class, n_tracks = _relabel(new_id, track, votes)
+            track, track_class, n_tracks = _relabel(new_id, track, vote_class, table.score[rows])
             link_id = new_id
         clock.lap("gap bridging")
     if cfg.duplicates is not None and np.any(track_class != PERSON):
@@ -233,7 +225,7 @@ def run(
         p_tr, p_slot, _, p_state = resample(sm, fused.rate_hz, fused.origin_s)
         new_id = duplicate_tracks(link_id[p_tr], p_slot, p_state, track_class, cfg.duplicates)
         if new_id.max(initial=-1) + 1 < n_tracks:
-            track, track_class, n_tracks = _relabel(new_id, track, votes)
+            track, track_class, n_tracks = _relabel(new_id, track, vote_class, table.score[rows])
             link_id = new_id[link_id]
             merged = True
         clock.lap("duplicates")
@@ -248,6 +240,7 @@ def run(
         track_class,
         cfg.heading,
         cfg.projection.border_margin_px,
+        own,
     )
     clock.lap("headings")
     if cfg.refine_vehicles and np.any(track_class != PERSON):
@@ -293,14 +286,15 @@ def _sized(
     R: FloatArray,
     origin: FloatArray | None,
     cfg: PipelineConfig,
+    own: FloatArray,
 ) -> tuple[IntArray, IntArray, Smoothed]:
     """The pieces' classes by their boxes (:func:`_classes_by_size`); returns ``(track_class (T,), vote_class
     (M,), sm)``: each measurement votes for its piece's class where the boxes decided it, else for its
-    detected class; where a class changed, ``z``, ``R`` are moved and those pieces of ``sm`` smoothed again, in
-    place."""
+    detected class; where a class changed, ``z``, ``R`` are moved and those pieces of ``sm`` smoothed again and
+    their headings in ``own`` (:func:`.vehicles.piece_headings`) made again, in place."""
     if not (cfg.class_by_size and np.any(np.isin(track_class, SIZE_CLASSES))):
         return track_class, table.cls[rows].astype(np.int64), sm
-    new_class, sized = _classes_by_size(table, mappings, rows, track, track_class, sm, cfg)
+    new_class, sized = _classes_by_size(table, mappings, rows, track, track_class, sm, cfg, own)
     vote_class = np.where(sized[track], new_class[track], table.cls[rows].astype(np.int64))
     moved = np.nonzero(new_class[track] != track_class[track])[0]
     if moved.size == 0:
@@ -319,6 +313,8 @@ def _sized(
         a, b = sm.starts[k], sm.starts[k + 1]
         sm.x[a:b] = again.x[again.starts[i] : again.starts[i + 1]]
         sm.R_meas[a:b] = again.R_meas[again.starts[i] : again.starts[i + 1]]
+    fresh = piece_headings(sm, new_class, cfg.heading, changed)
+    own[np.isin(sm.track, changed)] = fresh[np.isin(sm.track, changed)]
     return new_class, vote_class, sm
 
 
@@ -330,22 +326,18 @@ def _classes_by_size(
     track_class: IntArray,
     sm: Smoothed,
     cfg: PipelineConfig,
+    heading: FloatArray,
 ) -> tuple[IntArray, BoolArray]:
     """(T,) each track's class, a car/truck/bus track's by its boxes (``PipelineConfig.class_by_size``), at
-    the headings of its first-pass smoothing ``sm``; and (T,) whether its boxes decided it."""
-    vehicle = np.isin(track_class[sm.track], SIZE_CLASSES)
-    heading = np.full(sm.t.shape[0], np.nan)
-    heading[vehicle] = smooth_headings(
-        sm.track[vehicle], sm.t[vehicle], sm.x[vehicle, 2:4], None, cfg.heading, track_class[sm.track[vehicle]]
-    )
+    the ``heading`` (radians per row of the first-pass smoothing ``sm``) of its pieces; and (T,) whether its
+    boxes decided it."""
     cost, best = box_size_costs(table, mappings, rows, track, track_class, sm, heading, cfg.projection.border_margin_px)
     sized = best.sum(axis=1) >= cfg.min_size_boxes
     # The boxes tell a car from a large vehicle (the cuboids differ by 4.6 m or more in length); which large
     # vehicle stays the detector's call (a truck and a bus differ by 3 m, and a turning vehicle's boxes
     # hardly tell them apart, while the detector seldom confuses the two).
     car, truck, bus = SIZE_CLASSES
-    detected = np.zeros((track_class.shape[0], len(DIMENSIONS)))
-    np.add.at(detected, (track, table.cls[rows]), table.score[rows])
+    detected = class_scores(track, table.cls[rows].astype(np.int64), table.score[rows], track_class.shape[0])
     large = np.where(detected[:, bus] > detected[:, truck], bus, truck)
     by_size = np.where(cost[:, 0] <= cost[:, 1], car, large)
     out = track_class.copy()

@@ -9,7 +9,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterator, Mapping
 
 import numpy as np
 
@@ -31,6 +31,35 @@ def _projector(mapping: GroundMapping) -> Callable[[FloatArray], FloatArray] | N
     if project is None or getattr(mapping, "pose", None) is None:
         return None
     out: Callable[[FloatArray], FloatArray] = project
+    return out
+
+
+def _camera_rows(
+    table: DetectionTable, mappings: Mapping[str, GroundMapping], rows: IntArray, use: BoolArray
+) -> Iterator[tuple[GroundMapping, Callable[[FloatArray], FloatArray], IntArray]]:
+    """Per camera whose pose is known: its mapping, its world-to-pixel projection and the positions (into
+    ``rows`` (M,)) of the rows marked in ``use`` (M,) that it saw; cameras with none are skipped."""
+    for ci, name in enumerate(table.cameras):
+        mapping = mappings.get(name)
+        project = _projector(mapping) if mapping is not None else None
+        if project is None or mapping is None:
+            continue
+        sel = np.nonzero(use & (table.camera[rows] == ci))[0]
+        if sel.size:
+            yield mapping, project, sel
+
+
+def evenly_spaced(sel: IntArray, track: IntArray, at_most: int) -> IntArray:
+    """Positions ``sel`` thinned to at most ``at_most`` per track, spread over all of its positions (every
+    ``ceil(n / at_most)``-th of its n, in row order), ordered by track (stable); ``track`` (M,) the track of
+    every position."""
+    sel = sel[np.argsort(track[sel], kind="stable")]
+    tr = track[sel]
+    first = np.r_[0, np.nonzero(np.diff(tr))[0] + 1] if tr.size else np.zeros(0, np.int64)
+    count = np.diff(np.r_[first, tr.size])
+    rank = np.arange(tr.size) - np.repeat(first, count)
+    stride = np.repeat(np.maximum(-(-count // at_most), 1), count)
+    out: IntArray = sel[rank % stride == 0]
     return out
 
 
@@ -72,24 +101,8 @@ def box_axes(
     wanted[need] = True
     total = np.zeros((n_tracks, AXIS_CANDIDATES.size))
     seen = np.zeros(n_tracks, bool)
-    for ci, name in enumerate(table.cameras):
-        mapping = mappings.get(name)
-        project = _projector(mapping) if mapping is not None else None
-        if project is None or mapping is None:
-            continue
-        sel = np.nonzero(wanted[track] & (table.camera[rows] == ci))[0]
-        if sel.size == 0:
-            continue
-        # Evenly spaced sample of at most ``per_camera`` per track (``sel`` is in row order).
-        order = np.argsort(track[sel], kind="stable")
-        sel = sel[order]
-        tr = track[sel]
-        first = np.r_[0, np.nonzero(np.diff(tr))[0] + 1]
-        count = np.diff(np.r_[first, tr.size])
-        rank = np.arange(tr.size) - np.repeat(first, count)
-        stride = np.maximum(count // per_camera, 1)
-        keep = (rank % np.repeat(stride, count) == 0) & (rank // np.repeat(stride, count) < per_camera)
-        sel = sel[keep]
+    for mapping, project, sel_all in _camera_rows(table, mappings, rows, wanted[track]):
+        sel = evenly_spaced(sel_all, track, per_camera)
         cls = track_class[track[sel]]
         dims = np.column_stack([DIMENSIONS[cls], HEIGHTS[cls]])
         cost = heading_costs(
@@ -108,6 +121,22 @@ def box_axes(
     return out
 
 
+def piece_headings(
+    sm: Smoothed, piece_class: IntArray, config: HeadingConfig, pieces: IntArray | None = None
+) -> FloatArray:
+    """(len(sm.t),) radians: each vehicle piece's heading from its own smoothed motion
+    (:func:`.heading.smooth_headings`, held within its class's turn), NaN for pedestrians and for rows not of
+    ``pieces`` (default: every piece). Each piece is solved alone, so a subset gives the same headings."""
+    heading = np.full(sm.t.shape[0], np.nan)
+    take = piece_class[sm.track] != PERSON
+    if pieces is not None:
+        take &= np.isin(sm.track, pieces)
+    r = np.nonzero(take)[0]
+    if r.size:
+        heading[r] = smooth_headings(sm.track[r], sm.t[r], sm.x[r, 2:4], None, config, piece_class[sm.track[r]])
+    return heading
+
+
 def track_headings(
     sm: Smoothed,
     piece_class: IntArray,
@@ -119,6 +148,7 @@ def track_headings(
     track_class: IntArray,
     config: HeadingConfig | None = None,
     border_margin_px: float = 2.0,
+    own: FloatArray | None = None,
 ) -> tuple[FloatArray, FloatArray]:
     """Headings of the smoothed rows, and box axes of the (linked) tracks that never moved.
 
@@ -127,6 +157,7 @@ def track_headings(
         piece_class: (P,) class of each piece. link_id: (P,) linked track of each piece.
         table, mappings: the detections and the cameras.
         rows: (M,) measurement rows; track: (M,) their linked track; track_class: (T,) its class.
+        own: the pieces' own headings (:func:`piece_headings` of ``sm``), when already made; else made here.
 
     Returns:
         ``(heading (len(sm.t),) radians or NaN for pedestrians and unresolved vehicles,
@@ -141,8 +172,8 @@ def track_headings(
     if not vehicle_row.any():
         return heading, prior
     vr = np.nonzero(vehicle_row)[0]
-    own = smooth_headings(sm.track[vr], sm.t[vr], sm.x[vr, 2:4], None, cfg, piece_class[sm.track[vr]])
-    heading[vr] = own
+    heading[vr] = (piece_headings(sm, piece_class, cfg) if own is None else own)[vr]
+    own = heading[vr]
     # Linked tracks none of whose pieces moved: their heading comes from their boxes.
     moved = np.zeros(n_tracks, bool)
     moved[link_id[sm.track[vr][np.isfinite(own)]]] = True
@@ -184,14 +215,7 @@ def refit_boxes(
     held = heading_rows[sm.order]
     cls = track_class[track]
     use = (cls != PERSON) & np.isfinite(held)
-    for ci, name in enumerate(table.cameras):
-        mapping = mappings[name]
-        project = _projector(mapping)
-        if project is None:
-            continue
-        sel = np.nonzero(use & (table.camera[rows] == ci))[0]
-        if sel.size == 0:
-            continue
+    for mapping, project, sel in _camera_rows(table, mappings, rows, use):
         c_cls = cls[sel]
         dims = np.column_stack([DIMENSIONS[c_cls], HEIGHTS[c_cls]])
         centre, cov, ok = refine_centres(
@@ -213,7 +237,7 @@ SIZE_CLASSES: tuple[int, ...] = tuple(CLASS_INDEX[name] for name in ("car", "tru
 #: The cuboids the boxes are compared with: a car's and a large vehicle's (a truck's; a bus is larger still,
 #: so its boxes too are explained better by the truck's cuboid than by the car's).
 SIZE_PROBES: tuple[int, ...] = tuple(CLASS_INDEX[name] for name in ("car", "truck"))
-#: At most this many boxes of a track are refitted (evenly spread over its life): the sum settles long before
+#: At most this many boxes of a track are refitted (:func:`evenly_spaced`): the sum settles long before
 #: (car and truck cuboids differ by 4.6 m in length; on the demo 12 decide as every box does), and refitting
 #: every box of three cuboids cost a third of the tracking (docs/benchmarks.md).
 MAX_SIZE_BOXES = 12
@@ -247,16 +271,10 @@ def box_size_costs(
     cost, best = np.zeros((n_tracks, k)), np.zeros((n_tracks, k))
     state = sm.x[sm.order]
     held = heading_rows[sm.order]
-    use = _spread(
-        np.isin(track_class[track], SIZE_CLASSES) & np.isin(table.cls[rows], SIZE_CLASSES) & np.isfinite(held),
-        track,
-        n_tracks,
-    )
-    for ci, name in enumerate(table.cameras):
-        project = _projector(mappings[name])
-        sel = np.nonzero(use & (table.camera[rows] == ci))[0]
-        if project is None or sel.size == 0:
-            continue
+    fit = np.isin(track_class[track], SIZE_CLASSES) & np.isin(table.cls[rows], SIZE_CLASSES) & np.isfinite(held)
+    use = np.zeros(rows.shape[0], bool)
+    use[evenly_spaced(np.flatnonzero(fit), track, MAX_SIZE_BOXES)] = True
+    for mapping, project, sel in _camera_rows(table, mappings, rows, use):
         per_class = np.column_stack(
             [
                 box_costs(
@@ -265,7 +283,7 @@ def box_size_costs(
                     state[sel, :2],
                     held[sel],
                     np.tile(np.append(DIMENSIONS[c], HEIGHTS[c]), (sel.size, 1)),
-                    mappings[name].image_size,
+                    mapping.image_size,
                     border_margin_px=border_margin_px,
                 )
                 for c in SIZE_PROBES
@@ -275,18 +293,3 @@ def box_size_costs(
             np.add.at(cost[:, j], track[sel], per_class[:, j])
         np.add.at(best, (track[sel], np.argmin(per_class, axis=1)), 1.0)
     return cost, best
-
-
-def _spread(use: BoolArray, track: IntArray, n_tracks: int) -> BoolArray:
-    """``use`` (M,) thinned to at most :data:`MAX_SIZE_BOXES` rows per track, every ``stride``-th of its rows."""
-    cand = np.flatnonzero(use)
-    if cand.size == 0:
-        return use
-    n_per = np.bincount(track[cand], minlength=n_tracks)
-    stride = np.maximum(1, -(-n_per // MAX_SIZE_BOXES))
-    order = cand[np.argsort(track[cand], kind="stable")]
-    first = np.concatenate([[0], np.cumsum(n_per)[:-1]])
-    rank = np.arange(order.size) - first[track[order]]
-    out = np.zeros_like(use)
-    out[order[rank % stride[track[order]] == 0]] = True
-    return out

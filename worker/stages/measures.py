@@ -98,7 +98,8 @@ def study_conflicts(*, job: Job, make_reporter: Callable[[dict[str, tuple[int, i
         return JobOutcome(Job.State.REJECTED, "There are no trajectories yet: run the tracking stage first.")
     settings = study_conflict_settings(study)
     zones = site_export(site=study.site)["zones"]
-    fingerprint = _fingerprint(results, settings, zones, movements_fingerprint_payload(site=study.site))
+    paths = site_movement_paths(site=study.site)  # learned from all the site's studies, named by the engineer
+    fingerprint = _fingerprint(results, settings, zones, movements_fingerprint_payload(paths))
     if fingerprint == results.conflicts_fingerprint and results.conflicts_csv:
         return JobOutcome(Job.State.SUCCEEDED, stage="Nothing changed since the last run: conflicts kept")
     report("Reading trajectories", 0.0)
@@ -109,9 +110,7 @@ def study_conflicts(*, job: Job, make_reporter: Callable[[dict[str, tuple[int, i
         return JobOutcome(Job.State.REJECTED, f"The trajectories file cannot be analysed: {problem}")
     report("Computing measures", 0.0)
     site_zones = zones_from_site({"zones": zones})
-    # The site's movements (learned from all its studies, named by the engineer) when it has any; else the
-    # study's own are learned inside find_conflicts.
-    paths = site_movement_paths(site=study.site)
+    # The site's movements when it has any; else the study's own are learned inside find_conflicts.
     movements = assign_movements(trajectories, paths, site_zones, settings) if paths else None
     table = find_conflicts(trajectories, settings=settings, zones=site_zones, movements=movements)
     report("Saving conflicts", 0.0)

@@ -87,11 +87,9 @@ def test_joined_pieces_take_the_vote_of_all_their_measurements_not_the_longest_p
     car, truck = CLASS_INDEX["car"], CLASS_INDEX["truck"]
     # Piece 0: 3 measurements voting truck at 0.3; piece 1: 2 voting car at 0.9; piece 2 alone, car.
     track = np.array([0, 0, 0, 1, 1, 2])
-    votes = np.zeros((6, len(DIMENSIONS)))
-    votes[[0, 1, 2], truck] = 0.3
-    votes[[3, 4], car] = 0.9
-    votes[5, car] = 0.5
-    new_track, cls, n = _relabel(np.array([0, 0, 1]), track, votes)
+    voted = np.array([truck, truck, truck, car, car, car])
+    score = np.array([0.3, 0.3, 0.3, 0.9, 0.9, 0.5])
+    new_track, cls, n = _relabel(np.array([0, 0, 1]), track, voted, score)
     assert n == 2
     assert new_track.tolist() == [0, 0, 0, 0, 0, 1]
     assert cls.tolist() == [car, car]
