@@ -10,6 +10,7 @@ import base64
 import gzip
 import io
 import json
+import re
 import sqlite3
 
 import numpy as np
@@ -105,7 +106,9 @@ def test_no_page_loads_anything_from_another_site(client_of, study, results) -> 
     for url in (f"/studies/{study.pk}/results/", f"/conflicts/{_pk(study, 1)}/", f"/studies/{study.pk}/report/"):
         html = client_of.get(url).content.decode()
         assert "/vendor/plotly.min.js?v=" in html
-        assert "cdn" not in html.lower()
+        # No resource from another host (a CDN or anything else): every src/href is on this site. (A search for
+        # the letters "cdn" failed now and then on the page's random CSRF token.)
+        assert re.search(r"""(?:src|href)\s*=\s*["'](?:https?:)?//""", html, flags=re.IGNORECASE) is None
         assert "https://" not in html
 
 
