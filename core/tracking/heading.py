@@ -137,6 +137,28 @@ def smooth_headings(
     return out
 
 
+def held_to_turn(
+    track: IntArray, t: FloatArray, heading: FloatArray, speed: FloatArray, cls: IntArray, config: HeadingConfig
+) -> FloatArray:
+    """``heading`` (K,) radians with every step's change held within the class's turn at ``speed`` (K,) m/s (the
+    bound of :func:`smooth_headings` with ``cls`` (K,)), by the exact rate limiter alone: for headings smoothed
+    at one speed and then given another (:mod:`.longitudinal`). ``track`` (K,) grouped, ``t`` (K,) seconds; NaN
+    headings stay NaN."""
+    if track.shape[0] < 2:
+        return heading.copy()
+    same = track[1:] == track[:-1]
+    dt = np.where(same, np.diff(t), 0.0)
+    finite = np.isfinite(heading)
+    # A link into or out of a NaN heading is no link (the limiter must not spread a NaN).
+    same &= finite[1:] & finite[:-1]
+    bound = _step_bounds(cls, speed, dt, same, config)
+    out = heading.copy()
+    out[finite] = 0.0
+    limited = _rate_limited(np.where(finite, heading, 0.0), same, bound)
+    out[finite] = limited[finite]
+    return out
+
+
 def _solve(w: FloatArray, p: FloatArray, rhs: FloatArray) -> FloatArray:
     """Headings (K,) radians minimising ``sum w_k |u_k - d_k|^2 + sum p_k |u_{k+1} - u_k|^2`` (``rhs`` (K, 2) =
     ``w_k d_k``; ``p`` (K-1,), 0 between tracks): one tridiagonal solve."""

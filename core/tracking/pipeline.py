@@ -8,7 +8,8 @@
    and bridge longer gaps (:func:`.stitch.link_tracklets`);
 5. vehicles: refit each camera's box with the track's heading and class dimensions
    (:func:`..fusion.footprint.refine_centres`) and smooth again;
-6. resample on the slot grid, compute kinematics and write the Trajectories table.
+6. resample on the slot grid; vehicles: smooth the headings (:mod:`.heading`), then the motion along them
+   (:mod:`.longitudinal`); compute kinematics and write the Trajectories table.
 
 :func:`run` does one recording (or one chunk); :func:`run_chunked` cuts a long recording into
 overlapping chunks, runs each (in production: one worker task per chunk) and stitches them.
@@ -37,9 +38,10 @@ from ..fusion.projection import (
     project_detections,
 )
 from .duplicates import DuplicateConfig, duplicate_tracks
-from .heading import HeadingConfig, smooth_headings
+from .heading import HeadingConfig, held_to_turn, smooth_headings
 from .kalman import FloatArray
-from .kinematics import kinematics
+from .kinematics import Kinematics, kinematics
+from .longitudinal import LongitudinalConfig, headings_at, smooth_along_heading
 from .smooth import IntArray, Smoothed, resample, smooth_batch
 from .stitch import LinkConfig, StitchConfig, chunk_bounds, link_tracklets, stitch_chunks, track_ends_of
 from .tracker import track_detections
@@ -77,6 +79,9 @@ class PipelineConfig:
             car from a truck poorly (a pickup, a van or a car seen from behind is often a "truck"), and the
             class sets the footprint the conflicts measure: a car typed "truck" is 4.6 m too long.
         min_size_boxes: a piece with fewer boxes that have a heading keeps the detector's vote.
+        longitudinal: settings of the last smoothing of a vehicle's motion along its smoothed heading
+            (:mod:`.longitudinal`: its speed changes only as a vehicle's can, its sideways steps are a drift
+            within the lane); None to keep the constant-velocity smoothing's motion.
     """
 
     projection: ProjectionConfig = field(default_factory=ProjectionConfig)
@@ -91,6 +96,7 @@ class PipelineConfig:
     duplicates: DuplicateConfig | None = field(default_factory=DuplicateConfig)
     class_by_size: bool = True
     min_size_boxes: int = 5
+    longitudinal: LongitudinalConfig | None = field(default_factory=LongitudinalConfig)
 
 
 @dataclass(frozen=True, eq=False)
@@ -260,6 +266,8 @@ def run(
     kin = kinematics(tr, t, state[:, 2:])
     cls = track_class[tr]
     heading_deg, state = _vehicle_headings(tr, t, state, cls, prior, kin.heading_deg, kin.speed, cfg)
+    state, heading_deg, kin = _along_heading_motion(sm, tr, t, state, kin, cls, heading_deg, track_class, fused, cfg)
+    clock.lap("along heading")
     dims = DIMENSIONS[cls]
     df = trajectories_frame(tr, cls, slot, t, state, kin.speed, kin.accel, heading_deg, dims)
     df["cameras"] = step_cameras(
@@ -313,6 +321,8 @@ def _sized(
         a, b = sm.starts[k], sm.starts[k + 1]
         sm.x[a:b] = again.x[again.starts[i] : again.starts[i + 1]]
         sm.R_meas[a:b] = again.R_meas[again.starts[i] : again.starts[i + 1]]
+        if sm.z is not None and again.z is not None:
+            sm.z[a:b] = again.z[again.starts[i] : again.starts[i + 1]]
     fresh = piece_headings(sm, new_class, cfg.heading, changed)
     own[np.isin(sm.track, changed)] = fresh[np.isin(sm.track, changed)]
     return new_class, vote_class, sm
@@ -368,6 +378,59 @@ def _vehicle_headings(
     return heading_deg, along_heading(state, speed, veh, own, np.radians(cfg.max_slip_deg))
 
 
+def _along_heading_motion(
+    sm: Smoothed,
+    tr: IntArray,
+    t: FloatArray,
+    state: FloatArray,
+    kin: Kinematics,
+    cls: IntArray,
+    heading_deg: FloatArray,
+    track_class: IntArray,
+    fused: FusedObservations,
+    cfg: PipelineConfig,
+) -> tuple[FloatArray, FloatArray, Kinematics]:
+    """The vehicles' positions and velocities (rows ``tr``, ``t`` of the slot grid, ``state`` (K, 4)) smoothed
+    again along their headings (``heading_deg`` (K,); :mod:`.longitudinal`, ``cfg.longitudinal``). Returns
+    ``(state, heading_deg, kin)``: the headings held again within each class's turn at the new speeds
+    (:func:`.heading.held_to_turn`), and the kinematics of the result; all as given with ``cfg.longitudinal``
+    None or no vehicle. A step whose velocity slips off its heading (``cfg.max_slip_deg``, see
+    :func:`along_heading`), and every step of a track whose first smoothing accelerates beyond
+    ``cfg.longitudinal.implausible_accel_mps2`` somewhere, keep the state they had."""
+    veh = cls != PERSON
+    if cfg.longitudinal is None or not veh.any():
+        return state, heading_deg, kin
+    heading = np.radians(heading_deg)
+    at_rows = headings_at(tr[veh], t[veh], heading[veh], sm.track, sm.t)
+    x, smoothed = smooth_along_heading(sm, at_rows, track_class, cfg.longitudinal)
+    # A track whose positions demand more acceleration than any vehicle can make is two road users, not one
+    # badly smoothed: it keeps the motion of its positions, for the conflicts' plausibility check to see.
+    beyond = veh & (np.abs(kin.accel) > cfg.longitudinal.implausible_accel_mps2)
+    smoothed[np.unique(tr[beyond])] = False
+    _, _, _, again = resample(replace(sm, x=x), fused.rate_hz, fused.origin_s)
+    speed = np.hypot(state[:, 2], state[:, 3])
+    keep = ~smoothed[tr] | ~np.isfinite(heading) | slipping(state, speed, heading, np.radians(cfg.max_slip_deg))
+    out = np.where(keep[:, None], state, again)
+    # The headings were held within each class's turn at the speeds of the first smoothing; held again at these.
+    new_speed = np.hypot(out[:, 2], out[:, 3])
+    rows = np.flatnonzero(~keep)
+    held = held_to_turn(tr[rows], t[rows], heading[rows], new_speed[rows], cls[rows], cfg.heading)
+    signed = np.sign(np.cos(np.arctan2(out[rows, 3], out[rows, 2]) - heading[rows]))
+    out[rows, 2] = signed * new_speed[rows] * np.cos(held)
+    out[rows, 3] = signed * new_speed[rows] * np.sin(held)
+    heading_deg = heading_deg.copy()
+    heading_deg[rows] = np.degrees(held) % 360.0
+    return out, heading_deg, kinematics(tr, t, out[:, 2:])
+
+
+def slipping(state: FloatArray, speed: FloatArray, heading: FloatArray, max_slip_rad: float) -> BoolArray:
+    """(K,) steps whose velocity (``state`` (K, 4), ``speed`` (K,) m/s) is more than ``max_slip_rad`` off
+    ``heading`` (K,) radians at :data:`SLIP_MIN_SPEED_MPS` or more (see :func:`along_heading`)."""
+    slip = np.abs(np.angle(np.exp(1j * (np.arctan2(state[:, 3], state[:, 2]) - heading))))
+    out: BoolArray = (speed >= SLIP_MIN_SPEED_MPS) & (slip > max_slip_rad)
+    return out
+
+
 #: Below this speed (m/s) the velocity's direction is too noisy to overrule the heading.
 SLIP_MIN_SPEED_MPS = 1.0
 
@@ -384,8 +447,7 @@ def along_heading(
     A vehicle does not slide sideways; a step whose velocity (at :data:`SLIP_MIN_SPEED_MPS` or more) is
     more than ``max_slip_rad`` off its heading keeps its velocity (see ``PipelineConfig.max_slip_deg``)."""
     rows = np.flatnonzero(vehicle)
-    slip = np.abs(np.angle(np.exp(1j * (np.arctan2(state[rows, 3], state[rows, 2]) - heading))))
-    known = np.isfinite(heading) & ~((speed[rows] >= SLIP_MIN_SPEED_MPS) & (slip > max_slip_rad))
+    known = np.isfinite(heading) & ~slipping(state[rows], speed[rows], heading, max_slip_rad)
     steps = rows[known]
     out = state.copy()
     out[steps, 2] = speed[steps] * np.cos(heading[known])

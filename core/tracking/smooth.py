@@ -35,6 +35,7 @@ class Smoothed:
         order: (M,) int64: for :func:`rts_smooth` the input row of each output row; for
             :func:`smooth_batch` the output row of each input row (merged rows share one).
         R_meas: (M, 2, 2) float64 measurement covariance of each row.
+        z: (M, 2) float64 measured position of each row (merged, as ``R_meas``), metres; None if not kept.
     """
 
     track: IntArray
@@ -45,6 +46,7 @@ class Smoothed:
     starts: IntArray
     order: IntArray
     R_meas: FloatArray
+    z: FloatArray | None = None
 
 
 def _order(track: IntArray, t: FloatArray, n_tracks: int) -> tuple[IntArray, IntArray, IntArray]:
@@ -86,7 +88,7 @@ def rts_smooth(
     xp = np.zeros((m, 4))
     pp = np.zeros((m, 4, 4))
     if m == 0:
-        return Smoothed(tr, ts, xf, pf, xf.copy(), starts, order, rs)
+        return Smoothed(tr, ts, xf, pf, xf.copy(), starts, order, rs, zs)
     # Tracks by decreasing length: those still running at step j are a prefix.
     by_len = np.argsort(-counts, kind="stable")
     len_sorted = counts[by_len]
@@ -115,7 +117,7 @@ def rts_smooth(
         gain = pf[rows] @ np.swapaxes(f, 1, 2) @ np.linalg.inv(pp[rows + 1])
         xs[rows] = xf[rows] + np.einsum("nij,nj->ni", gain, xs[rows + 1] - xp[rows + 1])
         ps[rows] = pf[rows] + gain @ (ps[rows + 1] - pp[rows + 1]) @ np.swapaxes(gain, 1, 2)
-    return Smoothed(track=tr, t=ts, x=xs, P=ps, x_filt=xf, starts=starts, order=order, R_meas=rs)
+    return Smoothed(track=tr, t=ts, x=xs, P=ps, x_filt=xf, starts=starts, order=order, R_meas=rs, z=zs)
 
 
 def resample(sm: Smoothed, rate_hz: float, origin_s: float) -> tuple[IntArray, IntArray, FloatArray, FloatArray]:
@@ -199,7 +201,6 @@ def smooth_batch(
     are NaN (use :func:`track_ends` for covariances at the ends), ``order`` maps each input row
     to its output row.
     """
-    from scipy.linalg import solveh_banded
 
     n_tracks = int(q.shape[0])
     order = np.lexsort((t, track))
@@ -215,7 +216,9 @@ def smooth_batch(
     inv_out[order] = gid
     if n == 0:
         empty = np.zeros((0, 4))
-        return Smoothed(mtr, np.zeros(0), empty, np.zeros((0, 4, 4)), empty, starts, inv_out, np.zeros((0, 2, 2)))
+        return Smoothed(
+            mtr, np.zeros(0), empty, np.zeros((0, 4, 4)), empty, starts, inv_out, np.zeros((0, 2, 2)), np.zeros((0, 2))
+        )
     w = kalman.inv2(rs)
     wz = np.einsum("nij,nj->ni", w, zs)
     info: FloatArray = np.asarray(
@@ -272,16 +275,33 @@ def smooth_batch(
         ab[1, 0::4] += weights[:, 1, 0]
         rhs = np.zeros((n, 4))
         rhs[:, :2] = np.einsum("nij,nj->ni", weights, zm)
-        if jit.AVAILABLE:
-            x = jit.solveh_banded_lower(ab, rhs.reshape(-1)).reshape(n, 4)
-        else:
-            x = solveh_banded(ab, rhs.reshape(-1), lower=True, check_finite=False).reshape(n, 4)
+        x = solve_banded(ab, rhs.reshape(-1)).reshape(n, 4)
         if k + 1 < passes:
             weights = _robust_weights(zm - x[:, :2], info, outlier_nis)
     nan4 = np.full((n, 4), np.nan)
     return Smoothed(
-        track=mtr, t=tm, x=x, P=np.full((n, 4, 4), np.nan), x_filt=nan4, starts=starts, order=inv_out, R_meas=r_merged
+        track=mtr,
+        t=tm,
+        x=x,
+        P=np.full((n, 4, 4), np.nan),
+        x_filt=nan4,
+        starts=starts,
+        order=inv_out,
+        R_meas=r_merged,
+        z=zm,
     )
+
+
+def solve_banded(ab: FloatArray, b: FloatArray) -> FloatArray:
+    """``A x = b`` for a symmetric positive definite banded ``A`` in lower form (``ab[i, j] = A[j + i, j]``,
+    (kd + 1, N)), ``b`` (N,): compiled (:func:`..fusion.jit.solveh_banded_lower`) when numba is there, else
+    scipy's ``solveh_banded``."""
+    from scipy.linalg import solveh_banded
+
+    if jit.AVAILABLE:
+        out: FloatArray = jit.solveh_banded_lower(ab, b)
+        return out
+    return np.asarray(solveh_banded(ab, b, lower=True, check_finite=False), np.float64)
 
 
 def _robust_weights(resid: FloatArray, info: FloatArray, outlier_nis: float) -> FloatArray:

@@ -125,3 +125,27 @@ def test_the_scene_generator_imports_no_framework() -> None:
             if isinstance(n, ast.ImportFrom) and n.module and n.level == 0
         }
         assert not roots & {"django", "celery", "kombu"}, path
+
+
+def test_vehicle_speeds_smoothed_along_their_headings_beat_the_constant_velocity_ones(scene: Scene, table) -> None:  # type: ignore[no-untyped-def]
+    """The last smoothing of a vehicle's motion along its heading (core.tracking.longitudinal): speeds closer
+    to the truth than those of the constant-velocity smoothing alone, no sideways velocity, and no vehicle that
+    accelerates or turns beyond a vehicle's bounds where the constant-velocity smoothing did not."""
+    from dataclasses import replace
+
+    from core.tracking.pipeline import PipelineConfig
+
+    mappings = mappings_from_site(scene.site)
+    along = run(table, mappings)
+    plain = run(table, mappings, replace(PipelineConfig(), longitudinal=None))
+    area = scene.layout.study_area
+    rmse_along = evaluate(scene.truth, table, None, None, along.trajectories, area).tracking["speed RMSE (m/s)"]
+    rmse_plain = evaluate(scene.truth, table, None, None, plain.trajectories, area).tracking["speed RMSE (m/s)"]
+    assert rmse_along < 0.95 * rmse_plain
+    df = along.trajectories
+    moving = (df["class"] != "person") & (df["speed"] > 2.0)
+    travel = np.degrees(np.arctan2(df.loc[moving, "vy"], df.loc[moving, "vx"]))
+    slip = np.abs((travel - df.loc[moving, "heading_deg"] + 180.0) % 360.0 - 180.0)
+    assert (slip < 1.0).mean() > 0.99
+    vehicles = df["class"] != "person"
+    assert df.loc[vehicles, "accel"].abs().max() <= max(9.81, plain.trajectories.loc[vehicles, "accel"].abs().max())
