@@ -153,7 +153,6 @@ def held_to_turn(
     same &= finite[1:] & finite[:-1]
     bound = _step_bounds(cls, speed, dt, same, config)
     out = heading.copy()
-    out[finite] = 0.0
     limited = _rate_limited(np.where(finite, heading, 0.0), same, bound)
     out[finite] = limited[finite]
     return out

@@ -130,7 +130,7 @@ def smooth_along_heading(
     m = sm.t.shape[0]
     if m == 0 or sm.z is None:
         return out, np.zeros(track_class.shape[0], bool)
-    q_class = per_class({k: v for k, v in cfg.process_noise.items()}, default=np.nan)
+    q_class = per_class(cfg.process_noise, default=np.nan)
     q_track = q_class[track_class]
     bad = np.bincount(sm.track, ~np.isfinite(heading), track_class.shape[0]) > 0
     use_track = np.isfinite(q_track) & ~bad
