@@ -31,7 +31,7 @@ import numpy.typing as npt
 
 from ..classes import per_class
 from . import kalman
-from .smooth import Smoothed, solve_banded
+from .smooth import Smoothed, bracket, solve_banded
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
@@ -94,12 +94,7 @@ def headings_at(
     unwrapped = heading.copy()
     finite = np.isfinite(unwrapped)
     unwrapped[finite] = np.unwrap(unwrapped[finite])
-    key_rows = track_rows.astype(np.float64) * 1e7 + t_rows
-    key = track.astype(np.float64) * 1e7 + t
-    i = np.clip(np.searchsorted(key_rows, key, side="right") - 1, lo, hi)
-    j = np.minimum(i + 1, hi)
-    h = t_rows[j] - t_rows[i]
-    s = np.where(h > 0, (t - t_rows[i]) / np.where(h > 0, h, 1.0), 0.0).clip(0.0, 1.0)
+    i, j, _, s = bracket(track_rows, t_rows, lo, hi, track, t)
     # At a row's own time its heading alone counts (a NaN neighbour does not spread into it).
     val = np.where(
         s <= 0.0, unwrapped[i], np.where(s >= 1.0, unwrapped[j], unwrapped[i] * (1.0 - s) + unwrapped[j] * s)

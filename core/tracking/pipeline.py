@@ -408,8 +408,7 @@ def _along_heading_motion(
     beyond = veh & (np.abs(kin.accel) > cfg.longitudinal.implausible_accel_mps2)
     smoothed[np.unique(tr[beyond])] = False
     _, _, _, again = resample(replace(sm, x=x), fused.rate_hz, fused.origin_s)
-    speed = np.hypot(state[:, 2], state[:, 3])
-    keep = ~smoothed[tr] | ~np.isfinite(heading) | slipping(state, speed, heading, np.radians(cfg.max_slip_deg))
+    keep = ~smoothed[tr] | ~np.isfinite(heading) | slipping(state, kin.speed, heading, np.radians(cfg.max_slip_deg))
     out = np.where(keep[:, None], state, again)
     # The headings were held within each class's turn at the speeds of the first smoothing; held again at these.
     new_speed = np.hypot(out[:, 2], out[:, 3])

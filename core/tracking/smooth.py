@@ -145,17 +145,7 @@ def resample(sm: Smoothed, rate_hz: float, origin_s: float) -> tuple[IntArray, I
     total = int(n_k.sum())
     slot = np.repeat(k0, n_k) + (np.arange(total) - np.repeat(np.cumsum(n_k) - n_k, n_k))
     tau = origin_s + slot / rate_hz
-    # Bracketing measurement rows: last row of the track with t <= tau.
-    key_rows = sm.track.astype(np.float64) * 1e7 + sm.t
-    key_q = tr.astype(np.float64) * 1e7 + tau
-    # The key is only exact to ~1e-9 s relative; fine for studies shorter than ~100 days.
-    i = np.searchsorted(key_rows, key_q + 1e-9, side="right") - 1
-    lo_row = sm.starts[tr]
-    hi_row = sm.starts[tr + 1] - 1
-    i = np.clip(i, lo_row, hi_row)
-    j = np.minimum(i + 1, hi_row)
-    h = sm.t[j] - sm.t[i]
-    s = np.where(h > 0, (tau - sm.t[i]) / np.where(h > 0, h, 1.0), 0.0).clip(0.0, 1.0)
+    i, j, h, s = bracket(sm.track, sm.t, sm.starts[tr], sm.starts[tr + 1] - 1, tr, tau)
     p0, v0, p1, v1 = sm.x[i, :2], sm.x[i, 2:], sm.x[j, :2], sm.x[j, 2:]
     s2, s3 = s * s, s * s * s
     h00, h10, h01, h11 = 2 * s3 - 3 * s2 + 1, s3 - 2 * s2 + s, -2 * s3 + 3 * s2, s3 - s2
@@ -168,6 +158,23 @@ def resample(sm: Smoothed, rate_hz: float, origin_s: float) -> tuple[IntArray, I
     vel = np.where(hh > 0, vel, v0)
     del n_tracks
     return tr.astype(np.int64), slot.astype(np.int64), tau, np.concatenate([pos, vel], axis=1)
+
+
+def bracket(
+    track_rows: IntArray, t_rows: FloatArray, lo: IntArray, hi: IntArray, track: IntArray, t: FloatArray
+) -> tuple[IntArray, IntArray, FloatArray, FloatArray]:
+    """The rows that bracket each query time: for ``track`` (Q,), ``t`` (Q,) s, the last row ``i`` of that track
+    with ``t_rows[i] <= t`` and the next ``j`` (both held within the track's rows ``lo`` .. ``hi`` (Q,)), their
+    spacing ``h`` (Q,) s and the fraction ``s`` (Q,) in [0, 1] of the way from ``i`` to ``j``. The rows
+    ``track_rows`` (K,), ``t_rows`` (K,) are sorted by track, then time."""
+    key_rows = track_rows.astype(np.float64) * 1e7 + t_rows
+    key_q = track.astype(np.float64) * 1e7 + t
+    # The key is only exact to ~1e-9 s relative; fine for studies shorter than ~100 days.
+    i = np.clip(np.searchsorted(key_rows, key_q + 1e-9, side="right") - 1, lo, hi)
+    j = np.minimum(i + 1, hi)
+    h = t_rows[j] - t_rows[i]
+    s = np.where(h > 0, (t - t_rows[i]) / np.where(h > 0, h, 1.0), 0.0).clip(0.0, 1.0)
+    return i, j, h, s
 
 
 def smooth_batch(
