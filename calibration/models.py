@@ -23,6 +23,9 @@ class Site(models.Model):
     # null until the user gives the plan's scale.
     plan_pixel_to_plan = models.JSONField(null=True, blank=True)
     plan_scale_note = models.CharField(max_length=300, blank=True)
+    # How the plan image is turned on the pages, degrees clockwise in [0, 360) (north is not always up on a
+    # photo or a drawing); only the display: plan metres do not depend on it (calibration/plan_view.py).
+    plan_rotation_deg = models.FloatField(default=0.0)
     created_by = models.ForeignKey(
         settings.AUTH_USER_MODEL, on_delete=models.SET_NULL, null=True, blank=True, related_name="+"
     )

@@ -28,6 +28,9 @@ from core.geometry.pose import GroundModelFit, PoseFit, fit_ground_model
 from core.geometry.regions import MAX_REGION_NAME, RegionFit, check_region, fit_regions
 from core.problems import Problem
 
+#: A homography has 8 unknowns: 4 pairs fix it exactly, with nothing left over to check it.
+HOMOGRAPHY_MIN_PAIRS = 4
+
 
 def _num(value: float) -> float | None:
     return float(value) if np.isfinite(value) else None
@@ -56,6 +59,12 @@ class PairsOutcome:
     region_of: list[str | None] = field(default_factory=list)
     region_errors_m: list[float | None] = field(default_factory=list)
 
+    @property
+    def exact(self) -> bool:
+        """True when the model in use was fitted on exactly as many pairs as it has unknowns (a homography
+        on 4 inliers): it then passes through every pair, so its RMS error of 0 checks nothing."""
+        return self.rms_m is not None and self.model == "homography" and sum(self.inliers) <= HOMOGRAPHY_MIN_PAIRS
+
     def as_dict(self) -> dict[str, Any]:
         return {
             "pairs": self.pairs,
@@ -65,6 +74,7 @@ class PairsOutcome:
             "message": self.message,
             "warnings": self.warnings,
             "fitted": self.rms_m is not None,
+            "exact": self.exact,
             "model": self.model,
             "model_reason": self.model_reason,
             "homography_rms_m": self.homography_rms_m,

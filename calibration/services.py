@@ -16,6 +16,7 @@ from accounts.models import Team
 from calibration import limits
 from calibration.models import Camera, Site, Zone
 from calibration.plan_image import check_plan_image
+from calibration.plan_view import normalise_deg, north_in_image_deg
 from calibration.site_file import (
     CameraSpec,
     PointPair,
@@ -27,6 +28,7 @@ from calibration.site_file import (
     site_file_dict,
 )
 from core.geometry.camera import CameraModel, GeometryError
+from core.geometry.homography import image_to_plan
 from core.geometry.plan import metres_per_pixel, pixel_to_plan_from_distance, pixel_to_plan_from_latlon
 
 
@@ -103,6 +105,22 @@ def camera_model_of(camera: Camera) -> CameraModel | None:
         return None
 
 
+def homography_rms_over_pairs(camera: Camera) -> float | None:
+    """RMS distance (m) between where ``camera.H`` puts each pair's image point and its plan point; None
+    without an H, without pairs, or when no pair maps onto the ground (all beyond the horizon)."""
+    if camera.H is None or not camera.point_pairs:
+        return None
+    image = np.asarray([p["image"] for p in camera.point_pairs], dtype=np.float64)
+    plan = np.asarray([p["plan"] for p in camera.point_pairs], dtype=np.float64)
+    try:
+        mapped = image_to_plan(camera_model_of(camera), camera.H, image)
+    except (GeometryError, ValueError):
+        return None
+    errors = np.linalg.norm(mapped - plan, axis=1)
+    errors = errors[np.isfinite(errors)]
+    return float(np.sqrt(np.mean(errors**2))) if errors.size else None
+
+
 def site_plan_scale_set(
     *,
     site: Site,
@@ -141,6 +159,27 @@ def site_plan_scale_set(
     site.plan_pixel_to_plan = matrix.tolist()
     site.plan_scale_note = f"{note}; {metres_per_pixel(matrix) * 100:.2f} cm per pixel"
     site.save(update_fields=["plan_pixel_to_plan", "plan_scale_note"])
+    return site
+
+
+def site_plan_rotation_set(*, site: Site, rotation_deg: Any = None, north_up: bool = False) -> Site:
+    """Turn the plan on the pages: by ``rotation_deg`` degrees clockwise (a number or numeric text), or, with
+    ``north_up``, by what puts north up (known once the plan has its scale). Only the display changes."""
+    if north_up:
+        turn = north_in_image_deg(site.plan_pixel_to_plan)
+        if turn is None:
+            raise ValidationError("Give the plan its scale first: north is known from it.")
+        degrees = -turn
+    else:
+        try:
+            given = limits.optional_number(rotation_deg, "The plan's rotation")
+        except limits.InputError as exc:
+            raise ValidationError(exc.message) from exc
+        if given is None:
+            raise ValidationError("Give the plan's rotation in degrees, clockwise (e.g. 90).")
+        degrees = given
+    site.plan_rotation_deg = normalise_deg(degrees)
+    site.save(update_fields=["plan_rotation_deg"])
     return site
 
 
@@ -258,6 +297,9 @@ def site_import(
         camera.intrinsics_source = "imported from a site file" if camera_spec.K else ""
         camera.point_pairs = [{"image": list(p.image), "plan": list(p.plan)} for p in camera_spec.point_pairs]
         camera.H = camera_spec.H
+        # The file's H is kept as it is (it may be better than a refit: the demo's is the rendering camera's
+        # own), but its error over the file's pairs is measured here: without it the site page has no RMS.
+        camera.homography_rms_m = homography_rms_over_pairs(camera)
         camera.rois = [[list(point) for point in roi] for roi in camera_spec.rois]
         camera.ground_model = camera_spec.ground_model
         camera.regions = [

@@ -6,6 +6,7 @@ Thin: each view parses, calls a service in ``calibration.workbench_services`` or
 
 from __future__ import annotations
 
+import json
 from typing import Any
 
 import numpy as np
@@ -20,14 +21,17 @@ from django.views.decorators.http import require_GET, require_http_methods, requ
 from accounts.selectors import signed_in_user, teams_of
 from calibration import limits
 from calibration import workbench_services as cams
+from calibration.checklist import camera_checklist
 from calibration.forms import CheckerboardForm, IntrinsicsFileForm, IntrinsicsValuesForm, PlanImageForm, SiteImportForm
 from calibration.models import Camera, Zone
+from calibration.plan_view import plan_view
 from calibration.selectors import camera_get, site_get, sites_visible_to
 from calibration.services import (
     camera_model_of,
     site_export,
     site_import,
     site_plan_image_set,
+    site_plan_rotation_set,
     site_plan_scale_set,
     zone_delete,
     zone_save,
@@ -62,6 +66,9 @@ def workbench(request: HttpRequest, camera_id: int) -> HttpResponseBase:
     camera = camera_get(user=request.user, camera_id=camera_id)
     site = camera.site
     has_clip = camera.clips.filter(status="valid").exists()
+    fit = cams.camera_pairs_state(camera=camera)
+    checklist = camera_checklist(camera=camera, fit=fit)
+    view = plan_view(site)
     data = {
         "camera": {
             "id": camera.pk,
@@ -78,8 +85,10 @@ def workbench(request: HttpRequest, camera_id: int) -> HttpResponseBase:
             "pixel_to_plan": site.plan_pixel_to_plan,
             "zones": _zones(site.pk),
             "zone_kinds": Zone.Kind.choices,
+            "view": view.as_dict(),
         },
-        "fit": cams.camera_pairs_state(camera=camera).as_dict(),
+        "fit": fit.as_dict(),
+        "checklist": checklist.as_dict(),
     }
     return render(
         request,
@@ -91,12 +100,25 @@ def workbench(request: HttpRequest, camera_id: int) -> HttpResponseBase:
             "workbench_data": data,
             "checkerboard_form": CheckerboardForm(),
             "file_form": IntrinsicsFileForm(),
-            "values_form": IntrinsicsValuesForm(initial={"kind": camera.lens}),
+            "values_form": IntrinsicsValuesForm(initial=_values_initial(camera)),
             "plan_form": PlanImageForm(),
             "other_cameras": site.cameras.exclude(pk=camera.pk),
             "intrinsics_summary": camera_model_summary(camera),
+            "checklist": checklist,
+            "plan_view": view,
+            # The lens forms are folded away once nothing is to be done about the lens.
+            "lens_open": checklist.step("lens").state in ("todo", "check"),
         },
     )
+
+
+def _values_initial(camera: Camera) -> dict[str, Any]:
+    """The "by hand" form filled with the camera's current values, so a change starts from them."""
+    initial: dict[str, Any] = {"kind": camera.lens}
+    if camera.K is not None:
+        initial["K"] = json.dumps(camera.K)
+        initial["dist"] = json.dumps(list(camera.dist or []))
+    return initial
 
 
 @require_GET
@@ -286,10 +308,36 @@ def site_plan_image_upload(request: HttpRequest, site_id: int) -> HttpResponseBa
         messages.success(request, "Plan image saved; now give its scale (two points on it).")
     except ValidationError as exc:
         messages.error(request, " ".join(exc.messages))
+    return _back(request, site.pk)
+
+
+@require_POST
+def site_plan_rotation(request: HttpRequest, site_id: int) -> HttpResponseBase:
+    """The form that turns the plan on the pages: ``rotation_deg``, or ``north_up`` to put north up."""
+    site = site_get(user=request.user, site_id=site_id)
+    try:
+        site_plan_rotation_set(
+            site=site, rotation_deg=request.POST.get("rotation_deg"), north_up=bool(request.POST.get("north_up"))
+        )
+        messages.success(request, f"The plan is shown turned {site.plan_rotation_deg:g}° clockwise.")
+    except ValidationError as exc:
+        messages.error(request, " ".join(exc.messages) + " Nothing was saved.")
+    return _back(request, site.pk)
+
+
+def _back(request: HttpRequest, site_id: int) -> HttpResponseBase:
+    """Back to the page the form was on (``back``, this host only), else the site page."""
     back = request.POST.get("back", "")
     if url_has_allowed_host_and_scheme(back, allowed_hosts={request.get_host()}):
         return redirect(back)
-    return redirect("site-detail", site_id=site.pk)
+    return redirect("site-detail", site_id=site_id)
+
+
+@require_GET
+def camera_checklist_api(request: HttpRequest, camera_id: int) -> JsonResponse:
+    """The camera's calibration checklist (:mod:`calibration.checklist`), for the workbench to redraw."""
+    camera = camera_get(user=request.user, camera_id=camera_id)
+    return JsonResponse(camera_checklist(camera=camera).as_dict())
 
 
 @require_GET

@@ -22,6 +22,7 @@ urlpatterns = [
     path("sites/import/", bench.site_file_import, name="site-import"),
     path("sites/<int:site_id>/site.json", bench.site_file_download, name="site-file"),
     path("sites/<int:site_id>/plan-image/", bench.site_plan_image_upload, name="site-plan-upload"),
+    path("sites/<int:site_id>/plan-rotation/", bench.site_plan_rotation, name="site-plan-rotation"),
     # Calibration workbench
     path("cameras/<int:camera_id>/calibrate/", bench.workbench, name="camera-workbench"),
     path("cameras/<int:camera_id>/frame.jpg", bench.camera_frame_image, name="camera-frame"),
@@ -30,6 +31,7 @@ urlpatterns = [
     path("api/cameras/<int:camera_id>/pairs", bench.camera_pairs_api, name="api-camera-pairs"),
     path("api/cameras/<int:camera_id>/rois", bench.camera_rois_api, name="api-camera-rois"),
     path("api/cameras/<int:camera_id>/zones", bench.camera_zones_api, name="api-camera-zones"),
+    path("api/cameras/<int:camera_id>/checklist", bench.camera_checklist_api, name="api-camera-checklist"),
     path("api/cameras/<int:camera_id>/plumb-lines", bench.camera_plumb_lines_api, name="api-camera-plumb-lines"),
     path("api/sites/<int:site_id>/plan-scale", bench.site_plan_scale_api, name="api-site-plan-scale"),
     path("api/sites/<int:site_id>/zones", bench.site_zones_api, name="api-site-zones"),

@@ -30,6 +30,7 @@
     loupe: null,            // {side, zoom, centre: [u, v]} while a loupe is shown (read by the tests)
   };
   const NUDGE_PX = 0.25, NUDGE_SHIFT_PX = 1;
+  const PLAN_TURN_RAD = ((data.site.view && data.site.view.rotation_deg) || 0) * Math.PI / 180;
   const LOUPE_ZOOM = 8, LOUPE_SIZE = 168;  // screen pixels per image pixel; CSS pixels across (21 image px)
 
   const cameraSvg = document.getElementById("camera-svg");
@@ -327,7 +328,10 @@
         ? `Camera pose fitted from ${fitted} pairs: RMS error ${state.fit.rms_m.toFixed(3)} m `
           + `(${pose.rms_px.toFixed(2)} px), camera ${pose.height_m.toFixed(1)} m above the ground; `
           + `homography RMS ${state.fit.homography_rms_m.toFixed(3)} m.`
-        : `Homography fitted from ${fitted} pairs: RMS error ${state.fit.rms_m.toFixed(3)} m.`;
+        : state.fit.exact
+          ? `Homography fitted from ${fitted} pairs: an exact fit, no check possible (it passes through every pair, `
+            + "so its error of 0 says nothing); add pairs, 8 or more spread out, to measure it."
+          : `Homography fitted from ${fitted} pairs: RMS error ${state.fit.rms_m.toFixed(3)} m.`;
       summary.textContent = head + (state.fit.model_reason ? ` ${state.fit.model_reason}.` : "")
         + (state.fit.warnings.length ? " " + state.fit.warnings.join(" ") : "");
     } else {
@@ -359,6 +363,7 @@
     state.fit = result.data;
     state.regionDraft = [];
     draw();
+    refreshChecklist();
     return true;
   }
   const savedRegions = () => (state.fit.regions || []).map((r) => ({ name: r.name, polygon: r.polygon }));
@@ -408,6 +413,7 @@
     try { await saving; } finally { saving = null; }
     draw();
     refreshOverlay();
+    refreshChecklist();
     if (document.getElementById("show-zones").checked) await loadCameraZones();
   }
   async function savePairsOnce() {
@@ -455,7 +461,8 @@
     const side = sideOf(svg);
     canvas.dataset.zoom = String(LOUPE_ZOOM);
     function place(p) {
-      const pane = svg.parentElement.getBoundingClientRect();
+      // Relative to the loupe's container: the plan's sits outside the turned pane (plan_view.js).
+      const pane = (canvas.offsetParent || svg.parentElement).getBoundingClientRect();
       const [cx, cy] = toClient(svg, p);
       const x = cx - pane.left, y = cy - pane.top, gap = 24;
       let left = x + gap, top = y - gap - LOUPE_SIZE;
@@ -476,6 +483,13 @@
       ctx.imageSmoothingEnabled = false;
       ctx.fillStyle = "#20262e";
       ctx.fillRect(0, 0, size, size);
+      // On a turned plan the loupe turns with it, so what it shows lies as the plan does on the page.
+      const turn = side === "plan" ? PLAN_TURN_RAD : 0;
+      if (turn) {
+        ctx.translate(size / 2, size / 2);
+        ctx.rotate(turn);
+        ctx.translate(-size / 2, -size / 2);
+      }
       const span = size / zoom, sx = centre[0] - span / 2, sy = centre[1] - span / 2;
       const x0 = Math.max(0, sx), y0 = Math.max(0, sy);
       const x1 = Math.min(img.naturalWidth, sx + span), y1 = Math.min(img.naturalHeight, sy + span);
@@ -514,6 +528,7 @@
         ctx.fillStyle = ctx.strokeStyle;
         ctx.beginPath(); ctx.arc(X, Y, 1.5, 0, 2 * Math.PI); ctx.fill();
       }
+      ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
       // The crosshair at the centre, with a gap of 4 px around the pixel under it.
       const c = size / 2;
       for (const [colour, width] of [["rgba(255, 255, 255, 0.9)", 3], ["#e00000", 1]]) {
@@ -650,6 +665,7 @@
     if (result.ok) state.rois = result.data.rois; else showError(result.data.error);
     state.roiDraft = [];
     draw();
+    refreshChecklist();
   }
   document.getElementById("roi-finish").addEventListener("click", () => {
     if (state.roiDraft.length < 3) { showError("A region needs at least 3 points on the frame."); return; }
@@ -676,6 +692,7 @@
     if (after) after.src = `/cameras/${cameraId}/frame.jpg?undistorted=1&t=${Date.now()}`;
     const saved = await apiJson("GET", `/api/cameras/${cameraId}/pairs`);  // pairs are refitted on the new lens
     if (saved.ok) { state.fit = saved.data; draw(); }
+    refreshChecklist();
   });
 
   const scaleSave = document.getElementById("scale-save");
@@ -696,6 +713,7 @@
     state.scaleDraft = [];
     document.getElementById("scale-note").textContent = `Scale: ${result.data.note}`;
     draw();
+    refreshChecklist();
   });
 
   const zoneFinish = document.getElementById("zone-finish");
@@ -707,6 +725,7 @@
     state.zones = result.data.zones;
     state.zoneDraft = [];
     draw();
+    refreshChecklist();
   });
 
   // ---- overlay and zones on the frame ---------------------------------------------------
@@ -721,7 +740,11 @@
   }
   if (overlay) {
     overlayToggle.addEventListener("change", () => { overlay.hidden = !overlayToggle.checked; refreshOverlay(); });
-    opacity.addEventListener("input", () => { overlay.style.opacity = opacity.value / 100; });
+    const shown = document.getElementById("overlay-opacity-value");
+    opacity.addEventListener("input", () => {
+      overlay.style.opacity = opacity.value / 100;
+      if (shown) shown.textContent = `${opacity.value}%`;
+    });
     overlay.addEventListener("error", () => {
       if (overlayToggle.checked) showError("The overlay needs a fitted homography and a plan with a scale.");
       overlay.hidden = true;
@@ -735,6 +758,46 @@
   document.getElementById("show-zones").addEventListener("change", (event) => {
     if (event.target.checked) loadCameraZones(); else { state.cameraZones = []; draw(); }
   });
+
+  // ---- the checklist (calibration/checklist.py) --------------------------------------------
+  // Rendered by the server; after each change saved here it is asked for again and each step's words
+  // replaced (text only: the server's words, never markup).
+  function renderChecklist(list) {
+    const root = document.getElementById(`checklist-${cameraId}`);
+    if (!root) return;
+    for (const step of list.steps) {
+      const item = root.querySelector(`li[data-step="${step.key}"]`);
+      if (!item) continue;
+      item.className = `step step-${step.state}`;
+      item.dataset.state = step.state;
+      item.querySelector(".step-state").textContent = step.state_label;
+      item.querySelector(".step-detail").textContent = step.detail;
+      const fix = item.querySelector(".step-fix");
+      fix.textContent = step.fix_label;
+      fix.setAttribute("href", step.fix_url);
+    }
+  }
+  async function refreshChecklist() {
+    const result = await apiJson("GET", `/api/cameras/${cameraId}/checklist`);
+    if (result.ok) renderChecklist(result.data);
+  }
+  // A step's link (#step-scale, #step-zones, #step-roi, #intrinsics, #pairs) opens the tool it names.
+  const STEP_TOOLS = { "#step-scale": ["plan-mode", "scale"], "#step-zones": ["plan-mode", "zone"], "#step-roi": ["camera-mode", "roi"] };
+  function openStep() {
+    const tool = STEP_TOOLS[location.hash];
+    if (tool) {
+      const radio = document.querySelector(`input[name=${tool[0]}][value=${tool[1]}]`);
+      if (radio) {
+        radio.checked = true;
+        radio.dispatchEvent(new Event("change"));
+        radio.closest("section").scrollIntoView({ block: "start" });
+      }
+    } else if (location.hash === "#intrinsics") {
+      document.getElementById("intrinsics").open = true;
+    }
+  }
+  window.addEventListener("hashchange", openStep);
+  openStep();
 
   window.workbench = state;  // for the browser tests and the curious
   draw();
