@@ -761,7 +761,8 @@
 
   // ---- the checklist (calibration/checklist.py) --------------------------------------------
   // Rendered by the server; after each change saved here it is asked for again and each step's words
-  // replaced (text only: the server's words, never markup).
+  // replaced (text only: the server's words, never markup). Each step is one line (the full words in its
+  // title), so new words never move the panes below while the user is clicking on them.
   function renderChecklist(list) {
     const root = document.getElementById(`checklist-${cameraId}`);
     if (!root) return;
@@ -770,6 +771,7 @@
       if (!item) continue;
       item.className = `step step-${step.state}`;
       item.dataset.state = step.state;
+      item.title = `${step.title}: ${step.detail}`;
       item.querySelector(".step-state").textContent = step.state_label;
       item.querySelector(".step-detail").textContent = step.detail;
       const fix = item.querySelector(".step-fix");
