@@ -6,12 +6,13 @@ The site page itself (cameras and studies) is in :mod:`video_ingest.views`, the 
 from __future__ import annotations
 
 from django.core.exceptions import ValidationError
-from django.http import FileResponse, Http404, HttpRequest
+from django.http import Http404, HttpRequest
 from django.http.response import HttpResponseBase
 from django.shortcuts import redirect, render
 
 from accounts.selectors import signed_in_user, teams_of
 from calibration.forms import SiteForm, SiteImportForm
+from calibration.plan_serving import plan_response
 from calibration.selectors import site_get, site_list
 from calibration.services import site_create
 from config.form_errors import attach_errors
@@ -47,7 +48,8 @@ def home(request: HttpRequest) -> HttpResponseBase:
 
 
 def site_plan_image(request: HttpRequest, site_id: int) -> HttpResponseBase:
+    """The plan image: with ``?v=`` its display copy, cached for a year; else the original (see plan_serving)."""
     site = site_get(user=request.user, site_id=site_id)
     if not site.plan_image:
         raise Http404("This site has no plan image.")
-    return FileResponse(site.plan_image.open("rb"))
+    return plan_response(request, site)

@@ -19,9 +19,9 @@ from typing import Any
 import pandas as pd
 from django.db.models import Case, Count, F, IntegerField, Max, Min, Q, QuerySet, Value, When
 from django.shortcuts import get_object_or_404
-from django.urls import reverse
 
 from calibration.models import Site
+from calibration.plan_serving import plan_display_url
 from conflicts.evidence import cameras_of, clip_covering, current_fingerprints
 from conflicts.models import Conflict, ConflictAlias, ConflictEvidence, ReviewDecision, StudyResults, Track
 from conflicts.plots import PlanBackdrop
@@ -111,9 +111,13 @@ def plan_backdrop(*, site: Site) -> PlanBackdrop | None:
     if size is None:
         return None
     matrix = tuple((float(row[0]), float(row[1]), float(row[2])) for row in site.plan_pixel_to_plan)
-    return PlanBackdrop(
-        url=reverse("site-plan", args=[site.pk]), width_px=size[0], height_px=size[1], pixel_to_plan=matrix
-    )
+    # The display copy at a versioned URL: the browser keeps it for a year instead of downloading megabytes
+    # on every page (calibration.plan_serving).
+    try:
+        url = plan_display_url(site)
+    except OSError:  # the file went missing after its size was read
+        return None
+    return PlanBackdrop(url=url, width_px=size[0], height_px=size[1], pixel_to_plan=matrix)
 
 
 def _image_size(site: Site) -> tuple[int, int] | None:

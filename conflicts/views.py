@@ -34,6 +34,7 @@ from django.urls import reverse
 from django.views.decorators.http import require_GET, require_POST
 
 from accounts.selectors import signed_in_user
+from config.http_cache import cached_response
 from conflicts import conflict_plots, plots
 from conflicts import selectors as sel
 from conflicts.models import Conflict, StudyResults
@@ -57,11 +58,19 @@ def plotly_js(request: HttpRequest) -> HttpResponse:
         if zipped not in _PLOTLY_BODY:
             raw = PLOTLY_JS.read_bytes()
             _PLOTLY_BODY[zipped] = gzip.compress(raw, compresslevel=6) if zipped else raw
-    response = HttpResponse(_PLOTLY_BODY[zipped], content_type="text/javascript; charset=utf-8")
-    if zipped:
+    # The URL carries plotly's version (``?v=``): kept a year, and a 304 when the browser asks again anyway.
+    etag = f'"plotly-{PLOTLY_VERSION}{"-gzip" if zipped else ""}"'
+    response = cached_response(
+        request,
+        _PLOTLY_BODY[zipped],
+        etag=etag,
+        content_type="text/javascript; charset=utf-8",
+        immutable=True,
+        Vary="Accept-Encoding",
+    )
+    if zipped and response.status_code == 200:
         response["Content-Encoding"] = "gzip"
-    response["Cache-Control"] = "public, max-age=31536000, immutable"
-    response["Vary"] = "Accept-Encoding"
+    response["Cache-Control"] = "public, max-age=31536000, immutable"  # the same file for everyone
     return response
 
 

@@ -146,7 +146,7 @@ def test_the_overview_data_is_downsampled_and_drawn_on_the_plan(client_of, study
     cars = plots_decode(traces["car"]["customdata"]).reshape(-1, 3)
     assert set(np.unique(cars[~np.isnan(cars[:, 0]), 0])) == {2.0, 3.0, 6.0}  # track ids in the hover
     image = payload["figure"]["layout"]["images"][0]
-    assert image["source"] == f"/sites/{study.site.pk}/plan/"
+    assert image["source"].startswith(f"/sites/{study.site.pk}/plan/?v=")  # the versioned display copy
     assert (image["x"], image["y"], image["sizex"], image["sizey"]) == pytest.approx((0, 30, 40, 30))
     assert payload["replay"]["step"] == pytest.approx(0.5)
     assert payload["replay"]["start_s"] == 7.5 * 3600

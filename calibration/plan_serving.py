@@ -1,0 +1,78 @@
+"""The plan image as the pages load it: a versioned, cacheable URL, and a display-sized copy behind it.
+
+A site's plan can be a 5 MB PNG; the results pages draw it under every plan plot. They ask for
+``/sites/<id>/plan/?v=<hash>`` — the WebP copy of :func:`calibration.plan_image.display_copy`, at most
+1600 pixels a side, cached by the browser for a year (the hash is of the original's bytes, so a new
+plan is a new URL). The plain URL (the site page, the calibration workbench) is the original, with an
+ETag so a second visit is a 304.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import threading
+from collections import OrderedDict
+
+from django.http import FileResponse, HttpRequest, HttpResponse
+from django.http.response import HttpResponseBase
+from django.urls import reverse
+
+from calibration.models import Site
+from calibration.plan_image import display_copy
+from config.http_cache import REVALIDATE, cached_response, etag_matches
+
+_LOCK = threading.Lock()
+#: (file name, size) → version hash; version → display copy. A re-uploaded plan has a new name or size.
+_VERSIONS: OrderedDict[tuple[str, int], str] = OrderedDict()
+_COPIES: OrderedDict[str, bytes] = OrderedDict()
+_KEEP = 16
+
+
+def _remember(store: OrderedDict, key: object, value: object) -> None:
+    with _LOCK:
+        store[key] = value
+        store.move_to_end(key)
+        while len(store) > _KEEP:
+            store.popitem(last=False)
+
+
+def _original(site: Site) -> bytes:
+    with site.plan_image.open("rb") as handle:
+        return handle.read()
+
+
+def plan_version(site: Site) -> str:
+    """The first 16 hex digits of the SHA-256 of the site's plan image (read once per name and size)."""
+    key = (site.plan_image.name, site.plan_image.size)
+    with _LOCK:
+        found = _VERSIONS.get(key)
+    if found is None:
+        found = hashlib.sha256(_original(site)).hexdigest()[:16]
+        _remember(_VERSIONS, key, found)
+    return found
+
+
+def plan_display_url(site: Site) -> str:
+    """The URL of the display copy of the site's plan, versioned by its content (cacheable for a year)."""
+    return f"{reverse('site-plan', args=[site.pk])}?v={plan_version(site)}"
+
+
+def plan_response(request: HttpRequest, site: Site) -> HttpResponseBase:
+    """The display copy when the request names the current version (``?v=``), else the original; both with an
+    ETag, the versioned one immutable. An old version's URL gets today's copy, to be asked again next time."""
+    version = plan_version(site)
+    if "v" not in request.GET:  # the original, streamed (it may be tens of megabytes)
+        etag = f'"{version}"'
+        response: HttpResponseBase = (
+            HttpResponse(status=304) if etag_matches(request, etag) else FileResponse(site.plan_image.open("rb"))
+        )
+        response["ETag"], response["Cache-Control"] = etag, REVALIDATE
+        return response
+    with _LOCK:
+        copy = _COPIES.get(version)
+    if copy is None:
+        copy = display_copy(_original(site))
+        _remember(_COPIES, version, copy)
+    return cached_response(
+        request, copy, etag=f'"{version}-display"', content_type="image/webp", immutable=request.GET["v"] == version
+    )
