@@ -13,7 +13,8 @@ the overview data builds the trajectories cache from the CSV) and ``--repeat`` t
 and median). ``--browser`` also times Chromium (Debian's, via Playwright) against a live server,
 from navigation until the plot reports it has drawn (``data-ready``), first with an empty browser
 cache and no server-side cache (the first visit after an analysis: plotly.min.js downloaded, the
-trajectories cache built), then again with both warm.
+trajectories cache built), then again with both warm, and counts the bytes each visit transferred
+(``tests/browser/transfer.py``: what DevTools shows as "transferred"; what came from the cache is 0).
 
     .venv/bin/python bench/pages.py [--tracks 10000] [--conflicts 2000] [--hours 8] [--hz 10]
         [--repeat 5] [--browser] [--seed 1]
@@ -175,7 +176,8 @@ def build(args: argparse.Namespace):
         camera_names=["cam1", "cam2", "cam3"],
         created_by=user,
     )
-    plan = np.full((900, 1200, 3), 210, dtype=np.uint8)
+    # Textured like a painted or photographed plan (the demo's is a 4.7 MB PNG): a flat one would hide its weight.
+    plan = cv2.GaussianBlur((np.random.default_rng(7).random((900, 1200, 3)) * 60 + 140).astype(np.uint8), (3, 3), 0)
     site.plan_image.save("plan.png", ContentFile(cv2.imencode(".png", plan)[1].tobytes()), save=False)
     site.plan_pixel_to_plan = [[0.05, 0.0, 0.0], [0.0, -0.05, 45.0], [0.0, 0.0, 1.0]]
     site.save()
@@ -230,7 +232,7 @@ def bench_client(user, study, repeat: int) -> list[tuple[str, float, float, floa
         ("conflict page", f"/conflicts/{conflict.pk}/"),
         ("road-user page", f"/studies/{study.pk}/tracks/{conflict.first_id}/"),
         ("summary page", f"/studies/{study.pk}/summary/"),
-        ("printable report (first 500 rows)", f"/studies/{study.pk}/report/"),
+        ("printable report (first 500 rows)", f"/studies/{study.pk}/report/?scope=not_rejected"),
         ("conflicts CSV (2,000 rows)", f"/studies/{study.pk}/conflicts.csv"),
     ]
     rows = []
@@ -259,13 +261,14 @@ def reset_server_caches() -> None:
     shutil.rmtree(VAR_DIR / "cache", ignore_errors=True)
 
 
-def bench_browser(study) -> list[tuple[str, float, float]]:
+def bench_browser(study) -> list[tuple[str, float, float, int, int]]:
     from django.contrib.staticfiles.handlers import StaticFilesHandler
     from django.test.testcases import LiveServerThread
     from playwright.sync_api import sync_playwright
 
     from conflicts.models import Conflict
     from tests.browser.conftest import CHROMIUM_FLAGS, chromium_path
+    from tests.browser.transfer import Transfers
 
     server = LiveServerThread("localhost", StaticFilesHandler, port=0)
     server.daemon = True
@@ -292,16 +295,21 @@ def bench_browser(study) -> list[tuple[str, float, float]]:
             page.fill("input[name=password]", PASSWORD)
             page.click("button[type=submit]")
             page.wait_for_url("**/")
+            transfers = Transfers(page)
             for name, url, ready in pages:
-                times = []
-                page.context.new_cdp_session(page).send("Network.clearBrowserCache")
+                times, sizes = [], []
+                transfers.clear_cache()
                 reset_server_caches()
                 for _ in range(2):  # nothing cached, then everything cached
-                    start = time.perf_counter()
-                    page.goto(url)
-                    page.wait_for_selector(ready)
-                    times.append(time.perf_counter() - start)
-                rows.append((name, times[0], times[1]))
+
+                    def go(url: str = url, ready: str = ready, times: list[float] = times) -> None:
+                        start = time.perf_counter()
+                        page.goto(url)
+                        page.wait_for_selector(ready)
+                        times.append(time.perf_counter() - start)
+
+                    sizes.append(transfers.visit(go, settle_ms=500))
+                rows.append((name, times[0], times[1], sizes[0], sizes[1]))
             browser.close()
     finally:
         server.terminate()
@@ -335,11 +343,12 @@ def main() -> None:
         for name, cold, best, median, size in rows:
             print(f"| {name} | {cold:.3f} | {best:.3f} | {median:.3f} | {size / 1e6:.2f} MB |")
         if args.browser:
-            print("\nChromium, navigation until drawn\n")
-            print("| page | first visit, nothing cached (s) | again, caches warm (s) |")
-            print("| --- | ---: | ---: |")
-            for name, first, second in bench_browser(study):
-                print(f"| {name} | {first:.2f} | {second:.2f} |")
+            print("\nChromium, navigation until drawn; bytes transferred (DevTools' count: headers and bodies)\n")
+            print("| page | first visit, nothing cached (s) | again, caches warm (s) | first visit | again |")
+            print("| --- | ---: | ---: | ---: | ---: |")
+            for name, first, second, first_bytes, again_bytes in bench_browser(study):
+                sizes = f"{first_bytes / 1e6:.2f} MB | {again_bytes / 1e6:.2f} MB"
+                print(f"| {name} | {first:.2f} | {second:.2f} | {sizes} |")
     finally:
         shutil.rmtree(VAR_DIR, ignore_errors=True)
 

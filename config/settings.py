@@ -142,6 +142,10 @@ LANGUAGE_CODE = "en-us"
 TIME_ZONE = env_str("TIME_ZONE", "UTC")
 USE_I18N = False
 USE_TZ = True
+# One date format on every page ("10 Mar 2026", "10 Mar 2026 07:30"): config/formats/en/formats.py.
+FORMAT_MODULE_PATH = ["config.formats"]
+DATE_FORMAT = "j M Y"
+DATETIME_FORMAT = "j M Y H:i"
 
 STATIC_URL = "static/"
 STATICFILES_DIRS = [BASE_DIR / "static"]

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import gzip
+import hashlib
 import json
 import threading
 from pathlib import Path
@@ -34,11 +35,12 @@ from django.urls import reverse
 from django.views.decorators.http import require_GET, require_POST
 
 from accounts.selectors import signed_in_user
-from config.http_cache import cached_response
+from config.http_cache import cached_response, etag_matches
 from conflicts import conflict_plots, plots
 from conflicts import selectors as sel
 from conflicts.models import Conflict, StudyResults
 from conflicts.services import conflict_review, review_dismiss
+from conflicts.summary_context import REPORT_SCOPE, summary_extras
 from video_ingest.models import Study
 from video_ingest.selectors import study_get
 
@@ -131,14 +133,23 @@ def study_results(request: HttpRequest, study_id: int) -> HttpResponseBase:
 
 
 def _gzipped_json(request: HttpRequest, payload: dict[str, Any]) -> HttpResponse:
-    """JSON, gzipped when the browser takes it (the overview is megabytes of base64 arrays)."""
+    """JSON, gzipped when the browser takes it (the overview is megabytes of base64 arrays), with an ETag of its
+    content: a browser that has it gets a 304 instead of the megabytes again."""
     body = json.dumps(payload, separators=(",", ":")).encode()
-    response = HttpResponse(content_type="application/json")
-    if "gzip" in request.headers.get("Accept-Encoding", "") and len(body) > 1_000:
-        body = gzip.compress(body, compresslevel=1)
+    zipped = "gzip" in request.headers.get("Accept-Encoding", "") and len(body) > 1_000
+    etag = f'"{hashlib.sha256(body).hexdigest()[:20]}{"-gzip" if zipped else ""}"'
+    if etag_matches(request, etag):
+        return cached_response(request, b"", etag=etag, content_type="application/json", immutable=False)
+    response = cached_response(
+        request,
+        gzip.compress(body, compresslevel=1) if zipped else body,
+        etag=etag,
+        content_type="application/json",
+        immutable=False,
+        Vary="Accept-Encoding",
+    )
+    if zipped:
         response["Content-Encoding"] = "gzip"
-    response["Vary"] = "Accept-Encoding"
-    response.content = body
     return response
 
 
@@ -516,6 +527,7 @@ def scope_of(request: HttpRequest, default: str = "not_rejected") -> str:
 def _summary_context(study: Study, scope: str) -> dict[str, Any]:
     summary = sel.study_summary(study=study, scope=scope)
     return {
+        **summary_extras(study=study, summary=summary, scope=scope),
         "summary": summary,
         "scope": scope,
         "scopes": sel.SCOPES,
@@ -538,7 +550,7 @@ def study_report(request: HttpRequest, study_id: int) -> HttpResponseBase:
     results = sel.results_of(study=study)
     if (empty := _no_results(request, study, results)) is not None:
         return empty
-    scope = scope_of(request)
+    scope = scope_of(request, default=REPORT_SCOPE)  # what an engineer confirmed, unless asked otherwise
     conflicts = sel.conflicts_in_scope(study=study, scope=scope).order_by("t_min_ttc", "conflict_id")
     counts = sel.class_counts(study=study)
     return render(

@@ -80,3 +80,12 @@ def test_plotly_js_is_kept_a_year_and_a_304_when_asked_again(client_of) -> None:
     assert "immutable" in response["Cache-Control"] and response["ETag"]
     again = client_of.get(url, headers={"accept-encoding": "gzip", "if-none-match": response["ETag"]})
     assert again.status_code == 304 and again.content == b""
+
+
+def test_the_overview_data_is_a_304_when_the_browser_has_it(client_of, study) -> None:
+    build_results(study)
+    url = f"/studies/{study.pk}/results/overview.json"
+    response = client_of.get(url, headers={"accept-encoding": "gzip"})
+    assert response.status_code == 200 and response["ETag"] and response["Cache-Control"] == "private, no-cache"
+    again = client_of.get(url, headers={"accept-encoding": "gzip", "if-none-match": response["ETag"]})
+    assert again.status_code == 304 and again.content == b""

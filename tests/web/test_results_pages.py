@@ -367,7 +367,7 @@ def test_the_trajectories_and_traffic_intelligence_downloads_parse(client_of, st
 
 def test_the_report_lists_the_selected_conflicts_for_printing(client_of, study, results) -> None:
     client_of.post(f"/conflicts/{_pk(study, 2)}/review/", {"decision": "reject"})
-    response = client_of.get(f"/studies/{study.pk}/report/")
+    response = client_of.get(f"/studies/{study.pk}/report/", {"scope": "not_rejected"})  # the default: confirmed
     assert [row.conflict.conflict_id for row in response.context["rows"]] == [CID[1], CID[3]]
     assert "Print / save as PDF" in response.content.decode()
 
