@@ -27,14 +27,19 @@ FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
 Figure = dict[str, Any]
 
+#: One colour per class, far apart in hue (issue 17: person red and truck brown read as the same red under
+#: thin, half-transparent lines): hues at least 30° apart (red, orange, olive, green, blue, purple); grey else.
 CLASS_COLOURS = {
     "person": "#d62728",
     "bicycle": "#2ca02c",
     "car": "#1f77b4",
     "motorcycle": "#9467bd",
     "bus": "#ff7f0e",
-    "truck": "#8c564b",
+    "truck": "#8a8a00",
 }
+#: The conflict markers' colour by severity (darker is worse) and symbol by conflict type, in a fixed order.
+SEVERITY_COLOURS = {"serious": "#67001f", "conflict": "#f4a582"}
+TYPE_SYMBOLS = ("circle", "square", "diamond", "triangle-up", "cross", "star", "triangle-down", "pentagon")
 OTHER_COLOUR = "#7f7f7f"
 FIRST_COLOUR, SECOND_COLOUR = "#1f77b4", "#d62728"
 #: Colours of lines that are told apart by name (plotly's default qualitative sequence).
@@ -285,7 +290,7 @@ def overview_figure(
             trace["hovertemplate"] = trace["hovertemplate"].replace("%{customdata[0]}", "%{text}")
         data.append(trace)
     data += movement_traces(frame, movements)
-    bounds = None if frame.backdrop else data_bounds(ax, ay, margin=2.0)
+    bounds = fitted_bounds(frame, [ax], [ay], margin_m=5.0, minimum_m=20.0)
     return {"data": data, "layout": frame.layout(bounds=bounds, height=620)}
 
 
@@ -315,21 +320,8 @@ def movement_traces(frame: PlotFrame, movements: Sequence[Any], *, one_each: boo
 # --- Conflict locations ------------------------------------------------------------------------
 
 
-def conflict_heatmap_figure(
-    *,
-    frame: PlotFrame,
-    x: FloatArray,
-    y: FloatArray,
-    labels: Sequence[str],
-    links: Sequence[str],
-    zones: Sequence[tuple[str, Sequence[Sequence[float]]]] = (),
-    bin_m: float = 2.0,
-) -> Figure:
-    """Counts of conflicts per ``bin_m`` square over the plan, the conflicts as points, zone outlines.
-
-    ``labels`` (N,) are hover texts and ``links`` (N,) the conflict pages (opened on click).
-    """
-    ax, ay = frame.xy(x, y)
+def zone_traces(frame: PlotFrame, zones: Sequence[tuple[str, Sequence[Sequence[float]]]]) -> list[dict[str, Any]]:
+    """Each zone's outline, and its name written at its centre (a text trace, ``meta.role == "zone-label"``)."""
     data: list[dict[str, Any]] = []
     for name, polygon in zones:
         if len(polygon) < 3:
@@ -348,6 +340,64 @@ def conflict_heatmap_figure(
                 "showlegend": False,
             }
         )
+        cx, cy = frame.xy([float(np.mean([p[0] for p in polygon]))], [float(np.mean([p[1] for p in polygon]))])
+        data.append(
+            {
+                "type": "scatter",
+                "mode": "text",
+                "x": plain(cx),
+                "y": plain(cy),
+                "text": [plot_text(name)],
+                "textfont": {"size": 11, "color": "#006b34"},
+                "hoverinfo": "skip",
+                "showlegend": False,
+                "meta": {"role": "zone-label"},
+            }
+        )
+    return data
+
+
+def fitted_bounds(
+    frame: PlotFrame, xs: Sequence[FloatArray], ys: Sequence[FloatArray], *, margin_m: float, minimum_m: float
+) -> tuple[float, float, float, float] | None:
+    """Axes around what is drawn (plot coordinates), with a margin, kept inside the plan image when there is
+    one: the site, not the whole aerial photo around it (issue 17)."""
+    x = np.concatenate([np.asarray(a, dtype=np.float64).reshape(-1) for a in xs]) if xs else np.zeros(0)
+    y = np.concatenate([np.asarray(a, dtype=np.float64).reshape(-1) for a in ys]) if ys else np.zeros(0)
+    unit = frame.units_per_metre
+    bounds = data_bounds(x, y, margin=margin_m * unit, minimum=minimum_m * unit)
+    extent = frame.extent()
+    if bounds is None or extent is None:
+        return bounds if bounds is not None else extent
+    x0, x1, y0, y1 = (
+        max(bounds[0], extent[0]),
+        min(bounds[1], extent[1]),
+        max(bounds[2], extent[2]),
+        min(bounds[3], extent[3]),
+    )
+    return (x0, x1, y0, y1) if x1 > x0 and y1 > y0 else extent
+
+
+def conflict_heatmap_figure(
+    *,
+    frame: PlotFrame,
+    x: FloatArray,
+    y: FloatArray,
+    labels: Sequence[str],
+    links: Sequence[str],
+    zones: Sequence[tuple[str, Sequence[Sequence[float]]]] = (),
+    types: Sequence[str] | None = None,
+    severities: Sequence[str] | None = None,
+    bin_m: float = 2.0,
+) -> Figure:
+    """Counts of conflicts per ``bin_m`` × ``bin_m`` cell over the plan, the conflicts as points (one trace per
+    type and severity: the symbol says the type, the colour the severity), zone outlines with their names.
+
+    ``labels`` (N,) are hover texts and ``links`` (N,) the conflict pages (opened on click); ``types`` and
+    ``severities`` (N,) the conflicts' (without them: one trace of points).
+    """
+    ax, ay = frame.xy(x, y)
+    data = zone_traces(frame, zones)
     finite = np.isfinite(ax) & np.isfinite(ay)
     if finite.any():
         step = bin_m * frame.units_per_metre
@@ -356,6 +406,7 @@ def conflict_heatmap_figure(
         y_edges = np.arange(min(extent[2], ay[finite].min()), max(extent[3], ay[finite].max()) + step, step)
         counts, _, _ = np.histogram2d(ax[finite], ay[finite], bins=[x_edges, y_edges])
         z = np.where(counts.T > 0, counts.T, np.nan)
+        cell = f"{bin_m:g} m × {bin_m:g} m"
         data.append(
             {
                 "type": "heatmap",
@@ -366,27 +417,49 @@ def conflict_heatmap_figure(
                 "reversescale": True,
                 "opacity": 0.75,
                 "zmin": 0,
-                "colorbar": {"title": {"text": f"per {bin_m:g} m²"}, "thickness": 12},
+                "colorbar": {"title": {"text": f"conflicts per<br>{cell} cell"}, "thickness": 12},
                 "name": "conflicts per cell",
-                "hovertemplate": "%{z} conflict(s)<extra></extra>",
+                "hovertemplate": f"%{{z}} conflict(s) in this {cell} cell<extra></extra>",
                 "hoverongaps": False,
             }
         )
-    data.append(
-        {
-            "type": "scatter",
-            "mode": "markers",
-            "x": plain(ax),
-            "y": plain(ay),
-            "text": list(labels),
-            "customdata": list(links),
-            "name": "conflicts",
-            "hovertemplate": "%{text}<extra></extra>",
-            "marker": {"size": 6, "color": "#222", "line": {"width": 1, "color": "#fff"}},
-        }
-    )
-    bounds = None if frame.backdrop else data_bounds(ax, ay, margin=5.0, minimum=20.0)
-    return {"data": data, "layout": frame.layout(bounds=bounds, height=520)}
+    n = len(ax)
+    kinds = [str(t) for t in types] if types is not None and len(types) == n else [""] * n
+    levels = [str(s) for s in severities] if severities is not None and len(severities) == n else [""] * n
+    symbols = {t: TYPE_SYMBOLS[k % len(TYPE_SYMBOLS)] for k, t in enumerate(sorted(set(kinds)))}
+    for kind in sorted(set(kinds)):
+        for level in [*SEVERITY_COLOURS, *sorted(set(levels) - set(SEVERITY_COLOURS))]:
+            rows = [k for k in range(n) if kinds[k] == kind and levels[k] == level]
+            if not rows:
+                continue
+            name = " · ".join(plot_text(part) for part in (kind, level) if part) or "conflicts"
+            data.append(
+                {
+                    "type": "scatter",
+                    "mode": "markers",
+                    "x": plain(ax[rows]),
+                    "y": plain(ay[rows]),
+                    "text": [labels[k] for k in rows],
+                    "customdata": [links[k] for k in rows],
+                    "name": name,
+                    "meta": {"role": "conflicts"},
+                    "hovertemplate": "%{text}<extra></extra>",
+                    "marker": {
+                        "size": 8,
+                        "symbol": symbols[kind],
+                        "color": SEVERITY_COLOURS.get(level, "#222"),
+                        "line": {"width": 1, "color": "#fff"},
+                    },
+                }
+            )
+    if not n:
+        data.append({"type": "scatter", "mode": "markers", "x": [], "y": [], "name": "conflicts"})
+    zone_x = [frame.xy([p[0] for p in poly], [p[1] for p in poly])[0] for _, poly in zones if len(poly) >= 3]
+    zone_y = [frame.xy([p[0] for p in poly], [p[1] for p in poly])[1] for _, poly in zones if len(poly) >= 3]
+    bounds = fitted_bounds(frame, [ax, *zone_x], [ay, *zone_y], margin_m=8.0, minimum_m=20.0)
+    layout = frame.layout(bounds=bounds, height=520)
+    layout["legend"] = {"orientation": "h", "y": -0.08, "title": {"text": "symbol: type · colour: severity"}}
+    return {"data": data, "layout": layout}
 
 
 # --- One road user ---------------------------------------------------------------------------

@@ -104,6 +104,8 @@ def _heatmap(study: Study, conflicts: Any) -> dict[str, Any]:
         labels=labels,
         links=[reverse("conflict-detail", args=[r["pk"]]) for r in rows],
         zones=sel.site_zones(site=study.site),
+        types=[r["conflict_type"] for r in rows],
+        severities=[r["severity"] for r in rows],
     )
 
 
