@@ -43,7 +43,7 @@ def _original(site: Site) -> bytes:
 
 def plan_version(site: Site) -> str:
     """The first 16 hex digits of the SHA-256 of the site's plan image (read once per name and size)."""
-    key = (site.plan_image.name, site.plan_image.size)
+    key = (site.plan_image.name or "", site.plan_image.size)
     with _LOCK:
         found = _VERSIONS.get(key)
     if found is None:
