@@ -2,9 +2,9 @@
 
 A site's plan can be a 5 MB PNG; the results pages draw it under every plan plot. They ask for
 ``/sites/<id>/plan/?v=<hash>`` — the WebP copy of :func:`calibration.plan_image.display_copy`, at most
-1600 pixels a side, cached by the browser for a year (the hash is of the original's bytes, so a new
-plan is a new URL). The plain URL (the site page, the calibration workbench) is the original, with an
-ETag so a second visit is a 304.
+1600 pixels a side (a tenth of the bytes), with an ETag, so a second page gets a 304 (the hash is of the
+original's bytes, so a new plan is a new URL). The plain URL (the site page, the calibration workbench) is
+the original, with an ETag too.
 """
 
 from __future__ import annotations
@@ -53,13 +53,13 @@ def plan_version(site: Site) -> str:
 
 
 def plan_display_url(site: Site) -> str:
-    """The URL of the display copy of the site's plan, versioned by its content (cacheable for a year)."""
+    """The URL of the display copy of the site's plan, versioned by its content."""
     return f"{reverse('site-plan', args=[site.pk])}?v={plan_version(site)}"
 
 
 def plan_response(request: HttpRequest, site: Site) -> HttpResponseBase:
-    """The display copy when the request names the current version (``?v=``), else the original; both with an
-    ETag, the versioned one immutable. An old version's URL gets today's copy, to be asked again next time."""
+    """The display copy when the request names a version (``?v=``), else the original; both with an ETag and
+    revalidated on each use (an old version's URL gets today's copy)."""
     version = plan_version(site)
     if "v" not in request.GET:  # the original, streamed (it may be tens of megabytes)
         etag = f'"{version}"'
@@ -73,6 +73,7 @@ def plan_response(request: HttpRequest, site: Site) -> HttpResponseBase:
     if copy is None:
         copy = display_copy(_original(site))
         _remember(_COPIES, version, copy)
-    return cached_response(
-        request, copy, etag=f'"{version}-display"', content_type="image/webp", immutable=request.GET["v"] == version
-    )
+    # Revalidated (a 304 of a few hundred bytes), not kept without asking: with the plan fresh in Chromium's
+    # cache, the conflict page never reached "network idle" (the browser tests' wait; seen with plotly's
+    # layout image, Chromium 156), and the saving over a 304 is one round trip.
+    return cached_response(request, copy, etag=f'"{version}-display"', content_type="image/webp", immutable=False)

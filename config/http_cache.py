@@ -2,9 +2,9 @@
 
 Two kinds of URL (issue 17: a reviewer over a VPN downloaded the 4.7 MB plan on every conflict page):
 
-* **versioned** (the URL carries the content's hash, ``?v=…``): ``private, max-age=31536000, immutable``;
-  the browser does not even ask again, and a new file gets a new URL;
-* **plain**: ``private, no-cache`` with the ETag, so the browser asks each time and a match is a bodyless 304.
+* **immutable** (plotly.js, whose URL carries its version): kept a year, the browser does not even ask again;
+* **revalidated** (the plan, the overview's data, evidence videos): ``private, no-cache`` with the ETag, so the
+  browser asks each time and a match is a bodyless 304.
 
 ``private`` because every file is behind the log-in: a shared proxy must not keep one team's plan for another.
 """

@@ -1,4 +1,5 @@
-"""The files every results page loads come once: the plan at a versioned URL (its display copy), with ETags.
+"""The files every results page loads come once: the plan as a small display copy, plotly.js and the overview's data
+with ETags (a 304 when the browser has them).
 
 Issue 17: the 4.7 MB plan PNG had no Cache-Control or ETag and came again with every conflict page.
 """
@@ -34,7 +35,7 @@ def _big_plan(site) -> bytes:
     return png
 
 
-def test_the_plots_ask_for_a_versioned_display_copy_the_browser_keeps_for_a_year(client_of, study) -> None:
+def test_the_plots_ask_for_a_versioned_display_copy_that_a_browser_revalidates(client_of, study) -> None:
     build_results(study)
     original = _big_plan(study.site)
     backdrop = sel.plan_backdrop(site=study.site)
@@ -44,7 +45,7 @@ def test_the_plots_ask_for_a_versioned_display_copy_the_browser_keeps_for_a_year
     response = client_of.get(backdrop.url)
     assert response.status_code == 200
     assert response["Content-Type"] == "image/webp"
-    assert response["Cache-Control"] == "private, max-age=31536000, immutable"
+    assert response["Cache-Control"] == "private, no-cache" and response["ETag"]
     copy = cv2.imdecode(np.frombuffer(response.content, np.uint8), cv2.IMREAD_UNCHANGED)
     assert max(copy.shape[:2]) == 1600 and copy.shape[1] / copy.shape[0] == pytest.approx(4 / 3, abs=0.01)
     assert len(response.content) < len(original) / 4
@@ -52,14 +53,12 @@ def test_the_plots_ask_for_a_versioned_display_copy_the_browser_keeps_for_a_year
     assert again.status_code == 304 and again.content == b""
 
 
-def test_a_new_plan_gets_a_new_url_and_an_old_url_is_not_kept(client_of, study) -> None:
+def test_a_new_plan_gets_a_new_url(client_of, study) -> None:
     build_results(study)
     old = sel.plan_backdrop(site=study.site)
     _big_plan(study.site)
     new = sel.plan_backdrop(site=study.site)
     assert old is not None and new is not None and old.url != new.url
-    stale = client_of.get(old.url)
-    assert stale.status_code == 200 and stale["Cache-Control"] == "private, no-cache"
 
 
 def test_the_original_plan_is_revalidated_by_its_etag(client_of, study) -> None:
