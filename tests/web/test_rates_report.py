@@ -76,9 +76,7 @@ def test_a_long_enough_period_keeps_its_rate(client_of, study) -> None:
     assert evening["observed"] == "30 min 10 s" and evening["per_hour"] is None and evening["withheld"]
 
 
-def test_the_report_counts_confirmed_conflicts_unless_asked_and_says_how_far_review_has_got(
-    client_of, study
-) -> None:
+def test_the_report_counts_confirmed_conflicts_unless_asked_and_says_how_far_review_has_got(client_of, study) -> None:
     build_results(study)
     url = f"/studies/{study.pk}/report/"
     first = client_of.get(url)
