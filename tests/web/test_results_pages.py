@@ -146,7 +146,7 @@ def test_the_overview_data_is_downsampled_and_drawn_on_the_plan(client_of, study
     cars = plots_decode(traces["car"]["customdata"]).reshape(-1, 3)
     assert set(np.unique(cars[~np.isnan(cars[:, 0]), 0])) == {2.0, 3.0, 6.0}  # track ids in the hover
     image = payload["figure"]["layout"]["images"][0]
-    assert image["source"] == f"/sites/{study.site.pk}/plan/"
+    assert image["source"].startswith(f"/sites/{study.site.pk}/plan/?v=")  # the versioned display copy
     assert (image["x"], image["y"], image["sizex"], image["sizey"]) == pytest.approx((0, 30, 40, 30))
     assert payload["replay"]["step"] == pytest.approx(0.5)
     assert payload["replay"]["start_s"] == 7.5 * 3600
@@ -367,7 +367,7 @@ def test_the_trajectories_and_traffic_intelligence_downloads_parse(client_of, st
 
 def test_the_report_lists_the_selected_conflicts_for_printing(client_of, study, results) -> None:
     client_of.post(f"/conflicts/{_pk(study, 2)}/review/", {"decision": "reject"})
-    response = client_of.get(f"/studies/{study.pk}/report/")
+    response = client_of.get(f"/studies/{study.pk}/report/", {"scope": "not_rejected"})  # the default: confirmed
     assert [row.conflict.conflict_id for row in response.context["rows"]] == [CID[1], CID[3]]
     assert "Print / save as PDF" in response.content.decode()
 
