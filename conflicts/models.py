@@ -114,7 +114,12 @@ class Conflict(models.Model):
     @property
     def type_in_words(self) -> str:
         """``rear-end``, ``vehicle–pedestrian``, …; a reviewer's own type as it was typed."""
-        return self.TYPE_WORDS.get(self.conflict_type, self.conflict_type.replace("_", " "))
+        return type_words(self.conflict_type)
+
+
+def type_words(kind: str) -> str:
+    """A conflict type as an engineer says it (``head_on`` → ``head-on``); pages show these, CSVs the codes."""
+    return Conflict.TYPE_WORDS.get(kind, kind.replace("_", " "))
 
 
 class ReviewDecisionQuerySet(models.QuerySet["ReviewDecision"]):
@@ -140,6 +145,7 @@ class ReviewDecision(models.Model):
         REJECT = "reject", "Rejected"
         RETYPE = "retype", "Type changed"
         NOTE = "note", "Note"
+        RESET = "reset", "Reset to not reviewed"
 
     study = models.ForeignKey(Study, on_delete=models.CASCADE, related_name="review_decisions")
     # SET_NULL: a re-analysis replaces the conflict rows; the decision stays and is re-attached.
@@ -155,6 +161,8 @@ class ReviewDecision(models.Model):
     dismissed_by = models.ForeignKey(
         settings.AUTH_USER_MODEL, on_delete=models.PROTECT, null=True, blank=True, related_name="+"
     )
+    # An undo is a decision of its own (the one it takes back stays in the history): it names that one.
+    undoes = models.ForeignKey("self", on_delete=models.PROTECT, null=True, blank=True, related_name="undone_by")
 
     objects = ReviewDecisionQuerySet.as_manager()
 
@@ -175,10 +183,14 @@ class ReviewDecision(models.Model):
         return f"{when:%H:%M:%S}" if when.date() == self.study.recorded_on else f"{when:%a %d %b %H:%M:%S}"
 
     @property
+    def new_type_in_words(self) -> str:
+        """The type a change of type gave, in words."""
+        return type_words(self.new_type)
+
+    @property
     def snapshot_type(self) -> str:
         """The conflict's type as it was decided, in words."""
-        kind = str(self.snapshot.get("conflict_type", ""))
-        return Conflict.TYPE_WORDS.get(kind, kind.replace("_", " "))
+        return type_words(str(self.snapshot.get("conflict_type", "")))
 
 
 class ConflictAlias(models.Model):

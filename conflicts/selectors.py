@@ -11,7 +11,9 @@ says where it lives. Calling :func:`trajectory_store` once after an analysis war
 
 from __future__ import annotations
 
+import dataclasses
 import datetime as dt
+import hashlib
 from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import Any
@@ -175,6 +177,21 @@ class ConflictQuery:
     sort: str = "time"
     descending: bool = False
     listing: str = Conflict.Listing.CONFLICT
+    # SSAM-style ranges (inclusive; None: no bound). A bound leaves out the rows without a value.
+    ttc_min: float | None = None
+    ttc_max: float | None = None
+    pet_min: float | None = None
+    pet_max: float | None = None
+    max_s_min: float | None = None
+    max_s_max: float | None = None
+    delta_s_min: float | None = None
+    delta_s_max: float | None = None
+    angle_min: float | None = None  # the conflict angle's size, 0–180° (the conflicts file's column)
+    angle_max: float | None = None
+
+
+#: The range filters: the query's field prefix → the conflict's column (the angle is read from the file).
+RANGES = {"ttc": "ttc", "pet": "pet", "max_s": "max_s", "delta_s": "delta_s"}
 
 
 def _seconds(when: dt.time) -> int:
@@ -221,19 +238,56 @@ def _clock_filter(study: Study, query: ConflictQuery) -> Q | None:
     return ranges
 
 
-def conflicts_matching(*, study: Study, query: ConflictQuery) -> QuerySet[Conflict]:
-    """The study's flags on the query's list that pass its filters, in its order (ties by time and id)."""
-    conflicts = Conflict.objects.filter(study=study, listing=query.listing)
+def _angle_filter(study: Study, query: ConflictQuery) -> Q | None:
+    """The conflicts whose angle (its size, from the conflicts file's ``conflict_angle``) is in range."""
+    if query.angle_min is None and query.angle_max is None:
+        return None
+    try:
+        extras = conflict_extras(results=results_of(study=study))
+    except ResultsFileError:
+        extras = {}
+    lo = query.angle_min if query.angle_min is not None else -1.0
+    hi = query.angle_max if query.angle_max is not None else 361.0
+    keep = [
+        cid
+        for cid, row in extras.items()
+        if isinstance(angle := row.get("conflict_angle"), float) and lo <= abs(angle) <= hi
+    ]
+    return Q(conflict_id__in=keep)
+
+
+def _filters(study: Study, query: ConflictQuery) -> Q:
+    """Every filter of the query but its list, as one condition."""
     exact = {
         "conflict_type": query.conflict_type,
         "severity": query.severity,
         "zone": query.zone,
         "review_status": query.review_status,
     }
-    conflicts = conflicts.filter(**{name: value for name, value in exact.items() if value})
-    clock = _clock_filter(study, query)
-    if clock is not None:
-        conflicts = conflicts.filter(clock)
+    found = Q(**{name: value for name, value in exact.items() if value})
+    for prefix, column in RANGES.items():
+        lo, hi = getattr(query, f"{prefix}_min"), getattr(query, f"{prefix}_max")
+        if lo is not None:
+            found &= Q(**{f"{column}__gte": lo})
+        if hi is not None:
+            found &= Q(**{f"{column}__lte": hi})
+    for extra in (_clock_filter(study, query), _angle_filter(study, query)):
+        if extra is not None:
+            found &= extra
+    return found
+
+
+def conflicts_matching(*, study: Study, query: ConflictQuery, also_pk: int | None = None) -> QuerySet[Conflict]:
+    """The study's flags on the query's list that pass its filters, in its order (ties by time and id).
+
+    ``also_pk``: that flag too, in its place, whether it passes or not (the conflict page's neighbours in the
+    table: a conflict just reviewed out of an "unreviewed" filter still has a next one).
+    """
+    conflicts = Conflict.objects.filter(study=study, listing=query.listing)
+    wanted = _filters(study, query)
+    if wanted and also_pk is not None:  # (an empty Q or'd with another is that other alone: no filter, no "also")
+        wanted |= Q(pk=also_pk)
+    conflicts = conflicts.filter(wanted)
     rank = Case(
         *(When(severity=s, then=Value(k)) for k, s in enumerate(SEVERITY_ORDER)),
         default=Value(len(SEVERITY_ORDER)),
@@ -290,21 +344,31 @@ def conflict_history(*, conflict: Conflict) -> QuerySet[ReviewDecision]:
     return conflict.decisions.select_related("decided_by").order_by("-decided_at", "-id")
 
 
-def conflict_neighbours(*, conflict: Conflict) -> dict[str, int | None]:
-    """Primary keys of the previous and next flags in time on the same list, and of the next one not reviewed."""
-    same_list = Conflict.objects.filter(study_id=conflict.study_id, listing=conflict.listing)
-    later = same_list.filter(
-        Q(t_min_ttc__gt=conflict.t_min_ttc) | Q(t_min_ttc=conflict.t_min_ttc, conflict_id__gt=conflict.conflict_id)
+def conflict_neighbours(*, conflict: Conflict, query: ConflictQuery | None = None) -> dict[str, int | None]:
+    """Primary keys of the previous and next flags of the table the conflict was opened from (its filters and
+    order; without one, the whole list in time), of the next one not reviewed after it, and where it is.
+
+    The conflict keeps its place even when it no longer passes the filters (just reviewed out of them).
+    """
+    query = dataclasses.replace(query or ConflictQuery(), listing=conflict.listing)
+    rows = list(
+        conflicts_matching(study=conflict.study, query=query, also_pk=conflict.pk).values_list("pk", "review_status")
     )
-    earlier = same_list.filter(
-        Q(t_min_ttc__lt=conflict.t_min_ttc) | Q(t_min_ttc=conflict.t_min_ttc, conflict_id__lt=conflict.conflict_id)
-    )
-    pending = later.filter(review_status=Conflict.Review.UNREVIEWED).order_by("t_min_ttc", "conflict_id")
+    at = next(k for k, (pk, _) in enumerate(rows) if pk == conflict.pk)
+    pending = [pk for pk, status in rows[at + 1 :] if status == Conflict.Review.UNREVIEWED]
     return {
-        "previous": earlier.order_by("-t_min_ttc", "-conflict_id").values_list("pk", flat=True).first(),
-        "next": later.order_by("t_min_ttc", "conflict_id").values_list("pk", flat=True).first(),
-        "next_unreviewed": pending.values_list("pk", flat=True).first(),
+        "previous": rows[at - 1][0] if at > 0 else None,
+        "next": rows[at + 1][0] if at + 1 < len(rows) else None,
+        "next_unreviewed": pending[0] if pending else None,
+        "position": at + 1,
+        "count": len(rows),
     }
+
+
+def selection_digest(pks: Iterable[int]) -> str:
+    """A short fingerprint of a set of conflicts: a bulk review confirms it, so a changed selection is refused."""
+    text = ",".join(str(pk) for pk in sorted(pks))
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
 def type_choices(*, study: Study) -> list[str]:

@@ -211,6 +211,8 @@ def _apply(conflict: Conflict, decision: ReviewDecision) -> None:
         conflict.review_status = Conflict.Review.CONFIRMED
     elif decision.decision == ReviewDecision.Decision.REJECT:
         conflict.review_status = Conflict.Review.REJECTED
+    elif decision.decision == ReviewDecision.Decision.RESET:
+        conflict.review_status = Conflict.Review.UNREVIEWED
     elif decision.decision == ReviewDecision.Decision.RETYPE:
         conflict.conflict_type = decision.new_type
 
@@ -267,6 +269,110 @@ def conflict_review(
     _apply(conflict, record)
     conflict.save(update_fields=["review_status", "conflict_type"])
     return record
+
+
+#: Decisions that change a conflict (a note changes nothing, so there is nothing to undo).
+EFFECTIVE = (
+    ReviewDecision.Decision.CONFIRM,
+    ReviewDecision.Decision.REJECT,
+    ReviewDecision.Decision.RETYPE,
+    ReviewDecision.Decision.RESET,
+)
+#: The decision that puts a review status back.
+_STATUS_DECISION = {
+    Conflict.Review.UNREVIEWED: ReviewDecision.Decision.RESET,
+    Conflict.Review.CONFIRMED: ReviewDecision.Decision.CONFIRM,
+    Conflict.Review.REJECTED: ReviewDecision.Decision.REJECT,
+}
+
+
+def undoable(decision: ReviewDecision) -> bool:
+    """Whether ``decision`` may be undone: it changed its conflict and nothing changed the conflict since."""
+    if decision.conflict_id is None or decision.decision not in EFFECTIVE:
+        return False
+    latest = (
+        ReviewDecision.objects.filter(conflict_id=decision.conflict_id, decision__in=EFFECTIVE)
+        .order_by("-decided_at", "-id")
+        .values_list("pk", flat=True)
+        .first()
+    )
+    return latest == decision.pk
+
+
+@transaction.atomic
+def review_undo(*, decision: ReviewDecision, user: User) -> ReviewDecision:
+    """Take back ``decision``: a new decision (``undoes`` it) that puts back what the conflict was before it.
+
+    Nothing is deleted: the history shows both. Refused when the conflict was changed since (undo that first).
+    """
+    if decision.conflict_id is None:
+        raise ValidationError("This decision is on no conflict of the current analysis; there is nothing to undo.")
+    conflict = Conflict.objects.select_for_update().get(pk=decision.conflict_id)
+    if not undoable(decision):
+        raise ValidationError(
+            f"“{decision.get_decision_display()}” of conflict {conflict.conflict_id} cannot be undone: "
+            "it changed nothing, or the conflict was decided on since."
+        )
+    before = decision.snapshot
+    if decision.decision == ReviewDecision.Decision.RETYPE:
+        kind, new_type = ReviewDecision.Decision.RETYPE, str(before.get("conflict_type") or conflict.conflict_type)
+    else:
+        status = before.get("review_status", Conflict.Review.UNREVIEWED)
+        kind, new_type = _STATUS_DECISION.get(status, ReviewDecision.Decision.RESET), ""
+    record = ReviewDecision.objects.create(
+        study_id=conflict.study_id,
+        conflict=conflict,
+        last_conflict_pk=conflict.pk,
+        decision=kind,
+        new_type=new_type,
+        note=f"Undo of “{decision.get_decision_display()}” by {decision.decided_by.get_username()}",
+        snapshot=_snapshot(conflict),
+        decided_by=user,
+        undoes=decision,
+    )
+    _apply(conflict, record)
+    conflict.save(update_fields=["review_status", "conflict_type"])
+    return record
+
+
+#: What a bulk review may do to a selection, and the status it gives.
+BULK_DECISIONS = {
+    ReviewDecision.Decision.CONFIRM: Conflict.Review.CONFIRMED,
+    ReviewDecision.Decision.REJECT: Conflict.Review.REJECTED,
+    ReviewDecision.Decision.RESET: Conflict.Review.UNREVIEWED,
+}
+
+
+@transaction.atomic
+def conflicts_review_bulk(
+    *, conflicts: Sequence[Conflict], user: User, decision: str, note: str = ""
+) -> list[ReviewDecision]:
+    """One decision per conflict of ``conflicts`` whose status it changes (the others already have it).
+
+    Each is a decision of its own in its conflict's history, as if made one by one.
+    """
+    if decision not in BULK_DECISIONS:
+        raise ValidationError(f"{decision[:20]!r} is not a bulk decision; choose confirm, reject or reset.")
+    note = clean_note(note)
+    status = BULK_DECISIONS[decision]
+    changing = [c for c in conflicts if c.review_status != status]
+    records = [
+        ReviewDecision(
+            study_id=c.study_id,
+            conflict=c,
+            last_conflict_pk=c.pk,
+            decision=decision,
+            note=note,
+            snapshot=_snapshot(c),
+            decided_by=user,
+        )
+        for c in changing
+    ]
+    created = ReviewDecision.objects.bulk_create(records, batch_size=500)
+    for c in changing:
+        c.review_status = status
+    Conflict.objects.bulk_update(changing, ["review_status"], batch_size=500)
+    return created
 
 
 @transaction.atomic

@@ -2,13 +2,14 @@
 
 from django.urls import path
 
-from conflicts import evidence_views, export_views, movement_views, views
+from conflicts import evidence_views, export_views, movement_views, review_views, views
 
 urlpatterns = [
     path("vendor/plotly.min.js", views.plotly_js, name="vendor-plotly"),
     path("studies/<int:study_id>/results/", views.study_results, name="study-results"),
     path("studies/<int:study_id>/results/overview.json", views.study_results_data, name="study-results-data"),
     path("studies/<int:study_id>/conflicts/", views.conflict_table, name="conflict-table"),
+    path("studies/<int:study_id>/conflicts/review/", review_views.conflict_bulk_review, name="conflict-bulk-review"),
     path("studies/<int:study_id>/tracks/<path:track_id>/", views.track_detail, name="track-detail"),
     path("studies/<int:study_id>/summary/", views.study_summary_view, name="study-summary"),
     path("studies/<int:study_id>/report/", views.study_report, name="study-report"),
@@ -21,7 +22,8 @@ urlpatterns = [
         name="export-traffic-intelligence",
     ),
     path("conflicts/<int:conflict_pk>/", views.conflict_detail, name="conflict-detail"),
-    path("conflicts/<int:conflict_pk>/review/", views.conflict_review_view, name="conflict-review"),
+    path("conflicts/<int:conflict_pk>/review/", review_views.conflict_review_view, name="conflict-review"),
+    path("reviews/<int:decision_pk>/undo/", review_views.review_undo_view, name="review-undo"),
     path("reviews/<int:decision_pk>/dismiss/", views.unmatched_review_dismiss, name="review-dismiss"),
     path("conflicts/<int:conflict_pk>/evidence/", evidence_views.conflict_evidence_request, name="conflict-evidence"),
     path("sites/<int:site_id>/movements/", movement_views.site_movements_view, name="site-movements"),

@@ -6,7 +6,6 @@ browser by plotly.js, which this app serves itself (:func:`plotly_js`): nothing 
 
 from __future__ import annotations
 
-import dataclasses
 import gzip
 import json
 import threading
@@ -16,10 +15,8 @@ from urllib.parse import urlencode
 
 import numpy as np
 import plotly
-from django import forms
 from django.contrib import messages
 from django.contrib.auth.decorators import login_not_required
-from django.core.exceptions import ValidationError
 from django.core.paginator import Paginator
 from django.http import (
     Http404,
@@ -36,8 +33,16 @@ from django.views.decorators.http import require_GET, require_POST
 from accounts.selectors import signed_in_user
 from conflicts import conflict_plots, plots
 from conflicts import selectors as sel
-from conflicts.models import Conflict, StudyResults
-from conflicts.services import conflict_review, review_dismiss
+from conflicts.filters import (  # noqa: F401 - ConflictFilterForm, listing_of: the exports read them from here
+    ConflictFilterForm,
+    listing_of,
+    selection_query,
+    sort_of,
+    table_query,
+)
+from conflicts.models import Conflict, StudyResults, type_words
+from conflicts.review_context import BULK_BUTTONS, review_context
+from conflicts.services import review_dismiss
 from video_ingest.models import Study
 from video_ingest.selectors import study_get
 
@@ -82,7 +87,7 @@ def _frame(study: Study) -> plots.PlotFrame:
 def _heatmap(study: Study, conflicts: Any) -> dict[str, Any]:
     rows = list(conflicts.values("pk", "x", "y", "conflict_type", "ttc", "severity", "t_min_ttc"))
     labels = [
-        f"{plots.plot_text(r['conflict_type'])} · {r['severity']}<br>"
+        f"{plots.plot_text(type_words(r['conflict_type']))} · {r['severity']}<br>"
         f"TTC {r['ttc'] if r['ttc'] is not None else '–'} s · {sel.clock_label(study, r['t_min_ttc'])}"
         for r in rows
     ]
@@ -180,40 +185,6 @@ def study_results_data(request: HttpRequest, study_id: int) -> HttpResponse:
 # --- 2. Conflict table -------------------------------------------------------------------------
 
 
-class ConflictFilterForm(forms.Form):
-    conflict_type = forms.ChoiceField(required=False, label="Type")
-    severity = forms.ChoiceField(required=False, choices=[("", "any"), *Conflict.Severity.choices])
-    zone = forms.ChoiceField(required=False, label="Crosswalk / zone")
-    review_status = forms.ChoiceField(required=False, label="Review", choices=[("", "any"), *Conflict.Review.choices])
-    day_type = forms.ChoiceField(required=False, label="Days", choices=[("", "any"), *((d, d) for d in sel.DAY_TYPES)])
-    period = forms.ChoiceField(required=False)
-    time_from = forms.TimeField(required=False, label="From", widget=forms.TimeInput(attrs={"type": "time"}))
-    time_to = forms.TimeField(required=False, label="To", widget=forms.TimeInput(attrs={"type": "time"}))
-    per_page = forms.TypedChoiceField(
-        required=False, coerce=int, empty_value=None, label="Rows", choices=[(n, n) for n in (25, 50, 100, 200)]
-    )
-
-    def __init__(self, data: QueryDict, *, types: list[str], zones: list[str]) -> None:
-        if not data.get("per_page"):
-            data = data.copy()
-            data["per_page"] = "50"
-        super().__init__(data)
-        choices = {
-            "conflict_type": [("", "any"), *((t, t) for t in types)],
-            "zone": [("", "any"), *((z, z) for z in zones)],
-            "period": [("", "any time"), *sel.period_labels().items()],
-        }
-        for name, options in choices.items():
-            field = self.fields[name]
-            assert isinstance(field, forms.ChoiceField)
-            field.choices = options
-
-    def query(self, sort: str) -> sel.ConflictQuery:
-        self.is_valid()  # invalid fields are left out of cleaned_data and shown as errors
-        values = {k: v for k, v in self.cleaned_data.items() if k != "per_page" and v not in (None, "")}
-        return sel.ConflictQuery(**values, sort=sort.lstrip("-"), descending=sort.startswith("-"))
-
-
 def _query_with(params: QueryDict, **changes: Any) -> str:
     query = params.copy()
     for key, value in changes.items():
@@ -227,22 +198,14 @@ def _query_with(params: QueryDict, **changes: Any) -> str:
 LIST_TABS = (("conflict", "Conflicts"), ("needs_look", "Needs a look"), ("overlap", "Overlaps"))
 
 
-def listing_of(request: HttpRequest) -> str:
-    """The list asked for (``?listing=``): conflict (the default), needs_look or overlap."""
-    value = request.GET.get("listing", Conflict.Listing.CONFLICT)
-    return value if value in Conflict.Listing.values else Conflict.Listing.CONFLICT
-
-
 def conflict_table(request: HttpRequest, study_id: int) -> HttpResponseBase:
     study = study_get(user=request.user, study_id=study_id)
     results = sel.results_of(study=study)
     if (empty := _no_results(request, study, results)) is not None:
         return empty
-    form = ConflictFilterForm(request.GET, **sel.conflict_filter_choices(study=study))
-    sort = request.GET.get("sort", "time")
-    sort = sort if sort.lstrip("-") in sel.SORTS else "time"
-    listing = listing_of(request)
-    conflicts = sel.conflicts_matching(study=study, query=dataclasses.replace(form.query(sort), listing=listing))
+    form, query = table_query(request, study)
+    sort, listing = sort_of(request.GET), query.listing
+    conflicts = sel.conflicts_matching(study=study, query=query)
     counts = sel.listing_counts(study=study)
     per_page = form.cleaned_data.get("per_page") or 50
     page = Paginator(conflicts, per_page).get_page(request.GET.get("page"))
@@ -289,6 +252,8 @@ def conflict_table(request: HttpRequest, study_id: int) -> HttpResponseBase:
                 "next": _query_with(request.GET, page=page.next_page_number()) if page.has_next() else "",
             },
             export_query=_query_with(request.GET, page=None, sort=None, per_page=None),
+            nav_query=selection_query(request.GET),
+            bulk_decisions=BULK_BUTTONS,
         ),
     )
 
@@ -355,7 +320,7 @@ def _conflict_figures(conflict: Conflict, results: StudyResults | None, window_s
     return found
 
 
-def _conflict_or_alias(request: HttpRequest, pk: int, *, posting: bool = False) -> Conflict | HttpResponseBase:
+def conflict_or_alias(request: HttpRequest, pk: int, *, posting: bool = False) -> Conflict | HttpResponseBase:
     """The conflict; for a key a re-analysis retired, the event it became (a redirect, or for a review POST the
     conflict itself) or, when the event is gone, the study page saying so (another team's key: 404)."""
     try:
@@ -374,7 +339,7 @@ def _conflict_or_alias(request: HttpRequest, pk: int, *, posting: bool = False) 
 
 
 def conflict_detail(request: HttpRequest, conflict_pk: int) -> HttpResponseBase:
-    conflict = _conflict_or_alias(request, conflict_pk)
+    conflict = conflict_or_alias(request, conflict_pk)
     if not isinstance(conflict, Conflict):
         return conflict
     study = conflict.study
@@ -394,8 +359,11 @@ def conflict_detail(request: HttpRequest, conflict_pk: int) -> HttpResponseBase:
             extras=extras,
             figures=_conflict_figures(conflict, results),
             history=sel.conflict_history(conflict=conflict),
-            neighbours=sel.conflict_neighbours(conflict=conflict),
+            neighbours=sel.conflict_neighbours(conflict=conflict, query=table_query(request, study)[1]),
+            nav_query=selection_query(request.GET),
             types=sel.type_choices(study=study),
+            type_options=[(t, type_words(t)) for t in sel.type_choices(study=study)],
+            **review_context(request, conflict),
             **_evidence_context(conflict),
         ),
     )
@@ -415,34 +383,6 @@ def _evidence_context(conflict: Conflict) -> dict[str, Any]:
         "evidence_span": f"{2 * window:.3f}",
         "evidence_fps": f"{ready[0].fps:g}" if ready else "10",
     }
-
-
-@require_POST
-def conflict_review_view(request: HttpRequest, conflict_pk: int) -> HttpResponseBase:
-    conflict = _conflict_or_alias(request, conflict_pk, posting=True)
-    if not isinstance(conflict, Conflict):
-        return conflict
-    decision = request.POST.get("decision", "")
-    try:
-        record = conflict_review(
-            conflict=conflict,
-            user=signed_in_user(request),
-            decision=decision,
-            note=request.POST.get("note", ""),
-            new_type=request.POST.get("new_type", ""),
-        )
-    except ValidationError as exc:
-        messages.error(request, " ".join(exc.messages))
-        return redirect("conflict-detail", conflict_pk=conflict.pk)
-    messages.success(
-        request,
-        f"{record.get_decision_display()}: conflict {conflict.conflict_id} at "
-        f"{sel.clock_label(conflict.study, conflict.t_min_ttc)}.",
-    )
-    following = sel.conflict_neighbours(conflict=conflict)["next_unreviewed"]
-    if request.POST.get("then") == "next" and following:
-        return redirect("conflict-detail", conflict_pk=following)
-    return redirect("conflict-detail", conflict_pk=conflict.pk)
 
 
 @require_POST

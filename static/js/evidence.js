@@ -61,5 +61,73 @@ function setUpEvidence() {
   show(windowS);
 }
 
-setUpEvidence();
-document.addEventListener("fragments-refreshed", setUpEvidence);
+// One click enlarges a camera to the evidence column's width (again: back); "Full screen" fills the screen.
+function enlarge(figure, on) {
+  const grid = figure.closest(".evidence-grid");
+  for (const other of grid.querySelectorAll(".evidence-camera.enlarged")) {
+    if (other !== figure) setEnlarged(other, false);
+  }
+  setEnlarged(figure, on);
+  if (on) figure.scrollIntoView({ block: "nearest" });
+}
+
+function setEnlarged(figure, on) {
+  figure.classList.toggle("enlarged", on);
+  const button = figure.querySelector(".evidence-enlarge");
+  if (button) {
+    button.setAttribute("aria-pressed", on ? "true" : "false");
+    button.textContent = on ? "Smaller" : "Enlarge";
+  }
+}
+
+function setUpEnlarge() {
+  for (const figure of document.querySelectorAll(".evidence-camera")) {
+    if (figure.dataset.enlargeBound === "1") continue;
+    figure.dataset.enlargeBound = "1";
+    const toggle = () => enlarge(figure, !figure.classList.contains("enlarged"));
+    const button = figure.querySelector(".evidence-enlarge");
+    const video = figure.querySelector("video.evidence-video");
+    if (button) button.addEventListener("click", toggle);
+    if (video) video.addEventListener("click", toggle);
+    const full = figure.querySelector(".evidence-fullscreen");
+    if (full) {
+      full.addEventListener("click", () => {
+        if (document.fullscreenElement) document.exitFullscreen();
+        else if (figure.requestFullscreen) figure.requestFullscreen().catch(() => enlarge(figure, true));
+      });
+    }
+  }
+}
+
+// Keys: space plays or pauses, the arrows step one frame, f enlarges the first camera, Esc makes it small again.
+document.addEventListener("keydown", (event) => {
+  const active = document.activeElement;
+  const typing = active && ["INPUT", "TEXTAREA", "SELECT"].includes(active.tagName);
+  if (typing || event.ctrlKey || event.metaKey || event.altKey) return;
+  const click = (id) => {
+    const button = document.getElementById(id);
+    if (!button) return false;
+    button.click();
+    return true;
+  };
+  let done = false;
+  if (event.key === " " && !(active && active.tagName === "BUTTON")) done = click("evidence-play");
+  else if (event.key === "ArrowLeft") done = click("evidence-back");
+  else if (event.key === "ArrowRight") done = click("evidence-forward");
+  else if (event.key === "f") {
+    const figure = document.querySelector(".evidence-camera.enlarged") || document.querySelector(".evidence-camera");
+    if (figure && figure.querySelector("video")) { enlarge(figure, !figure.classList.contains("enlarged")); done = true; }
+  } else if (event.key === "Escape") {
+    const figure = document.querySelector(".evidence-camera.enlarged");
+    if (figure && !document.fullscreenElement) { enlarge(figure, false); done = true; }
+  }
+  if (done) event.preventDefault();
+});
+
+function setUpAll() {
+  setUpEvidence();
+  setUpEnlarge();
+}
+
+setUpAll();
+document.addEventListener("fragments-refreshed", setUpAll);

@@ -152,24 +152,12 @@ async function drawOverview(element) {
   element.dataset.ready = "1";
 }
 
-function setupReviewKeys() {
-  const form = document.getElementById("review-form");
-  if (!form) return;
-  document.addEventListener("keydown", (event) => {
-    const typing = ["INPUT", "TEXTAREA", "SELECT"].includes(document.activeElement.tagName);
-    if (typing || event.ctrlKey || event.metaKey || event.altKey) return;
-    if (event.key === "c") document.getElementById("review-confirm").click();
-    if (event.key === "r") document.getElementById("review-reject").click();
-  });
-}
-
 document.addEventListener("DOMContentLoaded", () => {
   document.querySelectorAll("[data-figure]").forEach((element) => {
     const source = document.getElementById(element.dataset.figure);
     drawFigure(element, JSON.parse(source.textContent)).then(() => { element.dataset.ready = "1"; });
   });
   document.querySelectorAll("[data-src]").forEach((element) => { drawOverview(element); });
-  setupReviewKeys();
   const print = document.getElementById("print-report");
   if (print) print.addEventListener("click", () => window.print());
   window.addEventListener("beforeprint", () => {

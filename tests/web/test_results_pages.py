@@ -247,7 +247,7 @@ def test_a_review_decision_is_stored_with_who_and_shown_in_the_history(client_of
     assert (conflict.conflict_type, conflict.review_status) == ("crossing", "confirmed")
     assert ReviewDecision.objects.filter(conflict=conflict, decided_by=owner).count() == 2
     html = client_of.get(f"/conflicts/{pk}/").content.decode()
-    assert "pedestrian → crossing" in html
+    assert "vehicle–pedestrian → crossing" in html  # types in words (issue 17)
     assert "the driver turns right" in html
     assert owner.username in html
 
