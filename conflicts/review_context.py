@@ -13,7 +13,7 @@ from typing import Any
 from django.http import HttpRequest
 
 from conflicts.models import Conflict, ReviewDecision
-from conflicts.services import undoable
+from conflicts.services import next_undoable, undoable
 from video_ingest.selectors import studies_visible_to
 
 #: Session keys: the "then open the next unreviewed" preference (bool), and the reviewer's last decision (pk).
@@ -52,19 +52,13 @@ def remember(request: HttpRequest, *, then: bool | None = None, decision: Review
 
 def last_undoable(request: HttpRequest, conflict: Conflict) -> ReviewDecision | None:
     """The decision an Undo takes back here: the reviewer's last one (on whichever conflict: auto-next has moved
-    on) while nothing changed its conflict since; else this conflict's own latest change."""
+    on) while nothing changed its conflict since; else this conflict's newest change not undone yet."""
     pk = request.session.get(LAST_KEY)
     visible = ReviewDecision.objects.filter(study__in=studies_visible_to(user=request.user))
     mine = visible.filter(pk=pk, study_id=conflict.study_id).select_related("conflict", "decided_by").first()
     if mine is not None and undoable(mine):
         return mine
-    latest = (
-        conflict.decisions.exclude(decision=ReviewDecision.Decision.NOTE)
-        .select_related("conflict", "decided_by")
-        .order_by("-decided_at", "-id")
-        .first()
-    )
-    return latest if latest is not None and undoable(latest) else None
+    return next_undoable(conflict)
 
 
 def review_context(request: HttpRequest, conflict: Conflict) -> dict[str, Any]:

@@ -287,16 +287,30 @@ _STATUS_DECISION = {
 
 
 def undoable(decision: ReviewDecision) -> bool:
-    """Whether ``decision`` may be undone: it changed its conflict and nothing changed the conflict since."""
-    if decision.conflict_id is None or decision.decision not in EFFECTIVE:
+    """Whether ``decision`` may be undone: it changed its conflict, is no undo itself, is not undone yet, and
+    every change of the conflict since is an undo or undone (undo walks back one change at a time)."""
+    if decision.conflict_id is None or decision.decision not in EFFECTIVE or decision.undoes_id is not None:
         return False
-    latest = (
+    changes = list(
         ReviewDecision.objects.filter(conflict_id=decision.conflict_id, decision__in=EFFECTIVE)
-        .order_by("-decided_at", "-id")
-        .values_list("pk", flat=True)
-        .first()
+        .order_by("decided_at", "id")
+        .values_list("pk", "undoes_id")
     )
-    return latest == decision.pk
+    undone = {undoes for _, undoes in changes if undoes is not None}
+    if decision.pk in undone:
+        return False
+    at = next((k for k, (pk, _) in enumerate(changes) if pk == decision.pk), None)
+    return at is not None and all(undoes is not None or pk in undone for pk, undoes in changes[at + 1 :])
+
+
+def next_undoable(conflict: Conflict) -> ReviewDecision | None:
+    """The change of ``conflict`` an undo takes back now (the newest not undone), or None."""
+    changes = conflict.decisions.filter(decision__in=EFFECTIVE).select_related("conflict", "decided_by")
+    undone = set(changes.exclude(undoes__isnull=True).values_list("undoes_id", flat=True))
+    for decision in changes.order_by("-decided_at", "-id"):
+        if decision.undoes_id is None and decision.pk not in undone:
+            return decision
+    return None
 
 
 @transaction.atomic
@@ -311,7 +325,7 @@ def review_undo(*, decision: ReviewDecision, user: User) -> ReviewDecision:
     if not undoable(decision):
         raise ValidationError(
             f"“{decision.get_decision_display()}” of conflict {conflict.conflict_id} cannot be undone: "
-            "it changed nothing, or the conflict was decided on since."
+            "it changed nothing, is undone already, or the conflict was decided on since."
         )
     before = decision.snapshot
     if decision.decision == ReviewDecision.Decision.RETYPE:
