@@ -54,6 +54,8 @@ def last_undoable(request: HttpRequest, conflict: Conflict) -> ReviewDecision | 
     """The decision an Undo takes back here: the reviewer's last one (on whichever conflict: auto-next has moved
     on) while nothing changed its conflict since; else this conflict's newest change not undone yet."""
     pk = request.session.get(LAST_KEY)
+    if not isinstance(pk, int):
+        return next_undoable(conflict)
     visible = ReviewDecision.objects.filter(study__in=studies_visible_to(user=request.user))
     mine = visible.filter(pk=pk, study_id=conflict.study_id).select_related("conflict", "decided_by").first()
     if mine is not None and undoable(mine):

@@ -82,7 +82,8 @@ def review_undo_view(request: HttpRequest, decision_pk: int) -> HttpResponseBase
         if decision.conflict_id is None:
             return HttpResponseRedirect(reverse("study-detail", args=[decision.study_id]))
         return _to_conflict(request, decision.conflict_id)
-    conflict = Conflict.objects.select_related("study").get(pk=record.conflict_id)
+    conflict = record.conflict
+    assert conflict is not None  # an undo is always on the conflict it took back
     remember(request, decision=record)
     now = record.get_decision_display()
     messages.success(request, f"Undone: {decision.get_decision_display().lower()} of {_said(conflict)} ({now}).")
@@ -127,7 +128,7 @@ def conflict_bulk_review(request: HttpRequest, study_id: int) -> HttpResponseBas
                 f"{len(conflicts)}. Nothing was recorded; look again and confirm.",
             )
             status = 409
-    target = BULK_DECISIONS[decision]
+    target = BULK_DECISIONS[ReviewDecision.Decision(decision)]
     return render(
         request,
         "conflicts/bulk_review.html",

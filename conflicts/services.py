@@ -368,7 +368,7 @@ def conflicts_review_bulk(
     if decision not in BULK_DECISIONS:
         raise ValidationError(f"{decision[:20]!r} is not a bulk decision; choose confirm, reject or reset.")
     note = clean_note(note)
-    status = BULK_DECISIONS[decision]
+    status = BULK_DECISIONS[ReviewDecision.Decision(decision)]
     changing = [c for c in conflicts if c.review_status != status]
     records = [
         ReviewDecision(
