@@ -24,9 +24,9 @@ RANGE_FIELDS = (
     ("delta_s", "ΔS", "m/s", (0.0, 200.0)),
     ("angle", "Angle", "°", (0.0, 180.0)),
 )
-#: The parameters that say which rows and in what order (not which page of them).
+#: The parameters that say which rows and in what order (not which page of them, nor which list: a conflict's
+#: page knows its list).
 SELECTION_PARAMS = (
-    "listing",
     "sort",
     "conflict_type",
     "severity",
@@ -116,7 +116,10 @@ def table_query(request: HttpRequest, study: Any) -> tuple[ConflictFilterForm, s
     return form, query
 
 
-def selection_query(params: QueryDict) -> str:
-    """The query string of the rows a table shows (filters, order, list; no page), ``?…`` or ``""``."""
+def selection_query(params: QueryDict, *, listing: str = Conflict.Listing.CONFLICT) -> str:
+    """The query string of the rows a table shows (filters, order; no page), ``?…`` or ``""``; ``listing``: of
+    that list (the conflict list is the default, so it is not named)."""
     pairs = sorted((k, v) for k in SELECTION_PARAMS for v in params.getlist(k) if v != "")
+    if listing != Conflict.Listing.CONFLICT:
+        pairs = sorted([*pairs, ("listing", listing)])
     return "?" + urlencode(pairs) if pairs else ""

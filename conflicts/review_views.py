@@ -105,7 +105,8 @@ def conflict_bulk_review(request: HttpRequest, study_id: int) -> HttpResponseBas
     form, query = table_query(request, study)
     conflicts = list(sel.conflicts_matching(study=study, query=query))
     digest = sel.selection_digest(c.pk for c in conflicts)
-    back = reverse("conflict-table", args=[study.pk]) + selection_query(request.GET)
+    selection = selection_query(request.GET, listing=query.listing)
+    back = reverse("conflict-table", args=[study.pk]) + selection
     status = 200
     if request.method == "POST":
         if params.get("count") == str(len(conflicts)) and params.get("digest") == digest:
@@ -146,7 +147,7 @@ def conflict_bulk_review(request: HttpRequest, study_id: int) -> HttpResponseBas
             ),
             "listed": BULK_LISTED,
             "back": back,
-            "selection": selection_query(request.GET),
+            "selection": selection,
         },
         status=status,
     )

@@ -253,6 +253,7 @@ def conflict_table(request: HttpRequest, study_id: int) -> HttpResponseBase:
             },
             export_query=_query_with(request.GET, page=None, sort=None, per_page=None),
             nav_query=selection_query(request.GET),
+            table_link=selection_query(request.GET, listing=listing),
             bulk_decisions=BULK_BUTTONS,
         ),
     )
@@ -361,6 +362,7 @@ def conflict_detail(request: HttpRequest, conflict_pk: int) -> HttpResponseBase:
             history=sel.conflict_history(conflict=conflict),
             neighbours=sel.conflict_neighbours(conflict=conflict, query=table_query(request, study)[1]),
             nav_query=selection_query(request.GET),
+            table_link=selection_query(request.GET, listing=conflict.listing),
             types=sel.type_choices(study=study),
             type_options=[(t, type_words(t)) for t in sel.type_choices(study=study)],
             **review_context(request, conflict),

@@ -133,7 +133,8 @@ def test_bulk_review_confirms_the_count_and_refuses_a_changed_selection(client_o
     assert client_of.get(url + "&decision=delete").status_code == 400
 
 
-def test_an_outsider_cannot_see_or_send_a_bulk_review(study, outsider, south_team, results) -> None:
+def test_an_outsider_cannot_see_or_send_a_bulk_review(client_of, study, outsider, south_team, results) -> None:
+    assert client_of.get(f"/studies/{study.pk}/conflicts/review/?decision=confirm").status_code == 200
     client = Client()
     client.force_login(outsider)
     url = f"/studies/{study.pk}/conflicts/review/"
@@ -149,9 +150,10 @@ def test_an_outsider_cannot_see_or_send_a_bulk_review(study, outsider, south_tea
         ({"ttc_min": "0.5", "ttc_max": "1.3"}, [1, 2]),
         ({"pet_max": "2.0"}, [1]),  # conflict 2 has no PET: a bound leaves it out
         ({"max_s_min": "9"}, []),
-        ({"delta_s_min": "6", "delta_s_max": "7"}, [1, 2, 3]),
-        ({"angle_min": "80", "angle_max": "100"}, [1, 2, 3]),
+        ({"delta_s_max": "6"}, []),  # every ΔS of the scene is 6.6 m/s, every angle 90°
+        ({"angle_max": "80"}, []),
         ({"angle_min": "100"}, []),
+        ({"delta_s_min": "6", "angle_min": "80", "angle_max": "100", "ttc_max": "1.0"}, [1]),
     ],
 )
 def test_the_range_filters_narrow_the_table_and_its_export(client_of, study, results, query, expected) -> None:
@@ -185,3 +187,18 @@ def test_every_page_names_a_real_favicon(client_of, study, results) -> None:
     assert icon.status_code == 200
     body = b"".join(icon.streaming_content) if icon.streaming else icon.content
     assert body[:4] == b"\x00\x00\x01\x00", "an ICO file"
+
+
+def test_a_bulk_review_of_another_list_stays_on_that_list(client_of, study) -> None:
+    build_results(study, other_lists=True)
+    table = client_of.get(f"/studies/{study.pk}/conflicts/", {"listing": "overlap"}).content.decode()
+    assert f'href="/studies/{study.pk}/conflicts/review/?listing=overlap&amp;decision=confirm"' in table
+    url = f"/studies/{study.pk}/conflicts/review/?listing=overlap"
+    confirm = client_of.get(url + "&decision=confirm").context
+    assert confirm["count"] == 1
+    client_of.post(url, {"decision": "confirm", "count": confirm["count"], "digest": confirm["digest"]})
+    confirmed = Conflict.objects.filter(study=study, review_status="confirmed")
+    assert list(confirmed.values_list("listing", flat=True)) == ["overlap"]
+    overlap = confirmed.get()
+    page = client_of.get(f"/conflicts/{overlap.pk}/").content.decode()
+    assert f'href="/studies/{study.pk}/conflicts/?listing=overlap" id="tab-conflicts"' in page
