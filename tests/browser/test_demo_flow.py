@@ -78,7 +78,7 @@ def test_the_demo_user_watches_the_analysis_and_reviews_a_conflict_with_its_evid
     page.goto(f"/studies/{study.pk}/conflicts/?sort=ttc")
     first = page.locator("#conflict-table tr.conflict-row a").first
     first.click()
-    page.wait_for_url("**/conflicts/*/")
+    page.wait_for_url("**/conflicts/*/?sort=ttc")  # the conflict page keeps the table's order (issue 17)
     page.wait_for_function(f"{VIDEOS}.length >= 1 && {VIDEOS}.every(v => v.readyState >= 2)", timeout=30_000)
     page.wait_for_selector("#ttc-plot[data-ready='1']")
     page.wait_for_selector("#speed-plot[data-ready='1']")
