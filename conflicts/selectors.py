@@ -25,7 +25,15 @@ from django.urls import reverse
 
 from calibration.models import Site
 from conflicts.evidence import cameras_of, clip_covering, current_fingerprints
-from conflicts.models import Conflict, ConflictAlias, ConflictEvidence, ReviewDecision, StudyResults, Track
+from conflicts.models import (
+    Conflict,
+    ConflictAlias,
+    ConflictEvidence,
+    ReviewDecision,
+    StudyResults,
+    Track,
+    type_words,
+)
 from conflicts.plots import PlanBackdrop
 from conflicts.results_files import (  # noqa: F401 - the views use them through this module
     ResultsFileError,
@@ -74,8 +82,9 @@ def gone_words(alias: ConflictAlias, *, posting: bool = False) -> str:
     """What the study page says to someone who opened (or sent a review to) a conflict that is gone."""
     was = alias.snapshot
     when = clock_label(alias.study, float(was.get("t_min_ttc") or 0.0))
+    kind = type_words(str(was.get("conflict_type") or ""))
     return (
-        f"Conflict {was.get('conflict_id')} ({was.get('conflict_type')}, {was.get('first_class')}–"
+        f"Conflict {was.get('conflict_id')} ({kind}, {was.get('first_class')}–"
         f"{was.get('second_class')} at {when}) is gone: the latest analysis found no event like it."
         + (" Your decision was not recorded." if posting else "")
         + " Any reviews of it are listed under “Reviews that no longer match a conflict”."
