@@ -4,6 +4,7 @@
     python -m simulation --seed 7 --seconds 180 --pedestrian-rate 0.9 --group-mean 2.5
     python -m simulation --seconds 60 --out var/scene           # also write site, detections, truth
     python -m simulation conflicts --seed 21 --seconds 180      # staged conflicts: found vs true
+    python -m simulation counts --seed 21 --seconds 180         # turning-movement and crosswalk counts vs true
 
 The detections go through the Detections-file dicts (as a real file would), then
 :func:`core.tracking.pipeline.run`; the report is :meth:`simulation.evaluate.Report.markdown`
@@ -25,10 +26,12 @@ import numpy as np
 from core.fusion.detections import concat_tables, table_from_records
 from core.fusion.mapping import mappings_from_site
 from core.geometry import points_in_polygon
+from core.measures.counts import write_counts
 from core.tracking.pipeline import PipelineConfig, run, run_chunked
 from core.tracking.trajectories import write_trajectories
 
 from .conflict_eval import conflict_tables, evaluate_conflicts
+from .counts_eval import evaluate_counts
 from .evaluate import evaluate
 from .generate import conflict_scenario, congested, generate_scene, write_scene
 from .render import DetectorModel
@@ -79,6 +82,41 @@ def conflicts_main(argv: list[str]) -> None:
         print(f"wrote truth.csv, trajectories.csv, staged.csv, matched.csv, site.json and study_area.json to {out}")
 
 
+def counts_main(argv: list[str]) -> None:
+    """``python -m simulation counts``: counts of the tracked trajectories against the truth's
+    (:mod:`.counts_eval`), on the congested scene."""
+    ap = argparse.ArgumentParser(
+        prog="python -m simulation counts", description="Turning-movement and crosswalk counts found against true."
+    )
+    ap.add_argument("--seed", type=int, default=21)
+    ap.add_argument("--seconds", type=float, default=180.0)
+    ap.add_argument("--interval", type=float, default=900.0, help="count interval, s (default 900: 15 min)")
+    ap.add_argument("--out", default=None, help="write site.json, truth.csv, trajectories.csv, counts CSVs")
+    args = ap.parse_args(argv)
+    t0 = time.process_time()
+    scene = generate_scene(congested(seed=args.seed, duration_s=args.seconds))
+    table = concat_tables(
+        [table_from_records(list(scene.records(r.name)), source=f"{r.name}.jsonl", camera=r.name) for r in scene.rigs]
+    )
+    trajectories = run(table, mappings_from_site(scene.site)).trajectories
+    t_pipe = time.process_time() - t0
+    rep = evaluate_counts(scene.truth, trajectories, scene.site, interval_s=args.interval)
+    print(
+        f"scene: seed {args.seed}, {args.seconds:g} s (congested), interval {args.interval:g} s; generation and "
+        f"pipeline {t_pipe:.1f} s CPU, counting and scoring {time.process_time() - t0 - t_pipe:.1f} s CPU"
+    )
+    print(rep.markdown())
+    if args.out:
+        out = Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        write_trajectories(scene.truth, out / "truth.csv")
+        write_trajectories(trajectories, out / "trajectories.csv")
+        (out / "site.json").write_text(json.dumps(scene.site))
+        write_counts(rep.truth.table, out / "counts_true.csv")
+        write_counts(rep.found.table, out / "counts.csv")
+        print(f"wrote truth.csv, trajectories.csv, site.json, counts_true.csv and counts.csv to {out}")
+
+
 def scripted_main(argv: list[str]) -> None:
     """``python -m simulation scripted``: each scripted scene (:mod:`.scripted`), its conflicts found against
     the truth's, and the flags of the other two lists."""
@@ -125,6 +163,9 @@ def main(argv: list[str] | None = None) -> None:
     args_in = sys.argv[1:] if argv is None else argv
     if args_in[:1] == ["conflicts"]:
         conflicts_main(args_in[1:])
+        return
+    if args_in[:1] == ["counts"]:
+        counts_main(args_in[1:])
         return
     if args_in[:1] == ["scripted"]:
         scripted_main(args_in[1:])

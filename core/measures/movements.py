@@ -39,7 +39,7 @@ from ._types import PEDESTRIAN, FloatArray, IntArray
 from .kinematics import hold_heading
 from .settings import ConflictSettings
 from .trajectories import Trajectories
-from .zones import Zone, movement_label, track_movement
+from .zones import Zone, compass, movement_label, track_movement
 
 #: A track gives a path when it travels at least this far (m) at >= :data:`MOVING_MPS`.
 MIN_PATH_M: Final[float] = 15.0
@@ -413,17 +413,27 @@ def assign_rest(
 MOVEMENTS_FILE_VERSION: Final[int] = 1
 
 
+def movement_ends(path: MovementPath) -> tuple[str, str, str]:
+    """``(entry, exit, turn)`` of a movement as the movements file's contract names them: the entry approach and
+    the turn of its label (``"EB left"`` -> ``EB``, ``left``) and the compass direction of travel at the end of
+    its centreline (``NB``; the contract's ``"NB left"`` exits ``WB``)."""
+    entry, _, turn = path.label.rpartition(" ")
+    return entry, compass(float(np.degrees(path.tangent[-1]))), turn
+
+
 def movements_to_json(movements: SiteMovements, track_ids: Sequence[object]) -> dict[str, Any]:
-    """The movements file: ``{"version": 1, "movements": [{"name", "label", "centreline": [[x, y], ...] (m),
-    "width_m", "n_tracks"}, ...], "tracks": {track id: movement name}}`` (tracks on no movement left out)."""
+    """The movements file (``../shared/design.md``): ``{"version": 1, "movements": [{"name", "entry", "exit",
+    "turn", "path": [[x, y], ...] (m), "width_m", "label", "n_tracks"}, ...], "tracks": {track id: movement
+    name}}`` (tracks on no movement left out; :func:`movement_ends` for ``entry``, ``exit``, ``turn``)."""
     return {
         "version": MOVEMENTS_FILE_VERSION,
         "movements": [
             {
                 "name": p.name,
-                "label": p.label,
-                "centreline": np.round(p.centreline, 2).tolist(),
+                **dict(zip(("entry", "exit", "turn"), movement_ends(p), strict=True)),
+                "path": np.round(p.centreline, 2).tolist(),
                 "width_m": round(p.width_m, 2),
+                "label": p.label,
                 "n_tracks": p.n_tracks,
             }
             for p in movements.paths
@@ -445,8 +455,11 @@ def movements_from_json(data: Mapping[str, Any]) -> tuple[tuple[MovementPath, ..
     paths = []
     for k, m in enumerate(data.get("movements", [])):
         try:
-            paths.append(MovementPath(str(m["name"]), str(m["label"]), np.asarray(m["centreline"], dtype=np.float64),
-                                      float(m["width_m"]), int(m["n_tracks"])))  # fmt: skip
+            # Files written before the contract's names hold "centreline" for "path".
+            centre = m["centreline"] if "centreline" in m else m["path"]
+            label = str(m["label"]) if "label" in m else f"{m['entry']} {m['turn']}"
+            paths.append(MovementPath(str(m["name"]), label, np.asarray(centre, dtype=np.float64),
+                                      float(m["width_m"]), int(m.get("n_tracks", 0))))  # fmt: skip
         except (KeyError, TypeError, ValueError) as exc:
             raise ValueError(f"movement {k + 1} of the movements file: {exc}") from exc
     return tuple(paths), {str(k): str(v) for k, v in dict(data.get("tracks", {})).items()}
