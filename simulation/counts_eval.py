@@ -104,6 +104,10 @@ class CountsReport:
     def true_accuracy(self) -> float:
         return self.n_once_right / self.n_true if self.n_true else float("nan")
 
+    def _by(self, how: str) -> int:
+        users = self.found.users
+        return int(((users["kind"] != "pedestrian") & (users["assigned_by"] == how)).sum())
+
     def markdown(self) -> str:
         lines = [
             "| measure | value | target |",
@@ -116,6 +120,7 @@ class CountsReport:
             f"| crosswalk × direction within 5 % | {int(self.crossings['ok'].sum())}/{len(self.crossings)} | all |",
             f"| unassigned share, vehicles (true / found) | {self.truth.unassigned_share('vehicle'):.3f} / "
             f"{self.found.unassigned_share('vehicle'):.3f} | |",
+            f"| found vehicles on a movement path / by their own turn | {self._by('path')} / {self._by('turn')} | |",
             f"| vehicle tracks that did not enter (true / found) | {self.truth.not_entered} / {self.found.not_entered} "
             "| |",
             "",

@@ -14,8 +14,13 @@ What is counted (:func:`road_users`, one row per road user, or per crossing for 
   ``min_track_duration_s`` (1 s) are not road users but tracker noise, as for the conflicts.
   Its **movement** is the turn of the movement path it follows (:class:`.movements.SiteMovements`, learned from
   the trajectories or read from a movements file): ``through``, ``left``, ``right`` or ``u-turn``, and its
-  **approach** that path's entry approach. A track on no movement path is counted as ``unassigned``, under the
-  approach it entered from (zone name, or compass direction of travel at entry).
+  **approach** that path's entry approach (``assigned_by`` ``path``). A track on no movement path (a movement
+  with too few tracks to be learned, a lane whose tracks could not be told apart) is given the turn of its own
+  movement label (:func:`.zones.movement_label`: the net change of its direction of travel, as the conflicts
+  name it; ``assigned_by`` ``turn``) when the turn is over: it travelled at least :data:`TURN_DONE_M` after it
+  entered, and its direction changed by less than :data:`STRAIGHT_END_DEG` over its last
+  :data:`STRAIGHT_END_M`. Otherwise (its track ends in the intersection) it is counted as ``unassigned``, under
+  the approach it entered from (zone name, or compass direction of travel at entry).
 * **Pedestrians**: each crossing of a crosswalk (:mod:`.crosswalks`), at the time the pedestrian steps onto
   it, as the movement ``crosswalk:<name>:<direction>`` with the compass direction of walking (``NB``, ``SB``,
   ``EB``, ``WB``), or ``crosswalk:<name>:unassigned`` for a pedestrian seen in the middle of the crosswalk
@@ -50,14 +55,20 @@ import pandas as pd
 from ..spreadsheet import spreadsheet_safe as safe_table
 from ._types import CLASS_CATEGORY, PEDESTRIAN, VEHICLE
 from .crosswalks import crosswalk_axes, track_crossings
-from .movements import SiteMovements
+from .movements import MOVING_MPS, SiteMovements
+from .settings import ConflictSettings
 from .trajectories import Trajectories
-from .zones import Zone, track_movement
+from .zones import Zone, movement_label, track_movement
 
 #: The counts file's columns (``../shared/design.md``), in order.
 COUNT_COLUMNS: Final[tuple[str, ...]] = ("interval_start", "interval_s", "approach", "movement", "class", "count")
 #: One row per counted road user (:func:`road_users`).
-USER_COLUMNS: Final[tuple[str, ...]] = ("track_id", "class", "kind", "t", "approach", "movement")
+USER_COLUMNS: Final[tuple[str, ...]] = ("track_id", "class", "kind", "t", "approach", "movement", "assigned_by")
+#: A vehicle on no movement path has its own turn when it went on this far (m) after entering ...
+TURN_DONE_M: Final[float] = 15.0
+#: ... and its direction changed by less than this (degrees) over its last this-many metres: the turn is over.
+STRAIGHT_END_DEG: Final[float] = 10.0
+STRAIGHT_END_M: Final[float] = 3.0
 #: The default interval, seconds (15 minutes).
 DEFAULT_INTERVAL_S: Final[float] = 900.0
 #: The movement of a road user that no movement fits.
@@ -131,12 +142,35 @@ def _entry_time(traj: Trajectories, k: int, approach: str, zones: Sequence[Zone]
     return float(traj.t[rows.start + inside[-1]])
 
 
+def _own_turn(traj: Trajectories, k: int, t_enter: float, zones: Sequence[Zone], settings: ConflictSettings) -> str:
+    """The turn of track ``k``'s own movement label if its turn is over (module docstring), else unassigned."""
+    r = traj.rows(k)
+    after = (traj.t[r] >= t_enter) & (traj.speed[r] >= MOVING_MPS)
+    xy = np.column_stack([traj.x[r], traj.y[r]])[after]
+    if len(xy) < 3:
+        return UNASSIGNED
+    step = np.hypot(*np.diff(xy, axis=0).T)
+    if step.sum() < TURN_DONE_M:
+        return UNASSIGNED
+    from_end = np.cumsum(step[::-1])[::-1]  # metres from each step's start to the track's end
+    last = np.diff(xy, axis=0)[from_end <= max(STRAIGHT_END_M, float(step[-1]) + 1e-9)]
+    direction = np.degrees(np.unwrap(np.arctan2(last[:, 1], last[:, 0])))
+    if len(direction) and np.ptp(direction) >= STRAIGHT_END_DEG:
+        return UNASSIGNED
+    label = movement_label(
+        track_movement(traj, k, zones), int(traj.track_category[k]), turn_min_deg=settings.turn_min_deg,
+        u_turn_min_deg=settings.u_turn_min_deg,
+    )  # fmt: skip
+    return _label_parts(label)[1]
+
+
 def road_users(
     traj: Trajectories,
     zones: Sequence[Zone],
     movements: SiteMovements | None = None,
     *,
     min_track_duration_s: float = 1.0,
+    settings: ConflictSettings | None = None,
 ) -> tuple[pd.DataFrame, int]:
     """The counted road users of ``traj`` and the number of vehicle tracks that did not enter.
 
@@ -146,12 +180,14 @@ def road_users(
         movements: each track's movement path (``track_path`` indexes ``traj``'s tracks); None: every vehicle
             is unassigned.
         min_track_duration_s: tracks shorter than this (s, first to last row) are not counted.
+        settings: the turn thresholds of the movement labels (default :class:`.settings.ConflictSettings`).
 
     Returns:
         ``(users, not_entered)``: a frame of :data:`USER_COLUMNS`, one row per vehicle or cyclist counted and
         per pedestrian crossing, sorted by time.
     """
-    rows: list[tuple[object, str, str, float, str, str]] = []
+    settings = settings or ConflictSettings()
+    rows: list[tuple[object, str, str, float, str, str, str]] = []
     not_entered = 0
     crosswalks = crosswalk_axes(zones)
     for k in range(traj.n_tracks):
@@ -164,16 +200,20 @@ def road_users(
             xy = np.column_stack([traj.x[r], traj.y[r]])
             for c in track_crossings(xy, traj.t[r], crosswalks):
                 movement = f"crosswalk:{c.crosswalk}:{c.direction or UNASSIGNED}"
-                rows.append((track_id, cls, "pedestrian", c.t, "", movement))
+                rows.append((track_id, cls, "pedestrian", c.t, "", movement, "crossing" if c.direction else ""))
             continue
         path = movements.path_of(k) if movements is not None else None
         entered_from = track_movement(traj, k, zones).approach
-        approach, turn = _label_parts(path.label) if path is not None else (entered_from, UNASSIGNED)
         t = _entry_time(traj, k, entered_from, zones)
         if t is None:
             not_entered += 1
             continue
-        rows.append((track_id, cls, "vehicle" if category == VEHICLE else "cyclist", t, approach, turn))
+        if path is not None:
+            (approach, turn), by = _label_parts(path.label), "path"
+        else:
+            approach, turn = entered_from, _own_turn(traj, k, t, zones, settings)
+            by = "turn" if turn != UNASSIGNED else ""
+        rows.append((track_id, cls, "vehicle" if category == VEHICLE else "cyclist", t, approach, turn, by))
     users = pd.DataFrame(rows, columns=list(USER_COLUMNS))
     return users.sort_values("t", kind="stable", ignore_index=True), not_entered
 
@@ -265,6 +305,7 @@ def count_study(
     interval_s: float = DEFAULT_INTERVAL_S,
     span: tuple[float, float] | None = None,
     min_track_duration_s: float = 1.0,
+    settings: ConflictSettings | None = None,
 ) -> Counts:
     """The counts of one study (module docstring).
 
@@ -275,12 +316,15 @@ def count_study(
         span: ``(start, end)`` observed, seconds on the study clock; default the trajectories' first time to
             their last plus one clock tick.
         min_track_duration_s: shorter tracks are not counted (s).
+        settings: the turn thresholds of the movement labels.
     """
     if not interval_s > 0:
         raise ValueError("the interval must be a positive number of seconds")
     if span is None:
         span = (float(traj.t.min()), float(traj.t.max()) + traj.dt) if traj.n_rows else (0.0, 0.0)
-    users, not_entered = road_users(traj, zones, movements, min_track_duration_s=min_track_duration_s)
+    users, not_entered = road_users(
+        traj, zones, movements, min_track_duration_s=min_track_duration_s, settings=settings
+    )
     table = count_table(users, span, interval_s)
     notes: list[str] = []
     if not any(z.kind == "approach" for z in zones):

@@ -12,7 +12,7 @@ from core.measures import MovementPath, Trajectories, Zone, assign_movements, tr
 from core.measures.counts import COUNT_COLUMNS, count_study, count_table, peak_hour, read_counts, write_counts
 from core.measures.crosswalks import CrosswalkAxis, track_crossings
 
-from .scenes import CAR, PED, straight, ticks
+from .scenes import CAR, PED, rows, straight, ticks
 
 #: The EB approach (inbound lanes west of the stop line at x = -14.5) and the west crosswalk (x -13.5..-10.5).
 EB = Zone("EB", "approach", np.array([[-40.0, -7.0], [-14.5, -7.0], [-14.5, 0.0], [-40.0, 0.0]]))
@@ -44,7 +44,9 @@ def _scene() -> Trajectories:
                 _car(1, 0.0),  # enters at 1.53 s: interval 0
                 _car(2, 58.0),  # 59.53 s: interval 0
                 _car(3, 59.0),  # 60.53 s: interval 60, the next one
-                _car(4, 10.0, y=-5.25, cls="truck"),  # 3.5 m off the only movement path: unassigned
+                _car(4, 10.0, y=-5.25, cls="truck"),  # 3.5 m off the only movement path: its own turn
+                # Lost 4.5 m past the stop line, on no movement path: which way it went is not known.
+                straight(9, "car", at=(-30.0, -5.25), velocity=(10.0, 0.0), t=ticks(30, 32), size=CAR, t_ref=30),
                 straight(5, "car", at=(-20.0, -1.75), velocity=(0.0, 0.0), t=ticks(0, 30), size=CAR),  # queued
                 _walker(6, (-12.0, -9.0), (0.0, 1.5), 20.0, 32.0),  # kerb to kerb northbound
                 _walker(7, (-30.0, -9.0), (1.5, 0.0), 0.0, 30.0),  # along the sidewalk, past the crosswalk's end
@@ -63,22 +65,36 @@ def test_each_road_user_is_counted_once_in_the_interval_it_enters_and_none_is_dr
     assert got == {
         (0.0, "EB", "through", "car"): 2,
         (60.0, "EB", "through", "car"): 1,
-        (0.0, "EB", "unassigned", "truck"): 1,
+        (0.0, "EB", "through", "truck"): 1,
+        (0.0, "EB", "unassigned", "car"): 1,
         (0.0, "", "crosswalk:Crosswalk West:NB", "person"): 1,
         (60.0, "", "crosswalk:Crosswalk West:unassigned", "person"): 1,
     }
     assert counts.not_entered == 1  # the queued car never crossed the stop line
     assert list(counts.table.columns) == list(COUNT_COLUMNS)
-    # Every series in every interval: the zeros are rows too (2 intervals × 4 series).
-    assert len(counts.table) == 2 * 4 and set(counts.table["interval_s"]) == {60.0}
-    assert counts.unassigned_share("vehicle") == pytest.approx(0.25)
+    # Every series in every interval: the zeros are rows too (2 intervals × 5 series).
+    assert len(counts.table) == 2 * 5 and set(counts.table["interval_s"]) == {60.0}
+    assert counts.unassigned_share("vehicle") == pytest.approx(0.2)
+    by = counts.users.set_index("track_id")["assigned_by"]
+    assert (by[1], by[4], by[9], by[6], by[8]) == ("path", "turn", "", "crossing", "")
     assert counts.unassigned_share("pedestrian") == pytest.approx(0.5)
     pedestrian = counts.users[counts.users["kind"] == "pedestrian"].iloc[0]
     assert pedestrian["t"] == pytest.approx(20.0 + 2.0 / 1.5, abs=1 / 15)  # stepped onto the crosswalk at y = -7
 
 
-def test_without_movements_every_vehicle_is_unassigned_under_its_approach() -> None:
-    counts = count_study(trajectories_from_frame(_car(1, 0.0)), ZONES, None, interval_s=60.0, span=(0.0, 60.0))
+def test_without_movements_a_vehicle_has_its_own_turn_once_the_turn_is_over() -> None:
+    t = ticks(0, 6)
+    # Straight east to the stop line, then a quarter circle (radius 8 m) to the left, then north.
+    s = 10.0 * t
+    arc = np.clip((s - 15.0) / 8.0, 0.0, np.pi / 2)
+    x = np.where(s < 15.0, -30.0 + s, -15.0 + 8.0 * np.sin(arc) + np.clip(s - 15.0 - 8.0 * np.pi / 2, 0, None) * 0)
+    y = np.where(s < 15.0, -1.75, -1.75 + 8.0 * (1 - np.cos(arc)) + np.clip(s - 15.0 - 8.0 * np.pi / 2, 0, None))
+    vx, vy = np.gradient(x, t), np.gradient(y, t)
+    left = rows(1, "car", t, x, y, vx, vy, size=CAR)
+    counts = count_study(trajectories_from_frame(left), ZONES, None, interval_s=60.0, span=(0.0, 60.0))
+    assert counts.table[["approach", "movement", "count"]].values.tolist() == [["EB", "left", 1]]
+    mid_turn = trajectories_from_frame(left[left["t"] <= 2.2])  # lost in the turn: unknown
+    counts = count_study(mid_turn, ZONES, None, interval_s=60.0, span=(0.0, 60.0))
     assert counts.table[["approach", "movement", "count"]].values.tolist() == [["EB", "unassigned", 1]]
 
 
