@@ -238,8 +238,9 @@ PERCEPTION_THREADS = env_int("PERCEPTION_THREADS", 0, minimum=0)
 TRACKING_CHUNK_SECONDS = env_float("TRACKING_CHUNK_SECONDS", 300.0, minimum=10.0)
 TRACKING_OVERLAP_SECONDS = env_float("TRACKING_OVERLAP_SECONDS", 10.0, minimum=2.0)
 # The analysis's last stage renders the video evidence of this many conflicts (serious first, then
-# by min TTC); reviewers ask for any other conflict's evidence from its page.
-EVIDENCE_AUTO_CONFLICTS = env_int("EVIDENCE_AUTO_CONFLICTS", 20, minimum=0)
+# by min TTC); any other conflict's is rendered when its page is first opened. 3, not 20 (issue 17): the
+# evidence of 18 conflicts cost more than the detection.
+EVIDENCE_AUTO_CONFLICTS = env_int("EVIDENCE_AUTO_CONFLICTS", 3, minimum=0)
 # Job state lives in the Job table, not in a result backend.
 CELERY_TASK_IGNORE_RESULT = True
 CELERY_TASK_ACKS_LATE = True

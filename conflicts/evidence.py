@@ -17,6 +17,10 @@ from video_ingest.models import Clip, DetectionsFile
 #: its page (``worker.stages.measures.conflict_curves``).
 AROUND_MIN_TTC_S = 3.0
 MAX_FPS = 15.0
+#: Width (pixels) the evidence is rendered at: the size the conflict page shows each camera's video at
+#: (``<video width="480">``, three side by side at 1440 px). Rendering at 960 px cost 2.8 × the encoding
+#: (the encoder is most of the stage) for pixels the page scales away (issue 17).
+EVIDENCE_WIDTH = 480
 #: Bump when the drawing changes, so stored evidence is re-rendered.
 RENDER_VERSION = 1
 
@@ -53,6 +57,7 @@ def evidence_fingerprint(conflict: Conflict, clip: Clip, detections: str, tracki
         tracking,
         AROUND_MIN_TTC_S,
         fps,
+        EVIDENCE_WIDTH,
     ]
     return fingerprint_of(payload)
 

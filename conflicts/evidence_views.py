@@ -12,7 +12,7 @@ from collections.abc import Iterator
 from django.contrib import messages
 from django.core.exceptions import ValidationError
 from django.db.models.fields.files import FieldFile
-from django.http import Http404, HttpRequest, HttpResponse, StreamingHttpResponse
+from django.http import Http404, HttpRequest, HttpResponse, JsonResponse, StreamingHttpResponse
 from django.http.response import HttpResponseBase
 from django.shortcuts import get_object_or_404, redirect
 from django.urls import reverse
@@ -30,13 +30,25 @@ CHUNK = 256 * 1024
 
 @require_POST
 def conflict_evidence_request(request: HttpRequest, conflict_pk: int) -> HttpResponseBase:
+    """Queue the conflict's evidence (or find the job already at it).
+
+    A form post is redirected back to the page with a message; a request that accepts JSON (the
+    conflict page asks by itself when it is first opened with evidence missing, static/js/jobs.js) gets
+    ``{"status": "coming", "job_id", "message"}``, or 400 with ``{"error"}``.
+    """
     conflict = sel.conflict_get(user=request.user, pk=conflict_pk)
+    wants_json = "application/json" in request.headers.get("Accept", "")
     try:
         job = evidence_request(conflict=conflict, user=signed_in_user(request))
     except ValidationError as exc:
+        if wants_json:
+            return JsonResponse({"error": " ".join(exc.messages)}, status=400)
         messages.error(request, " ".join(exc.messages))
-    else:
-        messages.info(request, f"Rendering the video evidence (job #{job.pk}); this page updates when it is ready.")
+        return redirect(reverse("conflict-detail", args=[conflict_pk]) + "#evidence")
+    message = f"Coming: the video evidence is being rendered (job #{job.pk}); it appears here when it is ready."
+    if wants_json:
+        return JsonResponse({"status": "coming", "job_id": job.pk, "message": message})
+    messages.info(request, message)
     return redirect(reverse("conflict-detail", args=[conflict_pk]) + "#evidence")
 
 

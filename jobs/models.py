@@ -77,3 +77,13 @@ class Job(models.Model):
     @property
     def is_finished(self) -> bool:
         return self.state in self.FINISHED_STATES
+
+    @property
+    def message(self) -> str:
+        """What the job has to tell: its error, or once finished what it did (its last stage's words, which
+        carry a stage's warnings); "" for a plain "Done"."""
+        if self.error:
+            return self.error
+        if self.is_finished and self.stage not in ("", "Done"):
+            return self.stage
+        return ""

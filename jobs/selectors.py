@@ -8,6 +8,7 @@ from django.shortcuts import get_object_or_404
 
 from calibration.selectors import sites_visible_to
 from jobs.models import Job
+from jobs.progress import live_progress
 from jobs.services import job_can_retry, job_is_stalled
 
 Viewer = User | AnonymousUser
@@ -22,6 +23,8 @@ def job_get(*, user: Viewer, job_id: int) -> Job:
 
 
 def job_as_dict(job: Job) -> dict[str, object]:
+    """The job for the pages' polling (static/js/jobs.js); an unfinished analysis's progress is its stages'."""
+    live_progress([job])
     return {
         "id": job.pk,
         "kind": job.kind,
@@ -32,6 +35,7 @@ def job_as_dict(job: Job) -> dict[str, object]:
         "progress": job.progress,
         "stage": job.stage,
         "error": job.error,
+        "message": job.message,
         "can_retry": job_can_retry(job),
         "finished": job.is_finished,
         "clip_id": job.clip_id,

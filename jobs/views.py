@@ -10,17 +10,20 @@ from django.shortcuts import redirect, render
 from django.utils.http import url_has_allowed_host_and_scheme
 from django.views.decorators.http import require_GET, require_POST
 
+from jobs.progress import live_progress
 from jobs.selectors import job_as_dict, job_get, jobs_visible_to
 from jobs.services import job_retry
 
 
 def job_list(request: HttpRequest) -> HttpResponseBase:
-    return render(request, "jobs/job_list.html", {"jobs": jobs_visible_to(user=request.user)[:200]})
+    return render(
+        request, "jobs/job_list.html", {"jobs": live_progress(list(jobs_visible_to(user=request.user)[:200]))}
+    )
 
 
 def job_detail(request: HttpRequest, job_id: int) -> HttpResponseBase:
     job = job_get(user=request.user, job_id=job_id)
-    return render(request, "jobs/job_detail.html", {"job": job, "single_job": [job]})
+    return render(request, "jobs/job_detail.html", {"job": job, "single_job": live_progress([job])})
 
 
 @require_POST

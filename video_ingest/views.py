@@ -15,8 +15,10 @@ from calibration.selectors import site_get
 from calibration.services import camera_create
 from config.form_errors import attach_errors
 from jobs.models import Job
+from jobs.progress import live_progress
 from video_ingest.forms import StudyForm
 from video_ingest.inputs import clean_display_name
+from video_ingest.preflight import analysis_preflight
 from video_ingest.selectors import clip_get, clips_of, study_get
 from video_ingest.services import clip_delete, study_create
 
@@ -87,8 +89,9 @@ def study_detail(request: HttpRequest, study_id: int) -> HttpResponseBase:
             "cameras": study.site.cameras.all(),
             "camera_choices": [{"id": camera.pk, "name": camera.name} for camera in study.site.cameras.all()],
             "clips": clips_of(study=study),
-            "jobs": Job.objects.filter(study=study)[:50],
-            "can_analyse": clips_of(study=study).exists(),
+            "jobs": live_progress(list(Job.objects.filter(study=study)[:50])),
+            # The Analyse button is enabled only when the analysis would start (the same check refuses it).
+            "preflight": analysis_preflight(study=study),
         },
     )
 

@@ -4,8 +4,10 @@ Detection runs for every clip (every chunk of a long clip) in parallel (a Celery
 fusion and tracking, then the safety measures, then the video evidence of the most severe conflicts. The fan-in is kept
 in the Job rows rather than a Celery chord (which needs a result backend, and loses its count
 when a worker is killed): when a stage's job ends, ``analysis_advance`` looks at its siblings
-and queues the next stage. A failed stage stops the analysis with its message; retrying that
-one job carries the analysis on from there.
+and queues the next stage. A failed stage stops the analysis with its message; retrying the
+analysis retries that stage and carries the analysis on from there. Before any of it,
+``video_ingest.preflight`` checks the clips, offsets and calibrations, and a missing one refuses the
+analysis with no job created.
 Each stage re-uses its output when its inputs have not changed (fingerprints), so running the
 analysis again after a calibration change re-runs tracking and conflicts but not the models.
 """
@@ -21,18 +23,11 @@ from django.utils import timezone
 
 from config.celery import app as celery_app
 from jobs.models import Job
+from jobs.progress import stages_progress
 from jobs.services import TASK_FOR_KIND, job_create, job_enqueue, job_task_id_assign
 from video_ingest.models import Clip, Study
+from video_ingest.preflight import analysis_preflight
 from worker.chunks import chunk_ranges
-
-#: Shares of the analysis's progress bar.
-WEIGHTS = {
-    Job.Kind.DETECT_CLIP: 0.72,
-    Job.Kind.TRACK_STUDY: 0.07,
-    Job.Kind.TRACK_CHUNK: 0.07,
-    Job.Kind.CONFLICTS_STUDY: 0.08,
-    Job.Kind.EVIDENCE_STUDY: 0.06,
-}
 
 
 @transaction.atomic
@@ -41,15 +36,13 @@ def analysis_start(*, study: Study, user: User | None, queue: str = "celery") ->
 
     Every stage's job goes to the Celery ``queue`` (e.g. a lane of workers kept for urgent studies).
     """
-    active = [Job.State.QUEUED, Job.State.RUNNING]
-    if Job.objects.filter(study=study, kind=Job.Kind.ANALYZE_STUDY, state__in=active).exists():
-        raise ValidationError("An analysis of this study is already running; wait for it or open its job.")
+    # Everything the stages need is checked before any work starts, with the study page's own words: a
+    # camera without calibration is refused now, not after minutes of detection (issue 17).
+    Study.objects.select_for_update().filter(pk=study.pk).first()  # two presses at once: one analysis
+    preflight = analysis_preflight(study=study)
+    if not preflight.ok:
+        raise ValidationError(preflight.messages())
     clips = list(Clip.objects.filter(study=study).select_related("camera"))
-    pending = [c.original_name for c in clips if c.status != Clip.Status.VALID]
-    if pending:
-        raise ValidationError(f"Wait until every clip is validated ({', '.join(pending)} still pending).")
-    if not clips:
-        raise ValidationError("Upload the study's clips first.")
     parent = job_create(
         kind=Job.Kind.ANALYZE_STUDY, site=study.site, study=study, subject=str(study), created_by=user, queue=queue
     )
@@ -125,10 +118,7 @@ def analysis_advance(*, parent_id: int) -> None:
         by_kind: dict[str, list[Job]] = {}
         for child in children:
             by_kind.setdefault(child.kind, []).append(child)
-        progress = sum(
-            WEIGHTS.get(Job.Kind(kind), 0.0) * sum(c.progress for c in jobs) / len(jobs)
-            for kind, jobs in by_kind.items()
-        )
+        progress = stages_progress(children)
         failed = [c for c in children if c.state in (Job.State.FAILED, Job.State.REJECTED)]
         fields: dict[str, object] = {"progress": int(progress), "heartbeat_at": timezone.now()}
         if failed:
@@ -137,8 +127,10 @@ def analysis_advance(*, parent_id: int) -> None:
                 state=Job.State.FAILED,
                 finished_at=timezone.now(),
                 stage=f"Stopped at {first.get_kind_display()}",
+                # The Retry button is on this analysis's row (a rejected stage has none of its own): it runs the
+                # stopped stage again and the analysis goes on from there.
                 error=f"{first.get_kind_display()} of {first.subject} {first.state}: {first.error} "
-                "Fix the cause and retry that job (its page has a Retry button); the analysis then goes on.",
+                "Fix the cause, then press Retry on this analysis; it runs that stage again and goes on.",
             )
             Job.objects.filter(pk=parent.pk).update(**fields)
             return

@@ -153,9 +153,21 @@
     const finished = await apiJson("POST", `/api/uploads/${uploadId}/complete`);
     if (!finished.ok) { show(row, 1, finished.data.error || "Could not finish the upload.", true); return; }
     row.done = true;
+    row.jobId = finished.data.job_id;
     show(row, 1, "Uploaded; validating (see Jobs below)");
     window.watchJob(finished.data.job_id);
   }
+
+  // The validation job's outcome is the upload's too: a rejected clip is deleted, so its row must not
+  // go on saying "validating" (static/js/jobs.js sends "job-updated" for every job it polls).
+  document.addEventListener("job-updated", (event) => {
+    const job = event.detail;
+    const row = rows.find((r) => r.jobId === job.id);
+    if (!row || !job.finished) return;
+    if (job.state === "succeeded") show(row, 1, "Uploaded and valid");
+    else if (job.state === "rejected") show(row, 1, `Rejected: ${job.error}`, true);
+    else show(row, 1, `Validation failed: ${job.error}`, true);
+  });
 
   startButton.addEventListener("click", async () => {
     startButton.disabled = true;

@@ -7,8 +7,10 @@ from pathlib import Path
 import pytest
 from django.core.exceptions import ValidationError
 
+from calibration.pairs_services import camera_pairs_update
 from jobs.models import Job
 from jobs.services import job_create, job_retry
+from tests.scene_factory import HEIGHT, PLAN_POINTS, WIDTH, project
 from video_ingest.models import Clip
 from video_ingest.uploads import clip_create_from_file
 from worker.analysis import analysis_advance, analysis_start
@@ -32,8 +34,20 @@ def two_valid_clips(study, demo_clip: Path) -> list[Clip]:
         )
         Clip.objects.filter(pk=clip.pk).update(status=Clip.Status.VALID, fps=10.0, frame_count=300)
         Job.objects.filter(pk=job.pk).update(state=Job.State.SUCCEEDED)
+        calibrate(study.site.cameras.get(name=camera))  # the pre-flight check refuses an uncalibrated camera
         clips.append(clip)
     return clips
+
+
+def calibrate(camera) -> None:
+    """Give ``camera`` its image size and point pairs of the scene factory's ground plane (no lens model)."""
+    camera.image_width, camera.image_height = WIDTH, HEIGHT
+    camera.save()
+    pairs = [
+        {"image": list(map(float, i)), "plan": list(map(float, p))}
+        for i, p in zip(project(PLAN_POINTS), PLAN_POINTS, strict=True)
+    ]
+    camera_pairs_update(camera=camera, pairs=pairs)
 
 
 def _finish(job: Job, state: str = Job.State.SUCCEEDED, error: str = "") -> None:
@@ -55,7 +69,7 @@ def test_analysis_detects_every_clip_then_tracks_then_computes_conflicts_then_re
     assert not parent.children.filter(kind=Job.Kind.TRACK_STUDY).exists(), "tracking waits for every clip"
     parent.refresh_from_db()
     assert parent.state == Job.State.RUNNING
-    assert parent.progress == 36  # half of detection's 72 %
+    assert parent.progress == 38  # half of detection's 72 % of the 93 % this analysis's stages (no chunks) weigh
     _finish(detect[1])
     track = parent.children.get(kind=Job.Kind.TRACK_STUDY)
     assert track.state == Job.State.QUEUED
@@ -81,7 +95,7 @@ def test_a_failed_stage_stops_the_analysis_and_its_retry_carries_it_on(study, ow
     parent.refresh_from_db()
     assert parent.state == Job.State.FAILED
     assert "stops decoding" in parent.error
-    assert "retry that job" in parent.error
+    assert "press Retry on this analysis" in parent.error  # the button its row has (a rejected stage has none)
     job_retry(job=parent)  # retries the stage that failed
     second.refresh_from_db()
     assert second.state == Job.State.QUEUED

@@ -27,7 +27,8 @@ PINNED = {
     "detection": "8adde68870088d4887966c95ae627a9d056d53c32e08a7d9b4dec4c487daafa0",
     "tracking": "67ed547f7fa7b748959db67d087ae5fdfd5c6e4b558ddadde5e126af4de69e45",
     "conflicts": "d80d6cd063c4f441afa416ff5aca1b863abfc914091dd9f3df5e35ad87b17141",
-    "evidence": "084d036a7763fa0663c1f1b2e5cf9722c01f97dde02f5d08be2c1ece9e390ab3",
+    # Changed in issue 17: the evidence is rendered at the page's 480 px (EVIDENCE_WIDTH, now in the fingerprint).
+    "evidence": "97bd1cb6f4bfea1dc8207ae75f9934db58681aafba415f46e6680fa2974b67b7",
 }
 
 

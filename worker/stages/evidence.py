@@ -17,6 +17,7 @@ import datetime as dt
 import logging
 import tempfile
 from collections.abc import Callable, Mapping
+from contextlib import ExitStack
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, cast
@@ -27,9 +28,17 @@ from django.core.files import File
 from django.db import transaction
 from django.db.models import Case, IntegerField, Value, When
 
+from calibration.nominal import with_nominal_lens
 from calibration.services import site_export
 from config.storage import local_path
-from conflicts.evidence import AROUND_MIN_TTC_S, cameras_of, clip_covering, current_fingerprints, evidence_fps
+from conflicts.evidence import (
+    AROUND_MIN_TTC_S,
+    EVIDENCE_WIDTH,
+    cameras_of,
+    clip_covering,
+    current_fingerprints,
+    evidence_fps,
+)
 from conflicts.models import Conflict, ConflictEvidence, StudyResults
 from core.evidence import ClipSource, EvidenceSpec, TrackWindow, render_evidence
 from core.evidence.render import HOLD_S
@@ -41,7 +50,6 @@ from jobs.models import Job
 from jobs.runner import JobOutcome
 from jobs.services import ProgressReporter
 from video_ingest.models import Clip, DetectionsFile, Study
-from worker.stages.track import with_nominal_lens
 
 log = logging.getLogger(__name__)
 
@@ -177,39 +185,43 @@ def _render_all(
     clock: Callable[[float], str],
     report: ProgressReporter,
 ) -> tuple[int, list[str]]:
-    """Render every clip of ``todo``, one source clip at a time: how many were rendered, and the problems."""
+    """Render every clip of ``todo`` in its order (the most severe conflict's cameras first, so the evidence a
+    reviewer opens first is ready first): how many were rendered, and the problems."""
     rendered, problems = 0, []
-    by_clip: dict[int, list[tuple[Target, str]]] = {}
-    for item in todo:
-        by_clip.setdefault(item[0].clip.pk, []).append(item)
-    for items in by_clip.values():
-        clip = items[0][0].clip
-        with local_path(clip.file) as clip_path, tempfile.TemporaryDirectory() as tmp:
-            source = ClipSource(
-                Path(clip_path),
-                clip.start_offset_s,
-                float(clip.fps or 0),
-                int(clip.frame_count or 0),
-                int(clip.width or 0),
-                int(clip.height or 0),
-            )
-            for target, fingerprint in items:
-                report("Rendering clips", rendered / len(todo))
-                try:
-                    _render_one(
-                        target,
-                        fingerprint,
-                        source,
-                        records[clip.pk],
-                        mappings.get(clip.camera.name),
-                        trajectories,
-                        Path(tmp),
-                        clock,
-                    )
-                except ClipError as problem:
-                    problems.append(f"{clip.camera.name}: {problem}")
-                    break  # the rest of this clip would fail the same way
-                rendered += 1
+    broken: set[int] = set()  # clips that stopped decoding: the rest of them would fail the same way
+    with ExitStack() as stack:
+        tmp = Path(stack.enter_context(tempfile.TemporaryDirectory()))
+        sources: dict[int, ClipSource] = {}
+        for target, fingerprint in todo:
+            clip = target.clip
+            if clip.pk in broken:
+                continue
+            if clip.pk not in sources:
+                sources[clip.pk] = ClipSource(
+                    Path(stack.enter_context(local_path(clip.file))),
+                    clip.start_offset_s,
+                    float(clip.fps or 0),
+                    int(clip.frame_count or 0),
+                    int(clip.width or 0),
+                    int(clip.height or 0),
+                )
+            report("Rendering clips", rendered / len(todo))
+            try:
+                _render_one(
+                    target,
+                    fingerprint,
+                    sources[clip.pk],
+                    records[clip.pk],
+                    mappings.get(clip.camera.name),
+                    trajectories,
+                    tmp,
+                    clock,
+                )
+            except ClipError as problem:
+                problems.append(f"{clip.camera.name}: {problem}")
+                broken.add(clip.pk)
+                continue
+            rendered += 1
     return rendered, problems
 
 
@@ -267,6 +279,7 @@ def _render_one(
         conflict.second_id,
         window_s=AROUND_MIN_TTC_S,
         fps=target.fps,
+        max_width=EVIDENCE_WIDTH,
     )
     tracks = TrackWindow(trajectories, conflict.t_min_ttc - AROUND_MIN_TTC_S, conflict.t_min_ttc + AROUND_MIN_TTC_S)
     out = tmp / f"{conflict.conflict_id}-{clip.camera.pk}.webm"

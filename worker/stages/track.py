@@ -24,6 +24,7 @@ from django.conf import settings
 from django.core.files import File
 from django.db import transaction
 
+from calibration.nominal import with_nominal_lens
 from calibration.services import site_export
 from config.storage import delete_stored, local_path, store_file
 from conflicts.models import StudyResults
@@ -62,27 +63,6 @@ def tracking_fingerprint(
         "chunk": [settings.TRACKING_CHUNK_SECONDS, settings.TRACKING_OVERLAP_SECONDS],
     }
     return fingerprint_of(payload)
-
-
-#: For a camera with a homography but no lens calibration: an ideal pinhole with its principal
-#: point at the centre and a focal length of one image width (about a 53° horizontal view, a
-#: typical CCTV zoom). Fusion needs some K to recover the camera's pose from H; the stage says
-#: when it used this, and calibrating the lens in the workbench replaces it.
-NOMINAL_FOCAL_IN_WIDTHS = 1.0
-
-
-def with_nominal_lens(camera: dict[str, Any]) -> dict[str, Any]:
-    if camera.get("K") is not None or not camera.get("image_size") or camera.get("H") is None:
-        return camera
-    width, height = camera["image_size"]
-    focal = NOMINAL_FOCAL_IN_WIDTHS * width
-    return {
-        **camera,
-        "model": "pinhole",
-        "dist": [0.0, 0.0, 0.0, 0.0, 0.0],
-        "nominal_lens": True,
-        "K": [[focal, 0.0, width / 2.0], [0.0, focal, height / 2.0], [0.0, 0.0, 1.0]],
-    }
 
 
 @dataclass(frozen=True)
