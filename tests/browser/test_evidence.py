@@ -1,4 +1,4 @@
-"""In Chromium: ask a worker for a conflict's video evidence, watch it arrive, play the cameras in step."""
+"""In Chromium: open a conflict whose video evidence is missing, watch it arrive, play the cameras in step."""
 
 from __future__ import annotations
 
@@ -16,7 +16,7 @@ pytestmark = [pytest.mark.browser, pytest.mark.worker, pytest.mark.django_db(tra
 VIDEOS = "Array.from(document.querySelectorAll('video.evidence-video'))"
 
 
-def test_a_reviewer_renders_the_evidence_and_plays_both_cameras_in_step(
+def test_a_reviewer_opens_a_conflict_its_evidence_is_rendered_and_both_cameras_play_in_step(
     page, owner, study, demo_clip: Path, celery_worker_process
 ) -> None:
     evidence_inputs(study, demo_clip, user=owner)
@@ -26,11 +26,14 @@ def test_a_reviewer_renders_the_evidence_and_plays_both_cameras_in_step(
     log_in(page, owner.username)
     page.goto(f"/conflicts/{conflict.pk}/")
     assert page.locator("#evidence .evidence-missing").count() == 2, "cam1 and cam2 have clips, nothing rendered"
-    page.click("#evidence-render")
+    # Opened with its evidence missing, the page asks for it by itself and says it is coming (issue 17).
+    page.wait_for_selector("#evidence .evidence-coming:has-text('Coming: the video evidence is being rendered')")
     page.wait_for_selector("#evidence #job-table tr.job")
+    assert page.locator("#evidence .evidence-missing:has-text('Coming: being rendered now')").count() == 2
     # The worker renders both cameras; the page swaps the job row for the players when it is done.
     page.wait_for_function(f"{VIDEOS}.length === 2 && {VIDEOS}.every(v => v.readyState >= 2)", timeout=90_000)
-    assert page.evaluate(f"{VIDEOS}.map(v => [v.videoWidth, v.videoHeight])") == [[768, 576], [768, 576]]
+    # Rendered at the 480 px the page shows them at (conflicts.evidence.EVIDENCE_WIDTH), not the clips' 768.
+    assert page.evaluate(f"{VIDEOS}.map(v => [v.videoWidth, v.videoHeight])") == [[480, 360], [480, 360]]
     assert page.evaluate(f"{VIDEOS}.map(v => Math.round(v.duration))") == [6, 6]
     # Both open at the moment of the minimum TTC (3 s into the ±3 s window).
     page.wait_for_function(f"{VIDEOS}.every(v => Math.abs(v.currentTime - 3) < 0.06)")

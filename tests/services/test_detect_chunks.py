@@ -8,10 +8,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from calibration.pairs_services import camera_pairs_update
 from core.perception import read_detections
 from jobs.models import Job
 from jobs.runner import run_job
 from jobs.services import job_create
+from tests.scene_factory import PLAN_POINTS, project
 from video_ingest.models import Clip, DetectionsChunk, DetectionsFile, Study
 from video_ingest.services import clip_validate
 from video_ingest.uploads import clip_create_from_file
@@ -50,6 +52,13 @@ def valid_clip(study: Study, demo_clip: Path) -> Clip:
     )
     run_job(job_id=job.pk, service=clip_validate)
     clip.refresh_from_db()
+    camera_pairs_update(  # the analysis's pre-flight check refuses an uncalibrated camera
+        camera=clip.camera,
+        pairs=[
+            {"image": list(map(float, i)), "plan": list(map(float, p))}
+            for i, p in zip(project(PLAN_POINTS), PLAN_POINTS, strict=True)
+        ],
+    )
     return clip
 
 
