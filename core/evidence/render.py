@@ -61,8 +61,22 @@ LABEL_GATE_M = (1.5, 2.5, 5.0)
 #: Detections of an earlier frame are shown (held) for at most this long when the detector used a stride.
 HOLD_S = 0.5
 FOURCC = "VP80"
-#: libvpx in real-time mode at a bit rate that keeps 20-px people legible at 960 px.
-FFMPEG_VP8 = ("-c:v", "libvpx", "-deadline", "realtime", "-cpu-used", "8", "-b:v", "1500k", "-pix_fmt", "yuv420p")
+#: libvpx in real-time mode at a bit rate that keeps 20-px people legible at 960 px, on one thread: its default
+#: threads cost 3-10 × the CPU time on a busy 2-core machine for a 61-frame clip (issue 17, docs/benchmarks.md).
+FFMPEG_VP8 = (
+    "-c:v",
+    "libvpx",
+    "-deadline",
+    "realtime",
+    "-cpu-used",
+    "8",
+    "-threads",
+    "1",
+    "-b:v",
+    "1500k",
+    "-pix_fmt",
+    "yuv420p",
+)
 
 
 class _Writer:
