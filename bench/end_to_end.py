@@ -11,8 +11,10 @@ study is loaded and validated; then, in this order,
    default, the same cores as step 1) runs detection, fusion and tracking, the safety measures and
    the video evidence, with the Job rows as the record of each stage's time.
 
-Target (issue 8): from clips to conflicts the analysis costs at most 15 % more than perception
-alone; the video evidence of the most severe conflicts (the last stage) is reported on its own line.
+Targets: from clips to conflicts the analysis costs at most 15 % more than perception alone (issue 8);
+the whole analysis, with the video evidence of its ``EVIDENCE_AUTO_CONFLICTS`` most severe conflicts (the
+last stage, also on its own line), at most 30 % more (issue 17; the other conflicts' evidence is rendered
+when their page is first opened, outside the analysis).
 
     .venv/bin/python bench/end_to_end.py [--stride N] [--concurrency 1]
 """

@@ -28,8 +28,8 @@ def stages_progress(children: Iterable[Job]) -> int:
     over the weights of the stages it has (or will have)."""
     by_kind: dict[str, list[int]] = {}
     for child in children:
-        done = 100 if child.state == Job.State.SUCCEEDED else child.progress
-        by_kind.setdefault(child.kind, []).append(done)
+        percent = 100 if child.state == Job.State.SUCCEEDED else child.progress
+        by_kind.setdefault(child.kind, []).append(percent)
     expected = [kind for kind in STAGE_WEIGHTS if kind != Job.Kind.TRACK_CHUNK or kind in by_kind]
     total = sum(STAGE_WEIGHTS[kind] for kind in expected)
     done = sum(STAGE_WEIGHTS[kind] * sum(by_kind[kind]) / len(by_kind[kind]) for kind in expected if kind in by_kind)

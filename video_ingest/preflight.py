@@ -146,7 +146,7 @@ def _overlaps(clips: list[Clip]) -> list[str]:
         if c.fps and c.frame_count and math.isfinite(c.start_offset_s)
     ]
     spans.sort(key=lambda s: s[0])
-    out = []
+    out: list[str] = []
     if not spans:
         return out
     last_end, last = spans[0][1], spans[0][2]  # the clip reaching furthest so far
