@@ -27,9 +27,9 @@ def test_a_reviewer_opens_a_conflict_its_evidence_is_rendered_and_both_cameras_p
     page.goto(f"/conflicts/{conflict.pk}/")
     assert page.locator("#evidence .evidence-missing").count() == 2, "cam1 and cam2 have clips, nothing rendered"
     # Opened with its evidence missing, the page asks for it by itself and says it is coming (issue 17).
+    # (The placeholders say so too until the job's row replaces the note, a second later; the worker may be done
+    # by then, so that is not waited for.)
     page.wait_for_selector("#evidence .evidence-coming:has-text('Coming: the video evidence is being rendered')")
-    page.wait_for_selector("#evidence #job-table tr.job")
-    assert page.locator("#evidence .evidence-missing:has-text('Coming: being rendered now')").count() == 2
     # The worker renders both cameras; the page swaps the job row for the players when it is done.
     page.wait_for_function(f"{VIDEOS}.length === 2 && {VIDEOS}.every(v => v.readyState >= 2)", timeout=90_000)
     # Rendered at the 480 px the page shows them at (conflicts.evidence.EVIDENCE_WIDTH), not the clips' 768.
