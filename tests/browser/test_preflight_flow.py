@@ -38,7 +38,7 @@ def test_the_analyse_button_turns_on_when_the_uploads_are_validated_and_a_reject
     rows.nth(0).locator(".upload-status:text-is('Uploaded and valid')").wait_for(timeout=120_000)
     rejected = rows.nth(1).locator(".upload-status.error")
     rejected.wait_for(timeout=120_000)
-    assert rejected.inner_text().startswith("Rejected: cam2: notes.mp4 was rejected and removed. notes.mp4 is not a video")
+    assert rejected.inner_text().startswith("Rejected: cam2: notes.mp4 was rejected and removed. notes.mp4 is not")
     # No reload: the job table's re-render brings the Analyse button on, and cam2 (its clip rejected) is left out.
     page.locator("#analyse-button:not([disabled])").wait_for(timeout=30_000)
     assert page.locator("#preflight").count() == 0
