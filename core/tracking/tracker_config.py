@@ -51,7 +51,13 @@ class TrackerConfig:
         mahalanobis_gate: largest squared Mahalanobis distance (chi-square, 2 dof).
         min_hits: hits that confirm a tentative track.
         tentative_max_misses: consecutive missed slots that drop a tentative track.
-        max_coast_s: seconds without an update after which a confirmed track ends, per class.
+        max_coast_s: seconds without an update after which a confirmed track ends, per class. A motor
+            vehicle's is short (1.5 s): a moving vehicle's prediction travels 10-20 m in that time with a
+            gate that keeps growing, and on the demo's pixels a turning truck's track that coasted for
+            2.5 s took over the next car that reappeared near its prediction (one track, two vehicles, a
+            sideways slide and a false conflict); a vehicle hidden for longer is joined again by gap
+            bridging (:func:`.stitch.link_tracklets`), which sees both ends. People keep 3 s: they walk
+            1.5 m/s, and a group's member hidden behind another is found again close by.
         tentative_penalty: added to the cost of tentative tracks, so confirmed ones win ties.
         manoeuvre_m: 1-sigma added (per axis) to the gating covariance only, per class: a person
             turning a corner or a car braking leaves the constant-velocity prediction by more
@@ -81,7 +87,7 @@ class TrackerConfig:
     min_hits: int = 3
     tentative_max_misses: int = 2
     max_coast_s: dict[str, float] = field(
-        default_factory=lambda: {"person": 3.0, "bicycle": 2.5, "motorcycle": 2.0, "car": 2.5, "bus": 3.0, "truck": 3.0}
+        default_factory=lambda: {"person": 3.0, "bicycle": 2.5, "motorcycle": 1.5, "car": 1.5, "bus": 1.5, "truck": 1.5}
     )
     tentative_penalty: float = 2.0
     manoeuvre_m: dict[str, float] = field(

@@ -83,6 +83,19 @@ def test_a_track_ends_after_its_miss_budget() -> None:
     assert out.n_tracks == 2
 
 
+def test_a_vehicle_track_unseen_for_two_seconds_ends_instead_of_taking_the_next_vehicle() -> None:
+    # A car drives east at 6 m/s and is lost at 2 s; 2 s later another car shows up 3 m from where the first
+    # one's prediction is, driving north. A coasting budget of 2.5 s let the first track take it over.
+    first = walker(0, 0, 6.0, 0, range(0, 30), CAR)
+    other = [(k, 24.0, -3.0 + 6.0 * (k - 60) / 15, CAR) for k in range(60, 90)]
+    fo = observations(first + other, sigma=0.3)
+    out = track_observations(fo)
+    assert out.n_tracks == 2
+    assert out.cluster_track[0] != out.cluster_track[-1]
+    # A pedestrian's budget is longer: people hidden in a group reappear close by.
+    assert TrackerConfig().max_coast_s["person"] > TrackerConfig().max_coast_s["car"]
+
+
 def test_the_class_is_the_vote_over_the_track() -> None:
     rows = walker(0, 0, 8.0, 0, range(0, 20), CAR)
     rows[3] = (rows[3][0], rows[3][1], rows[3][2], TRUCK)  # one frame says truck
