@@ -338,4 +338,10 @@ def test_evidence_lists_each_camera_that_saw_the_conflict_and_without_clips_has_
 def test_the_neighbours_of_a_conflict_follow_time_and_skip_reviewed_ones(study, results, owner) -> None:
     conflict_review(conflict=_conflict(study, 2), user=owner, decision="confirm")
     around = sel.conflict_neighbours(conflict=_conflict(study, 1))
-    assert around == {"previous": None, "next": _conflict(study, 2).pk, "next_unreviewed": _conflict(study, 3).pk}
+    assert around == {
+        "previous": None,
+        "next": _conflict(study, 2).pk,
+        "next_unreviewed": _conflict(study, 3).pk,
+        "count": 3,
+        "position": 1,
+    }
