@@ -15,6 +15,7 @@ import datetime as dt
 from django.conf import settings
 from django.db import models
 
+from conflicts.clock import clock_text
 from video_ingest.models import Study
 
 
@@ -180,7 +181,7 @@ class ReviewDecision(models.Model):
         if not isinstance(t, int | float):
             return "–"
         when = dt.datetime.combine(self.study.recorded_on, self.study.start_time) + dt.timedelta(seconds=float(t))
-        return f"{when:%H:%M:%S}" if when.date() == self.study.recorded_on else f"{when:%a %d %b %H:%M:%S}"
+        return clock_text(when, self.study.recorded_on)
 
     @property
     def new_type_in_words(self) -> str:

@@ -24,6 +24,7 @@ from django.shortcuts import get_object_or_404
 
 from calibration.models import Site
 from calibration.plan_serving import plan_display_url
+from conflicts.clock import clock_text
 from conflicts.evidence import cameras_of, clip_covering, current_fingerprints
 from conflicts.models import (
     Conflict,
@@ -156,7 +157,7 @@ def study_start(study: Study) -> dt.datetime:
 def clock_label(study: Study, t: float) -> str:
     """Local clock time of study time ``t`` (s); the date is added after the first day."""
     when = study_start(study) + dt.timedelta(seconds=float(t))
-    return f"{when:%H:%M:%S}" if when.date() == study.recorded_on else f"{when:%a %d %b %H:%M:%S}"
+    return clock_text(when, study.recorded_on)
 
 
 # --- The conflict table ----------------------------------------------------------------------

@@ -109,7 +109,7 @@ def _heatmap(study: Study, conflicts: Any) -> dict[str, Any]:
         labels=labels,
         links=[reverse("conflict-detail", args=[r["pk"]]) for r in rows],
         zones=sel.site_zones(site=study.site),
-        types=[r["conflict_type"] for r in rows],
+        types=[type_words(r["conflict_type"]) for r in rows],
         severities=[r["severity"] for r in rows],
     )
 
@@ -476,7 +476,11 @@ def _summary_context(study: Study, scope: str) -> dict[str, Any]:
         "scope": scope,
         "scopes": sel.SCOPES,
         "period_labels": sel.period_labels(),
-        "boxplot": plots.ttc_boxplot_figure(groups=summary.ttc_by_type) if summary.ttc_by_type else None,
+        "boxplot": (
+            plots.ttc_boxplot_figure(groups={type_words(k): v for k, v in summary.ttc_by_type.items()})
+            if summary.ttc_by_type
+            else None
+        ),
     }
 
 

@@ -337,7 +337,7 @@ def test_the_summary_page_has_both_tables_and_the_box_plot(client_of, study, res
     assert "morning peak 07:00–09:00" in html
     assert "evening peak 16:30–18:30" in html
     boxes = {b["name"]: b["y"] for b in response.context["boxplot"]["data"]}
-    assert boxes == {"crossing": [1.3], "pedestrian": [0.8, 1.4]}
+    assert boxes == {"crossing": [1.3], "vehicle–pedestrian": [0.8, 1.4]}  # the types in words (issue 17)
 
 
 def test_the_conflicts_download_keeps_the_tables_filters_or_only_confirmed_ones(client_of, study, results) -> None:
