@@ -5,6 +5,8 @@ from __future__ import annotations
 from django.conf import settings
 from django.db import models
 
+from accounts.units import DEFAULT_SPEED_UNIT, SPEED_UNITS
+
 
 class Team(models.Model):
     name = models.CharField(max_length=200, unique=True)
@@ -44,3 +46,17 @@ class LoginFailure(models.Model):
 
     def __str__(self) -> str:
         return f"{self.username} from {self.address or '?'} at {self.at:%Y-%m-%d %H:%M:%S}"
+
+
+class DisplaySettings(models.Model):
+    """How one user reads the pages: the unit of speeds (accounts/units.py). A user without a row reads m/s."""
+
+    user = models.OneToOneField(
+        settings.AUTH_USER_MODEL, on_delete=models.CASCADE, primary_key=True, related_name="display_settings"
+    )
+    speed_unit = models.CharField(
+        max_length=8, default=DEFAULT_SPEED_UNIT.key, choices=[(u.key, u.label) for u in SPEED_UNITS.values()]
+    )
+
+    def __str__(self) -> str:
+        return f"{self.user}: speeds in {self.get_speed_unit_display()}"

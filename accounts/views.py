@@ -1,4 +1,4 @@
-"""The log-in page, throttled (accounts/throttle.py)."""
+"""The log-in page, throttled (accounts/throttle.py), and the user's choice of speed unit."""
 
 from __future__ import annotations
 
@@ -8,8 +8,14 @@ from typing import Any
 from django import forms
 from django.contrib.auth.forms import AuthenticationForm
 from django.contrib.auth.views import LoginView
-from django.http import HttpResponse
+from django.http import HttpRequest, HttpResponse, HttpResponseBadRequest
+from django.shortcuts import redirect
+from django.urls import reverse
+from django.utils.http import url_has_allowed_host_and_scheme
+from django.views.decorators.http import require_POST
 
+from accounts.selectors import signed_in_user
+from accounts.services import speed_unit_set
 from accounts.throttle import client_address, login_failure_record, login_success_record, wait_before_login
 
 
@@ -44,3 +50,16 @@ class ThrottledLoginView(LoginView):
         if any(error.code == "throttled" for error in form.errors.as_data().get("__all__", [])):
             response.status_code = 429
         return response
+
+
+@require_POST
+def speed_unit_view(request: HttpRequest) -> HttpResponse:
+    """Keep the unit the user reads speeds in, and go back to the page the form was on (``next``, same site)."""
+    try:
+        speed_unit_set(user=signed_in_user(request), unit=request.POST.get("speed_unit", ""))
+    except ValueError as exc:
+        return HttpResponseBadRequest(str(exc), content_type="text/plain; charset=utf-8")
+    target = request.POST.get("next", "")
+    if not url_has_allowed_host_and_scheme(target, {request.get_host()}, require_https=request.is_secure()):
+        target = reverse("home")
+    return redirect(target)

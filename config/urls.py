@@ -14,6 +14,7 @@ urlpatterns = [
     path("", site_views.home, name="home"),
     path("login/", account_views.ThrottledLoginView.as_view(), name="login"),
     path("logout/", auth_views.LogoutView.as_view(), name="logout"),
+    path("settings/speed-unit/", account_views.speed_unit_view, name="speed-unit"),
     path("admin/", admin.site.urls),
     # Sites and cameras
     path("sites/<int:site_id>/", ingest_views.site_detail, name="site-detail"),

@@ -13,17 +13,13 @@ from typing import Any
 
 import numpy as np
 
-from conflicts.plots import (
-    FIRST_COLOUR,
-    OTHER_COLOUR,
-    SECOND_COLOUR,
-    Figure,
-    FloatArray,
-    PlotFrame,
-    data_bounds,
-    plain,
-    plot_text,
-)
+from conflicts.plots import Figure, FloatArray, PlotFrame, colour_of, data_bounds, plain, plot_text
+
+#: The first and second road user of a conflict told apart by the line's dash, as their colour is their class's
+#: (:data:`conflicts.plots.CLASS_COLOURS`, the overview's): two cars are both blue, one solid, one dashed.
+DASHES = ("solid", "dash")
+#: The legend's title on the conflict's plots, saying what the dashes mean.
+DASH_WORDS = "colour: class · solid: first road user · dashed: second"
 
 # --- One conflict ----------------------------------------------------------------------------
 
@@ -116,29 +112,36 @@ def ttc_figure(
     return {"data": data, "layout": layout}
 
 
-def speed_profiles_figure(*, series: Sequence[tuple[str, FloatArray, FloatArray]], t_min: float) -> Figure:
-    """Speed over time (seconds from the minimum TTC) of each ``(label, t, speed)``."""
-    colours = [FIRST_COLOUR, SECOND_COLOUR, OTHER_COLOUR]
+def speed_profiles_figure(
+    *,
+    series: Sequence[tuple[str, str, FloatArray, FloatArray]],
+    t_min: float,
+    speed_label: str = "m/s",
+    per_m_s: float = 1.0,
+) -> Figure:
+    """Speed over time (seconds from the minimum TTC) of each ``(label, road user class, t, speed in m/s)``,
+    in the reader's unit (``per_m_s`` of ``speed_label`` in one m/s); coloured by class, the first solid."""
+    unit = plot_text(speed_label)
     data = [
         {
             "type": "scatter",
             "mode": "lines",
             "x": plain(np.asarray(t) - t_min, 3),
-            "y": plain(speed, 3),
+            "y": plain(np.asarray(speed, dtype=np.float64) * per_m_s, 3),
             "name": plot_text(label),
-            "line": {"color": colours[min(k, 2)], "width": 2},
-            "hovertemplate": "%{x:+.1f} s: %{y:.2f} m/s",
+            "line": {"color": colour_of(road_user_class), "width": 2, "dash": DASHES[min(k, 1)]},
+            "hovertemplate": f"%{{x:+.1f}} s: %{{y:.2f}} {unit}",
         }
-        for k, (label, t, speed) in enumerate(series)
+        for k, (label, road_user_class, t, speed) in enumerate(series)
     ]
     return {
         "data": data,
         "layout": {
             "height": 300,
             "margin": {"l": 50, "r": 10, "t": 10, "b": 40},
-            "legend": {"orientation": "h", "y": 1.12},
+            "legend": {"orientation": "h", "y": 1.12, "title": {"text": DASH_WORDS}},
             "xaxis": {"title": {"text": "time from minimum TTC (s)"}},
-            "yaxis": {"title": {"text": "speed (m/s)"}, "rangemode": "tozero"},
+            "yaxis": {"title": {"text": f"speed ({unit})"}, "rangemode": "tozero"},
             "shapes": [
                 {
                     "type": "line",
@@ -202,15 +205,16 @@ def conflict_replay_figure(
     point: tuple[float, float],
     max_frames: int = 121,
 ) -> Figure:
-    """The two road users' paths, their footprints replayed with a slider, and the min-TTC point."""
+    """The two road users' paths, their footprints replayed with a slider, and the min-TTC point; each road user
+    in its class's colour, the first's path and outline solid, the second's dashed."""
     times = np.unique(np.round(np.concatenate([first.t, second.t]), 3))
     if len(times) > max_frames:
         times = times[np.linspace(0, len(times) - 1, max_frames).astype(np.int64)]
     steps = np.diff(times)
     tolerance = 1.5 * float(np.median(steps)) if len(steps) else 0.5
-    colours = (FIRST_COLOUR, SECOND_COLOUR)
+    colours = (colour_of(first.road_user_class), colour_of(second.road_user_class))
     data: list[dict[str, Any]] = []
-    for user, colour in zip((first, second), colours, strict=True):
+    for user, colour, dash in zip((first, second), colours, DASHES, strict=True):
         px, py = frame.xy(user.x, user.y)
         data.append(
             {
@@ -219,13 +223,13 @@ def conflict_replay_figure(
                 "x": plain(px, 3),
                 "y": plain(py, 3),
                 "name": plot_text(user.label),
-                "line": {"color": colour, "width": 2, "dash": "dot"},
+                "line": {"color": colour, "width": 2, "dash": dash},
                 "text": plain(user.t - t_min, 2),
                 "hovertemplate": "%{text:+.1f} s<extra>" + plot_text(user.label) + "</extra>",
             }
         )
     start = float(times[int(np.argmin(np.abs(times - t_min)))]) if len(times) else t_min
-    for user, colour in zip((first, second), colours, strict=True):
+    for user, colour, dash in zip((first, second), colours, DASHES, strict=True):
         ox, oy = _outline_at(frame, user, start, tolerance)
         data.append(
             {
@@ -236,7 +240,7 @@ def conflict_replay_figure(
                 "y": oy,
                 "showlegend": False,
                 "name": f"{plot_text(user.label)} footprint",
-                "line": {"color": colour, "width": 2},
+                "line": {"color": colour, "width": 2, "dash": dash},
                 "hoverinfo": "name",
                 "fillcolor": colour + "66",
             }
@@ -261,7 +265,7 @@ def conflict_replay_figure(
     bounds = data_bounds(all_x, all_y, margin=4.0 * frame.units_per_metre, minimum=15.0 * frame.units_per_metre)
     layout = frame.layout(bounds=bounds, height=480)
     animate = {"mode": "immediate", "frame": {"duration": 0, "redraw": False}, "transition": {"duration": 0}}
-    layout["legend"] = {"orientation": "h", "x": 0, "y": 1.02, "yanchor": "bottom"}
+    layout["legend"] = {"orientation": "h", "x": 0, "y": 1.02, "yanchor": "bottom", "title": {"text": DASH_WORDS}}
     layout["margin"] = {"l": 50, "r": 10, "t": 30, "b": 40}
     layout["sliders"] = [
         {

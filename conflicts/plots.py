@@ -6,10 +6,8 @@ for ``Plotly.newPlot(element, figure)``. Large arrays go out as plotly.js typed-
 decodes without parsing numbers one by one; NaN in a typed line array breaks the line. Small
 lists are plain JSON with ``None`` for missing values (JSON has no NaN).
 
-Plan coordinates are metres (x east, y north). A plan image whose pixel→metre transform is
-axis-aligned (north up, the usual case) is placed under the metres axes; a rotated one (scale
-from latitude/longitude) cannot be, so the plot is drawn in the image's pixel frame instead
-(x = column, y = −row) and hover texts still give metres.
+Plan coordinates are metres (x east, y north); how they become plot coordinates over the plan image is
+:mod:`conflicts.plot_frame`.
 """
 
 from __future__ import annotations
@@ -17,11 +15,17 @@ from __future__ import annotations
 import base64
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
+
+# The plan frame lives in its own module; its names stay reachable as ``plots.PlotFrame`` etc. for the callers.
+from conflicts.plot_frame import PlanBackdrop as PlanBackdrop
+from conflicts.plot_frame import PlotFrame as PlotFrame
+from conflicts.plot_frame import data_bounds as data_bounds
+from conflicts.plot_frame import fitted_bounds as fitted_bounds
+from conflicts.plot_frame import plot_frame as plot_frame
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
@@ -79,129 +83,6 @@ def plain(values: npt.ArrayLike, digits: int = 4) -> list[float | None]:
     return [round(float(v), digits) if math.isfinite(v) else None for v in array]
 
 
-@dataclass(frozen=True)
-class PlanBackdrop:
-    """A site's plan image: where it is served, its size, and its 3×3 pixel→metre matrix."""
-
-    url: str
-    width_px: int
-    height_px: int
-    pixel_to_plan: tuple[tuple[float, float, float], ...]
-
-
-@dataclass(frozen=True)
-class PlotFrame:
-    """How plan metres become plot coordinates, and the axes and image that go with them."""
-
-    backdrop: PlanBackdrop | None
-    in_pixels: bool = False
-
-    @property
-    def _matrix(self) -> FloatArray:
-        assert self.backdrop is not None
-        return np.asarray(self.backdrop.pixel_to_plan, dtype=np.float64)
-
-    @property
-    def units_per_metre(self) -> float:
-        if not self.in_pixels:
-            return 1.0
-        m = self._matrix
-        return 1.0 / math.sqrt(abs(np.linalg.det(m[:2, :2])))
-
-    def xy(self, x: npt.ArrayLike, y: npt.ArrayLike) -> tuple[FloatArray, FloatArray]:
-        """(N,) plan metres → (N,) plot coordinates (NaN stays NaN)."""
-        xs, ys = np.asarray(x, dtype=np.float64), np.asarray(y, dtype=np.float64)
-        if not self.in_pixels:
-            return xs, ys
-        inverse = np.linalg.inv(self._matrix)
-        h = inverse @ np.vstack([xs.reshape(-1), ys.reshape(-1), np.ones(xs.size)])
-        return (h[0] / h[2]).reshape(xs.shape), (-h[1] / h[2]).reshape(xs.shape)
-
-    def extent(self) -> tuple[float, float, float, float] | None:
-        """(x0, x1, y0, y1) of the plan image in plot coordinates, or None without one."""
-        if self.backdrop is None:
-            return None
-        w, h = self.backdrop.width_px, self.backdrop.height_px
-        if self.in_pixels:
-            return 0.0, float(w), -float(h), 0.0
-        m = self._matrix
-        return m[0, 2], m[0, 2] + m[0, 0] * w, m[1, 2] + m[1, 1] * h, m[1, 2]
-
-    def layout(self, *, bounds: tuple[float, float, float, float] | None = None, height: int = 560) -> dict[str, Any]:
-        """Equal-scale axes over ``bounds`` (default: the plan image), with the image below the data."""
-        extent = self.extent()
-        bounds = bounds or extent
-        xaxis: dict[str, Any] = {"title": {"text": "x (m, east)"}, "zeroline": False, "showgrid": extent is None}
-        yaxis: dict[str, Any] = {
-            "title": {"text": "y (m, north)"},
-            "zeroline": False,
-            "scaleanchor": "x",
-            "scaleratio": 1,
-            "showgrid": extent is None,
-        }
-        if self.in_pixels:
-            for axis in (xaxis, yaxis):
-                axis.update(title={"text": ""}, showticklabels=False)
-        if bounds is not None:
-            xaxis["range"], yaxis["range"] = [bounds[0], bounds[1]], [bounds[2], bounds[3]]
-        layout: dict[str, Any] = {
-            "xaxis": xaxis,
-            "yaxis": yaxis,
-            "height": height,
-            "margin": {"l": 50, "r": 10, "t": 10, "b": 40},
-            "legend": {"orientation": "h", "y": -0.08},
-            "hovermode": "closest",
-            "plot_bgcolor": "#fff",
-        }
-        if extent is not None and self.backdrop is not None:
-            layout["images"] = [
-                {
-                    "source": self.backdrop.url,
-                    "xref": "x",
-                    "yref": "y",
-                    "x": extent[0],
-                    "y": extent[3],
-                    "sizex": extent[1] - extent[0],
-                    "sizey": extent[3] - extent[2],
-                    "xanchor": "left",
-                    "yanchor": "top",
-                    "sizing": "stretch",
-                    "layer": "below",
-                }
-            ]
-        return layout
-
-
-def plot_frame(backdrop: PlanBackdrop | None) -> PlotFrame:
-    """Metres axes when the plan is north-up (or absent), else the image's pixel frame."""
-    if backdrop is None:
-        return PlotFrame(None)
-    m = np.asarray(backdrop.pixel_to_plan, dtype=np.float64)
-    if m.shape != (3, 3) or not np.all(np.isfinite(m)) or abs(np.linalg.det(m[:2, :2])) < 1e-12:
-        return PlotFrame(None)
-    scale = abs(m[0, 0]) + abs(m[1, 1])
-    north_up = abs(m[0, 1]) + abs(m[1, 0]) <= 1e-6 * scale and m[0, 0] > 0 and m[1, 1] < 0
-    affine = np.allclose(m[2], [0.0, 0.0, 1.0])
-    return PlotFrame(backdrop, in_pixels=not (north_up and affine))
-
-
-def data_bounds(
-    x: FloatArray, y: FloatArray, *, margin: float, minimum: float = 0.0
-) -> tuple[float, float, float, float] | None:
-    """(x0, x1, y0, y1) around the finite points, with a margin and at least ``minimum`` wide."""
-    finite = np.isfinite(x) & np.isfinite(y)
-    if not finite.any():
-        return None
-    x0, x1, y0, y1 = x[finite].min(), x[finite].max(), y[finite].min(), y[finite].max()
-    grow_x, grow_y = max(0.0, minimum - (x1 - x0)) / 2, max(0.0, minimum - (y1 - y0)) / 2
-    return (
-        float(x0 - margin - grow_x),
-        float(x1 + margin + grow_x),
-        float(y0 - margin - grow_y),
-        float(y1 + margin + grow_y),
-    )
-
-
 # --- Overview: every trajectory, downsampled ------------------------------------------------
 
 
@@ -250,13 +131,16 @@ def overview_figure(
     y: FloatArray,
     speed: FloatArray,
     movements: Sequence[Any] = (),
+    speed_label: str = "m/s",
+    per_m_s: float = 1.0,
 ) -> Figure:
     """All trajectories on the plan: one SVG line trace per class (``meta.role == "paths"``), and the
     learned movements on top (:func:`movement_traces`).
 
     ``track`` (N,) indexes ``track_ids``/``track_class`` (K,); rows are sorted by track then time.
     ``customdata`` is (track id or index, speed, t) per point, so the page's time slider can place
-    each road user without another request. SVG lines, not WebGL: 200k points draw in well under a
+    each road user without another request; the speed is in the reader's unit (``per_m_s`` of them in one m/s,
+    written ``speed_label``). SVG lines, not WebGL: 200k points draw in well under a
     second even without a GPU, where WebGL lines take seconds in software rendering.
     """
     classes = np.asarray(track_class, dtype=object)
@@ -270,7 +154,7 @@ def overview_figure(
             continue
         name = plot_text(cls)
         ids = np.asarray([float(i) if numeric_ids else k for k, i in enumerate(track_ids)])[track[rows]]
-        px, py, sp, tt, ii = _with_breaks(track[rows], ax[rows], ay[rows], speed[rows], t[rows], ids)
+        px, py, sp, tt, ii = _with_breaks(track[rows], ax[rows], ay[rows], speed[rows] * per_m_s, t[rows], ids)
         trace: dict[str, Any] = {
             "type": "scatter",
             "mode": "lines",
@@ -282,7 +166,8 @@ def overview_figure(
             "line": {"width": 1.2, "color": colour_of(name)},
             "opacity": 0.7,
             "meta": {"role": "paths", "class": cls},
-            "hovertemplate": "track %{customdata[0]}<br>%{customdata[1]:.1f} m/s<br>t = %{customdata[2]:.1f} s"
+            "hovertemplate": f"track %{{customdata[0]}}<br>%{{customdata[1]:.1f}} {plot_text(speed_label)}"
+            "<br>t = %{customdata[2]:.1f} s"
             f"<extra>{name}</extra>",
         }
         if not numeric_ids:
@@ -355,27 +240,6 @@ def zone_traces(frame: PlotFrame, zones: Sequence[tuple[str, Sequence[Sequence[f
             }
         )
     return data
-
-
-def fitted_bounds(
-    frame: PlotFrame, xs: Sequence[FloatArray], ys: Sequence[FloatArray], *, margin_m: float, minimum_m: float
-) -> tuple[float, float, float, float] | None:
-    """Axes around what is drawn (plot coordinates), with a margin, kept inside the plan image when there is
-    one: the site, not the whole aerial photo around it (issue 17)."""
-    x = np.concatenate([np.asarray(a, dtype=np.float64).reshape(-1) for a in xs]) if xs else np.zeros(0)
-    y = np.concatenate([np.asarray(a, dtype=np.float64).reshape(-1) for a in ys]) if ys else np.zeros(0)
-    unit = frame.units_per_metre
-    bounds = data_bounds(x, y, margin=margin_m * unit, minimum=minimum_m * unit)
-    extent = frame.extent()
-    if bounds is None or extent is None:
-        return bounds if bounds is not None else extent
-    x0, x1, y0, y1 = (
-        max(bounds[0], extent[0]),
-        min(bounds[1], extent[1]),
-        max(bounds[2], extent[2]),
-        min(bounds[3], extent[3]),
-    )
-    return (x0, x1, y0, y1) if x1 > x0 and y1 > y0 else extent
 
 
 def conflict_heatmap_figure(
@@ -480,10 +344,20 @@ def _thinned(limit: int, *arrays: FloatArray) -> list[FloatArray]:
 
 
 def track_path_figure(
-    *, frame: PlotFrame, t: FloatArray, x: FloatArray, y: FloatArray, speed: FloatArray, road_user_class: str
+    *,
+    frame: PlotFrame,
+    t: FloatArray,
+    x: FloatArray,
+    y: FloatArray,
+    speed: FloatArray,
+    road_user_class: str,
+    speed_label: str = "m/s",
+    per_m_s: float = 1.0,
 ) -> Figure:
-    """A road user's path on the plan, its samples coloured by speed (at most :data:`TRACK_PLOT_POINTS`)."""
+    """A road user's path on the plan, its samples coloured by speed (at most :data:`TRACK_PLOT_POINTS`), in
+    the reader's unit (``per_m_s`` of ``speed_label`` in one m/s)."""
     t, x, y, speed = _thinned(TRACK_PLOT_POINTS, t, x, y, speed)
+    speed, unit = np.asarray(speed, dtype=np.float64) * per_m_s, plot_text(speed_label)
     px, py = frame.xy(x, y)
     trace = {
         "type": "scatter",
@@ -498,17 +372,21 @@ def track_path_figure(
             "color": typed(speed),
             "colorscale": "Viridis",
             "showscale": True,
-            "colorbar": {"title": {"text": "m/s"}, "thickness": 12},
+            "colorbar": {"title": {"text": unit}, "thickness": 12},
         },
-        "hovertemplate": "t = %{customdata[0]:.1f} s<br>%{customdata[1]:.2f} m/s<extra></extra>",
+        "hovertemplate": f"t = %{{customdata[0]:.1f}} s<br>%{{customdata[1]:.2f}} {unit}<extra></extra>",
     }
     bounds = data_bounds(px, py, margin=5.0 * frame.units_per_metre, minimum=20.0 * frame.units_per_metre)
     return {"data": [trace], "layout": frame.layout(bounds=bounds, height=460)}
 
 
-def track_profiles_figure(*, t: FloatArray, speed: FloatArray, accel: FloatArray) -> Figure:
-    """Speed (top) and acceleration (bottom) over the study clock, on a shared time axis (thinned as the path)."""
+def track_profiles_figure(
+    *, t: FloatArray, speed: FloatArray, accel: FloatArray, speed_label: str = "m/s", per_m_s: float = 1.0
+) -> Figure:
+    """Speed (top, in the reader's unit) and acceleration (bottom, m/s²) over the study clock, on a shared time
+    axis (thinned as the path)."""
     t, speed, accel = _thinned(TRACK_PLOT_POINTS, t, speed, accel)
+    speed, unit = np.asarray(speed, dtype=np.float64) * per_m_s, plot_text(speed_label)
     return {
         "data": [
             {
@@ -516,7 +394,7 @@ def track_profiles_figure(*, t: FloatArray, speed: FloatArray, accel: FloatArray
                 "mode": "lines",
                 "x": typed(t, "float64"),
                 "y": typed(speed),
-                "name": "speed (m/s)",
+                "name": f"speed ({unit})",
                 "line": {"color": FIRST_COLOUR},
             },
             {
@@ -534,7 +412,7 @@ def track_profiles_figure(*, t: FloatArray, speed: FloatArray, accel: FloatArray
             "margin": {"l": 55, "r": 10, "t": 10, "b": 40},
             "legend": {"orientation": "h", "y": 1.1},
             "xaxis": {"title": {"text": "t (s, study clock)"}, "anchor": "y2"},
-            "yaxis": {"title": {"text": "speed (m/s)"}, "domain": [0.55, 1], "rangemode": "tozero"},
+            "yaxis": {"title": {"text": f"speed ({unit})"}, "domain": [0.55, 1], "rangemode": "tozero"},
             "yaxis2": {"title": {"text": "accel. (m/s²)"}, "domain": [0, 0.42], "zeroline": True},
         },
     }

@@ -31,10 +31,11 @@ from django.shortcuts import redirect, render
 from django.urls import reverse
 from django.views.decorators.http import require_GET, require_POST
 
-from accounts.selectors import signed_in_user
+from accounts.selectors import request_speed_unit, signed_in_user
 from config.http_cache import cached_response, etag_matches
-from conflicts import conflict_plots, plots
+from conflicts import plots
 from conflicts import selectors as sel
+from conflicts.conflict_figures import conflict_figures
 from conflicts.filters import (  # noqa: F401 - ConflictFilterForm, listing_of: the exports read them from here
     ConflictFilterForm,
     listing_of,
@@ -184,6 +185,7 @@ def study_results_data(request: HttpRequest, study_id: int) -> HttpResponse:
         x=ov["x"],
         y=ov["y"],
         speed=ov["speed"],
+        **request_speed_unit(request).plot_args(),
     )
     t = ov["t"]
     step = float(np.median(np.diff(t)[ov["track"][1:] == ov["track"][:-1]])) if len(t) > 1 else 0.5
@@ -231,6 +233,7 @@ def conflict_table(request: HttpRequest, study_id: int) -> HttpResponseBase:
     counts = sel.listing_counts(study=study)
     per_page = form.cleaned_data.get("per_page") or 50
     page = Paginator(conflicts, per_page).get_page(request.GET.get("page"))
+    unit = request_speed_unit(request)  # the reader's unit of speed; the filters stay in m/s
     headers = [
         (
             key,
@@ -245,8 +248,8 @@ def conflict_table(request: HttpRequest, study_id: int) -> HttpResponseBase:
             ("zone", "Zone"),
             ("ttc", "Min TTC (s)"),
             ("pet", "PET (s)"),
-            ("max_s", "MaxS (m/s)"),
-            ("delta_s", "ΔS (m/s)"),
+            ("max_s", f"MaxS ({unit.label})"),
+            ("delta_s", f"ΔS ({unit.label})"),
             ("severity", "Severity"),
             ("review", "Review"),
         )
@@ -282,65 +285,6 @@ def conflict_table(request: HttpRequest, study_id: int) -> HttpResponseBase:
 
 
 # --- 3. One conflict ---------------------------------------------------------------------------
-
-
-def _window(series: sel.TrackSeries | None, label: str) -> conflict_plots.RoadUserWindow | None:
-    if series is None or not len(series):
-        return None
-    return conflict_plots.RoadUserWindow(
-        label, series.road_user_class, series.t, series.x, series.y, series.heading_deg, series.length, series.width
-    )
-
-
-def _conflict_figures(conflict: Conflict, results: StudyResults | None, window_s: float = 3.0) -> dict[str, Any]:
-    """TTC curve, speed profiles and plan replay; the speeds come from the trajectories without a curve."""
-    study, t = conflict.study, conflict.t_min_ttc
-    labels = (f"{conflict.first_class} {conflict.first_id}", f"{conflict.second_class} {conflict.second_id}")
-    found: dict[str, Any] = {"problems": []}
-    curve: dict[str, Any] = {}
-    first = second = None
-    try:
-        curve = sel.conflict_curves(results=results).get(str(conflict.conflict_id), {})
-    except sel.ResultsFileError as exc:
-        found["problems"].append(str(exc))
-    try:
-        store = sel.trajectory_store(results=results)
-        if store is not None:
-            first = store.series(conflict.first_id, t - window_s, t + window_s)
-            second = store.series(conflict.second_id, t - window_s, t + window_s)
-    except sel.ResultsFileError as exc:
-        found["problems"].append(str(exc))
-    curve_t = np.asarray(curve.get("t") or [], dtype=float)
-    curve_ttc = np.asarray([np.nan if v is None else v for v in curve.get("ttc") or []], dtype=float)
-    if len(curve_t) != len(curve_ttc):
-        curve_t = curve_ttc = np.zeros(0)
-    found["ttc"] = conflict_plots.ttc_figure(
-        t=curve_t,
-        ttc=curve_ttc,
-        t_min=t,
-        ttc_min=conflict.ttc,
-        conflict_s=study.ttc_conflict_s,
-        serious_s=study.ttc_serious_s,
-    )
-    speeds = []
-    for label, key, series in ((labels[0], "first_speed", first), (labels[1], "second_speed", second)):
-        values = curve.get(key)
-        if values is not None and len(values) == len(curve_t) and len(curve_t):
-            speeds.append((label, curve_t, np.asarray([np.nan if v is None else v for v in values], dtype=float)))
-            found["speed_source"] = "the TTC curves file"
-        elif series is not None and len(series):
-            speeds.append((label, series.t, series.speed))
-            found.setdefault("speed_source", "the trajectories file")
-    found["speeds"] = conflict_plots.speed_profiles_figure(series=speeds, t_min=t) if speeds else None
-    a, b = _window(first, labels[0]), _window(second, labels[1])
-    found["replay"] = (
-        conflict_plots.conflict_replay_figure(
-            frame=_frame(study), first=a, second=b, t_min=t, point=(conflict.x, conflict.y)
-        )
-        if a and b
-        else None
-    )
-    return found
 
 
 def conflict_or_alias(request: HttpRequest, pk: int, *, posting: bool = False) -> Conflict | HttpResponseBase:
@@ -380,7 +324,7 @@ def conflict_detail(request: HttpRequest, conflict_pk: int) -> HttpResponseBase:
             conflict=conflict,
             clock=sel.clock_label(study, conflict.t_min_ttc),
             extras=extras,
-            figures=_conflict_figures(conflict, results),
+            figures=conflict_figures(conflict, results, frame=_frame(study), unit=request_speed_unit(request)),
             history=sel.conflict_history(conflict=conflict),
             neighbours=sel.conflict_neighbours(conflict=conflict, query=table_query(request, study)[1]),
             nav_query=selection_query(request.GET),
@@ -427,6 +371,7 @@ def track_detail(request: HttpRequest, study_id: int, track_id: str) -> HttpResp
     results = sel.results_of(study=study)
     figures: dict[str, Any] = {}
     problem, series = "", None
+    unit = request_speed_unit(request)
     try:
         store = sel.trajectory_store(results=results)
         series = store.series(track.track_id) if store is not None else None
@@ -440,8 +385,11 @@ def track_detail(request: HttpRequest, study_id: int, track_id: str) -> HttpResp
             y=series.y,
             speed=series.speed,
             road_user_class=track.road_user_class,
+            **unit.plot_args(),
         )
-        figures["profiles"] = plots.track_profiles_figure(t=series.t, speed=series.speed, accel=series.accel)
+        figures["profiles"] = plots.track_profiles_figure(
+            t=series.t, speed=series.speed, accel=series.accel, **unit.plot_args()
+        )
         if series.cameras is not None:
             figures["cameras"] = plots.camera_timeline_figure(t=series.t, cameras=series.cameras)
     return render(
