@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import cv2
 import numpy as np
 
@@ -29,8 +31,33 @@ DISPLAY_MAX_SIDE = 1600
 DISPLAY_QUALITY = 82
 
 
-def display_copy(data: bytes, max_side: int = DISPLAY_MAX_SIDE) -> bytes:
-    """A WebP copy of a plan image, no side longer than ``max_side`` pixels (alpha kept), for drawing under plots.
+def rotated(image: np.ndarray, rotation_deg: float) -> np.ndarray:
+    """``image`` turned ``rotation_deg`` clockwise on a canvas just large enough for it (w·|cos| + h·|sin| by
+    h·|cos| + w·|sin|), the corners it leaves transparent: what the results plots draw for a site whose plan
+    is shown turned (Plotly cannot turn a layout image; :class:`conflicts.plot_frame.PlotFrame` turns the
+    data by the same angle and places this copy over the bounding box of the turned plan)."""
+    turn = rotation_deg % 360.0
+    if turn == 0.0:
+        return image
+    if image.ndim == 2:
+        image = cv2.cvtColor(image, cv2.COLOR_GRAY2BGRA)
+    elif image.shape[2] == 3:
+        image = cv2.cvtColor(image, cv2.COLOR_BGR2BGRA)
+    height, width = image.shape[:2]
+    c, s = abs(math.cos(math.radians(turn))), abs(math.sin(math.radians(turn)))
+    size = (max(1, round(width * c + height * s)), max(1, round(height * c + width * s)))
+    # OpenCV's positive angle is counter-clockwise on the screen: a clockwise turn is its negative.
+    matrix = cv2.getRotationMatrix2D((width / 2.0, height / 2.0), -turn, 1.0)
+    matrix[0, 2] += size[0] / 2.0 - width / 2.0
+    matrix[1, 2] += size[1] / 2.0 - height / 2.0
+    return cv2.warpAffine(
+        image, matrix, size, flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=(0, 0, 0, 0)
+    )
+
+
+def display_copy(data: bytes, max_side: int = DISPLAY_MAX_SIDE, rotation_deg: float = 0.0) -> bytes:
+    """A WebP copy of a plan image, no side longer than ``max_side`` pixels (alpha kept), for drawing under plots,
+    turned ``rotation_deg`` clockwise (:func:`rotated`; the site's ``plan_rotation_deg``).
 
     The plots stretch the image over its extent in metres, so a smaller copy lands exactly where the original
     would; the calibration workbench keeps the original (its clicks are in the original's pixels).
@@ -48,6 +75,7 @@ def display_copy(data: bytes, max_side: int = DISPLAY_MAX_SIDE) -> bytes:
     if scale < 1:
         size = (max(1, round(width * scale)), max(1, round(height * scale)))
         image = cv2.resize(image, size, interpolation=cv2.INTER_AREA)
+    image = rotated(image, rotation_deg)
     ok, encoded = cv2.imencode(".webp", image, [cv2.IMWRITE_WEBP_QUALITY, DISPLAY_QUALITY])
     if not ok:
         raise ValueError("cannot encode")

@@ -3,8 +3,9 @@
 A site's plan can be a 5 MB PNG; the results pages draw it under every plan plot. They ask for
 ``/sites/<id>/plan/?v=<hash>`` — the WebP copy of :func:`calibration.plan_image.display_copy`, at most
 1600 pixels a side (a tenth of the bytes), with an ETag, so a second page gets a 304 (the hash is of the
-original's bytes, so a new plan is a new URL). The plain URL (the site page, the calibration workbench) is
-the original, with an ETag too.
+original's bytes, so a new plan is a new URL; ``&r=<degrees>`` is the site's ``plan_rotation_deg``, the turn
+the copy is drawn with, so a new turn is a new URL too). The plain URL (the site page, the calibration
+workbench) is the original, unturned, with an ETag too.
 """
 
 from __future__ import annotations
@@ -19,12 +20,13 @@ from django.urls import reverse
 
 from calibration.models import Site
 from calibration.plan_image import display_copy
+from calibration.plan_view import normalise_deg
 from config.http_cache import REVALIDATE, cached_response, etag_matches
 
 _LOCK = threading.Lock()
-#: (file name, size) → version hash; version → display copy. A re-uploaded plan has a new name or size.
+#: (file name, size) → version hash; (version, turn) → display copy. A re-uploaded plan has a new name or size.
 _VERSIONS: OrderedDict[tuple[str, int], str] = OrderedDict()
-_COPIES: OrderedDict[str, bytes] = OrderedDict()
+_COPIES: OrderedDict[tuple[str, float], bytes] = OrderedDict()
 _KEEP = 16
 
 
@@ -52,14 +54,21 @@ def plan_version(site: Site) -> str:
     return found
 
 
+def display_rotation(site: Site) -> float:
+    """The clockwise turn the results plots draw the site's plan with (``plan_rotation_deg``, in [0, 360))."""
+    return normalise_deg(site.plan_rotation_deg or 0.0)
+
+
 def plan_display_url(site: Site) -> str:
-    """The URL of the display copy of the site's plan, versioned by its content."""
-    return f"{reverse('site-plan', args=[site.pk])}?v={plan_version(site)}"
+    """The URL of the display copy of the site's plan, versioned by its content and by its turn."""
+    turn = display_rotation(site)
+    return f"{reverse('site-plan', args=[site.pk])}?v={plan_version(site)}" + (f"&r={turn:g}" if turn else "")
 
 
 def plan_response(request: HttpRequest, site: Site) -> HttpResponseBase:
-    """The display copy when the request names a version (``?v=``), else the original; both with an ETag and
-    revalidated on each use (an old version's URL gets today's copy)."""
+    """The display copy (turned as the site's plan is shown) when the request names a version (``?v=``), else
+    the original; both with an ETag and revalidated on each use (an old version's or turn's URL gets today's
+    copy: the turn is the site's, never the query's, so no URL makes the server turn a plan another way)."""
     version = plan_version(site)
     if "v" not in request.GET:  # the original, streamed (it may be tens of megabytes)
         etag = f'"{version}"'
@@ -68,12 +77,14 @@ def plan_response(request: HttpRequest, site: Site) -> HttpResponseBase:
         )
         response["ETag"], response["Cache-Control"] = etag, REVALIDATE
         return response
+    turn = display_rotation(site)
     with _LOCK:
-        copy = _COPIES.get(version)
+        copy = _COPIES.get((version, turn))
     if copy is None:
-        copy = display_copy(_original(site))
-        _remember(_COPIES, version, copy)
+        copy = display_copy(_original(site), rotation_deg=turn)
+        _remember(_COPIES, (version, turn), copy)
     # Revalidated (a 304 of a few hundred bytes), not kept without asking: with the plan fresh in Chromium's
     # cache, the conflict page never reached "network idle" (the browser tests' wait; seen with plotly's
     # layout image, Chromium 156), and the saving over a 304 is one round trip.
-    return cached_response(request, copy, etag=f'"{version}-display"', content_type="image/webp", immutable=False)
+    etag = f'"{version}-display"' if not turn else f'"{version}-display-r{turn:g}"'
+    return cached_response(request, copy, etag=etag, content_type="image/webp", immutable=False)

@@ -5,6 +5,11 @@ Plan coordinates are metres (x east, y north). A plan image whose pixel→metre 
 axis-aligned (north up, the usual case) is placed under the metres axes; a rotated one (scale
 from latitude/longitude) cannot be, so the plot is drawn in the image's pixel frame instead
 (x = column, y = −row) and hover texts still give metres.
+
+A site whose plan is shown turned (``Site.plan_rotation_deg``, :mod:`calibration.plan_view`) has its plot
+coordinates turned by the same angle, clockwise about the origin, and the image served turned on a canvas
+just large enough (:func:`calibration.plan_image.rotated`), placed over the bounding box of the turned plan;
+the axes then carry no east/north titles and a north arrow says where north is.
 """
 
 from __future__ import annotations
@@ -28,6 +33,8 @@ class PlanBackdrop:
     width_px: int
     height_px: int
     pixel_to_plan: tuple[tuple[float, float, float], ...]
+    #: The clockwise turn the plan is shown with (the image at ``url`` is served turned by it).
+    rotation_deg: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -49,17 +56,35 @@ class PlotFrame:
         m = self._matrix
         return 1.0 / math.sqrt(abs(np.linalg.det(m[:2, :2])))
 
-    def xy(self, x: npt.ArrayLike, y: npt.ArrayLike) -> tuple[FloatArray, FloatArray]:
-        """(N,) plan metres → (N,) plot coordinates (NaN stays NaN)."""
-        xs, ys = np.asarray(x, dtype=np.float64), np.asarray(y, dtype=np.float64)
+    @property
+    def rotation_deg(self) -> float:
+        return self.backdrop.rotation_deg % 360.0 if self.backdrop is not None else 0.0
+
+    @property
+    def north_up(self) -> bool:
+        """Whether the axes are plan metres, east right and north up (no pixel frame, no turn)."""
+        return not self.in_pixels and self.rotation_deg == 0.0
+
+    def _turned(self, xs: FloatArray, ys: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """Plot coordinates turned clockwise by the plan's rotation (y up: up turns towards the right)."""
+        if self.rotation_deg == 0.0:
+            return xs, ys
+        c, s = math.cos(math.radians(self.rotation_deg)), math.sin(math.radians(self.rotation_deg))
+        return xs * c + ys * s, -xs * s + ys * c
+
+    def _unturned_xy(self, xs: FloatArray, ys: FloatArray) -> tuple[FloatArray, FloatArray]:
         if not self.in_pixels:
             return xs, ys
         inverse = np.linalg.inv(self._matrix)
         h = inverse @ np.vstack([xs.reshape(-1), ys.reshape(-1), np.ones(xs.size)])
         return (h[0] / h[2]).reshape(xs.shape), (-h[1] / h[2]).reshape(xs.shape)
 
-    def extent(self) -> tuple[float, float, float, float] | None:
-        """(x0, x1, y0, y1) of the plan image in plot coordinates, or None without one."""
+    def xy(self, x: npt.ArrayLike, y: npt.ArrayLike) -> tuple[FloatArray, FloatArray]:
+        """(N,) plan metres → (N,) plot coordinates (NaN stays NaN)."""
+        xs, ys = np.asarray(x, dtype=np.float64), np.asarray(y, dtype=np.float64)
+        return self._turned(*self._unturned_xy(xs, ys))
+
+    def _unturned_extent(self) -> tuple[float, float, float, float] | None:
         if self.backdrop is None:
             return None
         w, h = self.backdrop.width_px, self.backdrop.height_px
@@ -67,6 +92,54 @@ class PlotFrame:
             return 0.0, float(w), -float(h), 0.0
         m = self._matrix
         return m[0, 2], m[0, 2] + m[0, 0] * w, m[1, 2] + m[1, 1] * h, m[1, 2]
+
+    def extent(self) -> tuple[float, float, float, float] | None:
+        """(x0, x1, y0, y1) of the plan image in plot coordinates, or None without one; for a turned plan the
+        bounding box of the turned image (the served copy's canvas)."""
+        extent = self._unturned_extent()
+        if extent is None or self.rotation_deg == 0.0:
+            return extent
+        x0, x1, y0, y1 = extent
+        cx, cy = self._turned(np.array([x0, x1, x1, x0]), np.array([y0, y0, y1, y1]))
+        return float(cx.min()), float(cx.max()), float(cy.min()), float(cy.max())
+
+    def north_deg(self) -> float | None:
+        """Where plan north points on the plot, degrees clockwise from up (None without a plan image)."""
+        if self.backdrop is None:
+            return None
+        extent = self._unturned_extent()
+        assert extent is not None
+        m = self._matrix  # north at the middle of the plan (the transform is a similarity: the same everywhere)
+        centre = m @ [self.backdrop.width_px / 2, self.backdrop.height_px / 2, 1.0]
+        cx, cy = centre[0] / centre[2], centre[1] / centre[2]
+        px, py = self.xy([cx, cx], [cy, cy + 1.0])
+        return math.degrees(math.atan2(px[1] - px[0], py[1] - py[0])) % 360.0
+
+    def north_arrow(self) -> dict[str, Any] | None:
+        """A Plotly annotation: an arrow in the plot's top right corner pointing to plan north, "N" at its head;
+        None while the axes already say east and north (or north is not known)."""
+        north = self.north_deg()
+        if north is None or self.north_up:
+            return None
+        length, angle = 34.0, math.radians(north)
+        return {
+            "xref": "paper",
+            "yref": "paper",
+            "x": 0.93,
+            "y": 0.85,
+            "ax": round(length * math.sin(angle), 1),
+            "ay": round(-length * math.cos(angle), 1),
+            "text": "N",
+            "showarrow": True,
+            "arrowside": "start",
+            "arrowhead": 2,
+            "arrowsize": 1.4,
+            "arrowwidth": 2,
+            "arrowcolor": "#222",
+            "font": {"size": 13, "color": "#222"},
+            "bgcolor": "rgba(255,255,255,0.8)",
+            "name": "north",
+        }
 
     def layout(self, *, bounds: tuple[float, float, float, float] | None = None, height: int = 560) -> dict[str, Any]:
         """Equal-scale axes over ``bounds`` (default: the plan image), with the image below the data."""
@@ -80,7 +153,7 @@ class PlotFrame:
             "scaleratio": 1,
             "showgrid": extent is None,
         }
-        if self.in_pixels:
+        if not self.north_up:  # the axes are not east and north: no titles, no numbers; the arrow says north
             for axis in (xaxis, yaxis):
                 axis.update(title={"text": ""}, showticklabels=False)
         if bounds is not None:
@@ -110,6 +183,9 @@ class PlotFrame:
                     "layer": "below",
                 }
             ]
+        arrow = self.north_arrow()
+        if arrow is not None:
+            layout["annotations"] = [arrow]
         return layout
 
 

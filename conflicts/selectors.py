@@ -23,7 +23,7 @@ from django.db.models import Case, Count, F, IntegerField, Max, Min, Q, QuerySet
 from django.shortcuts import get_object_or_404
 
 from calibration.models import Site
-from calibration.plan_serving import plan_display_url
+from calibration.plan_serving import display_rotation, plan_display_url
 from conflicts.clock import clock_text
 from conflicts.evidence import cameras_of, clip_covering, current_fingerprints
 from conflicts.models import (
@@ -129,7 +129,8 @@ def plan_backdrop(*, site: Site) -> PlanBackdrop | None:
         url = plan_display_url(site)
     except OSError:  # the file went missing after its size was read
         return None
-    return PlanBackdrop(url=url, width_px=size[0], height_px=size[1], pixel_to_plan=matrix)
+    turn = display_rotation(site)  # the turn the plan is shown with; the served copy at ``url`` is turned by it
+    return PlanBackdrop(url=url, width_px=size[0], height_px=size[1], pixel_to_plan=matrix, rotation_deg=turn)
 
 
 def _image_size(site: Site) -> tuple[int, int] | None:
