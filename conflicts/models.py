@@ -234,6 +234,9 @@ class StudyResults(models.Model):
     * ``curves``: JSON ``{"conflicts": {"<conflict_id>": {"t": [s...], "ttc": [s or null...],
       "first_speed": [m/s...], "second_speed": [m/s...]}}}``, the TTC curve and speed profiles
       around each flag (every list), for the conflict pages.
+    * ``counts_csv``: the turning-movement and crosswalk counts in 15-minute intervals, the counts file of
+      design.md (``core.measures.counts``; ``interval_start`` as ISO local time); empty for an analysis made
+      before the counts (run it again).
     """
 
     study = models.OneToOneField(Study, on_delete=models.CASCADE, related_name="results")
@@ -244,6 +247,7 @@ class StudyResults(models.Model):
     summary_csv = models.FileField(upload_to=results_path, max_length=500, blank=True)
     movements = models.FileField(upload_to=results_path, max_length=500, blank=True)
     curves = models.FileField(upload_to=results_path, max_length=500, blank=True)
+    counts_csv = models.FileField(upload_to=results_path, max_length=500, blank=True)
     tracking_fingerprint = models.CharField(max_length=64, blank=True)
     conflicts_fingerprint = models.CharField(max_length=64, blank=True)
     updated_at = models.DateTimeField(auto_now=True)

@@ -1,4 +1,5 @@
-"""The files of a study's results, read once and kept: TTC curves, conflict extras, trajectories.
+"""The files of a study's results, read once and kept: TTC curves, conflict extras, counts, trajectories;
+and how an analysis swaps in its new files whole (:func:`results_files_swap`).
 
 The time steps are in the study's trajectories file (StudyResults). Parsing that CSV for every page
 would cost seconds on a long study, so the first read converts it into a local cache — one
@@ -15,6 +16,8 @@ and :func:`core.measures.read_conflicts_table` (``EXTRA_COLUMNS``, ``EVIDENCE_CO
 
 from __future__ import annotations
 
+import contextlib
+import datetime as dt
 import functools
 import hashlib
 import json
@@ -25,7 +28,7 @@ import shutil
 import threading
 import uuid
 from collections import OrderedDict
-from collections.abc import Callable
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, TypeVar
@@ -33,7 +36,10 @@ from typing import Any, TypeVar
 import numpy as np
 import pandas as pd
 from django.conf import settings
+from django.core.files.base import ContentFile
+from django.db import transaction
 
+from config.storage import delete_stored
 from conflicts.models import StudyResults
 from conflicts.plots import downsample_tracks
 from core.measures import (
@@ -46,6 +52,7 @@ from core.measures import (
     trajectories_from_frame,
     trajectories_to_frame,
 )
+from core.measures.counts import read_counts
 from core.tracking.trajectories import NUMERIC_COLUMNS, TRAJECTORY_COLUMNS, read_trajectories_table
 
 T = TypeVar("T")
@@ -107,6 +114,65 @@ def movement_paths(*, results: StudyResults | None) -> tuple[MovementPath, ...]:
             raise ResultsFileError(f"The movements file cannot be read: {exc}") from exc
 
     return _memo(_file_key(results, "movements"), load)
+
+
+def study_counts(*, results: StudyResults | None, start: dt.datetime) -> pd.DataFrame | None:
+    """The analysis's counts file (``core.measures.counts.COUNT_COLUMNS``) with ``interval_start`` back in
+    seconds on the study clock (``start`` is its zero); None for an analysis made before the counts.
+
+    Raises:
+        ResultsFileError: the file cannot be read or is not a counts file.
+    """
+    if results is None or not results.counts_csv:
+        return None
+
+    def load() -> pd.DataFrame:
+        try:
+            with results.counts_csv.open("rb") as handle:
+                table = read_counts(handle)
+            return table.assign(interval_start=_study_seconds(table["interval_start"], start))
+        except (OSError, ValueError) as exc:
+            raise ResultsFileError(f"The counts file cannot be read: {exc}") from exc
+
+    return _memo((*_file_key(results, "counts_csv"), start.isoformat()), load)
+
+
+def _study_seconds(column: pd.Series, start: dt.datetime) -> pd.Series:
+    """Interval starts as the counts file holds them (seconds, or ISO local time) → seconds after ``start``."""
+    if pd.api.types.is_numeric_dtype(column):
+        return column.astype(float)
+    when = pd.to_datetime(column.astype(str), format="ISO8601")  # raises ValueError on a cell that is neither
+    return ((when - pd.Timestamp(start)).dt.total_seconds()).astype(float)
+
+
+@contextlib.contextmanager
+def results_files_swap(*, results: StudyResults, files: Mapping[str, tuple[str, str]]) -> Iterator[None]:
+    """Swap an analysis's new files (``field → (file name, text)``) into ``results`` whole, or not at all.
+
+    Each new file is written first under a name of its own (the storage adds a suffix while the old file of the
+    same name is still there); then, in one transaction with whatever the ``with`` block stores (the conflict
+    rows, the fingerprint), the row is pointed at all of them in one save. The old files are deleted once that
+    commits. If anything fails before the commit — a file that cannot be written, the block, the save — the new
+    files are deleted and the row and its old files stay as they were: a page never reads a mix of two runs.
+    """
+    old = {field: getattr(results, field).name for field in files}
+    written: list[str] = []
+    try:
+        for field, (name, text) in files.items():
+            getattr(results, field).save(name, ContentFile(text.encode()), save=False)
+            written.append(getattr(results, field).name)
+        with transaction.atomic():
+            yield
+            results.save()
+            for name in old.values():
+                if name and name not in written:
+                    transaction.on_commit(functools.partial(delete_stored, name))
+    except BaseException:
+        for name in written:
+            delete_stored(name)
+        for field, name in old.items():
+            setattr(results, field, name)
+        raise
 
 
 #: The results' flag files (the conflict table and the two other lists) and what a page calls each.

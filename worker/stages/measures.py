@@ -1,7 +1,10 @@
-"""The safety-measures stage: a study's trajectories file → conflicts (rows, CSV, summary, curves).
+"""The safety-measures stage: a study's trajectories file → conflicts (rows, CSV, summary, curves), the
+movements learned, and the turning-movement and crosswalk counts (counts.csv).
 
 Re-classification without recomputing the tracks: this stage reads the stored trajectories, so
-a change of thresholds or zones re-runs only it (its fingerprint says when nothing changed).
+a change of thresholds or zones re-runs only it (its fingerprint says when nothing changed). The counts come
+from the same trajectories, zones and movements, so the fingerprint covers them too; an analysis stored before
+the counts existed has no counts file and is run again rather than kept.
 """
 
 from __future__ import annotations
@@ -14,13 +17,13 @@ from collections.abc import Callable
 from typing import Any
 
 import numpy as np
-from django.core.files.base import ContentFile
 
 from calibration.services import site_export
 from config.storage import local_path
 from conflicts.evidence import AROUND_MIN_TTC_S
 from conflicts.models import StudyResults
 from conflicts.movement_services import movements_fingerprint_payload, site_movement_paths
+from conflicts.results_files import results_files_swap
 from conflicts.services import conflicts_store
 from core.fingerprint import fingerprint_of
 from core.measures import (
@@ -40,6 +43,7 @@ from core.measures import (
     write_summary,
     zones_from_site,
 )
+from core.measures.counts import DEFAULT_INTERVAL_S, Counts, count_study, write_counts
 from jobs.models import Job
 from jobs.runner import JobOutcome
 from jobs.services import ProgressReporter
@@ -88,6 +92,20 @@ def movements_file(table: ConflictTable, trajectories: Trajectories) -> dict[str
     return movements_to_json(movements, [str(i) for i in trajectories.track_ids])
 
 
+def study_counts_file(
+    table: ConflictTable, trajectories: Trajectories, settings: ConflictSettings, start: dt.datetime
+) -> tuple[Counts, str]:
+    """The counts of an analysis (15-minute intervals on the study clock, from its trajectories, zones and
+    movements) and their counts file (design.md; ``interval_start`` as ISO local time from ``start``)."""
+    counts = count_study(
+        trajectories, table.zones, table.movements, interval_s=DEFAULT_INTERVAL_S,
+        min_track_duration_s=settings.min_track_duration_s, settings=settings,
+    )  # fmt: skip
+    buffer = io.StringIO()
+    write_counts(counts.table, buffer, start=start)
+    return counts, buffer.getvalue()
+
+
 def study_conflicts(*, job: Job, make_reporter: Callable[[dict[str, tuple[int, int]]], ProgressReporter]) -> JobOutcome:
     report = make_reporter(CONFLICT_STAGES)
     if job.study_id is None:
@@ -100,7 +118,7 @@ def study_conflicts(*, job: Job, make_reporter: Callable[[dict[str, tuple[int, i
     zones = site_export(site=study.site)["zones"]
     paths = site_movement_paths(site=study.site)  # learned from all the site's studies, named by the engineer
     fingerprint = _fingerprint(results, settings, zones, movements_fingerprint_payload(paths))
-    if fingerprint == results.conflicts_fingerprint and results.conflicts_csv:
+    if fingerprint == results.conflicts_fingerprint and results.conflicts_csv and results.counts_csv:
         return JobOutcome(Job.State.SUCCEEDED, stage="Nothing changed since the last run: conflicts kept")
     report("Reading trajectories", 0.0)
     try:
@@ -122,21 +140,20 @@ def study_conflicts(*, job: Job, make_reporter: Callable[[dict[str, tuple[int, i
     # Only the conflict table counts in the rates: needs-a-look flags and overlaps are not conflicts.
     write_summary(summarize(table.conflicts, start=start, span_s=table.span_s), buffers["summary"])
     curves = json.dumps(conflict_curves(table), allow_nan=False)
-    stored = conflicts_store(study=study, conflicts=table.flags.to_dict("records"))
-    for field, name, text in [
-        ("conflicts_csv", "conflicts.csv", buffers["conflicts"].getvalue()),
-        ("needs_look_csv", LIST_FILES["needs_look"], buffers["needs_look"].getvalue()),
-        ("overlaps_csv", LIST_FILES["overlap"], buffers["overlaps"].getvalue()),
-        ("summary_csv", "summary.csv", buffers["summary"].getvalue()),
-        ("curves", "conflict-curves.json", curves),
-        ("movements", "movements.json", json.dumps(movements_file(table, trajectories))),
-    ]:
-        old = getattr(results, field)
-        if old:
-            old.delete(save=False)
-        getattr(results, field).save(name, ContentFile(text.encode()), save=False)
-    results.conflicts_fingerprint = fingerprint
-    results.save()
+    _, counts_text = study_counts_file(table, trajectories, settings, start)
+    files = {
+        "conflicts_csv": ("conflicts.csv", buffers["conflicts"].getvalue()),
+        "needs_look_csv": (LIST_FILES["needs_look"], buffers["needs_look"].getvalue()),
+        "overlaps_csv": (LIST_FILES["overlap"], buffers["overlaps"].getvalue()),
+        "summary_csv": ("summary.csv", buffers["summary"].getvalue()),
+        "curves": ("conflict-curves.json", curves),
+        "movements": ("movements.json", json.dumps(movements_file(table, trajectories))),
+        "counts_csv": ("counts.csv", counts_text),
+    }
+    # One swap: the conflict rows, every file and the fingerprint change together or not at all.
+    with results_files_swap(results=results, files=files):
+        stored = conflicts_store(study=study, conflicts=table.flags.to_dict("records"))
+        results.conflicts_fingerprint = fingerprint
     warnings = (
         f"; {len(table.warnings)} warning(s): " + "; ".join(w.message for w in table.warnings[:3])
         if (table.warnings)
