@@ -2,7 +2,7 @@
 
 from django.urls import path
 
-from conflicts import evidence_views, export_views, movement_views, review_views, views
+from conflicts import count_views, evidence_views, export_views, movement_views, review_views, views
 
 urlpatterns = [
     path("vendor/plotly.min.js", views.plotly_js, name="vendor-plotly"),
@@ -13,6 +13,9 @@ urlpatterns = [
     path("studies/<int:study_id>/tracks/<path:track_id>/", views.track_detail, name="track-detail"),
     path("studies/<int:study_id>/summary/", views.study_summary_view, name="study-summary"),
     path("studies/<int:study_id>/report/", views.study_report, name="study-report"),
+    path("studies/<int:study_id>/counts/", count_views.study_counts_view, name="study-counts"),
+    path("studies/<int:study_id>/counts.csv", count_views.export_counts_csv, name="export-counts"),
+    path("studies/<int:study_id>/counts-summary.csv", count_views.export_counts_summary, name="export-counts-summary"),
     path("studies/<int:study_id>/conflicts.csv", export_views.export_conflicts_csv, name="export-conflicts"),
     path("studies/<int:study_id>/trajectories.csv", export_views.export_trajectories_csv, name="export-trajectories"),
     path("studies/<int:study_id>/summary.csv", export_views.export_summary_csv, name="export-summary"),
