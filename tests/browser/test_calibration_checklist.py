@@ -8,10 +8,9 @@ import math
 import numpy as np
 import pytest
 
-from tests.browser import test_workbench as bench
-from tests.browser.actions import log_in
-from tests.browser.test_content_policy import _open, _until
-from tests.browser.test_workbench import PLAN_SIZE, _click, _plan_px
+from tests.browser import workbench_factory as bench
+from tests.browser.actions import _open, _until, log_in
+from tests.browser.workbench_factory import PLAN_SIZE, _click, _plan_px
 from tests.scene_factory import PLAN_POINTS, WIDTH, project
 
 pytestmark = [pytest.mark.browser, pytest.mark.django_db(transaction=True)]

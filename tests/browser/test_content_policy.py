@@ -7,12 +7,10 @@ reports each blocked thing as a ``securitypolicyviolation`` event, which these t
 
 from __future__ import annotations
 
-import time
-
 import pytest
 
 from conflicts.models import Conflict
-from tests.browser.actions import log_in
+from tests.browser.actions import _open, _until, log_in
 from tests.clip_factory import stored_clip
 from tests.results_factory import CID, build_results
 
@@ -20,9 +18,6 @@ pytestmark = [pytest.mark.browser, pytest.mark.django_db(transaction=True)]
 
 LINK = '<a href="javascript:alert(1)">click</a>'
 SHORT_LINK = '<a href="//e.vil">x</a>'  # a conflict type has at most 32 characters
-WATCH = """() => { window.__violations = [];
-  document.addEventListener('securitypolicyviolation',
-    e => window.__violations.push(e.violatedDirective + ' ' + e.blockedURI)); }"""
 
 
 @pytest.fixture
@@ -36,21 +31,6 @@ def hostile(study, north_team):
     zone.name = LINK
     zone.save(update_fields=["name"])
     return study
-
-
-def _open(page, url: str) -> None:
-    page.add_init_script(f"({WATCH})()")
-    page.goto(url)
-    page.wait_for_load_state("networkidle")
-
-
-def _until(page, expression: str, timeout_s: float = 30.0) -> None:
-    """Wait until ``expression`` is true, asked from outside the page (Playwright's own polling wait compiles its
-    predicate inside the page, which the policy under test forbids)."""
-    deadline = time.monotonic() + timeout_s
-    while not page.evaluate(expression):
-        assert time.monotonic() < deadline, f"timed out waiting for {expression}"
-        time.sleep(0.1)
 
 
 def _plots_ready(page) -> int:

@@ -9,8 +9,7 @@ from pathlib import Path
 import pytest
 
 from jobs.models import Job
-from tests.browser.actions import log_in
-from tests.browser.test_content_policy import WATCH, _until
+from tests.browser.actions import WATCH, _until, log_in
 from tests.counts_factory import analyse_demo_like
 
 pytestmark = [pytest.mark.browser, pytest.mark.django_db(transaction=True)]

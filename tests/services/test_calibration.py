@@ -16,18 +16,12 @@ from calibration.models import Camera, Site, Zone
 from calibration.services import site_export, site_import, site_plan_scale_set, zone_save
 from jobs.runner import run_job
 from tests.conftest import OPENCV_DATA
+from tests.image_factory import _png
 from tests.scene_factory import HEIGHT, PLAN_POINTS, WIDTH, project, true_homography
 from video_ingest.services import clip_validate
 from video_ingest.uploads import clip_create_from_file
 
 pytestmark = pytest.mark.django_db
-
-
-def _png(width: int = 400, height: int = 300) -> SimpleUploadedFile:
-    image = np.full((height, width, 3), 90, np.uint8)
-    ok, data = cv2.imencode(".png", image)
-    assert ok
-    return SimpleUploadedFile("plan.png", data.tobytes(), content_type="image/png")
 
 
 @pytest.fixture

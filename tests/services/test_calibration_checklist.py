@@ -13,8 +13,8 @@ from calibration.models import Camera
 from calibration.plan_view import north_in_image_deg, plan_view
 from calibration.services import site_import, site_plan_rotation_set, zone_save
 from core.geometry.plan import pixel_to_plan_from_latlon
+from tests.image_factory import _png
 from tests.scene_factory import HEIGHT, PLAN_POINTS, WIDTH, K, project, true_homography
-from tests.services.test_calibration import _png
 
 pytestmark = pytest.mark.django_db
 

@@ -9,50 +9,19 @@ import pytest
 from django.core.exceptions import ValidationError
 
 from calibration.models import Camera
-from calibration.pairs_services import camera_pairs_update
 from calibration.services import site_export
 from core.fusion.mapping import mapping_from_site_camera
 from jobs.models import Job
 from jobs.selectors import job_as_dict
 from jobs.services import job_create
-from tests.scene_factory import HEIGHT, PLAN_POINTS, WIDTH, project
-from video_ingest.models import Clip, Study
+from tests.preflight_factory import PAIRS, add_clip, calibrate
+from tests.scene_factory import PLAN_POINTS, project
+from video_ingest.models import Clip
 from video_ingest.preflight import analysis_preflight
-from video_ingest.uploads import clip_create_from_file
 from worker.analysis import analysis_start
 from worker.stages.track import with_nominal_lens
 
 pytestmark = pytest.mark.django_db
-
-PAIRS = [
-    {"image": list(map(float, i)), "plan": list(map(float, p))}
-    for i, p in zip(project(PLAN_POINTS), PLAN_POINTS, strict=True)
-]
-
-
-def add_clip(study: Study, camera: str, demo_clip: Path, *, offset: float = 0.0, name: str = "") -> Clip:
-    """A valid 30-s clip of ``camera`` (its image size known, as validation leaves it)."""
-    row = study.site.cameras.get(name=camera)
-    clip, job = clip_create_from_file(
-        study=study,
-        camera=row,
-        source=demo_clip,
-        original_name=name or f"{camera}.avi",
-        start_offset_s=offset,
-        user=None,
-        move=False,
-        enqueue=False,
-    )
-    Clip.objects.filter(pk=clip.pk).update(status=Clip.Status.VALID, fps=10.0, frame_count=300)
-    Job.objects.filter(pk=job.pk).update(state=Job.State.SUCCEEDED)
-    Camera.objects.filter(pk=row.pk).update(image_width=WIDTH, image_height=HEIGHT)
-    return clip
-
-
-def calibrate(study: Study, camera: str, pairs: list[dict[str, list[float]]] = PAIRS) -> Camera:
-    row = study.site.cameras.get(name=camera)
-    camera_pairs_update(camera=row, pairs=pairs)
-    return row
 
 
 def test_a_camera_without_calibration_refuses_the_analysis_before_any_job_and_says_where_to_fix_it(

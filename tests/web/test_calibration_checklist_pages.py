@@ -14,8 +14,8 @@ from django.test import Client
 from calibration import workbench_services as cams
 from calibration.models import Camera
 from calibration.services import site_import
+from tests.image_factory import _png
 from tests.scene_factory import HEIGHT, PLAN_POINTS, WIDTH, project, true_homography
-from tests.services.test_calibration import _png
 
 pytestmark = pytest.mark.django_db
 

@@ -13,8 +13,8 @@ from conflicts.models import Conflict
 from jobs.models import Job
 from jobs.services import job_create
 from tests.evidence_factory import evidence_inputs
+from tests.preflight_factory import add_clip, calibrate
 from tests.results_factory import CID
-from tests.services.test_preflight import add_clip, calibrate
 
 pytestmark = pytest.mark.django_db
 
