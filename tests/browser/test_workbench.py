@@ -15,6 +15,8 @@ from tests.scene_factory import PLAN_POINTS, WIDTH, project
 
 calibration_site = workbench_factory.calibration_site  # the fixture, defined with the helpers
 
+pytestmark = [pytest.mark.browser, pytest.mark.django_db(transaction=True)]
+
 
 def test_clicked_pairs_show_their_errors_the_fit_and_the_overlay(page, owner, calibration_site) -> None:
     camera = calibration_site

@@ -14,8 +14,6 @@ from tests.scene_factory import true_homography
 from video_ingest.services import clip_validate
 from video_ingest.uploads import clip_create_from_file
 
-pytestmark = [pytest.mark.browser, pytest.mark.django_db(transaction=True)]
-
 # Plan image: 5 cm per pixel over x ∈ [-10, 10] m, y ∈ [-2, 24] m (north up).
 PIXEL_TO_PLAN = np.array([[0.05, 0.0, -10.0], [0.0, -0.05, 24.0], [0.0, 0.0, 1.0]])
 PLAN_SIZE = (400, 520)
