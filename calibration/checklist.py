@@ -8,7 +8,7 @@ for it again (``/api/cameras/<id>/checklist``) after each change it saves.
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from typing import Literal
 
 from django.urls import reverse
@@ -158,22 +158,43 @@ def _roi(camera: Camera, url: str) -> Step:
     return Step("roi", "Regions of interest", "fine", "Whole frame: detections anywhere in it are kept.", fix, "Draw")
 
 
-def camera_checklist(*, camera: Camera, fit: PairsOutcome | None = None) -> CameraChecklist:
-    """The five steps of ``camera``; ``fit`` is the fit of its saved pairs when the caller has it already."""
-    site = camera.site
-    url = reverse("camera-workbench", args=[camera.pk])
+@dataclass(frozen=True)
+class SiteSteps:
+    """The steps that are the site's rather than a camera's (the plan scale, the zones), worked out once per
+    site (:func:`site_steps`), so the site page asks for its zones once, not once per camera. Their links to
+    the workbench are kept as anchors (``#step-zones``); :meth:`on` puts one camera's workbench before them."""
+
+    scale: Step
+    zones: Step
+
+    def on(self, url: str) -> tuple[Step, Step]:
+        """The scale and zones steps, linking to the workbench at ``url``."""
+        scale, zones = (
+            replace(step, fix_url=f"{url}{step.fix_url}") if step.fix_url.startswith("#") else step
+            for step in (self.scale, self.zones)
+        )
+        return scale, zones
+
+
+def site_steps(site: Site) -> SiteSteps:
+    """The plan scale and zones steps of ``site`` (one zones query)."""
     site_url = reverse("site-detail", args=[site.pk])
+    return SiteSteps(_scale(site, "", site_url), _zones(site, ""))
+
+
+def camera_checklist(
+    *, camera: Camera, fit: PairsOutcome | None = None, shared: SiteSteps | None = None
+) -> CameraChecklist:
+    """The five steps of ``camera``; ``fit`` is the fit of its saved pairs and ``shared`` its site's steps
+    (:func:`site_steps`) when the caller has them already."""
+    url = reverse("camera-workbench", args=[camera.pk])
     fit = fit if fit is not None else camera_pairs_state(camera=camera)
-    steps = [
-        _lens(camera, url),
-        _scale(site, url, site_url),
-        _pairs(fit, url),
-        _zones(site, url),
-        _roi(camera, url),
-    ]
+    scale, zones = (shared if shared is not None else site_steps(camera.site)).on(url)
+    steps = [_lens(camera, url), scale, _pairs(fit, url), zones, _roi(camera, url)]
     return CameraChecklist(camera.pk, camera.name, steps, fit_text(fit), camera)
 
 
 def site_checklists(*, site: Site) -> list[CameraChecklist]:
-    """The checklist of every camera of ``site``, in the site's camera order."""
-    return [camera_checklist(camera=camera) for camera in site.cameras.select_related("site")]
+    """The checklist of every camera of ``site``, in the site's camera order (the site's steps once)."""
+    shared = site_steps(site)
+    return [camera_checklist(camera=camera, shared=shared) for camera in site.cameras.select_related("site")]

@@ -9,8 +9,10 @@ from django.shortcuts import redirect, render
 from django.views.decorators.http import require_POST
 
 from accounts.selectors import signed_in_user
+from calibration.checklist import site_checklists
 from calibration.forms import CameraForm
 from calibration.models import Site
+from calibration.plan_view import plan_view
 from calibration.selectors import site_get
 from calibration.services import camera_create
 from config.form_errors import attach_errors
@@ -38,6 +40,8 @@ def site_page(
         {
             "site": site,
             "cameras": site.cameras.all(),
+            "checklists": site_checklists(site=site),  # one per camera, in the camera table too
+            "view": plan_view(site),  # how the plan is turned on the page, and where north is
             "studies": site.studies.all(),
             "camera_form": camera_form or CameraForm(),
             "study_form": study_form or StudyForm(),
