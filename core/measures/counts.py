@@ -44,6 +44,7 @@ from __future__ import annotations
 
 import datetime as dt
 import io
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from os import PathLike
@@ -58,7 +59,7 @@ from .crosswalks import crosswalk_axes, track_crossings
 from .movements import MOVING_MPS, SiteMovements
 from .settings import ConflictSettings
 from .trajectories import Trajectories
-from .zones import Zone, movement_label, track_movement
+from .zones import Movement, Zone, movement_label, track_movement
 
 #: The counts file's columns (``../shared/design.md``), in order.
 COUNT_COLUMNS: Final[tuple[str, ...]] = ("interval_start", "interval_s", "approach", "movement", "class", "count")
@@ -142,8 +143,9 @@ def _entry_time(traj: Trajectories, k: int, approach: str, zones: Sequence[Zone]
     return float(traj.t[rows.start + inside[-1]])
 
 
-def _own_turn(traj: Trajectories, k: int, t_enter: float, zones: Sequence[Zone], settings: ConflictSettings) -> str:
-    """The turn of track ``k``'s own movement label if its turn is over (module docstring), else unassigned."""
+def _own_turn(traj: Trajectories, k: int, t_enter: float, movement: Movement, settings: ConflictSettings) -> str:
+    """The turn of track ``k``'s own movement label (``movement``: :func:`.zones.track_movement`) if its turn is
+    over (module docstring), else unassigned."""
     r = traj.rows(k)
     after = (traj.t[r] >= t_enter) & (traj.speed[r] >= MOVING_MPS)
     xy = np.column_stack([traj.x[r], traj.y[r]])[after]
@@ -158,7 +160,7 @@ def _own_turn(traj: Trajectories, k: int, t_enter: float, zones: Sequence[Zone],
     if len(direction) and np.ptp(direction) >= STRAIGHT_END_DEG:
         return UNASSIGNED
     label = movement_label(
-        track_movement(traj, k, zones), int(traj.track_category[k]), turn_min_deg=settings.turn_min_deg,
+        movement, int(traj.track_category[k]), turn_min_deg=settings.turn_min_deg,
         u_turn_min_deg=settings.u_turn_min_deg,
     )  # fmt: skip
     return _label_parts(label)[1]
@@ -203,7 +205,8 @@ def road_users(
                 rows.append((track_id, cls, "pedestrian", c.t, "", movement, "crossing" if c.direction else ""))
             continue
         path = movements.path_of(k) if movements is not None else None
-        entered_from = track_movement(traj, k, zones).approach
+        route = track_movement(traj, k, zones)
+        entered_from = route.approach
         t = _entry_time(traj, k, entered_from, zones)
         if t is None:
             not_entered += 1
@@ -211,11 +214,18 @@ def road_users(
         if path is not None:
             (approach, turn), by = _label_parts(path.label), "path"
         else:
-            approach, turn = entered_from, _own_turn(traj, k, t, zones, settings)
+            approach, turn = entered_from, _own_turn(traj, k, t, route, settings)
             by = "turn" if turn != UNASSIGNED else ""
         rows.append((track_id, cls, "vehicle" if category == VEHICLE else "cyclist", t, approach, turn, by))
     users = pd.DataFrame(rows, columns=list(USER_COLUMNS))
     return users.sort_values("t", kind="stable", ignore_index=True), not_entered
+
+
+def _check_interval(interval_s: float) -> None:
+    """Refuse an interval that is not a positive, finite number of seconds (an infinite one puts every road user
+    at a NaN interval start)."""
+    if not (math.isfinite(interval_s) and interval_s > 0):
+        raise ValueError("the interval must be a positive number of seconds")
 
 
 def interval_starts(span: tuple[float, float], interval_s: float) -> np.ndarray:
@@ -231,8 +241,7 @@ def interval_starts(span: tuple[float, float], interval_s: float) -> np.ndarray:
 def count_table(users: pd.DataFrame, span: tuple[float, float], interval_s: float = DEFAULT_INTERVAL_S) -> pd.DataFrame:
     """The counts file's rows (:data:`COUNT_COLUMNS`) of ``users`` (:func:`road_users`) over ``span``
     (seconds, end exclusive) in intervals of ``interval_s`` seconds; road users outside ``span`` are left out."""
-    if not interval_s > 0:
-        raise ValueError("the interval must be a positive number of seconds")
+    _check_interval(interval_s)
     starts = interval_starts(span, interval_s)
     if not len(starts):
         return pd.DataFrame({c: pd.Series(dtype=float if c in ("interval_start", "interval_s") else object)
@@ -318,8 +327,7 @@ def count_study(
         min_track_duration_s: shorter tracks are not counted (s).
         settings: the turn thresholds of the movement labels.
     """
-    if not interval_s > 0:
-        raise ValueError("the interval must be a positive number of seconds")
+    _check_interval(interval_s)
     if span is None:
         span = (float(traj.t.min()), float(traj.t.max()) + traj.dt) if traj.n_rows else (0.0, 0.0)
     users, not_entered = road_users(

@@ -112,6 +112,9 @@ def test_interval_edges_and_a_cut_last_interval() -> None:
     table = count_table(users, span=(0.0, 1200.0), interval_s=900.0)
     assert table[["interval_start", "interval_s", "count"]].values.tolist() == [[0.0, 900.0, 2], [900.0, 300.0, 2]]
     assert count_table(users, span=(0.0, 950.0), interval_s=900.0)["count"].tolist() == [2, 1]  # 1000 s is after
+    for bad in (0.0, -900.0, float("inf"), float("nan")):
+        with pytest.raises(ValueError, match="positive number of seconds"):
+            count_table(users, span=(0.0, 1200.0), interval_s=bad)
 
 
 def test_the_empty_study_has_no_counts_and_says_there_is_no_peak_hour() -> None:
