@@ -17,7 +17,8 @@ much a request may ask of the server and what a name or a number may be:
   written into, and a NUL is refused by PostgreSQL.
 
 A check that fails raises :class:`InputError`, whose message says what and where; the services
-turn it into a ``ValidationError`` (a 400 or a form error) before anything is saved.
+turn it into a ``ValidationError`` (a 400 or a form error) before anything is saved
+(:func:`calibration.input_errors.as_validation_error`; this module stays free of Django).
 """
 
 from __future__ import annotations

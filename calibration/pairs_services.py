@@ -20,6 +20,7 @@ from django.core.exceptions import ValidationError
 from django.db import transaction
 
 from calibration import limits
+from calibration.input_errors import as_validation_error
 from calibration.models import Camera
 from calibration.services import camera_image_size, camera_model_of
 from core.geometry.camera import GeometryError
@@ -90,18 +91,14 @@ def _clean_pairs(camera: Camera, pairs: Any) -> list[dict[str, list[float]]]:
     a ``ValidationError`` naming the pair for anything else, or for more than :data:`~calibration.limits.MAX_PAIRS`."""
     size = camera_image_size(camera)
     cleaned = []
-    try:
+    with as_validation_error():
         items = limits.items_of(pairs, "pairs", at_most=limits.MAX_PAIRS, what="point pairs")
-    except limits.InputError as exc:
-        raise ValidationError(exc.message) from exc
     for index, pair in enumerate(items):
         if not isinstance(pair, dict) or "image" not in pair or "plan" not in pair:
             raise ValidationError(f"Pair {index + 1} needs an image point and a plan point.")
-        try:
+        with as_validation_error():
             u, v = limits.point(pair["image"], f"Pair {index + 1} image")
             x, y = limits.point(pair["plan"], f"Pair {index + 1} plan")
-        except limits.InputError as exc:
-            raise ValidationError(exc.message) from exc
         if size is not None and not (0 <= u <= size[0] and 0 <= v <= size[1]):
             raise ValidationError(
                 f"Pair {index + 1}: the image point ({u:.0f}, {v:.0f}) is outside the camera's "
@@ -114,18 +111,14 @@ def _clean_pairs(camera: Camera, pairs: Any) -> list[dict[str, list[float]]]:
 def _clean_regions(camera: Camera, regions: Any) -> list[dict[str, Any]]:
     size = camera_image_size(camera)
     cleaned: list[dict[str, Any]] = []
-    try:
+    with as_validation_error():
         items = limits.items_of(regions, "regions", at_most=limits.MAX_REGIONS, what="regions {name, polygon}")
-    except limits.InputError as exc:
-        raise ValidationError(exc.message) from exc
     for index, region in enumerate(items):
         if not isinstance(region, dict):
             raise ValidationError(f"Region {index + 1} needs a name and a polygon.")
-        try:
+        with as_validation_error():
             name = limits.name(region.get("name") or "", f"Region {index + 1}'s name", at_most=MAX_REGION_NAME)
             polygon = np.asarray(limits.points(region.get("polygon"), f"Region {index + 1} polygon"), dtype=np.float64)
-        except limits.InputError as exc:
-            raise ValidationError(exc.message) from exc
         if polygon.ndim != 2 or polygon.shape[-1] != 2:
             raise ValidationError(f"Region {index + 1}: the polygon must be [u, v] points.")
         try:

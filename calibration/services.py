@@ -14,6 +14,7 @@ from django.db import transaction
 
 from accounts.models import Team
 from calibration import limits
+from calibration.input_errors import as_validation_error
 from calibration.models import Camera, Site, Zone
 from calibration.plan_image import check_plan_image
 from calibration.plan_view import normalise_deg, north_in_image_deg
@@ -69,10 +70,8 @@ def site_create(
 
 def _clean_name(value: Any, what: str, field: str | None = None) -> str:
     """``value`` as a name (:func:`calibration.limits.name`); a ``ValidationError`` (on ``field``) if not."""
-    try:
+    with as_validation_error(field=field):
         return limits.name(value, what)
-    except limits.InputError as exc:
-        raise ValidationError({field: exc.message} if field else exc.message) from exc
 
 
 def camera_create(*, site: Site, name: str, lens: str = Camera.Lens.PINHOLE) -> Camera:
@@ -137,13 +136,11 @@ def site_plan_scale_set(
     """
     if not site.plan_image:
         raise ValidationError("Upload the plan image before giving its scale.")
-    try:
+    with as_validation_error():
         p1, p2 = limits.point(p1_px, "The first point"), limits.point(p2_px, "The second point")
         distance = limits.optional_number(distance_m, "The distance")
         ll1 = limits.point(latlon1, "The first latitude/longitude") if latlon1 is not None else None
         ll2 = limits.point(latlon2, "The second latitude/longitude") if latlon2 is not None else None
-    except limits.InputError as exc:
-        raise ValidationError(exc.message) from exc
     try:
         if ll1 is not None and ll2 is not None:
             matrix = pixel_to_plan_from_latlon(p1, p2, (ll1[0], ll1[1]), (ll2[0], ll2[1]))
@@ -171,10 +168,8 @@ def site_plan_rotation_set(*, site: Site, rotation_deg: Any = None, north_up: bo
             raise ValidationError("Give the plan its scale first: north is known from it.")
         degrees = -turn
     else:
-        try:
+        with as_validation_error():
             given = limits.optional_number(rotation_deg, "The plan's rotation")
-        except limits.InputError as exc:
-            raise ValidationError(exc.message) from exc
         if given is None:
             raise ValidationError("Give the plan's rotation in degrees, clockwise (e.g. 90).")
         degrees = given
@@ -221,10 +216,8 @@ def zone_save(*, site: Site, name: Any, kind: Any, polygon: Any, zone_id: int | 
         raise ValidationError(f"Zone kind must be one of {', '.join(Zone.Kind.values)}.")
     if zone_id is not None and (isinstance(zone_id, bool) or not isinstance(zone_id, int)):
         raise ValidationError("A zone's id is a whole number (leave it out for a new zone).")
-    try:
+    with as_validation_error(prefix="A zone is a polygon of at least 3 points on the plan."):
         points = limits.points(polygon, "The zone's polygon", at_least=3)
-    except limits.InputError as exc:
-        raise ValidationError(f"A zone is a polygon of at least 3 points on the plan. {exc.message}") from exc
     if Zone.objects.filter(site=site, name=name).exclude(pk=zone_id or 0).exists():
         raise ValidationError(f"{site.name} already has a zone called {name!r}.")
     zone = Zone.objects.filter(site=site, pk=zone_id).first() if zone_id else None

@@ -16,6 +16,7 @@ from django.core.exceptions import ValidationError
 from django.core.files.uploadedfile import UploadedFile
 
 from calibration import limits
+from calibration.input_errors import as_validation_error
 from calibration.models import Camera
 from calibration.pairs_services import PairsOutcome as PairsOutcome  # re-exported for views and tests
 from calibration.pairs_services import camera_pairs_state as camera_pairs_state
@@ -134,7 +135,7 @@ def camera_intrinsics_from_plumb_lines(*, camera: Camera, lines: Any, hfov_deg: 
     size = camera_image_size(camera)
     if size is None:
         raise ValidationError("Validate a clip of this camera first: the lines are traced on its frames.")
-    try:
+    with as_validation_error():
         items = limits.items_of(lines, "lines", at_most=limits.MAX_PLUMB_LINES, what="traced lines")
         traced = [
             np.asarray(limits.points(line, f"Line {i + 1}", at_most=limits.MAX_LINE_POINTS), dtype=np.float64).reshape(
@@ -144,8 +145,6 @@ def camera_intrinsics_from_plumb_lines(*, camera: Camera, lines: Any, hfov_deg: 
         ]
         if hfov_deg is not None:
             hfov_deg = limits.number(hfov_deg, "The horizontal field of view")
-    except limits.InputError as exc:
-        raise ValidationError(exc.message) from exc
     try:
         fit = fit_plumb_line(traced, size, "fisheye" if camera.lens == "fisheye" else "pinhole", hfov_deg=hfov_deg)
     except GeometryError as exc:
@@ -163,11 +162,9 @@ def camera_rois_set(*, camera: Camera, rois: Any) -> Camera:
     polygons of 3 or more finite [u, v] points inside the frame; a ``ValidationError`` and nothing saved else."""
     size = camera_image_size(camera)
     cleaned = []
-    try:
+    with as_validation_error():
         items = limits.items_of(rois, "rois", at_most=limits.MAX_ROIS, what="regions of interest")
         polygons = [limits.points(roi, f"Region {index + 1}", at_least=3) for index, roi in enumerate(items)]
-    except limits.InputError as exc:
-        raise ValidationError(exc.message) from exc
     for index, polygon in enumerate(polygons):
         points = np.asarray(polygon, dtype=np.float64)
         if size is not None and (points.min() < 0 or points[:, 0].max() > size[0] or points[:, 1].max() > size[1]):

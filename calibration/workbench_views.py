@@ -23,6 +23,7 @@ from calibration import limits
 from calibration import workbench_services as cams
 from calibration.checklist import camera_checklist
 from calibration.forms import CheckerboardForm, IntrinsicsFileForm, IntrinsicsValuesForm, PlanImageForm, SiteImportForm
+from calibration.input_errors import as_validation_error
 from calibration.models import Camera, Zone
 from calibration.plan_view import plan_view
 from calibration.selectors import camera_get, site_get, sites_visible_to
@@ -42,9 +43,8 @@ def _json_body(request: HttpRequest) -> dict[str, Any]:
     """The request's JSON object (an empty body is ``{}``); a ``ValidationError`` for anything else: not
     JSON, not an object, nested too deep, a number that is not finite (:func:`calibration.limits.parse_json`)."""
     try:
-        data = limits.parse_json(request.body)
-    except limits.InputError as exc:
-        raise ValidationError(exc.message) from exc
+        with as_validation_error():
+            data = limits.parse_json(request.body)
     except RequestDataTooBig as exc:
         raise ValidationError("The body is too large.") from exc
     if not isinstance(data, dict):
@@ -177,10 +177,9 @@ def camera_plumb_lines_api(request: HttpRequest, camera_id: int) -> JsonResponse
     camera = camera_get(user=request.user, camera_id=camera_id)
     try:
         body = _json_body(request)
-        hfov = limits.optional_number(body.get("hfov_deg"), "hfov_deg")
+        with as_validation_error():
+            hfov = limits.optional_number(body.get("hfov_deg"), "hfov_deg")
         fit = cams.camera_intrinsics_from_plumb_lines(camera=camera, lines=body.get("lines", []), hfov_deg=hfov)
-    except limits.InputError as exc:
-        return _problem(ValidationError(exc.message))
     except ValidationError as exc:
         return _problem(exc)
     return JsonResponse(
@@ -363,10 +362,8 @@ def site_file_import(request: HttpRequest) -> HttpResponseBase:
         team = form.team()
         if team is None:
             raise ValidationError("Choose the team the site is for.")
-        try:
+        with as_validation_error():
             data = limits.parse_json(form.cleaned_data["site_file"].read(), root="The site file", numbers=False)
-        except limits.InputError as exc:
-            raise ValidationError(exc.message) from exc
         site = site_import(
             team=team,
             data=data,
