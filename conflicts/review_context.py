@@ -14,7 +14,6 @@ from django.http import HttpRequest
 
 from conflicts.models import Conflict, ReviewDecision
 from conflicts.services import next_undoable, undoable
-from video_ingest.selectors import studies_visible_to
 
 #: Session keys: the "then open the next unreviewed" preference (bool), and the reviewer's last decision (pk).
 NEXT_KEY = "review.then_next"
@@ -56,8 +55,12 @@ def last_undoable(request: HttpRequest, conflict: Conflict) -> ReviewDecision | 
     pk = request.session.get(LAST_KEY)
     if not isinstance(pk, int):
         return next_undoable(conflict)
-    visible = ReviewDecision.objects.filter(study__in=studies_visible_to(user=request.user))
-    mine = visible.filter(pk=pk, study_id=conflict.study_id).select_related("conflict", "decided_by").first()
+    # The conflict on screen is one the user may see; a decision of its study is too.
+    mine = (
+        ReviewDecision.objects.filter(pk=pk, study_id=conflict.study_id)
+        .select_related("conflict", "decided_by")
+        .first()
+    )
     if mine is not None and undoable(mine):
         return mine
     return next_undoable(conflict)

@@ -287,20 +287,13 @@ _STATUS_DECISION = {
 
 
 def undoable(decision: ReviewDecision) -> bool:
-    """Whether ``decision`` may be undone: it changed its conflict, is no undo itself, is not undone yet, and
-    every change of the conflict since is an undo or undone (undo walks back one change at a time)."""
+    """Whether ``decision`` may be undone: it is the change :func:`next_undoable` takes back now (it changed its
+    conflict, is no undo itself, is not undone yet, and every change of the conflict since is an undo or undone:
+    undo walks back one change at a time)."""
     if decision.conflict_id is None or decision.decision not in EFFECTIVE or decision.undoes_id is not None:
         return False
-    changes = list(
-        ReviewDecision.objects.filter(conflict_id=decision.conflict_id, decision__in=EFFECTIVE)
-        .order_by("decided_at", "id")
-        .values_list("pk", "undoes_id")
-    )
-    undone = {undoes for _, undoes in changes if undoes is not None}
-    if decision.pk in undone:
-        return False
-    at = next((k for k, (pk, _) in enumerate(changes) if pk == decision.pk), None)
-    return at is not None and all(undoes is not None or pk in undone for pk, undoes in changes[at + 1 :])
+    latest = next_undoable(decision.conflict)
+    return latest is not None and latest.pk == decision.pk
 
 
 def next_undoable(conflict: Conflict) -> ReviewDecision | None:
