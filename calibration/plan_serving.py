@@ -20,7 +20,7 @@ from django.urls import reverse
 
 from calibration.models import Site
 from calibration.plan_image import display_copy
-from calibration.plan_view import normalise_deg
+from calibration.plan_view import plan_view
 from config.http_cache import REVALIDATE, cached_response, etag_matches
 
 _LOCK = threading.Lock()
@@ -55,8 +55,8 @@ def plan_version(site: Site) -> str:
 
 
 def display_rotation(site: Site) -> float:
-    """The clockwise turn the results plots draw the site's plan with (``plan_rotation_deg``, in [0, 360))."""
-    return normalise_deg(site.plan_rotation_deg or 0.0)
+    """The clockwise turn the results plots draw the site's plan with: the pages' (:func:`plan_view`)."""
+    return plan_view(site).rotation_deg
 
 
 def plan_display_url(site: Site) -> str:

@@ -290,9 +290,10 @@ def undoable(decision: ReviewDecision) -> bool:
     """Whether ``decision`` may be undone: it is the change :func:`next_undoable` takes back now (it changed its
     conflict, is no undo itself, is not undone yet, and every change of the conflict since is an undo or undone:
     undo walks back one change at a time)."""
-    if decision.conflict_id is None or decision.decision not in EFFECTIVE or decision.undoes_id is not None:
+    conflict = decision.conflict
+    if conflict is None or decision.decision not in EFFECTIVE or decision.undoes_id is not None:
         return False
-    latest = next_undoable(decision.conflict)
+    latest = next_undoable(conflict)
     return latest is not None and latest.pk == decision.pk
 
 
