@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
+from conflicts.clock import clock_text
 from core.classes import CLASS_CATEGORY, VEHICLE
 from core.measures.counts import DEFAULT_INTERVAL_S, TURNS, UNASSIGNED, PeakHour, peak_hour
 from core.spreadsheet import neutral_cell
@@ -107,8 +108,7 @@ def nominal_interval(table: pd.DataFrame) -> float:
 
 def clock(start: dt.datetime, seconds: float, *, first_day: dt.date) -> str:
     """``HH:MM`` of study time ``seconds``; the day is added after the first."""
-    when = start + dt.timedelta(seconds=float(seconds))
-    return f"{when:%H:%M}" if when.date() == first_day else f"{when:%a %d %b %H:%M}"
+    return clock_text(start + dt.timedelta(seconds=float(seconds)), first_day, seconds=False)
 
 
 def crosswalk_parts(movement: str) -> tuple[str, str]:

@@ -15,8 +15,9 @@ from django.utils.text import slugify
 
 from conflicts import selectors as sel
 from conflicts.exports import write_conflicts_csv, write_summary_csv, write_traffic_intelligence
+from conflicts.filters import ConflictFilterForm, listing_of
 from conflicts.models import Conflict
-from conflicts.views import ConflictFilterForm, listing_of, scope_of
+from conflicts.views import scope_of
 from core.measures import LIST_FILES
 from core.spreadsheet import safe_csv_chunks
 from video_ingest.models import Study

@@ -36,9 +36,7 @@ from config.http_cache import cached_response, etag_matches
 from conflicts import plots
 from conflicts import selectors as sel
 from conflicts.conflict_figures import conflict_figures
-from conflicts.filters import (  # noqa: F401 - ConflictFilterForm, listing_of: the exports read them from here
-    ConflictFilterForm,
-    listing_of,
+from conflicts.filters import (
     selection_query,
     sort_of,
     table_query,
@@ -329,7 +327,6 @@ def conflict_detail(request: HttpRequest, conflict_pk: int) -> HttpResponseBase:
             neighbours=sel.conflict_neighbours(conflict=conflict, query=table_query(request, study)[1]),
             nav_query=selection_query(request.GET),
             table_link=selection_query(request.GET, listing=conflict.listing),
-            types=sel.type_choices(study=study),
             type_options=[(t, type_words(t)) for t in sel.type_choices(study=study)],
             **review_context(request, conflict),
             **_evidence_context(conflict),
