@@ -163,7 +163,7 @@ def overview_figure(
             "x": typed(px),
             "y": typed(py),
             "customdata": typed(np.column_stack([ii, sp, tt])),
-            "line": {"width": 1.2, "color": colour_of(name)},
+            "line": {"width": 1.2, "color": colour_of(cls)},
             "opacity": 0.7,
             "meta": {"role": "paths", "class": cls},
             "hovertemplate": f"track %{{customdata[0]}}<br>%{{customdata[1]:.1f}} {plot_text(speed_label)}"

@@ -22,9 +22,11 @@ def job_get(*, user: Viewer, job_id: int) -> Job:
     return get_object_or_404(jobs_visible_to(user=user), pk=job_id)
 
 
-def job_as_dict(job: Job) -> dict[str, object]:
-    """The job for the pages' polling (static/js/jobs.js); an unfinished analysis's progress is its stages'."""
-    live_progress([job])
+def job_as_dict(job: Job, *, live: bool = True) -> dict[str, object]:
+    """The job for the pages' polling (static/js/jobs.js); an unfinished analysis's progress is its stages'
+    (``live=False``: the caller has already put it there with one :func:`.progress.live_progress` for many)."""
+    if live:
+        live_progress([job])
     return {
         "id": job.pk,
         "kind": job.kind,

@@ -31,6 +31,7 @@ from django.views.decorators.http import require_GET, require_http_methods, requ
 from accounts.selectors import signed_in_user
 from calibration.models import Camera
 from jobs.models import Job
+from jobs.progress import live_progress
 from jobs.selectors import job_as_dict
 from video_ingest.inputs import MAX_OFFSET_S, BadInput, finite_float, int_field, json_object, str_field
 from video_ingest.models import Upload
@@ -148,5 +149,5 @@ def study_clips(request: HttpRequest, study_id: int) -> JsonResponse:
 @require_GET
 def study_jobs_api(request: HttpRequest, study_id: int) -> JsonResponse:
     study = study_get(user=request.user, study_id=study_id)
-    jobs = Job.objects.filter(study=study).select_related("site")[:100]
-    return JsonResponse({"jobs": [job_as_dict(job) for job in jobs]})
+    jobs = live_progress(list(Job.objects.filter(study=study).select_related("site")[:100]))  # one query for all
+    return JsonResponse({"jobs": [job_as_dict(job, live=False) for job in jobs]})

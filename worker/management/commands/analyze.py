@@ -16,6 +16,7 @@ from typing import Any, cast
 from django.conf import settings
 from django.core.management.base import BaseCommand, CommandError, CommandParser
 
+from calibration.nominal import with_nominal_lens
 from calibration.site_file import SiteFileError, parse_site_file, site_file_dict
 from core.fusion.detections import DetectionsError, concat_tables, table_from_records
 from core.fusion.mapping import CalibrationError, GroundMapping, mappings_from_site
@@ -37,7 +38,6 @@ from core.tracking.pipeline import run_chunked
 from core.tracking.trajectories import write_trajectories
 from worker.stages.detect import lens_for_views, perception_config
 from worker.stages.measures import movements_file
-from worker.stages.track import with_nominal_lens
 
 
 def named_paths(values: list[str], option: str) -> dict[str, Path]:
