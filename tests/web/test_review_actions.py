@@ -88,6 +88,9 @@ def test_undo_puts_back_what_was_before_as_a_new_decision_and_survives_a_re_anal
     conflicts_store(study=study, conflicts=rows)  # the same events again: the decisions are replayed
     conflict.refresh_from_db()
     assert conflict.review_status == "unreviewed"
+    # "unreviewed" is also what a dropped history would leave: the four decisions must still be this conflict's.
+    assert ReviewDecision.objects.filter(conflict=conflict).count() == 4
+    assert next_undoable(conflict) is None, "everything undone before the re-analysis stays undone"
 
 
 def test_an_undo_through_the_page_is_refused_for_outsiders_and_once_overtaken(
