@@ -1,4 +1,5 @@
-"""What the movements and counts commands read alike: the trajectories file and the site file's zones."""
+"""What the conflicts, movements and counts commands read alike: the trajectories file, the site file's zones and
+a movements file."""
 
 from __future__ import annotations
 
@@ -7,7 +8,16 @@ from pathlib import Path
 
 from django.core.management.base import CommandError
 
-from core.measures import Trajectories, TrajectoryError, Zone, read_trajectories, zones_from_site
+from core.measures import (
+    MovementPath,
+    MovementsFileError,
+    Trajectories,
+    TrajectoryError,
+    Zone,
+    read_movements_file,
+    read_trajectories,
+    zones_from_site,
+)
 
 
 def read_zones(path: Path | None) -> tuple[Zone, ...]:
@@ -28,3 +38,13 @@ def read_tracks(path: Path) -> Trajectories:
         raise CommandError(str(exc)) from exc
     except OSError as exc:
         raise CommandError(f"Cannot read {path}: {exc.strerror}") from exc
+
+
+def read_movement_paths(path: Path | None) -> tuple[MovementPath, ...]:
+    """The movements of a movements file (none without one); its problems are a CommandError."""
+    if path is None:
+        return ()
+    try:
+        return read_movements_file(path)
+    except MovementsFileError as exc:
+        raise CommandError(exc.message) from exc

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Any
 
@@ -10,18 +9,14 @@ from django.core.management.base import BaseCommand, CommandError, CommandParser
 
 from core.measures import (
     ConflictSettings,
-    MovementsFileError,
-    TrajectoryError,
-    Zone,
     assign_movements,
     find_conflicts,
-    read_movements_file,
-    read_trajectories,
     summarize,
     write_conflict_lists,
     write_summary,
-    zones_from_site,
 )
+
+from ._site_input import read_movement_paths, read_tracks, read_zones
 
 
 class Command(BaseCommand):
@@ -62,22 +57,9 @@ class Command(BaseCommand):
             )
         except ValueError as exc:
             raise CommandError(str(exc)) from exc
-        zones: tuple[Zone, ...] = ()
-        if options["site"]:
-            try:
-                zones = zones_from_site(json.loads(options["site"].read_text()))
-            except (OSError, ValueError, KeyError, TypeError) as exc:
-                raise CommandError(f"Cannot read the zones of {options['site']}: {exc}") from exc
-        try:
-            trajectories = read_trajectories(options["trajectories"])
-        except TrajectoryError as exc:
-            raise CommandError(str(exc)) from exc
-        except OSError as exc:
-            raise CommandError(f"Cannot read {options['trajectories']}: {exc.strerror}") from exc
-        try:
-            paths = read_movements_file(options["movements"]) if options["movements"] else ()
-        except MovementsFileError as exc:
-            raise CommandError(exc.message) from exc
+        zones = read_zones(options["site"])
+        trajectories = read_tracks(options["trajectories"])
+        paths = read_movement_paths(options["movements"])
         movements = assign_movements(trajectories, paths, zones, settings) if paths else None
         table = find_conflicts(trajectories, settings=settings, zones=zones, movements=movements)
         for warning in table.warnings:

@@ -9,10 +9,10 @@ from typing import Any
 
 from django.core.management.base import BaseCommand, CommandError, CommandParser
 
-from core.measures import MovementsFileError, assign_movements, learn_movements, read_movements_file
+from core.measures import assign_movements, learn_movements
 from core.measures.counts import DEFAULT_INTERVAL_S, count_study, write_counts
 
-from ._site_input import read_tracks, read_zones
+from ._site_input import read_movement_paths, read_tracks, read_zones
 
 
 def _start_time(text: str) -> dt.datetime:
@@ -56,10 +56,7 @@ class Command(BaseCommand):
             raise CommandError(f"--interval must be a positive number of seconds, not {interval:g}.")
         zones = read_zones(options["site"])
         trajectories = read_tracks(options["trajectories"])
-        try:
-            paths = read_movements_file(options["movements"]) if options["movements"] else ()
-        except MovementsFileError as exc:
-            raise CommandError(exc.message) from exc
+        paths = read_movement_paths(options["movements"])
         movements = assign_movements(trajectories, paths, zones) if paths else learn_movements(trajectories, zones)
         counts = count_study(trajectories, zones, movements, interval_s=interval)
         try:
