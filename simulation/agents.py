@@ -59,7 +59,9 @@ class Population:
 
 
 @cache
-def _paths() -> dict[tuple[int, int, str], Path]:
+def lane_paths() -> dict[tuple[int, int, str], Path]:
+    """Every vehicle path of the layout by (approach index, lane, move): the lanes the traffic drives, and the
+    true movements the counts evaluation scores against."""
     out = {}
     for approach in range(4):
         for lane, moves in ((0, ("straight", "left")), (1, ("straight", "right"))):
@@ -149,7 +151,7 @@ def simulate_vehicles(
     for lane in lanes:
         n = rng.poisson(rate_per_lane * (t_end - t_start))
         arrivals[lane] = sorted(rng.uniform(t_start, t_end, n).tolist())
-    traffic = _Traffic(_paths(), behaviour)
+    traffic = _Traffic(lane_paths(), behaviour)
     for k in range(n_steps):
         t = t_start + k * dt
         for lane in lanes:

@@ -34,7 +34,7 @@ from core.measures import SiteMovements, Trajectories, learn_movements, trajecto
 from core.measures.counts import DEFAULT_INTERVAL_S, Counts, count_study
 from core.measures.movements import MovementPath
 
-from .agents import _paths
+from .agents import lane_paths
 from .conflict_eval import track_identities
 
 #: A true position within this distance (m) of a lane path lies on it.
@@ -49,7 +49,7 @@ VEHICLE_TOLERANCE = 2
 def simulation_paths() -> tuple[MovementPath, ...]:
     """The 16 lane paths of the simulation as movement paths (labels ``"EB left"``, … as the zones name them)."""
     out = []
-    for (approach, lane, move), path in sorted(_paths().items()):
+    for (approach, lane, move), path in sorted(lane_paths().items()):
         points = path.points[np.concatenate([[True], np.hypot(*np.diff(path.points, axis=0).T) > 1e-9])]
         label = f"{APPROACH_NAMES[approach]} {TURN_NAMES[move]}"
         out.append(MovementPath(f"{label}, lane {lane + 1}", label, points, 3.5, 0))
