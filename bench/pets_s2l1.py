@@ -47,6 +47,7 @@ REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
 from core.fusion.mapping import mapping_from_site_camera  # noqa: E402
+from core.perception import read_detections  # noqa: E402
 from simulation.pets.groundtruth import ANNOTATIONS, load, read_boxes  # noqa: E402
 from simulation.pets.score import PetsScores, frame_alignment, predictions_on_frames, score  # noqa: E402
 
@@ -62,12 +63,6 @@ def manage(*args: str) -> None:
     """Run ``manage.py`` with this interpreter; its output goes to stderr (stdout is the report)."""
     env = {**os.environ, "DJANGO_SETTINGS_MODULE": os.environ.get("DJANGO_SETTINGS_MODULE", "config.settings")}
     subprocess.run([sys.executable, str(REPO / "manage.py"), *args], check=True, env=env, stdout=sys.stderr, cwd=REPO)
-
-
-def read_records(path: Path) -> list[dict[str, Any]]:
-    """The detections file's records (JSON Lines)."""
-    with path.open() as fh:
-        return [json.loads(line) for line in fh if line.strip()]
 
 
 def clip_fps(records: list[dict[str, Any]]) -> float:
@@ -131,7 +126,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         manage("analyze", "--site", str(out / "site.json"), "--detections", f"{CAMERA}={detections}", "--out", str(out))
         timings["analyze_s"] = time.monotonic() - t0
         trajectories = pd.read_csv(out / "trajectories.csv")
-    records = read_records(detections)
+    records: list[dict[str, Any]] = [dict(r) for r in read_detections(detections)]  # checked as read
     fps = clip_fps(records)
     n_frames = max(int(gt["frame"].max()), max(int(r["frame"]) for r in records)) + 1
     pred = predictions_on_frames(trajectories, fps)
