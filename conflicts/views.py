@@ -309,6 +309,7 @@ def conflict_detail(request: HttpRequest, conflict_pk: int) -> HttpResponseBase:
         return conflict
     study = conflict.study
     results = sel.results_of(study=study)
+    types = sel.type_choices(study=study)
     try:
         extras = sel.conflict_extras(results=results).get(str(conflict.conflict_id), {})
     except sel.ResultsFileError:
@@ -327,7 +328,8 @@ def conflict_detail(request: HttpRequest, conflict_pk: int) -> HttpResponseBase:
             neighbours=sel.conflict_neighbours(conflict=conflict, query=table_query(request, study)[1]),
             nav_query=selection_query(request.GET),
             table_link=selection_query(request.GET, listing=conflict.listing),
-            type_options=[(t, type_words(t)) for t in sel.type_choices(study=study)],
+            types=types,  # the choices the type form offers (what the review service accepts)
+            type_options=[(t, type_words(t)) for t in types],
             **review_context(request, conflict),
             **_evidence_context(conflict),
         ),
