@@ -106,6 +106,6 @@ def test_the_printed_report_has_a_running_header_and_page_numbers(client_of, stu
     print_css = (settings.BASE_DIR / "static" / "css" / "print.css").read_text()
     assert 'content: "Page " counter(page) " of " counter(pages)' in print_css
     head = html[html.index("<style>@media print") : html.index("</style>", html.index("<style>@media print"))]
-    assert "@top-left" in head and "Tuesday \\000022AM\\000022 \\00003c\\00002fstyle" in head
+    assert "@top-left" in head and "Tuesday \\22 AM\\22  \\3c \\2f style" in head
     assert "<b>" not in head and "</style><b>" not in html
     assert '<td class="cid">' in html
