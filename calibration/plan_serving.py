@@ -21,7 +21,7 @@ from django.urls import reverse
 from calibration.models import Site
 from calibration.plan_image import display_copy
 from calibration.plan_view import plan_view
-from config.http_cache import REVALIDATE, cached_response, etag_matches
+from config.http_cache import REVALIDATE, conditional_response
 
 _LOCK = threading.Lock()
 #: (file name, size) → version hash; (version, turn) → display copy. A re-uploaded plan has a new name or size.
@@ -70,21 +70,31 @@ def plan_response(request: HttpRequest, site: Site) -> HttpResponseBase:
     the original; both with an ETag and revalidated on each use (an old version's or turn's URL gets today's
     copy: the turn is the site's, never the query's, so no URL makes the server turn a plan another way)."""
     version = plan_version(site)
-    if "v" not in request.GET:  # the original, streamed (it may be tens of megabytes)
-        etag = f'"{version}"'
-        response: HttpResponseBase = (
-            HttpResponse(status=304) if etag_matches(request, etag) else FileResponse(site.plan_image.open("rb"))
+    if "v" not in request.GET:  # the original, streamed (it may be tens of megabytes): opened only for a 200
+        return conditional_response(
+            request,
+            etag=f'"{version}"',
+            cache_control=REVALIDATE,
+            respond=lambda: FileResponse(site.plan_image.open("rb")),
         )
-        response["ETag"], response["Cache-Control"] = etag, REVALIDATE
-        return response
     turn = display_rotation(site)
+    # Revalidated (a 304 of a few hundred bytes), not kept without asking: with the plan fresh in Chromium's
+    # cache, the conflict page never reached "network idle" (the browser tests' wait; seen with plotly's
+    # layout image, Chromium 156), and the saving over a 304 is one round trip. The copy is made only for a
+    # 200: a browser holding it costs no decoding of the original.
+    return conditional_response(
+        request,
+        etag=f'"{version}-display"' if not turn else f'"{version}-display-r{turn:g}"',
+        cache_control=REVALIDATE,
+        respond=lambda: HttpResponse(_display_copy(site, version, turn), content_type="image/webp"),
+    )
+
+
+def _display_copy(site: Site, version: str, turn: float) -> bytes:
+    """The display copy of ``site``'s plan at ``version`` turned by ``turn`` degrees (made once, then kept)."""
     with _LOCK:
         copy = _COPIES.get((version, turn))
     if copy is None:
         copy = display_copy(_original(site), rotation_deg=turn)
         _remember(_COPIES, (version, turn), copy)
-    # Revalidated (a 304 of a few hundred bytes), not kept without asking: with the plan fresh in Chromium's
-    # cache, the conflict page never reached "network idle" (the browser tests' wait; seen with plotly's
-    # layout image, Chromium 156), and the saving over a 304 is one round trip.
-    etag = f'"{version}-display"' if not turn else f'"{version}-display-r{turn:g}"'
-    return cached_response(request, copy, etag=etag, content_type="image/webp", immutable=False)
+    return copy

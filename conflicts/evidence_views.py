@@ -19,7 +19,7 @@ from django.urls import reverse
 from django.views.decorators.http import require_GET, require_POST
 
 from accounts.selectors import signed_in_user
-from config.http_cache import REVALIDATE, etag_matches
+from config.http_cache import REVALIDATE, conditional_response
 from conflicts import selectors as sel
 from conflicts.models import ConflictEvidence
 from conflicts.services import evidence_request
@@ -62,14 +62,12 @@ def evidence_file(request: HttpRequest, evidence_pk: int) -> HttpResponseBase:
         raise Http404("This evidence has no video.")
     # Revalidated by its ETag (what it was rendered from, and the file): a reviewer coming back to a conflict
     # gets a 304, not the megabytes again; a re-render changes the tag.
-    etag = f'"{evidence.fingerprint[:16]}-{evidence.video.size}"'
-    if etag_matches(request, etag):
-        unchanged = HttpResponse(status=304)
-        unchanged["ETag"], unchanged["Cache-Control"] = etag, REVALIDATE
-        return unchanged
-    response = ranged_file_response(request, evidence.video, content_type="video/webm")
-    response["ETag"], response["Cache-Control"] = etag, REVALIDATE
-    return response
+    return conditional_response(
+        request,
+        etag=f'"{evidence.fingerprint[:16]}-{evidence.video.size}"',
+        cache_control=REVALIDATE,
+        respond=lambda: ranged_file_response(request, evidence.video, content_type="video/webm"),
+    )
 
 
 def _chunks(field: FieldFile, start: int, length: int) -> Iterator[bytes]:
