@@ -1,4 +1,5 @@
-"""Downloads for agencies: conflicts and summary CSV from the database, and a Traffic Intelligence file.
+"""Downloads for agencies: conflicts, SSAM listing and summary CSV from the database, and a Traffic Intelligence
+file.
 
 Everything is read from the database, so review decisions (status, changed types) are in it,
 joined with the analysis's files for what only they hold (the conflicts file's extra columns, the
@@ -29,8 +30,13 @@ download is spreadsheet-safe: a text cell that a spreadsheet would run as a form
   conflict, numbered 1, 2, … in time order (our ``conflict_id`` is text: it is in
   ``conflict_details``), over the frames the TTC curve covers;
 * ``indicators(interaction_id, indicator_type, frame_number, value)`` — TI's indicator numbers:
+  2 Distance (m, between the two centres, every frame of the interaction where both are tracked),
   7 Time to Collision (s, every frame of the curve, or the minimum alone without one) and
-  10 Post Encroachment Time (s, at the minimum-TTC frame).
+  10 Post Encroachment Time (s, at the minimum-TTC frame). The Distance is there for TI's
+  ``loadInteractionsFromSqlite`` too: it groups indicator rows by type without noticing a new interaction,
+  and raises ``KeyError: 'Time to Collision'`` when an interaction starts with the type the one before ended
+  with (a TTC without PET before a TTC); every interaction starting with a Distance (2) and ending with a
+  TTC (7) or PET (10) never does.
 
 ``frame_number`` counts clock ticks: ``t = t0 + frame_number × dt`` (consecutive within a track,
 as TI expects, even when detection skipped frames). Three tables of ours, which TI ignores, keep
@@ -51,10 +57,12 @@ from typing import IO, Any
 import numpy as np
 import pandas as pd
 from django.db.models import QuerySet
+from django.utils import timezone
 
 from conflicts.models import Conflict, ReviewDecision, StudyResults, Track
 from conflicts.rates import rated_rows
 from conflicts.selectors import (
+    ResultsFileError,
     TrajectoryStore,
     conflict_curves,
     conflict_extras,
@@ -65,14 +73,18 @@ from conflicts.selectors import (
     trajectory_store,
 )
 from core.measures import ALL_COLUMNS, CONFLICT_COLUMNS, summarize, write_summary
-from core.spreadsheet import spreadsheet_safe
+from core.measures.ssam_listing import TRACK_COLUMNS, integer_ids, ssam_listing, write_ssam_listing
+from core.spreadsheet import spreadsheet_safe, text_id
 from video_ingest.models import Study
 
 REVIEW_COLUMNS = ("date_time", "reviewed_by", "reviewed_at", "review_notes")
 #: The conflicts file's columns (the contract's, then the extra ones: ``core.measures.ALL_COLUMNS``), then the review's.
 EXPORT_COLUMNS = (*ALL_COLUMNS, *REVIEW_COLUMNS)
 TI_USER_TYPES = {"car": 1, "person": 2, "motorcycle": 3, "bicycle": 4, "bus": 5, "truck": 6}
-TI_TTC, TI_PET = 7, 10
+TI_DISTANCE, TI_TTC, TI_PET = 2, 7, 10
+#: Without a conflict period, the seconds either side of the minimum in which the cameras that saw it are read.
+AROUND_MIN_TTC_S = 1.0
+SPEEDS = ("first_speed", "second_speed")
 TI_SCHEMA = (
     "CREATE TABLE objects (object_id INTEGER, road_user_type INTEGER, n_objects INTEGER, PRIMARY KEY(object_id))",
     "CREATE TABLE objects_features (object_id INTEGER, trajectory_id INTEGER, PRIMARY KEY(object_id, trajectory_id))",
@@ -100,12 +112,67 @@ def _reviews(conflicts: QuerySet[Conflict]) -> dict[int, dict[str, str]]:
     decisions = ReviewDecision.objects.filter(conflict__in=conflicts).select_related("decided_by")
     for d in decisions.order_by("decided_at", "id"):
         assert d.conflict_id is not None
-        found[d.conflict_id] = {"reviewed_by": d.decided_by.get_username(), "reviewed_at": d.decided_at.isoformat()}
+        when = timezone.localtime(d.decided_at, timezone.get_default_timezone()).isoformat(timespec="seconds")
+        found[d.conflict_id] = {"reviewed_by": d.decided_by.get_username(), "reviewed_at": when}
         if d.note:
             notes[d.conflict_id].append(d.note)
     for pk, texts in notes.items():
         found[pk]["review_notes"] = " | ".join(texts)
     return found
+
+
+def _split_cameras(cells: Iterable[str | None]) -> set[str]:
+    return {n.strip() for c in cells if c for n in c.replace(",", ";").split(";") if n.strip()}
+
+
+def _store_or_none(results: StudyResults | None) -> TrajectoryStore | None:
+    """The trajectories in columns, or None without a readable file (a CSV still downloads without them)."""
+    try:
+        return trajectory_store(results=results)
+    except ResultsFileError:
+        return None
+
+
+def _period(row: Mapping[str, Any]) -> tuple[float, float]:
+    """The conflict period ``[t_start, t_end]`` (s) from the conflicts file, else the minimum ± 1 s."""
+    t = float(row["t_min_ttc"])
+    a, b = row.get("t_start"), row.get("t_end")
+    if a is None or b is None or not (np.isfinite(a) and np.isfinite(b)):
+        return t - AROUND_MIN_TTC_S, t + AROUND_MIN_TTC_S
+    return min(float(a), t), max(float(b), t)
+
+
+def _cameras_seen(*, study: Study, rows: Sequence[Mapping[str, Any]], results: StudyResults | None) -> list[str]:
+    """Per row, the cameras that saw either road user in the conflict period (``;``-separated, sorted): from
+    the trajectories file's ``cameras`` column, else the two tracks' cameras (the whole track's)."""
+    store = _store_or_none(results)
+    whole: dict[str, str] | None = None
+    out = []
+    for row in rows:
+        lo, hi = _period(row)
+        names: set[str] = set()
+        for track in (str(row["first_id"]), str(row["second_id"])):
+            series = store.series(track, lo, hi) if store is not None else None
+            if series is not None and series.cameras is not None:
+                names |= _split_cameras(series.cameras)
+                continue
+            if whole is None:
+                whole = dict(Track.objects.filter(study=study).values_list("track_id", "cameras"))
+            names |= _split_cameras([whole.get(track)])
+        out.append(";".join(sorted(names)))
+    return out
+
+
+def _local_clock(study: Study) -> Any:
+    """Study time (s) → its local clock time with the offset, ISO 8601 to the millisecond."""
+    zone = timezone.get_default_timezone()
+    start = study_start(study)
+
+    def clock(t: float) -> str:
+        # Wall-clock arithmetic, as the pages' clock times and the summary's periods.
+        return timezone.make_aware(start + dt.timedelta(seconds=t), zone).isoformat(timespec="milliseconds")
+
+    return clock
 
 
 def conflicts_table(
@@ -116,13 +183,19 @@ def conflicts_table(
     rows = list(conflicts.values("pk", "reason", *CONFLICT_COLUMNS))
     extras = conflict_extras(results=results)
     reviews = _reviews(conflicts)
-    start = study_start(study)
+    clock = _local_clock(study)
     for row in rows:
         row.update(extras.get(str(row["conflict_id"]), {}))
         row.update(reviews.get(row["pk"], {}))
-        row["date_time"] = (start + dt.timedelta(seconds=float(row["t_min_ttc"]))).isoformat(timespec="milliseconds")
+        row["date_time"] = clock(float(row["t_min_ttc"]))
+    unnamed = [row for row in rows if not row["cameras"]]
+    for row, seen in zip(unnamed, _cameras_seen(study=study, rows=unnamed, results=results), strict=True):
+        row["cameras"] = seen
     columns = (*ALL_COLUMNS, "reason", *REVIEW_COLUMNS) if with_reason else EXPORT_COLUMNS
-    return pd.DataFrame(rows, columns=["pk", *columns]).drop(columns="pk")
+    table = pd.DataFrame(rows, columns=["pk", *columns]).drop(columns="pk")
+    # The conflicts file keeps frame as a float column (4 decimals); a frame number is an integer.
+    table["frame"] = pd.to_numeric(table["frame"], errors="coerce").round().astype("Int64")
+    return table
 
 
 def write_conflicts_csv(
@@ -134,9 +207,8 @@ def write_conflicts_csv(
     with_reason: bool = False,
 ) -> int:
     """Write the conflicts CSV (``with_reason``: a needs-a-look or overlaps list); returns the number of rows."""
-    table = spreadsheet_safe(
-        conflicts_table(study=study, conflicts=conflicts, results=results, with_reason=with_reason)
-    )
+    table = conflicts_table(study=study, conflicts=conflicts, results=results, with_reason=with_reason)
+    table = spreadsheet_safe(table.assign(conflict_id=table["conflict_id"].map(text_id)))
     target.write(table.to_csv(index=False, float_format="%.4f", lineterminator="\n"))
     return len(table)
 
@@ -151,11 +223,58 @@ def write_summary_csv(*, study: Study, scope: str, target: IO[str]) -> None:
     write_summary(summary, target, spreadsheet_safe=True)
 
 
-def _object_ids(track_ids: Sequence[str]) -> dict[str, int]:
-    """TI's integer ids: ours when they all are integers, else 1, 2, … in order."""
-    if all(t.lstrip("-").isdigit() for t in track_ids) and len({int(t) for t in track_ids}) == len(track_ids):
-        return {t: int(t) for t in track_ids}
-    return {t: k + 1 for k, t in enumerate(track_ids)}
+def _track_names(store: TrajectoryStore | None, conflicts: Sequence[Conflict] | QuerySet[Conflict]) -> list[str]:
+    """Every road user in the order that numbers them (:func:`integer_ids`): the trajectories file's, then
+    any the conflicts name that it lacks; SSAM's VIDs and TI's object ids are the same numbers."""
+    names = dict.fromkeys(store.track_ids if store is not None else [])
+    for c in conflicts:
+        names.update(dict.fromkeys((c.first_id, c.second_id)))
+    return list(names)
+
+
+def _footprints(store: TrajectoryStore | None, row: Mapping[str, Any]) -> dict[str, float]:
+    """:data:`core.measures.ssam_listing.TRACK_COLUMNS` for one conflict: each road user's length, width and
+    heading at the conflict start (its nearest time step), NaN where the trajectories do not say; and its
+    speed at the minimum where the conflicts file has none."""
+    out = dict.fromkeys(TRACK_COLUMNS, np.nan)
+    if store is None:
+        return out
+    t = float(row["t_min_ttc"])
+    start = float(row["t_start"]) if row.get("t_start") is not None and np.isfinite(row["t_start"]) else t
+    for who in ("first", "second"):
+        series = store.series(str(row[f"{who}_id"]))
+        if series is None or not len(series):
+            continue
+        k = int(np.argmin(np.abs(series.t - start)))
+        out |= {f"{who}_length": series.length[k], f"{who}_width": series.width[k]}
+        out[f"{who}_heading_deg"] = series.heading_deg[k]
+        speed = row.get(f"{who}_speed")
+        if speed is None or not np.isfinite(speed):
+            out[f"{who}_speed"] = series.speed[int(np.argmin(np.abs(series.t - t)))]
+    return {k: float(v) for k, v in out.items()}
+
+
+def ssam_table(
+    *, study: Study, conflicts: QuerySet[Conflict], results: StudyResults | None, trj_file: str
+) -> pd.DataFrame:
+    """The SSAM listing of the conflicts (:mod:`core.measures.ssam_listing`), in the queryset's order."""
+    table = conflicts_table(study=study, conflicts=conflicts, results=results)
+    store = _store_or_none(results)
+    rows = table.astype(object).where(table.notna(), None).to_dict("records")
+    found = pd.DataFrame([_footprints(store, r) for r in rows], index=table.index, columns=[*TRACK_COLUMNS, *SPEEDS])
+    table = table.assign(**{c: found[c] for c in TRACK_COLUMNS})
+    for c in SPEEDS:  # the conflicts file's speed at the minimum, else the track's
+        table[c] = pd.to_numeric(table[c], errors="coerce").fillna(found[c])
+    return ssam_listing(table, trj_file=trj_file, ids=integer_ids(_track_names(store, conflicts)))
+
+
+def write_ssam_csv(
+    *, study: Study, conflicts: QuerySet[Conflict], results: StudyResults | None, trj_file: str, target: IO[str]
+) -> int:
+    """Write the SSAM listing; returns the number of rows."""
+    listing = ssam_table(study=study, conflicts=conflicts, results=results, trj_file=trj_file)
+    write_ssam_listing(listing, target)
+    return len(listing)
 
 
 def _insert(connection: sqlite3.Connection, table: str, rows: Iterable[Sequence[Any]], width: int) -> None:
@@ -186,7 +305,7 @@ def write_traffic_intelligence(
         classes.setdefault(c.first_id, c.first_class)
         classes.setdefault(c.second_id, c.second_class)
     names = [t for t in classes if all_tracks or t in involved]
-    ids = _object_ids(list(classes))
+    ids = integer_ids(_track_names(store, chosen))
     t0, step = (store.t0, store.dt) if store is not None else (0.0, 0.1)
     path.unlink(missing_ok=True)
     connection = sqlite3.connect(path)
@@ -198,7 +317,7 @@ def write_traffic_intelligence(
         _insert(connection, "object_names", ((ids[n], n, classes[n]) for n in names), 3)
         if store is not None:
             _write_steps(connection, store, ids, names, t0, step)
-        _write_interactions(connection, chosen, ids, conflict_curves(results=results), t0, step)
+        _write_interactions(connection, chosen, ids, conflict_curves(results=results), store, t0, step)
         info = {
             "study": str(study),
             "recorded_on": study.recorded_on.isoformat(),
@@ -248,6 +367,7 @@ def _write_interactions(
     conflicts: Sequence[Conflict],
     ids: Mapping[str, int],
     curves: Mapping[str, Mapping[str, Sequence[float | None]]],
+    store: TrajectoryStore | None,
     t0: float,
     step: float,
 ) -> None:
@@ -260,6 +380,8 @@ def _write_interactions(
         values = ttc if len(t) == len(ttc) and len(t) else np.asarray([np.nan if c.ttc is None else c.ttc])
         first, last = int(min(frames.min(), at)), int(max(frames.max(), at))
         _insert(connection, "interactions", [(number, ids[c.first_id], ids[c.second_id], first, last)], 5)
+        distance = _distances(store, c, first, last, t0, step)
+        _insert(connection, "indicators", ((number, TI_DISTANCE, f, d) for f, d in distance), 4)
         finite = np.isfinite(values)
         _insert(
             connection,
@@ -275,3 +397,21 @@ def _write_interactions(
             [(number, c.conflict_id, c.conflict_type, c.severity, c.review_status, c.zone, c.t_min_ttc, c.ttc, c.pet)],
             9,
         )
+
+
+def _distances(
+    store: TrajectoryStore | None, conflict: Conflict, first: int, last: int, t0: float, step: float
+) -> list[tuple[int, float]]:
+    """``(frame, metres)`` between the two road users' centres at each frame of ``[first, last]`` where both
+    are tracked ([] without trajectories)."""
+    if store is None:
+        return []
+    a, b = t0 + (first - 0.5) * step, t0 + (last + 0.5) * step
+    pair = [store.series(conflict.first_id, a, b), store.series(conflict.second_id, a, b)]
+    if pair[0] is None or pair[1] is None:
+        return []
+    frames = [_frames(s.t, t0, step) for s in pair]
+    common, i, j = np.intersect1d(frames[0], frames[1], return_indices=True)
+    gaps = np.hypot(pair[0].x[i] - pair[1].x[j], pair[0].y[i] - pair[1].y[j])
+    keep = (common >= first) & (common <= last) & np.isfinite(gaps)
+    return [(int(f), float(d)) for f, d in zip(common[keep], gaps[keep], strict=True)]

@@ -274,7 +274,7 @@ def conflict_table(request: HttpRequest, study_id: int) -> HttpResponseBase:
                 "previous": _query_with(request.GET, page=page.previous_page_number()) if page.has_previous() else "",
                 "next": _query_with(request.GET, page=page.next_page_number()) if page.has_next() else "",
             },
-            export_query=_query_with(request.GET, page=None, sort=None, per_page=None),
+            export_query=_query_with(request.GET, page=None, sort=None, per_page=None, scope="all"),  # the rows shown
             nav_query=selection_query(request.GET),
             table_link=selection_query(request.GET, listing=listing),
             bulk_decisions=BULK_BUTTONS,

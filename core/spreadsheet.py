@@ -13,6 +13,17 @@ spreadsheet, not a formula, so a cell that parses as a finite or infinite float 
 
 The files the analysis keeps for itself (and reads back) are written without this: the escaping is
 for spreadsheets, and a stored name must read back as it was.
+
+Two more things a spreadsheet does to a CSV it opens, and what the downloads do about them:
+
+* **Ids read as dates.** A conflict id is ``<first track>-<second track>-<frame>``: ``11-5-14`` opens as
+  5 Nov 2014 in US-style Excel (14 May 2011 or 11 May 2014 elsewhere), and ``1-2-70`` as a 1970 date; the
+  id is lost. A download writes each conflict id as :func:`text_id` renders it, ``C11-5-14``: a letter in
+  front, which no spreadsheet (nor ``dateutil``, nor pandas) reads as a date or a number. The stored files
+  and the database keep the id itself; the ``C`` is the download's.
+* **Encoding.** Excel opens a CSV without a byte-order mark in the machine's legacy code page, so
+  ``Café Zone`` becomes ``CafÃ© Zone``; every CSV download starts with :data:`BOM` (UTF-8's byte-order mark,
+  which Excel, LibreOffice, pandas and Python's ``utf-8-sig`` read and drop).
 """
 
 from __future__ import annotations
@@ -25,6 +36,10 @@ import pandas as pd
 
 #: The first characters that make a spreadsheet evaluate a cell (OWASP "CSV Injection").
 FORMULA_STARTS = ("=", "+", "-", "@", "\t", "\r")
+#: UTF-8's byte-order mark, the first character of every CSV download.
+BOM = "\ufeff"
+#: What a download puts in front of a conflict id (:func:`text_id`).
+ID_PREFIX = "C"
 
 
 def _is_number(text: str) -> bool:
@@ -40,6 +55,14 @@ def neutral_cell(value: object) -> object:
     if isinstance(value, str) and value.startswith(FORMULA_STARTS) and not _is_number(value):
         return "'" + value
     return value
+
+
+def text_id(value: object, prefix: str = ID_PREFIX) -> object:
+    """A conflict id as a download writes it, ``prefix`` + the id (``1-2-70`` → ``C1-2-70``), so that a
+    spreadsheet keeps it as text; a missing value (None, NaN, ``""``) as it is."""
+    if value is None or value == "" or (isinstance(value, float) and value != value):
+        return value
+    return f"{prefix}{value}"
 
 
 def spreadsheet_safe(table: pd.DataFrame) -> pd.DataFrame:

@@ -168,7 +168,7 @@ def test_the_exports_download_and_parse(page, owner, analysed, errors, tmp_path:
     page.goto(f"/studies/{analysed.pk}/results/")
     conflicts = pd.read_csv(_download(page, "#download-conflicts", tmp_path / "c.csv"))
     assert list(conflicts.columns[:6]) == ["t_min_ttc", "x", "y", "conflict_type", "first_id", "second_id"]
-    assert sorted(conflicts["conflict_id"]) == sorted(CID.values())
+    assert sorted(conflicts["conflict_id"]) == sorted("C" + c for c in CID.values())  # C<id>: core.spreadsheet.text_id
     assert len(pd.read_csv(_download(page, "#download-confirmed", tmp_path / "cc.csv"))) == 0
     trajectories = pd.read_csv(_download(page, "#download-trajectories", tmp_path / "t.csv"))
     assert len(trajectories) == len(trajectories_frame())

@@ -65,7 +65,7 @@ def test_the_conflicts_csv_puts_the_contract_columns_first_in_design_order(study
     )
     assert tuple(table.columns[: len(CONFLICT_COLUMNS)]) == CONFLICT_COLUMNS
     assert list(table["conflict_id"]) == [CID[1], CID[2], CID[3]]
-    assert table.loc[0, "date_time"] == "2026-03-10T07:30:07.000"
+    assert table.loc[0, "date_time"] == "2026-03-10T07:30:07.000+00:00"  # the offset of TIME_ZONE (UTC here)
     assert table.loc[0, "drac"] == pytest.approx(3.1)  # joined from the conflicts file
 
 

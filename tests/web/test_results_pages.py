@@ -194,7 +194,7 @@ def test_flags_that_need_a_look_and_overlaps_are_listed_apart_with_their_reasons
     csv = client_of.get(f"/studies/{study.pk}/conflicts.csv", {"listing": "needs_look"})
     assert "needs_look.csv" in csv["Content-Disposition"]
     listed = pd.read_csv(io.StringIO(csv.content.decode()))
-    assert list(listed["conflict_id"]) == ["1-2-80"]
+    assert list(listed["conflict_id"]) == ["C1-2-80"]  # downloads write C<id> (core.spreadsheet.text_id)
     assert listed.columns.get_loc("reason") == len(ALL_COLUMNS)
     everything = pd.read_csv(io.StringIO(client_of.get(f"/studies/{study.pk}/conflicts.csv").content.decode()))
     assert "reason" not in everything.columns
@@ -348,9 +348,9 @@ def test_the_conflicts_download_keeps_the_tables_filters_or_only_confirmed_ones(
     assert list(everything.columns[:3]) == ["t_min_ttc", "x", "y"]
     confirmed = client_of.get(url, {"scope": "confirmed"})
     assert "confirmed-conflicts.csv" in confirmed["Content-Disposition"]
-    assert list(pd.read_csv(io.StringIO(confirmed.content.decode()))["conflict_id"]) == [CID[3]]
+    assert list(pd.read_csv(io.StringIO(confirmed.content.decode()))["conflict_id"]) == ["C" + CID[3]]  # text_id
     filtered = pd.read_csv(io.StringIO(client_of.get(url, {"severity": "serious"}).content.decode()))
-    assert list(filtered["conflict_id"]) == [CID[1]]
+    assert list(filtered["conflict_id"]) == ["C" + CID[1]]
 
 
 def test_the_trajectories_and_traffic_intelligence_downloads_parse(client_of, study, results, tmp_path) -> None:

@@ -164,7 +164,7 @@ def test_the_range_filters_narrow_the_table_and_its_export(client_of, study, res
     assert _numbers(response) == expected
     csv = client_of.get(f"/studies/{study.pk}/conflicts.csv", query)
     frame = pd.read_csv(io.StringIO(csv.content.decode()), dtype=str)
-    assert sorted(NUMBER[c] for c in frame["conflict_id"]) == expected
+    assert sorted(NUMBER[c.removeprefix("C")] for c in frame["conflict_id"]) == expected  # C<id>: text_id
 
 
 def test_a_range_out_of_bounds_is_an_error_not_a_filter(client_of, study, results) -> None:

@@ -108,7 +108,7 @@ def test_the_downloads_and_stored_values_stay_in_m_s(client_of, study, results) 
     _choose(client_of, "km_h")
     csv = client_of.get(f"/studies/{study.pk}/conflicts.csv").content.decode()
     table = pd.read_csv(io.StringIO(csv))
-    row = table[table["conflict_id"] == CID[1]].iloc[0]
+    row = table[table["conflict_id"] == "C" + CID[1]].iloc[0]  # downloads write C<id> (core.spreadsheet.text_id)
     assert (row["max_s"], row["delta_s"], row["first_speed"], row["second_speed"]) == (8.0, 6.6, 1.4, 8.0)
     assert _conflict(study).max_s == 8.0
 
