@@ -50,7 +50,7 @@ from __future__ import annotations
 import datetime as dt
 import sqlite3
 from collections import defaultdict
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import IO, Any
 
@@ -163,7 +163,7 @@ def _cameras_seen(*, study: Study, rows: Sequence[Mapping[str, Any]], results: S
     return out
 
 
-def _local_clock(study: Study) -> Any:
+def _local_clock(study: Study) -> Callable[[float], str]:
     """Study time (s) → its local clock time with the offset, ISO 8601 to the millisecond."""
     zone = timezone.get_default_timezone()
     start = study_start(study)
@@ -407,11 +407,10 @@ def _distances(
     if store is None:
         return []
     a, b = t0 + (first - 0.5) * step, t0 + (last + 0.5) * step
-    pair = [store.series(conflict.first_id, a, b), store.series(conflict.second_id, a, b)]
-    if pair[0] is None or pair[1] is None:
+    one, other = store.series(conflict.first_id, a, b), store.series(conflict.second_id, a, b)
+    if one is None or other is None:
         return []
-    frames = [_frames(s.t, t0, step) for s in pair]
-    common, i, j = np.intersect1d(frames[0], frames[1], return_indices=True)
-    gaps = np.hypot(pair[0].x[i] - pair[1].x[j], pair[0].y[i] - pair[1].y[j])
+    common, i, j = np.intersect1d(_frames(one.t, t0, step), _frames(other.t, t0, step), return_indices=True)
+    gaps = np.hypot(one.x[i] - other.x[j], one.y[i] - other.y[j])
     keep = (common >= first) & (common <= last) & np.isfinite(gaps)
     return [(int(f), float(d)) for f, d in zip(common[keep], gaps[keep], strict=True)]

@@ -177,6 +177,16 @@ def test_the_exports_download_and_parse(page, owner, analysed, errors, tmp_path:
     db = sqlite3.connect(_download(page, "#download-ti", tmp_path / "ti.sqlite"))
     assert db.execute("SELECT COUNT(*) FROM objects").fetchone()[0] == 6
     assert db.execute("SELECT COUNT(*) FROM positions").fetchone()[0] == len(trajectories_frame())
+    ssam = _download(page, "#download-ssam", tmp_path / "ssam.csv").read_bytes()
+    assert ssam.startswith(b"\xef\xbb\xbftrjFile,tMinTTC,xMinPET,yMinPET,zMinPET,TTC,PET,")
+    assert len(pd.read_csv(io.BytesIO(ssam))) == 3
+    # Every link of the downloads card opens: a file for each, none an error page.
+    links = page.locator("#downloads a[id^='download-']")
+    ids = [links.nth(k).get_attribute("id") for k in range(links.count())]
+    assert {"download-ssam", "download-ssam-confirmed", "download-all-flagged", "download-ti-confirmed"} <= set(ids)
+    for k, name in enumerate(ids):
+        body = _download(page, f"#{name}", tmp_path / f"{k}.download").read_bytes()
+        assert body.startswith((b"\xef\xbb\xbf", b"SQLite format 3\x00")), name
     assert not errors
 
 
