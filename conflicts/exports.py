@@ -36,7 +36,7 @@ download is spreadsheet-safe: a text cell that a spreadsheet would run as a form
   ``loadInteractionsFromSqlite`` too: it groups indicator rows by type without noticing a new interaction,
   and raises ``KeyError: 'Time to Collision'`` when an interaction starts with the type the one before ended
   with (a TTC without PET before a TTC); every interaction starting with a Distance (2) and ending with a
-  TTC (7) or PET (10) never does.
+  TTC (7) or PET (10) never does. (Without a trajectories file there are no positions and no Distance.)
 
 ``frame_number`` counts clock ticks: ``t = t0 + frame_number × dt`` (consecutive within a track,
 as TI expects, even when detection skipped frames). Three tables of ours, which TI ignores, keep
@@ -242,7 +242,10 @@ def _footprints(store: TrajectoryStore | None, row: Mapping[str, Any]) -> dict[s
     t = float(row["t_min_ttc"])
     start = float(row["t_start"]) if row.get("t_start") is not None and np.isfinite(row["t_start"]) else t
     for who in ("first", "second"):
-        series = store.series(str(row[f"{who}_id"]))
+        # The steps around the conflict (a long track need not be read whole), else the whole track.
+        series = store.series(str(row[f"{who}_id"]), min(start, t) - 1.0, max(start, t) + 1.0)
+        if series is not None and not len(series):
+            series = store.series(str(row[f"{who}_id"]))
         if series is None or not len(series):
             continue
         k = int(np.argmin(np.abs(series.t - start)))
