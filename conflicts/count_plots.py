@@ -60,7 +60,7 @@ LANE_SHARE = 0.14
 ZoneRow = tuple[str, str, Sequence[Sequence[float]]]
 
 
-def _width(n: int, busiest: int) -> float:
+def arrow_width(n: int, busiest: int) -> float:
     return MIN_WIDTH + (MAX_WIDTH - MIN_WIDTH) * (n / busiest if busiest else 0.0)
 
 
@@ -81,7 +81,7 @@ def _outward(d: FloatArray) -> str:
     return "bottom center" if d[1] > 0 else "top center"
 
 
-class _Layout:
+class MovementLayout:
     """Where the arrows go: the middle of the approaches, and each approach's lane line (the long axis of its
     zone, towards the middle) and lane width (a third of the zone's width)."""
 
@@ -128,7 +128,7 @@ class _Layout:
         return np.array([tail, middle - d * 0.1 * r])  # unassigned: it entered, nobody knows where it went
 
 
-def _arrow_trace(
+def arrow_trace(
     frame: PlotFrame,
     xy: FloatArray,
     *,
@@ -175,8 +175,8 @@ def _crossing_arrows(
             xy = np.array([axis.centre - along * axis.half_length_m * 0.8 + side,
                            axis.centre + along * axis.half_length_m * 0.8 + side])  # fmt: skip
             data.append(
-                _arrow_trace(
-                    frame, xy, n=n, width=_width(n, busiest), colour=CLASS_COLOURS["person"],
+                arrow_trace(
+                    frame, xy, n=n, width=arrow_width(n, busiest), colour=CLASS_COLOURS["person"],
                     name="pedestrians", hover=f"{plot_text(name)} {direction}: {n} crossings",
                     meta={"role": "count-crossing", "crosswalk": name, "direction": direction, "count": n},
                 )
@@ -209,7 +209,7 @@ def counts_figure(
         movements: ``(approach, turn) → {class: count}`` of the vehicles and cyclists.
         crossings: ``(crosswalk, direction) → count`` of the pedestrians (``unassigned`` for no direction).
     """
-    layout = _Layout(zones)
+    layout = MovementLayout(zones)
     totals = {key: sum(by_class.values()) for key, by_class in movements.items()}
     busiest = max(totals.values(), default=0)
     data: list[dict[str, Any]] = zone_traces(
@@ -220,8 +220,8 @@ def counts_figure(
             continue
         xy = layout.arrow(approach, turn)
         classes = ", ".join(f"{plot_text(c)} {k}" for c, k in sorted(movements[(approach, turn)].items()) if k)
-        trace = _arrow_trace(
-            frame, xy, n=n, width=_width(n, busiest), colour=TURN_COLOURS.get(turn, PALETTE[7]),
+        trace = arrow_trace(
+            frame, xy, n=n, width=arrow_width(n, busiest), colour=TURN_COLOURS.get(turn, PALETTE[7]),
             name=plot_text(turn), hover=f"{plot_text(approach)} {plot_text(turn)}: {n} ({classes})",
             meta={"role": "count-movement", "approach": approach, "movement": turn, "count": n},
             at_tail=_outward(layout.inbound(approach)[1]),

@@ -16,6 +16,12 @@ urlpatterns = [
     path("studies/<int:study_id>/counts/", count_views.study_counts_view, name="study-counts"),
     path("studies/<int:study_id>/counts.csv", count_views.export_counts_csv, name="export-counts"),
     path("studies/<int:study_id>/counts-summary.csv", count_views.export_counts_summary, name="export-counts-summary"),
+    path(
+        "studies/<int:study_id>/conflict-breakdown.csv",
+        count_views.export_conflict_breakdown,
+        name="export-conflict-breakdown",
+    ),
+    path("studies/<int:study_id>/conflict-rates.csv", count_views.export_conflict_rates, name="export-conflict-rates"),
     path("studies/<int:study_id>/conflicts.csv", export_views.export_conflicts_csv, name="export-conflicts"),
     path("studies/<int:study_id>/trajectories.csv", export_views.export_trajectories_csv, name="export-trajectories"),
     path("studies/<int:study_id>/summary.csv", export_views.export_summary_csv, name="export-summary"),

@@ -186,13 +186,22 @@ def _iso(table: pd.DataFrame, start: dt.datetime | None) -> pd.DataFrame:
     return table.assign(interval_start=iso)
 
 
-def table_csv(table: pd.DataFrame, columns: Sequence[str], start: dt.datetime | None = None) -> str:
+def table_csv(
+    table: pd.DataFrame, columns: Sequence[str], start: dt.datetime | None = None, *, whole: Sequence[str] = ()
+) -> str:
     """``table``'s ``columns`` as a CSV for a person, as the counts file is written: ``interval_start`` as
     ISO 8601 local time when the study has a ``start`` (else seconds), floats with 3 decimals, an empty cell
-    for a missing number, text cells spreadsheet-safe (:mod:`core.spreadsheet`)."""
+    for a missing number, text cells spreadsheet-safe (:mod:`core.spreadsheet`). The ``whole`` columns
+    (counts of road users, held as floats for their missing values) are written as whole numbers."""
+    out = _iso(table[list(columns)], start)
+    out = out.astype({c: "Int64" for c in whole if c in out.columns})
     buffer = io.StringIO()
-    spreadsheet_safe(_iso(table[list(columns)], start)).to_csv(buffer, index=False, float_format="%.3f")
+    spreadsheet_safe(out).to_csv(buffer, index=False, float_format="%.3f")
     return buffer.getvalue()
+
+
+#: The breakdown file's columns that count road users (written as whole numbers).
+WHOLE_COLUMNS: Final[tuple[str, ...]] = ("volume_a", "volume_b", "pair_exposure", "exposure")
 
 
 __all__ = [
@@ -200,6 +209,7 @@ __all__ = [
     "INTERVAL_COLUMNS",
     "PAIR_COLUMNS",
     "TYPE_COLUMNS",
+    "WHOLE_COLUMNS",
     "by_interval",
     "by_movement_pair",
     "by_type_severity",

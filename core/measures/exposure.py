@@ -207,7 +207,7 @@ def exposure_rates(movements: pd.DataFrame, counts: pd.DataFrame, *, min_rate_ho
 
     add("all conflicts", len(movements), entering, "entering vehicles")
     add("serious conflicts", int((movements["severity"] == SEVERITIES[0]).sum()), entering, "entering vehicles")
-    add("vehicle–vehicle conflicts", int((~movements["pedestrian"]).sum()), entering, "entering vehicles")
+    add("vehicle-vehicle conflicts", int((~movements["pedestrian"]).sum()), entering, "entering vehicles")
     add("pedestrian conflicts on the crosswalks", len(on), float(crossings.sum()), "crossing pedestrians")
     for name in sorted({*crossings.index.astype(str), *on["crosswalk"].astype(str)}):
         n = int((on["crosswalk"] == name).sum())

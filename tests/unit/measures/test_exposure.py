@@ -16,6 +16,7 @@ import pytest
 from core.measures.breakdowns import (
     BREAKDOWN_COLUMNS,
     PAIR_COLUMNS,
+    WHOLE_COLUMNS,
     by_interval,
     by_movement_pair,
     by_type_severity,
@@ -128,7 +129,7 @@ def test_three_conflicts_over_1500_entering_vehicles_in_an_hour_are_2_per_1000()
     assert (every["conflicts"], every["exposure"], every["per_1000"]) == (3, 1500.0, 2.0)
     assert every["note"] == "" and every["observed_s"] == 3600.0
     assert _rate(rates, "serious conflicts")["per_1000"] == pytest.approx(1000 / 1500)
-    assert _rate(rates, "vehicle–vehicle conflicts")["per_1000"] == pytest.approx(2000 / 1500)
+    assert _rate(rates, "vehicle-vehicle conflicts")["per_1000"] == pytest.approx(2000 / 1500)
     walkers = _rate(rates, "pedestrian conflicts on the crosswalks")
     assert (walkers["conflicts"], walkers["exposure"], walkers["per_1000"]) == (1, 80.0, 12.5)  # 1 / 80 × 1,000
     assert _rate(rates, "pedestrian conflicts on Crosswalk East")["per_1000"] == 12.5
@@ -158,7 +159,7 @@ def test_no_conflicts_and_no_counts_give_zeros_and_no_rate() -> None:
     assert movements.empty
     rates = exposure_rates(movements, _counts())
     assert list(rates["measure"]) == [
-        "all conflicts", "serious conflicts", "vehicle–vehicle conflicts", "pedestrian conflicts on the crosswalks",
+        "all conflicts", "serious conflicts", "vehicle-vehicle conflicts", "pedestrian conflicts on the crosswalks",
     ]  # fmt: skip
     assert rates["conflicts"].tolist() == [0, 0, 0, 0] and rates["per_1000"].isna().all()
     # No conflicts in an hour of traffic is a rate of zero.
@@ -255,13 +256,14 @@ def test_the_breakdown_csv_has_local_times_and_opens_a_hostile_name_as_text() ->
     conflicts = _conflicts((100.0, "pedestrian", "person", "car", "walk NB", "EB right", "serious", "=Crosswalk"))
     counts = _counts((0.0, "EB", "right", "car", 3), (0.0, "", "crosswalk:=Crosswalk:NB", "person", 2))
     rows = pair_intervals(conflict_movements(conflicts, crosswalks=["=Crosswalk"]), counts, QUARTER)
-    text = table_csv(rows, BREAKDOWN_COLUMNS, start=dt.datetime(2026, 3, 10, 7, 30))
+    text = table_csv(rows, BREAKDOWN_COLUMNS, start=dt.datetime(2026, 3, 10, 7, 30), whole=WHOLE_COLUMNS)
     back = pd.read_csv(io.StringIO(text), keep_default_na=False)
     assert list(back.columns) == list(BREAKDOWN_COLUMNS)
     assert back.loc[0, "interval_start"] == "2026-03-10T07:30:00"
-    assert back.loc[0, "movement_b"] == "'=Crosswalk" and back.loc[0, "pair_exposure"] == 6.0
+    assert back.loc[0, "movement_b"] == "'=Crosswalk"
+    assert text.splitlines()[1].endswith(",1,0,1,3,2,6")  # road users as whole numbers: 3 × 2 = 6
     conflicts_v = _conflicts((100.0, "rear_end", "car", "car", "EB right", "EB right", "serious", ""))
     rows_v = pair_intervals(conflict_movements(conflicts_v, crosswalks=[]), counts, QUARTER)
-    back_v = pd.read_csv(io.StringIO(table_csv(rows_v, BREAKDOWN_COLUMNS)), keep_default_na=False)
+    back_v = pd.read_csv(io.StringIO(table_csv(rows_v, BREAKDOWN_COLUMNS, whole=WHOLE_COLUMNS)), keep_default_na=False)
     assert back_v.loc[0, "interval_start"] == 0.0  # no start time: seconds
     assert back_v.loc[0, "pair_exposure"] == ""  # not a pedestrian pair: an empty cell, not "nan"
