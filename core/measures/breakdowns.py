@@ -80,34 +80,44 @@ def pair_intervals(movements: pd.DataFrame, counts: pd.DataFrame, interval_s: fl
             ``floor(t / I) · I``.
     """
     grid = intervals(counts)
-    extra = sorted(set(interval_of(movements["t"], interval_s)) - set(grid.index))
-    starts = [*grid.index, *extra]  # conflicts outside the counts' intervals keep their own, not observed
-    observed = {**{s: float("nan") for s in extra}, **grid.to_dict()}
-    pairs = _pairs(movements)
-    vehicles, crossings = vehicle_volumes(counts), crossing_volumes(counts)
     placed = movements.assign(interval_start=interval_of(movements["t"], interval_s))
-    tally = placed.groupby(["interval_start", *PAIR_KEY, "severity"]).size()
-    totals = placed.groupby(["interval_start", *PAIR_KEY]).size()
-    rows: list[tuple[object, ...]] = []
-    for start in sorted(starts):
-        for p in pairs.to_dict("records"):
-            key = tuple(p[k] for k in PAIR_KEY)
-            by_severity = [int(tally.get((start, *key, s), 0)) for s in SEVERITIES]
-            total = int(totals.get((start, *key), 0))
-            if p["pedestrian"]:
-                volume_a = float(vehicles.get((start, p["approach"], p["turn"]), 0)) if p["turn"] else float("nan")
-                volume_b = float(crossings.get((start, p["crosswalk"]), 0)) if p["crosswalk"] else float("nan")
-                exposure = volume_a * volume_b if p["turn"] and p["crosswalk"] else float("nan")
-            else:
-                volume_a, volume_b = (
-                    float(vehicles.get((start, *_split(str(m))), 0)) for m in (p["movement_a"], p["movement_b"])
-                )
-                exposure = float("nan")
-            rows.append((start, observed[start], *key, *by_severity, total, volume_a, volume_b, exposure))
-    table = pd.DataFrame(rows, columns=list(BREAKDOWN_COLUMNS))
+    extra = sorted(set(placed["interval_start"]) - set(grid.index))  # outside the counts: kept, not observed
+    starts = pd.DataFrame({"interval_start": sorted([*grid.index, *extra])}, dtype=float)
+    starts["interval_s"] = starts["interval_start"].map(grid.to_dict()).astype(float)
+    pairs = _pairs(movements).reset_index(drop=True)
+    ped = pairs["pedestrian"].astype(bool)
+    a_keys = [_split(str(m)) for m in pairs["movement_a"]]
+    b_keys = [_split(str(m)) for m in pairs["movement_b"]]
+    lookup = pairs[list(PAIR_KEY)].assign(
+        a_approach=[k[0] for k in a_keys], a_turn=[k[1] for k in a_keys],
+        b_approach=[k[0] for k in b_keys], b_turn=[k[1] for k in b_keys],
+        crosswalk=pairs["crosswalk"], pedestrian=ped,
+        a_known=~ped | (pairs["turn"] != ""), b_known=~ped | (pairs["crosswalk"] != ""),
+    )  # fmt: skip
+    grid_rows = starts.merge(lookup, how="cross")
+    vehicles = vehicle_volumes(counts).rename("v").reset_index()
+    vehicles.columns = ["interval_start", "approach", "turn", "v"]
+    crossings = crossing_volumes(counts).rename("p").reset_index()
+    for side, name in (("a", "volume_a"), ("b", "volume_b_vehicles")):
+        renamed = vehicles.rename(columns={"approach": f"{side}_approach", "turn": f"{side}_turn", "v": name})
+        grid_rows = grid_rows.merge(renamed, on=["interval_start", f"{side}_approach", f"{side}_turn"], how="left")
+    crossings = crossings.rename(columns={"p": "volume_b_crossings"})
+    grid_rows = grid_rows.merge(crossings, on=["interval_start", "crosswalk"], how="left")
+    volume_a = grid_rows["volume_a"].astype(float).fillna(0.0)
+    volume_b = np.where(grid_rows["pedestrian"], grid_rows["volume_b_crossings"], grid_rows["volume_b_vehicles"])
+    volume_b = pd.Series(volume_b, index=grid_rows.index, dtype=float).fillna(0.0)
+    grid_rows["volume_a"] = volume_a.where(grid_rows["a_known"])
+    grid_rows["volume_b"] = volume_b.where(grid_rows["b_known"])
+    known = grid_rows["pedestrian"] & grid_rows["a_known"] & grid_rows["b_known"]
+    grid_rows["pair_exposure"] = (grid_rows["volume_a"] * grid_rows["volume_b"]).where(known)
+    tally = placed.groupby(["interval_start", *PAIR_KEY, "severity"]).size().unstack("severity")
+    tally = tally.reindex(columns=list(SEVERITIES)).fillna(0)
+    tally["total"] = placed.groupby(["interval_start", *PAIR_KEY]).size()
+    table = grid_rows.merge(tally.reset_index(), on=["interval_start", *PAIR_KEY], how="left")
     ints = {s: np.int64 for s in (*SEVERITIES, "total")}
-    return table.astype({"interval_start": float, "interval_s": float, **ints, "volume_a": float,
-                         "volume_b": float, "pair_exposure": float})  # fmt: skip
+    table[list(ints)] = table[list(ints)].fillna(0)
+    floats = {c: float for c in ("interval_start", "interval_s", "volume_a", "volume_b", "pair_exposure")}
+    return table[list(BREAKDOWN_COLUMNS)].astype({**floats, **ints})
 
 
 def _common(values: pd.Series) -> str:
