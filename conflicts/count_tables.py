@@ -21,12 +21,10 @@ import pandas as pd
 from conflicts.clock import clock_text
 from core.classes import CLASS_CATEGORY, VEHICLE
 from core.measures.counts import DEFAULT_INTERVAL_S, TURNS, UNASSIGNED, PeakHour, peak_hour
-from core.spreadsheet import neutral_cell
+from core.spreadsheet import BOM, neutral_cell
 
 #: The prefix of a pedestrian movement in the counts file (``crosswalk:<name>:<direction>``).
 CROSSWALK = "crosswalk:"
-#: The UTF-8 byte-order mark: Excel opens a CSV that starts with it as UTF-8 (names with accents, "×", "–").
-BOM = "\ufeff"
 
 
 @dataclass(frozen=True)

@@ -25,6 +25,7 @@ from conflicts.results_files import ResultsFileError, study_counts
 from conflicts.summary_context import SCOPE_WORDS, review_progress
 from conflicts.views import PLOTLY_VERSION, scope_of
 from core.measures.counts import counts_csv
+from core.spreadsheet import BOM
 from video_ingest.models import Study
 from video_ingest.selectors import study_get
 
@@ -104,7 +105,9 @@ def study_counts_view(request: HttpRequest, study_id: int) -> HttpResponseBase:
 
 
 def _download(study: Study, text: str, what: str) -> HttpResponse:
-    response = HttpResponse(text, content_type="text/csv; charset=utf-8")
+    """A CSV attachment; every CSV the app serves starts with UTF-8's byte-order mark (core/spreadsheet.py)."""
+    body = text if text.startswith(BOM) else BOM + text
+    response = HttpResponse(body, content_type="text/csv; charset=utf-8")
     name = f"{slugify(study.site.name)}-{slugify(study.name)}-{what}"
     response["Content-Disposition"] = content_disposition_header(True, name)
     return response

@@ -181,13 +181,14 @@ def test_the_two_csvs_are_the_documented_columns_local_times_spreadsheet_safe(me
     response = member.get(f"/studies/{study.pk}/conflict-breakdown.csv")
     assert response.status_code == 200 and response["Content-Type"].startswith("text/csv")
     assert response["Content-Disposition"] == 'attachment; filename="main-1st-tuesday-am-peak-conflict-breakdown.csv"'
-    table = pd.read_csv(io.StringIO(response.content.decode()))
+    assert response.content.startswith(b"\xef\xbb\xbf")  # UTF-8's byte-order mark
+    table = pd.read_csv(io.StringIO(response.content.decode("utf-8-sig")))
     assert list(table.columns) == list(BREAKDOWN_COLUMNS)
     assert table["interval_start"].tolist()[:2] == ["2026-03-10T07:30:00"] * 2  # two pairs in every quarter
     assert len(table) == 2 * 4
     first = table[(table["movement_b"] == "Crosswalk N")].iloc[0]
     assert (first["total"], first["volume_a"], first["volume_b"], first["pair_exposure"]) == (1, 10, 20, 200)
-    rates = pd.read_csv(io.StringIO(member.get(f"/studies/{study.pk}/conflict-rates.csv").content.decode()))
+    rates = pd.read_csv(io.StringIO(member.get(f"/studies/{study.pk}/conflict-rates.csv").content.decode("utf-8-sig")))
     assert list(rates.columns) == list(RATE_COLUMNS)
     assert rates.set_index("measure").loc["all conflicts", "per_1000"] == 5.0
 
@@ -196,9 +197,9 @@ def test_a_hostile_crosswalk_name_opens_as_text_in_the_breakdown(member, study) 
     _store(study, [(60.0, "EB", "right", "car"), (100.0, "", "crosswalk:=HYPERLINK(1):NB", "person")], (0.0, 900.0))
     zone_save(site=study.site, name="=HYPERLINK(1)", kind="crosswalk", polygon=[[0, 0], [3, 0], [3, 9], [0, 9]])
     _conflict(study, 1, 120.0, "pedestrian", ("person", "car"), ("walk NB", "EB right"), zone="=HYPERLINK(1)")
-    text = member.get(f"/studies/{study.pk}/conflict-breakdown.csv").content.decode()
+    text = member.get(f"/studies/{study.pk}/conflict-breakdown.csv").content.decode("utf-8-sig")
     assert ",'=HYPERLINK(1)," in text and ",=HYPERLINK" not in text
-    rates = member.get(f"/studies/{study.pk}/conflict-rates.csv").content.decode()
+    rates = member.get(f"/studies/{study.pk}/conflict-rates.csv").content.decode("utf-8-sig")
     assert "pedestrian conflicts on =HYPERLINK(1)" in rates  # starts with "p": no formula, left as it is
 
 

@@ -113,7 +113,8 @@ def test_the_counts_csv_is_the_design_layout_spreadsheet_safe(member, study) -> 
     response = member.get(f"/studies/{study.pk}/counts.csv")
     assert response.status_code == 200 and response["Content-Type"].startswith("text/csv")
     assert response["Content-Disposition"] == 'attachment; filename="main-1st-tuesday-am-peak-counts.csv"'
-    table = pd.read_csv(io.StringIO(response.content.decode()), keep_default_na=False)
+    assert response.content.startswith(b"\xef\xbb\xbf")  # UTF-8's byte-order mark, as every CSV the app serves
+    table = pd.read_csv(io.StringIO(response.content.decode("utf-8-sig")), keep_default_na=False)
     assert list(table.columns) == list(COUNT_COLUMNS)
     assert table["interval_start"].iloc[0] == "2026-03-10T07:30:00"
     assert "crosswalk:=Crosswalk N:EB" in set(table["movement"])  # starts with "c": not a formula, left as it is
@@ -137,8 +138,8 @@ def test_the_summary_sheet_has_a_bom_a_row_per_series_a_column_per_interval_and_
 
 def test_a_hostile_approach_name_opens_as_text_in_both_downloads(member, study) -> None:
     _store_counts(study, _users([(5.0, "=HYPERLINK(1)", "through", "car")]), (0.0, 900.0))
-    counts = member.get(f"/studies/{study.pk}/counts.csv").content.decode()
-    summary = member.get(f"/studies/{study.pk}/counts-summary.csv").content.decode()
+    counts = member.get(f"/studies/{study.pk}/counts.csv").content.decode("utf-8-sig")
+    summary = member.get(f"/studies/{study.pk}/counts-summary.csv").content.decode("utf-8-sig")
     assert "'=HYPERLINK(1)" in counts and "'=HYPERLINK(1)" in summary
     assert ",=HYPERLINK" not in counts and ",=HYPERLINK" not in summary
 
