@@ -320,3 +320,46 @@ class SiteMovement(models.Model):
 
     def __str__(self) -> str:
         return f"{self.name} at {self.site}"
+
+
+class StudyCountSummary(models.Model):
+    """A study's counts kept in the database, so a site's pages add up many studies without reading a file.
+
+    Written by the measures stage in the transaction that swaps in the analysis's files
+    (``conflicts.site_summaries.summary_store``); ``counts_file`` is the name of the counts file it was built
+    from, so a summary whose results' counts file has changed since is known to be stale and built again (as is
+    a missing one, for an analysis made before the summaries: on the site's counts page, from its counts file).
+    The conflicts are not copied: review changes them, and the site page adds them up from their own rows.
+    ``observed_s`` is the seconds observed (the sum of the intervals' ``interval_s``), ``interval_s`` the
+    interval length (the stage's 15 minutes).
+    """
+
+    study = models.OneToOneField(Study, on_delete=models.CASCADE, related_name="count_summary")
+    counts_file = models.CharField(max_length=500)
+    interval_s = models.FloatField()
+    observed_s = models.FloatField()
+    built_at = models.DateTimeField(auto_now=True)
+
+    def __str__(self) -> str:
+        return f"counts summary of {self.study}"
+
+
+class StudyCountRow(models.Model):
+    """One row of a study's counts file (design.md): the road users of one class counted on one approach ×
+    movement (or one crosswalk × direction: ``crosswalk:<name>:<direction>``, approach empty) in one interval
+    starting ``interval_start`` seconds on the study clock, of which ``interval_s`` seconds were observed; zeros
+    included, as in the file."""
+
+    summary = models.ForeignKey(StudyCountSummary, on_delete=models.CASCADE, related_name="rows")
+    interval_start = models.FloatField(help_text="study clock, s")
+    interval_s = models.FloatField()
+    approach = models.CharField(max_length=100, blank=True)
+    movement = models.CharField(max_length=220)
+    road_user_class = models.CharField(max_length=16)
+    count = models.PositiveIntegerField()
+
+    class Meta:
+        indexes = [models.Index(fields=["summary", "interval_start"])]
+
+    def __str__(self) -> str:
+        return f"{self.count} {self.road_user_class} {self.approach} {self.movement} at {self.interval_start:g} s"

@@ -2,7 +2,15 @@
 
 from django.urls import path
 
-from conflicts import count_views, evidence_views, export_views, movement_views, review_views, views
+from conflicts import (
+    count_views,
+    evidence_views,
+    export_views,
+    movement_views,
+    review_views,
+    site_count_views,
+    views,
+)
 
 urlpatterns = [
     path("vendor/plotly.min.js", views.plotly_js, name="vendor-plotly"),
@@ -38,6 +46,8 @@ urlpatterns = [
     path("conflicts/<int:conflict_pk>/evidence/", evidence_views.conflict_evidence_request, name="conflict-evidence"),
     path("sites/<int:site_id>/movements/", movement_views.site_movements_view, name="site-movements"),
     path("sites/<int:site_id>/movements.json", movement_views.site_movements_file, name="site-movements-file"),
+    path("sites/<int:site_id>/counts/", site_count_views.site_counts_view, name="site-counts"),
+    path("sites/<int:site_id>/counts.csv", site_count_views.export_site_counts, name="export-site-counts"),
     path("movements/<int:movement_id>/", movement_views.site_movement_edit, name="site-movement-edit"),
     path("evidence/<int:evidence_pk>/video.webm", evidence_views.evidence_file, name="evidence-file"),
 ]

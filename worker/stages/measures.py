@@ -25,6 +25,7 @@ from conflicts.models import StudyResults
 from conflicts.movement_services import movements_fingerprint_payload, site_movement_paths
 from conflicts.results_files import results_files_swap
 from conflicts.services import conflicts_store
+from conflicts.site_summaries import summary_store
 from core.fingerprint import fingerprint_of
 from core.measures import (
     LIST_FILES,
@@ -140,7 +141,7 @@ def study_conflicts(*, job: Job, make_reporter: Callable[[dict[str, tuple[int, i
     # Only the conflict table counts in the rates: needs-a-look flags and overlaps are not conflicts.
     write_summary(summarize(table.conflicts, start=start, span_s=table.span_s), buffers["summary"])
     curves = json.dumps(conflict_curves(table), allow_nan=False)
-    _, counts_text = study_counts_file(table, trajectories, settings, start)
+    counts, counts_text = study_counts_file(table, trajectories, settings, start)
     files = {
         "conflicts_csv": ("conflicts.csv", buffers["conflicts"].getvalue()),
         "needs_look_csv": (LIST_FILES["needs_look"], buffers["needs_look"].getvalue()),
@@ -154,6 +155,8 @@ def study_conflicts(*, job: Job, make_reporter: Callable[[dict[str, tuple[int, i
     with results_files_swap(results=results, files=files):
         stored = conflicts_store(study=study, conflicts=table.flags.to_dict("records"))
         results.conflicts_fingerprint = fingerprint
+        # The site's counts page reads these rows, not the file; stored here so they are never another run's.
+        summary_store(study=study, counts=counts.table, counts_file=results.counts_csv.name)
     warnings = (
         f"; {len(table.warnings)} warning(s): " + "; ".join(w.message for w in table.warnings[:3])
         if (table.warnings)
