@@ -26,14 +26,21 @@ import numpy as np
 import pandas as pd
 
 from conflicts.count_tables import CROSSWALK, crosswalk_parts
-from conflicts.exposure_tables import ExposurePage, exposure_page
+from conflicts.exposure_tables import (  # the Counts tab's rows, so the site's section reads like a study's
+    TOO_SHORT_WORDS,
+    ExposurePage,
+    _pair_row,
+    _rate_row,
+    _type_row,
+    _uncounted,
+)
 from conflicts.rates import MIN_RATE_HOURS, observed_words
 from conflicts.site_summaries import CONFLICT_GROUP_COLUMNS, StudyTables
 from core.classes import CLASSES
-from core.measures.breakdowns import table_csv
+from core.measures.breakdowns import by_movement_pair, by_type_severity, table_csv
 from core.measures.classify import SEVERITIES
 from core.measures.counts import COUNT_COLUMNS, DEFAULT_INTERVAL_S, TURNS
-from core.measures.exposure import conflict_movements, rate_of
+from core.measures.exposure import conflict_movements, exposure_rates, observed_s, rate_of
 
 #: The site CSV's columns (:func:`site_csv`): one row per study, then ``all studies``.
 SITE_CSV_COLUMNS = (
@@ -44,8 +51,23 @@ SITE_CSV_COLUMNS = (
 _WHOLE = ("entering_vehicles", "crossing_pedestrians")
 #: The order of the pedestrians' directions in the crossings table.
 DIRECTIONS = ("NB", "SB", "EB", "WB", "unassigned")
-#: The study clock's zero for the end-to-end clock (its times are never shown).
-_EPOCH = dt.datetime(2000, 1, 1)
+
+
+def _shifts(counted: Sequence[StudyTables]) -> tuple[list[float], float]:
+    """Each counted study's shift onto the end-to-end clock (s; module docstring), and the stride."""
+    interval = DEFAULT_INTERVAL_S
+    parts = [np.asarray(t.counts["interval_start"], dtype=np.float64) for t in counted if t.counts is not None]
+    parts += [np.asarray(t.conflicts["interval_start"], dtype=np.float64) for t in counted]
+    starts = np.concatenate([np.zeros(1), *parts])
+    low = float(starts.min())
+    stride = math.ceil((float(starts.max()) - low + interval) / interval) * interval + interval
+    return [k * stride - low for k in range(len(counted))], stride
+
+
+def _site_counts(counted: Sequence[StudyTables], shifts: Sequence[float]) -> pd.DataFrame:
+    counts = [t.counts.assign(interval_start=t.counts["interval_start"] + shift)
+              for t, shift in zip(counted, shifts, strict=True) if t.counts is not None]  # fmt: skip
+    return pd.concat(counts, ignore_index=True)[list(COUNT_COLUMNS)] if counts else _empty_counts()
 
 
 def end_to_end(tables: Sequence[StudyTables]) -> tuple[pd.DataFrame, pd.DataFrame, float]:
@@ -58,23 +80,14 @@ def end_to_end(tables: Sequence[StudyTables]) -> tuple[pd.DataFrame, pd.DataFram
         same; ``x``, ``y`` its group's mean place).
     """
     counted = [t for t in tables if t.counts is not None]
-    interval = DEFAULT_INTERVAL_S
-    starts = [float(s) for t in counted for s in (*t.counts["interval_start"], *t.conflicts["interval_start"])]  # type: ignore[union-attr]
-    low = min([0.0, *starts])
-    span = max([0.0, *starts]) - low + interval
-    stride = math.ceil(span / interval) * interval + interval
-    counts, conflicts = [], []
-    for k, t in enumerate(counted):
-        assert t.counts is not None
-        shift = k * stride - low
-        counts.append(t.counts.assign(interval_start=t.counts["interval_start"] + shift))
-        groups = t.conflicts
-        rows = groups.loc[groups.index.repeat(groups["n"].to_numpy())]
-        conflicts.append(rows.assign(t_min_ttc=rows["interval_start"] + shift))
-    count_table = pd.concat(counts, ignore_index=True) if counts else _empty_counts()
+    shifts, stride = _shifts(counted)
     columns = ["t_min_ttc", *CONFLICT_GROUP_COLUMNS[1:-1]]
-    conflict_table = pd.concat(conflicts, ignore_index=True)[columns] if conflicts else pd.DataFrame(columns=columns)
-    return count_table[list(COUNT_COLUMNS)], conflict_table, stride
+    conflicts = []
+    for t, shift in zip(counted, shifts, strict=True):
+        rows = t.conflicts.loc[t.conflicts.index.repeat(t.conflicts["n"].to_numpy())]
+        conflicts.append(rows.assign(t_min_ttc=rows["interval_start"] + shift)[columns])
+    table = pd.concat(conflicts, ignore_index=True) if conflicts else pd.DataFrame(columns=columns)
+    return _site_counts(counted, shifts), table, stride
 
 
 def _empty_counts() -> pd.DataFrame:
@@ -182,18 +195,15 @@ class SitePage:
 
 
 def _movements(groups: pd.DataFrame, crosswalks: Collection[str], labels: Mapping[str, str] | None) -> pd.DataFrame:
-    """The conflict groups' movements (``core.measures.exposure.conflict_movements``), one row per group."""
+    """The conflict groups' movements (``core.measures.exposure.conflict_movements``), one row per group, ``t``
+    the start of its interval on its study's clock."""
     return conflict_movements(groups.rename(columns={"interval_start": "t_min_ttc"}), crosswalks=crosswalks,
                               labels=labels)  # fmt: skip
 
 
-def _study_row(t: StudyTables, crosswalks: Collection[str], labels: Mapping[str, str] | None) -> StudyRow:
-    groups = t.conflicts
-    n = groups["n"].to_numpy(dtype=np.int64)
-    moves = _movements(groups, crosswalks, labels)
-    on = (moves["pedestrian"] & (moves["crosswalk"] != "")).to_numpy(dtype=bool) if len(moves) else np.zeros(0, bool)
-    serious = int(n[(groups["severity"] == SEVERITIES[0]).to_numpy(dtype=bool)].sum()) if len(groups) else 0
-    total, pedestrian_on = int(n.sum()), int(n[on].sum())
+def _study_row(t: StudyTables, tally: Mapping[str, int]) -> StudyRow:
+    """The study's row; ``tally``: its conflicts (``n``), serious ones and pedestrian ones on a crosswalk."""
+    total, serious, pedestrian_on = int(tally.get("n", 0)), int(tally.get("serious", 0)), int(tally.get("on", 0))
     study = t.study
     if t.counts is None:
         return StudyRow(study.pk, study.name, study.recorded_on, study.start_time, 0.0, "–", None, None, total,
@@ -206,6 +216,32 @@ def _study_row(t: StudyTables, crosswalks: Collection[str], labels: Mapping[str,
     return StudyRow(study.pk, study.name, study.recorded_on, study.start_time, t.observed_s,
                     observed_words(hours), entering, crossings, total, serious, pedestrian_on, rate, pedestrian_rate,
                     note or pedestrian_note, "")  # fmt: skip
+
+
+def _exposure(movements: pd.DataFrame, counts: pd.DataFrame, words: Callable[[str], str]) -> ExposurePage:
+    """The Counts tab's exposure section (``conflicts.exposure_tables.exposure_page``) of the site on its
+    end-to-end clock, from its conflicts' movements (one row per conflict); no time of day (the studies' clocks
+    are not one day's)."""
+    hours = observed_s(counts) / 3600.0
+    pairs = by_movement_pair(movements, counts, DEFAULT_INTERVAL_S, min_rate_hours=MIN_RATE_HOURS)
+    rates = exposure_rates(movements, counts, min_rate_hours=MIN_RATE_HOURS)
+    return ExposurePage(
+        rates=tuple(_rate_row(r) for r in rates.to_dict("records")),
+        pairs=tuple(_pair_row(p, words) for p in pairs.to_dict("records")),
+        pair_table=pairs,
+        types=tuple(_type_row(t, words) for t in by_type_severity(movements).to_dict("records")),
+        interval_labels=(),
+        intervals=pd.DataFrame(),
+        observed=observed_words(hours),
+        too_short=(
+            TOO_SHORT_WORDS.format(observed=observed_words(hours), hours=MIN_RATE_HOURS)
+            if hours < MIN_RATE_HOURS
+            else ""
+        ),
+        total=len(movements),
+        interval_minutes=f"{DEFAULT_INTERVAL_S / 60:g}",
+        uncounted=_uncounted(pairs),
+    )
 
 
 def _class_order(classes: Collection[str]) -> tuple[str, ...]:
@@ -263,27 +299,48 @@ def site_page(
     crosswalks: Collection[str],
     labels: Mapping[str, str] | None = None,
     words: Callable[[str], str] = lambda kind: kind,
+    with_exposure: bool = True,
 ) -> SitePage:
     """The page of a site's ``tables`` (one per study with results); ``crosswalks``: the site's crosswalk
-    zones' names; ``labels``: its movements' name → label; ``words``: a conflict type as the page says it."""
-    studies = tuple(_study_row(t, crosswalks, labels) for t in tables)
-    counts, conflicts, _ = end_to_end(tables)
-    exposure = (
-        exposure_page(conflicts, counts, start=_EPOCH, crosswalks=crosswalks, labels=labels, words=words)
-        if len(counts)
-        else None
+    zones' names; ``labels``: its movements' name → label; ``words``: a conflict type as the page says it;
+    ``with_exposure``: also the rates, pairs and types over the site (the CSV needs only the per-study table).
+
+    Each conflict group's movements are worked out once (``conflict_movements``, the costly step), then
+    weighted by its number of conflicts: per study, and over the site on the end-to-end clock.
+    """
+    counted = [t for t in tables if t.counts is not None]
+    shifts, _ = _shifts(counted)
+    counts = _site_counts(counted, shifts)
+    frames = [t.conflicts.assign(study_id=t.study.pk) for t in tables if len(t.conflicts)]
+    groups = (
+        pd.concat(frames, ignore_index=True) if frames else pd.DataFrame(columns=[*CONFLICT_GROUP_COLUMNS, "study_id"])
     )
-    seconds = float(sum(t.observed_s for t in tables if t.counts is not None))
+    moves = _movements(groups[list(CONFLICT_GROUP_COLUMNS[:-1])], crosswalks, labels)
+    n = groups["n"].to_numpy(dtype=np.int64)
+    on = moves["pedestrian"].to_numpy(dtype=bool) & (moves["crosswalk"] != "").to_numpy(dtype=bool)
+    serious = (groups["severity"] == SEVERITIES[0]).to_numpy(dtype=bool)
+    tally = pd.DataFrame({"study_id": groups["study_id"].to_numpy(dtype=np.int64), "n": n, "serious": n * serious,
+                          "on": n * on}).groupby("study_id").sum()  # fmt: skip
+    per_study = {int(k): {c: int(v) for c, v in row.items()} for k, row in tally.iterrows()}
+    studies = tuple(_study_row(t, per_study.get(t.study.pk, {})) for t in tables)
+    exposure = None
+    if with_exposure and len(counts):
+        shift = {t.study.pk: s for t, s in zip(counted, shifts, strict=True)}
+        mine = groups["study_id"].map(shift)
+        keep = mine.notna().to_numpy(dtype=bool)
+        placed = moves[keep].assign(t=moves["t"][keep] + mine[keep])
+        exposure = _exposure(placed.loc[placed.index.repeat(n[keep])].reset_index(drop=True), counts, words)
+    seconds = float(sum(t.observed_s for t in counted))
     crossing = _is_crossing(counts)
     entering, crossed = int(counts.loc[~crossing, "count"].sum()), int(counts.loc[crossing, "count"].sum())
     classes, vehicles = _vehicle_rows(counts)
     directions, crossings = _crossing_rows(counts)
-    on = sum(s.pedestrian_on for s in studies if not s.problem)
     total = sum(s.conflicts for s in studies if not s.problem)  # = exposure.total: the same conflicts
+    on_total = sum(s.pedestrian_on for s in studies if not s.problem)
     rate, note = rate_of(total, entering, seconds / 3600.0, min_rate_hours=MIN_RATE_HOURS)
-    pedestrian_rate, pedestrian_note = rate_of(on, crossed, seconds / 3600.0, min_rate_hours=MIN_RATE_HOURS)
+    pedestrian_rate, pedestrian_note = rate_of(on_total, crossed, seconds / 3600.0, min_rate_hours=MIN_RATE_HOURS)
     return SitePage(
-        studies=studies, counted=sum(1 for s in studies if not s.problem), observed_s=seconds,
+        studies=studies, counted=len(counted), observed_s=seconds,
         observed=observed_words(seconds / 3600.0), entering=entering, crossing=crossed, classes=classes,
         vehicles=vehicles, directions=directions, crossings=crossings, exposure=exposure, total_rate=rate,
         total_pedestrian_rate=pedestrian_rate, total_note=note or pedestrian_note,
@@ -291,6 +348,7 @@ def site_page(
 
 
 def _csv_row(name: str, on: Any, at: Any, row: StudyRow | SitePage) -> dict[str, Any]:
+    values: tuple[Any, ...]
     if isinstance(row, SitePage):
         values = (row.observed_s, row.entering, row.crossing, row.total_conflicts, row.total_serious,
                   row.total_pedestrian_on, row.total_rate, row.total_pedestrian_rate, row.total_note)  # fmt: skip

@@ -23,11 +23,11 @@ from conflicts.views import scope_of
 from core.spreadsheet import BOM
 
 
-def _page(site: Site, scope: str) -> tuple[SitePage, list[int]]:
+def _page(site: Site, scope: str, *, with_exposure: bool = True) -> tuple[SitePage, list[int]]:
     tables = site_study_tables(site=site, scope=scope)
     crosswalks = list(site.zones.filter(kind="crosswalk").values_list("name", flat=True))
     labels = dict(site.movements.values_list("name", "label"))
-    page = site_page(tables, crosswalks=crosswalks, labels=labels, words=type_words)
+    page = site_page(tables, crosswalks=crosswalks, labels=labels, words=type_words, with_exposure=with_exposure)
     return page, [t.study.pk for t in tables if t.counts is not None]
 
 
@@ -56,7 +56,7 @@ def site_counts_view(request: HttpRequest, site_id: int) -> HttpResponse:
 def export_site_counts(request: HttpRequest, site_id: int) -> HttpResponse:
     """The per-study table and the site's totals (``conflicts.site_count_tables.SITE_CSV_COLUMNS``)."""
     site = site_get(user=request.user, site_id=site_id)
-    page, _ = _page(site, scope_of(request))
+    page, _ = _page(site, scope_of(request), with_exposure=False)
     response = HttpResponse(BOM + site_csv(page), content_type="text/csv; charset=utf-8")
     response["Content-Disposition"] = content_disposition_header(True, f"{slugify(site.name) or 'site'}-counts.csv")
     return response

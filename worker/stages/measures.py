@@ -156,7 +156,7 @@ def study_conflicts(*, job: Job, make_reporter: Callable[[dict[str, tuple[int, i
         stored = conflicts_store(study=study, conflicts=table.flags.to_dict("records"))
         results.conflicts_fingerprint = fingerprint
         # The site's counts page reads these rows, not the file; stored here so they are never another run's.
-        summary_store(study=study, counts=counts.table, counts_file=results.counts_csv.name)
+        summary_store(study=study, counts=counts.table, counts_file=results.counts_csv.name or "")
     warnings = (
         f"; {len(table.warnings)} warning(s): " + "; ".join(w.message for w in table.warnings[:3])
         if (table.warnings)

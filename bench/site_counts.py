@@ -1,0 +1,178 @@
+"""Load time of a site's counts and rates page and its CSV over many studies (issue 18, item 5).
+
+Target: the site-level counts and rate pages < 2 s for 30 studies × 1 hour at 10,000 road users each.
+
+Builds a throw-away SQLite database (a temporary ``APP_VAR_DIR``; the real database and media are never
+touched), one site with four approach zones and four crosswalks, and ``--studies`` studies of ``--hours`` each.
+The studies are **synthetic rows written straight into the summary tables**, not analyses: per study,
+``--road-users`` road users (75 % vehicles and cyclists on 4 approaches × 5 movements × 5 classes, 25 %
+pedestrian crossings on 4 crosswalks × 3 directions) drawn into 15-minute intervals as the counts file's
+rows (``StudyCountSummary`` / ``StudyCountRow``, as the measures stage stores them), and ``--conflicts``
+conflict rows (``Conflict``, mixed types, severities, movements and review states). The results name a counts
+file that does not exist: the page must not need it (a missing file would show as a study without counts).
+
+Then it times the page (``/sites/<id>/counts/``) and its CSV through Django's test client — the whole
+request: middleware, team-scoped selectors, the three summary queries, the tables, the template — once cold
+(the first request) and ``--repeat`` times warm (best and median), and counts the queries of one request.
+
+    .venv/bin/python bench/site_counts.py [--studies 30] [--hours 1] [--road-users 10000] [--conflicts 300]
+        [--repeat 7] [--seed 1]
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime as dt
+import os
+import shutil
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(REPO))
+VAR_DIR = Path(tempfile.mkdtemp(prefix="bench-site-counts-"))
+os.environ["APP_VAR_DIR"] = str(VAR_DIR)
+for name in ("DATABASE_URL", "MEDIA_STORAGE", "MEDIA_ROOT", "DJANGO_TEST_DB"):
+    os.environ.pop(name, None)
+os.environ["DJANGO_SETTINGS_MODULE"] = "config.settings_test"
+
+APPROACHES = ("EB", "NB", "WB", "SB")
+TURNS = ("left", "through", "right", "u-turn", "unassigned")
+TURN_SHARE = (0.15, 0.6, 0.15, 0.02, 0.08)
+CLASSES = ("car", "truck", "bus", "motorcycle", "bicycle")
+CLASS_SHARE = (0.8, 0.07, 0.03, 0.03, 0.07)
+CROSSWALKS = ("Crosswalk N", "Crosswalk E", "Crosswalk S", "Crosswalk W")
+WALKS = ("NB", "SB", "unassigned")
+TYPES = ("rear_end", "crossing", "left_turn", "pedestrian", "lane_change")
+SEVERITY = ("serious", "conflict", "interaction")
+REVIEW = ("unreviewed", "confirmed", "rejected")
+
+
+def _series() -> list[tuple[str, str, str, float]]:
+    """(approach, movement, class, share of the road users) of every series of the synthetic counts."""
+    out = []
+    for a in APPROACHES:
+        for turn, t_share in zip(TURNS, TURN_SHARE, strict=True):
+            for cls, c_share in zip(CLASSES, CLASS_SHARE, strict=True):
+                out.append((a, turn, cls, 0.75 / len(APPROACHES) * t_share * c_share))
+    for name in CROSSWALKS:
+        for walk, share in zip(WALKS, (0.45, 0.45, 0.1), strict=True):
+            out.append(("", f"crosswalk:{name}:{walk}", "person", 0.25 / len(CROSSWALKS) * share))
+    return out
+
+
+def build(args: argparse.Namespace):
+    from django.contrib.auth.models import User
+    from django.core.management import call_command
+
+    from accounts.services import team_create
+    from calibration.services import site_create, zone_save
+    from conflicts.models import Conflict, StudyCountRow, StudyCountSummary, StudyResults
+    from video_ingest.services import study_create
+
+    call_command("migrate", verbosity=0)
+    rng = np.random.default_rng(args.seed)
+    user = User.objects.create_user(username="bench", password="bench-site-counts-password")
+    site = site_create(team=team_create(name="Bench", owner=user), name="Bench intersection",
+                       camera_names=["cam1"], created_by=user)  # fmt: skip
+    for k, name in enumerate(CROSSWALKS):
+        zone_save(site=site, name=name, kind="crosswalk", polygon=[[k, 0], [k + 1, 0], [k + 1, 1]])
+    series = _series()
+    shares = np.array([s[3] for s in series])
+    n_intervals = round(args.hours * 4)
+    started = time.perf_counter()
+    for k in range(args.studies):
+        study = study_create(site=site, name=f"Study {k + 1:02d}", recorded_on=dt.date(2026, 3, 2) + dt.timedelta(k),
+                             start_time=dt.time(7, 0), created_by=user)  # fmt: skip
+        results = StudyResults.objects.create(study=study, tracking_fingerprint="bench")
+        results.counts_csv.name = f"studies/{study.pk}/results/counts.csv"  # never written: the page must not read it
+        results.save()
+        summary = StudyCountSummary.objects.create(study=study, counts_file=results.counts_csv.name,
+                                                   interval_s=900.0, observed_s=900.0 * n_intervals)  # fmt: skip
+        per_interval = rng.multinomial(args.road_users, np.tile(shares / n_intervals, n_intervals))
+        rows = [
+            StudyCountRow(summary=summary, interval_start=900.0 * q, interval_s=900.0, approach=a, movement=m,
+                          road_user_class=c, count=int(per_interval[q * len(series) + j]))
+            for q in range(n_intervals) for j, (a, m, c, _) in enumerate(series)
+        ]  # fmt: skip
+        StudyCountRow.objects.bulk_create(rows, batch_size=2000)
+        conflicts = []
+        for n in range(args.conflicts):
+            kind = TYPES[rng.integers(len(TYPES))]
+            a, b = rng.choice(APPROACHES, 2)
+            ped = kind == "pedestrian"
+            conflicts.append(Conflict(
+                study=study, conflict_id=f"{n}-{n + 1}-{n * 10}", t_min_ttc=float(rng.uniform(0, 3600 * args.hours)),
+                x=float(rng.uniform(0, 40)), y=float(rng.uniform(0, 40)), conflict_type=kind, first_id=str(n),
+                second_id=str(n + 1), first_class="person" if ped else "car", second_class="car",
+                first_movement=f"walk {WALKS[rng.integers(2)]}" if ped else f"{a} {TURNS[rng.integers(3)]}, lane 1",
+                second_movement=f"{b} {TURNS[rng.integers(3)]}", severity=SEVERITY[rng.integers(3)],
+                zone=CROSSWALKS[rng.integers(len(CROSSWALKS))] if ped else "",
+                review_status=REVIEW[rng.integers(3)],
+            ))  # fmt: skip
+        Conflict.objects.bulk_create(conflicts, batch_size=2000)
+    print(
+        f"built {args.studies} studies × {args.hours:g} h × {args.road_users:,} road users "
+        f"({StudyCountRow.objects.count():,} count rows, {Conflict.objects.count():,} conflicts) "
+        f"in {time.perf_counter() - started:.1f} s",
+        file=sys.stderr,
+    )
+    return user, site
+
+
+def timed(client, url: str) -> tuple[float, bytes]:
+    start = time.perf_counter()
+    response = client.get(url)
+    body = response.content
+    assert response.status_code == 200, (url, response.status_code)
+    return time.perf_counter() - start, body
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--studies", type=int, default=30)
+    parser.add_argument("--hours", type=float, default=1.0)
+    parser.add_argument("--road-users", type=int, default=10_000)
+    parser.add_argument("--conflicts", type=int, default=300, help="conflict rows per study")
+    parser.add_argument("--repeat", type=int, default=7)
+    parser.add_argument("--seed", type=int, default=1)
+    args = parser.parse_args()
+    import django
+    from django.db import connection
+    from django.test.utils import CaptureQueriesContext, setup_test_environment
+
+    django.setup()
+    setup_test_environment()  # the test client's host, as in the test suite
+    try:
+        from django.test import Client
+
+        user, site = build(args)
+        client = Client()
+        client.force_login(user)
+        print(f"\n{args.studies} studies × {args.hours:g} h × {args.road_users:,} road users, {args.conflicts} "
+              f"conflicts each; Django test client, warm = best / median of {args.repeat}\n")  # fmt: skip
+        print("| request | cold (s) | warm best (s) | warm median (s) | queries | response |")
+        print("| --- | ---: | ---: | ---: | ---: | ---: |")
+        for name, url in (
+            ("site counts and rates page", f"/sites/{site.pk}/counts/"),
+            ("the same, confirmed only", f"/sites/{site.pk}/counts/?scope=confirmed"),
+            ("site counts CSV", f"/sites/{site.pk}/counts.csv"),
+        ):
+            cold, body = timed(client, url)
+            warm = [timed(client, url)[0] for _ in range(args.repeat)]
+            with CaptureQueriesContext(connection) as queries:
+                timed(client, url)
+            assert b"no counts:" not in body, "a study was read without its summary"
+            print(f"| {name} | {cold:.3f} | {min(warm):.3f} | {statistics.median(warm):.3f} | {len(queries)} | "
+                  f"{len(body) / 1e3:.0f} kB |")  # fmt: skip
+    finally:
+        shutil.rmtree(VAR_DIR, ignore_errors=True)
+
+
+if __name__ == "__main__":
+    main()
