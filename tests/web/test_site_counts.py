@@ -50,8 +50,8 @@ def test_the_site_page_adds_up_its_studies_with_hand_computed_rates(member, site
     studies = _rows(html, "site-study-table")
     # A: 3 conflicts (all but rejected, the conflict list only) over 40 entering vehicles in 1 h = 75 per 1,000;
     # 2 on the crosswalk over 10 crossings = 200. B: half an hour, too short for a rate.
-    assert studies[0] == ["A Tuesday", "2026-03-10 07:00", "1 h", "40", "10", "3", "1", "75.00", "2", "200.00"]
-    assert studies[1] == ["B Wednesday", "2026-03-11 07:00", "30 min", "20", "10", "1", "1", "not given*", "1",
+    assert studies[0] == ["A Tuesday", "10 Mar 2026 07:00", "1 h", "40", "10", "3", "1", "75.00", "2", "200.00"]
+    assert studies[1] == ["B Wednesday", "11 Mar 2026 07:00", "30 min", "20", "10", "1", "1", "not given*", "1",
                           "not given*"]  # fmt: skip
     # The site: 4 over 60 in 1 h 30 min = 66.67; 3 over 20 crossings = 150.
     assert studies[2] == ["All studies with counts", "", "1 h 30 min", "60", "20", "4", "2", "66.67", "3", "150.00"]
