@@ -98,10 +98,6 @@ def _is_crossing(counts: pd.DataFrame) -> pd.Series:
     return counts["movement"].astype(str).str.startswith(CROSSWALK)
 
 
-def _number(value: float) -> str:
-    return f"{value:,.0f}" if math.isfinite(value) else "–"
-
-
 def _rate_text(value: float) -> str:
     return f"{value:,.2f}" if math.isfinite(value) else ""
 
