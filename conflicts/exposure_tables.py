@@ -107,7 +107,7 @@ def _interval(counts: pd.DataFrame) -> float:
     return nominal_interval(counts) if len(counts) else DEFAULT_INTERVAL_S
 
 
-def _rate_row(r: Mapping[str, Any]) -> RateRow:
+def rate_row(r: Mapping[str, Any]) -> RateRow:
     return RateRow(
         str(r["measure"]),
         int(r["conflicts"]),
@@ -118,7 +118,7 @@ def _rate_row(r: Mapping[str, Any]) -> RateRow:
     )
 
 
-def _pair_row(p: Mapping[str, Any], words: Callable[[str], str]) -> PairRow:
+def pair_row(p: Mapping[str, Any], words: Callable[[str], str]) -> PairRow:
     return PairRow(
         conflict_type=words(str(p["conflict_type"])),
         movement_a=str(p["movement_a"]),
@@ -134,12 +134,12 @@ def _pair_row(p: Mapping[str, Any], words: Callable[[str], str]) -> PairRow:
     )
 
 
-def _type_row(t: Mapping[str, Any], words: Callable[[str], str]) -> tuple[str, tuple[int, ...], int]:
+def type_row(t: Mapping[str, Any], words: Callable[[str], str]) -> tuple[str, tuple[int, ...], int]:
     kind = str(t["conflict_type"])
     return (words(kind) if kind != "all" else "all types", tuple(int(t[s]) for s in SEVERITIES), int(t["total"]))
 
 
-def _uncounted(pairs: pd.DataFrame) -> tuple[str, ...]:
+def uncounted_movements(pairs: pd.DataFrame) -> tuple[str, ...]:
     """The vehicle movements of the pairs that no vehicle counted in the counts (their volume is 0): the
     counts could not tell those vehicles' movement (they are among the unassigned)."""
     if not len(pairs):
@@ -170,10 +170,10 @@ def exposure_page(
     seconds = observed_s(counts)
     hours = seconds / 3600.0
     return ExposurePage(
-        rates=tuple(_rate_row(r) for r in rates.to_dict("records")),
-        pairs=tuple(_pair_row(p, words) for p in pairs.to_dict("records")),
+        rates=tuple(rate_row(r) for r in rates.to_dict("records")),
+        pairs=tuple(pair_row(p, words) for p in pairs.to_dict("records")),
         pair_table=pairs,
-        types=tuple(_type_row(t, words) for t in by_type_severity(movements).to_dict("records")),
+        types=tuple(type_row(t, words) for t in by_type_severity(movements).to_dict("records")),
         interval_labels=tuple(clock(start, s, first_day=start.date()) for s in quarters["interval_start"]),
         intervals=quarters,
         observed=observed_words(hours),
@@ -184,7 +184,7 @@ def exposure_page(
         ),
         total=len(movements),
         interval_minutes=f"{interval_s / 60:g}",
-        uncounted=_uncounted(pairs),
+        uncounted=uncounted_movements(pairs),
     )
 
 

@@ -29,10 +29,10 @@ from conflicts.count_tables import CROSSWALK, crosswalk_parts
 from conflicts.exposure_tables import (  # the Counts tab's rows, so the site's section reads like a study's
     TOO_SHORT_WORDS,
     ExposurePage,
-    _pair_row,
-    _rate_row,
-    _type_row,
-    _uncounted,
+    pair_row,
+    rate_row,
+    type_row,
+    uncounted_movements,
 )
 from conflicts.rates import MIN_RATE_HOURS, observed_words
 from conflicts.site_summaries import CONFLICT_GROUP_COLUMNS, StudyTables
@@ -222,10 +222,10 @@ def _exposure(movements: pd.DataFrame, counts: pd.DataFrame, words: Callable[[st
     pairs = by_movement_pair(movements, counts, DEFAULT_INTERVAL_S, min_rate_hours=MIN_RATE_HOURS)
     rates = exposure_rates(movements, counts, min_rate_hours=MIN_RATE_HOURS)
     return ExposurePage(
-        rates=tuple(_rate_row(r) for r in rates.to_dict("records")),
-        pairs=tuple(_pair_row(p, words) for p in pairs.to_dict("records")),
+        rates=tuple(rate_row(r) for r in rates.to_dict("records")),
+        pairs=tuple(pair_row(p, words) for p in pairs.to_dict("records")),
         pair_table=pairs,
-        types=tuple(_type_row(t, words) for t in by_type_severity(movements).to_dict("records")),
+        types=tuple(type_row(t, words) for t in by_type_severity(movements).to_dict("records")),
         interval_labels=(),
         intervals=pd.DataFrame(),
         observed=observed_words(hours),
@@ -236,7 +236,7 @@ def _exposure(movements: pd.DataFrame, counts: pd.DataFrame, words: Callable[[st
         ),
         total=len(movements),
         interval_minutes=f"{DEFAULT_INTERVAL_S / 60:g}",
-        uncounted=_uncounted(pairs),
+        uncounted=uncounted_movements(pairs),
     )
 
 
