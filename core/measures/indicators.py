@@ -50,7 +50,7 @@ from .interactions import (
     ttc_gate,
 )
 from .kinematics import HEADING_MIN_SPEED, hold_heading, wrap_deg
-from .movements import SiteMovements, track_path
+from .movements import MOVING_MPS, SiteMovements, track_path
 from .path_ttc import Motion, motion_of, predicted_placements, predicted_ttc
 from .pet import PetInput, PetResult, pet_batch
 from .settings import ConflictSettings
@@ -60,6 +60,9 @@ from .zones import Movement, Zone, track_movement
 
 #: Paths crossing at less than this angle are "parallel" when ordering first and second.
 _PARALLEL_DEG = 10.0
+#: A vehicle's footprint orientation is measured once its track has moved this far (m) at MOVING_MPS or more:
+#: the tracker's heading smoother takes a heading from motion after 2 m (core.tracking.heading.HeadingConfig).
+ORIENTED_M = 2.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -79,6 +82,10 @@ class RoadUserSeries:
         path_name: that path's name (``"EB through, lane 2"``, or the engineer's name of a site movement); "".
         travels: its track (a vehicle's or a cyclist's) travels at least :data:`.movements.MIN_PATH_M` at
             1 m/s or more, so that its ``movement`` (entry and turn) is known even on no learned path.
+        oriented: its footprint's orientation was measured: the road user is a pedestrian (a disc), or its
+            track moves at least :data:`ORIENTED_M` at 1 m/s or more at some time (a vehicle's heading comes
+            from its motion; one that never moves has only the axis of its image boxes, which is tens of
+            degrees off from an oblique view).
     """
 
     track: int
@@ -100,6 +107,7 @@ class RoadUserSeries:
     path: int = -1
     path_name: str = ""
     travels: bool = False
+    oriented: bool = True
 
     @property
     def pos(self) -> FloatArray:
@@ -175,6 +183,7 @@ class TrackCache:
         self._direction: dict[int, FloatArray] = {}
         self._movement: dict[int, Movement] = {}
         self._travels: dict[int, bool] = {}
+        self._oriented: dict[int, bool] = {}
         self._index: StepIndex | None = None
         self._row_direction: FloatArray | None = None
         self._row_seen: BoolArray | None = None
@@ -216,6 +225,14 @@ class TrackCache:
             self._travels[k] = bool(len(track_path(self.traj, k)))
         return self._travels[k]
 
+    def oriented(self, k: int) -> bool:
+        """Whether track ``k`` moves :data:`ORIENTED_M` or more at :data:`.movements.MOVING_MPS` or more."""
+        if k not in self._oriented:
+            speed = self.traj.speed[self.traj.rows(k)]
+            moving = speed[np.isfinite(speed) & (speed >= MOVING_MPS)]
+            self._oriented[k] = bool(moving.sum() * self.traj.dt >= ORIENTED_M)
+        return self._oriented[k]
+
     def movement(self, k: int) -> Movement:
         if k not in self._movement:
             self._movement[k] = track_movement(self.traj, k, self.zones)
@@ -252,6 +269,7 @@ def _series(traj: Trajectories, cache: TrackCache, k: int, rows: IntArray) -> Ro
         path=int(cache.movements.track_path[k]) if cache.movements is not None else -1,
         path_name=path.name if cache.movements is not None and (path := cache.movements.path_of(k)) else "",
         travels=int(traj.track_category[k]) != PEDESTRIAN and cache.travels(k),
+        oriented=int(traj.track_category[k]) == PEDESTRIAN or cache.oriented(k),
     )
 
 

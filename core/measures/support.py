@@ -11,8 +11,11 @@ noisy velocity, makes "conflicts" no camera ever saw. So every flag carries its 
   conflict and counts in no conflict rate; it is listed apart with its evidence, for a look at the video.
 * **needs_look** — either road user was not seen by any camera within ``seen_window_s`` of the min-TTC
   tick (the flag rests on a bridged gap), or its kinematics over the conflict period are physically
-  implausible (:data:`KINEMATIC_BOUNDS`). Listed apart with the reason; an engineer who finds it real
-  after a look can confirm it.
+  implausible (:data:`KINEMATIC_BOUNDS`), or it is a vehicle that never moved while tracked (less than
+  :data:`~.indicators.ORIENTED_M` at 1 m/s or more: the tracker takes a heading from motion, so such a
+  footprint's orientation is only its image boxes' axis — tens of degrees off from an oblique view, and a
+  4–12 m footprint turned that far reaches into the next lane). Listed apart with the reason; an engineer
+  who finds it real after a look can confirm it.
 * **conflict** — everything else: the conflict table, the rates and the agency's report.
 
 The evidence, per road user (``first_`` / ``second_``):
@@ -261,6 +264,13 @@ def flag_support(ind: InteractionIndicators, period: tuple[int, int], settings: 
             f"{role}_max_yaw_rate": max_yaw,
         }
         reasons += _unsupported(user, role, gap, window) + _implausible(user, span, yaw, role)
+        # Only our own tracks say how a heading was found (the cameras column is theirs); an imported file's
+        # headings are taken as measured, as its gaps are (nothing is known either way).
+        if not user.oriented and user.cameras is not None:
+            reasons.append(
+                f"the {role} road user ({user.cls} {user.track_id}) never moved while tracked: its footprint's "
+                "orientation is a guess from its image boxes, and the TTC depends on it"
+            )
     tick = float(np.median(np.diff(ind.t))) if len(ind.t) > 1 else 0.0
     row["under_threshold_s"] = float(ind.t[period[1]] - ind.t[period[0]]) + tick
     listing = "overlap" if ind.min_ttc <= 0.0 else ("needs_look" if reasons else "conflict")

@@ -148,6 +148,43 @@ def test_a_vehicle_that_moves_sideways_to_its_footprint_needs_a_look_and_one_a_f
     assert len(slight.conflicts) == 1
 
 
+def _standing_and_crossing(moved_first: bool) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """A car standing at the origin (heading 0) the whole time, or one that first drives 3 m east at 1.5 m/s
+    (2 s) and then stands there; a car driving north at 10 m/s on x = 0 whose track ends with its centre at
+    y = -10 m: its front bumper (2 m ahead of the centre) is then 7 m from the standing car's side (y = -1 m),
+    so the min TTC is 7 / 10 = 0.7 s."""
+    t = ticks(0, 4)
+    if moved_first:
+        standing = piecewise(
+            1, "car", t=t, start=(-3.0, 0.0), size=CAR,
+            velocity=lambda tt: (np.where(tt < 2.0 - 1e-9, 1.5, 0.0), np.zeros_like(tt)),
+        )  # fmt: skip
+    else:
+        standing = straight(1, "car", at=(0.0, 0.0), velocity=(0.0, 0.0), t=t, size=CAR)
+    crossing = straight(2, "car", at=(0.0, -10.0), velocity=(0.0, 10.0), t=t, size=CAR, t_ref=4.0)
+    return standing, crossing
+
+
+def test_a_flag_with_a_vehicle_that_never_moved_needs_a_look_its_orientation_being_a_guess() -> None:
+    standing, crossing = _standing_and_crossing(moved_first=False)
+    table = find_conflicts(scene(_seen(standing), _seen(crossing)))
+    assert table.conflicts.empty
+    assert len(table.needs_look) == 1
+    row = table.needs_look.iloc[0]
+    assert row["ttc"] == pytest.approx(0.7, abs=0.01)
+    assert "road user (car 1) never moved while tracked" in row["reason"]
+    assert "orientation is a guess from its image boxes" in row["reason"]
+
+
+def test_a_vehicle_that_moved_before_it_stood_keeps_the_conflict_and_imported_tracks_are_taken_as_measured() -> None:
+    standing, crossing = _standing_and_crossing(moved_first=True)  # 3 m at 1.5 m/s: its heading is measured
+    moved = find_conflicts(scene(_seen(standing), _seen(crossing)))
+    assert len(moved.conflicts) == 1 and moved.needs_look.empty
+    # Without the tracker's cameras column nothing says how the headings were found: the flag stays.
+    imported = find_conflicts(scene(*_standing_and_crossing(moved_first=False)))
+    assert len(imported.conflicts) == 1 and imported.needs_look.empty
+
+
 def test_footprints_that_overlap_are_listed_apart_not_as_conflicts() -> None:
     t = ticks(0, 6)
     lead = straight(1, "car", at=(20.0, 0.0), velocity=(5.0, 0.0), t=t, size=CAR)
