@@ -5,6 +5,7 @@
     python -m simulation --seconds 60 --out var/scene           # also write site, detections, truth
     python -m simulation conflicts --seed 21 --seconds 180      # staged conflicts: found vs true
     python -m simulation counts --seed 21 --seconds 180         # turning-movement and crosswalk counts vs true
+    python -m simulation before-after --scene-seeds 1 2 3       # before/after: a known change found, no other
 
 The detections go through the Detections-file dicts (as a real file would), then
 :func:`core.tracking.pipeline.run`; the report is :meth:`simulation.evaluate.Report.markdown`
@@ -30,6 +31,7 @@ from core.measures.counts import write_counts
 from core.tracking.pipeline import PipelineConfig, run, run_chunked
 from core.tracking.trajectories import write_trajectories
 
+from . import before_after
 from .conflict_eval import conflict_tables, evaluate_conflicts
 from .counts_eval import evaluate_counts
 from .evaluate import evaluate
@@ -166,6 +168,9 @@ def main(argv: list[str] | None = None) -> None:
         return
     if args_in[:1] == ["counts"]:
         counts_main(args_in[1:])
+        return
+    if args_in[:1] == ["before-after"]:
+        before_after.main(args_in[1:])
         return
     if args_in[:1] == ["scripted"]:
         scripted_main(args_in[1:])

@@ -28,13 +28,17 @@ before and ``n2`` over ``E2`` after (sums over each side's studies):
   *central* p-value), and the interval on ``R`` is the exact Clopper–Pearson interval on ``p`` mapped by
   ``R = p / (1 − p) · E1 / E2``: so "significant at 5 %" and "the 95 % interval leaves out 1" always agree.
 * **Overdispersion.** With one study per side, Poisson is assumed (the counts' variance is their mean). With
-  several studies on a side, a quasi-Poisson dispersion ``φ = max(1, X² / df)`` is estimated from the studies'
+  several studies on a side, a quasi-Poisson dispersion ``φ = X² / df`` is estimated from the studies'
   counts: ``X² = Σ (n_i − E_i·r̂)² / (E_i·r̂)`` over every study of both sides (``r̂`` its side's rate), ``df``
-  = the number of studies less 2. Every count is then divided by ``φ`` (the effective counts of the
-  quasi-likelihood: the same rates, ``φ`` times the variance) and the same exact formulas are used on the
+  = the number of studies less 2. When ``φ`` > 1, every count is divided by ``φ`` (the effective counts of
+  the quasi-likelihood: the same rates, ``φ`` times the variance), the same exact formulas are used on the
   effective counts (the binomial tails and the Clopper–Pearson and Garwood bounds through the regularized
-  incomplete beta and gamma functions, defined for counts that are not whole), which widens every interval
-  and weakens the test; ``φ`` is never below 1 (an estimate from few studies never narrows an interval).
+  incomplete beta and gamma functions, defined for counts that are not whole), and, ``φ`` being an estimate,
+  the p-value and the intervals are referred to Student's t with ``df`` degrees of freedom instead of the
+  normal (:func:`t_level`: the p-value's normal score read on t; the intervals at the level whose normal
+  quantile is t's, 99.45 % for 95 % on 4 df). This widens every interval and weakens the test. When the
+  studies vary no more than Poisson says (``φ`` ≤ 1), Poisson is assumed, exact: an estimate from a few
+  studies never narrows an interval (``φ`` is reported as 1).
 * **Change** ``100 · (R − 1)`` %, and ``significant`` when the p-value is below :data:`ALPHA`.
 
 What has no answer is NaN with a note, never a division by zero: no exposure on a side (no rate, no test),
@@ -51,7 +55,7 @@ from typing import Final
 
 import numpy as np
 import pandas as pd
-from scipy.special import betainc, betaincinv, gammaincinv
+from scipy.special import betainc, betaincinv, gammaincinv, ndtr, ndtri, stdtr, stdtrit
 
 from .classify import CONFLICT_TYPES
 from .exposure import PER, crossing_volumes, vehicle_volumes
@@ -155,11 +159,29 @@ def _odds_ratio(p: float, odds_scale: float) -> float:
     return math.inf if p >= 1.0 else p / (1.0 - p) * odds_scale
 
 
+def t_level(level: float, df: int) -> float:
+    """The normal-theory level whose quantile is Student's t's with ``df`` degrees of freedom at ``level``
+    (``level`` itself for ``df = 0``: no dispersion estimated): 0.9945 for 95 % and 4 df (t = 2.776)."""
+    if df <= 0:
+        return level
+    return float(2.0 * ndtr(stdtrit(df, (1.0 + level) / 2.0)) - 1.0)
+
+
+def _t_p_value(p: float, df: int) -> float:
+    """An exact p-value ``p`` referred to Student's t with ``df`` degrees of freedom through its normal score."""
+    if df <= 0 or not math.isfinite(p) or p >= 1.0:
+        return p
+    z = float(ndtri(1.0 - p / 2.0))
+    return float(2.0 * stdtr(df, -z)) if math.isfinite(z) else 0.0
+
+
 def rate_ratio_test(
-    n1: float, e1: float, n2: float, e2: float, *, dispersion: float = 1.0, level: float = 1 - ALPHA
+    n1: float, e1: float, n2: float, e2: float, *, dispersion: float = 1.0, df: int = 0, level: float = 1 - ALPHA
 ) -> RatioTest:
     """The conditional binomial test of the ratio of two Poisson rates (module docstring): ``n1`` events over
-    exposure ``e1`` before, ``n2`` over ``e2`` after; ``dispersion`` ``φ`` ≥ 1 divides both counts.
+    exposure ``e1`` before, ``n2`` over ``e2`` after; a ``dispersion`` ``φ`` above 1 divides both counts and,
+    estimated on ``df`` > 0 degrees of freedom, refers the p-value and the interval to Student's t
+    (:func:`t_level`); ``φ`` ≤ 1 is Poisson (``df`` is not used).
 
     Returns:
         the :class:`RatioTest`; without exposure on a side every number is NaN; with no event on either
@@ -168,6 +190,7 @@ def rate_ratio_test(
     if min(n1, n2) < 0 or not (math.isfinite(n1) and math.isfinite(n2)):
         raise ValueError(f"counts of events are finite and not negative, not {n1} and {n2}")
     phi = max(float(dispersion), 1.0) if math.isfinite(dispersion) else 1.0
+    df = df if phi > 1.0 else 0  # counts that vary no more than Poisson's: Poisson, exact
     if not (_positive(e1) and _positive(e2)):
         return RatioTest(math.nan, math.nan, math.nan, math.nan, phi)
     m1, m2 = n1 / phi, n2 / phi
@@ -175,8 +198,8 @@ def rate_ratio_test(
     if m == 0:
         return RatioTest(math.nan, 0.0, math.inf, 1.0, phi)
     below, above = binomial_tails(m2, m, e2 / (e1 + e2))
-    p_value = min(1.0, 2.0 * min(below, above))
-    p_low, p_high = clopper_pearson(m2, m, level)
+    p_value = _t_p_value(min(1.0, 2.0 * min(below, above)), df)
+    p_low, p_high = clopper_pearson(m2, m, t_level(level, df))
     scale = e1 / e2
     ratio = math.inf if n1 == 0 else (n2 / e2) / (n1 / e1)
     return RatioTest(ratio, _odds_ratio(p_low, scale), _odds_ratio(p_high, scale), p_value, phi)
@@ -323,9 +346,10 @@ def compare(before: Sequence[StudyInput], after: Sequence[StudyInput], *, level:
     for _, g in groups.iterrows():
         tb = [_tally(s, g) for s in before]
         ta = [_tally(s, g) for s in after]
-        phi, _ = dispersion([tb, ta])
-        b, a = _Side.of(tb, phi, level), _Side.of(ta, phi, level)
-        test = rate_ratio_test(b.conflicts, b.exposure, a.conflicts, a.exposure, dispersion=phi, level=level)
+        phi, df = dispersion([tb, ta])
+        side_level = t_level(level, df if phi > 1.0 else 0)
+        b, a = _Side.of(tb, phi, side_level), _Side.of(ta, phi, side_level)
+        test = rate_ratio_test(b.conflicts, b.exposure, a.conflicts, a.exposure, dispersion=phi, df=df, level=level)
         rows.append((*(g[k] for k in _KEY), g["exposure_of"], *b.row(), *a.row(), test.ratio, test.low, test.high,
                      test.change_pct, test.p_value, test.significant, test.dispersion,
                      _note(str(g["exposure_of"]), b, a)))  # fmt: skip

@@ -11,7 +11,7 @@ import math
 import numpy as np
 import pandas as pd
 import pytest
-from scipy.stats import binomtest, chi2
+from scipy.stats import binomtest, chi2, norm, t
 
 from core.measures.before_after import (
     ALPHA,
@@ -31,6 +31,7 @@ from core.measures.before_after import (
     poisson_interval,
     rate_interval,
     rate_ratio_test,
+    t_level,
 )
 from core.measures.breakdowns import by_movement_pair
 from core.measures.counts import COUNT_COLUMNS
@@ -134,6 +135,20 @@ def test_a_dispersion_widens_the_interval_and_weakens_the_test() -> None:
     # Dividing by φ = 2 is the test of the halved counts: 20 against 10.
     assert wider.p_value == pytest.approx(rate_ratio_test(20, 1000.0, 10, 1000.0).p_value)
     assert rate_ratio_test(40, 1000.0, 20, 1000.0, dispersion=0.5).p_value == poisson.p_value  # never below 1
+
+
+def test_an_estimated_dispersion_is_referred_to_students_t() -> None:
+    assert t_level(0.95, 0) == 0.95
+    assert t_level(0.95, 4) == pytest.approx(2 * norm.cdf(t.ppf(0.975, 4)) - 1)  # 0.9945
+    exact = rate_ratio_test(40, 1000.0, 20, 1000.0, dispersion=2.0)
+    on_t = rate_ratio_test(40, 1000.0, 20, 1000.0, dispersion=2.0, df=4)
+    assert on_t.p_value == pytest.approx(2 * t.sf(norm.isf(exact.p_value / 2), 4))
+    assert on_t.low < exact.low and on_t.high > exact.high and on_t.ratio == exact.ratio
+    assert on_t.low == pytest.approx(
+        rate_ratio_test(40, 1000.0, 20, 1000.0, dispersion=2.0, level=t_level(0.95, 4)).low
+    )
+    # Counts that vary no more than Poisson's: the exact Poisson test, whatever df.
+    assert rate_ratio_test(40, 1000.0, 20, 1000.0, dispersion=1.0, df=4) == rate_ratio_test(40, 1000.0, 20, 1000.0)
 
 
 def test_the_dispersion_of_several_studies_by_hand() -> None:
@@ -260,7 +275,7 @@ def test_several_studies_a_side_sum_and_estimate_a_dispersion() -> None:
     )
     # 11 and 0 over 540 each (expected 5.5 each): X² = 2 · 5.5² / 5.5 = 11, one degree of freedom.
     assert everything["dispersion"] == pytest.approx(11.0)
-    phi = rate_ratio_test(11, 1080.0, 14, 1000.0, dispersion=11.0)
+    phi = rate_ratio_test(11, 1080.0, 14, 1000.0, dispersion=11.0, df=1)
     assert everything["p_value"] == pytest.approx(phi.p_value) and everything["ratio_high"] == pytest.approx(phi.high)
 
 

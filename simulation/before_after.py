@@ -1,0 +1,220 @@
+"""Does the before / after comparison (:mod:`core.measures.before_after`) find a known change, and only then?
+
+    python -m simulation before-after                          # Poisson draws: 2,000 seeds, seconds
+    python -m simulation before-after --scene-seeds 1 2 3 4 5  # also harness scenes (about 2 min each)
+
+Two checks, both reported as the share of seeds whose comparison is significant at 5 %:
+
+* **Poisson draws** (:func:`poisson_check`): each study's conflicts are drawn from a known Poisson rate per
+  1,000 entering vehicles over a known exposure (default 20 per 1,000 over 3,000 vehicles before, 3,300
+  after: traffic grew by a tenth), the after side at the rate times ``change`` (default 0.5, halved) or at the
+  same rate; a thousand seeds take seconds, which is what it takes to measure a false-alarm rate near 5 % (a
+  handful of scenes cannot). With ``studies`` per side above one and ``variation`` above 0, each study's rate
+  is the rate times a gamma draw of mean 1 and that squared coefficient of variation (negative-binomial
+  counts: days differ more than Poisson says), and the check is run with the dispersion estimate and without
+  it (Poisson assumed), to show what the estimate is for.
+* **Harness scenes** (:func:`scene_check`): studies of the ground-truth generator's intersection
+  (:func:`.generate.conflict_scenario`: congested, courteous traffic, one staged pedestrian near-miss per 12 s
+  and the staged rear-end and left-turn mistakes), each seed one study "before" with the staged pedestrian
+  near-misses and one "after" with half as many (the known change: a treatment that halves the pedestrians
+  stepping out in front of a vehicle), on a new draw of the traffic. The conflicts are the conflict pipeline's
+  (:func:`core.measures.find_conflicts`) and the counts the counting's (:func:`core.measures.counts.count_study`)
+  on the **true** trajectories, with the true movements: the scenes are simulated but not filmed, detected or
+  tracked (that takes minutes a scene and is measured by ``python -m simulation conflicts`` / ``counts``; what
+  is checked here is the statistics). The same-rate comparisons are the "before" studies of consecutive seeds
+  (same design, different traffic). The staged near-misses are a fixed number per study, not Poisson, so the
+  scenes' false alarms can only be fewer than the draws'.
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from core.measures import find_conflicts, trajectories_from_frame, zones_from_site
+from core.measures.before_after import StudyInput, compare, dispersion, rate_ratio_test
+from core.measures.counts import count_study
+from core.measures.exposure import conflict_movements
+
+from .agents import simulate
+from .counts_eval import true_movements
+from .generate import conflict_scenario, truth_frame
+from .layout import default_layout
+from .staging import ConflictStaging
+
+
+@dataclass(frozen=True)
+class DrawResult:
+    """How often the comparison was significant over ``seeds`` draws: with the rate changed by ``change``
+    (``detected``) and unchanged (``false_alarms``); the ``poisson_*`` ones with ``φ = 1`` forced."""
+
+    seeds: int
+    change: float
+    detected: int
+    false_alarms: int
+    poisson_detected: int
+    poisson_false_alarms: int
+
+
+def _draw_side(
+    rng: np.random.Generator, rate_per_1000: float, exposure: float, studies: int, variation: float
+) -> list[tuple[int, float]]:
+    """``studies`` studies' ``(conflicts, exposure)``, each of ``exposure / studies`` entering vehicles."""
+    each = exposure / studies
+    out = []
+    for _ in range(studies):
+        factor = rng.gamma(1.0 / variation, variation) if variation > 0 else 1.0
+        out.append((int(rng.poisson(rate_per_1000 * factor * each / 1000.0)), each))
+    return out
+
+
+def _significant(before: list[tuple[int, float]], after: list[tuple[int, float]], *, poisson: bool) -> bool:
+    phi, df = (1.0, 0) if poisson else dispersion([before, after])
+    n1, e1 = sum(n for n, _ in before), sum(e for _, e in before)
+    n2, e2 = sum(n for n, _ in after), sum(e for _, e in after)
+    return rate_ratio_test(n1, e1, n2, e2, dispersion=phi, df=df).significant
+
+
+def poisson_check(
+    seeds: int = 2000,
+    *,
+    rate_per_1000: float = 20.0,
+    exposure_before: float = 3000.0,
+    exposure_after: float = 3300.0,
+    change: float = 0.5,
+    studies: int = 1,
+    variation: float = 0.0,
+) -> DrawResult:
+    """The Poisson draws of the module docstring, seed by seed (seed ``k``: ``default_rng(k)``)."""
+    counts = np.zeros(4, np.int64)
+    for seed in range(seeds):
+        rng = np.random.default_rng(seed)
+        before = _draw_side(rng, rate_per_1000, exposure_before, studies, variation)
+        changed = _draw_side(rng, rate_per_1000 * change, exposure_after, studies, variation)
+        same = _draw_side(rng, rate_per_1000, exposure_after, studies, variation)
+        counts += [
+            _significant(before, changed, poisson=False),
+            _significant(before, same, poisson=False),
+            _significant(before, changed, poisson=True),
+            _significant(before, same, poisson=True),
+        ]
+    return DrawResult(seeds, change, *(int(c) for c in counts))
+
+
+def scene_study(seed: int, seconds: float, staged: int) -> StudyInput:
+    """One harness study (module docstring): the scene of :func:`.generate.generate_scene` for
+    ``conflict_scenario(seed, seconds, staged)``, not filmed; its conflicts and counts on the true
+    trajectories."""
+    cfg = conflict_scenario(seed=seed, duration_s=seconds, staged_conflicts=staged)
+    staging = ConflictStaging(
+        cfg.seed,
+        pedestrian_events=cfg.staged_conflicts,
+        late_braker_share=cfg.late_braker_share,
+        aggressive_turn_share=cfg.aggressive_turn_share,
+    )
+    population = simulate(
+        np.random.default_rng(cfg.seed), duration_s=cfg.duration_s, fps=cfg.fps,
+        vehicle_rate_per_lane=cfg.vehicle_rate_per_lane, cyclist_share=cfg.cyclist_share,
+        pedestrian_rate=cfg.pedestrian_rate, group_mean=cfg.group_mean, staging=staging,
+    )  # fmt: skip
+    layout = default_layout()
+    zones = zones_from_site({"zones": list(layout.zones)})
+    traj = trajectories_from_frame(truth_frame(population))
+    movements = true_movements(traj)
+    conflicts = find_conflicts(traj, zones=zones, movements=movements).conflicts
+    counts = count_study(traj, zones, movements, span=(0.0, seconds)).table
+    crosswalks = [z.name for z in zones if z.kind == "crosswalk"]
+    return StudyInput(conflict_movements(conflicts, crosswalks=crosswalks), counts)
+
+
+#: The groups the scene check reports: (group, conflict type) of :data:`core.measures.before_after.COMPARE_COLUMNS`.
+SCENE_GROUPS = (("crosswalks", "pedestrian"), ("type", "pedestrian"), ("all", ""))
+
+
+def _rows(table: pd.DataFrame, label: str) -> list[str]:
+    lines = []
+    keyed = table.set_index(["group", "conflict_type"])
+    for key in SCENE_GROUPS:
+        if key not in keyed.index:
+            continue
+        r = keyed.loc[key]
+        r = r.iloc[0] if isinstance(r, pd.DataFrame) else r
+        lines.append(
+            f"| {label} | {key[0]} {key[1]} | {r['before_conflicts']} / {r['before_exposure']:,.0f} | "
+            f"{r['after_conflicts']} / {r['after_exposure']:,.0f} | {r['ratio']:.2f} [{r['ratio_low']:.2f}, "
+            f"{r['ratio_high']:.2f}] | {r['p_value']:.4f} | {'yes' if r['significant'] else 'no'} |"
+        )
+    return lines
+
+
+def scene_check(seeds: Sequence[int], seconds: float = 600.0) -> tuple[list[str], dict[str, tuple[int, int]]]:
+    """The harness scenes of the module docstring: the markdown rows of each comparison, and per group
+    ``"changed <group>"`` / ``"same <group>"`` → (significant, comparisons)."""
+    staged = max(1, round(seconds / 12.0))
+    before = {s: scene_study(s, seconds, staged) for s in seeds}
+    after = {s: scene_study(s + 1000, seconds, staged // 2) for s in seeds}
+    lines: list[str] = []
+    tally: dict[str, list[int]] = {}
+
+    def add(kind: str, table: pd.DataFrame, label: str) -> None:
+        lines.extend(_rows(table, label))
+        for g, t in SCENE_GROUPS:
+            hit = table[(table["group"] == g) & (table["conflict_type"] == t)]
+            entry = tally.setdefault(f"{kind} {g} {t}".strip(), [0, 0])
+            entry[0] += int(hit["significant"].any())
+            entry[1] += 1
+
+    for s in seeds:
+        add("changed", compare([before[s]], [after[s]]), f"seed {s}: staged {staged} → {staged // 2}")
+    for a, b in itertools.pairwise(seeds):
+        add("same", compare([before[a]], [before[b]]), f"seeds {a} / {b}: staged {staged} both")
+    return lines, {k: (v[0], v[1]) for k, v in tally.items()}
+
+
+def main(argv: list[str]) -> None:
+    """``python -m simulation before-after`` (module docstring)."""
+    ap = argparse.ArgumentParser(
+        prog="python -m simulation before-after", description="Before/after: a known change found, and no other."
+    )
+    ap.add_argument("--seeds", type=int, default=2000, help="Poisson draws (seeds 0..N-1)")
+    ap.add_argument("--rate", type=float, default=20.0, help="conflicts per 1,000 entering vehicles before")
+    ap.add_argument("--exposure", type=float, nargs=2, default=(3000.0, 3300.0), help="entering vehicles before, after")
+    ap.add_argument("--change", type=float, default=0.5, help="the after rate / the before rate (0.5: halved)")
+    ap.add_argument("--studies", type=int, default=1, help="studies per side (the exposure is shared among them)")
+    ap.add_argument("--variation", type=float, default=0.0, help="squared CV of each study's rate (gamma; 0: Poisson)")
+    ap.add_argument(
+        "--scene-seeds", type=int, nargs="*", default=[], help="harness scenes (seed: before, +1000: after)"
+    )
+    ap.add_argument("--seconds", type=float, default=600.0, help="length of a harness study, s")
+    args = ap.parse_args(argv)
+    t0 = time.process_time()
+    r = poisson_check(
+        args.seeds, rate_per_1000=args.rate, exposure_before=args.exposure[0], exposure_after=args.exposure[1],
+        change=args.change, studies=args.studies, variation=args.variation,
+    )  # fmt: skip
+    print(
+        f"Poisson draws: {args.seeds} seeds, {args.rate:g} conflicts per 1,000 entering vehicles over "
+        f"{args.exposure[0]:,.0f} before and {args.exposure[1]:,.0f} after, {args.studies} stud"
+        f"{'y' if args.studies == 1 else 'ies'} a side, variation {args.variation:g}; "
+        f"{time.process_time() - t0:.1f} s CPU\n"
+    )
+    print("| comparison | significant at 5 % (dispersion estimated) | (Poisson assumed) |")
+    print("|---|---:|---:|")
+    print(f"| rate × {args.change:g} (detected) | {r.detected / r.seeds:.3f} | {r.poisson_detected / r.seeds:.3f} |")
+    print(f"| same rate (false alarms) | {r.false_alarms / r.seeds:.3f} | {r.poisson_false_alarms / r.seeds:.3f} |")
+    if args.scene_seeds:
+        t1 = time.process_time()
+        lines, tally = scene_check(args.scene_seeds, args.seconds)
+        print(f"\nHarness scenes: {args.seconds:g} s each; {time.process_time() - t1:.0f} s CPU\n")
+        print("| studies | group | before: conflicts / exposure | after | ratio [95 % CI] | p | significant |")
+        print("|---|---|---:|---:|---|---:|---|")
+        print("\n".join(lines))
+        print("\n| comparison, group | significant / comparisons |\n|---|---:|")
+        for key, (hits, n) in tally.items():
+            print(f"| {key} | {hits} / {n} |")
