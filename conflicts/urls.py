@@ -2,7 +2,7 @@
 
 from django.urls import path
 
-from conflicts import count_views, evidence_views, export_views, movement_views, review_views, views
+from conflicts import before_after_views, count_views, evidence_views, export_views, movement_views, review_views, views
 
 urlpatterns = [
     path("vendor/plotly.min.js", views.plotly_js, name="vendor-plotly"),
@@ -38,6 +38,10 @@ urlpatterns = [
     path("conflicts/<int:conflict_pk>/evidence/", evidence_views.conflict_evidence_request, name="conflict-evidence"),
     path("sites/<int:site_id>/movements/", movement_views.site_movements_view, name="site-movements"),
     path("sites/<int:site_id>/movements.json", movement_views.site_movements_file, name="site-movements-file"),
+    path("sites/<int:site_id>/before-after/", before_after_views.site_before_after, name="site-before-after"),
+    path(
+        "sites/<int:site_id>/before-after.csv", before_after_views.site_before_after_csv, name="site-before-after-csv"
+    ),
     path("movements/<int:movement_id>/", movement_views.site_movement_edit, name="site-movement-edit"),
     path("evidence/<int:evidence_pk>/video.webm", evidence_views.evidence_file, name="evidence-file"),
 ]
