@@ -172,26 +172,26 @@ def rates_figure(table: pd.DataFrame, words: Callable[[str], str] = lambda kind:
     """The rates before and after of the groups per 1,000 entering vehicles or crossing pedestrians (all, by
     type, on the crosswalks) with their intervals; a trace per side, ``meta.role`` ``before-after-rate``."""
     shown = table[table["group"].isin(("all", "type", "crosswalks")) & table["exposure_of"].isin((ENTERING, CROSSINGS))]
-    labels = [plot_text(f"{group_words(r, words)} (per 1,000 {r['exposure_of']})") for r in shown.to_dict("records")]
+    labels = [plot_text(f"{group_words(r, words)} · per 1,000 {r['exposure_of']}") for r in shown.to_dict("records")]
     data = []
     for side in ("before", "after"):
         rate, low, high = f"{side}_per_1000", f"{side}_low", f"{side}_high"
         data.append({
-            "type": "scatter", "mode": "markers", "name": side, "x": labels, "y": plain(shown[rate]),
-            "error_y": _errors(shown, rate, low, high),
+            "type": "scatter", "mode": "markers", "orientation": "h", "name": side, "x": plain(shown[rate]),
+            "y": labels, "error_x": _errors(shown, rate, low, high),
             "marker": {"size": 10, "color": SIDE_COLOURS[side], "symbol": "circle" if side == "before" else "diamond"},
-            "hovertemplate": f"%{{x}}<br>{side}: %{{y:.2f}} per 1,000<extra></extra>",
+            "hovertemplate": f"%{{y}}<br>{side}: %{{x:.2f}} per 1,000<extra></extra>",
             "meta": {"role": "before-after-rate", "side": side, "conflicts": shown[f"{side}_conflicts"].tolist()},
         })  # fmt: skip
     return {
         "data": data,
         "layout": {
-            "height": 380,
-            "margin": {"l": 60, "r": 10, "t": 10, "b": 140},
+            "height": max(240, 90 + 40 * len(shown)),
+            "margin": {"l": 10, "r": 10, "t": 10, "b": 50},
             "scattermode": "group",
-            "xaxis": {"type": "category", "automargin": True},
-            "yaxis": {"title": {"text": "conflicts per 1,000 (95 % interval)"}, "rangemode": "tozero"},
-            "legend": {"orientation": "h", "y": 1.08},
+            "xaxis": {"title": {"text": "conflicts per 1,000 (95 % interval)"}, "rangemode": "tozero"},
+            "yaxis": {"type": "category", "autorange": "reversed", "automargin": True},
+            "legend": {"orientation": "h", "y": 1.02, "yanchor": "bottom"},
         },
     }
 

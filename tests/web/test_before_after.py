@@ -122,8 +122,8 @@ def test_two_studies_compared_with_hand_computed_answers(member, site, pair) -> 
     figure = json.loads(re.search(r'<script id="fig-before-after-rates" type="application/json">(.*?)</script>',
                                   html, re.S).group(1))  # fmt: skip
     sides = {t["meta"]["side"]: t for t in figure["data"]}
-    assert sides["before"]["y"][0] == 25.0 and sides["after"]["y"][0] == 5.0
-    assert sides["before"]["error_y"]["arrayminus"][0] > 0 and sides["after"]["error_y"]["array"][0] > 0
+    assert sides["before"]["x"][0] == 25.0 and sides["after"]["x"][0] == 5.0
+    assert sides["before"]["error_x"]["arrayminus"][0] > 0 and sides["after"]["error_x"]["array"][0] > 0
     ratios = json.loads(re.search(r'<script id="fig-before-after-ratios" type="application/json">(.*?)</script>',
                                   html, re.S).group(1))  # fmt: skip
     assert ratios["layout"]["xaxis"]["type"] == "log" and ratios["data"][0]["x"][0] == 0.2
