@@ -36,6 +36,7 @@ from core.measures.before_after import (
 from core.measures.breakdowns import by_movement_pair
 from core.measures.counts import COUNT_COLUMNS
 from core.measures.exposure import conflict_movements
+from simulation.before_after import poisson_check
 
 CROSSWALKS = ("Crosswalk East",)
 CONFLICT_KEYS = ("t_min_ttc", "x", "y", "conflict_type", "first_class", "second_class", "first_movement",
@@ -290,3 +291,12 @@ def test_the_empty_case() -> None:
     no_counts = _study(_conflicts((1.0, *REAR)), _counts())
     table = compare([no_counts], [_after()]).set_index(["group", "conflict_type"])
     assert table.loc[("all", ""), "note"] == "no exposure counted before: no rate"
+
+
+def test_the_harness_draws_find_a_halved_rate_and_seldom_a_change_that_is_not_there() -> None:
+    """``python -m simulation before-after``'s Poisson draws (400 seeds here): 60 expected conflicts before,
+    33 after when halved: the exact test's power is about 0.89 and its false-alarm rate at most 5 %."""
+    result = poisson_check(400)
+    assert result.detected / result.seeds > 0.8
+    assert result.false_alarms / result.seeds <= 0.06
+    assert result.poisson_detected == result.detected  # one study a side: Poisson, no dispersion estimated
