@@ -205,3 +205,13 @@ def test_studies_of_another_site_or_team_and_outsiders_are_refused(
         assert intruder.get(f"/sites/{theirs_site.pk}/{path}?before={before.pk}&after={theirs.pk}").status_code == 404
     both = member.get(f"/sites/{site.pk}/before-after/?before={before.pk}&after={before.pk}")
     assert both.status_code == 400 and "cannot be on both sides" in both.content.decode()
+
+
+def test_a_hostile_movement_name_opens_as_text_in_the_csv(member, site, pair) -> None:
+    before, after = pair
+    Conflict.objects.filter(study=after).update(first_movement="=HYPERLINK(1)", second_movement="=HYPERLINK(1)")
+    text = member.get(f"/sites/{site.pk}/before-after.csv?before={before.pk}&after={after.pk}").content.decode()
+    table = pd.read_csv(io.StringIO(text.removeprefix("\ufeff")), keep_default_na=False)
+    hostile = table[table["movement_a"].str.contains("HYPERLINK")]
+    assert hostile["movement_a"].tolist() == ["'=HYPERLINK(1)"] and hostile["after_conflicts"].tolist() == [2]
+    assert not any(str(cell).startswith("=") for cell in table.to_numpy().ravel())
