@@ -3,6 +3,7 @@
 from django.urls import path
 
 from conflicts import (
+    before_after_views,
     count_views,
     evidence_views,
     export_views,
@@ -48,6 +49,10 @@ urlpatterns = [
     path("sites/<int:site_id>/movements.json", movement_views.site_movements_file, name="site-movements-file"),
     path("sites/<int:site_id>/counts/", site_count_views.site_counts_view, name="site-counts"),
     path("sites/<int:site_id>/counts.csv", site_count_views.export_site_counts, name="export-site-counts"),
+    path("sites/<int:site_id>/before-after/", before_after_views.site_before_after, name="site-before-after"),
+    path(
+        "sites/<int:site_id>/before-after.csv", before_after_views.site_before_after_csv, name="site-before-after-csv"
+    ),
     path("movements/<int:movement_id>/", movement_views.site_movement_edit, name="site-movement-edit"),
     path("evidence/<int:evidence_pk>/video.webm", evidence_views.evidence_file, name="evidence-file"),
 ]
