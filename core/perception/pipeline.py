@@ -28,6 +28,7 @@ from .errors import ModelFileError, RoiError
 from .geometry import clip_boxes, input_size_for
 from .ground import person_ground_points, vehicle_box_ground, vehicle_keypoint_ground
 from .models import SessionConfig, load_model
+from .motion_gate import METHODS, MotionGate, view_footprint
 from .pose import POSE_ADAPTERS, VEHICLE_ADAPTERS, Apollo24Vehicle, MoveNetMultiPose, MoveNetSinglePose
 from .roi import Polygon, Rect, as_polygons, check_rois, crop_rects, distance_to_rois, points_in_rois
 from .tiles import Tiles, concat_flags, edge_tolerance, merge_views, stitch_fragments, truncated_sides, view_rects
@@ -121,6 +122,13 @@ class PipelineConfig:
     view_min_fisheye_px: float = 20.0
     view_pixels: int | None = None
     view_whole: bool = False
+    #: Motion gating (:mod:`.motion_gate`): skip a view on a frame where none of its pixels moved, nothing was
+    #: detected in it for ``motion_hold_s`` seconds and it ran less than ``motion_refresh_s`` ago. Off by default
+    #: (docs/perception.md, *Motion gating*: on busy scenes it skips little and costs some recall).
+    motion_gate: bool = False
+    motion_method: str = "diff"
+    motion_refresh_s: float = 1.0
+    motion_hold_s: float = 1.0
     session: SessionConfig = field(default_factory=SessionConfig)
     models_dir: Path | None = None
 
@@ -133,6 +141,11 @@ class PipelineConfig:
             raise ValueError(f"tile_overlap is a share of a tile in [0, 1), got {self.tile_overlap}")
         if self.detector_pixels is not None and self.detector_pixels < 32 * 32:
             raise ValueError(f"detector_pixels must be at least 32² = 1024 (or None), got {self.detector_pixels}")
+        if self.motion_method not in METHODS:
+            raise ValueError(f"motion_method must be one of {METHODS}, got {self.motion_method!r}")
+        if self.motion_refresh_s <= 0 or self.motion_hold_s < 0:
+            raise ValueError(f"motion_refresh_s must be > 0 and motion_hold_s ≥ 0, got {self.motion_refresh_s}, "
+                             f"{self.motion_hold_s}")  # fmt: skip
 
 
 @dataclass
@@ -220,6 +233,13 @@ class FramePipeline:
             self.views = [(crop, crop, False) for crop in self.crops] if config.view_whole else []
         self._input_sizes: dict[tuple[Rect, int], tuple[int, int]] = {}
         self.timer = self.models.timer
+        #: With ``config.motion_gate``: which views run on each frame, ``self.views`` then ``self.virtual`` in order.
+        self.gate: MotionGate | None = None
+        if config.motion_gate:
+            rects = [view for view, _, _ in self.views] + [view_footprint(v, width, height) for v in self.virtual]
+            self.gate = MotionGate(rects, width, height, refresh_s=config.motion_refresh_s,
+                                   hold_s=config.motion_hold_s, method=config.motion_method)  # fmt: skip
+        self._processed = 0
         unknown = set(config.min_scores) - set(ROAD_USER_IDS)
         if unknown:
             raise ValueError(f"min_scores for unknown classes {sorted(unknown)}; use {list(ROAD_USER_IDS)}")
@@ -229,12 +249,15 @@ class FramePipeline:
             self._min_score[class_id] = config.min_scores.get(name, fallback[name])
 
     def _detect(
-        self, rgb: NDArray[np.uint8], detector: Detector
+        self, rgb: NDArray[np.uint8], detector: Detector, active: NDArray[np.bool_] | None = None
     ) -> tuple[Detections, NDArray[np.bool_], NDArray[np.int64]]:
-        """The detector on every view, in frame pixels, with (N, 4) flags: cut by a tile side (left, top, right,
-        bottom), and (N,) view ids: the tile's index in ``self.views``, −1 for a whole crop."""
+        """The detector on every view (``active``: on those marked), in frame pixels, with (N, 4) flags: cut by a
+        tile side (left, top, right, bottom), and (N,) view ids: the tile's index in ``self.views``, −1 for a whole
+        crop."""
         parts, flags, ids = [], [], []
         for index, (view, crop, is_tile) in enumerate(self.views):
+            if active is not None and not active[index]:
+                continue
             x1, y1, x2, y2 = view
             found = detector.detect(rgb[y1:y2, x1:x2], self._min_score, self.input_size(view, detector))
             with self.timer("postprocess"):
@@ -248,6 +271,7 @@ class FramePipeline:
                 cut = truncated_sides(boxes, view, crop, edge_tolerance(view)) if is_tile else None
                 flags.append(np.zeros((len(boxes), 4), bool) if cut is None else cut)
                 ids.append(np.full(len(boxes), index if is_tile else -1, np.int64))
+        ids.append(np.zeros(0, np.int64))  # every view may be gated off
         return Detections.concat(parts), concat_flags(flags), np.concatenate(ids)
 
     def input_size(self, view: Rect, detector: Detector) -> tuple[int, int] | None:
@@ -274,12 +298,15 @@ class FramePipeline:
         return found.take(kept)
 
     def _detect_views(
-        self, images: Sequence[NDArray[np.uint8]], detector: Detector
+        self, images: Sequence[NDArray[np.uint8] | None], detector: Detector
     ) -> tuple[Detections, NDArray[np.bool_], NDArray[np.int64], NDArray[np.float32]]:
-        """The detector on every virtual view: detections in raw frame pixels, (N, 4) flags (column 0: touches
-        its view's border), (N,) view ids (index in ``self.virtual``), (N, 4) boxes in their view's pixels."""
+        """The detector on every virtual view (but those whose image is ``None``: gated off): detections in raw
+        frame pixels, (N, 4) flags (column 0: touches its view's border), (N,) view ids (index in
+        ``self.virtual``), (N, 4) boxes in their view's pixels."""
         parts, flags, ids, local = [], [], [], []
         for index, (view, image) in enumerate(zip(self.virtual, images, strict=True)):
+            if image is None:
+                continue
             size = view.size if getattr(detector, "free_axes", False) else None
             found = detector.detect(image, self._min_score, size)
             with self.timer("postprocess"):
@@ -291,17 +318,21 @@ class FramePipeline:
                 flags.append(cut)
                 ids.append(np.full(len(boxes), index, np.int64))
                 local.append(np.asarray(found.boxes, np.float32).reshape(-1, 4))
+        local.append(np.zeros((0, 4), np.float32))  # every view may be gated off
+        ids.append(np.zeros(0, np.int64))
         return Detections.concat(parts), concat_flags(flags), np.concatenate(ids), np.concatenate(local)
 
-    def _detect_objects_in_views(self, rgb: NDArray[np.uint8]) -> Detections:
+    def _detect_objects_in_views(self, rgb: NDArray[np.uint8], active: NDArray[np.bool_] | None = None) -> Detections:
         """:meth:`detect_objects` for a fisheye's virtual views (and the ROI crops with ``view_whole``): merged by
         the views' NMS (no stitching: a view's sides are curves in the frame), people near an ROI with their
         MoveNet keypoints found in the view they were detected in, mapped back (:mod:`.views`)."""
+        on = np.ones(len(self.views) + len(self.virtual), bool) if active is None else active
+        shown = on[len(self.views) :]
         with self.timer("preprocess"):
-            images = [view.render(rgb) for view in self.virtual]
+            images = [view.render(rgb) if run else None for view, run in zip(self.virtual, shown, strict=True)]
         found, cut, ids, local = self._detect_views(images, self.models.detector)
         if self.views:
-            whole, whole_cut, whole_ids = self._detect(rgb, self.models.detector)
+            whole, whole_cut, whole_ids = self._detect(rgb, self.models.detector, on[: len(self.views)])
             found = Detections.concat([whole, found])
             cut, ids = concat_flags([whole_cut, cut]), np.concatenate([whole_ids, ids])
             local = np.concatenate([np.asarray(whole.boxes, np.float32).reshape(-1, 4), local])
@@ -334,8 +365,9 @@ class FramePipeline:
         kps = np.zeros((len(found), 17, 3), np.float32)
         for index, view in enumerate(self.virtual):
             members = people[ids[people] == index]
-            if members.size:
-                kps[members] = view.keypoints_to_fisheye(self.models.pose.estimate(images[index], local[members]))
+            image = images[index]
+            if members.size and image is not None:
+                kps[members] = view.keypoints_to_fisheye(self.models.pose.estimate(image, local[members]))
         members = people[ids[people] < 0]
         if members.size:
             kps[members] = self.models.pose.estimate(rgb, found.boxes[members])
@@ -346,15 +378,16 @@ class FramePipeline:
                 keep[people] = confident >= self.config.min_person_keypoints
             return Detections(found.boxes, found.scores, found.classes, kps).take(keep)
 
-    def detect_objects(self, rgb: NDArray[np.uint8]) -> Detections:
+    def detect_objects(self, rgb: NDArray[np.uint8], active: NDArray[np.bool_] | None = None) -> Detections:
         """Road users in the frame (before ROI filtering); people keep YOLO-pose keypoints if any (or, with virtual
-        views, the MoveNet keypoints found in their view)."""
+        views, the MoveNet keypoints found in their view). ``active``: (len(views) + len(virtual),) the views to
+        run (the motion gate's decision); ``None``: all."""
         if self.virtual:
-            return self._detect_objects_in_views(rgb)
-        found, cut, views = self._detect(rgb, self.models.detector)
+            return self._detect_objects_in_views(rgb, active)
+        found, cut, views = self._detect(rgb, self.models.detector, active)
         people: Detections | None = None
         if self.models.person_detector is not None:
-            people, people_cut, people_views = self._detect(rgb, self.models.person_detector)
+            people, people_cut, people_views = self._detect(rgb, self.models.person_detector, active)
         with self.timer("postprocess"):
             keep = (found.classes >= 0) & (found.classes < len(COCO_CLASSES))
             if people is not None:
@@ -374,11 +407,26 @@ class FramePipeline:
                 people = self._merge(people, people_cut, people_views, np.zeros(len(people), np.int64))
         return found if people is None else _with_people(found, people)
 
-    def process(self, frame_bgr: NDArray[np.uint8]) -> list[dict[str, Any]]:
-        """One BGR frame (height, width, 3) → the ``objects`` list of its detections-file record."""
+    def process(self, frame_bgr: NDArray[np.uint8], t: float | None = None) -> list[dict[str, Any]]:
+        """One BGR frame (height, width, 3) → the ``objects`` list of its detections-file record.
+
+        ``t``: the frame's time on the clip's clock, seconds, for the motion gate's refresh and hold (``None``:
+        frames processed so far ÷ 10 fps, the demo's rate)."""
+        t = self._processed / 10.0 if t is None else float(t)
+        self._processed += 1
+        active = None
+        if self.gate is not None:
+            with self.timer("motion_gate"):
+                active = self.gate.decide(frame_bgr, t)
         with self.timer("preprocess"):
             rgb = np.asarray(cv2.cvtColor(frame_bgr, cv2.COLOR_BGR2RGB), dtype=np.uint8)
-        found = self.detect_objects(rgb)
+        objects = self._process(rgb, active)
+        if self.gate is not None:
+            self.gate.observe(np.array([o["box"] for o in objects], np.float64).reshape(-1, 4), t)
+        return objects
+
+    def _process(self, rgb: NDArray[np.uint8], active: NDArray[np.bool_] | None) -> list[dict[str, Any]]:
+        found = self.detect_objects(rgb, active)
         with self.timer("postprocess"):
             heights = found.boxes[:, 3] - found.boxes[:, 1]
             bottoms = np.stack([(found.boxes[:, 0] + found.boxes[:, 2]) / 2, found.boxes[:, 3]], axis=1)
@@ -504,7 +552,7 @@ def _records(
     with source:
         total = len(source.indices)
         for done, (index, frame) in enumerate(source.read(pipeline.timer), start=1):
-            objects = pipeline.process(frame)
+            objects = pipeline.process(frame, index / source.fps)
             yield {"camera": camera, "frame": index, "t": round(t_offset + index / source.fps, 6), "objects": objects}
             if on_progress is not None:
                 on_progress(done, total)
