@@ -10,12 +10,15 @@ import cv2
 import numpy as np
 import pytest
 
+from core.fusion.mapping import camera_pose
+from core.geometry import CameraModel
 from core.perception import FramePipeline, PipelineConfig
 from core.perception.detections import Detections
 from core.perception.detectors import Detector
 from core.perception.motion_gate import GateStats, MotionGate, footprint_rect
 from core.perception.pipeline import Models
 from core.perception.timing import StageTimer
+from core.perception.views import GroundPose
 
 W, H = 160, 80
 LEFT, RIGHT = (0, 0, 90, 80), (70, 0, 160, 80)  # two tiles sharing 20 px, like 2 × 1 tiles
@@ -218,3 +221,43 @@ def test_someone_walking_into_an_empty_tile_is_found_on_the_frame_they_move() ->
     objects = pipeline.process(_bgr((500, 100, 530, 220)), 0.3)  # appears in the right tile
     assert [o["box"] for o in objects] == [[500, 100, 530, 220]]
     assert detector.runs == runs_before + 1  # the right tile alone
+
+
+# --- a fisheye's virtual views ----------------------------------------------------------------------------------
+
+# The demo scene's fisheye (as in test_views.py): 800 × 600, 10 m up, looking down the study area.
+FISHEYE = CameraModel.create(
+    "fisheye", np.array([[294.0, 0, 400.0], [0, 294.0, 300.0], [0, 0, 1]]), [0.02, -0.004, 0, 0], (800, 600)
+)
+FISHEYE_H = np.array(
+    [
+        [-0.0013390597867274977, -0.0010376801714238218, 0.9547685803619351],
+        [-0.0008927065244849989, 0.0018210269674986683, -0.29706609469939],
+        [-4.151467228147523e-21, 0.0001322533551814675, -0.012715852993492932],
+    ]
+)
+FISHEYE_ROI = np.array([[20.0, 200.0], [780.0, 200.0], [790.0, 590.0], [10.0, 590.0]])
+
+
+def test_a_fisheyes_virtual_views_are_gated_by_their_footprints() -> None:
+    pose = camera_pose(FISHEYE.K, FISHEYE_H)
+    config = PipelineConfig(pose=None, min_scores={"person": 0.5}, fisheye_views=True, motion_gate=True)
+    detector = CountingBlobDetector()
+    pipeline = FramePipeline(config, 800, 600, [FISHEYE_ROI], models=Models(detector, None, None, None, detector.timer),
+                             lens=FISHEYE, pose=GroundPose(pose.R, pose.centre))  # fmt: skip
+    assert pipeline.gate is not None and not pipeline.views
+    n = len(pipeline.virtual)
+    assert n >= 2
+    footprints = pipeline.gate.rects
+    assert all(0 <= x1 < x2 <= 800 and 0 <= y1 < y2 <= 600 for x1, y1, x2, y2 in footprints)
+    still = np.full((600, 800, 3), 40, np.uint8)
+    for i in range(10):
+        pipeline.process(still, i / 10)
+    assert detector.runs == n  # the first frame only: nothing moves, nothing was found
+    # A bright square appearing at the bottom of the frame runs exactly the views whose footprints hold it.
+    moved = still.copy()
+    moved[520:560, 390:410] = 255
+    pipeline.process(moved, 0.95)  # before the refresh (due at 1 s)
+    holding = [x1 < 410 and x2 > 390 and y1 < 560 and y2 > 520 for x1, y1, x2, y2 in footprints]
+    assert 1 <= sum(holding) < n
+    assert detector.runs == n + sum(holding)
