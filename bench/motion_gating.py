@@ -17,7 +17,8 @@ scene's other files beside them), so ``python -m simulation.video --out DIR/<con
 (``--tracking`` runs that and prints its tracking report's lines).
 
     .venv/bin/python bench/motion_gating.py --demo /tmp/demo2 [--methods diff,mog2] [--frames N] \
-        [--pets] [--keep DIR] [--tracking] [--refresh 1.0] [--hold 1.0]
+        [--pets] [--keep DIR] [--tracking] [--refresh 1.0] [--hold 1.0] [--repeats 1] [--tiles 2x1]
+        [--quiet DIR] [--night DIR] [--vtest '']
 """
 
 from __future__ import annotations
@@ -53,6 +54,8 @@ VTEST = Path("/usr/share/doc/opencv-doc/examples/data/vtest.avi")
 #: A quiet hour's stand-in: the demo intersection with a tenth of its traffic, 48 s (what most of a 72-hour study
 #: looks like at night and off-peak). Rendered by ``--quiet DIR`` when DIR has no clips yet (about 3 minutes).
 QUIET = {"duration_s": 48.0, "vehicle_rate_per_lane": 0.005, "pedestrian_rate": 0.03}
+#: A night's stand-in: three road users in 48 s (``--night DIR``, rendered there when empty).
+NIGHT = {"duration_s": 48.0, "vehicle_rate_per_lane": 0.002, "pedestrian_rate": 0.005}
 
 
 @dataclass
@@ -80,6 +83,7 @@ class Run:
     views_run: int = 0
     gate: dict[str, int] = field(default_factory=dict)
     stages: dict[str, float] = field(default_factory=dict)
+    calls: dict[str, float] = field(default_factory=dict)
     records: list[dict[str, Any]] = field(default_factory=list)
 
     @property
@@ -108,6 +112,9 @@ def configs(methods: list[str], refresh: float, hold: float, tiles: str) -> dict
 def detect(clip: Clip, name: str, config: PipelineConfig, models: Models, frames: int | None) -> Run:
     """The stage over the clip's first ``frames`` frames (all: ``None``), as ``detect_clip`` runs it."""
     models.timer.reset()
+    if frames:
+        with FrameSource(clip.path) as whole:
+            frames = min(frames, len(whole.indices))
     source = FrameSource(clip.path, frames=range(frames) if frames else None)
     pipeline = FramePipeline(config, source.width, source.height, clip.rois, models=models)
     run = Run(name)
@@ -126,6 +133,7 @@ def detect(clip: Clip, name: str, config: PipelineConfig, models: Models, frames
         stats = gate.stats
         run.gate = {"motion": stats.by_motion, "hold": stats.by_hold, "refresh": stats.by_refresh}
     run.stages = {k: 1000 * v / max(run.frames, 1) for k, v in pipeline.timer.seconds.items()}
+    run.calls = {k: v / max(run.frames, 1) for k, v in pipeline.timer.calls.items() if k.startswith("model:")}
     return run
 
 
@@ -189,10 +197,12 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--demo", type=Path, default=REPO / "var" / "demo-scene", help="a rendered demo scene folder")
     ap.add_argument("--quiet", type=Path, help="a quiet scene's folder (QUIET; rendered there when empty)")
-    ap.add_argument("--vtest", type=Path, default=VTEST)
+    ap.add_argument("--night", type=Path, help="a night scene's folder (NIGHT; rendered there when empty)")
+    ap.add_argument("--vtest", type=Path, default=VTEST, help="give '' to leave it out")
     ap.add_argument("--methods", default="diff,mog2")
     ap.add_argument("--tiles", default="2x1", help="COLUMNSxROWS as PERCEPTION_TILES (default: the pipeline's)")
     ap.add_argument("--frames", type=int, default=0, help="first N frames of each clip (0: all)")
+    ap.add_argument("--repeats", type=int, default=1, help="rounds over the configurations; each keeps its best")
     ap.add_argument("--refresh", type=float, default=1.0)
     ap.add_argument("--hold", type=float, default=1.0)
     ap.add_argument("--pets", action="store_true", help="score the vtest.avi detections as bench/pets_s2l1.py does")
@@ -204,11 +214,12 @@ def main() -> None:
     cfgs = configs(methods, args.refresh, args.hold, args.tiles)
     models = load_models(cfgs["off"])
     work = Path(tempfile.mkdtemp(prefix="motion-gating-"))
-    clips = [Clip("vtest", args.vtest)]
+    clips = [Clip("vtest", args.vtest)] if str(args.vtest) not in ("", ".") else []
     if args.demo.exists():
         clips += scene_clips(args.demo, work / "demo", "", {})
-    if args.quiet:
-        clips += scene_clips(args.quiet, work / "quiet", "quiet-", QUIET)
+    for folder, prefix, changes in ((args.quiet, "quiet-", QUIET), (args.night, "night-", NIGHT)):
+        if folder:
+            clips += scene_clips(folder, work / prefix.rstrip("-"), prefix, changes)
     results = {clip.name: measure(clip, cfgs, models, args, work) for clip in clips}
     print(report(results))
     if args.json:
@@ -221,23 +232,36 @@ def main() -> None:
     shutil.rmtree(work, ignore_errors=True)
 
 
+def best_runs(
+    clip: Clip, cfgs: dict[str, PipelineConfig], models: Models, frames: int | None, repeats: int
+) -> dict[str, Run]:
+    """Each configuration ``repeats`` times, alternating; each keeps its run with the least CPU time."""
+    runs: dict[str, Run] = {}
+    for _ in range(max(repeats, 1)):
+        for name, cfg in cfgs.items():
+            run = detect(clip, name, cfg, models, frames)
+            if name not in runs or run.cpu_s < runs[name].cpu_s:
+                runs[name] = run
+    return runs
+
+
 def measure(
     clip: Clip, cfgs: dict[str, PipelineConfig], models: Models, args: argparse.Namespace, work: Path
 ) -> dict[str, Any]:
     """Every configuration on one clip, one after the other: the figures, and the detections kept if asked."""
-    runs = {name: detect(clip, name, cfg, models, args.frames or None) for name, cfg in cfgs.items()}
+    runs = best_runs(clip, cfgs, models, args.frames or None, args.repeats)
     entry: dict[str, Any] = {}
     for name, run in runs.items():
         row: dict[str, Any] = {
             "frames": run.frames, "cpu_ms_per_frame": run.cpu_ms, "frames_per_cpu_s": 1000 / run.cpu_ms,
             "wall_s": run.wall_s, "views_skipped": run.skipped, "stages_ms": run.stages,
-            "speed_up": runs["off"].cpu_s / run.cpu_s, "gate": run.gate,
+            "speed_up": runs["off"].cpu_s / run.cpu_s, "gate": run.gate, "model_calls_per_frame": run.calls,
         }  # fmt: skip
         if clip.scene is not None:
             row["recall"] = scene_recall(clip, run.records)
         elif args.pets:
             row["pets"] = pets_scores(run.records, work, name)
-        if args.keep and not clip.name.startswith("quiet-"):
+        if args.keep and not clip.name.startswith(("quiet-", "night-")):
             target = args.keep / name
             target.mkdir(parents=True, exist_ok=True)
             if clip.scene is not None:

@@ -4,7 +4,7 @@ A long CCTV study spends most detector runs on parts of the frame where nothing 
 expected. Per frame and per view the gate answers "run the detector here or not":
 
 * **detect** a view when any of its pixels moved since the previous processed frame (at a reduced
-  resolution: see :data:`SCALE`), or
+  resolution: see :data:`HALVINGS`), or
 * when a road user was detected in it during the last ``hold_s`` seconds (a pedestrian waiting at the
   kerb does not move but must still be seen: the detections are the "expected" signal), or
 * when it has not been run for ``refresh_s`` seconds (a road user that stops unnoticed — or a parked one
@@ -13,8 +13,9 @@ expected. Per frame and per view the gate answers "run the detector here or not"
 * **skip** it otherwise. A skipped view gives no detections for that frame (the detections file is
   unchanged in form); the tracker coasts over short gaps.
 
-Motion is measured by frame differencing (``method="diff"``): the grey frame, shrunk by ``SCALE`` with
-area averaging (which also averages away most codec noise), against the previous processed frame's;
+Motion is measured by frame differencing (``method="diff"``): the frame, halved ``HALVINGS`` times (each
+the mean of 2 × 2 pixels, which also averages away most codec and sensor noise) and made grey, against
+the previous processed frame's;
 pixels differing by more than ``threshold`` grey levels move, and a view moves when at least
 ``min_pixels`` of them (at the reduced scale) fall inside it. ``method="mog2"`` uses OpenCV's MOG2
 background model on the same shrunk frames instead. Frame differencing is the default: on the demo
@@ -39,11 +40,11 @@ from .views import VirtualView
 
 Rect = tuple[int, int, int, int]  # x1, y1, x2, y2 (integer pixel corners, x2/y2 exclusive)
 
-#: Motion is measured on the frame shrunk by this factor (1280 × 720 → 320 × 180): a 20-px pedestrian is
-#: still 5 px tall there, and the differencing costs well under a millisecond.
-SCALE = 0.25
-#: Grey levels (0–255) a shrunk pixel must change by to count as moving. Area averaging over 4 × 4
-#: pixels divides codec and sensor noise by about 4; a walking pedestrian changes its pixels by tens.
+#: Motion is measured on the frame halved this many times (1280 × 720 → 320 × 180): a 20-px pedestrian is
+#: still 5 px tall there, and the gate costs about 0.4 ms per 720p frame.
+HALVINGS = 2
+#: Grey levels (0–255) a shrunk pixel must change by to count as moving: the 4 × 4 mean divides codec and sensor
+#: noise by about 4; a walking pedestrian changes its pixels by tens.
 THRESHOLD = 12
 #: Moving shrunk pixels a view needs (2 → 32 full-size pixels: less than a 20-px pedestrian's outline shift).
 MIN_PIXELS = 2
@@ -85,7 +86,6 @@ class MotionGate:
         refresh_s: float = 1.0,
         hold_s: float = 1.0,
         method: str = "diff",
-        scale: float = SCALE,
         threshold: float = THRESHOLD,
         min_pixels: int = MIN_PIXELS,
     ) -> None:
@@ -93,13 +93,16 @@ class MotionGate:
             raise ValueError(f"motion gate method must be one of {METHODS}, got {method!r}")
         if refresh_s <= 0 or hold_s < 0:
             raise ValueError(f"refresh_s must be > 0 and hold_s ≥ 0, got {refresh_s} and {hold_s}")
-        if not 0 < scale <= 1:
-            raise ValueError(f"scale must be in (0, 1], got {scale}")
         self.rects = [tuple(int(v) for v in r) for r in rects]
         self.width, self.height = int(width), int(height)
         self.refresh_s, self.hold_s, self.method = float(refresh_s), float(hold_s), method
         self.threshold, self.min_pixels = float(threshold), int(min_pixels)
-        self.small_size = (max(1, round(self.width * scale)), max(1, round(self.height * scale)))
+        self._sizes: list[tuple[int, int]] = []
+        size = (self.width, self.height)
+        for _ in range(HALVINGS):
+            size = (max(1, (size[0] + 1) // 2), max(1, (size[1] + 1) // 2))
+            self._sizes.append(size)
+        self.small_size = size
         sx, sy = self.small_size[0] / self.width, self.small_size[1] / self.height
         # Each view's rectangle on the shrunk frame, at least one pixel, clipped to it.
         self._small_rects = [
@@ -131,8 +134,16 @@ class MotionGate:
         the previous frame given here (all True for the first one); updates the reference."""
         if frame.shape[:2] != (self.height, self.width):
             raise ValueError(f"frame of {frame.shape[1]}×{frame.shape[0]} for a {self.width}×{self.height} gate")
-        grey = frame if frame.ndim == 2 else cv2.cvtColor(frame, cv2.COLOR_BGR2GRAY)
-        small = np.asarray(cv2.resize(grey, self.small_size, interpolation=cv2.INTER_AREA), np.uint8)
+        # Halve twice, then grey: a bilinear halving is the exact mean of 2 × 2 pixels, so this is the 4 × 4 box mean
+        # (within 1 grey level of area averaging) for 0.39 ms per 720p frame instead of 0.75 (grey + area, one
+        # thread); one bilinear step to 1/4 would cost 0.19 ms but samples only half the pixels, and a road user
+        # moving 1 px per frame then shows no motion on every other frame.
+        small = frame
+        for size in self._sizes:
+            small = cv2.resize(small, size, interpolation=cv2.INTER_LINEAR)
+        if small.ndim == 3:
+            small = cv2.cvtColor(small, cv2.COLOR_BGR2GRAY)
+        small = np.asarray(small, np.uint8)
         if self._mog2 is not None:
             first = self._previous is None
             mask = np.asarray(self._mog2.apply(small), np.uint8) > 0
