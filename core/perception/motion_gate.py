@@ -15,13 +15,13 @@ expected. Per frame and per view the gate answers "run the detector here or not"
 
 Motion is measured by frame differencing (``method="diff"``): the frame, halved ``HALVINGS`` times (each
 the mean of 2 × 2 pixels, which also averages away most codec and sensor noise) and made grey, against
-the previous processed frame's;
-pixels differing by more than ``threshold`` grey levels move, and a view moves when at least
-``min_pixels`` of them (at the reduced scale) fall inside it. ``method="mog2"`` uses OpenCV's MOG2
-background model on the same shrunk frames instead. Frame differencing is the default: on the demo
-clips and vtest.avi it costs a fraction of MOG2's time and keeps the same recall, and unlike a
-background model it never absorbs a road user that stopped into the background (the hold and the
-refresh cover those). docs/perception.md, *Motion gating*, has the measurements.
+the previous processed frame's; pixels differing by more than ``threshold`` grey levels move, and a
+view moves when at least ``min_pixels`` of them (at the reduced scale) fall inside it. ``method="mog2"`` uses OpenCV's MOG2
+background model on the same shrunk frames instead. Frame differencing is the default: on vtest.avi and
+the rendered demo scenes it skipped as many tiles or more, kept the same recall (MOG2 lost two fisheye
+people on the quiet scene) and cost about half as much (0.45–0.7 against 1.1–1.4 ms per frame); a
+background model's one advantage, motion against a learnt background, is what the hold and the refresh
+already cover (a road user that stopped). docs/perception.md, *Motion gating*, has the measurements.
 
 Times are seconds on the clip's clock (frame index ÷ fps), so the rule is the same at any stride.
 Coordinates are frame pixels, corner convention (``(x1, y1, x2, y2)``, x2/y2 exclusive).

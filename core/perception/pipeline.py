@@ -123,8 +123,10 @@ class PipelineConfig:
     view_pixels: int | None = None
     view_whole: bool = False
     #: Motion gating (:mod:`.motion_gate`): skip a view on a frame where none of its pixels moved, nothing was
-    #: detected in it for ``motion_hold_s`` seconds and it ran less than ``motion_refresh_s`` ago. Off by default
-    #: (docs/perception.md, *Motion gating*: on busy scenes it skips little and costs some recall).
+    #: detected in it for ``motion_hold_s`` seconds and it ran less than ``motion_refresh_s`` ago (``"diff"``: frame
+    #: differencing; ``"mog2"``: OpenCV's background model). Off by default (docs/perception.md, *Motion gating*:
+    #: the same recall on every clip measured; nothing to skip on busy footage, 61–70 % of the tiles on a night-like
+    #: scene; the worker has no setting for it yet).
     motion_gate: bool = False
     motion_method: str = "diff"
     motion_refresh_s: float = 1.0
