@@ -16,12 +16,13 @@ expected. Per frame and per view the gate answers "run the detector here or not"
 Motion is measured by frame differencing (``method="diff"``): the frame, halved ``HALVINGS`` times (each
 the mean of 2 × 2 pixels, which also averages away most codec and sensor noise) and made grey, against
 the previous processed frame's; pixels differing by more than ``threshold`` grey levels move, and a
-view moves when at least ``min_pixels`` of them (at the reduced scale) fall inside it. ``method="mog2"`` uses OpenCV's MOG2
-background model on the same shrunk frames instead. Frame differencing is the default: on vtest.avi and
-the rendered demo scenes it skipped as many tiles or more, kept the same recall (MOG2 lost two fisheye
-people on the quiet scene) and cost about half as much (0.45–0.7 against 1.1–1.4 ms per frame); a
-background model's one advantage, motion against a learnt background, is what the hold and the refresh
-already cover (a road user that stopped). docs/perception.md, *Motion gating*, has the measurements.
+view moves when at least ``min_pixels`` of them (at the reduced scale) fall inside it.
+``method="mog2"`` uses OpenCV's MOG2 background model on the same shrunk frames instead. Frame
+differencing is the default: on vtest.avi and the rendered demo scenes it skipped as many tiles or
+more, kept the same recall (MOG2 lost two fisheye people on the quiet scene) and cost about half as
+much (0.45–0.7 against 1.1–1.4 ms per frame); a background model's one advantage, motion against a
+learnt background, is what the hold and the refresh already cover (a road user that stopped).
+docs/perception.md, *Motion gating*, has the measurements.
 
 Times are seconds on the clip's clock (frame index ÷ fps), so the rule is the same at any stride.
 Coordinates are frame pixels, corner convention (``(x1, y1, x2, y2)``, x2/y2 exclusive).
@@ -138,12 +139,11 @@ class MotionGate:
         # (within 1 grey level of area averaging) for 0.39 ms per 720p frame instead of 0.75 (grey + area, one
         # thread); one bilinear step to 1/4 would cost 0.19 ms but samples only half the pixels, and a road user
         # moving 1 px per frame then shows no motion on every other frame.
-        small = frame
+        small: NDArray[np.uint8] = frame
         for size in self._sizes:
-            small = cv2.resize(small, size, interpolation=cv2.INTER_LINEAR)
+            small = np.asarray(cv2.resize(small, size, interpolation=cv2.INTER_LINEAR), np.uint8)
         if small.ndim == 3:
-            small = cv2.cvtColor(small, cv2.COLOR_BGR2GRAY)
-        small = np.asarray(small, np.uint8)
+            small = np.asarray(cv2.cvtColor(small, cv2.COLOR_BGR2GRAY), np.uint8)
         if self._mog2 is not None:
             first = self._previous is None
             mask = np.asarray(self._mog2.apply(small), np.uint8) > 0
