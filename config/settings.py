@@ -236,6 +236,10 @@ PERCEPTION_TILE_WHOLE = env_bool("PERCEPTION_TILE_WHOLE", False)
 # A fisheye camera with a ground calibration and ROIs: detect on virtual perspective views of the ROI instead
 # (docs/perception.md, *Fisheye: virtual perspective views*): people 0.15 → 0.63 for 5 × the fisheye's CPU time.
 PERCEPTION_FISHEYE_VIEWS = env_bool("PERCEPTION_FISHEYE_VIEWS", False)
+# Skip a tile (or view) on frames where nothing in it moved, nothing was detected in it for a second and it ran
+# less than a second ago (docs/perception.md, *Motion gating*): the same detections on busy footage, 2.4-3.3 x
+# fewer model runs on a quiet night; off by default (busy footage pays 0.5-1 % for it and gains nothing).
+PERCEPTION_MOTION_GATE = env_bool("PERCEPTION_MOTION_GATE", False)
 PERCEPTION_THREADS = env_int("PERCEPTION_THREADS", 0, minimum=0)
 # Fusion and tracking of a long recording runs in chunks of this many seconds, each extended by the
 # overlap into the next and stitched there; with more than one chunk, each is its own job.

@@ -144,3 +144,12 @@ def test_a_calibrated_fisheye_gets_its_lens_and_pose_for_views_only_when_they_ar
     assert abs(pose.centre[2] - rig.centre[2]) < 1e-6  # the camera's height recovered from K and H
     assert lens_for_views(replace(config, fisheye_views=True), "pinhole", *args[1:]) is None
     assert lens_for_views(replace(config, fisheye_views=True), "fisheye", None, [], None, (800, 600)) is None
+
+
+def test_the_motion_gate_setting_reaches_the_stages_pipeline(settings) -> None:
+    from worker.stages.detect import perception_config
+
+    settings.PERCEPTION_MOTION_GATE = False
+    assert perception_config().motion_gate is False
+    settings.PERCEPTION_MOTION_GATE = True
+    assert perception_config().motion_gate is True

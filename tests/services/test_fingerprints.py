@@ -7,6 +7,7 @@ The values were computed with the code before the four copies of ``sha256(json.d
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 from types import SimpleNamespace
@@ -61,6 +62,12 @@ def test_the_detection_fingerprint_is_unchanged(monkeypatch: pytest.MonkeyPatch)
         tile_whole=False,
     )
     assert detect.detection_fingerprint(clip, config) == PINNED["detection"]
+    # Motion gating changes which frames a tile is detected on: on, it is part of the fingerprint (off: the pin).
+    gated = dataclasses.replace(config, motion_gate=True)
+    assert detect.detection_fingerprint(clip, gated) != PINNED["detection"]
+    assert detect.detection_fingerprint(clip, dataclasses.replace(gated, motion_refresh_s=2.0)) != (
+        detect.detection_fingerprint(clip, gated)
+    )
 
 
 def test_the_tracking_fingerprint_is_unchanged(settings: Any) -> None:

@@ -47,7 +47,8 @@ DETECTION_STAGES = {"Loading models": (0, 3), "Detecting": (3, 97), "Saving dete
 def perception_config() -> PipelineConfig:
     """The stage's pipeline: ``PERCEPTION_DETECTOR`` with its thresholds, ``PERCEPTION_DETECTOR_PIXELS``,
     ``PERCEPTION_TILES`` (with
-    ``PERCEPTION_TILE_OVERLAP``, ``PERCEPTION_TILE_WHOLE``) and ``PERCEPTION_THREADS`` intra-op threads."""
+    ``PERCEPTION_TILE_OVERLAP``, ``PERCEPTION_TILE_WHOLE``), ``PERCEPTION_FISHEYE_VIEWS``,
+    ``PERCEPTION_MOTION_GATE`` and ``PERCEPTION_THREADS`` intra-op threads."""
     return PipelineConfig(
         detector=settings.PERCEPTION_DETECTOR,
         min_scores=detector_min_scores(settings.PERCEPTION_DETECTOR),
@@ -56,6 +57,7 @@ def perception_config() -> PipelineConfig:
         tile_overlap=settings.PERCEPTION_TILE_OVERLAP,
         tile_whole=settings.PERCEPTION_TILE_WHOLE,
         fisheye_views=settings.PERCEPTION_FISHEYE_VIEWS,
+        motion_gate=settings.PERCEPTION_MOTION_GATE,
         session=SessionConfig(intra_op_threads=settings.PERCEPTION_THREADS),
         models_dir=models_dir(),
     )
@@ -106,6 +108,12 @@ def detection_fingerprint(clip: Clip, config: PipelineConfig) -> str:
         "tile_overlap": config.tile_overlap if config.tiles else None,
         "tile_whole": config.tile_whole if config.tiles else None,
     }
+    if config.motion_gate:  # only when on (files detected without it keep their fingerprint)
+        payload["motion_gate"] = {
+            "method": config.motion_method,
+            "refresh_s": config.motion_refresh_s,
+            "hold_s": config.motion_hold_s,
+        }
     if fisheye_lens(clip, config) is not None:  # only then do the views change anything (older files stay valid)
         camera = clip.camera
         payload["fisheye_views"] = {
