@@ -75,6 +75,16 @@ def north_team(owner, teammate):
 
 
 @pytest.fixture
+def client_of(owner, north_team):
+    """A test client logged in as ``owner``, a member of ``north_team`` (which owns the ``site`` fixtures)."""
+    from django.test import Client
+
+    client = Client()
+    client.force_login(owner)
+    return client
+
+
+@pytest.fixture
 def south_team(outsider):
     from accounts.services import team_create
 

@@ -48,13 +48,6 @@ def _get(study, conflict_id: str) -> Conflict:
     return Conflict.objects.get(study=study, conflict_id=conflict_id)
 
 
-@pytest.fixture
-def client_of(owner, north_team) -> Client:
-    client = Client()
-    client.force_login(owner)
-    return client
-
-
 def test_a_re_run_keeps_each_events_row_even_when_the_ids_trade_places(study, owner) -> None:
     _store(study, _row("1-2-100", 10.0, 2.0), _row("3-4-500", 50.0, 9.0, ids=("3", "4")))
     a, b = _get(study, "1-2-100"), _get(study, "3-4-500")

@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 from django.core.files.base import ContentFile
 from django.http import HttpResponse
-from django.test import Client, RequestFactory
+from django.test import RequestFactory
 from django.urls import reverse
 
 from calibration import plan_serving
@@ -82,13 +82,6 @@ def test_cached_response_is_the_helper_with_a_body_in_memory_and_headers_on_both
 
 
 # --- The callers: evidence videos and plans --------------------------------------------------------------
-
-
-@pytest.fixture
-def client_of(owner, north_team) -> Client:
-    client = Client()
-    client.force_login(owner)
-    return client
 
 
 @pytest.fixture

@@ -10,20 +10,12 @@ import cv2
 import numpy as np
 import pytest
 from django.core.files.base import ContentFile
-from django.test import Client
 from django.urls import reverse
 
 from conflicts import selectors as sel
 from tests.results_factory import build_results
 
 pytestmark = pytest.mark.django_db
-
-
-@pytest.fixture
-def client_of(owner, north_team) -> Client:
-    client = Client()
-    client.force_login(owner)
-    return client
 
 
 def _big_plan(site) -> bytes:

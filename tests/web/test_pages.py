@@ -16,13 +16,6 @@ from video_ingest.uploads import content_fingerprint
 pytestmark = pytest.mark.django_db
 
 
-@pytest.fixture
-def client_of(owner, north_team):
-    client = Client()
-    client.force_login(owner)
-    return client
-
-
 def test_creating_a_site_with_cameras_leads_to_its_page(client_of) -> None:
     response = client_of.post("/", {"name": "Elm & Oak", "cameras": "NW pole, SE pole, Fisheye"})
     site = Site.objects.get(name="Elm & Oak")

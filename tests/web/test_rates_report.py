@@ -11,20 +11,12 @@ import io
 import pandas as pd
 import pytest
 from django.conf import settings
-from django.test import Client
 
 from conflicts.models import Conflict, Track
 from conflicts.rates import observed_words, per_hour
 from tests.results_factory import CID, build_results
 
 pytestmark = pytest.mark.django_db
-
-
-@pytest.fixture
-def client_of(owner, north_team) -> Client:
-    client = Client()
-    client.force_login(owner)
-    return client
 
 
 @pytest.fixture

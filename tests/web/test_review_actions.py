@@ -23,13 +23,6 @@ def results(study):
     return build_results(study)
 
 
-@pytest.fixture
-def client_of(owner, north_team) -> Client:
-    client = Client()
-    client.force_login(owner)
-    return client
-
-
 def _pk(study, number: int) -> int:
     return Conflict.objects.get(study=study, conflict_id=CID[number]).pk
 

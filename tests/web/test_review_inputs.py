@@ -13,13 +13,6 @@ pytestmark = pytest.mark.django_db
 
 
 @pytest.fixture
-def client_of(owner, north_team) -> Client:
-    client = Client()
-    client.force_login(owner)
-    return client
-
-
-@pytest.fixture
 def conflict(study) -> Conflict:
     build_results(study)
     return Conflict.objects.get(study=study, conflict_id=CID[1])

@@ -21,13 +21,6 @@ pytestmark = pytest.mark.django_db
 DATA = bytes(range(256)) * 2000
 
 
-@pytest.fixture
-def client_of(owner, north_team) -> Client:
-    client = Client()
-    client.force_login(owner)
-    return client
-
-
 def _good_start(study) -> dict[str, object]:
     return {
         "camera_id": study.site.cameras.get(name="cam1").pk,

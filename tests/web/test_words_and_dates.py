@@ -11,20 +11,12 @@ import datetime as dt
 import re
 
 import pytest
-from django.test import Client
 
 from conflicts.clock import clock_text
 from conflicts.models import Conflict
 from tests.results_factory import build_results
 
 pytestmark = pytest.mark.django_db
-
-
-@pytest.fixture
-def client_of(owner, north_team) -> Client:
-    client = Client()
-    client.force_login(owner)
-    return client
 
 
 def test_the_summary_and_report_tables_say_the_types_in_words(client_of, study) -> None:
