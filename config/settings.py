@@ -194,6 +194,10 @@ if CELERY_BROKER_URL.startswith("filesystem://"):
         "data_folder_in": str(BROKER_DIR / "queue"),
         "data_folder_out": str(BROKER_DIR / "queue"),
         "control_folder": str(BROKER_DIR / "control"),
+        # An idle worker looks for a new task this often (kombu's default is 1 s): each hand-over between the
+        # analysis's stages waited up to a second for it (docs/benchmarks.md, end to end); listing one folder
+        # five times a second costs nothing measurable.
+        "polling_interval": env_float("CELERY_POLLING_INTERVAL", 0.2, minimum=0.01),
     }
 else:
     CELERY_BROKER_TRANSPORT_OPTIONS = {
