@@ -164,18 +164,41 @@ def exposure_page(
     zones' names; ``labels``: its movements' name → label; ``words``: a conflict type as the page says it."""
     movements = _movements(conflicts, crosswalks, labels)
     interval_s = _interval(counts)
+    quarters = by_interval(movements, counts, interval_s)
+    return page_of(
+        movements,
+        counts,
+        interval_s=interval_s,
+        words=words,
+        min_rate_hours=min_rate_hours,
+        interval_labels=tuple(clock(start, s, first_day=start.date()) for s in quarters["interval_start"]),
+        intervals=quarters,
+    )
+
+
+def page_of(
+    movements: pd.DataFrame,
+    counts: pd.DataFrame,
+    *,
+    interval_s: float,
+    words: Callable[[str], str],
+    min_rate_hours: float,
+    interval_labels: tuple[str, ...] = (),
+    intervals: pd.DataFrame | None = None,
+) -> ExposurePage:
+    """The section of conflicts already given their movements (``movements``, one row per conflict) over
+    ``counts``: a study's (:func:`exposure_page`, with its time of day) or a site's studies laid end to end
+    (``conflicts.site_count_tables``, without one)."""
     rates = exposure_rates(movements, counts, min_rate_hours=min_rate_hours)
     pairs = by_movement_pair(movements, counts, interval_s, min_rate_hours=min_rate_hours)
-    quarters = by_interval(movements, counts, interval_s)
-    seconds = observed_s(counts)
-    hours = seconds / 3600.0
+    hours = observed_s(counts) / 3600.0
     return ExposurePage(
         rates=tuple(rate_row(r) for r in rates.to_dict("records")),
         pairs=tuple(pair_row(p, words) for p in pairs.to_dict("records")),
         pair_table=pairs,
         types=tuple(type_row(t, words) for t in by_type_severity(movements).to_dict("records")),
-        interval_labels=tuple(clock(start, s, first_day=start.date()) for s in quarters["interval_start"]),
-        intervals=quarters,
+        interval_labels=interval_labels,
+        intervals=pd.DataFrame() if intervals is None else intervals,
         observed=observed_words(hours),
         too_short=(
             TOO_SHORT_WORDS.format(observed=observed_words(hours), hours=min_rate_hours)

@@ -26,21 +26,14 @@ import numpy as np
 import pandas as pd
 
 from conflicts.count_tables import CROSSWALK, crosswalk_parts
-from conflicts.exposure_tables import (  # the Counts tab's rows, so the site's section reads like a study's
-    TOO_SHORT_WORDS,
-    ExposurePage,
-    pair_row,
-    rate_row,
-    type_row,
-    uncounted_movements,
-)
+from conflicts.exposure_tables import ExposurePage, page_of  # the Counts tab's section, so the site's reads alike
 from conflicts.rates import MIN_RATE_HOURS, observed_words
 from conflicts.site_summaries import CONFLICT_GROUP_COLUMNS, StudyTables
 from core.classes import CLASSES
-from core.measures.breakdowns import by_movement_pair, by_type_severity, table_csv
+from core.measures.breakdowns import table_csv
 from core.measures.classify import SEVERITIES
 from core.measures.counts import COUNT_COLUMNS, DEFAULT_INTERVAL_S, TURNS
-from core.measures.exposure import conflict_movements, exposure_rates, observed_s, rate_of
+from core.measures.exposure import conflict_movements, rate_of
 
 #: The site CSV's columns (:func:`site_csv`): one row per study, then ``all studies``.
 SITE_CSV_COLUMNS = (
@@ -218,26 +211,7 @@ def _exposure(movements: pd.DataFrame, counts: pd.DataFrame, words: Callable[[st
     """The Counts tab's exposure section (``conflicts.exposure_tables.exposure_page``) of the site on its
     end-to-end clock, from its conflicts' movements (one row per conflict); no time of day (the studies' clocks
     are not one day's)."""
-    hours = observed_s(counts) / 3600.0
-    pairs = by_movement_pair(movements, counts, DEFAULT_INTERVAL_S, min_rate_hours=MIN_RATE_HOURS)
-    rates = exposure_rates(movements, counts, min_rate_hours=MIN_RATE_HOURS)
-    return ExposurePage(
-        rates=tuple(rate_row(r) for r in rates.to_dict("records")),
-        pairs=tuple(pair_row(p, words) for p in pairs.to_dict("records")),
-        pair_table=pairs,
-        types=tuple(type_row(t, words) for t in by_type_severity(movements).to_dict("records")),
-        interval_labels=(),
-        intervals=pd.DataFrame(),
-        observed=observed_words(hours),
-        too_short=(
-            TOO_SHORT_WORDS.format(observed=observed_words(hours), hours=MIN_RATE_HOURS)
-            if hours < MIN_RATE_HOURS
-            else ""
-        ),
-        total=len(movements),
-        interval_minutes=f"{DEFAULT_INTERVAL_S / 60:g}",
-        uncounted=uncounted_movements(pairs),
-    )
+    return page_of(movements, counts, interval_s=DEFAULT_INTERVAL_S, words=words, min_rate_hours=MIN_RATE_HOURS)
 
 
 def _class_order(classes: Collection[str]) -> tuple[str, ...]:
