@@ -310,6 +310,7 @@ def refine_centres(
     iterations: int = 1,
     border_margin_px: float = 2.0,
     floor_m: float = 0.15,
+    edge_hidden: FloatArray | None = None,
 ) -> tuple[FloatArray, FloatArray, BoolArray]:
     """Footprint centres whose projected boxes best match the detected boxes (one camera).
 
@@ -321,6 +322,8 @@ def refine_centres(
         image_size: ``(width, height)`` pixels; edges within ``border_margin_px`` are left out.
         iterations: Gauss-Newton steps.
         floor_m: 1-sigma model error added to the covariance (dimensions are class averages).
+        edge_hidden: (N, 4) share of each edge ``x1, y1, x2, y2`` that a nearer road user covers
+            (:func:`.occlusion.edge_cover`); an edge counts by the share of it in view. None: all in view.
 
     Returns:
         ``(centre (N, 2), cov (N, 2, 2), ok (N,))``; where ``ok`` is False (fewer than two usable
@@ -328,6 +331,10 @@ def refine_centres(
     """
     n = box.shape[0]
     weight, cut = _edge_weights(box, image_size, border_margin_px)
+    if edge_hidden is not None:
+        # An edge under a nearer road user is where the visible part ends, not the vehicle.
+        weight = weight * (1.0 - np.clip(edge_hidden, 0.0, 1.0))
+        cut = cut | (weight <= 0.0)
     c = centre0.copy()
     info = np.zeros((n, 2, 2))
     step = 0.05

@@ -46,6 +46,10 @@ class ProjectionConfig:
         model_sigma_m: per-class 1-sigma floor in metres added to every point (model error).
         border_margin_px: a box within this many pixels of the image edge is truncated; its
             box-based ground point (or centre) is then not trusted.
+        occluded_edges: the vehicle refit counts each box edge by the share of it that no nearer
+            road user covers (:mod:`.occlusion`), as a detector that draws the visible part needs.
+            Off by default: measured on the demo and harness seeds 21 and 7 it did not help
+            (docs/measures.md, "Session 12").
         box_foot_offset_m: a person's box bottom is the foot nearest the camera, not the point
             between the feet: box-based ground points are moved this far away from the camera
             along the line of sight (0.2 m: measured on the scene harness, where it removes a
@@ -71,6 +75,7 @@ class ProjectionConfig:
         }
     )
     border_margin_px: float = 2.0
+    occluded_edges: bool = False
     box_foot_offset_m: float = 0.2
     min_score: float = 0.0
     debias_iterations: int = 1

@@ -32,9 +32,10 @@ The evidence, per road user (``first_`` / ``second_``):
   settled velocity).
 * ``max_accel``: the largest |acceleration| (m/s²) over the conflict period ± ``seen_window_s``.
 * ``max_yaw_rate``: the largest rate of turn of the direction of travel (deg/s), measured as the
-  change of direction across one second (a tick-to-tick derivative is mostly velocity noise), on the
-  ticks of the same span where the road user moves at least :data:`YAW_MIN_SPEED_MPS` (slower, the
-  direction of travel is held, not measured). Pedestrians turn on the spot: no bound, reported only.
+  change of direction across one second (a tick-to-tick derivative is mostly velocity noise), the
+  direction at each end averaged over 0.3 s (one glitching tick is no turn), on the ticks of the same
+  span where the road user moves at least :data:`YAW_MIN_SPEED_MPS` (slower, the direction of travel
+  is held, not measured). Pedestrians turn on the spot: no bound, reported only.
 
 and for the pair ``under_threshold_s``: how long the TTC stayed at or below ``ttc_conflict_s``
 (the conflict period, in ticks times the tick).
@@ -64,6 +65,8 @@ YAW_MIN_SPEED_MPS: Final[float] = 3.0
 SLIP_MIN_SPEED_MPS: Final[float] = 2.0
 #: The yaw rate is the change of direction across this many seconds, divided by it.
 YAW_BASELINE_S: Final[float] = 1.0
+#: ... with the direction at each end of that span averaged over this many seconds (a few ticks).
+YAW_END_WINDOW_S: Final[float] = 0.3
 #: Acceleration due to gravity (m/s²): with a tyre–road friction coefficient of at most 1 (dry
 #: asphalt with ABS; wet roads 0.5–0.7), no road vehicle brakes, accelerates or corners harder than 1 g.
 G_MPS2: Final[float] = 9.81
@@ -131,16 +134,35 @@ def seen_gap_s(user: RoadUserSeries, t: FloatArray, i_min: int) -> float:
     return float(np.min(np.abs(t[seen] - t[i_min])))
 
 
-def yaw_rate_deg_s(t: FloatArray, direction_deg: FloatArray, baseline_s: float = YAW_BASELINE_S) -> FloatArray:
+def _window_direction_deg(t: FloatArray, direction_deg: FloatArray, window_s: float) -> FloatArray:
+    """(n,) the circular mean of ``direction_deg`` (n,) over the ticks within ``window_s / 2`` of each tick
+    (narrower near the ends of the series, so that the window stays centred: a steady turn is not biased)."""
+    rad = np.radians(direction_deg)
+    c = np.r_[0.0, np.cumsum(np.cos(rad))]
+    s = np.r_[0.0, np.cumsum(np.sin(rad))]
+    half = np.minimum(np.minimum(window_s / 2.0, t - t[0]), t[-1] - t)
+    lo = np.searchsorted(t, t - half - 1e-9, side="left")
+    hi = np.searchsorted(t, t + half + 1e-9, side="right")
+    out: FloatArray = np.degrees(np.arctan2(s[hi] - s[lo], c[hi] - c[lo]))
+    return out
+
+
+def yaw_rate_deg_s(
+    t: FloatArray, direction_deg: FloatArray, baseline_s: float = YAW_BASELINE_S, end_window_s: float = YAW_END_WINDOW_S
+) -> FloatArray:
     """(n,) |change of direction| across ``baseline_s`` centred on each tick, deg/s (NaN where the span is cut).
 
     ``t`` (n,) seconds, increasing; ``direction_deg`` (n,) degrees. The difference is wrapped to
-    (-180, 180]: a turn of 350° one way is a turn of 10° the other.
+    (-180, 180]: a turn of 350° one way is a turn of 10° the other. The direction at each end of the
+    span is its circular mean over ``end_window_s``: one tick whose velocity glitches (a seam between two
+    linked pieces of a track, a camera that starts to see it) is no turn.
     """
     n = len(t)
     out = np.full(n, np.nan)
     if n < 2:
         return out
+    if end_window_s > 0:
+        direction_deg = _window_direction_deg(t, direction_deg, end_window_s)
     lo = np.searchsorted(t, t - baseline_s / 2.0 - 1e-9, side="left")
     hi = np.searchsorted(t, t + baseline_s / 2.0 + 1e-9, side="right") - 1
     span = t[hi] - t[lo]

@@ -64,6 +64,14 @@ class HeadingConfig:
             permissive for them), bicycles 2.5 m.
         max_lateral_mps2: the largest lateral acceleration ``v * yaw_rate`` in a turn, m/s² (0.8 g:
             inside the 1 g of :mod:`core.measures.support`).
+        steer_rate_rad_s: how fast a driver can turn the road wheels, rad/s (1.0: about 860°/s at
+            the steering wheel with a 15:1 ratio, beyond an evasive manoeuvre's; a bound, not a
+            typical rate). With the classes given, the
+            heading's change of rate from step to step is a prior of 1-sigma ``v * steer_rate /
+            wheelbase`` rad/s² (a bicycle model's yaw acceleration at speed ``v``, rad/s²): a vehicle
+            cannot swing 12° out and back within a second, however its boxes wander. None = off.
+        wheelbase_m: per class, metres (persons: no such prior).
+        min_yaw_accel_rad_s2: floor of that 1-sigma, rad/s² (a standing vehicle's rate is not frozen).
     """
 
     speed_sigma_mps: float = 0.25
@@ -75,6 +83,11 @@ class HeadingConfig:
         default_factory=lambda: {"person": 0.5, "bicycle": 2.5, "motorcycle": 4.0, "car": 5.0, "bus": 5.0, "truck": 5.0}
     )
     max_lateral_mps2: float = 0.8 * 9.81
+    steer_rate_rad_s: float | None = 1.0
+    wheelbase_m: dict[str, float] = field(
+        default_factory=lambda: {"bicycle": 1.1, "motorcycle": 1.5, "car": 2.7, "bus": 6.0, "truck": 5.5}
+    )
+    min_yaw_accel_rad_s2: float = 0.05
 
 
 def _bounds(track: IntArray) -> tuple[IntArray, IntArray]:
@@ -91,6 +104,7 @@ def smooth_headings(
     prior: FloatArray | None = None,
     config: HeadingConfig | None = None,
     cls: IntArray | None = None,
+    steering: bool = False,
 ) -> FloatArray:
     """Smoothed heading of every row (see the module docstring).
 
@@ -102,6 +116,9 @@ def smooth_headings(
         config: :class:`HeadingConfig`.
         cls: (K,) class index of each row (:data:`core.classes.CLASSES`): hold every step's heading
             change within the class's turn (module docstring); None: the prior only.
+        steering: with ``cls``, add the steering-rate prior (:attr:`HeadingConfig.steer_rate_rad_s`):
+            for rows on a regular time grid (the resampled trajectories), where a change of rate
+            between steps is defined; measurement rows of several cameras lie milliseconds apart.
 
     Returns:
         (K,) radians in (-pi, pi]; NaN for rows of tracks that never moved and have no prior.
@@ -123,10 +140,11 @@ def smooth_headings(
     var = (cfg.curvature_per_m * ds) ** 2 + (cfg.spin_rad_s * dt) ** 2
     p = np.where(same, 1.0 / np.maximum(var, 1e-12), 0.0)
     rhs = velocity * (w / np.maximum(speed, 1e-12))[:, None]  # w_k v_k / |v_k|
-    heading = _solve(w, p, rhs)
+    bend = _yaw_accel_prior(cls, speed, dt, same, cfg) if cls is not None and steering else None
+    heading = _solve(w, p, rhs, bend)
     if cls is not None:
         step_bound = _step_bounds(cls, speed, dt, same, cfg)
-        heading = _held_within(heading, w, p, rhs, same, step_bound)
+        heading = _held_within(heading, w, p, rhs, same, step_bound, bend)
     starts, gid = _bounds(track)
     travelled = np.r_[np.where(same, 0.5 * (speed[1:] + speed[:-1]) * dt, 0.0), 0.0] * (speed >= cfg.moving_mps)
     moved = np.bincount(gid, travelled, starts.size)[gid] >= cfg.moved_m
@@ -158,19 +176,55 @@ def held_to_turn(
     return out
 
 
-def _solve(w: FloatArray, p: FloatArray, rhs: FloatArray) -> FloatArray:
+#: A triple of rows whose middle row's change of rate is held by the yaw-acceleration prior:
+#: ``(g (K,) its weight, 0 where there is none; c (K, 3) the coefficients of rows k-1, k, k+1)``.
+Bend = tuple[FloatArray, FloatArray]
+
+
+def _yaw_accel_prior(
+    cls: IntArray, speed: FloatArray, dt: FloatArray, same: npt.NDArray[np.bool_], cfg: HeadingConfig
+) -> Bend | None:
+    """The steering-rate prior of :attr:`HeadingConfig.steer_rate_rad_s` on every row with a row before and
+    after it in its track (both ``dt`` > 0): the change of rate ``(u_{k+1} - u_k) / dt_k - (u_k - u_{k-1}) /
+    dt_{k-1}`` has 1-sigma ``alpha_k (dt_{k-1} + dt_k) / 2`` rad/s with ``alpha_k`` the yaw acceleration bound."""
+    if cfg.steer_rate_rad_s is None or speed.shape[0] < 3:
+        return None
+    base = per_class(cfg.wheelbase_m, default=np.inf)[cls]
+    alpha = np.maximum(speed * cfg.steer_rate_rad_s / base, cfg.min_yaw_accel_rad_s2)
+    n = speed.shape[0]
+    g = np.zeros(n)
+    c = np.zeros((n, 3))
+    before, after = dt[:-1], dt[1:]  # (K-2,) for the middle rows 1 .. K-2
+    ok = same[:-1] & same[1:] & (before > 1e-6) & (after > 1e-6) & np.isfinite(base[1:-1])
+    tau = 0.5 * (before + after)
+    mid = np.arange(1, n - 1)[ok]
+    g[mid] = 1.0 / (alpha[mid] * tau[ok]) ** 2
+    c[mid, 0] = 1.0 / before[ok]
+    c[mid, 2] = 1.0 / after[ok]
+    c[mid, 1] = -(c[mid, 0] + c[mid, 2])
+    return (g, c) if mid.size else None
+
+
+def _solve(w: FloatArray, p: FloatArray, rhs: FloatArray, bend: Bend | None = None) -> FloatArray:
     """Headings (K,) radians minimising ``sum w_k |u_k - d_k|^2 + sum p_k |u_{k+1} - u_k|^2`` (``rhs`` (K, 2) =
-    ``w_k d_k``; ``p`` (K-1,), 0 between tracks): one tridiagonal solve."""
+    ``w_k d_k``; ``p`` (K-1,), 0 between tracks), plus with ``bend`` the yaw-acceleration prior
+    ``sum g_k |c_k . (u_{k-1}, u_k, u_{k+1})|^2``: one banded solve (three bands, two without ``bend``)."""
     from scipy.linalg import solveh_banded
 
     n = w.shape[0]
     p = np.minimum(p, 1e9)
-    # Banded (lower) form of the symmetric tridiagonal matrix, one column per row.
-    ab = np.zeros((2, n))
+    # Banded (lower) form of the symmetric matrix, one column per row.
+    ab = np.zeros((2 if bend is None else 3, n))
     ab[0] = w + 1e-9
     ab[0, 1:] += p
     ab[0, :-1] += p
     ab[1, :-1] = -p
+    if bend is not None:
+        g, c = bend
+        for a in range(3):  # rows k-1+a and k-1+b of each triple centred on k
+            for b in range(a, 3):
+                val = g[1 : n - 1] * c[1 : n - 1, a] * c[1 : n - 1, b]
+                ab[b - a, np.arange(n - 2) + a] += val
     # Strict diagonal dominance by 1e-10 of the diagonal: a long chain of stiff links (p up to
     # 1e9, a standing vehicle with w = 0) otherwise loses its Cholesky pivots to round-off
     # (LinAlgError on an hour of the congested scene); the headings move by ~1e-10 rad.
@@ -192,8 +246,23 @@ def _step_bounds(
     return np.where(same, turn + cfg.spin_rad_s * dt, np.inf)
 
 
+#: Largest weight of a stiffened change of rate, s^2/rad^2 (kept well inside float range: times (1/dt)^2 it
+#: enters the banded system, whose links are capped at 1e9 for the same reason).
+_MAX_BEND_WEIGHT = 1e6
 #: Rounds of stiffening the links that turn too fast before the exact limiter takes the rest.
 _STIFFEN_ROUNDS = 6
+
+
+def _bend_excess(heading: FloatArray, bend: Bend) -> FloatArray:
+    """(K,) each row's change of rate in units of its yaw-acceleration 1-sigma (``|c_k . theta| sqrt(g_k)``; 0
+    where the prior has no triple)."""
+    g, c = bend
+    out = np.zeros(heading.shape[0])
+    if heading.shape[0] < 3:
+        return out
+    d = _wrap(np.diff(heading))
+    out[1:-1] = np.abs(c[1:-1, 2] * d[1:] - c[1:-1, 0] * d[:-1]) * np.sqrt(g[1:-1])
+    return out
 
 
 def _held_within(
@@ -203,29 +272,47 @@ def _held_within(
     rhs: FloatArray,
     same: npt.NDArray[np.bool_],
     step_bound: FloatArray,
+    bend: Bend | None = None,
 ) -> FloatArray:
-    """``heading`` (K,) rad with every step's change within ``step_bound`` (K-1,) rad (module docstring).
+    """``heading`` (K,) rad with every step's change within ``step_bound`` (K-1,) rad (module docstring), and
+    with ``bend`` every change of rate held near its 1-sigma (the steering prior, stiffened where broken).
 
-    Only the tracks that break the bound somewhere are solved again (their rows, as one smaller system).
+    Only the tracks that break a bound somewhere are solved again (their rows, as one smaller system). The
+    step bound is then enforced exactly (:func:`_rate_limited`); the steering prior is not (a second-order
+    limiter would need a solve of its own), so a change of rate may stay a little over its 1-sigma.
     """
     bad = same & (np.abs(_wrap(np.diff(heading))) > step_bound)
-    if not bad.any():
-        return heading
     track = np.r_[0, np.cumsum(~same)]  # (K,) a running track number
-    rows = np.flatnonzero(np.isin(track, track[:-1][bad]))
+    bad_tracks = track[:-1][bad]
+    if bend is not None:
+        bad_tracks = np.union1d(bad_tracks, track[_bend_excess(heading, bend) > 1.0])
+    if bad_tracks.size == 0:
+        return heading
+    rows = np.flatnonzero(np.isin(track, bad_tracks))
     # Links inside the subset: consecutive rows of one track (the subset holds whole tracks).
     inside = (np.diff(rows) == 1) & same[rows[:-1]]
     sub_p = np.where(inside, p[rows[:-1]], 0.0)
     sub_bound = np.where(inside, step_bound[rows[:-1]], np.inf)
     sub_w, sub_rhs, sub = w[rows], rhs[rows], heading[rows]
+    sub_bend = None
+    if bend is not None:
+        # A triple lies inside the subset when both of its links do (the subset holds whole tracks).
+        g = np.zeros(rows.size)
+        g[1:-1] = np.where(inside[:-1] & inside[1:], bend[0][rows[1:-1]], 0.0)
+        sub_bend = (g, bend[1][rows])
     for _ in range(_STIFFEN_ROUNDS):
         over = np.abs(_wrap(np.diff(sub))) / sub_bound
         bad_sub = inside & (over > 1.0)
-        if not bad_sub.any():
+        bent = _bend_excess(sub, sub_bend) if sub_bend is not None else np.zeros(rows.size)
+        bad_bend = bent > 1.0
+        if not bad_sub.any() and not bad_bend.any():
             break
         # Stiffer in proportion to the excess squared (the prior's variance shrinks to the bound's).
         sub_p[bad_sub] *= 4.0 * over[bad_sub] ** 2
-        sub = _solve(sub_w, sub_p, sub_rhs)
+        if sub_bend is not None and bad_bend.any():
+            g = sub_bend[0]
+            g[bad_bend] = np.minimum(g[bad_bend] * 4.0 * bent[bad_bend] ** 2, _MAX_BEND_WEIGHT)
+        sub = _solve(sub_w, sub_p, sub_rhs, sub_bend)
     out = heading.copy()
     out[rows] = _rate_limited(sub, inside, sub_bound)
     return out

@@ -251,7 +251,10 @@ def run(
     clock.lap("headings")
     if cfg.refine_vehicles and np.any(track_class != PERSON):
         # ``sm`` still has the pieces before bridging: their states and headings are as good.
-        refit_boxes(table, mappings, rows, track, track_class, sm, heading_rows, z, R, cfg.projection.border_margin_px)
+        refit_boxes(
+            table, mappings, rows, track, track_class, sm, heading_rows, z, R,
+            cfg.projection.border_margin_px, occluded_edges=cfg.projection.occluded_edges,
+        )  # fmt: skip
         clock.lap("vehicle refit")
     if merged:
         # A merged vehicle seen twice by one camera at once (a truck's front and rear boxes): the box of the
@@ -370,7 +373,7 @@ def _vehicle_headings(
     veh = cls != PERSON
     if not veh.any():
         return heading_deg, state
-    own = smooth_headings(tr[veh], t[veh], state[veh, 2:], prior[tr[veh]], cfg.heading, cls[veh])
+    own = smooth_headings(tr[veh], t[veh], state[veh, 2:], prior[tr[veh]], cfg.heading, cls[veh], steering=True)
     heading_deg = heading_deg.copy()
     heading_deg[veh] = np.degrees(own) % 360.0
     if not cfg.velocity_along_heading:

@@ -294,7 +294,7 @@ def _joined_trajectories(out_parts: list[pd.DataFrame], heading: HeadingConfig |
         # that never moved keeps its chunks' (box-axis) heading.
         chunk_rad = np.radians(all_df["heading_deg"].to_numpy(np.float64)[veh])
         veh_cls = all_df["class"][veh].map(CLASS_INDEX).to_numpy(np.int64)
-        own = smooth_headings(track_id[veh], t[veh], v[veh], chunk_rad, heading, veh_cls)
+        own = smooth_headings(track_id[veh], t[veh], v[veh], chunk_rad, heading, veh_cls, steering=True)
         heading_deg[veh] = np.degrees(own) % 360.0
     all_df["speed"], all_df["accel"], all_df["heading_deg"] = kin.speed, kin.accel, heading_deg
     out: pd.DataFrame = all_df[list(file_columns(all_df))]

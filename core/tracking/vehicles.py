@@ -17,6 +17,7 @@ from ..classes import CLASS_INDEX, DIMENSIONS, HEIGHTS, PERSON
 from ..fusion.detections import BoolArray, DetectionTable
 from ..fusion.footprint import box_costs, heading_costs, refine_centres
 from ..fusion.mapping import GroundMapping
+from ..fusion.occlusion import edge_cover
 from .heading import HeadingConfig, axis_to_motion, smooth_headings
 from .kalman import FloatArray
 from .smooth import IntArray, Smoothed
@@ -194,6 +195,16 @@ def track_headings(
     return heading, prior
 
 
+def hidden_edges(table: DetectionTable) -> FloatArray:
+    """(N, 4) share of each detection's box edges that nearer boxes of its camera frame cover
+    (:func:`..fusion.occlusion.edge_cover`, per camera), for every row of ``table``."""
+    out = np.zeros((len(table), 4))
+    for ci in range(len(table.cameras)):
+        at = np.nonzero(table.camera == ci)[0]
+        out[at] = edge_cover(table.box[at], table.frame[at])
+    return out
+
+
 def refit_boxes(
     table: DetectionTable,
     mappings: Mapping[str, GroundMapping],
@@ -205,16 +216,19 @@ def refit_boxes(
     z: FloatArray,
     R: FloatArray,
     border_margin_px: float,
+    occluded_edges: bool = True,
 ) -> None:
     """In place on ``z`` (N, 2) and ``R`` (N, 2, 2): vehicle detections refitted with the track's
     state (``sm``, first pass), heading (``heading_rows``: radians per smoothed row) and class.
 
-    ``rows`` (M,) are measurement rows, ``track`` (M,) their track, ``track_class`` (T,).
+    ``rows`` (M,) are measurement rows, ``track`` (M,) their track, ``track_class`` (T,). With
+    ``occluded_edges`` each box edge counts by the share of it no nearer box covers (:func:`hidden_edges`).
     """
     state = sm.x[sm.order]
     held = heading_rows[sm.order]
     cls = track_class[track]
     use = (cls != PERSON) & np.isfinite(held)
+    hidden = hidden_edges(table) if occluded_edges else None
     for mapping, project, sel in _camera_rows(table, mappings, rows, use):
         c_cls = cls[sel]
         dims = np.column_stack([DIMENSIONS[c_cls], HEIGHTS[c_cls]])
@@ -226,6 +240,7 @@ def refit_boxes(
             dims,
             mapping.image_size,
             border_margin_px=border_margin_px,
+            edge_hidden=hidden[rows[sel]] if hidden is not None else None,
         )
         z[rows[sel[ok]]] = centre[ok]
         R[rows[sel[ok]]] = cov[ok]

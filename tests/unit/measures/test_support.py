@@ -40,6 +40,17 @@ def test_a_turn_at_a_steady_rate_has_that_yaw_rate_and_none_where_the_second_is_
     assert np.isnan(rate[-3:]).all()
 
 
+def test_one_tick_whose_direction_glitches_is_no_turn() -> None:
+    # Straight north at 15 Hz, but one tick's velocity points 22 degrees off (a seam between two linked
+    # pieces of a track): the end-to-end difference across 1 s read that tick as a 22 deg/s turn.
+    t = np.arange(0, 46) / 15.0
+    direction = np.full(t.size, 90.0)
+    direction[23] = 68.0
+    rate = yaw_rate_deg_s(t, direction)
+    assert np.nanmax(yaw_rate_deg_s(t, direction, end_window_s=0.0)) > 20.0
+    assert np.nanmax(rate) < 22.0 / 4.0  # averaged with the 4 neighbours of its 0.3 s window, over 14 ticks (0.93 s)
+
+
 def test_the_yaw_bound_is_the_tighter_of_the_turning_circle_and_one_g_across() -> None:
     bound = KINEMATIC_BOUNDS[VEHICLE].max_yaw_rate_deg_s(np.array([3.0, 10.0]))
     # 3 m/s: v / 4.4 m = 0.68 rad/s (the turning circle binds); 10 m/s: 9.81 / v = 0.98 rad/s (grip binds).

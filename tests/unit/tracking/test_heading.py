@@ -100,6 +100,38 @@ def test_the_bound_is_per_track_and_per_class() -> None:
     assert np.all(_angle_deg(h[[t1.size - 1, -1]], 90.0) < 1.0)  # both finish the turn
 
 
+def test_with_steering_a_car_does_not_swing_out_and_back_as_its_boxes_wander() -> None:
+    # A car at 8 m/s straight east whose smoothed velocity swings 12 degrees to the left and back within half a
+    # second (its box cut by the queue it passes): a car has v * steer_rate / wheelbase = 3 rad/s^2 of yaw
+    # acceleration at most, which allows a swing of alpha T^2 / 16 = 0.046 rad (2.6 degrees) out and back in
+    # T = 0.5 s.
+    t = np.arange(0, 6, 1 / RATE)
+    swing = np.radians(12.0) * np.sin(np.pi * np.clip((t - 2.5) / 0.5, 0.0, 1.0)) ** 2
+    v = 8.0 * np.column_stack([np.cos(swing), np.sin(swing)])
+    tr, cls = np.zeros(t.size, np.int64), np.full(t.size, CAR)
+    held = smooth_headings(tr, t, v, cls=cls)
+    steered = smooth_headings(tr, t, v, cls=cls, steering=True)
+    assert _angle_deg(held, 0.0).max() > 10.0  # the turn bound alone follows the swing
+    assert _angle_deg(steered, 0.0).max() < 6.0
+    assert _angle_deg(steered[t < 1.0], 0.0).max() < 0.5 and _angle_deg(steered[t > 5.0], 0.0).max() < 0.5
+
+
+def test_with_steering_a_car_still_makes_its_turn_and_a_person_is_left_alone() -> None:
+    # A right turn on a 9 m radius at 5 m/s, entered and left over half a second each (a driver's steering),
+    # between straight runs.
+    t = np.arange(0, 8, 1 / RATE)
+    rate = (5.0 / 9.0) * np.clip(np.minimum(t - 2.0, 5.3 - t) / 0.5, 0.0, 1.0)
+    theta = np.pi / 2 - np.cumsum(rate) / RATE
+    v = 5.0 * np.column_stack([np.cos(theta), np.sin(theta)])
+    tr = np.zeros(t.size, np.int64)
+    steered = smooth_headings(tr, t, v, cls=np.full(t.size, CAR), steering=True)
+    assert np.max(np.abs(np.angle(np.exp(1j * (steered - theta))))) < np.radians(2.0)
+    person = np.full(t.size, PERSON)
+    np.testing.assert_allclose(
+        smooth_headings(tr, t, v, cls=person, steering=True), smooth_headings(tr, t, v, cls=person)
+    )
+
+
 def test_a_vehicle_velocity_goes_onto_its_heading_unless_it_is_far_off_it() -> None:
     from core.tracking.pipeline import along_heading
 
