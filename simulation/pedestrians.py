@@ -14,6 +14,7 @@ Everything is driven by the ``numpy.random.Generator`` passed in, so a seed fixe
 from __future__ import annotations
 
 import itertools
+from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
@@ -25,6 +26,38 @@ IntArray = npt.NDArray[np.int64]
 
 #: One pedestrian's walk: ``(steps (k,), xy (k, 2) m, heading (k,) rad, speed (k,) m/s)``.
 Walk = tuple[IntArray, FloatArray, FloatArray, FloatArray]
+
+#: The site's crosswalk names by leg (:func:`.layout._zones`).
+CROSSWALK_NAMES = ("Crosswalk West", "Crosswalk South", "Crosswalk East", "Crosswalk North")
+
+
+@dataclass(frozen=True)
+class CrossingDesign:
+    """The truth of one pedestrian's crossing of the road, as planned (the labels of
+    :mod:`core.behaviour.crossings`).
+
+    Attributes:
+        kind: ``crosswalk``, ``near`` or ``away``.
+        crosswalk: the crosswalk's name (``crosswalk`` and ``near``), else ``""``.
+        direction: compass direction (``NB``, …) of travel: along the crosswalk, or of the crossing's displacement.
+        wait_s: seconds planned standing at the kerb before stepping out.
+        region: the off-crosswalk region (:data:`CROSSING_REGIONS`) the crossing belongs to, ``""`` on a crosswalk.
+    """
+
+    kind: str
+    crosswalk: str
+    direction: str
+    wait_s: float
+    region: str = ""
+
+
+def _compass(d: FloatArray) -> str:
+    return ("EB", "NB", "WB", "SB")[int(np.mod(np.degrees(np.arctan2(d[1], d[0])) + 45.0, 360.0) // 90.0) % 4]
+
+
+def _crosswalk_design(leg: int, end: int, wait_s: float) -> CrossingDesign:
+    ends = crosswalk_ends(leg)
+    return CrossingDesign("crosswalk", CROSSWALK_NAMES[leg], _compass(ends[1 - end] - ends[end]), wait_s)
 
 
 def _corner(leg: int, end: int) -> FloatArray:
@@ -91,12 +124,22 @@ def _formation(n: int, direction: FloatArray, spacing: float = 0.75) -> FloatArr
 
 
 def _walk(
-    pts: FloatArray, v: float, t_begin: float, wait_at: int, t_walk: float, fps: float, t_start: float, t_end: float
+    pts: FloatArray,
+    v: float,
+    t_begin: float,
+    wait_at: int,
+    t_walk: float,
+    fps: float,
+    t_start: float,
+    t_end: float,
+    info: dict[str, float] | None = None,
 ) -> Walk | None:
     """Steps, positions, headings and speeds of one pedestrian walking ``pts`` at ``v`` m/s from
     ``t_begin``, waiting at waypoint ``wait_at`` (-1: never) until ``t_walk``.
 
     Corners other than the waiting spot are cut (chamfered 0.6 m each way): people round corners.
+    ``info``, when given, receives ``wait_s``: the seconds the plan stands at the waiting spot (the
+    truth of a kerb wait).
     """
     keep = []
     for i in range(len(pts)):
@@ -119,6 +162,8 @@ def _walk(
         t_wait0 = cum[wait_at] / v
         wait = max(t_walk - (t_begin + t_wait0), 0.0)
     total = cum[-1] / v + wait
+    if info is not None:
+        info["wait_s"] = float(wait)
     k0 = max(int(np.ceil(t_begin * fps)), int(np.ceil(t_start * fps)))
     k1 = min(int(np.floor((t_begin + total) * fps)), int(np.floor(t_end * fps)) - 1)
     if k1 <= k0:
@@ -143,9 +188,20 @@ def _walk(
 
 
 def simulate_pedestrians(
-    rng: np.random.Generator, *, t_start: float, t_end: float, fps: float, rate: float, group_mean: float
+    rng: np.random.Generator,
+    *,
+    t_start: float,
+    t_end: float,
+    fps: float,
+    rate: float,
+    group_mean: float,
+    log: list[CrossingDesign | None] | None = None,
 ) -> tuple[list[float], list[Walk]]:
     """Kinematic pedestrians; returns statures and per pedestrian ``(steps, xy, heading, speed)``.
+
+    ``log``, when given, receives one entry per returned walk: its crossing's design (a crosswalk crossing:
+    the crosswalk, direction and planned kerb wait), or None for a route that turns the corner without
+    crossing. Logging draws nothing from ``rng``: the walks are the same with it or without.
 
     Groups walk abreast (0.75 m apart, so nobody overlaps), on the right of the walkway. People
     who must wait for the walk signal take their own spot at the kerb: a grid 0.75 m along the
@@ -188,11 +244,14 @@ def simulate_pedestrians(
             offsets = _formation(size, route[1] - route[0])
             members = [(route + offsets[m], -1, -np.inf) for m in range(size)]
         for pts, wait_at, t_go in members:
-            walked = _walk(pts, v * float(rng.uniform(0.97, 1.03)), float(t0), wait_at, t_go, fps, t_start, t_end)
+            info: dict[str, float] = {}
+            walked = _walk(pts, v * float(rng.uniform(0.97, 1.03)), float(t0), wait_at, t_go, fps, t_start, t_end, info)
             if walked is None:
                 continue
             statures.append(float(rng.normal(1.7, 0.08)))
             out.append(walked)
+            if log is not None:
+                log.append(_crosswalk_design(leg, end, info.get("wait_s", 0.0)) if kerb >= 0 else None)
     return statures, out
 
 
@@ -253,3 +312,86 @@ def separate_pedestrians(walks: list[Walk], fps: float, min_gap: float = 0.6) ->
             sp, hd = speed, heading
         out.append((steps, xy, hd, sp))
     return out
+
+
+@dataclass(frozen=True)
+class CrossingRegion:
+    """A place where people cross off the crosswalk (a bus stop across the road, a short cut): the crossing line
+    from kerb spot ``a`` to kerb spot ``b`` ((2,) plan metres, 1 m back from the road's edge), the truth's
+    ``kind`` and ``crosswalk``, and ``spread_m``: how far (m) each crosser's line is shifted along the road."""
+
+    name: str
+    kind: str
+    crosswalk: str
+    a: tuple[float, float]
+    b: tuple[float, float]
+    spread_m: float
+
+
+_KERB = SIDEWALK[0] + 0.5  # the spot a crosser steps out from: 0.5 m onto the sidewalk, 1 m from the road
+#: The harness's off-crosswalk regions: near the West crosswalk (2 m outside its band), mid-block on the south and
+#: east arms (5.5 and 5 m beyond their crosswalks' bands), and diagonally through the intersection, SW to NE.
+CROSSING_REGIONS: tuple[CrossingRegion, ...] = (
+    CrossingRegion("near West", "near", "Crosswalk West", (-15.5, -_KERB), (-15.5, _KERB), 0.3),
+    CrossingRegion("mid-block South", "away", "", (-_KERB, -19.0), (_KERB, -19.0), 0.75),
+    CrossingRegion("mid-block East", "away", "", (18.5, -_KERB), (18.5, _KERB), 0.75),
+    CrossingRegion("diagonal SW-NE", "away", "", (-_KERB, -_KERB), (_KERB, _KERB), 0.3),
+)
+
+
+def _outward(p: FloatArray, rng: np.random.Generator, far: float) -> FloatArray:
+    """Where a crosser at kerb spot ``p`` comes from (or goes to): out along the sidewalk of its arm, away from the
+    intersection (a corner spot: along either arm)."""
+    side = (SIDEWALK[0] + SIDEWALK[1]) / 2
+    along_x = abs(p[0]) > abs(p[1]) + 1e-9 or (abs(abs(p[0]) - abs(p[1])) < 1e-9 and rng.random() < 0.5)
+    if along_x:
+        return np.array([np.sign(p[0]) * far, np.sign(p[1]) * side])
+    return np.array([np.sign(p[0]) * side, np.sign(p[1]) * far])
+
+
+def simulate_crossers(
+    rng: np.random.Generator,
+    *,
+    t_start: float,
+    t_end: float,
+    fps: float,
+    rate: float,
+    wait_share: float = 0.5,
+    regions: tuple[CrossingRegion, ...] = CROSSING_REGIONS,
+    far: float = 45.0,
+) -> tuple[list[float], list[Walk], list[CrossingDesign | None]]:
+    """Pedestrians who cross off the crosswalk, at ``rate`` arrivals per second over all ``regions`` (an equal
+    share each), alone: each walks out along a sidewalk to the region's kerb spot, shifted along the road by up to
+    its ``spread_m``, crosses to the other spot one way or the other and walks away along the far sidewalk.
+    A share ``wait_share`` of them stands at the kerb for 2-10 s first (uniform); the others walk straight on.
+    Returns statures, walks and each walk's :class:`CrossingDesign` (with its region). Opt-in: no other scene
+    draws these (:mod:`simulation.crossing_eval`).
+    """
+    statures: list[float] = []
+    walks: list[Walk] = []
+    designs: list[CrossingDesign | None] = []
+    n = rng.poisson(rate * (t_end - t_start))
+    for t0 in np.sort(rng.uniform(t_start, t_end, n)):
+        region = regions[int(rng.integers(len(regions)))]
+        a, b = np.array(region.a), np.array(region.b)
+        if rng.random() < 0.5:
+            a, b = b, a
+        across = (b - a) / np.linalg.norm(b - a)
+        shift = np.array([across[1], -across[0]]) * rng.uniform(-region.spread_m, region.spread_m)
+        a, b = a + shift, b + shift
+        waits = rng.random() < wait_share
+        wait = float(rng.uniform(2.0, 10.0)) if waits else 0.0
+        v = float(rng.uniform(1.1, 1.6))
+        pts = np.array([_outward(a, rng, far), a, b, _outward(b, rng, far)])
+        t_walk = float(t0) + float(np.linalg.norm(pts[1] - pts[0])) / v + wait
+        info: dict[str, float] = {}
+        walked = _walk(pts, v, float(t0), 1 if waits else -1, t_walk, fps, t_start, t_end, info)
+        stature = float(rng.normal(1.7, 0.08))
+        if walked is None:
+            continue
+        statures.append(stature)
+        walks.append(walked)
+        designs.append(
+            CrossingDesign(region.kind, region.crosswalk, _compass(b - a), info.get("wait_s", 0.0), region.name)
+        )
+    return statures, walks, designs
