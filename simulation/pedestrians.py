@@ -360,8 +360,8 @@ def simulate_crossers(
     regions: tuple[CrossingRegion, ...] = CROSSING_REGIONS,
     far: float = 45.0,
 ) -> tuple[list[float], list[Walk], list[CrossingDesign | None]]:
-    """Pedestrians who cross off the crosswalk, at ``rate`` arrivals per second over all ``regions`` (an equal
-    share each), alone: each walks out along a sidewalk to the region's kerb spot, shifted along the road by up to
+    """Pedestrians who cross off the crosswalk, at ``rate`` arrivals per second over all ``regions`` (each in
+    turn), alone: each walks out along a sidewalk to the region's kerb spot, shifted along the road by up to
     its ``spread_m``, crosses to the other spot one way or the other and walks away along the far sidewalk.
     A share ``wait_share`` of them stands at the kerb for 2-10 s first (uniform); the others walk straight on.
     Returns statures, walks and each walk's :class:`CrossingDesign` (with its region). Opt-in: no other scene
@@ -371,8 +371,9 @@ def simulate_crossers(
     walks: list[Walk] = []
     designs: list[CrossingDesign | None] = []
     n = rng.poisson(rate * (t_end - t_start))
-    for t0 in np.sort(rng.uniform(t_start, t_end, n)):
-        region = regions[int(rng.integers(len(regions)))]
+    first = int(rng.integers(len(regions)))
+    for i, t0 in enumerate(np.sort(rng.uniform(t_start, t_end, n))):
+        region = regions[(first + i) % len(regions)]  # in turn, so that every region has its share
         a, b = np.array(region.a), np.array(region.b)
         if rng.random() < 0.5:
             a, b = b, a
