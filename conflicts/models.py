@@ -363,3 +363,23 @@ class StudyCountRow(models.Model):
 
     def __str__(self) -> str:
         return f"{self.count} {self.road_user_class} {self.approach} {self.movement} at {self.interval_start:g} s"
+
+
+class StudyCrossings(models.Model):
+    """A study's pedestrian crossings of the roadway (``core.behaviour``: the crossings file's rows) kept in the
+    database, so that a site's page adds up the hot spots of many studies without reading their trajectories.
+
+    Built on the first page that needs it (``conflicts.crossing_services``) from the results' trajectories file,
+    whose name is ``trajectories_file``, and the site's zones, whose digest is ``zones_digest``: when either has
+    changed since (a new analysis, zones drawn again) it is stale and built again. ``rows`` is a list of rows in
+    the order of ``core.behaviour.ALL_COLUMNS``.
+    """
+
+    study = models.OneToOneField(Study, on_delete=models.CASCADE, related_name="crossings")
+    trajectories_file = models.CharField(max_length=500)
+    zones_digest = models.CharField(max_length=64)
+    rows = models.JSONField(default=list)
+    built_at = models.DateTimeField(auto_now=True)
+
+    def __str__(self) -> str:
+        return f"crossings of {self.study}"

@@ -5,6 +5,7 @@ from django.urls import path
 from conflicts import (
     before_after_views,
     count_views,
+    crossing_views,
     evidence_views,
     export_views,
     movement_views,
@@ -24,6 +25,8 @@ urlpatterns = [
     path("studies/<int:study_id>/report/", views.study_report, name="study-report"),
     path("studies/<int:study_id>/counts/", count_views.study_counts_view, name="study-counts"),
     path("studies/<int:study_id>/counts.csv", count_views.export_counts_csv, name="export-counts"),
+    path("studies/<int:study_id>/crossings/", crossing_views.study_crossings_view, name="study-crossings"),
+    path("studies/<int:study_id>/crossings.csv", crossing_views.export_crossings_csv, name="export-crossings"),
     path("studies/<int:study_id>/counts-summary.csv", count_views.export_counts_summary, name="export-counts-summary"),
     path(
         "studies/<int:study_id>/conflict-breakdown.csv",
@@ -49,6 +52,7 @@ urlpatterns = [
     path("sites/<int:site_id>/movements.json", movement_views.site_movements_file, name="site-movements-file"),
     path("sites/<int:site_id>/counts/", site_count_views.site_counts_view, name="site-counts"),
     path("sites/<int:site_id>/counts.csv", site_count_views.export_site_counts, name="export-site-counts"),
+    path("sites/<int:site_id>/crossings/", crossing_views.site_crossings_view, name="site-crossings"),
     path("sites/<int:site_id>/before-after/", before_after_views.site_before_after, name="site-before-after"),
     path(
         "sites/<int:site_id>/before-after.csv", before_after_views.site_before_after_csv, name="site-before-after-csv"
