@@ -110,7 +110,11 @@ def study_crossing_table(*, study: Study) -> pd.DataFrame | None:
     with transaction.atomic():
         StudyCrossings.objects.update_or_create(
             study=study,
-            defaults={"trajectories_file": results.trajectories.name, "zones_digest": digest, "rows": _to_rows(table)},
+            defaults={
+                "trajectories_file": str(results.trajectories.name),
+                "zones_digest": digest,
+                "rows": _to_rows(table),
+            },
         )
     return table
 

@@ -33,6 +33,7 @@ from __future__ import annotations
 import argparse
 import time
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -232,6 +233,7 @@ class CrossingReport:
     regions: list[str]
     false_regions: int
     confusion: pd.DataFrame
+    matched: pd.DataFrame
 
     @property
     def recall(self) -> float:
@@ -245,12 +247,13 @@ class CrossingReport:
     def accuracy(self) -> float:
         return self.n_correct / self.n_matched if self.n_matched else float("nan")
 
-    def row(self, label: str) -> str:
-        """One Markdown table row."""
+    def row(self, label: str, *, regions: bool = True) -> str:
+        """One Markdown table row (``regions``: the scene has designed off-crosswalk regions to recover)."""
+        recovered = f"{len(self.regions)}/{len(CROSSING_REGIONS)}" if regions else "-"
         return (
             f"| {label} | {self.source} | {self.n_true} | {self.n_found} | {self.recall:.3f} | {self.precision:.3f} | "
             f"{self.accuracy:.3f} | {self.direction_right}/{self.direction_n} | {self.wait_mae_s:.2f} | "
-            f"{self.wait_bias_s:+.2f} | {len(self.regions)}/{len(CROSSING_REGIONS)} | {self.false_regions} |"
+            f"{self.wait_bias_s:+.2f} | {recovered} | {self.false_regions} |"
         )
 
 
@@ -284,6 +287,7 @@ def score(truth: pd.DataFrame, found: pd.DataFrame, identities: pd.DataFrame, so
         regions,
         false,
         confusion,
+        m,
     )
 
 
@@ -298,7 +302,8 @@ def evaluate_scene(seed: int, duration_s: float) -> tuple[CrossingReport, Crossi
     )
     tracks = run(table, mappings_from_site(scene.site)).trajectories
     cpu = time.process_time() - t0
-    found = study_crossings(trajectories_from_frame(tracks), zones)
+    tracked = tracks.assign(heading_deg=tracks["heading_deg"].fillna(0.0))  # as `analyze` does
+    found = study_crossings(trajectories_from_frame(tracked), zones)
     on_truth = study_crossings(trajectories_from_frame(scene.truth), zones)
     identity = scene.truth[["track_id", "t"]].assign(true_id=scene.truth["track_id"])
     return (
@@ -309,16 +314,67 @@ def evaluate_scene(seed: int, duration_s: float) -> tuple[CrossingReport, Crossi
     )
 
 
+def evaluate_files(folder: Path) -> tuple[CrossingReport, pd.DataFrame, pd.DataFrame]:
+    """The crossings of a scene written as files (``site.json``, ``truth.csv``, ``<camera>.jsonl``: the demo scene
+    of ``python -m simulation.video``, whose detections come from the real models): the tracked crossings scored
+    against those of the true trajectories (no design there: the truth's labels are the definitions applied to
+    the true tracks), the found and the true crossings."""
+    import json
+
+    from core.perception import read_detections
+    from core.tracking.trajectories import read_trajectories_table
+
+    from .video.__main__ import truth_on_grid
+
+    site = json.loads((folder / "site.json").read_text())
+    zones = zones_from_site(site)
+    tables = [
+        table_from_records(list(read_detections(p)), source=p.name, camera=p.stem)
+        for p in sorted(folder.glob("*.jsonl"))
+    ]
+    res = run(concat_tables(tables), mappings_from_site(site))
+    tracks = res.trajectories
+    truth_frame = read_trajectories_table(folder / "truth.csv")
+    # The tracks' slots follow the cameras' clock (the demo's 10 fps), the truth is on 15 Hz: match identities on
+    # the slots, as the demo's own scoring does.
+    rate = float(res.fused.rate_hz) if res.fused is not None else 15.0
+    grid = truth_on_grid(truth_frame, rate, int(truth_frame["t"].max() * rate) + 1)
+    true_crossings = study_crossings(trajectories_from_frame(truth_frame), zones)
+    truth = true_crossings.rename(columns={"track_id": "true_id"}).assign(region="")
+    found = study_crossings(
+        trajectories_from_frame(tracks.assign(heading_deg=tracks["heading_deg"].fillna(0.0))), zones
+    )
+    return score(truth, found, track_identities(grid, tracks), "tracks"), found, true_crossings
+
+
 def main(argv: list[str] | None = None) -> None:
     """``python -m simulation.crossing_eval``: the scores of each seed and of the site over all of them."""
     ap = argparse.ArgumentParser(prog="python -m simulation.crossing_eval", description=__doc__.split("\n\n")[0])
-    ap.add_argument("--seeds", type=int, nargs="+", default=[21, 7])
+    ap.add_argument("--seeds", type=int, nargs="*", default=[21, 7])
     ap.add_argument("--seconds", type=float, default=240.0)
+    ap.add_argument("--out", default=None, help="write each seed's truth and found crossings (CSV) here")
+    ap.add_argument(
+        "--demo", type=Path, default=None,
+        help="also score the demo scene written by `python -m simulation.video --out DIR` (its detections reused)",
+    )  # fmt: skip
     args = ap.parse_args(argv)
+    if args.demo is not None:
+        rep, found, true_crossings = evaluate_files(args.demo)
+        print(HEADER)
+        print(rep.row(f"demo ({args.demo.name})", regions=False))
+        print(f"true crossings by kind: {true_crossings['kind'].value_counts().to_dict()}; found: "
+              f"{found['kind'].value_counts().to_dict()}")  # fmt: skip
+        if not args.seeds:
+            return
     print(HEADER)
     all_found = []
+    out = Path(args.out) if args.out else None
     for seed in args.seeds:
         tracked, truth, found, cpu = evaluate_scene(seed, args.seconds)
+        if out is not None:
+            out.mkdir(parents=True, exist_ok=True)
+            tracked.matched.to_csv(out / f"matched-{seed}.csv", index=False, float_format="%.3f")
+            truth.matched.to_csv(out / f"matched-truth-{seed}.csv", index=False, float_format="%.3f")
         print(tracked.row(f"seed {seed}, {args.seconds:g} s"))
         print(truth.row(f"seed {seed}, {args.seconds:g} s"))
         all_found.append(found)

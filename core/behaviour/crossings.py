@@ -46,7 +46,8 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Final
+from os import PathLike
+from typing import IO, Final
 
 import numpy as np
 import pandas as pd
@@ -346,7 +347,9 @@ def study_crossings(traj: Trajectories, zones: Sequence[Zone], *, min_track_dura
     return table.sort_values(["t_start", "track_id"], kind="stable", ignore_index=True) if len(table) else table
 
 
-def write_crossings(table: pd.DataFrame, target: object, *, spreadsheet_safe: bool = False) -> None:
+def write_crossings(
+    table: pd.DataFrame, target: str | PathLike[str] | IO[str], *, spreadsheet_safe: bool = False
+) -> None:
     """Write the crossings file (CSV, :data:`ALL_COLUMNS`); ``spreadsheet_safe`` for a file meant for a person
     (:mod:`core.spreadsheet`: a crosswalk named ``=...`` opens as text)."""
     from core.spreadsheet import spreadsheet_safe as safe_table
@@ -354,16 +357,16 @@ def write_crossings(table: pd.DataFrame, target: object, *, spreadsheet_safe: bo
     out = table[list(ALL_COLUMNS)]
     if spreadsheet_safe:
         out = safe_table(out)
-    out.to_csv(target, index=False, float_format="%.3f")  # type: ignore[call-overload]
+    out.to_csv(target, index=False, float_format="%.3f")
 
 
-def read_crossings(source: object) -> pd.DataFrame:
+def read_crossings(source: str | PathLike[str] | IO[str]) -> pd.DataFrame:
     """A crossings file back as a table; the optional columns default to 0 / NaN.
 
     Raises:
         ValueError: a column of :data:`CROSSING_COLUMNS` is missing.
     """
-    table = pd.read_csv(  # type: ignore[call-overload]
+    table = pd.read_csv(
         source, dtype={"kind": str, "crosswalk": str, "direction": str}, keep_default_na=False, na_values=[""]
     )
     missing = [c for c in CROSSING_COLUMNS if c not in table.columns]

@@ -41,11 +41,13 @@ def test_the_pedestrians_tab_draws_the_crossings_flows_and_tables(member, study)
     assert 'id="tab-pedestrians" aria-current="page"' in html
     assert "<strong>8</strong> crossings, <strong>63 %</strong> outside the crosswalks" in html
     figure = _figure(html, "fig-crossings")
-    kinds = {t["meta"]["kind"]: t["meta"]["count"] for t in figure["data"] if t.get("meta", {}).get("role") == "crossing"}
+    drawn = [t["meta"] for t in figure["data"] if t.get("meta", {}).get("role") == "crossing"]
+    kinds = {m["kind"]: m["count"] for m in drawn}
     assert kinds == {"crosswalk": 3, "near": 1, "away": 4}
     flows = [t["meta"] for t in figure["data"] if t.get("meta", {}).get("role") == "flow"]
     assert {(f["origin"], f["destination"], f["count"]) for f in flows} >= {
-        ("Sidewalk West-South", "Sidewalk North-West", 5), ("Sidewalk West-South", "Sidewalk East-North", 1)
+        ("Sidewalk West-South", "Sidewalk North-West", 5),
+        ("Sidewalk West-South", "Sidewalk East-North", 1),
     }
     assert 'id="od-matrix"' in html and 'id="crossings-table"' in html
     assert html.count('class="kind-away"') == 4 + 1  # four rows of the listing, one of the kinds table
