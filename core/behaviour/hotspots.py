@@ -19,12 +19,13 @@ Pure numpy and scipy: no Django.
 
 from __future__ import annotations
 
-from collections import deque
 from dataclasses import dataclass
 from typing import Final
 
 import numpy as np
 import pandas as pd
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from core.measures._types import FloatArray, IntArray
@@ -33,6 +34,8 @@ from core.measures._types import FloatArray, IntArray
 HOTSPOT_EPS_M: Final[float] = 4.0
 #: A hot spot has at least this many crossings.
 HOTSPOT_MIN_CROSSINGS: Final[int] = 3
+#: Crossing end points are rounded to this (m) before clustering (:func:`cluster_lines`).
+HOTSPOT_QUANTUM_M: Final[float] = 0.25
 #: The kinds that hot spots are made of.
 OFF_CROSSWALK: Final[tuple[str, ...]] = ("near", "away")
 
@@ -77,34 +80,47 @@ def line_distance(a1: FloatArray, b1: FloatArray, a2: FloatArray, b2: FloatArray
     return out
 
 
-def cluster_lines(a: FloatArray, b: FloatArray, eps_m: float, min_count: int) -> IntArray:
-    """(N,) DBSCAN labels of the segments ``a`` -> ``b`` ((N, 2) each, m) under :func:`line_distance`; -1 noise."""
+def cluster_lines(
+    a: FloatArray, b: FloatArray, eps_m: float, min_count: int, quantum_m: float = HOTSPOT_QUANTUM_M
+) -> IntArray:
+    """(N,) DBSCAN labels of the segments ``a`` -> ``b`` ((N, 2) each, m) under :func:`line_distance`; -1 noise.
+
+    The end points are rounded to ``quantum_m`` first and each distinct rounded segment is one weighted sample
+    (its weight: how many segments it stands for), so a site's tens of thousands of crossings cluster in well
+    under a second; the rounding moves a distance by at most ``quantum_m``. Vectorised: the neighbour pairs come
+    from a k-d tree (both ways round), the clusters are the connected components of the core samples."""
     n = len(a)
     labels = np.full(n, -1, dtype=np.int64)
     if n == 0:
         return labels
-    feats = np.hstack([a, b])
-    tree = cKDTree(feats)
-    # Neighbours either way round: the tree holds (a, b); query with (a, b) and with (b, a).
-    same = tree.query_ball_point(feats, eps_m)
-    swap = tree.query_ball_point(np.hstack([b, a]), eps_m)
-    neighbours = [np.union1d(np.asarray(p, np.int64), np.asarray(q, np.int64)) for p, q in zip(same, swap, strict=True)]
-    core = np.array([len(nb) >= min_count for nb in neighbours], dtype=bool)
-    current = 0
-    for i in range(n):
-        if labels[i] != -1 or not core[i]:
-            continue
-        labels[i] = current
-        queue = deque([i])
-        while queue:
-            j = queue.popleft()
-            if not core[j]:
-                continue
-            for k in neighbours[j]:
-                if labels[k] == -1:
-                    labels[k] = current
-                    queue.append(int(k))
-        current += 1
+    feats = np.round(np.hstack([a, b]) / quantum_m) * quantum_m
+    cells, inverse, weight = np.unique(feats, axis=0, return_inverse=True, return_counts=True)
+    inverse = inverse.reshape(-1)
+    m = len(cells)
+    tree = cKDTree(cells)
+    same = tree.query_pairs(eps_m, output_type="ndarray")
+    swapped = cKDTree(np.hstack([cells[:, 2:], cells[:, :2]]))
+    cross = tree.sparse_distance_matrix(swapped, eps_m, output_type="ndarray")
+    i = np.concatenate([same[:, 0], same[:, 1], cross["i"]]).astype(np.int64)
+    j = np.concatenate([same[:, 1], same[:, 0], cross["j"]]).astype(np.int64)
+    keep = i != j  # a segment near its own reverse is itself
+    i, j = np.concatenate([i[keep], j[keep]]), np.concatenate([j[keep], i[keep]])
+    adjacency = coo_matrix((np.ones(len(i)), (i, j)), shape=(m, m)).tocsr()
+    adjacency.data[:] = 1.0  # duplicate pairs (found both ways round) count once
+    reach = adjacency @ weight + weight  # the weight within eps of each sample, itself included
+    core = reach >= min_count
+    cell_labels = np.full(m, -1, dtype=np.int64)
+    if core.any():
+        core_idx = np.flatnonzero(core)
+        _, component = connected_components(adjacency[core_idx][:, core_idx], directed=False)
+        cell_labels[core_idx] = component
+        # A border sample (not core, next to a core one) joins the cluster of its first core neighbour.
+        border = adjacency[:, core_idx].tocsr()
+        for k in np.flatnonzero(~core):
+            row = border.indices[border.indptr[k] : border.indptr[k + 1]]
+            if len(row):
+                cell_labels[k] = component[row[0]]
+    labels = cell_labels[inverse]
     return labels
 
 

@@ -9,8 +9,17 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from core.behaviour import ALL_COLUMNS, hot_spots, od_matrix, read_crossings, roadway_of, study_crossings
-from core.behaviour import flow_edges, with_nodes, write_crossings
+from core.behaviour import (
+    ALL_COLUMNS,
+    flow_edges,
+    hot_spots,
+    od_matrix,
+    read_crossings,
+    roadway_of,
+    study_crossings,
+    with_nodes,
+    write_crossings,
+)
 from core.measures import trajectories_from_frame, zones_from_site
 from simulation.layout import default_layout
 
@@ -198,3 +207,19 @@ def test_the_origin_destination_matrix_counts_crossings_between_sidewalks() -> N
     assert edges.iloc[0]["x_from"] == pytest.approx(-12.25)
     corners = with_nodes(table, [], np.zeros(2))
     assert sorted(set(corners["origin"])) == ["NW corner", "SW corner"]
+
+
+def test_identical_crossings_count_each_and_a_busy_site_clusters_whole() -> None:
+    same = pd.DataFrame([_line(k, (20.0, -7.0), (20.0, 7.0)) for k in range(3)])
+    spots, labels = hot_spots(same)
+    assert [s.count for s in spots] == [3] and labels.tolist() == [0, 0, 0]
+    assert hot_spots(same.iloc[:2])[0] == []  # two are not a hot spot
+    # 20,000 crossings along two lines 10 m apart, each walked both ways: two hot spots holding them all.
+    rng = np.random.default_rng(5)
+    x = np.where(np.arange(20_000) % 2, -25.0, -15.0) + rng.normal(0.0, 0.4, 20_000)
+    flip = rng.random(20_000) < 0.5
+    y0 = np.where(flip, 7.0, -7.0)
+    busy = pd.DataFrame({"kind": "away", "crosswalk": "", "wait_s": 0.0, "x_start": x, "y_start": y0, "x_end": x,
+                         "y_end": -y0})  # fmt: skip
+    spots, labels = hot_spots(busy)
+    assert sorted(s.count for s in spots) == [10_000, 10_000] and (labels >= 0).all()
