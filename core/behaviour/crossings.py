@@ -15,7 +15,8 @@ So the roadway is built from what every site has — its crosswalks, which go ke
 :data:`RUN_GAP_S`) that starts and ends off the road (the track has rows before and after it) and ends at least
 :data:`MIN_CROSSING_M` from where it started. A run that the track begins or ends in (a track cut by the tracker or
 the cameras' view) is not a crossing: its kerb is unknown. A pedestrian who steps into the road and back is not one
-either (under :data:`MIN_CROSSING_M`).
+either (under :data:`MIN_CROSSING_M`), nor one who walks along the road by the kerb (a crossing has a row whose
+eight neighbours :data:`MIN_DEPTH_M` around it are all on the road).
 
 **Its kind**, from the median distance of the run's rows to each crosswalk's rectangle
 (:class:`core.measures.crosswalks.CrosswalkAxis`: 0 inside the painted band):
@@ -63,6 +64,8 @@ ROAD_REACH_M: Final[float] = 40.0
 RUN_GAP_S: Final[float] = 1.0
 #: A crossing ends at least this far (m) from where it started.
 MIN_CROSSING_M: Final[float] = 4.0
+#: A crossing reaches this far (m) from the road's edge somewhere (walking along the gutter is not crossing).
+MIN_DEPTH_M: Final[float] = 1.5
 #: A crossing whose rows lie (median) within this distance (m) of a crosswalk's band is on it.
 CROSSWALK_MARGIN_M: Final[float] = CORRIDOR_MARGIN_M
 #: ... within this distance (m), near it; farther, away from every crosswalk.
@@ -217,6 +220,15 @@ def _classify(
     return "away", "", compass(heading), d
 
 
+_AROUND = MIN_DEPTH_M * np.array([[np.cos(a), np.sin(a)] for a in np.arange(8) * np.pi / 4])
+
+
+def _reaches_depth(pts: FloatArray, roadway: Roadway) -> bool:
+    """Whether one of ``pts`` (N, 2) has all eight points :data:`MIN_DEPTH_M` around it on the road."""
+    around = (pts[:, None, :] + _AROUND[None, :, :]).reshape(-1, 2)
+    return bool(roadway.contains(around).reshape(len(pts), 8).all(axis=1).any())
+
+
 def track_road_crossings(xy: FloatArray, t: FloatArray, speed: FloatArray, roadway: Roadway) -> list[Crossing]:
     """The crossings of one pedestrian track: ``xy`` (N, 2) plan metres, ``t`` (N,) seconds in time order,
     ``speed`` (N,) m/s. In time order."""
@@ -230,7 +242,7 @@ def track_road_crossings(xy: FloatArray, t: FloatArray, speed: FloatArray, roadw
             continue  # the track begins or ends on the road: no kerb on that side
         start, end = xy[a], xy[b]
         length = float(np.hypot(*(end - start)))
-        if length < MIN_CROSSING_M:
+        if length < MIN_CROSSING_M or not _reaches_depth(xy[run], roadway):
             continue
         kind, name, direction, d = _classify(xy[run], roadway.crosswalks, start, end)
         duration = float(t[b] - t[a])

@@ -223,3 +223,9 @@ def test_identical_crossings_count_each_and_a_busy_site_clusters_whole() -> None
                          "y_end": -y0})  # fmt: skip
     spots, labels = hot_spots(busy)
     assert sorted(s.count for s in spots) == [10_000, 10_000] and (labels >= 0).all()
+
+
+def test_walking_along_the_road_by_the_kerb_is_not_a_crossing() -> None:
+    # From the sidewalk into the gutter (0.5 m inside the road's edge), 20 m along it, and back onto the sidewalk.
+    gutter = _track(1, [(-9.0, -30.0), (-6.5, -28.0), (-6.5, -12.0), (-9.0, -10.0)])
+    assert _crossings(gutter).empty
