@@ -25,11 +25,12 @@ from conflicts.crossing_tables import crossings_csv, crossings_page
 from conflicts.results_files import ResultsFileError
 from conflicts.views import PLOTLY_VERSION
 from core.behaviour import flow_edges, hot_spot_table, hot_spots, od_matrix, with_nodes
+from core.measures import Zone
 from core.spreadsheet import BOM
 from video_ingest.selectors import study_get
 
 
-def _zone_rows(zones: tuple) -> list[tuple[str, str, list[list[float]]]]:  # type: ignore[type-arg]
+def _zone_rows(zones: tuple[Zone, ...]) -> list[tuple[str, str, list[list[float]]]]:
     return [(z.name, z.kind, z.polygon.tolist()) for z in zones]
 
 
