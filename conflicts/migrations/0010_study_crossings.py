@@ -5,22 +5,26 @@ from django.db import migrations, models
 
 
 class Migration(migrations.Migration):
-
     dependencies = [
-        ('conflicts', '0009_study_count_summaries'),
-        ('video_ingest', '0004_upload_fingerprint_clip_camera_restrict'),
+        ("conflicts", "0009_study_count_summaries"),
+        ("video_ingest", "0004_upload_fingerprint_clip_camera_restrict"),
     ]
 
     operations = [
         migrations.CreateModel(
-            name='StudyCrossings',
+            name="StudyCrossings",
             fields=[
-                ('id', models.BigAutoField(auto_created=True, primary_key=True, serialize=False, verbose_name='ID')),
-                ('trajectories_file', models.CharField(max_length=500)),
-                ('zones_digest', models.CharField(max_length=64)),
-                ('rows', models.JSONField(default=list)),
-                ('built_at', models.DateTimeField(auto_now=True)),
-                ('study', models.OneToOneField(on_delete=django.db.models.deletion.CASCADE, related_name='crossings', to='video_ingest.study')),
+                ("id", models.BigAutoField(auto_created=True, primary_key=True, serialize=False, verbose_name="ID")),
+                ("trajectories_file", models.CharField(max_length=500)),
+                ("zones_digest", models.CharField(max_length=64)),
+                ("rows", models.JSONField(default=list)),
+                ("built_at", models.DateTimeField(auto_now=True)),
+                (
+                    "study",
+                    models.OneToOneField(
+                        on_delete=django.db.models.deletion.CASCADE, related_name="crossings", to="video_ingest.study"
+                    ),
+                ),
             ],
         ),
     ]
