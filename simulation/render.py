@@ -31,6 +31,7 @@ from core.classes import ANKLE_HEIGHT_M, CLASS_GROUP, CLASS_INDEX, DIMENSIONS, H
 
 from .agents import Population
 from .cameras import CameraRig
+from .heads import head_offsets
 from .layout import Obstacle
 
 FloatArray = npt.NDArray[np.float64]
@@ -79,6 +80,8 @@ class DetectorModel:
         class_confusion: chance a vehicle is reported with another class of its group.
         fp_rate: false positives per camera frame.
         fp_mean_frames: mean number of consecutive frames a false positive lasts.
+        head_turns: pedestrians turn their heads toward traffic (:mod:`.heads`; the nose, eyes and ears turn
+            about the head's axis); off, every head faces the walking direction, as before this option existed.
         visible_boxes: a partly hidden road user's box is the bounding box of its part that nearer road users
             and obstacles leave visible (as a real detector's is: a car passing a queue has its box cut by the
             queued cars), instead of its whole (amodal) box.
@@ -95,6 +98,7 @@ class DetectorModel:
     fp_rate: float = 0.1
     fp_mean_frames: float = 2.0
     visible_boxes: bool = False
+    head_turns: bool = False
 
 
 @dataclass(frozen=True, eq=False)
@@ -136,9 +140,12 @@ def _dense(pop: Population, k0: int, k1: int) -> tuple[IntArray, FloatArray, Flo
     return users, xy, hd, sp, present
 
 
-def _points_3d(pop: Population, users: IntArray, xy: FloatArray, hd: FloatArray, phase: FloatArray) -> FloatArray:
+def _points_3d(
+    pop: Population, users: IntArray, xy: FloatArray, hd: FloatArray, phase: FloatArray, head: FloatArray | None = None
+) -> FloatArray:
     """(F, U, 19, 3) world points: 17 key points + head top + mid-soles for a person, or the 8
-    corners of a vehicle (padded by repeating the last corner)."""
+    corners of a vehicle (padded by repeating the last corner). ``head`` (F, U) radians turns the face
+    points (COCO 0-4) about the head's vertical axis, relative to the body; None: no turn."""
     f, u = xy.shape[:2]
     out = np.empty((f, u, 19, 3))
     cls = pop.cls[users]
@@ -150,6 +157,11 @@ def _points_3d(pop: Population, users: IntArray, xy: FloatArray, hd: FloatArray,
     swing = SWING_M * np.sin(phase)[..., None] * _BODY[None, None, :, 3]
     fo = _BODY[None, None, :, 0] + swing
     lo = np.broadcast_to(_BODY[None, None, :, 1], fo.shape)
+    if head is not None:
+        c, s = np.cos(head)[..., None], np.sin(head)[..., None]
+        fo, lo = fo.copy(), lo.copy()
+        f5, l5 = fo[..., :5].copy(), lo[..., :5].copy()
+        fo[..., :5], lo[..., :5] = f5 * c - l5 * s, f5 * s + l5 * c
     body_xy = xy[:, :, None, :] + fo[..., None] * fwd[:, :, None, :] + lo[..., None] * left[:, :, None, :]
     z = _BODY[None, None, :, 2] * dims[None, :, 2, None]
     z = np.broadcast_to(z, fo.shape).copy()
@@ -259,7 +271,8 @@ def _render_chunk(
     phase = 2 * np.pi * (t_true[:, None] * sp / STRIDE_M) + users[None, :] * 1.7
     phase = np.where(sp > 0.05, phase, 0.0)
     xy = np.where(present[..., None], xy, 0.0)
-    px, _ = rig.project(_points_3d(pop, users, xy, hd, phase))
+    head = head_offsets(pop.cls[users], users, t_true, xy, hd, sp, present) if model.head_turns else None
+    px, _ = rig.project(_points_3d(pop, users, xy, hd, phase, head))
     person = pop.cls[users] == PERSON
     full, ok, vis, height_px, min_h = _visible_boxes(rig, model, px, person, present)
     centre3 = np.concatenate([xy, (pop.dims[users, 2] / 2)[None, :, None].repeat(len(frames), 0)], -1)

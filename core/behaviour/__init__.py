@@ -1,0 +1,1 @@
+"""Pedestrian behaviour from trajectories and keypoints: orientation, attention, activity maps; crossings."""
