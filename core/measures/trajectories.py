@@ -32,6 +32,7 @@ import pandas as pd
 
 from ..tracking.trajectories import (
     NUMERIC_COLUMNS,
+    ORIENTATION_COLUMNS,
     REQUIRED_COLUMNS,
     ROUNDED_DECIMALS,
     TRAJECTORY_COLUMNS,
@@ -82,6 +83,8 @@ class Trajectories:
         heading_deg: (N,) footprint orientation, degrees, 0 = east, counter-clockwise.
         length, width: (N,) footprint in metres (a pedestrian: the disc diameter, both).
         cameras: (N,) str objects or None when the file has no ``cameras`` column.
+        orientation: (N, 3) ``body_heading_deg, head_heading_deg, orientation_conf`` (NaN where unknown), or
+            None when the file has none of these optional columns (the measures do not use them).
         line: (N,) source line (CSV, header = 1) or row position of each row, for messages.
         dt: seconds between clock ticks; t0: time of tick 0.
         warnings: problems that did not stop the analysis (derived columns, dropped tracks, …).
@@ -108,6 +111,7 @@ class Trajectories:
     dt: float
     t0: float
     cameras: AnyArray | None = None
+    orientation: FloatArray | None = None
     warnings: tuple[Problem, ...] = field(default=())
 
     @property
@@ -222,7 +226,20 @@ def trajectories_from_frame(
     if len(df) == 0:
         return Trajectories.empty()
     built = check_and_build(df, checks=checks, line_offset=line_offset, unit=unit)
-    return Trajectories(**built)
+    return Trajectories(**built, orientation=_orientation(df, built["line"] - line_offset))
+
+
+def _orientation(df: pd.DataFrame, source_row: IntArray) -> FloatArray | None:
+    """(N, 3) the optional orientation columns at each kept row's source row (``source_row`` (N,) positions
+    in ``df``; a resampled row takes its nearest source row's), NaN where a cell is empty or not a number."""
+    present = [c for c in ORIENTATION_COLUMNS if c in df.columns]
+    if not present:
+        return None
+    out = np.full((len(source_row), len(ORIENTATION_COLUMNS)), np.nan)
+    for j, name in enumerate(ORIENTATION_COLUMNS):
+        if name in df.columns:
+            out[:, j] = pd.to_numeric(df[name], errors="coerce").to_numpy(np.float64)[source_row]
+    return out
 
 
 def read_trajectories(source: CsvSource, *, checks: TrajectoryChecks | None = None) -> Trajectories:
@@ -247,6 +264,8 @@ def trajectories_to_frame(traj: Trajectories) -> pd.DataFrame:
     data.update({c: getattr(traj, c) for c in NUMERIC_COLUMNS})
     if traj.cameras is not None:
         data["cameras"] = traj.cameras
+    if traj.orientation is not None:
+        data.update({c: traj.orientation[:, j] for j, c in enumerate(ORIENTATION_COLUMNS)})
     return pd.DataFrame(data)
 
 

@@ -50,8 +50,11 @@ TRAJECTORY_COLUMNS: tuple[str, ...] = (
 REQUIRED_COLUMNS: tuple[str, ...] = ("track_id", "class", "t", "x", "y")
 #: The numeric columns (float64 in memory; ``frame`` is a whole number), in the file's order.
 NUMERIC_COLUMNS: tuple[str, ...] = TRAJECTORY_COLUMNS[2:]
-#: Columns a file may have after the contract's, in this order.
-OPTIONAL_COLUMNS: tuple[str, ...] = ("cameras",)
+#: A pedestrian's orientation per step (``core.behaviour.orientation``): body and head heading, plan degrees
+#: (0 = east, counter-clockwise), and the body estimate's confidence 0-1; empty where unknown (vehicles).
+ORIENTATION_COLUMNS: tuple[str, ...] = ("body_heading_deg", "head_heading_deg", "orientation_conf")
+#: Columns a file may have after the contract's, in this order; readers that do not know one ignore it.
+OPTIONAL_COLUMNS: tuple[str, ...] = ("cameras", *ORIENTATION_COLUMNS)
 #: Columns read as text: ids such as ``007`` keep their zeros (see :func:`read_trajectories_table`).
 TEXT_COLUMNS: tuple[str, ...] = ("track_id", "class", "cameras")
 #: How :func:`write_trajectories` writes numbers by default (the pipeline's file): 4 decimals, i.e.
@@ -70,6 +73,9 @@ ROUNDED_DECIMALS: Mapping[str, int] = {
     "heading_deg": 3,
     "length": 3,
     "width": 3,
+    "body_heading_deg": 1,
+    "head_heading_deg": 1,
+    "orientation_conf": 3,
 }
 SUMMARY_COLUMNS: tuple[str, ...] = (
     "track_id",

@@ -1,0 +1,195 @@
+"""Did a pedestrian look toward the approaching vehicle before entering its path, and how risky was it.
+
+For one pedestrian–vehicle interaction, on their common time steps (T):
+
+* **The vehicle's path** at step i is the polyline of the vehicle's positions from step i on (where it
+  is going; the interaction's later steps). The pedestrian **enters the path** at the first step whose
+  distance to that polyline is at most the vehicle's half width plus ``path_margin_m``.
+* **Looking.** The bearing from the pedestrian to the vehicle is compared with the head heading
+  (:mod:`.orientation`); the pedestrian *looks toward the vehicle* at a step where the two are within
+  ``look_within_deg`` (45°: the eyes and the near periphery cover it) and the head's confidence is at least
+  ``min_conf``. *Looked before stepping out* is any such step in the ``lookback_s`` before entering
+  the path; the seconds reported are from the last such step to the entry. With no head estimate in that
+  window the answer is *unknown*, never "did not look".
+* **Safe / Watch / Risk** per step, after the crossing-intention paper's levels (a pedestrian on the
+  kerb parallel to the car path is Safe; one on the kerb who turned toward the car path shows an
+  intention to cross: Watch; one in the car path: Risk), with time to the vehicle added so that a
+  pedestrian far ahead of a slow vehicle is not a risk:
+
+  - **Risk**: the pedestrian is in the vehicle's path and the vehicle reaches them within ``risk_s``
+    (3 s: the paper's "driver attention or action is required"; the time is the TTC when given, else the
+    distance along the path over the vehicle's speed).
+  - **Watch**: not Risk, the vehicle reaches the pedestrian's point of the path within ``watch_s`` (8 s),
+    and the pedestrian is in the path, or within ``watch_distance_m`` (3 m) of it and *facing it*: the
+    body heading within ``facing_deg`` (60°) of the direction to the path's nearest point (without an
+    orientation estimate, the walking direction of a pedestrian moving at 0.3 m/s or more).
+  - **Safe**: otherwise (parallel to the path or facing away, far from it, or the vehicle far away).
+
+  The interaction's level is its worst step's.
+
+Angles are plan degrees (0 = east, counter-clockwise), positions plan metres, times seconds.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Final
+
+import numpy as np
+import numpy.typing as npt
+
+FloatArray = npt.NDArray[np.float64]
+IntArray = npt.NDArray[np.int64]
+
+SAFE, WATCH, RISK = 0, 1, 2
+LEVEL_NAMES: Final[tuple[str, str, str]] = ("Safe", "Watch", "Risk")
+
+
+@dataclass(frozen=True)
+class AttentionConfig:
+    """Thresholds of the attention analysis (see the module docstring)."""
+
+    look_within_deg: float = 45.0
+    min_conf: float = 0.15
+    lookback_s: float = 10.0
+    path_margin_m: float = 0.5
+    risk_s: float = 3.0
+    watch_s: float = 8.0
+    watch_distance_m: float = 3.0
+    facing_deg: float = 60.0
+    moving_mps: float = 0.3
+
+
+@dataclass(frozen=True, eq=False)
+class Attention:
+    """The attention analysis of one interaction (T common steps).
+
+    Attributes:
+        bearing_deg: (T,) bearing from the pedestrian to the vehicle.
+        looking: (T,) bool, the head within the look angle of that bearing (False where unknown).
+        level: (T,) int64 :data:`SAFE`, :data:`WATCH` or :data:`RISK`.
+        path_distance: (T,) metres from the pedestrian to the vehicle's path ahead.
+        entry: index of the step entering the vehicle's path, or None when the pedestrian never does.
+        looked: True / False before the entry; None when unknown (no head estimate, or no entry).
+        seconds_before: seconds from the last look to the entry (None unless ``looked``).
+    """
+
+    bearing_deg: FloatArray
+    looking: npt.NDArray[np.bool_]
+    level: IntArray
+    path_distance: FloatArray
+    entry: int | None
+    looked: bool | None
+    seconds_before: float | None
+
+    @property
+    def worst(self) -> int:
+        """The interaction's level: its worst step's (Safe when it has no step)."""
+        return int(self.level.max(initial=SAFE))
+
+    def sentence(self) -> str:
+        """What the conflict page says."""
+        if self.entry is None:
+            return "did not enter the vehicle's path"
+        if self.looked is None:
+            return "orientation unknown before stepping out"
+        if not self.looked:
+            return "did not look toward the vehicle before stepping out"
+        return f"looked toward the vehicle {self.seconds_before:.1f} s before stepping out"
+
+
+def angle_diff_deg(a: FloatArray, b: FloatArray) -> FloatArray:
+    """(N,) the smallest absolute difference of two plan angles in degrees, 0–180 (NaN in, NaN out)."""
+    d: FloatArray = np.abs((np.asarray(a) - np.asarray(b) + 180.0) % 360.0 - 180.0)
+    return d
+
+
+def path_geometry(ped_xy: FloatArray, veh_xy: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """At each step i, the pedestrian's distance to the vehicle's path ahead (the polyline ``veh_xy[i:]``).
+
+    Args:
+        ped_xy, veh_xy: (T, 2) plan metres on common steps.
+
+    Returns:
+        ``(distance (T,) m, along (T,) m of path from the vehicle to the nearest point, nearest (T, 2))``.
+        A vehicle that stands (its path ahead is one point) has the distance to it.
+    """
+    n = ped_xy.shape[0]
+    dist, along, nearest = np.full(n, np.inf), np.zeros(n), veh_xy.copy()
+    if n == 0:
+        return dist, along, nearest
+    seg_a, seg_b = veh_xy[:-1], veh_xy[1:]
+    seg = seg_b - seg_a
+    seg_len = np.hypot(seg[:, 0], seg[:, 1])
+    cum = np.concatenate([[0.0], np.cumsum(seg_len)])
+    for i in range(n):
+        p = ped_xy[i]
+        best, best_s, best_q = float(np.hypot(*(p - veh_xy[i]))), 0.0, veh_xy[i]
+        if i < n - 1:
+            a, d, length = seg_a[i:], seg[i:], seg_len[i:]
+            with np.errstate(invalid="ignore", divide="ignore"):
+                u = np.clip(np.einsum("ki,ki->k", p - a, d) / np.maximum(length**2, 1e-12), 0.0, 1.0)
+            q = a + u[:, None] * d
+            r = np.hypot(*(q - p).T)
+            k = int(np.argmin(r))
+            if r[k] < best:
+                best, best_s, best_q = float(r[k]), float(cum[i + k] - cum[i] + u[k] * length[k]), q[k]
+        dist[i], along[i], nearest[i] = best, best_s, best_q
+    return dist, along, nearest
+
+
+def analyse(
+    t: FloatArray,
+    ped_xy: FloatArray,
+    ped_velocity: FloatArray,
+    body_deg: FloatArray,
+    head_deg: FloatArray,
+    head_conf: FloatArray,
+    veh_xy: FloatArray,
+    veh_speed: FloatArray,
+    veh_half_width: float,
+    ttc: FloatArray | None = None,
+    config: AttentionConfig | None = None,
+) -> Attention:
+    """The attention analysis of one pedestrian–vehicle interaction (see the module docstring).
+
+    Args:
+        t: (T,) seconds, increasing. ped_xy, veh_xy: (T, 2) metres. ped_velocity: (T, 2) m/s.
+        body_deg, head_deg: (T,) the pedestrian's orientation (NaN: unknown); head_conf: (T,) 0–1.
+        veh_speed: (T,) m/s. veh_half_width: metres. ttc: (T,) seconds (inf: none) or None.
+    """
+    cfg = config or AttentionConfig()
+    n = t.shape[0]
+    d = veh_xy - ped_xy
+    bearing = np.degrees(np.arctan2(d[:, 1], d[:, 0])) % 360.0 if n else np.zeros(0)
+    with np.errstate(invalid="ignore"):
+        known = np.isfinite(head_deg) & (np.nan_to_num(head_conf) >= cfg.min_conf)
+        looking = known & (angle_diff_deg(head_deg, bearing) <= cfg.look_within_deg)
+    dist, along, nearest = path_geometry(ped_xy, veh_xy)
+    in_path = dist <= veh_half_width + cfg.path_margin_m
+    with np.errstate(divide="ignore"):
+        reach = along / np.maximum(veh_speed, 0.1)
+    if ttc is not None:
+        reach = np.minimum(reach, np.where(np.isfinite(ttc), ttc, np.inf))
+    to_path = nearest - ped_xy
+    to_path_deg = np.degrees(np.arctan2(to_path[:, 1], to_path[:, 0])) if n else np.zeros(0)
+    walking = np.hypot(ped_velocity[:, 0], ped_velocity[:, 1]) >= cfg.moving_mps if n else np.zeros(0, bool)
+    walk_deg = np.degrees(np.arctan2(ped_velocity[:, 1], ped_velocity[:, 0])) if n else np.zeros(0)
+    facing_deg = np.where(np.isfinite(body_deg), body_deg, np.where(walking, walk_deg, np.nan))
+    with np.errstate(invalid="ignore"):
+        facing = angle_diff_deg(facing_deg, to_path_deg) <= cfg.facing_deg
+    level = np.full(n, SAFE, np.int64)
+    near = (dist <= cfg.watch_distance_m) & facing
+    level[(in_path | near) & (reach <= cfg.watch_s)] = WATCH
+    level[in_path & (reach <= cfg.risk_s)] = RISK
+    entry = int(np.argmax(in_path)) if in_path.any() else None
+    looked: bool | None = None
+    seconds: float | None = None
+    if entry is not None:
+        window = (t >= t[entry] - cfg.lookback_s) & (np.arange(n) <= entry)
+        if looking[window].any():
+            last = int(np.flatnonzero(window & looking)[-1])
+            looked, seconds = True, float(t[entry] - t[last])
+        elif known[window].any():
+            looked = False
+    return Attention(bearing, looking, level, dist, entry, looked, seconds)
