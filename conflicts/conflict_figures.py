@@ -1,5 +1,6 @@
 """The figures of one conflict's page, read from the study's results files (:mod:`conflicts.conflict_plots`
-draws them): its TTC curve, the two road users' speeds, the replay on the plan."""
+draws them): its TTC curve, the two road users' speeds, the replay on the plan; a pedestrian's attention
+(:mod:`conflicts.attention_figures`)."""
 
 from __future__ import annotations
 
@@ -10,6 +11,7 @@ import numpy as np
 from accounts.units import SpeedUnit
 from conflicts import conflict_plots
 from conflicts import selectors as sel
+from conflicts.attention_figures import conflict_attention
 from conflicts.models import Conflict, StudyResults
 from conflicts.plot_frame import PlotFrame
 
@@ -32,7 +34,7 @@ def conflict_figures(
     classes = (conflict.first_class, conflict.second_class)
     found: dict[str, Any] = {"problems": []}
     curve: dict[str, Any] = {}
-    first = second = None
+    first = second = store = None
     try:
         curve = sel.conflict_curves(results=results).get(str(conflict.conflict_id), {})
     except sel.ResultsFileError as exc:
@@ -44,6 +46,7 @@ def conflict_figures(
             second = store.series(conflict.second_id, t - window_s, t + window_s)
     except sel.ResultsFileError as exc:
         found["problems"].append(str(exc))
+    found["attention"] = conflict_attention(store, conflict.first_id, conflict.second_id, t)
     curve_t = np.asarray(curve.get("t") or [], dtype=float)
     curve_ttc = np.asarray([np.nan if v is None else v for v in curve.get("ttc") or []], dtype=float)
     if len(curve_t) != len(curve_ttc):

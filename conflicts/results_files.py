@@ -53,7 +53,7 @@ from core.measures import (
     trajectories_to_frame,
 )
 from core.measures.counts import read_counts
-from core.tracking.trajectories import NUMERIC_COLUMNS, TRAJECTORY_COLUMNS, read_trajectories_table
+from core.tracking.trajectories import NUMERIC_COLUMNS, ORIENTATION_COLUMNS, TRAJECTORY_COLUMNS, read_trajectories_table
 
 T = TypeVar("T")
 
@@ -245,6 +245,9 @@ class TrajectoryStore:
         self.camera_values: list[str] | None = meta["camera_values"]
         self.columns = np.load(folder / "columns.npy", mmap_mode="r")
         self.cameras = np.load(folder / "cameras.npy", mmap_mode="r") if self.camera_values is not None else None
+        # The optional orientation columns (rows as ORIENTATION_COLUMNS), when the file has them.
+        oriented = folder / "orientation.npy"
+        self.orientation = np.load(oriented, mmap_mode="r") if oriented.exists() else None
         with np.load(folder / "overview.npz") as overview:
             self.overview = {name: overview[name] for name in overview.files}
         self._index = {track_id: k for k, track_id in enumerate(self.track_ids)}
@@ -265,11 +268,14 @@ class TrajectoryStore:
         t = self.columns[0, lo:hi]
         a, b = lo + int(np.searchsorted(t, t_from, "left")), lo + int(np.searchsorted(t, t_to, "right"))
         block = np.array(self.columns[:, a:b])
+        columns = dict(zip(NUMERIC_COLUMNS, block, strict=True))
+        if self.orientation is not None:
+            columns.update(zip(ORIENTATION_COLUMNS, np.array(self.orientation[:, a:b]), strict=True))
         cameras = None
         if self.cameras is not None and self.camera_values is not None:
             values = self.camera_values
             cameras = [values[c] if c >= 0 else None for c in self.cameras[a:b].tolist()]
-        return TrackSeries(str(track_id), self.track_class[k], dict(zip(NUMERIC_COLUMNS, block, strict=True)), cameras)
+        return TrackSeries(str(track_id), self.track_class[k], columns, cameras)
 
 
 _STORES: OrderedDict[str, TrajectoryStore] = OrderedDict()
@@ -375,6 +381,11 @@ def _build_cache(results: StudyResults, folder: Path) -> None:
         camera_codes, camera_values = pd.factorize(df["cameras"].to_numpy()[order])
         np.save(staging / "cameras.npy", camera_codes.astype(np.int32))
         meta["camera_values"] = [str(v) for v in camera_values]
+    if all(c in df.columns for c in ORIENTATION_COLUMNS):
+        oriented = np.empty((len(ORIENTATION_COLUMNS), len(df)), dtype=np.float64)
+        for k, name in enumerate(ORIENTATION_COLUMNS):
+            np.take(pd.to_numeric(df[name], errors="coerce").to_numpy(dtype=np.float64), order, out=oriented[k])
+        np.save(staging / "orientation.npy", oriented)
     keep = downsample_tracks(track, columns[0])
     row = {name: k for k, name in enumerate(NUMERIC_COLUMNS)}
     overview = {name: columns[row[name], keep] for name in ("t", "x", "y", "speed")}

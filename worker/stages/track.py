@@ -43,6 +43,7 @@ from jobs.services import ProgressReporter, job_create, job_enqueue
 from video_ingest.models import Clip, DetectionsFile, Study
 from worker.chunks import load_frame_times, load_part, load_table, save_part, save_table
 from worker.models import TrackingChunk, TrackingRun
+from worker.stages.orientation import with_orientation
 
 log = logging.getLogger(__name__)
 
@@ -279,6 +280,7 @@ def _store(inputs: TrackingInputs, results: StudyResults, trajectories: Any, sum
     unknown_heading = trajectories["heading_deg"].isna()
     never_moved = int(trajectories.loc[unknown_heading, "track_id"].nunique())
     trajectories.loc[unknown_heading, "heading_deg"] = 0.0
+    trajectories = with_orientation(trajectories, inputs.clips, inputs.files, inputs.mappings)
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "trajectories.csv"
         write_trajectories(trajectories, out)
