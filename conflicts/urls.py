@@ -1,6 +1,6 @@
 """URLs of the review and reporting pages (included at the root by config/urls.py)."""
 
-from django.urls import path
+from django.urls import include, path
 
 from conflicts import (
     before_after_views,
@@ -55,4 +55,5 @@ urlpatterns = [
     ),
     path("movements/<int:movement_id>/", movement_views.site_movement_edit, name="site-movement-edit"),
     path("evidence/<int:evidence_pk>/video.webm", evidence_views.evidence_file, name="evidence-file"),
+    path("", include("conflicts.behaviour_urls")),
 ]
