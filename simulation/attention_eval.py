@@ -86,6 +86,7 @@ class AttentionReport:
     coverage: float
     n_steps: int
     step_accuracy: float
+    balanced_accuracy: float
     interaction_accuracy: float
     looked_agreement: float
     n_interactions: int
@@ -99,7 +100,8 @@ class AttentionReport:
                 f"seed {self.seed}: body orientation error median {self.body_median_deg:.1f}° "
                 f"(p90 {self.body_p90_deg:.1f}°, target ≤ {BODY_ERROR_TARGET_DEG:g}°), head median "
                 f"{self.head_median_deg:.1f}°, coverage {self.coverage:.0%} of {self.n_steps} matched pedestrian steps",
-                f"Safe/Watch/Risk accuracy per step {self.step_accuracy:.3f}, per interaction "
+                f"Safe/Watch/Risk accuracy per step {self.step_accuracy:.3f} (balanced over the three levels "
+                f"{self.balanced_accuracy:.3f}), per interaction "
                 f"{self.interaction_accuracy:.3f} (target ≥ {LEVEL_ACCURACY_TARGET}) over {self.n_interactions} "
                 f"pedestrian-vehicle interactions; over the {self.n_alert} interactions that are Watch or Risk in the "
                 f"truth or the estimate: {self.alert_accuracy:.3f}; 'looked before stepping out' agrees in "
@@ -209,6 +211,9 @@ def _levels(traj: pd.DataFrame, truth: pd.DataFrame, ident: pd.DataFrame) -> dic
     alert = (wt > 0) | (we > 0)
     return {
         "step_accuracy": float(np.mean(lt == le)) if lt.size else float("nan"),
+        "balanced_accuracy": float(np.mean([np.mean(le[lt == k] == k) for k in range(3) if (lt == k).any()]))
+        if lt.size
+        else float("nan"),
         "interaction_accuracy": float(np.mean(np.equal(worst_t, worst_e))) if worst_t else float("nan"),
         "looked_agreement": float(np.mean(looked)) if looked else float("nan"),
         "n_interactions": len(worst_t),

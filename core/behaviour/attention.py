@@ -25,7 +25,8 @@ For one pedestrian–vehicle interaction, on their common time steps (T):
     orientation estimate, the walking direction of a pedestrian moving at 0.3 m/s or more).
   - **Safe**: otherwise (parallel to the path or facing away, far from it, or the vehicle far away).
 
-  The interaction's level is its worst step's.
+  The interaction's level is the worst level held for at least ``hold_s`` (0.5 s) in a row: a single step
+  across a threshold (a position's jitter at the 3 m line) does not make an interaction Watch.
 
 Angles are plan degrees (0 = east, counter-clockwise), positions plan metres, times seconds.
 """
@@ -58,6 +59,7 @@ class AttentionConfig:
     watch_distance_m: float = 3.0
     facing_deg: float = 60.0
     moving_mps: float = 0.3
+    hold_s: float = 0.5
 
 
 @dataclass(frozen=True, eq=False)
@@ -72,6 +74,7 @@ class Attention:
         entry: index of the step entering the vehicle's path, or None when the pedestrian never does.
         looked: True / False before the entry; None when unknown (no head estimate, or no entry).
         seconds_before: seconds from the last look to the entry (None unless ``looked``).
+        worst: the interaction's level (the worst held for ``hold_s``; :data:`SAFE` without steps).
     """
 
     bearing_deg: FloatArray
@@ -81,11 +84,7 @@ class Attention:
     entry: int | None
     looked: bool | None
     seconds_before: float | None
-
-    @property
-    def worst(self) -> int:
-        """The interaction's level: its worst step's (Safe when it has no step)."""
-        return int(self.level.max(initial=SAFE))
+    worst: int = SAFE
 
     def sentence(self) -> str:
         """What the conflict page says."""
@@ -192,4 +191,20 @@ def analyse(
             looked, seconds = True, float(t[entry] - t[last])
         elif known[window].any():
             looked = False
-    return Attention(bearing, looking, level, dist, entry, looked, seconds)
+    return Attention(bearing, looking, level, dist, entry, looked, seconds, held_level(t, level, cfg.hold_s))
+
+
+def held_level(t: FloatArray, level: IntArray, hold_s: float) -> int:
+    """The highest level L such that the steps at level L or above include a run lasting at least ``hold_s``
+    (first to last step of the run, plus one step); a series shorter than ``hold_s`` takes its worst step."""
+    if not level.size:
+        return SAFE
+    step = float(np.median(np.diff(t))) if t.size > 1 else 0.0
+    if t.size < 2 or float(t[-1] - t[0]) + step < hold_s:
+        return int(level.max())
+    for value in (RISK, WATCH):
+        above = np.r_[False, level >= value, False].astype(np.int8)
+        starts, ends = np.flatnonzero(np.diff(above) == 1), np.flatnonzero(np.diff(above) == -1) - 1
+        if any(float(t[b] - t[a]) + step >= hold_s - 1e-9 for a, b in zip(starts, ends, strict=True)):
+            return value
+    return SAFE

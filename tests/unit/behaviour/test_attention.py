@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from core.behaviour.attention import RISK, SAFE, WATCH, analyse, path_geometry
+from core.behaviour.attention import RISK, SAFE, WATCH, analyse, held_level, path_geometry
 
 DT = 0.1
 T = np.arange(120) * DT  # 12 s
@@ -74,3 +74,15 @@ def test_path_geometry_distance_along_the_path_ahead() -> None:
     dist, along, _ = path_geometry(ped, veh)
     assert dist[:3] == pytest.approx([1.0, 1.0, 1.0]) and along[:3] == pytest.approx([2.0, 1.0, 0.0])
     assert dist[4] == pytest.approx(np.hypot(2.0, 1.0))  # the car has passed: its path ahead is behind her
+
+
+def test_the_interactions_level_is_the_worst_held_for_half_a_second() -> None:
+    t = np.arange(20) * DT
+    blip = np.zeros(20, np.int64)
+    blip[5] = WATCH  # one step across the threshold
+    assert held_level(t, blip, 0.5) == SAFE
+    blip[5:10] = WATCH  # 0.5 s of Watch
+    blip[7] = RISK
+    assert held_level(t, blip, 0.5) == WATCH
+    assert held_level(t[:2], np.array([SAFE, RISK]), 0.5) == RISK  # shorter than the hold: its worst step
+    assert held_level(np.zeros(0), np.zeros(0, np.int64), 0.5) == SAFE
