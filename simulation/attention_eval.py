@@ -20,8 +20,10 @@ estimates each pedestrian's body and head heading from the rendered keypoints
 from __future__ import annotations
 
 import argparse
+import json
 import time
 from dataclasses import dataclass, replace
+from pathlib import Path
 
 import numpy as np
 import numpy.typing as npt
@@ -232,11 +234,59 @@ def _common_rows(est: Trajectories, a: int, b: int, s0: int, s1: int) -> tuple[I
     return ra[ia], rb[ib]
 
 
+def demo_orientation(folder: Path) -> str:
+    """The body orientation error of the real models' keypoints on the demo scene (``python -m simulation.video
+    --out FOLDER``: its ``site.json``, ``<camera>.jsonl`` and ``truth.csv``) against the walking direction of the
+    true tracks, over matched pedestrian steps whose true speed is at least 0.5 m/s."""
+    from core.fusion.detections import concat_tables, table_from_records
+    from core.perception import read_detections
+
+    from .video.__main__ import truth_on_grid
+
+    site = json.loads((folder / "site.json").read_text())
+    truth = pd.read_csv(folder / "truth.csv")
+    records = {c["name"]: list(read_detections(folder / f"{c['name']}.jsonl")) for c in site["cameras"]}
+    table = concat_tables([table_from_records(r, camera=name) for name, r in records.items()])
+    mappings = mappings_from_site(site)
+    res = run(table, mappings)
+    traj = res.trajectories
+    rate = float(res.fused.rate_hz)
+    cams = [CameraKeypoints.from_records(name, r) for name, r in records.items()]
+    cols = track_orientation(
+        traj["track_id"].to_numpy(), (traj["class"] == "person").to_numpy(), traj["t"].to_numpy(float),
+        traj[["x", "y"]].to_numpy(float), cams, mappings,
+    )  # fmt: skip
+    traj = traj.assign(body_heading_deg=cols[:, 0], orientation_conf=cols[:, 2])
+    grid = truth_on_grid(truth, rate, int(truth["t"].max() * rate) + 1)
+    ident = track_identities(grid, traj)
+    joined = ident.merge(traj, on=["track_id", "frame"]).merge(
+        grid.rename(columns={"track_id": "true_id"}), on=["true_id", "frame"], suffixes=("", "_t")
+    )
+    joined = joined[(joined["class"] == "person") & (joined["class_t"] == "person") & (joined["speed_t"] >= 0.5)]
+    walking = joined["heading_deg_t"].to_numpy(float)  # the truth's heading: its direction of travel
+    err = angle_diff_deg(joined["body_heading_deg"].to_numpy(float), walking)
+    known = np.isfinite(err)
+    if not known.any():
+        return f"demo {folder}: no orientation estimate on {len(err)} matched walking pedestrian steps"
+    e = err[known]
+    return (
+        f"demo {folder}: body orientation error against the walking direction, real-model keypoints: median "
+        f"{np.median(e):.1f}°, p90 {np.percentile(e, 90):.1f}°, within 45° {np.mean(e <= 45):.0%}, reversed (> 135°) "
+        f"{np.mean(e > 135):.0%}; coverage {known.mean():.0%} of {len(err)} matched walking pedestrian steps"
+    )
+
+
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(prog="python -m simulation.attention_eval", description=__doc__)
     ap.add_argument("--seed", type=int, action="append", help="scene seed (repeat for several; default 21 and 7)")
     ap.add_argument("--seconds", type=float, default=180.0)
+    ap.add_argument(
+        "--demo", type=Path, default=None, help="score the demo scene's real-model keypoints in this folder"
+    )
     args = ap.parse_args(argv)
+    if args.demo is not None:
+        print(demo_orientation(args.demo))
+        return
     for seed in args.seed or [21, 7]:
         t0 = time.process_time()
         report = evaluate_attention(seed, args.seconds)
