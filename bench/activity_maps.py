@@ -93,7 +93,7 @@ def build(args: argparse.Namespace):
         steps += x.size
         summary = summarise(x, y, vx, vy, dt=0.1, seconds=3600.0 * args.hours)
         buffer = io.BytesIO()
-        np.savez(buffer, **summary.to_npz())
+        summary.save(buffer)
         default_storage.save(activity_name(results), ContentFile(buffer.getvalue()))
     print(f"built {args.studies} studies × {args.hours:g} h, {steps:,} pedestrian steps summarised, "
           f"in {time.perf_counter() - started:.1f} s", file=sys.stderr)  # fmt: skip

@@ -80,7 +80,7 @@ def study_activity(*, results: StudyResults | None, config: ActivityConfig = CON
         if summary is None:
             return None
         buffer = io.BytesIO()
-        np.savez(buffer, **summary.to_npz())
+        summary.save(buffer)
         _discard_others(results, keep=name)
         if default_storage.exists(name):
             default_storage.delete(name)

@@ -24,6 +24,7 @@ import json
 import time
 from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import TypedDict
 
 import numpy as np
 import numpy.typing as npt
@@ -157,7 +158,18 @@ def evaluate_attention(seed: int = 21, duration_s: float = 180.0) -> AttentionRe
     )
 
 
-def _levels(traj: pd.DataFrame, truth: pd.DataFrame, ident: pd.DataFrame) -> dict[str, object]:
+class _Levels(TypedDict):
+    step_accuracy: float
+    balanced_accuracy: float
+    interaction_accuracy: float
+    looked_agreement: float
+    n_interactions: int
+    alert_accuracy: float
+    n_alert: int
+    confusion: pd.DataFrame
+
+
+def _levels(traj: pd.DataFrame, truth: pd.DataFrame, ident: pd.DataFrame) -> _Levels:
     """Safe / Watch / Risk and "looked" agreement over the tracks' pedestrian-vehicle interactions."""
     est = trajectories_from_frame(traj)
     settings = replace(ConflictSettings(), max_distance_m=25.0)

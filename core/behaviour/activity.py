@@ -27,8 +27,9 @@ the average of too few people.
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
-from typing import Final
+from typing import IO, Final
 
 import numpy as np
 import numpy.typing as npt
@@ -81,7 +82,8 @@ class ActivitySummary:
     def centres(self) -> tuple[FloatArray, FloatArray]:
         """``(x (nx,), y (ny,))`` plan metres of the cell centres."""
         ny, nx = self.shape
-        return (self.ix0 + np.arange(nx) + 0.5) * self.cell_m, (self.iy0 + np.arange(ny) + 0.5) * self.cell_m
+        xs = np.asarray((self.ix0 + np.arange(nx) + 0.5) * self.cell_m, np.float64)
+        return xs, np.asarray((self.iy0 + np.arange(ny) + 0.5) * self.cell_m, np.float64)
 
     def __add__(self, other: ActivitySummary) -> ActivitySummary:
         return combine([self, other])
@@ -110,6 +112,11 @@ class ActivitySummary:
         """The arrays of the results file (``np.savez``)."""
         meta = np.array([VERSION, self.cell_m, self.ix0, self.iy0, self.seconds, self.studies], np.float64)
         return {"meta": meta, "sums": self.sums.astype(np.float32)}
+
+    def save(self, target: str | os.PathLike[str] | IO[bytes]) -> None:
+        """Write the results file (``.npz``: :meth:`to_npz`'s arrays)."""
+        arrays = self.to_npz()
+        np.savez(target, meta=arrays["meta"], sums=arrays["sums"])
 
     @classmethod
     def from_npz(cls, arrays: dict[str, npt.NDArray[np.generic]] | np.lib.npyio.NpzFile) -> ActivitySummary:

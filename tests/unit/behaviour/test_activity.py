@@ -63,7 +63,7 @@ def test_summaries_add_up_to_the_summary_of_all_studies() -> None:
 def test_results_file_round_trip_and_empty() -> None:
     s = summarise(*_walk(0.0, 0.0, 1.0, 10), dt=0.5, seconds=5.0)
     buf = io.BytesIO()
-    np.savez(buf, **s.to_npz())
+    s.save(buf)
     buf.seek(0)
     with np.load(buf) as arrays:
         back = ActivitySummary.from_npz(arrays)
