@@ -81,7 +81,8 @@ class DetectorModel:
         fp_rate: false positives per camera frame.
         fp_mean_frames: mean number of consecutive frames a false positive lasts.
         head_turns: pedestrians turn their heads toward traffic (:mod:`.heads`; the nose, eyes and ears turn
-            about the head's axis); off, every head faces the walking direction, as before this option existed.
+            about the head's axis; boxes and occlusion are those of the unturned head, so every other output and
+            random draw stays the same); off, every head faces the walking direction, as before this option.
         visible_boxes: a partly hidden road user's box is the bounding box of its part that nearer road users
             and obstacles leave visible (as a real detector's is: a car passing a queue has its box cut by the
             queued cars), instead of its whole (amodal) box.
@@ -271,8 +272,11 @@ def _render_chunk(
     phase = 2 * np.pi * (t_true[:, None] * sp / STRIDE_M) + users[None, :] * 1.7
     phase = np.where(sp > 0.05, phase, 0.0)
     xy = np.where(present[..., None], xy, 0.0)
-    head = head_offsets(pop.cls[users], users, t_true, xy, hd, sp, present) if model.head_turns else None
-    px, _ = rig.project(_points_3d(pop, users, xy, hd, phase, head))
+    px, _ = rig.project(_points_3d(pop, users, xy, hd, phase))
+    face = None
+    if model.head_turns:  # only the face keypoints turn: boxes, occlusion and the random draws stay as they were
+        head = head_offsets(pop.cls[users], users, t_true, xy, hd, sp, present)
+        face = rig.project(_points_3d(pop, users, xy, hd, phase, head)[:, :, :5])[0]
     person = pop.cls[users] == PERSON
     full, ok, vis, height_px, min_h = _visible_boxes(rig, model, px, person, present)
     centre3 = np.concatenate([xy, (pop.dims[users, 2] / 2)[None, :, None].repeat(len(frames), 0)], -1)
@@ -283,7 +287,8 @@ def _render_chunk(
     if fi.size == 0:
         return None
     seen = visible_part(full[fi, ui], occ[fi, ui]) if model.visible_boxes else full[fi, ui]
-    box, keypoints = _noisy_detections(rig, model, rng, seen, px[fi, ui, :17], kp_occ[fi, ui])
+    points = px[fi, ui, :17] if face is None else np.concatenate([face[fi, ui], px[fi, ui, 5:17]], axis=1)
+    box, keypoints = _noisy_detections(rig, model, rng, seen, points, kp_occ[fi, ui])
     cls = _confused_classes(model, rng, pop.cls[users[ui]].copy())
     score = rng.uniform(0.5, 0.95, fi.size) * (1 - 0.5 * f_occ[fi, ui])
     return {"frame": frames[fi], "cls": cls, "score": score, "box": box, "kp": keypoints, "user": users[ui]}
