@@ -153,7 +153,7 @@ def _pair_forward(
 
 def estimate_orientation(
     mapping: GroundMapping,
-    keypoints: FloatArray,
+    keypoints: npt.NDArray[np.floating[Any]],
     ground_px: FloatArray,
     box: FloatArray,
     config: OrientationConfig | None = None,
@@ -298,13 +298,13 @@ class CameraKeypoints:
     Attributes:
         camera: the camera's name (a key of the mappings).
         t: (N,) capture time on the study clock (s). box: (N, 4) raw pixels.
-        keypoints: (N, 17, 3) raw pixels and scores, COCO order.
+        keypoints: (N, 17, 3) raw pixels and scores, COCO order (float32 from records: 200 bytes a person).
     """
 
     camera: str
     t: FloatArray
     box: FloatArray
-    keypoints: FloatArray
+    keypoints: npt.NDArray[np.floating[Any]]
 
     @classmethod
     def from_records(cls, camera: str, records: Iterable[Mapping[str, Any]]) -> CameraKeypoints:
@@ -323,7 +323,7 @@ class CameraKeypoints:
             camera,
             np.asarray(t, np.float64),
             np.asarray(boxes, np.float64).reshape(-1, 4),
-            np.asarray(kps, np.float64).reshape(-1, 17, 3),
+            np.asarray(kps, np.float32).reshape(-1, 17, 3),  # an hour of three cameras: millions of people
         )
 
 
