@@ -1,6 +1,8 @@
-"""Pedestrian behaviour from the trajectories: where people cross the road (on, near or away from a crosswalk, and
-how long they waited at the kerb), the hot spots where many cross outside the crosswalks, and the flows between
-the corners. Pure numpy (and scipy): no Django."""
+"""Pedestrian behaviour from the trajectories and key points: where people cross the road (on, near or away from a
+crosswalk, and how long they waited at the kerb), the hot spots where many cross outside the crosswalks, and the
+flows between the corners (:mod:`.crossings`, :mod:`.hotspots`, :mod:`.flows`); which way they face and whether
+they looked (:mod:`.orientation`, :mod:`.attention`); where they stand and how they move over many studies
+(:mod:`.activity`). Pure numpy (and scipy): no Django."""
 
 from .crossings import (
     ALL_COLUMNS,

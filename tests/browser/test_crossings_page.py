@@ -1,4 +1,4 @@
-"""In Chromium, under the Content-Security-Policy: a study's Pedestrians tab draws its crossings and flows on the
+"""In Chromium, under the Content-Security-Policy: a study's Crossings tab draws its crossings and flows on the
 plan and downloads its crossings CSV, and leads to the site's hot spots (issue 19, items 1 and 5)."""
 
 from __future__ import annotations

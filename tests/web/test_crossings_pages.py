@@ -38,7 +38,7 @@ def test_the_pedestrians_tab_draws_the_crossings_flows_and_tables(member, study)
     response = member.get(f"/studies/{study.pk}/crossings/")
     assert response.status_code == 200
     html = response.content.decode()
-    assert 'id="tab-pedestrians" aria-current="page"' in html
+    assert 'id="tab-crossings" aria-current="page"' in html
     assert "<strong>8</strong> crossings, <strong>63 %</strong> outside the crosswalks" in html
     figure = _figure(html, "fig-crossings")
     drawn = [t["meta"] for t in figure["data"] if t.get("meta", {}).get("role") == "crossing"]
