@@ -58,4 +58,5 @@ urlpatterns = [
     path("api/jobs/<int:job_id>/", job_views.job_api, name="api-job"),
     path("api/jobs/<int:job_id>/retry/", job_views.job_retry_view, name="api-job-retry"),
     path("", include("conflicts.urls")),
+    path("", include("video_ingest.footage_urls")),
 ]

@@ -61,3 +61,35 @@ def write_variant(
     assert writer is not None, f"{source}: no frames"
     writer.release()
     return target
+
+
+def validated_clip(study, source: Path, *, user, camera: str = "cam1", name: str = "") -> object:
+    """A clip of ``source`` for ``study``'s ``camera``, validated by the real validation service."""
+    from jobs.runner import run_job
+    from video_ingest.services import clip_validate
+    from video_ingest.uploads import clip_create_from_file
+
+    clip, job = clip_create_from_file(
+        study=study,
+        camera=study.site.cameras.get(name=camera),
+        source=source,
+        original_name=name or source.name,
+        start_offset_s=0.0,
+        user=user,
+        move=False,
+        enqueue=False,
+    )
+    run_job(job_id=job.pk, service=clip_validate)
+    clip.refresh_from_db()
+    assert clip.status == "valid", clip
+    return clip
+
+
+def scene_pairs() -> list[dict[str, list[float]]]:
+    """Point pairs of the known scene camera (tests/scene_factory.py), exact."""
+    from tests.scene_factory import PLAN_POINTS, project
+
+    return [
+        {"image": list(map(float, i)), "plan": list(map(float, p))}
+        for i, p in zip(project(PLAN_POINTS), PLAN_POINTS, strict=True)
+    ]

@@ -163,3 +163,9 @@ class DetectionsChunk(models.Model):
 
     def __str__(self) -> str:
         return f"detections of clip {self.clip_id}, frames {self.frame_start}–{self.frame_end - 1}"
+
+
+# The footage checks' results live in their own module; imported here so Django registers the model.
+from video_ingest.footage_models import ClipCheck  # noqa: E402
+
+__all__ = ["Clip", "ClipCheck", "DetectionsChunk", "DetectionsFile", "Study", "Upload"]

@@ -1,0 +1,134 @@
+"""The footage checks against the database (issue 20 items 2–3): a clip of a camera bumped since its calibration is
+flagged with its shift in pixels and metres, its calibration carried over to a new camera within 0.1 m; a darkened
+clip's minutes are excluded from the time the counts and conflicts cover; results are stored and go stale."""
+
+from __future__ import annotations
+
+import datetime as dt
+from pathlib import Path
+
+import numpy as np
+import pytest
+from django.core.exceptions import ValidationError
+
+from calibration.pairs_services import camera_pairs_update
+from core.geometry.homography import apply_homography, image_to_plan
+from tests.footage_factory import motion, moved, scene_pairs, validated_clip, write_variant
+from tests.scene_factory import HEIGHT, PLAN_POINTS, WIDTH, project, true_homography
+from video_ingest.footage import (
+    calibration_carry_over,
+    footage_check_clip,
+    footage_checks_queue,
+    footage_checks_run,
+    stale_clips,
+    study_footage,
+    timeline_figure,
+)
+from video_ingest.footage_models import ClipCheck
+from video_ingest.services import study_create
+
+pytestmark = pytest.mark.django_db
+
+BUMP = motion((WIDTH, HEIGHT), 4.0, -3.0, 0.5)
+
+
+@pytest.fixture
+def calibrated(study, owner, demo_clip: Path):
+    """The study's cam1 clip (the camera's calibration frame), cam1 calibrated with the scene's exact pairs."""
+    clip = validated_clip(study, demo_clip, user=owner, name="cam1-0730.avi")
+    camera_pairs_update(camera=clip.camera, pairs=scene_pairs())
+    clip.camera.refresh_from_db()
+    return clip
+
+
+@pytest.fixture
+def later(study, owner):
+    return study_create(
+        site=study.site,
+        name="After the storm",
+        recorded_on=dt.date(2026, 4, 2),
+        start_time=dt.time(8),
+        created_by=owner,
+    )
+
+
+def test_the_calibration_clip_itself_is_still_and_usable(calibrated) -> None:
+    check = footage_check_clip(clip=calibrated)
+    assert check.state == ClipCheck.State.DONE and not check.moved
+    assert check.motion["verdict"] == "still" and check.motion["shift_px"] < 0.05
+    assert check.motion["shift_m"] < 0.01
+    assert check.reference == f"cam1-0730.avi (clip {calibrated.pk}) frame 150"
+    assert check.usable_s == pytest.approx(30.0) and check.duration_s == pytest.approx(30.0)
+    assert stale_clips(calibrated.study) == []
+    footage = study_footage(study=calibrated.study)
+    assert (footage.covered_s, footage.recorded_s) == (pytest.approx(30.0), pytest.approx(30.0))
+    assert footage.excluded == [] and not footage.rows[0].carry_over_possible
+
+
+def test_a_bumped_camera_is_flagged_in_px_and_metres_and_its_calibration_carried_over_within_a_decimetre(
+    calibrated, later, owner, demo_clip: Path, tmp_path: Path
+) -> None:
+    bumped = write_variant(demo_clip, tmp_path / "cam1-0800.avi", lambda i, f: moved(f, BUMP))
+    clip = validated_clip(later, bumped, user=owner)
+    check = footage_check_clip(clip=clip)
+    points = project(PLAN_POINTS)
+    true_px = np.linalg.norm(apply_homography(BUMP, points) - points, axis=1).max()
+    true_m = np.linalg.norm(image_to_plan(None, true_homography(), apply_homography(BUMP, points)) - PLAN_POINTS,
+                            axis=1).max()  # fmt: skip
+    assert check.moved and check.motion["verdict"] == "moved"
+    assert check.motion["shift_px"] == pytest.approx(true_px, abs=0.5)
+    assert check.motion["shift_m"] == pytest.approx(true_m, abs=0.1) and true_m > 0.3
+    row = study_footage(study=later).rows[0]
+    assert row.carry_over_possible
+
+    new = calibration_carry_over(clip=clip)
+    clip.refresh_from_db()
+    assert clip.camera_id == new.pk and new.name == "cam1 moved (After the storm)"
+    assert calibrated.camera.point_pairs == scene_pairs()  # the old camera keeps its calibration
+    assert len(new.point_pairs) == len(PLAN_POINTS) and new.H is not None
+    assert (new.image_width, new.image_height) == (WIDTH, HEIGHT)
+    grid = np.array([[x, y] for x in np.linspace(-6, 6, 7) for y in np.linspace(1, 14, 7)])
+    seen_at = apply_homography(BUMP, project(grid))  # where the bumped camera sees each ground point
+    assert np.linalg.norm(image_to_plan(None, new.H, seen_at) - grid, axis=1).max() < 0.1
+    # The new camera's calibration frame is the bumped clip: checked again, it is as calibrated.
+    again = footage_check_clip(clip=clip)
+    assert again.motion["verdict"] == "still" and not again.moved
+    with pytest.raises(ValidationError, match="Only a clip whose whole length"):
+        calibration_carry_over(clip=clip)
+
+
+def test_a_darkened_half_is_excluded_from_the_covered_time_with_its_reason(
+    calibrated, later, owner, demo_clip: Path, tmp_path: Path, settings
+) -> None:
+    settings.FOOTAGE_QUALITY_WINDOW_S = 5.0
+    night = write_variant(
+        demo_clip, tmp_path / "cam1-2100.avi", lambda i, f: (f * (0.12 if i >= 150 else 1)).astype(np.uint8)
+    )
+    clip = validated_clip(later, night, user=owner)
+    check = footage_check_clip(clip=clip)
+    assert [w["usable"] for w in check.quality["windows"]] == [True] * 3 + [False] * 3
+    assert check.usable_s == pytest.approx(15.0)
+    footage = study_footage(study=later)
+    assert (footage.covered_s, footage.recorded_s) == (pytest.approx(15.0), pytest.approx(30.0))
+    assert len(footage.excluded) == 1 and footage.excluded[0].startswith("cam1 15–30 s: dark (mean luminance")
+    figure = timeline_figure(footage)
+    assert [t["name"] for t in figure["data"]] == ["usable", "not usable"]
+    assert figure["data"][1]["base"] == [15.0, 20.0, 25.0]
+    assert "dark" in figure["data"][1]["customdata"][0][1]
+
+
+def test_queued_checks_run_once_and_go_stale_when_the_calibration_changes(calibrated) -> None:
+    assert footage_checks_queue(study=calibrated.study) == [calibrated]
+    assert ClipCheck.objects.get(clip=calibrated).state == ClipCheck.State.QUEUED
+    assert study_footage(study=calibrated.study).pending
+    assert footage_checks_run(study_id=calibrated.study_id) == 1
+    assert footage_checks_queue(study=calibrated.study) == []  # up to date
+    camera_pairs_update(camera=calibrated.camera, pairs=scene_pairs()[:-1])
+    assert stale_clips(calibrated.study) == [calibrated]
+    assert study_footage(study=calibrated.study).any_stale
+
+
+def test_a_study_without_clips_has_nothing_to_show(study) -> None:
+    footage = study_footage(study=study)
+    assert footage.rows == [] and footage.timeline == [] and (footage.covered_s, footage.recorded_s) == (0.0, 0.0)
+    assert footage_checks_queue(study=study) == []
