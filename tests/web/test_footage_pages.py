@@ -1,0 +1,66 @@
+"""The study page's footage checks through Django's test client (issue 20 items 2–3): the section, the check
+action, and the carry-over action (POST, CSRF, refused for a clip that did not move)."""
+
+from __future__ import annotations
+
+import html as html_lib
+from pathlib import Path
+
+import pytest
+from django.test import Client
+
+from calibration.models import Camera
+from calibration.pairs_services import camera_pairs_update
+from tests.footage_factory import motion, moved, scene_pairs, validated_clip, write_variant
+from tests.scene_factory import HEIGHT, WIDTH
+from video_ingest.footage import footage_check_clip
+from video_ingest.footage_models import ClipCheck
+
+pytestmark = pytest.mark.django_db
+
+
+def _client(user, **kwargs) -> Client:
+    client = Client(**kwargs)
+    client.force_login(user)
+    return client
+
+
+def test_the_study_page_shows_the_section_and_the_check_action_queues_the_clips(owner, study, demo_clip) -> None:
+    client = _client(owner)
+    page = client.get(f"/studies/{study.pk}/").content.decode()
+    assert 'id="footage-card"' in page and "Upload the study&#x27;s clips first." in page
+    clip = validated_clip(study, demo_clip, user=owner)
+    page = client.get(f"/studies/{study.pk}/").content.decode()
+    assert "Check the footage" in page and "not checked" in page and "footage-timeline" not in page
+    response = client.post(f"/studies/{study.pk}/footage/check/")
+    assert response.status_code == 302 and response["Location"] == f"/studies/{study.pk}/#footage-card"
+    assert ClipCheck.objects.get(clip=clip).state == ClipCheck.State.QUEUED
+    footage_check_clip(clip=clip)
+    page = html_lib.unescape(client.get(f"/studies/{study.pk}/").content.decode())
+    assert "Counts and conflicts cover 0.5 of 0.5 minutes" in page
+    assert "as calibrated (shift 0.0" in page
+    assert 'id="footage-timeline"' in page and "/static/js/footage.js" in page and "Carry over" not in page
+
+
+def test_the_carry_over_refuses_a_still_clip_needs_csrf_and_carries_a_moved_one(
+    owner, study, demo_clip: Path, tmp_path: Path
+) -> None:
+    first = validated_clip(study, demo_clip, user=owner)
+    camera_pairs_update(camera=first.camera, pairs=scene_pairs())
+    footage_check_clip(clip=first)
+    client = _client(owner)
+    response = client.post(f"/clips/{first.pk}/carry-over/", follow=True)
+    assert "Only a clip whose whole length shows the camera moved" in response.content.decode()
+    assert Camera.objects.filter(site=study.site).count() == 3
+    bump = motion((WIDTH, HEIGHT), 3.0, 2.0)
+    second = validated_clip(study, write_variant(demo_clip, tmp_path / "bumped.avi", lambda i, f: moved(f, bump)),
+                            user=owner)  # fmt: skip
+    footage_check_clip(clip=second)
+    page = html_lib.unescape(client.get(f"/studies/{study.pk}/").content.decode())
+    assert "Moved since its calibration: 3.6 px" in page and "Carry over calibration" in page
+    strict = _client(owner, enforce_csrf_checks=True)
+    assert strict.post(f"/clips/{second.pk}/carry-over/").status_code == 403
+    response = client.post(f"/clips/{second.pk}/carry-over/", follow=True)
+    assert "Calibration carried over: cam1 moved (Tuesday AM peak)" in html_lib.unescape(response.content.decode())
+    second.refresh_from_db()
+    assert second.camera.name == "cam1 moved (Tuesday AM peak)" and len(second.camera.point_pairs) == 8
