@@ -93,3 +93,17 @@ def scene_pairs() -> list[dict[str, list[float]]]:
         {"image": list(map(float, i)), "plan": list(map(float, p))}
         for i, p in zip(project(PLAN_POINTS), PLAN_POINTS, strict=True)
     ]
+
+
+def through_lens(frame: np.ndarray, lens, H: np.ndarray) -> np.ndarray:
+    """``frame`` (raw, of ``lens``) as the camera sees it after turning by ``H``, a homography of its undistorted
+    picture: each raw pixel shows what the original showed at raw → undistorted → H⁻¹ → raw."""
+    from core.geometry.camera import distort_points, undistort_points
+    from core.geometry.homography import apply_homography
+
+    height, width = frame.shape[:2]
+    grid = np.stack(np.meshgrid(np.arange(width), np.arange(height)), axis=-1).reshape(-1, 2).astype(np.float64)
+    source = distort_points(lens, apply_homography(np.linalg.inv(H), undistort_points(lens, grid)))
+    source[~np.all(np.isfinite(source), axis=1)] = -1
+    maps = source.reshape(height, width, 2).astype(np.float32)
+    return np.asarray(cv2.remap(frame, maps[..., 0], maps[..., 1], cv2.INTER_LINEAR, cv2.BORDER_REPLICATE))

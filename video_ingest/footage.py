@@ -109,23 +109,32 @@ def _lens(camera: Camera) -> CameraModel | None:
     return camera_model_of(camera)
 
 
+def compares_raw(lens: CameraModel | None) -> bool:
+    """A fisheye is compared on its raw frames, its features undistorted point by point (its undistorted picture
+    is stretched beyond use at the edges); any other camera on its undistorted frames, where ECC refines."""
+    return lens is not None and lens.kind == "fisheye"
+
+
 def _motion(clip: Clip, path: Any) -> tuple[MotionReport, str]:
-    """The clip's frames against the camera's calibration frame (undistorted when the lens is known)."""
+    """The clip's frames against the camera's calibration frame (:func:`compares_raw` says which pixels)."""
     camera = clip.camera
     reference = reference_clip(camera)
     if reference is None:
         raise ValidationError(f"{camera.name} has no validated clip to be its calibration frame.")
     lens = _lens(camera)
-    ref = camera_frame(camera=camera, undistorted=lens is not None)
+    raw = compares_raw(lens)
+    ref = camera_frame(camera=camera, undistorted=lens is not None and not raw)
     size = (ref.shape[1], ref.shape[0])
-    points = undistort_points(lens, study_area_px(camera, size))
+    area = study_area_px(camera, size)
+    points = area if raw else undistort_points(lens, area)
     points = points[np.all(np.isfinite(points), axis=1)]
     to_plan: Callable[[np.ndarray], np.ndarray] | None = None
     if camera.H is not None:
         H_plan = np.asarray(camera.H, dtype=np.float64)
+        plan_lens = lens if raw else None  # the points are raw (through the lens) or already undistorted
 
-        def to_plan(p: np.ndarray) -> np.ndarray:  # undistorted px → plan metres (camera.H's own input)
-            return image_to_plan(None, H_plan, p)
+        def to_plan(p: np.ndarray) -> np.ndarray:
+            return image_to_plan(plan_lens, H_plan, p)
 
     def read(index: int) -> np.ndarray | None:
         try:
@@ -135,10 +144,16 @@ def _motion(clip: Clip, path: Any) -> tuple[MotionReport, str]:
             return None
         if frame is None:
             return None
-        return undistort_image(lens, frame[1]) if lens is not None else frame[1]
+        return undistort_image(lens, frame[1]) if lens is not None and not raw else frame[1]
 
     report = check_clip_motion(
-        ref, read, frame_count=int(clip.frame_count or 0), fps=float(clip.fps or 0), points=points, to_plan=to_plan
+        ref,
+        read,
+        frame_count=int(clip.frame_count or 0),
+        fps=float(clip.fps or 0),
+        points=points,
+        to_plan=to_plan,
+        lens=lens if raw else None,
     )
     middle = (reference.frame_count or 1) // 2
     return report, f"{reference.original_name} (clip {reference.pk}) frame {middle}"

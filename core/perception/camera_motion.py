@@ -95,19 +95,25 @@ def frame_corners(width: int, height: int, inset: float = 0.1) -> FloatArray:
     return np.asarray([[dx, dy], [width - dx, dy], [width - dx, height - dy], [dx, height - dy]], dtype=np.float64)
 
 
-def displacement_px(H: FloatArray, points: FloatArray) -> float:
-    """Largest distance (px) a point of ``points`` (N, 2) moves under ``H``; 0 for no points."""
-    if len(points) == 0:
-        return 0.0
-    moved = apply_homography(H, points)
-    return float(np.nanmax(np.linalg.norm(moved - points, axis=1)))
+def _largest(distances: FloatArray) -> float:
+    finite = distances[np.isfinite(distances)]
+    return float(finite.max()) if finite.size else 0.0
 
 
-def homography_distance_px(a: FloatArray, b: FloatArray, points: FloatArray) -> float:
-    """Largest distance (px) between where ``a`` and ``b`` put the points (N, 2)."""
+def displacement_px(H: FloatArray, points: FloatArray, lens: CameraModel | None = None) -> float:
+    """Largest distance (px) a point of ``points`` (N, 2) moves under ``H``; 0 for no points. With ``lens``, the
+    points are raw px and ``H`` acts on undistorted px (:func:`carry_over_points`)."""
     if len(points) == 0:
         return 0.0
-    return float(np.nanmax(np.linalg.norm(apply_homography(a, points) - apply_homography(b, points), axis=1)))
+    return _largest(np.linalg.norm(carry_over_points(H, points, lens) - points, axis=1))
+
+
+def homography_distance_px(a: FloatArray, b: FloatArray, points: FloatArray, lens: CameraModel | None = None) -> float:
+    """Largest distance (px) between where ``a`` and ``b`` put the points (N, 2) (``lens``: as
+    :func:`displacement_px`)."""
+    if len(points) == 0:
+        return 0.0
+    return _largest(np.linalg.norm(carry_over_points(a, points, lens) - carry_over_points(b, points, lens), axis=1))
 
 
 def _features(gray: Image, mask: Image | None) -> tuple[Any, Any]:
@@ -158,6 +164,7 @@ def estimate_image_shift(
     mask: Image | None = None,
     refine: bool = True,
     reference_features: tuple[Any, Any] | None = None,
+    lens: CameraModel | None = None,
 ) -> ImageShift:
     """How far ``frame`` moved from ``reference`` (module doc, steps 1–3).
 
@@ -170,6 +177,10 @@ def estimate_image_shift(
         refine: refine by ECC (off: the feature estimate alone).
         reference_features: the reference's (keypoints, descriptors) from :func:`reference_features`, to compare
             many frames with one reference without finding its features again (``mask`` is then ignored).
+        lens: for raw frames of a strongly distorted lens (a fisheye, whose undistorted picture is stretched beyond
+            use at its edges): the features are found in the raw frames and their positions undistorted, ``H``
+            is fitted on undistorted px and ``points`` are raw px; no ECC. None: the frames are used as they are
+            (undistort a pinhole's frames first: ECC then refines).
 
     Returns:
         :class:`ImageShift`; ``H`` None with the reason when the frames have too little texture in common.
@@ -183,8 +194,32 @@ def estimate_image_shift(
     for name, image in (("calibration frame", ref), ("frame", cur)):
         if float(image.std()) < MIN_CONTRAST:
             return ImageShift(None, None, 0, 0, reason=f"the {name} is flat (no texture to match): cannot tell")
-    kp_ref, des_ref = reference_features if reference_features is not None else _features(ref, mask)
-    kp_cur, des_cur = _features(cur, None)
+    features = reference_features if reference_features is not None else _features(ref, mask)
+    matched = _matches(features, _features(cur, None), lens)
+    if isinstance(matched, ImageShift):
+        return matched
+    src, dst, n_good = matched
+    found, inlier_mask = cv2.findHomography(src, dst, cv2.RANSAC, RANSAC_PX, maxIters=5000, confidence=0.999)
+    inliers = int(inlier_mask.sum()) if inlier_mask is not None else 0
+    if found is None or inliers < MIN_INLIERS:
+        return ImageShift(None, None, n_good, inliers, reason=f"only {inliers} matches agree on one motion: "
+                          "cannot tell")  # fmt: skip
+    H = np.asarray(found, dtype=np.float64)
+    H = H / H[2, 2]
+    refined = False
+    if refine and lens is None:
+        better = _ecc_refine(ref, cur, H)
+        if better is not None and homography_distance_px(better, H, pts) <= ECC_MAX_CHANGE_PX:
+            H, refined = better, True
+    return ImageShift(H, displacement_px(H, pts, lens), n_good, inliers, refined)
+
+
+def _matches(
+    reference: tuple[Any, Any], frame: tuple[Any, Any], lens: CameraModel | None
+) -> tuple[NDArray[np.float32], NDArray[np.float32], int] | ImageShift:
+    """(reference points, frame points) (N, 1, 2) of the ratio-test matches (undistorted with ``lens``) and how many
+    matched; or the "cannot tell" :class:`ImageShift` when too few do."""
+    (kp_ref, des_ref), (kp_cur, des_cur) = reference, frame
     if des_ref is None or des_cur is None or len(kp_ref) < MIN_INLIERS or len(kp_cur) < MIN_INLIERS:
         fewest = min(len(kp_ref or ()), len(kp_cur or ()))
         return ImageShift(None, None, 0, 0, reason=f"only {fewest} features found: too little texture to tell")
@@ -192,21 +227,15 @@ def estimate_image_shift(
     good = [m[0] for m in pairs if len(m) == 2 and m[0].distance < RATIO * m[1].distance]
     if len(good) < MIN_INLIERS:
         return ImageShift(None, None, len(good), 0, reason=f"only {len(good)} features match: cannot tell")
-    src = np.asarray([kp_ref[m.queryIdx].pt for m in good], dtype=np.float32).reshape(-1, 1, 2)
-    dst = np.asarray([kp_cur[m.trainIdx].pt for m in good], dtype=np.float32).reshape(-1, 1, 2)
-    found, inlier_mask = cv2.findHomography(src, dst, cv2.RANSAC, RANSAC_PX, maxIters=5000, confidence=0.999)
-    inliers = int(inlier_mask.sum()) if inlier_mask is not None else 0
-    if found is None or inliers < MIN_INLIERS:
-        return ImageShift(None, None, len(good), inliers, reason=f"only {inliers} matches agree on one motion: "
-                          "cannot tell")  # fmt: skip
-    H = np.asarray(found, dtype=np.float64)
-    H = H / H[2, 2]
-    refined = False
-    if refine:
-        better = _ecc_refine(ref, cur, H)
-        if better is not None and homography_distance_px(better, H, pts) <= ECC_MAX_CHANGE_PX:
-            H, refined = better, True
-    return ImageShift(H, displacement_px(H, pts), len(good), inliers, refined)
+    src = np.asarray([kp_ref[m.queryIdx].pt for m in good], dtype=np.float64).reshape(-1, 2)
+    dst = np.asarray([kp_cur[m.trainIdx].pt for m in good], dtype=np.float64).reshape(-1, 2)
+    if lens is not None:
+        src, dst = undistort_points(lens, src), undistort_points(lens, dst)
+        inside = np.all(np.isfinite(src), axis=1) & np.all(np.isfinite(dst), axis=1)
+        src, dst = src[inside], dst[inside]
+        if len(src) < MIN_INLIERS:
+            return ImageShift(None, None, len(good), 0, reason=f"only {len(src)} matches inside the lens: cannot tell")
+    return src.astype(np.float32).reshape(-1, 1, 2), dst.astype(np.float32).reshape(-1, 1, 2), len(good)
 
 
 def sample_frames(frame_count: int, fps: float, every_s: float = SAMPLE_EVERY_S) -> list[int]:
@@ -315,12 +344,14 @@ class MotionReport:
 PlanMap = Callable[[FloatArray], FloatArray]
 
 
-def plan_shift_m(H: FloatArray, points: FloatArray, to_plan: PlanMap | None) -> float | None:
+def plan_shift_m(
+    H: FloatArray, points: FloatArray, to_plan: PlanMap | None, lens: CameraModel | None = None
+) -> float | None:
     """Largest distance (m) on the plan between where the calibration puts a study-area point and where it puts
     that point's new image position (``H`` applied): how far off every plan point of the moved camera is."""
     if to_plan is None or len(points) == 0:
         return None
-    before, after = to_plan(points), to_plan(apply_homography(H, points))
+    before, after = to_plan(points), to_plan(carry_over_points(H, points, lens))
     distance = np.linalg.norm(after - before, axis=1)
     distance = distance[np.isfinite(distance)]
     return float(distance.max()) if distance.size else None
@@ -337,6 +368,7 @@ def check_clip_motion(
     every_s: float = SAMPLE_EVERY_S,
     threshold_px: float = MOVE_THRESHOLD_PX,
     refine: bool = True,
+    lens: CameraModel | None = None,
 ) -> MotionReport:
     """Compare the clip's sampled frames with ``reference`` (module doc).
 
@@ -350,6 +382,8 @@ def check_clip_motion(
         every_s: seconds between samples (besides start, middle and end).
         threshold_px: a segment shifted by more than this is a move.
         refine: ECC refinement (see :func:`estimate_image_shift`).
+        lens: raw frames of a strongly distorted lens (see :func:`estimate_image_shift`); ``points`` and
+            ``to_plan``'s input are then raw px.
     """
     height, width = reference.shape[:2]
     pts = frame_corners(width, height) if points is None else np.asarray(points, dtype=np.float64).reshape(-1, 2)
@@ -360,12 +394,12 @@ def check_clip_motion(
         frame = read_frame(index)
         if frame is None:
             return ImageShift(None, None, 0, 0, reason=f"frame {index} could not be decoded")
-        return estimate_image_shift(reference, frame, pts, refine=refine, reference_features=features)
+        return estimate_image_shift(reference, frame, pts, refine=refine, reference_features=features, lens=lens)
 
     samples = []
     for index in sample_frames(frame_count, fps, every_s):
         shift = measure(index)
-        metres = plan_shift_m(shift.H, pts, to_plan) if shift.H is not None else None
+        metres = plan_shift_m(shift.H, pts, to_plan, lens) if shift.H is not None else None
         samples.append(Sample(index, index / fps if fps > 0 else 0.0, shift, metres))
     known = [s for s in samples if s.shift.H is not None]
     if not samples:
@@ -373,8 +407,8 @@ def check_clip_motion(
     if not known:
         reasons = sorted({s.shift.reason for s in samples})
         return MotionReport("cannot_tell", samples, reason="; ".join(reasons), threshold_px=threshold_px)
-    groups = _positions(known, pts, threshold_px)
-    segments, moves = _segments(groups, measure, pts, frame_count, fps, to_plan)
+    groups = _positions(known, pts, threshold_px, lens)
+    segments, moves = _segments(groups, measure, pts, frame_count, fps, to_plan, lens)
     shift_px = max(g.shift_px for g in segments)
     in_metres = [g.shift_m for g in segments if g.shift_m is not None]
     if len(segments) > 1:
@@ -398,14 +432,16 @@ def check_clip_motion(
     )
 
 
-def _positions(known: Sequence[Sample], pts: FloatArray, threshold_px: float) -> list[list[Sample]]:
+def _positions(
+    known: Sequence[Sample], pts: FloatArray, threshold_px: float, lens: CameraModel | None
+) -> list[list[Sample]]:
     """The matched samples in runs of one camera position: a sample more than ``threshold_px`` from its run's
     first starts a new run."""
     groups: list[list[Sample]] = [[known[0]]]
     for sample in known[1:]:
         anchor = groups[-1][0].shift.H
         assert anchor is not None and sample.shift.H is not None
-        if homography_distance_px(sample.shift.H, anchor, pts) > threshold_px:
+        if homography_distance_px(sample.shift.H, anchor, pts, lens) > threshold_px:
             groups.append([sample])
         else:
             groups[-1].append(sample)
@@ -419,12 +455,13 @@ def _segments(
     frame_count: int,
     fps: float,
     to_plan: PlanMap | None,
+    lens: CameraModel | None,
 ) -> tuple[list[Segment], list[int]]:
     """One :class:`Segment` per run, the frames between runs searched for each move; (segments, move frames)."""
     firsts, lasts = [g[0].frame for g in groups], [g[-1].frame for g in groups]
     moves: list[int] = []
     for k in range(1, len(groups)):
-        moves.append(_bisect(measure, lasts[k - 1], firsts[k], _best(groups[k - 1]), _best(groups[k]), pts))
+        moves.append(_bisect(measure, lasts[k - 1], firsts[k], _best(groups[k - 1]), _best(groups[k]), pts, lens))
         lasts[k - 1], firsts[k] = moves[-1] - 1, moves[-1]
     segments = []
     for k, group in enumerate(groups):
@@ -432,7 +469,9 @@ def _segments(
         first = 0 if k == 0 else firsts[k]
         last = frame_count - 1 if k == len(groups) - 1 else lasts[k]
         seconds = (first / fps, last / fps) if fps > 0 else (0.0, 0.0)
-        segments.append(Segment(first, last, *seconds, H, displacement_px(H, pts), plan_shift_m(H, pts, to_plan)))
+        segments.append(
+            Segment(first, last, *seconds, H, displacement_px(H, pts, lens), plan_shift_m(H, pts, to_plan, lens))
+        )
     return segments, moves
 
 
@@ -444,7 +483,13 @@ def _best(group: Sequence[Sample]) -> FloatArray:
 
 
 def _bisect(
-    measure: Callable[[int], ImageShift], lo: int, hi: int, before: FloatArray, after: FloatArray, pts: FloatArray
+    measure: Callable[[int], ImageShift],
+    lo: int,
+    hi: int,
+    before: FloatArray,
+    after: FloatArray,
+    pts: FloatArray,
+    lens: CameraModel | None,
 ) -> int:
     """The first frame in ``(lo, hi]`` at the ``after`` position (frame ``lo`` is at ``before``, ``hi`` at
     ``after``); a frame that cannot be matched ends the search at the interval reached so far."""
@@ -455,7 +500,7 @@ def _bisect(
         shift = measure(mid)
         if shift.H is None:
             break
-        if homography_distance_px(shift.H, before, pts) <= homography_distance_px(shift.H, after, pts):
+        if homography_distance_px(shift.H, before, pts, lens) <= homography_distance_px(shift.H, after, pts, lens):
             lo = mid
         else:
             hi = mid

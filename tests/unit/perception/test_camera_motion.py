@@ -11,12 +11,13 @@ from core.perception.camera_motion import (
     MOVE_THRESHOLD_PX,
     carry_over_points,
     check_clip_motion,
+    displacement_px,
     estimate_image_shift,
     frame_corners,
     homography_distance_px,
     sample_frames,
 )
-from tests.footage_factory import frame_of, motion, moved
+from tests.footage_factory import frame_of, motion, moved, through_lens
 from tests.scene_factory import HEIGHT, PLAN_POINTS, WIDTH, project, true_homography
 
 
@@ -102,6 +103,25 @@ def test_the_plan_shift_is_in_metres_through_the_calibration(reference) -> None:
     assert report.verdict == "moved"
     assert report.shift_m == pytest.approx(expected, abs=0.02)
     assert report.as_dict()["segments"][0]["moved"] is True
+
+
+def test_a_fisheye_turned_on_its_pole_is_measured_on_its_raw_frames_through_the_lens(reference) -> None:
+    """The demo frame taken as a fisheye's raw picture; the camera turns (a homography of the undistorted picture):
+    features found raw and undistorted point by point recover the raw shift of the study area within 0.5 px."""
+    from core.geometry import CameraModel
+
+    K = [[300.0, 0.0, WIDTH / 2], [0.0, 300.0, HEIGHT / 2], [0.0, 0.0, 1.0]]
+    lens = CameraModel.create("fisheye", K, [0.05, -0.01, 0.0, 0.0], (WIDTH, HEIGHT))
+    truth = motion((WIDTH, HEIGHT), 3.0, -2.0, 0.4)
+    turned = through_lens(reference, lens, truth)
+    shift = estimate_image_shift(reference, turned, POINTS, lens=lens)
+    assert shift.known and not shift.refined
+    assert homography_distance_px(shift.H, truth, POINTS, lens) < 0.5
+    assert abs(shift.shift_px - displacement_px(truth, POINTS, lens)) < 0.5
+    report = check_clip_motion(reference, lambda i: turned, frame_count=20, fps=10.0, points=POINTS, lens=lens)
+    assert report.verdict == "moved"
+    still = check_clip_motion(reference, lambda i: reference, frame_count=20, fps=10.0, points=POINTS, lens=lens)
+    assert still.verdict == "still" and still.shift_px < 0.1
 
 
 def test_a_flat_frame_is_cannot_tell_with_its_reason_not_a_crash(reference) -> None:
