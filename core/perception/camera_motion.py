@@ -179,8 +179,8 @@ def estimate_image_shift(
             many frames with one reference without finding its features again (``mask`` is then ignored).
         lens: for raw frames of a strongly distorted lens (a fisheye, whose undistorted picture is stretched beyond
             use at its edges): the features are found in the raw frames and their positions undistorted, ``H``
-            is fitted on undistorted px and ``points`` are raw px; no ECC. None: the frames are used as they are
-            (undistort a pinhole's frames first: ECC then refines).
+            is fitted on undistorted px (refined on the raw pixel error) and ``points`` are raw px; no ECC.
+            None: the frames are used as they are (undistort a pinhole's frames first: ECC then refines).
 
     Returns:
         :class:`ImageShift`; ``H`` None with the reason when the frames have too little texture in common.
@@ -211,7 +211,37 @@ def estimate_image_shift(
         better = _ecc_refine(ref, cur, H)
         if better is not None and homography_distance_px(better, H, pts) <= ECC_MAX_CHANGE_PX:
             H, refined = better, True
+    elif refine and lens is not None:
+        keep = inlier_mask.ravel().astype(bool)
+        better = _refine_through_lens(H, src.reshape(-1, 2)[keep], dst.reshape(-1, 2)[keep], lens)
+        if better is not None and homography_distance_px(better, H, pts, lens) <= ECC_MAX_CHANGE_PX:
+            H, refined = better, True
     return ImageShift(H, displacement_px(H, pts, lens), n_good, inliers, refined)
+
+
+def _refine_through_lens(
+    H: FloatArray, src_und: NDArray[np.float32], dst_und: NDArray[np.float32], lens: CameraModel
+) -> FloatArray | None:
+    """``H`` re-fitted on the RANSAC inliers by least squares of the *raw* pixel error (robust, soft L1 at 1 px):
+    the homography fitted on undistorted points weighs the stretched edges of a fisheye far too much, where a
+    pixel of the picture is many undistorted ones."""
+    from scipy.optimize import least_squares
+
+    src = np.asarray(src_und, dtype=np.float64)
+    target = distort_points(lens, np.asarray(dst_und, dtype=np.float64))
+    ok = np.all(np.isfinite(target), axis=1)
+    if ok.sum() < MIN_INLIERS:
+        return None
+    src, target = src[ok], target[ok]
+
+    def residuals(h: FloatArray) -> FloatArray:
+        mapped = distort_points(lens, apply_homography(np.append(h, 1.0).reshape(3, 3), src)) - target
+        return np.nan_to_num(mapped, nan=1e3).ravel()
+
+    fit = least_squares(residuals, (H / H[2, 2]).ravel()[:8], loss="soft_l1", f_scale=1.0, x_scale="jac")
+    if not fit.success:
+        return None
+    return np.asarray(np.append(fit.x, 1.0).reshape(3, 3), dtype=np.float64)
 
 
 def _matches(

@@ -115,7 +115,7 @@ def test_a_fisheye_turned_on_its_pole_is_measured_on_its_raw_frames_through_the_
     truth = motion((WIDTH, HEIGHT), 3.0, -2.0, 0.4)
     turned = through_lens(reference, lens, truth)
     shift = estimate_image_shift(reference, turned, POINTS, lens=lens)
-    assert shift.known and not shift.refined
+    assert shift.known and shift.refined  # re-fitted on the raw pixel error
     assert homography_distance_px(shift.H, truth, POINTS, lens) < 0.5
     assert abs(shift.shift_px - displacement_px(truth, POINTS, lens)) < 0.5
     report = check_clip_motion(reference, lambda i: turned, frame_count=20, fps=10.0, points=POINTS, lens=lens)
