@@ -188,7 +188,11 @@ def moved_cameras(
             truth = motion(size, dx, dy, deg)
             map_x, map_y = lens_remap(lens, truth)
             target = out / f"{name}-moved-{dx:g}-{dy:g}-{deg:g}.avi"
-            write_variant(clip, target, lambda i, f: cv2.remap(f, map_x, map_y, cv2.INTER_LINEAR, cv2.BORDER_REPLICATE))
+            write_variant(
+                clip,
+                target,
+                lambda i, f, mx=map_x, my=map_y: cv2.remap(f, mx, my, cv2.INTER_LINEAR, cv2.BORDER_REPLICATE),
+            )
             t0 = time.time()
             report = clip_motion(target, reference, lens, points, H_plan)
             seconds = time.time() - t0
