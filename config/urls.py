@@ -8,6 +8,7 @@ from calibration import workbench_views as bench
 from jobs import views as job_views
 from video_ingest import api as ingest_api
 from video_ingest import views as ingest_views
+from worker import offsets_views
 from worker import views as analysis_views
 
 urlpatterns = [
@@ -41,6 +42,7 @@ urlpatterns = [
     path("sites/<int:site_id>/studies/", ingest_views.study_add, name="study-add"),
     path("studies/<int:study_id>/", ingest_views.study_detail, name="study-detail"),
     path("studies/<int:study_id>/analyse/", analysis_views.study_analyse, name="study-analyse"),
+    path("studies/<int:study_id>/offsets/apply/", offsets_views.study_offsets_apply_view, name="study-offsets-apply"),
     path("clips/<int:clip_id>/thumbnail/", ingest_views.clip_thumbnail, name="clip-thumbnail"),
     path("clips/<int:clip_id>/file/", ingest_views.clip_file, name="clip-file"),
     path("clips/<int:clip_id>/delete/", ingest_views.clip_remove, name="clip-delete"),

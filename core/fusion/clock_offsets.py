@@ -51,6 +51,9 @@ from .projection import PlanDetections
 
 _PERSON_GROUP = int(CLASS_GROUP[CLASSES.index("person")])
 _INV_PHI = (math.sqrt(5.0) - 1.0) / 2.0
+#: Seconds: a detections file's times are rounded (to 1 µs by the detection stage, coarser by other tools); a
+#: stamped offset this close to the wanted one is the same offset.
+STAMP_TOLERANCE_S = 1e-3
 
 
 @dataclass(frozen=True)
@@ -307,6 +310,18 @@ def stamped_offset(table: DetectionTable, camera: int, fps: float | None = None)
     if numbers.size == 0 or fps is None or not fps > 0:
         return float(times[0]) if numbers.size == 1 and fps is None else 0.0
     return float(np.median(times - numbers / fps))
+
+
+def restamp(table: DetectionTable, offset_s: float, fps: float | None = None) -> DetectionTable:
+    """``table`` (one clip's detections) with every camera's frames stamped ``offset_s + frame / fps``: moved by
+    the difference between ``offset_s`` and the offset they were stamped with (:func:`stamped_offset`). A
+    difference under :data:`STAMP_TOLERANCE_S` is the file's rounding of its times, and leaves them as they are."""
+    shifts = {}
+    for ci, name in enumerate(table.cameras):
+        delta = offset_s - stamped_offset(table, ci, fps)
+        if abs(delta) >= STAMP_TOLERANCE_S:
+            shifts[name] = delta
+    return shift_table(table, shifts)
 
 
 # ---------------------------------------------------------------------------------------------------------------
@@ -604,6 +619,7 @@ __all__ = [
     "drift_points",
     "estimate_offsets",
     "points_of",
+    "restamp",
     "shift_points",
     "shift_table",
     "stamped_offset",

@@ -25,7 +25,9 @@ from worker.stages import detect, measures, track
 
 #: Each stage's fingerprint of the inputs below.
 PINNED = {
-    "detection": "8adde68870088d4887966c95ae627a9d056d53c32e08a7d9b4dec4c487daafa0",
+    # Changed in issue 20: the clip's start offset is no longer in it (tracking re-stamps the times), held at 0
+    # (this clip's offset is 2.5: its value is what the former code gave the same clip at offset 0).
+    "detection": "f67303d0579f3803615a72b7bcbd963c678df8faddbbf4b10da57781269627e2",
     "tracking": "67ed547f7fa7b748959db67d087ae5fdfd5c6e4b558ddadde5e126af4de69e45",
     "conflicts": "d80d6cd063c4f441afa416ff5aca1b863abfc914091dd9f3df5e35ad87b17141",
     # Changed in issue 17: the evidence is rendered at the page's 480 px (EVIDENCE_WIDTH, now in the fingerprint).
@@ -62,6 +64,9 @@ def test_the_detection_fingerprint_is_unchanged(monkeypatch: pytest.MonkeyPatch)
         tile_whole=False,
     )
     assert detect.detection_fingerprint(clip, config) == PINNED["detection"]
+    # A corrected start offset re-runs tracking onward, never the models (issue 20).
+    moved = Clip(sha256="c" * 64, fps=15.0, start_offset_s=-0.4, study=Study(detection_stride=2), camera=camera)
+    assert detect.detection_fingerprint(moved, config) == PINNED["detection"]
     # Motion gating changes which frames a tile is detected on: on, it is part of the fingerprint (off: the pin).
     gated = dataclasses.replace(config, motion_gate=True)
     assert detect.detection_fingerprint(clip, gated) != PINNED["detection"]

@@ -42,8 +42,11 @@ def scene_files(scene: Scene, tmp_path_factory) -> dict[str, Path]:
 
 
 @pytest.fixture
-def scene_study(north_team, scene_files: dict[str, Path], demo_clip: Path):
+def scene_study(north_team, scene: Scene, scene_files: dict[str, Path], demo_clip: Path):
     import datetime as dt
+
+    # Each clip typed with the offset its detections were stamped with (tracking stamps them with the clip's).
+    typed = {rig.name: rig.start_s + rig.clock_error_s for rig in scene.rigs}
 
     site = site_import(team=north_team, data=json.loads(scene_files["site"].read_text()))
     study = study_create(site=site, name="Synthetic", recorded_on=dt.date(2026, 3, 10), start_time=dt.time(8, 0))
@@ -53,7 +56,7 @@ def scene_study(north_team, scene_files: dict[str, Path], demo_clip: Path):
             camera=camera,
             source=demo_clip,
             original_name=f"{camera.name}.avi",
-            start_offset_s=0.0,
+            start_offset_s=typed[camera.name],
             user=None,
             move=False,
             enqueue=False,

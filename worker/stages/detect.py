@@ -89,13 +89,18 @@ def fisheye_lens(clip: Clip, config: PipelineConfig) -> tuple[CameraModel, Groun
 
 
 def detection_fingerprint(clip: Clip, config: PipelineConfig) -> str:
-    """SHA-256 of everything a clip's detections depend on (not the thread count: it changes the speed only)."""
+    """SHA-256 of everything a clip's detections depend on (not the thread count: it changes the speed only, nor the
+    clip's start offset: it only stamps the times, and tracking re-stamps them)."""
     checksums = {name: spec.sha256 for name, spec in read_manifest(models_dir()).items()}
     used = [config.detector, config.pose, config.vehicle_keypoints]
     payload = {
         "clip_sha256": clip.sha256,
         "fps": clip.fps,
-        "start_offset_s": clip.start_offset_s,
+        # Not the clip's offset: the tracking stage puts each file on the study clock with the clip's offset of
+        # the day (``core.fusion.clock_offsets.stamped_offset``), so a corrected offset re-runs tracking onward,
+        # never the models. Held at 0, the value every file detected at offset 0 was hashed with (those keep
+        # their fingerprint; a file detected at another offset is detected once more, then never for an offset).
+        "start_offset_s": 0.0,
         "stride": clip.study.detection_stride,
         "rois": clip.camera.rois,
         "models": {name: checksums.get(name) for name in used if name},

@@ -31,6 +31,7 @@ from conflicts.models import StudyResults
 from conflicts.services import tracks_store
 from core.fingerprint import fingerprint_of
 from core.fusion.associate import infer_rate
+from core.fusion.clock_offsets import restamp
 from core.fusion.detections import DetectionsError, DetectionTable, concat_tables, table_from_records
 from core.fusion.mapping import CalibrationError, GroundMapping, mappings_from_site
 from core.perception import DetectionsFileError, read_detections
@@ -40,6 +41,7 @@ from core.tracking.trajectories import summarise, write_trajectories
 from jobs.models import Job
 from jobs.runner import JobOutcome
 from jobs.services import ProgressReporter, job_create, job_enqueue
+from video_ingest.clock_offsets import study_offsets_refresh
 from video_ingest.models import Clip, DetectionsFile, Study
 from worker.chunks import load_frame_times, load_part, load_table, save_part, save_table
 from worker.models import TrackingChunk, TrackingRun
@@ -51,9 +53,14 @@ CHUNK_STAGES = {"Loading detections": (0, 10), "Fusing and tracking": (10, 90), 
 
 
 def tracking_fingerprint(
-    detections: list[DetectionsFile], cameras: list[dict[str, Any]], config: PipelineConfig
+    detections: list[DetectionsFile],
+    cameras: list[dict[str, Any]],
+    config: PipelineConfig,
+    offsets: Mapping[str, float] | None = None,
 ) -> str:
-    """SHA-256 of what the trajectories depend on: the detections, the calibration, the settings."""
+    """SHA-256 of what the trajectories depend on: the detections, the calibration, the settings, and each
+    detections file's start offset on the study clock (``offsets``, by detections fingerprint; the detections'
+    own fingerprint no longer holds it)."""
     keys = ("name", "model", "image_size", "K", "dist", "H", "roi", "rois", "regions", "ground_model")
     calibration = [{k: camera.get(k) for k in keys} for camera in cameras]
     payload = {
@@ -62,6 +69,8 @@ def tracking_fingerprint(
         "config": repr(config),
         "chunk": [settings.TRACKING_CHUNK_SECONDS, settings.TRACKING_OVERLAP_SECONDS],
     }
+    if offsets:
+        payload["offsets"] = sorted([fp, float(offset)] for fp, offset in offsets.items())
     return fingerprint_of(payload)
 
 
@@ -96,7 +105,8 @@ def tracking_inputs(study: Study) -> TrackingInputs | JobOutcome:
     except CalibrationError as problem:
         return JobOutcome(Job.State.REJECTED, f"Calibrate the cameras first: {problem}.")
     config = PipelineConfig()
-    fingerprint = tracking_fingerprint(list(files.values()), cameras, config)
+    offsets = {files[c.pk].fingerprint + f"/{c.pk}": float(c.start_offset_s) for c in clips}
+    fingerprint = tracking_fingerprint(list(files.values()), cameras, config, offsets)
     return TrackingInputs(study, clips, files, mappings, nominal, config, fingerprint)
 
 
@@ -108,6 +118,10 @@ def study_track(*, job: Job, make_reporter: Callable[[dict[str, tuple[int, int]]
     inputs = tracking_inputs(study)
     if isinstance(inputs, JobOutcome):
         return inputs
+    try:  # the clocks estimated from the detections, for the study page (never stops the tracking)
+        study_offsets_refresh(study=study)
+    except Exception:
+        log.exception("the clock offsets of study %s could not be estimated", study.pk)
     results, _ = StudyResults.objects.get_or_create(study=study)
     if inputs.fingerprint == results.tracking_fingerprint and results.trajectories:
         return JobOutcome(Job.State.SUCCEEDED, stage="Nothing changed since the last run: trajectories kept")
@@ -118,8 +132,11 @@ def study_track(*, job: Job, make_reporter: Callable[[dict[str, tuple[int, int]]
         try:
             with local_path(stored.file) as path:
                 tables.append(
-                    table_from_records(
-                        read_detections(path), source=Path(stored.file.name or "").name, camera=clip.camera.name
+                    on_study_clock(
+                        table_from_records(
+                            read_detections(path), source=Path(stored.file.name or "").name, camera=clip.camera.name
+                        ),
+                        clip,
                     )
                 )
         except (DetectionsError, DetectionsFileError) as problem:
@@ -138,6 +155,12 @@ def study_track(*, job: Job, make_reporter: Callable[[dict[str, tuple[int, int]]
     )
     report("Saving trajectories", 0.0)
     return _store(inputs, results, trajectories, summary)
+
+
+def on_study_clock(table: DetectionTable, clip: Clip) -> DetectionTable:
+    """A clip's detections with its frames stamped ``clip.start_offset_s + frame / fps``: the file's times carry
+    the offset the clip had when it was detected, which may since have been corrected."""
+    return restamp(table, float(clip.start_offset_s), float(clip.fps) if clip.fps else None)
 
 
 def tracking_bounds(table: DetectionTable) -> list[tuple[float, float]]:

@@ -15,6 +15,7 @@ from core.fusion.clock_offsets import (
     disagrees,
     estimate_offsets,
     points_of,
+    restamp,
     shift_points,
     shift_table,
     stamped_offset,
@@ -151,6 +152,8 @@ def test_the_stamped_offset_of_a_detections_table_and_a_shift_of_its_times() -> 
     assert moved.frame_t == pytest.approx(table.frame_t - 0.02)
     assert moved.t == pytest.approx(table.t - 0.02)
     assert shift_table(table, {"other": 1.0}) is table
+    assert restamp(table, 0.89, 10.0).frame_t == pytest.approx(table.frame_t + 0.5)  # typed half a second later
+    assert restamp(table, 0.3904, 10.0) is table  # under a millisecond: the file's rounding, left alone
 
 
 def test_camera_points_keep_the_valid_plan_points_and_their_frames() -> None:

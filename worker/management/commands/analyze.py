@@ -1,7 +1,9 @@
 """From detections (or videos) and a site file to trajectories and conflicts, in one process.
 
     python manage.py analyze --site site.json --detections cam1=a.jsonl --detections cam2=b.jsonl --out DIR
-    python manage.py analyze --site site.json --video cam1=a.mp4 --video cam2=b.mp4 --out DIR [--stride 2]
+    python manage.py analyze --site site.json --video cam1=a.mp4 --video cam2=b.mp4@0.39 --out DIR [--stride 2]
+
+(``CAMERA=FILE@OFFSET``: the clip starts OFFSET seconds into the study, may be negative; default 0.)
 
 writes DIR/trajectories.csv, DIR/tracks.csv (one row per road user), DIR/conflicts.csv and
 DIR/summary.csv, with the same pure core the worker's stages use (no database needed).
@@ -10,6 +12,7 @@ DIR/summary.csv, with the same pure core the worker's stages use (no database ne
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 from typing import Any, cast
 
@@ -36,6 +39,7 @@ from core.perception import PerceptionError, detect_clip, read_detections, write
 from core.spreadsheet import spreadsheet_safe
 from core.tracking.pipeline import run_chunked
 from core.tracking.trajectories import write_trajectories
+from video_ingest.inputs import MAX_OFFSET_S
 from worker.stages.detect import lens_for_views, perception_config
 from worker.stages.measures import movements_file
 
@@ -50,13 +54,41 @@ def named_paths(values: list[str], option: str) -> dict[str, Path]:
     return out
 
 
+def video_specs(values: list[str]) -> dict[str, tuple[Path, float]]:
+    """``--video CAMERA=FILE[@OFFSET]`` values: each camera's clip and its start on the study clock, seconds.
+
+    The offset is what follows the last ``@``; a file whose name holds an ``@`` is given with its offset
+    (``cam1=a@b.mp4@0``). Bad syntax, or an offset that is not a finite number, is a CommandError saying how."""
+    out: dict[str, tuple[Path, float]] = {}
+    for camera, path in named_paths(values, "--video").items():
+        text, at, offset_text = str(path).rpartition("@")
+        if not at:
+            out[camera] = (path, 0.0)
+            continue
+        try:
+            offset = float(offset_text)
+        except ValueError:
+            offset = math.nan
+        if not text or not math.isfinite(offset) or abs(offset) > MAX_OFFSET_S:
+            raise CommandError(
+                f"--video {camera}={path}: write CAMERA=FILE@OFFSET with the clip's start in seconds "
+                f"(a number within ±{MAX_OFFSET_S:g}, may be negative), e.g. --video {camera}=clip.mp4@0.39; "
+                f"a file name with an @ needs its offset too ({camera}={path}@0)"
+            )
+        out[camera] = (Path(text), offset)
+    return out
+
+
 class Command(BaseCommand):
     help = "Fuse, track and find conflicts for a site from per-camera detections files or videos."
 
     def add_arguments(self, parser: CommandParser) -> None:
         parser.add_argument("--site", type=Path, required=True)
         parser.add_argument("--detections", action="append", default=[], metavar="CAMERA=FILE.jsonl")
-        parser.add_argument("--video", action="append", default=[], metavar="CAMERA=VIDEO")
+        parser.add_argument(
+            "--video", action="append", default=[], metavar="CAMERA=VIDEO[@OFFSET]",
+            help="A clip to detect; @OFFSET: its start on the study clock, seconds (may be negative; default 0).",
+        )  # fmt: skip
         parser.add_argument("--stride", type=int, default=1, help="With --video: every n-th frame.")
         parser.add_argument("--out", type=Path, required=True)
         parser.add_argument(
@@ -79,7 +111,7 @@ class Command(BaseCommand):
         except MovementsFileError as exc:
             raise CommandError(exc.message) from exc
         detections = named_paths(options["detections"], "--detections")
-        for camera, video in named_paths(options["video"], "--video").items():
+        for camera, (video, offset) in video_specs(options["video"]).items():
             target = out / f"{camera}.detections.jsonl"
             self.stderr.write(f"detecting in {video} ({camera}) ...")
             found = next((c for c in spec.cameras if c.name == camera), None)
@@ -93,7 +125,14 @@ class Command(BaseCommand):
                 write_detections(
                     target,
                     detect_clip(
-                        video, camera, stride=options["stride"], rois=rois, config=config, lens=lens, pose=pose
+                        video,
+                        camera,
+                        stride=options["stride"],
+                        rois=rois,
+                        t_offset=offset,
+                        config=config,
+                        lens=lens,
+                        pose=pose,
                     ),
                 )
             except PerceptionError as exc:

@@ -1,0 +1,281 @@
+"""Each camera's clock offset estimated from the study's stored detections, kept as the study's offsets file.
+
+The estimate (``core.fusion.clock_offsets``, docs/clock-offsets.md) runs after detection, at the start of the
+tracking stage (:func:`study_offsets_refresh`), on every clip's stored detections put on the study clock with
+the clips' typed offsets, through the site's calibration. It is stored as ``studies/<id>/offsets.json`` in
+media storage (the offsets file of ``shared/design.md``, with the fingerprint of its inputs: detections,
+calibration and typed offsets; an unchanged study is not estimated again). The study page shows it beside the
+typed offsets (:func:`offsets_panel`) and warns when a confident estimate disagrees by more than a frame;
+:func:`study_offsets_apply` moves the clips' offsets by the estimate (the analysis then re-runs from tracking:
+the detections' fingerprint does not hold the offset).
+
+A camera with several clips gets one correction, applied to each of its clips (one camera, one clock).
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import cast
+
+from django.core.exceptions import ValidationError
+from django.core.files.base import ContentFile
+from django.core.files.storage import default_storage
+from django.db import transaction
+
+from calibration.nominal import with_nominal_lens
+from calibration.services import site_export
+from config.storage import local_path
+from core.fingerprint import fingerprint_of
+from core.fusion.clock_offsets import (
+    OffsetConfig,
+    camera_points,
+    estimate_offsets,
+    restamp,
+)
+from core.fusion.detections import DetectionsError, DetectionTable, concat_tables, table_from_records
+from core.fusion.mapping import CalibrationError, GroundMapping, mappings_from_site
+from core.fusion.offsets_file import (
+    OffsetsFile,
+    OffsetsFileError,
+    offsets_document,
+    offsets_from_dict,
+    offsets_to_dict,
+)
+from core.fusion.projection import project_detections
+from core.perception import DetectionsFileError, read_detections
+from jobs.models import Job
+from video_ingest.models import Clip, DetectionsFile, Study
+
+log = logging.getLogger(__name__)
+
+#: A correction smaller than this is no correction (the file keeps 0.1 ms).
+NEGLIGIBLE_S = 5e-4
+
+
+def offsets_name(study: Study) -> str:
+    """Where the study's offsets file is stored (media storage)."""
+    return f"studies/{study.pk}/offsets.json"
+
+
+def _first_clips(clips: list[Clip]) -> dict[str, Clip]:
+    """Each camera's earliest clip: its typed offset is the camera's in the offsets file."""
+    out: dict[str, Clip] = {}
+    for clip in sorted(clips, key=lambda c: (c.start_offset_s, c.pk)):
+        out.setdefault(clip.camera.name, clip)
+    return out
+
+
+def _inputs(study: Study) -> tuple[list[Clip], dict[int, DetectionsFile], list[dict[str, object]], str] | None:
+    clips = list(Clip.objects.filter(study=study, status=Clip.Status.VALID).select_related("camera"))
+    files = {d.clip_id: d for d in DetectionsFile.objects.filter(clip__in=clips)}
+    clips = [c for c in clips if c.pk in files]
+    if len({c.camera.name for c in clips}) < 2:
+        return None
+    used = {c.camera.name for c in clips}
+    cameras = [with_nominal_lens(c) for c in site_export(site=study.site)["cameras"] if c["name"] in used]
+    keys = ("name", "model", "image_size", "K", "dist", "H", "roi", "rois", "regions", "ground_model")
+    inputs = fingerprint_of(
+        {
+            "clips": sorted([c.pk, files[c.pk].fingerprint, float(c.start_offset_s), c.fps] for c in clips),
+            "cameras": [{k: camera.get(k) for k in keys} for camera in cameras],
+            "config": repr(OffsetConfig()),
+        }
+    )
+    return clips, files, cameras, inputs
+
+
+def _table(clip: Clip, stored: DetectionsFile) -> DetectionTable:
+    with local_path(stored.file) as path:
+        table = table_from_records(read_detections(path), source=Path(stored.file.name or "").name,
+                                   camera=clip.camera.name)  # fmt: skip
+    return restamp(table, float(clip.start_offset_s), float(clip.fps) if clip.fps else None)
+
+
+def study_offsets_estimate(*, study: Study) -> OffsetsFile | None:
+    """Estimate the study's clock offsets from its stored detections (nothing is written).
+
+    None when fewer than two cameras have detections, or when they cannot be read or mapped (logged: the
+    tracking stage reports those problems in its own words).
+    """
+    found = _inputs(study)
+    if found is None:
+        return None
+    clips, files, cameras, inputs = found
+    try:
+        table = concat_tables([_table(clip, files[clip.pk]) for clip in clips])
+        mappings = cast(dict[str, GroundMapping], mappings_from_site({"cameras": cameras}))
+        plan = project_detections(table, mappings)
+    except (DetectionsError, DetectionsFileError, CalibrationError, OSError) as problem:
+        log.info("no clock offsets for study %s: %s", study.pk, problem)
+        return None
+    first = _first_clips(clips)
+    reference = min(first)
+    estimate = estimate_offsets(camera_points(table, plan), reference=reference)
+    typed = {name: float(clip.start_offset_s) for name, clip in first.items()}
+    return offsets_document(estimate, typed, inputs=inputs)
+
+
+def study_offsets_read(*, study: Study) -> OffsetsFile | None:
+    """The study's stored offsets file, or None (none yet, or unreadable: it is then estimated again)."""
+    name = offsets_name(study)
+    if not default_storage.exists(name):
+        return None
+    try:
+        with default_storage.open(name, "rb") as handle:
+            return offsets_from_dict(json.loads(handle.read().decode("utf-8")))
+    except (OSError, ValueError, OffsetsFileError) as problem:
+        log.warning("the offsets file of study %s cannot be read: %s", study.pk, problem)
+        return None
+
+
+def _store(study: Study, doc: OffsetsFile) -> OffsetsFile:
+    """Store ``doc`` as the study's offsets file; returns it as read back (rounded as the file keeps it)."""
+    name = offsets_name(study)
+    data = offsets_to_dict(doc)
+    if default_storage.exists(name):
+        default_storage.delete(name)
+    default_storage.save(name, ContentFile((json.dumps(data, indent=1) + "\n").encode("utf-8")))
+    return offsets_from_dict(data)
+
+
+def study_offsets_refresh(*, study: Study) -> OffsetsFile | None:
+    """The study's offsets file, estimated and stored again when its inputs changed; None without an estimate."""
+    found = _inputs(study)
+    if found is None:
+        return None
+    stored = study_offsets_read(study=study)
+    if stored is not None and stored.inputs == found[3]:
+        return stored
+    doc = study_offsets_estimate(study=study)
+    return None if doc is None else _store(study, doc)
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# The study page's panel and the one-click apply
+
+
+@dataclass(frozen=True)
+class OffsetRow:
+    """One camera on the study page: its typed offset (each clip's), the estimate and whether they disagree."""
+
+    camera: str
+    typed_s: list[float]
+    estimate_s: float | None
+    correction_s: float | None
+    drift_s_per_h: float
+    confidence: float
+    frame_s: float
+    reference: bool
+    confident: bool
+    disagrees: bool
+    reason: str
+
+    @property
+    def correction_ms(self) -> float | None:
+        return None if self.correction_s is None else 1000.0 * self.correction_s
+
+
+@dataclass(frozen=True)
+class OffsetsPanel:
+    """What the study page shows of the estimate (``rows`` empty: no estimate yet)."""
+
+    reference: str
+    rows: list[OffsetRow] = field(default_factory=list)
+
+    @property
+    def warnings(self) -> list[OffsetRow]:
+        return [r for r in self.rows if r.disagrees]
+
+    @property
+    def can_apply(self) -> bool:
+        """A confident estimate differs from a typed offset (by any amount worth writing)."""
+        return any(r.confident and r.correction_s is not None and abs(r.correction_s) >= NEGLIGIBLE_S
+                   for r in self.rows)  # fmt: skip
+
+
+def _corrections(study: Study, doc: OffsetsFile) -> dict[str, tuple[float, list[Clip]]]:
+    """Each estimated camera's correction of its clips' offsets now: the estimate against the typed offset of its
+    first clip today, moved with the reference camera's typed offset if that changed since the estimate."""
+    clips = list(Clip.objects.filter(study=study).select_related("camera"))
+    first = _first_clips(clips)
+    ref = doc.cameras.get(doc.reference)
+    ref_clip = first.get(doc.reference)
+    moved = 0.0
+    if ref is not None and ref.typed_offset_s is not None and ref_clip is not None:
+        moved = float(ref_clip.start_offset_s) - ref.typed_offset_s
+    out: dict[str, tuple[float, list[Clip]]] = {}
+    for name, clock in doc.cameras.items():
+        if name == doc.reference or clock.offset_s is None or name not in first:
+            continue
+        out[name] = (clock.offset_s + moved - float(first[name].start_offset_s),
+                     [c for c in clips if c.camera.name == name])  # fmt: skip
+    return out
+
+
+def offsets_panel(*, study: Study) -> OffsetsPanel | None:
+    """The study page's clock-offsets panel from the stored estimate; None when there is none."""
+    doc = study_offsets_read(study=study)
+    if doc is None:
+        return None
+    config = OffsetConfig()
+    corrections = _corrections(study, doc)
+    clips = list(Clip.objects.filter(study=study).select_related("camera").order_by("start_offset_s", "pk"))
+    rows = []
+    for name in sorted({c.camera.name for c in clips} | set(doc.cameras)):
+        clock = doc.cameras.get(name)
+        own = [c for c in clips if c.camera.name == name]
+        fps = next((float(c.fps) for c in own if c.fps), 0.0)
+        frame_s = 1.0 / fps if fps > 0 else 0.1
+        correction = corrections.get(name, (None, []))[0]
+        estimate = None if correction is None or not own else float(own[0].start_offset_s) + correction
+        confident = clock is not None and clock.confidence >= config.confident
+        reference = name == doc.reference
+        rows.append(
+            OffsetRow(
+                camera=name,
+                typed_s=[float(c.start_offset_s) for c in own],
+                estimate_s=float(own[0].start_offset_s) if reference and own else estimate,
+                correction_s=correction,
+                drift_s_per_h=clock.drift_s_per_h if clock else 0.0,
+                confidence=clock.confidence if clock else 0.0,
+                frame_s=frame_s,
+                reference=reference,
+                confident=confident and not reference,
+                disagrees=bool(
+                    confident and not reference and correction is not None and abs(correction) > frame_s * (1 + 1e-9)
+                ),
+                reason="" if clock is None or reference else clock.reason,
+            )
+        )
+    return OffsetsPanel(doc.reference, rows)
+
+
+@transaction.atomic
+def study_offsets_apply(*, study: Study) -> dict[str, float]:
+    """Move each confidently estimated camera's clips' offsets by its correction; returns the corrections (s).
+
+    Refused (ValidationError) while an analysis of the study is queued or running, or with no estimate to apply.
+    The caller starts the analysis again (it re-uses the detections: their fingerprint holds no offset).
+    """
+    Study.objects.select_for_update().filter(pk=study.pk).first()
+    if Job.objects.filter(study=study, kind=Job.Kind.ANALYZE_STUDY,
+                          state__in=[Job.State.QUEUED, Job.State.RUNNING]).exists():  # fmt: skip
+        raise ValidationError("An analysis of this study is running; apply the estimated offsets when it ends.")
+    doc = study_offsets_refresh(study=study) or study_offsets_read(study=study)
+    if doc is None:
+        raise ValidationError("There is no estimate of the clock offsets yet: it is made once the clips are detected.")
+    config = OffsetConfig()
+    applied: dict[str, float] = {}
+    for name, (correction, clips) in _corrections(study, doc).items():
+        clock = doc.cameras[name]
+        if clock.confidence < config.confident or abs(correction) < NEGLIGIBLE_S:
+            continue
+        for clip in clips:
+            Clip.objects.filter(pk=clip.pk).update(start_offset_s=round(float(clip.start_offset_s) + correction, 4))
+        applied[name] = correction
+    if not applied:
+        raise ValidationError("No confident estimate differs from the typed offsets: nothing to apply.")
+    return applied
