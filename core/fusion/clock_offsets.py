@@ -19,8 +19,9 @@ Method (docs/clock-offsets.md):
    that), and the residual is the mean over the reference points of the frames both cameras cover. Distances
    are Mahalanobis, in the two points' summed plan covariance (the cap is 3 standard deviations): a vehicle's
    box centre is uncertain along its camera's ray, and that error must not pass for a time shift.
-3. **Search.** A coarse grid over ``[-max_offset_s, max_offset_s]`` (half a frame apart), then golden-section
-   search of the best grid cell down to ``tolerance_frames`` of a frame.
+3. **Search.** A coarse grid over ``[-max_offset_s, max_offset_s]`` (a frame apart, on at most 300 reference
+   frames), then golden-section search of the best grid cell, on all frames, down to ``tolerance_frames`` of a
+   frame.
 4. **Confidence** from the residual curve: the depth of the minimum under the curve's median (the level of a
    wrong shift), its distinctness from the best shift outside its own basin (the shifts reached from the minimum
    while the residual keeps rising; a periodic scene, e.g. a platoon
@@ -75,6 +76,10 @@ class OffsetConfig:
         min_depth: a minimum less deep than this share of the curve's median: no estimate.
         full_depth: depth from which it no longer lowers the confidence.
         max_frames: reference frames used per estimate (evenly spaced): bounds the work on long recordings.
+        coarse_frames: reference frames used for the coarse grid (evenly spaced among those); the refinement
+            uses them all.
+        pre_gate_m: a pair of points farther apart than this (metres) is unmatched without further arithmetic
+            (most pairs in a frame are different road users).
         drift_window_s: window length of the drift fit, seconds.
         min_drift_windows: confident windows needed to fit a drift (fewer: drift 0).
         confident: the confidence from which an estimate is trusted (warnings, drift windows).
@@ -85,7 +90,7 @@ class OffsetConfig:
     """
 
     max_offset_s: float = 3.0
-    grid_step_frames: float = 0.5
+    grid_step_frames: float = 1.0
     tolerance_frames: float = 0.01
     cap_m: tuple[float, float] = (1.0, 2.5)
     max_speed_mps: tuple[float, float] = (3.0, 25.0)
@@ -95,6 +100,8 @@ class OffsetConfig:
     min_depth: float = 0.02
     full_depth: float = 0.2
     max_frames: int = 3000
+    coarse_frames: int = 300
+    pre_gate_m: float = 8.0
     drift_window_s: float = 600.0
     min_drift_windows: int = 3
     confident: float = 0.5
@@ -338,6 +345,7 @@ class _Pair:
     cap2: FloatArray  # (P_ref,) squared cap of each reference point
     n_groups: int
     mahalanobis: float  # the cap in standard deviations (0: Euclidean distances)
+    pre_gate2: float  # squared metres: pairs farther apart count as unmatched without a Mahalanobis distance
 
 
 def _prepare(ref: CameraPoints, cam: CameraPoints, frames: IntArray, config: OffsetConfig) -> _Pair:
@@ -345,7 +353,16 @@ def _prepare(ref: CameraPoints, cam: CameraPoints, frames: IntArray, config: Off
         frames = frames[np.linspace(0, frames.size - 1, config.max_frames).round().astype(np.int64)]
     cap = np.where(ref.group == _PERSON_GROUP, config.cap_m[0], config.cap_m[1])
     n_groups = int(max(ref.group.max(initial=0), cam.group.max(initial=0))) + 1
-    return _Pair(ref, cam, np.unique(frames), cap**2, n_groups, config.mahalanobis)
+    return _Pair(ref, cam, np.unique(frames), cap**2, n_groups, config.mahalanobis, config.pre_gate_m**2)
+
+
+def _coarse(pair: _Pair, config: OffsetConfig) -> _Pair:
+    """``pair`` on at most ``config.coarse_frames`` of its reference frames (evenly spaced), for the grid."""
+    frames = pair.ref_frames
+    if frames.size <= config.coarse_frames:
+        return pair
+    keep = frames[np.linspace(0, frames.size - 1, config.coarse_frames).round().astype(np.int64)]
+    return replace(pair, ref_frames=np.unique(keep))
 
 
 def _residual(pair: _Pair, shift: float) -> tuple[float, int, int]:
@@ -376,6 +393,8 @@ def _residual(pair: _Pair, shift: float) -> tuple[float, int, int]:
     lead = ref.frame_t[ref.frame[ia]] - shift - cam.frame_t[cam.frame[ib]]  # (pairs,) seconds to move along v
     predicted = cam.xy[ib] + cam.velocity[ib] * lead[:, None]
     diff = predicted - ref.xy[ia]
+    near = np.einsum("ij,ij->i", diff, diff) < pair.pre_gate2  # most pairs are different road users, far apart
+    ia, ib, diff = ia[near], ib[near], diff[near]
     if pair.mahalanobis and ref.cov is not None and cam.cov is not None:
         # In the two points' own uncertainty, scaled to metres of the cap: a vehicle's box centre is uncertain
         # along its camera's ray (its true mid-height), and that error must not pass for a time shift.
@@ -469,7 +488,8 @@ def _align(name: str, reference: str, pair: _Pair, config: OffsetConfig) -> Came
         who = reference if len(pair.ref) == 0 else name
         reason = f"{who} has no road user on the plan in the time both cameras cover"
         return _none(name, reason, dt, grid, np.full(grid.shape, np.nan))
-    results = [_residual(pair, float(s)) for s in grid]
+    coarse = _coarse(pair, config)
+    results = [_residual(coarse, float(s)) for s in grid]
     curve = np.array([r[0] for r in results])
     finite = bool(np.any(np.isfinite(curve)))
     i1 = int(np.nanargmin(curve)) if finite else 0
@@ -487,14 +507,18 @@ def _align(name: str, reference: str, pair: _Pair, config: OffsetConfig) -> Came
 
     best = _golden(f, float(grid[i1 - 1]), float(grid[i1 + 1]), config.tolerance_frames * dt)
     r_best, matched, _ = _residual(pair, best)
-    if not r_best <= r1:  # the refinement found nothing better than the grid point (a flat cell)
-        best, r_best, matched = float(grid[i1]), r1, results[i1][1]
+    r_grid, matched_grid, _ = _residual(pair, float(grid[i1])) if coarse is not pair else results[i1]
+    if not r_best <= r_grid:  # the refinement found nothing better than the grid point (a flat cell)
+        best, r_best, matched = float(grid[i1]), r_grid, matched_grid
+    # The curve's levels are the coarse ones: compare the minimum on the same frames.
+    r_best_coarse = _residual(coarse, best)[0] if coarse is not pair else r_best
     outside = ~_basin(curve, i1, 0.05 * (baseline - r1))
     has_second = bool(np.any(np.isfinite(curve[outside])))
     i2 = int(np.nanargmin(np.where(outside, curve, np.nan))) if has_second else i1
     r2 = float(curve[i2]) if has_second else baseline
-    distinct = float(np.clip((r2 - r_best) / (baseline - r_best), 0.0, 1.0)) if baseline > r_best else 0.0
-    width = _basin_width(grid, curve, i1, r_best + (baseline - r_best) / 2.0, step)
+    low = min(r_best_coarse, r1)
+    distinct = float(np.clip((r2 - low) / (baseline - low), 0.0, 1.0)) if baseline > low else 0.0
+    width = _basin_width(grid, curve, i1, low + (baseline - low) / 2.0, step)
     confidence = distinct * min(1.0, depth / config.full_depth) * min(1.0, matched / config.full_pairs)
     reasons = []
     if distinct < 0.5:
@@ -539,11 +563,15 @@ def _drift(name: str, reference: str, ref: CameraPoints, cam: CameraPoints, whol
         return replace(whole, windows=windows)
     t0 = float(cam.frame_t[0])
     x = (windows[:, 0] - t0) / 3600.0
-    w = windows[:, 2]
-    design = np.stack([np.ones_like(x), x], axis=1) * np.sqrt(w)[:, None]
-    (intercept, slope), *_ = np.linalg.lstsq(design, windows[:, 1] * np.sqrt(w), rcond=None)
+    weight = windows[:, 2]
+    design = np.stack([np.ones_like(x), x], axis=1) * np.sqrt(weight)[:, None]
+    (intercept, slope), *_ = np.linalg.lstsq(design, windows[:, 1] * np.sqrt(weight), rcond=None)
     return replace(
-        whole, shift_s=float(intercept), drift_s_per_h=float(slope), confidence=float(np.median(w)), windows=windows
+        whole,
+        shift_s=float(intercept),
+        drift_s_per_h=float(slope),
+        confidence=float(np.median(weight)),
+        windows=windows,
     )
 
 
