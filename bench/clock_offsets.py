@@ -101,9 +101,7 @@ def harness_scene(seed: int, seconds: float) -> Prepared:
     from simulation import congested, generate_scene
 
     scene = generate_scene(congested(seed=seed, duration_s=seconds))
-    table = concat_tables(
-        [table_from_records(scene.records(r.name), camera=r.name) for r in scene.rigs]
-    )
+    table = concat_tables([table_from_records(scene.records(r.name), camera=r.name) for r in scene.rigs])
     mappings = mappings_from_site(scene.site)
     typed = {r.name: r.start_s + r.clock_error_s for r in scene.rigs}
     true = {r.name: r.start_s for r in scene.rigs}
@@ -134,7 +132,8 @@ def summary(rows: list[dict[str, Any]]) -> str:
         shipped = [r for r in own if r["injected_s"] == 0.0]
         out.append(
             f"{scene}: {len(errors)}/{len(injected)} injected offsets recovered, "
-            f"|error| median {np.median(errors):.0f} ms, max {errors.max():.0f} ms (one frame {frame:.0f} ms; within a frame: "
+            f"|error| median {np.median(errors):.0f} ms, max {errors.max():.0f} ms "
+            f"(one frame {frame:.0f} ms; within a frame: "
             f"{int(np.sum(errors <= frame))}, within 20 ms: {int(np.sum(errors <= 20))}); warned for "
             f"{sum(r['warns'] for r in injected)}/{len(injected)} injected (those beyond a frame: "
             f"{sum(abs(r['injected_s']) * 1000 > frame + 1e-6 for r in injected)}); as shipped: "
