@@ -33,7 +33,6 @@ from core.fusion.clock_offsets import (
     OffsetConfig,
     camera_points,
     estimate_offsets,
-    restamp,
 )
 from core.fusion.detections import DetectionsError, DetectionTable, concat_tables, table_from_records
 from core.fusion.mapping import CalibrationError, GroundMapping, mappings_from_site
@@ -45,6 +44,7 @@ from core.fusion.offsets_file import (
     offsets_to_dict,
 )
 from core.fusion.projection import project_detections
+from core.fusion.stamps import restamp
 from core.perception import DetectionsFileError, read_detections
 from jobs.models import Job
 from video_ingest.models import Clip, DetectionsFile, Study

@@ -49,12 +49,10 @@ import numpy.typing as npt
 from ..classes import CLASS_GROUP, CLASSES
 from .detections import DetectionTable, FloatArray, IntArray
 from .projection import PlanDetections
+from .stamps import STAMP_TOLERANCE_S, restamp, shift_table, stamped_offset
 
 _PERSON_GROUP = int(CLASS_GROUP[CLASSES.index("person")])
 _INV_PHI = (math.sqrt(5.0) - 1.0) / 2.0
-#: Seconds: a detections file's times are rounded (to 1 µs by the detection stage, coarser by other tools); a
-#: stamped offset this close to the wanted one is the same offset.
-STAMP_TOLERANCE_S = 1e-3
 
 
 @dataclass(frozen=True)
@@ -292,43 +290,6 @@ def camera_points(
         group = CLASS_GROUP[table.cls[rows]].astype(np.int64)
         out[name] = points_of(frame_t, index, plan.xy[rows], group, config, plan.cov[rows])
     return out
-
-
-def shift_table(table: DetectionTable, shifts: Mapping[str, float]) -> DetectionTable:
-    """``table`` with each named camera's frame and object times moved by ``shifts[name]`` seconds (others kept)."""
-    by_camera = np.array([float(shifts.get(name, 0.0)) for name in table.cameras], np.float64)
-    if not by_camera.size or not np.any(by_camera):
-        return table
-    return replace(
-        table,
-        frame_t=table.frame_t + by_camera[table.frame_camera],
-        t=table.t + by_camera[table.camera],
-    )
-
-
-def stamped_offset(table: DetectionTable, camera: int, fps: float | None = None) -> float:
-    """The start offset a camera's times were stamped with: the median of ``t - frame / fps``, seconds (0 for a
-    camera with fewer frames than needed). A detections file written with ``t = offset + frame / fps`` gives
-    ``offset`` back; ``fps`` None: the camera's own rate from its frame numbers and times."""
-    rows = table.frame_camera == camera
-    numbers, times = table.frame_number[rows], table.frame_t[rows]
-    if fps is None and numbers.size > 1 and times[-1] > times[0]:
-        fps = float((numbers[-1] - numbers[0]) / (times[-1] - times[0]))  # end to end: rounded times cancel
-    if numbers.size == 0 or fps is None or not fps > 0:
-        return float(times[0]) if numbers.size == 1 and fps is None else 0.0
-    return float(np.median(times - numbers / fps))
-
-
-def restamp(table: DetectionTable, offset_s: float, fps: float | None = None) -> DetectionTable:
-    """``table`` (one clip's detections) with every camera's frames stamped ``offset_s + frame / fps``: moved by
-    the difference between ``offset_s`` and the offset they were stamped with (:func:`stamped_offset`). A
-    difference under :data:`STAMP_TOLERANCE_S` is the file's rounding of its times, and leaves them as they are."""
-    shifts = {}
-    for ci, name in enumerate(table.cameras):
-        delta = offset_s - stamped_offset(table, ci, fps)
-        if abs(delta) >= STAMP_TOLERANCE_S:
-            shifts[name] = delta
-    return shift_table(table, shifts)
 
 
 # ---------------------------------------------------------------------------------------------------------------
@@ -638,6 +599,7 @@ def drift_points(points: CameraPoints, s_per_h: float) -> CameraPoints:
 
 
 __all__ = [
+    "STAMP_TOLERANCE_S",
     "CameraOffset",
     "CameraPoints",
     "OffsetConfig",

@@ -31,9 +31,9 @@ from conflicts.models import StudyResults
 from conflicts.services import tracks_store
 from core.fingerprint import fingerprint_of
 from core.fusion.associate import infer_rate
-from core.fusion.clock_offsets import restamp
 from core.fusion.detections import DetectionsError, DetectionTable, concat_tables, table_from_records
 from core.fusion.mapping import CalibrationError, GroundMapping, mappings_from_site
+from core.fusion.stamps import restamp
 from core.perception import DetectionsFileError, read_detections
 from core.tracking.pipeline import PipelineConfig, run, run_chunked, select_time
 from core.tracking.stitch import chunk_bounds, stitch_chunks
