@@ -97,7 +97,7 @@ def detection_fingerprint(clip: Clip, config: PipelineConfig) -> str:
         "clip_sha256": clip.sha256,
         "fps": clip.fps,
         # Not the clip's offset: the tracking stage puts each file on the study clock with the clip's offset of
-        # the day (``core.fusion.clock_offsets.stamped_offset``), so a corrected offset re-runs tracking onward,
+        # the day (``core.fusion.stamps.stamped_offset``), so a corrected offset re-runs tracking onward,
         # never the models. Held at 0, the value every file detected at offset 0 was hashed with (those keep
         # their fingerprint; a file detected at another offset is detected once more, then never for an offset).
         "start_offset_s": 0.0,
