@@ -20,6 +20,7 @@ from conflicts.count_plots import ZoneRow, counts_figure
 from conflicts.count_tables import counts_page, summary_sheet
 from conflicts.exposure_plots import conflict_diagram_figure, time_of_day_figure
 from conflicts.exposure_tables import breakdown_csv, exposure_page, rates_csv
+from conflicts.footage_marks import usable_counts
 from conflicts.models import type_words
 from conflicts.results_files import ResultsFileError, study_counts
 from conflicts.summary_context import SCOPE_WORDS, review_progress
@@ -88,6 +89,7 @@ def study_counts_view(request: HttpRequest, study_id: int) -> HttpResponseBase:
         return render(request, "conflicts/no_results.html", context)
     try:
         table = study_counts(results=results, start=sel.study_start(study))
+        table = usable_counts(study=study, counts=table) if table is not None else None  # footage checks
     except ResultsFileError as exc:
         return render(request, "conflicts/counts.html", {**context, "problem": str(exc)})
     if table is None:
@@ -121,7 +123,7 @@ def _stored(study: Study) -> pd.DataFrame:
         raise Http404(str(exc)) from exc
     if table is None:
         raise Http404(RERUN)
-    return table
+    return usable_counts(study=study, counts=table)  # the downloads say what the page says
 
 
 @require_GET

@@ -59,6 +59,7 @@ import pandas as pd
 from django.db.models import QuerySet
 from django.utils import timezone
 
+from conflicts.footage_marks import excluded_spans
 from conflicts.models import Conflict, ReviewDecision, StudyResults, Track
 from conflicts.rates import rated_rows
 from conflicts.selectors import (
@@ -217,7 +218,9 @@ def write_summary_csv(*, study: Study, scope: str, target: IO[str]) -> None:
     """The summary CSV (the measures' format: day type × period rows, severity and type columns), then the
     page's ``observed`` (words) and ``per_hour`` (empty below an hour observed: :mod:`conflicts.rates`)."""
     frame = conflicts_frame(conflicts_in_scope(study=study, scope=scope))
-    summary = summarize(frame, start=study_start(study), span_s=observed_span(study=study))
+    summary = summarize(
+        frame, start=study_start(study), span_s=observed_span(study=study), excluded_s=excluded_spans(study=study)
+    )
     rated = rated_rows(summary.to_dict("records"))
     summary = summary.assign(observed=[r["observed"] for r in rated], per_hour=[r["per_hour"] for r in rated])
     write_summary(summary, target, spreadsheet_safe=True)

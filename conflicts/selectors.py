@@ -26,6 +26,7 @@ from calibration.models import Site
 from calibration.plan_serving import display_rotation, plan_display_url
 from conflicts.clock import clock_text
 from conflicts.evidence import cameras_of, clip_covering, current_fingerprints
+from conflicts.footage_marks import excluded_spans
 from conflicts.models import (
     Conflict,
     ConflictAlias,
@@ -474,7 +475,10 @@ def study_summary(*, study: Study, scope: str) -> StudySummary:
         row.update({s: int((group["severity"] == s).sum()) for s in SEVERITY_ORDER[:2]})
         by_type.append(row)
     totals = {"conflict_type": "all", "total": len(df), **{s: sum(r[s] for r in by_type) for s in SEVERITY_ORDER[:2]}}
-    periods = summarize(df, start=study_start(study), span_s=observed_span(study=study))
+    # The footage checks' unusable time counts in no hours (its conflicts are under needs a look).
+    periods = summarize(
+        df, start=study_start(study), span_s=observed_span(study=study), excluded_s=excluded_spans(study=study)
+    )
     by_period = [
         {
             "day_type": r["day_type"],

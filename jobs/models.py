@@ -19,6 +19,8 @@ class Job(models.Model):
         ANALYZE_STUDY = "analyze_study", "Analysis"
         EVIDENCE_STUDY = "evidence_study", "Video evidence"
         TRACK_CHUNK = "track_chunk", "Fusion and tracking of a time chunk"
+        # Issue 20: did each clip's camera move, and which minutes of it are usable (video_ingest.footage).
+        FOOTAGE_CHECK = "footage_check", "Footage checks"
 
     class State(models.TextChoices):
         QUEUED = "queued", "Queued"

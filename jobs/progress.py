@@ -15,10 +15,11 @@ from jobs.models import Job
 #: Each stage's share of the analysis's bar. A stage not created yet counts as 0 % of its share; the
 #: tracking of time chunks counts only for a recording long enough to have them.
 STAGE_WEIGHTS = {
-    Job.Kind.DETECT_CLIP: 0.72,
+    Job.Kind.DETECT_CLIP: 0.68,
     Job.Kind.TRACK_STUDY: 0.07,
     Job.Kind.TRACK_CHUNK: 0.07,
     Job.Kind.CONFLICTS_STUDY: 0.08,
+    Job.Kind.FOOTAGE_CHECK: 0.04,
     Job.Kind.EVIDENCE_STUDY: 0.06,
 }
 

@@ -26,6 +26,7 @@ TASK_FOR_KIND = {
     Job.Kind.CONFLICTS_STUDY: "worker.conflicts_study",
     Job.Kind.EVIDENCE_STUDY: "worker.evidence_study",
     Job.Kind.TRACK_CHUNK: "worker.track_chunk",
+    Job.Kind.FOOTAGE_CHECK: "worker.footage_check",
 }
 
 

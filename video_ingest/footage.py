@@ -5,10 +5,12 @@ of each clip are usable — run, stored, summarised for the study page, and the 
   calibration frame — the frame the workbench shows, from the middle of the camera's first validated clip — and
   ``core.perception.image_quality`` over every frame, with the detector's confidences from the clip's stored
   detections when it has them) and stores a :class:`~video_ingest.footage_models.ClipCheck`;
-* :func:`footage_checks_queue` marks the study's clips whose result is missing or stale and sends them to the
-  worker (the Celery task ``video_ingest.footage_check``);
+* :func:`stale_clips` says which clips need their check (missing, failed or older than their inputs); the job that
+  runs them (``Job.Kind.FOOTAGE_CHECK``, by the study page's button and by every analysis after its safety
+  measures) is in ``video_ingest.footage_jobs``;
 * :func:`study_footage` is what the study page shows: per clip the verdicts, the quality timeline's windows on the
-  study clock, and the time the counts and conflicts cover (the recording less its unusable windows);
+  study clock, and the time the counts and conflicts cover (``video_ingest.footage_coverage``: the recording less
+  the periods when no camera has a usable picture);
 * :func:`calibration_carry_over` makes a new camera of the site whose calibration is the moved camera's carried
   through the estimated image homography and re-fitted (``calibration.pairs_services``), and moves the study's
   clips that share the move onto it: the old camera keeps the calibration that fits its other studies.
@@ -44,24 +46,25 @@ from core.perception.camera_motion import (
     check_clip_motion,
     frame_corners,
     homography_distance_px,
+    sample_frames,
 )
 from core.perception.errors import ClipError
-from core.perception.image_quality import (
-    QualitySettings,
-    assess_quality,
-    covered_seconds,
-    measure_video,
-    unusable_spans,
-)
+from core.perception.image_quality import FrameMeter, FrameStats, QualitySettings, assess_quality
 from core.perception.io import read_detections
 from core.perception.video import FrameSource
+from jobs.models import Job
+from jobs.services import job_can_retry, job_is_stalled
+from video_ingest.footage_coverage import StudyCoverage, study_coverage
 from video_ingest.footage_models import ClipCheck
 from video_ingest.models import Clip, Study
 
+#: ``progress(fraction)``: how far one clip's check has got, 0–1.
+Progress = Callable[[float], None]
+
 #: Bump when a check's method changes: every stored result becomes stale.
 CHECKS_VERSION = 1
-#: The Celery task that runs a study's queued checks (``video_ingest.tasks``).
-TASK_NAME = "video_ingest.footage_check"
+#: The share of one clip's progress that measuring every frame takes; comparing the samples takes the rest.
+MEASURE_SHARE = 0.7
 
 
 def quality_settings() -> QualitySettings:
@@ -115,8 +118,9 @@ def compares_raw(lens: CameraModel | None) -> bool:
     return lens is not None and lens.kind == "fisheye"
 
 
-def _motion(clip: Clip, path: Any) -> tuple[MotionReport, str]:
-    """The clip's frames against the camera's calibration frame (:func:`compares_raw` says which pixels)."""
+def _motion(clip: Clip, path: Any, progress: Progress | None = None) -> tuple[MotionReport, str]:
+    """The clip's frames against the camera's calibration frame (:func:`compares_raw` says which pixels);
+    ``progress`` hears of each frame read (the samples, then the bisection of a move)."""
     camera = clip.camera
     reference = reference_clip(camera)
     if reference is None:
@@ -136,7 +140,14 @@ def _motion(clip: Clip, path: Any) -> tuple[MotionReport, str]:
         def to_plan(p: np.ndarray) -> np.ndarray:
             return image_to_plan(plan_lens, H_plan, p)
 
+    fps, count = float(clip.fps or 0), int(clip.frame_count or 0)
+    expected = max(1, len(sample_frames(count, fps)) if fps > 0 and count > 0 else 1)
+    reads = [0]
+
     def read(index: int) -> np.ndarray | None:
+        reads[0] += 1
+        if progress is not None:  # the bisection of a move reads past the samples: the bar waits near its end
+            progress(min(0.99, reads[0] / expected))
         try:
             with FrameSource(path, frames=[index]) as source:
                 frame = next(iter(source.read()), None)
@@ -172,38 +183,57 @@ def _scores(clip: Clip) -> list[tuple[float, float]]:
     return out
 
 
-def footage_check_clip(*, clip: Clip) -> ClipCheck:
+def _measure(path: Any, fps: float | None, settings: QualitySettings, progress: Progress | None,
+             frame_count: int) -> tuple[list[FrameStats], float]:  # fmt: skip
+    """``core.perception.image_quality.measure_video``'s loop, telling ``progress`` how many of the clip's
+    ``frame_count`` frames are measured (a long clip takes minutes to decode)."""
+    import cv2
+
+    meter = FrameMeter(settings)
+    out = []
+    with FrameSource(path, fps=fps) as source:
+        for index, frame in source.read():
+            msec = float(source.capture.get(cv2.CAP_PROP_POS_MSEC))
+            out.append(meter.measure(frame, index, msec / 1000.0 if np.isfinite(msec) else None))
+            if progress is not None and frame_count > 0 and index % 25 == 0:
+                progress(min(1.0, index / frame_count))
+        return out, source.fps
+
+
+def footage_check_clip(*, clip: Clip, progress: Progress | None = None) -> ClipCheck:
     """Run both checks of ``clip`` now and store the result (a clip that cannot be decoded: a failed check with
-    the reason)."""
-    check, _ = ClipCheck.objects.get_or_create(clip=clip)
+    the reason). ``progress(fraction)`` hears how far it has got.
+
+    The row is written once, when the result is complete: a worker killed mid-check leaves the clip's previous
+    result (or none) as it was, never half a result, and the job's retry runs the clip again."""
     fingerprint = check_fingerprint(clip)
-    ClipCheck.objects.filter(pk=check.pk).update(state=ClipCheck.State.RUNNING, started_at=timezone.now())
-    started = time.monotonic()
+    started, began = time.monotonic(), timezone.now()
+    report = progress or (lambda fraction: None)
     try:
         with local_path(clip.file) as path:
-            stats, fps = measure_video(path, fps=clip.fps or None)
-            quality = assess_quality(stats, fps=fps, scores=_scores(clip), settings=quality_settings())
-            motion, reference = _motion(clip, path)
+            settings_ = quality_settings()
+            stats, fps = _measure(path, clip.fps or None, settings_, lambda f: report(MEASURE_SHARE * f),
+                                  int(clip.frame_count or 0))  # fmt: skip
+            quality = assess_quality(stats, fps=fps, scores=_scores(clip), settings=settings_)
+            motion, reference = _motion(clip, path, lambda f: report(MEASURE_SHARE + (1 - MEASURE_SHARE) * f))
     except (ClipError, ValidationError) as problem:
         message = problem.messages[0] if isinstance(problem, ValidationError) else str(problem)
-        ClipCheck.objects.filter(pk=check.pk).update(
-            state=ClipCheck.State.FAILED, error=message, fingerprint=fingerprint, seconds=time.monotonic() - started
-        )
-        check.refresh_from_db()
-        return check
-    ClipCheck.objects.filter(pk=check.pk).update(
-        state=ClipCheck.State.DONE,
-        error="",
-        fingerprint=fingerprint,
-        reference=reference[:300],
-        motion=_json_safe(motion.as_dict()),
-        quality=_json_safe(quality.as_dict()),
-        moved=motion.flagged,
-        usable_s=quality.usable_s,
-        duration_s=quality.duration_s,
-        seconds=time.monotonic() - started,
-    )
-    check.refresh_from_db()
+        values: dict[str, Any] = {"state": ClipCheck.State.FAILED, "error": message, "motion": None, "quality": None,
+                                  "moved": False, "usable_s": None, "duration_s": None, "reference": ""}  # fmt: skip
+    else:
+        values = {
+            "state": ClipCheck.State.DONE,
+            "error": "",
+            "reference": reference[:300],
+            "motion": _json_safe(motion.as_dict()),
+            "quality": _json_safe(quality.as_dict()),
+            "moved": motion.flagged,
+            "usable_s": quality.usable_s,
+            "duration_s": quality.duration_s,
+        }
+    values.update(fingerprint=fingerprint, seconds=time.monotonic() - started, started_at=began)
+    check, _ = ClipCheck.objects.update_or_create(clip=clip, defaults=values)
+    report(1.0)
     return check
 
 
@@ -229,32 +259,6 @@ def stale_clips(study: Study) -> list[Clip]:
         or checks[clip.pk].state != ClipCheck.State.DONE
         or checks[clip.pk].fingerprint != check_fingerprint(clip)
     ]
-
-
-@transaction.atomic
-def footage_checks_queue(*, study: Study) -> list[Clip]:
-    """Queue the checks of the study's stale clips (:func:`stale_clips`) for the worker; the clips queued."""
-    from config.celery import app as celery_app
-
-    clips = stale_clips(study)
-    if not clips:
-        return []
-    for clip in clips:
-        ClipCheck.objects.update_or_create(clip=clip, defaults={"state": ClipCheck.State.QUEUED, "error": ""})
-    study_id = study.pk
-    transaction.on_commit(lambda: celery_app.send_task(TASK_NAME, args=[study_id]))
-    return clips
-
-
-def footage_checks_run(*, study_id: int) -> int:
-    """The worker's side: run every queued check of the study; how many ran."""
-    ran = 0
-    for check in ClipCheck.objects.filter(clip__study_id=study_id, state=ClipCheck.State.QUEUED).select_related(
-        "clip__camera", "clip__study"
-    ):
-        footage_check_clip(clip=check.clip)
-        ran += 1
-    return ran
 
 
 # ---- the study page ------------------------------------------------------------------------------------------
@@ -287,13 +291,25 @@ class ClipFootage:
 
 @dataclass(frozen=True)
 class StudyFootage:
-    """The study's footage checks: rows per clip, the timeline's windows (study clock), the coverage."""
+    """The study's footage checks: rows per clip, the timeline's windows (study clock), the coverage, and the
+    study's last footage-check job (None before the first)."""
 
     rows: list[ClipFootage]
     timeline: list[dict[str, Any]]
-    covered_s: float
-    recorded_s: float
-    excluded: list[str]
+    coverage: StudyCoverage
+    job: Job | None = None
+
+    @property
+    def covered_s(self) -> float:
+        return self.coverage.covered_s
+
+    @property
+    def recorded_s(self) -> float:
+        return self.coverage.recorded_s
+
+    @property
+    def excluded(self) -> list[str]:
+        return [e.words for e in self.coverage.excluded]
 
     @property
     def checked(self) -> bool:
@@ -301,19 +317,29 @@ class StudyFootage:
 
     @property
     def pending(self) -> bool:
-        return any(r.check is not None and r.check.state in (ClipCheck.State.QUEUED, ClipCheck.State.RUNNING)
-                   for r in self.rows)  # fmt: skip
+        """The last check job is queued, or running with a worker that still reports."""
+        return self.job is not None and not self.job.is_finished and not job_is_stalled(self.job)
+
+    @property
+    def stopped(self) -> bool:
+        """The last check job failed or lost its worker: the Jobs card has its Retry."""
+        return self.job is not None and job_can_retry(self.job)
 
     @property
     def any_stale(self) -> bool:
         return any(r.stale for r in self.rows)
 
 
+def last_footage_job(study: Study) -> Job | None:
+    """The study's newest footage-check job (one the page's button queued, or an analysis's stage)."""
+    return Job.objects.filter(study=study, kind=Job.Kind.FOOTAGE_CHECK).order_by("-created_at", "-id").first()
+
+
 def study_footage(*, study: Study) -> StudyFootage:
     """What the study page's footage section shows (module doc)."""
     clips = list(Clip.objects.filter(study=study).select_related("camera", "detections").order_by("camera__name"))
     checks = {c.clip_id: c for c in ClipCheck.objects.filter(clip__in=clips)}
-    rows, timeline, spans, holes, excluded = [], [], [], [], []
+    rows, timeline = [], []
     for clip in clips:
         check = checks.get(clip.pk)
         done = check if check is not None and check.state == ClipCheck.State.DONE else None
@@ -321,17 +347,11 @@ def study_footage(*, study: Study) -> StudyFootage:
         motion = (done.motion or {}) if done is not None else {}
         quality = (done.quality or {}) if done is not None else {}
         rows.append(ClipFootage(clip, check, stale, motion, quality))
-        if clip.fps and clip.frame_count:
-            spans.append((clip.start_offset_s, clip.start_offset_s + clip.frame_count / clip.fps))
         for window in quality.get("windows", []):
             start, end = clip.start_offset_s + window["start_s"], clip.start_offset_s + window["end_s"]
             timeline.append({"camera": clip.camera.name, "clip": clip.original_name, "start_s": start,
                              "end_s": end, "usable": window["usable"], "reasons": window["reasons"]})  # fmt: skip
-        for start, end, why in unusable_spans(quality.get("windows", []), clip.start_offset_s):
-            holes.append((start, end))
-            excluded.append(f"{clip.camera.name} {start:.0f}–{end:.0f} s: {why}")
-    covered, recorded = covered_seconds(spans, holes)
-    return StudyFootage(rows, timeline, covered, recorded, excluded)
+    return StudyFootage(rows, timeline, study_coverage(study=study), last_footage_job(study))
 
 
 def timeline_figure(footage: StudyFootage) -> dict[str, Any]:

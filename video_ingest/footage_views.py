@@ -10,7 +10,8 @@ from django.shortcuts import redirect
 from django.urls import reverse
 from django.views.decorators.http import require_POST
 
-from video_ingest.footage import calibration_carry_over, footage_checks_queue
+from video_ingest.footage import calibration_carry_over
+from video_ingest.footage_jobs import footage_check_start
 from video_ingest.selectors import clip_get, study_get
 
 
@@ -20,11 +21,11 @@ def _back(study_id: int) -> HttpResponseBase:
 
 @require_POST
 def study_footage_check(request: HttpRequest, study_id: int) -> HttpResponseBase:
-    """Queue the checks of every clip whose result is missing or stale."""
+    """Queue a footage-check job for every clip whose result is missing or stale (its bar is in the Jobs card)."""
     study = study_get(user=request.user, study_id=study_id)
-    queued = footage_checks_queue(study=study)
-    if queued:
-        messages.success(request, f"Checking the footage of {len(queued)} clip(s); reload the page to see the result.")
+    job = footage_check_start(study=study, user=request.user if request.user.is_authenticated else None)
+    if job is not None:
+        messages.success(request, f"Checking the footage (job #{job.pk}); its progress is in the Jobs card.")
     else:
         messages.info(request, "Every clip's footage check is up to date.")
     return _back(study.pk)

@@ -1,7 +1,9 @@
 """One action from clips to conflicts: the analysis job and the stages it runs.
 
 Detection runs for every clip (every chunk of a long clip) in parallel (a Celery ``group``), then
-fusion and tracking, then the safety measures, then the video evidence of the most severe conflicts. The fan-in is kept
+fusion and tracking, then the safety measures, then the footage checks (issue 20: moved cameras and unusable
+minutes of each clip, from its frames and stored detections — never a model run; the conflicts inside periods no
+camera sees usably go to "needs a look"), then the video evidence of the most severe conflicts. The fan-in is kept
 in the Job rows rather than a Celery chord (which needs a result backend, and loses its count
 when a worker is killed): when a stage's job ends, ``analysis_advance`` looks at its siblings
 and queues the next stage. A failed stage stops the analysis with its message; retrying the
@@ -138,6 +140,7 @@ def analysis_advance(*, parent_id: int) -> None:
         detect = by_kind.get(Job.Kind.DETECT_CLIP, [])
         track = by_kind.get(Job.Kind.TRACK_STUDY, [])
         conflicts = by_kind.get(Job.Kind.CONFLICTS_STUDY, [])
+        footage = by_kind.get(Job.Kind.FOOTAGE_CHECK, [])
         evidence = by_kind.get(Job.Kind.EVIDENCE_STUDY, [])
         if detect and all(c.state == Job.State.SUCCEEDED for c in detect) and not track:
             _next_stage(parent, Job.Kind.TRACK_STUDY, f"{parent.study}: fusion and tracking")
@@ -150,7 +153,12 @@ def analysis_advance(*, parent_id: int) -> None:
         ):  # a long recording's tracking chunks (queued by the tracking job) must all be in
             _next_stage(parent, Job.Kind.CONFLICTS_STUDY, f"{parent.study}: safety measures")
             fields["stage"] = "Safety measures"
-        elif conflicts and conflicts[-1].state == Job.State.SUCCEEDED and not evidence:
+        elif conflicts and conflicts[-1].state == Job.State.SUCCEEDED and not footage:
+            # After the conflicts, so their rows exist to be marked; before the evidence, so it renders no conflict
+            # the marks take out of the table.
+            _next_stage(parent, Job.Kind.FOOTAGE_CHECK, f"{parent.study}: footage checks")
+            fields["stage"] = "Footage checks"
+        elif footage and footage[-1].state == Job.State.SUCCEEDED and not evidence:
             _next_stage(parent, Job.Kind.EVIDENCE_STUDY, f"{parent.study}: video evidence")
             fields["stage"] = "Video evidence"
         elif evidence and evidence[-1].state == Job.State.SUCCEEDED:

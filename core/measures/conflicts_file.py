@@ -210,12 +210,23 @@ def period_of(when: dt.datetime, periods: Sequence[Period] = DEFAULT_PERIODS) ->
     return day, name
 
 
+def overlap_s(start: float, end: float, periods: Sequence[tuple[float, float]]) -> float:
+    """Seconds of ``[start, end)`` inside the union of ``periods`` (``(start, end)`` pairs, s; they may overlap)."""
+    total, reach = 0.0, start
+    for a, b in sorted((max(float(a), start), min(float(b), end)) for a, b in periods):
+        a = max(a, reach)
+        if b > a:
+            total, reach = total + b - a, b
+    return total
+
+
 def summarize(
     conflicts: pd.DataFrame,
     *,
     start: dt.datetime | None,
     periods: Sequence[Period] = DEFAULT_PERIODS,
     span_s: tuple[float, float] | None = None,
+    excluded_s: Sequence[tuple[float, float]] = (),
 ) -> pd.DataFrame:
     """Counts by day type and period (see the module docstring).
 
@@ -224,6 +235,8 @@ def summarize(
         start: local date and time of the study clock's 0; None: day type and period "unknown".
         periods: the named periods; other times are off-peak.
         span_s: ``(t_first, t_last)`` of the study clock that was observed, to report hours.
+        excluded_s: ``(start, end)`` periods of the study clock (s) that count in no cell's hours (the footage
+            checks' unusable time, ``core.measures.exposure.overlap_s``); the conflicts in them are the caller's.
 
     Returns:
         One row per (day_type, period) with ``hours`` (NaN without ``span_s``), ``total``, a
@@ -243,7 +256,8 @@ def summarize(
         edges = np.arange(span_s[0], span_s[1], 60.0)
         for s in edges:
             key = period_of(start + dt.timedelta(seconds=float(s)), periods) if start else ("unknown", "unknown")
-            hours[key] += min(60.0, span_s[1] - s) / 3600.0
+            end = min(s + 60.0, span_s[1])
+            hours[key] += (end - s - overlap_s(s, end, excluded_s)) / 3600.0
     df = conflicts.assign(day_type=[k[0] for k in keys], period=[k[1] for k in keys])
     rows = []
     for cell in [*cells, ("all", "all")]:

@@ -39,7 +39,7 @@ from __future__ import annotations
 
 import math
 import re
-from collections.abc import Collection, Mapping
+from collections.abc import Collection, Mapping, Sequence
 from typing import Final
 
 import numpy as np
@@ -47,6 +47,7 @@ import pandas as pd
 
 from ._types import CLASS_CATEGORY, PEDESTRIAN
 from .classify import SEVERITIES
+from .conflicts_file import overlap_s
 from .counts import TURNS, UNASSIGNED
 
 #: Rates are per this many road users (or vehicle × pedestrian pairs).
@@ -140,6 +141,19 @@ def intervals(counts: pd.DataFrame) -> pd.Series:
     """The counts' intervals: observed seconds (``interval_s``) indexed by ``interval_start`` (s), in order."""
     grid = counts.drop_duplicates("interval_start").set_index("interval_start")["interval_s"].astype(float)
     return grid.sort_index()
+
+
+def less_excluded(counts: pd.DataFrame, excluded_s: Sequence[tuple[float, float]]) -> pd.DataFrame:
+    """``counts`` with each interval's observed seconds (``interval_s``) less its seconds inside ``excluded_s``
+    (``(start, end)`` periods of the study clock, s: the footage checks' unusable time), so every rate per hour
+    of them uses the usable time. The counts themselves are kept: a road user counted in a dark minute was there.
+    Nothing excluded, or no counts: ``counts`` itself."""
+    if not len(excluded_s) or not len(counts):
+        return counts
+    start = counts["interval_start"].to_numpy(dtype=float)
+    length = counts["interval_s"].to_numpy(dtype=float)
+    usable = [max(0.0, n - overlap_s(s, s + n, excluded_s)) for s, n in zip(start, length, strict=True)]
+    return counts.assign(interval_s=np.asarray(usable, dtype=float))
 
 
 def observed_s(counts: pd.DataFrame) -> float:

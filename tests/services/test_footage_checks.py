@@ -18,12 +18,11 @@ from tests.scene_factory import HEIGHT, PLAN_POINTS, WIDTH, project, true_homogr
 from video_ingest.footage import (
     calibration_carry_over,
     footage_check_clip,
-    footage_checks_queue,
-    footage_checks_run,
     stale_clips,
     study_footage,
     timeline_figure,
 )
+from video_ingest.footage_jobs import footage_check_start, study_footage_check
 from video_ingest.footage_models import ClipCheck
 from video_ingest.services import study_create
 
@@ -110,19 +109,29 @@ def test_a_darkened_half_is_excluded_from_the_covered_time_with_its_reason(
     assert check.usable_s == pytest.approx(15.0)
     footage = study_footage(study=later)
     assert (footage.covered_s, footage.recorded_s) == (pytest.approx(15.0), pytest.approx(30.0))
-    assert len(footage.excluded) == 1 and footage.excluded[0].startswith("cam1 15–30 s: dark (mean luminance")
+    assert footage.excluded == ["15–30 s: cam1 dark, blurred"]  # a dark picture has little contrast too
+    assert footage.coverage.sentence() == "cover 0.2 of 0.5 minutes (excluded: dark 0.2 min, blurred 0.2 min)"
     figure = timeline_figure(footage)
     assert [t["name"] for t in figure["data"]] == ["usable", "not usable"]
     assert figure["data"][1]["base"] == [15.0, 20.0, 25.0]
     assert "dark" in figure["data"][1]["customdata"][0][1]
 
 
-def test_queued_checks_run_once_and_go_stale_when_the_calibration_changes(calibrated) -> None:
-    assert footage_checks_queue(study=calibrated.study) == [calibrated]
-    assert ClipCheck.objects.get(clip=calibrated).state == ClipCheck.State.QUEUED
+def test_queued_checks_run_once_and_go_stale_when_the_calibration_changes(calibrated, owner) -> None:
+    from jobs.models import Job
+    from jobs.runner import run_job
+
+    job = footage_check_start(study=calibrated.study, user=owner)
+    assert job is not None and job.kind == Job.Kind.FOOTAGE_CHECK and job.state == Job.State.QUEUED
+    assert not ClipCheck.objects.exists(), "no row before its result is complete"
     assert study_footage(study=calibrated.study).pending
-    assert footage_checks_run(study_id=calibrated.study_id) == 1
-    assert footage_checks_queue(study=calibrated.study) == []  # up to date
+    assert footage_check_start(study=calibrated.study, user=owner) == job, "one job at a time"
+    run_job(job_id=job.pk, service=study_footage_check)
+    job.refresh_from_db()
+    assert (job.state, job.progress, job.stage) == (Job.State.SUCCEEDED, 100, "Checked 1 clip")
+    assert ClipCheck.objects.get(clip=calibrated).state == ClipCheck.State.DONE
+    assert not study_footage(study=calibrated.study).pending
+    assert footage_check_start(study=calibrated.study, user=owner) is None  # up to date
     camera_pairs_update(camera=calibrated.camera, pairs=scene_pairs()[:-1])
     assert stale_clips(calibrated.study) == [calibrated]
     assert study_footage(study=calibrated.study).any_stale
@@ -131,4 +140,4 @@ def test_queued_checks_run_once_and_go_stale_when_the_calibration_changes(calibr
 def test_a_study_without_clips_has_nothing_to_show(study) -> None:
     footage = study_footage(study=study)
     assert footage.rows == [] and footage.timeline == [] and (footage.covered_s, footage.recorded_s) == (0.0, 0.0)
-    assert footage_checks_queue(study=study) == []
+    assert footage_check_start(study=study, user=None) is None

@@ -11,6 +11,7 @@ from django.test import Client
 
 from calibration.models import Camera
 from calibration.pairs_services import camera_pairs_update
+from jobs.models import Job
 from tests.footage_factory import motion, moved, scene_pairs, validated_clip, write_variant
 from tests.scene_factory import HEIGHT, WIDTH
 from video_ingest.footage import footage_check_clip
@@ -34,8 +35,12 @@ def test_the_study_page_shows_the_section_and_the_check_action_queues_the_clips(
     assert "Check the footage" in page and "not checked" in page and "footage-timeline" not in page
     response = client.post(f"/studies/{study.pk}/footage/check/")
     assert response.status_code == 302 and response["Location"] == f"/studies/{study.pk}/#footage-card"
-    assert ClipCheck.objects.get(clip=clip).state == ClipCheck.State.QUEUED
+    job = Job.objects.get(study=study, kind=Job.Kind.FOOTAGE_CHECK)
+    assert job.state == Job.State.QUEUED and not ClipCheck.objects.exists()
+    page = html_lib.unescape(client.get(f"/studies/{study.pk}/").content.decode())
+    assert f"Checking (job #{job.pk}, 0%" in page and f'data-job-id="{job.pk}"' in page
     footage_check_clip(clip=clip)
+    Job.objects.filter(pk=job.pk).update(state=Job.State.SUCCEEDED)
     page = html_lib.unescape(client.get(f"/studies/{study.pk}/").content.decode())
     assert "Counts and conflicts cover 0.5 of 0.5 minutes" in page
     assert "as calibrated (shift 0.0" in page

@@ -1,0 +1,169 @@
+"""The time a study's counts, conflicts and rates cover once the footage checks have spoken (issue 20 item 3).
+
+**The rule.** Every camera of a study is calibrated onto the study area, so each one sees (its part of) it. A
+moment of the study clock is
+
+* *recorded* while at least one clip runs (its ``start_offset_s`` to ``start_offset_s + frame_count / fps``);
+* *covered* while at least one of the clips recording then is usable then: its check is done and the moment is in
+  none of its windows that the check calls not usable — or the clip has no finished check yet (nothing is known
+  against it, so it counts as before the checks);
+* *excluded* when it is recorded but not covered: every camera recording then has a picture that is not usable.
+  Its reasons are those of the windows that cover it ("dark", "glare"...), with the camera of each.
+
+One dark camera of two therefore takes no time out: the other still sees the road users (fusion carries them). The
+rates use the covered time (``conflicts.rates``, ``core.measures.exposure.less_excluded``), and the conflicts found
+inside an excluded period move to "needs a look" (``conflicts.footage_marks``).
+
+:func:`coverage_of` is the rule on plain numbers (seconds on the study clock); :func:`study_coverage` reads a
+study's clips and their checks.
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+from video_ingest.footage_models import ClipCheck
+from video_ingest.models import Clip, Study
+
+
+@dataclass(frozen=True)
+class ClipSpan:
+    """One clip on the study clock: ``[start_s, end_s)`` recorded by ``camera``; ``unusable``: its not-usable
+    windows ``(start_s, end_s, reasons)`` on the study clock, each reason short ("dark", "glare")."""
+
+    camera: str
+    start_s: float
+    end_s: float
+    unusable: Sequence[tuple[float, float, Sequence[str]]] = ()
+
+
+@dataclass(frozen=True)
+class Excluded:
+    """One excluded period ``[start_s, end_s)`` of the study clock; ``reasons``: (camera, short reason) pairs."""
+
+    start_s: float
+    end_s: float
+    reasons: tuple[tuple[str, str], ...]
+
+    @property
+    def why(self) -> str:
+        """The reasons without their cameras, in order: "dark, glare"."""
+        return ", ".join(dict.fromkeys(reason for _, reason in self.reasons))
+
+    @property
+    def words(self) -> str:
+        """ "15–30 s: cam1 dark; cam2 dark, glare"."""
+        cameras: dict[str, list[str]] = {}
+        for camera, reason in self.reasons:
+            cameras.setdefault(camera, []).append(reason)
+        detail = "; ".join(f"{camera} {', '.join(reasons)}" for camera, reasons in cameras.items())
+        return f"{self.start_s:.0f}–{self.end_s:.0f} s: {detail}"
+
+
+@dataclass(frozen=True)
+class StudyCoverage:
+    """A study's recorded and covered seconds and its excluded periods (module doc)."""
+
+    recorded_s: float
+    covered_s: float
+    excluded: list[Excluded] = field(default_factory=list)
+
+    @property
+    def spans(self) -> list[tuple[float, float]]:
+        """The excluded periods as ``(start_s, end_s)`` (study clock, s), in order."""
+        return [(e.start_s, e.end_s) for e in self.excluded]
+
+    def reasons_minutes(self) -> list[tuple[str, float]]:
+        """(short reason, minutes excluded with it) for each reason, in order of first appearance."""
+        out: dict[str, float] = {}
+        for e in self.excluded:
+            for reason in dict.fromkeys(r for _, r in e.reasons):
+                out[reason] = out.get(reason, 0.0) + (e.end_s - e.start_s) / 60
+        return list(out.items())
+
+    def sentence(self) -> str:
+        """ "cover 15.0 of 30.0 minutes (excluded: dark 15.0 min)"; no parenthesis when nothing is excluded."""
+        head = f"cover {self.covered_s / 60:.1f} of {self.recorded_s / 60:.1f} minutes"
+        if not self.excluded:
+            return head
+        parts = ", ".join(f"{reason} {minutes:.1f} min" for reason, minutes in self.reasons_minutes())
+        return f"{head} (excluded: {parts})"
+
+    def reason_at(self, t_s: float) -> str | None:
+        """The short reasons of the excluded period holding ``t_s`` (study clock, s), None when it is covered."""
+        for e in self.excluded:
+            if e.start_s <= t_s < e.end_s:
+                return e.why
+        return None
+
+
+def coverage_of(clips: Sequence[ClipSpan]) -> StudyCoverage:
+    """The rule of the module doc on ``clips``: recorded and covered seconds and the excluded periods (adjacent
+    pieces with the same reasons joined). No clips: nothing recorded."""
+    edges = sorted({t for c in clips for t in (c.start_s, c.end_s)} |
+                   {t for c in clips for a, b, _ in c.unusable for t in (a, b)})  # fmt: skip
+    recorded = covered = 0.0
+    excluded: list[Excluded] = []
+    for a, b in itertools.pairwise(edges):
+        if b <= a:
+            continue
+        mid = (a + b) / 2
+        running = [c for c in clips if c.start_s <= mid < c.end_s]
+        if not running:
+            continue
+        recorded += b - a
+        reasons: list[tuple[str, str]] = []
+        usable = False
+        for clip in running:
+            bad = [w for w in clip.unusable if w[0] <= mid < w[1]]
+            if not bad:
+                usable = True
+                break
+            reasons.extend((clip.camera, str(r)) for w in bad for r in w[2])
+        if usable:
+            covered += b - a
+            continue
+        why = tuple(dict.fromkeys(reasons))
+        if excluded and abs(excluded[-1].end_s - a) < 1e-9 and excluded[-1].reasons == why:
+            excluded[-1] = Excluded(excluded[-1].start_s, b, why)
+        else:
+            excluded.append(Excluded(a, b, why))
+    return StudyCoverage(recorded, covered, excluded)
+
+
+def short_reason(reason: str) -> str:
+    """ "dark (mean luminance 19 of 255)" → "dark": a window's reason without its measurement."""
+    return reason.split(" (", 1)[0].strip()
+
+
+def clip_spans(study: Study) -> list[ClipSpan]:
+    """The study's clips with a known length on the study clock, with the not-usable windows of their finished
+    checks (a stale result counts: a changed calibration or detections change no picture)."""
+    clips = list(Clip.objects.filter(study=study).select_related("camera"))
+    checks = {c.clip_id: c for c in ClipCheck.objects.filter(clip__in=clips, state=ClipCheck.State.DONE)}
+    out = []
+    for clip in clips:
+        if not clip.fps or not clip.frame_count:
+            continue
+        start = float(clip.start_offset_s)
+        check = checks.get(clip.pk)
+        windows = (check.quality or {}).get("windows", []) if check is not None else []
+        unusable = [
+            (start + float(w["start_s"]), start + float(w["end_s"]), [short_reason(r) for r in w["reasons"]])
+            for w in windows
+            if not w.get("usable", True)
+        ]
+        out.append(ClipSpan(clip.camera.name, start, start + clip.frame_count / clip.fps, unusable))
+    return out
+
+
+def study_coverage(*, study: Study) -> StudyCoverage:
+    """The study's coverage by the rule of the module doc."""
+    return coverage_of(clip_spans(study))
+
+
+def study_checked(*, study: Study) -> bool:
+    """Whether any clip of the study has a finished footage check (the pages say nothing of coverage before)."""
+    return ClipCheck.objects.filter(clip__study=study, state=ClipCheck.State.DONE).exists()
