@@ -26,9 +26,10 @@ SUBJECT = "{study}: footage checks"
 
 
 @transaction.atomic
-def footage_check_start(*, study: Study, user: User | None) -> Job | None:
-    """Queue a footage-check job for the study's stale clips; None when every result is up to date. A job of the
-    study still queued or running (and reporting) is returned as it is, not queued twice."""
+def footage_check_start(*, study: Study, user: User | None, queue: str = "celery") -> Job | None:
+    """Queue a footage-check job (on the Celery ``queue``) for the study's stale clips; None when every result is
+    up to date. A job of the study still queued or running (and reporting) is returned as it is, not queued
+    twice."""
     Study.objects.select_for_update().filter(pk=study.pk).first()  # two presses at once: one job
     last = last_footage_job(study)
     if last is not None and not last.is_finished and not job_is_stalled(last):
@@ -36,7 +37,12 @@ def footage_check_start(*, study: Study, user: User | None) -> Job | None:
     if not stale_clips(study):
         return None
     job = job_create(
-        kind=Job.Kind.FOOTAGE_CHECK, site=study.site, study=study, subject=SUBJECT.format(study=study), created_by=user
+        kind=Job.Kind.FOOTAGE_CHECK,
+        site=study.site,
+        study=study,
+        subject=SUBJECT.format(study=study),
+        created_by=user,
+        queue=queue,
     )
     return job_enqueue(job=job)
 

@@ -56,7 +56,7 @@ def _finish(job: Job, state: str = Job.State.SUCCEEDED, error: str = "") -> None
     analysis_advance(parent_id=job.parent_id)
 
 
-def test_analysis_detects_every_clip_then_tracks_then_computes_conflicts_then_renders_evidence(
+def test_analysis_detects_every_clip_then_tracks_then_computes_conflicts_then_checks_footage_then_renders_evidence(
     study, owner, two_valid_clips, django_capture_on_commit_callbacks
 ) -> None:
     with django_capture_on_commit_callbacks() as sent:
@@ -69,7 +69,7 @@ def test_analysis_detects_every_clip_then_tracks_then_computes_conflicts_then_re
     assert not parent.children.filter(kind=Job.Kind.TRACK_STUDY).exists(), "tracking waits for every clip"
     parent.refresh_from_db()
     assert parent.state == Job.State.RUNNING
-    assert parent.progress == 38  # half of detection's 72 % of the 93 % this analysis's stages (no chunks) weigh
+    assert parent.progress == 36  # half of detection's 68 % of the 93 % this analysis's stages (no chunks) weigh
     _finish(detect[1])
     track = parent.children.get(kind=Job.Kind.TRACK_STUDY)
     assert track.state == Job.State.QUEUED
@@ -77,6 +77,12 @@ def test_analysis_detects_every_clip_then_tracks_then_computes_conflicts_then_re
     _finish(track)
     conflicts = parent.children.get(kind=Job.Kind.CONFLICTS_STUDY)
     _finish(conflicts)
+    parent.refresh_from_db()
+    assert (parent.state, parent.stage) == (Job.State.RUNNING, "Footage checks")
+    footage = parent.children.get(kind=Job.Kind.FOOTAGE_CHECK)  # issue 20: every analysed study has its checks
+    assert footage.state == Job.State.QUEUED and footage.study_id == study.pk
+    assert not parent.children.filter(kind=Job.Kind.EVIDENCE_STUDY).exists(), "the evidence waits for the marks"
+    _finish(footage)
     parent.refresh_from_db()
     assert (parent.state, parent.stage) == (Job.State.RUNNING, "Video evidence")
     evidence = parent.children.get(kind=Job.Kind.EVIDENCE_STUDY)

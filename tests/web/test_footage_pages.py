@@ -69,3 +69,32 @@ def test_the_carry_over_refuses_a_still_clip_needs_csrf_and_carries_a_moved_one(
     assert "Calibration carried over: cam1 moved (Tuesday AM peak)" in html_lib.unescape(response.content.decode())
     second.refresh_from_db()
     assert second.camera.name == "cam1 moved (Tuesday AM peak)" and len(second.camera.point_pairs) == 8
+
+
+def test_the_counts_summary_and_conflicts_pages_say_the_time_they_cover_and_use_it(owner, study) -> None:
+    from conflicts.footage_marks import conflicts_footage_apply
+    from conflicts.models import Conflict
+    from tests.counts_factory import analyse_demo_like
+    from video_ingest.models import Clip
+
+    assert analyse_demo_like(study, seconds=120.0).state == Job.State.SUCCEEDED
+    client = _client(owner)
+    before = client.get(f"/studies/{study.pk}/counts/").content.decode()
+    assert "footage-coverage-note" not in before, "nothing said before the footage is checked"
+    clip = Clip.objects.create(study=study, camera=study.site.cameras.get(name="cam1"), file="clips/x.avi",
+                               original_name="cam1.avi", size_bytes=1, status=Clip.Status.VALID, fps=10.0,
+                               frame_count=1200, duration_s=120.0)  # fmt: skip
+    windows = [{"start_s": 0.0, "end_s": 60.0, "usable": True, "reasons": []},
+               {"start_s": 60.0, "end_s": 120.0, "usable": False, "reasons": ["glare (9% of the picture saturated)"]}]  # fmt: skip
+    ClipCheck.objects.create(clip=clip, state=ClipCheck.State.DONE, quality={"windows": windows})
+    late = Conflict.objects.filter(study=study, listing=Conflict.Listing.CONFLICT, t_min_ttc__gte=60).count()
+    conflicts_footage_apply(study=study)
+    sentence = "these counts and conflicts cover 1.0 of 2.0 minutes (excluded: glare 1.0 min)"
+    for page in ("counts", "summary", "conflicts"):
+        text = html_lib.unescape(client.get(f"/studies/{study.pk}/{page}/").content.decode())
+        assert sentence in text, page
+    needs_look = html_lib.unescape(client.get(f"/studies/{study.pk}/conflicts/?listing=needs_look").content.decode())
+    assert late > 0 and needs_look.count("footage not usable here: glare") >= late
+    counts = html_lib.unescape(client.get(f"/studies/{study.pk}/counts/").content.decode())
+    assert "observed 1 min, less than an hour" in counts, "the rates' observed time is the usable minute"
+    assert "observed 2 min, less than an hour" in html_lib.unescape(before)
