@@ -74,15 +74,19 @@ def test_the_rule_covers_a_moment_while_any_recording_camera_is_usable() -> None
     assert [(e.start_s, e.end_s) for e in cover.excluded] == [(3000.0, 3600.0), (3600.0, 5400.0), (8000.0, 8600.0)]
     assert cover.excluded[0].words == "3000–3600 s: cam1 dark; cam2 dark, glare"
     assert cover.excluded[0].why == "dark, glare" and cover.excluded[1].why == "dark"
-    assert cover.reason_at(2000.0) is None and cover.reason_at(3599.0) == "dark, glare" and cover.reason_at(9000) is None
-    assert cover.sentence() == "cover 80.0 of 130.0 minutes (excluded: dark 40.0 min, glare 10.0 min, frozen picture 10.0 min)"
+    assert cover.reason_at(2000.0) is None and cover.reason_at(3599.0) == "dark, glare"
+    assert cover.reason_at(9000) is None
+    assert cover.sentence() == (
+        "cover 80.0 of 130.0 minutes (excluded: dark 40.0 min, glare 10.0 min, frozen picture 10.0 min)"
+    )
 
 
 def test_seconds_inside_excluded_periods_are_taken_off_each_interval() -> None:
     assert overlap_s(0.0, 60.0, []) == 0.0
     assert overlap_s(0.0, 60.0, [(10.0, 20.0), (15.0, 30.0), (50.0, 100.0), (-5.0, 2.0)]) == 32.0
     counts = pd.DataFrame({"interval_start": [0.0, 900.0, 1800.0], "interval_s": [900.0, 900.0, 600.0],
-                           "approach": "N", "movement": "N through", "road_user_class": "car", "count": [4, 5, 6]})  # fmt: skip
+                           "approach": "N", "movement": "N through", "road_user_class": "car",
+                           "count": [4, 5, 6]})  # fmt: skip
     assert less_excluded(counts, []) is counts
     usable = less_excluded(counts, [(600.0, 1200.0), (1900.0, 5000.0)])
     assert list(usable["interval_s"]) == [600.0, 600.0, 100.0] and list(usable["count"]) == [4, 5, 6]

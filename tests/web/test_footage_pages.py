@@ -84,8 +84,9 @@ def test_the_counts_summary_and_conflicts_pages_say_the_time_they_cover_and_use_
     clip = Clip.objects.create(study=study, camera=study.site.cameras.get(name="cam1"), file="clips/x.avi",
                                original_name="cam1.avi", size_bytes=1, status=Clip.Status.VALID, fps=10.0,
                                frame_count=1200, duration_s=120.0)  # fmt: skip
+    glare = ["glare (9% of the picture saturated)"]
     windows = [{"start_s": 0.0, "end_s": 60.0, "usable": True, "reasons": []},
-               {"start_s": 60.0, "end_s": 120.0, "usable": False, "reasons": ["glare (9% of the picture saturated)"]}]  # fmt: skip
+               {"start_s": 60.0, "end_s": 120.0, "usable": False, "reasons": glare}]  # fmt: skip
     ClipCheck.objects.create(clip=clip, state=ClipCheck.State.DONE, quality={"windows": windows})
     late = Conflict.objects.filter(study=study, listing=Conflict.Listing.CONFLICT, t_min_ttc__gte=60).count()
     conflicts_footage_apply(study=study)
