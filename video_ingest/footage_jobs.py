@@ -54,6 +54,7 @@ def _clip_stage(clip: Clip, k: int, n: int) -> str:
 def study_footage_check(*, job: Job, make_reporter: Any) -> JobOutcome:
     """The job's service (``jobs.runner.run_job``): check every stale clip of the job's study, the bar split
     evenly between them."""
+    assert job.study_id is not None, "a footage-check job names its study"
     study = Study.objects.get(pk=job.study_id)
     clips = stale_clips(study)
     if not clips:

@@ -63,8 +63,8 @@ def footage_check(job_id: int) -> None:
     from video_ingest.models import Study
 
     def service(*, job: Job, make_reporter: Any) -> JobOutcome:
-        outcome = study_footage_check(job=job, make_reporter=make_reporter)
-        moved, restored = conflicts_footage_apply(study=Study.objects.get(pk=job.study_id))
+        outcome = study_footage_check(job=job, make_reporter=make_reporter)  # it refuses a job without a study
+        moved, restored = conflicts_footage_apply(study=Study.objects.get(pk=int(job.study_id or 0)))
         notes = [f"{moved} conflict(s) in unusable footage moved to needs a look"] if moved else []
         notes += [f"{restored} moved back to the conflicts"] if restored else []
         stage = "; ".join([outcome.stage, *notes])

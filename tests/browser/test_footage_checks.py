@@ -31,6 +31,7 @@ def test_the_study_page_shows_the_flag_the_timeline_and_carries_the_calibration_
         return (out * 0.1).astype(np.uint8) if i >= 200 else out
 
     second = validated_clip(study, write_variant(demo_clip, tmp_path / "cam1-b.avi", bumped_and_dark), user=owner)
+    type(second).objects.filter(pk=second.pk).update(start_offset_s=30.0)  # the next 30 s of the recording
     footage_check_clip(clip=first)
     footage_check_clip(clip=second)
     page = strict_page
@@ -42,7 +43,8 @@ def test_the_study_page_shows_the_flag_the_timeline_and_carries_the_calibration_
     assert flag.inner_text().startswith("Moved since its calibration: 5.0 px,")
     assert " m on the plan" in flag.inner_text()
     coverage = page.locator("#footage-coverage").inner_text()
-    assert coverage.startswith("Counts and conflicts cover 0.3 of 0.5 minutes")  # both clips 0–30 s, 20–30 s dark
+    # 0–30 s and 30–60 s, the second dark from its 20th s: no camera sees 50–60 s usably.
+    assert coverage.startswith("Counts and conflicts cover 0.8 of 1.0 minutes (excluded: dark 0.2 min")
     page.locator("#footage-timeline[data-drawn='1']").wait_for(timeout=30_000)
     assert page.locator("#footage-timeline .bars path").count() == 6  # 3 windows of each clip
     assert "dark" in page.locator("#footage-excluded").inner_text()

@@ -12,6 +12,8 @@ from conflicts.models import StudyResults, Track
 from jobs.models import Job
 from tests.conftest import wait_for_job
 from tests.scene_factory import HEIGHT, PLAN_POINTS, WIDTH, project
+from video_ingest.footage import check_fingerprint
+from video_ingest.footage_models import ClipCheck
 from video_ingest.models import DetectionsFile, Study
 from video_ingest.uploads import clip_create_from_file
 from worker.analysis import analysis_start
@@ -50,6 +52,7 @@ def test_the_analysis_runs_every_stage_on_the_worker_from_pixels_to_tracks(
         Job.Kind.DETECT_CLIP,
         Job.Kind.TRACK_STUDY,
         Job.Kind.CONFLICTS_STUDY,
+        Job.Kind.FOOTAGE_CHECK,
         Job.Kind.EVIDENCE_STUDY,
     }
     assert all(job.state == Job.State.SUCCEEDED and job.progress == 100 for job in stages.values())
@@ -59,6 +62,10 @@ def test_the_analysis_runs_every_stage_on_the_worker_from_pixels_to_tracks(
     assert results.conflicts_csv
     assert results.summary_csv
     assert Track.objects.filter(study=study, road_user_class="person").count() >= 3, "vtest.avi's pedestrians"
+    # Issue 20: the analysis checked the footage, after detection, with the stored detections' confidences.
+    check = ClipCheck.objects.get(clip__study=study)
+    assert check.state == ClipCheck.State.DONE and check.quality["score_median"] is not None
+    assert check.fingerprint == check_fingerprint(check.clip)
 
     # Analysing again without changes re-uses every stage's output.
     with transaction.atomic():
@@ -67,3 +74,4 @@ def test_the_analysis_runs_every_stage_on_the_worker_from_pixels_to_tracks(
     assert again.state == Job.State.SUCCEEDED
     assert "Re-used" in again.children.get(kind=Job.Kind.DETECT_CLIP).stage
     assert "Nothing changed" in again.children.get(kind=Job.Kind.TRACK_STUDY).stage
+    assert again.children.get(kind=Job.Kind.FOOTAGE_CHECK).stage == "Every clip's footage check was up to date"
