@@ -98,7 +98,7 @@ def test_a_running_analysis_shows_the_progress_of_its_stages(study, owner, demo_
     Job.objects.filter(pk=second.pk).update(state=Job.State.RUNNING, progress=50)
     parent.refresh_from_db()
     assert parent.progress == 0  # the row itself, as before
-    assert job_as_dict(parent)["progress"] == int(0.72 * 73 / 0.93)  # 56 %: detection's share, 73 % through it
+    assert job_as_dict(parent)["progress"] == int(0.68 * 73 / 0.93)  # 53 %: detection's share, 73 % through it
 
 
 def test_a_finished_job_has_its_last_words_as_its_message(site) -> None:
