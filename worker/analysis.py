@@ -154,8 +154,8 @@ def analysis_advance(*, parent_id: int) -> None:
             _next_stage(parent, Job.Kind.CONFLICTS_STUDY, f"{parent.study}: safety measures")
             fields["stage"] = "Safety measures"
         elif conflicts and conflicts[-1].state == Job.State.SUCCEEDED and not footage:
-            # After the conflicts, so their rows exist to be marked; before the evidence, so it renders no conflict
-            # the marks take out of the table.
+            # After the conflicts, so their rows exist to be marked; before the evidence, so it ranks the marked
+            # ones with the needs-a-look flags, after the table's conflicts.
             _next_stage(parent, Job.Kind.FOOTAGE_CHECK, f"{parent.study}: footage checks")
             fields["stage"] = "Footage checks"
         elif footage and footage[-1].state == Job.State.SUCCEEDED and not evidence:
