@@ -36,7 +36,8 @@ from conflicts.rates import ReviewProgress
 from conflicts.results_files import ResultsFileError, study_counts
 from conflicts.selectors import study_start
 from core.measures.counts import COUNT_COLUMNS, DEFAULT_INTERVAL_S
-from core.measures.exposure import observed_s
+from core.measures.exposure import less_excluded, observed_s
+from video_ingest.footage_coverage import study_coverages
 from video_ingest.models import Study
 
 #: One row per group of a study's conflicts (:attr:`StudyTables.conflicts`): ``interval_start`` (s on the
@@ -204,6 +205,7 @@ def site_study_tables(*, site: Site, scope: str = "not_rejected") -> list[StudyT
     empty_counts = pd.DataFrame({c: pd.Series(dtype=float if c.startswith("interval") else object)
                                  for c in COUNT_COLUMNS}).astype({"count": np.int64})  # fmt: skip
     empty_conflicts = groups.drop(columns="study_id").iloc[:0]
+    coverages = study_coverages([s.pk for s in studies])
     out = []
     for study in studies:
         of_study = conflicts.get(study.pk, empty_conflicts).reset_index(drop=True)
@@ -212,7 +214,11 @@ def site_study_tables(*, site: Site, scope: str = "not_rejected") -> list[StudyT
             continue
         summary = study.count_summary
         counts = by_study.get(summary.pk, empty_counts).reset_index(drop=True)
-        out.append(StudyTables(study, counts, of_study, float(summary.observed_s), float(summary.interval_s)))
+        # The footage checks' excluded time counts in no study's hours (conflicts.footage_marks; its conflicts are
+        # under needs a look already): the stored summary was made at the analysis, before its footage stage.
+        usable = less_excluded(counts, coverages[study.pk].spans)
+        observed = float(summary.observed_s) - (observed_s(counts) - observed_s(usable))
+        out.append(StudyTables(study, usable, of_study, observed, float(summary.interval_s)))
     return out
 
 

@@ -138,30 +138,46 @@ def short_reason(reason: str) -> str:
     return reason.split(" (", 1)[0].strip()
 
 
-def clip_spans(study: Study) -> list[ClipSpan]:
-    """The study's clips with a known length on the study clock, with the not-usable windows of their finished
-    checks (a stale result counts: a changed calibration or detections change no picture)."""
-    clips = list(Clip.objects.filter(study=study).select_related("camera"))
-    checks = {c.clip_id: c for c in ClipCheck.objects.filter(clip__in=clips, state=ClipCheck.State.DONE)}
-    out = []
-    for clip in clips:
-        if not clip.fps or not clip.frame_count:
+def clip_spans_of(study_ids: Sequence[int]) -> dict[int, list[ClipSpan]]:
+    """Per study of ``study_ids``: its clips with a known length on the study clock, with the not-usable windows of
+    their finished checks (a stale result counts: a changed calibration or detections change no picture). One
+    query, however many studies (the site's tables read every study's)."""
+    rows = (
+        Clip.objects.filter(study_id__in=list(study_ids))
+        .order_by("study_id", "pk")
+        .values_list(
+            "study_id",
+            "camera__name",
+            "start_offset_s",
+            "fps",
+            "frame_count",
+            "footage_check__state",
+            "footage_check__quality",
+        )
+    )
+    out: dict[int, list[ClipSpan]] = {int(pk): [] for pk in study_ids}
+    for study_id, camera, offset, fps, frame_count, state, quality in rows:
+        if not fps or not frame_count:
             continue
-        start = float(clip.start_offset_s)
-        check = checks.get(clip.pk)
-        windows = (check.quality or {}).get("windows", []) if check is not None else []
+        start = float(offset)
+        windows = (quality or {}).get("windows", []) if state == ClipCheck.State.DONE else []
         unusable = [
             (start + float(w["start_s"]), start + float(w["end_s"]), [short_reason(r) for r in w["reasons"]])
             for w in windows
             if not w.get("usable", True)
         ]
-        out.append(ClipSpan(clip.camera.name, start, start + clip.frame_count / clip.fps, unusable))
+        out[study_id].append(ClipSpan(camera, start, start + frame_count / fps, unusable))
     return out
 
 
 def study_coverage(*, study: Study) -> StudyCoverage:
     """The study's coverage by the rule of the module doc."""
-    return coverage_of(clip_spans(study))
+    return coverage_of(clip_spans_of([study.pk])[study.pk])
+
+
+def study_coverages(study_ids: Sequence[int]) -> dict[int, StudyCoverage]:
+    """:func:`study_coverage` of each study of ``study_ids``, in one query."""
+    return {pk: coverage_of(spans) for pk, spans in clip_spans_of(study_ids).items()}
 
 
 def study_checked(*, study: Study) -> bool:

@@ -144,3 +144,17 @@ def test_a_study_without_checks_keeps_every_hour(study) -> None:
     _conflict(study, 10.0, "a")
     assert conflicts_footage_apply(study=study) == (0, 0)
     assert study_summary(study=study, scope="all").by_period[-1]["hours"] == pytest.approx(600 / 3600)
+
+
+def test_the_site_tables_use_each_studys_covered_time(study) -> None:
+    from conflicts.site_summaries import site_study_tables
+    from jobs.models import Job
+    from tests.counts_factory import analyse_demo_like
+
+    assert analyse_demo_like(study, seconds=120.0).state == Job.State.SUCCEEDED
+    (before,) = site_study_tables(site=study.site)
+    assert before.observed_s == pytest.approx(120.0)
+    _clip(study, "cam1", 0.0, 120.0, [_window(0, 90), _window(90, 120, "frozen picture (300 of 300 frames)")])
+    (after,) = site_study_tables(site=study.site)
+    assert after.observed_s == pytest.approx(90.0)
+    assert observed_s(after.counts) == pytest.approx(observed_s(before.counts) - 30.0)

@@ -146,7 +146,8 @@ def test_the_number_of_queries_does_not_grow_with_the_studies(member, site, owne
     with CaptureQueriesContext(connection) as six:
         html = _page(member, site)
     assert len(_rows(html, "site-study-table")) == 7
-    assert len(six) == len(two) <= 10, [q["sql"] for q in six.captured_queries]
+    # 11: one more since the footage checks' excluded time is read for every study at once (issue 20).
+    assert len(six) == len(two) <= 11, [q["sql"] for q in six.captured_queries]
 
 
 def test_an_analysis_made_before_the_summaries_is_summarised_once_from_its_counts_file(member, site, owner) -> None:
