@@ -11,6 +11,7 @@ from django.test import Client
 
 from calibration.models import Camera
 from calibration.pairs_services import camera_pairs_update
+from jobs.models import Job
 from tests.footage_factory import motion, moved, scene_pairs, validated_clip, write_variant
 from tests.scene_factory import HEIGHT, WIDTH
 from video_ingest.footage import footage_check_clip
@@ -34,8 +35,12 @@ def test_the_study_page_shows_the_section_and_the_check_action_queues_the_clips(
     assert "Check the footage" in page and "not checked" in page and "footage-timeline" not in page
     response = client.post(f"/studies/{study.pk}/footage/check/")
     assert response.status_code == 302 and response["Location"] == f"/studies/{study.pk}/#footage-card"
-    assert ClipCheck.objects.get(clip=clip).state == ClipCheck.State.QUEUED
+    job = Job.objects.get(study=study, kind=Job.Kind.FOOTAGE_CHECK)
+    assert job.state == Job.State.QUEUED and not ClipCheck.objects.exists()
+    page = html_lib.unescape(client.get(f"/studies/{study.pk}/").content.decode())
+    assert f"Checking (job #{job.pk}, 0%" in page and f'data-job-id="{job.pk}"' in page
     footage_check_clip(clip=clip)
+    Job.objects.filter(pk=job.pk).update(state=Job.State.SUCCEEDED)
     page = html_lib.unescape(client.get(f"/studies/{study.pk}/").content.decode())
     assert "Counts and conflicts cover 0.5 of 0.5 minutes" in page
     assert "as calibrated (shift 0.0" in page
@@ -64,3 +69,33 @@ def test_the_carry_over_refuses_a_still_clip_needs_csrf_and_carries_a_moved_one(
     assert "Calibration carried over: cam1 moved (Tuesday AM peak)" in html_lib.unescape(response.content.decode())
     second.refresh_from_db()
     assert second.camera.name == "cam1 moved (Tuesday AM peak)" and len(second.camera.point_pairs) == 8
+
+
+def test_the_counts_summary_and_conflicts_pages_say_the_time_they_cover_and_use_it(owner, study) -> None:
+    from conflicts.footage_marks import conflicts_footage_apply
+    from conflicts.models import Conflict
+    from tests.counts_factory import analyse_demo_like
+    from video_ingest.models import Clip
+
+    assert analyse_demo_like(study, seconds=120.0).state == Job.State.SUCCEEDED
+    client = _client(owner)
+    before = client.get(f"/studies/{study.pk}/counts/").content.decode()
+    assert "footage-coverage-note" not in before, "nothing said before the footage is checked"
+    clip = Clip.objects.create(study=study, camera=study.site.cameras.get(name="cam1"), file="clips/x.avi",
+                               original_name="cam1.avi", size_bytes=1, status=Clip.Status.VALID, fps=10.0,
+                               frame_count=1200, duration_s=120.0)  # fmt: skip
+    glare = ["glare (9% of the picture saturated)"]
+    windows = [{"start_s": 0.0, "end_s": 60.0, "usable": True, "reasons": []},
+               {"start_s": 60.0, "end_s": 120.0, "usable": False, "reasons": glare}]  # fmt: skip
+    ClipCheck.objects.create(clip=clip, state=ClipCheck.State.DONE, quality={"windows": windows})
+    late = Conflict.objects.filter(study=study, listing=Conflict.Listing.CONFLICT, t_min_ttc__gte=60).count()
+    conflicts_footage_apply(study=study)
+    sentence = "these counts and conflicts cover 1.0 of 2.0 minutes (excluded: glare 1.0 min)"
+    for page in ("counts", "summary", "conflicts"):
+        text = html_lib.unescape(client.get(f"/studies/{study.pk}/{page}/").content.decode())
+        assert sentence in text, page
+    needs_look = html_lib.unescape(client.get(f"/studies/{study.pk}/conflicts/?listing=needs_look").content.decode())
+    assert late > 0 and needs_look.count("footage not usable here: glare") >= late
+    counts = html_lib.unescape(client.get(f"/studies/{study.pk}/counts/").content.decode())
+    assert "observed 1 min, less than an hour" in counts, "the rates' observed time is the usable minute"
+    assert "observed 2 min, less than an hour" in html_lib.unescape(before)
