@@ -49,7 +49,7 @@ from core.perception.camera_motion import (
     sample_frames,
 )
 from core.perception.errors import ClipError
-from core.perception.image_quality import FrameMeter, FrameStats, QualitySettings, assess_quality
+from core.perception.image_quality import QualitySettings, assess_quality, measure_video
 from core.perception.io import read_detections
 from core.perception.video import FrameSource
 from jobs.models import Job
@@ -183,23 +183,6 @@ def _scores(clip: Clip) -> list[tuple[float, float]]:
     return out
 
 
-def _measure(path: Any, fps: float | None, settings: QualitySettings, progress: Progress | None,
-             frame_count: int) -> tuple[list[FrameStats], float]:  # fmt: skip
-    """``core.perception.image_quality.measure_video``'s loop, telling ``progress`` how many of the clip's
-    ``frame_count`` frames are measured (a long clip takes minutes to decode)."""
-    import cv2
-
-    meter = FrameMeter(settings)
-    out = []
-    with FrameSource(path, fps=fps) as source:
-        for index, frame in source.read():
-            msec = float(source.capture.get(cv2.CAP_PROP_POS_MSEC))
-            out.append(meter.measure(frame, index, msec / 1000.0 if np.isfinite(msec) else None))
-            if progress is not None and frame_count > 0 and index % 25 == 0:
-                progress(min(1.0, index / frame_count))
-        return out, source.fps
-
-
 def footage_check_clip(*, clip: Clip, progress: Progress | None = None) -> ClipCheck:
     """Run both checks of ``clip`` now and store the result (a clip that cannot be decoded: a failed check with
     the reason). ``progress(fraction)`` hears how far it has got.
@@ -212,8 +195,13 @@ def footage_check_clip(*, clip: Clip, progress: Progress | None = None) -> ClipC
     try:
         with local_path(clip.file) as path:
             settings_ = quality_settings()
-            stats, fps = _measure(path, clip.fps or None, settings_, lambda f: report(MEASURE_SHARE * f),
-                                  int(clip.frame_count or 0))  # fmt: skip
+            stats, fps = measure_video(
+                path,
+                fps=clip.fps or None,
+                settings=settings_,
+                progress=lambda f: report(MEASURE_SHARE * f),
+                frame_count=int(clip.frame_count or 0),
+            )
             quality = assess_quality(stats, fps=fps, scores=_scores(clip), settings=settings_)
             motion, reference = _motion(clip, path, lambda f: report(MEASURE_SHARE + (1 - MEASURE_SHARE) * f))
     except (ClipError, ValidationError) as problem:

@@ -22,7 +22,7 @@ Pure: numpy and OpenCV only.
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -315,12 +315,19 @@ def covered_seconds(spans: Iterable[tuple[float, float]], holes: Iterable[tuple[
 
 
 def measure_video(
-    path: str | Any, *, fps: float | None = None, settings: QualitySettings | None = None
+    path: str | Any,
+    *,
+    fps: float | None = None,
+    settings: QualitySettings | None = None,
+    progress: Callable[[float], None] | None = None,
+    frame_count: int = 0,
 ) -> tuple[list[FrameStats], float]:
     """(every frame's :class:`FrameStats`, the clip's fps) of the video at ``path``, decoded through
     :class:`core.perception.video.FrameSource` (its errors: :class:`core.perception.errors.ClipError`).
 
-    The timestamp of each frame is the decoder's (``CAP_PROP_POS_MSEC`` after reading it)."""
+    The timestamp of each frame is the decoder's (``CAP_PROP_POS_MSEC`` after reading it). With ``progress``
+    and the clip's ``frame_count`` known, ``progress(fraction)`` hears every 25 frames how far it has got (a
+    long clip takes minutes to decode)."""
     from core.perception.video import FrameSource
 
     meter = FrameMeter(settings)
@@ -329,4 +336,6 @@ def measure_video(
         for index, frame in source.read():
             msec = float(source.capture.get(cv2.CAP_PROP_POS_MSEC))
             out.append(meter.measure(frame, index, msec / 1000.0 if np.isfinite(msec) else None))
+            if progress is not None and frame_count > 0 and index % 25 == 0:
+                progress(min(1.0, index / frame_count))
         return out, source.fps

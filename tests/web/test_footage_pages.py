@@ -44,7 +44,7 @@ def test_the_study_page_shows_the_section_and_the_check_action_queues_the_clips(
     page = html_lib.unescape(client.get(f"/studies/{study.pk}/").content.decode())
     assert "Counts and conflicts cover 0.5 of 0.5 minutes" in page
     assert "as calibrated (shift 0.0" in page
-    assert 'id="footage-timeline"' in page and "/static/js/footage.js" in page and "Carry over" not in page
+    assert 'id="footage-timeline"' in page and "/static/js/results.js" in page and "Carry over" not in page
 
 
 def test_the_carry_over_refuses_a_still_clip_needs_csrf_and_carries_a_moved_one(
