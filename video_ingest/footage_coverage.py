@@ -84,11 +84,12 @@ class StudyCoverage:
         return list(out.items())
 
     def sentence(self) -> str:
-        """ "cover 15.0 of 30.0 minutes (excluded: dark 15.0 min)"; no parenthesis when nothing is excluded."""
-        head = f"cover {self.covered_s / 60:.1f} of {self.recorded_s / 60:.1f} minutes"
+        """ "cover 15.0 min of 30.0 min (excluded: dark 15.0 min)"; under two minutes in seconds ("cover 24 s of
+        24 s"); no parenthesis when nothing is excluded."""
+        head = f"cover {_duration(self.covered_s)} of {_duration(self.recorded_s)}"
         if not self.excluded:
             return head
-        parts = ", ".join(f"{reason} {minutes:.1f} min" for reason, minutes in self.reasons_minutes())
+        parts = ", ".join(f"{reason} {_duration(60 * minutes)}" for reason, minutes in self.reasons_minutes())
         return f"{head} (excluded: {parts})"
 
     def reason_at(self, t_s: float) -> str | None:
@@ -183,3 +184,8 @@ def study_coverages(study_ids: Sequence[int]) -> dict[int, StudyCoverage]:
 def study_checked(*, study: Study) -> bool:
     """Whether any clip of the study has a finished footage check (the pages say nothing of coverage before)."""
     return ClipCheck.objects.filter(clip__study=study, state=ClipCheck.State.DONE).exists()
+
+
+def _duration(seconds: float) -> str:
+    """A length of time as a page says it: whole seconds under two minutes, else minutes to one decimal."""
+    return f"{seconds:.0f} s" if seconds < 120 else f"{seconds / 60:.1f} min"

@@ -44,7 +44,7 @@ def test_the_study_page_shows_the_flag_the_timeline_and_carries_the_calibration_
     assert " m on the plan" in flag.inner_text()
     coverage = page.locator("#footage-coverage").inner_text()
     # 0–30 s and 30–60 s, the second dark from its 20th s: no camera sees 50–60 s usably.
-    assert coverage.startswith("Counts and conflicts cover 0.8 of 1.0 minutes (excluded: dark 0.2 min")
+    assert coverage.startswith("Counts and conflicts cover 50 s of 60 s (excluded: dark 10 s")
     page.locator("#footage-timeline[data-ready='1']").wait_for(timeout=30_000)
     assert page.locator("#footage-timeline .bars path").count() == 6  # 3 windows of each clip
     assert "dark" in page.locator("#footage-excluded").inner_text()

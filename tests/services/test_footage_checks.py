@@ -110,7 +110,7 @@ def test_a_darkened_half_is_excluded_from_the_covered_time_with_its_reason(
     footage = study_footage(study=later)
     assert (footage.covered_s, footage.recorded_s) == (pytest.approx(15.0), pytest.approx(30.0))
     assert footage.excluded == ["15–30 s: cam1 dark, blurred"]  # a dark picture has little contrast too
-    assert footage.coverage.sentence() == "cover 0.2 of 0.5 minutes (excluded: dark 0.2 min, blurred 0.2 min)"
+    assert footage.coverage.sentence() == "cover 15 s of 30 s (excluded: dark 15 s, blurred 15 s)"
     figure = timeline_figure(footage)
     assert [t["name"] for t in figure["data"]] == ["usable", "not usable"]
     assert figure["data"][1]["base"] == [15.0, 20.0, 25.0]

@@ -62,7 +62,7 @@ def test_the_rule_covers_a_moment_while_any_recording_camera_is_usable() -> None
     assert coverage_of([]).recorded_s == 0.0 and coverage_of([]).excluded == []
     still = coverage_of([ClipSpan("cam1", 0.0, 60.0)])
     assert (still.recorded_s, still.covered_s, still.excluded) == (60.0, 60.0, [])
-    assert still.sentence() == "cover 1.0 of 1.0 minutes"
+    assert still.sentence() == "cover 60 s of 60 s"
     cover = coverage_of(
         [
             ClipSpan("cam1", 0.0, 7200.0, [(1800.0, 5400.0, ["dark"])]),
@@ -77,7 +77,7 @@ def test_the_rule_covers_a_moment_while_any_recording_camera_is_usable() -> None
     assert cover.reason_at(2000.0) is None and cover.reason_at(3599.0) == "dark, glare"
     assert cover.reason_at(9000) is None
     assert cover.sentence() == (
-        "cover 80.0 of 130.0 minutes (excluded: dark 40.0 min, glare 10.0 min, frozen picture 10.0 min)"
+        "cover 80.0 min of 130.0 min (excluded: dark 40.0 min, glare 10.0 min, frozen picture 10.0 min)"
     )
 
 

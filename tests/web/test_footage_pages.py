@@ -42,7 +42,7 @@ def test_the_study_page_shows_the_section_and_the_check_action_queues_the_clips(
     footage_check_clip(clip=clip)
     Job.objects.filter(pk=job.pk).update(state=Job.State.SUCCEEDED)
     page = html_lib.unescape(client.get(f"/studies/{study.pk}/").content.decode())
-    assert "Counts and conflicts cover 0.5 of 0.5 minutes" in page
+    assert "Counts and conflicts cover 30 s of 30 s" in page
     assert "as calibrated (shift 0.0" in page
     assert 'id="footage-timeline"' in page and "/static/js/results.js" in page and "Carry over" not in page
 
@@ -90,7 +90,7 @@ def test_the_counts_summary_and_conflicts_pages_say_the_time_they_cover_and_use_
     ClipCheck.objects.create(clip=clip, state=ClipCheck.State.DONE, quality={"windows": windows})
     late = Conflict.objects.filter(study=study, listing=Conflict.Listing.CONFLICT, t_min_ttc__gte=60).count()
     conflicts_footage_apply(study=study)
-    sentence = "these counts and conflicts cover 1.0 of 2.0 minutes (excluded: glare 1.0 min)"
+    sentence = "these counts and conflicts cover 60 s of 2.0 min (excluded: glare 60 s)"
     for page in ("counts", "summary", "conflicts"):
         text = html_lib.unescape(client.get(f"/studies/{study.pk}/{page}/").content.decode())
         assert sentence in text, page
