@@ -3,8 +3,10 @@
 A study's summary (``core.behaviour.activity.summarise`` over its pedestrian steps) is an ``.npz`` beside its
 other results files, ``studies/<id>/results/activity-<key>.npz``, where the key is a digest of the
 trajectories file it was computed from (its name and the results' save time) and of the map's settings.
-The first read after an analysis computes it from the columnar trajectories cache and stores it (the
-tracking stage may warm it); later reads load it, and an earlier analysis's file is deleted then. A site's
+The analysis's measures stage computes it from the trajectories it has just read and stores it
+(:func:`store_study_activity`), so pages only load it; for a study analysed before that, the first read computes
+it from the columnar trajectories cache and stores it (:func:`activity_kept` tells a page it will), and an
+earlier analysis's file is deleted whenever a new one is stored. A site's
 map adds the summaries of its analysed studies (:func:`site_activity`): no study's trajectories are read
 again, and there is no table in the database (nothing to migrate).
 """
@@ -23,6 +25,7 @@ from django.core.files.storage import default_storage
 from conflicts.models import StudyResults
 from conflicts.results_files import _file_key, _memo, trajectory_store
 from core.behaviour.activity import VERSION, ActivityConfig, ActivitySummary, combine, summarise
+from core.measures import PEDESTRIAN, Trajectories
 
 log = logging.getLogger(__name__)
 CONFIG = ActivityConfig()
@@ -59,6 +62,41 @@ def compute_study_activity(results: StudyResults, config: ActivityConfig = CONFI
     )
 
 
+def activity_of_trajectories(traj: Trajectories, config: ActivityConfig = CONFIG) -> ActivitySummary:
+    """The summary of ``traj``'s pedestrian steps: what :func:`compute_study_activity` makes of the same file."""
+    rows = traj.category == PEDESTRIAN
+    seconds = float(traj.t.max() - traj.t.min() + traj.dt) if traj.n_rows else 0.0
+    return summarise(traj.x[rows], traj.y[rows], traj.vx[rows], traj.vy[rows], dt=traj.dt, seconds=seconds,
+                     config=config)  # fmt: skip
+
+
+def activity_kept(*, results: StudyResults | None, config: ActivityConfig = CONFIG) -> bool:
+    """Whether the study's summary is stored for its current analysis (a page then only loads it); True without
+    trajectories (nothing to compute)."""
+    if results is None or not results.trajectories:
+        return True
+    return bool(default_storage.exists(activity_name(results, config)))
+
+
+def store_study_activity(
+    *, results: StudyResults, trajectories: Trajectories, config: ActivityConfig = CONFIG
+) -> ActivitySummary:
+    """Compute the study's summary from ``trajectories`` (its trajectories file, already read: the measures
+    stage's, after the results were saved) and store it, replacing an earlier analysis's."""
+    summary = activity_of_trajectories(trajectories, config)
+    _store(results, activity_name(results, config), summary)
+    return summary
+
+
+def _store(results: StudyResults, name: str, summary: ActivitySummary) -> None:
+    buffer = io.BytesIO()
+    summary.save(buffer)
+    _discard_others(results, keep=name)
+    if default_storage.exists(name):
+        default_storage.delete(name)
+    default_storage.save(name, ContentFile(buffer.getvalue()))
+
+
 def _load(name: str) -> ActivitySummary:
     with default_storage.open(name, "rb") as handle, np.load(io.BytesIO(handle.read())) as arrays:
         return ActivitySummary.from_npz(arrays)
@@ -77,14 +115,8 @@ def study_activity(*, results: StudyResults | None, config: ActivityConfig = CON
             except (OSError, ValueError, KeyError):
                 log.warning("activity summary %s unreadable: computed again", name, exc_info=True)
         summary = compute_study_activity(results, config)
-        if summary is None:
-            return None
-        buffer = io.BytesIO()
-        summary.save(buffer)
-        _discard_others(results, keep=name)
-        if default_storage.exists(name):
-            default_storage.delete(name)
-        default_storage.save(name, ContentFile(buffer.getvalue()))
+        if summary is not None:
+            _store(results, name, summary)
         return summary
 
     return _memo(("activity", name), load)

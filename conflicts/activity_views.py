@@ -11,7 +11,7 @@ from django.views.decorators.http import require_GET
 from calibration.selectors import site_get
 from conflicts import plots
 from conflicts import selectors as sel
-from conflicts.activity_files import site_activity, study_activity
+from conflicts.activity_files import activity_kept, site_activity, study_activity
 from conflicts.activity_plots import LAYERS, activity_figure
 from conflicts.attention_summary import crosswalk_attention
 from conflicts.models import StudyResults
@@ -32,6 +32,7 @@ def study_activity_view(request: HttpRequest, study_id: int) -> HttpResponse:
     if not sel.has_results(study=study, results=results):
         return render(request, "conflicts/no_results.html", context)
     layer = _layer(request)
+    computed_now = not activity_kept(results=results)
     try:
         summary = study_activity(results=results)
         rows, left_out = crosswalk_attention(study=study, results=results)
@@ -39,11 +40,8 @@ def study_activity_view(request: HttpRequest, study_id: int) -> HttpResponse:
         return render(request, "conflicts/activity.html", {**context, "problem": str(exc), "layer": layer})
     frame = plots.plot_frame(sel.plan_backdrop(site=study.site))
     figure = activity_figure(summary, frame=frame, layer=layer) if summary is not None else None
-    return render(
-        request,
-        "conflicts/activity.html",
-        {**context, "figure": figure, "layer": layer, "layers": LAYERS, "attention_rows": rows, "left_out": left_out},
-    )
+    context |= {"figure": figure, "layer": layer, "layers": LAYERS, "attention_rows": rows, "left_out": left_out}
+    return render(request, "conflicts/activity.html", {**context, "computed_now": computed_now})
 
 
 @require_GET
@@ -51,6 +49,7 @@ def site_activity_view(request: HttpRequest, site_id: int) -> HttpResponse:
     site = site_get(user=request.user, site_id=site_id)
     results = list(StudyResults.objects.filter(study__site=site).exclude(trajectories="").select_related("study"))
     layer = _layer(request)
+    computed_now = [r.study.name for r in results if not activity_kept(results=r)]
     try:
         summary = site_activity(results=results)
     except sel.ResultsFileError as exc:
@@ -63,5 +62,7 @@ def site_activity_view(request: HttpRequest, site_id: int) -> HttpResponse:
         "layers": LAYERS,
         "summary": summary,
         "plotly_version": PLOTLY_VERSION,
+        "computed_now": bool(computed_now),
+        "computed_now_names": computed_now,
     }
     return render(request, "conflicts/activity.html", context)

@@ -17,6 +17,7 @@ from conflicts import selectors as sel
 from conflicts.crossing_plots import KIND_COLOURS, KIND_WORDS, crossings_figure, hot_spots_figure
 from conflicts.crossing_services import (
     intersection_centre,
+    load_study_crossings,
     site_crossing_table,
     site_zone_list,
     study_crossing_table,
@@ -46,7 +47,7 @@ def study_crossings_view(request: HttpRequest, study_id: int) -> HttpResponse:
     if not any(z.kind == "crosswalk" for z in zones):
         return render(request, "conflicts/crossings.html", {**context, "problem": "no-crosswalks"})
     try:
-        table = study_crossing_table(study=study)
+        table, computed_now = load_study_crossings(study=study)
     except ResultsFileError as exc:
         return render(request, "conflicts/crossings.html", {**context, "problem": str(exc)})
     if table is None:
@@ -61,7 +62,8 @@ def study_crossings_view(request: HttpRequest, study_id: int) -> HttpResponse:
         crossings=table,
         edges=flow_edges(nodes),
     )
-    return render(request, "conflicts/crossings.html", {**context, "page": page, "figure": figure})
+    context |= {"page": page, "figure": figure, "computed_now": computed_now}
+    return render(request, "conflicts/crossings.html", context)
 
 
 @require_GET
@@ -107,5 +109,7 @@ def site_crossings_view(request: HttpRequest, site_id: int) -> HttpResponse:
         "kind_words": KIND_WORDS,
         "has_crosswalks": any(z.kind == "crosswalk" for z in zones),
         "not_analysed": site.studies.filter(results__isnull=True).count(),
+        "computed_now": bool(everything.computed_now),
+        "computed_now_names": everything.computed_now,
     }
     return render(request, "conflicts/site_crossings.html", context)

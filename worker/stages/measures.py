@@ -4,7 +4,8 @@ movements learned, and the turning-movement and crosswalk counts (counts.csv).
 Re-classification without recomputing the tracks: this stage reads the stored trajectories, so
 a change of thresholds or zones re-runs only it (its fingerprint says when nothing changed). The counts come
 from the same trajectories, zones and movements, so the fingerprint covers them too; an analysis stored before
-the counts existed has no counts file and is run again rather than kept.
+the counts existed has no counts file and is run again rather than kept. The pedestrians' crossings and activity
+summary are kept here too, from the same trajectories (:mod:`worker.stages.behaviour`).
 """
 
 from __future__ import annotations
@@ -49,6 +50,7 @@ from jobs.models import Job
 from jobs.runner import JobOutcome
 from jobs.services import ProgressReporter
 from video_ingest.models import Study
+from worker.stages.behaviour import fill_in_behaviour, keep_behaviour
 
 CONFLICT_STAGES = {"Reading trajectories": (0, 20), "Computing measures": (20, 85), "Saving conflicts": (85, 100)}
 
@@ -120,7 +122,8 @@ def study_conflicts(*, job: Job, make_reporter: Callable[[dict[str, tuple[int, i
     paths = site_movement_paths(site=study.site)  # learned from all the site's studies, named by the engineer
     fingerprint = _fingerprint(results, settings, zones, movements_fingerprint_payload(paths))
     if fingerprint == results.conflicts_fingerprint and results.conflicts_csv and results.counts_csv:
-        return JobOutcome(Job.State.SUCCEEDED, stage="Nothing changed since the last run: conflicts kept")
+        kept = fill_in_behaviour(study=study, results=results)
+        return JobOutcome(Job.State.SUCCEEDED, stage=f"Nothing changed since the last run: conflicts kept{kept}")
     report("Reading trajectories", 0.0)
     try:
         with local_path(results.trajectories) as path:
@@ -157,10 +160,12 @@ def study_conflicts(*, job: Job, make_reporter: Callable[[dict[str, tuple[int, i
         results.conflicts_fingerprint = fingerprint
         # The site's counts page reads these rows, not the file; stored here so they are never another run's.
         summary_store(study=study, counts=counts.table, counts_file=results.counts_csv.name or "")
+    # After the swap: the results row is saved, so the activity summary's key (its save time) is final.
+    behaviour = keep_behaviour(study=study, results=results, trajectories=trajectories)
     warnings = (
         f"; {len(table.warnings)} warning(s): " + "; ".join(w.message for w in table.warnings[:3])
         if (table.warnings)
         else ""
     )
     lists = f" ({len(table.needs_look)} more need a look, {len(table.overlaps)} overlaps)"
-    return JobOutcome(Job.State.SUCCEEDED, stage=f"{stored} conflicts{lists}{warnings}")
+    return JobOutcome(Job.State.SUCCEEDED, stage=f"{stored} conflicts{lists}{warnings}{behaviour}")
