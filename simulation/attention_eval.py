@@ -96,6 +96,7 @@ class AttentionReport:
     alert_accuracy: float
     n_alert: int
     confusion: pd.DataFrame
+    interaction_confusion: pd.DataFrame
 
     def markdown(self) -> str:
         return "\n".join(
@@ -111,6 +112,8 @@ class AttentionReport:
                 f"{self.looked_agreement:.0%}",
                 "per-step confusion (rows truth, columns estimate):",
                 self.confusion.to_string(),
+                "per-interaction confusion of the worst level held (rows truth, columns estimate):",
+                self.interaction_confusion.to_string(),
             ]
         )
 
@@ -167,6 +170,15 @@ class _Levels(TypedDict):
     alert_accuracy: float
     n_alert: int
     confusion: pd.DataFrame
+    interaction_confusion: pd.DataFrame
+
+
+def _confusion(truth: IntArray, estimate: IntArray) -> pd.DataFrame:
+    """3 x 3 counts, rows the true level, columns the estimated one (Safe, Watch, Risk)."""
+    names = ["Safe", "Watch", "Risk"]
+    counts = np.zeros((3, 3), np.int64)
+    np.add.at(counts, (truth, estimate), 1)
+    return pd.DataFrame(counts, index=names, columns=names)
 
 
 def _levels(traj: pd.DataFrame, truth: pd.DataFrame, ident: pd.DataFrame) -> _Levels:
@@ -217,10 +229,6 @@ def _levels(traj: pd.DataFrame, truth: pd.DataFrame, ident: pd.DataFrame) -> _Le
             looked.append(g.looked == e.looked)
     lt = np.concatenate(step_t) if step_t else np.zeros(0, np.int64)
     le = np.concatenate(step_e) if step_e else np.zeros(0, np.int64)
-    names = ["Safe", "Watch", "Risk"]
-    confusion = pd.DataFrame(0, index=names, columns=names)
-    for i, j in zip(lt.tolist(), le.tolist(), strict=True):
-        confusion.iloc[i, j] += 1
     wt, we = np.asarray(worst_t, np.int64), np.asarray(worst_e, np.int64)
     alert = (wt > 0) | (we > 0)
     return {
@@ -233,7 +241,8 @@ def _levels(traj: pd.DataFrame, truth: pd.DataFrame, ident: pd.DataFrame) -> _Le
         "n_interactions": len(worst_t),
         "alert_accuracy": float(np.mean(wt[alert] == we[alert])) if alert.any() else float("nan"),
         "n_alert": int(alert.sum()),
-        "confusion": confusion,
+        "confusion": _confusion(lt, le),
+        "interaction_confusion": _confusion(wt, we),
     }
 
 

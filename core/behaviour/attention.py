@@ -3,8 +3,10 @@
 For one pedestrian–vehicle interaction, on their common time steps (T):
 
 * **The vehicle's path** at step i is the polyline of the vehicle's positions from step i on (where it
-  is going; the interaction's later steps). The pedestrian **enters the path** at the first step whose
-  distance to that polyline is at most the vehicle's half width plus ``path_margin_m``.
+  is going; the interaction's later steps), continued ``path_ahead_m`` (10 m) straight on along its last
+  direction of travel: a vehicle that yields stops short of the crosswalk and the interaction may end before
+  it drives on, yet the crosswalk in front of it is where it is going. The pedestrian **enters the path** at
+  the first step whose distance to that polyline is at most the vehicle's half width plus ``path_margin_m``.
 * **Looking.** The bearing from the pedestrian to the vehicle is compared with the head heading
   (:mod:`.orientation`); the pedestrian *looks toward the vehicle* at a step where the two are within
   ``look_within_deg`` (45°: the eyes and the near periphery cover it) and the head's confidence is at least
@@ -19,10 +21,13 @@ For one pedestrian–vehicle interaction, on their common time steps (T):
   - **Risk**: the pedestrian is in the vehicle's path and the vehicle reaches them within ``risk_s``
     (3 s: the paper's "driver attention or action is required"; the time is the TTC when given, else the
     distance along the path over the vehicle's speed).
-  - **Watch**: not Risk, the vehicle reaches the pedestrian's point of the path within ``watch_s`` (8 s),
-    and the pedestrian is in the path, or within ``watch_distance_m`` (3 m) of it and *facing it*: the
-    body heading within ``facing_deg`` (60°) of the direction to the path's nearest point (without an
-    orientation estimate, the walking direction of a pedestrian moving at 0.3 m/s or more).
+  - **Watch**: not Risk, the vehicle could reach the pedestrian's point of the path within ``watch_s``
+    (8 s): at its speed, or from rest if the driver pulled away at ``pull_away_mps2`` (1.5 m/s², a car's
+    ordinary start: ``sqrt(2 d / a)``), whichever is sooner, so that a pedestrian in front of a stopped or
+    yielding vehicle is Watch whatever a few cm/s of speed noise say; and the pedestrian is in the path,
+    or within ``watch_distance_m`` (3 m) of it and *facing it*: the walking direction of a pedestrian
+    moving at ``moving_mps`` (0.3 m/s) or more, else the body heading, within ``facing_deg`` (60°) of the
+    direction to the path's nearest point (a standing pedestrian without an orientation is not facing it).
   - **Safe**: otherwise (parallel to the path or facing away, far from it, or the vehicle far away).
 
   The interaction's level is the worst level held for at least ``hold_s`` (0.5 s) in a row: a single step
@@ -60,6 +65,8 @@ class AttentionConfig:
     facing_deg: float = 60.0
     moving_mps: float = 0.3
     hold_s: float = 0.5
+    pull_away_mps2: float = 1.5
+    path_ahead_m: float = 10.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -103,11 +110,15 @@ def angle_diff_deg(a: FloatArray, b: FloatArray) -> FloatArray:
     return d
 
 
-def path_geometry(ped_xy: FloatArray, veh_xy: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """At each step i, the pedestrian's distance to the vehicle's path ahead (the polyline ``veh_xy[i:]``).
+def path_geometry(
+    ped_xy: FloatArray, veh_xy: FloatArray, ahead_m: float = 0.0
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """At each step i, the pedestrian's distance to the vehicle's path ahead: the polyline ``veh_xy[i:]``, then
+    ``ahead_m`` metres straight on along the vehicle's last direction of travel (its last displacement of 0.5 m
+    or more; none if it never moved that far).
 
     Args:
-        ped_xy, veh_xy: (T, 2) plan metres on common steps.
+        ped_xy, veh_xy: (T, 2) plan metres on common steps. ahead_m: metres.
 
     Returns:
         ``(distance (T,) m, along (T,) m of path from the vehicle to the nearest point, nearest (T, 2))``.
@@ -117,14 +128,21 @@ def path_geometry(ped_xy: FloatArray, veh_xy: FloatArray) -> tuple[FloatArray, F
     dist, along, nearest = np.full(n, np.inf), np.zeros(n), veh_xy.copy()
     if n == 0:
         return dist, along, nearest
-    seg_a, seg_b = veh_xy[:-1], veh_xy[1:]
+    path = veh_xy
+    if ahead_m > 0:
+        step = veh_xy[-1] - veh_xy
+        moved = np.flatnonzero(np.hypot(step[:, 0], step[:, 1]) >= 0.5)
+        if moved.size:
+            direction = step[moved[-1]] / np.hypot(*step[moved[-1]])
+            path = np.vstack([veh_xy, veh_xy[-1] + ahead_m * direction])
+    seg_a, seg_b = path[:-1], path[1:]
     seg = seg_b - seg_a
     seg_len = np.hypot(seg[:, 0], seg[:, 1])
     cum = np.concatenate([[0.0], np.cumsum(seg_len)])
     for i in range(n):
         p = ped_xy[i]
         best, best_s, best_q = float(np.hypot(*(p - veh_xy[i]))), 0.0, veh_xy[i]
-        if i < n - 1:
+        if i < len(seg_a):
             a, d, length = seg_a[i:], seg[i:], seg_len[i:]
             with np.errstate(invalid="ignore", divide="ignore"):
                 u = np.clip(np.einsum("ki,ki->k", p - a, d) / np.maximum(length**2, 1e-12), 0.0, 1.0)
@@ -164,7 +182,7 @@ def analyse(
     with np.errstate(invalid="ignore"):
         known = np.isfinite(head_deg) & (np.nan_to_num(head_conf) >= cfg.min_conf)
         looking = known & (angle_diff_deg(head_deg, bearing) <= cfg.look_within_deg)
-    dist, along, nearest = path_geometry(ped_xy, veh_xy)
+    dist, along, nearest = path_geometry(ped_xy, veh_xy, cfg.path_ahead_m)
     in_path = dist <= veh_half_width + cfg.path_margin_m
     with np.errstate(divide="ignore"):
         reach = along / np.maximum(veh_speed, 0.1)
@@ -174,12 +192,17 @@ def analyse(
     to_path_deg = np.degrees(np.arctan2(to_path[:, 1], to_path[:, 0])) if n else np.zeros(0)
     walking = np.hypot(ped_velocity[:, 0], ped_velocity[:, 1]) >= cfg.moving_mps if n else np.zeros(0, bool)
     walk_deg = np.degrees(np.arctan2(ped_velocity[:, 1], ped_velocity[:, 0])) if n else np.zeros(0)
-    facing_deg = np.where(np.isfinite(body_deg), body_deg, np.where(walking, walk_deg, np.nan))
+    # Walking, the track's direction of travel says where the pedestrian is going (and is steadier than the
+    # shoulders' normal, p90 error about 60 degrees); standing, only the body's orientation can.
+    facing_deg = np.where(walking, walk_deg, body_deg)
     with np.errstate(invalid="ignore"):
         facing = angle_diff_deg(facing_deg, to_path_deg) <= cfg.facing_deg
     level = np.full(n, SAFE, np.int64)
     near = (dist <= cfg.watch_distance_m) & facing
-    level[(in_path | near) & (reach <= cfg.watch_s)] = WATCH
+    # Watch: at its speed, or from rest if the driver pulled away (a stopped or yielding vehicle's time at its
+    # speed is along / 0.1 m/s, decided by a few cm/s of speed noise); Risk keeps the time at its speed.
+    watch_reach = np.minimum(reach, np.sqrt(2.0 * along / cfg.pull_away_mps2))
+    level[(in_path | near) & (watch_reach <= cfg.watch_s)] = WATCH
     level[in_path & (reach <= cfg.risk_s)] = RISK
     entry = int(np.argmax(in_path)) if in_path.any() else None
     looked: bool | None = None
