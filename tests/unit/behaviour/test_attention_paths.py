@@ -5,12 +5,13 @@ walking pedestrian faces where they walk (docs/pedestrian-attention.md)."""
 from __future__ import annotations
 
 import numpy as np
+import numpy.typing as npt
 import pytest
 
-from core.behaviour.attention import RISK, SAFE, WATCH, AttentionConfig, analyse, path_geometry
+from core.behaviour.attention import RISK, SAFE, WATCH, Attention, AttentionConfig, analyse, path_geometry
 
 DT = 0.1
-T = np.arange(100) * DT  # 10 s
+T: npt.NDArray[np.float64] = np.arange(100, dtype=np.float64) * DT  # 10 s
 
 
 def test_the_path_continues_straight_on_beyond_the_last_position() -> None:
@@ -27,9 +28,10 @@ def test_the_path_continues_straight_on_beyond_the_last_position() -> None:
     assert path_geometry(ped, still, ahead_m=10.0)[0][1] == pytest.approx(np.hypot(4.9, 1.0))
 
 
-def _yielding(speed_noise: np.ndarray) -> tuple:
+def _yielding(speed_noise: np.ndarray, config: AttentionConfig | None = None) -> Attention:
     """A car drives east along y = 0 and stops with its centre at x = -4 (short of a crosswalk at x = 0) at
-    t = 2 s, and stays; a pedestrian crosses the crosswalk northbound at 1.4 m/s from y = -4 from t = 2 s."""
+    t = 2 s, and stays; a pedestrian crosses the crosswalk northbound at 1.4 m/s from y = -4 from t = 2 s: their
+    attention analysis."""
     x = np.where(T < 2.0, -4.0 - 5.0 * (2.0 - T), -4.0)
     car = np.column_stack([x, np.zeros_like(T)])
     speed = np.where(T < 2.0, 5.0, speed_noise)
@@ -37,19 +39,19 @@ def _yielding(speed_noise: np.ndarray) -> tuple:
     ped = np.column_stack([np.zeros_like(T), y])
     vel = np.column_stack([np.zeros_like(T), np.where(T < 2.0, 0.0, 1.4)])
     body = np.full_like(T, 90.0)
-    return T, ped, vel, body, body, np.full_like(T, 0.9), car, speed, 0.9
+    return analyse(T, ped, vel, body, body, np.full_like(T, 0.9), car, speed, 0.9, config=config)
 
 
 def test_a_pedestrian_in_front_of_a_yielding_car_is_watch_whatever_its_speed_noise() -> None:
-    stopped = analyse(*_yielding(np.zeros_like(T)))
-    noisy = analyse(*_yielding(np.where(np.arange(T.size) % 2 == 0, 0.0, 0.15)))
+    stopped = _yielding(np.zeros_like(T))
+    noisy = _yielding(np.where(np.arange(T.size) % 2 == 0, 0.0, 0.15))
     for a in (stopped, noisy):
         assert a.entry is not None  # in front of the car: on its way through the crosswalk
         assert T[a.entry] == pytest.approx(2.0 + (4.0 - 1.4) / 1.4, abs=DT)
         assert a.worst == WATCH  # not Risk: the car is not moving toward them
     np.testing.assert_array_equal(stopped.level, noisy.level)
     # Without the path's continuation the crossing is 4 m from the stopped car: never in its path.
-    short = analyse(*_yielding(np.zeros_like(T)), config=AttentionConfig(path_ahead_m=0.0))
+    short = _yielding(np.zeros_like(T), AttentionConfig(path_ahead_m=0.0))
     assert short.entry is None
 
 
