@@ -48,6 +48,7 @@ import numpy.typing as npt
 
 from ..classes import CLASS_GROUP, CLASSES
 from .detections import DetectionTable, FloatArray, IntArray
+from .pairs import key_pairs
 from .projection import PlanDetections
 from .stamps import STAMP_TOLERANCE_S, restamp, shift_table, stamped_offset
 
@@ -187,26 +188,6 @@ class OffsetsEstimate:
 # Points
 
 
-def _pairs(key_a: IntArray, key_b: IntArray) -> tuple[IntArray, IntArray]:
-    """All index pairs ``(i, j)`` with ``key_a[i] == key_b[j]`` (any order of the keys)."""
-    oa = np.argsort(key_a, kind="stable")
-    ob = np.argsort(key_b, kind="stable")
-    sa, sb = key_a[oa], key_b[ob]
-    keys, start_a, count_a = np.unique(sa, return_index=True, return_counts=True)
-    lo = np.searchsorted(sb, keys, side="left")
-    count_b = np.searchsorted(sb, keys, side="right") - lo
-    n = count_a * count_b
-    total = int(n.sum())
-    if total == 0:
-        empty = np.zeros(0, np.int64)
-        return empty, empty
-    q = np.repeat(np.arange(keys.size), n)
-    r = np.arange(total) - np.repeat(np.cumsum(n) - n, n)
-    ia: IntArray = oa[start_a[q] + r // count_b[q]]
-    ib: IntArray = ob[lo[q] + r % count_b[q]]
-    return ia, ib
-
-
 def _first_per(index: IntArray, order_key: FloatArray) -> tuple[IntArray, IntArray]:
     """For each distinct ``index`` value, the position (into the arrays) of its smallest ``order_key``."""
     order = np.lexsort((order_key, index))
@@ -224,7 +205,7 @@ def _velocities(
     if frame.size == 0 or frame_t.size < 2:
         return velocity
     n_groups = int(group.max()) + 1
-    a, b = _pairs(frame * n_groups + group, (frame - 1) * n_groups + group)  # a in frame k, b in frame k + 1
+    a, b = key_pairs(frame * n_groups + group, (frame - 1) * n_groups + group)  # a in frame k, b in frame k + 1
     if a.size == 0:
         return velocity
     dt = frame_t[frame[b]] - frame_t[frame[a]]
@@ -349,7 +330,7 @@ def _residual(pair: _Pair, shift: float) -> tuple[float, int, int]:
     if a_rows.size == 0:
         return math.nan, 0, 0
     g = pair.n_groups
-    ia, ib = _pairs(k_of_frame[ref.frame[a_rows]] * g + ref.group[a_rows], cam.frame * g + cam.group)
+    ia, ib = key_pairs(k_of_frame[ref.frame[a_rows]] * g + ref.group[a_rows], cam.frame * g + cam.group)
     ia = a_rows[ia]
     lead = ref.frame_t[ref.frame[ia]] - shift - cam.frame_t[cam.frame[ib]]  # (pairs,) seconds to move along v
     predicted = cam.xy[ib] + cam.velocity[ib] * lead[:, None]

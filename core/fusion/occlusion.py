@@ -22,27 +22,10 @@ from __future__ import annotations
 import numpy as np
 
 from .detections import FloatArray, IntArray
+from .pairs import key_pairs
 
 #: Pairs of boxes handled at once (memory: a few arrays of this many float64).
 _PAIR_CHUNK = 2_000_000
-
-
-def _pairs_within_groups(group: IntArray) -> tuple[IntArray, IntArray]:
-    """All ordered pairs ``(i, j)``, ``i != j``, of rows that share a value of ``group`` (N,), sorted.
-
-    ``group`` must be non-decreasing (rows of one frame are consecutive)."""
-    n = group.shape[0]
-    if n == 0:
-        return np.zeros(0, np.int64), np.zeros(0, np.int64)
-    starts = np.flatnonzero(np.r_[True, group[1:] != group[:-1]])
-    sizes = np.diff(np.r_[starts, n])
-    row_start = np.repeat(starts, sizes)
-    row_size = np.repeat(sizes, sizes)
-    i = np.repeat(np.arange(n, dtype=np.int64), row_size)
-    offset = np.arange(i.shape[0], dtype=np.int64) - np.repeat(np.cumsum(row_size) - row_size, row_size)
-    j = np.repeat(row_start, row_size) + offset
-    keep = i != j
-    return i[keep], j[keep]
 
 
 def edge_cover(box: FloatArray, frame: IntArray, margin_px: float = 3.0) -> FloatArray:
@@ -65,12 +48,12 @@ def edge_cover(box: FloatArray, frame: IntArray, margin_px: float = 3.0) -> Floa
     out = np.zeros((n, 4))
     if n < 2:
         return out
-    order = np.argsort(frame, kind="stable")
-    sorted_box = box[order]
-    i_all, j_all = _pairs_within_groups(np.asarray(frame)[order])
+    i_all, j_all = key_pairs(np.asarray(frame), np.asarray(frame))
+    keep = i_all != j_all
+    i_all, j_all = i_all[keep], j_all[keep]
     for a in range(0, i_all.shape[0], _PAIR_CHUNK):
         i, j = i_all[a : a + _PAIR_CHUNK], j_all[a : a + _PAIR_CHUNK]
-        bi, bj = sorted_box[i], sorted_box[j]
+        bi, bj = box[i], box[j]
         nearer = bj[:, 3] > bi[:, 3]
         w = np.maximum(bi[:, 2] - bi[:, 0], 1e-9)
         h = np.maximum(bi[:, 3] - bi[:, 1], 1e-9)
@@ -84,6 +67,4 @@ def edge_cover(box: FloatArray, frame: IntArray, margin_px: float = 3.0) -> Floa
         ):
             covered = np.where(nearer & (lo - margin_px <= at) & (at <= hi + margin_px), np.clip(share, 0.0, 1.0), 0.0)
             np.maximum.at(out[:, edge], i, covered)
-    result = np.empty_like(out)
-    result[order] = out
-    return result
+    return out
