@@ -29,6 +29,13 @@ off exactly by the mean of a forward and a backward rate limiter (each keeps eve
 bound, so their mean does too, without the lag of one direction). The bounds sit a little inside
 the plausibility bounds of :mod:`core.measures.support`, so a tracked vehicle never "turns faster
 than it can": the turn it makes is spread over the time the vehicle needs for it.
+
+On a regular time grid (``steering=True``: the resampled trajectories) the rate of turn itself changes
+only as fast as a driver turns the wheels: a second-difference prior of 1-sigma ``v · steer_rate /
+wheelbase`` per step (:attr:`HeadingConfig.steer_rate_rad_s`; the banded system gets a third band),
+stiffened where broken as the turn bound is. Without it a car passing a queue, whose boxes the queue
+cuts, swung 10–18° out of its lane and back within half a second, and its straight-line prediction
+"hit" the next lane.
 """
 
 from __future__ import annotations
@@ -68,8 +75,9 @@ class HeadingConfig:
             the steering wheel with a 15:1 ratio, beyond an evasive manoeuvre's; a bound, not a
             typical rate). With the classes given, the
             heading's change of rate from step to step is a prior of 1-sigma ``v * steer_rate /
-            wheelbase`` rad/s² (a bicycle model's yaw acceleration at speed ``v``, rad/s²): a vehicle
-            cannot swing 12° out and back within a second, however its boxes wander. None = off.
+            wheelbase`` rad/s² (a bicycle model's yaw acceleration at speed ``v``, rad/s²): a car at
+            8 m/s cannot swing 12° out and back within half a second (at most ~3°), however its boxes
+            wander. None = off.
         wheelbase_m: per class, metres (persons: no such prior).
         min_yaw_accel_rad_s2: floor of that 1-sigma, rad/s² (a standing vehicle's rate is not frozen).
     """
