@@ -51,9 +51,6 @@ from video_ingest.models import Clip, DetectionsFile, Study
 
 log = logging.getLogger(__name__)
 
-#: A correction smaller than this is no correction (the file keeps 0.1 ms).
-NEGLIGIBLE_S = 5e-4
-
 
 def offsets_name(study: Study) -> str:
     """Where the study's offsets file is stored (media storage)."""
@@ -191,9 +188,8 @@ class OffsetsPanel:
 
     @property
     def can_apply(self) -> bool:
-        """A confident estimate differs from a typed offset (by any amount worth writing)."""
-        return any(r.confident and r.correction_s is not None and abs(r.correction_s) >= NEGLIGIBLE_S
-                   for r in self.rows)  # fmt: skip
+        """A confident estimate differs from a typed offset by more than a frame (what "Apply" moves)."""
+        return any(r.disagrees for r in self.rows)
 
 
 def _corrections(study: Study, doc: OffsetsFile) -> dict[str, tuple[float, list[Clip]]]:
@@ -255,7 +251,12 @@ def offsets_panel(*, study: Study) -> OffsetsPanel | None:
 
 @transaction.atomic
 def study_offsets_apply(*, study: Study) -> dict[str, float]:
-    """Move each confidently estimated camera's clips' offsets by its correction; returns the corrections (s).
+    """Move the clips' offsets of each camera whose confident estimate differs from them by more than a frame
+    by its correction; returns the corrections (s).
+
+    A difference within a frame is left as typed: it is within what the estimate itself is off on the demo
+    (up to 31 ms at 10 fps, docs/clock-offsets.md), so applying it would move a right offset as often as a wrong
+    one.
 
     Refused (ValidationError) while an analysis of the study is queued or running, or with no estimate to apply.
     The caller starts the analysis again (it re-uses the detections: their fingerprint holds no offset).
@@ -267,15 +268,17 @@ def study_offsets_apply(*, study: Study) -> dict[str, float]:
     doc = study_offsets_refresh(study=study) or study_offsets_read(study=study)
     if doc is None:
         raise ValidationError("There is no estimate of the clock offsets yet: it is made once the clips are detected.")
-    config = OffsetConfig()
+    panel = offsets_panel(study=study)
+    wrong = {r.camera for r in panel.warnings} if panel is not None else set()
     applied: dict[str, float] = {}
     for name, (correction, clips) in _corrections(study, doc).items():
-        clock = doc.cameras[name]
-        if clock.confidence < config.confident or abs(correction) < NEGLIGIBLE_S:
+        if name not in wrong:
             continue
         for clip in clips:
             Clip.objects.filter(pk=clip.pk).update(start_offset_s=round(float(clip.start_offset_s) + correction, 4))
         applied[name] = correction
     if not applied:
-        raise ValidationError("No confident estimate differs from the typed offsets: nothing to apply.")
+        raise ValidationError(
+            "No confident estimate differs from the typed offsets by more than a frame: nothing to apply."
+        )
     return applied

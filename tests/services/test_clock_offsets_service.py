@@ -75,11 +75,25 @@ def test_the_panel_warns_of_the_typed_offset_off_by_more_than_a_frame_and_apply_
     assert panel.can_apply
     applied = study_offsets_apply(study=wrong_study)
     assert applied["cam2"] == pytest.approx(-0.52, abs=1 / FPS)
+    assert set(applied) == {"cam2"}  # cam3's estimate is within a frame of its typed offset: left as typed
     assert _offsets(wrong_study)["cam2"] == pytest.approx(HARNESS_TRUE["cam2"], abs=1 / FPS)
+    assert _offsets(wrong_study)["cam3"] == WRONG["cam3"]
     assert offsets_panel(study=wrong_study).warnings == []
     after = study_offsets_refresh(study=wrong_study)  # estimated again on the corrected offsets: no warning
     assert after is not None
     assert abs(after.cameras["cam2"].correction_s or 0.0) < 1 / FPS
+
+
+def test_differences_within_a_frame_are_left_as_typed(north_team, files, demo_clip) -> None:
+    # The true offsets typed, each a few milliseconds from its estimate: no warning, nothing to apply.
+    right = offsets_study(north_team, files, demo_clip, typed=dict(HARNESS_TRUE), site_name="Right")
+    study_offsets_refresh(study=right)
+    panel = offsets_panel(study=right)
+    assert panel is not None and panel.warnings == [] and not panel.can_apply
+    assert any(r.correction_s for r in panel.rows if not r.reference)  # the estimates do differ, by under a frame
+    with pytest.raises(ValidationError, match="more than a frame: nothing to apply"):
+        study_offsets_apply(study=right)
+    assert _offsets(right) == pytest.approx(HARNESS_TRUE)
 
 
 def test_the_apply_is_refused_while_an_analysis_runs_and_without_an_estimate(
