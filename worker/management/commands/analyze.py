@@ -14,15 +14,12 @@ from __future__ import annotations
 import json
 import math
 from pathlib import Path
-from typing import Any, cast
+from typing import Any
 
 from django.conf import settings
 from django.core.management.base import BaseCommand, CommandError, CommandParser
 
-from calibration.nominal import with_nominal_lens
 from calibration.site_file import SiteFileError, parse_site_file, site_file_dict
-from core.fusion.detections import DetectionsError, concat_tables, table_from_records
-from core.fusion.mapping import CalibrationError, GroundMapping, mappings_from_site
 from core.measures import (
     MovementsFileError,
     TrajectoryError,
@@ -35,11 +32,12 @@ from core.measures import (
     write_summary,
     zones_from_site,
 )
-from core.perception import PerceptionError, detect_clip, read_detections, write_detections
+from core.perception import PerceptionError, detect_clip, write_detections
 from core.spreadsheet import spreadsheet_safe
 from core.tracking.pipeline import run_chunked
 from core.tracking.trajectories import write_trajectories
 from video_ingest.inputs import MAX_OFFSET_S
+from worker.management.commands._detections_input import site_detections
 from worker.stages.detect import lens_for_views, perception_config
 from worker.stages.measures import movements_file
 
@@ -140,20 +138,9 @@ class Command(BaseCommand):
             detections[camera] = target
         if not detections:
             raise CommandError("Give at least one --detections CAMERA=FILE or --video CAMERA=VIDEO.")
-        unknown = sorted(set(detections) - {c.name for c in spec.cameras})
-        if unknown:
-            raise CommandError(f"The site file has no camera {', '.join(unknown)}.")
-        try:
-            tables = [
-                table_from_records(read_detections(path), source=path.name, camera=camera)
-                for camera, path in detections.items()
-            ]
-            cameras = [with_nominal_lens(c) for c in site["cameras"] if c["name"] in detections]
-            mappings = cast(dict[str, GroundMapping], mappings_from_site({"cameras": cameras}))
-        except (DetectionsError, PerceptionError, CalibrationError) as exc:
-            raise CommandError(str(exc)) from exc
+        detections_table, mappings = site_detections(site, {c.name for c in spec.cameras}, detections)
         trajectories, summary, _ = run_chunked(  # chunked as the worker's tracking stage is
-            concat_tables(tables),
+            detections_table,
             mappings,
             chunk_s=settings.TRACKING_CHUNK_SECONDS,
             overlap_s=settings.TRACKING_OVERLAP_SECONDS,

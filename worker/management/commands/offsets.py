@@ -12,18 +12,16 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Any, cast
+from typing import Any
 
 from django.core.management.base import BaseCommand, CommandError, CommandParser
 
-from calibration.nominal import with_nominal_lens
 from calibration.site_file import SiteFileError, parse_site_file, site_file_dict
 from core.fusion.clock_offsets import OffsetConfig, camera_points, disagrees, estimate_offsets, stamped_offset
-from core.fusion.detections import DetectionsError, concat_tables, table_from_records
-from core.fusion.mapping import CalibrationError, GroundMapping, mappings_from_site
+from core.fusion.mapping import CalibrationError
 from core.fusion.offsets_file import offsets_document, write_offsets
 from core.fusion.projection import project_detections
-from core.perception import PerceptionError, read_detections
+from worker.management.commands._detections_input import site_detections
 from worker.management.commands.analyze import named_paths
 
 
@@ -54,22 +52,13 @@ class Command(BaseCommand):
         detections = named_paths(options["detections"], "--detections")
         if len(detections) < 2:
             raise CommandError("Give the detections of at least two cameras: --detections CAMERA=FILE, twice or more.")
-        unknown = sorted(set(detections) - {c.name for c in spec.cameras})
-        if unknown:
-            raise CommandError(f"The site file has no camera {', '.join(unknown)}.")
         reference = options["reference"]
         if reference is not None and reference not in detections:
             raise CommandError(f"--reference {reference}: give its detections too (--detections {reference}=FILE).")
+        table, mappings = site_detections(site, {c.name for c in spec.cameras}, detections)
         try:
-            tables = [
-                table_from_records(read_detections(path), source=path.name, camera=camera)
-                for camera, path in detections.items()
-            ]
-            cameras = [with_nominal_lens(c) for c in site["cameras"] if c["name"] in detections]
-            mappings = cast(dict[str, GroundMapping], mappings_from_site({"cameras": cameras}))
-            table = concat_tables(tables)
             plan = project_detections(table, mappings)
-        except (DetectionsError, PerceptionError, CalibrationError) as exc:
+        except CalibrationError as exc:
             raise CommandError(str(exc)) from exc
         typed = {name: stamped_offset(table, i) for i, name in enumerate(table.cameras)}
         config = OffsetConfig(max_offset_s=max_offset)
