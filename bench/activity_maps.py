@@ -30,6 +30,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from page_timing import timed_get
 
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
@@ -100,14 +101,6 @@ def build(args: argparse.Namespace):
     return user, site
 
 
-def timed(client, url: str) -> tuple[float, bytes]:
-    start = time.perf_counter()
-    response = client.get(url)
-    body = response.content
-    assert response.status_code == 200, (url, response.status_code)
-    return time.perf_counter() - start, body
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--studies", type=int, default=30)
@@ -128,8 +121,8 @@ def main() -> None:
         client = Client()
         client.force_login(user)
         url = f"/sites/{site.pk}/activity/"
-        cold, body = timed(client, url)
-        warm = [timed(client, url)[0] for _ in range(args.repeat)]
+        cold, body = timed_get(client, url)
+        warm = [timed_get(client, url)[0] for _ in range(args.repeat)]
         assert f"All {args.studies} analysed".encode() in body
         print(
             f"\n{args.studies} studies × {args.hours:g} h; Django test client, warm = best / median of {args.repeat}\n"

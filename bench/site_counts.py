@@ -32,6 +32,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from page_timing import timed_get
 
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
@@ -125,14 +126,6 @@ def build(args: argparse.Namespace):
     return user, site
 
 
-def timed(client, url: str) -> tuple[float, bytes]:
-    start = time.perf_counter()
-    response = client.get(url)
-    body = response.content
-    assert response.status_code == 200, (url, response.status_code)
-    return time.perf_counter() - start, body
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--studies", type=int, default=30)
@@ -142,6 +135,8 @@ def main() -> None:
     parser.add_argument("--repeat", type=int, default=7)
     parser.add_argument("--seed", type=int, default=1)
     args = parser.parse_args()
+    if round(args.hours * 4) < 1:
+        parser.error("--hours must cover at least one 15-minute count interval (0.25 h)")
     import django
     from django.db import connection
     from django.test.utils import CaptureQueriesContext, setup_test_environment
@@ -163,10 +158,10 @@ def main() -> None:
             ("the same, confirmed only", f"/sites/{site.pk}/counts/?scope=confirmed"),
             ("site counts CSV", f"/sites/{site.pk}/counts.csv"),
         ):
-            cold, body = timed(client, url)
-            warm = [timed(client, url)[0] for _ in range(args.repeat)]
+            cold, body = timed_get(client, url)
+            warm = [timed_get(client, url)[0] for _ in range(args.repeat)]
             with CaptureQueriesContext(connection) as queries:
-                timed(client, url)
+                timed_get(client, url)
             assert b"no counts:" not in body, "a study was read without its summary"
             print(f"| {name} | {cold:.3f} | {min(warm):.3f} | {statistics.median(warm):.3f} | {len(queries)} | "
                   f"{len(body) / 1e3:.0f} kB |")  # fmt: skip
