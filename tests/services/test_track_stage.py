@@ -13,18 +13,15 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-from django.core.files.base import ContentFile
 
-from calibration.services import site_import
 from conflicts.models import StudyResults, Track
 from core.fusion.detections import concat_tables, table_from_records
 from jobs.models import Job
 from jobs.runner import run_job
 from jobs.services import job_create
 from simulation import Scene, congested, evaluate, generate_scene, write_scene
-from video_ingest.models import Clip, DetectionsFile
-from video_ingest.services import study_create
-from video_ingest.uploads import clip_create_from_file
+from tests.offsets_study_factory import offsets_study
+from video_ingest.models import DetectionsFile
 from worker.stages.measures import study_conflicts
 from worker.stages.track import study_track
 
@@ -43,30 +40,9 @@ def scene_files(scene: Scene, tmp_path_factory) -> dict[str, Path]:
 
 @pytest.fixture
 def scene_study(north_team, scene: Scene, scene_files: dict[str, Path], demo_clip: Path):
-    import datetime as dt
-
     # Each clip typed with the offset its detections were stamped with (tracking stamps them with the clip's).
     typed = {rig.name: rig.start_s + rig.clock_error_s for rig in scene.rigs}
-
-    site = site_import(team=north_team, data=json.loads(scene_files["site"].read_text()))
-    study = study_create(site=site, name="Synthetic", recorded_on=dt.date(2026, 3, 10), start_time=dt.time(8, 0))
-    for camera in site.cameras.all():
-        clip, _job = clip_create_from_file(
-            study=study,
-            camera=camera,
-            source=demo_clip,
-            original_name=f"{camera.name}.avi",
-            start_offset_s=typed[camera.name],
-            user=None,
-            move=False,
-            enqueue=False,
-        )
-        Clip.objects.filter(pk=clip.pk).update(status=Clip.Status.VALID)
-        stored = DetectionsFile(
-            clip=clip, fingerprint=f"scene-{camera.name}", frame_count=0, object_count=0, seconds=0.0
-        )
-        stored.file.save(f"{camera.name}.jsonl", ContentFile(scene_files[camera.name].read_bytes()), save=True)
-    return study
+    return offsets_study(north_team, scene_files, demo_clip, typed=typed, seconds=20.0)
 
 
 def _run(study, kind: str, service) -> Job:
