@@ -24,7 +24,6 @@ import json
 import time
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import TypedDict
 
 import numpy as np
 import numpy.typing as npt
@@ -79,15 +78,9 @@ def camera_keypoints(name: str, r: Rendered) -> CameraKeypoints:
 
 
 @dataclass(frozen=True)
-class AttentionReport:
-    """The scores of one scene (see the module docstring)."""
+class LevelScores:
+    """How the Safe / Watch / Risk levels and the "looked" flag of the tracks agree with the truth's."""
 
-    seed: int
-    body_median_deg: float
-    body_p90_deg: float
-    head_median_deg: float
-    coverage: float
-    n_steps: int
     step_accuracy: float
     balanced_accuracy: float
     interaction_accuracy: float
@@ -98,22 +91,36 @@ class AttentionReport:
     confusion: pd.DataFrame
     interaction_confusion: pd.DataFrame
 
+
+@dataclass(frozen=True)
+class AttentionReport:
+    """The scores of one scene (see the module docstring): orientation errors and the levels' agreement."""
+
+    seed: int
+    body_median_deg: float
+    body_p90_deg: float
+    head_median_deg: float
+    coverage: float
+    n_steps: int
+    levels: LevelScores
+
     def markdown(self) -> str:
+        lv = self.levels
         return "\n".join(
             [
                 f"seed {self.seed}: body orientation error median {self.body_median_deg:.1f}° "
                 f"(p90 {self.body_p90_deg:.1f}°, target ≤ {BODY_ERROR_TARGET_DEG:g}°), head median "
                 f"{self.head_median_deg:.1f}°, coverage {self.coverage:.0%} of {self.n_steps} matched pedestrian steps",
-                f"Safe/Watch/Risk accuracy per step {self.step_accuracy:.3f} (balanced over the three levels "
-                f"{self.balanced_accuracy:.3f}), per interaction "
-                f"{self.interaction_accuracy:.3f} (target ≥ {LEVEL_ACCURACY_TARGET}) over {self.n_interactions} "
-                f"pedestrian-vehicle interactions; over the {self.n_alert} interactions that are Watch or Risk in the "
-                f"truth or the estimate: {self.alert_accuracy:.3f}; 'looked before stepping out' agrees in "
-                f"{self.looked_agreement:.0%}",
+                f"Safe/Watch/Risk accuracy per step {lv.step_accuracy:.3f} (balanced over the three levels "
+                f"{lv.balanced_accuracy:.3f}), per interaction "
+                f"{lv.interaction_accuracy:.3f} (target ≥ {LEVEL_ACCURACY_TARGET}) over {lv.n_interactions} "
+                f"pedestrian-vehicle interactions; over the {lv.n_alert} interactions that are Watch or Risk in the "
+                f"truth or the estimate: {lv.alert_accuracy:.3f}; 'looked before stepping out' agrees in "
+                f"{lv.looked_agreement:.0%}",
                 "per-step confusion (rows truth, columns estimate):",
-                self.confusion.to_string(),
+                lv.confusion.to_string(),
                 "per-interaction confusion of the worst level held (rows truth, columns estimate):",
-                self.interaction_confusion.to_string(),
+                lv.interaction_confusion.to_string(),
             ]
         )
 
@@ -157,20 +164,8 @@ def evaluate_attention(seed: int = 21, duration_s: float = 180.0) -> AttentionRe
         head_median_deg=float(np.nanmedian(head_err)) if np.isfinite(head_err).any() else float("nan"),
         coverage=float(known.mean()) if known.size else 0.0,
         n_steps=int(known.size),
-        **levels,
+        levels=levels,
     )
-
-
-class _Levels(TypedDict):
-    step_accuracy: float
-    balanced_accuracy: float
-    interaction_accuracy: float
-    looked_agreement: float
-    n_interactions: int
-    alert_accuracy: float
-    n_alert: int
-    confusion: pd.DataFrame
-    interaction_confusion: pd.DataFrame
 
 
 def _confusion(truth: IntArray, estimate: IntArray) -> pd.DataFrame:
@@ -181,7 +176,7 @@ def _confusion(truth: IntArray, estimate: IntArray) -> pd.DataFrame:
     return pd.DataFrame(counts, index=names, columns=names)
 
 
-def _levels(traj: pd.DataFrame, truth: pd.DataFrame, ident: pd.DataFrame) -> _Levels:
+def _levels(traj: pd.DataFrame, truth: pd.DataFrame, ident: pd.DataFrame) -> LevelScores:
     """Safe / Watch / Risk and "looked" agreement over the tracks' pedestrian-vehicle interactions."""
     est = trajectories_from_frame(traj)
     settings = replace(ConflictSettings(), max_distance_m=25.0)
@@ -231,19 +226,19 @@ def _levels(traj: pd.DataFrame, truth: pd.DataFrame, ident: pd.DataFrame) -> _Le
     le = np.concatenate(step_e) if step_e else np.zeros(0, np.int64)
     wt, we = np.asarray(worst_t, np.int64), np.asarray(worst_e, np.int64)
     alert = (wt > 0) | (we > 0)
-    return {
-        "step_accuracy": float(np.mean(lt == le)) if lt.size else float("nan"),
-        "balanced_accuracy": float(np.mean([np.mean(le[lt == k] == k) for k in range(3) if (lt == k).any()]))
+    return LevelScores(
+        step_accuracy=float(np.mean(lt == le)) if lt.size else float("nan"),
+        balanced_accuracy=float(np.mean([np.mean(le[lt == k] == k) for k in range(3) if (lt == k).any()]))
         if lt.size
         else float("nan"),
-        "interaction_accuracy": float(np.mean(np.equal(worst_t, worst_e))) if worst_t else float("nan"),
-        "looked_agreement": float(np.mean(looked)) if looked else float("nan"),
-        "n_interactions": len(worst_t),
-        "alert_accuracy": float(np.mean(wt[alert] == we[alert])) if alert.any() else float("nan"),
-        "n_alert": int(alert.sum()),
-        "confusion": _confusion(lt, le),
-        "interaction_confusion": _confusion(wt, we),
-    }
+        interaction_accuracy=float(np.mean(np.equal(worst_t, worst_e))) if worst_t else float("nan"),
+        looked_agreement=float(np.mean(looked)) if looked else float("nan"),
+        n_interactions=len(worst_t),
+        alert_accuracy=float(np.mean(wt[alert] == we[alert])) if alert.any() else float("nan"),
+        n_alert=int(alert.sum()),
+        confusion=_confusion(lt, le),
+        interaction_confusion=_confusion(wt, we),
+    )
 
 
 def _common_rows(est: Trajectories, a: int, b: int, s0: int, s1: int) -> tuple[IntArray, IntArray]:
