@@ -71,8 +71,70 @@ class Path:
         return np.stack([x, y], axis=-1), h
 
 
+#: Share of a turn's angle taken in each of its two transition curves (clothoids, curvature linear in arc
+#: length). A steered vehicle cannot jump from straight to a circle: its curvature builds up at the rate the
+#: driver turns the wheel, and the tracking's steering-rate prior expects exactly that.
+TRANSITION_SHARE = 0.3
+
+
+def _unit_turn(turn: float, share: float) -> tuple[FloatArray, FloatArray, FloatArray, float]:
+    """The transition-arc-transition turn of peak curvature 1/m from the origin heading east (left turn).
+
+    Returns arc lengths (n,), headings (n,), points (n, 2) and the tangent length (the start to the
+    intersection of the entry and exit lines), metres."""
+    # A transition of length Lt turns Lt / 2 at unit peak curvature, the arc La turns La.
+    lt, la = 2.0 * share * abs(turn), (1.0 - 2.0 * share) * abs(turn)
+    u = np.linspace(0.0, 2 * lt + la, 4001)
+    kappa = np.clip(np.minimum(u, 2 * lt + la - u) / lt, 0.0, 1.0) if lt > 0 else np.ones_like(u)
+    ds = np.diff(u)
+    head = np.concatenate([[0.0], np.cumsum(0.5 * (kappa[1:] + kappa[:-1]) * ds)])
+    mid = head[:-1] + 0.5 * np.diff(head)
+    xy = np.column_stack(
+        [np.concatenate([[0.0], np.cumsum(np.cos(mid) * ds)]), np.concatenate([[0.0], np.cumsum(np.sin(mid) * ds)])]
+    )
+    # The entry line (y = 0) meets the exit line, through the end point at heading |turn|, at x = X - Y / tan.
+    tangent = float(xy[-1, 0] - xy[-1, 1] / np.tan(abs(turn)))
+    return u, head, xy, tangent
+
+
+def turn_tangent(radius: float, turn: float, share: float = TRANSITION_SHARE) -> float:
+    """Tangent length (metres) of a transition-arc-transition turn of ``turn`` radians whose tightest radius
+    is ``radius`` metres; a circular arc over a right angle (``share`` 0) has tangent length ``radius``."""
+    return radius * _unit_turn(turn, share)[3]
+
+
+def _turn_points(
+    start: FloatArray, start_heading: float, turn: float, radius: float, share: float = TRANSITION_SHARE
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """A symmetric transition-arc-transition turn, sampled every ~0.25 m.
+
+    The curvature rises linearly from 0 over the first transition, holds at ``1 / radius`` over the arc and
+    falls back to 0 (clothoids either side of a circular arc), as a steered vehicle's does.
+
+    Args:
+        start: (2,) plan point where the turn leaves the entry line, metres.
+        start_heading: heading there, radians.
+        turn: signed heading change, radians (positive = counter-clockwise = left).
+        radius: the tightest radius, over the arc, metres.
+        share: share of ``|turn|`` in each transition, 0 (a circular arc) to 0.5 (two clothoids).
+
+    Returns:
+        points (K, 2) from ``start`` (its end excluded), headings (K,) radians and curvatures (K,) in 1/m
+        (signed).
+    """
+    u, head, xy, _ = _unit_turn(turn, share)
+    keep = np.arange(0, len(u) - 1, max(int((len(u) - 1) * 0.25 / (radius * u[-1])), 1))
+    sign = np.sign(turn)
+    kappa = np.gradient(head, u)[keep]
+    c, s = np.cos(start_heading), np.sin(start_heading)
+    local = xy[keep] * radius * np.array([1.0, sign])
+    points = np.asarray(start, float) + local @ np.array([[c, s], [-s, c]])
+    return points, start_heading + sign * head[keep], sign * kappa / radius
+
+
 def _sample_path(pieces: list[tuple[str, Any]], stop_s: float, shared_s: float, max_lat_acc: float = 2.0) -> Path:
-    """Build a :class:`Path` from ``("line", (a, b))`` and ``("arc", (centre, r, a0, a1))`` pieces."""
+    """Build a :class:`Path` from ``("line", (a, b))``, ``("arc", (centre, r, a0, a1))`` and
+    ``("turn", (start, start_heading, turn, radius))`` pieces (see :func:`_turn_points`)."""
     pts: list[FloatArray] = []
     hd: list[FloatArray] = []
     vmax: list[FloatArray] = []
@@ -84,6 +146,11 @@ def _sample_path(pieces: list[tuple[str, Any]], stop_s: float, shared_s: float, 
             pts.append(a + u * (b - a))
             hd.append(np.full(n, np.arctan2(*(b - a)[::-1])))
             vmax.append(np.full(n, 30.0))
+        elif kind == "turn":
+            points, heading, kappa = _turn_points(*spec)
+            pts.append(points)
+            hd.append(heading)
+            vmax.append(np.sqrt(max_lat_acc / np.maximum(np.abs(kappa), 1e-3)).clip(max=30.0))
         else:
             centre, r, a0, a1 = spec
             n = max(int(abs(a1 - a0) * r / 0.25), 1)
@@ -120,22 +187,22 @@ def vehicle_path(approach: int, lane: int, movement: str) -> Path:
         pieces: list[tuple[str, Any]] = [("line", (entry, np.array([ENTRY, y])))]
         shared = ENTRY - ROAD_HALF
     elif movement == "right":
-        # Into the southbound outer lane (x = -5.25), arc tangent to both lane lines.
+        # Into the southbound outer lane (x = -5.25), the turn tangent to both lane lines.
         x_out, r = -(1.5 * LANE_W), 6.0
+        tangent = turn_tangent(r, -np.pi / 2)
         corner = np.array([x_out, y])
-        a = corner + np.array([-r, 0.0])
-        c = corner + np.array([-r, -r])
-        exit_a = corner + np.array([0.0, -r])
-        pieces = [("line", (entry, a)), ("arc", (c, r, np.pi / 2, 0.0)), ("line", (exit_a, [x_out, -ENTRY]))]
-        shared = ENTRY - r + x_out
+        a = corner + np.array([-tangent, 0.0])
+        exit_a = corner + np.array([0.0, -tangent])
+        pieces = [("line", (entry, a)), ("turn", (a, 0.0, -np.pi / 2, r)), ("line", (exit_a, [x_out, -ENTRY]))]
+        shared = ENTRY - tangent + x_out
     elif movement == "left":
         x_out, r = 0.5 * LANE_W, 8.75
+        tangent = turn_tangent(r, np.pi / 2)
         corner = np.array([x_out, y])
-        a = corner + np.array([-r, 0.0])
-        c = corner + np.array([-r, r])
-        exit_a = corner + np.array([0.0, r])
-        pieces = [("line", (entry, a)), ("arc", (c, r, -np.pi / 2, 0.0)), ("line", (exit_a, [x_out, ENTRY]))]
-        shared = ENTRY - r + x_out
+        a = corner + np.array([-tangent, 0.0])
+        exit_a = corner + np.array([0.0, tangent])
+        pieces = [("line", (entry, a)), ("turn", (a, 0.0, np.pi / 2, r)), ("line", (exit_a, [x_out, ENTRY]))]
+        shared = ENTRY - tangent + x_out
     else:
         raise ValueError(f"unknown movement {movement!r}")
     base = _sample_path(pieces, stop_s=ENTRY - STOP_LINE, shared_s=shared)

@@ -145,11 +145,11 @@ def side_by_side() -> Population:
 
 
 def left_turn_conflict() -> Population:
-    # Timed so that the truth's minimum TTC is 1.09 s (PET 0.25 s) with no contact: the westbound car enters
-    # 0.2 s after the scene starts.
-    through = _driving("car", vehicle_path(WB, 0, "straight"), 0.0, 0.2, _const(10.0))
+    # Timed so that the truth's minimum TTC is 1.09 s (PET 0.27 s) with no contact: the westbound car enters
+    # 0.4 s after the scene starts (the turn's transition curves start it 4.4 m before a circular arc would).
+    through = _driving("car", vehicle_path(WB, 0, "straight"), 0.0, 0.4, _const(10.0))
     left = vehicle_path(EB, 0, "left")
-    turner = _driving("car", left, left.stop_s - 20.0, 0.0, _const(6.0))
+    turner = _driving("car", left, left.stop_s - 22.0, 0.0, _const(6.0))
     return _population([through, turner])
 
 

@@ -3,7 +3,9 @@
 * :func:`link_tracklets` bridges gaps longer than the tracker's coasting budget (a pedestrian
   hidden behind a bus for five seconds): a track that ends is joined to one that starts a
   little later where the first one's constant-velocity extrapolation says it should be
-  (Hungarian on the Mahalanobis distance, gated by time, distance and class group).
+  (Hungarian on the Mahalanobis distance, gated by time, distance, class group and the
+  acceleration the join would need: a car leaving northwards is not the car that appears
+  standing or reversing in the next lane a few seconds later).
 * :func:`chunk_bounds` and :func:`stitch_chunks`: a long recording is cut into chunks that
   overlap by ``overlap_s``; each chunk is fused and tracked on its own (one Celery task each,
   in parallel), and tracks of consecutive chunks that run together through the overlap are
@@ -17,6 +19,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
+import numpy.typing as npt
 import pandas as pd
 from scipy.optimize import linear_sum_assignment
 
@@ -39,6 +42,16 @@ class LinkConfig:
         gate_m: base distance gate per class, metres; grows by ``growth_mps`` per second of gap.
         growth_mps: growth of the distance gate per second of gap, m/s, per class.
         mahalanobis_gate: largest squared Mahalanobis distance (chi-square, 2 dof).
+        max_accel_mps2: largest acceleration of the bridge across the gap, per class, m/s^2 (see
+            :func:`bridge_acceleration`): a motor vehicle's hard braking is 6-8 m/s^2 and it never
+            reverses at speed, a pedestrian turns round within a second or two.
+        velocity_noise_mps: 1-sigma error of a tracklet's velocity at its ends, m/s; the acceleration
+            limit is widened by ``6 x`` this ``/ gap`` (what two such errors do to the bridge), so
+            short gaps are gated by position alone.
+        reverse_deg: a vehicle (any class but person) moving at ``moving_mps`` or more at both ends
+            whose directions differ by more than this is not one vehicle: it would have turned round
+            within the gap, which a U-turn cannot do where the straight-line prediction puts it.
+        moving_mps: see ``reverse_deg``.
     """
 
     max_gap_s: float = 6.0
@@ -49,6 +62,43 @@ class LinkConfig:
         default_factory=lambda: {"person": 0.6, "bicycle": 1.5, "motorcycle": 2.5, "car": 2.5, "bus": 2.0, "truck": 2.0}
     )
     mahalanobis_gate: float = 16.0
+    max_accel_mps2: dict[str, float] | None = field(
+        default_factory=lambda: {"person": 3.0, "bicycle": 4.0, "motorcycle": 7.0, "car": 7.0, "bus": 6.0, "truck": 6.0}
+    )
+    velocity_noise_mps: float = 1.0
+    reverse_deg: float | None = 120.0
+    moving_mps: float = 1.5
+
+
+def bridge_acceleration(state_a: FloatArray, state_b: FloatArray, gap_s: FloatArray) -> FloatArray:
+    """Peak acceleration (m/s^2) of the smoothest motion that joins two tracklets across a gap.
+
+    The bridge is the cubic (Hermite) curve from the end state of ``a`` to the start state of ``b``
+    (positions and velocities both met); its acceleration is linear in time, so its peak is at one of
+    the ends: ``(6 dp - (4 va + 2 vb) g) / g^2`` and ``(-6 dp + (2 va + 4 vb) g) / g^2``. A car leaving
+    at 8 m/s that "reappears" 45 m on, 5 s later, moving back at 2 m/s needs 9 m/s^2.
+
+    Args:
+        state_a, state_b: (n, 4) states ``x, y, vx, vy`` (m, m/s) at the end of ``a`` / start of ``b``.
+        gap_s: (n,) time between them, seconds (> 0).
+    """
+    g = np.asarray(gap_s, np.float64)[:, None]
+    dp = state_b[:, :2] - state_a[:, :2]
+    va, vb = state_a[:, 2:4], state_b[:, 2:4]
+    acc_a = (6.0 * dp - (4.0 * va + 2.0 * vb) * g) / g**2
+    acc_b = (-6.0 * dp + (2.0 * va + 4.0 * vb) * g) / g**2
+    peak: FloatArray = np.maximum(np.hypot(acc_a[:, 0], acc_a[:, 1]), np.hypot(acc_b[:, 0], acc_b[:, 1]))
+    return peak
+
+
+def _reverses(va: FloatArray, vb: FloatArray, cls: IntArray, cfg: LinkConfig) -> npt.NDArray[np.bool_]:
+    """(n,) True where a non-person moves at both ends and its direction turned by more than ``reverse_deg``."""
+    speed_a, speed_b = np.hypot(va[:, 0], va[:, 1]), np.hypot(vb[:, 0], vb[:, 1])
+    moving = (speed_a >= cfg.moving_mps) & (speed_b >= cfg.moving_mps) & (cls != CLASS_INDEX["person"])
+    cos = np.einsum("ni,ni->n", va, vb) / np.maximum(speed_a * speed_b, 1e-9)
+    limit = np.cos(np.radians(cfg.reverse_deg if cfg.reverse_deg is not None else 180.0))
+    out: npt.NDArray[np.bool_] = moving & (cos < limit)
+    return out
 
 
 def link_tracklets(ends: TrackEnds, track_class: IntArray, q: FloatArray, config: LinkConfig | None = None) -> IntArray:
@@ -85,6 +135,12 @@ def link_tracklets(ends: TrackEnds, track_class: IntArray, q: FloatArray, config
             cls_a = track_class[idx[a]]
             limit = per_class(cfg.gate_m, default=2.0)[cls_a] + per_class(cfg.growth_mps, default=1.5)[cls_a] * g
             ok = (m2 <= cfg.mahalanobis_gate) & (dist <= limit)
+            if cfg.max_accel_mps2 is not None:
+                accel = bridge_acceleration(ends.x_end[idx[a]], ends.x_start[idx[b]], g)
+                accel_limit = per_class(cfg.max_accel_mps2, default=7.0)[cls_a] + 6.0 * cfg.velocity_noise_mps / g
+                ok &= accel <= accel_limit
+            if cfg.reverse_deg is not None:
+                ok &= ~_reverses(ends.x_end[idx[a], 2:4], ends.x_start[idx[b], 2:4], cls_a, cfg)
             a, b, m2 = a[ok], b[ok], m2[ok]
             if a.size:
                 ra, ia = np.unique(a, return_inverse=True)

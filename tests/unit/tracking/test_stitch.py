@@ -75,3 +75,47 @@ def test_a_track_that_reappears_where_its_motion_predicts_is_linked() -> None:
     sm = smooth_batch(tr, t, z, R, q, v0)
     ids = link_tracklets(track_ends_of(sm, q, v0), np.full(3, PERSON), q)
     assert ids[0] == ids[1] != ids[2]
+
+
+def test_the_bridge_of_a_steady_or_uniformly_braking_motion_has_its_true_acceleration() -> None:
+    from core.tracking.stitch import bridge_acceleration
+
+    steady = bridge_acceleration(np.array([[0.0, 0.0, 8.0, 0.0]]), np.array([[40.0, 0.0, 8.0, 0.0]]), np.array([5.0]))
+    assert steady[0] == pytest.approx(0.0, abs=1e-9)
+    # Braking at 1.5 m/s^2 from 8 m/s for 4 s: 20 m on, at 2 m/s.
+    braking = bridge_acceleration(np.array([[0.0, 0.0, 8.0, 0.0]]), np.array([[20.0, 0.0, 2.0, 0.0]]), np.array([4.0]))
+    assert braking[0] == pytest.approx(1.5)
+    # Turning round: 8 m/s east, then 5 s later 45 m on moving west at 2 m/s.
+    back = bridge_acceleration(np.array([[0.0, 0.0, 8.0, 0.0]]), np.array([[45.0, 0.0, -2.0, 0.0]]), np.array([5.0]))
+    assert back[0] > 9.0
+
+
+def _two_vehicle_pieces(successor_vy: float, successor_y0: float) -> list[int]:
+    """A car driving north at 8 m/s for 3 s, then (after a 5 s gap) a piece near where it should be."""
+    from core.classes import CLASS_INDEX
+
+    t1 = np.arange(0, 45) / 15.0
+    t2 = 8.0 + np.arange(0, 45) / 15.0
+    tr = np.r_[np.zeros(t1.size), np.ones(t2.size)].astype(np.int64)
+    t = np.r_[t1, t2]
+    z = np.r_[
+        np.column_stack([np.zeros(t1.size), 8.0 * t1]),
+        np.column_stack([np.full(t2.size, -1.5), successor_y0 + successor_vy * (t2 - 8.0)]),
+    ]
+    R = np.tile(np.eye(2) * 0.04, (t.size, 1, 1))
+    q, v0 = np.full(2, 3.0), np.full(2, 10.0)
+    sm = smooth_batch(tr, t, z, R, q, v0)
+    ids = link_tracklets(track_ends_of(sm, q, v0), np.full(2, CLASS_INDEX["car"]), q)
+    return [int(i) for i in ids]
+
+
+def test_a_vehicle_piece_that_goes_on_where_and_how_the_car_left_is_linked() -> None:
+    ids = _two_vehicle_pieces(successor_vy=8.0, successor_y0=63.0)  # the car is at 64 m at t = 8 s
+    assert ids[0] == ids[1]
+
+
+def test_a_piece_moving_back_in_the_next_lane_is_not_the_car_that_left() -> None:
+    # Where the straight-line prediction puts the car (64 m), but driving south at 2 m/s: no car turns round
+    # like that in 5 s; the position gates alone took it (a truck's track once became the opposing queue's car).
+    ids = _two_vehicle_pieces(successor_vy=-2.0, successor_y0=62.0)
+    assert ids[0] != ids[1]
