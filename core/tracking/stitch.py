@@ -48,6 +48,9 @@ class LinkConfig:
         velocity_noise_mps: 1-sigma error of a tracklet's velocity at its ends, m/s; the acceleration
             limit is widened by ``6 x`` this ``/ gap`` (what two such errors do to the bridge), so
             short gaps are gated by position alone.
+        accel_min_gap_s: the acceleration gate applies to gaps at least this long: across a shorter one
+            a few decimetres of position noise at the ends read as tens of m/s^2 (a 0.1 s gap bridged
+            across 0.4 m of noise "needs" 240 m/s^2), and the position gates decide alone.
         reverse_deg: a vehicle (any class but person) moving at ``moving_mps`` or more at both ends
             whose directions differ by more than this is not one vehicle: it would have turned round
             within the gap, which a U-turn cannot do where the straight-line prediction puts it.
@@ -66,6 +69,7 @@ class LinkConfig:
         default_factory=lambda: {"person": 3.0, "bicycle": 4.0, "motorcycle": 7.0, "car": 7.0, "bus": 6.0, "truck": 6.0}
     )
     velocity_noise_mps: float = 1.0
+    accel_min_gap_s: float = 1.0
     reverse_deg: float | None = 120.0
     moving_mps: float = 1.5
 
@@ -138,7 +142,7 @@ def link_tracklets(ends: TrackEnds, track_class: IntArray, q: FloatArray, config
             if cfg.max_accel_mps2 is not None:
                 accel = bridge_acceleration(ends.x_end[idx[a]], ends.x_start[idx[b]], g)
                 accel_limit = per_class(cfg.max_accel_mps2, default=7.0)[cls_a] + 6.0 * cfg.velocity_noise_mps / g
-                ok &= accel <= accel_limit
+                ok &= (accel <= accel_limit) | (g < cfg.accel_min_gap_s)
             if cfg.reverse_deg is not None:
                 ok &= ~_reverses(ends.x_end[idx[a], 2:4], ends.x_start[idx[b], 2:4], cls_a, cfg)
             a, b, m2 = a[ok], b[ok], m2[ok]

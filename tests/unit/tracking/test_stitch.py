@@ -9,7 +9,7 @@ import pytest
 from core.classes import PERSON
 from core.tracking.kinematics import kinematics
 from core.tracking.smooth import smooth_batch
-from core.tracking.stitch import chunk_bounds, link_tracklets, stitch_chunks, track_ends_of
+from core.tracking.stitch import LinkConfig, chunk_bounds, link_tracklets, stitch_chunks, track_ends_of
 from core.tracking.trajectories import TRAJECTORY_COLUMNS, trajectories_frame
 
 
@@ -119,3 +119,26 @@ def test_a_piece_moving_back_in_the_next_lane_is_not_the_car_that_left() -> None
     # like that in 5 s; the position gates alone took it (a truck's track once became the opposing queue's car).
     ids = _two_vehicle_pieces(successor_vy=-2.0, successor_y0=62.0)
     assert ids[0] != ids[1]
+
+
+def test_a_short_gap_is_bridged_whatever_the_noise_at_the_ends_makes_its_acceleration() -> None:
+    from core.classes import CLASS_INDEX
+    from core.tracking.stitch import TrackEnds
+
+    # A car at 5 m/s seen again 0.1 s later 0.4 m off its straight line (box noise): the bridge "needs"
+    # hundreds of m/s^2, but over 0.1 s that is noise, not driving.
+    x_end = np.array([[0.0, 0.0, 0.0, 5.0], [np.nan] * 4])
+    x_start = np.array([[np.nan] * 4, [0.4, 0.5, 0.0, 5.0]])
+    cov = np.tile(np.diag([0.09, 0.09, 1.0, 1.0]), (2, 1, 1))
+    ends = TrackEnds(
+        t_start=np.array([-3.0, 0.1]), x_start=np.where(np.isnan(x_start), x_end[::-1], x_start), P_start=cov,
+        t_end=np.array([0.0, 3.0]), x_end=np.where(np.isnan(x_end), x_start[::-1], x_end), P_end=cov,
+    )  # fmt: skip
+    from core.tracking.stitch import bridge_acceleration
+
+    assert bridge_acceleration(ends.x_end[[0]], ends.x_start[[1]], np.array([0.1]))[0] > 100.0
+    q = np.full(2, 3.0)
+    ids = link_tracklets(ends, np.full(2, CLASS_INDEX["car"]), q)
+    assert ids[0] == ids[1]
+    strict = link_tracklets(ends, np.full(2, CLASS_INDEX["car"]), q, LinkConfig(accel_min_gap_s=0.0))
+    assert strict[0] != strict[1]  # what the gate alone would do
