@@ -75,6 +75,11 @@ class ConflictSettings:
             minus this during the conflict (the first braking, not jitter).
         seen_window_s: a flag goes on "needs a look" unless a camera saw both road users within
             this many seconds of its minimum TTC (:mod:`.support`); 0.5 s, as in issue 14.
+        contact_ttc_s: a flag whose minimum TTC is at most this goes with the overlaps, not the conflicts:
+            its footprints come within centimetres of touching (0.1 s at 8 m/s is 0.8 m of travel; the
+            tracks' footprints are known to a few decimetres), which the tracks cannot tell from touching.
+            On real pixels such a flag is almost always two tracks of one queue or a footprint too long;
+            a real one is a collision. 0: only overlapping footprints (TTC 0).
     """
 
     max_distance_m: float = 50.0
@@ -99,6 +104,7 @@ class ConflictSettings:
     u_turn_min_deg: float = 135.0
     braking_threshold_mps2: float = 0.5
     seen_window_s: float = 0.5
+    contact_ttc_s: float = 0.1
 
     COMPUTE_FIELDS: ClassVar[tuple[str, ...]] = (
         "max_distance_m",
@@ -136,6 +142,8 @@ class ConflictSettings:
         problems = []
         if not self.max_distance_m > 0:
             problems.append("max_distance_m must be > 0")
+        if not 0.0 <= self.contact_ttc_s < self.ttc_serious_s:
+            problems.append(f"need 0 <= contact_ttc_s < ttc_serious_s, got {self.contact_ttc_s}, {self.ttc_serious_s}")
         if not self.ttc_serious_s <= self.ttc_conflict_s <= self.candidate_ttc_s:
             problems.append(
                 f"need ttc_serious_s <= ttc_conflict_s <= candidate_ttc_s, got {self.ttc_serious_s}, "

@@ -6,7 +6,8 @@ interpolated), and a track that passes from one road user to another, or whose f
 noisy velocity, makes "conflicts" no camera ever saw. So every flag carries its evidence
 (:data:`~.conflicts_file.EVIDENCE_COLUMNS`) and goes on one of three lists:
 
-* **overlap** — the minimum TTC is 0: the footprints overlap. Either a collision or, far more often, a
+* **overlap** — the minimum TTC is 0: the footprints overlap; or it is at most ``contact_ttc_s`` (0.1 s): they
+  come within what the tracks can resolve of touching. Either a collision or, far more often, a
   tracking error (a footprint too large or turned, a track on the wrong road user). It is not a
   conflict and counts in no conflict rate; it is listed apart with its evidence, for a look at the video.
 * **needs_look** — either road user was not seen by any camera within ``seen_window_s`` of the min-TTC
@@ -275,6 +276,11 @@ def flag_support(ind: InteractionIndicators, period: tuple[int, int], settings: 
     reasons = []
     if ind.min_ttc <= 0.0:
         reasons.append("the footprints overlap (TTC 0): a collision or a tracking error, see the video")
+    elif ind.min_ttc <= settings.contact_ttc_s:
+        reasons.append(
+            f"the footprints come within {ind.min_ttc:.2f} s of touching (at most {settings.contact_ttc_s:g} s: "
+            "closer than the tracks can resolve): a collision or a tracking error, see the video"
+        )
     for role, user in (("first", ind.first), ("second", ind.second)):
         yaw = _measured_yaw(user, ind.t)
         gap, age, accel, max_yaw = _user_evidence(user, ind, span, yaw)
@@ -295,7 +301,7 @@ def flag_support(ind: InteractionIndicators, period: tuple[int, int], settings: 
             )
     tick = float(np.median(np.diff(ind.t))) if len(ind.t) > 1 else 0.0
     row["under_threshold_s"] = float(ind.t[period[1]] - ind.t[period[0]]) + tick
-    listing = "overlap" if ind.min_ttc <= 0.0 else ("needs_look" if reasons else "conflict")
+    listing = "overlap" if ind.min_ttc <= settings.contact_ttc_s else ("needs_look" if reasons else "conflict")
     row["listing"], row["reason"] = listing, "; ".join(reasons)
     return row
 

@@ -23,7 +23,7 @@ class Command(BaseCommand):
     help = (
         "Compute conflicts (TTC with extents, PET, DRAC, MaxS, DeltaS, DR, MaxD; typed and graded) from a "
         "trajectories CSV (design.md columns) and write the conflicts CSV (SSAM column names), with the flags "
-        "that need a look (bridged gaps, implausible kinematics) and the overlaps (TTC 0) in two files beside it."
+        "that need a look (bridged gaps, implausible kinematics) and the overlaps (TTC 0 or within 0.1 s of it) in two files beside it."
     )
 
     def add_arguments(self, parser: CommandParser) -> None:
@@ -78,5 +78,5 @@ class Command(BaseCommand):
         self.stdout.write(
             f"{len(table.conflicts)} conflicts ({counts.get('serious', 0)} serious) written to {written[0]}; "
             f"{len(table.needs_look)} that need a look to {written[1]}, {len(table.overlaps)} overlaps "
-            f"(TTC 0: collision or tracking error) to {written[2]}"
+            f"(TTC 0 or within 0.1 s of it: collision or tracking error) to {written[2]}"
         )

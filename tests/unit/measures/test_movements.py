@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -156,7 +157,9 @@ def test_a_left_turn_across_opposing_traffic_is_typed_as_one_not_head_on() -> No
     lane = MovementPath("WB through", "WB through", np.column_stack([np.arange(60.0, -61.0, -1.0), np.full(121, 3.5)]),
                         1.0, 5)  # fmt: skip
     movements = SiteMovements((_arc_path(), lane), np.array([0, 1]))
-    along = find_conflicts(scene(turner, opposing), movements=movements, settings=ALONG)
+    # So close a call goes with the overlaps by default (contact_ttc_s); the typing is what this test reads.
+    settings = dataclasses.replace(ALONG, contact_ttc_s=0.0)
+    along = find_conflicts(scene(turner, opposing), movements=movements, settings=settings)
     assert len(along.conflicts) == 1
     assert along.conflicts.loc[0, "conflict_type"] == "left_turn"
     assert 0.0 < along.conflicts.loc[0, "ttc"] < 0.2

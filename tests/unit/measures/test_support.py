@@ -240,3 +240,24 @@ def test_no_trajectories_give_three_empty_lists() -> None:
     assert table.conflicts.empty
     assert table.needs_look.empty
     assert table.overlaps.empty
+
+
+def test_a_call_closer_than_the_tracks_resolve_goes_with_the_overlaps_and_says_so() -> None:
+    lead, follow = rear_end(1, 0.0, 0.08)  # the follower comes within 0.08 s of the lead's rear
+    table = find_conflicts(scene(_seen(lead), _seen(follow)))
+    assert table.conflicts.empty
+    assert len(table.overlaps) == 1
+    row = table.overlaps.iloc[0]
+    assert row["ttc"] == pytest.approx(0.08)
+    assert "within 0.08 s of touching" in row["reason"] and "collision or a tracking error" in row["reason"]
+    # Only overlapping footprints with the rule off; and a 0.15 s call is a conflict either way.
+    assert len(table.reclassify(contact_ttc_s=0.0).conflicts) == 1
+    lead, follow = rear_end(1, 0.0, 0.15)
+    assert len(find_conflicts(scene(_seen(lead), _seen(follow))).conflicts) == 1
+
+
+def test_the_contact_threshold_must_lie_below_the_serious_one() -> None:
+    from core.measures import ConflictSettings
+
+    with pytest.raises(ValueError, match="contact_ttc_s < ttc_serious_s"):
+        ConflictSettings(contact_ttc_s=1.0)
