@@ -221,7 +221,9 @@ def evaluate(
             rectangle_corners(a[:, :2], a[:, 2], a[:, 3], a[:, 4]),
             rectangle_corners(b[:, :2], b[:, 2], b[:, 3], b[:, 4]),
         ).tolist()
-    n_true = int(gt[points_in_polygon(area, gt[["x", "y"]].to_numpy())]["track_id"].nunique()) if len(gt) else 0
+    inside = gt[points_in_polygon(area, gt[["x", "y"]].to_numpy())] if len(gt) else gt
+    n_true = int(inside["track_id"].nunique()) if len(gt) else 0
+    n_true_vehicles = int(inside.loc[inside["class"] != "person", "track_id"].nunique()) if len(gt) else 0
     h = hota(frames, gates)
     tracks.extra = {"speed_rmse_mps": float(np.sqrt(np.mean(np.square(speed_err)))) if speed_err else float("nan")}
     levels.append(tracks)
@@ -235,6 +237,9 @@ def evaluate(
         "true tracks in area": n_true,
         "output tracks": int(trajectories["track_id"].nunique()) if len(trajectories) else 0,
         "id switches per 10 true tracks": 10.0 * mot.id_switches / max(n_true, 1),
+        "vehicle id switches": mot.vehicle_id_switches,
+        "true vehicle tracks in area": n_true_vehicles,
+        "vehicle id switches per 10 true vehicle tracks": 10.0 * mot.vehicle_id_switches / max(n_true_vehicles, 1),
         "speed RMSE (m/s)": tracks.extra["speed_rmse_mps"],
         "mean vehicle footprint IoU": float(np.nanmean(ious)) if ious else float("nan"),
     }

@@ -131,6 +131,7 @@ class ClearMot:
     id_switches: int
     n_gt: int
     pairs: list[tuple[int, int, int]]
+    vehicle_id_switches: int = 0
 
     @property
     def mota(self) -> float:
@@ -140,7 +141,7 @@ class ClearMot:
 
 def clear_mot(frames: list[Frame], gates: tuple[float, float] = DEFAULT_GATES) -> ClearMot:
     """CLEAR MOT with match persistence (see the module docstring)."""
-    tp = fp = fn = sw = n_gt = 0
+    tp = fp = fn = sw = n_gt = sw_vehicle = 0
     last: dict[int, int] = {}  # gt id -> last matched prediction id
     pairs: list[tuple[int, int, int]] = []
     for k, f in enumerate(frames):
@@ -165,10 +166,11 @@ def clear_mot(frames: list[Frame], gates: tuple[float, float] = DEFAULT_GATES) -
             g, h = int(f.gt_id[i]), int(f.pr_id[j])
             if g in last and last[g] != h:
                 sw += 1
+                sw_vehicle += int(f.gt_kind[i] == 1)
             pairs.append((k, i, j))
         for i, j in zip(r.tolist(), c.tolist(), strict=True):
             last[int(f.gt_id[i])] = int(f.pr_id[j])
-    return ClearMot(tp, fp, fn, sw, n_gt, pairs)
+    return ClearMot(tp, fp, fn, sw, n_gt, pairs, sw_vehicle)
 
 
 def _ids(frames: list[Frame]) -> tuple[dict[int, int], dict[int, int]]:

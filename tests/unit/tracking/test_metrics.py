@@ -104,3 +104,17 @@ def test_hota_and_idf1_agree_with_trackeval() -> None:
     assert ours["HOTA"] == pytest.approx(float(np.mean(theirs["HOTA"])), abs=1e-6)
     # TrackEval's Identity matches at similarity >= 0.5, i.e. within 1 m when the scale is 2 m.
     assert idf1(frames, gates=(1.0, 2.0)) == pytest.approx(Identity().eval_sequence(data(2.0))["IDF1"], abs=1e-6)
+
+
+def test_id_switches_of_vehicles_are_counted_apart() -> None:
+    import dataclasses
+
+    def vehicles(f: Frame) -> Frame:
+        return dataclasses.replace(f, gt_kind=np.ones_like(f.gt_kind), pr_kind=np.ones_like(f.pr_kind))
+
+    # Two road users swap their tracks in the second frame: two switches, of vehicles or of people.
+    seq = [frame([(1, 0.0), (2, 5.0)], [(10, 0.0), (20, 5.0)]), frame([(1, 0.0), (2, 5.0)], [(20, 0.0), (10, 5.0)])]
+    people = clear_mot(seq)
+    assert (people.id_switches, people.vehicle_id_switches) == (2, 0)
+    cars = clear_mot([vehicles(f) for f in seq])
+    assert (cars.id_switches, cars.vehicle_id_switches) == (2, 2)
