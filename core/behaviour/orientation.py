@@ -43,6 +43,7 @@ import pandas as pd
 from ..classes import HEIGHTS, PERSON
 from ..fusion.detections import ground_points
 from ..fusion.mapping import GroundMapping, plan_jacobian
+from ..fusion.stamps import STAMP_TOLERANCE_S, offset_of_stamps
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
@@ -307,9 +308,22 @@ class CameraKeypoints:
     keypoints: npt.NDArray[np.floating[Any]]
 
     @classmethod
-    def from_records(cls, camera: str, records: Iterable[Mapping[str, Any]]) -> CameraKeypoints:
-        """The people with 17 keypoints of a Detections file's records (dicts of ``shared/design.md``)."""
+    def from_records(
+        cls,
+        camera: str,
+        records: Iterable[Mapping[str, Any]],
+        *,
+        offset_s: float | None = None,
+        fps: float | None = None,
+    ) -> CameraKeypoints:
+        """The people with 17 keypoints of a Detections file's records (dicts of ``shared/design.md``).
+
+        ``offset_s``: the clip's start offset now (study clock, s): the times are re-stamped ``offset_s + frame /
+        fps`` as the tracking stage re-stamps the detections (``core.fusion.stamps.restamp``), since the file
+        carries the offset the clip had when it was detected; ``fps`` None: the file's own rate. None: the file's
+        times as they are."""
         t: list[float] = []
+        frames: list[int] = []
         boxes: list[Sequence[float]] = []
         kps: list[Sequence[Sequence[float]]] = []
         for record in records:
@@ -317,11 +331,17 @@ class CameraKeypoints:
                 points = obj.get("keypoints")
                 if obj.get("class") == "person" and points is not None and len(points) == 17:
                     t.append(float(record["t"]))
+                    frames.append(int(record.get("frame", 0)))
                     boxes.append(obj["box"])
                     kps.append(points)
+        times = np.asarray(t, np.float64)
+        if offset_s is not None and times.size:
+            shift = offset_s - offset_of_stamps(np.asarray(frames, np.int64), times, fps)
+            if abs(shift) >= STAMP_TOLERANCE_S:
+                times = times + shift
         return cls(
             camera,
-            np.asarray(t, np.float64),
+            times,
             np.asarray(boxes, np.float64).reshape(-1, 4),
             np.asarray(kps, np.float32).reshape(-1, 17, 3),  # an hour of three cameras: millions of people
         )

@@ -35,7 +35,12 @@ def stamped_offset(table: DetectionTable, camera: int, fps: float | None = None)
     camera with fewer frames than needed). A detections file written with ``t = offset + frame / fps`` gives
     ``offset`` back; ``fps`` None: the camera's own rate from its frame numbers and times."""
     rows = table.frame_camera == camera
-    numbers, times = table.frame_number[rows], table.frame_t[rows]
+    return offset_of_stamps(table.frame_number[rows], table.frame_t[rows], fps)
+
+
+def offset_of_stamps(numbers: np.ndarray, times: np.ndarray, fps: float | None = None) -> float:
+    """:func:`stamped_offset` on plain arrays: frame numbers (n,) and their times (n,) seconds, in frame order
+    (repeats allowed: one per object of a frame)."""
     if fps is None and numbers.size > 1 and times[-1] > times[0]:
         fps = float((numbers[-1] - numbers[0]) / (times[-1] - times[0]))  # end to end: rounded times cancel
     if numbers.size == 0 or fps is None or not fps > 0:

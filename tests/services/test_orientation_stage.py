@@ -33,6 +33,34 @@ def scene_files(tmp_path_factory) -> dict[str, Path]:
     return write_scene(scene, tmp_path_factory.mktemp("scene"))
 
 
+def _study(team, scene_files, demo_clip, typed: dict[str, float], late_s: dict[str, float], name: str):  # type: ignore[no-untyped-def]
+    """A study of the scene's clips typed with ``typed`` offsets, each file's times ``late_s`` later than the
+    harness stamped them (as if detected while the clip was typed that much later)."""
+    site = site_import(team=team, data=json.loads(scene_files["site"].read_text()), name=name)
+    study = study_create(site=site, name="Synthetic", recorded_on=dt.date(2026, 3, 10), start_time=dt.time(8, 0))
+    for camera in site.cameras.all():
+        clip, _ = clip_create_from_file(
+            study=study, camera=camera, source=demo_clip, original_name=f"{camera.name}.avi",
+            start_offset_s=typed.get(camera.name, 0.0), user=None, move=False, enqueue=False,
+        )  # fmt: skip
+        Clip.objects.filter(pk=clip.pk).update(status=Clip.Status.VALID, fps=15.0)
+        records = [json.loads(line) for line in scene_files[camera.name].read_text().splitlines()]
+        for record in records:
+            record["t"] = round(record["t"] + late_s.get(camera.name, 0.0), 6)
+        body = "\n".join(json.dumps(r) for r in records) + "\n"
+        stored = DetectionsFile(clip=clip, fingerprint=f"s-{camera.name}", frame_count=0, object_count=0, seconds=0)
+        stored.file.save(f"{camera.name}.jsonl", ContentFile(body.encode()), save=True)
+    return site, study
+
+
+def _orientation_of(site, study) -> pd.DataFrame:  # type: ignore[no-untyped-def]
+    job = job_create(kind=Job.Kind.TRACK_STUDY, site=site, study=study, subject=str(study))
+    run_job(job_id=job.pk, service=study_track)
+    job.refresh_from_db()
+    assert job.state == Job.State.SUCCEEDED, job.error
+    return pd.read_csv(StudyResults.objects.get(study=study).trajectories.path)
+
+
 def test_the_stage_writes_each_pedestrians_body_and_head_heading(north_team, scene_files, demo_clip) -> None:
     site = site_import(team=north_team, data=json.loads(scene_files["site"].read_text()))
     study = study_create(site=site, name="Synthetic", recorded_on=dt.date(2026, 3, 10), start_time=dt.time(8, 0))
@@ -61,3 +89,15 @@ def test_the_stage_writes_each_pedestrians_body_and_head_heading(north_team, sce
     store = trajectory_store(results=results)
     series = store.series(str(walking["track_id"].iloc[0]))
     assert series is not None and np.isfinite(series.columns["body_heading_deg"]).any()
+
+
+def test_keypoints_detected_under_an_older_offset_are_read_on_the_clip_s_clock_now(
+    north_team, scene_files, demo_clip
+) -> None:
+    # The harness stamped cam2 0.39 s and cam3 1.02 s in (their typed offsets). Files written 0.6 s and 0.8 s
+    # later (detected while the clips were typed wrongly), clips typed right now: the tracking re-stamps the
+    # detections, and the orientation must re-stamp the keypoints the same way or it looks at the wrong people.
+    typed = {"cam1": 0.0, "cam2": 0.39, "cam3": 1.02}
+    right = _orientation_of(*_study(north_team, scene_files, demo_clip, typed, {}, "As stamped"))
+    late = _orientation_of(*_study(north_team, scene_files, demo_clip, typed, {"cam2": 0.6, "cam3": 0.8}, "Late"))
+    pd.testing.assert_frame_equal(late, right)

@@ -37,7 +37,15 @@ def with_orientation(
             continue
         try:
             with local_path(stored.file) as path:
-                cameras.append(CameraKeypoints.from_records(clip.camera.name, read_detections(path)))
+                # On the study clock as the tracking stage stamps the detections: the clip's offset now.
+                cameras.append(
+                    CameraKeypoints.from_records(
+                        clip.camera.name,
+                        read_detections(path),
+                        offset_s=float(clip.start_offset_s),
+                        fps=float(clip.fps) if clip.fps else None,
+                    )
+                )
         except (OSError, DetectionsFileError):
             log.warning("no orientation from the detections of clip %s", clip.pk, exc_info=True)
     out = trajectories.drop(columns=[c for c in ORIENTATION_COLUMNS if c in trajectories.columns])
