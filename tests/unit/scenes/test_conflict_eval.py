@@ -12,7 +12,7 @@ import pytest
 
 from core.fusion.detections import concat_tables, table_from_records
 from core.fusion.mapping import mappings_from_site
-from core.measures import find_conflicts, trajectories_from_frame, zones_from_site
+from core.measures import ConflictSettings, find_conflicts, trajectories_from_frame, zones_from_site
 from core.tracking.pipeline import run
 from simulation.agents import simulate
 from simulation.conflict_eval import ErrorStats, evaluate_conflicts, kind_of, match_conflicts
@@ -135,10 +135,10 @@ def test_courteous_background_has_far_fewer_collisions_than_the_plain_simulation
             group_mean=2.0,
             staging=staging,
         )
-        # Collisions (TTC 0) are overlaps, listed apart from the conflicts.
+        # Collisions (TTC 0) are overlaps, listed apart from the conflicts, with the calls within 0.1 s of contact.
         overlaps = find_conflicts(trajectories_from_frame(truth_frame(pop))).overlaps
-        assert (overlaps["ttc"] == 0.0).all()
-        return len(overlaps)
+        assert (overlaps["ttc"] <= ConflictSettings().contact_ttc_s).all()
+        return int((overlaps["ttc"] == 0.0).sum())
 
     plain = collisions(None)
     assert plain >= 5  # the plain generator drives through people and through left-turners
