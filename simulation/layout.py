@@ -39,7 +39,8 @@ def rot90(points: npt.ArrayLike, k: int) -> FloatArray:
 
 @dataclass(frozen=True, eq=False)
 class Path:
-    """A polyline of straight segments and circular arcs, parameterised by arc length.
+    """A polyline of straight segments and turns (a circular arc between two transition curves),
+    parameterised by arc length.
 
     Attributes:
         points: (K, 2) dense samples of the path, plan metres (0.25 m apart).
@@ -133,8 +134,8 @@ def _turn_points(
 
 
 def _sample_path(pieces: list[tuple[str, Any]], stop_s: float, shared_s: float, max_lat_acc: float = 2.0) -> Path:
-    """Build a :class:`Path` from ``("line", (a, b))``, ``("arc", (centre, r, a0, a1))`` and
-    ``("turn", (start, start_heading, turn, radius))`` pieces (see :func:`_turn_points`)."""
+    """Build a :class:`Path` from ``("line", (a, b))`` and ``("turn", (start, start_heading, turn, radius))``
+    pieces (see :func:`_turn_points`)."""
     pts: list[FloatArray] = []
     hd: list[FloatArray] = []
     vmax: list[FloatArray] = []
@@ -152,12 +153,7 @@ def _sample_path(pieces: list[tuple[str, Any]], stop_s: float, shared_s: float, 
             hd.append(heading)
             vmax.append(np.sqrt(max_lat_acc / np.maximum(np.abs(kappa), 1e-3)).clip(max=30.0))
         else:
-            centre, r, a0, a1 = spec
-            n = max(int(abs(a1 - a0) * r / 0.25), 1)
-            ang = np.linspace(a0, a1, n, endpoint=False)
-            pts.append(np.asarray(centre) + r * np.column_stack([np.cos(ang), np.sin(ang)]))
-            hd.append(ang + np.sign(a1 - a0) * np.pi / 2)
-            vmax.append(np.full(n, np.sqrt(max_lat_acc * r)))
+            raise ValueError(f"unknown path piece {kind!r}")
     last_kind, last = pieces[-1]
     end = np.asarray(last[1], float) if last_kind == "line" else None
     points = np.vstack([*pts, end[None]]) if end is not None else np.vstack(pts)
