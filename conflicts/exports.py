@@ -13,8 +13,8 @@ speeds, …) and its evidence columns (seen gaps, track ages, largest accelerati
 the threshold; empty when the analysis did not write them), then ``date_time`` (local clock),
 ``reviewed_by``, ``reviewed_at`` (the latest decision) and ``review_notes`` (all notes, oldest
 first, `` | ``-separated). Floats with 4 decimals; an empty cell is a missing value. The conflict table
-only: the flags that need a look and the overlaps (TTC 0 or within 0.1 s of it) are two other downloads of the same columns
-with ``reason`` after the conflicts file's (``?listing=needs_look`` / ``?listing=overlap``). Every CSV
+only: the flags that need a look and the overlaps (TTC 0 or within 0.1 s of it) are two other downloads of the
+same columns with ``reason`` after the conflicts file's (``?listing=needs_look`` / ``?listing=overlap``). Every CSV
 download is spreadsheet-safe: a text cell that a spreadsheet would run as a formula gets a ``'`` in front
 (:mod:`core.spreadsheet`); numbers are unchanged.
 

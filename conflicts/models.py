@@ -228,7 +228,8 @@ class StudyResults(models.Model):
     * ``conflicts_csv``: the conflicts CSV (SSAM columns first), as computed (reviews are in the DB): the
       conflict table only.
     * ``needs_look_csv``, ``overlaps_csv``: the flags that are not conflicts (a bridged gap or implausible
-      kinematics; TTC 0 or within ``contact_ttc_s`` of it), the same columns plus ``reason`` (``core.measures.support``).
+      kinematics; TTC 0 or within ``contact_ttc_s`` of it), the same columns plus ``reason``
+      (``core.measures.support``).
     * ``summary_csv``: counts by type, severity and period.
     * ``movements``: the movements learned from the trajectories (``core.measures.movements_to_json``): each
       lane of each approach × turn with its centreline, width and tracks; drawn on the overview's plan.

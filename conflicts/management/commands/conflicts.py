@@ -23,7 +23,8 @@ class Command(BaseCommand):
     help = (
         "Compute conflicts (TTC with extents, PET, DRAC, MaxS, DeltaS, DR, MaxD; typed and graded) from a "
         "trajectories CSV (design.md columns) and write the conflicts CSV (SSAM column names), with the flags "
-        "that need a look (bridged gaps, implausible kinematics) and the overlaps (TTC 0 or within 0.1 s of it) in two files beside it."
+        "that need a look (bridged gaps, implausible kinematics) and the overlaps (TTC 0 or within 0.1 s of it) in "
+        "two files beside it."
     )
 
     def add_arguments(self, parser: CommandParser) -> None:
