@@ -43,7 +43,7 @@ import pandas as pd
 from ..classes import HEIGHTS, PERSON
 from ..fusion.detections import ground_points
 from ..fusion.mapping import GroundMapping, plan_jacobian
-from ..fusion.stamps import STAMP_TOLERANCE_S, offset_of_stamps
+from ..fusion.stamps import stamp_shift
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
@@ -336,9 +336,7 @@ class CameraKeypoints:
                     kps.append(points)
         times = np.asarray(t, np.float64)
         if offset_s is not None and times.size:
-            shift = offset_s - offset_of_stamps(np.asarray(frames, np.int64), times, fps)
-            if abs(shift) >= STAMP_TOLERANCE_S:
-                times = times + shift
+            times = times + stamp_shift(np.asarray(frames, np.int64), times, offset_s, fps)
         return cls(
             camera,
             times,

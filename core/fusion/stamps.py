@@ -54,7 +54,16 @@ def restamp(table: DetectionTable, offset_s: float, fps: float | None = None) ->
     difference under :data:`STAMP_TOLERANCE_S` is the file's rounding of its times, and leaves them as they are."""
     shifts = {}
     for ci, name in enumerate(table.cameras):
-        delta = offset_s - stamped_offset(table, ci, fps)
-        if abs(delta) >= STAMP_TOLERANCE_S:
+        rows = table.frame_camera == ci
+        delta = stamp_shift(table.frame_number[rows], table.frame_t[rows], offset_s, fps)
+        if delta:
             shifts[name] = delta
     return shift_table(table, shifts)
+
+
+def stamp_shift(numbers: np.ndarray, times: np.ndarray, offset_s: float, fps: float | None = None) -> float:
+    """Seconds to add to ``times`` (n,) of frames ``numbers`` (n,), in frame order, so they read ``offset_s + frame /
+    fps``: the difference from the offset they were stamped with (:func:`offset_of_stamps`); 0 under
+    :data:`STAMP_TOLERANCE_S` (the file's rounding of its times)."""
+    delta = offset_s - offset_of_stamps(numbers, times, fps)
+    return delta if abs(delta) >= STAMP_TOLERANCE_S else 0.0
