@@ -88,12 +88,25 @@ class FusedObservations:
 
 
 def infer_rate(table: DetectionTable) -> float:
-    """Median frame rate (Hz) of the fastest camera; 15 Hz when no camera has two frames."""
+    """Frame rate (Hz) of the fastest camera; 15 Hz when no camera has two frames.
+
+    A camera's rate is its frames' span over their time span (frame numbers and common-clock seconds of its
+    first and last frame), not the median step: stamps written to 4 decimals make the steps of a 15-fps clip
+    0.0667 and 0.0666 s, whose median (0.0667 s) put the slot grid 0.03 % slow, so over 180 s the camera's
+    frames drifted 1.4 slots and two of them fell into one slot (in an hour of 30-fps footage stamped to
+    6 decimals, about one frame). The median step is the answer only where the span disagrees with it by
+    more than 1 % (a clip whose numbering restarts, or a stamp that jumps).
+    """
     rates = []
     for ci in range(len(table.cameras)):
-        t = table.frame_t[table.frame_camera == ci]
-        if t.size > 1:
-            rates.append(1.0 / float(np.median(np.diff(t))))
+        mine = table.frame_camera == ci
+        t, number = table.frame_t[mine], table.frame_number[mine]
+        if t.size < 2:
+            continue
+        by_step = 1.0 / float(np.median(np.diff(t)))
+        frames, span = float(number[-1] - number[0]), float(t[-1] - t[0])
+        by_span = frames / span if frames > 0 and span > 0 else np.nan
+        rates.append(by_span if abs(by_span - by_step) <= 0.01 * by_step else by_step)
     return max(rates) if rates else 15.0
 
 

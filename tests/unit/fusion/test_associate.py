@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from core.classes import CLASS_INDEX, PERSON
-from core.fusion.associate import AssociationConfig, _pairs, _resolve, associate
+from core.fusion.associate import AssociationConfig, _pairs, _resolve, associate, infer_rate
 from core.fusion.detections import table_from_arrays
 from core.fusion.projection import PlanDetections
 
@@ -116,3 +116,50 @@ def test_three_cameras_fuse_into_one_and_different_slots_stay_apart() -> None:
     assert fused.n_members.tolist() == [3, 1]
     assert fused.slot.tolist() == [0, 1]
     assert fused.cameras[0] == 0b111
+
+
+def _frames_only(stamps: dict[str, np.ndarray], numbers: dict[str, np.ndarray] | None = None):
+    """A table of empty frames: per camera its stamps (s) and frame numbers (0, 1, ... unless given)."""
+    names = list(stamps)
+    fc = np.concatenate([np.full(len(stamps[c]), i) for i, c in enumerate(names)])
+    fn = np.concatenate([numbers[c] if numbers else np.arange(len(stamps[c])) for c in names])
+    empty = np.zeros(0)
+    return table_from_arrays(
+        cameras=names,
+        frame_camera=fc,
+        frame_number=fn,
+        frame_t=np.concatenate([stamps[c] for c in names]),
+        camera=empty,
+        frame=empty,
+        t=empty,
+        cls=empty,
+        score=empty,
+        box=np.zeros((0, 4)),
+        ground_px=np.zeros((0, 2)),
+        from_ankles=empty,
+    )
+
+
+def test_the_rate_of_stamps_rounded_to_4_decimals_is_the_true_rate() -> None:
+    # 15 fps stamped 0.0667, 0.1333, 0.2, ...: the median step 0.0667 s alone gave 14.9925 Hz.
+    stamps = np.round(np.arange(2700) / 15.0, 4)
+    assert infer_rate(_frames_only({"cam1": stamps})) == pytest.approx(15.0, abs=1e-5)
+
+
+def test_the_rate_skips_dropped_frames_and_takes_the_fastest_camera() -> None:
+    numbers = np.r_[0:100, 103:400]  # three frames dropped
+    table = _frames_only(
+        {"slow": np.round(np.arange(300) / 10.0 + 0.37, 6), "fast": np.round(numbers / 30.0, 6)},
+        {"slow": np.arange(300), "fast": numbers},
+    )
+    assert infer_rate(table) == pytest.approx(30.0, abs=1e-4)
+
+
+def test_a_jump_in_the_stamps_falls_back_to_the_median_step() -> None:
+    # Two clips of one camera, numbered on, the second starting a minute after the first ended.
+    stamps = np.r_[np.arange(200) / 25.0, 68.0 + np.arange(200) / 25.0]
+    assert infer_rate(_frames_only({"cam1": stamps})) == pytest.approx(25.0)
+
+
+def test_no_camera_with_two_frames_gives_15_hz() -> None:
+    assert infer_rate(_frames_only({"cam1": np.array([0.5])})) == 15.0
