@@ -20,7 +20,8 @@ is one for the ground plane. The caller passes undistorted frames and points for
 Samples whose homographies agree (within the move threshold at the study-area points) form one *segment*
 of the clip; a clip with two or more segments moved mid-clip, and the time of each move is found by
 bisection between the last sample of one segment and the first of the next. A frame without enough texture
-to match (flat, dark, fogged) is a clear "cannot tell" with its reason, never an error.
+to match (flat, dark, fogged) is a clear "cannot tell" with its reason, never an error. :func:`moved_windows`
+gives the clip time the camera spends away from its calibration, which the rates leave out like a dark minute.
 
 Pure: numpy and OpenCV only.
 """
@@ -57,6 +58,8 @@ ECC_MAX_CHANGE_PX = 1.5
 STATIC_DIFF = 20
 #: Sample a clip every this many seconds (besides its start, middle and end).
 SAMPLE_EVERY_S = 120.0
+#: The short reason of the time a camera spends away from its calibration (:func:`moved_windows`).
+MOVED_REASON = "camera moved"
 #: Bisection steps when locating a move (2¹⁴ frames: over 27 minutes at 10 fps, to the frame).
 BISECT_STEPS = 14
 
@@ -535,6 +538,37 @@ def _bisect(
         else:
             hi = mid
     return hi
+
+
+def moved_windows(segments: Sequence[tuple[int, bool]], *, frame_count: int, fps: float) -> list[tuple[float, float]]:
+    """The clip seconds ``[start_s, end_s)`` its camera spends away from its calibration: time not usable for that
+    camera (``video_ingest.footage_coverage``, reason :data:`MOVED_REASON`), since its road users land metres off.
+
+    Args:
+        segments: each position of the camera in clip order, ``(first frame, moved)`` (a :class:`Segment`'s
+            ``first`` and ``moved``, as ``MotionReport.as_dict()`` stores them; the first one starts at frame 0).
+        frame_count, fps: the clip's length in frames and its frame rate (frames/s).
+
+    A position spans from its first frame to the next position's first frame (the last one to the clip's end,
+    ``frame_count / fps``), on the nominal clock ``frame / fps`` the quality windows use. So "moved" (one position,
+    moved) is the whole clip, and a move at frame ``k`` to a moved position is ``[k / fps, end)``. A later move back
+    to within the threshold of the calibration makes its position usable again: the calibration fits there as well
+    as in a "still" clip. Adjacent moved positions are one window. No positions, no frames or no frame rate: [].
+    """
+    if fps <= 0 or frame_count <= 0:
+        return []
+    end = frame_count / fps
+    out: list[tuple[float, float]] = []
+    for k, (first, moved) in enumerate(segments):
+        if not moved:
+            continue
+        start = 0.0 if k == 0 else min(max(first / fps, 0.0), end)
+        stop = min(max(segments[k + 1][0] / fps, start), end) if k + 1 < len(segments) else end
+        if out and out[-1][1] == start:
+            out[-1] = (out[-1][0], stop)
+        elif stop > start:
+            out.append((start, stop))
+    return out
 
 
 def carry_over_points(H: FloatArray, raw_px: FloatArray, lens: CameraModel | None = None) -> FloatArray:

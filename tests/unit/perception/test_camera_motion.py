@@ -15,6 +15,7 @@ from core.perception.camera_motion import (
     estimate_image_shift,
     frame_corners,
     homography_distance_px,
+    moved_windows,
     sample_frames,
 )
 from tests.footage_factory import frame_of, motion, moved, through_lens
@@ -88,6 +89,23 @@ def test_a_move_mid_clip_is_found_at_its_frame(reference) -> None:
     assert (first.first, first.last, second.first, second.last) == (0, 436, 437, 599)
     assert first.shift_px < 0.2 and not first.moved
     assert homography_distance_px(second.H, truth, POINTS) < 0.5 and second.moved
+    stored = [(g["first"], g["moved"]) for g in report.as_dict()["segments"]]
+    assert moved_windows(stored, frame_count=600, fps=10.0) == [(pytest.approx(43.7), 60.0)]
+
+
+def test_the_time_away_from_the_calibration_is_each_moved_position_to_the_next_move() -> None:
+    # A move at frame k to a moved position: from k / fps to the clip's end.
+    assert moved_windows([(0, False), (437, True)], frame_count=600, fps=10.0) == [(43.7, 60.0)]
+    assert moved_windows([(0, True)], frame_count=600, fps=10.0) == [(0.0, 60.0)], "moved: the whole clip"
+    assert moved_windows([(0, False)], frame_count=600, fps=10.0) == [], "still"
+    # Moved, moved again elsewhere (one window), then back within the threshold of the calibration: usable again.
+    segments = [(0, False), (100, True), (250, True), (400, False)]
+    assert moved_windows(segments, frame_count=600, fps=10.0) == [(10.0, 40.0)]
+    assert moved_windows([(0, True), (300, False)], frame_count=600, fps=12.5) == [(0.0, 24.0)]
+    # Cannot tell (no positions), an empty clip, no frame rate: nothing known against the time.
+    assert moved_windows([], frame_count=600, fps=10.0) == []
+    assert moved_windows([(0, True)], frame_count=0, fps=10.0) == []
+    assert moved_windows([(0, True)], frame_count=600, fps=0.0) == []
 
 
 def test_the_plan_shift_is_in_metres_through_the_calibration(reference) -> None:
