@@ -54,7 +54,14 @@ from core.perception.io import read_detections
 from core.perception.video import FrameSource
 from jobs.models import Job
 from jobs.services import job_can_retry, job_is_stalled
-from video_ingest.footage_coverage import StudyCoverage, study_coverage
+from video_ingest.footage_coverage import (
+    ClipSpan,
+    StudyCoverage,
+    Window,
+    coverage_of,
+    study_coverage,
+    unusable_windows,
+)
 from video_ingest.footage_models import ClipCheck
 from video_ingest.models import Clip, Study
 
@@ -276,6 +283,23 @@ class ClipFootage:
     def unusable_minutes(self) -> float:
         return sum(w["end_s"] - w["start_s"] for w in self.quality.get("windows", []) if not w["usable"]) / 60
 
+    @property
+    def usable_s(self) -> float | None:
+        """Seconds of the clip whose picture is usable and whose camera is where its calibration says (the page's
+        "Usable"): its length less its not-usable windows (``footage_coverage.unusable_windows``), overlaps once.
+        None before a finished check."""
+        if self.check is None or self.check.state != ClipCheck.State.DONE or self.check.duration_s is None:
+            return None
+        fps, frames = float(self.clip.fps or 0), int(self.clip.frame_count or 0)
+        windows = unusable_windows(self.quality, self.motion, frame_count=frames, fps=fps)
+        return coverage_of([ClipSpan("", 0.0, float(self.check.duration_s), windows)]).covered_s
+
+    @property
+    def moved_windows(self) -> list[Window]:
+        """The clip's "camera moved" windows (clip seconds, with their reason); [] before a finished check."""
+        fps, frames = float(self.clip.fps or 0), int(self.clip.frame_count or 0)
+        return unusable_windows(None, self.motion, frame_count=frames, fps=fps)
+
 
 @dataclass(frozen=True)
 class StudyFootage:
@@ -335,10 +359,13 @@ def study_footage(*, study: Study) -> StudyFootage:
         motion = (done.motion or {}) if done is not None else {}
         quality = (done.quality or {}) if done is not None else {}
         rows.append(ClipFootage(clip, check, stale, motion, quality))
-        for window in quality.get("windows", []):
-            start, end = clip.start_offset_s + window["start_s"], clip.start_offset_s + window["end_s"]
-            timeline.append({"camera": clip.camera.name, "clip": clip.original_name, "start_s": start,
-                             "end_s": end, "usable": window["usable"], "reasons": window["reasons"]})  # fmt: skip
+        windows = [(w["start_s"], w["end_s"], w["usable"], w["reasons"]) for w in quality.get("windows", [])]
+        # The camera's moved time, drawn red over the picture's windows (the figure draws "not usable" last).
+        windows += [(a, b, False, reasons) for a, b, reasons in rows[-1].moved_windows]
+        for start, end, usable, reasons in windows:
+            timeline.append({"camera": clip.camera.name, "clip": clip.original_name, "usable": usable,
+                             "start_s": clip.start_offset_s + start, "end_s": clip.start_offset_s + end,
+                             "reasons": reasons})  # fmt: skip
     return StudyFootage(rows, timeline, study_coverage(study=study), last_footage_job(study))
 
 

@@ -6,7 +6,10 @@ moment of the study clock is
 * *recorded* while at least one clip runs (its ``start_offset_s`` to ``start_offset_s + frame_count / fps``);
 * *covered* while at least one of the clips recording then is usable then: its check is done and the moment is in
   none of its windows that the check calls not usable — or the clip has no finished check yet (nothing is known
-  against it, so it counts as before the checks);
+  against it, so it counts as before the checks). A clip's not-usable windows are its picture-quality windows
+  ("dark", "glare"...) and the time its camera spends away from its calibration ("camera moved":
+  ``core.perception.camera_motion.moved_windows`` — the whole clip for "moved", from each move's frame for "moved
+  mid-clip"), whose road users the stale calibration puts metres off on the plan;
 * *excluded* when it is recorded but not covered: every camera recording then has a picture that is not usable.
   Its reasons are those of the windows that cover it ("dark", "glare"...), with the camera of each.
 
@@ -23,7 +26,9 @@ from __future__ import annotations
 import itertools
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
+from core.perception.camera_motion import MOVED_REASON, moved_windows
 from video_ingest.footage_models import ClipCheck
 from video_ingest.models import Clip, Study
 
@@ -139,10 +144,41 @@ def short_reason(reason: str) -> str:
     return reason.split(" (", 1)[0].strip()
 
 
+Window = tuple[float, float, list[str]]
+
+
+def unusable_windows(
+    quality: dict[str, Any] | None, motion: dict[str, Any] | None, *, frame_count: int, fps: float
+) -> list[Window]:
+    """A finished check's not-usable windows ``(start_s, end_s, reasons)`` in clip seconds, full reasons ("dark
+    (mean luminance 12 of 255)", "camera moved (4.2 px, 0.35 m on the plan)"): its quality windows that are not
+    usable, then the time its camera is away from its calibration (module doc). ``quality``/``motion``: the stored
+    ``ClipCheck.quality``/``motion`` (None: nothing known)."""
+    out: list[Window] = [
+        (float(w["start_s"]), float(w["end_s"]), [str(r) for r in w["reasons"]])
+        for w in (quality or {}).get("windows", [])
+        if not w.get("usable", True)
+    ]
+    segments = [(int(g["first"]), bool(g["moved"])) for g in (motion or {}).get("segments", [])]
+    moved = moved_windows(segments, frame_count=frame_count, fps=fps)
+    out += [(a, b, [_moved_words(motion or {})]) for a, b in moved]
+    return out
+
+
+def _moved_words(motion: dict[str, Any]) -> str:
+    """ "camera moved (up to 4.2 px, 0.35 m on the plan)": the reason with the check's largest shift."""
+    shift_px, shift_m = motion.get("shift_px"), motion.get("shift_m")
+    parts = [f"up to {shift_px:.1f} px"] if shift_px is not None else []
+    parts += [f"{shift_m:.2f} m on the plan"] if shift_m is not None else []
+    return f"{MOVED_REASON} ({', '.join(parts)})" if parts else MOVED_REASON
+
+
 def clip_spans_of(study_ids: Sequence[int]) -> dict[int, list[ClipSpan]]:
     """Per study of ``study_ids``: its clips with a known length on the study clock, with the not-usable windows of
-    their finished checks (a stale result counts: a changed calibration or detections change no picture). One
-    query, however many studies (the site's tables read every study's)."""
+    their finished checks (:func:`unusable_windows`). A stale result counts: a changed calibration or detections
+    change no picture, and a camera that moved stays out until its clip is checked again — after the calibration is
+    carried over, against the new camera's calibration, when it counts again. One query, however many studies (the
+    site's tables read every study's)."""
     rows = (
         Clip.objects.filter(study_id__in=list(study_ids))
         .order_by("study_id", "pk")
@@ -154,19 +190,18 @@ def clip_spans_of(study_ids: Sequence[int]) -> dict[int, list[ClipSpan]]:
             "frame_count",
             "footage_check__state",
             "footage_check__quality",
+            "footage_check__motion",
         )
     )
     out: dict[int, list[ClipSpan]] = {int(pk): [] for pk in study_ids}
-    for study_id, camera, offset, fps, frame_count, state, quality in rows:
+    for study_id, camera, offset, fps, frame_count, state, quality, motion in rows:
         if not fps or not frame_count:
             continue
         start = float(offset)
-        windows = (quality or {}).get("windows", []) if state == ClipCheck.State.DONE else []
-        unusable = [
-            (start + float(w["start_s"]), start + float(w["end_s"]), [short_reason(r) for r in w["reasons"]])
-            for w in windows
-            if not w.get("usable", True)
-        ]
+        windows = (
+            unusable_windows(quality, motion, frame_count=frame_count, fps=fps) if state == ClipCheck.State.DONE else []
+        )
+        unusable = [(start + a, start + b, [short_reason(r) for r in reasons]) for a, b, reasons in windows]
         out[study_id].append(ClipSpan(camera, start, start + frame_count / fps, unusable))
     return out
 

@@ -96,6 +96,55 @@ def test_a_bumped_camera_is_flagged_in_px_and_metres_and_its_calibration_carried
         calibration_carry_over(clip=clip)
 
 
+def test_a_moved_camera_s_time_is_out_of_the_rates_until_its_calibration_is_carried_over_and_checked_again(
+    calibrated, later, owner, demo_clip: Path, tmp_path: Path
+) -> None:
+    from conflicts.footage_marks import conflicts_footage_apply
+    from conflicts.models import Conflict
+    from video_ingest.footage_coverage import study_coverage
+    from video_ingest.models import Clip
+
+    # The later study: cam1 bumped for its whole 30 s clip; cam2 records its first 15 s, checked and usable.
+    clip = validated_clip(later, write_variant(demo_clip, tmp_path / "cam1-0800.avi", lambda i, f: moved(f, BUMP)),
+                          user=owner)  # fmt: skip
+    cam2 = Clip.objects.create(study=later, camera=later.site.cameras.get(name="cam2"), file="clips/cam2.avi",
+                               original_name="cam2.avi", size_bytes=1, status=Clip.Status.VALID, fps=10.0,
+                               frame_count=150, duration_s=15.0)  # fmt: skip
+    usable = [{"start_s": 0, "end_s": 15, "usable": True, "reasons": []}]
+    still = {"verdict": "still", "segments": []}
+    ClipCheck.objects.create(clip=cam2, state=ClipCheck.State.DONE, motion=still, quality={"windows": usable})
+    for key, t in (("seen by cam2", 5.0), ("cam1 alone", 20.0)):
+        Conflict.objects.create(study=later, conflict_id=key, t_min_ttc=t, x=0.0, y=0.0, conflict_type="crossing",
+                                first_id="1", second_id="2", first_class="car", second_class="pedestrian",
+                                severity="conflict", ttc=1.0)  # fmt: skip
+    assert footage_check_clip(clip=clip).motion["verdict"] == "moved"
+    coverage = study_coverage(study=later)
+    assert (coverage.recorded_s, coverage.covered_s) == (pytest.approx(30.0), pytest.approx(15.0))
+    assert [e.words for e in coverage.excluded] == ["15–30 s: cam1 camera moved"]
+    assert conflicts_footage_apply(study=later) == (1, 0)
+    alone = Conflict.objects.get(conflict_id="cam1 alone")
+    assert (alone.listing, alone.reason) == (Conflict.Listing.NEEDS_LOOK, "footage not usable here: camera moved")
+    footage = study_footage(study=later)
+    row = next(r for r in footage.rows if r.clip.pk == clip.pk)
+    assert row.usable_s == 0.0 and row.check.usable_s == pytest.approx(30.0), "the picture itself is fine"
+    red = [w for w in footage.timeline if not w["usable"]]
+    assert [(w["start_s"], w["end_s"]) for w in red] == [(0.0, 30.0)]
+    assert red[0]["reasons"][0].startswith("camera moved (up to ")
+
+    calibration_carry_over(clip=clip)
+    clip.refresh_from_db()
+    # Until the clip is checked against its new calibration its stale result stands: the time stays out.
+    assert clip in stale_clips(later) and study_coverage(study=later).covered_s == pytest.approx(15.0)
+    assert footage_check_clip(clip=clip).motion["verdict"] == "still"
+    assert clip not in stale_clips(later)
+    coverage = study_coverage(study=later)
+    assert coverage.covered_s == pytest.approx(30.0) and coverage.excluded == []
+    assert conflicts_footage_apply(study=later) == (0, 1)
+    alone.refresh_from_db()
+    assert (alone.listing, alone.reason) == (Conflict.Listing.CONFLICT, "")
+    assert next(r for r in study_footage(study=later).rows if r.clip.pk == clip.pk).usable_s == pytest.approx(30.0)
+
+
 def test_a_darkened_half_is_excluded_from_the_covered_time_with_its_reason(
     calibrated, later, owner, demo_clip: Path, tmp_path: Path, settings
 ) -> None:

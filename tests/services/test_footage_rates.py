@@ -24,7 +24,21 @@ def _window(start: float, end: float, *reasons: str) -> dict[str, object]:
     return {"start_s": start, "end_s": end, "usable": not reasons, "reasons": list(reasons)}
 
 
-def _clip(study, camera: str, start: float, seconds: float, windows: list[dict[str, object]] | None) -> Clip:
+def _moved(*segments: tuple[int, bool]) -> dict[str, object]:
+    """A stored motion result whose camera held each position ``(first frame, moved)`` in turn."""
+    verdict = "moved_mid_clip" if len(segments) > 1 else "moved" if segments[0][1] else "still"
+    return {"verdict": verdict, "shift_px": 4.2, "shift_m": 0.35,
+            "segments": [{"first": first, "moved": moved} for first, moved in segments]}  # fmt: skip
+
+
+def _clip(
+    study,
+    camera: str,
+    start: float,
+    seconds: float,
+    windows: list[dict[str, object]] | None,
+    motion: dict[str, object] | None = None,
+) -> Clip:
     clip = Clip.objects.create(
         study=study,
         camera=study.site.cameras.get(name=camera),
@@ -38,7 +52,7 @@ def _clip(study, camera: str, start: float, seconds: float, windows: list[dict[s
         duration_s=seconds,
     )
     if windows is not None:
-        ClipCheck.objects.create(clip=clip, state=ClipCheck.State.DONE, quality={"windows": windows})
+        ClipCheck.objects.create(clip=clip, state=ClipCheck.State.DONE, quality={"windows": windows}, motion=motion)
     return clip
 
 
@@ -137,6 +151,44 @@ def test_a_later_check_that_finds_the_time_usable_puts_the_conflicts_back(two_ca
     assert (kept.listing, kept.reason) == (Conflict.Listing.NEEDS_LOOK, "bridged gap"), "not the footage's mark"
 
 
+def test_a_camera_that_moved_mid_clip_is_not_usable_from_its_move_on(study) -> None:
+    # cam1 records 0–20 min and moved at frame 6000 (10 min in); cam2 records 0–15 min. Both pictures are usable.
+    _clip(study, "cam1", 0.0, 1200.0, [_window(0, 1200)], motion=_moved((0, False), (6000, True)))
+    _clip(study, "cam2", 0.0, 900.0, [_window(0, 900)], motion=_moved((0, False)))
+    coverage = study_coverage(study=study)
+    assert (coverage.recorded_s, coverage.covered_s) == (1200.0, 900.0), "600–900 s: cam2 still sees"
+    assert [e.words for e in coverage.excluded] == ["900–1200 s: cam1 camera moved"]
+    assert coverage.sentence() == "cover 15.0 min of 20.0 min (excluded: camera moved 5.0 min)"
+    for t, key in ((100.0, "a"), (700.0, "b"), (1000.0, "c")):
+        _conflict(study, t, key)
+    assert conflicts_footage_apply(study=study) == (1, 0)
+    c = Conflict.objects.get(conflict_id="c")
+    assert (c.listing, c.reason) == (Conflict.Listing.NEEDS_LOOK, "footage not usable here: camera moved")
+    everything = rated_rows(study_summary(study=study, scope="all").by_period)[-1]
+    assert (everything["total"], everything["hours"]) == (2, pytest.approx(900 / 3600))
+    counts = pd.DataFrame({"interval_start": [0.0, 600.0], "interval_s": [600.0, 600.0], "approach": "N",
+                           "movement": "N through", "road_user_class": "car", "count": [3, 4]})  # fmt: skip
+    assert list(usable_counts(study=study, counts=counts)["interval_s"]) == [600.0, 300.0]
+
+    # A later check finds cam1 back where it was calibrated from frame 9500 (950 s): that time counts again.
+    ClipCheck.objects.filter(clip__camera__name="cam1").update(motion=_moved((0, False), (6000, True), (9500, False)))
+    coverage = study_coverage(study=study)
+    assert coverage.spans == [(900.0, 950.0)] and coverage.covered_s == 1150.0
+    assert conflicts_footage_apply(study=study) == (0, 1)
+    assert Conflict.objects.get(conflict_id="c").listing == Conflict.Listing.CONFLICT
+
+
+def test_a_camera_that_moved_and_a_dark_picture_overlap_once(study) -> None:
+    # cam1 alone, moved for its whole clip and dark for its last minute: 2 min excluded, not 3.
+    _clip(study, "cam1", 60.0, 120.0, [_window(0, 60), _window(60, 120, "dark (mean luminance 9 of 255)")],
+          motion=_moved((0, True)))  # fmt: skip
+    coverage = study_coverage(study=study)
+    assert (coverage.recorded_s, coverage.covered_s) == (120.0, 0.0)
+    assert coverage.spans == [(60.0, 120.0), (120.0, 180.0)]
+    assert coverage.sentence() == "cover 0 s of 2.0 min (excluded: camera moved 2.0 min, dark 60 s)"
+    assert coverage.reason_at(150.0) == "dark, camera moved"
+
+
 def test_a_study_without_checks_keeps_every_hour(study) -> None:
     _clip(study, "cam1", 0.0, 600.0, None)  # not checked yet: counts as usable
     coverage = study_coverage(study=study)
@@ -158,3 +210,7 @@ def test_the_site_tables_use_each_studys_covered_time(study) -> None:
     (after,) = site_study_tables(site=study.site)
     assert after.observed_s == pytest.approx(90.0)
     assert observed_s(after.counts) == pytest.approx(observed_s(before.counts) - 30.0)
+    # The same clip's picture usable, its camera moved at frame 600 (60 s): the site table loses 60–120 s instead.
+    ClipCheck.objects.update(quality={"windows": [_window(0, 120)]}, motion=_moved((0, False), (600, True)))
+    (moved,) = site_study_tables(site=study.site)
+    assert moved.observed_s == pytest.approx(60.0)

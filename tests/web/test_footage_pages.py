@@ -99,3 +99,13 @@ def test_the_counts_summary_and_conflicts_pages_say_the_time_they_cover_and_use_
     counts = html_lib.unescape(client.get(f"/studies/{study.pk}/counts/").content.decode())
     assert "observed 1 min, less than an hour" in counts, "the rates' observed time is the usable minute"
     assert "observed 2 min, less than an hour" in html_lib.unescape(before)
+    # The camera found moved at 90 s instead, its picture usable throughout: the pages say so, the same way.
+    windows = [{"start_s": 0.0, "end_s": 120.0, "usable": True, "reasons": []}]
+    moved_at_90 = {"verdict": "moved_mid_clip", "shift_px": 3.1, "shift_m": 0.4,
+                   "segments": [{"first": 0, "moved": False}, {"first": 900, "moved": True}]}  # fmt: skip
+    ClipCheck.objects.filter(clip=clip).update(quality={"windows": windows}, motion=moved_at_90)
+    conflicts_footage_apply(study=study)
+    text = html_lib.unescape(client.get(f"/studies/{study.pk}/counts/").content.decode())
+    assert "these counts and conflicts cover 90 s of 2.0 min (excluded: camera moved 30 s)" in text
+    study_page = html_lib.unescape(client.get(f"/studies/{study.pk}/").content.decode())
+    assert "90–120 s: cam1 camera moved" in study_page
