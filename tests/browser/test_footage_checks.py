@@ -43,10 +43,10 @@ def test_the_study_page_shows_the_flag_the_timeline_and_carries_the_calibration_
     assert flag.inner_text().startswith("Moved since its calibration: 5.0 px,")
     assert " m on the plan" in flag.inner_text()
     coverage = page.locator("#footage-coverage").inner_text()
-    # 0–30 s and 30–60 s, the second dark from its 20th s: no camera sees 50–60 s usably.
-    assert coverage.startswith("Counts and conflicts cover 50 s of 60 s (excluded: dark 10 s")
+    # 0–30 s and 30–60 s, the second moved throughout and dark from its 20th s: no camera sees 30–60 s usably.
+    assert coverage.startswith("Counts and conflicts cover 30 s of 60 s (excluded: camera moved 30 s, dark 10 s")
     page.locator("#footage-timeline[data-ready='1']").wait_for(timeout=30_000)
-    assert page.locator("#footage-timeline .bars path").count() == 6  # 3 windows of each clip
+    assert page.locator("#footage-timeline .bars path").count() == 7  # 3 windows of each clip, the second's move
     assert "dark" in page.locator("#footage-excluded").inner_text()
     page.once("dialog", lambda dialog: dialog.accept())
     page.click(f'tr.footage-row[data-clip-id="{second.pk}"] .carry-over-button')
