@@ -10,8 +10,9 @@ moment of the study clock is
   ("dark", "glare"...) and the time its camera spends away from its calibration ("camera moved":
   ``core.perception.camera_motion.moved_windows`` — the whole clip for "moved", from each move's frame for "moved
   mid-clip"), whose road users the stale calibration puts metres off on the plan;
-* *excluded* when it is recorded but not covered: every camera recording then has a picture that is not usable.
-  Its reasons are those of the windows that cover it ("dark", "glare"...), with the camera of each.
+* *excluded* when it is recorded but not covered: every camera recording then has a picture that is not usable
+  or has moved. Its reasons are those of the windows that cover it ("dark", "camera moved"...), with the camera of
+  each.
 
 One dark camera of two therefore takes no time out: the other still sees the road users (fusion carries them). The
 rates use the covered time (``conflicts.rates``, ``core.measures.exposure.less_excluded``), and the conflicts found
@@ -144,6 +145,7 @@ def short_reason(reason: str) -> str:
     return reason.split(" (", 1)[0].strip()
 
 
+#: A not-usable window: (start_s, end_s, reasons), seconds on the clip's (or the study's) clock.
 Window = tuple[float, float, list[str]]
 
 
@@ -151,7 +153,7 @@ def unusable_windows(
     quality: dict[str, Any] | None, motion: dict[str, Any] | None, *, frame_count: int, fps: float
 ) -> list[Window]:
     """A finished check's not-usable windows ``(start_s, end_s, reasons)`` in clip seconds, full reasons ("dark
-    (mean luminance 12 of 255)", "camera moved (4.2 px, 0.35 m on the plan)"): its quality windows that are not
+    (mean luminance 12 of 255)", "camera moved (up to 4.2 px, 0.35 m on the plan)"): its quality windows that are not
     usable, then the time its camera is away from its calibration (module doc). ``quality``/``motion``: the stored
     ``ClipCheck.quality``/``motion`` (None: nothing known)."""
     out: list[Window] = [
