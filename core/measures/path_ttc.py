@@ -17,9 +17,10 @@ Everyone else (pedestrians, vehicles on no movement or off theirs) keeps the con
 The TTC of a pair is then the first ``tau`` in ``[0, horizon]`` at which the two predicted footprints overlap:
 the footprints are tested every :data:`STEP_S` (the separating-axis and disc tests of :func:`.ttc.overlapping`),
 and the first overlapping step is refined by :data:`BISECTIONS` bisections (to < 0.5 ms). Pairs where neither
-road user is on a path keep the exact constant-velocity TTC. This is what SUMO's SSM device does for vehicles
-on their routes (it follows each vehicle's future path at its current speed), here with the path learned
-from the site's own tracks rather than from a road network.
+road user is on a path keep the exact constant-velocity TTC. Like SUMO's SSM device, each vehicle follows its
+future path at its current speed (here the path learned from the site's own tracks rather than a road network);
+unlike it, the TTC is to the footprints' contact, not to a conflict area as long as the other's width, and a
+braking vehicle's deceleration is not carried forward (docs/sumo-turning.md measures both differences).
 """
 
 from __future__ import annotations
