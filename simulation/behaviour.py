@@ -12,7 +12,18 @@ For scenes whose *conflicts* are evaluated that is useless as background, so
   oncoming through vehicle arrives at the crossing point later than the turner needs to clear it
   plus its *critical gap* (2.5-4 s); oncoming vehicles brake for a turner that is in their lane;
 * **lane leaders followed through the intersection** (the plain IDM forgets the leader once it
-  passes the start of the turns, so a bus could run over a cyclist on the far side).
+  passes the start of the turns, so a bus could run over a cyclist on the far side);
+* **a path that someone occupies**: a vehicle brakes for any other vehicle on its own path over
+  the next 40 m — one moving along it (a left-turner that merged into its lane ahead of it) as a
+  leader, one crossing it (a cross-street vehicle still clearing the intersection when the green
+  starts) where its footprint reaches in, now or within 1-2 s at its speed, when that one reaches
+  the crossing point of their centre lines first. One that has stood blocked for
+  :data:`GIVE_UP_BLOCKED_S` goes on (three vehicles waiting on each other in a ring would
+  otherwise never move). A left-turner and the oncoming through traffic keep the gap-acceptance
+  rules above, so an aggressive turner still makes the oncoming driver brake. Without this rule
+  (before session 14) the truth of the conflict scenes held a collision every 6-12 s (seed 3: 30
+  in 180 s), as the lane leader is only the vehicle that entered the same lane before, and the
+  tracks of two vehicles driven through each other were scored as false alarms and id swaps.
 
 Staged mistakes (the near-misses of :mod:`.staging`), chosen per vehicle by the staging's own
 random generator and logged as :class:`StagedEvent`:
@@ -48,6 +59,15 @@ STOP_BEFORE_M = 1.0
 MAX_YIELD_BRAKE = 7.0
 #: Clearance (m) kept ahead of and behind a crossing point in the gap-acceptance rules.
 CLEAR_M = 2.5
+#: How far ahead (m) a driver watches its own path for vehicles standing or moving on it.
+PATH_LOOKAHEAD_M = 40.0
+#: Lateral clearance (m) beyond the half-widths at which another footprint is on the path.
+PATH_CLEARANCE_M = 0.3
+#: Seconds a vehicle stands blocked by the occupied-path rule before its driver goes on anyway.
+GIVE_UP_BLOCKED_S = 8.0
+#: Seconds ahead (s) at which a crossing vehicle's footprint, moved on along its path at its speed, counts as on
+#: another's path too: a driver sees a car about to cross, not only one already across.
+PATH_FORESIGHT_S = (1.0, 2.0)
 
 
 @dataclass(frozen=True)
@@ -121,6 +141,8 @@ class _Vehicle:
     committed: bool = False
     late_tau: float | None = None
     late_state: str = "off"  # off -> distracted -> braking -> done
+    blocked_s: float = 0.0  # seconds standing with the occupied-path rule holding it
+    given_up_on: int = -1  # the vehicle it stopped waiting for (GIVE_UP_BLOCKED_S), while that one is in its way
 
 
 @dataclass
@@ -161,6 +183,16 @@ class CourteousDriving:
         self._s: list[float] = []
         self._v: list[float] = []
         self._peds = (np.zeros((0, 2)), np.zeros((0, 2)))
+        # Per active vehicle (in ``_active`` order): front, middle and rear points (A, 3, 2) and the middle's
+        # heading (A,), radians; filled by begin_step.
+        self._body = np.zeros((0, 3, 2))
+        self._body_heading = np.zeros(0)
+        # The same points moved on along each path at its speed for each of PATH_FORESIGHT_S: (A, F, 3, 2).
+        self._foresight = np.zeros((0, len(PATH_FORESIGHT_S), 3, 2))
+        # Per pair (A, A) of active vehicles (row: the driver, column: the other), from begin_step: the gap (m)
+        # along the driver's path to the other (inf: not on it), whether the other moves along that path, whether
+        # it is on it now (else only within the foresight), and its speed along the path (m/s).
+        self._occupancy = (np.zeros((0, 0)), np.zeros((0, 0), bool), np.zeros((0, 0), bool), np.zeros((0, 0)))
 
     # -- VehicleBehaviour -------------------------------------------------------------------
     def add_vehicle(self, index: int, cls: int, dims: FloatArray, path: Path, approach: int, move: str) -> None:
@@ -179,6 +211,17 @@ class CourteousDriving:
         study = k - self.k_offset
         a, b = np.searchsorted(self._ped_step, [study, study + 1])
         self._peds = (self._ped_xy[a:b], self._ped_vel[a:b])
+        body = np.zeros((len(active), 3, 2))
+        heading = np.zeros(len(active))
+        later = np.zeros((len(active), len(PATH_FORESIGHT_S), 3, 2))
+        along_body = np.array([0.0, 0.5, 1.0])
+        for n, o in enumerate(active):
+            veh = self._veh[o]
+            arcs = s[o] + v[o] * np.array([0.0, *PATH_FORESIGHT_S])[:, None] - along_body[None, :] * veh.length
+            xy, hd = veh.path.at(arcs)  # (1 + F, 3, 2), (1 + F, 3)
+            body[n], heading[n], later[n] = xy[0], hd[0, 1], xy[1:]
+        self._body, self._body_heading, self._foresight = body, heading, later
+        self._occupancy = self._path_occupancy(active, s, v, body, heading, later)
 
     def accel(self, i: int, a_idm: float, v_des: float, gap: float, dv: float, leader: int) -> float:
         """Acceleration of vehicle ``i`` (see the module docstring)."""
@@ -199,6 +242,9 @@ class CourteousDriving:
         ):
             if obstacle is not None:
                 a = min(a, idm_accel(v, v_des, obstacle, v))
+        occupied = self._occupied_path(i, leader, veh, s, v)
+        if occupied is not None:
+            a = min(a, idm_accel(v, v_des, occupied[0], v - occupied[1]))
         return a
 
     # -- rules ------------------------------------------------------------------------------
@@ -217,6 +263,142 @@ class CourteousDriving:
         if d[j] > (veh.width + lead.width) / 2 + 0.3:
             return None
         return float(veh.path.s[ahead][j]) - s
+
+    def _occupied_path(self, i: int, leader: int, veh: _Vehicle, s: float, v: float) -> tuple[float, float] | None:
+        """``(gap m, speed m/s along this path)`` of the nearest vehicle other than the lane leader (which the IDM
+        and :meth:`_lane_leader_gap` follow) that this vehicle must brake for (the module docstring's rule), else
+        None: one moving along its path ahead (its rear bumper), or one crossing it where its footprint reaches in
+        — now, or (before this vehicle's stop line only: one in the intersection clears it) within
+        :data:`PATH_FORESIGHT_S` at its speed when that one reaches the crossing point first."""
+        if s < veh.path.stop_s - PATH_LOOKAHEAD_M or not self._active:
+            return None  # queued far up the approach: only the lane leader matters
+        me = self._active.index(i)
+        all_gaps, following, blocking, along = self._occupancy
+        gaps = all_gaps[me].copy()
+        if leader >= 0 and leader in self._active:
+            gaps[self._active.index(leader)] = np.inf
+        for n in np.argsort(gaps):
+            if not np.isfinite(gaps[n]):
+                break
+            o = self._active[int(n)]
+            other = self._veh[o]
+            if o == veh.given_up_on:
+                continue
+            if self._conflicts_with(veh, other) or self._conflicts_with(other, veh):
+                continue  # a left-turner and the oncoming through traffic: the gap-acceptance rules' pair
+            # One whose footprint is on this path now is waited for, unless this one is on its path too (two in
+            # each other's way): then, as for one only about to cross, the first to the crossing point goes.
+            mutual = blocking[me, n] and np.isfinite(all_gaps[n, me]) and blocking[n, me]
+            if not following[me, n] and (mutual or not blocking[me, n]) and self._goes_first(i, veh, s, v, o):
+                continue
+            # Standing counts (at a red light too). A driver who stood GIVE_UP_BLOCKED_S goes on past that one
+            # vehicle until it is off the path (a ring of vehicles waiting on each other would never move).
+            veh.blocked_s = veh.blocked_s + 1.0 / self.fps if v < 0.1 else 0.0
+            if veh.blocked_s > GIVE_UP_BLOCKED_S:
+                veh.given_up_on, veh.blocked_s = o, 0.0
+                continue
+            return float(gaps[n]), float(along[me, n])
+        veh.blocked_s = 0.0
+        if veh.given_up_on >= 0 and (
+            veh.given_up_on not in self._active or not np.isfinite(gaps[self._active.index(veh.given_up_on)])
+        ):
+            veh.given_up_on = -1
+        return None
+
+    def _path_occupancy(
+        self,
+        active: list[int],
+        s: list[float],
+        v: list[float],
+        body: FloatArray,
+        heading: FloatArray,
+        later: FloatArray,
+    ) -> tuple[FloatArray, npt.NDArray[np.bool_], npt.NDArray[np.bool_], FloatArray]:
+        """Every active vehicle's path ahead against every other's footprint, in one array pass per step (see
+        ``_occupancy`` in ``__post_init__``). ``body`` (A, 3, 2) front, middle and rear points, plan m; ``heading``
+        (A,) radians; ``later`` (A, F, 3, 2) the points within the foresight. On a path = within the half-widths plus
+        :data:`PATH_CLEARANCE_M` of its samples (1 m apart) over the next :data:`PATH_LOOKAHEAD_M`. One moving along
+        the path (within 30 degrees of it) has its rear bumper as the gap, as the lane leader; one crossing it the
+        first sample it reaches, now or within the foresight (the foresight only before the driver's stop line:
+        in the intersection a driver clears it, and never for one moving along, whose moved-on footprint — the car
+        behind — would lie ahead)."""
+        n = len(active)
+        if n == 0:
+            return np.zeros((0, 0)), np.zeros((0, 0), bool), np.zeros((0, 0), bool), np.zeros((0, 0))
+        m = int(PATH_LOOKAHEAD_M) + 1
+        pts = np.full((n, m, 2), 1e6)
+        arc = np.full((n, m), np.inf)
+        path_heading = np.zeros((n, m))
+        for r, o in enumerate(active):
+            path = self._veh[o].path
+            lo, hi = np.searchsorted(path.s, [s[o], s[o] + PATH_LOOKAHEAD_M])
+            k = min(len(range(lo, hi, 4)), m)
+            pts[r, :k] = path.points[lo:hi:4][:k]
+            arc[r, :k] = path.s[lo:hi:4][:k] - s[o]
+            path_heading[r, :k] = path.heading[lo:hi:4][:k]
+        width = np.array([self._veh[o].width for o in active])
+        bodies = np.concatenate([body[:, None], later], axis=1)  # (A, 1 + F, 3, 2)
+        reach = (width[:, None] + width[None, :]) / 2 + PATH_CLEARANCE_M  # (A, A)
+        # Only the pairs whose boxes meet (the driver's samples grown by the reach, the other's points now and
+        # later) can touch: a few per driver, so the distances are taken on those pairs alone.
+        finite = np.isfinite(arc)
+        lo_pts = np.where(finite[..., None], pts, np.inf).min(axis=1)  # (A, 2)
+        hi_pts = np.where(finite[..., None], pts, -np.inf).max(axis=1)
+        flat = bodies.reshape(n, -1, 2)
+        lo_body, hi_body = flat.min(axis=1), flat.max(axis=1)
+        meet = np.all(
+            (lo_body[None, :, :] <= hi_pts[:, None, :] + reach[..., None])
+            & (hi_body[None, :, :] >= lo_pts[:, None, :] - reach[..., None]),
+            axis=2,
+        )
+        np.fill_diagonal(meet, False)
+        di, oi = np.nonzero(meet)  # (K,) pairs
+        diff = bodies[oi][:, :, :, None, :] - pts[di][:, None, None, :, :]
+        d2 = diff[..., 0] ** 2 + diff[..., 1] ** 2  # (K, 1 + F, 3 points, M samples)
+        reach2 = (reach[di, oi] ** 2)[:, None, None]
+        hit = d2.min(axis=2) <= reach2  # (K, 1 + F, M)
+        idx_k = np.argmax(hit, axis=2)
+        first_k = np.where(hit.any(axis=2), np.take_along_axis(arc[di], idx_k, axis=1), np.inf)
+        nearest_k = np.argmin(d2[:, 0, 2], axis=1)  # the rear point's nearest sample
+        rear_d2 = d2[np.arange(di.size), 0, 2, nearest_k]
+        f = len(PATH_FORESIGHT_S)
+        first = np.full((n, n, 1 + f), np.inf)
+        idx = np.zeros((n, n, 1 + f), np.int64)
+        rear = np.full((n, n), np.inf)
+        first[di, oi], idx[di, oi] = first_k, idx_k
+        rear[di, oi] = np.where(rear_d2 <= reach2[:, 0, 0], arc[di, nearest_k], np.inf)
+        before_stop = np.array([s[o] < self._veh[o].path.stop_s for o in active])
+        later_first = np.where(before_stop[:, None, None], first[:, :, 1:], np.inf)
+        f_best = np.argmin(later_first, axis=2)
+        ahead = np.take_along_axis(later_first, f_best[..., None], axis=2)[..., 0]
+        idx_later = np.take_along_axis(idx[:, :, 1:], f_best[..., None], axis=2)[..., 0]
+        cos_now = np.cos(heading[None, :] - path_heading[np.arange(n)[:, None], idx[:, :, 0]])
+        cos_later = np.cos(heading[None, :] - path_heading[np.arange(n)[:, None], idx_later])
+        parallel = np.cos(np.radians(30.0))
+        now = first[:, :, 0]
+        following = (cos_now > parallel) & np.isfinite(now)
+        crossing_now = np.where(cos_now <= parallel, now, np.inf)
+        reach = np.minimum(crossing_now, np.where(cos_later <= parallel, ahead, np.inf))
+        gaps = np.where(following, np.where(np.isfinite(rear), rear, now), reach)
+        cos_rel = np.where(following | (reach == crossing_now), cos_now, cos_later)
+        gaps[gaps < 0.5] = np.inf  # beside or under the driver's own front: nothing a driver can brake for
+        np.fill_diagonal(gaps, np.inf)
+        along = np.array([v[o] for o in active])[None, :] * cos_rel
+        return gaps, following, np.isfinite(crossing_now), along
+
+    def _goes_first(self, i: int, veh: _Vehicle, s: float, v: float, o: int) -> bool:
+        """Whether vehicle ``i`` (front at ``s``, speed ``v``) goes before ``o``, which is about to cross its path:
+        the first to reach the point where their centre lines cross goes (a front past that point is first; the
+        lower index on a tie). (One whose footprint is on the path already is always waited for.)"""
+        c = _crossing(veh.path, self._veh[o].path)
+        if c is None:
+            return True
+        at_mine, at_theirs = c[0] - s, c[1] - self._s[o]
+        if at_mine < 0.0:
+            return True
+        if at_theirs < 0.0:
+            return False
+        return (at_mine / max(v, 1.0), i) < (at_theirs / max(self._v[o], 1.0), o)
 
     def _late_braking(self, i: int, veh: _Vehicle, s: float, v: float, v_des: float, leader: int) -> float | None:
         """The late braker's acceleration, or None when it drives normally."""

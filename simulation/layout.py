@@ -10,6 +10,7 @@ multiples of 90 degrees for the other three.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -68,8 +69,13 @@ class Path:
         q = np.clip(np.asarray(s, np.float64), 0.0, self.length)
         x = np.interp(q, self.s, self.points[:, 0])
         y = np.interp(q, self.s, self.points[:, 1])
-        h = np.interp(q, self.s, np.unwrap(self.heading))
+        h = np.interp(q, self.s, self.unwrapped_heading)
         return np.stack([x, y], axis=-1), h
+
+    @cached_property
+    def unwrapped_heading(self) -> FloatArray:
+        """(K,) :attr:`heading` without its 2 pi jumps, radians (for interpolation; computed once)."""
+        return np.unwrap(self.heading)
 
 
 #: Share of a turn's angle taken in each of its two transition curves (clothoids, curvature linear in arc
