@@ -79,4 +79,8 @@ def test_keypoints_detected_under_an_older_offset_are_read_on_the_clip_s_clock_n
     right = _trajectories(offsets_study(north_team, scene_files, demo_clip, typed=typed, site_name="As stamped"))
     late_files = _late(scene_files, tmp_path, {"cam2": 0.6, "cam3": 0.8})
     late = _trajectories(offsets_study(north_team, late_files, demo_clip, typed=typed, site_name="Late"))
-    pd.testing.assert_frame_equal(late, right)
+    # The same tracks and orientations; a slot's time may differ in its 4th decimal (the file's rounding of
+    # k / 15 s from an origin moved by the re-stamping's microseconds).
+    pd.testing.assert_frame_equal(late, right, check_exact=False, atol=1.5e-4, rtol=0.0)
+    orientation = ["body_heading_deg", "head_heading_deg", "orientation_conf"]
+    pd.testing.assert_frame_equal(late[orientation], right[orientation])
