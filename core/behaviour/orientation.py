@@ -315,13 +315,14 @@ class CameraKeypoints:
         *,
         offset_s: float | None = None,
         fps: float | None = None,
+        drift_s_per_h: float = 0.0,
     ) -> CameraKeypoints:
         """The people with 17 keypoints of a Detections file's records (dicts of ``shared/design.md``).
 
-        ``offset_s``: the clip's start offset now (study clock, s): the times are re-stamped ``offset_s + frame /
-        fps`` as the tracking stage re-stamps the detections (``core.fusion.stamps.restamp``), since the file
-        carries the offset the clip had when it was detected; ``fps`` None: the file's own rate. None: the file's
-        times as they are."""
+        ``offset_s``: the clip's start offset now (study clock, s), ``drift_s_per_h`` its clock drift now (s/h):
+        the times are re-stamped ``core.fusion.stamps.stamp_times`` of them as the tracking stage re-stamps the
+        detections (``core.fusion.stamps.restamp``), since the file carries the offset the clip had when it was
+        detected; ``fps`` None: the file's own rate. None: the file's times as they are."""
         t: list[float] = []
         frames: list[int] = []
         boxes: list[Sequence[float]] = []
@@ -336,7 +337,7 @@ class CameraKeypoints:
                     kps.append(points)
         times = np.asarray(t, np.float64)
         if offset_s is not None and times.size:
-            times = times + stamp_shift(np.asarray(frames, np.int64), times, offset_s, fps)
+            times = times + stamp_shift(np.asarray(frames, np.int64), times, offset_s, fps, drift_s_per_h)
         return cls(
             camera,
             times,

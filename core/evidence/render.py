@@ -39,6 +39,7 @@ from scipy.optimize import linear_sum_assignment
 
 from ..classes import CLASS_GROUP, CLASS_INDEX
 from ..fusion.mapping import GroundMapping
+from ..fusion.stamps import frame_of_time, stamp_times
 from ..perception.errors import ClipError
 from ..perception.ground import box_bottom_centres, person_ground_points
 from .overlay import (
@@ -143,7 +144,8 @@ class _Writer:
 
 @dataclass(frozen=True)
 class ClipSource:
-    """The clip one camera recorded. ``start_offset_s``: its frame 0 on the study clock."""
+    """The clip one camera recorded. ``start_offset_s``: its frame 0 on the study clock (s); ``drift_s_per_h``:
+    its clock drift (s/h; frame ``f`` at ``core.fusion.stamps.stamp_times``)."""
 
     path: Path
     start_offset_s: float
@@ -151,6 +153,7 @@ class ClipSource:
     n_frames: int
     width: int
     height: int
+    drift_s_per_h: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -195,7 +198,7 @@ def output_times(t_min: float, window_s: float, fps: float) -> FloatArray:
 
 def clip_frame_indices(times: FloatArray, clip: ClipSource) -> IntArray:
     """(T,) clip frame nearest to each study time, or -1 where the clip does not cover it."""
-    idx = np.rint((np.asarray(times, np.float64) - clip.start_offset_s) * clip.fps).astype(np.int64)
+    idx = np.rint(frame_of_time(times, clip.start_offset_s, clip.fps, clip.drift_s_per_h)).astype(np.int64)
     idx[(idx < 0) | (idx >= clip.n_frames)] = -1
     return idx
 
@@ -454,7 +457,11 @@ def _drawn(
     sy: float,
 ) -> list[DrawnObject]:
     objects = list(record.get("objects") or [])
-    labels = label_objects(objects, mapping, tracks.at(float(record["t"])))
+    # The frame's time now, not the file's stamp: that carries the offset of the day it was detected (and no drift).
+    t = float(record["t"])
+    if clip.fps > 0 and "frame" in record:
+        t = float(stamp_times(int(record["frame"]), clip.start_offset_s, clip.fps, clip.drift_s_per_h))
+    labels = label_objects(objects, mapping, tracks.at(t))
     drawn = []
     for obj, label in zip(objects, labels, strict=True):
         box = np.asarray(obj["box"], np.float64) * [sx, sy, sx, sy]

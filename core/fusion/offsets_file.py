@@ -6,12 +6,14 @@
      "cameras": {"cam2": {"offset_s": 0.39, "drift_s_per_h": 0.0, "confidence": 0.97, "typed_offset_s": 0.40}}}
 
 Per camera: ``offset_s`` its clip's start on the study clock as estimated from the data, seconds (``null``: no
-estimate; ``reason`` then says why), ``drift_s_per_h`` how much that changes per hour of recording (s/h),
-``confidence`` in [0, 1], ``typed_offset_s`` the start offset that was typed (``null`` when unknown); optional
-``reason`` (text) and ``pairs`` (road-user points the estimate rests on). The reference camera may be listed
-too (its typed offset, confidence 1). Optional at the top: ``inputs``, the fingerprint of what the estimate was
-made from (the app's stored copy). Defined here once: :func:`offsets_from_dict` validates (every problem at once,
-each naming its place), :func:`offsets_to_dict` and :func:`write_offsets` write what the reader reads back.
+estimate; ``reason`` then says why), ``drift_s_per_h`` its clock's drift as estimated, s per hour of recording
+(the typed drift plus the one fitted; see ``core.fusion.stamps``), ``confidence`` in [0, 1], ``typed_offset_s``
+the start offset that was typed (``null`` when unknown); optional ``typed_drift_s_per_h`` (the drift the clip's
+frames were stamped with, default 0), ``reason`` (text) and ``pairs`` (road-user points the estimate rests on).
+The reference camera may be listed too (its typed offset, confidence 1). Optional at the top: ``inputs``, the
+fingerprint of what the estimate was made from (the app's stored copy). Defined here once:
+:func:`offsets_from_dict` validates (every problem at once, each naming its place), :func:`offsets_to_dict` and
+:func:`write_offsets` write what the reader reads back.
 """
 
 from __future__ import annotations
@@ -28,7 +30,7 @@ from .clock_offsets import OffsetsEstimate
 
 #: An offset or drift beyond this many seconds (a day) is not a clock offset.
 MAX_SECONDS = 86_400.0
-CAMERA_KEYS = ("offset_s", "drift_s_per_h", "confidence", "typed_offset_s", "reason", "pairs")
+CAMERA_KEYS = ("offset_s", "drift_s_per_h", "confidence", "typed_offset_s", "typed_drift_s_per_h", "reason", "pairs")
 
 
 class OffsetsFileError(CoreError):
@@ -45,6 +47,12 @@ class CameraClock:
     typed_offset_s: float | None = None
     reason: str = ""
     pairs: int | None = None
+    typed_drift_s_per_h: float = 0.0
+
+    @property
+    def drift_correction_s_per_h(self) -> float:
+        """``drift_s_per_h - typed_drift_s_per_h``: what the typed drift is off by, s/h (0 without an estimate)."""
+        return 0.0 if self.offset_s is None else self.drift_s_per_h - self.typed_drift_s_per_h
 
     @property
     def correction_s(self) -> float | None:
@@ -97,6 +105,8 @@ def _camera(name: str, entry: Any, problems: list[Problem]) -> CameraClock | Non
                          hi=1.0)  # fmt: skip
     typed = _number(entry.get("typed_offset_s"), f"{where}.typed_offset_s", problems, nullable=True,
                     lo=-MAX_SECONDS, hi=MAX_SECONDS)  # fmt: skip
+    typed_drift = _number(entry.get("typed_drift_s_per_h", 0.0), f"{where}.typed_drift_s_per_h", problems,
+                          nullable=False, lo=-MAX_SECONDS, hi=MAX_SECONDS)  # fmt: skip
     reason = entry.get("reason", "")
     if not isinstance(reason, str):
         problems.append(Problem("offsets_file", f"{where}.reason: expected text"))
@@ -105,7 +115,7 @@ def _camera(name: str, entry: Any, problems: list[Problem]) -> CameraClock | Non
         problems.append(Problem("offsets_file", f"{where}.pairs: expected a whole number >= 0"))
     if len(problems) > before:
         return None
-    return CameraClock(offset, drift or 0.0, confidence or 0.0, typed, str(reason), pairs)
+    return CameraClock(offset, drift or 0.0, confidence or 0.0, typed, str(reason), pairs, typed_drift or 0.0)
 
 
 def offsets_from_dict(data: Any) -> OffsetsFile:
@@ -152,6 +162,8 @@ def offsets_to_dict(doc: OffsetsFile) -> dict[str, Any]:
             "confidence": round(min(max(clock.confidence, 0.0), 1.0), 3),
             "typed_offset_s": None if clock.typed_offset_s is None else round(clock.typed_offset_s, 4),
         }
+        if clock.typed_drift_s_per_h:  # only when typed: files of clips without a drift read as before
+            out["typed_drift_s_per_h"] = round(clock.typed_drift_s_per_h, 4)
         if clock.reason:
             out["reason"] = clock.reason
         if clock.pairs is not None:
@@ -189,16 +201,28 @@ def write_offsets(path: Path | str, doc: OffsetsFile) -> None:
     Path(path).write_text(json.dumps(data, indent=1) + "\n", encoding="utf-8")
 
 
-def offsets_document(estimate: OffsetsEstimate, typed: Mapping[str, float | None], *, inputs: str = "") -> OffsetsFile:
-    """The offsets file of an estimate: each camera's ``offset_s = typed + shift`` (null when either is unknown),
-    the reference listed with its typed offset and confidence 1."""
+def offsets_document(
+    estimate: OffsetsEstimate,
+    typed: Mapping[str, float | None],
+    *,
+    inputs: str = "",
+    typed_drift: Mapping[str, float] | None = None,
+) -> OffsetsFile:
+    """The offsets file of an estimate: each camera's ``offset_s = typed + shift`` (null when either is unknown) and
+    ``drift_s_per_h = typed_drift + fitted drift`` (``typed_drift``: s/h the frames were stamped with, default 0;
+    the estimate ran on those stamps, so its drift is a correction of them), the reference listed with its typed
+    offset and drift and confidence 1."""
+    drifts = typed_drift or {}
     cameras: dict[str, CameraClock] = {}
     if estimate.reference:
         ref_typed = typed.get(estimate.reference)
-        cameras[estimate.reference] = CameraClock(ref_typed, 0.0, 1.0, ref_typed, "the reference camera", None)
+        ref_drift = float(drifts.get(estimate.reference, 0.0))
+        cameras[estimate.reference] = CameraClock(ref_typed, ref_drift, 1.0, ref_typed, "the reference camera", None,
+                                                  ref_drift)  # fmt: skip
     for name, cam in estimate.cameras.items():
         t = typed.get(name)
+        own = float(drifts.get(name, 0.0))
         offset = None if cam.shift_s is None or t is None else t + cam.shift_s
         reason = "its typed offset is unknown" if t is None and cam.shift_s is not None else cam.reason
-        cameras[name] = CameraClock(offset, cam.drift_s_per_h, cam.confidence, t, reason, cam.pairs)
+        cameras[name] = CameraClock(offset, own + cam.drift_s_per_h, cam.confidence, t, reason, cam.pairs, own)
     return OffsetsFile(estimate.reference, cameras, inputs)

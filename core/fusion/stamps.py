@@ -1,7 +1,15 @@
-"""A detections table's time stamps: which start offset they were stamped with, and stamping them anew.
+"""A clip's time stamps: the one stamping function, which clock a stored table was stamped with, stamping anew.
 
-The detection stage stamps a clip's frames ``start_offset_s + frame / fps`` with the clip's offset of that day;
-a corrected offset re-stamps the stored detections (:func:`restamp`) instead of running the models again.
+A clip's frame ``frame`` (its own number, 0 at the clip's first frame) is stamped on the study clock
+
+    t = offset_s + frame / fps + drift_s_per_h / 3600 * frame / fps          (:func:`stamp_times`)
+
+seconds: ``offset_s`` its start, ``drift_s_per_h`` how many seconds its clock loses per hour of recording (the
+correction grows linearly from the clip's first frame, as ``core.fusion.clock_offsets`` fits it: ``shift(t) =
+shift_s + drift_s_per_h * (t - t_start) / 3600``). The detection stage stamps with the clip's offset of that
+day; a corrected offset or drift re-stamps the stored detections (:func:`restamp`) and the key points
+(:func:`stamp_shift`) instead of running the models again, and the evidence finds a study time's frame with
+the inverse (:func:`frame_of_time`).
 """
 
 from __future__ import annotations
@@ -10,12 +18,33 @@ from collections.abc import Mapping
 from dataclasses import replace
 
 import numpy as np
+import numpy.typing as npt
 
 from .detections import DetectionTable
 
+FloatArray = npt.NDArray[np.float64]
+
 #: Seconds: a detections file's times are rounded (to 1 µs by the detection stage, coarser by other tools); a
-#: stamped offset this close to the wanted one is the same offset.
+#: stamp this close to the wanted one is the same stamp.
 STAMP_TOLERANCE_S = 1e-3
+
+
+def stamp_times(frames: npt.ArrayLike, offset_s: float, fps: float, drift_s_per_h: float = 0.0) -> FloatArray:
+    """The study-clock time (seconds) of each of a clip's frames (any shape; frame numbers, 0 at its start) for
+    its start ``offset_s`` (s), frame rate ``fps`` (frames/s) and clock drift ``drift_s_per_h`` (s/h): ``offset_s
+    + frame / fps * (1 + drift_s_per_h / 3600)``. Drift 0 gives ``offset_s + frame / fps`` exactly."""
+    elapsed = np.asarray(frames, np.float64) / fps
+    if drift_s_per_h:  # drift 0: today's stamps, without the work of a product on an hour-long table
+        elapsed = elapsed + drift_s_per_h / 3600.0 * elapsed
+    return np.asarray(offset_s + elapsed, np.float64)
+
+
+def frame_of_time(t: npt.ArrayLike, offset_s: float, fps: float, drift_s_per_h: float = 0.0) -> FloatArray:
+    """The inverse of :func:`stamp_times`: the (fractional) frame number stamped at each study time ``t`` (s)."""
+    elapsed = np.asarray(t, np.float64) - offset_s
+    if drift_s_per_h:
+        elapsed = elapsed / (1.0 + drift_s_per_h / 3600.0)
+    return np.asarray(elapsed * fps, np.float64)
 
 
 def shift_table(table: DetectionTable, shifts: Mapping[str, float]) -> DetectionTable:
@@ -31,39 +60,102 @@ def shift_table(table: DetectionTable, shifts: Mapping[str, float]) -> Detection
 
 
 def stamped_offset(table: DetectionTable, camera: int, fps: float | None = None) -> float:
-    """The start offset a camera's times were stamped with: the median of ``t - frame / fps``, seconds (0 for a
-    camera with fewer frames than needed). A detections file written with ``t = offset + frame / fps`` gives
-    ``offset`` back; ``fps`` None: the camera's own rate from its frame numbers and times."""
+    """The start offset a camera's times were stamped with, seconds (:func:`stamped_clock`)."""
+    return stamped_clock(table, camera, fps)[0]
+
+
+def stamped_clock(table: DetectionTable, camera: int, fps: float | None = None) -> tuple[float, float]:
+    """The start offset (s) and drift (s/h) a camera's times were stamped with (:func:`clock_of_stamps`; 0, 0 for
+    a camera with fewer frames than needed). A detections file written with :func:`stamp_times` gives them back."""
     rows = table.frame_camera == camera
-    return offset_of_stamps(table.frame_number[rows], table.frame_t[rows], fps)
+    return clock_of_stamps(table.frame_number[rows], table.frame_t[rows], fps)
 
 
-def offset_of_stamps(numbers: np.ndarray, times: np.ndarray, fps: float | None = None) -> float:
-    """:func:`stamped_offset` on plain arrays: frame numbers (n,) and their times (n,) seconds, in frame order
-    (repeats allowed: one per object of a frame)."""
-    if fps is None and numbers.size > 1 and times[-1] > times[0]:
-        fps = float((numbers[-1] - numbers[0]) / (times[-1] - times[0]))  # end to end: rounded times cancel
-    if numbers.size == 0 or fps is None or not fps > 0:
-        return float(times[0]) if numbers.size == 1 and fps is None else 0.0
-    return float(np.median(times - numbers / fps))
+def clock_of_stamps(numbers: np.ndarray, times: np.ndarray, fps: float | None = None) -> tuple[float, float]:
+    """The ``offset_s, drift_s_per_h`` that stamped ``times`` (n,) seconds of frames ``numbers`` (n,), in frame
+    order (repeats allowed: one per object of a frame), at the clip's rate ``fps``.
+
+    The drift is the slope of ``t - frame / fps`` between the medians of the clip's first and second half (so
+    neither the times' rounding nor one odd frame tilts it); it is read as 0 when it moves no stamp by
+    :data:`STAMP_TOLERANCE_S` over the clip (the rounding of a file stamped without drift is not taken for one).
+    The offset is the median of ``t - frame / fps * (1 + drift / 3600)``. ``fps`` None: the stamps' own rate is
+    the clip's (a drift is then indistinguishable from the rate, and reads 0).
+    """
+    if numbers.size == 0:
+        return 0.0, 0.0
+    span_frames = float(numbers[-1] - numbers[0])
+    span_s = float(times[-1] - times[0])
+    if fps is None:
+        if numbers.size > 1 and span_s > 0:
+            fps = span_frames / span_s
+        else:  # one frame, rate unknown: its time is the offset
+            return (float(times[0]) if numbers.size == 1 else 0.0), 0.0
+    if not fps > 0:
+        return 0.0, 0.0
+    drift = 0.0
+    if numbers.size > 1 and span_frames > 0:
+        # The slope of ``t - frame / fps`` between the medians of the clip's two halves: a line through the
+        # stamps that one jittery or rounded frame does not tilt.
+        late = times - stamp_times(numbers, 0.0, fps)
+        half = numbers.size // 2
+        rise = float(np.median(late[half:]) - np.median(late[:half]))
+        run = float(np.median(numbers[half:]) - np.median(numbers[:half])) / fps
+        if run > 0 and abs(rise / run) * span_frames / fps >= STAMP_TOLERANCE_S:
+            drift = rise / run * 3600.0
+    return float(np.median(times - stamp_times(numbers, 0.0, fps, drift))), drift
 
 
-def restamp(table: DetectionTable, offset_s: float, fps: float | None = None) -> DetectionTable:
-    """``table`` (one clip's detections) with every camera's frames stamped ``offset_s + frame / fps``: moved by
-    the difference between ``offset_s`` and the offset they were stamped with (:func:`stamped_offset`). A
-    difference under :data:`STAMP_TOLERANCE_S` is the file's rounding of its times, and leaves them as they are."""
-    shifts = {}
-    for ci, name in enumerate(table.cameras):
+def restamp(
+    table: DetectionTable, offset_s: float, fps: float | None = None, drift_s_per_h: float = 0.0
+) -> DetectionTable:
+    """``table`` (one clip's detections) with every camera's frames stamped :func:`stamp_times` with ``offset_s``,
+    ``fps`` and ``drift_s_per_h`` (:func:`stamp_shift` of each camera's frames, the same shift its objects get).
+    Frames already stamped so (within :data:`STAMP_TOLERANCE_S`) are left as they are: the table itself when none
+    moves."""
+    frame_shift = np.zeros(table.frame_t.shape, np.float64)
+    object_shift = np.zeros(table.t.shape, np.float64)
+    moved = False
+    for ci in range(len(table.cameras)):
         rows = table.frame_camera == ci
-        delta = stamp_shift(table.frame_number[rows], table.frame_t[rows], offset_s, fps)
-        if delta:
-            shifts[name] = delta
-    return shift_table(table, shifts)
+        a, b = _stamp_change(table.frame_number[rows], table.frame_t[rows], offset_s, fps, drift_s_per_h)
+        if a or b:
+            moved = True
+            frame_shift[rows] = a + b * table.frame_number[rows]
+            objects = table.camera == ci
+            object_shift[objects] = a + b * table.frame[objects]  # the same line, at each object's frame
+    if not moved:
+        return table
+    return replace(table, frame_t=table.frame_t + frame_shift, t=table.t + object_shift)
 
 
-def stamp_shift(numbers: np.ndarray, times: np.ndarray, offset_s: float, fps: float | None = None) -> float:
-    """Seconds to add to ``times`` (n,) of frames ``numbers`` (n,), in frame order, so they read ``offset_s + frame /
-    fps``: the difference from the offset they were stamped with (:func:`offset_of_stamps`); 0 under
-    :data:`STAMP_TOLERANCE_S` (the file's rounding of its times)."""
-    delta = offset_s - offset_of_stamps(numbers, times, fps)
-    return delta if abs(delta) >= STAMP_TOLERANCE_S else 0.0
+def stamp_shift(
+    numbers: np.ndarray, times: np.ndarray, offset_s: float, fps: float | None = None, drift_s_per_h: float = 0.0
+) -> FloatArray:
+    """(n,) seconds to add to ``times`` (n,) of frames ``numbers`` (n,), in frame order, so they read
+    :func:`stamp_times` of ``offset_s``, ``fps``, ``drift_s_per_h``: the change from the clock they were stamped
+    with (:func:`clock_of_stamps`), a line in the frame number, so the file's own jitter and rounding are kept;
+    all 0 when it moves no frame by :data:`STAMP_TOLERANCE_S` (the file's rounding of its times)."""
+    a, b = _stamp_change(numbers, times, offset_s, fps, drift_s_per_h)
+    return np.asarray(a + b * np.asarray(numbers, np.float64), np.float64)
+
+
+def _stamp_change(
+    numbers: np.ndarray, times: np.ndarray, offset_s: float, fps: float | None, drift_s_per_h: float
+) -> tuple[float, float]:
+    """``a, b``: the shift ``a + b * frame`` (s) from the stamped clock to the wanted one; 0, 0 within tolerance."""
+    if numbers.size == 0:
+        return 0.0, 0.0
+    stamped_s, stamped_drift = clock_of_stamps(numbers, times, fps)
+    if fps is None:  # the stamps' own rate, as clock_of_stamps reads it (its drift is then 0)
+        span_s = float(times[-1] - times[0])
+        rate = float(numbers[-1] - numbers[0]) / span_s if numbers.size > 1 and span_s > 0 else 0.0
+        if not rate > 0:  # one frame: only its offset can move
+            delta = offset_s - stamped_s
+            return (delta, 0.0) if abs(delta) >= STAMP_TOLERANCE_S else (0.0, 0.0)
+        fps = rate
+    a = offset_s - stamped_s
+    b = (drift_s_per_h - stamped_drift) / 3600.0 / fps
+    lo, hi = float(np.min(numbers)), float(np.max(numbers))
+    if max(abs(a + b * lo), abs(a + b * hi)) < STAMP_TOLERANCE_S:  # a line: largest at an end
+        return 0.0, 0.0
+    return a, b
