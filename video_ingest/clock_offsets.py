@@ -4,12 +4,13 @@ The estimate (``core.fusion.clock_offsets``, docs/clock-offsets.md) runs after d
 tracking stage (:func:`study_offsets_refresh`), on every clip's stored detections put on the study clock with
 the clips' typed offsets, through the site's calibration. It is stored as ``studies/<id>/offsets.json`` in
 media storage (the offsets file of ``shared/design.md``, with the fingerprint of its inputs: detections,
-calibration and typed offsets; an unchanged study is not estimated again). The study page shows it beside the
-typed offsets (:func:`offsets_panel`) and warns when a confident estimate disagrees by more than a frame;
-:func:`study_offsets_apply` moves the clips' offsets by the estimate (the analysis then re-runs from tracking:
-the detections' fingerprint does not hold the offset).
+calibration, typed offsets and drifts; an unchanged study is not estimated again). The study page shows it beside the
+typed offsets (:func:`offsets_panel`) and warns when a confident estimate disagrees by more than a frame (its
+start, or its drift over the camera's recording); :func:`study_offsets_apply` moves the clips' offsets and drifts
+to the estimate (the analysis then re-runs from tracking: the detections' fingerprint holds neither).
 
-A camera with several clips gets one correction, applied to each of its clips (one camera, one clock).
+A camera with several clips gets one correction, applied to each of its clips (one camera, one clock: a later
+clip's start also moves by the drift's correction at that time).
 """
 
 from __future__ import annotations
@@ -76,7 +77,12 @@ def _inputs(study: Study) -> tuple[list[Clip], dict[int, DetectionsFile], list[d
     keys = ("name", "model", "image_size", "K", "dist", "H", "roi", "rois", "regions", "ground_model")
     inputs = fingerprint_of(
         {
-            "clips": sorted([c.pk, files[c.pk].fingerprint, float(c.start_offset_s), c.fps] for c in clips),
+            # A clip's drift only when it has one: the stored estimates of clips without keep their fingerprint.
+            "clips": sorted(
+                [c.pk, files[c.pk].fingerprint, float(c.start_offset_s), c.fps]
+                + ([float(c.clock_drift_s_per_h)] if c.clock_drift_s_per_h else [])
+                for c in clips
+            ),
             "cameras": [{k: camera.get(k) for k in keys} for camera in cameras],
             "config": repr(OffsetConfig()),
         }
@@ -88,7 +94,9 @@ def _table(clip: Clip, stored: DetectionsFile) -> DetectionTable:
     with local_path(stored.file) as path:
         table = table_from_records(read_detections(path), source=Path(stored.file.name or "").name,
                                    camera=clip.camera.name)  # fmt: skip
-    return restamp(table, float(clip.start_offset_s), float(clip.fps) if clip.fps else None)
+    return restamp(
+        table, float(clip.start_offset_s), float(clip.fps) if clip.fps else None, float(clip.clock_drift_s_per_h)
+    )
 
 
 def study_offsets_estimate(*, study: Study) -> OffsetsFile | None:
@@ -112,7 +120,8 @@ def study_offsets_estimate(*, study: Study) -> OffsetsFile | None:
     reference = min(first)
     estimate = estimate_offsets(camera_points(table, plan), reference=reference)
     typed = {name: float(clip.start_offset_s) for name, clip in first.items()}
-    return offsets_document(estimate, typed, inputs=inputs)
+    drifts = {name: float(clip.clock_drift_s_per_h) for name, clip in first.items()}
+    return offsets_document(estimate, typed, inputs=inputs, typed_drift=drifts)
 
 
 def study_offsets_read(*, study: Study) -> OffsetsFile | None:
@@ -156,7 +165,8 @@ def study_offsets_refresh(*, study: Study) -> OffsetsFile | None:
 
 @dataclass(frozen=True)
 class OffsetRow:
-    """One camera on the study page: its typed offset (each clip's), the estimate and whether they disagree."""
+    """One camera on the study page: its typed offset (each clip's) and drift, the estimate and whether they
+    disagree (seconds; drifts s/h)."""
 
     camera: str
     typed_s: list[float]
@@ -169,10 +179,20 @@ class OffsetRow:
     confident: bool
     disagrees: bool
     reason: str
+    typed_drift_s_per_h: float = 0.0
+    drift_correction_s_per_h: float = 0.0
+    recording_s: float = 0.0
+    offset_disagrees: bool = False
+    drift_disagrees: bool = False
 
     @property
     def correction_ms(self) -> float | None:
         return None if self.correction_s is None else 1000.0 * self.correction_s
+
+    @property
+    def drift_over_recording_ms(self) -> float:
+        """How far the drift's correction moves the camera's last frame, ms."""
+        return 1000.0 * self.drift_correction_s_per_h * self.recording_s / 3600.0
 
 
 @dataclass(frozen=True)
@@ -188,31 +208,54 @@ class OffsetsPanel:
 
     @property
     def can_apply(self) -> bool:
-        """A confident estimate differs from a typed offset by more than a frame (what "Apply" moves)."""
+        """A confident estimate differs from a typed offset or drift by more than a frame (what "Apply" moves)."""
         return any(r.disagrees for r in self.rows)
 
 
-def _corrections(study: Study, doc: OffsetsFile) -> dict[str, tuple[float, list[Clip]]]:
-    """Each estimated camera's correction of its clips' offsets now: the estimate against the typed offset of its
-    first clip today, moved with the reference camera's typed offset if that changed since the estimate."""
+@dataclass(frozen=True)
+class _Correction:
+    """A camera's correction now: of its first clip's offset (s) and of its drift (s/h), and its clips."""
+
+    offset_s: float
+    drift_s_per_h: float
+    clips: list[Clip]
+
+
+def _corrections(study: Study, doc: OffsetsFile) -> dict[str, _Correction]:
+    """Each estimated camera's correction of its clips' offsets and drift now: the estimate against the typed
+    offset and drift of its first clip today, moved with the reference camera's if those changed since."""
     clips = list(Clip.objects.filter(study=study).select_related("camera"))
     first = _first_clips(clips)
     ref = doc.cameras.get(doc.reference)
     ref_clip = first.get(doc.reference)
-    moved = 0.0
+    moved, moved_drift = 0.0, 0.0
     if ref is not None and ref.typed_offset_s is not None and ref_clip is not None:
         moved = float(ref_clip.start_offset_s) - ref.typed_offset_s
-    out: dict[str, tuple[float, list[Clip]]] = {}
+        moved_drift = float(ref_clip.clock_drift_s_per_h) - ref.typed_drift_s_per_h
+    out: dict[str, _Correction] = {}
     for name, clock in doc.cameras.items():
         if name == doc.reference or clock.offset_s is None or name not in first:
             continue
-        out[name] = (clock.offset_s + moved - float(first[name].start_offset_s),
-                     [c for c in clips if c.camera.name == name])  # fmt: skip
+        out[name] = _Correction(
+            clock.offset_s + moved - float(first[name].start_offset_s),
+            clock.drift_s_per_h + moved_drift - float(first[name].clock_drift_s_per_h),
+            [c for c in clips if c.camera.name == name],
+        )
     return out
 
 
+def _recording_s(clips: list[Clip]) -> float:
+    """A camera's recording from its first clip's start to its last one's end, seconds (0 when unknown)."""
+    ends = [float(c.start_offset_s) + float(c.frame_count) / float(c.fps) for c in clips if c.fps and c.frame_count]
+    return max(ends) - min(float(c.start_offset_s) for c in clips) if ends else 0.0
+
+
 def offsets_panel(*, study: Study) -> OffsetsPanel | None:
-    """The study page's clock-offsets panel from the stored estimate; None when there is none."""
+    """The study page's clock-offsets panel from the stored estimate; None when there is none.
+
+    A confident estimate disagrees when its start is more than a frame from the typed offset, or when its drift
+    moves the camera's last frame by more than a frame against the typed drift (the same rule: within a frame is
+    within the estimate's own error)."""
     doc = study_offsets_read(study=study)
     if doc is None:
         return None
@@ -225,41 +268,67 @@ def offsets_panel(*, study: Study) -> OffsetsPanel | None:
         own = [c for c in clips if c.camera.name == name]
         fps = next((float(c.fps) for c in own if c.fps), 0.0)
         frame_s = 1.0 / fps if fps > 0 else 0.1
-        correction = corrections.get(name, (None, []))[0]
+        found = corrections.get(name)
+        correction = None if found is None else found.offset_s
+        drift_correction = 0.0 if found is None else found.drift_s_per_h
         estimate = None if correction is None or not own else float(own[0].start_offset_s) + correction
         confident = clock is not None and clock.confidence >= config.confident
         reference = name == doc.reference
+        recording_s = _recording_s(own)
+        trusted = confident and not reference and correction is not None
+        offset_off = bool(trusted and correction is not None and abs(correction) > frame_s * (1 + 1e-9))
+        drift_off = bool(trusted and abs(drift_correction) * recording_s / 3600.0 > frame_s * (1 + 1e-9))
+        typed_drift = float(own[0].clock_drift_s_per_h) if own else 0.0
         rows.append(
             OffsetRow(
                 camera=name,
                 typed_s=[float(c.start_offset_s) for c in own],
                 estimate_s=float(own[0].start_offset_s) if reference and own else estimate,
                 correction_s=correction,
-                drift_s_per_h=clock.drift_s_per_h if clock else 0.0,
+                drift_s_per_h=typed_drift + drift_correction,
                 confidence=clock.confidence if clock else 0.0,
                 frame_s=frame_s,
                 reference=reference,
                 confident=confident and not reference,
-                disagrees=bool(
-                    confident and not reference and correction is not None and abs(correction) > frame_s * (1 + 1e-9)
-                ),
+                disagrees=offset_off or drift_off,
                 reason="" if clock is None or reference else clock.reason,
+                typed_drift_s_per_h=typed_drift,
+                drift_correction_s_per_h=drift_correction,
+                recording_s=recording_s,
+                offset_disagrees=offset_off,
+                drift_disagrees=drift_off,
             )
         )
     return OffsetsPanel(doc.reference, rows)
 
 
+@dataclass(frozen=True)
+class Applied:
+    """What "Apply" moved on one camera: its offset by ``offset_s`` (0: left as typed) and its drift by
+    ``drift_s_per_h`` (0: left as typed)."""
+
+    offset_s: float
+    drift_s_per_h: float
+
+    def __str__(self) -> str:
+        parts = [f"by {1000 * self.offset_s:+.0f} ms"] if self.offset_s else []
+        if self.drift_s_per_h:
+            parts.append(f"drift {self.drift_s_per_h:+.3f} s/h")
+        return ", ".join(parts)
+
+
 @transaction.atomic
-def study_offsets_apply(*, study: Study) -> dict[str, float]:
-    """Move the clips' offsets of each camera whose confident estimate differs from them by more than a frame
-    by its correction; returns the corrections (s).
+def study_offsets_apply(*, study: Study) -> dict[str, Applied]:
+    """Move the clips' offsets and drifts of each camera whose confident estimate differs from them by more than a
+    frame (:func:`offsets_panel`) by its correction; returns what moved, by camera.
 
     A difference within a frame is left as typed: it is within what the estimate itself is off on the demo
     (up to 31 ms at 10 fps, docs/clock-offsets.md), so applying it would move a right offset as often as a wrong
-    one.
+    one. A drift is applied when it moves the camera's last frame by more than a frame; each later clip of the
+    camera then also starts ``drift * (its start - the first clip's start) / 3600`` later (one clock, one line).
 
     Refused (ValidationError) while an analysis of the study is queued or running, or with no estimate to apply.
-    The caller starts the analysis again (it re-uses the detections: their fingerprint holds no offset).
+    The caller starts the analysis again (it re-uses the detections: their fingerprint holds no offset or drift).
     """
     Study.objects.select_for_update().filter(pk=study.pk).first()
     if Job.objects.filter(study=study, kind=Job.Kind.ANALYZE_STUDY,
@@ -269,16 +338,24 @@ def study_offsets_apply(*, study: Study) -> dict[str, float]:
     if doc is None:
         raise ValidationError("There is no estimate of the clock offsets yet: it is made once the clips are detected.")
     panel = offsets_panel(study=study)
-    wrong = {r.camera for r in panel.warnings} if panel is not None else set()
-    applied: dict[str, float] = {}
-    for name, (correction, clips) in _corrections(study, doc).items():
-        if name not in wrong:
+    rows = {r.camera: r for r in panel.warnings} if panel is not None else {}
+    applied: dict[str, Applied] = {}
+    for name, found in _corrections(study, doc).items():
+        row = rows.get(name)
+        if row is None:
             continue
-        for clip in clips:
-            Clip.objects.filter(pk=clip.pk).update(start_offset_s=round(float(clip.start_offset_s) + correction, 4))
-        applied[name] = correction
+        offset = found.offset_s if row.offset_disagrees else 0.0
+        drift = found.drift_s_per_h if row.drift_disagrees else 0.0
+        start = min(float(c.start_offset_s) for c in found.clips)
+        for clip in found.clips:
+            later = drift * (float(clip.start_offset_s) - start) / 3600.0
+            Clip.objects.filter(pk=clip.pk).update(
+                start_offset_s=round(float(clip.start_offset_s) + offset + later, 4),
+                clock_drift_s_per_h=round(float(clip.clock_drift_s_per_h) + drift, 4),
+            )
+        applied[name] = Applied(offset, drift)
     if not applied:
         raise ValidationError(
-            "No confident estimate differs from the typed offsets by more than a frame: nothing to apply."
+            "No confident estimate differs from the typed offsets or drifts by more than a frame: nothing to apply."
         )
     return applied

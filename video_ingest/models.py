@@ -58,6 +58,9 @@ class Clip(models.Model):
     size_bytes = models.BigIntegerField()
     # Seconds to add to the clip's own time to get the study's common clock.
     start_offset_s = models.FloatField(default=0.0)
+    # Seconds the clip's clock loses per hour of recording, from its first frame: frame ``f`` is at
+    # ``start_offset_s + f / fps * (1 + clock_drift_s_per_h / 3600)`` (core.fusion.stamps.stamp_times).
+    clock_drift_s_per_h = models.FloatField(default=0.0)
     status = models.CharField(max_length=10, choices=Status.choices, default=Status.PENDING)
     # Measured by the validation job:
     fps = models.FloatField(null=True, blank=True)

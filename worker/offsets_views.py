@@ -21,7 +21,8 @@ from worker.analysis import analysis_start
 
 @require_POST
 def study_offsets_apply_view(request: HttpRequest, study_id: int) -> HttpResponseBase:
-    """Move the clips' offsets to the estimate and start the analysis again (it re-uses the detections)."""
+    """Move the clips' offsets (and drifts) to the estimate and start the analysis again (it re-uses the
+    detections)."""
     study = study_get(user=request.user, study_id=study_id)
     try:
         with transaction.atomic():
@@ -29,7 +30,7 @@ def study_offsets_apply_view(request: HttpRequest, study_id: int) -> HttpRespons
     except ValidationError as exc:
         messages.error(request, " ".join(exc.messages))
         return redirect("study-detail", study_id=study.pk)
-    moved = ", ".join(f"{name} by {1000 * seconds:+.0f} ms" for name, seconds in sorted(applied.items()))
+    moved = "; ".join(f"{name} {change}" for name, change in sorted(applied.items()))
     try:
         job = analysis_start(study=study, user=signed_in_user(request))
     except ValidationError as exc:

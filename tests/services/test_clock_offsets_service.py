@@ -74,7 +74,8 @@ def test_the_panel_warns_of_the_typed_offset_off_by_more_than_a_frame_and_apply_
     assert rows["cam2"].correction_s == pytest.approx(-0.52, abs=1 / FPS)
     assert panel.can_apply
     applied = study_offsets_apply(study=wrong_study)
-    assert applied["cam2"] == pytest.approx(-0.52, abs=1 / FPS)
+    assert applied["cam2"].offset_s == pytest.approx(-0.52, abs=1 / FPS)
+    assert applied["cam2"].drift_s_per_h == 0.0  # 15 s: no drift fitted, none applied
     assert set(applied) == {"cam2"}  # cam3's estimate is within a frame of its typed offset: left as typed
     assert _offsets(wrong_study)["cam2"] == pytest.approx(HARNESS_TRUE["cam2"], abs=1 / FPS)
     assert _offsets(wrong_study)["cam3"] == WRONG["cam3"]

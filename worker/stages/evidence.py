@@ -43,6 +43,7 @@ from conflicts.models import Conflict, ConflictEvidence, StudyResults
 from core.evidence import ClipSource, EvidenceSpec, TrackWindow, render_evidence
 from core.evidence.render import HOLD_S
 from core.fusion.mapping import CalibrationError, GroundMapping, mapping_from_site_camera
+from core.fusion.stamps import frame_of_time
 from core.perception import DetectionsFileError, read_detections
 from core.perception.errors import ClipError
 from core.tracking.trajectories import read_trajectories_table
@@ -204,6 +205,7 @@ def _render_all(
                     int(clip.frame_count or 0),
                     int(clip.width or 0),
                     int(clip.height or 0),
+                    drift_s_per_h=float(clip.clock_drift_s_per_h),
                 )
             report("Rendering clips", rendered / len(todo))
             try:
@@ -231,8 +233,13 @@ def _records_by_clip(
     windows: dict[int, list[tuple[int, int]]] = {}
     for target, _ in todo:
         clip, fps = target.clip, float(target.clip.fps or 0)
-        lo = int((target.conflict.t_min_ttc - AROUND_MIN_TTC_S - HOLD_S - clip.start_offset_s) * fps) - 1
-        hi = int((target.conflict.t_min_ttc + AROUND_MIN_TTC_S - clip.start_offset_s) * fps) + 1
+        lo, hi = frame_of_time(
+            [target.conflict.t_min_ttc - AROUND_MIN_TTC_S - HOLD_S, target.conflict.t_min_ttc + AROUND_MIN_TTC_S],
+            clip.start_offset_s,
+            fps,
+            clip.clock_drift_s_per_h,
+        )
+        lo, hi = int(lo) - 1, int(hi) + 1
         windows.setdefault(clip.pk, []).append((max(0, lo), hi))
     out: dict[int, dict[int, dict[str, Any]]] = {}
     for done, (clip_pk, spans) in enumerate(windows.items()):

@@ -37,13 +37,14 @@ def with_orientation(
             continue
         try:
             with local_path(stored.file) as path:
-                # On the study clock as the tracking stage stamps the detections: the clip's offset now.
+                # On the study clock as the tracking stage stamps the detections: the clip's offset and drift now.
                 cameras.append(
                     CameraKeypoints.from_records(
                         clip.camera.name,
                         read_detections(path),
                         offset_s=float(clip.start_offset_s),
                         fps=float(clip.fps) if clip.fps else None,
+                        drift_s_per_h=float(clip.clock_drift_s_per_h),
                     )
                 )
         except (OSError, DetectionsFileError):

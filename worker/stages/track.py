@@ -58,10 +58,11 @@ def tracking_fingerprint(
     cameras: list[dict[str, Any]],
     config: PipelineConfig,
     offsets: Mapping[str, float] | None = None,
+    drifts: Mapping[str, float] | None = None,
 ) -> str:
     """SHA-256 of what the trajectories depend on: the detections, the calibration, the settings, and each
-    detections file's start offset on the study clock (``offsets``, by detections fingerprint; the detections'
-    own fingerprint no longer holds it)."""
+    detections file's start offset (``offsets``) and clock drift (``drifts``) on the study clock, by detections
+    fingerprint; the detections' own fingerprint holds neither."""
     keys = ("name", "model", "image_size", "K", "dist", "H", "roi", "rois", "regions", "ground_model")
     calibration = [{k: camera.get(k) for k in keys} for camera in cameras]
     payload = {
@@ -72,6 +73,9 @@ def tracking_fingerprint(
     }
     if offsets:
         payload["offsets"] = sorted([fp, float(offset)] for fp, offset in offsets.items())
+    drifting = sorted([fp, float(d)] for fp, d in (drifts or {}).items() if d)
+    if drifting:  # only a drift: a study without one keeps its fingerprint (and its trajectories)
+        payload["drifts"] = drifting
     return fingerprint_of(payload)
 
 
@@ -107,7 +111,8 @@ def tracking_inputs(study: Study) -> TrackingInputs | JobOutcome:
         return JobOutcome(Job.State.REJECTED, f"Calibrate the cameras first: {problem}.")
     config = PipelineConfig()
     offsets = {files[c.pk].fingerprint + f"/{c.pk}": float(c.start_offset_s) for c in clips}
-    fingerprint = tracking_fingerprint(list(files.values()), cameras, config, offsets)
+    drifts = {files[c.pk].fingerprint + f"/{c.pk}": float(c.clock_drift_s_per_h) for c in clips}
+    fingerprint = tracking_fingerprint(list(files.values()), cameras, config, offsets, drifts)
     return TrackingInputs(study, clips, files, mappings, nominal, config, fingerprint)
 
 
@@ -159,9 +164,12 @@ def study_track(*, job: Job, make_reporter: Callable[[dict[str, tuple[int, int]]
 
 
 def on_study_clock(table: DetectionTable, clip: Clip) -> DetectionTable:
-    """A clip's detections with its frames stamped ``clip.start_offset_s + frame / fps``: the file's times carry
-    the offset the clip had when it was detected, which may since have been corrected."""
-    return restamp(table, float(clip.start_offset_s), float(clip.fps) if clip.fps else None)
+    """A clip's detections with its frames stamped with its start offset and clock drift now
+    (``core.fusion.stamps.stamp_times``): the file's times carry the offset the clip had when it was detected
+    (and no drift), which may since have been corrected."""
+    return restamp(
+        table, float(clip.start_offset_s), float(clip.fps) if clip.fps else None, float(clip.clock_drift_s_per_h)
+    )
 
 
 def tracking_bounds(table: DetectionTable) -> list[tuple[float, float]]:

@@ -4,8 +4,10 @@
         [--reference cam1] [--max-offset 3]
 
 writes the offsets file of ``shared/design.md`` (``core.fusion.offsets_file``): per camera the start offset
-estimated from the data, its drift, its confidence, and the offset its detections were stamped with (the typed
-one). The method is docs/clock-offsets.md; the same core the study page uses.
+estimated from the data, its drift, its confidence, and the offset and drift its detections were stamped with
+(the typed ones; ``core.fusion.stamps.stamped_clock``). A confident drift that moves a camera's last frame by more
+than a frame is flagged "apply it", the study page's rule. The method is docs/clock-offsets.md; the same core the
+study page uses.
 """
 
 from __future__ import annotations
@@ -17,10 +19,12 @@ from typing import Any
 from django.core.management.base import BaseCommand, CommandError, CommandParser
 
 from calibration.site_file import SiteFileError, parse_site_file, site_file_dict
-from core.fusion.clock_offsets import OffsetConfig, camera_points, disagrees, estimate_offsets, stamped_offset
+from core.fusion.clock_offsets import CameraOffset, OffsetConfig, camera_points, disagrees, estimate_offsets
+from core.fusion.detections import DetectionTable
 from core.fusion.mapping import CalibrationError
 from core.fusion.offsets_file import offsets_document, write_offsets
 from core.fusion.projection import project_detections
+from core.fusion.stamps import stamped_clock
 from worker.management.commands._detections_input import site_detections
 from worker.management.commands.analyze import named_paths
 
@@ -60,10 +64,13 @@ class Command(BaseCommand):
             plan = project_detections(table, mappings)
         except CalibrationError as exc:
             raise CommandError(str(exc)) from exc
-        typed = {name: stamped_offset(table, i) for i, name in enumerate(table.cameras)}
+        # What each file was stamped with, offset and drift (a file stamped with a drift is read as such).
+        stamped = {name: stamped_clock(table, i) for i, name in enumerate(table.cameras)}
+        typed = {name: clock[0] for name, clock in stamped.items()}
+        typed_drift = {name: clock[1] for name, clock in stamped.items()}
         config = OffsetConfig(max_offset_s=max_offset)
         estimate = estimate_offsets(camera_points(table, plan, config), reference=reference, config=config)
-        doc = offsets_document(estimate, typed)
+        doc = offsets_document(estimate, typed, typed_drift=typed_drift)
         write_offsets(options["out"], doc)
         self.stdout.write(f"reference {estimate.reference} (typed {typed[estimate.reference]:.3f} s)")
         for name, cam in estimate.cameras.items():
@@ -74,10 +81,28 @@ class Command(BaseCommand):
             flag = " (the typed offset is off by more than a frame)" if disagrees(
                 cam.shift_s, cam.confidence, cam.frame_interval_s, config
             ) else ""  # fmt: skip
-            drift = f", drift {cam.drift_s_per_h:+.3f} s/h" if cam.drift_s_per_h else ""
+            drift = _drift_note(cam, clock.drift_s_per_h, typed_drift[name], _recording_s(table, name), config)
             self.stdout.write(
                 f"{name}: offset {clock.offset_s:.3f} s (typed {typed[name]:.3f} s, {1000 * cam.shift_s:+.0f} ms)"
                 f"{drift}, confidence {cam.confidence:.2f}, {cam.pairs} shared points{flag}"
                 + (f"; {cam.reason}" if cam.reason else "")
             )
         self.stdout.write(f"wrote {options['out']}")
+
+
+def _drift_note(cam: CameraOffset, drift_s_per_h: float, stamped: float, seconds: float, config: OffsetConfig) -> str:
+    """The drift part of a camera's line: the estimate, the stamped drift, and "apply it" when a confident fitted
+    drift moves the camera's last frame (``seconds`` after its first) by more than a frame (the study page's rule)."""
+    if not (cam.drift_s_per_h or stamped):
+        return ""
+    note = f", drift {drift_s_per_h:+.3f} s/h (stamped {stamped:+.3f} s/h)"
+    moved = cam.drift_s_per_h * seconds / 3600.0
+    if cam.confidence >= config.confident and abs(moved) > cam.frame_interval_s * (1 + 1e-9):
+        note += f" (the drift moves the last frame by {1000 * moved:+.0f} ms, more than a frame: apply it)"
+    return note
+
+
+def _recording_s(table: DetectionTable, camera: str) -> float:
+    """A camera's recording in the table, first frame to last, seconds (0 with fewer than two frames)."""
+    times = table.frame_t[table.frame_camera == table.cameras.index(camera)]
+    return float(times.max() - times.min()) if times.size > 1 else 0.0
