@@ -11,6 +11,7 @@ from django.core.management import call_command
 from django.core.management.base import CommandError
 
 from core.fusion.offsets_file import read_offsets
+from core.fusion.stamps import stamp_times
 from tests.scene_factory import HEIGHT, PLAN_POINTS, WIDTH, project
 
 
@@ -111,3 +112,34 @@ def test_analyze_stamps_a_videos_detections_with_its_negative_offset(demo_clip: 
     records = [json.loads(line) for line in (out / "cam1.detections.jsonl").read_text().splitlines()]
     assert [(r["frame"], r["t"]) for r in records] == [(0, -2.5), (100, 7.5), (200, 17.5)]
     assert (out / "trajectories.csv").exists()
+
+
+@pytest.mark.slow  # generates a scene
+def test_offsets_reads_the_drift_a_file_was_stamped_with(scene_files, tmp_path: Path) -> None:
+    # cam2's file stamped by a clock drifting 3 s/h (core.fusion.stamps.stamp_times): read as typed, against the
+    # camera's rate (--fps; without it the file's own rate is the camera's, and the drift cannot be told from it).
+    lines = []
+    for line in scene_files["cam2"].read_text().splitlines():
+        record = json.loads(line)
+        record["t"] = round(float(stamp_times(record["frame"], 0.39, 15.0, 3.0)), 6)
+        lines.append(json.dumps(record))
+    drifting = tmp_path / "cam2.jsonl"
+    drifting.write_text("\n".join(lines) + "\n")
+    out, stdout = tmp_path / "offsets.json", StringIO()
+    call_command(
+        "offsets", "--site", str(scene_files["site"]), "--detections", f"cam1={scene_files['cam1']}",
+        "--detections", f"cam2={drifting}", "--fps", "cam2=15", "--out", str(out), stdout=stdout,
+    )  # fmt: skip
+    cam2 = read_offsets(out).cameras["cam2"]
+    assert cam2.typed_offset_s == pytest.approx(0.39, abs=1e-4)
+    assert cam2.typed_drift_s_per_h == pytest.approx(3.0, abs=0.05)
+    assert cam2.drift_s_per_h == cam2.typed_drift_s_per_h  # 15 s: no drift fitted on top
+    assert "(stamped +3.0" in stdout.getvalue() and "apply it" not in stdout.getvalue()
+    call_command(
+        "offsets", "--site", str(scene_files["site"]), "--detections", f"cam1={scene_files['cam1']}",
+        "--detections", f"cam2={drifting}", "--out", str(out), stdout=StringIO(),
+    )  # fmt: skip
+    assert read_offsets(out).cameras["cam2"].typed_drift_s_per_h == 0.0
+    with pytest.raises(CommandError, match="write CAMERA=FPS"):
+        call_command("offsets", "--site", str(scene_files["site"]), "--detections", f"cam1={scene_files['cam1']}",
+                     "--detections", f"cam2={drifting}", "--fps", "cam2=0", "--out", str(out))  # fmt: skip

@@ -1,7 +1,7 @@
 """Each camera's clock offset against a reference camera, estimated from the road users both see in the plan.
 
     python manage.py offsets --site site.json --detections cam1=a.jsonl --detections cam2=b.jsonl --out offsets.json
-        [--reference cam1] [--max-offset 3]
+        [--reference cam1] [--max-offset 3] [--fps cam2=15 ...]
 
 writes the offsets file of ``shared/design.md`` (``core.fusion.offsets_file``): per camera the start offset
 estimated from the data, its drift, its confidence, and the offset and drift its detections were stamped with
@@ -13,6 +13,7 @@ study page uses.
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 from typing import Any
 
@@ -40,6 +41,11 @@ class Command(BaseCommand):
             "--max-offset", type=float, default=OffsetConfig().max_offset_s,
             help="The largest correction searched, seconds either way (default 3).",
         )  # fmt: skip
+        parser.add_argument(
+            "--fps", action="append", default=[], metavar="CAMERA=FPS",
+            help="A camera's frame rate: its file's stamps are read against it, so a drift they were stamped with "
+            "shows (without it, the file's own rate is the camera's and its stamped drift reads 0).",
+        )  # fmt: skip
         parser.add_argument("--out", type=Path, required=True)
 
     def handle(self, *args: Any, **options: Any) -> None:
@@ -65,7 +71,8 @@ class Command(BaseCommand):
         except CalibrationError as exc:
             raise CommandError(str(exc)) from exc
         # What each file was stamped with, offset and drift (a file stamped with a drift is read as such).
-        stamped = {name: stamped_clock(table, i) for i, name in enumerate(table.cameras)}
+        rates = _rates(options["fps"])
+        stamped = {name: stamped_clock(table, i, rates.get(name)) for i, name in enumerate(table.cameras)}
         typed = {name: clock[0] for name, clock in stamped.items()}
         typed_drift = {name: clock[1] for name, clock in stamped.items()}
         config = OffsetConfig(max_offset_s=max_offset)
@@ -88,6 +95,21 @@ class Command(BaseCommand):
                 + (f"; {cam.reason}" if cam.reason else "")
             )
         self.stdout.write(f"wrote {options['out']}")
+
+
+def _rates(values: list[str]) -> dict[str, float]:
+    """``--fps CAMERA=FPS`` values by camera (a rate that is not a positive number is refused, with the syntax)."""
+    out: dict[str, float] = {}
+    for value in values:
+        name, _, rate = value.partition("=")
+        try:
+            fps = float(rate)
+        except ValueError:
+            fps = math.nan
+        if not name or not math.isfinite(fps) or fps <= 0:
+            raise CommandError(f"--fps {value}: write CAMERA=FPS, a frame rate above 0 (--fps cam2=15).")
+        out[name] = fps
+    return out
 
 
 def _drift_note(cam: CameraOffset, drift_s_per_h: float, stamped: float, seconds: float, config: OffsetConfig) -> str:
