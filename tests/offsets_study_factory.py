@@ -13,10 +13,13 @@ import json
 from pathlib import Path
 
 from django.core.files.base import ContentFile
+from django.core.files.storage import default_storage
 
 from accounts.models import Team
 from calibration.services import site_import
+from core.fusion.offsets_file import offsets_to_dict
 from jobs.models import Job
+from video_ingest.clock_offsets import offsets_name, study_offsets_refresh
 from video_ingest.models import Clip, DetectionsFile, Study
 from video_ingest.services import study_create
 from video_ingest.uploads import clip_create_from_file
@@ -62,3 +65,15 @@ def offsets_study(
         )
         stored.file.save(f"{camera.name}.jsonl", ContentFile(files[camera.name].read_bytes()), save=True)
     return study
+
+
+def with_fitted_drift(study: Study, camera: str, drift_s_per_h: float) -> None:
+    """The study's stored estimate made (``study_offsets_refresh``), then ``camera``'s fitted drift set to
+    ``drift_s_per_h`` with its inputs fingerprint kept: the 15 s scene is too short for the estimate to fit one (it
+    needs three 10-minute windows), and a half-hour scene too slow for a test."""
+    doc = study_offsets_refresh(study=study)
+    assert doc is not None and doc.cameras[camera].drift_s_per_h == 0.0
+    data = offsets_to_dict(doc)
+    data["cameras"][camera]["drift_s_per_h"] = drift_s_per_h
+    default_storage.delete(offsets_name(study))
+    default_storage.save(offsets_name(study), ContentFile(json.dumps(data).encode()))

@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 from tests.browser.actions import _open, log_in
-from tests.offsets_study_factory import FPS, HARNESS_TRUE, offsets_study, scene_files
+from tests.offsets_study_factory import FPS, HARNESS_TRUE, offsets_study, scene_files, with_fitted_drift
 from video_ingest.clock_offsets import study_offsets_refresh
 from video_ingest.models import Clip
 
@@ -46,3 +46,25 @@ def test_a_wrong_typed_offset_is_warned_about_and_one_click_applies_the_estimate
     row = page.locator("#clip-table tr.clip", has_text="cam2").inner_text()
     assert "0.89 s" not in row and f"{cam2:.3f}".rstrip("0") in row
     assert page.evaluate("window.__violations") == [] and errors == []
+
+
+def test_a_drifting_clock_is_warned_about_and_one_click_applies_its_drift(
+    strict_page, owner, north_team, files, demo_clip
+) -> None:
+    study = offsets_study(north_team, files, demo_clip, typed=dict(HARNESS_TRUE), site_name="Drifting")
+    Clip.objects.filter(study=study).update(frame_count=int(600 * FPS))  # ten minutes: 2 s/h is 333 ms at the end
+    with_fitted_drift(study, "cam2", 2.0)
+    page = strict_page
+    log_in(page, owner.username)
+    _open(page, f"/studies/{study.pk}/")
+    warning = page.locator(".drift-warning")
+    assert warning.count() == 1 and "drifts 2.000 s/h" in warning.inner_text()
+    assert "2.000 s/h" in page.locator("#offsets-table tr.disagrees td.offset-drift").inner_text()
+    page.once("dialog", lambda dialog: dialog.accept())
+    with page.expect_navigation():
+        page.click("#offsets-apply")
+    assert "Offsets applied (cam2 drift +2.000 s/h)" in page.content()
+    assert page.locator(".offsets-warning").count() == 0
+    assert Clip.objects.get(study=study, camera__name="cam2").clock_drift_s_per_h == 2.0
+    assert "(drift 2 s/h)" in page.locator("#clip-table tr.clip", has_text="cam2").inner_text()
+    assert page.evaluate("window.__violations") == []

@@ -2,22 +2,17 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
 import pytest
-from django.core.files.base import ContentFile
-from django.core.files.storage import default_storage
 
 from core.fusion.detections import table_from_records
-from core.fusion.offsets_file import offsets_to_dict
 from core.fusion.stamps import stamp_times
 from core.perception import read_detections
-from tests.offsets_study_factory import FPS, HARNESS_TRUE, offsets_study, scene_files
+from tests.offsets_study_factory import FPS, HARNESS_TRUE, offsets_study, scene_files, with_fitted_drift
 from video_ingest.clock_offsets import (
     Applied,
-    offsets_name,
     offsets_panel,
     study_offsets_apply,
     study_offsets_refresh,
@@ -36,24 +31,13 @@ def files(tmp_path_factory) -> dict[str, Path]:
     return scene_files(tmp_path_factory.mktemp("scene"))
 
 
-def _with_fitted_drift(study, camera: str, drift: float) -> None:  # type: ignore[no-untyped-def]
-    """The study's stored estimate, with ``camera``'s fitted drift set to ``drift`` (the 15 s scene is too short
-    for the estimate to fit one: it needs three 10-minute windows), its inputs fingerprint kept."""
-    doc = study_offsets_refresh(study=study)
-    assert doc is not None and doc.cameras[camera].drift_s_per_h == 0.0
-    data = offsets_to_dict(doc)
-    data["cameras"][camera]["drift_s_per_h"] = drift
-    default_storage.delete(offsets_name(study))
-    default_storage.save(offsets_name(study), ContentFile(json.dumps(data).encode()))
-
-
 def test_apply_stores_a_confident_drift_and_tracking_stamps_the_detections_with_it(
     north_team, files, demo_clip
 ) -> None:
     study = offsets_study(north_team, files, demo_clip, typed=dict(HARNESS_TRUE))  # the starts are right
     clip = Clip.objects.select_related("camera", "study").get(study=study, camera__name="cam2")
     Clip.objects.filter(study=study).update(frame_count=int(600 * FPS))  # ten minutes of recording
-    _with_fitted_drift(study, "cam2", DRIFT)
+    with_fitted_drift(study, "cam2", DRIFT)
     row = {r.camera: r for r in offsets_panel(study=study).rows}["cam2"]  # type: ignore[union-attr]
     assert row.drift_disagrees and not row.offset_disagrees
     assert row.drift_over_recording_ms == pytest.approx(1000 * DRIFT / 6, abs=1.0)
@@ -85,7 +69,7 @@ def test_apply_stores_a_confident_drift_and_tracking_stamps_the_detections_with_
 def test_a_drift_that_moves_the_last_frame_by_less_than_a_frame_is_left_as_typed(north_team, files, demo_clip) -> None:
     study = offsets_study(north_team, files, demo_clip, typed=dict(HARNESS_TRUE), site_name="Short")
     # 15 s of recording: 2 s/h moves the last frame 8 ms, well within a frame (67 ms)
-    _with_fitted_drift(study, "cam2", DRIFT)
+    with_fitted_drift(study, "cam2", DRIFT)
     panel = offsets_panel(study=study)
     assert panel is not None and not panel.can_apply
     assert {r.camera: r.drift_s_per_h for r in panel.rows}["cam2"] == DRIFT  # shown, not applied
