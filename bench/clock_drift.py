@@ -4,9 +4,9 @@
 
 The harness's cam2 frames are re-stamped as by a clock that loses ``--drift`` s per hour
 (``core.fusion.stamps.restamp`` with drift ``-drift``: its last frame ``drift * seconds / 3600`` early), as the
-stamps of a clip typed at the nominal rate of a camera whose real rate is off. The estimate (the study page's: projection,
-:func:`core.fusion.clock_offsets.estimate_offsets`, default settings, so 10-minute drift windows and at least
-three of them) is made; then applied as the study page's "Apply" does it — before issue 20's drift work the start
+stamps of a clip typed at the nominal rate of a camera whose real rate is off. The estimate (the study page's:
+projection, :func:`core.fusion.clock_offsets.estimate_offsets`, default settings, so 10-minute drift windows and at
+least three of them) is made; then applied as the study page's "Apply" does it — before issue 20's drift work the start
 only, now the start and the drift — and cam2's stamps are compared with its frames' true times (the scene's rig:
 ``start_s + frame / fps``). Printed: the error of the stamps (first frame, last frame, the largest) in each
 case, and the estimate made again on the applied stamps. The harness's scene is its plain one (the default rates):
