@@ -20,7 +20,18 @@ def test_turning_heads_move_only_the_face_keypoints_and_draw_no_random_numbers()
         assert a.keypoints is not None and b.keypoints is not None
         np.testing.assert_array_equal(a.score, b.score)  # the same random draws, in the same order
         np.testing.assert_array_equal(a.keypoints[:, 5:], b.keypoints[:, 5:])  # shoulders down: unchanged
-        np.testing.assert_array_equal(a.keypoints[..., 2], b.keypoints[..., 2])
+        # The face's scores are drawn the same too; only a face point that the turn takes out of the picture (or
+        # brings into it) scores 0 on the side where it is out.
+        width, height = plain.rigs[[r.name for r in plain.rigs].index(name)].image_size
+
+        out_a, out_b = (
+            (kp[..., 0] < 0) | (kp[..., 0] > width) | (kp[..., 1] < 0) | (kp[..., 1] > height)
+            for kp in (a.keypoints, b.keypoints)
+        )
+        kept = ~out_a & ~out_b
+        np.testing.assert_array_equal(a.keypoints[..., 2][kept], b.keypoints[..., 2][kept])
+        face_a, face_b = a.keypoints[:, :5, 2], b.keypoints[:, :5, 2]
+        assert np.all(face_a[out_a[:, :5]] == 0.0) and np.all(face_b[out_b[:, :5]] == 0.0)
         moved |= bool(np.any(a.keypoints[:, :5, :2] != b.keypoints[:, :5, :2]))
     assert moved, "some pedestrian turned their head"
     head = true_head_yaw(turned.population)
