@@ -38,7 +38,7 @@ from .movements import MovementPath, SiteMovements, learn_movements, movements_f
 from .pet import PetResult, post_encroachment_time
 from .pipeline import LIST_FILES, ConflictTable, find_conflicts, write_conflict_lists
 from .problems import Problem, TrajectoryError
-from .settings import ConflictSettings
+from .settings import TRACKED_VELOCITY_WINDOW_S, ConflictSettings
 from .site_movements import (
     MovementsFileError,
     assign_movements,
@@ -77,6 +77,7 @@ __all__ = [
     "PEDESTRIAN",
     "REQUIRED_COLUMNS",
     "SEVERITIES",
+    "TRACKED_VELOCITY_WINDOW_S",
     "VEHICLE",
     "ConflictSettings",
     "ConflictTable",

@@ -168,3 +168,38 @@ def runs(mask: np.ndarray, starts: IntArray) -> tuple[IntArray, IntArray]:
     run_start = np.flatnonzero(m & ~prev)
     run_end = np.flatnonzero(m & ~nxt)
     return run_start.astype(np.int64), run_end.astype(np.int64)
+
+
+def recent_velocity(
+    t: FloatArray, x: FloatArray, y: FloatArray, starts: IntArray, window_s: float
+) -> tuple[FloatArray, FloatArray, np.ndarray]:
+    """Each row's mean velocity over the last ``window_s`` seconds of its track: its displacement since ``t -
+    window_s`` (the position there interpolated between the track's rows) over that time. Causal: no later row
+    enters, so a road user's velocity at the moment it starts to brake or to walk is the one it had then.
+
+    Args:
+        t, x, y: (N,) seconds and plan metres, rows grouped by track (``starts`` (K + 1,)) in time order.
+        window_s: seconds (> 0).
+
+    Returns:
+        ``vx, vy`` (N,) m/s and ``ok`` (N,) bool: False where the track has less than half the window behind the
+        row (its first moments), whose ``vx, vy`` are then NaN.
+    """
+    n = t.shape[0]
+    if n == 0:
+        return np.zeros(0), np.zeros(0), np.zeros(0, bool)
+    counts = np.diff(starts)
+    track = np.repeat(np.arange(counts.size), counts)
+    first = t[starts[:-1]][track]
+    # One increasing key over every track (rows are grouped by track, in time order), so one np.interp
+    # finds the position at ``t - window`` inside each row's own track.
+    stride = float(t.max() - t.min()) + 10.0 * window_s + 1.0
+    key = t + track * stride
+    back = np.maximum(t - window_s, first)
+    back_key = back + track * stride
+    span = t - back
+    ok = span >= 0.5 * window_s
+    with np.errstate(invalid="ignore", divide="ignore"):
+        vx = np.where(ok, (x - np.interp(back_key, key, x)) / span, np.nan)
+        vy = np.where(ok, (y - np.interp(back_key, key, y)) / span, np.nan)
+    return vx, vy, ok

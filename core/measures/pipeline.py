@@ -14,7 +14,7 @@ Step 3 alone re-runs on new thresholds (:meth:`ConflictTable.reclassify`).
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from os import PathLike
 from pathlib import Path
 from typing import Any
@@ -26,6 +26,7 @@ from .classify import classify
 from .conflicts_file import ALL_COLUMNS, LIST_COLUMNS, write_conflicts, write_flag_list
 from .indicators import InteractionIndicators, TrackCache, compute_indicators
 from .interactions import Interactions, find_interactions, short_tracks
+from .kinematics import recent_velocity
 from .movements import SiteMovements, learn_movements
 from .problems import Problem, listing
 from .settings import ConflictSettings
@@ -169,6 +170,7 @@ def find_conflicts(
     """
     settings = settings or ConflictSettings()
     zones = tuple(zones)
+    trajectories = with_recent_velocity(trajectories, settings.recent_velocity_s)
     interactions = find_interactions(trajectories, settings)
     if movements is None:
         movements = learn_movements(trajectories, zones, settings)
@@ -185,6 +187,18 @@ def find_conflicts(
         classify(indicators, settings, zones), tuple(indicators), interactions, settings, zones, warnings, span,
         movements,
     )  # fmt: skip
+
+
+def with_recent_velocity(trajectories: Trajectories, window_s: float) -> Trajectories:
+    """``trajectories`` with ``vx, vy, speed`` the mean velocity over the last ``window_s`` seconds of each track
+    (:func:`.kinematics.recent_velocity`; ``ConflictSettings.recent_velocity_s``), the file's where a track has
+    less than half the window behind a row; unchanged for ``window_s`` 0."""
+    if window_s <= 0 or trajectories.n_rows == 0:
+        return trajectories
+    vx, vy, ok = recent_velocity(trajectories.t, trajectories.x, trajectories.y, trajectories.starts, window_s)
+    vx = np.where(ok, vx, trajectories.vx)
+    vy = np.where(ok, vy, trajectories.vy)
+    return replace(trajectories, vx=vx, vy=vy, speed=np.hypot(vx, vy))
 
 
 def short_track_warnings(trajectories: Trajectories, settings: ConflictSettings) -> tuple[Problem, ...]:

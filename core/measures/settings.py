@@ -15,6 +15,14 @@ from typing import Any, ClassVar
 
 from ._types import CATEGORY_NAMES
 
+#: Seconds of ``ConflictSettings.recent_velocity_s`` for the app's tracked trajectories (the measures stage, the
+#: ``analyze`` and ``conflicts`` commands, the harness's tracks). A tracker's smoothed velocity knows what comes
+#: next: it rounds off the start of braking or of walking before it happens, so at the very moment of a minimum
+#: TTC (where an evasive action starts) it is too slow and the TTC too long (+0.05 to +0.15 s on the harness's
+#: pedestrians and vehicles). The mean velocity over the last 0.3 s uses no later position: exact up to a change,
+#: half the window (0.15 s) late after it; the tracks' positions are smooth enough to difference over 0.3 s
+#: (a raw detector's jitter of a few centimetres would not be; docs/measures.md, *Session 14*).
+TRACKED_VELOCITY_WINDOW_S = 0.3
 #: The TTC's predictions (see ``prediction`` below).
 PREDICTIONS: tuple[str, ...] = ("movement", "constant_velocity")
 DEFAULT_PAIR_KINDS: tuple[tuple[str, str], ...] = (
@@ -61,6 +69,11 @@ class ConflictSettings:
             straight line until the movements learned from tracked (not true) trajectories are as good as
             the straight line on the ground-truth harness (docs/measures.md, *Prediction along the movement*).
             The screening of candidates is straight-line in both; the movements type vehicle pairs in both.
+        recent_velocity_s: with more than 0, every measure predicts and measures a road user with its mean
+            velocity over the last this many seconds of its trajectory (its displacement over that time;
+            :func:`.kinematics.recent_velocity`) instead of the file's ``vx, vy``; a track's first half-window
+            keeps the file's. 0 (default): the file's velocities — exact ones (a simulation's) and SSAM's
+            definition. The app's own tracked trajectories are measured with :data:`TRACKED_VELOCITY_WINDOW_S`.
 
     Thresholds (re-classification without recomputing):
         ttc_conflict_s: minimum TTC at or below which an interaction is a conflict (SSAM 1.5 s).
@@ -93,6 +106,7 @@ class ConflictSettings:
     candidate_ttc_s: float = 3.0
     pet_search_s: float = 10.0
     prediction: str = "constant_velocity"
+    recent_velocity_s: float = 0.0
 
     ttc_conflict_s: float = 1.5
     ttc_serious_s: float = 1.0
@@ -118,6 +132,7 @@ class ConflictSettings:
         "candidate_ttc_s",
         "pet_search_s",
         "prediction",
+        "recent_velocity_s",
     )
 
     def __post_init__(self) -> None:

@@ -41,11 +41,20 @@ def truth_on_grid(truth: pd.DataFrame, rate_hz: float, n_slots: int) -> pd.DataF
     return grid.rename(columns={"q": "frame"}).assign(t=lambda d: d["frame"] / rate_hz)
 
 
-def _conflicts(trajectories: Any, site: dict[str, Any]) -> Any:
-    from core.measures import find_conflicts, trajectories_from_frame, zones_from_site
+def _conflicts(trajectories: Any, site: dict[str, Any], *, exact: bool = False) -> Any:
+    """The conflict table of ``trajectories`` with the study defaults; ``exact``: they are the truth, whose
+    velocities are exact (``ConflictSettings.recent_velocity_s`` 0), not a tracker's estimate."""
+    from core.measures import (
+        TRACKED_VELOCITY_WINDOW_S,
+        ConflictSettings,
+        find_conflicts,
+        trajectories_from_frame,
+        zones_from_site,
+    )
 
     frame = trajectories.assign(heading_deg=trajectories["heading_deg"].fillna(0.0))
-    return find_conflicts(trajectories_from_frame(frame), zones=zones_from_site(site))
+    settings = ConflictSettings(recent_velocity_s=0.0 if exact else TRACKED_VELOCITY_WINDOW_S)
+    return find_conflicts(trajectories_from_frame(frame), settings=settings, zones=zones_from_site(site))
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -107,7 +116,7 @@ def main(argv: list[str] | None = None) -> None:
     )
     print(rep.markdown())
     for name, frame in (("tracks", res.trajectories), ("truth", truth)):
-        table = _conflicts(frame, scene.site)
+        table = _conflicts(frame, scene.site, exact=name == "truth")
         for listing, label in (("conflict", "conflicts"), ("needs_look", "needs a look"), ("overlap", "overlaps")):
             found = table.listed(listing)
             rows = [

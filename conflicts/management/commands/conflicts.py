@@ -8,6 +8,7 @@ from typing import Any
 from django.core.management.base import BaseCommand, CommandError, CommandParser
 
 from core.measures import (
+    TRACKED_VELOCITY_WINDOW_S,
     ConflictSettings,
     assign_movements,
     find_conflicts,
@@ -34,6 +35,12 @@ class Command(BaseCommand):
         parser.add_argument("--serious", type=float, default=1.0, help="Serious at TTC ≤ this, s (SSAM 1.0).")
         parser.add_argument("--pet", type=float, default=5.0, help="PET window, s (SSAM 5).")
         parser.add_argument(
+            "--recent-velocity", type=float, default=TRACKED_VELOCITY_WINDOW_S, metavar="S",
+            help=f"Measure each road user with its mean velocity over the last S seconds (default "
+            f"{TRACKED_VELOCITY_WINDOW_S:g}: the app's tracked trajectories); 0: the file's vx, vy (exact "
+            "trajectories, e.g. a simulation's, or SSAM's definition).",
+        )  # fmt: skip
+        parser.add_argument(
             "--min-track", type=float, default=1.0,
             help="Leave out road users tracked for less than this, s (default 1; 0 analyses every track).",
         )  # fmt: skip
@@ -55,6 +62,7 @@ class Command(BaseCommand):
                 ttc_serious_s=options["serious"],
                 pet_window_s=options["pet"],
                 min_track_duration_s=options["min_track"],
+                recent_velocity_s=options["recent_velocity"],
             )
         except ValueError as exc:
             raise CommandError(str(exc)) from exc
