@@ -378,18 +378,19 @@ class CourteousDriving:
         now = first[:, :, 0]
         following = (cos_now > parallel) & np.isfinite(now)
         crossing_now = np.where(cos_now <= parallel, now, np.inf)
-        reach = np.minimum(crossing_now, np.where(cos_later <= parallel, ahead, np.inf))
-        gaps = np.where(following, np.where(np.isfinite(rear), rear, now), reach)
-        cos_rel = np.where(following | (reach == crossing_now), cos_now, cos_later)
+        crossing = np.minimum(crossing_now, np.where(cos_later <= parallel, ahead, np.inf))
+        gaps = np.where(following, np.where(np.isfinite(rear), rear, now), crossing)
+        cos_rel = np.where(following | (crossing == crossing_now), cos_now, cos_later)
         gaps[gaps < 0.5] = np.inf  # beside or under the driver's own front: nothing a driver can brake for
         np.fill_diagonal(gaps, np.inf)
         along = np.array([v[o] for o in active])[None, :] * cos_rel
         return gaps, following, np.isfinite(crossing_now), along
 
     def _goes_first(self, i: int, veh: _Vehicle, s: float, v: float, o: int) -> bool:
-        """Whether vehicle ``i`` (front at ``s``, speed ``v``) goes before ``o``, which is about to cross its path:
-        the first to reach the point where their centre lines cross goes (a front past that point is first; the
-        lower index on a tie). (One whose footprint is on the path already is always waited for.)"""
+        """Whether vehicle ``i`` (front at ``s``, speed ``v``) goes before ``o``, which is about to cross its path
+        (or, each on the other's path already, is in its way as it is in ``o``'s): the first to reach the point where
+        their centre lines cross goes (a front past that point is first; the lower index on a tie): of two
+        vehicles both short of that point exactly one goes first."""
         c = _crossing(veh.path, self._veh[o].path)
         if c is None:
             return True
