@@ -2,6 +2,7 @@
 
     python -m simulation before-after                          # Poisson draws: 2,000 seeds, seconds
     python -m simulation before-after --scene-seeds 1 2 3 4 5  # also harness scenes (about 2 min each)
+    python -m simulation before-after --scene-seeds 1 2 3 4 5 --pooled  # and the seeds' studies pooled
 
 Two checks, both reported as the share of seeds whose comparison is significant at 5 %:
 
@@ -24,6 +25,13 @@ Two checks, both reported as the share of seeds whose comparison is significant 
   is checked here is the statistics). The same-rate comparisons are the "before" studies of consecutive seeds
   (same design, different traffic). The staged near-misses are a fixed number per study, not Poisson, so the
   scenes' false alarms can only be fewer than the draws'.
+* **Pooled** (``--pooled``, :func:`pooled_tables`): the same studies (none simulated again) compared as two
+  groups of several studies through the same :func:`.compare`: every seed's "before" study against every
+  seed's "after" study, and for the same rate the "before" studies of alternate seeds (the 1st, 3rd, 5th, ...
+  given against the 2nd, 4th, ...: two disjoint sets of the same design, each side as large as the seeds
+  allow). Several studies a side, the quasi-Poisson dispersion ``φ`` is estimated from the studies' counts
+  and the test referred to Student's t (:mod:`core.measures.before_after`); the rows show ``φ``. The pooled
+  same-rate sides reuse the pooled "before" studies, so the two pooled comparisons are not independent.
 """
 
 from __future__ import annotations
@@ -31,7 +39,7 @@ from __future__ import annotations
 import argparse
 import itertools
 import time
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -137,7 +145,9 @@ def scene_study(seed: int, seconds: float, staged: int) -> StudyInput:
 SCENE_GROUPS = (("crosswalks", "pedestrian"), ("type", "pedestrian"), ("all", ""))
 
 
-def _rows(table: pd.DataFrame, label: str) -> list[str]:
+def _rows(table: pd.DataFrame, label: str, *, phi: bool = False) -> list[str]:
+    """The markdown rows of :data:`SCENE_GROUPS` in a :func:`.compare` table; with ``phi`` a last column, the
+    dispersion ``φ`` the counts were divided by (1: Poisson)."""
     lines = []
     keyed = table.set_index(["group", "conflict_type"])
     for key in SCENE_GROUPS:
@@ -149,21 +159,47 @@ def _rows(table: pd.DataFrame, label: str) -> list[str]:
             f"| {label} | {key[0]} {key[1]} | {r['before_conflicts']} / {r['before_exposure']:,.0f} | "
             f"{r['after_conflicts']} / {r['after_exposure']:,.0f} | {r['ratio']:.2f} [{r['ratio_low']:.2f}, "
             f"{r['ratio_high']:.2f}] | {r['p_value']:.4f} | {'yes' if r['significant'] else 'no'} |"
+            + (f" {r['dispersion']:.2f} |" if phi else "")
         )
     return lines
 
 
-def scene_check(seeds: Sequence[int], seconds: float = 600.0) -> tuple[list[str], dict[str, tuple[int, int]]]:
-    """The harness scenes of the module docstring: the markdown rows of each comparison, and per group
-    ``"changed <group>"`` / ``"same <group>"`` → (significant, comparisons)."""
+def alternate(seeds: Sequence[int]) -> tuple[list[int], list[int]]:
+    """The pooled same-rate sides: the 1st, 3rd, 5th, ... seeds given and the 2nd, 4th, ... (the odd and the
+    even seeds of ``1 2 3 ...``). By position, not by value, so that any list of two seeds or more splits
+    into two sides of sizes differing by at most one."""
+    return list(seeds[0::2]), list(seeds[1::2])
+
+
+def pooled_tables(
+    seeds: Sequence[int], before: Mapping[int, StudyInput], after: Mapping[int, StudyInput]
+) -> dict[str, pd.DataFrame]:
+    """The pooled comparisons (module docstring) of the per-seed studies: ``"changed"``, every seed's
+    ``before`` against every seed's ``after``; ``"same"`` (with two seeds or more), the ``before`` studies of
+    :func:`alternate`'s two sides. Each a :func:`.compare` table of several studies a side."""
+    tables = {"changed": compare([before[s] for s in seeds], [after[s] for s in seeds])}
+    first, second = alternate(seeds)
+    if second:
+        tables["same"] = compare([before[s] for s in first], [before[s] for s in second])
+    return tables
+
+
+def scene_check(
+    seeds: Sequence[int], seconds: float = 600.0, *, pooled: bool = False
+) -> tuple[list[str], dict[str, tuple[int, int]], list[str]]:
+    """The harness scenes of the module docstring: the markdown rows of each per-seed comparison, per group
+    ``"changed <group>"`` / ``"same <group>"`` → (significant, comparisons) (``"pooled changed <group>"`` /
+    ``"pooled same <group>"`` too with ``pooled``), and with ``pooled`` the pooled comparisons' rows, with
+    ``φ`` (else empty). Each scene is simulated once, the pooled comparisons reusing the per-seed studies."""
     staged = max(1, round(seconds / 12.0))
     before = {s: scene_study(s, seconds, staged) for s in seeds}
     after = {s: scene_study(s + 1000, seconds, staged // 2) for s in seeds}
     lines: list[str] = []
+    pooled_lines: list[str] = []
     tally: dict[str, list[int]] = {}
 
-    def add(kind: str, table: pd.DataFrame, label: str) -> None:
-        lines.extend(_rows(table, label))
+    def add(kind: str, table: pd.DataFrame, label: str, out: list[str], *, phi: bool = False) -> None:
+        out.extend(_rows(table, label, phi=phi))
         for g, t in SCENE_GROUPS:
             hit = table[(table["group"] == g) & (table["conflict_type"] == t)]
             entry = tally.setdefault(f"{kind} {g} {t}".strip(), [0, 0])
@@ -171,10 +207,18 @@ def scene_check(seeds: Sequence[int], seconds: float = 600.0) -> tuple[list[str]
             entry[1] += 1
 
     for s in seeds:
-        add("changed", compare([before[s]], [after[s]]), f"seed {s}: staged {staged} → {staged // 2}")
+        add("changed", compare([before[s]], [after[s]]), f"seed {s}: staged {staged} → {staged // 2}", lines)
     for a, b in itertools.pairwise(seeds):
-        add("same", compare([before[a]], [before[b]]), f"seeds {a} / {b}: staged {staged} both")
-    return lines, {k: (v[0], v[1]) for k, v in tally.items()}
+        add("same", compare([before[a]], [before[b]]), f"seeds {a} / {b}: staged {staged} both", lines)
+    if pooled:
+        tables = pooled_tables(seeds, before, after)
+        label = f"seeds {' '.join(map(str, seeds))}: {len(seeds)} × staged {staged} → {len(seeds)} × {staged // 2}"
+        add("pooled changed", tables["changed"], label, pooled_lines, phi=True)
+        if "same" in tables:
+            first, second = alternate(seeds)
+            label = f"seeds {' '.join(map(str, first))} / {' '.join(map(str, second))}: staged {staged} all"
+            add("pooled same", tables["same"], label, pooled_lines, phi=True)
+    return lines, {k: (v[0], v[1]) for k, v in tally.items()}, pooled_lines
 
 
 def main(argv: list[str]) -> None:
@@ -192,7 +236,12 @@ def main(argv: list[str]) -> None:
         "--scene-seeds", type=int, nargs="*", default=[], help="harness scenes (seed: before, +1000: after)"
     )
     ap.add_argument("--seconds", type=float, default=600.0, help="length of a harness study, s")
+    ap.add_argument(
+        "--pooled", action="store_true", help="with --scene-seeds: also every seed's studies as one group a side"
+    )
     args = ap.parse_args(argv)
+    if args.pooled and not args.scene_seeds:
+        ap.error("--pooled compares the harness scenes' studies: give --scene-seeds")
     t0 = time.process_time()
     r = poisson_check(
         args.seeds, rate_per_1000=args.rate, exposure_before=args.exposure[0], exposure_after=args.exposure[1],
@@ -210,11 +259,16 @@ def main(argv: list[str]) -> None:
     print(f"| same rate (false alarms) | {r.false_alarms / r.seeds:.3f} | {r.poisson_false_alarms / r.seeds:.3f} |")
     if args.scene_seeds:
         t1 = time.process_time()
-        lines, tally = scene_check(args.scene_seeds, args.seconds)
+        lines, tally, pooled_lines = scene_check(args.scene_seeds, args.seconds, pooled=args.pooled)
         print(f"\nHarness scenes: {args.seconds:g} s each; {time.process_time() - t1:.0f} s CPU\n")
         print("| studies | group | before: conflicts / exposure | after | ratio [95 % CI] | p | significant |")
         print("|---|---|---:|---:|---|---:|---|")
         print("\n".join(lines))
+        if pooled_lines:
+            print("\nPooled (several studies a side: φ estimated; above 1, the test on Student's t)\n")
+            print("| studies | group | before: conflicts / exposure | after | ratio [95 % CI] | p | significant | φ |")
+            print("|---|---|---:|---:|---|---:|---|---:|")
+            print("\n".join(pooled_lines))
         print("\n| comparison, group | significant / comparisons |\n|---|---:|")
         for key, (hits, n) in tally.items():
             print(f"| {key} | {hits} / {n} |")
