@@ -9,6 +9,7 @@ import pytest
 from django.core.files.base import ContentFile
 
 from conflicts.models import Conflict, StudyResults
+from core.measures import TRACKED_VELOCITY_WINDOW_S, ConflictSettings, find_conflicts, trajectories_from_frame
 from jobs.models import Job
 from jobs.runner import run_job
 from jobs.services import job_create
@@ -19,8 +20,8 @@ pytestmark = pytest.mark.django_db
 
 
 def _near_miss_csv() -> bytes:
-    """A car brakes at 6 m/s² from t = 2 s and stops short of a crossing pedestrian: min TTC about 1.1 s, a
-    conflict, not a serious one, and no contact."""
+    """A car brakes at 6 m/s² from t = 2 s and stops short of a crossing pedestrian: exact min TTC about 1.1 s,
+    and no contact."""
     return braking_near_miss(2.0, 6.0).to_csv(index=False).encode()
 
 
@@ -43,8 +44,15 @@ def test_the_stage_stores_conflicts_and_writes_the_csv_summary_and_curves(study,
     assert job.state == Job.State.SUCCEEDED, job.error
     conflict = Conflict.objects.get(study=study)
     assert conflict.conflict_type == "pedestrian"
-    assert conflict.severity == "conflict"
-    assert conflict.ttc == pytest.approx(1.1, abs=0.15)
+    # The stage measures a study's trajectories as tracked ones: each road user at its mean velocity over the last
+    # 0.3 s (TRACKED_VELOCITY_WINDOW_S). On this exactly braking car that is the velocity of up to 0.3 s ago, so
+    # the TTC is the core's with that window (serious, 0.9 s), not the exact one (1.1 s, a conflict).
+    traj = trajectories_from_frame(braking_near_miss(2.0, 6.0))
+    exact = find_conflicts(traj).conflicts["ttc"].iloc[0]
+    tracked = find_conflicts(traj, settings=ConflictSettings(recent_velocity_s=TRACKED_VELOCITY_WINDOW_S))
+    assert exact == pytest.approx(1.1, abs=0.15) and tracked.conflicts["ttc"].iloc[0] < exact - 0.05
+    assert conflict.ttc == pytest.approx(tracked.conflicts["ttc"].iloc[0], abs=1e-6)
+    assert conflict.severity == tracked.conflicts["severity"].iloc[0]
     assert conflict.dr == pytest.approx(-6.0)
     results.refresh_from_db()
     csv = pd.read_csv(results.conflicts_csv.path)
