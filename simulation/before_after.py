@@ -50,11 +50,9 @@ from core.measures.before_after import StudyInput, compare, dispersion, rate_rat
 from core.measures.counts import count_study
 from core.measures.exposure import conflict_movements
 
-from .agents import simulate
 from .counts_eval import true_movements
-from .generate import conflict_scenario, truth_frame
+from .generate import conflict_scenario, scene_population, truth_frame
 from .layout import default_layout
-from .staging import ConflictStaging
 
 
 @dataclass(frozen=True)
@@ -119,18 +117,7 @@ def scene_study(seed: int, seconds: float, staged: int) -> StudyInput:
     """One harness study (module docstring): the scene of :func:`.generate.generate_scene` for
     ``conflict_scenario(seed, seconds, staged)``, not filmed; its conflicts and counts on the true
     trajectories."""
-    cfg = conflict_scenario(seed=seed, duration_s=seconds, staged_conflicts=staged)
-    staging = ConflictStaging(
-        cfg.seed,
-        pedestrian_events=cfg.staged_conflicts,
-        late_braker_share=cfg.late_braker_share,
-        aggressive_turn_share=cfg.aggressive_turn_share,
-    )
-    population = simulate(
-        np.random.default_rng(cfg.seed), duration_s=cfg.duration_s, fps=cfg.fps,
-        vehicle_rate_per_lane=cfg.vehicle_rate_per_lane, cyclist_share=cfg.cyclist_share,
-        pedestrian_rate=cfg.pedestrian_rate, group_mean=cfg.group_mean, staging=staging,
-    )  # fmt: skip
+    population, _ = scene_population(conflict_scenario(seed=seed, duration_s=seconds, staged_conflicts=staged))
     layout = default_layout()
     zones = zones_from_site({"zones": list(layout.zones)})
     traj = trajectories_from_frame(truth_frame(population))

@@ -194,12 +194,9 @@ def site_dict(layout: Layout, rigs: tuple[CameraRig, ...], name: str = "Syntheti
     }
 
 
-def generate_scene(config: SceneConfig | None = None, rigs: tuple[CameraRig, ...] | None = None) -> Scene:
-    """Simulate, film and detect a scene (see the module docstring); deterministic by seed."""
-    cfg = config or SceneConfig()
-    layout = default_layout()
-    cams = rigs or default_rigs()
-    rng = np.random.default_rng(cfg.seed)
+def scene_population(cfg: SceneConfig) -> tuple[Population, ConflictStaging | None]:
+    """The road users of a scene, simulated but not filmed (deterministic by seed), and its staging (None without
+    staged conflicts): what :func:`generate_scene` films, and what the checks on true trajectories use alone."""
     staging = None
     if cfg.staged_conflicts > 0:
         staging = ConflictStaging(
@@ -209,7 +206,7 @@ def generate_scene(config: SceneConfig | None = None, rigs: tuple[CameraRig, ...
             aggressive_turn_share=cfg.aggressive_turn_share,
         )
     pop = simulate(
-        rng,
+        np.random.default_rng(cfg.seed),
         duration_s=cfg.duration_s,
         fps=cfg.fps,
         vehicle_rate_per_lane=cfg.vehicle_rate_per_lane,
@@ -218,7 +215,15 @@ def generate_scene(config: SceneConfig | None = None, rigs: tuple[CameraRig, ...
         group_mean=cfg.group_mean,
         staging=staging,
     )
-    return film(cfg, layout, cams, pop, _in_study(staging.events(), cfg.duration_s) if staging is not None else None)
+    return pop, staging
+
+
+def generate_scene(config: SceneConfig | None = None, rigs: tuple[CameraRig, ...] | None = None) -> Scene:
+    """Simulate, film and detect a scene (see the module docstring); deterministic by seed."""
+    cfg = config or SceneConfig()
+    pop, staging = scene_population(cfg)
+    staged = _in_study(staging.events(), cfg.duration_s) if staging is not None else None
+    return film(cfg, default_layout(), rigs or default_rigs(), pop, staged)
 
 
 def film(

@@ -10,11 +10,10 @@ import numpy as np
 
 from core.classes import CLASS_INDEX
 from core.measures import find_conflicts, trajectories_from_frame
-from simulation.agents import idm_accel, simulate
+from simulation.agents import idm_accel
 from simulation.behaviour import CourteousDriving
-from simulation.generate import conflict_scenario, truth_frame
+from simulation.generate import conflict_scenario, scene_population, truth_frame
 from simulation.layout import Path, vehicle_path
-from simulation.staging import ConflictStaging
 
 FPS = 15.0
 CAR = np.array([4.5, 1.8, 1.5])
@@ -100,22 +99,7 @@ def test_a_conflict_scene_keeps_its_traffic_moving_and_few_collisions() -> None:
     # (footprints overlapping), now 5; and traffic keeps flowing (no vehicle stands half a minute in the box; the
     # longest wait there was 24 s before, 20 s now: a left-turner waiting for a gap).
     cfg = conflict_scenario(seed=21, duration_s=180.0)
-    staging = ConflictStaging(
-        cfg.seed,
-        pedestrian_events=cfg.staged_conflicts,
-        late_braker_share=cfg.late_braker_share,
-        aggressive_turn_share=cfg.aggressive_turn_share,
-    )
-    pop = simulate(
-        np.random.default_rng(cfg.seed),
-        duration_s=cfg.duration_s,
-        fps=cfg.fps,
-        vehicle_rate_per_lane=cfg.vehicle_rate_per_lane,
-        cyclist_share=cfg.cyclist_share,
-        pedestrian_rate=cfg.pedestrian_rate,
-        group_mean=cfg.group_mean,
-        staging=staging,
-    )
+    pop, _ = scene_population(cfg)
     truth = truth_frame(pop)
     overlaps = find_conflicts(trajectories_from_frame(truth)).listed("overlap")
     vehicles_only = overlaps[(overlaps["first_class"] != "person") & (overlaps["second_class"] != "person")]
