@@ -5,7 +5,7 @@ trajectories (``Scene.truth``, the Trajectories-file columns); the *found* confl
 finds, with the same (default) settings and zones, on the trajectories the production pipeline
 (:func:`core.tracking.pipeline.run`) makes from the scene's detections — except the velocity: the truth's are
 exact and measured as they are (``ConflictSettings.recent_velocity_s`` 0), the tracks' as the app measures its
-tracked trajectories (the mean velocity over the last ``TRACKED_VELOCITY_WINDOW_S``, 0.3 s).
+tracked trajectories (the mean speed over the last ``TRACKED_VELOCITY_WINDOW_S``, 0.3 s).
 
 Matching: every track is given, frame by frame, the true road user it is matched to by the
 harness's CLEAR-MOT matching (:func:`.metrics.clear_mot`: Hungarian within 1 m for pedestrians,

@@ -190,14 +190,22 @@ def find_conflicts(
 
 
 def with_recent_velocity(trajectories: Trajectories, window_s: float) -> Trajectories:
-    """``trajectories`` with ``vx, vy, speed`` the mean velocity over the last ``window_s`` seconds of each track
-    (:func:`.kinematics.recent_velocity`; ``ConflictSettings.recent_velocity_s``), the file's where a track has
-    less than half the window behind a row; unchanged for ``window_s`` 0."""
+    """``trajectories`` with the speed of each row the mean speed over the last ``window_s`` seconds of its track
+    (the displacement over that time, :func:`.kinematics.recent_velocity`; ``ConflictSettings.recent_velocity_s``)
+    in the direction of the file's velocity; unchanged where a track has less than half the window behind a row,
+    and for ``window_s`` 0. The direction stays the file's: a chord over the last 0.3 s points where a turning
+    vehicle was heading 0.15 s ago (4-5 degrees behind a left turn), and a straight line along it "hits" the
+    opposing lane; only the speed is rounded off by a two-sided smoother at an evasive action's start. Where the
+    file's velocity has no direction (below 0.1 m/s) the recent velocity is taken whole."""
     if window_s <= 0 or trajectories.n_rows == 0:
         return trajectories
-    vx, vy, ok = recent_velocity(trajectories.t, trajectories.x, trajectories.y, trajectories.starts, window_s)
-    vx = np.where(ok, vx, trajectories.vx)
-    vy = np.where(ok, vy, trajectories.vy)
+    rx, ry, ok = recent_velocity(trajectories.t, trajectories.x, trajectories.y, trajectories.starts, window_s)
+    speed = np.hypot(trajectories.vx, trajectories.vy)
+    directed = speed >= 0.1
+    with np.errstate(invalid="ignore", divide="ignore"):
+        scale = np.where(directed, np.hypot(rx, ry) / speed, np.nan)
+    vx = np.where(ok, np.where(directed, trajectories.vx * scale, rx), trajectories.vx)
+    vy = np.where(ok, np.where(directed, trajectories.vy * scale, ry), trajectories.vy)
     return replace(trajectories, vx=vx, vy=vy, speed=np.hypot(vx, vy))
 
 

@@ -19,9 +19,10 @@ from ._types import CATEGORY_NAMES
 #: ``analyze`` and ``conflicts`` commands, the harness's tracks). A tracker's smoothed velocity knows what comes
 #: next: it rounds off the start of braking or of walking before it happens, so at the very moment of a minimum
 #: TTC (where an evasive action starts) it is too slow and the TTC too long (+0.05 to +0.15 s on the harness's
-#: pedestrians and vehicles). The mean velocity over the last 0.3 s uses no later position: exact up to a change,
-#: half the window (0.15 s) late after it; the tracks' positions are smooth enough to difference over 0.3 s
-#: (a raw detector's jitter of a few centimetres would not be; docs/measures.md, *Session 14*).
+#: pedestrians and vehicles). The mean speed over the last 0.3 s (the displacement over that time) uses no later
+#: position: exact up to a change, half the window (0.15 s) late after it; the direction stays the file's (a chord
+#: lags a turn's heading). The tracks' positions are smooth enough to difference over 0.3 s (a raw detector's
+#: jitter of a few centimetres would not be; docs/measures.md, *Session 14*).
 TRACKED_VELOCITY_WINDOW_S = 0.3
 #: The TTC's predictions (see ``prediction`` below).
 PREDICTIONS: tuple[str, ...] = ("movement", "constant_velocity")
@@ -69,11 +70,12 @@ class ConflictSettings:
             straight line until the movements learned from tracked (not true) trajectories are as good as
             the straight line on the ground-truth harness (docs/measures.md, *Prediction along the movement*).
             The screening of candidates is straight-line in both; the movements type vehicle pairs in both.
-        recent_velocity_s: with more than 0, every measure predicts and measures a road user with its mean
-            velocity over the last this many seconds of its trajectory (its displacement over that time;
-            :func:`.kinematics.recent_velocity`) instead of the file's ``vx, vy``; a track's first half-window
-            keeps the file's. 0 (default): the file's velocities — exact ones (a simulation's) and SSAM's
-            definition. The app's own tracked trajectories are measured with :data:`TRACKED_VELOCITY_WINDOW_S`.
+        recent_velocity_s: with more than 0, every measure predicts and measures a road user at its mean speed
+            over the last this many seconds of its trajectory (its displacement over that time;
+            :func:`.kinematics.recent_velocity`), in the direction of the file's velocity, instead of the file's
+            speed; a track's first half-window keeps the file's. 0 (default): the file's velocities — exact
+            ones (a simulation's) and SSAM's definition. The app's own tracked trajectories are measured with
+            :data:`TRACKED_VELOCITY_WINDOW_S`.
 
     Thresholds (re-classification without recomputing):
         ttc_conflict_s: minimum TTC at or below which an interaction is a conflict (SSAM 1.5 s).

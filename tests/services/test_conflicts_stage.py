@@ -44,8 +44,8 @@ def test_the_stage_stores_conflicts_and_writes_the_csv_summary_and_curves(study,
     assert job.state == Job.State.SUCCEEDED, job.error
     conflict = Conflict.objects.get(study=study)
     assert conflict.conflict_type == "pedestrian"
-    # The stage measures a study's trajectories as tracked ones: each road user at its mean velocity over the last
-    # 0.3 s (TRACKED_VELOCITY_WINDOW_S). On this exactly braking car that is the velocity of up to 0.3 s ago, so
+    # The stage measures a study's trajectories as tracked ones: each road user at its mean speed over the last
+    # 0.3 s (TRACKED_VELOCITY_WINDOW_S). On this exactly braking car that is the speed of up to 0.3 s ago, so
     # the TTC is the core's with that window (serious, 0.9 s), not the exact one (1.1 s, a conflict).
     traj = trajectories_from_frame(braking_near_miss(2.0, 6.0))
     exact = find_conflicts(traj).conflicts["ttc"].iloc[0]

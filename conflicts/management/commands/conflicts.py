@@ -36,7 +36,7 @@ class Command(BaseCommand):
         parser.add_argument("--pet", type=float, default=5.0, help="PET window, s (SSAM 5).")
         parser.add_argument(
             "--recent-velocity", type=float, default=TRACKED_VELOCITY_WINDOW_S, metavar="S",
-            help=f"Measure each road user with its mean velocity over the last S seconds (default "
+            help=f"Measure each road user at its mean speed over the last S seconds (default "
             f"{TRACKED_VELOCITY_WINDOW_S:g}: the app's tracked trajectories); 0: the file's vx, vy (exact "
             "trajectories, e.g. a simulation's, or SSAM's definition).",
         )  # fmt: skip
