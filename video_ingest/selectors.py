@@ -61,6 +61,7 @@ def clip_as_dict(clip: Clip) -> dict[str, object]:
         "height": clip.height,
         "duration_s": _finite(clip.duration_s),
         "start_offset_s": _finite(clip.start_offset_s),
+        "clock_drift_s_per_h": _finite(clip.clock_drift_s_per_h),
         "size_bytes": clip.size_bytes,
         "sha256": clip.sha256,
     }

@@ -224,3 +224,7 @@ def test_no_way_in_stores_a_non_finite_offset_and_the_clips_api_stays_valid_json
     body = client_of.get(f"/api/studies/{study.pk}/clips/").content
     clips = json.loads(body, parse_constant=_refuse)["clips"]
     assert (clips[0]["start_offset_s"], clips[0]["fps"]) == (None, None)
+    # The clip's clock drift (s/h; docs/clock-offsets.md) is in the API beside its offset.
+    Clip.objects.filter(pk=clip.pk).update(clock_drift_s_per_h=1.5)
+    clips = json.loads(client_of.get(f"/api/studies/{study.pk}/clips/").content, parse_constant=_refuse)["clips"]
+    assert clips[0]["clock_drift_s_per_h"] == 1.5
