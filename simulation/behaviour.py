@@ -183,12 +183,6 @@ class CourteousDriving:
         self._s: list[float] = []
         self._v: list[float] = []
         self._peds = (np.zeros((0, 2)), np.zeros((0, 2)))
-        # Per active vehicle (in ``_active`` order): front, middle and rear points (A, 3, 2) and the middle's
-        # heading (A,), radians; filled by begin_step.
-        self._body = np.zeros((0, 3, 2))
-        self._body_heading = np.zeros(0)
-        # The same points moved on along each path at its speed for each of PATH_FORESIGHT_S: (A, F, 3, 2).
-        self._foresight = np.zeros((0, len(PATH_FORESIGHT_S), 3, 2))
         # Per pair (A, A) of active vehicles (row: the driver, column: the other), from begin_step: the gap (m)
         # along the driver's path to the other (inf: not on it), whether the other moves along that path, whether
         # it is on it now (else only within the foresight), and its speed along the path (m/s).
@@ -211,17 +205,7 @@ class CourteousDriving:
         study = k - self.k_offset
         a, b = np.searchsorted(self._ped_step, [study, study + 1])
         self._peds = (self._ped_xy[a:b], self._ped_vel[a:b])
-        body = np.zeros((len(active), 3, 2))
-        heading = np.zeros(len(active))
-        later = np.zeros((len(active), len(PATH_FORESIGHT_S), 3, 2))
-        along_body = np.array([0.0, 0.5, 1.0])
-        for n, o in enumerate(active):
-            veh = self._veh[o]
-            arcs = s[o] + v[o] * np.array([0.0, *PATH_FORESIGHT_S])[:, None] - along_body[None, :] * veh.length
-            xy, hd = veh.path.at(arcs)  # (1 + F, 3, 2), (1 + F, 3)
-            body[n], heading[n], later[n] = xy[0], hd[0, 1], xy[1:]
-        self._body, self._body_heading, self._foresight = body, heading, later
-        self._occupancy = self._path_occupancy(active, s, v, body, heading, later)
+        self._occupancy = self._path_occupancy(active, s, v)
 
     def accel(self, i: int, a_idm: float, v_des: float, gap: float, dv: float, leader: int) -> float:
         """Acceleration of vehicle ``i`` (see the module docstring)."""
@@ -310,13 +294,11 @@ class CourteousDriving:
         active: list[int],
         s: list[float],
         v: list[float],
-        body: FloatArray,
-        heading: FloatArray,
-        later: FloatArray,
     ) -> tuple[FloatArray, npt.NDArray[np.bool_], npt.NDArray[np.bool_], FloatArray]:
         """Every active vehicle's path ahead against every other's footprint, in one array pass per step (see
-        ``_occupancy`` in ``__post_init__``). ``body`` (A, 3, 2) front, middle and rear points, plan m; ``heading``
-        (A,) radians; ``later`` (A, F, 3, 2) the points within the foresight. On a path = within the half-widths plus
+        ``_occupancy`` in ``__post_init__``; ``active`` the vehicles, ``s, v`` every vehicle's front arc, m, and
+        speed, m/s). A footprint is its front, middle and rear points, now and moved on along its path at its speed
+        for each of :data:`PATH_FORESIGHT_S`; its heading the middle's. On a path = within the half-widths plus
         :data:`PATH_CLEARANCE_M` of its samples (1 m apart) over the next :data:`PATH_LOOKAHEAD_M`. One moving along
         the path (within 30 degrees of it) has its rear bumper as the gap, as the lane leader; one crossing it the
         first sample it reaches, now or within the foresight (the foresight only before the driver's stop line:
@@ -329,15 +311,20 @@ class CourteousDriving:
         pts = np.full((n, m, 2), 1e6)
         arc = np.full((n, m), np.inf)
         path_heading = np.zeros((n, m))
+        bodies = np.zeros((n, 1 + len(PATH_FORESIGHT_S), 3, 2))  # (A, now + F, front / middle / rear, xy)
+        heading = np.zeros(n)
+        along_body = np.array([0.0, 0.5, 1.0])
         for r, o in enumerate(active):
             path = self._veh[o].path
+            arcs = s[o] + v[o] * np.array([0.0, *PATH_FORESIGHT_S])[:, None] - along_body * self._veh[o].length
+            bodies[r], hd = path.at(arcs)
+            heading[r] = hd[0, 1]
             lo, hi = np.searchsorted(path.s, [s[o], s[o] + PATH_LOOKAHEAD_M])
             k = min(len(range(lo, hi, 4)), m)
             pts[r, :k] = path.points[lo:hi:4][:k]
             arc[r, :k] = path.s[lo:hi:4][:k] - s[o]
             path_heading[r, :k] = path.heading[lo:hi:4][:k]
         width = np.array([self._veh[o].width for o in active])
-        bodies = np.concatenate([body[:, None], later], axis=1)  # (A, 1 + F, 3, 2)
         reach = (width[:, None] + width[None, :]) / 2 + PATH_CLEARANCE_M  # (A, A)
         # Only the pairs whose boxes meet (the driver's samples grown by the reach, the other's points now and
         # later) can touch: a few per driver, so the distances are taken on those pairs alone.
