@@ -27,6 +27,7 @@ from scipy.optimize import linear_sum_assignment
 from ..classes import CLASS_GROUP, CLASSES, per_class
 from .detections import BoolArray, DetectionTable, FloatArray, IntArray
 from .projection import PlanDetections
+from .stamps import rate_of_stamps
 
 #: Chi-square 99.9 % bound for 2 degrees of freedom.
 CHI2_2DOF_999 = 13.82
@@ -104,9 +105,8 @@ def infer_rate(table: DetectionTable) -> float:
         if t.size < 2:
             continue
         by_step = 1.0 / float(np.median(np.diff(t)))
-        frames, span = float(number[-1] - number[0]), float(t[-1] - t[0])
-        by_span = frames / span if frames > 0 and span > 0 else np.nan
-        rates.append(by_span if abs(by_span - by_step) <= 0.01 * by_step else by_step)
+        by_span = rate_of_stamps(number, t)
+        rates.append(by_span if by_span is not None and abs(by_span - by_step) <= 0.01 * by_step else by_step)
     return max(rates) if rates else 15.0
 
 

@@ -59,6 +59,16 @@ def shift_table(table: DetectionTable, shifts: Mapping[str, float]) -> Detection
     )
 
 
+def rate_of_stamps(numbers: np.ndarray, times: np.ndarray) -> float | None:
+    """A camera's frame rate from its stamps, frames/s: the frame numbers' span over the times' span, end to end
+    (the times' rounding cancels, where the median step of 4-decimal stamps is 0.03 % off); None with fewer than
+    two frames or no time between the first and the last. ``numbers``, ``times`` (n,) in frame order."""
+    if numbers.size < 2:
+        return None
+    span_s = float(times[-1] - times[0])
+    return float(numbers[-1] - numbers[0]) / span_s if span_s > 0 else None
+
+
 def stamped_offset(table: DetectionTable, camera: int, fps: float | None = None) -> float:
     """The start offset a camera's times were stamped with, seconds (:func:`stamped_clock`)."""
     return stamped_clock(table, camera, fps)[0]
@@ -84,11 +94,9 @@ def clock_of_stamps(numbers: np.ndarray, times: np.ndarray, fps: float | None = 
     if numbers.size == 0:
         return 0.0, 0.0
     span_frames = float(numbers[-1] - numbers[0])
-    span_s = float(times[-1] - times[0])
     if fps is None:
-        if numbers.size > 1 and span_s > 0:
-            fps = span_frames / span_s
-        else:  # one frame, rate unknown: its time is the offset
+        fps = rate_of_stamps(numbers, times)
+        if fps is None:  # one frame, rate unknown: its time is the offset
             return (float(times[0]) if numbers.size == 1 else 0.0), 0.0
     if not fps > 0:
         return 0.0, 0.0
@@ -147,12 +155,10 @@ def _stamp_change(
         return 0.0, 0.0
     stamped_s, stamped_drift = clock_of_stamps(numbers, times, fps)
     if fps is None:  # the stamps' own rate, as clock_of_stamps reads it (its drift is then 0)
-        span_s = float(times[-1] - times[0])
-        rate = float(numbers[-1] - numbers[0]) / span_s if numbers.size > 1 and span_s > 0 else 0.0
-        if not rate > 0:  # one frame: only its offset can move
+        fps = rate_of_stamps(numbers, times)
+        if fps is None or not fps > 0:  # one frame: only its offset can move
             delta = offset_s - stamped_s
             return (delta, 0.0) if abs(delta) >= STAMP_TOLERANCE_S else (0.0, 0.0)
-        fps = rate
     a = offset_s - stamped_s
     b = (drift_s_per_h - stamped_drift) / 3600.0 / fps
     lo, hi = float(np.min(numbers)), float(np.max(numbers))
