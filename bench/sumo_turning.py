@@ -433,45 +433,47 @@ def _slow_to(v: float, v_low: float, t_brake: float, decel: float) -> Callable[[
     return lambda t: np.clip(v - decel * (np.asarray(t, np.float64) - t_brake), v_low, v)
 
 
+def _turner_and_through(
+    turn: str,
+    through_path: Path,
+    through_s0: float,
+    through_t0: float,
+    v: float,
+    v_low: float,
+    brake_at_s: float | None,
+) -> Callable[[], Population]:
+    """An eastbound turner (``turn``: ``"left"`` from the inner lane, 22 m before its stop line; ``"right"`` from the
+    kerb lane, 20 m before) at 6 m/s, and a through car on ``through_path`` from arc ``through_s0`` (m) at
+    ``through_t0`` (s) at ``v`` m/s — or with ``brake_at_s`` braking then at 6 m/s² down to ``v_low`` m/s."""
+
+    def make() -> Population:
+        speed = _const(v) if brake_at_s is None else _slow_to(v, v_low, brake_at_s, 6.0)
+        turner = vehicle_path(0, 0, "left") if turn == "left" else vehicle_path(0, 1, "right")
+        lead_m = 22.0 if turn == "left" else 20.0
+        through = _driving("car", through_path, through_s0, through_t0, speed)
+        return _population([through, _driving("car", turner, turner.stop_s - lead_m, 0.0, _const(6.0))])
+
+    return make
+
+
 def left_turn(lead_s: float, brake_at_s: float | None = None) -> Callable[[], Population]:
     """``left_turn_conflict`` with the westbound through car ``lead_s`` seconds earlier (it enters ``10 lead_s`` m
     further on), so that the left-turner drives into its path; with ``brake_at_s`` the through car brakes from
     then at 6 m/s² to a stop (an evasive action: a near miss instead of a contact)."""
-
-    def make() -> Population:
-        speed = _const(10.0) if brake_at_s is None else _slow_to(10.0, 0.0, brake_at_s, 6.0)
-        through = _driving("car", vehicle_path(WB, 0, "straight"), 10.0 * lead_s, 0.4, speed)
-        left = vehicle_path(0, 0, "left")
-        return _population([through, _driving("car", left, left.stop_s - 22.0, 0.0, _const(6.0))])
-
-    return make
+    return _turner_and_through("left", vehicle_path(WB, 0, "straight"), 10.0 * lead_s, 0.4, 10.0, 0.0, brake_at_s)
 
 
 def left_turn_near_side(brake_at_s: float | None = None) -> Callable[[], Population]:
     """An eastbound left-turner (6 m/s) crosses the southbound inner lane in front of a southbound through car
     (10 m/s): a collision course, or with ``brake_at_s`` the through car braking then at 6 m/s² to a stop."""
-
-    def make() -> Population:
-        speed = _const(10.0) if brake_at_s is None else _slow_to(10.0, 0.0, brake_at_s, 6.0)
-        left = vehicle_path(0, 0, "left")
-        through = _driving("car", vehicle_path(SB, 0, "straight"), 10.0, 0.0, speed)
-        return _population([through, _driving("car", left, left.stop_s - 22.0, 0.0, _const(6.0))])
-
-    return make
+    return _turner_and_through("left", vehicle_path(SB, 0, "straight"), 10.0, 0.0, 10.0, 0.0, brake_at_s)
 
 
 def right_turn_merge(brake_at_s: float | None = None) -> Callable[[], Population]:
     """An eastbound right-turner (6 m/s) turns into the southbound kerb lane just ahead of a southbound through
     car (11 m/s) in that lane: a collision course, or with ``brake_at_s`` the through car braking then at
     6 m/s² to 5 m/s (it ends up following the turner)."""
-
-    def make() -> Population:
-        speed = _const(11.0) if brake_at_s is None else _slow_to(11.0, 5.0, brake_at_s, 6.0)
-        turner = vehicle_path(0, 1, "right")
-        through = _driving("car", vehicle_path(SB, 1, "straight"), 14.0, 0.0, speed)
-        return _population([through, _driving("car", turner, turner.stop_s - 20.0, 0.0, _const(6.0))])
-
-    return make
+    return _turner_and_through("right", vehicle_path(SB, 1, "straight"), 14.0, 0.0, 11.0, 5.0, brake_at_s)
 
 
 #: Scenes made here from the layout's lane paths and speed profiles. The scripted left turn passes 0.27 s ahead
