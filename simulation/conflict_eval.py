@@ -3,9 +3,10 @@
 The *true* conflicts are what :func:`core.measures.find_conflicts` finds on the scene's true
 trajectories (``Scene.truth``, the Trajectories-file columns); the *found* conflicts are what it
 finds, with the same (default) settings and zones, on the trajectories the production pipeline
-(:func:`core.tracking.pipeline.run`) makes from the scene's detections — except the velocity: the truth's are
-exact and measured as they are (``ConflictSettings.recent_velocity_s`` 0), the tracks' as the app measures its
-tracked trajectories (the mean speed over the last ``TRACKED_VELOCITY_WINDOW_S``, 0.3 s).
+(:func:`core.tracking.pipeline.run`) makes from the scene's detections — except the velocities and headings: the
+truth's are exact and measured as they are (``ConflictSettings.recent_velocity_s`` 0, the file's headings), the
+tracks' as the app measures its tracked trajectories (``ConflictSettings.for_tracked``: the mean speed over the last
+0.3 s, a standing vehicle turned off its lane measured along it).
 
 Matching: every track is given, frame by frame, the true road user it is matched to by the
 harness's CLEAR-MOT matching (:func:`.metrics.clear_mot`: Hungarian within 1 m for pedestrians,
@@ -36,7 +37,6 @@ import pandas as pd
 from core.classes import CLASS_CATEGORY, VEHICLE
 from core.geometry import points_in_polygon
 from core.measures import (
-    TRACKED_VELOCITY_WINDOW_S,
     ConflictSettings,
     ConflictTable,
     find_conflicts,
@@ -285,13 +285,17 @@ def conflict_tables(
     truth: pd.DataFrame, trajectories: pd.DataFrame, site: dict[str, Any], settings: ConflictSettings | None = None
 ) -> tuple[ConflictTable, ConflictTable]:
     """The conflicts of the true and of the tracked trajectories, same settings and zones; the truth's with its
-    exact velocities (``recent_velocity_s`` 0: the true TTC is the instantaneous one), the tracks' with the
-    settings' estimate of them."""
+    exact velocities and headings (``recent_velocity_s`` 0: the true TTC is the instantaneous one; the file's
+    headings), the tracks' with the settings' estimates (default :meth:`ConflictSettings.for_tracked`)."""
     zones = zones_from_site(site)
     tracked = trajectories.assign(heading_deg=trajectories["heading_deg"].fillna(0.0))  # as `analyze` does
-    settings = settings or ConflictSettings(recent_velocity_s=TRACKED_VELOCITY_WINDOW_S)
+    settings = settings or ConflictSettings().for_tracked()
     return (
-        find_conflicts(trajectories_from_frame(truth), settings=settings.replace(recent_velocity_s=0.0), zones=zones),
+        find_conflicts(
+            trajectories_from_frame(truth),
+            settings=settings.replace(recent_velocity_s=0.0, lane_headings=False),
+            zones=zones,
+        ),
         find_conflicts(trajectories_from_frame(tracked), settings=settings, zones=zones),
     )
 

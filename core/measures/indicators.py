@@ -76,7 +76,8 @@ class RoadUserSeries:
         direction_deg: (n,) direction of travel (see the module docstring).
         footprint: n footprints (orientation from the file's heading).
         cameras: (n,) camera names per tick (``"cam1;cam2"``) or None.
-        track_start_s: time of its track's first row (s), for the track's age.
+        track_start_s, track_end_s: times of its track's first and last rows (s): the track's age, and whether
+            an interaction's minimum lies at either end of what was observed of it.
         track_seen_share: share of its track's rows at which a camera saw it (NaN: not known).
         path: index of the learned movement path its track follows (-1: none, or no movements).
         path_name: that path's name (``"EB through, lane 2"``, or the engineer's name of a site movement); "".
@@ -103,6 +104,7 @@ class RoadUserSeries:
     footprint: Footprints
     cameras: AnyArray | None
     track_start_s: float = np.nan
+    track_end_s: float = np.nan
     track_seen_share: float = np.nan
     path: int = -1
     path_name: str = ""
@@ -169,7 +171,9 @@ class InteractionIndicators:
 
 class TrackCache:
     """Per-track quantities reused by every interaction of a track; ``movements``: the site's learned
-    movements (the types use them), ``predict_along``: the TTC follows them (:mod:`.path_ttc`)."""
+    movements (the types use them), ``predict_along``: the TTC follows them (:mod:`.path_ttc`);
+    ``fixed_direction``: (N,) radians, the direction of travel of the rows where it is finite (a standing
+    vehicle's lane, :func:`.path_ttc.lane_headings`), held from motion elsewhere."""
 
     def __init__(
         self,
@@ -178,8 +182,10 @@ class TrackCache:
         movements: SiteMovements | None = None,
         *,
         predict_along: bool = False,
+        fixed_direction: FloatArray | None = None,
     ) -> None:
         self.traj, self.zones, self.movements, self.predict_along = traj, zones, movements, predict_along
+        self.fixed_direction = fixed_direction
         self._direction: dict[int, FloatArray] = {}
         self._movement: dict[int, Movement] = {}
         self._travels: dict[int, bool] = {}
@@ -202,8 +208,15 @@ class TrackCache:
         """(N,) direction of travel of every row, radians (held while slow, as :meth:`direction_deg`)."""
         if self._row_direction is None:
             t = self.traj
-            self._row_direction = hold_heading(t.vx, t.vy, t.starts, fallback=t.heading_rad)
+            self._row_direction = self._fixed(hold_heading(t.vx, t.vy, t.starts, fallback=t.heading_rad), slice(None))
         return self._row_direction
+
+    def _fixed(self, held: FloatArray, rows: slice) -> FloatArray:
+        """``held`` (radians) of ``rows`` with :attr:`fixed_direction` where that is finite."""
+        if self.fixed_direction is None:
+            return held
+        fixed = self.fixed_direction[rows]
+        return np.where(np.isfinite(fixed), fixed, held)
 
     @property
     def step_index(self) -> StepIndex:
@@ -216,7 +229,7 @@ class TrackCache:
             rows = self.traj.rows(k)
             vx, vy = self.traj.vx[rows], self.traj.vy[rows]
             held = hold_heading(vx, vy, np.array([0, len(vx)]), fallback=self.traj.heading_rad[rows])
-            self._direction[k] = np.degrees(held)
+            self._direction[k] = np.degrees(self._fixed(held, rows))
         return self._direction[k]
 
     def travels(self, k: int) -> bool:
@@ -265,6 +278,7 @@ def _series(traj: Trajectories, cache: TrackCache, k: int, rows: IntArray) -> Ro
         footprint=footprints_of(traj, rows),
         cameras=traj.cameras[rows] if traj.cameras is not None else None,
         track_start_s=float(traj.t[traj.starts[k]]),
+        track_end_s=float(traj.t[traj.starts[k + 1] - 1]),
         track_seen_share=cache.seen_share(k),
         path=int(cache.movements.track_path[k]) if cache.movements is not None else -1,
         path_name=path.name if cache.movements is not None and (path := cache.movements.path_of(k)) else "",

@@ -56,6 +56,8 @@ MAX_LANE_WIDTH_M: Final[float] = 4.0
 #: A centreline turning by more than this between two of its 1-m steps is no drivable path: the tightest
 #: vehicle turn (4.4 m radius) is 13 deg per metre; the margin is for the centreline's noise.
 MAX_BEND_DEG: Final[float] = 20.0
+#: A cluster chained across lanes tries at most this many of its longest members as the reference of its lanes.
+MAX_REFERENCES: Final[int] = 5
 #: At most this many tracks of one movement label are clustered (an even sample of them); the rest are assigned.
 MAX_CLUSTERED: Final[int] = 40
 #: :func:`path_distance` queries every this-many points of each path (3 m apart).
@@ -307,8 +309,58 @@ def _clusters(
         centre, width = centreline_of([paths[int(k)] for k in in_c])
         if width > MAX_LANE_WIDTH_M and depth == 0:
             out += _clusters([tracks[i] for i in rows], dist[np.ix_(rows, rows)], paths, eps / 2, depth + 1)
-        elif len(centre) >= 2 and width <= MAX_LANE_WIDTH_M and _drivable(centre):
+        elif width > MAX_LANE_WIDTH_M:
+            out += _lanes_by_offset(in_c, paths)
+        elif len(centre) >= 2 and _drivable(centre):
             out.append((centre, width, in_c))
+    return out
+
+
+def _steady_offsets(tracks: IntArray, paths: dict[int, FloatArray], ref: MovementPath) -> FloatArray:
+    """(n,) each track's median offset (m) beside ``ref``, NaN where it is not steady (the 10th to 90th
+    percentile of its offsets more than ``2 LANE_EPS_M`` apart) or has fewer than 3 points beside it."""
+    median = np.full(len(tracks), np.nan)
+    for i, k in enumerate(tracks):
+        s, offset, _ = ref.project(paths[int(k)])
+        beside = offset[(s > 1e-6) & (s < ref.length_m - 1e-6)]
+        if len(beside) >= 3:
+            q10, q50, q90 = np.percentile(beside, [10, 50, 90])
+            median[i] = q50 if q90 - q10 <= 2 * LANE_EPS_M else np.nan
+    return median
+
+
+def _lanes_by_offset(tracks: IntArray, paths: dict[int, FloatArray]) -> list[tuple[FloatArray, float, IntArray]]:
+    """The lanes of a cluster that DBSCAN chained across lanes even at half the radius, split by each member's
+    offset from a reference path (as the seed paper separates lanes by lateral position).
+
+    Tracks that switch lanes chain the lanes: a track passed between road users in adjacent lanes (or a lane
+    changer) is within the radius of the shorter tracks of both lanes, and a median distance cannot tell. Here
+    the reference is the one of the :data:`MAX_REFERENCES` longest members that most members keep a steady
+    offset from, at least half of them (the 10th to 90th percentile of their points' offsets beside it within
+    ``2 LANE_EPS_M``, under the 3–3.7 m between lanes: a member that switches lanes does not, and is left out
+    of every lane; a reference that switches lanes itself leaves most members unsteady); the steady members are
+    sorted by their median offset and split where two neighbours are more than :data:`LANE_EPS_M` apart; each
+    group of :data:`MIN_TRACKS` or more whose centreline is one lane wide and drivable is a lane. The
+    left-out tracks are assigned afterwards like every track in no cluster (step 5)."""
+    best = np.full(len(tracks), np.nan)
+    for reference in sorted((int(k) for k in tracks), key=lambda k: -len(paths[k]))[:MAX_REFERENCES]:
+        median = _steady_offsets(tracks, paths, MovementPath("", "", paths[reference], 1.0, 0))
+        if np.isfinite(median).sum() > np.isfinite(best).sum():
+            best = median
+    if np.isfinite(best).sum() * 2 < len(tracks):
+        return []
+    median = best
+    steady = np.flatnonzero(np.isfinite(median))
+    steady = steady[np.argsort(median[steady])]
+    groups = np.split(steady, np.flatnonzero(np.diff(median[steady]) > LANE_EPS_M) + 1)
+    out = []
+    for group in groups:
+        if len(group) < MIN_TRACKS:
+            continue
+        members = np.asarray(tracks, dtype=np.int64)[group]
+        centre, width = centreline_of([paths[int(k)] for k in members])
+        if len(centre) >= 2 and width <= MAX_LANE_WIDTH_M and _drivable(centre):
+            out.append((centre, width, members))
     return out
 
 

@@ -30,8 +30,9 @@ from typing import Final
 
 import numpy as np
 
-from ._types import BoolArray, FloatArray, IntArray
-from .movements import ASSIGN_MARGIN_M, ASSIGN_MAX_ANGLE_DEG, MovementPath, SiteMovements
+from ._types import VEHICLE, BoolArray, FloatArray, IntArray
+from .movements import ASSIGN_MARGIN_M, ASSIGN_MAX_ANGLE_DEG, MOVING_MPS, MovementPath, SiteMovements
+from .trajectories import Trajectories
 from .ttc import Footprints, Placed, overlapping
 
 #: Time step of the footprint tests (s); contact between two steps is found by bisection. A contact shorter
@@ -103,6 +104,55 @@ def on_path(path: MovementPath, pos: FloatArray, direction: FloatArray) -> tuple
         & (s0 < path.length_m - 1e-6)
     )
     return on, s0, offset
+
+
+def lane_headings(traj: Trajectories, movements: SiteMovements) -> FloatArray:
+    """(N,) the lane's direction (radians) at each row of a slow vehicle standing in a lane with its footprint
+    turned off it; NaN at every other row.
+
+    A tracked vehicle's heading comes from its motion, and a vehicle keeps it while it stands. When the motion
+    it was taken from was not the vehicle's own (a track born on the detections of two vehicles in adjacent
+    lanes, a queued car's track that a passing car pulled sideways for a moment), a queued car keeps a heading
+    60–80° off its lane for as long as it stands, and every car passing in the next lane "hits" the corner of
+    its turned footprint. So a vehicle (not a cyclist) slower than :data:`~.movements.MOVING_MPS` at a row is
+    taken to stand along its lane when
+
+    * the row lies in the lane of a movement path (within ``width / 2 + ASSIGN_MARGIN_M`` of its centreline,
+      strictly between its ends): its own track's path when it has one, else every path whose lane holds the
+      row, and those paths' directions there agree within ``ASSIGN_MAX_ANGLE_DEG`` (one lane: where lanes of
+      different directions cross, in the intersection, nothing is assumed);
+    * its footprint is more than ``ASSIGN_MAX_ANGLE_DEG`` off that direction (within it, the vehicle keeps
+      its own heading: a left-turner waiting at the turn's start is on its turning path's own tangent).
+    """
+    out = np.full(traj.n_rows, np.nan)
+    if traj.n_rows == 0 or not movements.paths:
+        return out
+    own = movements.track_path[traj.track] if len(movements.track_path) else np.full(traj.n_rows, -1)
+    slow = np.flatnonzero((traj.category == VEHICLE) & (traj.speed < MOVING_MPS) & np.isfinite(traj.heading_deg))
+    if not slow.size:
+        return out
+    xy = np.column_stack([traj.x[slow], traj.y[slow]])
+    # (P, n) the direction of each path's lane at each slow row, NaN where the row is not in that lane.
+    lane = np.full((len(movements.paths), slow.size), np.nan)
+    for i, path in enumerate(movements.paths):
+        s0, offset, seg = path.project(xy)
+        inside = (np.abs(offset) <= path.width_m / 2 + ASSIGN_MARGIN_M) & (s0 > 1e-6) & (s0 < path.length_m - 1e-6)
+        lane[i, inside] = path.tangent[seg[inside]]
+    mine = own[slow]
+    has_own = mine >= 0
+    # A track with a path is judged by its path alone (NaN where the row is off it).
+    lane[:, has_own] = np.where(
+        np.arange(len(movements.paths))[:, None] == mine[None, has_own], lane[:, has_own], np.nan
+    )
+    found = np.isfinite(lane)
+    unit = np.where(found[..., None], np.stack([np.cos(lane), np.sin(lane)], axis=-1), 0.0)
+    mean = np.arctan2(unit[..., 1].sum(axis=0), unit[..., 0].sum(axis=0))
+    spread = np.nanmax(np.abs((lane - mean + np.pi) % (2 * np.pi) - np.pi), axis=0, initial=0.0)
+    one_lane = found.any(axis=0) & (spread <= np.radians(ASSIGN_MAX_ANGLE_DEG))
+    off = np.abs((traj.heading_rad[slow] - mean + np.pi) % (2 * np.pi) - np.pi)
+    turned = one_lane & (off > np.radians(ASSIGN_MAX_ANGLE_DEG))
+    out[slow[turned]] = mean[turned]
+    return out
 
 
 def motion_of(

@@ -28,6 +28,7 @@ from .indicators import InteractionIndicators, TrackCache, compute_indicators
 from .interactions import Interactions, find_interactions, short_tracks
 from .kinematics import recent_velocity
 from .movements import SiteMovements, learn_movements
+from .path_ttc import lane_headings
 from .problems import Problem, listing
 from .settings import ConflictSettings
 from .support import LISTINGS
@@ -174,7 +175,14 @@ def find_conflicts(
     interactions = find_interactions(trajectories, settings)
     if movements is None:
         movements = learn_movements(trajectories, zones, settings)
-    cache = TrackCache(trajectories, zones, movements, predict_along=settings.prediction == "movement")
+    lane = lane_headings(trajectories, movements) if settings.lane_headings else None
+    if lane is not None and np.isfinite(lane).any():
+        trajectories = replace(
+            trajectories, heading_deg=np.where(np.isfinite(lane), np.degrees(lane), trajectories.heading_deg)
+        )
+    cache = TrackCache(
+        trajectories, zones, movements, predict_along=settings.prediction == "movement", fixed_direction=lane
+    )
     candidates = np.flatnonzero(interactions.screen_ttc <= settings.candidate_ttc_s)
     indicators: list[InteractionIndicators] = []
     # Batches bound memory: a candidate's PET window can hold thousands of sample pairs.

@@ -76,6 +76,11 @@ class ConflictSettings:
             speed; a track's first half-window keeps the file's. 0 (default): the file's velocities — exact
             ones (a simulation's) and SSAM's definition. The app's own tracked trajectories are measured with
             :data:`TRACKED_VELOCITY_WINDOW_S`.
+        lane_headings: a slow vehicle standing in its movement's lane with its footprint turned more than 45°
+            off the lane is measured with the footprint along the lane (:func:`.path_ttc.lane_headings`): a
+            tracked heading is taken from motion and a queued vehicle keeps it, so a heading taken from a
+            motion that was not its own stays wrong for as long as it stands. False (default): the file's
+            headings, as SSAM takes them; the app's own tracked trajectories are measured with True.
 
     Thresholds (re-classification without recomputing):
         ttc_conflict_s: minimum TTC at or below which an interaction is a conflict (SSAM 1.5 s).
@@ -109,6 +114,7 @@ class ConflictSettings:
     pet_search_s: float = 10.0
     prediction: str = "constant_velocity"
     recent_velocity_s: float = 0.0
+    lane_headings: bool = False
 
     ttc_conflict_s: float = 1.5
     ttc_serious_s: float = 1.0
@@ -134,6 +140,7 @@ class ConflictSettings:
         "candidate_ttc_s",
         "pet_search_s",
         "prediction",
+        "lane_headings",
         "recent_velocity_s",
     )
 
@@ -181,6 +188,12 @@ class ConflictSettings:
             for pair in self.pair_kinds
             if len(pair) != 2 or any(kind not in CATEGORY_NAMES for kind in pair)
         ]
+
+    def for_tracked(self) -> ConflictSettings:
+        """These settings for the app's own tracked trajectories (estimates, not a simulation's exact ones): each
+        road user at its speed over the last :data:`TRACKED_VELOCITY_WINDOW_S`, and a standing vehicle turned
+        off its lane measured along it (``lane_headings``)."""
+        return self.replace(recent_velocity_s=TRACKED_VELOCITY_WINDOW_S, lane_headings=True)
 
     def replace(self, **changes: Any) -> ConflictSettings:
         """A copy with ``changes`` applied (and checked)."""

@@ -15,8 +15,10 @@ noisy velocity, makes "conflicts" no camera ever saw. So every flag carries its 
   implausible (:data:`KINEMATIC_BOUNDS`), or it is a vehicle that never moved while tracked (less than
   :data:`~.indicators.ORIENTED_M` at 1 m/s or more: the tracker takes a heading from motion, so such a
   footprint's orientation is only its image boxes' axis — tens of degrees off from an oblique view, and a
-  4–12 m footprint turned that far reaches into the next lane). Listed apart with the reason; an engineer
-  who finds it real after a look can confirm it.
+  4–12 m footprint turned that far reaches into the next lane), or its minimum lies at the first or last tick
+  of either road user's track (the TTC was still falling when the track ended, or rising from where it began:
+  the minimum itself was not observed, and a track's last velocity is its least supported). Listed apart with
+  the reason; an engineer who finds it real after a look can confirm it.
 * **conflict** — everything else: the conflict table, the rates and the agency's report.
 
 The evidence, per road user (``first_`` / ``second_``):
@@ -260,6 +262,18 @@ def _unsupported(user: RoadUserSeries, role: str, gap: float, window: float) -> 
     return out
 
 
+def _at_track_end(user: RoadUserSeries, role: str, t_min: float, tick: float) -> list[str]:
+    """A sentence when the minimum TTC (at ``t_min`` s) is at the first or last tick of ``user``'s track (ticks
+    ``tick`` s apart): the TTC was still falling when the track ended (or rising from where it began), so
+    the minimum itself was not observed."""
+    who = f"the {role} road user ({user.cls} {user.track_id})"
+    if np.isfinite(user.track_end_s) and t_min >= user.track_end_s - tick / 2:
+        return [f"the TTC was still falling when the track of {who} ended: its minimum was not observed"]
+    if np.isfinite(user.track_start_s) and t_min <= user.track_start_s + tick / 2:
+        return [f"the TTC is lowest where the track of {who} begins: its minimum was not observed"]
+    return []
+
+
 def flag_support(ind: InteractionIndicators, period: tuple[int, int], settings: ConflictSettings) -> dict[str, Any]:
     """The evidence columns, ``listing`` and ``reason`` of one flag (see the module docstring).
 
@@ -281,7 +295,9 @@ def flag_support(ind: InteractionIndicators, period: tuple[int, int], settings: 
             f"the footprints come within {ind.min_ttc:.2f} s of touching (at most {settings.contact_ttc_s:g} s: "
             "closer than the tracks can resolve): a collision or a tracking error, see the video"
         )
+    tick = float(np.median(np.diff(ind.t))) if len(ind.t) > 1 else 0.0
     for role, user in (("first", ind.first), ("second", ind.second)):
+        reasons += _at_track_end(user, role, float(ind.t[ind.i_min]), tick)
         yaw = _measured_yaw(user, ind.t)
         gap, age, accel, max_yaw = _user_evidence(user, ind, span, yaw)
         row |= {
@@ -299,7 +315,6 @@ def flag_support(ind: InteractionIndicators, period: tuple[int, int], settings: 
                 f"the {role} road user ({user.cls} {user.track_id}) never moved while tracked: its footprint's "
                 "orientation is a guess from its image boxes, and the TTC depends on it"
             )
-    tick = float(np.median(np.diff(ind.t))) if len(ind.t) > 1 else 0.0
     row["under_threshold_s"] = float(ind.t[period[1]] - ind.t[period[0]]) + tick
     listing = "overlap" if ind.min_ttc <= settings.contact_ttc_s else ("needs_look" if reasons else "conflict")
     row["listing"], row["reason"] = listing, "; ".join(reasons)

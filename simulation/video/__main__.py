@@ -43,17 +43,11 @@ def truth_on_grid(truth: pd.DataFrame, rate_hz: float, n_slots: int) -> pd.DataF
 
 def _conflicts(trajectories: Any, site: dict[str, Any], *, exact: bool = False) -> Any:
     """The conflict table of ``trajectories`` with the study defaults; ``exact``: they are the truth, whose
-    velocities are exact (``ConflictSettings.recent_velocity_s`` 0), not a tracker's estimate."""
-    from core.measures import (
-        TRACKED_VELOCITY_WINDOW_S,
-        ConflictSettings,
-        find_conflicts,
-        trajectories_from_frame,
-        zones_from_site,
-    )
+    velocities and headings are exact (the file's), not a tracker's estimate (``ConflictSettings.for_tracked``)."""
+    from core.measures import ConflictSettings, find_conflicts, trajectories_from_frame, zones_from_site
 
     frame = trajectories.assign(heading_deg=trajectories["heading_deg"].fillna(0.0))
-    settings = ConflictSettings(recent_velocity_s=0.0 if exact else TRACKED_VELOCITY_WINDOW_S)
+    settings = ConflictSettings() if exact else ConflictSettings().for_tracked()
     return find_conflicts(trajectories_from_frame(frame), settings=settings, zones=zones_from_site(site))
 
 

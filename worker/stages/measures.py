@@ -30,7 +30,6 @@ from conflicts.site_summaries import summary_store
 from core.fingerprint import fingerprint_of
 from core.measures import (
     LIST_FILES,
-    TRACKED_VELOCITY_WINDOW_S,
     ConflictSettings,
     ConflictTable,
     SiteMovements,
@@ -57,12 +56,9 @@ CONFLICT_STAGES = {"Reading trajectories": (0, 20), "Computing measures": (20, 8
 
 
 def study_conflict_settings(study: Study) -> ConflictSettings:
-    return ConflictSettings(
-        ttc_conflict_s=study.ttc_conflict_s,
-        ttc_serious_s=study.ttc_serious_s,
-        pet_window_s=study.pet_window_s,
-        recent_velocity_s=TRACKED_VELOCITY_WINDOW_S,  # the study's trajectories are tracked, not exact
-    )
+    return ConflictSettings(  # the study's trajectories are tracked, not exact
+        ttc_conflict_s=study.ttc_conflict_s, ttc_serious_s=study.ttc_serious_s, pet_window_s=study.pet_window_s
+    ).for_tracked()
 
 
 def _fingerprint(

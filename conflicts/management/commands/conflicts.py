@@ -41,6 +41,12 @@ class Command(BaseCommand):
             "trajectories, e.g. a simulation's, or SSAM's definition).",
         )  # fmt: skip
         parser.add_argument(
+            "--file-headings", action="store_true",
+            help="Take every footprint's orientation from the file's heading_deg (SSAM's definition; exact "
+            "trajectories). By default a standing vehicle turned more than 45 degrees off the lane it stands in is "
+            "measured along the lane, as for the app's tracked trajectories (docs/measures.md).",
+        )  # fmt: skip
+        parser.add_argument(
             "--min-track", type=float, default=1.0,
             help="Leave out road users tracked for less than this, s (default 1; 0 analyses every track).",
         )  # fmt: skip
@@ -63,6 +69,7 @@ class Command(BaseCommand):
                 pet_window_s=options["pet"],
                 min_track_duration_s=options["min_track"],
                 recent_velocity_s=options["recent_velocity"],
+                lane_headings=not options["file_headings"],
             )
         except ValueError as exc:
             raise CommandError(str(exc)) from exc

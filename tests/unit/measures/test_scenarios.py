@@ -293,12 +293,15 @@ def test_a_road_user_tracked_for_less_than_a_second_is_left_out_with_a_warning_t
     assert warning.tracks == ("2",)
     assert "1 of 2 tracks last less than 1 s" in warning.message
     # The same car tracked for 1.2 s, or for 0.8 s with min_track_duration_s = 0, is analysed; its TTC falls from
-    # 1.0 s at t = 4 by a second per second until its track ends, at 4 + seconds / 2.
+    # 1.0 s at t = 4 by a second per second until its track ends, at 4 + seconds / 2. A minimum where a track ends
+    # was not observed (the TTC was still falling): the flag is on "needs a look", not in the conflict table.
     for seconds, settings in ((1.2, ConflictSettings()), (0.8, ConflictSettings(min_track_duration_s=0.0))):
         table = find_conflicts(_crossing_with_a_car_tracked_for(seconds), settings=settings)
-        row = only_conflict(table)
+        assert table.conflicts.empty and len(table.flags) == 1
+        row = table.flags.iloc[0]
         assert row["ttc"] == pytest.approx(1.0 - seconds / 2, abs=1e-6)
         assert row["t_min_ttc"] == pytest.approx(4.0 + seconds / 2)
+        assert row["listing"] == "needs_look" and "its minimum was not observed" in row["reason"]
         assert not [w for w in table.warnings if w.code == "short_tracks"]
 
 

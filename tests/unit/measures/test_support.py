@@ -161,10 +161,10 @@ def test_a_vehicle_that_moves_sideways_to_its_footprint_needs_a_look_and_one_a_f
 
 def _standing_and_crossing(moved_first: bool) -> tuple[pd.DataFrame, pd.DataFrame]:
     """A car standing at the origin (heading 0) the whole time, or one that first drives 3 m east at 1.5 m/s
-    (2 s) and then stands there; a car driving north at 10 m/s on x = 0 whose track ends with its centre at
-    y = -10 m: its front bumper (2 m ahead of the centre) is then 7 m from the standing car's side (y = -1 m),
-    so the min TTC is 7 / 10 = 0.7 s."""
-    t = ticks(0, 4)
+    (2 s) and then stands there; a car driving north at 10 m/s on x = 0 that stops dead after the tick at 4 s,
+    its centre at y = -10 m: its front bumper (2 m ahead of the centre) is then 7 m from the standing car's side
+    (y = -1 m), so the min TTC is 7 / 10 = 0.7 s (both tracks go on to 6 s: the minimum is observed)."""
+    t = ticks(0, 6)
     if moved_first:
         standing = piecewise(
             1, "car", t=t, start=(-3.0, 0.0), size=CAR,
@@ -172,7 +172,10 @@ def _standing_and_crossing(moved_first: bool) -> tuple[pd.DataFrame, pd.DataFram
         )  # fmt: skip
     else:
         standing = straight(1, "car", at=(0.0, 0.0), velocity=(0.0, 0.0), t=t, size=CAR)
-    crossing = straight(2, "car", at=(0.0, -10.0), velocity=(0.0, 10.0), t=t, size=CAR, t_ref=4.0)
+    crossing = piecewise(
+        2, "car", t=t, start=(0.0, -50.0), size=CAR,
+        velocity=lambda tt: (np.zeros_like(tt), np.where(tt <= 4.0 + 1e-9, 10.0, 0.0)),
+    )  # fmt: skip
     return standing, crossing
 
 

@@ -21,7 +21,6 @@ from django.core.management.base import BaseCommand, CommandError, CommandParser
 
 from calibration.site_file import SiteFileError, parse_site_file, site_file_dict
 from core.measures import (
-    TRACKED_VELOCITY_WINDOW_S,
     ConflictSettings,
     MovementsFileError,
     TrajectoryError,
@@ -154,7 +153,7 @@ class Command(BaseCommand):
             table_trajectories = trajectories_from_frame(trajectories)
             zones = zones_from_site(site)
             movements = assign_movements(table_trajectories, paths, zones) if paths else None
-            tracked = ConflictSettings(recent_velocity_s=TRACKED_VELOCITY_WINDOW_S)  # as the measures stage
+            tracked = ConflictSettings().for_tracked()  # as the measures stage
             table = find_conflicts(table_trajectories, settings=tracked, zones=zones, movements=movements)
         except TrajectoryError as exc:
             raise CommandError(str(exc)) from exc
