@@ -4,12 +4,14 @@ A clip's frame ``frame`` (its own number, 0 at the clip's first frame) is stampe
 
     t = offset_s + frame / fps + drift_s_per_h / 3600 * frame / fps          (:func:`stamp_times`)
 
-seconds: ``offset_s`` its start, ``drift_s_per_h`` how many seconds its clock loses per hour of recording (the
-correction grows linearly from the clip's first frame, as ``core.fusion.clock_offsets`` fits it: ``shift(t) =
-shift_s + drift_s_per_h * (t - t_start) / 3600``). The detection stage stamps with the clip's offset of that
-day; a corrected offset or drift re-stamps the stored detections (:func:`restamp`) and the key points
-(:func:`stamp_shift`) instead of running the models again, and the evidence finds a study time's frame with
-the inverse (:func:`frame_of_time`).
+seconds (the function is ``core.clock``'s, re-exported here): ``offset_s`` its start, ``drift_s_per_h`` how many
+seconds its clock loses per hour of recording (the correction grows linearly from the clip's first frame, as
+``core.fusion.clock_offsets`` fits it: ``shift(t) = shift_s + drift_s_per_h * (t - t_start) / 3600``). The
+detection stage stamps with the clip's offset and drift of that day (through the same function); a corrected offset
+or drift re-stamps the stored detections (:func:`restamp`) and the key points (:func:`stamp_shift`) instead of
+running the models again — a file already stamped with the wanted clock is recognised (:func:`clock_of_stamps`)
+and left as it is, so no drift is applied twice — and the evidence finds a study time's frame with the inverse
+(:func:`frame_of_time`).
 """
 
 from __future__ import annotations
@@ -20,6 +22,8 @@ from dataclasses import replace
 import numpy as np
 import numpy.typing as npt
 
+from ..clock import frame_of_time as frame_of_time
+from ..clock import stamp_times as stamp_times
 from .detections import DetectionTable
 
 FloatArray = npt.NDArray[np.float64]
@@ -27,24 +31,6 @@ FloatArray = npt.NDArray[np.float64]
 #: Seconds: a detections file's times are rounded (to 1 µs by the detection stage, coarser by other tools); a
 #: stamp this close to the wanted one is the same stamp.
 STAMP_TOLERANCE_S = 1e-3
-
-
-def stamp_times(frames: npt.ArrayLike, offset_s: float, fps: float, drift_s_per_h: float = 0.0) -> FloatArray:
-    """The study-clock time (seconds) of each of a clip's frames (any shape; frame numbers, 0 at its start) for
-    its start ``offset_s`` (s), frame rate ``fps`` (frames/s) and clock drift ``drift_s_per_h`` (s/h): ``offset_s
-    + frame / fps * (1 + drift_s_per_h / 3600)``. Drift 0 gives ``offset_s + frame / fps`` exactly."""
-    elapsed = np.asarray(frames, np.float64) / fps
-    if drift_s_per_h:  # drift 0: today's stamps, without the work of a product on an hour-long table
-        elapsed = elapsed + drift_s_per_h / 3600.0 * elapsed
-    return np.asarray(offset_s + elapsed, np.float64)
-
-
-def frame_of_time(t: npt.ArrayLike, offset_s: float, fps: float, drift_s_per_h: float = 0.0) -> FloatArray:
-    """The inverse of :func:`stamp_times`: the (fractional) frame number stamped at each study time ``t`` (s)."""
-    elapsed = np.asarray(t, np.float64) - offset_s
-    if drift_s_per_h:
-        elapsed = elapsed / (1.0 + drift_s_per_h / 3600.0)
-    return np.asarray(elapsed * fps, np.float64)
 
 
 def shift_table(table: DetectionTable, shifts: Mapping[str, float]) -> DetectionTable:

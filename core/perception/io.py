@@ -195,3 +195,29 @@ def write_detections(path: Path | str, records: Iterable[dict[str, Any]]) -> int
             temp.unlink()
         raise
     return count
+
+
+def end_records(path: Path | str, *, block: int = 65536) -> tuple[dict[str, Any], dict[str, Any]] | None:
+    """The first and the last record of a detections file (parsed, not checked; the same one twice for a
+    one-line file), reading only the file's two ends (``block`` bytes at a time from its end); None for a file
+    with no record. Raises :class:`DetectionsFileError` when either end is not JSON."""
+    path = Path(path)
+    with path.open("rb") as stream:
+        first = b""
+        while not first.strip():
+            first = stream.readline()
+            if not first:
+                return None
+        size = stream.seek(0, os.SEEK_END)
+        tail, at = b"", size
+        while at > 0:  # grow the tail until it holds a whole last line (or the whole file)
+            at = max(0, at - block)
+            stream.seek(at)
+            tail = stream.read(size - at)
+            if tail.rstrip().count(b"\n") >= 1:
+                break
+        last = tail.rstrip().rsplit(b"\n", 1)[-1]
+    try:
+        return json.loads(first), json.loads(last)
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise DetectionsFileError(path, 0, f"an end of the file is not a JSON line ({exc})") from exc

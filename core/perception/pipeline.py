@@ -20,6 +20,7 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
+from core.clock import stamp_times
 from core.geometry import CameraModel
 
 from .detections import COCO_CLASSES, PERSON, ROAD_USER_IDS, VEHICLE_IDS, Detections
@@ -525,14 +526,16 @@ def detect_clip(
     fps: float | None = None,
     lens: CameraModel | None = None,
     pose: GroundPose | None = None,
+    drift_s_per_h: float = 0.0,
 ) -> Iterator[dict[str, Any]]:
     """Detections-file records ``{"camera", "frame", "t", "objects"}`` for a clip, in frame order.
 
     Every ``stride``-th frame from 0, or exactly ``frames`` (0-based indices; ``stride`` is then ignored). ``t`` is
-    ``t_offset + frame / fps`` seconds (``fps`` defaults to the clip's own; pass the probed value
-    to override it). ``lens`` and ``pose`` (the camera's lens model and ground pose) serve
-    ``config.fisheye_views``; without them the views are the frame's rectangles. The clip is opened, the ROIs
-    checked and the models loaded
+    the frame's study-clock time ``core.clock.stamp_times(frame, t_offset, fps, drift_s_per_h)`` seconds —
+    ``t_offset + frame / fps * (1 + drift_s_per_h / 3600)``, the clip's start offset (s) and clock drift (s/h) —
+    rounded to 1 µs (``fps`` defaults to the clip's own; pass the probed value to override it). ``lens`` and
+    ``pose`` (the camera's lens model and ground pose) serve ``config.fisheye_views``; without them the views are
+    the frame's rectangles. The clip is opened, the ROIs checked and the models loaded
     *before* this returns, so those errors (:class:`~.errors.ClipError`, :class:`~.errors.RoiError`,
     :class:`~.errors.ModelFileError`) come at once; a clip that stops decoding early or changes
     frame size raises :class:`~.errors.ClipError` while iterating — write the records with
@@ -545,16 +548,23 @@ def detect_clip(
     except BaseException:
         source.close()
         raise
-    return _records(source, pipeline, camera, t_offset, on_progress)
+    return _records(source, pipeline, camera, (t_offset, drift_s_per_h), on_progress)
 
 
 def _records(
-    source: FrameSource, pipeline: FramePipeline, camera: str, t_offset: float, on_progress: ProgressCallback | None
+    source: FrameSource,
+    pipeline: FramePipeline,
+    camera: str,
+    clock: tuple[float, float],
+    on_progress: ProgressCallback | None,
 ) -> Iterator[dict[str, Any]]:
+    """The records of :func:`detect_clip`; ``clock``: the clip's start offset (s) and drift (s/h)."""
+    offset_s, drift_s_per_h = clock
     with source:
         total = len(source.indices)
         for done, (index, frame) in enumerate(source.read(pipeline.timer), start=1):
             objects = pipeline.process(frame, index / source.fps)
-            yield {"camera": camera, "frame": index, "t": round(t_offset + index / source.fps, 6), "objects": objects}
+            t = round(float(stamp_times(index, offset_s, source.fps, drift_s_per_h)), 6)
+            yield {"camera": camera, "frame": index, "t": t, "objects": objects}
             if on_progress is not None:
                 on_progress(done, total)

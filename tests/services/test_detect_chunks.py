@@ -3,12 +3,15 @@
 from __future__ import annotations
 
 import itertools
+import json
 from pathlib import Path
 
 import numpy as np
 import pytest
+from django.core.files.base import ContentFile
 
 from calibration.pairs_services import camera_pairs_update
+from core.clock import stamp_times
 from core.perception import read_detections
 from jobs.models import Job
 from jobs.runner import run_job
@@ -19,7 +22,7 @@ from video_ingest.services import clip_validate
 from video_ingest.uploads import clip_create_from_file
 from worker.analysis import analysis_start
 from worker.chunks import chunk_ranges
-from worker.stages.detect import clip_detect
+from worker.stages.detect import chunks_merge, clip_detect
 
 pytestmark = [pytest.mark.django_db, pytest.mark.slow]  # slow: real models on every chunk of a clip
 
@@ -113,3 +116,28 @@ def test_a_chunk_run_again_reuses_its_file_and_a_joined_clip_reuses_everything(
     _run(second)
     Job.objects.filter(pk=second.pk).update(state=Job.State.QUEUED)
     assert "Re-used the detections of an identical earlier run" in _run(second).stage
+
+
+def test_chunks_detected_on_both_sides_of_a_corrected_drift_join_on_the_clips_clock_now(valid_clip: Clip) -> None:
+    """A failed analysis leaves its finished chunks; the clip's drift is typed before the retry: the chunks detected
+    before it are re-stamped as they join (one file, one clock), the others are copied as they are."""
+    Clip.objects.filter(pk=valid_clip.pk).update(clock_drift_s_per_h=36.0)
+    valid_clip.refresh_from_db()
+
+    def chunk(start: int, end: int, drift: float) -> list[str]:
+        stamps = {f: round(float(stamp_times(f, 1.0, 10.0, drift)), 6) for f in range(start, end, 10)}
+        lines = [json.dumps({"camera": "cam1", "frame": f, "t": t, "objects": []}) for f, t in stamps.items()]
+        row = DetectionsChunk(clip=valid_clip, frame_start=start, frame_end=end, fingerprint="fp",
+                              frame_count=len(lines), object_count=0, seconds=0.0)  # fmt: skip
+        row.file.save(f"chunk-{start}.jsonl", ContentFile(("\n".join(lines) + "\n").encode()), save=True)
+        return lines
+
+    chunk(0, 150, 0.0)  # detected before the drift was typed
+    after = chunk(150, 300, 36.0)
+    assert chunks_merge(clip=valid_clip, fingerprint="fp", ranges=[(0, 150), (150, 300)])
+    merged = DetectionsFile.objects.get(clip=valid_clip)
+    lines = Path(merged.file.path).read_text().splitlines()
+    assert lines[15:] == after  # already on the clip's clock: byte for byte
+    records = list(read_detections(merged.file.path))
+    assert [r["frame"] for r in records] == list(range(0, 300, 10))
+    assert [r["t"] for r in records] == [round(float(stamp_times(f, 1.0, 10.0, 36.0)), 6) for f in range(0, 300, 10)]

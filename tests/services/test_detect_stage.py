@@ -6,10 +6,13 @@ import json
 from io import StringIO
 from pathlib import Path
 
+import numpy as np
 import pytest
 from django.core.management import call_command
 from django.core.management.base import CommandError
 
+from core.clock import stamp_times
+from core.fusion.detections import table_from_records
 from core.perception import read_detections
 from jobs.models import Job
 from jobs.runner import run_job
@@ -18,6 +21,7 @@ from video_ingest.models import Clip, DetectionsFile, Study
 from video_ingest.services import clip_validate
 from video_ingest.uploads import clip_create_from_file
 from worker.stages.detect import clip_detect
+from worker.stages.track import on_study_clock
 
 pytestmark = pytest.mark.django_db
 
@@ -59,6 +63,25 @@ def test_detection_writes_the_clips_detections_file_with_people_on_the_study_clo
     assert len(people) >= 10, "vtest.avi shows several pedestrians in every frame"
     assert all(len(p["keypoints"]) == 17 for p in people)
     assert stored.object_count >= len(people)
+
+
+def test_detection_stamps_with_the_clips_drift_and_a_corrected_drift_re_stamps_without_the_models(
+    valid_clip: Clip,
+) -> None:
+    Clip.objects.filter(pk=valid_clip.pk).update(clock_drift_s_per_h=36.0)  # 1 % : 0.24 s by frame 240
+    valid_clip.refresh_from_db()
+    assert _detect(valid_clip).state == Job.State.SUCCEEDED
+    stored = DetectionsFile.objects.get(clip=valid_clip)
+    records = list(read_detections(stored.file.path))
+    assert [r["t"] for r in records] == pytest.approx([2.5, 8.56, 14.62, 20.68, 26.74])  # stamp_times, 10 fps
+    table = table_from_records(records, camera="cam1")
+    assert on_study_clock(table, valid_clip) is table  # tracking recognises the file's drift: not applied twice
+    Clip.objects.filter(pk=valid_clip.pk).update(clock_drift_s_per_h=-12.0)  # corrected since
+    valid_clip.refresh_from_db()
+    assert "Re-used" in _detect(valid_clip).stage  # the models do not run again for a drift
+    np.testing.assert_allclose(
+        on_study_clock(table, valid_clip).frame_t, stamp_times(table.frame_number, 2.5, 10.0, -12.0), atol=2e-6
+    )
 
 
 def test_detection_is_reused_when_nothing_changed_and_rerun_when_the_rois_change(valid_clip: Clip) -> None:

@@ -8,19 +8,22 @@ each chunk writes its own file and the last one in joins them into the clip's.
 
 from __future__ import annotations
 
+import json
 import shutil
 import tempfile
 import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
-from typing import Any
+from typing import Any, BinaryIO
 
 from django.conf import settings
 from django.db import transaction
 
 from config.storage import delete_stored, local_path, store_file
+from core.clock import stamp_times
 from core.fingerprint import fingerprint_of
 from core.fusion.mapping import camera_pose
+from core.fusion.stamps import STAMP_TOLERANCE_S
 from core.geometry import CameraModel, GeometryError
 from core.perception import (
     ClipError,
@@ -31,9 +34,11 @@ from core.perception import (
     SessionConfig,
     detect_clip,
     detector_min_scores,
+    read_detections,
     read_manifest,
     write_detections,
 )
+from core.perception.io import end_records
 from jobs.models import Job
 from jobs.runner import JobOutcome
 from jobs.services import ProgressReporter
@@ -90,14 +95,15 @@ def fisheye_lens(clip: Clip, config: PipelineConfig) -> tuple[CameraModel, Groun
 
 def detection_fingerprint(clip: Clip, config: PipelineConfig) -> str:
     """SHA-256 of everything a clip's detections depend on (not the thread count: it changes the speed only, nor the
-    clip's start offset: it only stamps the times, and tracking re-stamps them)."""
+    clip's start offset or clock drift: they only stamp the times, and tracking re-stamps them)."""
     checksums = {name: spec.sha256 for name, spec in read_manifest(models_dir()).items()}
     used = [config.detector, config.pose, config.vehicle_keypoints]
     payload = {
         "clip_sha256": clip.sha256,
         "fps": clip.fps,
-        # Not the clip's offset: the tracking stage puts each file on the study clock with the clip's offset of
-        # the day (``core.fusion.stamps.stamped_offset``), so a corrected offset re-runs tracking onward,
+        # Not the clip's offset nor its drift: the tracking stage puts each file on the study clock with the clip's
+        # offset and drift of the day (``core.fusion.stamps.restamp``, which reads the clock a file was stamped
+        # with and leaves a file stamped so as it is), so a corrected offset or drift re-runs tracking onward,
         # never the models. Held at 0, the value every file detected at offset 0 was hashed with (those keep
         # their fingerprint; a file detected at another offset is detected once more, then never for an offset).
         "start_offset_s": 0.0,
@@ -144,7 +150,10 @@ def _detect(
                 stride=clip.study.detection_stride,
                 frames=frames,
                 rois=clip.camera.rois or None,
-                t_offset=clip.start_offset_s,
+                # Stamped on the study clock as the clip's clock reads today (core.clock.stamp_times): its offset
+                # and drift. Neither is in the fingerprint: a later correction re-stamps the file (tracking).
+                t_offset=float(clip.start_offset_s),
+                drift_s_per_h=float(clip.clock_drift_s_per_h),
                 fps=clip.fps,
                 config=config,
                 on_progress=lambda done, total: report("Detecting", done / max(total, 1)),
@@ -289,6 +298,35 @@ def _expected_chunks(job: Job, clip: Clip) -> list[tuple[int, int]]:
     return chunk_ranges(int(clip.frame_count or 0), clip.study.detection_stride, settings.DETECTION_CHUNK_FRAMES)
 
 
+def _stamped_as_clip(path: Path, clip: Clip) -> bool:
+    """Whether a chunk file's stamps are the clip's clock now (its offset and drift, ``core.clock.stamp_times``)
+    within ``STAMP_TOLERANCE_S``: one detection run stamps along one line in the frame number, so its first and last
+    records tell (a chunk detected before the clip's offset or drift was corrected is not)."""
+    ends = end_records(path)
+    if ends is None or not clip.fps:
+        return True
+    for record in ends:
+        want = float(stamp_times(int(record["frame"]), float(clip.start_offset_s), float(clip.fps),
+                                 float(clip.clock_drift_s_per_h)))  # fmt: skip
+        if abs(float(record["t"]) - want) >= STAMP_TOLERANCE_S:
+            return False
+    return True
+
+
+def _append_on_clip_clock(target: BinaryIO, path: Path, clip: Clip) -> None:
+    """Append a chunk file to the clip's file being merged: byte for byte when it is stamped with the clip's clock
+    now, else each record re-stamped with it (so the merged file has one clock: chunks detected on both sides of a
+    corrected offset or drift would otherwise join two lines that no re-stamping can read as one)."""
+    if _stamped_as_clip(path, clip):
+        with open(path, "rb") as part:
+            shutil.copyfileobj(part, target, length=8 * 1024 * 1024)
+        return
+    offset_s, fps, drift = float(clip.start_offset_s), float(clip.fps or 0), float(clip.clock_drift_s_per_h)
+    for record in read_detections(path):
+        record["t"] = round(float(stamp_times(int(record["frame"]), offset_s, fps, drift)), 6)
+        target.write(json.dumps(record, separators=(",", ":"), allow_nan=False).encode("utf-8") + b"\n")
+
+
 def chunks_merge(*, clip: Clip, fingerprint: str, ranges: list[tuple[int, int]]) -> bool:
     """Join the clip's chunk files into its detections file once every chunk in ``ranges`` is in.
 
@@ -310,8 +348,8 @@ def chunks_merge(*, clip: Clip, fingerprint: str, ranges: list[tuple[int, int]])
             out = Path(tmp) / f"clip-{clip.pk}.jsonl"
             with open(out, "wb") as target:
                 for chunk in ordered:
-                    with local_path(chunk.file) as path, open(path, "rb") as part:
-                        shutil.copyfileobj(part, target, length=8 * 1024 * 1024)
+                    with local_path(chunk.file) as path:
+                        _append_on_clip_clock(target, Path(path), clip)
             stored = store_file(source=out, name=f"studies/{clip.study_id}/detections/clip-{clip.pk}.jsonl", move=True)
         counts = (sum(c.frame_count for c in ordered), sum(c.object_count for c in ordered))
         _replace_detections(clip, stored, fingerprint, counts, sum(c.seconds for c in ordered))

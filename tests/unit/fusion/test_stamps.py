@@ -7,6 +7,7 @@ import pytest
 
 from core.behaviour.orientation import CameraKeypoints
 from core.classes import PERSON
+from core.clock import clip_seconds_on_study_clock, clip_span
 from core.fusion.detections import DetectionTable, table_from_arrays
 from core.fusion.stamps import (
     STAMP_TOLERANCE_S,
@@ -133,3 +134,33 @@ def test_the_key_points_are_re_stamped_as_the_detections_are() -> None:
     cam = CameraKeypoints.from_records("cam2", records, offset_s=0.37, fps=FPS, drift_s_per_h=2.0)
     table = restamp(_table(frames, np.array([r["t"] for r in records]), per_frame=1), 0.37, FPS, 2.0)
     assert np.array_equal(cam.t, table.t)
+
+
+def test_a_clips_end_is_where_its_drifting_clock_stamps_the_frame_after_its_last() -> None:
+    # 10 minutes at 15 fps, 2 s/h: the end 333 ms (five frames) later than offset + frames / fps.
+    assert clip_span(9000, 0.4, FPS, 2.0) == pytest.approx((0.4, 0.4 + 600 + 1 / 3))
+    assert clip_span(9000, 0.4, FPS) == (0.4, 0.4 + 9000 / FPS)  # drift 0: exactly as before
+    assert clip_span(9000, 0.4, FPS, -2.0)[1] == pytest.approx(0.4 + 600 - 1 / 3)
+    # A clip's own seconds (frame / fps) on the study clock: the same line.
+    on_study = clip_seconds_on_study_clock([0.0, 300.0, 600.0], 0.4, 2.0)
+    assert on_study == pytest.approx(stamp_times([0, 4500, 9000], 0.4, FPS, 2.0))
+    assert np.array_equal(clip_seconds_on_study_clock([0.0, 600.0], 0.4), [0.4, 600.4])
+
+
+@pytest.mark.parametrize("drift", [2.0, -3.5, 0.0])
+def test_a_file_the_detection_stage_stamped_with_the_drift_is_never_stamped_again(drift: float) -> None:
+    # The detection stage stamps each frame stamp_times(frame, offset, fps, drift), rounded to 1 µs; tracking, the
+    # offsets estimate and the key points re-stamp with the clip's clock of the day: the same clock moves nothing.
+    frames = np.arange(0, 9000, 3)
+    times = np.round(stamp_times(frames, 0.37, FPS, drift), 6)
+    table = _table(frames, times)
+    assert restamp(table, 0.37, FPS, drift) is table
+    assert not np.any(stamp_shift(frames, times, 0.37, FPS, drift))
+    person = {"class": "person", "box": [10.0, 10.0, 30.0, 80.0], "keypoints": [[20.0, 40.0, 0.9]] * 17}
+    records = [{"frame": int(f), "t": float(t), "objects": [person]} for f, t in zip(frames, times, strict=True)]
+    cam = CameraKeypoints.from_records("cam2", records, offset_s=0.37, fps=FPS, drift_s_per_h=drift)
+    assert np.array_equal(cam.t, times)
+    # A drift corrected since: the file moves to the new clock once, from the one it was stamped with.
+    moved = restamp(table, 0.37, FPS, drift + 1.0)
+    np.testing.assert_allclose(moved.frame_t, stamp_times(frames, 0.37, FPS, drift + 1.0), atol=2e-6)
+    assert restamp(moved, 0.37, FPS, drift + 1.0) is moved

@@ -9,6 +9,7 @@ from pathlib import Path
 import pytest
 
 from core.perception import DetectionsFileError, check_record, read_detections, write_detections
+from core.perception.io import end_records
 
 PERSON = {
     "class": "person", "score": 0.91, "box": [10.0, 20.0, 30.0, 80.0],
@@ -121,3 +122,19 @@ def test_files_from_other_tools_need_no_ground_fields() -> None:
 def test_a_missing_file_is_reported(tmp_path: Path) -> None:
     with pytest.raises(DetectionsFileError, match="no such detections file"):
         list(read_detections(tmp_path / "nope.jsonl"))
+
+
+@pytest.mark.parametrize("block", [16, 65536])
+def test_the_ends_of_a_file_are_its_first_and_last_records(tmp_path: Path, block: int) -> None:
+    path = tmp_path / "cam1.jsonl"
+    write_detections(path, iter(_records()))
+    first, last = end_records(path, block=block)  # type: ignore[misc]
+    assert (first["frame"], last["frame"]) == (0, 10) and last == _records()[-1]
+    with path.open("a") as stream:
+        stream.write("\n\n")  # blank lines at the end are no record
+    assert end_records(path, block=block)[1]["frame"] == 10  # type: ignore[index]
+    one = _write_lines(tmp_path / "one.jsonl", _records()[:1])
+    assert end_records(one, block=block) == (_records()[0], _records()[0])
+    assert end_records(_write_lines(tmp_path / "empty.jsonl", [])) is None
+    with pytest.raises(DetectionsFileError, match="not a JSON line"):
+        end_records(_write_lines(tmp_path / "bad.jsonl", [_records()[0], "{oops"]), block=block)

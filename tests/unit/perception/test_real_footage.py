@@ -144,6 +144,12 @@ def test_a_clip_is_read_by_stride_with_times_from_its_frame_rate(models: Models,
     assert progress == [(1, 3), (2, 3), (3, 3)]
 
 
+def test_a_clip_with_a_drifting_clock_is_stamped_with_its_offset_and_drift(models: Models) -> None:
+    # 36 s/h: each second of the clip's own clock is 1.01 s of the study's (core.clock.stamp_times).
+    records = detect_clip(DEMO_CLIP, "cam2", stride=100, models=models, t_offset=12.5, drift_s_per_h=36.0)
+    assert [(r["frame"], r["t"]) for r in records] == [(0, 12.5), (100, 22.6), (200, 32.7)]
+
+
 def test_a_clip_that_stops_decoding_midway_is_an_error_and_writes_nothing(
     models: Models, truncated_clip: Path, tmp_path: Path
 ) -> None:
