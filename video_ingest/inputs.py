@@ -21,6 +21,9 @@ MAX_BIGINT = 2**63 - 1
 MAX_NAME_CHARS = 200
 #: A clip's start offset on the study clock: recordings of a study fall within a week of its start.
 MAX_OFFSET_S = 7 * 24 * 3600.0
+#: A clip's clock drift, s/h (``Clip.clock_drift_s_per_h``): a camera clock off by a minute an hour (1.7 %) is not a
+#: drifting clock but a wrong frame rate (NVR clocks drift seconds a day; the estimate finds a few s/h at most).
+MAX_DRIFT_S_PER_H = 60.0
 
 
 class BadInput(ValueError):

@@ -1,4 +1,5 @@
-"""``manage.py offsets`` (the offsets file from detections files) and ``analyze --video CAMERA=FILE@OFFSET``."""
+"""``manage.py offsets`` (the offsets file from detections files) and ``analyze --video
+CAMERA=FILE@OFFSET[,DRIFTs/h]``."""
 
 from __future__ import annotations
 
@@ -13,6 +14,7 @@ from django.core.management.base import CommandError
 from core.fusion.offsets_file import read_offsets
 from core.fusion.stamps import stamp_times
 from tests.scene_factory import HEIGHT, PLAN_POINTS, WIDTH, project
+from worker.management.commands.analyze import video_specs
 
 
 @pytest.fixture(scope="module")
@@ -95,6 +97,43 @@ def test_analyze_refuses_a_bad_video_offset_with_the_syntax(value: str, tmp_path
         call_command("analyze", "--site", str(site), "--video", value, "--out", str(tmp_path / "out"))
 
 
+@pytest.mark.parametrize(
+    ("value", "want"),
+    [
+        ("cam1=clip.avi", ("clip.avi", 0.0, 0.0)),
+        ("cam1=clip.avi@0.39", ("clip.avi", 0.39, 0.0)),
+        ("cam1=clip.avi@0.39,-1.5s/h", ("clip.avi", 0.39, -1.5)),
+        ("cam1=clip.avi@-2.5,+2s/h", ("clip.avi", -2.5, 2.0)),
+        ("cam1=clip.avi@-2.5,-60s/h", ("clip.avi", -2.5, -60.0)),
+        ("cam1=a,b@c.avi@0,0.25s/h", ("a,b@c.avi", 0.0, 0.25)),  # commas and an @ in the name: the last @ counts
+    ],
+)
+def test_a_video_is_given_with_its_offset_and_drift(value: str, want: tuple[str, float, float]) -> None:
+    assert video_specs([value]) == {"cam1": (Path(want[0]), want[1], want[2])}
+
+
+@pytest.mark.parametrize(
+    "value",
+    ["cam1=clip.avi@0,39", "cam1=clip.avi@0.39,2", "cam1=clip.avi@0.39,", "cam1=clip.avi@0.39,nans/h",
+     "cam1=clip.avi@0.39,infs/h", "cam1=clip.avi@0.39,61s/h", "cam1=clip.avi@0.39,-1e9s/h", "cam1=clip.avi@0.39,s/h",
+     "cam1=clip.avi@0.39,1.5s/h,2s/h"],
+)  # fmt: skip
+def test_analyze_refuses_a_bad_video_drift_with_the_syntax(value: str, tmp_path: Path) -> None:
+    site = tmp_path / "site.json"
+    site.write_text(json.dumps({"name": "T", "cameras": [{"name": "cam1"}]}))
+    with pytest.raises(
+        CommandError, match=r"CAMERA=FILE@OFFSET,DRIFTs/h.*within ±60.*e\.g\. --video cam1=clip\.mp4@0\.39,-1\.5s/h"
+    ):
+        call_command("analyze", "--site", str(site), "--video", value, "--out", str(tmp_path / "out"))
+    assert not (tmp_path / "out" / "cam1.detections.jsonl").exists()  # refused before any detection
+
+
+@pytest.mark.parametrize(("option", "value"), [("--drift", "nan"), ("--drift", "61"), ("--offset", "inf")])
+def test_detect_refuses_a_clock_that_is_not_a_finite_number_in_range(option: str, value: str, tmp_path: Path) -> None:
+    with pytest.raises(CommandError, match=f"{option} .*finite number within"):
+        call_command("detect", "--video", "clip.avi", "--camera", "cam1", option, value, "--out", str(tmp_path / "o"))
+
+
 @pytest.mark.slow  # runs the models on three frames
 def test_analyze_stamps_a_videos_detections_with_its_negative_offset(demo_clip: Path, tmp_path: Path) -> None:
     image = project(PLAN_POINTS)
@@ -112,6 +151,13 @@ def test_analyze_stamps_a_videos_detections_with_its_negative_offset(demo_clip: 
     records = [json.loads(line) for line in (out / "cam1.detections.jsonl").read_text().splitlines()]
     assert [(r["frame"], r["t"]) for r in records] == [(0, -2.5), (100, 7.5), (200, 17.5)]
     assert (out / "trajectories.csv").exists()
+    # With a drift: each of the clip's seconds is 1.01 s of the study clock (36 s/h; core.clock.stamp_times).
+    call_command(
+        "analyze", "--site", str(site), "--video", f"cam1={demo_clip}@-2.5,36s/h", "--stride", "100", "--out",
+        str(out), stdout=StringIO(), stderr=StringIO(),
+    )  # fmt: skip
+    records = [json.loads(line) for line in (out / "cam1.detections.jsonl").read_text().splitlines()]
+    assert [(r["frame"], r["t"]) for r in records] == [(0, -2.5), (100, 7.6), (200, 17.7)]
 
 
 @pytest.mark.slow  # generates a scene

@@ -2,8 +2,11 @@
 
     python manage.py analyze --site site.json --detections cam1=a.jsonl --detections cam2=b.jsonl --out DIR
     python manage.py analyze --site site.json --video cam1=a.mp4 --video cam2=b.mp4@0.39 --out DIR [--stride 2]
+    python manage.py analyze --site site.json --video cam1=a.mp4 --video cam2=b.mp4@0.39,-1.5s/h --out DIR
 
-(``CAMERA=FILE@OFFSET``: the clip starts OFFSET seconds into the study, may be negative; default 0.)
+(``CAMERA=FILE@OFFSET``: the clip starts OFFSET seconds into the study, may be negative; default 0.
+``CAMERA=FILE@OFFSET,DRIFTs/h``: and its clock drifts DRIFT seconds per hour of recording, may be negative; default
+0 — the unit is part of the syntax, so that a decimal comma, ``@0,39``, is refused rather than read as a drift.)
 
 writes DIR/trajectories.csv, DIR/tracks.csv (one row per road user), DIR/conflicts.csv and
 DIR/summary.csv, with the same pure core the worker's stages use (no database needed).
@@ -38,7 +41,7 @@ from core.perception import PerceptionError, detect_clip, write_detections
 from core.spreadsheet import spreadsheet_safe
 from core.tracking.pipeline import run_chunked
 from core.tracking.trajectories import write_trajectories
-from video_ingest.inputs import MAX_OFFSET_S
+from video_ingest.inputs import MAX_DRIFT_S_PER_H, MAX_OFFSET_S
 from worker.management.commands._detections_input import site_detections
 from worker.stages.detect import lens_for_views, perception_config
 from worker.stages.measures import movements_file
@@ -54,28 +57,56 @@ def named_paths(values: list[str], option: str) -> dict[str, Path]:
     return out
 
 
-def video_specs(values: list[str]) -> dict[str, tuple[Path, float]]:
-    """``--video CAMERA=FILE[@OFFSET]`` values: each camera's clip and its start on the study clock, seconds.
+#: ``--video``'s syntax, in its help and in every refusal of a bad value.
+VIDEO_SYNTAX = "CAMERA=FILE[@OFFSET[,DRIFTs/h]]"
+DRIFT_UNIT = "s/h"
 
-    The offset is what follows the last ``@``; a file whose name holds an ``@`` is given with its offset
-    (``cam1=a@b.mp4@0``). Bad syntax, or an offset that is not a finite number, is a CommandError saying how."""
-    out: dict[str, tuple[Path, float]] = {}
+
+def _number(text: str, limit: float) -> float | None:
+    """``text`` as a finite number within ±``limit``, else None."""
+    try:
+        value = float(text)
+    except ValueError:
+        return None
+    return value if math.isfinite(value) and abs(value) <= limit else None
+
+
+def video_specs(values: list[str]) -> dict[str, tuple[Path, float, float]]:
+    """``--video CAMERA=FILE[@OFFSET[,DRIFTs/h]]`` values: each camera's clip, its start on the study clock (s) and
+    its clock drift (s per hour of recording; ``core.clock.stamp_times``).
+
+    The clock is what follows the last ``@``: the offset, then optionally a comma and the drift with its unit
+    (``@0.39,-1.5s/h``; either may be negative). A file whose name holds an ``@`` is given with its offset
+    (``cam1=a@b.mp4@0``). Bad syntax, an offset or drift that is not a finite number, a drift without its unit (a
+    decimal comma, ``@0,39``, is refused, not read as offset 0 and drift 39) or out of range is a CommandError
+    saying how."""
+    out: dict[str, tuple[Path, float, float]] = {}
     for camera, path in named_paths(values, "--video").items():
-        text, at, offset_text = str(path).rpartition("@")
+        text, at, clock = str(path).rpartition("@")
         if not at:
-            out[camera] = (path, 0.0)
+            out[camera] = (path, 0.0, 0.0)
             continue
-        try:
-            offset = float(offset_text)
-        except ValueError:
-            offset = math.nan
-        if not text or not math.isfinite(offset) or abs(offset) > MAX_OFFSET_S:
+        offset_text, comma, drift_text = clock.partition(",")
+        offset = _number(offset_text, MAX_OFFSET_S)
+        if not text or offset is None:
             raise CommandError(
                 f"--video {camera}={path}: write CAMERA=FILE@OFFSET with the clip's start in seconds "
                 f"(a number within ±{MAX_OFFSET_S:g}, may be negative), e.g. --video {camera}=clip.mp4@0.39; "
                 f"a file name with an @ needs its offset too ({camera}={path}@0)"
             )
-        out[camera] = (Path(text), offset)
+        drift = 0.0
+        if comma:
+            number = drift_text[: -len(DRIFT_UNIT)] if drift_text.endswith(DRIFT_UNIT) else None
+            found = _number(number, MAX_DRIFT_S_PER_H) if number else None
+            if found is None:
+                raise CommandError(
+                    f"--video {camera}={path}: write CAMERA=FILE@OFFSET,DRIFT{DRIFT_UNIT} with the clip's clock drift "
+                    f"in seconds per hour and its unit (a number within ±{MAX_DRIFT_S_PER_H:g}, may be negative), "
+                    f"e.g. --video {camera}=clip.mp4@0.39,-1.5{DRIFT_UNIT}; an offset with a decimal comma is "
+                    f"written with a point ({camera}=clip.mp4@0.39)"
+                )
+            drift = found
+        out[camera] = (Path(text), offset, drift)
     return out
 
 
@@ -86,8 +117,10 @@ class Command(BaseCommand):
         parser.add_argument("--site", type=Path, required=True)
         parser.add_argument("--detections", action="append", default=[], metavar="CAMERA=FILE.jsonl")
         parser.add_argument(
-            "--video", action="append", default=[], metavar="CAMERA=VIDEO[@OFFSET]",
-            help="A clip to detect; @OFFSET: its start on the study clock, seconds (may be negative; default 0).",
+            "--video", action="append", default=[], metavar=VIDEO_SYNTAX,
+            help="A clip to detect; @OFFSET: its start on the study clock, seconds (may be negative; default 0); "
+            f",DRIFT{DRIFT_UNIT} after it: its clock drift, seconds per hour of recording, with the unit (may be "
+            f"negative, within ±{MAX_DRIFT_S_PER_H:g}; default 0), e.g. cam2=b.mp4@0.39,-1.5{DRIFT_UNIT}.",
         )  # fmt: skip
         parser.add_argument("--stride", type=int, default=1, help="With --video: every n-th frame.")
         parser.add_argument("--out", type=Path, required=True)
@@ -111,7 +144,7 @@ class Command(BaseCommand):
         except MovementsFileError as exc:
             raise CommandError(exc.message) from exc
         detections = named_paths(options["detections"], "--detections")
-        for camera, (video, offset) in video_specs(options["video"]).items():
+        for camera, (video, offset, drift) in video_specs(options["video"]).items():
             target = out / f"{camera}.detections.jsonl"
             self.stderr.write(f"detecting in {video} ({camera}) ...")
             found = next((c for c in spec.cameras if c.name == camera), None)
@@ -130,6 +163,7 @@ class Command(BaseCommand):
                         stride=options["stride"],
                         rois=rois,
                         t_offset=offset,
+                        drift_s_per_h=drift,
                         config=config,
                         lens=lens,
                         pose=pose,

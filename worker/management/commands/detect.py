@@ -8,6 +8,7 @@ its lens model and ground pose (the zoomed perspective views). Without ``--site`
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 from typing import Any
 
@@ -15,6 +16,7 @@ from django.core.management.base import BaseCommand, CommandError, CommandParser
 
 from calibration.site_file import CameraSpec, SiteFileError, parse_site_file
 from core.perception import PerceptionError, detect_clip, write_detections
+from video_ingest.inputs import MAX_DRIFT_S_PER_H, MAX_OFFSET_S
 from worker.stages.detect import lens_for_views, perception_config
 
 
@@ -36,6 +38,11 @@ class Command(BaseCommand):
         which.add_argument("--stride", type=int, default=1, help="Every n-th frame (default 1).")
         parser.add_argument("--roi", action="append", default=[], help="Region of interest x,y,x,y,... (repeatable).")
         parser.add_argument("--offset", type=float, default=0.0, help="Clip start on the study clock, s.")
+        parser.add_argument(
+            "--drift", type=float, default=0.0,
+            help="The clip's clock drift, s per hour of recording (may be negative; default 0): frame f is stamped "
+            "OFFSET + f / fps * (1 + DRIFT / 3600).",
+        )  # fmt: skip
         parser.add_argument(
             "--site", type=Path,
             help="A site file: detect --camera as the analysis does (its ROIs; a calibrated fisheye's lens and pose).",
@@ -60,6 +67,9 @@ class Command(BaseCommand):
         if options["stride"] < 1:
             raise CommandError("--stride must be 1 or more.")
         rois = [parse_roi(r) for r in options["roi"]] or None
+        for name, limit in (("offset", MAX_OFFSET_S), ("drift", MAX_DRIFT_S_PER_H)):
+            if not math.isfinite(options[name]) or abs(options[name]) > limit:
+                raise CommandError(f"--{name} {options[name]}: give a finite number within ±{limit:g}.")
         config = perception_config()
         lens = pose = None
         if options["site"] is not None:
@@ -88,6 +98,7 @@ class Command(BaseCommand):
                 frames=frames,
                 rois=rois,
                 t_offset=options["offset"],
+                drift_s_per_h=options["drift"],
                 config=config,
                 on_progress=progress,
                 lens=lens,
