@@ -35,9 +35,10 @@ def clip_covering(clips: list[Clip], camera: str, t: float) -> Clip | None:
     """The camera's clip that contains study time ``t`` (the nearest one overlapping ±AROUND_MIN_TTC_S)."""
     best, best_gap = None, float("inf")
     for clip in clips:
-        if clip.camera.name != camera or not clip.fps or not clip.frame_count:
+        span = clip.study_span()  # with the clip's drift
+        if clip.camera.name != camera or span is None:
             continue
-        start, end = clip.start_offset_s, clip.start_offset_s + clip.frame_count / clip.fps
+        start, end = span
         gap = 0.0 if start <= t <= end else min(abs(t - start), abs(t - end))
         if gap <= AROUND_MIN_TTC_S and gap < best_gap:
             best, best_gap = clip, gap

@@ -450,8 +450,9 @@ def conflicts_frame(conflicts: QuerySet[Conflict]) -> pd.DataFrame:
 
 
 def observed_span(*, study: Study) -> tuple[float, float] | None:
-    """Study-clock span recorded: the clips' (else the tracks') first and last second."""
-    clips = [(c.start_offset_s, c.start_offset_s + c.duration_s) for c in study.clips.all() if c.duration_s]
+    """Study-clock span recorded: the clips' (``Clip.study_span``, with their drift; else the tracks') first and
+    last second."""
+    clips = [found for c in study.clips.all() if (found := c.study_span()) is not None]
     if clips:
         return min(a for a, _ in clips), max(b for _, b in clips)
     span = Track.objects.filter(study=study).aggregate(a=Min("t_first"), b=Max("t_last"))

@@ -245,8 +245,9 @@ def _corrections(study: Study, doc: OffsetsFile) -> dict[str, _Correction]:
 
 
 def _recording_s(clips: list[Clip]) -> float:
-    """A camera's recording from its first clip's start to its last one's end, seconds (0 when unknown)."""
-    ends = [float(c.start_offset_s) + float(c.frame_count) / float(c.fps) for c in clips if c.fps and c.frame_count]
+    """A camera's recording from its first clip's start to its last one's end (``Clip.study_span``, with each
+    clip's drift), seconds (0 when unknown)."""
+    ends = [span[1] for c in clips if (span := c.study_span()) is not None]
     return max(ends) - min(float(c.start_offset_s) for c in clips) if ends else 0.0
 
 

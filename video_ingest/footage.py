@@ -36,6 +36,7 @@ from calibration.pairs_services import camera_pairs_update
 from calibration.services import camera_create, camera_model_of
 from calibration.workbench_services import camera_frame, undistort_image
 from config.storage import local_path
+from core.clock import clip_seconds_on_study_clock
 from core.fingerprint import fingerprint_of
 from core.geometry.camera import CameraModel, undistort_points
 from core.geometry.homography import image_to_plan
@@ -363,8 +364,10 @@ def study_footage(*, study: Study) -> StudyFootage:
         # The camera's moved time, drawn red over the picture's windows (the figure draws "not usable" last).
         windows += [(a, b, False, reasons) for a, b, reasons in rows[-1].moved_windows]
         for start, end, usable, reasons in windows:
+            # The clip's seconds on the study clock with its offset and drift (core.clock, the one stamping).
+            on_study = clip_seconds_on_study_clock([start, end], clip.start_offset_s, clip.clock_drift_s_per_h)
             timeline.append({"camera": clip.camera.name, "clip": clip.original_name, "usable": usable,
-                             "start_s": clip.start_offset_s + start, "end_s": clip.start_offset_s + end,
+                             "start_s": float(on_study[0]), "end_s": float(on_study[1]),
                              "reasons": reasons})  # fmt: skip
     return StudyFootage(rows, timeline, study_coverage(study=study), last_footage_job(study))
 

@@ -3,7 +3,9 @@
 **The rule.** Every camera of a study is calibrated onto the study area, so each one sees (its part of) it. A
 moment of the study clock is
 
-* *recorded* while at least one clip runs (its ``start_offset_s`` to ``start_offset_s + frame_count / fps``);
+* *recorded* while at least one clip runs (its ``start_offset_s`` to the end ``core.clock.clip_span`` stamps with
+  its clock drift: ``start_offset_s + frame_count / fps * (1 + clock_drift_s_per_h / 3600)``; its windows' clip
+  seconds go onto the study clock the same way, ``core.clock.clip_seconds_on_study_clock``);
 * *covered* while at least one of the clips recording then is usable then: its check is done and the moment is in
   none of its windows that the check calls not usable — or the clip has no finished check yet (nothing is known
   against it, so it counts as before the checks). A clip's not-usable windows are its picture-quality windows
@@ -29,6 +31,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
+from core.clock import clip_seconds_on_study_clock, clip_span
 from core.perception.camera_motion import MOVED_REASON, moved_windows
 from video_ingest.footage_models import ClipCheck
 from video_ingest.models import Clip, Study
@@ -188,6 +191,7 @@ def clip_spans_of(study_ids: Sequence[int]) -> dict[int, list[ClipSpan]]:
             "study_id",
             "camera__name",
             "start_offset_s",
+            "clock_drift_s_per_h",
             "fps",
             "frame_count",
             "footage_check__state",
@@ -196,15 +200,18 @@ def clip_spans_of(study_ids: Sequence[int]) -> dict[int, list[ClipSpan]]:
         )
     )
     out: dict[int, list[ClipSpan]] = {int(pk): [] for pk in study_ids}
-    for study_id, camera, offset, fps, frame_count, state, quality, motion in rows:
+    for study_id, camera, offset, drift, fps, frame_count, state, quality, motion in rows:
         if not fps or not frame_count:
             continue
-        start = float(offset)
+        start, end = clip_span(int(frame_count), float(offset), float(fps), float(drift))
         windows = (
             unusable_windows(quality, motion, frame_count=frame_count, fps=fps) if state == ClipCheck.State.DONE else []
         )
-        unusable = [(start + a, start + b, [short_reason(r) for r in reasons]) for a, b, reasons in windows]
-        out[study_id].append(ClipSpan(camera, start, start + frame_count / fps, unusable))
+        unusable = []
+        for a, b, reasons in windows:
+            a_s, b_s = clip_seconds_on_study_clock([a, b], float(offset), float(drift))
+            unusable.append((float(a_s), float(b_s), [short_reason(r) for r in reasons]))
+        out[study_id].append(ClipSpan(camera, start, end, unusable))
     return out
 
 

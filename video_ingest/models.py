@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import math
 import uuid
 
 from django.conf import settings
 from django.db import models
 
 from calibration.models import Camera, Site
+from core.clock import clip_span
 
 
 class Study(models.Model):
@@ -85,6 +87,16 @@ class Clip(models.Model):
     @property
     def resolution(self) -> str:
         return f"{self.width}×{self.height}" if self.width and self.height else ""
+
+    def study_span(self) -> tuple[float, float] | None:
+        """``(start, end)`` of the clip on the study clock, seconds: its first frame's stamp and where a frame after
+        its last would be, with its offset and clock drift (``core.clock.clip_span``, the one stamping function);
+        None while its frame count or rate is unknown (not validated yet) or its offset is not finite."""
+        if not self.fps or not self.frame_count or not math.isfinite(self.start_offset_s):
+            return None
+        return clip_span(
+            int(self.frame_count), float(self.start_offset_s), float(self.fps), float(self.clock_drift_s_per_h)
+        )
 
 
 class Upload(models.Model):

@@ -19,7 +19,6 @@ refusal.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 from django.urls import reverse
@@ -140,11 +139,7 @@ def _calibration_problems(camera: Camera, exported: dict[str, object]) -> list[s
 
 def _overlaps(clips: list[Clip]) -> list[str]:
     """A sentence for each pair of consecutive clips of one camera that overlap on the study clock."""
-    spans = [
-        (c.start_offset_s, c.start_offset_s + c.frame_count / c.fps, c)
-        for c in clips
-        if c.fps and c.frame_count and math.isfinite(c.start_offset_s)
-    ]
+    spans = [(*span, c) for c in clips if (span := c.study_span()) is not None]  # with each clip's drift
     spans.sort(key=lambda s: s[0])
     out: list[str] = []
     if not spans:
