@@ -43,6 +43,7 @@ urlpatterns = [
     path("studies/<int:study_id>/", ingest_views.study_detail, name="study-detail"),
     path("studies/<int:study_id>/analyse/", analysis_views.study_analyse, name="study-analyse"),
     path("studies/<int:study_id>/offsets/apply/", offsets_views.study_offsets_apply_view, name="study-offsets-apply"),
+    path("studies/<int:study_id>/offsets/drift/", offsets_views.study_drift_view, name="study-clip-drift"),
     path("clips/<int:clip_id>/thumbnail/", ingest_views.clip_thumbnail, name="clip-thumbnail"),
     path("clips/<int:clip_id>/file/", ingest_views.clip_file, name="clip-file"),
     path("clips/<int:clip_id>/delete/", ingest_views.clip_remove, name="clip-delete"),

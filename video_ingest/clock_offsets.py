@@ -48,6 +48,7 @@ from core.fusion.projection import project_detections
 from core.fusion.stamps import restamp
 from core.perception import DetectionsFileError, read_detections
 from jobs.models import Job
+from video_ingest.inputs import MAX_DRIFT_S_PER_H, BadInput, finite_float
 from video_ingest.models import Clip, DetectionsFile, Study
 
 log = logging.getLogger(__name__)
@@ -318,6 +319,36 @@ class Applied:
         return ", ".join(parts)
 
 
+def _refuse_while_analysing(study: Study, what: str) -> None:
+    """ValidationError while an analysis of the study is queued or running (its stages read the clips' clocks)."""
+    if Job.objects.filter(study=study, kind=Job.Kind.ANALYZE_STUDY,
+                          state__in=[Job.State.QUEUED, Job.State.RUNNING]).exists():  # fmt: skip
+        raise ValidationError(f"An analysis of this study is running; {what} when it ends.")
+
+
+@transaction.atomic
+def clip_drift_set(*, study: Study, clip: Clip, drift_s_per_h: float) -> float | None:
+    """Store ``drift_s_per_h`` (s/h, typed by hand; the form checks it is finite and within bounds) as the clip's
+    clock drift; returns the drift it had, or None when it already had that one (nothing stored).
+
+    Refused (ValidationError) while an analysis of the study is queued or running, as "Apply" is. Like "Apply", the
+    caller starts the analysis again: the tracking fingerprint holds each clip's drift, the detection fingerprint
+    does not, so it re-runs fusion, tracking and what follows, never the models."""
+    Study.objects.select_for_update().filter(pk=study.pk).first()
+    _refuse_while_analysing(study, "type the drift")
+    if clip.study_id != study.pk:
+        raise ValidationError("That clip is not in this study.")
+    try:
+        drift = finite_float(drift_s_per_h, "The clip's clock drift (s/h)", limit=MAX_DRIFT_S_PER_H)
+    except BadInput as exc:
+        raise ValidationError(str(exc)) from None
+    before = float(Clip.objects.filter(pk=clip.pk).values_list("clock_drift_s_per_h", flat=True).get())
+    if before == drift:
+        return None
+    Clip.objects.filter(pk=clip.pk).update(clock_drift_s_per_h=drift)
+    return before
+
+
 @transaction.atomic
 def study_offsets_apply(*, study: Study) -> dict[str, Applied]:
     """Move the clips' offsets and drifts of each camera whose confident estimate differs from them by more than a
@@ -332,9 +363,7 @@ def study_offsets_apply(*, study: Study) -> dict[str, Applied]:
     The caller starts the analysis again (it re-uses the detections: their fingerprint holds no offset or drift).
     """
     Study.objects.select_for_update().filter(pk=study.pk).first()
-    if Job.objects.filter(study=study, kind=Job.Kind.ANALYZE_STUDY,
-                          state__in=[Job.State.QUEUED, Job.State.RUNNING]).exists():  # fmt: skip
-        raise ValidationError("An analysis of this study is running; apply the estimated offsets when it ends.")
+    _refuse_while_analysing(study, "apply the estimated offsets")
     doc = study_offsets_refresh(study=study) or study_offsets_read(study=study)
     if doc is None:
         raise ValidationError("There is no estimate of the clock offsets yet: it is made once the clips are detected.")

@@ -18,8 +18,9 @@ from calibration.services import camera_create
 from config.form_errors import attach_errors
 from jobs.models import Job
 from jobs.progress import live_progress
-from video_ingest.forms import StudyForm
+from video_ingest.forms import ClipDriftForm, StudyForm
 from video_ingest.inputs import clean_display_name
+from video_ingest.models import Study
 from video_ingest.preflight import analysis_preflight
 from video_ingest.selectors import clip_get, clips_of, study_get
 from video_ingest.services import clip_delete, study_create
@@ -82,8 +83,11 @@ def study_add(request: HttpRequest, site_id: int) -> HttpResponseBase:
     return site_page(request, site, study_form=form, status=400)
 
 
-def study_detail(request: HttpRequest, study_id: int) -> HttpResponseBase:
-    study = study_get(user=request.user, study_id=study_id)
+def study_page(
+    request: HttpRequest, study: Study, *, drift_form: ClipDriftForm | None = None, status: int = 200
+) -> HttpResponse:
+    """The study page, with the typed-drift form given (bound, showing its errors and what was typed) or an empty
+    one."""
     return render(
         request,
         "video_ingest/study_detail.html",
@@ -96,8 +100,14 @@ def study_detail(request: HttpRequest, study_id: int) -> HttpResponseBase:
             "jobs": live_progress(list(Job.objects.filter(study=study)[:50])),
             # The Analyse button is enabled only when the analysis would start (the same check refuses it).
             "preflight": analysis_preflight(study=study),
+            "drift_form": drift_form or ClipDriftForm(study=study),
         },
+        status=status,
     )
+
+
+def study_detail(request: HttpRequest, study_id: int) -> HttpResponseBase:
+    return study_page(request, study_get(user=request.user, study_id=study_id))
 
 
 def clip_thumbnail(request: HttpRequest, clip_id: int) -> HttpResponseBase:

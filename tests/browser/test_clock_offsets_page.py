@@ -68,3 +68,37 @@ def test_a_drifting_clock_is_warned_about_and_one_click_applies_its_drift(
     assert Clip.objects.get(study=study, camera__name="cam2").clock_drift_s_per_h == 2.0
     assert "(drift 2 s/h)" in page.locator("#clip-table tr.clip", has_text="cam2").inner_text()
     assert page.evaluate("window.__violations") == []
+
+
+def test_a_drift_typed_by_hand_is_checked_then_saved_and_analysed_again(
+    strict_page, owner, north_team, files, demo_clip
+) -> None:
+    study = offsets_study(north_team, files, demo_clip, typed=dict(HARNESS_TRUE), site_name="Typed drift")
+    study_offsets_refresh(study=study)
+    cam3 = Clip.objects.get(study=study, camera__name="cam3")
+    page = strict_page
+    errors: list[str] = []
+    page.on("pageerror", lambda error: errors.append(str(error)))
+    log_in(page, owner.username)
+    _open(page, f"/studies/{study.pk}/")
+    assert page.locator(".offsets-warning").count() == 0  # the typed clocks are right: nothing to apply
+    page.select_option("#drift-form select[name=clip]", str(cam3.pk))
+    page.fill("#drift-form input[name=drift_s_per_h]", "NaN")
+    page.once("dialog", lambda dialog: dialog.accept())
+    with page.expect_navigation():
+        page.click("#drift-save")
+    assert "with a decimal point" in page.locator("#drift-errors").inner_text()  # the server's words
+    assert page.input_value("#drift-form input[name=drift_s_per_h]") == "NaN"  # what was typed, to correct
+    assert page.input_value("#drift-form select[name=clip]") == str(cam3.pk)
+    assert Clip.objects.get(pk=cam3.pk).clock_drift_s_per_h == 0.0  # nothing stored
+    page.fill("#drift-form input[name=drift_s_per_h]", "1.5")
+    asked: list[str] = []
+    page.once("dialog", lambda dialog: (asked.append(dialog.message), dialog.accept()))
+    with page.expect_navigation():
+        page.click("#drift-save")
+    assert asked and "analyse again" in asked[0]
+    assert "Clock drift of cam3: cam3.avi set to +1.500 s/h (was +0.000)" in page.content()
+    assert page.locator("#drift-errors").count() == 0
+    assert Clip.objects.get(pk=cam3.pk).clock_drift_s_per_h == 1.5
+    assert "(drift 1.500 s/h)" in page.locator("#clip-table tr.clip", has_text="cam3").inner_text()
+    assert page.evaluate("window.__violations") == [] and errors == []
