@@ -328,8 +328,9 @@ def _refuse_while_analysing(study: Study, what: str) -> None:
 
 @transaction.atomic
 def clip_drift_set(*, study: Study, clip: Clip, drift_s_per_h: float) -> float | None:
-    """Store ``drift_s_per_h`` (s/h, typed by hand; the form checks it is finite and within bounds) as the clip's
-    clock drift; returns the drift it had, or None when it already had that one (nothing stored).
+    """Store ``drift_s_per_h`` (s/h, typed by hand: a finite number within ±``MAX_DRIFT_S_PER_H``, checked by the
+    form and again here) as the clip's clock drift; returns the drift it had, or None when it already had that one
+    (nothing stored).
 
     Refused (ValidationError) while an analysis of the study is queued or running, as "Apply" is. Like "Apply", the
     caller starts the analysis again: the tracking fingerprint holds each clip's drift, the detection fingerprint
