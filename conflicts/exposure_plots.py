@@ -11,7 +11,8 @@ arrows of :mod:`.count_plots`).
   that names its movements, type and count. Only the
   :data:`MAX_PAIRS` busiest pairs are drawn (the page's table lists all). Traces carry ``meta.role``
   (``conflict-pair`` for the point, ``conflict-arrow`` for an arrow) and the pair's keys and count.
-* **Time of day** (:func:`time_of_day_figure`): conflicts per interval, stacked by severity.
+* **Time of day** (:func:`time_of_day_figure`): conflicts per interval, stacked by severity; a site's over its
+  studies by local clock time (:func:`site_time_of_day_figure`), above the entering vehicles of each interval.
 """
 
 from __future__ import annotations
@@ -216,5 +217,70 @@ def time_of_day_figure(*, labels: Sequence[str], intervals: pd.DataFrame, interv
             "xaxis": {"title": {"text": f"{interval_minutes}-minute interval (start)"}, "type": "category"},
             "yaxis": {"title": {"text": "conflicts"}, "rangemode": "tozero", "tickformat": "d"},
             "legend": {"orientation": "h", "y": -0.3},
+        },
+    }
+
+
+def _cells(values: pd.Series, digits: int = 0) -> list[float | int | None]:
+    """A chart column: ``None`` (no bar, a gap in a line) where the clock interval was not filmed."""
+    return [
+        None if not math.isfinite(float(v)) else (int(v) if digits == 0 else round(float(v), digits)) for v in values
+    ]
+
+
+def site_time_of_day_figure(*, labels: Sequence[str], table: pd.DataFrame, interval_minutes: int) -> Figure:
+    """A site's conflicts per local clock interval stacked by severity (top) above the entering vehicles of the
+    same clock intervals (bottom, one shared time axis), so the rate is read against the volume.
+
+    Args:
+        labels: (M,) the clock intervals' starts, ``HH:MM``, every one from the first filmed to the last.
+        table: ``core.measures.time_of_day.time_of_day``'s table reindexed by those M clock intervals (NaN rows
+            where no study was filmed: no bar there).
+        interval_minutes: the clock interval's length.
+    """
+    studies, hours = _cells(table["studies"]), _cells(table["observed_s"] / 3600.0, 2)
+    rates = [
+        f"{float(r):,.2f} conflicts per 1,000 entering vehicles" if math.isfinite(float(r)) else f"no rate: {note}"
+        for r, note in zip(table["per_1000_entering"], table["note"].fillna("not filmed"), strict=True)
+    ]
+    custom = [
+        [s if s is not None else 0, h if h is not None else 0, r] for s, h, r in zip(studies, hours, rates, strict=True)
+    ]
+    data: list[dict[str, Any]] = [
+        {
+            "type": "bar", "name": level, "x": list(labels), "y": _cells(table[level]), "yaxis": "y",
+            "marker": {"color": SEVERITY_COLOURS.get(level, PALETTE[7])}, "customdata": custom,
+            "hovertemplate": f"%{{x}}: %{{y}} {level} (%{{customdata[0]}} studies, %{{customdata[1]}} h filmed)"
+            "<extra></extra>",
+            "meta": {"role": "site-time-of-day", "severity": level},
+        }
+        for level in SEVERITIES
+    ]  # fmt: skip
+    data.append({
+        "type": "bar", "name": "entering vehicles", "x": list(labels), "y": _cells(table["entering_vehicles"]),
+        "yaxis": "y2", "marker": {"color": PALETTE[0]}, "customdata": custom,
+        "hovertemplate": "%{x}: %{y} entering vehicles over %{customdata[0]} studies (%{customdata[1]} h filmed); "
+        "%{customdata[2]}<extra></extra>",
+        "meta": {"role": "site-exposure"},
+    })  # fmt: skip
+    return {
+        "data": data,
+        "layout": {
+            "barmode": "stack",
+            "height": 460,
+            "margin": {"l": 65, "r": 10, "t": 10, "b": 60},
+            "xaxis": {
+                "title": {"text": f"{interval_minutes}-minute interval of the local clock (start)"},
+                "type": "category",
+                "anchor": "y2",
+            },
+            "yaxis": {"title": {"text": "conflicts"}, "domain": [0.42, 1.0], "rangemode": "tozero", "tickformat": "d"},
+            "yaxis2": {
+                "title": {"text": "entering vehicles"},
+                "domain": [0.0, 0.32],
+                "rangemode": "tozero",
+                "tickformat": "d",
+            },
+            "legend": {"orientation": "h", "y": -0.2},
         },
     }

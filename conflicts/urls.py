@@ -52,6 +52,11 @@ urlpatterns = [
     path("sites/<int:site_id>/movements.json", movement_views.site_movements_file, name="site-movements-file"),
     path("sites/<int:site_id>/counts/", site_count_views.site_counts_view, name="site-counts"),
     path("sites/<int:site_id>/counts.csv", site_count_views.export_site_counts, name="export-site-counts"),
+    path(
+        "sites/<int:site_id>/time-of-day.csv",
+        site_count_views.export_site_time_of_day,
+        name="export-site-time-of-day",
+    ),
     path("sites/<int:site_id>/crossings/", crossing_views.site_crossings_view, name="site-crossings"),
     path("sites/<int:site_id>/before-after/", before_after_views.site_before_after, name="site-before-after"),
     path(

@@ -46,10 +46,18 @@ def counts_text(table: pd.DataFrame, study) -> str:
 
 
 def counted_study(
-    site, owner, name: str, day: dt.date, rows: list[Road], span: tuple[float, float], *, summary: bool = True
+    site,
+    owner,
+    name: str,
+    day: dt.date,
+    rows: list[Road],
+    span: tuple[float, float],
+    *,
+    summary: bool = True,
+    start: dt.time = dt.time(7, 0),
 ):
-    """A study of ``site`` recorded on ``day`` at 07:00 whose analysis counted ``rows`` over ``span`` (s)."""
-    study = study_create(site=site, name=name, recorded_on=day, start_time=dt.time(7, 0), created_by=owner)
+    """A study of ``site`` recorded on ``day`` at ``start`` whose analysis counted ``rows`` over ``span`` (s)."""
+    study = study_create(site=site, name=name, recorded_on=day, start_time=start, created_by=owner)
     results = StudyResults.objects.create(study=study, tracking_fingerprint="t")
     table = counts_of(rows, span)
     results.trajectories.save("trajectories.csv", ContentFile(b"track_id,t\n"), save=False)
