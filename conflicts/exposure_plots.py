@@ -268,7 +268,8 @@ def site_time_of_day_figure(*, labels: Sequence[str], table: pd.DataFrame, inter
         "layout": {
             "barmode": "stack",
             "height": 460,
-            "margin": {"l": 65, "r": 10, "t": 10, "b": 60},
+            "margin": {"l": 65, "r": 30, "t": 10, "b": 60},
+            "shapes": _not_filmed(studies),
             "xaxis": {
                 "title": {"text": f"{interval_minutes}-minute interval of the local clock (start)"},
                 "type": "category",
@@ -281,6 +282,25 @@ def site_time_of_day_figure(*, labels: Sequence[str], table: pd.DataFrame, inter
                 "rangemode": "tozero",
                 "tickformat": "d",
             },
-            "legend": {"orientation": "h", "y": -0.2},
+            "legend": {"orientation": "h", "y": -0.2, "traceorder": "normal"},
         },
     }
+
+
+def _not_filmed(studies: Sequence[int | float | None]) -> list[dict[str, Any]]:
+    """Grey bands over both panels across each run of clock intervals no study filmed (``studies`` None or 0),
+    so an interval not observed is not read as one without conflicts."""
+    shapes, k = [], 0
+    while k < len(studies):
+        if studies[k]:
+            k += 1
+            continue
+        end = k
+        while end + 1 < len(studies) and not studies[end + 1]:
+            end += 1
+        shapes.append({
+            "type": "rect", "xref": "x", "yref": "paper", "x0": k - 0.5, "x1": end + 0.5, "y0": 0, "y1": 1,
+            "fillcolor": "#e8e8e8", "opacity": 0.6, "line": {"width": 0}, "layer": "below",
+        })  # fmt: skip
+        k = end + 1
+    return shapes

@@ -71,6 +71,8 @@ def test_quarters_of_the_local_clock_add_up_the_studies_of_every_day(member, sit
     assert bars["serious"]["y"][:2] == [2, 0] and bars["serious"]["y"][labels.index("12:00")] is None
     assert bars["entering vehicles"]["yaxis"] == "y2" and bars["entering vehicles"]["y"][0] == 60
     assert figure["layout"]["barmode"] == "stack"
+    # One grey band over the quarters no study filmed, 08:00 to 16:00 (categories 4 to 36).
+    assert [(b["x0"], b["x1"]) for b in figure["layout"]["shapes"]] == [(3.5, 36.5)]
 
 
 def test_an_hour_of_the_clock_gives_a_rate_and_the_choice_is_kept(member, site, owner) -> None:
