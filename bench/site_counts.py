@@ -11,12 +11,19 @@ rows (``StudyCountSummary`` / ``StudyCountRow``, as the measures stage stores th
 conflict rows (``Conflict``, mixed types, severities, movements and review states). The results name a counts
 file that does not exist: the page must not need it (a missing file would show as a study without counts).
 
-Then it times the page (``/sites/<id>/counts/``) and its CSV through Django's test client — the whole
-request: middleware, team-scoped selectors, the three summary queries, the tables, the template — once cold
-(the first request) and ``--repeat`` times warm (best and median), and counts the queries of one request.
+The studies start at different times of day (``--starts spread``, the default: study ``k`` at 06:00 + ``5k mod
+13`` hours, so the site's time of day spans 06:00–19:00 with two or three studies per hour; ``same``: all at
+07:00, the layout before the time of day was on the page).
+
+Then it times the page (``/sites/<id>/counts/``, with its time of day by the local clock in 15-minute intervals,
+and again in 60-minute ones) and its two CSVs through Django's test client — the whole request: middleware,
+team-scoped selectors, the three summary queries, the tables, the template — once cold (the first request) and
+``--repeat`` times warm (best and median), and counts the queries of one request. A request whose URL this
+version of the app does not have (the time-of-day CSV before it existed) is listed as such, so the same script
+times an older checkout for a before/after in one run.
 
     .venv/bin/python bench/site_counts.py [--studies 30] [--hours 1] [--road-users 10000] [--conflicts 300]
-        [--repeat 7] [--seed 1]
+        [--repeat 7] [--seed 1] [--starts spread|same]
 """
 
 from __future__ import annotations
@@ -88,8 +95,9 @@ def build(args: argparse.Namespace):
     n_intervals = round(args.hours * 4)
     started = time.perf_counter()
     for k in range(args.studies):
+        start = dt.time(6 + 5 * k % 13, 0) if args.starts == "spread" else dt.time(7, 0)
         study = study_create(site=site, name=f"Study {k + 1:02d}", recorded_on=dt.date(2026, 3, 2) + dt.timedelta(k),
-                             start_time=dt.time(7, 0), created_by=user)  # fmt: skip
+                             start_time=start, created_by=user)  # fmt: skip
         results = StudyResults.objects.create(study=study, tracking_fingerprint="bench")
         results.counts_csv.name = f"studies/{study.pk}/results/counts.csv"  # never written: the page must not read it
         results.save()
@@ -126,6 +134,26 @@ def build(args: argparse.Namespace):
     return user, site
 
 
+def _time_of_day_alone(site, repeat: int) -> None:
+    """The page's time-of-day section alone (its table and figure from the tables the page reads), in-process."""
+    try:
+        from conflicts.exposure_plots import site_time_of_day_figure
+        from conflicts.site_time_of_day import site_time_of_day
+    except ImportError:  # a checkout from before the time of day
+        return
+    from conflicts.site_summaries import site_study_tables
+
+    tables = site_study_tables(site=site)
+    times = []
+    for _ in range(repeat):
+        start = time.perf_counter()
+        clock = site_time_of_day(tables, minutes=15, min_rate_hours=1.0)
+        site_time_of_day_figure(labels=clock.labels, table=clock.on_axis, interval_minutes=15)
+        times.append(time.perf_counter() - start)
+    print(f"\ntime-of-day section alone (15 min, {len(clock.rows)} clock intervals): best {min(times):.3f} s, "
+          f"median {statistics.median(times):.3f} s of {repeat}")  # fmt: skip
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--studies", type=int, default=30)
@@ -134,12 +162,14 @@ def main() -> None:
     parser.add_argument("--conflicts", type=int, default=300, help="conflict rows per study")
     parser.add_argument("--repeat", type=int, default=7)
     parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument("--starts", choices=("spread", "same"), default="spread", help="the studies' start times")
     args = parser.parse_args()
     if round(args.hours * 4) < 1:
         parser.error("--hours must cover at least one 15-minute count interval (0.25 h)")
     import django
     from django.db import connection
     from django.test.utils import CaptureQueriesContext, setup_test_environment
+    from django.urls import Resolver404, resolve
 
     django.setup()
     setup_test_environment()  # the test client's host, as in the test suite
@@ -156,8 +186,15 @@ def main() -> None:
         for name, url in (
             ("site counts and rates page", f"/sites/{site.pk}/counts/"),
             ("the same, confirmed only", f"/sites/{site.pk}/counts/?scope=confirmed"),
+            ("the same, time of day in 60-minute intervals", f"/sites/{site.pk}/counts/?interval=60"),
             ("site counts CSV", f"/sites/{site.pk}/counts.csv"),
+            ("site time-of-day CSV", f"/sites/{site.pk}/time-of-day.csv"),
         ):
+            try:
+                resolve(url.partition("?")[0])
+            except Resolver404:
+                print(f"| {name} | – | – | – | – | not in this version |")
+                continue
             cold, body = timed_get(client, url)
             warm = [timed_get(client, url)[0] for _ in range(args.repeat)]
             with CaptureQueriesContext(connection) as queries:
@@ -165,6 +202,7 @@ def main() -> None:
             assert b"no counts:" not in body, "a study was read without its summary"
             print(f"| {name} | {cold:.3f} | {min(warm):.3f} | {statistics.median(warm):.3f} | {len(queries)} | "
                   f"{len(body) / 1e3:.0f} kB |")  # fmt: skip
+        _time_of_day_alone(site, args.repeat)
     finally:
         shutil.rmtree(VAR_DIR, ignore_errors=True)
 
