@@ -11,7 +11,10 @@ What is counted (:func:`road_users`, one row per road user, or per crossing for 
   part was counted) **did not enter** and is not counted; their number is reported (:attr:`Counts.not_entered`).
   A site without approach zones has no stop line to cross: each track is counted at its first row, and a road
   user whose track the tracker broke is counted once per piece (a note says so). Tracks shorter than
-  ``min_track_duration_s`` (1 s) are not road users but tracker noise, as for the conflicts.
+  ``min_track_duration_s`` (1 s) are not road users but tracker noise, as for the conflicts; so are tracks that
+  a camera saw for less than that in all (their rows with a camera × the clock tick, when the trajectories say
+  who was seen): a few stray detections the tracker joined across a gap it bridged make a long track of nobody
+  (on the harness a 6 s pedestrian "crossing" from 0.5 s of detections, and a car counted twice).
   Its **movement** is the turn of the movement path it follows (:class:`.movements.SiteMovements`, learned from
   the trajectories or read from a movements file): ``through``, ``left``, ``right`` or ``u-turn``, and its
   **approach** that path's entry approach (``assigned_by`` ``path``). A track on no movement path (a movement
@@ -58,7 +61,7 @@ from ._types import CLASS_CATEGORY, PEDESTRIAN, VEHICLE
 from .crosswalks import crosswalk_axes, track_crossings
 from .movements import MOVING_MPS, SiteMovements
 from .settings import ConflictSettings
-from .trajectories import Trajectories
+from .trajectories import Trajectories, seen_rows
 from .zones import Movement, Zone, movement_label, track_movement
 
 #: The counts file's columns (``../shared/design.md``), in order.
@@ -181,7 +184,8 @@ def road_users(
         zones: the site's zones (approaches for the entry, crosswalks for the pedestrians).
         movements: each track's movement path (``track_path`` indexes ``traj``'s tracks); None: every vehicle
             is unassigned.
-        min_track_duration_s: tracks shorter than this (s, first to last row) are not counted.
+        min_track_duration_s: tracks shorter than this (s, first to last row), or seen by a camera for less than
+            this in all (rows with a camera × the clock tick; when ``traj`` says who was seen), are not counted.
         settings: the turn thresholds of the movement labels (default :class:`.settings.ConflictSettings`).
 
     Returns:
@@ -192,10 +196,13 @@ def road_users(
     rows: list[tuple[object, str, str, float, str, str, str]] = []
     not_entered = 0
     crosswalks = crosswalk_axes(zones)
+    seen = seen_rows(traj)
     for k in range(traj.n_tracks):
         r = traj.rows(k)
         if r.stop - r.start < 2 or traj.t[r.stop - 1] - traj.t[r.start] < min_track_duration_s:
             continue
+        if seen is not None and float(np.count_nonzero(seen[r])) * traj.dt < min_track_duration_s:
+            continue  # seen for under the noise threshold in all: stray detections the tracker bridged
         track_id, cls = traj.track_ids[k], str(traj.track_class[k])
         category = int(traj.track_category[k])
         if category == PEDESTRIAN:

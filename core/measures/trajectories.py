@@ -41,7 +41,7 @@ from ..tracking.trajectories import (
     read_trajectories_table,
 )
 from ..tracking.trajectories import write_trajectories as write_table
-from ._types import PEDESTRIAN, AnyArray, FloatArray, IntArray
+from ._types import PEDESTRIAN, AnyArray, BoolArray, FloatArray, IntArray
 from .problems import Problem, TrajectoryError
 from .validation import TrajectoryChecks, check_and_build, check_required_columns
 
@@ -58,6 +58,7 @@ __all__ = [
     "TrajectoryChecks",
     "TrajectoryError",
     "read_trajectories",
+    "seen_rows",
     "trajectories_from_frame",
     "trajectories_to_frame",
     "write_trajectories",
@@ -256,6 +257,14 @@ def read_trajectories(source: CsvSource, *, checks: TrajectoryChecks | None = No
     except pd.errors.EmptyDataError:
         raise TrajectoryError([Problem("empty_file", "The trajectories file is empty (no header row).")]) from None
     return trajectories_from_frame(df, checks=checks, line_offset=2, unit="line")
+
+
+def seen_rows(traj: Trajectories) -> BoolArray | None:
+    """(N,) whether a camera saw each row's road user (its ``cameras`` cell names one), or None when the
+    trajectories do not say (a file without ``cameras``: imported or true trajectories)."""
+    if traj.cameras is None:
+        return None
+    return np.array([isinstance(c, str) and c.strip() != "" for c in traj.cameras], dtype=bool)
 
 
 def trajectories_to_frame(traj: Trajectories) -> pd.DataFrame:

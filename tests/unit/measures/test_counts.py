@@ -184,6 +184,41 @@ def test_there_and_back_is_two_crossings() -> None:
     assert [c.direction for c in crossings] == ["NB", "SB"]
 
 
+def _seen(frame: pd.DataFrame, seen: np.ndarray) -> pd.DataFrame:
+    """``frame`` with a ``cameras`` column: ``cam1`` where ``seen``, empty (bridged by the tracker) elsewhere."""
+    return frame.assign(cameras=np.where(seen, "cam1", None))
+
+
+def test_a_track_a_camera_saw_for_under_a_second_is_noise_however_long_the_tracker_bridged_it() -> None:
+    """Harness seeds 21 and 7 (docs/measures.md, "Counts"): three and five stray detections 6 s apart joined
+    into one 6 s pedestrian track that starts in the middle of a crosswalk: an ``unassigned`` crossing of nobody.
+    The same track seen throughout is a pedestrian first seen mid-crosswalk; without a ``cameras`` column nothing
+    is known and it counts as before; a car seen 0.4 s in its 5 s is not counted either."""
+    ghost = _walker(1, (-12.0, 0.0), (0.0, 1.0), 30.0, 36.0)  # 91 rows, 6 s, from the middle to the north kerb
+    stray = np.zeros(len(ghost), dtype=bool)
+    stray[:3] = stray[-5:] = True  # 8 rows at 15 Hz: 0.53 s seen
+    car = _car(2, 0.0)
+    car_stray = np.zeros(len(car), dtype=bool)
+    car_stray[:6] = True  # 0.4 s
+    walker = _walker(3, (-12.0, -9.0), (0.0, 1.5), 0.0, 12.0)
+    kerb_to_kerb = np.ones(len(walker), dtype=bool)
+    kerb_to_kerb[20:] = False  # seen at 21 rows (1.4 s) of 181, then bridged across: still a crossing
+    frames = [_seen(ghost, stray), _seen(car, car_stray), _seen(walker, kerb_to_kerb)]
+
+    def counted(*parts: pd.DataFrame) -> list[tuple[object, str]]:
+        counts = count_study(trajectories_from_frame(pd.concat(parts, ignore_index=True)), ZONES, None,
+                             interval_s=60.0, span=(0.0, 60.0))  # fmt: skip
+        return sorted(zip(counts.users["track_id"], counts.users["movement"], strict=True))
+
+    assert counted(*frames) == [(3, "crosswalk:Crosswalk West:NB")]
+    assert counted(_seen(ghost, ~stray | stray), frames[2]) == [
+        (1, "crosswalk:Crosswalk West:unassigned"), (3, "crosswalk:Crosswalk West:NB"),
+    ]  # fmt: skip
+    assert counted(ghost, car, walker) == [
+        (1, "crosswalk:Crosswalk West:unassigned"), (2, "through"), (3, "crosswalk:Crosswalk West:NB"),
+    ]  # fmt: skip
+
+
 def test_the_counts_file_round_trips_and_is_spreadsheet_safe() -> None:
     hostile = Zone('=HYPERLINK("http://evil.example")', "approach", EB.polygon)
     traj = trajectories_from_frame(_car(1, 0.0))
