@@ -14,7 +14,7 @@ What is counted (:func:`road_users`, one row per road user, or per crossing for 
   ``min_track_duration_s`` (1 s) are not road users but tracker noise, as for the conflicts; so are tracks that
   a camera saw for less than that in all (their rows with a camera × the clock tick, when the trajectories say
   who was seen): a few stray detections the tracker joined across a gap it bridged make a long track of nobody
-  (on the harness a 6 s pedestrian "crossing" from 0.5 s of detections, and a car counted twice).
+  (on the harness a 6 s pedestrian "crossing" from 0.5 s of detections, and a car that was not there).
   Its **movement** is the turn of the movement path it follows (:class:`.movements.SiteMovements`, learned from
   the trajectories or read from a movements file): ``through``, ``left``, ``right`` or ``u-turn``, and its
   **approach** that path's entry approach (``assigned_by`` ``path``). A track on no movement path (a movement
