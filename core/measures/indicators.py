@@ -54,7 +54,7 @@ from .movements import MOVING_MPS, SiteMovements, track_path
 from .path_ttc import Motion, motion_of, predicted_placements, predicted_ttc
 from .pet import PetInput, PetResult, pet_batch
 from .settings import ConflictSettings
-from .trajectories import Trajectories
+from .trajectories import Trajectories, seen_rows
 from .ttc import Footprints, contact_point, placed, ttc_point
 from .zones import Movement, Zone, track_movement
 
@@ -199,7 +199,8 @@ class TrackCache:
         if self.traj.cameras is None:
             return float("nan")
         if self._row_seen is None:  # once for all rows: every interaction of a track asks again
-            self._row_seen = np.array([isinstance(c, str) and c.strip() != "" for c in self.traj.cameras], dtype=bool)
+            self._row_seen = seen_rows(self.traj)
+        assert self._row_seen is not None
         seen = self._row_seen[self.traj.rows(k)]
         return float(seen.mean()) if len(seen) else float("nan")
 
