@@ -136,6 +136,8 @@ def _crossings_and_activity(page, study_pk: int) -> None:
     legend = page.evaluate("[...document.querySelectorAll('#crossings-figure .legendtext')].map(e => e.textContent)")
     assert any(text.startswith("on a crosswalk") for text in legend), legend
     assert page.locator("#od-matrix tbody tr").count() >= 1
+    flows = "document.querySelector('#crossings-figure').data.filter(t => t.meta && t.meta.role === 'flow').length"
+    assert page.evaluate(flows) >= 1, "the flows between the corners are drawn as arrows on the plan"
     with page.expect_download() as download:
         page.click("#download-crossings")
     lines = Path(download.value.path()).read_text(encoding="utf-8-sig").splitlines()
