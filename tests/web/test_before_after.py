@@ -32,13 +32,6 @@ HOUR = (
 )
 
 
-@pytest.fixture
-def member(owner, north_team) -> Client:
-    client = Client()
-    client.force_login(owner)
-    return client
-
-
 def _study(site, owner, name: str, day: dt.date, *, counts: bool = True):
     """A study of ``site`` whose stored results hold the hour's counts (none with ``counts=False``)."""
     study = study_create(site=site, name=name, recorded_on=day, start_time=dt.time(7, 30), created_by=owner)

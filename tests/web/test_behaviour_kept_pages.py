@@ -4,7 +4,6 @@ when they had to compute a study's results from its stored trajectories (an anal
 from __future__ import annotations
 
 import pytest
-from django.test import Client
 
 from conflicts.models import StudyCrossings
 from jobs.models import Job
@@ -15,13 +14,6 @@ from worker.stages.measures import study_conflicts
 
 pytestmark = pytest.mark.django_db
 NOTICE = "computed now from the stored trajectories"
-
-
-@pytest.fixture
-def member(owner, north_team) -> Client:
-    client = Client()
-    client.force_login(owner)
-    return client
 
 
 def test_the_site_page_links_to_its_crossing_hot_spots_and_activity_map(member, site) -> None:

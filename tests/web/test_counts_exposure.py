@@ -6,7 +6,6 @@ time-of-day chart as figures, the two CSV downloads, and team-only access."""
 from __future__ import annotations
 
 import io
-import json
 import re
 
 import pandas as pd
@@ -20,18 +19,12 @@ from core.measures.breakdowns import BREAKDOWN_COLUMNS
 from core.measures.counts import USER_COLUMNS, count_table, write_counts
 from core.measures.exposure import RATE_COLUMNS
 from tests.counts_factory import analyse_demo_like
+from tests.page_html import page_figure, table_rows
 from tests.results_factory import build_results
 
 pytestmark = pytest.mark.django_db
 
 START = pd.Timestamp("2026-03-10T07:30:00").to_pydatetime()
-
-
-@pytest.fixture
-def member(owner, north_team) -> Client:
-    client = Client()
-    client.force_login(owner)
-    return client
 
 
 def _store(study, rows: list[tuple[float, str, str, str]], span: tuple[float, float]) -> StudyResults:
@@ -83,33 +76,23 @@ def _hour_study(study) -> None:
     _conflict(study, 4, 1100.0, "rear_end", ("car", "car"), ("EB through", "EB through"), listing="needs_look")
 
 
-def _rows(html: str, table_id: str) -> list[list[str]]:
-    body = re.search(rf'<table[^>]*id="{table_id}".*?<tbody>(.*?)</tbody>', html, re.S).group(1)
-    cells = [re.findall(r"<td[^>]*>(.*?)</td>", row, re.S) for row in re.findall(r"<tr[^>]*>(.*?)</tr>", body, re.S)]
-    return [[re.sub(r"<[^>]+>", "", c).strip() for c in row] for row in cells]
-
-
-def _figure(html: str, name: str) -> dict:
-    return json.loads(re.search(rf'<script id="{name}" type="application/json">(.*?)</script>', html, re.S).group(1))
-
-
 def test_an_hour_gives_conflicts_per_1000_entering_vehicles_and_crossing_pedestrians(member, study) -> None:
     _hour_study(study)
     html = member.get(f"/studies/{study.pk}/counts/").content.decode()
-    rates = {r[0]: r[1:] for r in _rows(html, "rates-table")}
+    rates = {r[0]: r[1:] for r in table_rows(html, "rates-table")}
     # All but rejected (the summary's default), the conflict list only: 2 of 400 entering vehicles = 5 per 1,000.
     assert rates["all conflicts"] == ["2", "400", "entering vehicles", "5.00"]
     assert rates["serious conflicts"] == ["1", "400", "entering vehicles", "2.50"]
     assert rates["pedestrian conflicts on the crosswalks"] == ["1", "20", "crossing pedestrians", "50.00"]
     assert 'id="rates-too-short"' not in html
     assert "2 conflicts: all conflicts but the rejected ones" in html
-    pairs = _rows(html, "pair-table")
+    pairs = table_rows(html, "pair-table")
     ped = next(r for r in pairs if r[2] == "Crosswalk N")
     # EB right × Crosswalk N: 10 turning × 20 crossing in the first quarter, none after: exposure 200.
     assert ped[:6] == ["vehicle–pedestrian", "EB right", "Crosswalk N", "1", "0", "1"]
     assert ped[6:] == ["10", "20", "200", "5.00"]
     assert ["rear-end", "EB through", "EB through", "0", "1", "1", "390", "390", "", ""] in pairs
-    assert _rows(html, "type-table") == [
+    assert table_rows(html, "type-table") == [
         ["rear-end", "0", "1", "1"], ["vehicle–pedestrian", "1", "0", "1"], ["all types", "1", "1", "2"],
     ]  # fmt: skip
 
@@ -117,13 +100,13 @@ def test_an_hour_gives_conflicts_per_1000_entering_vehicles_and_crossing_pedestr
 def test_the_scope_every_flagged_conflict_counts_the_rejected_one_too(member, study) -> None:
     _hour_study(study)
     html = member.get(f"/studies/{study.pk}/counts/?scope=all").content.decode()
-    rates = {r[0]: r[1:] for r in _rows(html, "rates-table")}
+    rates = {r[0]: r[1:] for r in table_rows(html, "rates-table")}
     assert rates["all conflicts"] == ["3", "400", "entering vehicles", "7.50"]
-    ped = next(r for r in _rows(html, "pair-table") if r[2] == "Crosswalk N")
+    ped = next(r for r in table_rows(html, "pair-table") if r[2] == "Crosswalk N")
     assert ped[5] == "2" and ped[-1] == "10.00"  # 2 / 200 × 1,000
     assert f'href="/studies/{study.pk}/conflict-breakdown.csv?scope=all"' in html
     confirmed = member.get(f"/studies/{study.pk}/counts/?scope=confirmed").content.decode()
-    assert {r[0]: r[1] for r in _rows(confirmed, "rates-table")}["all conflicts"] == "0"
+    assert {r[0]: r[1] for r in table_rows(confirmed, "rates-table")}["all conflicts"] == "0"
 
 
 def test_below_an_hour_the_page_shows_counts_and_exposure_and_says_why_there_is_no_rate(member, study) -> None:
@@ -131,9 +114,9 @@ def test_below_an_hour_the_page_shows_counts_and_exposure_and_says_why_there_is_
     _conflict(study, 1, 120.0, "pedestrian", ("car", "person"), ("EB right", "walk SB"), zone="Crosswalk N")
     html = member.get(f"/studies/{study.pk}/counts/").content.decode()
     assert re.search(r'id="rates-too-short"><strong>No rates.</strong> 10 min observed: less than 1 hour', html)
-    rates = {r[0]: r[1:] for r in _rows(html, "rates-table")}
+    rates = {r[0]: r[1:] for r in table_rows(html, "rates-table")}
     assert rates["all conflicts"] == ["1", "10", "entering vehicles", "not given*"]
-    ped = next(r for r in _rows(html, "pair-table") if r[2] == "Crosswalk N")
+    ped = next(r for r in table_rows(html, "pair-table") if r[2] == "Crosswalk N")
     assert ped[6:] == ["10", "20", "200", "not given*"]  # the exposure, and no rate from it
     assert "per hour" not in re.search(r'id="conflict-rates".*?</section>', html, re.S).group(0)
 
@@ -141,7 +124,7 @@ def test_below_an_hour_the_page_shows_counts_and_exposure_and_says_why_there_is_
 def test_the_diagram_draws_each_pair_meeting_at_its_conflicts_and_the_chart_stacks_severities(member, study) -> None:
     _hour_study(study)
     html = member.get(f"/studies/{study.pk}/counts/?scope=all").content.decode()
-    figure = _figure(html, "fig-conflict-diagram")
+    figure = page_figure(html, "fig-conflict-diagram")
     points = {
         (t["meta"]["movement_a"], t["meta"]["movement_b"]): t
         for t in figure["data"]
@@ -156,7 +139,7 @@ def test_the_diagram_draws_each_pair_meeting_at_its_conflicts_and_the_chart_stac
         ("Crosswalk N", "b"),
     }
     assert figure["layout"]["images"], "on the site plan"
-    chart = _figure(html, "fig-time-of-day")
+    chart = page_figure(html, "fig-time-of-day")
     assert chart["layout"]["barmode"] == "stack"
     assert [(t["name"], t["y"]) for t in chart["data"]] == [("serious", [1, 0, 0, 0]), ("conflict", [1, 1, 0, 0])]
     assert chart["data"][0]["x"] == ["07:30", "07:45", "08:00", "08:15"]
@@ -165,7 +148,7 @@ def test_the_diagram_draws_each_pair_meeting_at_its_conflicts_and_the_chart_stac
 def test_no_conflict_in_the_selection_says_so(member, study) -> None:
     _store(study, HOUR, (0.0, 3600.0))
     html = member.get(f"/studies/{study.pk}/counts/").content.decode()
-    assert {r[0]: r[1:] for r in _rows(html, "rates-table")}["all conflicts"] == [
+    assert {r[0]: r[1:] for r in table_rows(html, "rates-table")}["all conflicts"] == [
         "0",
         "400",
         "entering vehicles",
@@ -173,7 +156,7 @@ def test_no_conflict_in_the_selection_says_so(member, study) -> None:
     ]
     assert html.count("No conflict in this selection.") == 2  # the pairs and the diagram
     assert 'id="fig-conflict-diagram"' not in html
-    assert _rows(html, "type-table") == [["all types", "0", "0", "0"]]
+    assert table_rows(html, "type-table") == [["all types", "0", "0", "0"]]
 
 
 def test_the_two_csvs_are_the_documented_columns_local_times_spreadsheet_safe(member, study) -> None:
@@ -220,8 +203,8 @@ def test_the_demo_like_study_shows_its_pedestrian_pair_on_a_crosswalk(member, st
     assert analyse_demo_like(study).state == "succeeded"
     html = member.get(f"/studies/{study.pk}/counts/").content.decode()
     assert "too short for a rate" in html  # two minutes
-    pairs = _rows(html, "pair-table")
+    pairs = table_rows(html, "pair-table")
     assert any(r[0] == "vehicle–pedestrian" and r[2].startswith("Crosswalk") for r in pairs)
-    figure = _figure(html, "fig-conflict-diagram")
+    figure = page_figure(html, "fig-conflict-diagram")
     drawn = [t["meta"]["count"] for t in figure["data"] if t.get("meta", {}).get("role") == "conflict-pair"]
     assert sum(drawn) == sum(int(r[5]) for r in pairs)

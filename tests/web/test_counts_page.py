@@ -23,13 +23,6 @@ pytestmark = pytest.mark.django_db
 START = pd.Timestamp("2026-03-10T07:30:00").to_pydatetime()
 
 
-@pytest.fixture
-def member(owner, north_team) -> Client:
-    client = Client()
-    client.force_login(owner)
-    return client
-
-
 def _users(rows: list[tuple[float, str, str, str]]) -> pd.DataFrame:
     """Counted road users (``core.measures.counts.road_users``' frame) from (t, approach, movement, class)."""
     return pd.DataFrame(

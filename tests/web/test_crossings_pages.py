@@ -6,7 +6,6 @@ from __future__ import annotations
 import csv
 import datetime as dt
 import io
-import json
 import re
 
 import pytest
@@ -14,23 +13,11 @@ from django.test import Client
 
 from core.behaviour import ALL_COLUMNS
 from tests.crossings_factory import crossing_study, harness_zones
+from tests.page_html import page_figure
 from tests.results_factory import build_results
 from video_ingest.services import study_create
 
 pytestmark = pytest.mark.django_db
-
-
-@pytest.fixture
-def member(owner, north_team) -> Client:
-    client = Client()
-    client.force_login(owner)
-    return client
-
-
-def _figure(html: str, name: str) -> dict:
-    match = re.search(rf'<script id="{name}" type="application/json">(.*?)</script>', html, re.S)
-    assert match, name
-    return json.loads(match.group(1))
 
 
 def test_the_pedestrians_tab_draws_the_crossings_flows_and_tables(member, study) -> None:
@@ -40,7 +27,7 @@ def test_the_pedestrians_tab_draws_the_crossings_flows_and_tables(member, study)
     html = response.content.decode()
     assert 'id="tab-crossings" aria-current="page"' in html
     assert "<strong>8</strong> crossings, <strong>63 %</strong> outside the crosswalks" in html
-    figure = _figure(html, "fig-crossings")
+    figure = page_figure(html, "fig-crossings")
     drawn = [t["meta"] for t in figure["data"] if t.get("meta", {}).get("role") == "crossing"]
     kinds = {m["kind"]: m["count"] for m in drawn}
     assert kinds == {"crosswalk": 3, "near": 1, "away": 4}
@@ -85,7 +72,7 @@ def test_the_site_page_shows_the_hot_spots_of_all_its_studies(member, site, stud
     crossing_study(other, t0=50.0)
     html = member.get(f"/sites/{site.pk}/crossings/").content.decode()
     assert '<strong id="site-crossings-total">16</strong> crossings (6 on a crosswalk, 2 near one, 8 away)' in html
-    figure = _figure(html, "fig-hot-spots")
+    figure = page_figure(html, "fig-hot-spots")
     spots = [t["meta"] for t in figure["data"] if t.get("meta", {}).get("role") == "hot-spot"]
     assert spots == [{"role": "hot-spot", "label": 1, "count": 6}]
     assert re.search(r'<table class="grid" id="hot-spot-table">.*?<td>1</td><td class="num">6</td>', html, re.S)

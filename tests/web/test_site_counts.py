@@ -20,22 +20,10 @@ from conflicts import results_files
 from conflicts.models import Conflict, StudyCountSummary, StudyResults
 from conflicts.site_count_tables import SITE_CSV_COLUMNS
 from core.spreadsheet import BOM
+from tests.page_html import table_rows
 from tests.site_counts_factory import HALF_B, HOUR_A, PED, add_conflict, counted_study, crosswalk_site, two_studies
 
 pytestmark = pytest.mark.django_db
-
-
-@pytest.fixture
-def member(owner, north_team) -> Client:
-    client = Client()
-    client.force_login(owner)
-    return client
-
-
-def _rows(html: str, table_id: str) -> list[list[str]]:
-    body = re.search(rf'<table[^>]*id="{table_id}".*?<tbody>(.*?)</tbody>', html, re.S).group(1)
-    cells = [re.findall(r"<td[^>]*>(.*?)</td>", row, re.S) for row in re.findall(r"<tr[^>]*>(.*?)</tr>", body, re.S)]
-    return [[re.sub(r"\s+", " ", re.sub(r"<[^>]+>", "", c)).strip() for c in row] for row in cells]
 
 
 def _page(member: Client, site, query: str = "") -> str:
@@ -47,7 +35,7 @@ def _page(member: Client, site, query: str = "") -> str:
 def test_the_site_page_adds_up_its_studies_with_hand_computed_rates(member, site, owner) -> None:
     two_studies(site, owner)
     html = _page(member, site)
-    studies = _rows(html, "site-study-table")
+    studies = table_rows(html, "site-study-table")
     # A: 3 conflicts (all but rejected, the conflict list only) over 40 entering vehicles in 1 h = 75 per 1,000;
     # 2 on the crosswalk over 10 crossings = 200. B: half an hour, too short for a rate.
     assert studies[0] == ["A Tuesday", "10 Mar 2026 07:00", "1 h", "40", "10", "3", "1", "75.00", "2", "200.00"]
@@ -55,20 +43,20 @@ def test_the_site_page_adds_up_its_studies_with_hand_computed_rates(member, site
                           "not given*"]  # fmt: skip
     # The site: 4 over 60 in 1 h 30 min = 66.67; 3 over 20 crossings = 150.
     assert studies[2] == ["All studies with counts", "", "1 h 30 min", "60", "20", "4", "2", "66.67", "3", "150.00"]
-    rates = {r[0]: r[1:] for r in _rows(html, "rates-table")}
+    rates = {r[0]: r[1:] for r in table_rows(html, "rates-table")}
     assert rates["all conflicts"] == ["4", "60", "entering vehicles", "66.67"]
     assert rates["pedestrian conflicts on Crosswalk N"] == ["3", "20", "crossings of Crosswalk N", "150.00"]
     assert 'id="rates-too-short"' not in html
     # EB through × Crosswalk N: 40 × 10 in A's first quarter + 20 × 10 in B's = 600 (not 60 × 20 = 1,200: the
     # studies' quarters are not one quarter), so 3 / 600 × 1,000 = 5.
-    ped = next(r for r in _rows(html, "pair-table") if r[2] == "Crosswalk N")
+    ped = next(r for r in table_rows(html, "pair-table") if r[2] == "Crosswalk N")
     assert ped == ["vehicle–pedestrian", "EB through", "Crosswalk N", "2", "1", "3", "60", "20", "600", "5.00"]
-    assert _rows(html, "site-vehicle-table") == [
+    assert table_rows(html, "site-vehicle-table") == [
         ["EB", "through", "59", "1", "60"], ["EB", "all", "59", "1", "60"], ["All approaches", "all", "59", "1", "60"],
     ]  # fmt: skip
-    crossings = _rows(html, "site-crossing-table")
+    crossings = table_rows(html, "site-crossing-table")
     assert crossings == [["Crosswalk N", "10", "10", "20"], ["All crosswalks", "10", "10", "20"]]
-    assert _rows(html, "type-table")[-1] == ["all types", "2", "2", "4"]
+    assert table_rows(html, "type-table")[-1] == ["all types", "2", "2", "4"]
     site_page = member.get(f"/sites/{site.pk}/").content.decode()
     assert f'href="/sites/{site.pk}/counts/" id="site-counts-link"' in site_page
 
@@ -79,22 +67,22 @@ def test_less_than_an_hour_over_all_studies_gives_no_rate_at_all(member, site, o
     add_conflict(b, 5, 70.0, "pedestrian", PED, ("walk SB", "EB through"), zone="Crosswalk N")
     html = _page(member, site)
     assert re.search(r'id="rates-too-short"><strong>No rates.</strong> 30 min observed: less than 1 hour', html)
-    assert {r[0]: r[4] for r in _rows(html, "rates-table")}["all conflicts"] == "not given*"
+    assert {r[0]: r[4] for r in table_rows(html, "rates-table")}["all conflicts"] == "not given*"
     # A second half hour makes an hour: the site's rate is given, each study's still not.
     counted_study(site, owner, "B again", dt.date(2026, 3, 12), HALF_B, (0.0, 1800.0))
     html = _page(member, site)
-    studies = _rows(html, "site-study-table")
+    studies = table_rows(html, "site-study-table")
     assert [r[7] for r in studies] == ["not given*", "not given*", "25.00"]  # 1 / 40 × 1,000
 
 
 def test_the_review_scope_and_a_new_review_show_at_once(member, site, owner) -> None:
     a, _ = two_studies(site, owner)
-    assert _rows(_page(member, site, "?scope=confirmed"), "site-study-table")[-1][5] == "0"
-    assert _rows(_page(member, site, "?scope=all"), "site-study-table")[-1][5] == "4"
+    assert table_rows(_page(member, site, "?scope=confirmed"), "site-study-table")[-1][5] == "0"
+    assert table_rows(_page(member, site, "?scope=all"), "site-study-table")[-1][5] == "4"
     Conflict.objects.filter(study=a, conflict_id__startswith="3-").update(review_status="rejected")
     html = _page(member, site)
-    assert _rows(html, "site-study-table")[0][5] == "2"  # all but rejected: the rejection counts at once
-    assert _rows(_page(member, site, "?scope=all"), "site-study-table")[0][5] == "3"
+    assert table_rows(html, "site-study-table")[0][5] == "2"  # all but rejected: the rejection counts at once
+    assert table_rows(_page(member, site, "?scope=all"), "site-study-table")[0][5] == "3"
     assert "Review: 1 of 4 conflicts reviewed" in html  # both studies' conflict lists (not the needs-a-look)
 
 
@@ -130,8 +118,8 @@ def test_the_page_reads_only_the_stored_summaries(member, site, owner) -> None:
     results_files._MEMO.clear()
     results_files._STORES.clear()
     after = _page(member, site)
-    assert _rows(after, "site-study-table") == _rows(before, "site-study-table")
-    assert _rows(after, "pair-table") == _rows(before, "pair-table")
+    assert table_rows(after, "site-study-table") == table_rows(before, "site-study-table")
+    assert table_rows(after, "pair-table") == table_rows(before, "pair-table")
     assert member.get(f"/sites/{site.pk}/counts.csv").status_code == 200
 
 
@@ -145,7 +133,7 @@ def test_the_number_of_queries_does_not_grow_with_the_studies(member, site, owne
         add_conflict(extra, 10 + k, 300.0, "pedestrian", PED, ("walk NB", "EB through"), zone="Crosswalk N")
     with CaptureQueriesContext(connection) as six:
         html = _page(member, site)
-    assert len(_rows(html, "site-study-table")) == 7
+    assert len(table_rows(html, "site-study-table")) == 7
     # 11: one more since the footage checks' excluded time is read for every study at once (issue 20).
     assert len(six) == len(two) <= 11, [q["sql"] for q in six.captured_queries]
 
@@ -159,8 +147,8 @@ def test_an_analysis_made_before_the_summaries_is_summarised_once_from_its_count
     assert summary.counts_file == a.results.counts_csv.name and summary.rows.count() == 8  # 4 quarters × 2 series
     delete_stored(a.results.counts_csv.name)
     results_files._MEMO.clear()
-    assert _rows(_page(member, site), "site-study-table") == _rows(first, "site-study-table")
-    assert _rows(first, "site-study-table")[0][2:5] == ["1 h", "40", "10"]
+    assert table_rows(_page(member, site), "site-study-table") == table_rows(first, "site-study-table")
+    assert table_rows(first, "site-study-table")[0][2:5] == ["1 h", "40", "10"]
 
 
 def test_studies_without_usable_counts_are_listed_and_left_out_of_the_totals(member, site, owner) -> None:
@@ -171,7 +159,7 @@ def test_studies_without_usable_counts_are_listed_and_left_out_of_the_totals(mem
     broken = counted_study(site, owner, "Broken", dt.date(2026, 3, 2), HOUR_A, (0.0, 3600.0), summary=False)
     delete_stored(broken.results.counts_csv.name)
     html = _page(member, site)
-    studies = {r[0]: r for r in _rows(html, "site-study-table")}
+    studies = {r[0]: r for r in table_rows(html, "site-study-table")}
     assert "no counts: made before the counts" in studies["Old analysis"][2]
     assert studies["Old analysis"][3] == "1"  # its conflict is listed ...
     assert "no counts: The counts file cannot be read" in studies["Broken"][2]

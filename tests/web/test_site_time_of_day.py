@@ -8,7 +8,6 @@ from __future__ import annotations
 import csv
 import datetime as dt
 import io
-import json
 import re
 
 import pytest
@@ -16,26 +15,10 @@ from django.test import Client
 
 from conflicts.site_time_of_day import TIME_OF_DAY_CSV_COLUMNS
 from core.spreadsheet import BOM
+from tests.page_html import page_figure, table_rows
 from tests.site_counts_factory import HOUR_A, add_conflict, counted_study, two_studies
 
 pytestmark = pytest.mark.django_db
-
-
-@pytest.fixture
-def member(owner, north_team) -> Client:
-    client = Client()
-    client.force_login(owner)
-    return client
-
-
-def _rows(html: str, table_id: str) -> list[list[str]]:
-    body = re.search(rf'<table[^>]*id="{table_id}".*?<tbody>(.*?)</tbody>', html, re.S).group(1)
-    cells = [re.findall(r"<td[^>]*>(.*?)</td>", row, re.S) for row in re.findall(r"<tr[^>]*>(.*?)</tr>", body, re.S)]
-    return [[re.sub(r"\s+", " ", re.sub(r"<[^>]+>", "", c)).strip() for c in row] for row in cells]
-
-
-def _figure(html: str, name: str) -> dict:
-    return json.loads(re.search(rf'<script id="{name}" type="application/json">(.*?)</script>', html, re.S).group(1))
 
 
 def _three_studies(site, owner):
@@ -51,7 +34,7 @@ def _three_studies(site, owner):
 def test_quarters_of_the_local_clock_add_up_the_studies_of_every_day(member, site, owner) -> None:
     _three_studies(site, owner)
     html = member.get(f"/sites/{site.pk}/counts/").content.decode()
-    rows = _rows(html, "site-time-of-day-table")
+    rows = table_rows(html, "site-time-of-day-table")
     # 07:00: A's and B's first quarters — 2 serious (A 300 s, B 70 s) and 1 (A 310 s), 40 + 20 entering vehicles,
     # 10 + 10 crossings; 30 min filmed, too short for a rate. 07:15: both second quarters, A's rear-end at 1,000 s.
     assert rows[0] == ["07:00–07:15", "2", "30 min", "2", "1", "3", "60", "20", "not given*"]
@@ -62,7 +45,7 @@ def test_quarters_of_the_local_clock_add_up_the_studies_of_every_day(member, sit
     assert rows[4][5:8] == ["0", "40", "10"] and rows[5][5] == "1"
     assert "C Thursday starts off the quarter-hour" in html
     assert "local clock at the site" in html
-    figure = _figure(html, "fig-site-time-of-day")
+    figure = page_figure(html, "fig-site-time-of-day")
     bars = {t["name"]: t for t in figure["data"]}
     assert set(bars) == {"serious", "conflict", "entering vehicles"}
     # One category per quarter from 07:00 to 17:00 (41), those no study filmed without a bar.
@@ -78,7 +61,7 @@ def test_quarters_of_the_local_clock_add_up_the_studies_of_every_day(member, sit
 def test_an_hour_of_the_clock_gives_a_rate_and_the_choice_is_kept(member, site, owner) -> None:
     _three_studies(site, owner)
     html = member.get(f"/sites/{site.pk}/counts/?interval=60&scope=not_rejected").content.decode()
-    rows = _rows(html, "site-time-of-day-table")
+    rows = table_rows(html, "site-time-of-day-table")
     # 07:00–08:00: A's hour and B's half hour (1 h 30 min filmed): 4 conflicts over 60 vehicles = 66.67.
     assert rows[0] == ["07:00–08:00", "2", "1 h 30 min", "2", "2", "4", "60", "20", "66.67"]
     assert rows[1][:3] == ["16:00–17:00", "1", "45 min"] and rows[1][-1] == "not given*"
@@ -87,13 +70,13 @@ def test_an_hour_of_the_clock_gives_a_rate_and_the_choice_is_kept(member, site, 
     assert "interval=60" in re.search(r'id="download-site-time-of-day" href="([^"]+)"', html).group(1)
     # Anything but 15, 30 or 60 is 15.
     html = member.get(f"/sites/{site.pk}/counts/?interval=20").content.decode()
-    assert _rows(html, "site-time-of-day-table")[0][0] == "07:00–07:15"
+    assert table_rows(html, "site-time-of-day-table")[0][0] == "07:00–07:15"
 
 
 def test_the_review_scope_applies_to_the_time_of_day(member, site, owner) -> None:
     _three_studies(site, owner)
     html = member.get(f"/sites/{site.pk}/counts/?scope=confirmed&interval=30").content.decode()
-    rows = _rows(html, "site-time-of-day-table")
+    rows = table_rows(html, "site-time-of-day-table")
     assert [r[5] for r in rows] == ["0"] * len(rows) and rows[0][6] == "60"
 
 
