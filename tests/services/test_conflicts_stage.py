@@ -85,6 +85,29 @@ def test_an_overlap_is_stored_apart_and_counts_in_no_rate(study) -> None:
     assert "0," in results.summary_csv.read().decode().splitlines()[-1]  # the "all" row counts no conflict
 
 
+def test_the_stage_measures_a_queued_car_turned_off_its_lane_along_the_lane(study) -> None:
+    # Three cars drive the eastbound lane y = 0 (its movement path, learned by the stage); later a queued car
+    # stands in that lane at the origin with a tracked heading 75 degrees off it, and a car passes in the next
+    # lane, 3 m to its left: the core with the file's headings flags the pair (the turned footprint's corner is
+    # in the passing car's way); the stage measures the trajectories as tracked ones (ConflictSettings.for_tracked:
+    # the queued car along its lane) and flags nothing.
+    drive = ticks(0.0, 8.0)
+    through = [
+        straight(k, "car", at=(-40.0, 0.0), velocity=(10.0, 0.0), t=drive + k, size=(4.0, 2.0)) for k in (1, 2, 3)
+    ]
+    later = ticks(12.0, 16.0)
+    queued = straight(4, "car", at=(0.0, 0.0), velocity=(0.0, 0.0), t=later, size=(4.0, 2.0)).assign(heading_deg=75.0)
+    passing = straight(5, "car", at=(-15.0, 3.0), velocity=(5.0, 0.0), t=later, size=(4.0, 2.0), t_ref=12.0)
+    frame = pd.concat([*through, queued, passing], ignore_index=True)
+    as_filed = find_conflicts(trajectories_from_frame(frame))
+    assert list(zip(as_filed.flags["first_id"], as_filed.flags["second_id"], strict=True)) in ([(4, 5)], [(5, 4)])
+    results = StudyResults.objects.create(study=study, tracking_fingerprint="tracks-v1")
+    results.trajectories.save("trajectories.csv", ContentFile(frame.to_csv(index=False).encode()), save=True)
+    job = _run(study)
+    assert job.state == Job.State.SUCCEEDED, job.error
+    assert not Conflict.objects.filter(study=study).exists()
+
+
 def test_an_unchanged_run_keeps_its_conflicts_and_a_new_threshold_reclassifies(study, results) -> None:
     _run(study)
     assert "Nothing changed" in _run(study).stage
