@@ -13,7 +13,7 @@ from core.measures import TRACKED_VELOCITY_WINDOW_S, ConflictSettings, find_conf
 from jobs.models import Job
 from jobs.runner import run_job
 from jobs.services import job_create
-from tests.unit.measures.scenes import braking_near_miss, straight, ticks
+from tests.unit.measures.scenes import braking_near_miss, queued_car_turned_off_its_lane, straight, ticks
 from worker.stages.measures import study_conflicts
 
 pytestmark = pytest.mark.django_db
@@ -86,19 +86,10 @@ def test_an_overlap_is_stored_apart_and_counts_in_no_rate(study) -> None:
 
 
 def test_the_stage_measures_a_queued_car_turned_off_its_lane_along_the_lane(study) -> None:
-    # Three cars drive the eastbound lane y = 0 (its movement path, learned by the stage); later a queued car
-    # stands in that lane at the origin with a tracked heading 75 degrees off it, and a car passes in the next
-    # lane, 3 m to its left: the core with the file's headings flags the pair (the turned footprint's corner is
-    # in the passing car's way); the stage measures the trajectories as tracked ones (ConflictSettings.for_tracked:
-    # the queued car along its lane) and flags nothing.
-    drive = ticks(0.0, 8.0)
-    through = [
-        straight(k, "car", at=(-40.0, 0.0), velocity=(10.0, 0.0), t=drive + k, size=(4.0, 2.0)) for k in (1, 2, 3)
-    ]
-    later = ticks(12.0, 16.0)
-    queued = straight(4, "car", at=(0.0, 0.0), velocity=(0.0, 0.0), t=later, size=(4.0, 2.0)).assign(heading_deg=75.0)
-    passing = straight(5, "car", at=(-15.0, 3.0), velocity=(5.0, 0.0), t=later, size=(4.0, 2.0), t_ref=12.0)
-    frame = pd.concat([*through, queued, passing], ignore_index=True)
+    # scenes.queued_car_turned_off_its_lane: the core with the file's headings flags the queued car and the car
+    # passing beside it; the stage measures the trajectories as tracked ones (ConflictSettings.for_tracked: the
+    # queued car along its lane) and flags nothing.
+    frame = queued_car_turned_off_its_lane()
     as_filed = find_conflicts(trajectories_from_frame(frame))
     assert list(zip(as_filed.flags["first_id"], as_filed.flags["second_id"], strict=True)) in ([(4, 5)], [(5, 4)])
     results = StudyResults.objects.create(study=study, tracking_fingerprint="tracks-v1")

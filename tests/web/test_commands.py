@@ -143,6 +143,23 @@ def test_the_conflicts_command_warns_of_short_tracks_and_analyses_them_with_min_
     assert len(pd.read_csv(out)) == 1
 
 
+def test_the_conflicts_command_measures_a_queued_car_along_its_lane_unless_told_to_take_the_file_headings(
+    tmp_path: Path,
+) -> None:
+    import pandas as pd
+
+    from tests.unit.measures.scenes import queued_car_turned_off_its_lane
+
+    tracks, out = tmp_path / "tracks.csv", tmp_path / "conflicts.csv"
+    queued_car_turned_off_its_lane().to_csv(tracks, index=False)
+    look = tmp_path / "needs_look.csv"
+    call_command("conflicts", "--trajectories", str(tracks), "--out", str(out), stdout=StringIO())
+    assert pd.read_csv(out).empty and pd.read_csv(look).empty
+    call_command("conflicts", "--trajectories", str(tracks), "--out", str(out), "--file-headings", stdout=StringIO())
+    flagged = pd.concat([pd.read_csv(out), pd.read_csv(look), pd.read_csv(tmp_path / "overlaps.csv")])
+    assert sorted(flagged[["first_id", "second_id"]].iloc[0]) == [4, 5]
+
+
 def test_the_conflicts_command_names_the_bad_rows_of_a_trajectories_file(tmp_path: Path) -> None:
     import pandas as pd
 

@@ -156,3 +156,16 @@ def braking_near_miss(brake_at_s: float, decel_mps2: float) -> pd.DataFrame:
     car = piecewise(1, "car", t=t, start=(-34.0, 0.0), velocity=braking, size=(4.5, 1.8), accel=accel)
     person = straight(2, "person", at=(0.0, 0.0), velocity=(0.0, 1.4), t=t, t_ref=2.5, size=(0.6, 0.6))
     return pd.concat([car, person], ignore_index=True)
+
+
+def queued_car_turned_off_its_lane() -> pd.DataFrame:
+    """Three cars drive the eastbound lane y = 0 (4 x 2 m, 10 m/s, from x = -40 m at t = 1, 2, 3 s: enough for a
+    learned movement path); then, from 12 to 16 s, a queued car (id 4) stands in that lane at the origin with a
+    tracked heading 75 degrees off it, and a car (id 5) passes in the next lane, 3 m to its left, at 5 m/s from
+    x = -15 m. The turned footprint's corner is in the passing car's way; along the lane nothing is."""
+    drive = ticks(0.0, 8.0)
+    through = [straight(k, "car", at=(-40.0, 0.0), velocity=(10.0, 0.0), t=drive + k, size=CAR) for k in (1, 2, 3)]
+    later = ticks(12.0, 16.0)
+    queued = straight(4, "car", at=(0.0, 0.0), velocity=(0.0, 0.0), t=later, size=CAR).assign(heading_deg=75.0)
+    passing = straight(5, "car", at=(-15.0, 3.0), velocity=(5.0, 0.0), t=later, size=CAR, t_ref=12.0)
+    return pd.concat([*through, queued, passing], ignore_index=True)
