@@ -172,14 +172,15 @@ def find_conflicts(
     settings = settings or ConflictSettings()
     zones = tuple(zones)
     trajectories = with_recent_velocity(trajectories, settings.recent_velocity_s)
-    interactions = find_interactions(trajectories, settings)
     if movements is None:
         movements = learn_movements(trajectories, zones, settings)
+    # Before the screening, so that the candidates are those of the footprints that are measured.
     lane = lane_headings(trajectories, movements) if settings.lane_headings else None
     if lane is not None and np.isfinite(lane).any():
         trajectories = replace(
             trajectories, heading_deg=np.where(np.isfinite(lane), np.degrees(lane), trajectories.heading_deg)
         )
+    interactions = find_interactions(trajectories, settings)
     cache = TrackCache(
         trajectories, zones, movements, predict_along=settings.prediction == "movement", fixed_direction=lane
     )
