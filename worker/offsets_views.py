@@ -63,8 +63,7 @@ def study_drift_view(request: HttpRequest, study_id: int) -> HttpResponseBase:
         return study_page(request, study, drift_form=form, status=400)
     clip, drift = form.cleaned_data["clip"], form.cleaned_data["drift_s_per_h"]
     try:
-        with transaction.atomic():
-            before = clip_drift_set(study=study, clip=clip, drift_s_per_h=drift)
+        before = clip_drift_set(study=study, clip=clip, drift_s_per_h=drift)  # atomic itself
     except ValidationError as exc:
         messages.error(request, " ".join(exc.messages))
         return redirect("study-detail", study_id=study.pk)

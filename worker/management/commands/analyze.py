@@ -15,7 +15,6 @@ DIR/summary.csv, with the same pure core the worker's stages use (no database ne
 from __future__ import annotations
 
 import json
-import math
 from pathlib import Path
 from typing import Any
 
@@ -40,7 +39,7 @@ from core.perception import PerceptionError, detect_clip, write_detections
 from core.spreadsheet import spreadsheet_safe
 from core.tracking.pipeline import run_chunked
 from core.tracking.trajectories import write_trajectories
-from video_ingest.inputs import MAX_DRIFT_S_PER_H, MAX_OFFSET_S
+from video_ingest.inputs import MAX_DRIFT_S_PER_H, MAX_OFFSET_S, BadInput, finite_float
 from worker.management.commands._detections_input import site_detections
 from worker.stages.detect import lens_for_views, perception_config
 from worker.stages.measures import movements_file
@@ -61,13 +60,12 @@ VIDEO_SYNTAX = "CAMERA=FILE[@OFFSET[,DRIFTs/h]]"
 DRIFT_UNIT = "s/h"
 
 
-def _number(text: str, limit: float) -> float | None:
-    """``text`` as a finite number within ±``limit``, else None."""
+def _number(text: str | None, limit: float) -> float | None:
+    """``text`` as a finite number within ±``limit`` (``video_ingest.inputs.finite_float``), else None."""
     try:
-        value = float(text)
-    except ValueError:
+        return finite_float(text, "", limit=limit)
+    except BadInput:
         return None
-    return value if math.isfinite(value) and abs(value) <= limit else None
 
 
 def video_specs(values: list[str]) -> dict[str, tuple[Path, float, float]]:
@@ -96,7 +94,7 @@ def video_specs(values: list[str]) -> dict[str, tuple[Path, float, float]]:
         drift = 0.0
         if comma:
             number = drift_text[: -len(DRIFT_UNIT)] if drift_text.endswith(DRIFT_UNIT) else None
-            found = _number(number, MAX_DRIFT_S_PER_H) if number else None
+            found = _number(number, MAX_DRIFT_S_PER_H)
             if found is None:
                 raise CommandError(
                     f"--video {camera}={path}: write CAMERA=FILE@OFFSET,DRIFT{DRIFT_UNIT} with the clip's clock drift "

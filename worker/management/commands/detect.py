@@ -8,7 +8,6 @@ its lens model and ground pose (the zoomed perspective views). Without ``--site`
 from __future__ import annotations
 
 import json
-import math
 from pathlib import Path
 from typing import Any
 
@@ -16,7 +15,7 @@ from django.core.management.base import BaseCommand, CommandError, CommandParser
 
 from calibration.site_file import CameraSpec, SiteFileError, parse_site_file
 from core.perception import PerceptionError, detect_clip, write_detections
-from video_ingest.inputs import MAX_DRIFT_S_PER_H, MAX_OFFSET_S
+from video_ingest.inputs import MAX_DRIFT_S_PER_H, MAX_OFFSET_S, BadInput, finite_float
 from worker.stages.detect import lens_for_views, perception_config
 
 
@@ -68,8 +67,10 @@ class Command(BaseCommand):
             raise CommandError("--stride must be 1 or more.")
         rois = [parse_roi(r) for r in options["roi"]] or None
         for name, limit in (("offset", MAX_OFFSET_S), ("drift", MAX_DRIFT_S_PER_H)):
-            if not math.isfinite(options[name]) or abs(options[name]) > limit:
-                raise CommandError(f"--{name} {options[name]}: give a finite number within ±{limit:g}.")
+            try:
+                finite_float(options[name], f"--{name}", limit=limit)
+            except BadInput:
+                raise CommandError(f"--{name} {options[name]}: give a finite number within ±{limit:g}.") from None
         config = perception_config()
         lens = pose = None
         if options["site"] is not None:
