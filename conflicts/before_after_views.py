@@ -15,7 +15,6 @@ from dataclasses import dataclass
 
 from django.http import Http404, HttpRequest, HttpResponse
 from django.shortcuts import render
-from django.utils.http import content_disposition_header
 from django.utils.text import slugify
 from django.views.decorators.http import require_GET
 
@@ -23,6 +22,7 @@ from calibration.models import Site
 from calibration.selectors import site_get
 from conflicts import selectors as sel
 from conflicts.before_after_tables import compare_csv, compare_rows, rates_figure, ratios_figure
+from conflicts.downloads import csv_response
 from conflicts.models import type_words
 from conflicts.rates import MIN_RATE_HOURS, observed_words
 from conflicts.results_files import ResultsFileError, study_counts
@@ -30,7 +30,6 @@ from conflicts.summary_context import SCOPE_WORDS
 from conflicts.views import PLOTLY_VERSION, scope_of
 from core.measures.before_after import ALPHA, StudyInput, compare
 from core.measures.exposure import conflict_movements, observed_s
-from core.spreadsheet import BOM
 from video_ingest.models import Study
 
 #: At most this many studies a side (a request names each by id).
@@ -152,6 +151,4 @@ def site_before_after_csv(request: HttpRequest, site_id: int) -> HttpResponse:
     if not all(chosen[side].inputs for side in SIDES):
         raise Http404("pick at least one analysed study with counts on each side")
     table = compare(list(chosen["before"].inputs), list(chosen["after"].inputs))
-    response = HttpResponse(BOM + compare_csv(table, type_words), content_type="text/csv; charset=utf-8")
-    response["Content-Disposition"] = content_disposition_header(True, f"{slugify(site.name)}-before-after.csv")
-    return response
+    return csv_response(compare_csv(table, type_words), f"{slugify(site.name)}-before-after.csv")

@@ -10,7 +10,6 @@ import pandas as pd
 from django.http import Http404, HttpRequest, HttpResponse
 from django.http.response import HttpResponseBase
 from django.shortcuts import render
-from django.utils.http import content_disposition_header
 from django.utils.text import slugify
 from django.views.decorators.http import require_GET
 
@@ -18,6 +17,7 @@ from conflicts import plots
 from conflicts import selectors as sel
 from conflicts.count_plots import ZoneRow, counts_figure
 from conflicts.count_tables import counts_page, summary_sheet
+from conflicts.downloads import csv_response
 from conflicts.exposure_plots import conflict_diagram_figure, time_of_day_figure
 from conflicts.exposure_tables import breakdown_csv, exposure_page, rates_csv
 from conflicts.footage_marks import usable_counts
@@ -26,7 +26,6 @@ from conflicts.results_files import ResultsFileError, study_counts
 from conflicts.summary_context import SCOPE_WORDS, review_progress
 from conflicts.views import PLOTLY_VERSION, scope_of
 from core.measures.counts import counts_csv
-from core.spreadsheet import BOM
 from video_ingest.models import Study
 from video_ingest.selectors import study_get
 
@@ -107,12 +106,8 @@ def study_counts_view(request: HttpRequest, study_id: int) -> HttpResponseBase:
 
 
 def _download(study: Study, text: str, what: str) -> HttpResponse:
-    """A CSV attachment; every CSV the app serves starts with UTF-8's byte-order mark (core/spreadsheet.py)."""
-    body = text if text.startswith(BOM) else BOM + text
-    response = HttpResponse(body, content_type="text/csv; charset=utf-8")
-    name = f"{slugify(study.site.name)}-{slugify(study.name)}-{what}"
-    response["Content-Disposition"] = content_disposition_header(True, name)
-    return response
+    """A CSV attachment of the study (:func:`conflicts.downloads.csv_response`)."""
+    return csv_response(text, f"{slugify(study.site.name)}-{slugify(study.name)}-{what}")
 
 
 def _stored(study: Study) -> pd.DataFrame:

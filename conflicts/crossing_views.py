@@ -7,7 +7,6 @@ from __future__ import annotations
 
 from django.http import Http404, HttpRequest, HttpResponse
 from django.shortcuts import render
-from django.utils.http import content_disposition_header
 from django.utils.text import slugify
 from django.views.decorators.http import require_GET
 
@@ -23,11 +22,11 @@ from conflicts.crossing_services import (
     study_crossing_table,
 )
 from conflicts.crossing_tables import crossings_csv, crossings_page
+from conflicts.downloads import csv_response
 from conflicts.results_files import ResultsFileError
 from conflicts.views import PLOTLY_VERSION
 from core.behaviour import flow_edges, hot_spot_table, hot_spots, od_matrix, with_nodes
 from core.measures import Zone
-from core.spreadsheet import BOM
 from video_ingest.selectors import study_get
 
 
@@ -77,10 +76,7 @@ def export_crossings_csv(request: HttpRequest, study_id: int) -> HttpResponse:
         raise Http404(str(exc)) from exc
     if table is None:
         raise Http404("This study has no results yet.")
-    response = HttpResponse(BOM + crossings_csv(table), content_type="text/csv; charset=utf-8")
-    name = f"{slugify(study.site.name)}-{slugify(study.name)}-crossings.csv"
-    response["Content-Disposition"] = content_disposition_header(True, name)
-    return response
+    return csv_response(crossings_csv(table), f"{slugify(study.site.name)}-{slugify(study.name)}-crossings.csv")
 
 
 @require_GET

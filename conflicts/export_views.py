@@ -20,6 +20,7 @@ from django.utils.http import content_disposition_header
 from django.utils.text import slugify
 
 from conflicts import selectors as sel
+from conflicts.downloads import csv_response
 from conflicts.exports import write_conflicts_csv, write_ssam_csv, write_summary_csv, write_traffic_intelligence
 from conflicts.filters import ConflictFilterForm, listing_of
 from conflicts.models import Conflict
@@ -35,12 +36,6 @@ SCOPE_NAMES = {"not_rejected": "", "confirmed": "confirmed-", "all": "all-flagge
 
 def _filename(study: Study, what: str) -> str:
     return f"{slugify(study.site.name)}-{slugify(study.name)}-{what}"
-
-
-def _csv_response(text: str, name: str) -> HttpResponse:
-    response = HttpResponse(BOM + text, content_type="text/csv; charset=utf-8")
-    response["Content-Disposition"] = content_disposition_header(True, name)
-    return response
 
 
 def export_conflicts_csv(request: HttpRequest, study_id: int) -> HttpResponse:
@@ -65,7 +60,7 @@ def export_conflicts_csv(request: HttpRequest, study_id: int) -> HttpResponse:
         with_reason=listing != Conflict.Listing.CONFLICT,
     )
     what = LIST_FILES.get(listing, "conflicts.csv")
-    return _csv_response(buffer.getvalue(), _filename(study, SCOPE_NAMES[scope] + what))
+    return csv_response(buffer.getvalue(), _filename(study, SCOPE_NAMES[scope] + what))
 
 
 def export_ssam_csv(request: HttpRequest, study_id: int) -> HttpResponse:
@@ -80,7 +75,7 @@ def export_ssam_csv(request: HttpRequest, study_id: int) -> HttpResponse:
         trj_file=_filename(study, "trajectories.csv"),
         target=buffer,
     )
-    return _csv_response(buffer.getvalue(), _filename(study, SCOPE_NAMES[scope] + "ssam-conflicts.csv"))
+    return csv_response(buffer.getvalue(), _filename(study, SCOPE_NAMES[scope] + "ssam-conflicts.csv"))
 
 
 def export_trajectories_csv(request: HttpRequest, study_id: int) -> HttpResponseBase:
@@ -103,7 +98,7 @@ def export_summary_csv(request: HttpRequest, study_id: int) -> HttpResponse:
     scope = scope_of(request)
     buffer = io.StringIO()
     write_summary_csv(study=study, scope=scope, target=buffer)
-    return _csv_response(buffer.getvalue(), _filename(study, f"summary-{scope}.csv"))
+    return csv_response(buffer.getvalue(), _filename(study, f"summary-{scope}.csv"))
 
 
 def export_traffic_intelligence(request: HttpRequest, study_id: int) -> HttpResponseBase:

@@ -10,13 +10,13 @@ from __future__ import annotations
 
 from django.http import HttpRequest, HttpResponse
 from django.shortcuts import render
-from django.utils.http import content_disposition_header
 from django.utils.text import slugify
 from django.views.decorators.http import require_GET
 
 from calibration.models import Site
 from calibration.selectors import site_get
 from conflicts import selectors as sel
+from conflicts.downloads import csv_response
 from conflicts.exposure_plots import site_time_of_day_figure
 from conflicts.models import type_words
 from conflicts.rates import MIN_RATE_HOURS
@@ -25,7 +25,6 @@ from conflicts.site_summaries import StudyTables, review_progress_of, site_study
 from conflicts.site_time_of_day import INTERVAL_MINUTES, minutes_of, site_time_of_day, time_of_day_csv
 from conflicts.summary_context import SCOPE_WORDS
 from conflicts.views import PLOTLY_VERSION, scope_of
-from core.spreadsheet import BOM
 
 
 def _page(site: Site, tables: list[StudyTables], *, with_exposure: bool = True) -> tuple[SitePage, list[int]]:
@@ -36,10 +35,7 @@ def _page(site: Site, tables: list[StudyTables], *, with_exposure: bool = True) 
 
 
 def _csv(site: Site, text: str, what: str) -> HttpResponse:
-    """A CSV attachment, starting with UTF-8's byte-order mark as every CSV the app serves (core/spreadsheet.py)."""
-    response = HttpResponse(BOM + text, content_type="text/csv; charset=utf-8")
-    response["Content-Disposition"] = content_disposition_header(True, f"{slugify(site.name) or 'site'}-{what}")
-    return response
+    return csv_response(text, f"{slugify(site.name) or 'site'}-{what}")
 
 
 @require_GET
